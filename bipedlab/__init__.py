@@ -1,0 +1,63 @@
+"""bipedlab: a teaching collection from the kinematics of a three-link planar biped to controllers that
+make it walk. See the notebooks in ``notebooks/``; the public API is listed in ``__all__``."""
+from .analysis import GaitMetrics, analyse
+from .controllers import VirtualConstraintPD
+from .dynamics import (
+    coriolis_matrix,
+    forward_dynamics,
+    gravity_vector,
+    input_matrix,
+    kinetic_energy,
+    mass_matrix,
+    potential_energy,
+    symbolic_model,
+    total_energy,
+)
+from .impact import ImpactResult, impact_map, impulsive_impact, kinetic_energy_loss
+from .kinematics import (
+    BipedPoints,
+    UnreachableError,
+    forward_kinematics,
+    inverse_kinematics,
+    point_jacobian,
+    point_velocities,
+    task_space_jacobian,
+)
+from .params import BipedParams
+from .simulate import COURSE_DQ0, COURSE_Q0, Solution, Step, StopReason, default_walk, simulate
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "BipedParams",
+    "BipedPoints",
+    "COURSE_DQ0",
+    "COURSE_Q0",
+    "GaitMetrics",
+    "ImpactResult",
+    "Solution",
+    "Step",
+    "StopReason",
+    "UnreachableError",
+    "VirtualConstraintPD",
+    "analyse",
+    "coriolis_matrix",
+    "default_walk",
+    "forward_dynamics",
+    "forward_kinematics",
+    "gravity_vector",
+    "impact_map",
+    "impulsive_impact",
+    "input_matrix",
+    "inverse_kinematics",
+    "kinetic_energy",
+    "kinetic_energy_loss",
+    "mass_matrix",
+    "point_jacobian",
+    "point_velocities",
+    "potential_energy",
+    "simulate",
+    "symbolic_model",
+    "task_space_jacobian",
+    "total_energy",
+]

@@ -1,0 +1,20 @@
+"""Run-time switches read from the environment.
+
+``BIPEDLAB_FAST=1`` selects the *fast path* used by CI: notebooks and optimisers run the same code with
+smaller budgets (fewer optimiser evaluations, fewer sweep points). Students get the full runs by default.
+"""
+from __future__ import annotations
+
+import os
+
+FAST_ENV_VAR = "BIPEDLAB_FAST"
+
+
+def fast_mode() -> bool:
+    """True when the ``BIPEDLAB_FAST`` environment variable is set to a true value (1, true, yes, on)."""
+    return os.environ.get(FAST_ENV_VAR, "").strip().lower() in {"1", "true", "yes", "on"}
+
+
+def budget(full: int, fast: int) -> int:
+    """``full`` normally, ``fast`` when :func:`fast_mode` is on (same code path, smaller number)."""
+    return fast if fast_mode() else full

@@ -1,0 +1,185 @@
+"""Lagrangian dynamics of the stance-pinned three-link biped (report eq. 1-4).
+
+T = sum_i 1/2 m_i |r_i_dot|^2 and V = sum_i m_i g z_i over the three mid-link point masses give, through
+Lagrange's equations (eq. 3), the swing-phase model of eq. 4
+
+    M(q) q_ddot + C(q, q_dot) q_dot + G(q) = B u,    B = [[1, 0], [0, 1], [-1, -1]],
+
+where u1 acts between torso and stance leg and u2 between torso and swing leg (virtual work
+dW = u1 (dq1 - dq3) + u2 (dq2 - dq3)). M is the Hessian of T in q_dot, C is built from the Christoffel
+symbols of M (so that M_dot - 2C is skew-symmetric) and G = dV/dq.
+
+Departure from the report: eq. 2 prints q_ddot = M^-1 (tau - C q_dot + G + F); the signs of G (and F) are
+wrong. From eq. 1 it is q_ddot = M^-1 (tau - C q_dot - G - F), which is what :func:`forward_dynamics`
+computes and what the energy-conservation tests confirm.
+
+The derivation runs once per process (cached) and is turned into numeric functions with
+``sympy.lambdify(..., cse=True)``; nothing is re-derived per call.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+import numpy as np
+import sympy as sp
+
+from ._validate import as_vector, params_or_default
+from .kinematics import symbolic_points, symbols
+from .params import BipedParams
+
+INPUT_MATRIX = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, -1.0]])
+INPUT_MATRIX.setflags(write=False)
+
+MASS_POINTS = ("stance_mass", "swing_mass", "torso_mass")
+
+
+@dataclass(frozen=True)
+class SymbolicModel:
+    """The swing-phase model as sympy expressions (for display and for code generation).
+
+    ``q``, ``dq``: generalised coordinates and velocities; ``params``: (m1, m2, m3, l1, l2, l3, g);
+    ``T``, ``V``: kinetic and potential energy; ``M``, ``C``, ``G``, ``B``: the matrices of eq. 4;
+    ``ddq``: not stored (solve M ddq = B u - C dq - G numerically).
+    """
+
+    q: sp.Matrix
+    dq: sp.Matrix
+    params: tuple
+    T: sp.Expr
+    V: sp.Expr
+    M: sp.Matrix
+    C: sp.Matrix
+    G: sp.Matrix
+    B: sp.Matrix
+
+
+def christoffel_coriolis(M: sp.Matrix, q: sp.Matrix, dq: sp.Matrix) -> sp.Matrix:
+    """C_ij = sum_k 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) dq_k: the choice with M_dot - 2C skew."""
+    n = M.shape[0]
+    C = sp.zeros(n, n)
+    for i in range(n):
+        for j in range(n):
+            C[i, j] = sp.simplify(
+                sum(
+                    sp.Rational(1, 2) * (M[i, j].diff(q[k]) + M[i, k].diff(q[j]) - M[j, k].diff(q[i])) * dq[k]
+                    for k in range(n)
+                )
+            )
+    return C
+
+
+@cache
+def symbolic_model() -> SymbolicModel:
+    """Derive T, V, M, C, G, B from the Lagrangian (eq. 3); cached, so it runs once per process."""
+    q, dq, par = symbols()
+    m = par[:3]
+    g = par[6]
+    pts = symbolic_points()
+    T = sp.Integer(0)
+    V = sp.Integer(0)
+    for mass, name in zip(m, MASS_POINTS):
+        velocity = pts[name].jacobian(q) * dq
+        T += sp.Rational(1, 2) * mass * (velocity.T * velocity)[0, 0]
+        V += mass * g * pts[name][1]
+    T = sp.simplify(T)
+    M = sp.simplify(sp.hessian(T, dq))
+    C = christoffel_coriolis(M, q, dq)
+    G = sp.simplify(sp.Matrix([V]).jacobian(q).T)
+    B = sp.Matrix(INPUT_MATRIX.astype(int).tolist())
+    return SymbolicModel(q=q, dq=dq, params=par, T=T, V=sp.simplify(V), M=M, C=C, G=G, B=B)
+
+
+@cache
+def _numeric():
+    s = symbolic_model()
+    args_q = (s.q, s.params)
+    args_qdq = (s.q, s.dq, s.params)
+    return {
+        "M": sp.lambdify(args_q, s.M, "numpy", cse=True),
+        "C": sp.lambdify(args_qdq, s.C, "numpy", cse=True),
+        "G": sp.lambdify(args_q, s.G, "numpy", cse=True),
+        "T": sp.lambdify(args_qdq, s.T, "numpy", cse=True),
+        "V": sp.lambdify(args_q, s.V, "numpy", cse=True),
+        # M and the bias C dq + G together: one call per right-hand-side evaluation.
+        "M_bias": sp.lambdify(args_qdq, (s.M, s.C * s.dq + s.G), "numpy", cse=True),
+    }
+
+
+def mass_matrix(q, params: BipedParams | None = None) -> np.ndarray:
+    """M(q) of eq. 4 [kg m^2], symmetric positive definite."""
+    p = params_or_default(params)
+    return np.asarray(_numeric()["M"](as_vector(q, 3, "q"), p.as_tuple()), dtype=float)
+
+
+def coriolis_matrix(q, dq, params: BipedParams | None = None) -> np.ndarray:
+    """C(q, dq) of eq. 4 [kg m^2/s] (Christoffel form)."""
+    p = params_or_default(params)
+    return np.asarray(_numeric()["C"](as_vector(q, 3, "q"), as_vector(dq, 3, "dq"), p.as_tuple()), dtype=float)
+
+
+def gravity_vector(q, params: BipedParams | None = None) -> np.ndarray:
+    """G(q) = dV/dq of eq. 4 [N m], shape (3,)."""
+    p = params_or_default(params)
+    return np.asarray(_numeric()["G"](as_vector(q, 3, "q"), p.as_tuple()), dtype=float).reshape(3)
+
+
+def input_matrix(params: BipedParams | None = None) -> np.ndarray:
+    """B of eq. 4 (dimensionless); u1 acts between torso and stance leg, u2 between torso and swing leg."""
+    params_or_default(params)
+    return INPUT_MATRIX.copy()
+
+
+def kinetic_energy(q, dq, params: BipedParams | None = None) -> float:
+    """T(q, dq) [J]."""
+    p = params_or_default(params)
+    return float(_numeric()["T"](as_vector(q, 3, "q"), as_vector(dq, 3, "dq"), p.as_tuple()))
+
+
+def potential_energy(q, params: BipedParams | None = None) -> float:
+    """V(q) [J], zero at z = 0 (ground level of the stance foot)."""
+    p = params_or_default(params)
+    return float(_numeric()["V"](as_vector(q, 3, "q"), p.as_tuple()))
+
+
+def total_energy(q, dq, params: BipedParams | None = None) -> float:
+    """T + V [J]; conserved in the passive (u = 0) swing phase."""
+    return kinetic_energy(q, dq, params) + potential_energy(q, params)
+
+
+def forward_dynamics(q, dq, u=None, params: BipedParams | None = None) -> np.ndarray:
+    """q_ddot [rad/s^2] from M q_ddot = B u - C q_dot - G (eq. 4; the report's eq. 2 has the signs wrong).
+
+    ``u`` is the pair of hip torques [N m] (default zero: the passive swing). It is used as given: the
+    torque limit is applied by the controllers and by :func:`bipedlab.simulate.simulate`.
+    """
+    p = params_or_default(params)
+    q = as_vector(q, 3, "q")
+    dq = as_vector(dq, 3, "dq")
+    u = np.zeros(2) if u is None else as_vector(u, 2, "u")
+    M, bias = _numeric()["M_bias"](q, dq, p.as_tuple())
+    return np.linalg.solve(np.asarray(M, dtype=float), INPUT_MATRIX @ u - np.asarray(bias, dtype=float).reshape(3))
+
+
+def swing_rhs(params: BipedParams | None = None, controller=None):
+    """The first-order right-hand side f(t, x) for x = [q, dq], with an optional ``controller(q, dq) -> u``.
+
+    The returned function skips the per-call input checks (it is the integrator's hot loop); the torque is
+    clipped to +-torque_limit.
+    """
+    p = params_or_default(params)
+    par = p.as_tuple()
+    m_bias = _numeric()["M_bias"]
+    limit = p.torque_limit
+
+    def rhs(t, x):
+        q = x[:3]
+        dq = x[3:]
+        M, bias = m_bias(q, dq, par)
+        tau = -np.asarray(bias, dtype=float).reshape(3)
+        if controller is not None:
+            u = np.clip(np.asarray(controller(q, dq), dtype=float), -limit, limit)
+            tau = tau + INPUT_MATRIX @ u
+        return np.concatenate((dq, np.linalg.solve(np.asarray(M, dtype=float), tau)))
+
+    return rhs
