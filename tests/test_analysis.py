@@ -1,0 +1,61 @@
+import numpy as np
+import pytest
+
+from bipedlab import BipedParams, analyse, default_walk, simulate
+from bipedlab.simulate import SAMPLE_PERIOD
+
+
+@pytest.fixture(scope="module")
+def walk():
+    return default_walk(num_steps=10)
+
+
+def test_distance_is_the_sum_of_step_lengths_plus_the_hip_offsets(walk):
+    m = analyse(walk)
+    p = walk.params
+    expected = sum(s.length for s in walk.steps[:-1]) + p.l1 * (np.sin(walk.q[-1, 0]) - np.sin(walk.q[0, 0]))
+    assert m.distance == pytest.approx(expected, abs=1e-12)
+
+
+def test_mean_velocity_of_the_last_step_matches_its_displacement(walk):
+    last = walk.steps[-1]
+    p = walk.params
+    displacement = p.l1 * (np.sin(last.q[-1, 0]) - np.sin(last.q[0, 0]))
+    assert analyse(walk).mean_velocity == pytest.approx(displacement / last.duration, rel=0.01)
+
+
+def test_step_metrics(walk):
+    m = analyse(walk)
+    assert m.num_steps == 10 and len(m.step_lengths) == 10
+    np.testing.assert_allclose(m.step_durations, np.diff(np.r_[0.0, walk.impact_times]))
+    np.testing.assert_allclose(m.step_frequencies * m.step_durations, 1.0)
+    assert m.min_velocity <= m.mean_velocity <= m.max_velocity
+
+
+def test_effort_of_a_constant_torque_is_its_closed_form():
+    # u = (c, c) at every sample: effort = N * 2 c^2 / (2 T U_max) with N samples over T seconds
+    c = 4.0
+    sol = simulate([0.2, -0.2, 0.0], [0.5, 0.0, 0.0], lambda q, dq: np.array([c, c]), 2)
+    m = analyse(sol)
+    n = len(sol.t)
+    assert m.effort == pytest.approx(n * 2 * c**2 / (2 * sol.duration * 30.0), rel=1e-12)
+    # with 1 ms samples this is ~1000x the time average of (u1^2 + u2^2) / (2 U_max); each step's extra
+    # event sample (and a step's shared start/end time) adds about one sample per step
+    assert m.effort * SAMPLE_PERIOD == pytest.approx(2 * c**2 / 60.0, rel=(len(sol.steps) + 1) * SAMPLE_PERIOD / sol.duration + 1e-3)
+    assert m.cost_of_transport == pytest.approx(m.effort / m.distance)
+
+
+def test_a_walker_that_does_not_advance_has_infinite_cost_of_transport():
+    m = analyse(simulate([0.0, 0.0, 0.0], [0.0, 0.0, 0.0], None, 1))
+    assert m.distance == 0.0 and m.cost_of_transport == np.inf and m.num_steps == 0
+
+
+def test_table_lists_the_metrics(walk):
+    text = analyse(walk).table()
+    for key in ("mean velocity", "distance", "effort", "cost of transport", "steps"):
+        assert key in text
+
+
+def test_analyse_rejects_other_things():
+    with pytest.raises(TypeError, match="Solution"):
+        analyse({"t": [0.0]})

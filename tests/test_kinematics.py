@@ -1,0 +1,113 @@
+import numpy as np
+import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
+
+from bipedlab import BipedParams, UnreachableError, forward_kinematics, inverse_kinematics
+from bipedlab.kinematics import (
+    POINT_NAMES,
+    hip_velocity,
+    point_jacobian,
+    point_velocities,
+    step_length,
+    swing_foot_height,
+    task_space_jacobian,
+)
+
+P = BipedParams()
+angle = st.floats(-1.2, 1.2)
+configs = st.tuples(angle, angle, angle).map(np.array)
+
+
+def e(a):
+    return np.array([np.sin(a), np.cos(a)])
+
+
+def test_positions_match_the_conventions():
+    q = np.array([0.3, -0.25, 0.1])
+    pts = forward_kinematics(q)
+    hip = P.l1 * e(q[0])
+    np.testing.assert_allclose(pts.hip, hip)
+    np.testing.assert_allclose(pts.swing_foot, hip - P.l2 * e(q[1]))
+    np.testing.assert_allclose(pts.torso_tip, hip + P.l3 * e(q[2]))
+    np.testing.assert_allclose(pts.stance_mass, P.l1 / 2 * e(q[0]))
+    np.testing.assert_allclose(pts.swing_mass, hip - P.l2 / 2 * e(q[1]))
+    np.testing.assert_allclose(pts.torso_mass, hip + P.l3 / 2 * e(q[2]))
+    assert swing_foot_height(q) == pytest.approx(pts.swing_foot[1])
+    assert step_length(q) == pytest.approx(pts.swing_foot[0])
+
+
+def test_swing_foot_on_the_ground_in_double_support_and_mid_swing():
+    for a in (0.1, 0.35):
+        assert swing_foot_height([a, -a, 0.0]) == pytest.approx(0.0, abs=1e-15)
+        assert swing_foot_height([a, a, 0.0]) == pytest.approx(0.0, abs=1e-15)
+
+
+@given(configs)
+def test_point_jacobians_against_finite_differences(q):
+    eps = 1e-6
+    for name in POINT_NAMES:
+        J = point_jacobian(name, q)
+        fd = np.column_stack([
+            (getattr(forward_kinematics(q + eps * ei), name) - getattr(forward_kinematics(q - eps * ei), name)) / (2 * eps)
+            for ei in np.eye(3)
+        ])
+        np.testing.assert_allclose(J, fd, atol=1e-8)
+
+
+@given(configs)
+def test_task_space_jacobian_against_finite_differences(q):
+    def task(qq):
+        pts = forward_kinematics(qq)
+        return np.concatenate((pts.hip, pts.swing_foot, pts.torso_tip))
+
+    eps = 1e-6
+    fd = np.column_stack([(task(q + eps * ei) - task(q - eps * ei)) / (2 * eps) for ei in np.eye(3)])
+    np.testing.assert_allclose(task_space_jacobian(q), fd, atol=1e-8)
+
+
+@given(configs, st.tuples(angle, angle, angle).map(np.array))
+def test_velocities_are_the_time_derivative_of_positions(q, dq):
+    dt = 1e-6
+    v = point_velocities(q, dq)
+    for name in POINT_NAMES:
+        fd = (getattr(forward_kinematics(q + dt * dq), name) - getattr(forward_kinematics(q - dt * dq), name)) / (2 * dt)
+        np.testing.assert_allclose(getattr(v, name), fd, atol=1e-8)
+    assert hip_velocity(q, dq) == pytest.approx(v.hip[0], abs=1e-12)
+
+
+@given(configs)
+def test_inverse_of_forward_with_hip_and_torso_tip(q):
+    pts = forward_kinematics(q)
+    q_back = inverse_kinematics(swing_foot=pts.swing_foot, hip=pts.hip, torso_tip=pts.torso_tip)
+    np.testing.assert_allclose(q_back, q, atol=1e-9)
+
+
+@given(st.floats(-0.9, 0.9), st.floats(-0.9, 0.9), angle)
+def test_inverse_of_forward_from_the_swing_foot_alone(q1, q2, q3):
+    q = np.array([q1, q2, q3])
+    pts = forward_kinematics(q)
+    foot = pts.swing_foot
+    assume(np.hypot(*foot) > 1e-3)
+    # The documented branch: the hip on the upper side of the foot-to-foot line.
+    normal = np.array([-foot[1], foot[0]])
+    normal = normal if normal[1] > 0 else -normal
+    assume(pts.hip @ normal > 1e-6)
+    np.testing.assert_allclose(inverse_kinematics(swing_foot=foot, torso_angle=q3), q, atol=1e-7)
+
+
+def test_unreachable_targets_are_clear_errors():
+    with pytest.raises(UnreachableError, match="reachable"):
+        inverse_kinematics(swing_foot=[1.5, 0.0], torso_angle=0.0)
+    with pytest.raises(UnreachableError, match="hip"):
+        inverse_kinematics(swing_foot=[0.2, 0.0], hip=[0.1, 0.1], torso_angle=0.0)
+    with pytest.raises(UnreachableError, match="torso"):
+        inverse_kinematics(swing_foot=[0.0, 0.0], hip=[0.0, 0.5], torso_tip=[0.0, 2.0])
+    with pytest.raises(ValueError, match="exactly one"):
+        inverse_kinematics(swing_foot=[0.3, 0.0])
+
+
+@pytest.mark.parametrize("bad", [[np.nan, 0, 0], [0, 0], "abc", [[0, 0, 0]]])
+def test_bad_configurations_raise(bad):
+    with pytest.raises(ValueError, match="q"):
+        forward_kinematics(bad)
