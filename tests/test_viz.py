@@ -1,0 +1,149 @@
+"""bipedlab.viz: frames match the kinematics, animation timing, GIF output, time plots."""
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from PIL import Image  # noqa: E402
+
+import bipedlab  # noqa: E402
+from bipedlab import viz  # noqa: E402
+from bipedlab.kinematics import forward_kinematics  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def walk():
+    return bipedlab.default_walk(num_steps=3)
+
+
+@pytest.fixture(autouse=True)
+def _close_figures():
+    yield
+    plt.close("all")
+
+
+@pytest.mark.parametrize("q, r0", [([0.3, -0.3, 0.2], 0.0), ([-0.1, 0.4, -0.2], 1.25), ([0.0, 0.0, 0.0], -0.5)])
+def test_visualize_segments_match_forward_kinematics(q, r0):
+    frame = viz.visualize(q, r0)
+    pts = forward_kinematics(q)
+    shift = np.array([r0, 0.0])
+    stance = np.column_stack(frame.stance_leg.get_data())
+    swing = np.column_stack(frame.swing_leg.get_data())
+    torso = np.column_stack(frame.torso.get_data())
+    masses = np.column_stack(frame.masses.get_data())
+    np.testing.assert_allclose(stance, [shift, pts.hip + shift])
+    np.testing.assert_allclose(swing, [pts.hip + shift, pts.swing_foot + shift])
+    np.testing.assert_allclose(torso, [pts.hip + shift, pts.torso_tip + shift])
+    np.testing.assert_allclose(masses, [pts.stance_mass + shift, pts.swing_mass + shift, pts.torso_mass + shift])
+    ground_y = frame.ground.get_ydata()
+    assert np.all(np.asarray(ground_y) == 0.0)
+
+
+def test_frame_update_moves_artists():
+    _, ax = plt.subplots()
+    frame = viz.visualize([0.2, -0.2, 0.0], ax=ax)
+    q_new, r0_new = [0.1, 0.3, -0.1], 0.7
+    frame.update(q_new, r0_new)
+    pts = forward_kinematics(q_new)
+    np.testing.assert_allclose(np.column_stack(frame.swing_leg.get_data())[1], pts.swing_foot + [r0_new, 0])
+    assert frame.ax is ax
+
+
+def test_visualize_rejects_bad_pose():
+    with pytest.raises(ValueError):
+        viz.visualize([0.1, np.nan, 0.0])
+    with pytest.raises(ValueError):
+        viz.visualize([0.1, 0.2])
+
+
+@pytest.mark.parametrize("skip", [1, 7, 20, 50])
+def test_animation_frames_and_real_time_factor(walk, skip):
+    anim = viz.animate(walk, skip=skip, interval_ms=20)
+    assert anim.num_frames == math.ceil(len(walk.t) / skip)
+    duration = walk.t[-1] - walk.t[0]
+    assert anim.real_time_factor == pytest.approx(duration / (anim.num_frames * 0.020))
+    assert anim.interval_ms == 20 and anim.fps == pytest.approx(50)
+
+
+def test_default_interval_plays_in_real_time(walk):
+    anim = viz.animate(walk, skip=20)
+    assert anim.interval_ms == pytest.approx(20.0)
+    assert anim.real_time_factor == pytest.approx(1.0, abs=0.03)
+    faster = viz.animate(walk, skip=20, speed=2.0)
+    assert faster.real_time_factor == pytest.approx(2 * anim.real_time_factor)
+
+
+def test_larger_skip_raises_real_time_factor_at_fixed_interval(walk):
+    factors = [viz.animate(walk, skip=k, interval_ms=20).real_time_factor for k in (5, 10, 20)]
+    assert factors[0] < factors[1] < factors[2]
+
+
+def test_animation_follows_r0(walk):
+    anim = viz.animate(walk, skip=25)
+    last = anim.num_frames - 1
+    anim._update(last)
+    k = anim.frame_indices[last]
+    stance = np.column_stack(anim.frame.stance_leg.get_data())
+    assert stance[0, 0] == pytest.approx(walk.r0[k])
+    assert walk.r0[k] > 0.5  # three steps forward
+    lo, hi = anim.frame.ax.get_xlim()
+    assert lo < walk.hip_x[k] < hi
+
+
+def test_measured_real_time_factor_positive(walk):
+    anim = viz.animate(walk, skip=100)
+    assert anim.measure() > 0
+    assert anim.measured_real_time_factor == anim.measure()  # cached
+
+
+def test_gif_save_is_readable(walk, tmp_path):
+    anim = viz.animate(walk, skip=40, dpi=40)
+    path = tmp_path / "walk.gif"
+    anim.save(path)
+    with Image.open(path) as im:
+        assert im.format == "GIF"
+        assert im.n_frames == anim.num_frames
+        assert im.info["duration"] == pytest.approx(anim.interval_ms, abs=10)
+
+
+def test_jshtml_and_repr(walk):
+    anim = viz.animate(walk, skip=50, dpi=30)
+    html = anim._repr_html_()
+    assert "<script" in html and "img" in html.lower()
+    assert "real-time factor" in repr(anim)
+
+
+def test_animate_rejects_bad_arguments(walk):
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError):
+            viz.animate(walk, skip=bad)
+    with pytest.raises(ValueError):
+        viz.animate(walk, interval_ms=0)
+    with pytest.raises(ValueError):
+        viz.animate(walk, camera="drone")
+
+
+@pytest.mark.parametrize("plot", [viz.plot_angles, viz.plot_velocities, viz.plot_torques])
+def test_time_plots_return_axes_with_lines(walk, plot):
+    ax = plot(walk)
+    assert ax.get_xlabel() == "t [s]"
+    assert len(ax.get_lines()) >= 2
+    assert ax.get_ylabel()
+    impact_lines = [ln for ln in ax.get_lines() if ln.get_linestyle() == ":"]
+    assert len(impact_lines) == walk.num_impacts
+    _, given = plt.subplots()
+    assert plot(walk, ax=given) is given
+
+
+def test_joint_velocity_plot(walk):
+    ax = viz.plot_velocities(walk, joints=True)
+    assert "rad/s" in ax.get_ylabel()
+
+
+def test_plot_strip(walk):
+    ax = viz.plot_strip(walk, every=100)
+    assert len(ax.get_lines()) > 10
