@@ -202,8 +202,11 @@ def simulate(
 
     ``controller(q, dq) -> u`` returns the two hip torques [N m] (clipped to +-params.torque_limit); None
     is the passive walker. ``engine``: "scipy" integrates with ``scipy.integrate.solve_ivp`` (RK45);
-    "compiled" uses the machine-code integrator when bipedlab provides one for this controller; "auto"
-    takes the compiled path where it can and scipy otherwise.
+    "compiled" uses the machine-code integrator of :mod:`bipedlab.engine` (numba; the same RK45 steps,
+    dense output and event location, so the results agree with scipy's to round-off) and raises a
+    ValueError for a controller it cannot run; "auto" (the default) takes the compiled path for the
+    package's controllers (None, :class:`~bipedlab.controllers.VirtualConstraintPD`) and scipy for any
+    other Python callable.
     """
     p = params_or_default(params)
     q0 = as_vector(q0, 3, "q0")
@@ -213,6 +216,8 @@ def simulate(
         raise ValueError(f"num_steps must be a positive integer, got {num_steps!r}")
     if engine not in ("auto", "scipy", "compiled"):
         raise ValueError(f"engine must be 'auto', 'scipy' or 'compiled', got {engine!r}")
+    if has_fallen(q0, p):
+        raise ValueError(f"the initial state has already fallen (q0 = {q0.tolist()})")
     if engine in ("auto", "compiled"):
         from . import _engine_hook
 
