@@ -447,7 +447,8 @@ def plot_torques(solution, ax=None):
 
 def plot_strip(solution, every: int = 70, ax=None, *, figsize=(10, 2.6), linewidth: float = 1.4):
     """Stroboscopic picture of a walk: the biped every ``every`` samples (and at each impact), in the world
-    frame, older poses fainter. Used for ``docs/walk.png``."""
+    frame, older poses fainter; the stance-foot positions r0 as triangles. Used for ``docs/walk.png``
+    (:func:`save_walk_picture`)."""
     ax = _new_axes(ax, figsize)
     p = solution.params
     t, q, r0 = solution.t, solution.q, solution.r0
@@ -474,6 +475,26 @@ def plot_strip(solution, every: int = 70, ax=None, *, figsize=(10, 2.6), linewid
     return ax
 
 
+def save_walk_picture(path="docs/walk.png", solution=None, *, every: int = 70, dpi: int = 100) -> str:
+    """Draw the default walk (or ``solution``) with :func:`plot_strip` and save it (the README picture)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    if solution is None:
+        from .simulate import default_walk
+
+        solution = default_walk()
+    fig = Figure(figsize=(10, 2.4))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    plot_strip(solution, every=every, ax=ax)
+    ax.set_title(f"Default walk: {solution.num_impacts} steps, virtual-constraint PD controller (every "
+                 f"{every} ms)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi, bbox_inches="tight")
+    return str(path)
+
+
 __all__ = [
     "BipedAnimation",
     "BipedFrame",
@@ -482,6 +503,7 @@ __all__ = [
     "plot_strip",
     "plot_torques",
     "plot_velocities",
+    "save_walk_picture",
     "segments",
     "visualize",
 ]
