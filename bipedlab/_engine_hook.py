@@ -44,10 +44,30 @@ def run_compiled(q0, dq0, kind, cpar, num_steps, params: BipedParams):
     )
 
 
+def solution_status(result, num_steps, params: BipedParams):
+    """(StopReason, message) of an engine run, worded as the scipy path words them."""
+    from . import engine
+    from .simulate import MAX_STEP_DURATION, StopReason, has_fallen
+
+    T, X, U, bounds, r0s, status, which, t_event, k = result
+    if status == engine.STATUS_COMPLETED:
+        return StopReason.COMPLETED, f"completed {num_steps} steps"
+    if status == engine.STATUS_FAILED:
+        return StopReason.DIVERGED, (
+            f"integration failed in step {k}: Required step size is less than spacing between numbers."
+        )
+    if status == engine.STATUS_NO_IMPACT:
+        fallen = has_fallen(X[-1, :3], params)
+        return (StopReason.FELL if fallen else StopReason.STOOD_STILL,
+                f"no impact within {MAX_STEP_DURATION:g} s in step {k}" + (" (fell)" if fallen else " (stood still)"))
+    what = "hip reached the ground" if which == 1 else "torso tipped past horizontal"
+    return StopReason.FELL, f"fell in step {k} at t = {t_event:.3f} s: {what}"
+
+
 def solution_from_run(result, num_steps, params: BipedParams):
     """Turn the engine's arrays into a Solution with the same steps, status and message as scipy's path."""
     from . import engine
-    from .simulate import MAX_STEP_DURATION, Solution, Step, StopReason, has_fallen
+    from .simulate import Solution, Step
 
     T, X, U, bounds, r0s, status, which, t_event, k_last = result
     impacts = k_last if status == engine.STATUS_COMPLETED else k_last - 1
@@ -62,19 +82,7 @@ def solution_from_run(result, num_steps, params: BipedParams):
             ))
         else:
             steps.append(Step(T[a:b], x[:, :3], x[:, 3:], U[a:b], float(r0s[i]), _params=params))
-    k = k_last
-    if status == engine.STATUS_COMPLETED:
-        stop, message = StopReason.COMPLETED, f"completed {num_steps} steps"
-    elif status == engine.STATUS_FAILED:
-        stop = StopReason.DIVERGED
-        message = f"integration failed in step {k}: Required step size is less than spacing between numbers."
-    elif status == engine.STATUS_NO_IMPACT:
-        fallen = has_fallen(steps[-1].q[-1], params)
-        stop = StopReason.FELL if fallen else StopReason.STOOD_STILL
-        message = f"no impact within {MAX_STEP_DURATION:g} s in step {k}" + (" (fell)" if fallen else " (stood still)")
-    else:
-        what = "hip reached the ground" if which == 1 else "torso tipped past horizontal"
-        stop, message = StopReason.FELL, f"fell in step {k} at t = {t_event:.3f} s: {what}"
+    stop, message = solution_status(result, num_steps, params)
     return Solution(steps=tuple(steps), status=stop, message=message, params=params)
 
 

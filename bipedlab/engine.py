@@ -491,3 +491,33 @@ def run(q0, dq0, par, kind, cpar, limit, num_steps):
     for i in range(n):
         torque(X[i], kind, cpar, limit, U[i])
     return T[:n].copy(), X[:n].copy(), U, bounds[: k_last + 1].copy(), r0s[:k_last].copy(), status, which, t_event, k_last
+
+
+@njit(cache=True, nogil=True)
+def summarize(T, X, U, bounds, r0s, l1):
+    """The sums behind bipedlab.analysis.analyse, without building a Solution (metrics-only batches).
+
+    Returns (step_means, v_min, v_max, hip_x_start, hip_x_end, sum_u_squared): per-step means of the hip
+    velocity l1 cos(q1) dq1 over the samples, its extremes over all samples, the global hip x at the first
+    and the last sample, and sum over samples of u1^2 + u2^2.
+    """
+    k = bounds.shape[0] - 1
+    step_means = np.empty(k)
+    v_min = np.inf
+    v_max = -np.inf
+    usq = 0.0
+    for s in range(k):
+        acc = 0.0
+        for i in range(bounds[s], bounds[s + 1]):
+            v = l1 * math.cos(X[i, 0]) * X[i, 3]
+            acc += v
+            if v < v_min:
+                v_min = v
+            if v > v_max:
+                v_max = v
+            usq += U[i, 0] ** 2 + U[i, 1] ** 2
+        step_means[s] = acc / (bounds[s + 1] - bounds[s])
+    n = T.shape[0]
+    hip_start = r0s[0] + l1 * math.sin(X[0, 0])
+    hip_end = r0s[k - 1] + l1 * math.sin(X[n - 1, 0])
+    return step_means, v_min, v_max, hip_start, hip_end, usq
