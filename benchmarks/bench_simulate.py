@@ -1,0 +1,215 @@
+"""Benchmark of the hybrid simulation (issue 4): the straightforward port vs the compiled engine.
+
+In one process:
+
+1. **baseline**, written out below as a fixed reference: sympy-lambdified M, C, G (numpy), scipy
+   ``solve_ivp`` RK45 step by step with the course's events, a Python controller and the impact map;
+2. ``simulate()`` (the default engine, compiled) on the default 10-step gait;
+3. ``simulate_many`` on 200 perturbed gaits (2 workers, with Solutions + analysed metrics, and the
+   metrics-only mode) against the serial compiled path ``[analyse(simulate(...)) for ...]``;
+4. the first-call time in fresh processes (``--no-first-call`` skips it): a cold numba cache (compiles
+   everything) and then a warm one (loads the machine code).
+
+Prints medians and ratios. Run:  python benchmarks/bench_simulate.py [--repeats N] [--no-first-call]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+import sympy as sp
+from scipy.integrate import solve_ivp
+
+import bipedlab
+from bipedlab import VirtualConstraintPD, analyse, simulate
+from bipedlab.batch import default_workers, simulate_many
+from bipedlab.dynamics import symbolic_model
+from bipedlab.impact import impact_map
+from bipedlab.params import BipedParams
+from bipedlab.simulate import COURSE_DQ0, COURSE_Q0
+
+N_BATCH = 200
+
+
+# ------------------------------------------------------------------ the straightforward port (baseline)
+
+def make_baseline(params: BipedParams):
+    """The port the issue describes, kept here verbatim so it stays a fixed reference."""
+    s = symbolic_model()
+    M_f = sp.lambdify((s.q, s.params), s.M, "numpy")
+    C_f = sp.lambdify((s.q, s.dq, s.params), s.C, "numpy")
+    G_f = sp.lambdify((s.q, s.params), s.G, "numpy")
+    B = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, -1.0]])
+    par = params.as_tuple()
+    l1, l2 = params.l1, params.l2
+    limit = params.torque_limit
+
+    def run(q0, dq0, controller, num_steps=10):
+        def rhs(t, x):
+            q, dq = x[:3], x[3:]
+            u = np.clip(controller(q, dq), -limit, limit)
+            M = np.array(M_f(q, par), dtype=float)
+            C = np.array(C_f(q, dq, par), dtype=float)
+            G = np.array(G_f(q, par), dtype=float).reshape(3)
+            return np.concatenate((dq, np.linalg.solve(M, B @ u - C @ dq - G)))
+
+        def impact(t, x):
+            return l1 * np.cos(x[0]) - l2 * np.cos(x[1]) + 0.01 * np.cos(x[0]) + 1e-4
+
+        def hip_down(t, x):
+            return l1 * np.cos(x[0])
+
+        def torso_down(t, x):
+            return np.pi / 2 - abs(x[2])
+
+        for e in (impact, hip_down, torso_down):
+            e.terminal, e.direction = True, -1
+        t0, q, dq, r0 = 0.0, np.asarray(q0, float), np.asarray(dq0, float), 0.0
+        times = []
+        for _ in range(num_steps):
+            grid = t0 + 1e-3 * np.arange(2001)
+            sol = solve_ivp(rhs, (t0, grid[-1]), np.concatenate((q, dq)), method="RK45", t_eval=grid,
+                            events=(impact, hip_down, torso_down), rtol=1e-5, atol=1e-6)
+            if not len(sol.t_events[0]):
+                break
+            t0 = float(sol.t_events[0][0])
+            x = sol.y_events[0][0]
+            times.append(t0)
+            r0 += l1 * np.sin(x[0]) - l2 * np.sin(x[1])
+            q, dq = impact_map(x[:3], x[3:], params)
+        return np.array(times)
+
+    return run
+
+
+# ----------------------------------------------------------------------------------------- helpers
+
+def median_time(fn, repeats):
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times), times
+
+
+def perturbed(n, seed=0):
+    rng = np.random.default_rng(seed)
+    q0s = np.asarray(COURSE_Q0) + rng.normal(0, 0.01, (n, 3))
+    dq0s = np.asarray(COURSE_DQ0) + rng.normal(0, 0.2, (n, 3))
+    return q0s, dq0s
+
+
+FIRST_CALL = (
+    "import time; t = time.perf_counter(); import bipedlab; t1 = time.perf_counter(); "
+    "bipedlab.default_walk(); t2 = time.perf_counter(); bipedlab.default_walk(); t3 = time.perf_counter(); "
+    "print(t1 - t, t2 - t1, t3 - t2)"
+)
+
+
+def first_call_times():
+    """(import, first default_walk, second default_walk) [s] in fresh processes: cold then warm cache."""
+    out = {}
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        for label in ("cold cache", "warm cache"):
+            text = subprocess.run([sys.executable, "-c", FIRST_CALL], env=env, check=True,
+                                  capture_output=True, text=True).stdout
+            out[label] = tuple(float(v) for v in text.split())
+    return out
+
+
+def machine():
+    cpu = "unknown"
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    import numba
+    import scipy
+
+    return {
+        "nproc": os.cpu_count(),
+        "usable cores": default_workers(),
+        "cpu": cpu,
+        "python": platform.python_version(),
+        "numba": numba.__version__,
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "load average (1 min) at start": os.getloadavg()[0],
+    }
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=7, help="repetitions of the slow timings (median)")
+    ap.add_argument("--no-first-call", action="store_true", help="skip the fresh-process compile timings")
+    args = ap.parse_args(argv)
+
+    info = machine()
+    print("machine:", ", ".join(f"{k} {v}" for k, v in info.items()))
+    params = BipedParams()
+    pd = VirtualConstraintPD()
+
+    # warm everything up (compiled cache load, sympy derivations)
+    simulate(COURSE_Q0, COURSE_DQ0, pd, 10)
+    simulate_many(*perturbed(4), pd, metrics_only=True)
+    baseline = make_baseline(params)
+    ref_times = baseline(COURSE_Q0, COURSE_DQ0, pd)
+    sol = simulate(COURSE_Q0, COURSE_DQ0, pd, 10)
+    print(f"baseline vs compiled impact times: max |dt| = {np.max(np.abs(ref_times - sol.impact_times)):.2e} s")
+
+    t_base, _ = median_time(lambda: baseline(COURSE_Q0, COURSE_DQ0, pd), args.repeats)
+    t_scipy, _ = median_time(lambda: simulate(COURSE_Q0, COURSE_DQ0, pd, 10, engine="scipy"), args.repeats)
+    t_comp, _ = median_time(lambda: simulate(COURSE_Q0, COURSE_DQ0, pd, 10), max(50, 10 * args.repeats))
+    print("\nsingle simulation, default 10-step gait (median):")
+    print(f"  baseline (lambdify M, C, G + solve_ivp + Python controller): {t_base * 1e3:8.1f} ms")
+    print(f"  simulate(engine='scipy')                                    : {t_scipy * 1e3:8.1f} ms")
+    print(f"  simulate() (compiled)                                       : {t_comp * 1e3:8.2f} ms")
+    print(f"  ratio baseline / compiled: {t_base / t_comp:6.0f}x   (scipy path / compiled: {t_scipy / t_comp:.0f}x)")
+
+    q0s, dq0s = perturbed(N_BATCH)
+    workers = default_workers()
+
+    def serial():
+        return [analyse(simulate(a, b, pd, 10)) for a, b in zip(q0s, dq0s)]
+
+    r = max(3, args.repeats)
+    t_serial, _ = median_time(serial, r)
+    t_serial_sim, _ = median_time(lambda: [simulate(a, b, pd, 10) for a, b in zip(q0s, dq0s)], r)
+    t_many, _ = median_time(lambda: simulate_many(q0s, dq0s, pd, 10, workers=workers), r)
+    t_many1, _ = median_time(lambda: simulate_many(q0s, dq0s, pd, 10, workers=1), r)
+    t_light, _ = median_time(lambda: simulate_many(q0s, dq0s, pd, 10, workers=workers, metrics_only=True), r)
+    walked = simulate_many(q0s, dq0s, pd, 10, metrics_only=True).completed.sum()
+    print(f"\nbatch of {N_BATCH} perturbed gaits ({walked} complete 10 steps), {workers} workers (median):")
+    print(f"  serial compiled, simulate() only              : {t_serial_sim * 1e3:8.1f} ms")
+    print(f"  serial compiled, analyse(simulate())          : {t_serial * 1e3:8.1f} ms")
+    print(f"  simulate_many(workers=1)                      : {t_many1 * 1e3:8.1f} ms")
+    print(f"  simulate_many(workers={workers})                      : {t_many * 1e3:8.1f} ms"
+          f"   throughput ratio vs serial: {t_serial / t_many:.2f}x")
+    print(f"  simulate_many(workers={workers}, metrics_only=True)   : {t_light * 1e3:8.1f} ms"
+          f"   throughput ratio vs serial: {t_serial / t_light:.2f}x")
+    print(f"  per simulation: serial {t_serial / N_BATCH * 1e3:.2f} ms, batch {t_many / N_BATCH * 1e3:.2f} ms, "
+          f"metrics-only {t_light / N_BATCH * 1e3:.2f} ms")
+
+    if not args.no_first_call:
+        print("\nfirst call in a fresh process (import bipedlab / first default_walk / second):")
+        for label, (imp, first, second) in first_call_times().items():
+            print(f"  {label}: {imp:.2f} s / {first:.2f} s / {second * 1e3:.1f} ms")
+    print(f"\nload average (1 min) at the end: {os.getloadavg()[0]:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
