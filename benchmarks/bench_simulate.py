@@ -185,12 +185,20 @@ def main(argv=None):
     def serial():
         return [analyse(simulate(a, b, pd, 10)) for a, b in zip(q0s, dq0s)]
 
-    r = max(3, args.repeats)
-    t_serial, _ = median_time(serial, r)
-    t_serial_sim, _ = median_time(lambda: [simulate(a, b, pd, 10) for a, b in zip(q0s, dq0s)], r)
-    t_many, _ = median_time(lambda: simulate_many(q0s, dq0s, pd, 10, workers=workers), r)
-    t_many1, _ = median_time(lambda: simulate_many(q0s, dq0s, pd, 10, workers=1), r)
-    t_light, _ = median_time(lambda: simulate_many(q0s, dq0s, pd, 10, workers=workers, metrics_only=True), r)
+    # Interleaved (round-robin) repetitions, so that load from other processes hits every variant alike.
+    variants = {
+        "serial_sim": lambda: [simulate(a, b, pd, 10) for a, b in zip(q0s, dq0s)],
+        "serial": serial,
+        "many1": lambda: simulate_many(q0s, dq0s, pd, 10, workers=1),
+        "many": lambda: simulate_many(q0s, dq0s, pd, 10, workers=workers),
+        "light": lambda: simulate_many(q0s, dq0s, pd, 10, workers=workers, metrics_only=True),
+    }
+    samples = {k: [] for k in variants}
+    for _ in range(max(5, args.repeats)):
+        for key, fn in variants.items():
+            samples[key].append(median_time(fn, 1)[0])
+    med = {k: statistics.median(v) for k, v in samples.items()}
+    t_serial_sim, t_serial, t_many1, t_many, t_light = (med[k] for k in ("serial_sim", "serial", "many1", "many", "light"))
     walked = simulate_many(q0s, dq0s, pd, 10, metrics_only=True).completed.sum()
     print(f"\nbatch of {N_BATCH} perturbed gaits ({walked} complete 10 steps), {workers} workers (median):")
     print(f"  serial compiled, simulate() only              : {t_serial_sim * 1e3:8.1f} ms")
@@ -200,6 +208,7 @@ def main(argv=None):
           f"   throughput ratio vs serial: {t_serial / t_many:.2f}x")
     print(f"  simulate_many(workers={workers}, metrics_only=True)   : {t_light * 1e3:8.1f} ms"
           f"   throughput ratio vs serial: {t_serial / t_light:.2f}x")
+    print(f"  parallel speed-up of the same work, simulate_many workers=1 / workers={workers}: {t_many1 / t_many:.2f}x")
     print(f"  per simulation: serial {t_serial / N_BATCH * 1e3:.2f} ms, batch {t_many / N_BATCH * 1e3:.2f} ms, "
           f"metrics-only {t_light / N_BATCH * 1e3:.2f} ms")
 

@@ -2,13 +2,14 @@
 
 Each simulation is one call of the compiled engine (:mod:`bipedlab.engine`), which releases the GIL, so a
 pool of threads runs them on all cores; only the light Python bookkeeping (building the
-:class:`~bipedlab.simulate.Solution` and its :class:`~bipedlab.analysis.GaitMetrics`) holds the GIL.
-Results are identical to calling :func:`bipedlab.simulate.simulate` one by one (same engine, same order
-of operations), whatever the number of workers.
+:class:`~bipedlab.simulate.Solution` objects and the :class:`~bipedlab.analysis.GaitMetrics`) holds the
+GIL. The solutions are identical to calling :func:`bipedlab.simulate.simulate` one by one (same engine,
+same order of operations), whatever the number of workers; the metrics equal ``analyse`` to round-off.
 """
 from __future__ import annotations
 
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -31,8 +32,9 @@ class BatchResult:
     Attributes
     ----------
     solutions : tuple of Solution, or None with ``metrics_only=True``
-    metrics : tuple of GaitMetrics (``analyse(solutions[i])``; in metrics-only mode computed from the
-        engine's arrays directly, equal to ``analyse`` up to round-off in the sums)
+    metrics : tuple of GaitMetrics, what ``analyse(solutions[i])`` gives. For the compiled runs they are
+        computed from the engine's arrays (the sums in machine code, without the GIL), so they equal
+        ``analyse`` up to round-off in the sums (relative 1e-12 or better; the tests check it).
     """
 
     solutions: tuple[Solution, ...] | None
@@ -140,6 +142,24 @@ def _broadcast(named: dict) -> int:
     return n
 
 
+_local = threading.local()
+
+
+def _run_buffered(q0, dq0, par, kind, cpar, limit, num_steps):
+    """engine.run_into with this thread's reusable sample buffers; returns views of the filled rows
+    (valid until this thread's next run) in the layout of engine.run."""
+    from . import engine
+
+    bufs = getattr(_local, "buffers", None)
+    if bufs is None:
+        cap = (engine.GRID_POINTS + 1) * 12
+        bufs = (np.empty(cap), np.empty((cap, 6)), np.empty((cap, 2)))
+    T, X, U, n, bounds, r0s, status, which, t_event, k_last = engine.run_into(
+        q0, dq0, par, np.int64(kind), cpar, float(limit), np.int64(num_steps), *bufs)
+    _local.buffers = (T, X, U)
+    return T[:n], X[:n], U[:n], bounds, r0s, status, which, t_event, k_last
+
+
 def _fast_metrics(result, num_steps: int, params: BipedParams) -> GaitMetrics:
     """GaitMetrics straight from the engine's arrays (what analyse() computes, without a Solution)."""
     from . import engine
@@ -210,8 +230,8 @@ def simulate_many(
         Threads to use (default: the cores available, :func:`default_workers`). 1 runs in the calling
         thread. The results do not depend on it.
     metrics_only : bool
-        True skips building the Solution objects: ``BatchResult.solutions`` is None and the metrics come
-        straight from the engine's arrays (equal to ``analyse`` to round-off). The light mode for optimisers.
+        True skips building the Solution objects: ``BatchResult.solutions`` is None and only the metrics
+        are returned (the same numbers). The light mode for optimisers.
     engine : "auto", "compiled" or "scipy"
         As in :func:`~bipedlab.simulate.simulate`.
 
@@ -277,16 +297,11 @@ def simulate_many(
             metrics[i] = analyse(sol)
             return
         kind, cpar = spec
-        from . import engine as eng
-
-        result = eng.run(pick(q0s, i), pick(dq0s, i), pick(pars, i), np.int64(kind), cpar,
-                         float(p.torque_limit), np.int64(num_steps))
-        if metrics_only:
-            metrics[i] = _fast_metrics(result, num_steps, p)
-        else:
-            sol = _engine_hook.solution_from_run(result, num_steps, p)
-            solutions[i] = sol
-            metrics[i] = analyse(sol)
+        result = _run_buffered(pick(q0s, i), pick(dq0s, i), pick(pars, i), kind, cpar, p.torque_limit, num_steps)
+        metrics[i] = _fast_metrics(result, num_steps, p)
+        if not metrics_only:
+            owned = tuple(a.copy() for a in result[:3]) + result[3:]
+            solutions[i] = _engine_hook.solution_from_run(owned, num_steps, p)
 
     def chunk(indices):
         for i in indices:

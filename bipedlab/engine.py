@@ -435,17 +435,14 @@ def integrate_step(t0, y0, par, kind, cpar, limit, T, X, n):
 
 
 @njit(cache=True, nogil=True)
-def run(q0, dq0, par, kind, cpar, limit, num_steps):
-    """The hybrid walk: up to ``num_steps`` swing phases joined by impacts.
+def run_into(q0, dq0, par, kind, cpar, limit, num_steps, T, X, U):
+    """The hybrid walk written into reusable buffers T (cap,), X (cap, 6), U (cap, 2).
 
-    Returns (T, X, U, bounds, r0s, status, which, t_event, k_last):
-    T (n,), X (n, 6) = [q, dq], U (n, 2) over all samples; bounds (k + 1,) sample index where each step
-    starts (and the end); r0s (k,) global stance-foot x of each step; status (module docstring); which
-    the event of a fall; t_event its time; k_last the number of steps stored.
+    Buffers too small are replaced by larger ones (returned), so a caller that keeps them (one set per
+    thread, see :mod:`bipedlab.batch`) stops allocating after the first runs: fresh large arrays cost page
+    faults, which serialise threads. Returns (T, X, U, n, bounds, r0s, status, which, t_event, k_last)
+    with the samples in the first n rows; see :func:`run`.
     """
-    cap = (GRID_POINTS + 1) * min(num_steps, 4)
-    T = np.empty(cap)
-    X = np.empty((cap, 6))
     bounds = np.zeros(num_steps + 1, dtype=np.int64)
     r0s = np.zeros(num_steps)
     y = np.empty(6)
@@ -462,7 +459,7 @@ def run(q0, dq0, par, kind, cpar, limit, num_steps):
     t_event = 0.0
     k_last = 0
     for k in range(num_steps):
-        if n + GRID_POINTS + 1 > T.shape[0]:
+        if n + GRID_POINTS + 1 > T.shape[0] or n + GRID_POINTS + 1 > X.shape[0]:
             rows = max(2 * T.shape[0], n + GRID_POINTS + 1)
             T = _grow(T, rows)
             X = _grow(X, rows)
@@ -487,10 +484,26 @@ def run(q0, dq0, par, kind, cpar, limit, num_steps):
             y[i] = q_plus[i]
             y[3 + i] = dq_plus[i]
         t0 = t_event
-    U = np.empty((n, 2))
+    if U.shape[0] < n:
+        U = np.empty((T.shape[0], 2))
     for i in range(n):
         torque(X[i], kind, cpar, limit, U[i])
-    return T[:n].copy(), X[:n].copy(), U, bounds[: k_last + 1].copy(), r0s[:k_last].copy(), status, which, t_event, k_last
+    return T, X, U, n, bounds[: k_last + 1].copy(), r0s[:k_last].copy(), status, which, t_event, k_last
+
+
+@njit(cache=True, nogil=True)
+def run(q0, dq0, par, kind, cpar, limit, num_steps):
+    """The hybrid walk: up to ``num_steps`` swing phases joined by impacts.
+
+    Returns (T, X, U, bounds, r0s, status, which, t_event, k_last):
+    T (n,), X (n, 6) = [q, dq], U (n, 2) over all samples; bounds (k + 1,) sample index where each step
+    starts (and the end); r0s (k,) global stance-foot x of each step; status (module docstring); which
+    the event of a fall; t_event its time; k_last the number of steps stored.
+    """
+    cap = (GRID_POINTS + 1) * min(num_steps, 4)
+    T, X, U, n, bounds, r0s, status, which, t_event, k_last = run_into(
+        q0, dq0, par, kind, cpar, limit, num_steps, np.empty(cap), np.empty((cap, 6)), np.empty((cap, 2)))
+    return T[:n].copy(), X[:n].copy(), U[:n].copy(), bounds, r0s, status, which, t_event, k_last
 
 
 @njit(cache=True, nogil=True)

@@ -43,7 +43,7 @@ def test_equals_one_by_one(states, workers):
         np.testing.assert_array_equal(sol.t, ref.t)
         np.testing.assert_array_equal(sol.q, ref.q)
         np.testing.assert_array_equal(sol.u, ref.u)
-        assert_metrics_close(result.metrics[i], analyse(ref), rtol=0)
+        assert_metrics_close(result.metrics[i], analyse(ref))
     assert result.statuses[0] is StopReason.FELL and result.fell[0]
     assert result.completed.sum() >= 1
     np.testing.assert_array_equal(result.mean_velocities, [m.mean_velocity for m in result.metrics])
