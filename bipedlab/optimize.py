@@ -1,0 +1,638 @@
+"""Optimising the virtual-constraint gait: the reward of report eq. 14 and two optimisers behind one function.
+
+Decision vector (the report's order, section "Introduction of a first controller", after eq. 13)::
+
+    p = [q0 (3), dq0 (3), alpha, kP1, kD1, kP2, kD2]
+         index 0-2  3-5    6      7    8    9    10     (13 numbers)
+
+Note that :class:`~bipedlab.VirtualConstraintPD` takes its gains as keywords in a different order
+(kp1, kp2, kd1, kd2, alpha); :class:`GaitParameters` converts between the two.
+
+Reward (report eq. 14), minimised::
+
+    f(p) = w1 |xdot_target - xbar_dot| + w2 CoT - w3 d
+
+with xbar_dot the mean hip velocity over the last step, CoT = effort / d and d the distance walked
+(definitions in :mod:`bipedlab.analysis`). A run that falls, walks backwards, stands still (no impact
+within 2 s), diverges, or cannot be simulated at all scores the report's large constant
+:data:`PENALTY` = 10000 instead.
+
+:func:`optimize_gait` runs a local search (Nelder-Mead, as MATLAB's ``fminsearch`` that the course used)
+or a global one (``scipy.optimize.differential_evolution``) with bounds, a seed, a hard evaluation budget,
+a progress bar and a best-so-far result when the budget runs out or the user interrupts (Ctrl-C /
+the notebook's stop button). Evaluations go through a map-like ``workers`` argument (scipy's convention):
+``1`` serial, an int ``n > 1`` a local process pool, or any ``map(func, iterable)`` callable, e.g.
+:func:`dask_map` for a Dask distributed cluster.
+"""
+from __future__ import annotations
+
+import concurrent.futures
+import importlib.util
+import math
+import time
+import warnings
+from dataclasses import dataclass, field, replace
+from typing import Any, Callable, Iterable, Sequence
+
+import numpy as np
+from scipy import optimize as _sciopt
+from scipy.stats import qmc as _qmc
+
+from .analysis import GaitMetrics, analyse
+from .controllers import COURSE_ALPHA, VirtualConstraintPD
+from .params import BipedParams
+from .simulate import COURSE_DQ0, COURSE_Q0, Solution, StopReason, has_fallen, simulate
+
+PENALTY = 10000.0
+"""The report's large constant for a gait that falls, walks backwards or does not step."""
+
+PARAMETER_NAMES = ("q1_0", "q2_0", "q3_0", "dq1_0", "dq2_0", "dq3_0", "alpha", "kp1", "kd1", "kp2", "kd2")
+"""Names of the 11 entries of p, in the report's order (q0 and dq0 are three entries each)."""
+
+ANGLE_LIMIT = math.pi / 4  # |angles| below 45 degrees keep the start (and the torso lean) upright
+RATE_LIMIT = 10.0  # [rad/s]; the course start has the torso at 8 rad/s
+KP_MAX, KD_MAX = 1000.0, 150.0  # about twice the course gains: beyond that the torque clip dominates
+
+
+@dataclass(frozen=True)
+class GaitParameters:
+    """The decision vector p of report eq. 14: initial state and controller parameters.
+
+    Units: angles [rad], rates [rad/s], kP [N m/rad], kD [N m s/rad]. The defaults are the course's
+    (CONVENTIONS.md): q0 = [pi/9, -pi/9, 0], dq0 = [0, 0, 8], alpha = 10.4 deg, kP1 = 457.5, kD1 = 77.05,
+    kP2 = 161, kD2 = 5.
+    """
+
+    q0: tuple[float, float, float] = COURSE_Q0
+    dq0: tuple[float, float, float] = COURSE_DQ0
+    alpha: float = COURSE_ALPHA
+    kp1: float = 457.5
+    kd1: float = 77.05
+    kp2: float = 161.0
+    kd2: float = 5.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "q0", tuple(float(v) for v in self.q0))
+        object.__setattr__(self, "dq0", tuple(float(v) for v in self.dq0))
+        if len(self.q0) != 3 or len(self.dq0) != 3:
+            raise ValueError("q0 and dq0 must have 3 entries each")
+        for name in ("alpha", "kp1", "kd1", "kp2", "kd2"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+
+    def to_vector(self) -> np.ndarray:
+        """p = [q0, dq0, alpha, kP1, kD1, kP2, kD2] (11 numbers, the report's order)."""
+        return np.array([*self.q0, *self.dq0, self.alpha, self.kp1, self.kd1, self.kp2, self.kd2])
+
+    @classmethod
+    def from_vector(cls, p: Sequence[float]) -> "GaitParameters":
+        """Inverse of :meth:`to_vector`."""
+        p = np.asarray(p, dtype=float).ravel()
+        if p.shape != (len(PARAMETER_NAMES),):
+            raise ValueError(f"p must have {len(PARAMETER_NAMES)} entries {PARAMETER_NAMES}, got {p.shape}")
+        return cls(tuple(p[0:3]), tuple(p[3:6]), *p[6:11])
+
+    def on_ground(self) -> "GaitParameters":
+        """The same parameters with q2 = -q1: both feet on the ground at the start, as the course's q0."""
+        return replace(self, q0=(self.q0[0], -self.q0[0], self.q0[2]))
+
+    def controller(self) -> VirtualConstraintPD:
+        """The eq. 13 controller with these gains."""
+        return VirtualConstraintPD(kp1=self.kp1, kp2=self.kp2, kd1=self.kd1, kd2=self.kd2, alpha=self.alpha)
+
+    def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q0, dq0) as arrays."""
+        return np.array(self.q0), np.array(self.dq0)
+
+    def simulate(self, num_steps: int = 10, params: BipedParams | None = None) -> Solution:
+        """Simulate this gait (see :func:`bipedlab.simulate`)."""
+        q0, dq0 = self.initial_state()
+        return simulate(q0, dq0, self.controller(), num_steps, params)
+
+    def as_dict(self) -> dict[str, float]:
+        return dict(zip(PARAMETER_NAMES, self.to_vector().tolist()))
+
+
+def default_bounds() -> list[tuple[float, float]]:
+    """Bounds on p that keep the gait physical: |angles| <= pi/4, |rates| <= 10 rad/s, gains >= 0.
+
+    The stance angle q1_0 is kept positive (hip ahead of the stance foot, as at the end of a step);
+    q2_0 is free within +-pi/4 (it is overridden by -q1_0 when the objective starts on the ground).
+    Upper gain bounds are about twice the course gains, beyond which the 30 N m clip saturates anyway.
+    """
+    a, r = ANGLE_LIMIT, RATE_LIMIT
+    return [
+        (0.0, a), (-a, a), (-a, a),  # q0
+        (-r, r), (-r, r), (-r, r),  # dq0
+        (-a, a),  # alpha
+        (0.0, KP_MAX), (0.0, KD_MAX), (0.0, KP_MAX), (0.0, KD_MAX),  # kP1, kD1, kP2, kD2
+    ]
+
+
+# ---------------------------------------------------------------------------------------------------------
+# the reward
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """One evaluation of the reward: its value, why it is what it is, and the metrics (None if no run)."""
+
+    value: float
+    reason: str  # "ok", or the corner case that gave PENALTY
+    metrics: GaitMetrics | None
+
+
+@dataclass(frozen=True)
+class GaitObjective:
+    """The reward of report eq. 14, f = w1 |xdot_target - xbar_dot| + w2 CoT - w3 d, as a picklable callable.
+
+    ``objective(p)`` takes the 11-vector p of :class:`GaitParameters` and returns f, or :data:`PENALTY`
+    for the corner cases (a fall, walking backwards, no impact within 2 s, a diverged or impossible
+    simulation, a non-finite value). "Walking backwards" is a negative distance or last-step velocity
+    (:attr:`GaitMetrics.walked_backwards`) and, with ``forward_steps_only`` (default), any step that
+    lands behind the stance foot (step length <= 0). With ``on_ground=True`` (the default, as the course's q0) the start
+    has both feet on the ground: p's q2_0 is ignored and replaced by -q1_0.
+    """
+
+    w1: float = 1.0
+    w2: float = 0.0
+    w3: float = 0.0
+    target_velocity: float = 0.0  # xdot_target [m/s]
+    num_steps: int = 10  # the report's runs are 10 steps (CONVENTIONS.md)
+    on_ground: bool = True
+    forward_steps_only: bool = True
+    penalty: float = PENALTY
+    params: BipedParams | None = None
+
+    def gait(self, p) -> GaitParameters:
+        g = p if isinstance(p, GaitParameters) else GaitParameters.from_vector(p)
+        return g.on_ground() if self.on_ground else g
+
+    def reward(self, metrics: GaitMetrics) -> Evaluation:
+        """Eq. 14 on given metrics, with the corner cases mapped to the penalty."""
+        if metrics.status is StopReason.FELL:
+            return Evaluation(self.penalty, "fell", metrics)
+        if metrics.status is StopReason.STOOD_STILL:
+            return Evaluation(self.penalty, "no impact", metrics)
+        if metrics.status is StopReason.DIVERGED:
+            return Evaluation(self.penalty, "diverged", metrics)
+        if metrics.walked_backwards or metrics.distance <= 0:
+            # d <= 0 also makes CoT infinite; neither is walking
+            return Evaluation(self.penalty, "walked backwards", metrics)
+        if self.forward_steps_only and np.any(np.asarray(metrics.step_lengths) <= 0):
+            # a foot landing behind the hip's stance foot is a backward step: without this, a shuffle
+            # back and forth meets a velocity target on the last step while going nowhere
+            return Evaluation(self.penalty, "walked backwards", metrics)
+        value = (
+            self.w1 * abs(self.target_velocity - metrics.mean_velocity)
+            + (self.w2 * metrics.cost_of_transport if self.w2 else 0.0)
+            - self.w3 * metrics.distance
+        )
+        if not math.isfinite(value):
+            return Evaluation(self.penalty, "not finite", metrics)
+        return Evaluation(float(value), "ok", metrics)
+
+    def evaluate(self, p) -> Evaluation:
+        """Simulate p and score it (a simulation that raises, e.g. a start that has already fallen, is a
+        corner case too: an optimiser must be able to probe anywhere inside the bounds)."""
+        return self.evaluate_many([p], workers=1)[0]
+
+    def evaluate_many(self, ps, workers: int = 1) -> list[Evaluation]:
+        """Score many p at once: with :func:`bipedlab.batch.simulate_many` (compiled engine, threads) when it
+        is installed, else one :func:`~bipedlab.simulate` each. Single evaluations take the same route,
+        so a batch and a one-by-one (pool, Dask) evaluation give bit-identical metrics."""
+        gaits = [self.gait(p) for p in ps]
+        out: list[Evaluation | None] = [None] * len(gaits)
+        runnable = []
+        for i, g in enumerate(gaits):
+            try:
+                controller = g.controller()
+                q0, dq0 = g.initial_state()
+                if not (np.all(np.isfinite(q0)) and np.all(np.isfinite(dq0))):
+                    raise ValueError("non-finite initial state")
+                if has_fallen(q0, self.params):
+                    raise ValueError(f"the initial state has already fallen (q0 = {q0.tolist()})")
+            except ValueError as exc:
+                out[i] = Evaluation(self.penalty, f"simulation failed: {exc}", None)
+                continue
+            runnable.append((i, q0, dq0, controller))
+        many = _batch_engine()
+        if runnable and many is not None:
+            try:
+                result = many(
+                    np.array([r[1] for r in runnable]), np.array([r[2] for r in runnable]),
+                    [r[3] for r in runnable], self.num_steps, self.params,
+                    workers=max(1, int(workers)), metrics_only=True,
+                )
+            except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+                many = None  # let the one-by-one path find and score the offending candidate
+            else:
+                for (i, *_), metrics in zip(runnable, result.metrics):
+                    out[i] = self.reward(metrics)
+        if runnable and many is None:
+            for i, q0, dq0, controller in runnable:
+                try:
+                    solution = simulate(q0, dq0, controller, self.num_steps, self.params)
+                except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+                    out[i] = Evaluation(self.penalty, f"simulation failed: {exc}", None)
+                else:
+                    out[i] = self.reward(analyse(solution))
+        return out
+
+    def evaluate_solution(self, solution: Solution) -> Evaluation:
+        """Score an existing simulation."""
+        return self.reward(analyse(solution))
+
+    def __call__(self, p) -> float:
+        return self.evaluate(p).value
+
+
+def _batch_engine():
+    """``bipedlab.batch.simulate_many`` when the compiled batch engine is installed, else None."""
+    if importlib.util.find_spec("bipedlab.batch") is None:
+        return None
+    try:
+        from .batch import simulate_many
+    except ImportError:
+        return None
+    return simulate_many
+
+
+# ---------------------------------------------------------------------------------------------------------
+# maps (scipy's ``workers`` convention)
+
+
+def dask_map(client) -> Callable[[Callable, Iterable], list]:
+    """A map-like callable over a ``dask.distributed.Client``: ``client.map`` then ``client.gather``.
+
+    Results come back in input order, so an optimiser gives the same answer as with a serial map.
+    ``pure=False`` stops Dask from de-duplicating identical candidates by hash (harmless but surprising).
+    """
+
+    def _map(func, iterable):
+        items = list(iterable)
+        if not items:
+            return []
+        futures = client.map(func, items, pure=False)
+        return client.gather(futures)
+
+    return _map
+
+
+class _Pool:
+    """An int ``workers`` as a map: 1 is the builtin serial map, n > 1 a process pool (closed on exit)."""
+
+    def __init__(self, workers):
+        self.executor = None
+        self.threads = None  # the int, for objectives that batch through simulate_many
+        self.serial = False
+        if callable(workers):
+            self.map = workers
+        elif isinstance(workers, (int, np.integer)) and not isinstance(workers, bool):
+            if workers == -1:
+                import os
+
+                workers = os.cpu_count() or 1
+            if workers < 1:
+                raise ValueError(f"workers must be >= 1 or -1 (all cores), got {workers}")
+            self.threads = int(workers)
+            if workers == 1:
+                self.serial = True
+                self.map = lambda func, iterable: list(map(func, iterable))
+            else:
+                self._start_executor = lambda: concurrent.futures.ProcessPoolExecutor(max_workers=int(workers))
+
+                def _map(func, iterable):
+                    if self.executor is None:  # started lazily: unused when simulate_many batches
+                        self.executor = self._start_executor()
+                    items = list(iterable)
+                    chunk = max(1, len(items) // (4 * int(workers)))
+                    return list(self.executor.map(func, items, chunksize=chunk))
+
+                self.map = _map
+        else:
+            raise TypeError(f"workers must be an int or a map-like callable, got {type(workers).__name__}")
+
+    def close(self, cancel: bool = False) -> None:
+        if self.executor is not None:
+            self.executor.shutdown(wait=not cancel, cancel_futures=cancel)
+            self.executor = None
+
+
+# ---------------------------------------------------------------------------------------------------------
+# the optimiser
+
+
+@dataclass
+class OptimizationResult:
+    """What :func:`optimize_gait` found.
+
+    ``best`` is the full decision vector as :class:`GaitParameters` (q2_0 already set to -q1_0 when the
+    objective starts on the ground); ``history`` the best objective after each evaluation;
+    ``stop_reason`` is "converged", "budget exhausted" or "interrupted" (``interrupted`` is also a flag).
+    """
+
+    best: GaitParameters
+    best_value: float
+    metrics: GaitMetrics | None
+    evaluations: int
+    history: np.ndarray
+    stop_reason: str
+    method: str
+    wall_time: float
+    message: str = ""
+    start_value: float = float("nan")
+
+    @property
+    def interrupted(self) -> bool:
+        return self.stop_reason == "interrupted"
+
+    @property
+    def x(self) -> np.ndarray:
+        return self.best.to_vector()
+
+    def solution(self, num_steps: int | None = None, params: BipedParams | None = None) -> Solution:
+        """Re-simulate the best gait (deterministic: the same run the optimiser scored)."""
+        steps = num_steps if num_steps is not None else (self.metrics.num_steps if self.metrics else 10)
+        return self.best.simulate(max(1, steps), params)
+
+    def summary(self) -> str:
+        m = self.metrics
+        text = (f"{self.method}: f = {self.best_value:.6g} after {self.evaluations} evaluations "
+                f"({self.stop_reason}, {self.wall_time:.1f} s)")
+        if m is not None:
+            text += (f"\n  mean velocity {m.mean_velocity:.4f} m/s, effort {m.effort:.0f}, "
+                     f"CoT {m.cost_of_transport:.0f}, d {m.distance:.4f} m, t_f {m.duration:.2f} s, {m.status.value}")
+        return text
+
+
+class _BudgetExhausted(Exception):
+    pass
+
+
+class _Tracker:
+    """Counts evaluations, keeps the best, drives the progress bar and enforces the budget.
+
+    It lives in the calling process (the workers only simulate), so the bookkeeping is identical for the
+    serial, pool and Dask maps. ``full(z)`` maps the optimiser's reduced vector to the full p.
+    """
+
+    def __init__(self, objective, full, budget, progress, desc):
+        self.objective, self.full, self.budget = objective, full, budget
+        self.count, self.best_value, self.best_z = 0, math.inf, None
+        self.history: list[float] = []
+        self.cache: dict[bytes, float] = {}
+        self.bar = None
+        if progress:
+            from tqdm.auto import tqdm
+
+            self.bar = tqdm(total=budget, desc=desc, unit="eval", leave=True)
+
+    def remaining(self) -> int:
+        return self.budget - self.count
+
+    def record(self, zs, values) -> None:
+        for z, v in zip(zs, values):
+            v = float(v)
+            if not math.isfinite(v):
+                v = float(getattr(self.objective, "penalty", PENALTY))
+            self.count += 1
+            if v < self.best_value:  # strict: the first of equal values wins, whatever the map
+                self.best_value, self.best_z = v, np.array(z, dtype=float)
+            self.history.append(self.best_value)
+        if self.bar is not None:
+            self.bar.update(len(values))
+            self.bar.set_postfix(best=f"{self.best_value:.5g}", refresh=False)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+class _Reduced:
+    """The objective over the free entries of p only (picklable: it goes to worker processes)."""
+
+    def __init__(self, objective, template, free):
+        self.objective, self.template, self.free = objective, np.asarray(template, float), np.asarray(free)
+
+    def full(self, z) -> np.ndarray:
+        p = self.template.copy()
+        p[self.free] = z
+        return p
+
+    def __call__(self, z) -> float:
+        return float(self.objective(self.full(z)))
+
+
+def _evaluate_batch(tracker: _Tracker, reduced: _Reduced, pool: _Pool, zs) -> list[float]:
+    """Evaluate candidates through the map, at most up to the budget, then record them."""
+    zs = [np.asarray(z, dtype=float) for z in zs]
+    if tracker.remaining() <= 0:
+        raise _BudgetExhausted
+    todo = zs[: tracker.remaining()]
+    if pool.threads is not None and hasattr(reduced.objective, "evaluate_many") and _batch_engine() is not None:
+        # an int `workers` with the compiled batch engine: threads inside one process beat a process
+        # pool (no start-up, no pickling) and give the same numbers
+        evaluations = reduced.objective.evaluate_many([reduced.full(z) for z in todo], workers=pool.threads)
+        values = [e.value for e in evaluations]
+    elif pool.serial:
+        # one at a time, recorded as they come: an interrupt keeps every finished evaluation
+        values = []
+        for z in todo:
+            values.append(reduced(z))
+            tracker.record([z], values[-1:])
+        if len(todo) < len(zs):
+            raise _BudgetExhausted
+        return values
+    else:
+        values = list(pool.map(reduced, todo))
+    tracker.record(todo, values)
+    if len(todo) < len(zs):
+        raise _BudgetExhausted
+    return values
+
+
+def _initial_simplex(z0, lower, upper, scale=0.1):
+    """x0 plus, per coordinate, a step of ``scale`` of the bounds' range (towards the roomier side).
+
+    scipy's default steps 5 % of the value (0.00025 for a zero entry): with q3_0 = 0 and dq1_0 = 0 in the
+    course start that would barely explore those directions.
+    """
+    n = len(z0)
+    simplex = np.tile(z0, (n + 1, 1))
+    for i in range(n):
+        step = scale * (upper[i] - lower[i])
+        if not math.isfinite(step) or step == 0:
+            step = 0.05 * abs(z0[i]) or 0.00025
+        simplex[i + 1, i] = z0[i] + step if z0[i] + step <= upper[i] else z0[i] - step
+    return simplex
+
+
+def optimize_gait(
+    objective: Callable[[np.ndarray], float],
+    method: str = "nelder-mead",
+    x0: GaitParameters | Sequence[float] | None = None,
+    bounds: Sequence[tuple[float, float]] | None = None,
+    *,
+    free: Sequence[str] | None = None,
+    seed: int | None = 0,
+    max_evaluations: int = 1000,
+    workers: int | Callable = 1,
+    progress: bool = True,
+    popsize: int = 10,
+    tol: float = 1e-6,
+    options: dict[str, Any] | None = None,
+) -> OptimizationResult:
+    """Minimise ``objective`` (e.g. :class:`GaitObjective`, report eq. 14) over the decision vector p.
+
+    Parameters
+    ----------
+    objective : callable p -> float on the 11-vector of :class:`GaitParameters` (picklable for a pool/Dask).
+    method : "nelder-mead" (local, as MATLAB's fminsearch used by the course) or "differential-evolution"
+        (global, scipy's ``differential_evolution`` with ``updating='deferred'`` so a generation is one
+        batch for the map).
+    x0 : the start (default: the course gait). Nelder-Mead starts there; differential evolution puts it
+        in its initial population.
+    bounds : one (low, high) per entry of p (default :func:`default_bounds`); x0 is clipped into them.
+    free : names (from :data:`PARAMETER_NAMES`) of the entries to optimise; the others stay at x0.
+        Default: all but q2_0 when the objective starts on the ground (it is then -q1_0 anyway).
+    seed : makes the run reproducible (the initial population of differential evolution; Nelder-Mead is
+        deterministic). Serial, pool and Dask maps give the same result for the same seed.
+    max_evaluations : hard budget on objective calls; when reached, the best so far is returned with
+        ``stop_reason = "budget exhausted"``.
+    workers : 1 (serial), an int n > 1 (n local workers, -1 for all cores), or a map-like callable
+        ``map(func, iterable)`` such as :func:`dask_map` or ``ProcessPoolExecutor().map``. With an int, a
+        :class:`GaitObjective` batches through :func:`bipedlab.batch.simulate_many` (compiled engine,
+        n threads) when it is installed, and otherwise uses a process pool of n. Nelder-Mead is
+        sequential: the workers only evaluate its initial simplex (n + 1 points) in parallel.
+    progress : show a tqdm bar (terminal or JupyterLab) with the best value so far.
+    popsize, tol, options : passed to the scipy optimiser (``options`` overrides).
+
+    A KeyboardInterrupt (Ctrl-C, the notebook's stop button) returns the best so far with
+    ``stop_reason = "interrupted"``.
+    """
+    method_key = method.lower().replace("_", "-").replace(" ", "-")
+    if method_key in ("nm", "nelder-mead", "fminsearch"):
+        method_key = "nelder-mead"
+    elif method_key in ("de", "differential-evolution"):
+        method_key = "differential-evolution"
+    else:
+        raise ValueError(f"method must be 'nelder-mead' or 'differential-evolution', got {method!r}")
+    if isinstance(max_evaluations, bool) or int(max_evaluations) < 1:
+        raise ValueError(f"max_evaluations must be a positive integer, got {max_evaluations!r}")
+    max_evaluations = int(max_evaluations)
+
+    start = x0 if isinstance(x0, GaitParameters) else (
+        GaitParameters() if x0 is None else GaitParameters.from_vector(x0))
+    on_ground = bool(getattr(objective, "on_ground", False))
+    if on_ground:
+        start = start.on_ground()
+    bounds = list(default_bounds() if bounds is None else bounds)
+    if len(bounds) != len(PARAMETER_NAMES):
+        raise ValueError(f"bounds needs {len(PARAMETER_NAMES)} (low, high) pairs, got {len(bounds)}")
+    lower = np.array([b[0] for b in bounds], dtype=float)
+    upper = np.array([b[1] for b in bounds], dtype=float)
+    if np.any(lower > upper):
+        raise ValueError("every bound needs low <= high")
+    if free is None:
+        free = [n for n in PARAMETER_NAMES if not (on_ground and n == "q2_0")]
+    unknown = set(free) - set(PARAMETER_NAMES)
+    if unknown:
+        raise ValueError(f"unknown parameter names {sorted(unknown)}; choose from {PARAMETER_NAMES}")
+    free_idx = np.array([i for i, n in enumerate(PARAMETER_NAMES) if n in set(free)])
+    # fixed-equal bounds are fixed parameters: differential evolution cannot sample a zero-width range
+    free_idx = free_idx[lower[free_idx] < upper[free_idx]]
+    template = np.clip(start.to_vector(), lower, upper)
+    reduced = _Reduced(objective, template, free_idx)
+    z0, zl, zu = template[free_idx], lower[free_idx], upper[free_idx]
+
+    tracker = _Tracker(objective, reduced.full, max_evaluations, progress, desc=method_key)
+    pool = _Pool(workers)
+    stop_reason, message, t_start = "converged", "", time.perf_counter()
+    start_value = float("nan")
+    interrupted = False
+    try:
+        if method_key == "nelder-mead":
+            simplex = _initial_simplex(z0, zl, zu)
+            # the only parallel part of Nelder-Mead: the n + 1 vertices of the initial simplex
+            values = _evaluate_batch(tracker, reduced, pool, simplex)
+            start_value = values[0]
+            for z, v in zip(simplex, values):
+                tracker.cache[np.asarray(z, float).tobytes()] = v
+
+            def serial(z):
+                key = np.asarray(z, float).tobytes()
+                if key in tracker.cache:  # scipy re-evaluates the initial simplex we already scored
+                    return tracker.cache.pop(key)
+                return _evaluate_batch(tracker, reduced, _Pool(1), [z])[0]
+
+            opts = {"maxfev": max_evaluations * 2, "maxiter": max_evaluations * 2, "xatol": tol,
+                    "fatol": tol, "initial_simplex": simplex, "adaptive": len(z0) > 5}
+            opts.update(options or {})
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # "initial guess is not within bounds" noise
+                res = _sciopt.minimize(serial, z0, method="Nelder-Mead", bounds=list(zip(zl, zu)), options=opts)
+            message = str(res.message)
+            stop_reason = "converged" if res.success else "budget exhausted"
+        else:
+            def batch_map(func, iterable):
+                # scipy hands us its own wrapper of `reduced`; we evaluate `reduced` itself so the
+                # workers receive one small picklable object per candidate
+                return _evaluate_batch(tracker, reduced, pool, list(iterable))
+
+            rng = np.random.default_rng(seed)
+            n_pop = max(5, popsize * len(z0))
+            init = _qmc.LatinHypercube(d=len(z0), rng=rng).random(n_pop)
+            init = zl + init * (zu - zl)
+            init[0] = z0  # the start (e.g. the course gait) is one member: the result is at least as good
+            opts = dict(strategy="best1bin", maxiter=max_evaluations, popsize=popsize, tol=tol, atol=0.0,
+                        mutation=(0.5, 1.0), recombination=0.7, rng=rng, polish=False, init=init,
+                        updating="deferred", workers=batch_map)
+            opts.update(options or {})
+            res = _sciopt.differential_evolution(reduced, list(zip(zl, zu)), **opts)
+            message = str(res.message)
+            stop_reason = "converged" if res.success else "budget exhausted"
+    except _BudgetExhausted:
+        stop_reason, message = "budget exhausted", f"stopped after the budget of {max_evaluations} evaluations"
+    except KeyboardInterrupt:
+        interrupted = True
+        stop_reason, message = "interrupted", f"interrupted after {tracker.count} evaluations"
+    finally:
+        pool.close(cancel=interrupted)
+        tracker.close()
+    wall = time.perf_counter() - t_start
+
+    if tracker.best_z is None:  # interrupted before the first evaluation finished
+        best = GaitParameters.from_vector(template)
+        best_value, metrics = math.inf, None
+    else:
+        best = GaitParameters.from_vector(reduced.full(tracker.best_z))
+        best_value = tracker.best_value
+        metrics = None
+        if hasattr(objective, "evaluate"):
+            # one more (local) run for the metrics of the best gait; not counted against the budget
+            try:
+                metrics = objective.evaluate(best.to_vector()).metrics
+            except KeyboardInterrupt:  # a second Ctrl-C: the user really wants out; skip the metrics
+                metrics = None
+        if on_ground:
+            best = best.on_ground()
+    if stop_reason == "converged" and tracker.count >= max_evaluations:
+        stop_reason = "budget exhausted"
+    return OptimizationResult(
+        best=best, best_value=best_value, metrics=metrics, evaluations=tracker.count,
+        history=np.array(tracker.history), stop_reason=stop_reason, method=method_key, wall_time=wall,
+        message=message, start_value=start_value,
+    )
+
+
+__all__ = [
+    "PARAMETER_NAMES",
+    "PENALTY",
+    "Evaluation",
+    "GaitObjective",
+    "GaitParameters",
+    "OptimizationResult",
+    "dask_map",
+    "default_bounds",
+    "optimize_gait",
+]

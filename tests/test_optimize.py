@@ -1,0 +1,174 @@
+"""bipedlab.optimize: the reward of report eq. 14, its corner cases, and the optimisers' contract
+(budget, best so far, interrupt, same answer on every map)."""
+from __future__ import annotations
+
+import dataclasses
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import pytest
+
+import bipedlab
+from bipedlab.optimize import (
+    PARAMETER_NAMES,
+    PENALTY,
+    GaitObjective,
+    GaitParameters,
+    dask_map,
+    default_bounds,
+    optimize_gait,
+)
+from bipedlab.simulate import StopReason
+
+STEPS = 3  # short runs keep the suite fast on the scipy engine too
+
+
+@pytest.fixture(scope="module")
+def course_metrics():
+    return bipedlab.analyse(GaitParameters().simulate(STEPS))
+
+
+def test_vector_round_trip_and_report_order():
+    g = GaitParameters()
+    p = g.to_vector()
+    assert len(p) == len(PARAMETER_NAMES) == 11
+    np.testing.assert_allclose(p, [np.pi / 9, -np.pi / 9, 0, 0, 0, 8, 0.181514, 457.5, 77.05, 161, 5])
+    assert GaitParameters.from_vector(p) == g
+    c = g.controller()
+    assert (c.kp1, c.kd1, c.kp2, c.kd2, c.alpha) == (457.5, 77.05, 161.0, 5.0, 0.181514)
+    q0, dq0 = g.initial_state()
+    np.testing.assert_allclose(q0, bipedlab.COURSE_Q0)
+    np.testing.assert_allclose(dq0, bipedlab.COURSE_DQ0)
+    bounds = default_bounds()
+    assert len(bounds) == 11 and all(lo <= v <= hi for (lo, hi), v in zip(bounds, p))
+    assert all(lo >= 0 for lo, _ in bounds[7:])  # gains >= 0
+
+
+def test_normal_gait_gives_the_formula(course_metrics):
+    m = course_metrics
+    assert m.status is StopReason.COMPLETED and m.distance > 0
+    objective = GaitObjective(w1=1.0, w2=0.5, w3=0.2, target_velocity=0.4, num_steps=STEPS)
+    by_hand = abs(0.4 - m.mean_velocity) + 0.5 * m.effort / m.distance - 0.2 * m.distance
+    assert objective(GaitParameters().to_vector()) == pytest.approx(by_hand, rel=1e-9)
+    assert objective.reward(m).value == pytest.approx(by_hand, rel=1e-12)
+
+
+@pytest.mark.parametrize("status, reason", [
+    (StopReason.FELL, "fell"), (StopReason.STOOD_STILL, "no impact"), (StopReason.DIVERGED, "diverged"),
+])
+def test_corner_cases_score_the_penalty(course_metrics, status, reason):
+    bad = dataclasses.replace(course_metrics, status=status, fell=status is StopReason.FELL)
+    evaluation = GaitObjective(w1=1, target_velocity=0.4).reward(bad)
+    assert evaluation.value == PENALTY == 10000 and evaluation.reason == reason
+
+
+def test_walking_backwards_scores_the_penalty(course_metrics):
+    objective = GaitObjective(w1=0, w2=0, w3=1)  # -d would reward going backwards if unchecked
+    for bad in (dataclasses.replace(course_metrics, distance=-0.3),
+                dataclasses.replace(course_metrics, mean_velocity=-0.1),
+                dataclasses.replace(course_metrics, step_lengths=np.array([0.3, -0.2, 0.3]))):
+        evaluation = objective.reward(bad)
+        assert evaluation.value == PENALTY and evaluation.reason == "walked backwards"
+
+
+def test_a_real_fall_and_an_impossible_start_score_the_penalty():
+    objective = GaitObjective(w1=1, target_velocity=0.4, num_steps=STEPS)
+    falls = GaitParameters(kp1=0.0, kd1=0.0, kp2=0.0, kd2=0.0)  # passive: the torso drops
+    evaluation = objective.evaluate(falls.to_vector())
+    assert evaluation.metrics.status is StopReason.FELL and evaluation.value == PENALTY
+    lying = GaitParameters(q0=(2.0, -2.0, 0.0))  # hip on the ground: simulate() refuses it
+    assert objective(lying.to_vector()) == PENALTY
+
+
+def test_on_ground_start_overrides_q2():
+    objective = GaitObjective(num_steps=STEPS)
+    assert objective.gait(GaitParameters(q0=(0.3, 0.1, 0.0)).to_vector()).q0 == (0.3, -0.3, 0.0)
+    assert GaitObjective(on_ground=False).gait(GaitParameters(q0=(0.3, 0.1, 0.0))).q0 == (0.3, 0.1, 0.0)
+
+
+@pytest.mark.parametrize("method", ["nelder-mead", "differential-evolution"])
+def test_small_budget_improves_and_is_respected(method):
+    objective = GaitObjective(w1=1.0, target_velocity=0.4, num_steps=STEPS)
+    start = objective(GaitParameters().to_vector())
+    result = optimize_gait(objective, method, max_evaluations=60, seed=2, popsize=2, progress=False)
+    assert result.evaluations == 60 and len(result.history) == 60
+    assert result.stop_reason == "budget exhausted"
+    assert result.best_value < start  # Nelder-Mead from the course start, DE keeps it in its population
+    assert np.all(np.diff(result.history) <= 0)
+    assert result.best_value == pytest.approx(objective(result.x))  # the best is really that good
+    assert result.metrics is not None and result.metrics.num_steps == STEPS
+    assert result.best.q0[1] == -result.best.q0[0]
+
+
+class CountingObjective:
+    """A picklable stand-in objective; raises KeyboardInterrupt on the n-th call (the user's Ctrl-C)."""
+
+    on_ground = True
+
+    def __init__(self, interrupt_at=None):
+        self.calls, self.interrupt_at = 0, interrupt_at
+        self.inner = GaitObjective(w1=1.0, target_velocity=0.4, num_steps=STEPS)
+
+    def __call__(self, p):
+        self.calls += 1
+        if self.calls == self.interrupt_at:
+            raise KeyboardInterrupt
+        return self.inner(p)
+
+
+@pytest.mark.parametrize("method", ["nelder-mead", "differential-evolution"])
+def test_budget_counts_every_call(method):
+    objective = CountingObjective()
+    result = optimize_gait(objective, method, max_evaluations=23, popsize=2, progress=False)
+    assert objective.calls == result.evaluations == 23
+
+
+@pytest.mark.parametrize("method", ["nelder-mead", "differential-evolution"])
+def test_interrupt_returns_best_so_far(method):
+    objective = CountingObjective(interrupt_at=15)
+    result = optimize_gait(objective, method, max_evaluations=100, popsize=2, progress=False)
+    assert result.stop_reason == "interrupted" and result.interrupted
+    assert result.evaluations == 14  # the 15th never returned
+    assert np.isfinite(result.best_value) and result.best_value == min(result.history)
+    assert result.best_value <= result.history[0]
+
+
+def test_bad_arguments():
+    objective = GaitObjective(num_steps=STEPS)
+    with pytest.raises(ValueError, match="method"):
+        optimize_gait(objective, "simplex")
+    with pytest.raises(ValueError, match="max_evaluations"):
+        optimize_gait(objective, max_evaluations=0)
+    with pytest.raises(ValueError, match="unknown parameter"):
+        optimize_gait(objective, free=["kp9"])
+    with pytest.raises(TypeError, match="workers"):
+        optimize_gait(objective, workers="four", max_evaluations=5, progress=False)
+
+
+def test_free_subset_keeps_the_rest_fixed():
+    objective = GaitObjective(w1=1.0, target_velocity=0.5, num_steps=STEPS)
+    result = optimize_gait(objective, "nelder-mead", free=["dq3_0", "alpha"], max_evaluations=15, progress=False)
+    changed = {n for n, a, b in zip(PARAMETER_NAMES, result.x, GaitParameters().to_vector()) if a != b}
+    assert changed <= {"dq3_0", "alpha"}
+
+
+def _de_run(workers):
+    objective = GaitObjective(w1=1.0, target_velocity=0.4, num_steps=STEPS)
+    return optimize_gait(objective, "differential-evolution", max_evaluations=66, popsize=3, seed=7,
+                         workers=workers, progress=False)
+
+
+def test_serial_pool_and_dask_give_the_same_result():
+    distributed = pytest.importorskip("dask.distributed")
+    serial = _de_run(1)
+    runs = {"workers=2": _de_run(2)}
+    with ProcessPoolExecutor(max_workers=2) as executor:
+        runs["process pool"] = _de_run(executor.map)
+    with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        runs["dask"] = _de_run(dask_map(client))
+    for name, run in runs.items():
+        assert run.evaluations == serial.evaluations, name
+        np.testing.assert_array_equal(run.history, serial.history, err_msg=name)
+        np.testing.assert_array_equal(run.x, serial.x, err_msg=name)
+        assert run.best_value == serial.best_value, name
