@@ -336,7 +336,7 @@ def test_stiff_problem_explicit_vs_implicit():
 
 # ---------------------------------------------------------------------------------------------------- widgets
 def test_plot_methods_and_explorer():
-    from bipedlab.integrator_widgets import integrator_explorer, plot_methods
+    from bipedlab.widgets.integrators import integrator_explorer, plot_methods
 
     summary = plot_methods(0.5, 0.0)
     fig = summary.pop("figure")

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .integrators import METHODS, Oscillator, amplification_matrix, integrate, spectral_radius
+from ..integrators import METHODS, Oscillator, amplification_matrix, integrate, spectral_radius
 
 STYLES = {
     "explicit_euler": dict(color="tab:red", label="explicit Euler (eq. 9)"),
