@@ -1,6 +1,7 @@
 """bipedlab: a teaching collection from the kinematics of a three-link planar biped to controllers that
 make it walk. See the notebooks in ``notebooks/``; the public API is listed in ``__all__``."""
 from .analysis import GaitMetrics, analyse
+from .batch import BatchResult, simulate_many
 from .controllers import VirtualConstraintPD
 from .dynamics import (
     coriolis_matrix,
@@ -23,24 +24,34 @@ from .kinematics import (
     point_velocities,
     task_space_jacobian,
 )
+from .integrators import Oscillator, integrate, stability_limit
+from .optimize import GaitObjective, GaitParameters, OptimizationResult, optimize_gait
 from .params import BipedParams
 from .simulate import COURSE_DQ0, COURSE_Q0, Solution, Step, StopReason, default_walk, simulate
+from .viz import BipedAnimation, animate, plot_angles, plot_torques, plot_velocities, visualize
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "BatchResult",
+    "BipedAnimation",
     "BipedParams",
     "BipedPoints",
     "COURSE_DQ0",
     "COURSE_Q0",
     "GaitMetrics",
+    "GaitObjective",
+    "GaitParameters",
     "ImpactResult",
+    "OptimizationResult",
+    "Oscillator",
     "Solution",
     "Step",
     "StopReason",
     "UnreachableError",
     "VirtualConstraintPD",
     "analyse",
+    "animate",
     "coriolis_matrix",
     "default_walk",
     "forward_dynamics",
@@ -49,15 +60,23 @@ __all__ = [
     "impact_map",
     "impulsive_impact",
     "input_matrix",
+    "integrate",
     "inverse_kinematics",
     "kinetic_energy",
     "kinetic_energy_loss",
     "mass_matrix",
+    "optimize_gait",
+    "plot_angles",
+    "plot_torques",
+    "plot_velocities",
     "point_jacobian",
     "point_velocities",
     "potential_energy",
     "simulate",
+    "simulate_many",
+    "stability_limit",
     "symbolic_model",
     "task_space_jacobian",
     "total_energy",
+    "visualize",
 ]

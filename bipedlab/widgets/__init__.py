@@ -1,0 +1,21 @@
+"""ipywidgets panels for the notebooks. Each panel separates a pure update function (tested without a
+kernel) from the widget wiring.
+
+* :func:`pose_panel` (notebook 01): pose the biped by q1, q2, q3;
+* :func:`integrator_explorer` (notebook 04): the fixed-step integrators against dt and damping;
+* :func:`gain_panel` (notebook 05): the virtual-constraint gains, re-simulated when a slider is released.
+"""
+from .gains import GainPanel, gain_panel, gain_view
+from .integrators import integrator_explorer, plot_methods
+from .pose import PosePanel, pose_panel, pose_readout
+
+__all__ = [
+    "GainPanel",
+    "PosePanel",
+    "gain_panel",
+    "gain_view",
+    "integrator_explorer",
+    "plot_methods",
+    "pose_panel",
+    "pose_readout",
+]
