@@ -340,7 +340,8 @@ class OptimizationResult:
     method: str
     wall_time: float
     message: str = ""
-    start_value: float = float("nan")
+    start_value: float = float("nan")  # the objective at x0 (the first evaluation)
+    num_steps: int = 10  # the objective's steps per run, for :meth:`solution`
 
     @property
     def interrupted(self) -> bool:
@@ -352,8 +353,7 @@ class OptimizationResult:
 
     def solution(self, num_steps: int | None = None, params: BipedParams | None = None) -> Solution:
         """Re-simulate the best gait (deterministic: the same run the optimiser scored)."""
-        steps = num_steps if num_steps is not None else (self.metrics.num_steps if self.metrics else 10)
-        return self.best.simulate(max(1, steps), params)
+        return self.best.simulate(num_steps if num_steps is not None else self.num_steps, params)
 
     def summary(self) -> str:
         m = self.metrics
@@ -379,6 +379,7 @@ class _Tracker:
     def __init__(self, objective, full, budget, progress, desc):
         self.objective, self.full, self.budget = objective, full, budget
         self.count, self.best_value, self.best_z = 0, math.inf, None
+        self.first_value = float("nan")  # x0 is always evaluated first (NM simplex vertex 0, DE member 0)
         self.history: list[float] = []
         self.cache: dict[bytes, float] = {}
         self.bar = None
@@ -395,6 +396,8 @@ class _Tracker:
             v = float(v)
             if not math.isfinite(v):
                 v = float(getattr(self.objective, "penalty", PENALTY))
+            if self.count == 0:
+                self.first_value = v
             self.count += 1
             if v < self.best_value:  # strict: the first of equal values wins, whatever the map
                 self.best_value, self.best_z = v, np.array(z, dtype=float)
@@ -548,14 +551,12 @@ def optimize_gait(
     tracker = _Tracker(objective, reduced.full, max_evaluations, progress, desc=method_key)
     pool = _Pool(workers)
     stop_reason, message, t_start = "converged", "", time.perf_counter()
-    start_value = float("nan")
     interrupted = False
     try:
         if method_key == "nelder-mead":
             simplex = _initial_simplex(z0, zl, zu)
             # the only parallel part of Nelder-Mead: the n + 1 vertices of the initial simplex
             values = _evaluate_batch(tracker, reduced, pool, simplex)
-            start_value = values[0]
             for z, v in zip(simplex, values):
                 tracker.cache[np.asarray(z, float).tobytes()] = v
 
@@ -600,6 +601,7 @@ def optimize_gait(
         pool.close(cancel=interrupted)
         tracker.close()
     wall = time.perf_counter() - t_start
+    start_value = tracker.first_value
 
     if tracker.best_z is None:  # interrupted before the first evaluation finished
         best = GaitParameters.from_vector(template)
@@ -621,7 +623,8 @@ def optimize_gait(
     return OptimizationResult(
         best=best, best_value=best_value, metrics=metrics, evaluations=tracker.count,
         history=np.array(tracker.history), stop_reason=stop_reason, method=method_key, wall_time=wall,
-        message=message, start_value=start_value,
+        message=message, start_value=start_value if tracker.count else float("nan"),
+        num_steps=int(getattr(objective, "num_steps", 10)),
     )
 
 

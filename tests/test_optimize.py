@@ -93,6 +93,7 @@ def test_small_budget_improves_and_is_respected(method):
     result = optimize_gait(objective, method, max_evaluations=60, seed=2, popsize=2, progress=False)
     assert result.evaluations == 60 and len(result.history) == 60
     assert result.stop_reason == "budget exhausted"
+    assert result.start_value == pytest.approx(start, rel=1e-9)  # x0 is evaluated first
     assert result.best_value < start  # Nelder-Mead from the course start, DE keeps it in its population
     assert np.all(np.diff(result.history) <= 0)
     assert result.best_value == pytest.approx(objective(result.x))  # the best is really that good
