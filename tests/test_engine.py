@@ -112,6 +112,8 @@ def test_random_walking_initial_conditions_agree(random_walkers):
         (VirtualConstraintPD(kp1=0.0), COURSE_Q0, COURSE_DQ0, StopReason.FELL),
         (VirtualConstraintPD(), (0.1, 0.1, 0.1), (0.0, 0.0, 0.0), StopReason.COMPLETED),
         (None, (0.2, 0.25, 0.0), (1.5, 0.0, 0.0), None),
+        (None, (0.05, 0.3, 0.0), (4.0, 0.0, 0.0), StopReason.FELL),  # hip reaches the ground in step 4
+        (None, (1.2, 0.5, 0.0), (0.0, 0.0, 0.0), StopReason.FELL),  # hip down in step 1
     ],
 )
 def test_falls_and_standing_agree(controller, q0, dq0, status):
