@@ -157,7 +157,7 @@ def _run_buffered(q0, dq0, par, kind, cpar, limit, num_steps):
     T, X, U, n, bounds, r0s, status, which, t_event, k_last = engine.run_into(
         q0, dq0, par, np.int64(kind), cpar, float(limit), np.int64(num_steps), *bufs)
     _local.buffers = (T, X, U)
-    return T[:n], X[:n], U[:n], bounds, r0s, status, which, t_event, k_last
+    return T[:n], X[:n], U[:n], bounds[: k_last + 1], r0s[:k_last], status, which, t_event, k_last
 
 
 def _fast_metrics(result, num_steps: int, params: BipedParams) -> GaitMetrics:

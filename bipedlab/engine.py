@@ -267,10 +267,19 @@ def _brentq(which, xa, xb, t_old, h, y_old, Q, par, tmp):
 
 
 @njit(cache=True, nogil=True)
-def _grow(a, rows):
-    shape = (rows,) + a.shape[1:]
-    new = np.empty(shape, dtype=a.dtype)
-    new[: a.shape[0]] = a
+def _grow1(a, rows):
+    new = np.empty(rows)
+    for i in range(a.shape[0]):  # explicit loops: slice assignment costs seconds of compile time
+        new[i] = a[i]
+    return new
+
+
+@njit(cache=True, nogil=True)
+def _grow2(a, rows):
+    new = np.empty((rows, a.shape[1]))
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            new[i, j] = a[i, j]
     return new
 
 
@@ -290,7 +299,9 @@ def integrate_step(t0, y0, par, kind, cpar, limit, T, X, n):
     ddq = np.empty(3)
     K = np.empty((7, ny))
     Q = np.empty((ny, 4))
-    y = y0.copy()
+    y = np.empty(ny)
+    for i in range(ny):
+        y[i] = y0[i]
     y_new = np.empty(ny)
     ystage = np.empty(ny)
     f = np.empty(ny)
@@ -441,7 +452,7 @@ def run_into(q0, dq0, par, kind, cpar, limit, num_steps, T, X, U):
     Buffers too small are replaced by larger ones (returned), so a caller that keeps them (one set per
     thread, see :mod:`bipedlab.batch`) stops allocating after the first runs: fresh large arrays cost page
     faults, which serialise threads. Returns (T, X, U, n, bounds, r0s, status, which, t_event, k_last)
-    with the samples in the first n rows; see :func:`run`.
+    with the samples in the first n rows and bounds / r0s valid up to k_last (+ 1); see :func:`run`.
     """
     bounds = np.zeros(num_steps + 1, dtype=np.int64)
     r0s = np.zeros(num_steps)
@@ -461,11 +472,11 @@ def run_into(q0, dq0, par, kind, cpar, limit, num_steps, T, X, U):
     for k in range(num_steps):
         if n + GRID_POINTS + 1 > T.shape[0] or n + GRID_POINTS + 1 > X.shape[0]:
             rows = max(2 * T.shape[0], n + GRID_POINTS + 1)
-            T = _grow(T, rows)
-            X = _grow(X, rows)
+            T = _grow1(T, rows)
+            X = _grow2(X, rows)
         bounds[k] = n
         r0s[k] = r0
-        n, st, which, t_event = integrate_step(t0, y, par, kind, cpar, limit, T, X, n)
+        n, st, which, t_event = integrate_step(t0, y, par, kind, cpar, limit, T, X, np.int64(n))
         bounds[k + 1] = n
         k_last = k + 1
         if st == -1:
@@ -488,12 +499,14 @@ def run_into(q0, dq0, par, kind, cpar, limit, num_steps, T, X, U):
         U = np.empty((T.shape[0], 2))
     for i in range(n):
         torque(X[i], kind, cpar, limit, U[i])
-    return T, X, U, n, bounds[: k_last + 1].copy(), r0s[:k_last].copy(), status, which, t_event, k_last
+    return T, X, U, n, bounds, r0s, status, which, t_event, k_last
 
 
-@njit(cache=True, nogil=True)
 def run(q0, dq0, par, kind, cpar, limit, num_steps):
-    """The hybrid walk: up to ``num_steps`` swing phases joined by impacts.
+    """The hybrid walk: up to ``num_steps`` swing phases joined by impacts (Python wrapper of run_into).
+
+    Arguments must have the canonical types (float64 arrays, int64 kind and num_steps, float limit) so
+    that one compiled signature serves every call; see ``bipedlab._engine_hook.run_compiled``.
 
     Returns (T, X, U, bounds, r0s, status, which, t_event, k_last):
     T (n,), X (n, 6) = [q, dq], U (n, 2) over all samples; bounds (k + 1,) sample index where each step
@@ -503,7 +516,8 @@ def run(q0, dq0, par, kind, cpar, limit, num_steps):
     cap = (GRID_POINTS + 1) * min(num_steps, 4)
     T, X, U, n, bounds, r0s, status, which, t_event, k_last = run_into(
         q0, dq0, par, kind, cpar, limit, num_steps, np.empty(cap), np.empty((cap, 6)), np.empty((cap, 2)))
-    return T[:n].copy(), X[:n].copy(), U[:n].copy(), bounds, r0s, status, which, t_event, k_last
+    return (T[:n].copy(), X[:n].copy(), U[:n].copy(), bounds[: k_last + 1], r0s[:k_last],
+            int(status), int(which), float(t_event), int(k_last))
 
 
 @njit(cache=True, nogil=True)
