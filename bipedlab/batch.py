@@ -143,6 +143,19 @@ def _broadcast(named: dict) -> int:
 
 
 _local = threading.local()
+_pools: dict[int, ThreadPoolExecutor] = {}
+_pools_lock = threading.Lock()
+_THREAD_PREFIX = "bipedlab-batch"
+
+
+def _pool(workers: int) -> ThreadPoolExecutor:
+    """A persistent pool per worker count: its threads keep their sample buffers between calls, which
+    matters for the small batches of an optimiser's generations."""
+    with _pools_lock:
+        pool = _pools.get(workers)
+        if pool is None:
+            pool = _pools[workers] = ThreadPoolExecutor(max_workers=workers, thread_name_prefix=_THREAD_PREFIX)
+        return pool
 
 
 def _run_buffered(q0, dq0, par, kind, cpar, limit, num_steps):
@@ -311,13 +324,13 @@ def simulate_many(
     if workers < 1:
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
     workers = min(workers, n)
-    if workers == 1:
-        chunk(range(n))
+    if workers == 1 or threading.current_thread().name.startswith(_THREAD_PREFIX):
+        chunk(range(n))  # serial (also when called from inside a batch worker: no nested pools)
     else:
         # Several chunks per worker balance uneven run lengths (falls end early).
         size = max(1, n // (4 * workers))
         pieces = [range(a, min(a + size, n)) for a in range(0, n, size)]
-        with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="bipedlab") as pool:
-            for future in [pool.submit(chunk, piece) for piece in pieces]:
-                future.result()
+        pool = _pool(workers)
+        for future in [pool.submit(chunk, piece) for piece in pieces]:
+            future.result()
     return BatchResult(solutions=None if metrics_only else tuple(solutions), metrics=tuple(metrics))
