@@ -264,11 +264,12 @@ def simulate_many(
         fallen (naming its index), a bad ``num_steps`` or ``engine``, ``engine="compiled"`` with a Python
         controller. TypeError: a ``params`` entry that is not a BipedParams.
 
-    Example
-    -------
-    >>> gains = np.array([[457.5, 161.0, 77.05, 5.0, 0.18, 30.0], [400.0, 150.0, 70.0, 5.0, 0.2, 30.0]])
-    >>> result = simulate_many(controllers=gains, num_steps=10, metrics_only=True)
-    >>> result.mean_velocities            # one per row of gains
+    Example (an optimiser's generation: one initial state, many gain vectors)::
+
+        gains = np.array([[457.5, 161.0, 77.05, 5.0, 0.18, 30.0], [400.0, 150.0, 70.0, 5.0, 0.2, 30.0]])
+        result = simulate_many(COURSE_Q0, COURSE_DQ0, gains, num_steps=10, metrics_only=True)
+        result.mean_velocities    # one per row of gains, [m/s]
+        result.completed          # which of them walked all 10 steps
     """
     if isinstance(num_steps, bool) or not isinstance(num_steps, (int, np.integer)) or num_steps < 1:
         raise ValueError(f"num_steps must be a positive integer, got {num_steps!r}")

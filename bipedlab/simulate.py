@@ -13,6 +13,11 @@ stance-foot position r0 by the step length x_swf and go on. Time is absolute acr
 A run ends when all steps are done, when the walker falls (hip at or below the ground, or the torso past
 horizontal: a *result*, reported in :attr:`Solution.status`), or when no impact comes within 2 s (the
 walker stood still, or fell slowly: the status says which).
+
+Two engines compute this loop: :func:`_simulate_scipy` below (``scipy.integrate.solve_ivp``, the reference,
+``engine="scipy"``) and the compiled replica of it in :mod:`bipedlab.engine` (numba; used by default for
+the package's controllers, see ``bipedlab/_engine_hook.py``). They take the same integrator steps and agree
+to round-off; a controller written in Python always runs on the scipy path.
 """
 from __future__ import annotations
 

@@ -118,3 +118,26 @@ def test_validation():
         simulate_many([[0.1, -0.1, 0.0], [2.0, 0.0, 0.0]])
     with pytest.raises(TypeError):
         simulate_many(params=[BipedParams(), "heavy"])
+
+
+def test_concurrent_callers_get_their_own_results():
+    """Two user threads calling simulate_many at once (the shared pool, per-thread buffers)."""
+    import threading
+
+    rows = [np.array([457.5, 161.0, 77.05, 5.0, a, 30.0]) for a in (0.15, 0.181514, 0.21)]
+    expected = [simulate_many(controllers=r, num_steps=3, workers=1).solutions[0].q for r in rows]
+    got = [None] * len(rows)
+
+    def call(i):
+        got[i] = simulate_many(controllers=np.stack([rows[i]] * 4), num_steps=3, workers=2)
+
+    threads = [threading.Thread(target=call, args=(i,)) for i in range(len(rows))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for i, res in enumerate(got):
+        for sol in res.solutions:
+            np.testing.assert_array_equal(sol.q, expected[i])
+    assert got[0].efforts.shape == (4,) and got[0].distances.shape == (4,)
+    assert np.all(np.isfinite(got[0].costs_of_transport))
