@@ -47,7 +47,7 @@ class GaitMetrics:
         return self.distance < 0 or self.mean_velocity < 0
 
     def as_dict(self) -> dict:
-        """Scalar metrics as a plain dict (for tables)."""
+        """Scalar metrics as a plain dict (for tables); step length and frequency are the last step's."""
         return {
             "mean velocity [m/s]": self.mean_velocity,
             "min velocity [m/s]": self.min_velocity,
@@ -57,8 +57,10 @@ class GaitMetrics:
             "cost of transport": self.cost_of_transport,
             "steps": self.num_steps,
             "duration [s]": self.duration,
-            "mean step length [m]": float(np.mean(self.step_lengths)) if len(self.step_lengths) else float("nan"),
-            "mean step frequency [Hz]": float(np.mean(self.step_frequencies)) if len(self.step_frequencies) else float("nan"),
+            # the last step, like the mean velocity: the first step from the course start is a pseudo-step
+            # of a few tens of ms whose "frequency" would swamp an average
+            "last step length [m]": float(self.step_lengths[-1]) if len(self.step_lengths) else float("nan"),
+            "last step frequency [Hz]": float(self.step_frequencies[-1]) if len(self.step_frequencies) else float("nan"),
             "fell": self.fell,
         }
 

@@ -253,8 +253,6 @@ def _simulate_scipy(q0, dq0, controller, num_steps, p: BipedParams) -> Solution:
     steps: list[Step] = []
     t0, q, dq, r0 = 0.0, q0, dq0, 0.0
     status, message = StopReason.COMPLETED, f"completed {num_steps} steps"
-    if has_fallen(q0, p):
-        raise ValueError(f"the initial state has already fallen (q0 = {q0.tolist()})")
     for k in range(num_steps):
         grid = t0 + SAMPLE_PERIOD * np.arange(int(round(MAX_STEP_DURATION / SAMPLE_PERIOD)) + 1)
         sol = solve_ivp(
