@@ -27,7 +27,6 @@ the notebook's stop button). Evaluations go through a map-like ``workers`` argum
 from __future__ import annotations
 
 import concurrent.futures
-import importlib.util
 import math
 import time
 import warnings
@@ -39,6 +38,7 @@ from scipy import optimize as _sciopt
 from scipy.stats import qmc as _qmc
 
 from .analysis import GaitMetrics, analyse
+from .batch import simulate_many
 from .controllers import COURSE_ALPHA, VirtualConstraintPD
 from .params import BipedParams
 from .simulate import COURSE_DQ0, COURSE_Q0, Solution, StopReason, has_fallen, simulate
@@ -197,9 +197,11 @@ class GaitObjective:
         return self.evaluate_many([p], workers=1)[0]
 
     def evaluate_many(self, ps, workers: int = 1) -> list[Evaluation]:
-        """Score many p at once: with :func:`bipedlab.batch.simulate_many` (compiled engine, threads) when it
-        is installed, else one :func:`~bipedlab.simulate` each. Single evaluations take the same route,
-        so a batch and a one-by-one (pool, Dask) evaluation give bit-identical metrics."""
+        """Score many p at once with :func:`bipedlab.batch.simulate_many` (compiled engine, threads).
+
+        A batch that raises is redone one :func:`~bipedlab.simulate` at a time, to score the offending
+        candidate. Single evaluations take the same route, so a batch and a one-by-one (pool, Dask)
+        evaluation give bit-identical metrics."""
         gaits = [self.gait(p) for p in ps]
         out: list[Evaluation | None] = [None] * len(gaits)
         runnable = []
@@ -215,7 +217,7 @@ class GaitObjective:
                 out[i] = Evaluation(self.penalty, f"simulation failed: {exc}", None)
                 continue
             runnable.append((i, q0, dq0, controller))
-        many = _batch_engine()
+        many = simulate_many
         if runnable and many is not None:
             try:
                 result = many(
@@ -244,17 +246,6 @@ class GaitObjective:
 
     def __call__(self, p) -> float:
         return self.evaluate(p).value
-
-
-def _batch_engine():
-    """``bipedlab.batch.simulate_many`` when the compiled batch engine is installed, else None."""
-    if importlib.util.find_spec("bipedlab.batch") is None:
-        return None
-    try:
-        from .batch import simulate_many
-    except ImportError:
-        return None
-    return simulate_many
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -432,7 +423,7 @@ def _evaluate_batch(tracker: _Tracker, reduced: _Reduced, pool: _Pool, zs) -> li
     if tracker.remaining() <= 0:
         raise _BudgetExhausted
     todo = zs[: tracker.remaining()]
-    if pool.threads is not None and hasattr(reduced.objective, "evaluate_many") and _batch_engine() is not None:
+    if pool.threads is not None and hasattr(reduced.objective, "evaluate_many"):
         # an int `workers` with the compiled batch engine: threads inside one process beat a process
         # pool (no start-up, no pickling) and give the same numbers
         evaluations = reduced.objective.evaluate_many([reduced.full(z) for z in todo], workers=pool.threads)
