@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
@@ -87,6 +87,16 @@ def test_passive_swing_conserves_energy_tightly():
     sol = solve_ivp(swing_rhs(), (0.0, 1.0), x0, method="DOP853", rtol=1e-11, atol=1e-12, dense_output=True)
     energies = [total_energy(x[:3], x[3:]) for x in sol.sol(np.linspace(0, 1, 200)).T]
     assert np.ptp(energies) / abs(energies[0]) < 1e-8
+
+
+@settings(max_examples=15)
+@given(st.tuples(st.floats(-0.5, 0.5), st.floats(-0.5, 0.5), st.floats(-0.5, 0.5)),
+       st.tuples(st.floats(-2, 2), st.floats(-2, 2), st.floats(-2, 2)))
+def test_passive_swing_conserves_energy_from_any_start(q0, dq0):
+    x0 = np.array([*q0, *dq0])
+    sol = solve_ivp(swing_rhs(), (0.0, 0.25), x0, method="DOP853", rtol=1e-11, atol=1e-12)
+    e0, e1 = total_energy(x0[:3], x0[3:]), total_energy(sol.y[:3, -1], sol.y[3:, -1])
+    assert abs(e1 - e0) < 1e-7 * max(1.0, abs(e0))
 
 
 def test_work_of_the_motors_equals_the_energy_change():
