@@ -47,7 +47,7 @@ def run_compiled(q0, dq0, kind, cpar, num_steps, params: BipedParams):
 def solution_status(result, num_steps, params: BipedParams):
     """(StopReason, message) of an engine run, worded as the scipy path words them."""
     from . import engine
-    from .simulate import MAX_STEP_DURATION, StopReason, has_fallen
+    from .simulate import StopReason, fall_stop, no_impact_stop
 
     T, X, U, bounds, r0s, status, which, t_event, k = result
     if status == engine.STATUS_COMPLETED:
@@ -57,11 +57,8 @@ def solution_status(result, num_steps, params: BipedParams):
             f"integration failed in step {k}: Required step size is less than spacing between numbers."
         )
     if status == engine.STATUS_NO_IMPACT:
-        fallen = has_fallen(X[-1, :3], params)
-        return (StopReason.FELL if fallen else StopReason.STOOD_STILL,
-                f"no impact within {MAX_STEP_DURATION:g} s in step {k}" + (" (fell)" if fallen else " (stood still)"))
-    what = "hip reached the ground" if which == 1 else "torso tipped past horizontal"
-    return StopReason.FELL, f"fell in step {k} at t = {t_event:.3f} s: {what}"
+        return no_impact_stop(k, X[-1, :3], params)
+    return fall_stop(k, t_event, which)
 
 
 def solution_from_run(result, num_steps, params: BipedParams):

@@ -166,6 +166,21 @@ class Solution:
         return np.array([s.t_impact for s in self.steps if s.t_impact is not None])
 
 
+def no_impact_stop(step_number: int, last_q, params: BipedParams) -> tuple[StopReason, str]:
+    """Status and message when step ``step_number`` saw no impact within MAX_STEP_DURATION (both engines)."""
+    fallen = has_fallen(last_q, params)
+    return (
+        StopReason.FELL if fallen else StopReason.STOOD_STILL,
+        f"no impact within {MAX_STEP_DURATION:g} s in step {step_number}" + (" (fell)" if fallen else " (stood still)"),
+    )
+
+
+def fall_stop(step_number: int, t_event: float, event_index: int) -> tuple[StopReason, str]:
+    """Status and message for a fall event (index 1: hip down, 2: torso down; both engines)."""
+    what = "hip reached the ground" if event_index == 1 else "torso tipped past horizontal"
+    return StopReason.FELL, f"fell in step {step_number} at t = {t_event:.3f} s: {what}"
+
+
 def _check_controller(controller):
     if controller is not None and not callable(controller):
         raise TypeError(f"controller must be callable as controller(q, dq) -> u, got {type(controller).__name__}")
@@ -274,14 +289,11 @@ def _simulate_scipy(q0, dq0, controller, num_steps, p: BipedParams) -> Solution:
         u = _torques(controller, qs, dqs, p.torque_limit)
         if not fired:
             steps.append(Step(t, qs, dqs, u, r0, _params=p))
-            fallen = has_fallen(qs[-1], p)
-            status = StopReason.FELL if fallen else StopReason.STOOD_STILL
-            message = f"no impact within {MAX_STEP_DURATION:g} s in step {k + 1}" + (" (fell)" if fallen else " (stood still)")
+            status, message = no_impact_stop(k + 1, qs[-1], p)
             break
         if which != 0:
             steps.append(Step(t, qs, dqs, u, r0, _params=p))
-            what = "hip reached the ground" if which == 1 else "torso tipped past horizontal"
-            status, message = StopReason.FELL, f"fell in step {k + 1} at t = {t_event:.3f} s: {what}"
+            status, message = fall_stop(k + 1, t_event, which)
             break
         q_minus, dq_minus = x_event[:3], x_event[3:]
         steps.append(Step(t, qs, dqs, u, r0, t_impact=float(t_event), q_minus=q_minus, dq_minus=dq_minus, _params=p))
