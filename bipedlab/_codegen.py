@@ -41,7 +41,7 @@ def _function(name: str, args: str, unpack: list[tuple[str, str]], outputs: list
     """One njit function: unpack the arguments, the cse temporaries, then ``out[...] = expr`` lines."""
     exprs = [e for _, e in outputs]
     temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("x"))
-    lines = [f"@njit(cache=True, nogil=True)", f"def {name}({args}):"]
+    lines = ["@njit(cache=True, nogil=True)", f"def {name}({args}):"]
     lines += _unpack(unpack)
     for sym, expr in temps:
         lines.append(f"    {sym} = {pycode(expr, fully_qualified_modules=True)}")

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .simulate import SAMPLE_PERIOD, Solution, StopReason
+from .simulate import Solution, StopReason
 
 
 @dataclass(frozen=True)
@@ -115,4 +115,4 @@ def analyse(solution: Solution) -> GaitMetrics:
     )
 
 
-__all__ = ["GaitMetrics", "analyse", "effort", "SAMPLE_PERIOD"]
+__all__ = ["GaitMetrics", "analyse", "effort"]

@@ -30,7 +30,7 @@ import numpy as np
 import sympy as sp
 
 from ._validate import as_vector, params_or_default
-from .dynamics import MASS_POINTS, kinetic_energy, symbolic_model
+from .dynamics import MASS_POINTS, kinetic_energy
 from .kinematics import symbolic_points, symbols
 from .params import BipedParams
 

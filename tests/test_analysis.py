@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from bipedlab import BipedParams, analyse, default_walk, simulate
+from bipedlab import analyse, default_walk, simulate
 from bipedlab.simulate import SAMPLE_PERIOD
 
 

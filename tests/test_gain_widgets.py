@@ -1,7 +1,6 @@
 """The live gain panel (bipedlab.widgets.gains), driven without a Jupyter kernel."""
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from bipedlab.optimize import GaitParameters
