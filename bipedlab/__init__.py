@@ -2,7 +2,7 @@
 make it walk. See the notebooks in ``notebooks/``; the public API is listed in ``__all__``."""
 from .analysis import GaitMetrics, analyse
 from .batch import BatchResult, simulate_many
-from .controllers import VirtualConstraintPD
+from .controllers import Controller, VirtualConstraintPD, compiled_law
 from .dynamics import (
     coriolis_matrix,
     forward_dynamics,
@@ -27,7 +27,9 @@ from .kinematics import (
 from .integrators import Oscillator, integrate, stability_limit
 from .optimize import GaitObjective, GaitParameters, OptimizationResult, optimize_gait
 from .params import BipedParams
+from .models.three_link import COURSE_RULES, GROUND_FALL_RULES, HybridRules
 from .simulate import COURSE_DQ0, COURSE_Q0, Solution, Step, StopReason, default_walk, simulate
+from .simulation.inputs import Push, SampledControl
 from .viz import BipedAnimation, animate, plot_angles, plot_torques, plot_velocities, visualize
 
 __version__ = "0.1.0"
@@ -39,6 +41,12 @@ __all__ = [
     "BipedPoints",
     "COURSE_DQ0",
     "COURSE_Q0",
+    "COURSE_RULES",
+    "Controller",
+    "GROUND_FALL_RULES",
+    "HybridRules",
+    "Push",
+    "SampledControl",
     "GaitMetrics",
     "GaitObjective",
     "GaitParameters",
@@ -51,6 +59,7 @@ __all__ = [
     "UnreachableError",
     "VirtualConstraintPD",
     "analyse",
+    "compiled_law",
     "animate",
     "coriolis_matrix",
     "default_walk",

@@ -1,28 +1,44 @@
-"""Gait metrics of a simulated walk (report eq. 14 and 29; definitions in CONVENTIONS.md).
+"""Gait metrics of a simulated walk (report eq. 14 and 29; definitions in docs/model.md, "Gait metrics").
+
+One kernel, :func:`metrics_from_arrays`, computes every metric from the sample arrays; :func:`analyse` (a
+Solution), :func:`bipedlab.batch.simulate_many` (the engines' raw arrays) and the optimisers all call it.
 
 * hip velocity x_hip_dot = l1 cos(q1) q1_dot [m/s]; the **mean velocity** is its mean over the samples of
-  the *last* step (what the report's optimisation targets), and per step for the whole run;
-* distance d = global hip x at the end minus at the start [m];
+  the *last* step (what the report's section-1 optimisation targets), and per step for the whole run;
+* distance d = global hip x at the end minus at the start [m]; **average velocity** d / T, and over a
+  window of the last N steps (:meth:`GaitMetrics.window_velocity`): the reading of the report's VMC figures;
 * effort = 1 / (2 T U_max) * sum_i (u1(i)^2 + u2(i)^2), the sum over every stored sample (the 1 ms grid
-  plus each step's event point) and T the simulated time [s]. Units: N^2 m^2 / (N m s) = N m / s *per
-  sample*, i.e. the number scales with 1/h: with h = 1 ms it is 1000 times the time-average of
-  (u1^2 + u2^2) / (2 U_max). This is the normalisation that reproduces the report's Table 1;
-* cost of transport CoT = effort / d (infinite when the walker did not move forward).
+  plus each step's event point) and T the simulated time [s]. Units: N m / s *per sample*: the number
+  scales with 1/h (with h = 1 ms it is 1000 times the time-average of (u1^2 + u2^2) / (2 U_max)). This
+  is the normalisation that reproduces the report's Table 1;
+* cost of transport CoT = effort / d (the report's; not dimensionless, infinite when d <= 0), and beside it
+  the usual **dimensionless** cost of transport E / (m g d), with E = sum_i (|u1 (dq1 - dq3)| +
+  |u2 (dq2 - dq3)|) dt_i the absolute mechanical work of the two hip motors [J] and m the total mass;
+* step length: per impact x_swf, their peak, and d / impacts (the report's VMC reading); step frequency:
+  impacts / T [Hz] and the mean of 1 / (step duration) [Hz], which short scuff steps dominate;
+* saturation: the fraction of samples at which each torque sits at the limit.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-from .simulate import Solution, StopReason
+from .models.three_link import hip_velocity_kernel, step_length_kernel
+from .params import BipedParams
+from .simulation.results import Solution, StopReason
+
+SATURATION_TOLERANCE = 1e-9
+"""|u| >= (1 - this) * U_max counts as saturated."""
 
 
 @dataclass(frozen=True)
 class GaitMetrics:
     """Metrics of one simulated walk. Velocities [m/s], lengths [m], times [s], frequencies [Hz].
 
-    ``effort`` and ``cost_of_transport`` follow report eq. 14 (see the module docstring for their units);
+    ``effort`` and ``cost_of_transport`` follow report eq. 14 (units in the module docstring);
     ``step_*`` arrays have one entry per step that ended in an impact; ``step_mean_velocities`` one entry
     per simulated step (including the last, possibly unfinished, one).
     """
@@ -41,26 +57,75 @@ class GaitMetrics:
     duration: float
     fell: bool
     status: StopReason
+    average_velocity: float = math.nan
+    dimensionless_cost_of_transport: float = math.nan
+    mechanical_work: float = math.nan
+    saturation_fraction: tuple = (math.nan, math.nan)
+    impact_times: np.ndarray = None
+    impact_hip_x: np.ndarray = None
+    end_time: float = math.nan
+    end_hip_x: float = math.nan
 
     @property
     def walked_backwards(self) -> bool:
         return self.distance < 0 or self.mean_velocity < 0
 
+    @property
+    def peak_hip_velocity(self) -> float:
+        """The largest forward hip velocity of any sample [m/s]."""
+        return self.max_velocity
+
+    @property
+    def peak_step_length(self) -> float:
+        return float(np.max(self.step_lengths)) if len(self.step_lengths) else math.nan
+
+    @property
+    def distance_per_impact(self) -> float:
+        """d / impacts [m]: the report's VMC step length."""
+        return self.distance / self.num_steps if self.num_steps else math.nan
+
+    @property
+    def impact_rate(self) -> float:
+        """Impacts per second over the walk [Hz]."""
+        return self.num_steps / self.duration if self.duration > 0 else math.nan
+
+    @property
+    def mean_step_frequency(self) -> float:
+        """Mean of 1 / (step duration) over the impacts [Hz] (the report's VMC step frequency)."""
+        finite = self.step_frequencies[np.isfinite(self.step_frequencies)]
+        return float(np.mean(finite)) if len(finite) else math.nan
+
+    def window_velocity(self, last_steps: int) -> float:
+        """Hip advance / time from the impact ``last_steps`` impacts before the end to the end [m/s].
+
+        With ``last_steps`` >= the number of impacts this is the whole walk's average velocity.
+        """
+        if isinstance(last_steps, bool) or not isinstance(last_steps, (int, np.integer)) or last_steps < 1:
+            raise ValueError(f"last_steps must be a positive integer, got {last_steps!r}")
+        k = len(self.impact_times)
+        if last_steps >= k:
+            return self.average_velocity
+        t0, x0 = self.impact_times[k - last_steps], self.impact_hip_x[k - last_steps]
+        span = self.end_time - t0
+        return float((self.end_hip_x - x0) / span) if span > 0 else math.nan
+
     def as_dict(self) -> dict:
         """Scalar metrics as a plain dict (for tables); step length and frequency are the last step's."""
         return {
-            "mean velocity [m/s]": self.mean_velocity,
+            "mean velocity [m/s]": self.mean_velocity,  # over the last step (the report's target)
+            "average velocity d/T [m/s]": self.average_velocity,
             "min velocity [m/s]": self.min_velocity,
             "max velocity [m/s]": self.max_velocity,
             "distance [m]": self.distance,
-            "effort": self.effort,
-            "cost of transport": self.cost_of_transport,
+            "effort, eq. 14 [N m/s per sample]": self.effort,
+            "cost of transport, effort/d": self.cost_of_transport,
+            "cost of transport, E/(m g d) [-]": self.dimensionless_cost_of_transport,
             "steps": self.num_steps,
             "duration [s]": self.duration,
             # the last step, like the mean velocity: the first step from the course start is a pseudo-step
             # of a few tens of ms whose "frequency" would swamp an average
-            "last step length [m]": float(self.step_lengths[-1]) if len(self.step_lengths) else float("nan"),
-            "last step frequency [Hz]": float(self.step_frequencies[-1]) if len(self.step_frequencies) else float("nan"),
+            "last step length [m]": float(self.step_lengths[-1]) if len(self.step_lengths) else math.nan,
+            "last step frequency [Hz]": float(self.step_frequencies[-1]) if len(self.step_frequencies) else math.nan,
             "fell": self.fell,
         }
 
@@ -69,7 +134,7 @@ class GaitMetrics:
         rows = []
         for key, value in self.as_dict().items():
             text = f"{value:.4g}" if isinstance(value, float) else str(value)
-            rows.append(f"{key:<26} {text:>12}")
+            rows.append(f"{key:<34} {text:>12}")
         return "\n".join(rows)
 
 
@@ -81,38 +146,99 @@ def effort(u: np.ndarray, duration: float, torque_limit: float) -> float:
     return float(np.sum(u**2) / (2.0 * duration * torque_limit))
 
 
+@njit(cache=True, nogil=True)
+def _sums(T, X, U, bounds, r0s, model):
+    """Per-step mean hip velocity, its extremes, hip x per step end, sum u^2, |work|, saturated counts."""
+    l1 = model[3]
+    limit = model[7] * (1.0 - SATURATION_TOLERANCE)
+    k = bounds.shape[0] - 1
+    step_means = np.empty(k)
+    end_hip_x = np.empty(k)
+    v_min = np.inf
+    v_max = -np.inf
+    usq = 0.0
+    work = 0.0
+    sat1 = 0
+    sat2 = 0
+    for s in range(k):
+        acc = 0.0
+        for i in range(bounds[s], bounds[s + 1]):
+            v = hip_velocity_kernel(X[i, 0], X[i, 3], l1)
+            acc += v
+            if v < v_min:
+                v_min = v
+            if v > v_max:
+                v_max = v
+            usq += U[i, 0] ** 2 + U[i, 1] ** 2
+            if abs(U[i, 0]) >= limit:
+                sat1 += 1
+            if abs(U[i, 1]) >= limit:
+                sat2 += 1
+            if i + 1 < bounds[s + 1]:
+                dt = T[i + 1] - T[i]
+                power = abs(U[i, 0] * (X[i, 3] - X[i, 5])) + abs(U[i, 1] * (X[i, 4] - X[i, 5]))
+                work += power * dt
+        last = bounds[s + 1] - 1
+        step_means[s] = acc / (bounds[s + 1] - bounds[s])
+        end_hip_x[s] = r0s[s] + l1 * math.sin(X[last, 0])
+    return step_means, v_min, v_max, end_hip_x, usq, work, sat1, sat2
+
+
+def metrics_from_arrays(T, X, U, bounds, r0s, num_impacts: int, status: StopReason,
+                        params: BipedParams) -> GaitMetrics:
+    """Every metric of a walk from its sample arrays (the one metrics kernel; see the module docstring).
+
+    T (n,), X (n, 6) = [q, dq], U (n, 2) over all samples; bounds (k + 1,) the first sample of each step
+    and the end; r0s (k,) each step's stance-foot x; the first ``num_impacts`` steps ended in an impact.
+    """
+    model = params.as_array()
+    step_means, v_min, v_max, end_hip_x, usq, work, sat1, sat2 = _sums(T, X, U, bounds, r0s, model)
+    ends = bounds[1:num_impacts + 1] - 1
+    starts = bounds[:num_impacts]
+    lengths = np.array([step_length_kernel(X[i, 0], X[i, 1], params.l1, params.l2) for i in ends], dtype=float)
+    durations = T[ends] - T[starts]
+    with np.errstate(divide="ignore"):
+        frequencies = np.where(durations > 0, 1.0 / np.maximum(durations, 1e-300), np.inf)
+    duration = float(T[-1] - T[0])
+    start_hip_x = r0s[0] + params.l1 * math.sin(X[0, 0])
+    distance = float(end_hip_x[-1] - start_hip_x)
+    eff = 0.0 if duration <= 0 else float(usq / (2.0 * duration * params.torque_limit))
+    total_mass = params.m1 + params.m2 + params.m3
+    n = len(T)
+    return GaitMetrics(
+        mean_velocity=float(step_means[-1]),
+        step_mean_velocities=step_means,
+        min_velocity=float(v_min),
+        max_velocity=float(v_max),
+        distance=distance,
+        effort=eff,
+        cost_of_transport=eff / distance if distance > 0 else math.inf,
+        step_lengths=lengths,
+        step_durations=durations,
+        step_frequencies=frequencies,
+        num_steps=int(num_impacts),
+        duration=duration,
+        fell=status is StopReason.FELL,
+        status=status,
+        average_velocity=distance / duration if duration > 0 else math.nan,
+        dimensionless_cost_of_transport=work / (total_mass * params.g * distance) if distance > 0 else math.inf,
+        mechanical_work=float(work),
+        saturation_fraction=(sat1 / n, sat2 / n),
+        impact_times=T[ends].copy(),
+        impact_hip_x=end_hip_x[:num_impacts].copy(),
+        end_time=float(T[-1]),
+        end_hip_x=float(end_hip_x[-1]),
+    )
+
+
 def analyse(solution: Solution) -> GaitMetrics:
     """Compute :class:`GaitMetrics` for a :class:`~bipedlab.simulate.Solution`."""
     if not isinstance(solution, Solution):
         raise TypeError(f"analyse expects a Solution from simulate(), got {type(solution).__name__}")
-    p = solution.params
-    hip_v = solution.hip_velocity
-    step_means = np.array([
-        float(np.mean(p.l1 * np.cos(s.q[:, 0]) * s.dq[:, 0])) for s in solution.steps
-    ])
-    impacts = [s for s in solution.steps if s.t_impact is not None]
-    durations = np.array([s.t_impact - s.t[0] for s in impacts])
-    with np.errstate(divide="ignore"):
-        frequencies = np.where(durations > 0, 1.0 / np.maximum(durations, 1e-300), np.inf)
-    distance = float(solution.hip_x[-1] - solution.hip_x[0])
-    duration = solution.duration
-    eff = effort(solution.u, duration, p.torque_limit)
-    return GaitMetrics(
-        mean_velocity=float(step_means[-1]),
-        step_mean_velocities=step_means,
-        min_velocity=float(np.min(hip_v)),
-        max_velocity=float(np.max(hip_v)),
-        distance=distance,
-        effort=eff,
-        cost_of_transport=eff / distance if distance > 0 else float("inf"),
-        step_lengths=np.array([s.length for s in impacts]),
-        step_durations=durations,
-        step_frequencies=frequencies,
-        num_steps=len(impacts),
-        duration=duration,
-        fell=solution.fell,
-        status=solution.status,
-    )
+    X = np.ascontiguousarray(np.hstack((solution.q, solution.dq)))
+    return metrics_from_arrays(np.ascontiguousarray(solution.t), X, np.ascontiguousarray(solution.u),
+                               solution.step_bounds, solution.step_r0, solution.num_impacts, solution.status,
+                               solution.params)
 
 
-__all__ = ["GaitMetrics", "analyse", "effort"]
+__all__ = ["GaitMetrics", "analyse", "effort", "metrics_from_arrays"]

@@ -1,6 +1,6 @@
 """Many hybrid simulations at once: :func:`simulate_many` for optimisers, robustness sweeps and sliders.
 
-Each simulation is one call of the compiled engine (:mod:`bipedlab.engine`), which releases the GIL, so a
+Each simulation is one call of the compiled engine (:mod:`bipedlab.simulation.compiled`), which releases the GIL, so a
 pool of threads runs them on all cores; only the light Python bookkeeping (building the
 :class:`~bipedlab.simulate.Solution` objects and the :class:`~bipedlab.analysis.GaitMetrics`) holds the
 GIL. The solutions are identical to calling :func:`bipedlab.simulate.simulate` one by one (same engine,
@@ -15,12 +15,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _engine_hook
 from ._validate import params_or_default
-from .analysis import GaitMetrics, analyse
+from .analysis import GaitMetrics, metrics_from_arrays
 from .controllers import VirtualConstraintPD
+from .models.three_link import COURSE_RULES, HybridRules
 from .params import BipedParams
-from .simulate import COURSE_DQ0, COURSE_Q0, Solution, StopReason, has_fallen, simulate
+from .simulate import (
+    COURSE_DQ0, COURSE_Q0, check_engine, check_num_steps, check_rules, check_start, choose_law, run_engine,
+)
+from .simulation import compiled
+from .simulation.inputs import push_table, sampling_array
+from .simulation.results import EngineRun, Solution, StopReason
 
 __all__ = ["BatchResult", "simulate_many", "default_workers"]
 
@@ -93,6 +98,8 @@ def _states(value, default, name) -> np.ndarray:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise ValueError(f"{name} must have shape (3,) or (n, 3), got shape {np.shape(value)}")
+    if arr.shape[0] == 0:
+        raise ValueError(f"{name} must hold at least one state, got shape {np.shape(value)}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite")
     return np.ascontiguousarray(arr)
@@ -158,54 +165,42 @@ def _pool(workers: int) -> ThreadPoolExecutor:
         return pool
 
 
-def _run_buffered(q0, dq0, par, kind, cpar, limit, num_steps):
-    """engine.run_into with this thread's reusable sample buffers; returns views of the filled rows
-    (valid until this thread's next run) in the layout of engine.run."""
-    from . import engine
-
+def _run_buffered(q0, dq0, model, law, gains, rules_array, pushes, sampling, num_steps) -> EngineRun:
+    """compiled.run_into with this thread's reusable sample buffers; the EngineRun holds views of the
+    filled rows (valid until this thread's next run)."""
     bufs = getattr(_local, "buffers", None)
     if bufs is None:
-        cap = (engine.GRID_POINTS + 1) * 12
+        cap = 2002 * 12
         bufs = (np.empty(cap), np.empty((cap, 6)), np.empty((cap, 2)))
-    T, X, U, n, bounds, r0s, status, which, t_event, k_last = engine.run_into(
-        q0, dq0, par, np.int64(kind), cpar, float(limit), np.int64(num_steps), *bufs)
+    T, X, U, n, bounds, r0s, status, which, t_event, k_last = compiled.run_into(
+        q0, dq0, model, law, gains, rules_array, pushes, sampling, np.int64(num_steps), *bufs)
     _local.buffers = (T, X, U)
-    return T[:n], X[:n], U[:n], bounds[: k_last + 1], r0s[:k_last], status, which, t_event, k_last
+    return EngineRun(T[:n], X[:n], U[:n], bounds[: k_last + 1], r0s[:k_last], int(status), int(which),
+                     float(t_event), int(k_last))
 
 
-def _fast_metrics(result, num_steps: int, params: BipedParams) -> GaitMetrics:
-    """GaitMetrics straight from the engine's arrays (what analyse() computes, without a Solution)."""
-    from . import engine
+def _metrics(run: EngineRun, num_steps: int, params: BipedParams, rules: HybridRules) -> GaitMetrics:
+    stop, _ = run.stop(num_steps, params, rules)
+    return metrics_from_arrays(run.T, run.X, run.U, run.bounds, run.r0s, run.num_impacts, stop, params)
 
-    T, X, U, bounds, r0s, status, which, t_event, k_last = result
-    stop, _ = _engine_hook.solution_status(result, num_steps, params)
-    step_means, v_min, v_max, hip_start, hip_end, usq = engine.summarize(T, X, U, bounds, r0s, params.l1)
-    impacts = k_last if status == engine.STATUS_COMPLETED else k_last - 1
-    ends = bounds[1 : impacts + 1] - 1
-    starts = bounds[:impacts]
-    lengths = params.l1 * np.sin(X[ends, 0]) - params.l2 * np.sin(X[ends, 1])
-    durations = T[ends] - T[starts]
-    with np.errstate(divide="ignore"):
-        frequencies = np.where(durations > 0, 1.0 / np.maximum(durations, 1e-300), np.inf)
-    duration = float(T[-1] - T[0])
-    distance = float(hip_end - hip_start)
-    eff = 0.0 if duration <= 0 else float(usq / (2.0 * duration * params.torque_limit))
-    return GaitMetrics(
-        mean_velocity=float(step_means[-1]),
-        step_mean_velocities=step_means,
-        min_velocity=float(v_min),
-        max_velocity=float(v_max),
-        distance=distance,
-        effort=eff,
-        cost_of_transport=eff / distance if distance > 0 else float("inf"),
-        step_lengths=lengths,
-        step_durations=durations,
-        step_frequencies=frequencies,
-        num_steps=int(impacts),
-        duration=duration,
-        fell=stop is StopReason.FELL,
-        status=stop,
-    )
+
+def _per_run(value, name, convert) -> list:
+    """One value for every run, or a list/tuple of values, one per run."""
+    if isinstance(value, list) and len(value) > 0:
+        return [convert(v) for v in value]
+    if isinstance(value, list):
+        raise ValueError(f"{name} must not be an empty list")
+    return [convert(value)]
+
+
+def check_workers(workers) -> int:
+    if workers is None:
+        return default_workers()
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)):
+        raise TypeError(f"workers must be a positive integer or None, got {workers!r}")
+    if workers < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    return int(workers)
 
 
 def simulate_many(
@@ -218,6 +213,9 @@ def simulate_many(
     workers: int | None = None,
     metrics_only: bool = False,
     engine: str = "auto",
+    push=None,
+    sampling=None,
+    rules: HybridRules = COURSE_RULES,
 ) -> BatchResult:
     """Run many hybrid simulations (each exactly as :func:`bipedlab.simulate.simulate` would) in parallel.
 
@@ -231,9 +229,8 @@ def simulate_many(
         * a sequence of n controllers (objects or None);
         * an array of VirtualConstraintPD parameters, shape (6,) or (n, 6) in the order of
           ``VirtualConstraintPD.parameter_vector()``: [kp1, kp2, kd1, kd2, alpha, torque_limit], or shape
-          (5,) / (n, 5) without torque_limit (default 30 N m). Each row becomes ``VirtualConstraintPD(*row)``
-          (non-finite values are a ValueError).
-        The package's controllers run compiled; any other Python callable runs on the scipy path
+          (5,) / (n, 5) without torque_limit (default 30 N m). Each row becomes ``VirtualConstraintPD(*row)``.
+        Controllers with a compiled law run compiled; any other Python callable runs on the scipy path
         (serial in effect, it holds the GIL) unless ``engine="compiled"``, which then raises ValueError.
     num_steps : int
         Steps per simulation (a positive integer).
@@ -247,9 +244,13 @@ def simulate_many(
         are returned (the same numbers). The light mode for optimisers.
     engine : "auto", "compiled" or "scipy"
         As in :func:`~bipedlab.simulate.simulate`.
+    push, sampling : as in :func:`~bipedlab.simulate.simulate`, or a *list* with one entry per run
+        (a list of pushes for one run is given as a tuple).
+    rules : HybridRules
+        As in :func:`~bipedlab.simulate.simulate` (the same for every run).
 
-    Broadcasting: every input given for one simulation (a single state, controller, parameter row or
-    BipedParams) is used for all n; inputs given per simulation must all have the same length n.
+    Broadcasting: every input given for one simulation (a single state, controller, parameter row,
+    BipedParams, push or sampling) is used for all n; inputs given per simulation must all have length n.
 
     Returns
     -------
@@ -262,7 +263,7 @@ def simulate_many(
     ValueError
         Malformed or non-finite inputs, lengths that do not broadcast, an initial state that has already
         fallen (naming its index), a bad ``num_steps`` or ``engine``, ``engine="compiled"`` with a Python
-        controller. TypeError: a ``params`` entry that is not a BipedParams.
+        controller. TypeError: a ``params`` entry that is not a BipedParams, a bad ``workers``.
 
     Example (an optimiser's generation: one initial state, many gain vectors)::
 
@@ -271,59 +272,54 @@ def simulate_many(
         result.mean_velocities    # one per row of gains, [m/s]
         result.completed          # which of them walked all 10 steps
     """
-    if isinstance(num_steps, bool) or not isinstance(num_steps, (int, np.integer)) or num_steps < 1:
-        raise ValueError(f"num_steps must be a positive integer, got {num_steps!r}")
-    if engine not in ("auto", "scipy", "compiled"):
-        raise ValueError(f"engine must be 'auto', 'scipy' or 'compiled', got {engine!r}")
-    num_steps = int(num_steps)
+    rules = check_rules(rules)
+    num_steps = check_num_steps(num_steps, rules)
+    check_engine(engine)
+    workers = check_workers(workers)
     q0s = _states(q0s, COURSE_Q0, "q0s")
     dq0s = _states(dq0s, COURSE_DQ0, "dq0s")
     ctrls = _controllers(controllers)
     plist = _params_list(params)
-    n = _broadcast({"q0s": q0s, "dq0s": dq0s, "controllers": ctrls, "params": plist})
+    pushes = _per_run(push, "push", push_table)
+    samplings = _per_run(sampling, "sampling", sampling_array)
+    n = _broadcast({"q0s": q0s, "dq0s": dq0s, "controllers": ctrls, "params": plist, "push": pushes,
+                    "sampling": samplings})
 
     def pick(seq, i):
         return seq[0] if len(seq) == 1 else seq[i]
 
-    specs = []
     for c in ctrls:
         if c is not None and not callable(c):
             raise TypeError(f"controller must be callable as controller(q, dq) -> u, got {type(c).__name__}")
-        spec = None if engine == "scipy" else _engine_hook.compiled_controller(c)
-        if spec is None and engine == "compiled":
-            raise ValueError(_engine_hook.unsupported_message(c))
-        specs.append(spec)
+    laws = [choose_law(c, engine) for c in ctrls]
     for i in range(n):
-        q0 = pick(q0s, i)
-        if has_fallen(q0, pick(plist, i)):
-            raise ValueError(f"initial state {i} has already fallen (q0 = {q0.tolist()})")
+        check_start(pick(q0s, i), pick(plist, i), rules, what=f"initial state {i}")
 
-    pars = [np.asarray(p.as_tuple(), dtype=np.float64) for p in plist]
+    models = [p.as_array() for p in plist]
+    rules_array = rules.as_array()
     solutions: list = [None] * n
     metrics: list = [None] * n
 
     def one(i):
         p = pick(plist, i)
-        spec = pick(specs, i)
-        if spec is None:
-            sol = simulate(pick(q0s, i), pick(dq0s, i), pick(ctrls, i), num_steps, p, engine="scipy")
-            solutions[i] = None if metrics_only else sol
-            metrics[i] = analyse(sol)
-            return
-        kind, cpar = spec
-        result = _run_buffered(pick(q0s, i), pick(dq0s, i), pick(pars, i), kind, cpar, p.torque_limit, num_steps)
-        metrics[i] = _fast_metrics(result, num_steps, p)
+        law_and_gains = pick(laws, i)
+        if law_and_gains is None:
+            run = run_engine(pick(q0s, i), pick(dq0s, i), pick(ctrls, i), num_steps, p, rules, pick(pushes, i),
+                             pick(samplings, i), None)
+        else:
+            law, gains = law_and_gains
+            run = _run_buffered(pick(q0s, i), pick(dq0s, i), pick(models, i), law, gains, rules_array,
+                                pick(pushes, i), pick(samplings, i), num_steps)
+        metrics[i] = _metrics(run, num_steps, p, rules)
         if not metrics_only:
-            owned = tuple(a.copy() for a in result[:3]) + result[3:]
-            solutions[i] = _engine_hook.solution_from_run(owned, num_steps, p)
+            owned = EngineRun(run.T.copy(), run.X.copy(), run.U.copy(), run.bounds.copy(), run.r0s.copy(),
+                              run.status, run.which, run.t_event, run.num_steps_stored)
+            solutions[i] = owned.to_solution(num_steps, p, rules)
 
     def chunk(indices):
         for i in indices:
             one(i)
 
-    workers = default_workers() if workers is None else int(workers)
-    if workers < 1:
-        raise ValueError(f"workers must be a positive integer, got {workers!r}")
     workers = min(workers, n)
     if workers == 1 or threading.current_thread().name.startswith(_THREAD_PREFIX):
         chunk(range(n))  # serial (also when called from inside a batch worker: no nested pools)

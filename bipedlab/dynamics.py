@@ -151,35 +151,35 @@ def forward_dynamics(q, dq, u=None, params: BipedParams | None = None) -> np.nda
     """q_ddot [rad/s^2] from M q_ddot = B u - C q_dot - G (eq. 4; the report's eq. 2 has the signs wrong).
 
     ``u`` is the pair of hip torques [N m] (default zero: the passive swing). It is used as given: the
-    torque limit is applied by the controllers and by :func:`bipedlab.simulate.simulate`.
+    torque limit is applied by the simulation.
     """
     p = params_or_default(params)
     q = as_vector(q, 3, "q")
     dq = as_vector(dq, 3, "dq")
     u = np.zeros(2) if u is None else as_vector(u, 2, "u")
-    M, bias = _numeric()["M_bias"](q, dq, p.as_tuple())
-    return np.linalg.solve(np.asarray(M, dtype=float), INPUT_MATRIX @ u - np.asarray(bias, dtype=float).reshape(3))
+    return forward_dynamics_kernel(np.concatenate((q, dq)), u, None, p.as_array())
+
+
+def forward_dynamics_kernel(x, u, tau_extra, model) -> np.ndarray:
+    """q_ddot for the state x = [q, dq] and torques u, plus optional extra generalised forces ``tau_extra``
+    (e.g. a push, J^T F), with ``model`` = BipedParams.as_array(); no input checks (the scipy engine's
+    right-hand side)."""
+    M, bias = _numeric()["M_bias"](x[:3], x[3:], model[:7])
+    tau = INPUT_MATRIX @ u - np.asarray(bias, dtype=float).reshape(3)
+    if tau_extra is not None:
+        tau = tau + tau_extra
+    return np.linalg.solve(np.asarray(M, dtype=float), tau)
 
 
 def swing_rhs(params: BipedParams | None = None, controller=None):
-    """The first-order right-hand side f(t, x) for x = [q, dq], with an optional ``controller(q, dq) -> u``.
-
-    The returned function skips the per-call input checks (it is the integrator's hot loop); the torque is
-    clipped to +-torque_limit.
-    """
+    """The first-order right-hand side f(t, x) for x = [q, dq], with an optional ``controller(q, dq) -> u``
+    (torques saturated at ``params.torque_limit``, as in a simulation). No per-call input checks: it is an
+    integrator's hot loop."""
     p = params_or_default(params)
-    par = p.as_tuple()
-    m_bias = _numeric()["M_bias"]
-    limit = p.torque_limit
+    model = p.as_array()
+    if controller is None:
+        return lambda t, x: np.concatenate((x[3:], forward_dynamics_kernel(x, np.zeros(2), None, model)))
+    from .simulation.scipy_path import python_torques
 
-    def rhs(t, x):
-        q = x[:3]
-        dq = x[3:]
-        M, bias = m_bias(q, dq, par)
-        tau = -np.asarray(bias, dtype=float).reshape(3)
-        if controller is not None:
-            u = np.clip(np.asarray(controller(q, dq), dtype=float), -limit, limit)
-            tau = tau + INPUT_MATRIX @ u
-        return np.concatenate((dq, np.linalg.solve(np.asarray(M, dtype=float), tau)))
-
-    return rhs
+    torques = python_torques(controller, p)
+    return lambda t, x: np.concatenate((x[3:], forward_dynamics_kernel(x, torques(x), None, model)))

@@ -1,6 +1,6 @@
 """Direct and inverse kinematics of the three-link biped (report "Kinematics", eq. 15-17).
 
-Conventions (CONVENTIONS.md): origin at the stance foot, x forward, z up; every angle is measured from the
+Conventions (docs/model.md): origin at the stance foot, x forward, z up; every angle is measured from the
 vertical, positive from +z towards +x, with e(a) = (sin a, cos a):
 
 * q1, stance leg, the foot->hip vector: hip p_h = l1 e(q1);
@@ -25,6 +25,7 @@ import numpy as np
 import sympy as sp
 
 from ._validate import as_vector, params_or_default
+from .models import three_link
 from .params import BipedParams
 
 POINT_NAMES = ("hip", "swing_foot", "torso_tip", "stance_mass", "swing_mass", "torso_mass")
@@ -60,18 +61,25 @@ def symbolic_points() -> dict[str, sp.Matrix]:
 
 
 @cache
+def symbolic_task_jacobian() -> sp.Matrix:
+    """d(x_hip, z_hip, x_swf, z_swf, x_t, z_t)/dq, the (6, 3) task-space Jacobian of report eq. 17 (derived)."""
+    q, _, _ = symbols()
+    pts = symbolic_points()
+    return sp.Matrix([*pts["hip"], *pts["swing_foot"], *pts["torso_tip"]]).jacobian(q)
+
+
+@cache
 def _numeric():
     q, dq, par = symbols()
     pts = symbolic_points()
     stacked = sp.Matrix.vstack(*[pts[name].T for name in POINT_NAMES])  # 6 x 2
     jacobians = [pts[name].jacobian(q) for name in POINT_NAMES]
     velocities = sp.Matrix.vstack(*[(J * dq).T for J in jacobians])
-    task = sp.Matrix([*pts["hip"], *pts["swing_foot"], *pts["torso_tip"]])
     return {
         "positions": sp.lambdify((q, par), stacked, "numpy", cse=True),
         "velocities": sp.lambdify((q, dq, par), velocities, "numpy", cse=True),
         "jacobians": {name: sp.lambdify((q, par), J, "numpy", cse=True) for name, J in zip(POINT_NAMES, jacobians)},
-        "task_jacobian": sp.lambdify((q, par), task.jacobian(q), "numpy", cse=True),
+        "task_jacobian": sp.lambdify((q, par), symbolic_task_jacobian(), "numpy", cse=True),
     }
 
 
@@ -136,7 +144,7 @@ def hip_velocity(q, dq, params: BipedParams | None = None):
     p = params_or_default(params)
     q = np.asarray(q, dtype=float)
     dq = np.asarray(dq, dtype=float)
-    return p.l1 * np.cos(q[..., 0]) * dq[..., 0]
+    return three_link.hip_velocity(q[..., 0], dq[..., 0], p.l1)
 
 
 def swing_foot_height(q, params: BipedParams | None = None):
@@ -150,7 +158,7 @@ def step_length(q, params: BipedParams | None = None):
     """x_swf = l1 sin q1 - l2 sin q2 [m]: how far ahead of the stance foot the swing foot is."""
     p = params_or_default(params)
     q = np.asarray(q, dtype=float)
-    return p.l1 * np.sin(q[..., 0]) - p.l2 * np.sin(q[..., 1])
+    return three_link.step_length(q[..., 0], q[..., 1], p.l1, p.l2)
 
 
 class UnreachableError(ValueError):

@@ -1,8 +1,10 @@
-"""Model parameters of the three-link biped (CONVENTIONS.md, "Three-link biped")."""
+"""Model parameters of the three-link biped (docs/model.md, "Three-link biped")."""
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+
+import numpy as np
 
 
 @dataclass(frozen=True)
@@ -42,6 +44,11 @@ class BipedParams:
             if not math.isfinite(number) or number <= 0.0:
                 raise ValueError(f"BipedParams.{f.name} must be finite and positive, got {value!r}")
             object.__setattr__(self, f.name, number)
+
+    def as_array(self) -> np.ndarray:
+        """(m1, m2, m3, l1, l2, l3, g, torque_limit) as float64: the ``model`` array of compiled code and of
+        the controller laws (indices ``P_*`` in :mod:`bipedlab.models.three_link`)."""
+        return np.array([*self.as_tuple(), self.torque_limit], dtype=np.float64)
 
     def as_tuple(self) -> tuple[float, ...]:
         """(m1, m2, m3, l1, l2, l3, g): the argument order of the generated numeric functions."""

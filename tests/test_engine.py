@@ -1,18 +1,16 @@
-"""The compiled engine (bipedlab.engine) against the scipy reference path of simulate()."""
+"""The compiled engine (bipedlab.simulation.compiled) against the scipy reference engine."""
 from __future__ import annotations
-
-import importlib
 
 import numpy as np
 import pytest
 
-from bipedlab import BipedParams, StopReason, VirtualConstraintPD, simulate
-from bipedlab import _codegen, _engine_hook, engine
+from bipedlab import BipedParams, GROUND_FALL_RULES, StopReason, VirtualConstraintPD, simulate
+from bipedlab.controllers import compiled_law, compiled_law_of
 from bipedlab.dynamics import forward_dynamics
 from bipedlab.impact import impact_map
+from bipedlab.models import codegen
 from bipedlab.simulate import COURSE_DQ0, COURSE_Q0
-
-simulate_module = importlib.import_module("bipedlab.simulate")
+from bipedlab.simulation import compiled
 
 T_TOL = 1e-6  # impact times [s]
 X_TOL = 1e-5  # states
@@ -39,35 +37,26 @@ def assert_same_run(a, b, num_steps=10):
 
 def test_generated_model_matches_sympy():
     """The committed generated kernels are exactly what the code generator prints from sympy today."""
-    assert _codegen.GENERATED_PATH.read_text() == _codegen.generate_source()
-
-
-def test_engine_constants_match_simulate():
-    assert engine.SAMPLE_PERIOD == simulate_module.SAMPLE_PERIOD
-    assert (engine.GRID_POINTS - 1) * engine.SAMPLE_PERIOD == simulate_module.MAX_STEP_DURATION
-    assert (engine.RTOL, engine.ATOL) == (simulate_module.RTOL, simulate_module.ATOL)
-    assert (engine.CLEARANCE_COS, engine.CLEARANCE_CONST) == (
-        simulate_module.CLEARANCE_COS, simulate_module.CLEARANCE_CONST)
-    assert engine.FALL_HIP_HEIGHT == simulate_module.FALL_HIP_HEIGHT
-    assert engine.TORSO_FALL_ANGLE == simulate_module.TORSO_FALL_ANGLE
+    assert codegen.GENERATED_PATH.read_text() == codegen.generate_source()
 
 
 @pytest.mark.parametrize("params", [BipedParams(), BipedParams(m3=12.0, l3=0.45, g=9.7)])
 def test_kernels_match_numpy_model(params):
     rng = np.random.default_rng(1)
-    par = np.asarray(params.as_tuple())
-    ws = [np.empty((3, 3)), np.empty(3), np.empty(2), np.empty(3), np.empty(3)]
+    model = params.as_array()
+    ws = [np.empty((3, 3)), np.empty(3), np.empty(2), np.empty(3), np.empty(3), np.empty((6, 3))]
     controller = VirtualConstraintPD()
-    kind, cpar = _engine_hook.compiled_controller(controller)
+    law, gains = compiled_law_of(controller)
+    no_push = np.zeros((0, 5))
     for _ in range(20):
         x = np.concatenate((rng.uniform(-0.6, 0.6, 3), rng.uniform(-3, 3, 3)))
         out = np.empty(6)
-        engine.rhs(x, par, kind, cpar, params.torque_limit, out, *ws)
+        compiled.rhs(0.0, x, model, law, gains, False, np.zeros(2), no_push, out, *ws)
         u = np.clip(controller(x[:3], x[3:]), -params.torque_limit, params.torque_limit)
         np.testing.assert_allclose(out[3:], forward_dynamics(x[:3], x[3:], u, params), rtol=1e-12, atol=1e-10)
         np.testing.assert_array_equal(out[:3], x[3:])
         qp, dqp = np.empty(3), np.empty(3)
-        engine.impact(x[:3].copy(), x[3:].copy(), par, qp, dqp)
+        compiled.impact(x[:3].copy(), x[3:].copy(), model, qp, dqp)
         q_ref, dq_ref = impact_map(x[:3], x[3:], params)
         np.testing.assert_array_equal(qp, q_ref)
         np.testing.assert_allclose(dqp, dq_ref, rtol=1e-12, atol=1e-12)
@@ -113,12 +102,26 @@ def test_random_walking_initial_conditions_agree(random_walkers):
         (VirtualConstraintPD(), (0.1, 0.1, 0.1), (0.0, 0.0, 0.0), StopReason.COMPLETED),
         (None, (0.2, 0.25, 0.0), (1.5, 0.0, 0.0), None),
         (None, (0.05, 0.3, 0.0), (4.0, 0.0, 0.0), StopReason.FELL),  # hip reaches the ground in step 4
-        (None, (1.2, 0.5, 0.0), (0.0, 0.0, 0.0), StopReason.FELL),  # hip down in step 1
     ],
 )
 def test_falls_and_standing_agree(controller, q0, dq0, status):
     a = simulate(q0, dq0, controller, 10, engine="scipy")
     b = simulate(q0, dq0, controller, 10, engine="compiled")
+    if status is not None:
+        assert a.status is status
+    assert_same_run(a, b)
+
+
+@pytest.mark.parametrize(
+    "controller, q0, dq0, status",
+    [
+        (None, (0.05, 0.3, 0.0), (4.0, 0.0, 0.0), StopReason.FELL),  # hip reaches the ground in step 4
+        (None, (1.2, 1.25, 0.0), (0.0, 0.0, 0.0), StopReason.FELL),  # hip down in step 1
+    ],
+)
+def test_ground_fall_rule_agrees(controller, q0, dq0, status):
+    a = simulate(q0, dq0, controller, 10, engine="scipy", rules=GROUND_FALL_RULES)
+    b = simulate(q0, dq0, controller, 10, engine="compiled", rules=GROUND_FALL_RULES)
     if status is not None:
         assert a.status is status
     assert_same_run(a, b)
@@ -153,8 +156,8 @@ def test_subclass_overriding_call_is_not_compiled():
         def __call__(self, q, dq):
             return 0.5 * super().__call__(q, dq)
 
-    assert _engine_hook.compiled_controller(Softer()) is None
-    with pytest.raises(ValueError):
+    assert compiled_law_of(Softer())[0] is None
+    with pytest.raises(ValueError, match="overrides __call__"):
         simulate(COURSE_Q0, COURSE_DQ0, Softer(), 2, engine="compiled")
     a = simulate(COURSE_Q0, COURSE_DQ0, Softer(), 2)
     b = simulate(COURSE_Q0, COURSE_DQ0, Softer(), 2, engine="scipy")
@@ -173,6 +176,8 @@ def test_input_validation(engine_name):
         simulate((2.0, 0.0, 0.0), (0.0, 0.0, 0.0), engine=engine_name)
     with pytest.raises(TypeError):
         simulate(COURSE_Q0, COURSE_DQ0, controller=3.0, engine=engine_name)
+    with pytest.raises(ValueError, match="below the ground"):
+        simulate((0.35, -0.1, 0.0), COURSE_DQ0, engine=engine_name)  # swing foot 2.8 cm under the ground
     with pytest.raises(ValueError, match="engine"):
         simulate(COURSE_Q0, COURSE_DQ0, engine="fast")
 
@@ -182,3 +187,159 @@ def test_single_step_and_one_step_runs():
     b = simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 1, engine="compiled")
     assert_same_run(a, b)
     assert b.num_impacts == 1
+
+
+# ------------------------------------------------------------------- one law, both engines (issue: edits)
+
+@compiled_law
+def _half_swing_law(x, model, gains, u):
+    """A different law: the PD of eq. 13 with half the swing-leg stiffness and no torso damping."""
+    u[0] = gains[0] * (x[2] - gains[4])
+    u[1] = 0.5 * gains[1] * (-x[1] - x[0]) + gains[3] * (-x[4] - x[3])
+
+
+def test_patched_law_runs_on_both_engines(monkeypatch):
+    """Replacing the PD law changes the walk identically on both engines: nothing silently keeps the old law."""
+    before = simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 6, engine="compiled")
+    monkeypatch.setattr(VirtualConstraintPD, "law", _half_swing_law)
+    a = simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 6, engine="scipy")
+    b = simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 6, engine="compiled")
+    assert_same_run(a, b)
+    assert not np.allclose(a.q[:200], before.q[:200])
+
+
+def test_subclass_with_own_law_runs_on_both_engines():
+    class HalfSwing(VirtualConstraintPD):
+        law = _half_swing_law
+
+    a = simulate(COURSE_Q0, COURSE_DQ0, HalfSwing(), 6, engine="scipy")
+    b = simulate(COURSE_Q0, COURSE_DQ0, HalfSwing(), 6)  # auto: compiled
+    assert_same_run(a, b)
+    reference = simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 6)
+    assert not np.allclose(b.q[:200], reference.q[:200])
+
+
+def test_python_law_is_run_as_written_or_refused(monkeypatch):
+    """A law that is plain Python (zero torque) is refused by the compiled engine and run by auto/scipy."""
+    def zero_law(x, model, gains, u):
+        u[0] = 0.0
+        u[1] = 0.0
+
+    monkeypatch.setattr(VirtualConstraintPD, "law", zero_law)
+    with pytest.raises(ValueError, match="not compiled"):
+        simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 3, engine="compiled")
+    auto = simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 3)
+    passive = simulate(COURSE_Q0, COURSE_DQ0, None, 3, engine="compiled")
+    assert_same_run(auto, passive)  # zero torque is the passive walker: it falls
+    assert auto.status is StopReason.FELL
+
+
+# ------------------------------------------------------------------------------ pushes, sampled control
+
+def test_push_agrees_and_matters():
+    from bipedlab import Push
+
+    push = Push(force=(60.0, 0.0), start=1.0, duration=0.2)
+    a = simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 8, engine="scipy", push=push)
+    b = simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 8, engine="compiled", push=push)
+    assert_same_run(a, b)
+    free = simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 8)
+    before = free.t < 1.0
+    np.testing.assert_array_equal(free.q[before][:900], b.q[b.t < 1.0][:900])  # nothing before the push
+    assert not np.allclose(free.q[-50:], b.q[-50:])
+
+
+def test_push_on_each_point_enters_as_jacobian_transpose():
+    """tau = J^T F: a vertical pull on the torso tip, hip and swing foot each changes q_ddot as predicted."""
+    from bipedlab import Push
+    from bipedlab.kinematics import point_jacobian
+    from bipedlab.dynamics import mass_matrix
+
+    x = np.array([0.2, -0.1, 0.1, 0.5, -0.3, 0.2])
+    model = BipedParams().as_array()
+    law, gains = compiled_law_of(None)
+    ws = [np.empty((3, 3)), np.empty(3), np.empty(2), np.empty(3), np.empty(3), np.empty((6, 3))]
+    base = np.empty(6)
+    compiled.rhs(0.5, x, model, law, gains, False, np.zeros(2), np.zeros((0, 5)), base, *ws)
+    for index, point in enumerate(("hip", "swing_foot", "torso_tip")):
+        F = np.array([12.0, -7.0])
+        table = np.array([[0.0, 1.0, index, *F]])
+        out = np.empty(6)
+        compiled.rhs(0.5, x, model, law, gains, False, np.zeros(2), table, out, *ws)
+        J = point_jacobian(point, x[:3])
+        expected = np.linalg.solve(mass_matrix(x[:3]), J.T @ F)
+        np.testing.assert_allclose(out[3:] - base[3:], expected, rtol=1e-10, atol=1e-10)
+        outside = np.empty(6)
+        compiled.rhs(1.5, x, model, law, gains, False, np.zeros(2), table, outside, *ws)
+        np.testing.assert_array_equal(outside, base)
+
+
+def test_sampled_control_agrees_and_holds_torques():
+    from bipedlab import SampledControl
+
+    sampling = SampledControl(period=1e-3)
+    a = simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 3, engine="scipy", sampling=sampling)
+    b = simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 3, engine="compiled", sampling=sampling)
+    assert_same_run(a, b, num_steps=3)
+    np.testing.assert_allclose(a.u, b.u, rtol=0, atol=1e-6)
+    # zero-order hold: the torque recorded at a grid sample is the law at the previous sample's state
+    step = b.steps[1]
+    pd = VirtualConstraintPD()
+    for i in (5, 50, 100):
+        np.testing.assert_allclose(step.u[i + 1], np.clip(pd(step.q[i], step.dq[i]), -30, 30), atol=1e-9)
+    continuous = simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 3)
+    n = min(len(continuous.steps[0].t), len(b.steps[0].t))
+    gap = np.max(np.abs(continuous.steps[0].q[:n] - b.steps[0].q[:n]))
+    assert 0 < gap < 1e-2  # close to, not equal to, continuous control (1 ms of delay at kp1 = 457)
+
+
+def test_sensor_noise_is_seeded_and_agrees():
+    from bipedlab import SampledControl
+
+    noisy = SampledControl.with_noise("dq3", 0.5, seed=7)
+    a = simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 3, engine="scipy", sampling=noisy)
+    b = simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 3, engine="compiled", sampling=noisy)
+    assert_same_run(a, b, num_steps=3)
+    again = simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 3, sampling=noisy)
+    np.testing.assert_array_equal(again.q, b.q)
+    other_seed = simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 3,
+                          sampling=SampledControl.with_noise("dq3", 0.5, seed=8))
+    assert not np.array_equal(other_seed.u, b.u)
+
+
+def test_noise_draws_are_standard_normal():
+    from bipedlab.simulation.inputs import noise_draw
+
+    draws = np.array([noise_draw(11, k, 2) for k in range(40000)])
+    assert abs(draws.mean()) < 0.02 and abs(draws.std() - 1) < 0.02
+    assert abs(np.corrcoef(draws[:-1], draws[1:])[0, 1]) < 0.02
+
+
+# ------------------------------------------------------------------------- budgets and extreme inputs
+
+@pytest.mark.parametrize("engine_name", ["scipy", "compiled"])
+def test_budget_labels_a_stiff_model(engine_name):
+    """A very light torso makes the model stiff: the run ends with BUDGET, not a frozen kernel."""
+    from bipedlab import HybridRules
+
+    rules = HybridRules(max_integrator_steps=300)
+    sol = simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 3, BipedParams(m3=1e-3), engine=engine_name,
+                   rules=rules)
+    assert sol.status is StopReason.BUDGET
+    assert "budget of 300 integrator steps" in sol.message
+
+
+@pytest.mark.parametrize("engine_name", ["scipy", "compiled"])
+def test_huge_rates_give_a_label_not_a_crash(engine_name):
+    sol = simulate(COURSE_Q0, (0.0, 0.0, 1e300), VirtualConstraintPD(), 2, engine=engine_name)
+    assert sol.status in (StopReason.DIVERGED, StopReason.BUDGET, StopReason.FELL)
+
+
+def test_fall_rule_half_leg_versus_ground():
+    """The course's rule ends a walk whose hip sinks below l1/2; the ground rule lets it go on."""
+    sinking = ((0.05, 0.3, 0.0), (4.0, 0.0, 0.0))
+    course = simulate(*sinking, None, 10, engine="compiled")
+    ground = simulate(*sinking, None, 10, engine="compiled", rules=GROUND_FALL_RULES)
+    assert course.status is StopReason.FELL and "hip below" in course.message
+    assert course.duration < ground.duration
+    assert min(0.5 * np.cos(course.q[:, 0])) >= 0.25 - 1e-9

@@ -32,10 +32,10 @@ def test_vector_round_trip_and_report_order():
     g = GaitParameters()
     p = g.to_vector()
     assert len(p) == len(PARAMETER_NAMES) == 11
-    np.testing.assert_allclose(p, [np.pi / 9, -np.pi / 9, 0, 0, 0, 8, 0.181514, 457.5, 77.05, 161, 5])
+    np.testing.assert_allclose(p, [np.pi / 9, -np.pi / 9, 0, 0, 0, 8, np.radians(10.4), 457.5, 77.05, 161, 5])
     assert GaitParameters.from_vector(p) == g
     c = g.controller()
-    assert (c.kp1, c.kd1, c.kp2, c.kd2, c.alpha) == (457.5, 77.05, 161.0, 5.0, 0.181514)
+    assert (c.kp1, c.kd1, c.kp2, c.kd2, c.alpha) == (457.5, 77.05, 161.0, 5.0, np.radians(10.4))
     q0, dq0 = g.initial_state()
     np.testing.assert_allclose(q0, bipedlab.COURSE_Q0)
     np.testing.assert_allclose(dq0, bipedlab.COURSE_DQ0)

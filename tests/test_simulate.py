@@ -6,7 +6,7 @@ from bipedlab.kinematics import step_length
 from bipedlab.simulate import SAMPLE_PERIOD, impact_event_value
 
 P = BipedParams()
-STEADY_SPEED = 0.87  # CONVENTIONS.md: the course default gait settles near 0.87 m/s
+STEADY_SPEED = 0.87  # docs/model.md: the course default gait settles near 0.87 m/s
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,19 @@
-"""Controllers: callables ``controller(q, dq) -> u`` returning the two hip torques [N m]."""
-from .virtual_constraints import COURSE_ALPHA, VirtualConstraintPD
+"""Controllers: frozen dataclasses of parameters, each with one compiled law that both engines run.
 
-__all__ = ["COURSE_ALPHA", "VirtualConstraintPD"]
+Any Python callable ``controller(q, dq) -> u`` (two hip torques [N m]) also works; it runs on the scipy
+engine. See :mod:`bipedlab.controllers.base` for how to add a compiled controller.
+"""
+from .base import Controller, LAW_SIGNATURE, compiled_law, compiled_law_of, is_compiled_law, passive_law
+from .virtual_constraints import COURSE_ALPHA, VirtualConstraintPD, virtual_constraint_law
+
+__all__ = [
+    "COURSE_ALPHA",
+    "Controller",
+    "LAW_SIGNATURE",
+    "VirtualConstraintPD",
+    "compiled_law",
+    "compiled_law_of",
+    "is_compiled_law",
+    "passive_law",
+    "virtual_constraint_law",
+]

@@ -12,31 +12,47 @@ and the stance leg and u2 between the torso and the swing leg. The stance leg is
 through the foot, so u1 mostly rotates the (lighter to turn) torso; u2 reacts against the torso and swings
 the light swing leg. The signs are such that a positive error produces a restoring torque: with y1 > 0
 (torso leaning too far forward) u1 > 0 pushes q3_ddot negative through the -1 of B's third row.
+
+The law, :func:`virtual_constraint_law`, is the only place eq. 13 is written: both engines run it.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
-import numpy as np
+from ..models.three_link import saturate
+from .base import Controller, compiled_law
 
-COURSE_ALPHA = 0.181514  # 10.4 degrees [rad]
+COURSE_ALPHA = math.radians(10.4)
+"""The course's torso lean target, 10.4 degrees [rad]."""
+
+
+@compiled_law
+def virtual_constraint_law(x, model, gains, u):
+    """Report eq. 13. gains = [kp1, kp2, kd1, kd2, alpha, torque_limit] (VirtualConstraintPD's fields)."""
+    kp1, kp2, kd1, kd2, alpha, limit = gains[0], gains[1], gains[2], gains[3], gains[4], gains[5]
+    y1 = x[2] - alpha
+    y2 = -x[1] - x[0]
+    dy1 = x[5]
+    dy2 = -x[4] - x[3]
+    u[0] = saturate(kp1 * y1 + kd1 * dy1, limit)
+    u[1] = saturate(kp2 * y2 + kd2 * dy2, limit)
 
 
 @dataclass(frozen=True)
-class VirtualConstraintPD:
+class VirtualConstraintPD(Controller):
     """PD control of the virtual constraints y1 = q3 - alpha, y2 = -q2 - q1 (report eq. 13).
 
-    Attributes
+    Attributes (in the order of :meth:`parameter_vector`)
     ----------
-    kp1, kd1 : float
-        Torso gains [N m / rad], [N m s / rad].
-    kp2, kd2 : float
-        Swing-leg gains [N m / rad], [N m s / rad].
+    kp1, kp2 : float
+        Torso and swing-leg stiffness [N m / rad].
+    kd1, kd2 : float
+        Torso and swing-leg damping [N m s / rad].
     alpha : float
         Torso lean target [rad] (course default 10.4 degrees).
     torque_limit : float
-        Clip of each torque [N m].
+        Clip of each torque [N m] (the model's own limit, BipedParams.torque_limit, applies as well).
     """
 
     kp1: float = 457.5
@@ -46,28 +62,16 @@ class VirtualConstraintPD:
     alpha: float = COURSE_ALPHA
     torque_limit: float = 30.0
 
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            value = float(getattr(self, f.name))
-            if not math.isfinite(value):
-                raise ValueError(f"VirtualConstraintPD.{f.name} must be finite, got {value!r}")
-            object.__setattr__(self, f.name, value)
+    law = virtual_constraint_law
+
+    def validate(self) -> None:
         if self.torque_limit <= 0:
             raise ValueError(f"VirtualConstraintPD.torque_limit must be positive, got {self.torque_limit!r}")
 
-    def outputs(self, q, dq) -> tuple[np.ndarray, np.ndarray]:
+    def outputs(self, q, dq):
         """(y, y_dot), each (2,): the virtual-constraint errors and their rates."""
+        import numpy as np
+
         y = np.array([q[2] - self.alpha, -q[1] - q[0]])
         dy = np.array([dq[2], -dq[1] - dq[0]])
         return y, dy
-
-    def __call__(self, q, dq) -> np.ndarray:
-        """Hip torques u = [u1, u2] [N m], clipped."""
-        u1 = self.kp1 * (q[2] - self.alpha) + self.kd1 * dq[2]
-        u2 = self.kp2 * (-q[1] - q[0]) + self.kd2 * (-dq[1] - dq[0])
-        limit = self.torque_limit
-        return np.array([min(max(u1, -limit), limit), min(max(u2, -limit), limit)])
-
-    def parameter_vector(self) -> np.ndarray:
-        """[kp1, kp2, kd1, kd2, alpha, torque_limit]: the numbers a compiled engine needs."""
-        return np.array([self.kp1, self.kp2, self.kd1, self.kd2, self.alpha, self.torque_limit])

@@ -1,49 +1,50 @@
 """The compiled hybrid simulation: numba machine code for the whole multi-step walk.
 
-What runs compiled (``njit(cache=True, nogil=True)``, so the machine code is cached on disk across
-processes and the calls release the GIL for :func:`bipedlab.batch.simulate_many`):
+What runs compiled (``njit(cache=True, nogil=True)``: the machine code is cached on disk across processes,
+and the calls release the GIL for :func:`bipedlab.batch.simulate_many`):
 
-* the swing-phase right-hand side, from the sympy model printed into :mod:`bipedlab._generated_model`
-  (``M``, ``C dq + G`` and the impact momenta ``A-``, ``A+``; see :mod:`bipedlab._codegen`), with a 3x3
-  LU solve with partial pivoting;
-* the package's controllers (passive, :class:`~bipedlab.controllers.VirtualConstraintPD`), selected by a
-  small integer *kind* and a parameter vector (``controller.parameter_vector()``);
+* the swing-phase right-hand side from the kernels printed from the sympy model
+  (:mod:`bipedlab.models.three_link_kernels`: ``M``, ``C dq + G``, ``B u``, the task-space Jacobian for
+  pushes, the impact momenta), with a 3x3 LU solve with partial pivoting;
+* the controller's own law, the very function its class names (``Controller.law``), called through a
+  first-class function pointer (:data:`bipedlab.controllers.base.LAW_SIGNATURE`), so one machine code serves
+  every law and a new law needs no change here;
+* the rules of :mod:`bipedlab.models.three_link` (event functions, fall rule, torque clip), read from the
+  ``rules`` array, never copied;
 * a Dormand-Prince 5(4) integrator that replicates ``scipy.integrate.RK45`` as driven by ``solve_ivp``:
   the same initial step (``select_initial_step``), stage arithmetic, RMS error norm with
   ``scale = atol + max(|y|, |y_new|) rtol``, safety 0.9, step factors in [0.2, 10] (no growth right after a
   rejection), minimum step ``10 ulp(t)``, clipping to the end of the interval, the same quartic dense
-  output (RK45's ``P`` matrix) for the 1 ms output grid, and event location as ``solve_ivp`` does it:
-  a sign change of an event function between step ends (with its direction), then Brent's method
-  (``brentq``, xtol = rtol = 4 eps) on the dense output of that step, the earliest root terminating;
+  output (RK45's ``P`` matrix) for the output grid, and event location as ``solve_ivp`` does it: a sign
+  change of an event function between step ends (with its direction), then Brent's method (``brentq``,
+  xtol = rtol = 4 eps) on the dense output of that step, the earliest root terminating;
+* sampled control (the law evaluated every ``period`` on the measured state, the torques held in between):
+  each hold interval is one fresh ``solve_ivp`` call, exactly as :mod:`bipedlab.simulation.scipy_path`
+  does it;
 * the impact map (leg relabelling and ``dq+ = (A+)^-1 A- dq-``) and the step loop.
 
-So the compiled path and ``engine="scipy"`` take the same steps and agree to round-off (the tests check
-impact times to 1e-6 s and states to 1e-5 over ten steps, and identical stop reasons).
+So the compiled path and ``engine="scipy"`` take the same steps and agree to round-off.
 
-Status codes returned by :func:`run`: 0 completed, 1 an event other than the impact fired (1 = hip down,
-2 = torso down, see ``which``), 2 no impact within the step's 2 s, 3 the integrator failed (step too small).
+Status codes (``STATUS_*``): completed, a fall event (``which`` says which), no impact within the step's
+time, the integrator failed (step size underflow or a non-finite state), the step budget ran out.
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 
-from ._generated_model import mass_bias, momentum_minus, momentum_plus
+from ..controllers.base import LAW_TYPE
+from ..models.three_link import (
+    EVENT_IMPACT, P_L1, P_L2, P_TORQUE_LIMIT, R_ATOL, R_MAX_INTEGRATOR_STEPS, R_MAX_STEP_DURATION, R_RTOL,
+    R_SAMPLE_PERIOD, event_value, saturate, step_length_kernel,
+)
+from ..models.three_link_kernels import input_torques, mass_bias, momentum_minus, momentum_plus, task_jacobian
+from .inputs import measure
 
-# Must equal the constants of bipedlab.simulate (checked in tests/test_engine.py).
-SAMPLE_PERIOD = 1e-3
-GRID_POINTS = 2001  # t0 + k h for k = 0 .. 2000: 2 s
-RTOL, ATOL = 1e-5, 1e-6
-CLEARANCE_COS, CLEARANCE_CONST = 0.01, 1e-4
-FALL_HIP_HEIGHT = 0.0
-TORSO_FALL_ANGLE = math.pi / 2
-
-KIND_PASSIVE = 0
-KIND_VIRTUAL_CONSTRAINT_PD = 1
-
-STATUS_COMPLETED, STATUS_FELL_EVENT, STATUS_NO_IMPACT, STATUS_FAILED = 0, 1, 2, 3
+STATUS_COMPLETED, STATUS_FELL_EVENT, STATUS_NO_IMPACT, STATUS_FAILED, STATUS_BUDGET = 0, 1, 2, 3, 4
+SEGMENT_REACHED_END, SEGMENT_EVENT, SEGMENT_FAILED, SEGMENT_BUDGET = 0, 1, -1, -2
 
 EPS = float(np.finfo(float).eps)
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
@@ -77,30 +78,6 @@ for _a in (RK_C, RK_A, RK_B, RK_E, RK_P):
 # --------------------------------------------------------------------------------------------- model
 
 @njit(cache=True, nogil=True)
-def _clip(v, limit):
-    # Python's min(max(v, -limit), limit), also for NaN.
-    if -limit > v:
-        v = -limit
-    if limit < v:
-        v = limit
-    return v
-
-
-@njit(cache=True, nogil=True)
-def torque(x, kind, cpar, limit, u):
-    """u = the controller's torques at state x, clipped by the controller's and the model's limit."""
-    if kind == KIND_VIRTUAL_CONSTRAINT_PD:
-        # cpar = [kp1, kp2, kd1, kd2, alpha, torque_limit]
-        u1 = cpar[0] * (x[2] - cpar[4]) + cpar[2] * x[5]
-        u2 = cpar[1] * (-x[1] - x[0]) + cpar[3] * (-x[4] - x[3])
-        u[0] = _clip(_clip(u1, cpar[5]), limit)
-        u[1] = _clip(_clip(u2, cpar[5]), limit)
-    else:
-        u[0] = 0.0
-        u[1] = 0.0
-
-
-@njit(cache=True, nogil=True)
 def _solve3(A, r, out):
     """out = A^-1 r for a 3x3 A by LU with partial pivoting (A and r are overwritten)."""
     n = 3
@@ -132,13 +109,40 @@ def _solve3(A, r, out):
 
 
 @njit(cache=True, nogil=True)
-def rhs(x, par, kind, cpar, limit, out, M, b, u, tau, ddq):
-    """out = f(x) = [dq, ddq] of the swing phase: M ddq = B u - (C dq + G). M, b, u, tau, ddq: workspace."""
-    mass_bias(x, par, M, b)
-    torque(x, kind, cpar, limit, u)
-    tau[0] = -b[0] + u[0]
-    tau[1] = -b[1] + u[1]
-    tau[2] = -b[2] + (-u[0] - u[1])
+def control(x, model, law, gains, u):
+    """u = the law's torques at the (measured) state x, saturated at the model's torque limit."""
+    law(x, model, gains, u)
+    limit = model[P_TORQUE_LIMIT]
+    u[0] = saturate(u[0], limit)
+    u[1] = saturate(u[1], limit)
+
+
+@njit(cache=True, nogil=True)
+def rhs(t, x, model, law, gains, held, u_held, pushes, out, M, b, u, tau, ddq, J):
+    """out = f(t, x) = [dq, ddq]: M ddq = B u + sum of active pushes J_p^T F - (C dq + G).
+
+    ``held`` True: u = u_held (sampled control); else u = the law at x (continuous control).
+    M, b, u, tau, ddq, J: workspace.
+    """
+    mass_bias(x, model, M, b)
+    if held:
+        u[0] = u_held[0]
+        u[1] = u_held[1]
+    else:
+        control(x, model, law, gains, u)
+    input_torques(u, tau)
+    for i in range(3):
+        tau[i] -= b[i]
+    if pushes.shape[0] > 0:
+        have_jacobian = False
+        for k in range(pushes.shape[0]):
+            if pushes[k, 0] <= t < pushes[k, 1]:
+                if not have_jacobian:
+                    task_jacobian(x, model, J)
+                    have_jacobian = True
+                row = 2 * int(pushes[k, 2])
+                for i in range(3):
+                    tau[i] += J[row, i] * pushes[k, 3] + J[row + 1, i] * pushes[k, 4]
     _solve3(M, tau, ddq)
     for i in range(3):
         out[i] = x[3 + i]
@@ -146,27 +150,15 @@ def rhs(x, par, kind, cpar, limit, out, M, b, u, tau, ddq):
 
 
 @njit(cache=True, nogil=True)
-def event_value(which, y, par):
-    """0: impact z_swf + 0.01 cos q1 + 1e-4; 1: hip height; 2: torso margin pi/2 - |q3| (all fire decreasing)."""
-    l1 = par[3]
-    l2 = par[4]
-    if which == 0:
-        return l1 * math.cos(y[0]) - l2 * math.cos(y[1]) + CLEARANCE_COS * math.cos(y[0]) + CLEARANCE_CONST
-    if which == 1:
-        return l1 * math.cos(y[0]) - FALL_HIP_HEIGHT
-    return TORSO_FALL_ANGLE - abs(y[2])
-
-
-@njit(cache=True, nogil=True)
-def impact(q_minus, dq_minus, par, q_plus, dq_plus):
+def impact(q_minus, dq_minus, model, q_plus, dq_plus):
     """The impact map of bipedlab.impact: q+ = [q2-, q1-, q3-], A+(q+) dq+ = A-(q-) dq-."""
     Am = np.empty((3, 3))
     Ap = np.empty((3, 3))
     q_plus[0] = q_minus[1]
     q_plus[1] = q_minus[0]
     q_plus[2] = q_minus[2]
-    momentum_minus(q_minus, par, Am)
-    momentum_plus(q_plus, par, Ap)
+    momentum_minus(q_minus, model, Am)
+    momentum_plus(q_plus, model, Ap)
     r = np.empty(3)
     for i in range(3):
         s = 0.0
@@ -199,13 +191,13 @@ def _dense(t, t_old, h, y_old, Q, out):
 
 
 @njit(cache=True, nogil=True)
-def _event_on_dense(which, t, t_old, h, y_old, Q, par, tmp):
+def _event_on_dense(which, t, t_old, h, y_old, Q, model, rules, tmp):
     _dense(t, t_old, h, y_old, Q, tmp)
-    return event_value(which, tmp, par)
+    return event_value(which, tmp, model, rules)
 
 
 @njit(cache=True, nogil=True)
-def _brentq(which, xa, xb, t_old, h, y_old, Q, par, tmp):
+def _brentq(which, xa, xb, t_old, h, y_old, Q, model, rules, tmp):
     """scipy.optimize.brentq (scipy/optimize/Zeros/brentq.c) with xtol = rtol = 4 eps, maxiter 100."""
     xtol = 4 * EPS
     rtol = 4 * EPS
@@ -215,8 +207,8 @@ def _brentq(which, xa, xb, t_old, h, y_old, Q, par, tmp):
     fblk = 0.0
     spre = 0.0
     scur = 0.0
-    fpre = _event_on_dense(which, xpre, t_old, h, y_old, Q, par, tmp)
-    fcur = _event_on_dense(which, xcur, t_old, h, y_old, Q, par, tmp)
+    fpre = _event_on_dense(which, xpre, t_old, h, y_old, Q, model, rules, tmp)
+    fcur = _event_on_dense(which, xcur, t_old, h, y_old, Q, model, rules, tmp)
     if fpre * fcur > 0:
         return xcur  # no sign change (cannot happen: the caller checked the bracket)
     if fpre == 0:
@@ -262,7 +254,7 @@ def _brentq(which, xa, xb, t_old, h, y_old, Q, par, tmp):
             xcur += scur
         else:
             xcur += delta if sbis > 0 else -delta
-        fcur = _event_on_dense(which, xcur, t_old, h, y_old, Q, par, tmp)
+        fcur = _event_on_dense(which, xcur, t_old, h, y_old, Q, model, rules, tmp)
     return xcur
 
 
@@ -283,41 +275,51 @@ def _grow2(a, rows):
     return new
 
 
-@njit(cache=True, nogil=True)
-def integrate_step(t0, y0, par, kind, cpar, limit, T, X, n):
-    """One swing phase as ``solve_ivp(RK45, (t0, t0 + 2 s), t_eval=1 ms grid, events=...)``.
 
-    Writes the grid samples (and the terminal event point, when it is not a grid point) into T[n:], X[n:]
-    (the caller guarantees GRID_POINTS + 1 free rows). Returns (n_new, status, which, t_event) with status
-    0 = reached the end of the interval, 1 = terminal event ``which`` at ``t_event``, -1 = failed.
+
+@njit(cache=True, nogil=True)
+def integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, held, u_held,
+                      grid_t0, grid_i, grid_end, T, X, U, n, budget):
+    """One ``solve_ivp(RK45, (t0, t_bound), t_eval=grid, events=...)`` call, the swing phase or one hold
+    interval of it.
+
+    ``y`` (6,) is the state at t0, overwritten with the state at the segment's end. The output grid is
+    grid_t0 + k h for k = grid_i .. grid_end - 1 (h = the rules' sample period); the samples in
+    (t0, t_bound] (and t0 itself when grid_i points at it) and the terminal event point are written into
+    T[n:], X[n:] and, for sampled control, the held torques into U[n:]. ``budget`` is the number of
+    integrator steps left in this swing phase.
+
+    Returns (n_new, code, which, t_event, grid_i_new, steps_used): code SEGMENT_REACHED_END, SEGMENT_EVENT
+    (terminal event ``which`` at ``t_event``), SEGMENT_FAILED or SEGMENT_BUDGET.
     """
     ny = 6
+    rtol = rules[R_RTOL]
+    atol = rules[R_ATOL]
+    h_grid = rules[R_SAMPLE_PERIOD]
     M = np.empty((3, 3))
     b = np.empty(3)
     u = np.empty(2)
     tau = np.empty(3)
     ddq = np.empty(3)
+    J = np.empty((6, 3))
     K = np.empty((7, ny))
     Q = np.empty((ny, 4))
-    y = np.empty(ny)
-    for i in range(ny):
-        y[i] = y0[i]
     y_new = np.empty(ny)
     ystage = np.empty(ny)
     f = np.empty(ny)
     tmp = np.empty(ny)
     err = np.empty(ny)
-    t_bound = t0 + SAMPLE_PERIOD * (GRID_POINTS - 1)
+    steps = 0
 
-    rhs(y, par, kind, cpar, limit, f, M, b, u, tau, ddq)
+    rhs(t0, y, model, law, gains, held, u_held, pushes, f, M, b, u, tau, ddq, J)
 
     # select_initial_step (Hairer, Norsett & Wanner II.4), as scipy.
     interval = abs(t_bound - t0)
     for i in range(ny):
-        err[i] = y[i] / (ATOL + abs(y[i]) * RTOL)
+        err[i] = y[i] / (atol + abs(y[i]) * rtol)
     d0 = _rms(err)
     for i in range(ny):
-        err[i] = f[i] / (ATOL + abs(y[i]) * RTOL)
+        err[i] = f[i] / (atol + abs(y[i]) * rtol)
     d1 = _rms(err)
     if d0 < 1e-5 or d1 < 1e-5:
         h0 = 1e-6
@@ -326,23 +328,24 @@ def integrate_step(t0, y0, par, kind, cpar, limit, T, X, n):
     h0 = min(h0, interval)
     for i in range(ny):
         ystage[i] = y[i] + h0 * f[i]
-    rhs(ystage, par, kind, cpar, limit, tmp, M, b, u, tau, ddq)
+    rhs(t0 + h0, ystage, model, law, gains, held, u_held, pushes, tmp, M, b, u, tau, ddq, J)
     for i in range(ny):
-        err[i] = (tmp[i] - f[i]) / (ATOL + abs(y[i]) * RTOL)
-    d2 = _rms(err) / h0
+        err[i] = (tmp[i] - f[i]) / (atol + abs(y[i]) * rtol)
+    d2 = _rms(err) / h0 if h0 > 0 else np.inf
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
     else:
         h1 = (0.01 / max(d1, d2)) ** (1 / 5)
     h_abs = min(100 * h0, h1, interval)
+    if not h_abs > 0:  # a state or model so extreme that no step can be taken (also NaN)
+        return n, SEGMENT_FAILED, -1, t0, grid_i, steps
 
     g = np.empty(3)
     g_new = np.empty(3)
     for e in range(3):
-        g[e] = event_value(e, y, par)
+        g[e] = event_value(e, y, model, rules)
 
     t = t0
-    grid_i = 0
     while True:
         # ---- RungeKutta._step_impl
         min_step = 10 * abs(np.nextafter(t, np.inf) - t)
@@ -351,14 +354,16 @@ def integrate_step(t0, y0, par, kind, cpar, limit, T, X, n):
         step_rejected = False
         while True:
             if h_abs < min_step:
-                return n, -1, -1, t
+                return n, SEGMENT_FAILED, -1, t, grid_i, steps
+            if steps >= budget:
+                return n, SEGMENT_BUDGET, -1, t, grid_i, steps
+            steps += 1
             h = h_abs
             t_new = t + h
             if t_new - t_bound > 0:
                 t_new = t_bound
             h = t_new - t
             h_abs = abs(h)
-            # rk_step
             for i in range(ny):
                 K[0, i] = f[i]
             for s in range(1, 6):
@@ -367,19 +372,18 @@ def integrate_step(t0, y0, par, kind, cpar, limit, T, X, n):
                     for j in range(s):
                         acc += K[j, i] * RK_A[s, j]
                     ystage[i] = y[i] + acc * h
-                rhs(ystage, par, kind, cpar, limit, K[s], M, b, u, tau, ddq)
+                rhs(t + RK_C[s] * h, ystage, model, law, gains, held, u_held, pushes, K[s], M, b, u, tau, ddq, J)
             for i in range(ny):
                 acc = 0.0
                 for j in range(6):
                     acc += K[j, i] * RK_B[j]
                 y_new[i] = y[i] + h * acc
-            rhs(y_new, par, kind, cpar, limit, K[6], M, b, u, tau, ddq)
-            # error norm
+            rhs(t + h, y_new, model, law, gains, held, u_held, pushes, K[6], M, b, u, tau, ddq, J)
             for i in range(ny):
                 acc = 0.0
                 for j in range(7):
                     acc += K[j, i] * RK_E[j]
-                err[i] = acc * h / (ATOL + max(abs(y[i]), abs(y_new[i])) * RTOL)
+                err[i] = acc * h / (atol + max(abs(y[i]), abs(y_new[i])) * rtol)
             error_norm = _rms(err)
             if error_norm < 1:
                 if error_norm == 0:
@@ -401,7 +405,6 @@ def integrate_step(t0, y0, par, kind, cpar, limit, T, X, n):
         t_old = t
         t = t_new
         finished = t - t_bound >= 0
-        # dense output Q = K^T P over the accepted step (y_old = y)
         for i in range(ny):
             for c in range(4):
                 acc = 0.0
@@ -411,52 +414,79 @@ def integrate_step(t0, y0, par, kind, cpar, limit, T, X, n):
         hd = t - t_old
         # ---- events (solve_ivp: sign change between step ends, direction -1, earliest root terminates)
         for e in range(3):
-            g_new[e] = event_value(e, y_new, par)
+            g_new[e] = event_value(e, y_new, model, rules)
         which = -1
         t_event = 0.0
         for e in range(3):
             if g[e] >= 0 and g_new[e] <= 0:
-                root = _brentq(e, t_old, t, t_old, hd, y, Q, par, tmp)
+                root = _brentq(e, t_old, t, t_old, hd, y, Q, model, rules, tmp)
                 if which < 0 or root < t_event:
                     which = e
                     t_event = root
         t_end = t if which < 0 else t_event
         # ---- output grid points in (previous, t_end]
-        while grid_i < GRID_POINTS:
-            tg = t0 + SAMPLE_PERIOD * grid_i
+        while grid_i < grid_end:
+            tg = grid_t0 + h_grid * grid_i
             if tg > t_end:
                 break
             T[n] = tg
             _dense(tg, t_old, hd, y, Q, X[n])
+            if held:
+                U[n, 0] = u_held[0]
+                U[n, 1] = u_held[1]
             n += 1
             grid_i += 1
         if which >= 0:
             if n == 0 or T[n - 1] < t_event:
                 T[n] = t_event
                 _dense(t_event, t_old, hd, y, Q, X[n])
+                if held:
+                    U[n, 0] = u_held[0]
+                    U[n, 1] = u_held[1]
                 n += 1
-            return n, 1, which, t_event
-        if finished:
-            return n, 0, -1, t
+            _dense(t_event, t_old, hd, y, Q, y)
+            return n, SEGMENT_EVENT, which, t_event, grid_i, steps
         for i in range(ny):
             y[i] = y_new[i]
             f[i] = K[6, i]
+        if finished:
+            return n, SEGMENT_REACHED_END, -1, t, grid_i, steps
         for e in range(3):
             g[e] = g_new[e]
 
 
-@njit(cache=True, nogil=True)
-def run_into(q0, dq0, par, kind, cpar, limit, num_steps, T, X, U):
+_RUN_SIGNATURE = types.Tuple((
+    types.float64[::1], types.float64[:, ::1], types.float64[:, ::1], types.int64, types.int64[::1],
+    types.float64[::1], types.int64, types.int64, types.float64, types.int64,
+))(
+    types.float64[::1], types.float64[::1], types.float64[::1], LAW_TYPE, types.float64[::1],
+    types.float64[::1], types.float64[:, ::1], types.float64[::1], types.int64,
+    types.float64[::1], types.float64[:, ::1], types.float64[:, ::1],
+)
+
+
+@njit(_RUN_SIGNATURE, cache=True, nogil=True)
+def run_into(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, X, U):
     """The hybrid walk written into reusable buffers T (cap,), X (cap, 6), U (cap, 2).
 
-    Buffers too small are replaced by larger ones (returned), so a caller that keeps them (one set per
-    thread, see :mod:`bipedlab.batch`) stops allocating after the first runs: fresh large arrays cost page
-    faults, which serialise threads. Returns (T, X, U, n, bounds, r0s, status, which, t_event, k_last)
-    with the samples in the first n rows and bounds / r0s valid up to k_last (+ 1); see :func:`run`.
+    ``model`` = BipedParams.as_array(), ``law``/``gains`` the controller's, ``rules`` =
+    HybridRules.as_array(), ``pushes`` = rows [start, end, point, F_x, F_z], ``sampling`` =
+    SampledControl.as_array() (period 0: continuous control). Buffers too small are replaced by larger
+    ones (returned), so a caller that keeps them (one set per thread, :mod:`bipedlab.batch`) stops
+    allocating after the first runs. Returns (T, X, U, n, bounds, r0s, status, which, t_event, k_last)
+    with the samples in the first n rows and bounds / r0s valid up to k_last (+ 1).
     """
+    grid_points = np.int64(round(rules[R_MAX_STEP_DURATION] / rules[R_SAMPLE_PERIOD])) + 1
+    h_grid = rules[R_SAMPLE_PERIOD]
+    step_budget = np.int64(rules[R_MAX_INTEGRATOR_STEPS])
+    period = sampling[0]
+    sampled = period > 0
     bounds = np.zeros(num_steps + 1, dtype=np.int64)
     r0s = np.zeros(num_steps)
     y = np.empty(6)
+    measured = np.empty(6)
+    y_start = np.empty(6)
+    u_held = np.zeros(2)
     q_plus = np.empty(3)
     dq_plus = np.empty(3)
     for i in range(3):
@@ -469,82 +499,82 @@ def run_into(q0, dq0, par, kind, cpar, limit, num_steps, T, X, U):
     which = -1
     t_event = 0.0
     k_last = 0
+    sample = 0
     for k in range(num_steps):
-        if n + GRID_POINTS + 1 > T.shape[0] or n + GRID_POINTS + 1 > X.shape[0]:
-            rows = max(2 * T.shape[0], n + GRID_POINTS + 1)
+        if n + grid_points + 1 > T.shape[0]:
+            rows = max(2 * T.shape[0], n + grid_points + 1)
             T = _grow1(T, rows)
             X = _grow2(X, rows)
+            U = _grow2(U, rows)
         bounds[k] = n
         r0s[k] = r0
-        n, st, which, t_event = integrate_step(t0, y, par, kind, cpar, limit, T, X, np.int64(n))
-        bounds[k + 1] = n
+        t_bound = t0 + h_grid * (grid_points - 1)
         k_last = k + 1
-        if st == -1:
+        budget = step_budget
+        grid_i = np.int64(0)
+        for i in range(6):
+            y_start[i] = y[i]
+        code = SEGMENT_REACHED_END
+        if not sampled:
+            n, code, which, t_event, grid_i, used = integrate_segment(
+                t0, t_bound, y, model, law, gains, rules, pushes, False, u_held,
+                t0, grid_i, grid_points, T, X, U, n, budget)
+        else:
+            j = np.int64(0)
+            seg_start = t0
+            while True:
+                seg_end = t0 + period * (j + 1)
+                if seg_end > t_bound:
+                    seg_end = t_bound
+                measure(y, sampling, sample, measured)
+                sample += 1
+                control(measured, model, law, gains, u_held)
+                n, code, which, t_event, grid_i, used = integrate_segment(
+                    seg_start, seg_end, y, model, law, gains, rules, pushes, True, u_held,
+                    t0, grid_i, grid_points, T, X, U, n, budget)
+                budget -= used
+                if code != SEGMENT_REACHED_END or seg_end >= t_bound:
+                    break
+                seg_start = seg_end
+                j += 1
+        if n == bounds[k]:  # nothing integrated at all: keep the step's start as its one sample
+            T[n] = t0
+            for i in range(6):
+                X[n, i] = y_start[i]
+            n += 1
+        bounds[k + 1] = n
+        if code == SEGMENT_FAILED:
             status = STATUS_FAILED
             break
-        if st == 0:
+        if code == SEGMENT_BUDGET:
+            status = STATUS_BUDGET
+            break
+        if code == SEGMENT_REACHED_END:
             status = STATUS_NO_IMPACT
             break
-        if which != 0:
+        if which != EVENT_IMPACT:
             status = STATUS_FELL_EVENT
             break
         xe = X[n - 1]
-        r0 += par[3] * math.sin(xe[0]) - par[4] * math.sin(xe[1])
-        impact(xe[:3], xe[3:], par, q_plus, dq_plus)
+        r0 += step_length_kernel(xe[0], xe[1], model[P_L1], model[P_L2])
+        impact(xe[:3], xe[3:], model, q_plus, dq_plus)
         for i in range(3):
             y[i] = q_plus[i]
             y[3 + i] = dq_plus[i]
         t0 = t_event
-    if U.shape[0] < n:
-        U = np.empty((T.shape[0], 2))
-    for i in range(n):
-        torque(X[i], kind, cpar, limit, U[i])
+    if not sampled:
+        for i in range(n):
+            control(X[i], model, law, gains, U[i])
     return T, X, U, n, bounds, r0s, status, which, t_event, k_last
 
 
-def run(q0, dq0, par, kind, cpar, limit, num_steps):
-    """The hybrid walk: up to ``num_steps`` swing phases joined by impacts (Python wrapper of run_into).
+def run(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps):
+    """The hybrid walk in fresh arrays (Python wrapper of :func:`run_into`), as a :class:`EngineRun`."""
+    from .results import EngineRun
 
-    Arguments must have the canonical types (float64 arrays, int64 kind and num_steps, float limit) so
-    that one compiled signature serves every call; see ``bipedlab._engine_hook.run_compiled``.
-
-    Returns (T, X, U, bounds, r0s, status, which, t_event, k_last):
-    T (n,), X (n, 6) = [q, dq], U (n, 2) over all samples; bounds (k + 1,) sample index where each step
-    starts (and the end); r0s (k,) global stance-foot x of each step; status (module docstring); which
-    the event of a fall; t_event its time; k_last the number of steps stored.
-    """
-    cap = (GRID_POINTS + 1) * min(num_steps, 4)
+    cap = (int(round(rules[R_MAX_STEP_DURATION] / rules[R_SAMPLE_PERIOD])) + 2) * min(num_steps, 4)
     T, X, U, n, bounds, r0s, status, which, t_event, k_last = run_into(
-        q0, dq0, par, kind, cpar, limit, num_steps, np.empty(cap), np.empty((cap, 6)), np.empty((cap, 2)))
-    return (T[:n].copy(), X[:n].copy(), U[:n].copy(), bounds[: k_last + 1], r0s[:k_last],
-            int(status), int(which), float(t_event), int(k_last))
-
-
-@njit(cache=True, nogil=True)
-def summarize(T, X, U, bounds, r0s, l1):
-    """The sums behind bipedlab.analysis.analyse, without building a Solution (metrics-only batches).
-
-    Returns (step_means, v_min, v_max, hip_x_start, hip_x_end, sum_u_squared): per-step means of the hip
-    velocity l1 cos(q1) dq1 over the samples, its extremes over all samples, the global hip x at the first
-    and the last sample, and sum over samples of u1^2 + u2^2.
-    """
-    k = bounds.shape[0] - 1
-    step_means = np.empty(k)
-    v_min = np.inf
-    v_max = -np.inf
-    usq = 0.0
-    for s in range(k):
-        acc = 0.0
-        for i in range(bounds[s], bounds[s + 1]):
-            v = l1 * math.cos(X[i, 0]) * X[i, 3]
-            acc += v
-            if v < v_min:
-                v_min = v
-            if v > v_max:
-                v_max = v
-            usq += U[i, 0] ** 2 + U[i, 1] ** 2
-        step_means[s] = acc / (bounds[s + 1] - bounds[s])
-    n = T.shape[0]
-    hip_start = r0s[0] + l1 * math.sin(X[0, 0])
-    hip_end = r0s[k - 1] + l1 * math.sin(X[n - 1, 0])
-    return step_means, v_min, v_max, hip_start, hip_end, usq
+        q0, dq0, model, law, gains, rules, pushes, sampling, np.int64(num_steps),
+        np.empty(cap), np.empty((cap, 6)), np.empty((cap, 2)))
+    return EngineRun(T[:n].copy(), X[:n].copy(), U[:n].copy(), bounds[: k_last + 1].copy(), r0s[:k_last].copy(),
+                     int(status), int(which), float(t_event), int(k_last))

@@ -1,0 +1,138 @@
+"""What every controller of the package is: parameters in a frozen dataclass, and one compiled law.
+
+A *law* is a numba function with the signature :data:`LAW_SIGNATURE`::
+
+    law(x, model, gains, u) -> None        x = [q1, q2, q3, dq1, dq2, dq3] (the measured state)
+                                           model = BipedParams.as_array() (m1, m2, m3, l1, l2, l3, g, u_max)
+                                           gains = controller.parameter_vector()
+                                           u (2,) <- the hip torques [N m]
+
+written once, in the controller's module, and decorated with :func:`compiled_law`. Both engines call that
+same function: the compiled engine through a function pointer inside machine code, the scipy engine from
+Python (``Controller.__call__`` and the scipy right-hand side). So an edit to the law is seen by both.
+
+A controller class subclasses :class:`Controller` as a frozen dataclass whose fields are the parameters
+(units in its docstring, in the order of ``parameter_vector()``), and names its law::
+
+    @compiled_law
+    def my_law(x, model, gains, u):
+        u[0] = -gains[0] * x[2]
+        u[1] = 0.0
+
+    @dataclass(frozen=True)
+    class MyController(Controller):
+        '''kp [N m/rad].'''
+        kp: float = 10.0
+        law = my_law          # the one-line registration: simulate() now runs it compiled
+
+What runs where (:func:`compiled_law_of`):
+
+* ``None`` (passive) and a :class:`Controller` whose class keeps the base ``__call__`` and whose ``law`` is
+  compiled with the law signature run on the compiled engine;
+* a ``Controller`` subclass that overrides ``__call__``, or whose ``law`` is a plain Python function, and
+  any other callable ``controller(q, dq) -> u``, run on the scipy engine *as written*;
+  ``engine="compiled"`` refuses them with a message that says why. Nothing is ever silently replaced.
+
+The torque limit is applied once, by the simulation (:func:`bipedlab.models.three_link.saturate`).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import ClassVar
+
+import numpy as np
+from numba import njit, types
+from numba.core.registry import CPUDispatcher
+
+from ..params import BipedParams, DEFAULT_PARAMS
+
+_VECTOR = types.float64[::1]
+LAW_SIGNATURE = types.void(_VECTOR, _VECTOR, _VECTOR, _VECTOR)
+"""law(x, model, gains, u): numba signature every compiled law has."""
+LAW_TYPE = types.FunctionType(LAW_SIGNATURE)
+"""The first-class function type the compiled engine takes a law as (one machine code for all laws)."""
+
+
+def compiled_law(function):
+    """Compile ``function(x, model, gains, u)`` as a controller law (numba, cached on disk, nogil)."""
+    return njit(LAW_SIGNATURE, cache=True, nogil=True)(function)
+
+
+def is_compiled_law(law) -> bool:
+    """True when ``law`` was compiled with :func:`compiled_law` (the compiled engine can call it)."""
+    return isinstance(law, CPUDispatcher) and any(
+        sig == LAW_SIGNATURE.args for sig in law.signatures
+    )
+
+
+@compiled_law
+def passive_law(x, model, gains, u):
+    """No torque: the passive walker (``controller=None``)."""
+    u[0] = 0.0
+    u[1] = 0.0
+
+
+def _as_parameter(owner: str, name: str, value) -> float:
+    """A controller parameter as a finite float, or a clear error naming it (no silent coercion)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{owner}.{name} must be a real number, got {value!r}")
+    number = float(value)
+    if not math.isfinite(number):
+        raise ValueError(f"{owner}.{name} must be finite, got {value!r}")
+    return number
+
+
+@dataclass(frozen=True)
+class Controller:
+    """Base of the package's controllers: a frozen dataclass of float parameters plus a compiled ``law``.
+
+    ``controller(q, dq)`` returns the law's torques [N m] (before the model's torque limit), for the
+    default :class:`~bipedlab.BipedParams` or the ``params`` given.
+    """
+
+    law: ClassVar = None
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        for f in fields(self):
+            object.__setattr__(self, f.name, _as_parameter(owner, f.name, getattr(self, f.name)))
+        self.validate()
+
+    def validate(self) -> None:
+        """Subclasses check parameter ranges here (raise ValueError naming the field)."""
+
+    @classmethod
+    def parameter_names(cls) -> tuple[str, ...]:
+        """Names of the entries of :meth:`parameter_vector`, in order."""
+        return tuple(f.name for f in fields(cls))
+
+    def parameter_vector(self) -> np.ndarray:
+        """The parameters as the law's ``gains`` array, in the order of the dataclass fields."""
+        return np.array([getattr(self, name) for name in self.parameter_names()], dtype=np.float64)
+
+    def __call__(self, q, dq, params: BipedParams | None = None) -> np.ndarray:
+        x = np.ascontiguousarray(np.concatenate((np.asarray(q, float), np.asarray(dq, float))))
+        model = (params or DEFAULT_PARAMS).as_array()
+        u = np.zeros(2)
+        type(self).law(x, model, self.parameter_vector(), u)
+        return u
+
+
+def compiled_law_of(controller):
+    """(law, gains) for a controller the compiled engine runs, or (None, reason) for one it does not."""
+    if controller is None:
+        return passive_law, np.zeros(1)
+    cls = type(controller)
+    name = cls.__name__
+    if not isinstance(controller, Controller):
+        return None, f"{name} is a Python callable, not a bipedlab Controller"
+    if cls.__call__ is not Controller.__call__:
+        return None, f"{name} overrides __call__, so its torques come from Python code"
+    if not is_compiled_law(cls.law):
+        return None, (f"{name}.law is not compiled with bipedlab.controllers.compiled_law "
+                      "(law(x, model, gains, u) with float64 arrays)")
+    return cls.law, np.ascontiguousarray(controller.parameter_vector(), dtype=np.float64)
+
+
+__all__ = ["Controller", "LAW_SIGNATURE", "compiled_law", "compiled_law_of", "is_compiled_law", "passive_law"]

@@ -1,0 +1,178 @@
+"""The three-link biped's simulation rules, stated once (docs/model.md, "Hybrid simulation").
+
+Everything a simulation of the pinned-stance model decides besides the equations of motion lives here:
+
+* :class:`HybridRules`: the numbers (output grid h, 2 s per step, RK45 tolerances, the virtual ground
+  clearance of the impact event, the fall rule, the integrator budget), passed to compiled code as an
+  array (:meth:`HybridRules.as_array`, indices ``R_*``), never copied into it;
+* the formulas, each written once as a plain function of scalars or numpy arrays and compiled from that
+  same source for the machine-code engine (the ``*_kernel`` names):
+
+  - impact event  z_swf + c_cos cos q1 + c_0, crossed downwards  (c_cos = 0.01, c_0 = 1e-4 m);
+  - fall rule     z_hip < f l1 (f = 1/2: the hip below half the leg length), or |q3| past pi/2;
+  - step length   x_swf = l1 sin q1 - l2 sin q2 at the impact state;
+  - hip velocity  x_hip_dot = l1 cos(q1) q1_dot;
+  - torque clip   |u_i| <= u_max.
+
+The dynamics (M, C dq + G, B u, the impact momenta, the task-space Jacobian) come from the sympy
+derivation in :mod:`bipedlab.dynamics`, :mod:`bipedlab.impact` and :mod:`bipedlab.kinematics`, printed into
+:mod:`bipedlab.models.three_link_kernels` by :mod:`bipedlab.models.codegen`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+from numba import njit
+
+# Indices of HybridRules.as_array(): what compiled code reads.
+R_SAMPLE_PERIOD, R_MAX_STEP_DURATION, R_RTOL, R_ATOL = 0, 1, 2, 3
+R_CLEARANCE_COS, R_CLEARANCE_CONST, R_FALL_HIP_FRACTION, R_TORSO_FALL_ANGLE, R_MAX_INTEGRATOR_STEPS = 4, 5, 6, 7, 8
+
+# Indices of BipedParams.as_array().
+P_M1, P_M2, P_M3, P_L1, P_L2, P_L3, P_G, P_TORQUE_LIMIT = range(8)
+
+EVENT_IMPACT, EVENT_HIP_DOWN, EVENT_TORSO_DOWN = 0, 1, 2
+EVENT_NAMES = ("impact", "hip below the fall height", "torso tipped past horizontal")
+
+
+@dataclass(frozen=True)
+class HybridRules:
+    """The rules of the hybrid simulation (docs/model.md, "Hybrid simulation").
+
+    Attributes
+    ----------
+    sample_period : float
+        h, the output grid t0 + k h of each step [s] (1 ms); also the effort metric's sample spacing.
+    max_step_duration : float
+        A step with no impact within this time ends the run (stood still, or fell) [s].
+    rtol, atol : float
+        Tolerances of the adaptive RK45 (MATLAB ode45's defaults 1e-5, 1e-6) [-], [state units].
+    clearance_cos, clearance_const : float
+        The impact event is z_swf + clearance_cos cos q1 + clearance_const = 0, crossed downwards [m]:
+        a "virtual ground clearance" that lets the knee-less swing foot pass mid-swing.
+    fall_hip_fraction : float
+        The walker has fallen when the hip height drops below this fraction of the stance-leg length,
+        z_hip < fall_hip_fraction * l1 [-]. 0.5 is the rule of the course (decided 2026-12-14); 0.0 is
+        the earlier "hip at the ground" rule (:data:`GROUND_FALL_RULES`), which let a "splits" gait with
+        the hip at 0.13 m count as walking.
+    torso_fall_angle : float
+        Fallen when |q3| reaches this angle [rad] (pi/2: the torso past horizontal).
+    max_integrator_steps : int
+        Budget of accepted + rejected integrator steps per swing phase; exhausting it ends the run with
+        StopReason.BUDGET (a stiff or exploding model, instead of a frozen kernel). The course gait takes
+        about 100 per step.
+    """
+
+    sample_period: float = 1e-3
+    max_step_duration: float = 2.0
+    rtol: float = 1e-5
+    atol: float = 1e-6
+    clearance_cos: float = 0.01
+    clearance_const: float = 1e-4
+    fall_hip_fraction: float = 0.5
+    torso_fall_angle: float = math.pi / 2
+    max_integrator_steps: int = 20_000
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+                raise TypeError(f"HybridRules.{f.name} must be a number, got {value!r}")
+            if not math.isfinite(value):
+                raise ValueError(f"HybridRules.{f.name} must be finite, got {value!r}")
+        positive = ("sample_period", "max_step_duration", "rtol", "atol", "torso_fall_angle",
+                    "max_integrator_steps")
+        for name in positive:
+            if getattr(self, name) <= 0:
+                raise ValueError(f"HybridRules.{name} must be positive, got {getattr(self, name)!r}")
+        if not 0.0 <= self.fall_hip_fraction < 1.0:
+            raise ValueError(f"HybridRules.fall_hip_fraction must be in [0, 1), got {self.fall_hip_fraction!r}")
+        if self.max_step_duration / self.sample_period > 1e7:
+            raise ValueError("HybridRules: max_step_duration / sample_period must be at most 1e7 samples per step")
+        object.__setattr__(self, "max_integrator_steps", int(self.max_integrator_steps))
+
+    @property
+    def grid_points(self) -> int:
+        """Samples of the output grid in a full step: t0 + k h for k = 0 .. max_step_duration / h."""
+        return int(round(self.max_step_duration / self.sample_period)) + 1
+
+    def as_array(self) -> np.ndarray:
+        """The rules in the order of the ``R_*`` indices (what compiled code reads)."""
+        return np.array([getattr(self, f.name) for f in fields(self)], dtype=np.float64)
+
+
+COURSE_RULES = HybridRules()
+"""The rules of the course model (fall: hip below l1 / 2 or torso past horizontal)."""
+GROUND_FALL_RULES = HybridRules(fall_hip_fraction=0.0)
+"""The earlier fall rule (hip at the ground), kept for comparison."""
+
+
+# ------------------------------------------------------------------ formulas (numpy and numba, one source)
+
+def impact_event(q1, q2, l1, l2, clearance_cos, clearance_const):
+    """z_swf + clearance_cos cos q1 + clearance_const [m]: zero at impact, crossed downwards."""
+    return l1 * np.cos(q1) - l2 * np.cos(q2) + clearance_cos * np.cos(q1) + clearance_const
+
+
+def hip_fall_margin(q1, l1, fall_hip_fraction):
+    """z_hip - fall_hip_fraction l1 [m]: negative once the walker has fallen."""
+    return l1 * np.cos(q1) - fall_hip_fraction * l1
+
+
+def torso_fall_margin(q3, torso_fall_angle):
+    """torso_fall_angle - |q3| [rad]: negative once the torso has tipped over."""
+    return torso_fall_angle - np.abs(q3)
+
+
+def step_length(q1, q2, l1, l2):
+    """x_swf = l1 sin q1 - l2 sin q2 [m], the step length at an impact state."""
+    return l1 * np.sin(q1) - l2 * np.sin(q2)
+
+
+def hip_velocity(q1, dq1, l1):
+    """x_hip_dot = l1 cos(q1) q1_dot [m/s], the forward hip velocity."""
+    return l1 * np.cos(q1) * dq1
+
+
+def saturate(value, limit):
+    """value clipped to [-limit, limit] (NaN stays NaN, as Python's min/max would not guarantee)."""
+    if value < -limit:
+        return -limit
+    if value > limit:
+        return limit
+    return value
+
+
+_compile = njit(cache=True, nogil=True)
+impact_event_kernel = _compile(impact_event)
+hip_fall_margin_kernel = _compile(hip_fall_margin)
+torso_fall_margin_kernel = _compile(torso_fall_margin)
+step_length_kernel = _compile(step_length)
+hip_velocity_kernel = _compile(hip_velocity)
+saturate = _compile(saturate)
+
+
+@njit(cache=True, nogil=True)
+def event_value(which, x, model, rules):
+    """The event functions of a swing phase (all terminal, crossed downwards): EVENT_IMPACT,
+    EVENT_HIP_DOWN, EVENT_TORSO_DOWN."""
+    if which == EVENT_IMPACT:
+        return impact_event_kernel(x[0], x[1], model[P_L1], model[P_L2], rules[R_CLEARANCE_COS],
+                                   rules[R_CLEARANCE_CONST])
+    if which == EVENT_HIP_DOWN:
+        return hip_fall_margin_kernel(x[0], model[P_L1], rules[R_FALL_HIP_FRACTION])
+    return torso_fall_margin_kernel(x[2], rules[R_TORSO_FALL_ANGLE])
+
+
+def has_fallen(q, model: np.ndarray, rules: HybridRules = COURSE_RULES) -> bool:
+    """True when configuration q is past the fall rule (hip below the fall height or torso tipped)."""
+    return bool(hip_fall_margin(q[0], model[P_L1], rules.fall_hip_fraction) < 0
+                or torso_fall_margin(q[2], rules.torso_fall_angle) <= 0)
+
+
+__all__ = [
+    "COURSE_RULES", "EVENT_NAMES", "GROUND_FALL_RULES", "HybridRules", "event_value", "has_fallen",
+    "hip_fall_margin", "hip_velocity", "impact_event", "saturate", "step_length", "torso_fall_margin",
+]

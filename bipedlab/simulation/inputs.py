@@ -1,0 +1,176 @@
+"""Inputs of a simulation beyond the initial state and the controller: pushes and sampled control.
+
+Both engines take them as data (:func:`push_table`, :meth:`SampledControl.as_array`), so a push or a noise
+draw is the same number on either path.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+PUSH_POINTS = ("hip", "swing_foot", "torso_tip")
+"""Points a push can act on, in the row order of the task-space Jacobian's (x, z) pairs."""
+
+STATE_NAMES = ("q1", "q2", "q3", "dq1", "dq2", "dq3")
+
+
+def _real(owner, name, value) -> float:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{owner}.{name} must be a real number, got {value!r}")
+    if not math.isfinite(value):
+        raise ValueError(f"{owner}.{name} must be finite, got {value!r}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class Push:
+    """An external force on a point of the robot over a time window; enters as tau = J_point(q)^T F.
+
+    Attributes
+    ----------
+    force : (float, float)
+        (F_x, F_z) [N] in the ground frame (x forward, z up). A push forwards is F_x > 0, a pull F_x < 0.
+    start : float
+        Absolute simulation time at which the force starts [s].
+    duration : float
+        How long it acts [s] (report section 2.3.8: 0.2 s).
+    point : str
+        "hip", "swing_foot" or "torso_tip".
+    """
+
+    force: tuple[float, float]
+    start: float
+    duration: float = 0.2
+    point: str = "hip"
+
+    def __post_init__(self) -> None:
+        try:
+            fx, fz = self.force
+        except (TypeError, ValueError):
+            raise TypeError(f"Push.force must be a pair (F_x, F_z) in newtons, got {self.force!r}") from None
+        object.__setattr__(self, "force", (_real("Push", "force[0]", fx), _real("Push", "force[1]", fz)))
+        object.__setattr__(self, "start", _real("Push", "start", self.start))
+        object.__setattr__(self, "duration", _real("Push", "duration", self.duration))
+        if self.start < 0:
+            raise ValueError(f"Push.start must be >= 0 s, got {self.start!r}")
+        if self.duration <= 0:
+            raise ValueError(f"Push.duration must be positive, got {self.duration!r}")
+        if self.point not in PUSH_POINTS:
+            raise ValueError(f"Push.point must be one of {PUSH_POINTS}, got {self.point!r}")
+
+    @property
+    def end(self) -> float:
+        return self.start + self.duration
+
+
+def push_table(push) -> np.ndarray:
+    """Rows [start, end, point index, F_x, F_z] for None, one Push or a sequence of Push (shape (n, 5))."""
+    if push is None:
+        return np.zeros((0, 5))
+    pushes = [push] if isinstance(push, Push) else list(push) if isinstance(push, (list, tuple)) else None
+    if pushes is None or not all(isinstance(p, Push) for p in pushes):
+        raise TypeError(f"push must be None, a bipedlab.Push or a sequence of Push, got {push!r}")
+    return np.array([[p.start, p.end, PUSH_POINTS.index(p.point), *p.force] for p in pushes],
+                    dtype=np.float64).reshape(len(pushes), 5)
+
+
+@dataclass(frozen=True)
+class SampledControl:
+    """Sampled control: the controller is evaluated every ``period`` seconds and its torques held (zero-order
+    hold), optionally on a noisy measurement.
+
+    The sample clock starts at t = 0 and restarts at every impact (the controller sees each post-impact
+    state at once). Sensor noise: each sample adds an independent Gaussian draw N(0, noise_std[j]) to
+    coordinate j of the measured state (q1, q2, q3 [rad], dq1, dq2, dq3 [rad/s]); the draws come from a
+    counter-based generator keyed by (seed, sample number, coordinate), so they are reproducible and
+    identical on both engines. The state the robot integrates is never noisy.
+
+    Attributes
+    ----------
+    period : float
+        Sample period [s] (default 1 ms: 1 kHz).
+    noise_std : tuple of 6 floats
+        Standard deviation of the noise on each state coordinate [rad, rad/s]; zeros = no noise.
+    seed : int
+        Seed of the noise draws.
+    """
+
+    period: float = 1e-3
+    noise_std: tuple = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        period = _real("SampledControl", "period", self.period)
+        if not 1e-6 <= period <= 0.1:
+            raise ValueError(f"SampledControl.period must be between 1e-6 and 0.1 s, got {self.period!r}")
+        object.__setattr__(self, "period", period)
+        try:
+            std = tuple(self.noise_std)
+        except TypeError:
+            raise TypeError(f"SampledControl.noise_std must be 6 numbers, got {self.noise_std!r}") from None
+        if len(std) != 6:
+            raise ValueError(f"SampledControl.noise_std must have 6 entries {STATE_NAMES}, got {len(std)}")
+        std = tuple(_real("SampledControl", f"noise_std[{i}]", s) for i, s in enumerate(std))
+        if any(s < 0 for s in std):
+            raise ValueError(f"SampledControl.noise_std must be non-negative, got {std}")
+        object.__setattr__(self, "noise_std", std)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or not 0 <= self.seed < 2**53:
+            raise ValueError(f"SampledControl.seed must be a non-negative integer, got {self.seed!r}")
+        object.__setattr__(self, "seed", int(self.seed))
+
+    @classmethod
+    def with_noise(cls, coordinate: str, std: float, seed: int = 0, period: float = 1e-3) -> "SampledControl":
+        """Noise of standard deviation ``std`` on one coordinate ("q1" ... "dq3"), none on the others."""
+        if coordinate not in STATE_NAMES:
+            raise ValueError(f"coordinate must be one of {STATE_NAMES}, got {coordinate!r}")
+        noise = [0.0] * 6
+        noise[STATE_NAMES.index(coordinate)] = std
+        return cls(period=period, noise_std=tuple(noise), seed=seed)
+
+    def as_array(self) -> np.ndarray:
+        """[period, seed, std_1 .. std_6] (what the engines read; the seed is exact below 2**53)."""
+        return np.array([self.period, float(self.seed), *self.noise_std], dtype=np.float64)
+
+
+CONTINUOUS = np.zeros(8)
+"""The sampling array of continuous control (period 0: the law is evaluated at every right-hand side)."""
+
+
+@njit(cache=True, nogil=True)
+def _splitmix64(z):
+    z = (z + np.uint64(0x9E3779B97F4A7C15))
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+@njit(cache=True, nogil=True)
+def noise_draw(seed, sample, coordinate):
+    """A standard normal draw keyed by (seed, sample number, state coordinate): counter-based (splitmix64
+    hashing, then Box-Muller), so either engine, in any order, gets the same number."""
+    key = np.uint64(seed) * np.uint64(0x100000001B3) + np.uint64(sample) * np.uint64(8) + np.uint64(coordinate)
+    a = _splitmix64(key)
+    b = _splitmix64(a)
+    u1 = (float(a >> np.uint64(11)) + 1.0) * (1.0 / 9007199254740992.0)  # (0, 1]
+    u2 = float(b >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+    return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
+
+
+@njit(cache=True, nogil=True)
+def measure(x, sampling, sample, out):
+    """out = x plus the sensor noise of sample number ``sample`` (sampling = SampledControl.as_array())."""
+    seed = np.int64(sampling[1])
+    for j in range(6):
+        std = sampling[2 + j]
+        out[j] = x[j] + std * noise_draw(seed, sample, j) if std > 0 else x[j]
+
+
+def sampling_array(sampling) -> np.ndarray:
+    if sampling is None:
+        return CONTINUOUS
+    if not isinstance(sampling, SampledControl):
+        raise TypeError(f"sampling must be None (continuous control) or a SampledControl, got {sampling!r}")
+    return sampling.as_array()
