@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .models.three_link import hip_velocity_kernel, step_length_kernel
+from .models.three_link import hip_velocity_kernel, hip_x, hip_x_kernel, step_length_kernel
 from .params import BipedParams
 from .simulation.results import Solution, StopReason
 
@@ -140,10 +140,11 @@ class GaitMetrics:
 
 def effort(u: np.ndarray, duration: float, torque_limit: float) -> float:
     """Report eq. 14: 1 / (2 T U_max) * sum over samples of (u1^2 + u2^2)."""
-    if duration <= 0:
-        return 0.0
-    u = np.asarray(u, dtype=float)
-    return float(np.sum(u**2) / (2.0 * duration * torque_limit))
+    return _effort_from_sum(float(np.sum(np.asarray(u, dtype=float) ** 2)), duration, torque_limit)
+
+
+def _effort_from_sum(sum_u_squared: float, duration: float, torque_limit: float) -> float:
+    return 0.0 if duration <= 0 else float(sum_u_squared / (2.0 * duration * torque_limit))
 
 
 @njit(cache=True, nogil=True)
@@ -180,7 +181,7 @@ def _sums(T, X, U, bounds, r0s, model):
                 work += power * dt
         last = bounds[s + 1] - 1
         step_means[s] = acc / (bounds[s + 1] - bounds[s])
-        end_hip_x[s] = r0s[s] + l1 * math.sin(X[last, 0])
+        end_hip_x[s] = hip_x_kernel(r0s[s], X[last, 0], l1)
     return step_means, v_min, v_max, end_hip_x, usq, work, sat1, sat2
 
 
@@ -200,9 +201,9 @@ def metrics_from_arrays(T, X, U, bounds, r0s, num_impacts: int, status: StopReas
     with np.errstate(divide="ignore"):
         frequencies = np.where(durations > 0, 1.0 / np.maximum(durations, 1e-300), np.inf)
     duration = float(T[-1] - T[0])
-    start_hip_x = r0s[0] + params.l1 * math.sin(X[0, 0])
+    start_hip_x = float(hip_x(r0s[0], X[0, 0], params.l1))
     distance = float(end_hip_x[-1] - start_hip_x)
-    eff = 0.0 if duration <= 0 else float(usq / (2.0 * duration * params.torque_limit))
+    eff = _effort_from_sum(usq, duration, params.torque_limit)
     total_mass = params.m1 + params.m2 + params.m3
     n = len(T)
     return GaitMetrics(

@@ -165,15 +165,15 @@ def _pool(workers: int) -> ThreadPoolExecutor:
         return pool
 
 
-def _run_buffered(q0, dq0, model, law, gains, rules_array, pushes, sampling, num_steps) -> EngineRun:
+def _run_buffered(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps) -> EngineRun:
     """compiled.run_into with this thread's reusable sample buffers; the EngineRun holds views of the
     filled rows (valid until this thread's next run)."""
     bufs = getattr(_local, "buffers", None)
     if bufs is None:
-        cap = 2002 * 12
+        cap = (rules.grid_points + 1) * 12
         bufs = (np.empty(cap), np.empty((cap, 6)), np.empty((cap, 2)))
     T, X, U, n, bounds, r0s, status, which, t_event, k_last = compiled.run_into(
-        q0, dq0, model, law, gains, rules_array, pushes, sampling, np.int64(num_steps), *bufs)
+        q0, dq0, model, law, gains, rules.as_array(), pushes, sampling, np.int64(num_steps), *bufs)
     _local.buffers = (T, X, U)
     return EngineRun(T[:n], X[:n], U[:n], bounds[: k_last + 1], r0s[:k_last], int(status), int(which),
                      float(t_event), int(k_last))
@@ -296,7 +296,6 @@ def simulate_many(
         check_start(pick(q0s, i), pick(plist, i), rules, what=f"initial state {i}")
 
     models = [p.as_array() for p in plist]
-    rules_array = rules.as_array()
     solutions: list = [None] * n
     metrics: list = [None] * n
 
@@ -308,7 +307,7 @@ def simulate_many(
                              pick(samplings, i), None)
         else:
             law, gains = law_and_gains
-            run = _run_buffered(pick(q0s, i), pick(dq0s, i), pick(models, i), law, gains, rules_array,
+            run = _run_buffered(pick(q0s, i), pick(dq0s, i), pick(models, i), law, gains, rules,
                                 pick(pushes, i), pick(samplings, i), num_steps)
         metrics[i] = _metrics(run, num_steps, p, rules)
         if not metrics_only:

@@ -39,9 +39,12 @@ from scipy.stats import qmc as _qmc
 
 from .analysis import GaitMetrics, analyse
 from .batch import simulate_many
-from .controllers import COURSE_ALPHA, VirtualConstraintPD
+from .controllers import VirtualConstraintPD
+from .models.three_link import COURSE_RULES, HybridRules
 from .params import BipedParams
 from .simulate import COURSE_DQ0, COURSE_Q0, Solution, StopReason, has_fallen, simulate
+
+_COURSE_PD = VirtualConstraintPD()  # the course gains, defined once in the controller
 
 PENALTY = 10000.0
 """The report's large constant for a gait that falls, walks backwards or does not step."""
@@ -65,11 +68,11 @@ class GaitParameters:
 
     q0: tuple[float, float, float] = COURSE_Q0
     dq0: tuple[float, float, float] = COURSE_DQ0
-    alpha: float = COURSE_ALPHA
-    kp1: float = 457.5
-    kd1: float = 77.05
-    kp2: float = 161.0
-    kd2: float = 5.0
+    alpha: float = _COURSE_PD.alpha
+    kp1: float = _COURSE_PD.kp1
+    kd1: float = _COURSE_PD.kd1
+    kp2: float = _COURSE_PD.kp2
+    kd2: float = _COURSE_PD.kd2
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "q0", tuple(float(v) for v in self.q0))
@@ -103,10 +106,11 @@ class GaitParameters:
         """(q0, dq0) as arrays."""
         return np.array(self.q0), np.array(self.dq0)
 
-    def simulate(self, num_steps: int = 10, params: BipedParams | None = None) -> Solution:
+    def simulate(self, num_steps: int = 10, params: BipedParams | None = None,
+                 rules: HybridRules = COURSE_RULES) -> Solution:
         """Simulate this gait (see :func:`bipedlab.simulate`)."""
         q0, dq0 = self.initial_state()
-        return simulate(q0, dq0, self.controller(), num_steps, params)
+        return simulate(q0, dq0, self.controller(), num_steps, params, rules=rules)
 
     def as_dict(self) -> dict[str, float]:
         return dict(zip(PARAMETER_NAMES, self.to_vector().tolist()))
@@ -162,6 +166,7 @@ class GaitObjective:
     forward_steps_only: bool = True
     penalty: float = PENALTY
     params: BipedParams | None = None
+    rules: HybridRules = COURSE_RULES  # the fall rule etc.; GROUND_FALL_RULES is the earlier hip-at-ground rule
 
     def gait(self, p) -> GaitParameters:
         g = p if isinstance(p, GaitParameters) else GaitParameters.from_vector(p)
@@ -175,6 +180,8 @@ class GaitObjective:
             return Evaluation(self.penalty, "no impact", metrics)
         if metrics.status is StopReason.DIVERGED:
             return Evaluation(self.penalty, "diverged", metrics)
+        if metrics.status is StopReason.BUDGET:
+            return Evaluation(self.penalty, "integrator budget ran out", metrics)
         if metrics.walked_backwards or metrics.distance <= 0:
             # d <= 0 also makes CoT infinite; neither is walking
             return Evaluation(self.penalty, "walked backwards", metrics)
@@ -211,7 +218,7 @@ class GaitObjective:
                 q0, dq0 = g.initial_state()
                 if not (np.all(np.isfinite(q0)) and np.all(np.isfinite(dq0))):
                     raise ValueError("non-finite initial state")
-                if has_fallen(q0, self.params):
+                if has_fallen(q0, self.params, self.rules):
                     raise ValueError(f"the initial state has already fallen (q0 = {q0.tolist()})")
             except ValueError as exc:
                 out[i] = Evaluation(self.penalty, f"simulation failed: {exc}", None)
@@ -223,7 +230,7 @@ class GaitObjective:
                 result = many(
                     np.array([r[1] for r in runnable]), np.array([r[2] for r in runnable]),
                     [r[3] for r in runnable], self.num_steps, self.params,
-                    workers=max(1, int(workers)), metrics_only=True,
+                    workers=max(1, int(workers)), metrics_only=True, rules=self.rules,
                 )
             except (ValueError, ArithmeticError, np.linalg.LinAlgError):
                 many = None  # let the one-by-one path find and score the offending candidate
@@ -233,7 +240,7 @@ class GaitObjective:
         if runnable and many is None:
             for i, q0, dq0, controller in runnable:
                 try:
-                    solution = simulate(q0, dq0, controller, self.num_steps, self.params)
+                    solution = simulate(q0, dq0, controller, self.num_steps, self.params, rules=self.rules)
                 except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
                     out[i] = Evaluation(self.penalty, f"simulation failed: {exc}", None)
                 else:
@@ -333,6 +340,7 @@ class OptimizationResult:
     message: str = ""
     start_value: float = float("nan")  # the objective at x0 (the first evaluation)
     num_steps: int = 10  # the objective's steps per run, for :meth:`solution`
+    rules: HybridRules = COURSE_RULES  # the objective's simulation rules, for :meth:`solution`
 
     @property
     def interrupted(self) -> bool:
@@ -344,7 +352,7 @@ class OptimizationResult:
 
     def solution(self, num_steps: int | None = None, params: BipedParams | None = None) -> Solution:
         """Re-simulate the best gait (deterministic: the same run the optimiser scored)."""
-        return self.best.simulate(num_steps if num_steps is not None else self.num_steps, params)
+        return self.best.simulate(num_steps if num_steps is not None else self.num_steps, params, self.rules)
 
     def summary(self) -> str:
         m = self.metrics
@@ -616,6 +624,7 @@ def optimize_gait(
         history=np.array(tracker.history), stop_reason=stop_reason, method=method_key, wall_time=wall,
         message=message, start_value=start_value if tracker.count else float("nan"),
         num_steps=int(getattr(objective, "num_steps", 10)),
+        rules=getattr(objective, "rules", COURSE_RULES),
     )
 
 

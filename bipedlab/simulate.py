@@ -91,7 +91,7 @@ def check_start(q0, params: BipedParams, rules: HybridRules, what: str = "the in
         z_swf = params.l1 * np.cos(q0[0]) - params.l2 * np.cos(q0[1])
         raise ValueError(f"{what} has the swing foot {-z_swf * 100:.3g} cm below the ground, beyond the virtual "
                          f"clearance of the impact event (q0 = {np.asarray(q0).tolist()}): the impact event "
-                         "z_swf + 0.01 cos q1 + 0.0001 must be >= 0 at the start")
+                         f"z_swf + {rules.clearance_cos:g} cos q1 + {rules.clearance_const:g} must be >= 0 at the start")
 
 
 def choose_law(controller, engine: str):

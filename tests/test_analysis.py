@@ -59,3 +59,39 @@ def test_table_lists_the_metrics(walk):
 def test_analyse_rejects_other_things():
     with pytest.raises(TypeError, match="Solution"):
         analyse({"t": [0.0]})
+
+
+def test_window_velocity_and_average_velocity(walk):
+    m = analyse(walk)
+    assert m.average_velocity == pytest.approx(m.distance / walk.duration)
+    assert m.window_velocity(100) == m.average_velocity
+    # the last 5 impacts: hip advance from the 6th impact to the end, over that time
+    t_from = walk.impact_times[-5]
+    hip_from = walk.hip_x[np.searchsorted(walk.t, t_from)]  # the impact state (first sample at that time)
+    expected = (walk.hip_x[-1] - hip_from) / (walk.t[-1] - t_from)
+    assert m.window_velocity(5) == pytest.approx(expected, rel=1e-9)
+    with pytest.raises(ValueError, match="last_steps"):
+        m.window_velocity(0)
+
+
+def test_frequencies_lengths_and_saturation(walk):
+    m = analyse(walk)
+    assert m.impact_rate == pytest.approx(10 / walk.duration)
+    assert m.mean_step_frequency == pytest.approx(np.mean(1 / m.step_durations))
+    assert m.distance_per_impact == pytest.approx(m.distance / 10)
+    assert m.peak_step_length == pytest.approx(max(m.step_lengths))
+    at_limit = np.abs(walk.u) >= 30 * (1 - 1e-9)
+    np.testing.assert_allclose(m.saturation_fraction, at_limit.mean(axis=0))
+    assert 0 < m.saturation_fraction[0] < 1  # u1 saturates after each impact (notebook 05)
+
+
+def test_dimensionless_cost_of_transport_is_work_over_weight_times_distance(walk):
+    m = analyse(walk)
+    p = walk.params
+    work = 0.0
+    for s in walk.steps:  # trapezoid-free left sums per step, the kernel's definition
+        power = np.abs(s.u[:, 0] * (s.dq[:, 0] - s.dq[:, 2])) + np.abs(s.u[:, 1] * (s.dq[:, 1] - s.dq[:, 2]))
+        work += np.sum(power[:-1] * np.diff(s.t))
+    assert m.mechanical_work == pytest.approx(work, rel=1e-12)
+    assert m.dimensionless_cost_of_transport == pytest.approx(work / ((p.m1 + p.m2 + p.m3) * p.g * m.distance))
+    assert 0.01 < m.dimensionless_cost_of_transport < 2  # the order of walking machines and people

@@ -20,6 +20,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+from numba import njit
+
 from ..models.three_link import saturate
 from .base import Controller, compiled_law
 
@@ -27,14 +30,19 @@ COURSE_ALPHA = math.radians(10.4)
 """The course's torso lean target, 10.4 degrees [rad]."""
 
 
+def virtual_constraint_outputs(q1, q2, q3, dq1, dq2, dq3, alpha):
+    """(y1, y2, y1_dot, y2_dot) = (q3 - alpha, -q2 - q1, dq3, -dq2 - dq1): the constraints of eq. 13."""
+    return q3 - alpha, -q2 - q1, dq3, -dq2 - dq1
+
+
+_outputs_kernel = njit(cache=True, nogil=True)(virtual_constraint_outputs)
+
+
 @compiled_law
 def virtual_constraint_law(x, model, gains, u):
     """Report eq. 13. gains = [kp1, kp2, kd1, kd2, alpha, torque_limit] (VirtualConstraintPD's fields)."""
     kp1, kp2, kd1, kd2, alpha, limit = gains[0], gains[1], gains[2], gains[3], gains[4], gains[5]
-    y1 = x[2] - alpha
-    y2 = -x[1] - x[0]
-    dy1 = x[5]
-    dy2 = -x[4] - x[3]
+    y1, y2, dy1, dy2 = _outputs_kernel(x[0], x[1], x[2], x[3], x[4], x[5], alpha)
     u[0] = saturate(kp1 * y1 + kd1 * dy1, limit)
     u[1] = saturate(kp2 * y2 + kd2 * dy2, limit)
 
@@ -70,8 +78,5 @@ class VirtualConstraintPD(Controller):
 
     def outputs(self, q, dq):
         """(y, y_dot), each (2,): the virtual-constraint errors and their rates."""
-        import numpy as np
-
-        y = np.array([q[2] - self.alpha, -q[1] - q[0]])
-        dy = np.array([dq[2], -dq[1] - dq[0]])
-        return y, dy
+        y1, y2, dy1, dy2 = virtual_constraint_outputs(*np.asarray(q, float), *np.asarray(dq, float), self.alpha)
+        return np.array([y1, y2]), np.array([dy1, dy2])

@@ -11,7 +11,7 @@ Everything a simulation of the pinned-stance model decides besides the equations
   - impact event  z_swf + c_cos cos q1 + c_0, crossed downwards  (c_cos = 0.01, c_0 = 1e-4 m);
   - fall rule     z_hip < f l1 (f = 1/2: the hip below half the leg length), or |q3| past pi/2;
   - step length   x_swf = l1 sin q1 - l2 sin q2 at the impact state;
-  - hip velocity  x_hip_dot = l1 cos(q1) q1_dot;
+  - hip velocity  x_hip_dot = l1 cos(q1) q1_dot, global hip x = r0 + l1 sin q1;
   - torque clip   |u_i| <= u_max.
 
 The dynamics (M, C dq + G, B u, the impact momenta, the task-space Jacobian) come from the sympy
@@ -131,6 +131,11 @@ def step_length(q1, q2, l1, l2):
     return l1 * np.sin(q1) - l2 * np.sin(q2)
 
 
+def hip_x(r0, q1, l1):
+    """Global hip x = r0 + l1 sin q1 [m], r0 the global x of the stance foot."""
+    return r0 + l1 * np.sin(q1)
+
+
 def hip_velocity(q1, dq1, l1):
     """x_hip_dot = l1 cos(q1) q1_dot [m/s], the forward hip velocity."""
     return l1 * np.cos(q1) * dq1
@@ -151,6 +156,7 @@ hip_fall_margin_kernel = _compile(hip_fall_margin)
 torso_fall_margin_kernel = _compile(torso_fall_margin)
 step_length_kernel = _compile(step_length)
 hip_velocity_kernel = _compile(hip_velocity)
+hip_x_kernel = _compile(hip_x)
 saturate = _compile(saturate)
 
 
@@ -174,5 +180,5 @@ def has_fallen(q, model: np.ndarray, rules: HybridRules = COURSE_RULES) -> bool:
 
 __all__ = [
     "COURSE_RULES", "EVENT_NAMES", "GROUND_FALL_RULES", "HybridRules", "event_value", "has_fallen",
-    "hip_fall_margin", "hip_velocity", "impact_event", "saturate", "step_length", "torso_fall_margin",
+    "hip_fall_margin", "hip_velocity", "hip_x", "impact_event", "saturate", "step_length", "torso_fall_margin",
 ]

@@ -104,7 +104,7 @@ class Solution:
     @cached_property
     def hip_x(self) -> np.ndarray:
         """Global hip x = r0 + l1 sin q1 for every sample [m]."""
-        return self.r0 + self.params.l1 * np.sin(self.q[:, 0])
+        return three_link.hip_x(self.r0, self.q[:, 0], self.params.l1)
 
     @cached_property
     def hip_velocity(self) -> np.ndarray:
