@@ -26,6 +26,10 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .numba_cache import track_dependencies
+
+track_dependencies(__file__, "models/three_link.py")
+
 from .models.three_link import hip_velocity_kernel, hip_x, hip_x_kernel, step_length_kernel
 from .params import BipedParams
 from .simulation.results import Solution, StopReason

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validate import params_or_default
+from .validation import params_or_default
 from .analysis import GaitMetrics, metrics_from_arrays
 from .controllers import VirtualConstraintPD
 from .models.three_link import COURSE_RULES, HybridRules

@@ -29,7 +29,7 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
-from ._validate import as_vector, params_or_default
+from .validation import as_vector, params_or_default
 from .dynamics import MASS_POINTS, kinetic_energy
 from .kinematics import symbolic_points, symbols
 from .params import BipedParams

@@ -24,7 +24,7 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
-from ._validate import as_vector, params_or_default
+from .validation import as_vector, params_or_default
 from .models import three_link
 from .params import BipedParams
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._validate import as_vector, params_or_default
+from .validation import as_vector, params_or_default
 from .controllers.base import compiled_law_of
 from .models import three_link
 from .models.three_link import COURSE_RULES, GROUND_FALL_RULES, HybridRules

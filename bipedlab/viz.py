@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validate import as_vector, params_or_default
+from .validation import as_vector, params_or_default
 from .kinematics import forward_kinematics
 from .params import BipedParams
 from .simulate import SAMPLE_PERIOD

@@ -343,3 +343,19 @@ def test_fall_rule_half_leg_versus_ground():
     assert course.status is StopReason.FELL and "hip below" in course.message
     assert course.duration < ground.duration
     assert min(0.5 * np.cos(course.q[:, 0])) >= 0.25 - 1e-9
+
+
+@pytest.mark.parametrize("params, dq0", [
+    (BipedParams(), (0.0, 0.0, 1e300)),        # huge rates: the initial step underflows
+    (BipedParams(g=1e300), COURSE_DQ0),        # absurd gravity (finite): both engines take 10-ulp steps
+    (BipedParams(l1=1e-300, l2=1e-300), COURSE_DQ0),  # a singular mass matrix
+    (BipedParams(m3=1e-300), COURSE_DQ0),      # stiff: the step budget runs out
+])
+def test_extreme_inputs_get_the_same_label_on_both_engines(params, dq0):
+    """Inputs that used to raise ZeroDivisionError in the compiled engine, or disagree, now give one label."""
+    from bipedlab import HybridRules
+
+    rules = HybridRules(max_integrator_steps=500)
+    a = simulate(COURSE_Q0, dq0, VirtualConstraintPD(), 10, params, engine="scipy", rules=rules)
+    b = simulate(COURSE_Q0, dq0, VirtualConstraintPD(), 10, params, engine="compiled", rules=rules)
+    assert a.status is b.status and a.message == b.message

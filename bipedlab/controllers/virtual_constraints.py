@@ -23,6 +23,10 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from ..numba_cache import track_dependencies
+
+track_dependencies(__file__, "models/three_link.py", "controllers/base.py")
+
 from ..models.three_link import saturate
 from .base import Controller, compiled_law
 

@@ -35,12 +35,19 @@ import math
 import numpy as np
 from numba import njit, types
 
+from ..numba_cache import track_dependencies
+
+track_dependencies(__file__, "models/three_link.py", "models/three_link_kernels.py", "simulation/inputs.py",
+                   "controllers/base.py")
+
 from ..controllers.base import LAW_TYPE
 from ..models.three_link import (
     EVENT_IMPACT, P_L1, P_L2, P_TORQUE_LIMIT, R_ATOL, R_MAX_INTEGRATOR_STEPS, R_MAX_STEP_DURATION, R_RTOL,
     R_SAMPLE_PERIOD, event_value, saturate, step_length_kernel,
 )
-from ..models.three_link_kernels import input_torques, mass_bias, momentum_minus, momentum_plus, task_jacobian
+from ..models.three_link_kernels import (
+    input_torques, mass_bias, momentum_minus, momentum_plus, relabel, task_jacobian,
+)
 from .inputs import measure
 
 STATUS_COMPLETED, STATUS_FELL_EVENT, STATUS_NO_IMPACT, STATUS_FAILED, STATUS_BUDGET = 0, 1, 2, 3, 4
@@ -77,7 +84,7 @@ for _a in (RK_C, RK_A, RK_B, RK_E, RK_P):
 
 # --------------------------------------------------------------------------------------------- model
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")  # a singular M gives inf/NaN (then DIVERGED), not an exception
 def _solve3(A, r, out):
     """out = A^-1 r for a 3x3 A by LU with partial pivoting (A and r are overwritten)."""
     n = 3
@@ -147,6 +154,8 @@ def rhs(t, x, model, law, gains, held, u_held, pushes, out, M, b, u, tau, ddq, J
     for i in range(3):
         out[i] = x[3 + i]
         out[3 + i] = ddq[i]
+        if not math.isfinite(ddq[i]):
+            out[3 + i] = math.nan  # an infinite acceleration is a failure, whatever the step size
 
 
 @njit(cache=True, nogil=True)
@@ -154,9 +163,7 @@ def impact(q_minus, dq_minus, model, q_plus, dq_plus):
     """The impact map of bipedlab.impact: q+ = [q2-, q1-, q3-], A+(q+) dq+ = A-(q-) dq-."""
     Am = np.empty((3, 3))
     Ap = np.empty((3, 3))
-    q_plus[0] = q_minus[1]
-    q_plus[1] = q_minus[0]
-    q_plus[2] = q_minus[2]
+    relabel(q_minus, q_plus)
     momentum_minus(q_minus, model, Am)
     momentum_plus(q_plus, model, Ap)
     r = np.empty(3)
@@ -337,7 +344,7 @@ def integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, held, u_
     else:
         h1 = (0.01 / max(d1, d2)) ** (1 / 5)
     h_abs = min(100 * h0, h1, interval)
-    if not h_abs > 0:  # a state or model so extreme that no step can be taken (also NaN)
+    if math.isnan(h_abs):  # a non-finite state or model: no step can be taken (h_abs = 0 goes on, as scipy)
         return n, SEGMENT_FAILED, -1, t0, grid_i, steps
 
     g = np.empty(3)

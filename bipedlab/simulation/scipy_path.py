@@ -108,7 +108,13 @@ def run(q0, dq0, controller, params: BipedParams, rules: HybridRules, pushes: np
                 raise _Diverged
             u = torques(x) if u_held is None else u_held
             tau_push = push_torques(t, x[:3]) if len(pushes) else None
-            return np.concatenate((x[3:], forward_dynamics_kernel(x, u, tau_push, model)))
+            try:
+                ddq = forward_dynamics_kernel(x, u, tau_push, model)
+            except np.linalg.LinAlgError:
+                raise _Diverged from None
+            if not np.all(np.isfinite(ddq)):
+                raise _Diverged
+            return np.concatenate((x[3:], ddq))
         return rhs
 
     def event(which):

@@ -17,7 +17,7 @@ import math
 import ipywidgets as widgets
 import numpy as np
 
-from .._validate import as_vector, params_or_default
+from ..validation import as_vector, params_or_default
 from ..kinematics import UnreachableError, forward_kinematics, inverse_kinematics, swing_foot_height
 from ..params import BipedParams
 
