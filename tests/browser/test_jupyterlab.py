@@ -1,0 +1,432 @@
+"""The sliders as a student meets them: JupyterLab in a real (headless) Chromium.
+
+Each test opens a notebook in JupyterLab, runs all its cells on the fast path (the server, and so the
+kernel, has ``BIPEDLAB_FAST=1``), moves a slider of the panel with the keyboard, as a student would with the
+arrow keys on the focused handle, and checks that the kernel answered: the panel's read-out text and the
+bytes of its figure changed.
+
+* Browser: Debian's ``chromium`` (``apt-get install chromium``) driven by ``playwright`` from pip, pointed
+  at the system binary (``executable_path``); playwright's own browser download is never used.
+* The server runs on a free localhost port, token-less, on a *temporary copy* of ``notebooks/`` with
+  temporary settings, workspaces, config and runtime dirs and autosave off, so it starts clean and the
+  repository's notebooks are never saved with outputs (checked at the end).
+* Without chromium or playwright the tests skip, except in CI (``CI=true``), where they fail.
+* On failure a full-page screenshot, the server log and the panel's images are kept in
+  ``BIPEDLAB_BROWSER_ARTIFACTS`` (default: the test's tmp dir; the path is in the failure message).
+  ``BIPEDLAB_BROWSER_ARTIFACTS=/some/dir pytest tests/browser`` also keeps the screenshots of a passing run.
+"""
+from __future__ import annotations
+
+import base64
+import contextlib
+import hashlib
+import io
+import json
+import os
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.error
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.browser
+
+REPO = Path(__file__).resolve().parents[2]
+NOTEBOOKS = REPO / "notebooks"
+CHROMIUM_FLAGS = [
+    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+]
+SERVER_START_TIMEOUT = 90.0   # [s] JupyterLab up and answering /api/status
+RUN_ALL_TIMEOUT = 420.0       # [s] all cells of a notebook executed (fast path: ~40 s for 05 on a quiet machine)
+UPDATE_TIMEOUT = 90.0         # [s] one slider move -> new read-out and figure
+
+
+def _in_ci() -> bool:
+    return os.environ.get("CI", "").strip().lower() in {"true", "1", "yes"}
+
+
+def _chromium_path() -> str | None:
+    for candidate in (os.environ.get("BIPEDLAB_CHROMIUM"), shutil.which("chromium"), "/usr/bin/chromium"):
+        if candidate and os.path.isfile(candidate) and os.access(candidate, os.X_OK):
+            return candidate
+    return None
+
+
+def _require_browser() -> str:
+    """The chromium binary; skip (locally) or fail (in CI) with the reason when something is missing."""
+    missing = []
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError:
+        missing.append("playwright (python -m pip install -r environment.txt)")
+    chromium = _chromium_path()
+    if chromium is None:
+        missing.append("Debian's chromium at /usr/bin/chromium (apt-get install -y chromium)")
+    if missing:
+        reason = "browser test needs " + " and ".join(missing)
+        if _in_ci():
+            pytest.fail(reason + " -- CI=true, so this is an error (.ci/run installs both)")
+        pytest.skip(reason)
+    return chromium
+
+
+def _free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def _tree_digest(folder: Path) -> dict[str, str]:
+    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(folder.glob("*.ipynb"))}
+
+
+def _write_settings(settings_dir: Path) -> None:
+    """User settings of the throw-away JupyterLab: no autosave, every cell rendered (no windowing, so the
+    whole notebook is in the DOM), no news or update checks."""
+    settings = {
+        "@jupyterlab/docmanager-extension/plugin": {"autosave": False},
+        "@jupyterlab/notebook-extension/tracker": {"windowingMode": "none"},
+        "@jupyterlab/apputils-extension/notification": {"checkForUpdates": False, "fetchNews": "false"},
+    }
+    for plugin, values in settings.items():
+        path = settings_dir / (plugin + ".jupyterlab-settings")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(values))
+
+
+class Lab:
+    """A JupyterLab server on a temporary copy of notebooks/ (started by the ``lab`` fixture)."""
+
+    def __init__(self, root: Path):
+        self.root = root
+        self.work = root / "notebooks"
+        shutil.copytree(NOTEBOOKS, self.work, ignore=shutil.ignore_patterns(".ipynb_checkpoints"))
+        _write_settings(root / "settings")
+        self.port = _free_port()
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.log_path = root / "jupyterlab.log"
+        env = dict(os.environ)
+        env.pop("MPLBACKEND", None)  # the kernel should use the inline backend, as a student's does
+        env.update(
+            BIPEDLAB_FAST="1",
+            JUPYTER_CONFIG_DIR=str(root / "config"),
+            JUPYTER_RUNTIME_DIR=str(root / "runtime"),
+            IPYTHONDIR=str(root / "ipython"),
+            PYTHONPATH=os.pathsep.join(filter(None, [str(REPO), os.environ.get("PYTHONPATH")])),
+        )
+        cmd = [
+            sys.executable, "-m", "jupyterlab", "--no-browser", "--allow-root", "--ip=127.0.0.1",
+            f"--port={self.port}", "--ServerApp.port_retries=0",
+            "--IdentityProvider.token=", "--ServerApp.password=", "--ServerApp.disable_check_xsrf=True",
+            f"--ServerApp.root_dir={self.work}", "--ServerApp.terminals_enabled=False",
+            f"--LabApp.user_settings_dir={root / 'settings'}", f"--LabApp.workspaces_dir={root / 'workspaces'}",
+            "--LabApp.expose_app_in_browser=True", "--LabApp.news_url=",
+            "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate",
+        ]
+        self._log = open(self.log_path, "wb")
+        self.process = subprocess.Popen(cmd, env=env, cwd=self.work, stdout=self._log, stderr=subprocess.STDOUT,
+                                        stdin=subprocess.DEVNULL, start_new_session=True)
+        self._wait_ready()
+
+    def api(self, path: str, method: str = "GET", timeout: float = 10.0):
+        request = urllib.request.Request(self.url + path, method=method, data=b"" if method != "GET" else None)
+        with urllib.request.urlopen(request, timeout=timeout) as response:
+            body = response.read()
+        return json.loads(body) if body else None
+
+    def _wait_ready(self) -> None:
+        deadline = time.monotonic() + SERVER_START_TIMEOUT
+        while time.monotonic() < deadline:
+            if self.process.poll() is not None:
+                raise RuntimeError(f"JupyterLab exited with {self.process.returncode}:\n{self.log()}")
+            with contextlib.suppress(OSError, ValueError):
+                self.api("/api/status", timeout=2.0)
+                return
+            time.sleep(0.3)
+        raise RuntimeError(f"JupyterLab did not answer within {SERVER_START_TIMEOUT:.0f} s:\n{self.log()}")
+
+    def log(self) -> str:
+        self._log.flush()
+        return self.log_path.read_text(errors="replace")[-6000:]
+
+    def shutdown_kernels(self) -> None:
+        for kernel in self.api("/api/kernels"):
+            with contextlib.suppress(urllib.error.URLError):
+                self.api(f"/api/kernels/{kernel['id']}", method="DELETE", timeout=30.0)
+
+    def stop(self) -> None:
+        """Kernels first (DELETE), then the server (POST /api/shutdown), SIGTERM / SIGKILL as fall-backs."""
+        with contextlib.suppress(OSError, ValueError):
+            self.shutdown_kernels()
+        with contextlib.suppress(OSError, ValueError):
+            self.api("/api/shutdown", method="POST", timeout=10.0)
+        try:
+            self.process.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(self.process.pid, signal.SIGTERM)
+            try:
+                self.process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.process.pid, signal.SIGKILL)
+                self.process.wait(timeout=10)
+        self._log.close()
+
+
+@pytest.fixture(scope="module")
+def chromium():
+    return _require_browser()
+
+
+@pytest.fixture(scope="module")
+def artifacts(tmp_path_factory) -> Path:
+    chosen = os.environ.get("BIPEDLAB_BROWSER_ARTIFACTS")
+    path = Path(chosen) if chosen else tmp_path_factory.mktemp("browser-artifacts")
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+@pytest.fixture(scope="module")
+def lab(chromium, tmp_path_factory):
+    before = _tree_digest(NOTEBOOKS)
+    server = Lab(tmp_path_factory.mktemp("jupyterlab"))
+    try:
+        yield server
+    finally:
+        server.stop()
+    assert server.process.returncode is not None
+    # the repository's notebooks were never touched (the server only saw the copy)
+    assert _tree_digest(NOTEBOOKS) == before
+
+
+@pytest.fixture(scope="module")
+def browser(chromium, tmp_path_factory):
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as playwright:
+        context = playwright.chromium.launch_persistent_context(
+            str(tmp_path_factory.mktemp("chromium-profile")),  # a fresh --user-data-dir
+            executable_path=chromium, headless=True, args=CHROMIUM_FLAGS,
+            viewport={"width": 1400, "height": 1000}, device_scale_factor=1,
+        )
+        context.set_default_timeout(60_000)
+        try:
+            yield context
+        finally:
+            context.close()
+
+
+# --- reading JupyterLab's state (window.jupyterapp, exposed by --LabApp.expose_app_in_browser) -------------
+
+NOTEBOOK_STATE_JS = """() => {
+  const panel = window.jupyterapp && window.jupyterapp.shell.currentWidget;
+  if (!panel || !panel.content || !panel.content.model || !panel.sessionContext) return null;
+  const kernel = panel.sessionContext.session && panel.sessionContext.session.kernel;
+  const cells = panel.content.model.cells;
+  let code = 0, done = 0, errors = [];
+  for (let i = 0; i < cells.length; i++) {
+    const cell = cells.get(i);
+    if (cell.type !== 'code') continue;
+    code += 1;
+    if (cell.executionCount !== null && cell.executionCount !== undefined) done += 1;
+    for (let k = 0; k < cell.outputs.length; k++) {
+      const out = cell.outputs.get(k).toJSON();
+      if (out.output_type === 'error') errors.push(`cell ${i}: ${out.ename}: ${out.evalue}`);
+    }
+  }
+  const running = document.querySelectorAll('.jp-NotebookPanel:not(.lm-mod-hidden) .jp-InputPrompt');
+  const busyPrompts = Array.from(running).filter(p => p.textContent.includes('*')).length;
+  return {kernel: kernel ? kernel.status : 'none', code, done, errors, busyPrompts};
+}"""
+
+FIGURE_BYTES_JS = """async (cell) => {
+  const out = [];
+  for (const img of cell.querySelectorAll('.jp-OutputArea img')) {
+    const response = await fetch(img.src);
+    const bytes = new Uint8Array(await response.arrayBuffer());
+    let s = '';
+    for (let i = 0; i < bytes.length; i += 8192) s += String.fromCharCode.apply(null, bytes.subarray(i, i + 8192));
+    out.push(btoa(s));
+  }
+  for (const canvas of cell.querySelectorAll('.jp-OutputArea canvas')) out.push(canvas.toDataURL('image/png').split(',')[1]);
+  return out;
+}"""
+
+
+def _state(page):
+    return page.evaluate(NOTEBOOK_STATE_JS)
+
+
+def _wait(page, predicate, timeout: float, what: str, poll: float = 0.5):
+    deadline = time.monotonic() + timeout
+    last = None
+    while time.monotonic() < deadline:
+        last = predicate()
+        if last:
+            return last
+        page.wait_for_timeout(poll * 1000)
+    raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what} (last: {last!r})")
+
+
+def _wait_kernel_idle(page, timeout: float = 120.0):
+    def idle():
+        s = _state(page)
+        return s if s and s["kernel"] == "idle" and s["busyPrompts"] == 0 else None
+    return _wait(page, idle, timeout, "an idle kernel")
+
+
+def open_notebook(page, lab: Lab, name: str):
+    page.goto(f"{lab.url}/lab/tree/{name}")
+    page.locator(".jp-NotebookPanel .jp-Cell").first.wait_for(state="visible", timeout=120_000)
+    _wait_kernel_idle(page, timeout=120.0)
+
+
+def run_all_cells(page) -> dict:
+    """Run > Run All Cells (the menu a student uses), then wait until every code cell has run."""
+    page.locator(".lm-MenuBar-item", has_text=re.compile(r"^Run$")).click()
+    page.locator(".lm-Menu-item", has_text=re.compile(r"^Run All Cells")).first.click()
+
+    def finished():
+        s = _state(page)
+        if s and s["errors"]:
+            raise AssertionError("a cell raised: " + "; ".join(s["errors"]))
+        return s if s and s["done"] == s["code"] and s["kernel"] == "idle" and s["busyPrompts"] == 0 else None
+
+    return _wait(page, finished, RUN_ALL_TIMEOUT, "all cells to run")
+
+
+def slider(page, label: str):
+    """The ipywidgets slider whose description starts with ``label``."""
+    row = page.locator(".widget-slider").filter(
+        has=page.locator(".widget-label", has_text=re.compile("^" + re.escape(label)))
+    )
+    assert row.count() == 1, f"expected one slider labelled {label!r}, found {row.count()}"
+    return row.first
+
+
+def figure_bytes(cell) -> list[bytes]:
+    for attempt in range(5):  # an image replaced mid-read revokes its blob URL: read again
+        try:
+            return [base64.b64decode(b) for b in cell.evaluate(FIGURE_BYTES_JS)]
+        except Exception:  # noqa: BLE001 - playwright's evaluation error; retried
+            if attempt == 4:
+                raise
+            time.sleep(0.5)
+    return []
+
+
+def readout_text(cell) -> str:
+    """The panel's text read-out (the HTML widgets), without the latency line that changes every update."""
+    text = "\n".join(cell.locator(".widget-html").all_inner_texts())
+    return re.sub(r"[^\n]*\btook\b[^\n]*|\d+(\.\d+)?\s*ms\b", "", text).strip()
+
+
+def changed_pixels(a: bytes, b: bytes) -> float:
+    """Fraction of pixels that differ between two PNGs of the same size (1.0 when the sizes differ)."""
+    from PIL import Image, ImageChops
+
+    ia, ib = (Image.open(io.BytesIO(x)).convert("RGB") for x in (a, b))
+    if ia.size != ib.size:
+        return 1.0
+    diff = ImageChops.difference(ia, ib).convert("L").point(lambda v: 255 if v > 0 else 0)
+    return diff.histogram()[255] / (ia.size[0] * ia.size[1])
+
+
+@contextlib.contextmanager
+def evidence(page, artifacts: Path, name: str, lab: Lab):
+    """Keep a full-page screenshot and the server log when the block fails."""
+    try:
+        yield
+    except BaseException as error:
+        shot = artifacts / f"{name}-failure.png"
+        with contextlib.suppress(Exception):
+            page.screenshot(path=str(shot), full_page=True)
+        with contextlib.suppress(Exception):
+            (artifacts / f"{name}-jupyterlab.log").write_text(lab.log())
+        raise AssertionError(f"{error}\n(screenshot and server log in {artifacts})") from error
+
+
+def move_slider_and_check(page, lab, artifacts, *, notebook: str, label: str, keys: list[str],
+                          min_changed_pixels: float):
+    page_name = Path(notebook).stem
+    with evidence(page, artifacts, page_name, lab):
+        open_notebook(page, lab, notebook)
+        state = run_all_cells(page)
+        assert state["errors"] == []
+        handle_row = slider(page, label)
+        cell = page.locator(".jp-Cell").filter(has=handle_row)
+        assert cell.count() == 1
+        handle_row.scroll_into_view_if_needed()
+        value_before = handle_row.locator(".widget-readout").inner_text()
+        text_before = readout_text(cell)
+        figure_before = figure_bytes(cell)
+        assert text_before, "the panel shows no read-out"
+        assert figure_before and all(len(f) > 1000 for f in figure_before), "the panel shows no figure"
+        cell.screenshot(path=str(artifacts / f"{page_name}-before.png"))
+
+        handle = handle_row.locator(".noUi-handle").first
+        handle.focus()
+        for key in keys:
+            handle.press(key)
+        _wait(page, lambda: handle_row.locator(".widget-readout").inner_text() != value_before, 30.0,
+              "the slider's value to move")
+        value_after = handle_row.locator(".widget-readout").inner_text()
+
+        def updated():
+            figure = figure_bytes(cell)
+            if readout_text(cell) != text_before and figure and figure != figure_before:
+                s = _state(page)
+                return figure if s["kernel"] == "idle" and s["busyPrompts"] == 0 else None
+            return None
+
+        _wait(page, updated, UPDATE_TIMEOUT, f"the read-out and figure to follow {label} {value_before} -> {value_after}")
+        page.wait_for_timeout(500)
+        _wait_kernel_idle(page, timeout=UPDATE_TIMEOUT)  # every queued update answered: the final picture
+        text_after, figure_after = readout_text(cell), figure_bytes(cell)
+        cell.screenshot(path=str(artifacts / f"{page_name}-after.png"))
+        for i, (a, b) in enumerate(zip(figure_before, figure_after)):
+            (artifacts / f"{page_name}-figure{i}-before.png").write_bytes(a)
+            (artifacts / f"{page_name}-figure{i}-after.png").write_bytes(b)
+
+        assert text_after != text_before
+        assert len(figure_after) == len(figure_before)
+        fraction = max(changed_pixels(a, b) for a, b in zip(figure_before, figure_after))
+        assert fraction >= min_changed_pixels, f"only {fraction:.2%} of the figure's pixels changed"
+        lab.shutdown_kernels()
+        return {"value": (value_before, value_after), "text": (text_before, text_after), "changed": fraction}
+
+
+def test_gain_panel_of_05_follows_a_gain_slider(lab, browser, artifacts):
+    page = browser.new_page()
+    try:
+        result = move_slider_and_check(
+            page, lab, artifacts, notebook="05_virtual_constraints.ipynb", label="kP2",
+            keys=["PageUp", "PageUp", "PageUp", "PageUp"], min_changed_pixels=0.002,
+        )
+    finally:
+        page.close()
+    before, after = (float(v) for v in result["value"])
+    assert after > before  # PageUp moves the handle up: kP2 grew
+
+
+def test_pose_panel_of_01_follows_the_stance_angle_slider(lab, browser, artifacts):
+    page = browser.new_page()
+    try:
+        result = move_slider_and_check(
+            page, lab, artifacts, notebook="01_kinematics.ipynb", label="q1",
+            keys=["ArrowLeft"] * 10, min_changed_pixels=0.002,
+        )
+    finally:
+        page.close()
+    before, after = (float(v) for v in result["value"])
+    assert after == pytest.approx(before - 0.10, abs=1e-9)  # ten steps of 0.01 rad
+    # the hip row of the read-out moved with q1 (the stance leg carries the hip)
+    hip_before, hip_after = (re.search(r"hip \(x, z\)\s*\(([^)]*)\)", t).group(1) for t in result["text"])
+    assert hip_before != hip_after
