@@ -1,0 +1,41 @@
+# The course site: a Jupyter Book (jupyter-book 1.x, pinned in environment.txt) of the notebooks with their
+# outputs. Build it from the repository root with
+#     BIPEDLAB_FAST=1 jupyter-book build docs/book
+# and open docs/book/_build/html/index.html. BIPEDLAB_FAST=1 executes the notebooks on their fast path (the
+# same code with small optimisation budgets, about two minutes); without it you get the full runs. The
+# outputs are cached per notebook (docs/book/_build/.jupyter_cache): only a notebook whose code changed runs
+# again; `jupyter-book clean --all docs/book` forgets them (e.g. to switch between fast and full outputs).
+# `notebooks` here is a link to the repository's notebooks/ folder, so the book has no copy of its own.
+title: "bipedlab: walking with a three-link biped"
+author: the bipedlab contributors
+copyright: "2026"
+logo: ""
+only_build_toc_files: true
+exclude_patterns: [_build, "**/.ipynb_checkpoints", "**/__pycache__"]
+
+execute:
+  execute_notebooks: cache
+  timeout: 900            # [s] per cell; a full (not fast) optimisation cell takes a few minutes
+  allow_errors: false     # a notebook that raises fails the build
+  run_in_temp: false      # run next to the notebooks, as a student does
+
+parse:
+  myst_enable_extensions: [amsmath, colon_fence, dollarmath, substitution]
+
+html:
+  use_issues_button: false
+  use_repository_button: false
+  use_edit_page_button: false
+  home_page_in_navbar: true
+
+launch_buttons:
+  notebook_interface: jupyterlab
+  binderhub_url: ""
+  colab_url: ""
+  thebe: false
+
+sphinx:
+  config:
+    nb_merge_streams: true          # one block per stream (the optimisers' progress lines)
+    html_show_sourcelink: false
+    suppress_warnings: ["mystnb.unknown_mime_type"]
