@@ -425,12 +425,12 @@ def test_pose_panel_of_01_follows_the_stance_angle_slider(lab, browser, artifact
     try:
         result = move_slider_and_check(
             page, lab, artifacts, notebook="01_kinematics.ipynb", label="q1",
-            keys=["ArrowLeft"] * 20, min_changed_pixels=0.002,
+            keys=["PageDown"] * 3, min_changed_pixels=0.002,
         )
     finally:
         page.close()
     before, after = (_number(v) for v in result["value"])
-    assert after < before  # ArrowLeft steps the handle down: q1 decreased
+    assert after < before  # PageDown steps the handle down: q1 decreased
     # the hip row of the read-out moved with q1 (the stance leg carries the hip)
     hip_before, hip_after = (re.search(r"hip \(x, z\)\s*\(([^)]*)\)", t).group(1) for t in result["text"])
     assert hip_before != hip_after
