@@ -322,6 +322,31 @@ def figure_bytes(cell) -> list[bytes]:
     return []
 
 
+PANEL_SIGNATURE_JS = """(cell) => [
+  Array.from(cell.querySelectorAll('.jp-OutputArea img')).map(i => i.src).join(' '),
+  Array.from(cell.querySelectorAll('.widget-html')).map(h => h.innerText).join(' '),
+]"""
+UPDATED_JS = """([cell, old]) => {
+  const imgs = Array.from(cell.querySelectorAll('.jp-OutputArea img')).map(i => i.src).join(' ');
+  const text = Array.from(cell.querySelectorAll('.widget-html')).map(h => h.innerText).join(' ');
+  return (imgs === '' || imgs !== old[0]) && text !== old[1];
+}"""
+
+
+def press_and_time_update(page, cell, handle, key: str) -> tuple[float, float | None]:
+    """Press ``key`` on the focused slider handle: the time [s] until the panel shows a new picture and a
+    new read-out (checked every animation frame), and the kernel-side update time the read-out states [s]
+    (None when it states none). Measured and reported, never asserted."""
+    element = cell.element_handle()
+    old = page.evaluate(PANEL_SIGNATURE_JS, element)
+    start = time.perf_counter()
+    handle.press(key)
+    page.wait_for_function(UPDATED_JS, arg=[element, old], polling="raf", timeout=UPDATE_TIMEOUT * 1000)
+    elapsed = time.perf_counter() - start
+    kernel = re.search(r"update took\s+(\d+(?:\.\d+)?)\s*ms", page.evaluate(PANEL_SIGNATURE_JS, element)[1])
+    return elapsed, (float(kernel.group(1)) / 1000 if kernel else None)
+
+
 def readout_text(cell) -> str:
     """The panel's text read-out (the HTML widgets), without the latency line that changes every update."""
     text = "\n".join(cell.locator(".widget-html").all_inner_texts())
@@ -377,8 +402,9 @@ def move_slider_and_check(page, lab, artifacts, *, notebook: str, label: str, ke
 
         handle = handle_row.locator(".noUi-handle").first
         handle.focus()
-        for key in keys:
-            handle.press(key)
+        timings = [press_and_time_update(page, cell, handle, key) for key in keys]  # one key at a time
+        latencies = [browser for browser, _ in timings]
+        kernel_side = [kernel for _, kernel in timings]
         _wait(page, lambda: handle_row.locator(".widget-readout").inner_text() != value_before, 30.0,
               "the slider's value to move")
         value_after = handle_row.locator(".widget-readout").inner_text()
@@ -404,6 +430,14 @@ def move_slider_and_check(page, lab, artifacts, *, notebook: str, label: str, ke
         fraction = max(changed_pixels(a, b) for a, b in zip(figure_before, figure_after))
         assert fraction >= min_changed_pixels, f"only {fraction:.2%} of the figure's pixels changed"
         lab.shutdown_kernels()
+        report = {"notebook": notebook, "slider": label, "keys": keys, "latency_s": latencies,
+                  "kernel_update_s": kernel_side,
+                  "median_latency_s": sorted(latencies)[len(latencies) // 2], "changed_pixels": fraction}
+        (artifacts / f"{page_name}-latency.json").write_text(json.dumps(report, indent=1))
+        print(f"{notebook}: {label} {value_before} -> {value_after}; browser-side update latency "
+              f"(key press -> new picture and read-out) {', '.join(f'{1000 * t:.0f}' for t in latencies)} ms"
+              + ("" if None in kernel_side else
+                 f"; kernel side (read-out) {', '.join(f'{1000 * t:.0f}' for t in kernel_side)} ms"))
         return {"value": (value_before, value_after), "text": (text_before, text_after), "changed": fraction}
 
 
