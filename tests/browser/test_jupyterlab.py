@@ -303,10 +303,11 @@ def run_all_cells(page) -> dict:
 
 
 def slider(page, label: str):
-    """The ipywidgets slider whose description starts with ``label``."""
+    """The ipywidgets slider whose description starts with ``label`` (waits for the widget to render)."""
     row = page.locator(".widget-slider").filter(
         has=page.locator(".widget-label", has_text=re.compile("^" + re.escape(label)))
     )
+    _wait(page, lambda: row.count() >= 1, 60.0, f"a slider labelled {label!r} to render")
     assert row.count() == 1, f"expected one slider labelled {label!r}, found {row.count()}"
     return row.first
 
@@ -394,6 +395,7 @@ def move_slider_and_check(page, lab, artifacts, *, notebook: str, label: str, ke
         assert cell.count() == 1
         handle_row.scroll_into_view_if_needed()
         value_before = handle_row.locator(".widget-readout").inner_text()
+        _wait(page, lambda: readout_text(cell) and figure_bytes(cell), 60.0, "the panel's read-out and figure")
         text_before = readout_text(cell)
         figure_before = figure_bytes(cell)
         assert text_before, "the panel shows no read-out"
