@@ -374,7 +374,7 @@ def evidence(page, artifacts: Path, name: str, lab: Lab):
     """Keep a full-page screenshot and the server log when the block fails."""
     try:
         yield
-    except BaseException as error:
+    except Exception as error:
         shot = artifacts / f"{name}-failure.png"
         with contextlib.suppress(Exception):
             page.screenshot(path=str(shot), full_page=True)
