@@ -3,9 +3,8 @@
 #     BIPEDLAB_FAST=1 jupyter-book build docs/book
 # and open docs/book/_build/html/index.html. BIPEDLAB_FAST=1 executes the notebooks on their fast path (the
 # same code with small optimisation budgets: 2.5-4 min for notebooks 01-05 on a busy 2-core machine); without
-# it you get the full runs. The
-# outputs are cached per notebook (docs/book/_build/.jupyter_cache): only a notebook whose code changed runs
-# again; `jupyter-book clean --all docs/book` forgets them (e.g. to switch between fast and full outputs).
+# it you get the full runs. The outputs are cached per notebook (docs/book/_build/.jupyter_cache): only a
+# notebook whose code changed runs again; `jupyter-book clean --all docs/book` forgets them (e.g. to switch between fast and full outputs).
 # `notebooks` here is a link to the repository's notebooks/ folder, so the book has no copy of its own.
 title: "bipedlab: walking with a three-link biped"
 author: the bipedlab contributors
