@@ -172,8 +172,8 @@ def _run_buffered(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps
     if bufs is None:
         cap = (rules.grid_points + 1) * 12
         bufs = (np.empty(cap), np.empty((cap, 6)), np.empty((cap, 2)))
-    T, X, U, n, bounds, r0s, status, which, t_event, k_last = compiled.run_into(
-        q0, dq0, model, law, gains, rules.as_array(), pushes, sampling, np.int64(num_steps), *bufs)
+    T, X, U, n, bounds, r0s, status, which, t_event, k_last = compiled.run_into_any(
+        q0, dq0, model, law, gains, rules.as_array(), pushes, sampling, num_steps, *bufs)
     _local.buffers = (T, X, U)
     return EngineRun(T[:n], X[:n], U[:n], bounds[: k_last + 1], r0s[:k_last], int(status), int(which),
                      float(t_event), int(k_last))

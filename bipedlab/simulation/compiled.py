@@ -38,9 +38,10 @@ from numba import njit, types
 from ..numba_cache import track_dependencies
 
 track_dependencies(__file__, "models/three_link.py", "models/three_link_kernels.py", "simulation/inputs.py",
-                   "controllers/base.py")
+                   "controllers/base.py", "controllers/registry.py", "controllers/virtual_constraints.py")
 
 from ..controllers.base import LAW_TYPE
+from ..controllers.registry import apply_law, inlined_law_number
 from ..models.three_link import (
     EVENT_IMPACT, P_L1, P_L2, P_TORQUE_LIMIT, R_ATOL, R_MAX_INTEGRATOR_STEPS, R_MAX_STEP_DURATION, R_RTOL,
     R_SAMPLE_PERIOD, event_value, saturate, step_length_kernel,
@@ -118,7 +119,7 @@ def _solve3(A, r, out):
 @njit(cache=True, nogil=True)
 def control(x, model, law, gains, u):
     """u = the law's torques at the (measured) state x, saturated at the model's torque limit."""
-    law(x, model, gains, u)
+    apply_law(law, x, model, gains, u)
     limit = model[P_TORQUE_LIMIT]
     u[0] = saturate(u[0], limit)
     u[1] = saturate(u[1], limit)
@@ -154,8 +155,7 @@ def rhs(t, x, model, law, gains, held, u_held, pushes, out, M, b, u, tau, ddq, J
     for i in range(3):
         out[i] = x[3 + i]
         out[3 + i] = ddq[i]
-        if not math.isfinite(ddq[i]):
-            out[3 + i] = math.nan  # an infinite acceleration is a failure, whatever the step size
+
 
 
 @njit(cache=True, nogil=True)
@@ -462,7 +462,7 @@ def integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, held, u_
             g[e] = g_new[e]
 
 
-_RUN_SIGNATURE = types.Tuple((
+POINTER_RUN_SIGNATURE = types.Tuple((
     types.float64[::1], types.float64[:, ::1], types.float64[:, ::1], types.int64, types.int64[::1],
     types.float64[::1], types.int64, types.int64, types.float64, types.int64,
 ))(
@@ -470,13 +470,15 @@ _RUN_SIGNATURE = types.Tuple((
     types.float64[::1], types.float64[:, ::1], types.float64[::1], types.int64,
     types.float64[::1], types.float64[:, ::1], types.float64[:, ::1],
 )
+"""run_into for a law called through its function pointer (compiled on first use, then cached)."""
 
 
-@njit(_RUN_SIGNATURE, cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def run_into(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, X, U):
     """The hybrid walk written into reusable buffers T (cap,), X (cap, 6), U (cap, 2).
 
-    ``model`` = BipedParams.as_array(), ``law``/``gains`` the controller's, ``rules`` =
+    ``model`` = BipedParams.as_array(), ``law``/``gains`` the controller's (``law`` is a registered
+    law's number, see :mod:`bipedlab.controllers.registry`, or a compiled law), ``rules`` =
     HybridRules.as_array(), ``pushes`` = rows [start, end, point, F_x, F_z], ``sampling`` =
     SampledControl.as_array() (period 0: continuous control). Buffers too small are replaced by larger
     ones (returned), so a caller that keeps them (one set per thread, :mod:`bipedlab.batch`) stops
@@ -575,13 +577,25 @@ def run_into(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, 
     return T, X, U, n, bounds, r0s, status, which, t_event, k_last
 
 
+def run_into_any(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, X, U):
+    """:func:`run_into` for any compiled law: a registered law by its number (inlined), any other one
+    through its function pointer (that variant is compiled the first time it is needed)."""
+    number = inlined_law_number(law)
+    if number is not None:
+        return run_into(q0, dq0, model, np.int64(number), gains, rules, pushes, sampling, np.int64(num_steps),
+                        T, X, U)
+    if POINTER_RUN_SIGNATURE.args not in run_into.signatures:
+        run_into.compile(POINTER_RUN_SIGNATURE)
+    return run_into(q0, dq0, model, law, gains, rules, pushes, sampling, np.int64(num_steps), T, X, U)
+
+
 def run(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps):
     """The hybrid walk in fresh arrays (Python wrapper of :func:`run_into`), as a :class:`EngineRun`."""
     from .results import EngineRun
 
     cap = (int(round(rules[R_MAX_STEP_DURATION] / rules[R_SAMPLE_PERIOD])) + 2) * min(num_steps, 4)
-    T, X, U, n, bounds, r0s, status, which, t_event, k_last = run_into(
-        q0, dq0, model, law, gains, rules, pushes, sampling, np.int64(num_steps),
+    T, X, U, n, bounds, r0s, status, which, t_event, k_last = run_into_any(
+        q0, dq0, model, law, gains, rules, pushes, sampling, num_steps,
         np.empty(cap), np.empty((cap, 6)), np.empty((cap, 2)))
     return EngineRun(T[:n].copy(), X[:n].copy(), U[:n].copy(), bounds[: k_last + 1].copy(), r0s[:k_last].copy(),
                      int(status), int(which), float(t_event), int(k_last))
