@@ -397,9 +397,18 @@ class _Tracker:
             self.bar.update(len(values))
             self.bar.set_postfix(best=f"{self.best_value:.5g}", refresh=False)
 
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
+    def close(self, complete: bool = False) -> None:
+        """Close the bar; ``complete`` (a converged run) first sets its total to the evaluations made, so
+        the bar ends at 100 % (green in JupyterLab) instead of at evaluations / budget (red)."""
+        if self.bar is None:
+            return
+        if complete and self.bar.n < (self.bar.total or 0):
+            self.bar.total = self.bar.n
+            container = getattr(self.bar, "container", None)  # the JupyterLab bar keeps its own maximum
+            if container is not None:
+                container.children[1].max = self.bar.n
+            self.bar.refresh()
+        self.bar.close()
 
 
 class _Reduced:
@@ -590,7 +599,7 @@ def optimize_gait(
         stop_reason, message = "interrupted", f"interrupted after {tracker.count} evaluations"
     finally:
         pool.close(cancel=interrupted)
-        tracker.close()
+        tracker.close(complete=stop_reason == "converged")
     wall = time.perf_counter() - t_start
     start_value = tracker.first_value
 
