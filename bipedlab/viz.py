@@ -42,6 +42,10 @@ COLORS = {
     "mass": "#f2a541",
     "ground": "#6b5b45",
 }
+LEG_COLORS = ("#1f5fa8", "#d1495b")
+"""Colours of the two legs by identity: leg 1 (the stance leg of the first step) and leg 2. At every
+impact the legs swap roles (stance <-> swing) but keep their colours."""
+LEG_NAMES = ("leg 1", "leg 2")
 
 
 def _pyplot():
@@ -98,19 +102,31 @@ class BipedFrame:
     params: BipedParams
     q: np.ndarray = field(default_factory=lambda: np.zeros(3))
     r0: float = 0.0
+    stance_foot: object = None
+    stance: int = 0  # which leg stands: 0 = leg 1, 1 = leg 2 (colours follow the leg, not its role)
 
     @property
     def artists(self) -> tuple:
-        return (self.stance_leg, self.swing_leg, self.torso, self.masses)
+        extra = (self.stance_foot,) if self.stance_foot is not None else ()
+        return (self.stance_leg, self.swing_leg, self.torso, self.masses) + extra
 
-    def update(self, q, r0: float | None = None) -> tuple:
-        """Move the drawn biped to pose q (and stance-foot position r0); returns the changed artists."""
+    def update(self, q, r0: float | None = None, stance: int | None = None) -> tuple:
+        """Move the drawn biped to pose q (and stance-foot position r0; ``stance`` = 0 or 1, the leg on the
+        ground, recolours the legs when it changes); returns the changed artists."""
         self.q = as_vector(q, 3, "q")
         if r0 is not None:
             self.r0 = float(r0)
+        if stance is not None and int(stance) % 2 != self.stance:
+            self.stance = int(stance) % 2
+            self.stance_leg.set_color(LEG_COLORS[self.stance])
+            self.swing_leg.set_color(LEG_COLORS[1 - self.stance])
+            if self.stance_foot is not None:
+                self.stance_foot.set_markerfacecolor(LEG_COLORS[self.stance])
         seg = segments(self.q, self.r0, self.params)
         for name in ("stance_leg", "swing_leg", "torso", "masses"):
             getattr(self, name).set_data(seg[name][:, 0], seg[name][:, 1])
+        if self.stance_foot is not None:
+            self.stance_foot.set_data([self.r0], [0.0])
         return self.artists
 
 
@@ -125,29 +141,40 @@ def visualize(
     alpha: float = 1.0,
     linewidth: float = 3.0,
     figsize=(5, 4),
+    stance: int = 0,
+    mark_stance_foot: bool = True,
 ) -> BipedFrame:
     """Draw the biped in pose q [rad] with its stance foot at global x = r0 [m] (report "Visualize").
 
-    Draws the stance leg (blue), swing leg (red), torso (dark grey), the three point masses and the
-    ground line (from ``ground = (x_min, x_max)``, default r0 +- 1 m; ``None`` of the pair keeps it
-    simple). ``limits``: set equal-aspect axis limits around the pose. Returns a :class:`BipedFrame`;
-    call ``frame.update(q, r0)`` to move it.
+    Draws the two legs in the colours of their identity (:data:`LEG_COLORS`; ``stance`` = 0: leg 1
+    stands, blue, and leg 2 swings, red; ``stance`` = 1 the other way round, as after an odd number of
+    impacts), the torso (dark grey), the three point masses, a triangle under the stance foot
+    (``mark_stance_foot``) and the ground line (from ``ground = (x_min, x_max)``, default r0 +- 1 m).
+    ``limits``: set equal-aspect axis limits around the pose. Returns a :class:`BipedFrame`; call
+    ``frame.update(q, r0, stance)`` to move it.
     """
     p = params_or_default(params)
     q = as_vector(q, 3, "q")
     r0 = float(r0)
+    stance = int(stance) % 2
     ax = _new_axes(ax, figsize)
     seg = segments(q, r0, p)
     x_ground = ground if ground is not None else (r0 - 1.0, r0 + 1.0)
     (ground_line,) = ax.plot(x_ground, [0.0, 0.0], color=COLORS["ground"], lw=1.5, zorder=1)
     kw = dict(lw=linewidth, solid_capstyle="round", alpha=alpha, zorder=3)
-    (stance,) = ax.plot(*seg["stance_leg"].T, color=COLORS["stance"], label="stance leg", **kw)
-    (swing,) = ax.plot(*seg["swing_leg"].T, color=COLORS["swing"], label="swing leg", **kw)
+    (stance_line,) = ax.plot(*seg["stance_leg"].T, color=LEG_COLORS[stance],
+                             label=f"stance leg ({LEG_NAMES[stance]})", **kw)
+    (swing,) = ax.plot(*seg["swing_leg"].T, color=LEG_COLORS[1 - stance],
+                       label=f"swing leg ({LEG_NAMES[1 - stance]})", **kw)
     (torso,) = ax.plot(*seg["torso"].T, color=COLORS["torso"], label="torso", **kw)
     (masses,) = ax.plot(
         *seg["masses"].T, "o", color=COLORS["mass"], mec="k", mew=0.8, ms=7 * math.sqrt(linewidth / 3),
         alpha=alpha, zorder=4, label="point masses",
     )
+    foot = None
+    if mark_stance_foot:
+        (foot,) = ax.plot([r0], [0.0], "^", ms=3.5 * math.sqrt(linewidth) + 2, mfc=LEG_COLORS[stance], mec="k",
+                          mew=0.6, alpha=alpha, zorder=5, ls="", label="stance foot")
     if limits:
         reach = p.l1 + max(p.l2, p.l3)
         ax.set_xlim(r0 - reach, r0 + reach)
@@ -155,7 +182,7 @@ def visualize(
         ax.set_aspect("equal")
         ax.set_xlabel("x [m]")
         ax.set_ylabel("z [m]")
-    return BipedFrame(ax, stance, swing, torso, masses, ground_line, p, q, r0)
+    return BipedFrame(ax, stance_line, swing, torso, masses, ground_line, p, q, r0, foot, stance)
 
 
 # --------------------------------------------------------------------------------------------- animation
@@ -297,7 +324,9 @@ def animate(
     whatever ``skip`` is. Giving ``interval_ms`` fixes the frame rate instead; then the real-time factor
     grows with ``skip``. Each sample is drawn with its step's stance-foot position r0, so the walker moves
     forward; ``camera = "follow"`` keeps the hip in a ``window``-metre wide view, ``"fixed"`` shows the
-    whole walk. ``footprints`` marks every step's r0 on the ground.
+    whole walk. The legs keep their colours through the impacts (leg 1 / leg 2, :data:`LEG_COLORS`), the
+    stance foot is marked by a triangle in its leg's colour, and ``footprints`` marks on the ground each
+    foothold r0 from the moment it is made (the impact that plants it), with a legend.
     """
     from matplotlib.animation import FuncAnimation
 
@@ -318,7 +347,7 @@ def animate(
     if not interval_ms > 0:
         raise ValueError(f"interval_ms must be positive, got {interval_ms!r}")
 
-    y_range = (-0.08, p.l1 + p.l3 + 0.08)
+    y_range = (-0.08, p.l1 + p.l3 + 0.3)  # room above the head for the time label and the legend
     x_range = window if camera == "follow" else float(hip_x.max() - hip_x.min()) + 2 * 0.8
     pad = dict(left=0.6, right=0.1, bottom=0.5, top=0.05)  # margins [in]
     if figsize is None:  # axes box with the data's aspect ratio (equal scales) plus the margins
@@ -331,6 +360,7 @@ def animate(
     fig = ax.figure
     fig.subplots_adjust(**margins)
     ground = (float(hip_x.min()) - max(window, 0.8), float(hip_x.max()) + max(window, 0.8))
+    step_of = np.repeat(np.arange(len(solution.steps)), [len(s.t) for s in solution.steps])
     frame = visualize(q[0], r0[0], ax=ax, params=p, ground=ground, limits=False)
     ax.set_aspect("equal", adjustable="box")
     ax.set_ylim(*y_range)
@@ -338,14 +368,18 @@ def animate(
         ax.set_xlim(float(hip_x.min()) - 0.8, float(hip_x.max()) + 0.8)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("z [m]")
-    if footprints:
-        feet = np.array([s.r0 for s in solution.steps])
-        ax.plot(feet, np.zeros_like(feet), "|", color=COLORS["ground"], ms=8, mew=1.5, zorder=2)
+    feet = np.array([s.r0 for s in solution.steps])
+    (prints,) = ax.plot([], [], "|", color=COLORS["ground"], ms=8, mew=1.5, zorder=2, label="footholds")
+    _walk_legend(ax, footholds=footprints)
     label = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top", fontsize=9) if show_time else None
 
     def update(i):
         k = indices[i]
-        artists = frame.update(q[k], r0[k])
+        step = int(step_of[k])
+        artists = frame.update(q[k], r0[k], stance=step % 2)
+        if footprints:  # the footholds planted so far: the first stance foot and one per impact since
+            prints.set_data(feet[:step + 1], np.zeros(step + 1))
+            artists = artists + (prints,)
         if camera == "follow":
             ax.set_xlim(hip_x[k] - window / 2, hip_x[k] + window / 2)
         if label is not None:
@@ -353,6 +387,7 @@ def animate(
             artists = artists + (label,)
         return artists
 
+    update(0)
     anim = FuncAnimation(fig, update, frames=len(indices), interval=interval_ms, blit=False, repeat=True)
     # The BipedAnimation keeps the animation alive and may only ever be measured or saved as a GIF frame by
     # frame: matplotlib's "deleted without rendering" warning would be a false alarm.
@@ -447,7 +482,8 @@ def plot_torques(solution, ax=None):
 
 def plot_strip(solution, every: int = 70, ax=None, *, figsize=(10, 2.6), linewidth: float = 1.4):
     """Stroboscopic picture of a walk: the biped every ``every`` samples (and at each impact), in the world
-    frame, older poses fainter; the stance-foot positions r0 as triangles. Used for ``docs/walk.png``
+    frame, older poses fainter, the legs coloured by identity (leg 1 / leg 2); the footholds r0 as
+    triangles in the colour of the leg standing on them; a legend. Used for ``docs/walk.png``
     (:func:`save_walk_picture`)."""
     ax = _new_axes(ax, figsize)
     p = solution.params
@@ -461,18 +497,36 @@ def plot_strip(solution, every: int = 70, ax=None, *, figsize=(10, 2.6), linewid
     x_all = solution.hip_x
     ground = (float(x_all.min()) - 0.6, float(x_all.max()) + 0.6)
     ax.plot(ground, [0, 0], color=COLORS["ground"], lw=1.5)
+    step_of = np.repeat(np.arange(len(solution.steps)), [len(s.t) for s in solution.steps])
     for n, k in enumerate(picks):
         alpha = 0.25 + 0.75 * n / max(len(picks) - 1, 1)
         visualize(q[k], r0[k], ax=ax, params=p, ground=(r0[k], r0[k]), limits=False, alpha=alpha,
-                  linewidth=linewidth)
+                  linewidth=linewidth, stance=int(step_of[k]) % 2, mark_stance_foot=False)
     feet = np.array([s.r0 for s in solution.steps])
-    ax.plot(feet, np.zeros_like(feet), "^", color=COLORS["ground"], ms=5)
+    for leg, color in enumerate(LEG_COLORS):
+        ax.plot(feet[leg::2], np.zeros_like(feet[leg::2]), "^", color=color, mec="k", mew=0.5, ms=6, ls="",
+                zorder=5)
+    _walk_legend(ax, stance_marker=True)
     ax.set_xlim(*ground)
-    ax.set_ylim(-0.05, p.l1 + p.l3 + 0.05)
+    ax.set_ylim(-0.05, p.l1 + p.l3 + 0.3)  # room above the heads for the legend
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("z [m]")
     return ax
+
+
+def _walk_legend(ax, *, footholds: bool = False, stance_marker: bool = True):
+    """Legend of a walk picture: the legs by identity, the torso, the stance foot (and the footholds)."""
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color=c, lw=2.5, label=name) for c, name in zip(LEG_COLORS, LEG_NAMES)]
+    handles.append(Line2D([], [], color=COLORS["torso"], lw=2.5, label="torso"))
+    if stance_marker:
+        handles.append(Line2D([], [], marker="^", color="0.55", mec="k", mew=0.6, ls="", label="stance foot" if footholds else "stance foot (foothold)"))
+    if footholds:
+        handles.append(Line2D([], [], marker="|", color=COLORS["ground"], ms=8, mew=1.5, ls="", label="footholds"))
+    return ax.legend(handles=handles, loc="upper right", fontsize=7, ncol=len(handles), framealpha=0.8,
+                     handlelength=1.2, columnspacing=0.9, borderaxespad=0.3)
 
 
 def save_walk_picture(path="docs/walk.png", solution=None, *, every: int = 70, dpi: int = 100) -> str:

@@ -5,18 +5,24 @@ torso velocity dq3_0 (``continuous_update=False``: one re-simulation per release
 ``ipywidgets.interactive`` to :meth:`GainPanel.update`. Each update re-simulates the walk and redraws
 
 * a stick-figure strip of the walk in the world frame (each step shifted by its stance-foot position r0),
-* the forward hip velocity against time with each step's mean and the target velocity,
-* the metrics of :func:`bipedlab.analyse` and the reward of report eq. 14, and the update's latency.
+  the two legs coloured by identity (leg 1 starts as the stance leg), each foothold marked in the colour
+  of the leg that stands on it,
+* the forward hip velocity against time with each completed step's mean and the target velocity,
+* the metrics of :func:`bipedlab.analyse` (with their units), the dimensionless cost of transport of
+  :mod:`bipedlab.energetics`, the reward of report eq. 14, and the update's latency.
 
-Everything shown comes from :func:`gain_view`, a pure function (slider values -> figure + text), so tests
-drive it, and the ``interactive`` wiring, without a Jupyter kernel. A gait that falls is drawn and
-reported, never raised. The picture is rendered on an Agg canvas and shown as a PNG ``Image`` widget: no
-interactive matplotlib backend is needed, and nothing is displayed twice.
+Speed: the figure and its artists are made once (:class:`GainFigure`); an update only moves them
+(``set_segments`` / ``set_data``) and redraws the one Agg canvas, which is what makes an update take tens
+of milliseconds instead of hundreds (``benchmarks/bench_widgets.py``). The picture is shown as a PNG
+``Image`` widget: no interactive matplotlib backend is needed, and nothing is displayed twice.
+
+Everything shown comes from :func:`gain_view` (slider values -> :class:`GainView`, the figure and the
+text), so tests drive it, and the ``interactive`` wiring, without a Jupyter kernel. A gait that falls is
+drawn and reported, never raised.
 """
 from __future__ import annotations
 
 import html
-import io
 import math
 import time
 from dataclasses import dataclass
@@ -25,9 +31,12 @@ import ipywidgets as widgets
 import numpy as np
 
 from ..analysis import GaitMetrics, analyse
+from ..energetics import dimensionless_cost_of_transport
 from ..kinematics import forward_kinematics
 from ..optimize import GaitObjective, GaitParameters
 from ..simulate import Solution, simulate
+from ..viz import COLORS, LEG_COLORS, LEG_NAMES
+from ._render import Blitter, png_bytes
 
 SLIDERS = {
     # name: (low, high, step, description); defaults come from the start GaitParameters
@@ -38,7 +47,9 @@ SLIDERS = {
     "alpha": (-math.pi / 4, math.pi / 4, 0.005, "α [rad]"),
     "dq3_0": (-10.0, 10.0, 0.1, "dq3(0) [rad/s]"),
 }
-COLORS = {"stance": "#1f5fa8", "swing": "#d1495b", "torso": "#3b3b3b", "ground": "#6b5b45"}
+MEAN_COLOR = "#f2a541"
+VELOCITY_COLOR = "#3b3b3b"
+STRIP_POSES = 20  # poses in the strip (plus each pre-impact pose; at most STRIP_POSES in all)
 
 
 @dataclass
@@ -46,7 +57,8 @@ class GainView:
     """What one update shows: the figure, the metrics text and what they came from.
 
     ``metrics`` is None when the simulation could not run at all (``error`` says why); ``elapsed`` is the
-    wall-clock time of the update (simulate + analyse + draw) [s].
+    wall-clock time of the update (simulate + analyse + draw + PNG) [s]. ``cost_of_transport`` is the
+    dimensionless E / (m g d) of :func:`bipedlab.energetics.dimensionless_cost_of_transport`.
     """
 
     figure: object
@@ -58,100 +70,311 @@ class GainView:
     elapsed: float
     error: str | None = None
     png_bytes: bytes = b""
+    cost_of_transport: float | None = None
 
     def png(self) -> bytes:
         """The figure as PNG (rendered once, during the update)."""
         if not self.png_bytes:
-            self.png_bytes = _png(self.figure)
+            self.png_bytes = png_bytes(self.figure)
         return self.png_bytes
 
 
-def _png(figure) -> bytes:
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png")
-    return buffer.getvalue()
+def _ceil(x: float, q: float) -> float:
+    return q * math.ceil(x / q - 1e-9)
 
 
-def _figure(figsize=(9.0, 5.2), dpi=80):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=figsize, dpi=dpi)
-    FigureCanvasAgg(fig)
-    # fixed margins: a constrained layout would double the drawing time of every update
-    grid = fig.add_gridspec(2, 1, height_ratios=(1.15, 1.0), left=0.08, right=0.98, bottom=0.1, top=0.94,
-                            hspace=0.35)
-    return fig, fig.add_subplot(grid[0]), fig.add_subplot(grid[1])
+def _floor(x: float, q: float) -> float:
+    return q * math.floor(x / q + 1e-9)
 
 
-def _draw_pose(ax, q, r0, alpha, params=None):
-    """One stick figure: stance leg, swing leg, torso (the viz module's picture when it is there)."""
-    try:
-        from ..viz import visualize
-    except ImportError:
-        visualize = None
-    if visualize is not None:
-        try:
-            visualize(q, r0, ax=ax, params=params, ground=(r0, r0), limits=False, alpha=alpha, linewidth=1.6)
-            return
-        except TypeError:  # a viz without these keywords: fall back to our own lines
-            pass
-    pts = forward_kinematics(q, params)
-    shift = np.array([r0, 0.0])
-    hip = pts.hip + shift
-    for a, b, color in ((shift, hip, COLORS["stance"]), (hip, pts.swing_foot + shift, COLORS["swing"]),
-                        (hip, pts.torso_tip + shift, COLORS["torso"])):
-        ax.plot([a[0], b[0]], [a[1], b[1]], color=color, lw=1.6, alpha=alpha, solid_capstyle="round")
+def _limits(current, lo: float, hi: float, step: float, sticky: bool, shrink: float = 0.6):
+    """Axis limits covering [lo, hi] on a ``step`` grid. ``sticky``: keep the ``current`` limits while they
+    still cover the data and the data fill at least ``shrink`` of them (a panel then redraws no axes)."""
+    if sticky and current is not None:
+        c_lo, c_hi = current
+        if c_lo <= lo and hi <= c_hi and (hi - lo) >= shrink * (c_hi - c_lo):
+            return current
+    return _floor(lo, step), max(_ceil(hi, step), _floor(lo, step) + step)
 
 
-def draw_strip(ax, solution: Solution, max_poses: int = 24) -> None:
-    """A stroboscopic strip of the walk: poses spread over the run plus each pre-impact pose, older ones
-    fainter, in the world frame (x = r0 + local x)."""
+def _pick_samples(solution: Solution, max_poses: int) -> np.ndarray:
+    """Sample indices for the strip: each pre-impact pose (the latest ones when there are many) plus
+    poses spread evenly over the run, at most ``max_poses`` in all."""
     n = len(solution.t)
     ends = np.cumsum([len(s.t) for s in solution.steps]) - 1
-    picks = set(np.linspace(0, n - 1, max(2, max_poses - len(ends))).astype(int).tolist())
-    picks.update(int(e) for e in ends[-max_poses // 2:])
-    picks = sorted(picks)
-    r0 = solution.r0
-    for k, i in enumerate(picks):
-        _draw_pose(ax, solution.q[i], float(r0[i]), alpha=0.25 + 0.75 * (k + 1) / len(picks), params=solution.params)
-    x_max = float(np.max(solution.hip_x)) + 0.6
-    x_min = min(0.0, float(np.min(solution.hip_x))) - 0.6
-    ax.plot([x_min, x_max], [0, 0], color=COLORS["ground"], lw=1.2)
-    ax.plot(np.unique(r0), np.zeros(len(np.unique(r0))), "^", color=COLORS["ground"], ms=5)
-    ax.set_xlim(x_min, x_max)
-    ax.set_ylim(-0.05, 0.95)
-    ax.set_aspect("equal", adjustable="box")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("z [m]")
+    ends = ends[-(max_poses // 2):]
+    spread = np.linspace(0, n - 1, max(2, max_poses - len(ends))).astype(int)
+    return np.unique(np.concatenate((spread, ends)))
 
 
-def draw_velocity(ax, solution: Solution, metrics: GaitMetrics, target: float | None = None) -> None:
-    """Forward hip velocity l1 cos q1 dq1 against time, each step's mean, the target; impacts dotted."""
-    for step, mean in zip(solution.steps, metrics.step_mean_velocities):
-        v = solution.params.l1 * np.cos(step.q[:, 0]) * step.dq[:, 0]
-        ax.plot(step.t, v, color=COLORS["stance"], lw=1.0)
-        ax.plot([step.t[0], step.t[-1]], [mean, mean], color="#f2a541", lw=2.0)
-        if step.t_impact is not None:
-            ax.axvline(step.t_impact, color="0.7", lw=0.6, ls=":")
-    ax.plot([], [], color=COLORS["stance"], lw=1.0, label="hip velocity")
-    ax.plot([], [], color="#f2a541", lw=2.0, label="step mean")
-    if target is not None:
-        ax.axhline(target, color="k", ls="--", lw=0.9, label=f"target {target:g} m/s")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("hip velocity [m/s]")
-    ax.legend(loc="upper right", fontsize=8, ncol=3)
+def _step_of_sample(solution: Solution) -> np.ndarray:
+    return np.repeat(np.arange(len(solution.steps)), [len(s.t) for s in solution.steps])
 
 
-def _metrics_text(gait, metrics, reward, solution, elapsed, error) -> str:
+def pose_segments(q: np.ndarray, r0: np.ndarray, params) -> dict[str, np.ndarray]:
+    """World-frame segments of many poses: ``stance``, ``swing``, ``torso`` as (k, 2, 2) arrays."""
+    k = len(q)
+    stance, swing, torso = (np.empty((k, 2, 2)) for _ in range(3))
+    for i in range(k):
+        pts = forward_kinematics(q[i], params)
+        foot = np.array([r0[i], 0.0])
+        hip = pts.hip + foot
+        stance[i] = (foot, hip)
+        swing[i] = (hip, pts.swing_foot + foot)
+        torso[i] = (hip, pts.torso_tip + foot)
+    return {"stance": stance, "swing": swing, "torso": torso}
+
+
+def _rgba(color: str, alphas: np.ndarray) -> np.ndarray:
+    from matplotlib.colors import to_rgba
+
+    out = np.tile(np.array(to_rgba(color)), (len(alphas), 1))
+    out[:, 3] = alphas
+    return out
+
+
+class StripArtists:
+    """The stroboscopic strip of a walk on ``ax``, made once and moved by :meth:`update`.
+
+    Three ``LineCollection`` s (leg 1, leg 2, torso: one segment per pose, older poses fainter), the
+    ground line and the footholds (one triangle per step in the colour of the leg standing on it).
+    """
+
+    def __init__(self, ax, *, max_poses: int = STRIP_POSES, linewidth: float = 1.6, legend: bool = True,
+                 sticky: bool = False):
+        from matplotlib.collections import LineCollection
+        from matplotlib.lines import Line2D
+
+        self.ax, self.max_poses, self.sticky = ax, int(max_poses), sticky
+        self._xlim = None
+        kw = dict(linewidths=linewidth, capstyle="round", zorder=3)
+        self.legs = [LineCollection([], **kw) for _ in LEG_COLORS]
+        self.torso = LineCollection([], **kw)
+        for collection in (*self.legs, self.torso):
+            ax.add_collection(collection)
+        (self.ground,) = ax.plot([], [], color=COLORS["ground"], lw=1.2, zorder=1)
+        self.footholds = [ax.plot([], [], "^", color=c, mec="k", mew=0.5, ms=6, ls="", zorder=4)[0]
+                          for c in LEG_COLORS]
+        ax.set_aspect("equal", adjustable="box")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("z [m]")
+        if legend:
+            handles = [Line2D([], [], color=c, lw=2, label=name) for c, name in zip(LEG_COLORS, LEG_NAMES)]
+            handles += [Line2D([], [], color=COLORS["torso"], lw=2, label="torso"),
+                        Line2D([], [], marker="^", color="0.5", mec="k", mew=0.5, ls="", label="stance foot")]
+            ax.legend(handles=handles, loc="upper left", fontsize=7, ncol=4, framealpha=1.0,
+                      handlelength=1.2, borderaxespad=0.3)
+
+    def update(self, solution: Solution) -> None:
+        p = solution.params
+        picks = _pick_samples(solution, self.max_poses)
+        step = _step_of_sample(solution)[picks]
+        seg = pose_segments(solution.q[picks], solution.r0[picks], p)
+        alphas = 0.25 + 0.75 * np.arange(1, len(picks) + 1) / len(picks)
+        stance_leg = step % 2  # leg 1 stands in steps 1, 3, 5, ... (index 0, 2, 4, ...)
+        for leg, collection in enumerate(self.legs):
+            mine = np.concatenate((seg["stance"][stance_leg == leg], seg["swing"][stance_leg != leg]))
+            a = np.concatenate((alphas[stance_leg == leg], alphas[stance_leg != leg]))
+            collection.set_segments(mine)
+            collection.set_color(_rgba(LEG_COLORS[leg], a))
+        self.torso.set_segments(seg["torso"])
+        self.torso.set_color(_rgba(COLORS["torso"], alphas))
+        feet = np.array([s.r0 for s in solution.steps])
+        for leg, marker in enumerate(self.footholds):
+            mine = feet[leg::2]
+            marker.set_data(mine, np.zeros_like(mine))
+        # limits on a 0.5 m grid (sticky in a panel): nearby gaits share them, so no ticks are redrawn
+        lo = min(-0.5, float(np.min(solution.hip_x)) - 0.6)
+        self._xlim = x_min, x_max = _limits(self._xlim, lo, float(np.max(solution.hip_x)) + 0.6, 0.5, self.sticky)
+        self.ground.set_data([x_min, x_max], [0.0, 0.0])
+        self.ax.set_xlim(x_min, x_max)
+        self.ax.set_ylim(-0.05, p.l1 + p.l3 + 0.25)  # room above the head for the legend
+
+    @property
+    def artists(self) -> tuple:
+        """The artists that move with the walk."""
+        return (*self.legs, self.torso, self.ground, *self.footholds)
+
+    def clear(self) -> None:
+        for collection in (*self.legs, self.torso):
+            collection.set_segments([])
+        for marker in self.footholds:
+            marker.set_data([], [])
+
+
+def _with_breaks(parts_x, parts_y):
+    """Concatenate per-step arrays with a NaN between steps, so lines do not join across impacts."""
+    xs, ys = [], []
+    for x, y in zip(parts_x, parts_y):
+        xs += [x, [np.nan]]
+        ys += [y, [np.nan]]
+    return (np.concatenate(xs), np.concatenate(ys)) if xs else (np.array([]), np.array([]))
+
+
+class VelocityArtists:
+    """Hip velocity l1 cos q1 dq1 against time, each completed step's mean, the target; impacts dotted."""
+
+    def __init__(self, ax, legend: bool = True, sticky: bool = False):
+        self.ax, self.sticky = ax, sticky
+        self._xlim = self._ylim = None
+        (self.velocity,) = ax.plot([], [], color=VELOCITY_COLOR, lw=1.0, label="hip velocity")
+        (self.means,) = ax.plot([], [], color=MEAN_COLOR, lw=2.0, label="step mean")
+        (self.impacts,) = ax.plot([], [], color="0.6", lw=0.7, ls=":", transform=ax.get_xaxis_transform(),
+                                  label="impact")
+        (self.target,) = ax.plot([], [], color="k", ls="--", lw=0.9, label="target")
+        self.message = ax.text(0.5, 0.5, "", ha="center", va="center", transform=ax.transAxes, wrap=True)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("hip velocity [m/s]")
+        ax.grid(alpha=0.3)
+        self._legend = legend
+        self._legend_target = "unset"
+
+    @property
+    def artists(self) -> tuple:
+        """The artists that move with the walk."""
+        return (self.velocity, self.means, self.impacts, self.target, self.message)
+
+    def update(self, solution: Solution, metrics: GaitMetrics, target: float | None = None) -> None:
+        p = solution.params
+        steps = solution.steps
+        v = [p.l1 * np.cos(s.q[:, 0]) * s.dq[:, 0] for s in steps]
+        self.velocity.set_data(*_with_breaks([s.t for s in steps], v))
+        done = [(s, m) for s, m in zip(steps, metrics.step_mean_velocities) if s.t_impact is not None
+                or not metrics.fell]  # no "mean" for the step that fell
+        self.means.set_data(*_with_breaks([[s.t[0], s.t[-1]] for s, _ in done], [[m, m] for _, m in done]))
+        impacts = solution.impact_times
+        self.impacts.set_data(*_with_breaks([[t, t] for t in impacts], [[0.0, 1.0] for _ in impacts]))
+        t0, t1 = float(solution.t[0]), float(solution.t[-1])
+        values = np.concatenate(v)
+        lo, hi = float(np.min(values)), float(np.max(values))
+        if target is not None:
+            self.target.set_data([t0, t1], [target, target])
+            self.target.set_label(f"target {target:g} m/s")
+            lo, hi = min(lo, target), max(hi, target)
+        else:
+            self.target.set_data([], [])
+        # limits on a 0.5 s / 0.25 m/s grid (sticky in a panel): nearby gaits share them, no ticks redrawn
+        self._xlim = _limits(self._xlim, t0, t1, 0.5, self.sticky)
+        self._ylim = _limits(self._ylim, lo - 0.05, hi + 0.3, 0.25, self.sticky)  # room for the legend
+        self.ax.set_xlim(*self._xlim)
+        self.ax.set_ylim(*self._ylim)
+        self.message.set_text("")
+        if self._legend and target != self._legend_target:  # a new legend only when its entries change
+            handles = [self.velocity, self.means, self.impacts] + ([self.target] if target is not None else [])
+            self.ax.legend(handles=handles, loc="upper right", fontsize=7, ncol=4, framealpha=1.0)
+            self._legend_target = target
+
+    def clear(self, message: str = "") -> None:
+        for line in (self.velocity, self.means, self.impacts, self.target):
+            line.set_data([], [])
+        self.message.set_text(message)
+
+
+def draw_strip(ax, solution: Solution, max_poses: int = STRIP_POSES) -> StripArtists:
+    """A stroboscopic strip of the walk on ``ax``: poses spread over the run plus each pre-impact pose,
+    older ones fainter, in the world frame (x = r0 + local x); legs coloured by identity."""
+    strip = StripArtists(ax, max_poses=max_poses)
+    strip.update(solution)
+    return strip
+
+
+def draw_velocity(ax, solution: Solution, metrics: GaitMetrics, target: float | None = None) -> VelocityArtists:
+    """Forward hip velocity l1 cos q1 dq1 against time, each completed step's mean, the target; impacts
+    dotted."""
+    velocity = VelocityArtists(ax)
+    velocity.update(solution, metrics, target)
+    return velocity
+
+
+class GainFigure:
+    """The panel's figure (strip above, velocity below) on its own Agg canvas, made once, redrawn by
+    :meth:`show` / :meth:`show_error` by moving its artists."""
+
+    def __init__(self, figsize=(9.0, 5.2), dpi=80):
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        self.figure = Figure(figsize=figsize, dpi=dpi)
+        FigureCanvasAgg(self.figure)
+        # fixed margins: a constrained layout would double the drawing time of every update
+        grid = self.figure.add_gridspec(2, 1, height_ratios=(1.15, 1.0), left=0.08, right=0.98, bottom=0.1,
+                                        top=0.94, hspace=0.35)
+        self.ax_strip = self.figure.add_subplot(grid[0])
+        self.ax_velocity = self.figure.add_subplot(grid[1])
+        self.strip = StripArtists(self.ax_strip, sticky=True)
+        self.velocity = VelocityArtists(self.ax_velocity, sticky=True)
+        self.single = None  # the one pose drawn when a start cannot be simulated
+        self.blitter = Blitter(self.figure, self.strip.artists + self.velocity.artists + (self.ax_strip.title,))
+
+    def show(self, solution: Solution, metrics: GaitMetrics, target: float | None = None) -> None:
+        if self.single is not None:
+            for artist in self.single.artists + (self.single.ground,):
+                artist.remove()
+                self.blitter.remove(artist)
+            self.single = None
+        self.strip.update(solution)
+        self.velocity.update(solution, metrics, target)
+        self.ax_strip.set_title(_title(metrics), fontsize=10)
+
+    def show_error(self, q0, error: str, params=None) -> None:
+        from ..viz import visualize
+
+        self.strip.clear()
+        if self.single is None:
+            self.single = visualize(q0, 0.0, ax=self.ax_strip, params=params, ground=(-1.0, 1.0), limits=False,
+                                    linewidth=1.6)
+            self.blitter.add(*self.single.artists, self.single.ground)
+        else:
+            self.single.update(q0, 0.0)
+        self.ax_strip.set_xlim(-1.0, 1.0)
+        self.ax_strip.set_ylim(-0.05, 1.1)
+        self.ax_strip.set_title("could not simulate this start", fontsize=10)
+        self.velocity.clear(error)
+
+    def png(self) -> bytes:
+        """The figure as PNG: the moving artists redrawn over the cached axes (:class:`._render.Blitter`)."""
+        return self.blitter.png()
+
+
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}{'' if n == 1 else 's'}"
+
+
+def _title(metrics: GaitMetrics) -> str:
+    if metrics.fell:
+        return (f"fell during step {metrics.num_steps + 1} after {_plural(metrics.num_steps, 'completed step')}, "
+                f"d = {metrics.distance:.2f} m")
+    return f"{metrics.status.value}: {_plural(metrics.num_steps, 'step')}, d = {metrics.distance:.2f} m"
+
+
+def _last_completed_mean(metrics: GaitMetrics) -> float | None:
+    """Mean hip velocity of the last step that ended in an impact (None if none did)."""
+    n = metrics.num_steps
+    return float(metrics.step_mean_velocities[n - 1]) if n >= 1 else None
+
+
+def metrics_text(metrics, reward, solution, elapsed, error, cost_of_transport=None) -> str:
+    """The panel's read-out: what happened, the metrics with their units, the reward, the latency."""
     if metrics is None:
         return f"could not simulate: {error}"
-    status = solution.status.value if solution is not None else metrics.status.value
-    fell = "FELL – " if metrics.fell else ""
+    if metrics.fell:
+        last = _last_completed_mean(metrics)
+        head = (f"FELL during step {metrics.num_steps + 1}, after {_plural(metrics.num_steps, 'completed step')} "
+                f"in {metrics.duration:.2f} s  ({solution.message})")
+        speed = ("mean velocity: none (no completed step)" if last is None else
+                 f"mean velocity of the last completed step {last:.3f} m/s")
+    else:
+        head = (f"{solution.status.value}: {_plural(metrics.num_steps, 'step')} in {metrics.duration:.2f} s  "
+                f"({solution.message})")
+        speed = f"mean velocity (last step) {metrics.mean_velocity:.3f} m/s"
     lines = [
-        f"{fell}{status}: {metrics.num_steps} steps in {metrics.duration:.2f} s  ({solution.message})",
-        f"mean velocity (last step) {metrics.mean_velocity:.3f} m/s,  distance d {metrics.distance:.3f} m",
-        f"effort {metrics.effort:.0f},  CoT {metrics.cost_of_transport:.0f}",
+        head,
+        f"{speed},  distance d {metrics.distance:.3f} m",
+        f"effort (eq. 14) {metrics.effort:.0f} N·m/s per 1 ms sample,  CoT = effort/d {metrics.cost_of_transport:.0f} "
+        f"per m (the report's; not dimensionless)",
+        f"cost of transport E/(m g d) {cost_of_transport:.3g} (dimensionless: motor work per weight and distance)"
+        if cost_of_transport is not None and math.isfinite(cost_of_transport) else
+        "cost of transport E/(m g d): undefined (no forward distance)",
         f"reward f (eq. 14) {reward:.4g}",
         f"update took {1000 * elapsed:.0f} ms",
     ]
@@ -166,12 +389,14 @@ def gain_view(
     objective: GaitObjective | None = None,
     target_velocity: float | None = None,
     params=None,
+    figure: GainFigure | None = None,
 ) -> GainView:
     """Slider values -> re-simulated walk, figure and metrics text (the panel's pure update function).
 
     The rest of the initial state comes from ``start`` (default: the course start). ``objective``
     (default: tracking ``target_velocity`` with w = (1, 0, 0), or the velocity itself) gives the shown
-    reward. Never raises for a bad gait: a fall is drawn, an impossible start is reported in the text.
+    reward. ``figure``: the :class:`GainFigure` to redraw (the panel passes its own; default a new one).
+    Never raises for a bad gait: a fall is drawn, an impossible start is reported in the text.
     """
     t0 = time.perf_counter()
     start = start or GaitParameters()
@@ -180,28 +405,25 @@ def gain_view(
     if objective is None:
         objective = GaitObjective(w1=1.0, target_velocity=target_velocity or 0.0, num_steps=num_steps,
                                   on_ground=False, params=params)
-    fig, ax_strip, ax_v = _figure()
-    solution = metrics = reward = error = None
+    figure = figure if figure is not None else GainFigure()
+    solution = metrics = reward = error = cot = None
     try:
         q0, dq0 = gait.initial_state()
         solution = simulate(q0, dq0, gait.controller(), num_steps, params)
         metrics = analyse(solution)
-        reward = objective.evaluate_solution(solution).value
+        reward = objective.reward(metrics).value
+        cot = dimensionless_cost_of_transport(solution)
     except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
         error = str(exc)
+        solution = metrics = None
     if solution is not None:
-        draw_strip(ax_strip, solution)
-        draw_velocity(ax_v, solution, metrics, target_velocity)
-        title = "fell" if metrics.fell else solution.status.value
-        ax_strip.set_title(f"{title}: {metrics.num_steps} steps, d = {metrics.distance:.2f} m", fontsize=10)
+        figure.show(solution, metrics, target_velocity)
     else:
-        _draw_pose(ax_strip, np.asarray(gait.q0), 0.0, 1.0, params)
-        ax_strip.set_title("could not simulate this start", fontsize=10)
-        ax_v.text(0.5, 0.5, error, ha="center", va="center", transform=ax_v.transAxes, wrap=True)
-    png = _png(fig)  # rasterise now, so the measured latency includes the drawing
+        figure.show_error(np.asarray(gait.q0, dtype=float), error, params)
+    png = figure.png()  # rasterise now, so the measured latency includes the drawing
     elapsed = time.perf_counter() - t0
-    text = _metrics_text(gait, metrics, reward, solution, elapsed, error)
-    return GainView(fig, text, gait, solution, metrics, reward, elapsed, error, png)
+    text = metrics_text(metrics, reward, solution, elapsed, error, cot)
+    return GainView(figure.figure, text, gait, solution, metrics, reward, elapsed, error, png, cot)
 
 
 class GainPanel(widgets.VBox):
@@ -222,6 +444,7 @@ class GainPanel(widgets.VBox):
             )
             for name, (lo, hi, step, label) in SLIDERS.items()
         }
+        self.figure = GainFigure()
         self.image = widgets.Image(format="png")
         self.readout = widgets.HTML()
         self.view: GainView | None = None
@@ -234,7 +457,7 @@ class GainPanel(widgets.VBox):
     def update(self, kp1, kd1, kp2, kd2, alpha, dq3_0) -> GainView:
         """Re-simulate and redraw from slider values; returns (and keeps) the :class:`GainView`."""
         view = gain_view(kp1, kd1, kp2, kd2, alpha, dq3_0, start=self.start, num_steps=self.num_steps,
-                         target_velocity=self.target_velocity, params=self.params)
+                         target_velocity=self.target_velocity, params=self.params, figure=self.figure)
         self.image.value = view.png()
         self.readout.value = "<pre style='line-height:1.3'>" + html.escape(view.text) + "</pre>"
         self.view = view
@@ -249,4 +472,5 @@ def gain_panel(start: GaitParameters | None = None, *, num_steps: int = 10,
     return GainPanel(start, num_steps=num_steps, target_velocity=target_velocity, params=params)
 
 
-__all__ = ["SLIDERS", "GainPanel", "GainView", "draw_strip", "draw_velocity", "gain_panel", "gain_view"]
+__all__ = ["SLIDERS", "GainFigure", "GainPanel", "GainView", "StripArtists", "VelocityArtists", "draw_strip",
+           "draw_velocity", "gain_panel", "gain_view", "metrics_text", "png_bytes"]

@@ -1,0 +1,234 @@
+"""Benchmark of the notebook sliders (issue 10, "sliders that feel live"): one update, kernel side.
+
+An update is timed from the slider's value change to the redrawn figure encoded for the browser:
+
+* **gains panel** (notebook 05): ``panel.sliders["kp1"].value = v`` on a :class:`~bipedlab.widgets.GainPanel`
+  — the ``interactive`` callback, a 10-step walk, ``analyse``, the reward, the strip + velocity figure
+  drawn on its Agg canvas and encoded as the PNG the ``Image`` widget sends;
+* **integrators explorer** (notebook 04): ``explorer.children[0].value = dt`` — three integrators, the
+  two-panel figure redrawn and encoded.
+
+Each is compared with a **baseline written out below as a fixed reference**: the implementation before
+issue 10, which built a new figure and re-plotted every artist on every update (the gains panel: one
+``visualize`` per strip pose, ``savefig`` to PNG; the explorer: a new pyplot figure per update shown by the
+inline backend, i.e. ``savefig(..., bbox_inches="tight")``). Baseline and new updates alternate over the
+same slider values in one process, so both see the same machine load. Prints median and p90 [ms] and the
+ratio baseline / new of the medians.
+
+Run:  python benchmarks/bench_widgets.py [--repeats N]
+"""
+from __future__ import annotations
+
+import argparse
+import io
+import os
+import platform
+import time
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np  # noqa: E402
+
+import bipedlab  # noqa: E402
+from bipedlab import analyse, simulate  # noqa: E402
+from bipedlab.integrators import METHODS, Oscillator, amplification_matrix, integrate, spectral_radius  # noqa: E402
+from bipedlab.kinematics import forward_kinematics  # noqa: E402
+from bipedlab.optimize import GaitObjective, GaitParameters  # noqa: E402
+from bipedlab.widgets import gain_panel, integrator_explorer  # noqa: E402
+
+# ------------------------------------------------------------------ baseline: the gains panel before issue 10
+
+_C = {"stance": "#1f5fa8", "swing": "#d1495b", "torso": "#3b3b3b", "mass": "#f2a541", "ground": "#6b5b45"}
+
+
+def _baseline_pose(ax, q, r0, alpha, params):
+    # what viz.visualize drew per pose: ground tick, stance leg, swing leg, torso, the three masses
+    pts = forward_kinematics(q, params)
+    shift = np.array([r0, 0.0])
+    hip = pts.hip + shift
+    ax.plot((r0, r0), [0.0, 0.0], color=_C["ground"], lw=1.5, zorder=1)
+    kw = dict(lw=1.6, solid_capstyle="round", alpha=alpha, zorder=3)
+    for a, b, color in ((shift, hip, _C["stance"]), (hip, pts.swing_foot + shift, _C["swing"]),
+                        (hip, pts.torso_tip + shift, _C["torso"])):
+        ax.plot([a[0], b[0]], [a[1], b[1]], color=color, **kw)
+    masses = np.vstack((pts.stance_mass, pts.swing_mass, pts.torso_mass)) + shift
+    ax.plot(*masses.T, "o", color=_C["mass"], mec="k", mew=0.8, ms=7 * np.sqrt(1.6 / 3), alpha=alpha, zorder=4)
+
+
+def _baseline_strip(ax, solution, max_poses=24):
+    n = len(solution.t)
+    ends = np.cumsum([len(s.t) for s in solution.steps]) - 1
+    picks = set(np.linspace(0, n - 1, max(2, max_poses - len(ends))).astype(int).tolist())
+    picks.update(int(e) for e in ends[-max_poses // 2:])
+    picks = sorted(picks)
+    r0 = solution.r0
+    for k, i in enumerate(picks):
+        _baseline_pose(ax, solution.q[i], float(r0[i]), 0.25 + 0.75 * (k + 1) / len(picks), solution.params)
+    x_max = float(np.max(solution.hip_x)) + 0.6
+    x_min = min(0.0, float(np.min(solution.hip_x))) - 0.6
+    ax.plot([x_min, x_max], [0, 0], color=_C["ground"], lw=1.2)
+    ax.plot(np.unique(r0), np.zeros(len(np.unique(r0))), "^", color=_C["ground"], ms=5)
+    ax.set_xlim(x_min, x_max)
+    ax.set_ylim(-0.05, 0.95)
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("z [m]")
+
+
+def _baseline_velocity(ax, solution, metrics, target):
+    for step, mean in zip(solution.steps, metrics.step_mean_velocities):
+        v = solution.params.l1 * np.cos(step.q[:, 0]) * step.dq[:, 0]
+        ax.plot(step.t, v, color=_C["stance"], lw=1.0)
+        ax.plot([step.t[0], step.t[-1]], [mean, mean], color="#f2a541", lw=2.0)
+        if step.t_impact is not None:
+            ax.axvline(step.t_impact, color="0.7", lw=0.6, ls=":")
+    ax.plot([], [], color=_C["stance"], lw=1.0, label="hip velocity")
+    ax.plot([], [], color="#f2a541", lw=2.0, label="step mean")
+    if target is not None:
+        ax.axhline(target, color="k", ls="--", lw=0.9, label=f"target {target:g} m/s")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("hip velocity [m/s]")
+    ax.legend(loc="upper right", fontsize=8, ncol=3)
+
+
+def baseline_gain_update(kp1, kd1, kp2, kd2, alpha, dq3_0, target=0.4, num_steps=10) -> bytes:
+    """The gains panel's update before issue 10: new figure, re-plot everything, savefig to PNG."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    start = GaitParameters()
+    gait = GaitParameters(q0=start.q0, dq0=(start.dq0[0], start.dq0[1], dq3_0), alpha=alpha,
+                          kp1=kp1, kd1=kd1, kp2=kp2, kd2=kd2)
+    objective = GaitObjective(w1=1.0, target_velocity=target, num_steps=num_steps, on_ground=False)
+    fig = Figure(figsize=(9.0, 5.2), dpi=80)
+    FigureCanvasAgg(fig)
+    grid = fig.add_gridspec(2, 1, height_ratios=(1.15, 1.0), left=0.08, right=0.98, bottom=0.1, top=0.94,
+                            hspace=0.35)
+    ax_strip, ax_v = fig.add_subplot(grid[0]), fig.add_subplot(grid[1])
+    q0, dq0 = gait.initial_state()
+    solution = simulate(q0, dq0, gait.controller(), num_steps)
+    metrics = analyse(solution)
+    objective.evaluate_solution(solution)
+    _baseline_strip(ax_strip, solution)
+    _baseline_velocity(ax_v, solution, metrics, target)
+    ax_strip.set_title(f"{solution.status.value}: {metrics.num_steps} steps, d = {metrics.distance:.2f} m", fontsize=10)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png")
+    return buffer.getvalue()
+
+
+# ------------------------------------------------------------------ baseline: the integrators explorer before issue 10
+
+_STYLES = {
+    "explicit_euler": dict(color="tab:red", label="explicit Euler (eq. 9)"),
+    "semi_implicit_euler": dict(color="tab:blue", label="semi-implicit Euler (eq. 10 variant)"),
+    "rk4": dict(color="tab:green", label="RK4 (eq. 12)"),
+}
+
+
+def baseline_integrator_update(dt, d, t_end=5.0) -> bytes:
+    """The explorer's update before issue 10: a new pyplot figure, every line re-plotted, shown by the
+    inline backend (``savefig`` with ``bbox_inches="tight"``), closed."""
+    import matplotlib.pyplot as plt
+
+    base = Oscillator()
+    osc = Oscillator(m=base.m, d=d, k=base.k, y0=base.y0, u0=base.u0)
+    fig, (ax_t, ax_s) = plt.subplots(1, 2, figsize=(11, 4))
+    t_fine = np.linspace(0.0, t_end, 600)
+    x_exact = osc.exact(t_fine)
+    ax_t.plot(t_fine, x_exact[:, 0], color="k", lw=2.5, alpha=0.35, label="exact")
+    ax_s.plot(x_exact[:, 0], x_exact[:, 1], color="k", lw=2.5, alpha=0.35, label="exact")
+    for name in METHODS:
+        rho = spectral_radius(amplification_matrix(name, osc.A, dt))
+        try:
+            res = integrate(name, osc.rhs, osc.x0, dt, t_end)
+        except ValueError:
+            continue
+        style = dict(_STYLES[name])
+        style["label"] = f"{style['label']}, ρ = {rho:.4f}"
+        ax_t.plot(res.t, res.x[:, 0], ".-", ms=3, lw=1, **style)
+        ax_s.plot(res.x[:, 0], res.x[:, 1], ".-", ms=3, lw=1, **style)
+    amp_y = 2.0 * max(np.max(np.abs(x_exact[:, 0])), 1e-12)
+    amp_u = 2.0 * max(np.max(np.abs(x_exact[:, 1])), 1e-12)
+    ax_t.set_ylim(-amp_y, amp_y)
+    ax_s.set_xlim(-amp_y, amp_y)
+    ax_s.set_ylim(-amp_u, amp_u)
+    ax_t.set(xlabel="t [s]", ylabel="y", title=f"dt = {dt:.3g}, d = {d:.3g}")
+    ax_s.set(xlabel="y", ylabel="ẏ", title="state space")
+    ax_t.legend(fontsize=7, loc="upper right")
+    ax_s.grid(True, alpha=0.3)
+    ax_t.grid(True, alpha=0.3)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", bbox_inches="tight")  # what the inline backend does on plt.show()
+    plt.close(fig)
+    return buffer.getvalue()
+
+
+# ------------------------------------------------------------------ timing
+
+def _stats(times):
+    ms = np.array(times) * 1000.0
+    return float(np.median(ms)), float(np.percentile(ms, 90))
+
+
+def bench_gains(repeats: int):
+    panel = gain_panel(target_velocity=0.4)
+    slider = panel.sliders["kp1"]
+    values = list(np.linspace(250.0, 650.0, repeats))
+    fixed = dict(kd1=77.05, kp2=161.0, kd2=5.0, alpha=0.181514, dq3_0=8.0)
+    baseline_gain_update(457.5, **fixed)  # warm up both (numba, fonts)
+    slider.value = 460.0
+    old, new = [], []
+    for v in values:
+        t = time.perf_counter()
+        baseline_gain_update(float(v), **fixed)
+        old.append(time.perf_counter() - t)
+        before = panel.updates
+        t = time.perf_counter()
+        slider.value = float(v)  # -> interactive -> panel.update -> simulate, analyse, draw, PNG, widgets
+        new.append(time.perf_counter() - t)
+        assert panel.updates == before + 1
+    return old, new, panel
+
+
+def bench_integrators(repeats: int):
+    explorer = integrator_explorer()
+    slider = explorer.children[0]
+    values = list(np.round(np.linspace(0.02, 1.4, repeats), 2))
+    baseline_integrator_update(0.1, 0.0)
+    slider.value = 0.11
+    old, new = [], []
+    for v in values:
+        t = time.perf_counter()
+        baseline_integrator_update(float(v), 0.0)
+        old.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        slider.value = float(v)
+        new.append(time.perf_counter() - t)
+    return old, new, explorer
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--repeats", type=int, default=30, help="updates per panel (default 30)")
+    args = parser.parse_args(argv)
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"bipedlab {bipedlab.__file__}; Python {platform.python_version()}, matplotlib {matplotlib.__version__}, "
+          f"nproc {os.cpu_count()}, load average {load:.2f} at the start")
+    print(f"{args.repeats} updates each, baseline and new alternating; times per update [ms]\n")
+    print(f"{'':<48} {'median':>8} {'p90':>8} {'ratio':>8}")
+    for name, bench in (("gains panel (10-step walk + strip + velocity)", bench_gains),
+                        ("integrators explorer (3 methods, 2 panels)", bench_integrators)):
+        old, new, _ = bench(args.repeats)
+        (om, op), (nm, np90) = _stats(old), _stats(new)
+        print(f"{name}")
+        print(f"  {'baseline (re-plot every update)':<46} {om:8.1f} {op:8.1f} {1.0:8.2f}")
+        print(f"  {'new (persistent artists, one Agg redraw)':<46} {nm:8.1f} {np90:8.1f} {om / nm:7.1f}x")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"\nload average {load:.2f} at the end (the machine may be shared; run again on a quiet one)")
+
+
+if __name__ == "__main__":
+    main()

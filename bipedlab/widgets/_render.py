@@ -1,0 +1,105 @@
+"""Fast redraws of a panel's figure on its Agg canvas (blitting), and PNG encoding for an ``Image`` widget.
+
+Drawing the axes (ticks, tick labels, legends) is most of what a matplotlib redraw costs, and it only
+changes when the axis limits do. :class:`Blitter` draws the static part of the figure once per set of
+limits and keeps it as a bitmap; an update restores that bitmap, draws only the artists that move (the
+``dynamic`` ones, flagged ``animated`` so a full draw leaves them out) and pastes the legends back on top.
+The pixels are those of a full redraw (the tests compare the two).
+"""
+from __future__ import annotations
+
+import struct
+import zlib
+
+import numpy as np
+
+
+class Blitter:
+    """Redraw ``figure`` with its ``dynamic`` artists over a cached static background.
+
+    The axes' legends are static artists that must stay on top of the dynamic ones: their pixels are
+    saved with the background and pasted back after the dynamic artists are drawn (give them an opaque
+    frame). Call :meth:`draw` after moving the artists; the background is redrawn when the axis limits,
+    a legend or the figure size change.
+    """
+
+    def __init__(self, figure, dynamic=()):
+        self.figure = figure
+        self.dynamic: list = []
+        self._key = None
+        self._background = None
+        self._overlay_regions: list = []
+        self.full_draws = 0  # how often the background had to be redrawn (for tests and benchmarks)
+        self.add(*dynamic)
+
+    def add(self, *artists) -> None:
+        """Register more dynamic artists (e.g. ones made after the first draw)."""
+        for artist in artists:
+            artist.set_animated(True)
+            self.dynamic.append(artist)
+        self._key = None
+
+    def remove(self, *artists) -> None:
+        for artist in artists:
+            if artist in self.dynamic:
+                self.dynamic.remove(artist)
+
+    def invalidate(self) -> None:
+        """Force a full redraw of the background next time (after changing a static artist)."""
+        self._key = None
+
+    def _state(self):
+        axes = tuple((ax.get_xlim(), ax.get_ylim(), ax.get_position().bounds, id(ax.get_legend()))
+                     for ax in self.figure.axes)
+        return axes, self.figure.bbox.bounds
+
+    def draw(self) -> None:
+        canvas = self.figure.canvas
+        key = self._state()
+        if key != self._key:
+            canvas.draw()  # the static part only: the dynamic artists are animated
+            self._background = canvas.copy_from_bbox(self.figure.bbox)
+            legends = [ax.get_legend() for ax in self.figure.axes]
+            self._overlay_regions = [canvas.copy_from_bbox(legend.get_window_extent().padded(1))
+                                     for legend in legends if legend is not None and legend.get_visible()]
+            self._key = self._state()  # a draw can settle limits (aspect ratios): key on the settled ones
+            self.full_draws += 1
+        else:
+            canvas.restore_region(self._background)
+        renderer = canvas.get_renderer()
+        for artist in self.dynamic:
+            if artist.get_visible():
+                artist.draw(renderer)
+        for region in self._overlay_regions:
+            canvas.restore_region(region)
+
+    def png(self) -> bytes:
+        """Redraw and encode the figure as PNG."""
+        self.draw()
+        return encode_png(self.figure)
+
+
+def encode_png(figure, level: int = 3) -> bytes:
+    """The figure's current Agg buffer as an RGB PNG.
+
+    Written directly (rows unfiltered, zlib ``level``): about twice as fast as Pillow's encoder, whose
+    adaptive row filtering dominates the cost, and smaller on these mostly white pictures.
+    """
+    rgba = np.asarray(figure.canvas.buffer_rgba())
+    height, width, _ = rgba.shape
+    raw = np.empty((height, 3 * width + 1), dtype=np.uint8)
+    raw[:, 0] = 0  # filter type "none" for every row
+    raw[:, 1:] = rgba[:, :, :3].reshape(height, -1)
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+
+    header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)  # 8-bit RGB, no interlace
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(raw.tobytes(), level))
+            + chunk(b"IEND", b""))
+
+
+def png_bytes(figure) -> bytes:
+    """Fully draw ``figure`` on its Agg canvas and encode it as PNG."""
+    figure.canvas.draw()
+    return encode_png(figure)
