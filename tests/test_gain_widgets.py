@@ -1,6 +1,9 @@
 """The live gain panel (bipedlab.widgets.gains), driven without a Jupyter kernel."""
 from __future__ import annotations
 
+import io
+
+import numpy as np
 import pytest
 
 from bipedlab.optimize import GaitParameters
@@ -58,3 +61,92 @@ def test_panel_starts_from_given_parameters():
     panel = gain_panel(start, num_steps=STEPS)
     assert panel.sliders["kp1"].value == 400.0 and panel.sliders["dq3_0"].value == 6.0
     assert panel.view.gait == start
+
+
+# ------------------------------------------------------------------ issue 10: the read-out, units, speed levers
+
+FALLS_LATE = (300.0, 77.05, 161.0, 5.0, 0.181514, 8.0)  # kP1 = 300: falls in step 10 of 10
+FALLS_AT_ONCE = (0.0, 0.0, 0.0, 0.0, -0.785, -10.0)
+
+
+def test_fall_readout_counts_completed_steps_and_hides_the_falling_steps_velocity():
+    view = gain_view(*FALLS_LATE, num_steps=10, target_velocity=0.4)
+    m = view.metrics
+    assert m.fell and m.num_steps >= 2
+    falling_mean = f"{m.mean_velocity:.3f} m/s"  # the mean of the step that fell: not a gait's velocity
+    last_completed = f"{m.step_mean_velocities[m.num_steps - 1]:.3f} m/s"
+    assert falling_mean != last_completed
+    assert falling_mean not in view.text
+    assert f"last completed step {last_completed}" in view.text
+    assert f"during step {m.num_steps + 1}" in view.text and f"after {m.num_steps} completed steps" in view.text
+    at_once = gain_view(*FALLS_AT_ONCE, num_steps=STEPS)
+    assert at_once.metrics.fell and at_once.metrics.num_steps == 0
+    assert "1 steps" not in at_once.text and "0 completed steps" in at_once.text
+    assert "no completed step" in at_once.text
+
+
+def test_the_velocity_plot_has_no_mean_for_the_step_that_fell():
+    from matplotlib.figure import Figure
+
+    from bipedlab.widgets.gains import draw_velocity
+
+    view = gain_view(*FALLS_LATE, num_steps=10)
+    velocity = draw_velocity(Figure().add_subplot(), view.solution, view.metrics)
+    t_means = velocity.means.get_xdata()
+    assert np.nanmax(t_means) <= view.solution.impact_times[-1] + 1e-12
+
+
+def test_readout_gives_units_and_the_dimensionless_cost_of_transport():
+    from bipedlab.energetics import dimensionless_cost_of_transport
+
+    view = gain_view(457.5, 77.05, 161.0, 5.0, 0.181514, 8.0, num_steps=STEPS)
+    assert "N·m/s per 1 ms sample" in view.text and "CoT = effort/d" in view.text
+    c = dimensionless_cost_of_transport(view.solution)
+    assert view.cost_of_transport == c and f"E/(m g d) {c:.3g}" in view.text
+
+
+def _pixels(png: bytes):
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
+
+
+def test_fast_redraw_shows_the_same_picture_as_a_full_redraw():
+    from bipedlab.widgets._render import png_bytes
+
+    panel = gain_panel(target_velocity=0.4)
+    panel.sliders["kp1"].value = 450.0
+    fast = _pixels(bytes(panel.image.value))
+    for artist in panel.figure.blitter.dynamic:
+        artist.set_animated(False)
+    full = _pixels(png_bytes(panel.figure.figure))
+    differ = np.any(fast != full, axis=2)
+    assert differ.mean() < 0.002, f"{differ.sum()} pixels differ"
+
+
+def test_a_nearby_gait_redraws_no_axes():
+    panel = gain_panel(target_velocity=0.4)
+    blitter = panel.figure.blitter
+    panel.sliders["kp1"].value = 450.0
+    before, image = blitter.full_draws, bytes(panel.image.value)
+    panel.sliders["kp1"].value = 440.0
+    assert blitter.full_draws == before  # ticks, labels and legends came from the cached background
+    assert bytes(panel.image.value) != image
+
+
+def test_strip_colours_the_legs_by_identity():
+    from bipedlab.viz import LEG_COLORS
+    from matplotlib.colors import to_rgb
+
+    view = gain_view(457.5, 77.05, 161.0, 5.0, 0.181514, 8.0, num_steps=STEPS)
+    strip = gain_panel(num_steps=STEPS).figure.strip
+    strip.update(view.solution)
+    feet = np.array([s.r0 for s in view.solution.steps])
+    for leg, (collection, marker) in enumerate(zip(strip.legs, strip.footholds)):
+        colours = {tuple(np.round(c[:3], 6)) for c in collection.get_colors()}
+        assert colours == {tuple(np.round(to_rgb(LEG_COLORS[leg]), 6))}
+        np.testing.assert_allclose(marker.get_xdata(), feet[leg::2])
+        # each foothold of this leg is the lower end of one of its segments (the leg stands there)
+        ends = np.concatenate([seg[[0]] for seg in collection.get_segments()])
+        for x in feet[leg::2]:
+            assert np.any(np.isclose(ends[:, 0], x) & np.isclose(ends[:, 1], 0.0))

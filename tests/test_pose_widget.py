@@ -71,3 +71,18 @@ def test_panel_is_a_widget(panel):
 
     assert isinstance(panel, ipywidgets.VBox)
     assert len(panel.sliders) == 3
+
+
+def _px(value: str, default: float) -> float:
+    return float(value[:-2]) if isinstance(value, str) and value.endswith("px") else default
+
+
+def test_slider_track_is_long_enough_to_drag(panel):
+    # issue 10: a ~130 px track for pi rad made a 60 px drag jump to the limit. The track is the slider's
+    # width minus its description and its read-out (about 60 px).
+    for slider in panel.sliders:
+        width = _px(slider.layout.width, 0.0)
+        description = _px(slider.style.description_width, 100.0)
+        track = width - description - 60
+        assert track / (slider.max - slider.min) >= 120, "at least 120 px per rad"
+        assert slider.step <= 0.005

@@ -147,3 +147,77 @@ def test_joint_velocity_plot(walk):
 def test_plot_strip(walk):
     ax = viz.plot_strip(walk, every=100)
     assert len(ax.get_lines()) > 10
+
+
+# ------------------------------------------------------------------ issue 10, defect 7: colours, stance foot, footholds
+
+def _step_index(walk, k):
+    return int(np.searchsorted(np.cumsum([len(s.t) for s in walk.steps]), k, side="right"))
+
+
+def _frame_in_step(anim, walk, step):
+    """Draw the first animation frame whose sample lies in ``step`` (0-based) and return its sample."""
+    for i, k in enumerate(anim.frame_indices):
+        if _step_index(walk, k) == step:
+            anim._update(i)
+            return k
+    raise AssertionError(f"no frame in step {step}")
+
+
+def test_legs_keep_their_colours_through_impacts(walk):
+    anim = viz.animate(walk, skip=10)
+    frame = anim.frame
+    _frame_in_step(anim, walk, 0)
+    leg1 = frame.stance_leg.get_color()  # leg 1 stands in the first step ...
+    leg2 = frame.swing_leg.get_color()
+    assert leg1 != leg2
+    _frame_in_step(anim, walk, 1)
+    assert frame.swing_leg.get_color() == leg1  # ... and swings in the second: same colour
+    assert frame.stance_leg.get_color() == leg2
+    _frame_in_step(anim, walk, 2)
+    assert frame.stance_leg.get_color() == leg1
+
+
+def _marked_stance_foot(ax):
+    return [ln for ln in ax.get_lines() if ln.get_marker() == "^" and len(ln.get_xdata()) == 1]
+
+
+def test_the_stance_foot_is_marked_in_its_legs_colour(walk):
+    anim = viz.animate(walk, skip=10)
+    for step in (0, 1, 2):
+        k = _frame_in_step(anim, walk, step)
+        (marker,) = _marked_stance_foot(anim.frame.ax)
+        assert marker.get_xdata()[0] == pytest.approx(walk.r0[k]) and marker.get_ydata()[0] == 0.0
+        assert marker.get_markerfacecolor() == anim.frame.stance_leg.get_color()
+
+
+def test_footholds_appear_as_they_are_made(walk):
+    anim = viz.animate(walk, skip=10)
+    prints = [ln for ln in anim.frame.ax.get_lines() if ln.get_marker() == "|"]
+    assert len(prints) == 1
+    feet = [s.r0 for s in walk.steps]
+    for step in range(len(walk.steps)):
+        _frame_in_step(anim, walk, step)
+        np.testing.assert_allclose(prints[0].get_xdata(), feet[:step + 1])  # none from the future
+
+
+def test_walk_pictures_have_a_legend(walk):
+    anim = viz.animate(walk, skip=50)
+    texts = [t.get_text() for t in anim.frame.ax.get_legend().get_texts()]
+    assert {"leg 1", "leg 2", "torso", "stance foot", "footholds"} <= set(texts)
+    ax = viz.plot_strip(walk, every=100)
+    texts = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "leg 1" in texts and "leg 2" in texts
+
+
+def test_strip_colours_legs_and_footholds_by_identity(walk):
+    ax = viz.plot_strip(walk, every=100)
+    feet = np.array([s.r0 for s in walk.steps])
+    triangles = [ln for ln in ax.get_lines() if ln.get_marker() == "^"]
+    assert len(triangles) == 2  # one per leg, in the leg's colour
+    np.testing.assert_allclose(sorted(np.concatenate([t.get_xdata() for t in triangles])), np.sort(feet))
+    first = next(t for t in triangles if np.isclose(t.get_xdata()[0], feet[0]))
+    np.testing.assert_allclose(first.get_xdata(), feet[0::2])  # leg 1 stands on steps 1, 3, 5, ...
+    legs = {ln.get_color() for ln in ax.get_lines() if ln.get_linestyle() == "-" and ln.get_color() != viz.COLORS["torso"]
+            and ln.get_color() != viz.COLORS["ground"]}
+    assert legs == {first.get_color(), next(t for t in triangles if t is not first).get_color()}

@@ -22,6 +22,7 @@ from ..kinematics import UnreachableError, forward_kinematics, inverse_kinematic
 from ..params import BipedParams
 
 SLIDER_RANGE = (-math.pi / 2, math.pi / 2)
+SLIDER_STEP = 0.005  # [rad]; with the 640 px layout the track is ~470 px for pi rad (~150 px per rad)
 DEFAULT_POSE = (0.3, -0.3, 0.1)
 
 
@@ -94,9 +95,9 @@ class PosePanel(widgets.VBox):
         q0 = as_vector(q0, 3, "q0")
         labels = ("q1 stance", "q2 swing", "q3 torso")
         self.sliders = [
-            widgets.FloatSlider(value=float(v), min=SLIDER_RANGE[0], max=SLIDER_RANGE[1], step=0.01,
-                                description=f"{name} [rad]", continuous_update=True, readout_format=".2f",
-                                style={"description_width": "initial"}, layout=widgets.Layout(width="320px"))
+            widgets.FloatSlider(value=float(v), min=SLIDER_RANGE[0], max=SLIDER_RANGE[1], step=SLIDER_STEP,
+                                description=f"{name} [rad]", continuous_update=True, readout_format=".3f",
+                                style={"description_width": "110px"}, layout=widgets.Layout(width="640px"))
             for v, name in zip(q0, labels)
         ]
         self.figure = Figure(figsize=(4.2, 3.6), dpi=dpi)
