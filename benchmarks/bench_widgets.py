@@ -12,8 +12,10 @@ Each is compared with a **baseline written out below as a fixed reference**: the
 issue 10, which built a new figure and re-plotted every artist on every update (the gains panel: one
 ``visualize`` per strip pose, ``savefig`` to PNG; the explorer: a new pyplot figure per update shown by the
 inline backend, i.e. ``savefig(..., bbox_inches="tight")``). Baseline and new updates alternate over the
-same slider values in one process, so both see the same machine load. Prints median and p90 [ms] and the
-ratio baseline / new of the medians.
+same slider values in one process, so both see the same machine load. Prints median and p90 [ms] of
+the wall-clock time and of the process's CPU time (on a shared machine the wall clock includes waiting for
+a core; on a quiet one the two agree, as drawing is single-threaded), the ratio baseline / new of the
+medians, and how many of the new updates had to redraw the axes (new limits) instead of blitting.
 
 Run:  python benchmarks/bench_widgets.py [--repeats N]
 """
@@ -173,6 +175,20 @@ def _stats(times):
     return float(np.median(ms)), float(np.percentile(ms, 90))
 
 
+class _Clock:
+    """Wall-clock and CPU time of one update."""
+
+    def __init__(self):
+        self.wall, self.cpu = [], []
+
+    def __enter__(self):
+        self._w, self._c = time.perf_counter(), time.process_time()
+
+    def __exit__(self, *exc):
+        self.wall.append(time.perf_counter() - self._w)
+        self.cpu.append(time.process_time() - self._c)
+
+
 def bench_gains(repeats: int):
     panel = gain_panel(target_velocity=0.4)
     slider = panel.sliders["kp1"]
@@ -180,17 +196,16 @@ def bench_gains(repeats: int):
     fixed = dict(kd1=77.05, kp2=161.0, kd2=5.0, alpha=0.181514, dq3_0=8.0)
     baseline_gain_update(457.5, **fixed)  # warm up both (numba, fonts)
     slider.value = 460.0
-    old, new = [], []
+    old, new = _Clock(), _Clock()
+    full = panel.figure.blitter.full_draws
     for v in values:
-        t = time.perf_counter()
-        baseline_gain_update(float(v), **fixed)
-        old.append(time.perf_counter() - t)
+        with old:
+            baseline_gain_update(float(v), **fixed)
         before = panel.updates
-        t = time.perf_counter()
-        slider.value = float(v)  # -> interactive -> panel.update -> simulate, analyse, draw, PNG, widgets
-        new.append(time.perf_counter() - t)
+        with new:
+            slider.value = float(v)  # -> interactive -> panel.update -> simulate, analyse, draw, PNG, widgets
         assert panel.updates == before + 1
-    return old, new, panel
+    return old, new, panel.figure.blitter.full_draws - full
 
 
 def bench_integrators(repeats: int):
@@ -199,15 +214,14 @@ def bench_integrators(repeats: int):
     values = list(np.round(np.linspace(0.02, 1.4, repeats), 2))
     baseline_integrator_update(0.1, 0.0)
     slider.value = 0.11
-    old, new = [], []
+    old, new = _Clock(), _Clock()
+    full = explorer.blitter.full_draws
     for v in values:
-        t = time.perf_counter()
-        baseline_integrator_update(float(v), 0.0)
-        old.append(time.perf_counter() - t)
-        t = time.perf_counter()
-        slider.value = float(v)
-        new.append(time.perf_counter() - t)
-    return old, new, explorer
+        with old:
+            baseline_integrator_update(float(v), 0.0)
+        with new:
+            slider.value = float(v)
+    return old, new, explorer.blitter.full_draws - full
 
 
 def main(argv=None):
@@ -218,14 +232,17 @@ def main(argv=None):
     print(f"bipedlab {bipedlab.__file__}; Python {platform.python_version()}, matplotlib {matplotlib.__version__}, "
           f"nproc {os.cpu_count()}, load average {load:.2f} at the start")
     print(f"{args.repeats} updates each, baseline and new alternating; times per update [ms]\n")
-    print(f"{'':<48} {'median':>8} {'p90':>8} {'ratio':>8}")
+    print(f"{'':<44} {'wall median':>11} {'p90':>7} {'ratio':>7}   {'CPU median':>10} {'p90':>7} {'ratio':>7}")
     for name, bench in (("gains panel (10-step walk + strip + velocity)", bench_gains),
                         ("integrators explorer (3 methods, 2 panels)", bench_integrators)):
-        old, new, _ = bench(args.repeats)
-        (om, op), (nm, np90) = _stats(old), _stats(new)
+        old, new, full = bench(args.repeats)
+        (om, op), (nm, np90) = _stats(old.wall), _stats(new.wall)
+        (cm, cp), (dm, dp) = _stats(old.cpu), _stats(new.cpu)
         print(f"{name}")
-        print(f"  {'baseline (re-plot every update)':<46} {om:8.1f} {op:8.1f} {1.0:8.2f}")
-        print(f"  {'new (persistent artists, one Agg redraw)':<46} {nm:8.1f} {np90:8.1f} {om / nm:7.1f}x")
+        print(f"  {'baseline (re-plot every update)':<42} {om:11.1f} {op:7.1f} {1.0:7.2f}   {cm:10.1f} {cp:7.1f} {1.0:7.2f}")
+        print(f"  {'new (moving artists blitted, direct PNG)':<42} {nm:11.1f} {np90:7.1f} {om / nm:6.1f}x   "
+              f"{dm:10.1f} {dp:7.1f} {cm / dm:6.1f}x")
+        print(f"  ({full} of the {args.repeats} new updates redrew the axes: new limits)")
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"\nload average {load:.2f} at the end (the machine may be shared; run again on a quiet one)")
 

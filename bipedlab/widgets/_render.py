@@ -23,12 +23,14 @@ class Blitter:
     a legend or the figure size change.
     """
 
-    def __init__(self, figure, dynamic=()):
+    def __init__(self, figure, dynamic=(), cache_size: int = 8):
         self.figure = figure
         self.dynamic: list = []
         self._key = None
         self._background = None
         self._overlay_regions: list = []
+        self._cache: dict = {}  # state -> (background, legend regions): going back to earlier limits is free
+        self.cache_size = int(cache_size)
         self.full_draws = 0  # how often the background had to be redrawn (for tests and benchmarks)
         self.add(*dynamic)
 
@@ -37,7 +39,7 @@ class Blitter:
         for artist in artists:
             artist.set_animated(True)
             self.dynamic.append(artist)
-        self._key = None
+        self.invalidate()
 
     def remove(self, *artists) -> None:
         for artist in artists:
@@ -47,6 +49,7 @@ class Blitter:
     def invalidate(self) -> None:
         """Force a full redraw of the background next time (after changing a static artist)."""
         self._key = None
+        self._cache.clear()
 
     def _state(self):
         axes = tuple((ax.get_xlim(), ax.get_ylim(), ax.get_position().bounds, id(ax.get_legend()))
@@ -56,6 +59,9 @@ class Blitter:
     def draw(self) -> None:
         canvas = self.figure.canvas
         key = self._state()
+        if key != self._key and key in self._cache:
+            self._background, self._overlay_regions = self._cache[key]
+            self._key = key
         if key != self._key:
             canvas.draw()  # the static part only: the dynamic artists are animated
             self._background = canvas.copy_from_bbox(self.figure.bbox)
@@ -63,6 +69,9 @@ class Blitter:
             self._overlay_regions = [canvas.copy_from_bbox(legend.get_window_extent().padded(1))
                                      for legend in legends if legend is not None and legend.get_visible()]
             self._key = self._state()  # a draw can settle limits (aspect ratios): key on the settled ones
+            if len(self._cache) >= self.cache_size:
+                self._cache.pop(next(iter(self._cache)))
+            self._cache[self._key] = (self._background, self._overlay_regions)
             self.full_draws += 1
         else:
             canvas.restore_region(self._background)

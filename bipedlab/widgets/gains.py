@@ -87,13 +87,19 @@ def _floor(x: float, q: float) -> float:
     return q * math.floor(x / q + 1e-9)
 
 
-def _limits(current, lo: float, hi: float, step: float, sticky: bool, shrink: float = 0.6):
-    """Axis limits covering [lo, hi] on a ``step`` grid. ``sticky``: keep the ``current`` limits while they
-    still cover the data and the data fill at least ``shrink`` of them (a panel then redraws no axes)."""
+def _limits(current, lo: float, hi: float, step: float, sticky: bool, shrink: float = 0.4,
+            headroom: float = 0.15):
+    """Axis limits covering [lo, hi] on a ``step`` grid.
+
+    ``sticky`` (a panel): keep the ``current`` limits while they cover the data and the data fill at least
+    ``shrink`` of them, and leave ``headroom`` (a fraction of the span) above when they must change: most
+    slider moves then keep the axes, which are not redrawn (see ``_render``).
+    """
     if sticky and current is not None:
         c_lo, c_hi = current
         if c_lo <= lo and hi <= c_hi and (hi - lo) >= shrink * (c_hi - c_lo):
             return current
+        hi = hi + headroom * (hi - lo)
     return _floor(lo, step), max(_ceil(hi, step), _floor(lo, step) + step)
 
 
