@@ -116,10 +116,11 @@ def test_fast_redraw_shows_the_same_picture_as_a_full_redraw():
 
     panel = gain_panel(target_velocity=0.4)
     panel.sliders["kp1"].value = 450.0
+    full_draws = panel.figure.blitter.full_draws
+    panel.sliders["kp1"].value = 445.0
+    assert panel.figure.blitter.full_draws == full_draws  # this picture was blitted
     fast = _pixels(bytes(panel.image.value))
-    for artist in panel.figure.blitter.dynamic:
-        artist.set_animated(False)
-    full = _pixels(png_bytes(panel.figure.figure))
+    full = _pixels(png_bytes(panel.figure.figure))  # everything drawn from scratch
     differ = np.any(fast != full, axis=2)
     assert differ.mean() < 0.002, f"{differ.sum()} pixels differ"
 

@@ -4,6 +4,11 @@ kernel) from the widget wiring.
 * :func:`pose_panel` (notebook 01): pose the biped by q1, q2, q3;
 * :func:`integrator_explorer` (notebook 04): the fixed-step integrators against dt and damping;
 * :func:`gain_panel` (notebook 05): the virtual-constraint gains, re-simulated when a slider is released.
+
+The pictures are drawn on Agg canvases and sent as PNG ``Image`` widgets (no interactive matplotlib backend
+needed). The figures are made once; an update moves their artists and redraws only those over a cached
+picture of the axes (:mod:`bipedlab.widgets._render`), so an update costs tens of milliseconds
+(``benchmarks/bench_widgets.py``).
 """
 from .gains import GainPanel, gain_panel, gain_view
 from .integrators import integrator_explorer, plot_methods

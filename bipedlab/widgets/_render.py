@@ -109,6 +109,13 @@ def encode_png(figure, level: int = 3) -> bytes:
 
 
 def png_bytes(figure) -> bytes:
-    """Fully draw ``figure`` on its Agg canvas and encode it as PNG."""
-    figure.canvas.draw()
+    """Fully draw ``figure`` on its Agg canvas, its animated (blitted) artists included, and encode it as PNG."""
+    animated = [a for a in figure.findobj() if a.get_animated()]
+    for artist in animated:
+        artist.set_animated(False)
+    try:
+        figure.canvas.draw()
+    finally:
+        for artist in animated:
+            artist.set_animated(True)
     return encode_png(figure)
