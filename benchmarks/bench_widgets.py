@@ -6,12 +6,15 @@ An update is timed from the slider's value change to the redrawn figure encoded 
   — the ``interactive`` callback, a 10-step walk, ``analyse``, the reward, the strip + velocity figure
   drawn on its Agg canvas and encoded as the PNG the ``Image`` widget sends;
 * **integrators explorer** (notebook 04): ``explorer.children[0].value = dt`` — three integrators, the
-  two-panel figure redrawn and encoded.
+  two-panel figure redrawn and encoded;
+* **pose panel** (notebook 01, ``continuous_update=True``: one update per drag event):
+  ``panel.sliders[0].value = q1`` — kinematics, inverse kinematics read-out, the pose redrawn and encoded.
 
 Each is compared with a **baseline written out below as a fixed reference**: the implementation before
 issue 10, which built a new figure and re-plotted every artist on every update (the gains panel: one
 ``visualize`` per strip pose, ``savefig`` to PNG; the explorer: a new pyplot figure per update shown by the
-inline backend, i.e. ``savefig(..., bbox_inches="tight")``). Baseline and new updates alternate over the
+inline backend, i.e. ``savefig(..., bbox_inches="tight")``; the pose panel: its artists moved, then a full
+``print_png``). Baseline and new updates alternate over the
 same slider values in one process, so both see the same machine load. Prints median and p90 [ms] of
 the wall-clock time and of the process's CPU time (on a shared machine the wall clock includes waiting for
 a core; on a quiet one the two agree, as drawing is single-threaded), the ratio baseline / new of the
@@ -224,6 +227,48 @@ def bench_integrators(repeats: int):
     return old, new, explorer.blitter.full_draws - full
 
 
+def baseline_pose_update(frame, height_line, figure, q) -> bytes:
+    """The pose panel's update before issue 10: move the artists, full redraw + matplotlib's PNG writer."""
+    from bipedlab.widgets.pose import pose_readout
+
+    readout = pose_readout(q)
+    frame.update(q, 0.0)
+    foot = readout["swing_foot"]
+    height_line.set_data([foot[0], foot[0]], [0.0, foot[1]])
+    buffer = io.BytesIO()
+    figure.canvas.print_png(buffer)
+    return buffer.getvalue()
+
+
+def bench_pose(repeats: int):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from bipedlab.viz import visualize
+    from bipedlab.widgets import pose_panel
+
+    figure = Figure(figsize=(4.2, 3.6), dpi=80)
+    FigureCanvasAgg(figure)
+    ax = figure.add_subplot(1, 1, 1)
+    frame = visualize((0.3, -0.3, 0.1), 0.0, ax=ax)
+    (height_line,) = ax.plot([], [], ":", color="0.4", lw=1, label="z_swf")
+    ax.set_xlim(-1.0, 1.0)
+    ax.set_ylim(-0.55, 0.9)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left", fontsize=7, framealpha=0.8)
+    figure.tight_layout()
+    panel = pose_panel()
+    slider = panel.sliders[0]
+    old, new = _Clock(), _Clock()
+    full = panel.blitter.full_draws
+    for v in np.linspace(-1.0, 1.0, repeats):
+        with old:
+            baseline_pose_update(frame, height_line, figure, (float(v), -0.3, 0.1))
+        with new:
+            slider.value = float(v)
+    return old, new, panel.blitter.full_draws - full
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=30, help="updates per panel (default 30)")
@@ -232,15 +277,16 @@ def main(argv=None):
     print(f"bipedlab {bipedlab.__file__}; Python {platform.python_version()}, matplotlib {matplotlib.__version__}, "
           f"nproc {os.cpu_count()}, load average {load:.2f} at the start")
     print(f"{args.repeats} updates each, baseline and new alternating; times per update [ms]\n")
-    print(f"{'':<44} {'wall median':>11} {'p90':>7} {'ratio':>7}   {'CPU median':>10} {'p90':>7} {'ratio':>7}")
+    print(f"{'':<50} {'wall median':>11} {'p90':>7} {'ratio':>7}   {'CPU median':>10} {'p90':>7} {'ratio':>7}")
     for name, bench in (("gains panel (10-step walk + strip + velocity)", bench_gains),
-                        ("integrators explorer (3 methods, 2 panels)", bench_integrators)):
+                        ("integrators explorer (3 methods, 2 panels)", bench_integrators),
+                        ("pose panel (one pose + read-out)", bench_pose)):
         old, new, full = bench(args.repeats)
         (om, op), (nm, np90) = _stats(old.wall), _stats(new.wall)
         (cm, cp), (dm, dp) = _stats(old.cpu), _stats(new.cpu)
         print(f"{name}")
-        print(f"  {'baseline (re-plot every update)':<42} {om:11.1f} {op:7.1f} {1.0:7.2f}   {cm:10.1f} {cp:7.1f} {1.0:7.2f}")
-        print(f"  {'new (moving artists blitted, direct PNG)':<42} {nm:11.1f} {np90:7.1f} {om / nm:6.1f}x   "
+        print(f"  {'baseline (new figure or full redraw per update)':<48} {om:11.1f} {op:7.1f} {1.0:7.2f}   {cm:10.1f} {cp:7.1f} {1.0:7.2f}")
+        print(f"  {'new (moving artists blitted, direct PNG)':<48} {nm:11.1f} {np90:7.1f} {om / nm:6.1f}x   "
               f"{dm:10.1f} {dp:7.1f} {cm / dm:6.1f}x")
         print(f"  ({full} of the {args.repeats} new updates redrew the axes: new limits)")
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")

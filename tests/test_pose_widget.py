@@ -86,3 +86,22 @@ def test_slider_track_is_long_enough_to_drag(panel):
         track = width - description - 60
         assert track / (slider.max - slider.min) >= 120, "at least 120 px per rad"
         assert slider.step <= 0.005
+
+
+def test_fast_redraw_matches_a_full_redraw(panel):
+    import io
+
+    from PIL import Image
+
+    from bipedlab.widgets._render import png_bytes
+
+    panel.update([0.2, -0.1, 0.3])
+    draws = panel.blitter.full_draws
+    panel.update([0.25, -0.15, 0.35])
+    assert panel.blitter.full_draws == draws  # fixed axes: only the biped was redrawn
+
+    def pixels(png):
+        return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
+
+    fast, full = pixels(bytes(panel.image.value)), pixels(png_bytes(panel.figure))
+    assert np.any(fast != full, axis=2).mean() < 0.002

@@ -11,7 +11,6 @@ Everything the panel shows comes from :func:`pose_readout`, a pure function, and
 from __future__ import annotations
 
 import html
-import io
 import math
 
 import ipywidgets as widgets
@@ -20,6 +19,7 @@ import numpy as np
 from .._validate import as_vector, params_or_default
 from ..kinematics import UnreachableError, forward_kinematics, inverse_kinematics, swing_foot_height
 from ..params import BipedParams
+from ._render import Blitter
 
 SLIDER_RANGE = (-math.pi / 2, math.pi / 2)
 SLIDER_STEP = 0.005  # [rad]; with the 640 px layout the track is ~470 px for pi rad (~150 px per rad)
@@ -109,8 +109,10 @@ class PosePanel(widgets.VBox):
         ax.set_xlim(-reach, reach)
         ax.set_ylim(-self.params.l2 - 0.05, self.params.l1 + self.params.l3 + 0.05)
         ax.grid(alpha=0.3)
-        ax.legend(loc="upper left", fontsize=7, framealpha=0.8)
+        ax.legend(loc="upper left", fontsize=7, framealpha=1.0)
         self.figure.tight_layout()
+        # the axes never change: only the biped and the z_swf line are redrawn, over a cached background
+        self.blitter = Blitter(self.figure, self.frame.artists + (self._height_line,))
         self.image = widgets.Image(format="png", layout=widgets.Layout(width="340px"))
         self.readout = widgets.HTML()
         self.last = None
@@ -140,9 +142,7 @@ class PosePanel(widgets.VBox):
         self.frame.update(q, 0.0)
         foot = readout["swing_foot"]
         self._height_line.set_data([foot[0], foot[0]], [0.0, foot[1]])
-        buffer = io.BytesIO()
-        self.figure.canvas.print_png(buffer)
-        self.image.value = buffer.getvalue()
+        self.image.value = self.blitter.png()
         self.readout.value = readout_html(readout)
         self.last = readout
         return readout
