@@ -285,7 +285,8 @@ def main(argv=None):
         (om, op), (nm, np90) = _stats(old.wall), _stats(new.wall)
         (cm, cp), (dm, dp) = _stats(old.cpu), _stats(new.cpu)
         print(f"{name}")
-        print(f"  {'baseline (new figure or full redraw per update)':<48} {om:11.1f} {op:7.1f} {1.0:7.2f}   {cm:10.1f} {cp:7.1f} {1.0:7.2f}")
+        print(f"  {'baseline (new figure or full redraw per update)':<48} {om:11.1f} {op:7.1f} {1.0:7.2f}   "
+              f"{cm:10.1f} {cp:7.1f} {1.0:7.2f}")
         print(f"  {'new (moving artists blitted, direct PNG)':<48} {nm:11.1f} {np90:7.1f} {om / nm:6.1f}x   "
               f"{dm:10.1f} {dp:7.1f} {cm / dm:6.1f}x")
         print(f"  ({full} of the {args.repeats} new updates redrew the axes: new limits)")

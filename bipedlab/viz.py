@@ -522,7 +522,8 @@ def _walk_legend(ax, *, footholds: bool = False, stance_marker: bool = True):
     handles = [Line2D([], [], color=c, lw=2.5, label=name) for c, name in zip(LEG_COLORS, LEG_NAMES)]
     handles.append(Line2D([], [], color=COLORS["torso"], lw=2.5, label="torso"))
     if stance_marker:
-        handles.append(Line2D([], [], marker="^", color="0.55", mec="k", mew=0.6, ls="", label="stance foot" if footholds else "stance foot (foothold)"))
+        label = "stance foot" if footholds else "stance foot (foothold)"
+        handles.append(Line2D([], [], marker="^", color="0.55", mec="k", mew=0.6, ls="", label=label))
     if footholds:
         handles.append(Line2D([], [], marker="|", color=COLORS["ground"], ms=8, mew=1.5, ls="", label="footholds"))
     return ax.legend(handles=handles, loc="upper right", fontsize=7, ncol=len(handles), framealpha=0.8,

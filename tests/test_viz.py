@@ -218,6 +218,6 @@ def test_strip_colours_legs_and_footholds_by_identity(walk):
     np.testing.assert_allclose(sorted(np.concatenate([t.get_xdata() for t in triangles])), np.sort(feet))
     first = next(t for t in triangles if np.isclose(t.get_xdata()[0], feet[0]))
     np.testing.assert_allclose(first.get_xdata(), feet[0::2])  # leg 1 stands on steps 1, 3, 5, ...
-    legs = {ln.get_color() for ln in ax.get_lines() if ln.get_linestyle() == "-" and ln.get_color() != viz.COLORS["torso"]
-            and ln.get_color() != viz.COLORS["ground"]}
+    legs = {ln.get_color() for ln in ax.get_lines()
+            if ln.get_linestyle() == "-" and ln.get_color() not in (viz.COLORS["torso"], viz.COLORS["ground"])}
     assert legs == {first.get_color(), next(t for t in triangles if t is not first).get_color()}
