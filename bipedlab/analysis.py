@@ -12,8 +12,9 @@ Solution), :func:`bipedlab.batch.simulate_many` (the engines' raw arrays) and th
   scales with 1/h (with h = 1 ms it is 1000 times the time-average of (u1^2 + u2^2) / (2 U_max)). This
   is the normalisation that reproduces the report's Table 1;
 * cost of transport CoT = effort / d (the report's; not dimensionless, infinite when d <= 0), and beside it
-  the usual **dimensionless** cost of transport E / (m g d), with E = sum_i (|u1 (dq1 - dq3)| +
-  |u2 (dq2 - dq3)|) dt_i the absolute mechanical work of the two hip motors [J] and m the total mass;
+  the usual **dimensionless** cost of transport E / (m g d), with E = integral of |u1 (dq1 - dq3)| +
+  |u2 (dq2 - dq3)| dt the absolute mechanical work of the two hip motors [J] (trapezoidal rule within each
+  step, never across an impact; braking counts as spent) and m the total mass (:mod:`bipedlab.energetics`);
 * step length: per impact x_swf, their peak, and d / impacts (the report's VMC reading); step frequency:
   impacts / T [Hz] and the mean of 1 / (step duration) [Hz], which short scuff steps dominate;
 * saturation: the fraction of samples at which each torque sits at the limit.
@@ -30,7 +31,7 @@ from .numba_cache import track_dependencies
 
 track_dependencies(__file__, "models/three_link.py")
 
-from .models.three_link import hip_velocity_kernel, hip_x, hip_x_kernel, step_length_kernel
+from .models.three_link import hip_velocity_kernel, hip_x, hip_x_kernel, motor_powers_kernel, step_length_kernel
 from .params import BipedParams
 from .simulation.results import Solution, StopReason
 
@@ -63,7 +64,9 @@ class GaitMetrics:
     status: StopReason
     average_velocity: float = math.nan
     dimensionless_cost_of_transport: float = math.nan
-    mechanical_work: float = math.nan
+    mechanical_work: float = math.nan  # absolute motor work E [J]
+    positive_work: float = math.nan  # motor work while driving [J]
+    negative_work: float = math.nan  # while braking (<= 0) [J]
     saturation_fraction: tuple = (math.nan, math.nan)
     impact_times: np.ndarray = None
     impact_hip_x: np.ndarray = None
@@ -153,7 +156,8 @@ def _effort_from_sum(sum_u_squared: float, duration: float, torque_limit: float)
 
 @njit(cache=True, nogil=True)
 def _sums(T, X, U, bounds, r0s, model):
-    """Per-step mean hip velocity, its extremes, hip x per step end, sum u^2, |work|, saturated counts."""
+    """Per-step mean hip velocity, its extremes, hip x per step end, sum u^2, positive and negative motor
+    work (trapezoidal within each step), saturated sample counts."""
     l1 = model[3]
     limit = model[7] * (1.0 - SATURATION_TOLERANCE)
     k = bounds.shape[0] - 1
@@ -162,7 +166,8 @@ def _sums(T, X, U, bounds, r0s, model):
     v_min = np.inf
     v_max = -np.inf
     usq = 0.0
-    work = 0.0
+    positive = 0.0
+    negative = 0.0
     sat1 = 0
     sat2 = 0
     for s in range(k):
@@ -180,13 +185,15 @@ def _sums(T, X, U, bounds, r0s, model):
             if abs(U[i, 1]) >= limit:
                 sat2 += 1
             if i + 1 < bounds[s + 1]:
-                dt = T[i + 1] - T[i]
-                power = abs(U[i, 0] * (X[i, 3] - X[i, 5])) + abs(U[i, 1] * (X[i, 4] - X[i, 5]))
-                work += power * dt
+                half_dt = 0.5 * (T[i + 1] - T[i])
+                a1, a2 = motor_powers_kernel(U[i, 0], U[i, 1], X[i, 3], X[i, 4], X[i, 5])
+                b1, b2 = motor_powers_kernel(U[i + 1, 0], U[i + 1, 1], X[i + 1, 3], X[i + 1, 4], X[i + 1, 5])
+                positive += half_dt * (max(a1, 0.0) + max(b1, 0.0) + max(a2, 0.0) + max(b2, 0.0))
+                negative += half_dt * (min(a1, 0.0) + min(b1, 0.0) + min(a2, 0.0) + min(b2, 0.0))
         last = bounds[s + 1] - 1
         step_means[s] = acc / (bounds[s + 1] - bounds[s])
         end_hip_x[s] = hip_x_kernel(r0s[s], X[last, 0], l1)
-    return step_means, v_min, v_max, end_hip_x, usq, work, sat1, sat2
+    return step_means, v_min, v_max, end_hip_x, usq, positive, negative, sat1, sat2
 
 
 def metrics_from_arrays(T, X, U, bounds, r0s, num_impacts: int, status: StopReason,
@@ -197,7 +204,8 @@ def metrics_from_arrays(T, X, U, bounds, r0s, num_impacts: int, status: StopReas
     and the end; r0s (k,) each step's stance-foot x; the first ``num_impacts`` steps ended in an impact.
     """
     model = params.as_array()
-    step_means, v_min, v_max, end_hip_x, usq, work, sat1, sat2 = _sums(T, X, U, bounds, r0s, model)
+    step_means, v_min, v_max, end_hip_x, usq, positive, negative, sat1, sat2 = _sums(T, X, U, bounds, r0s, model)
+    work = positive - negative
     ends = bounds[1:num_impacts + 1] - 1
     starts = bounds[:num_impacts]
     lengths = np.array([step_length_kernel(X[i, 0], X[i, 1], params.l1, params.l2) for i in ends], dtype=float)
@@ -228,6 +236,8 @@ def metrics_from_arrays(T, X, U, bounds, r0s, num_impacts: int, status: StopReas
         average_velocity=distance / duration if duration > 0 else math.nan,
         dimensionless_cost_of_transport=work / (total_mass * params.g * distance) if distance > 0 else math.inf,
         mechanical_work=float(work),
+        positive_work=float(positive),
+        negative_work=float(negative),
         saturation_fraction=(sat1 / n, sat2 / n),
         impact_times=T[ends].copy(),
         impact_hip_x=end_hip_x[:num_impacts].copy(),

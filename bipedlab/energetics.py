@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .analysis import analyse
+from .models.three_link import motor_powers
 from .simulate import Solution
 
 
@@ -46,24 +48,15 @@ def motor_power(solution: Solution) -> np.ndarray:
     """(n, 2) power of each hip motor at every sample [W]: u1 (dq1 - dq3) and u2 (dq2 - dq3)."""
     _check(solution)
     dq, u = solution.dq, solution.u
-    return u * (dq[:, :2] - dq[:, 2:3])
+    return np.column_stack(motor_powers(u[:, 0], u[:, 1], dq[:, 0], dq[:, 1], dq[:, 2]))
 
 
 def motor_work(solution: Solution) -> MotorWork:
-    """The motors' mechanical work over the walk (trapezoidal rule within each step)."""
+    """The motors' mechanical work over the walk (trapezoidal rule within each step), from the metrics
+    kernel of :mod:`bipedlab.analysis`."""
     _check(solution)
-    absolute = positive = negative = 0.0
-    for step in solution.steps:
-        if len(step.t) < 2:
-            continue
-        power = step.u * (step.dq[:, :2] - step.dq[:, 2:3])
-        dt = np.diff(step.t)[:, None]
-        absolute += float(np.sum(0.5 * (np.abs(power[1:]) + np.abs(power[:-1])) * dt))
-        plus = np.maximum(power, 0.0)
-        positive += float(np.sum(0.5 * (plus[1:] + plus[:-1]) * dt))
-        minus = np.minimum(power, 0.0)
-        negative += float(np.sum(0.5 * (minus[1:] + minus[:-1]) * dt))
-    return MotorWork(absolute, positive, negative)
+    metrics = analyse(solution)
+    return MotorWork(metrics.mechanical_work, metrics.positive_work, metrics.negative_work)
 
 
 def dimensionless_cost_of_transport(solution: Solution) -> float:
@@ -72,12 +65,7 @@ def dimensionless_cost_of_transport(solution: Solution) -> float:
     ``inf`` when the walker did not move forward (d <= 0), like the report's CoT.
     """
     _check(solution)
-    p = solution.params
-    distance = float(solution.hip_x[-1] - solution.hip_x[0])
-    if not distance > 0:
-        return float("inf")
-    weight = (p.m1 + p.m2 + p.m3) * p.g
-    return motor_work(solution).absolute / (weight * distance)
+    return analyse(solution).dimensionless_cost_of_transport
 
 
 def _check(solution) -> None:

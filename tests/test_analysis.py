@@ -89,9 +89,9 @@ def test_dimensionless_cost_of_transport_is_work_over_weight_times_distance(walk
     m = analyse(walk)
     p = walk.params
     work = 0.0
-    for s in walk.steps:  # trapezoid-free left sums per step, the kernel's definition
+    for s in walk.steps:  # trapezoidal rule within each step, never across an impact
         power = np.abs(s.u[:, 0] * (s.dq[:, 0] - s.dq[:, 2])) + np.abs(s.u[:, 1] * (s.dq[:, 1] - s.dq[:, 2]))
-        work += np.sum(power[:-1] * np.diff(s.t))
+        work += np.trapezoid(power, s.t)
     assert m.mechanical_work == pytest.approx(work, rel=1e-12)
     assert m.dimensionless_cost_of_transport == pytest.approx(work / ((p.m1 + p.m2 + p.m3) * p.g * m.distance))
     assert 0.01 < m.dimensionless_cost_of_transport < 2  # the order of walking machines and people

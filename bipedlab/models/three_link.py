@@ -12,7 +12,8 @@ Everything a simulation of the pinned-stance model decides besides the equations
   - fall rule     z_hip < f l1 (f = 1/2: the hip below half the leg length), or |q3| past pi/2;
   - step length   x_swf = l1 sin q1 - l2 sin q2 at the impact state;
   - hip velocity  x_hip_dot = l1 cos(q1) q1_dot, global hip x = r0 + l1 sin q1;
-  - torque clip   |u_i| <= u_max.
+  - torque clip   |u_i| <= u_max;
+  - motor power   P1 = u1 (dq1 - dq3), P2 = u2 (dq2 - dq3).
 
 The dynamics (M, C dq + G, B u, the impact momenta, the task-space Jacobian) come from the sympy
 derivation in :mod:`bipedlab.dynamics`, :mod:`bipedlab.impact` and :mod:`bipedlab.kinematics`, printed into
@@ -141,6 +142,11 @@ def hip_velocity(q1, dq1, l1):
     return l1 * np.cos(q1) * dq1
 
 
+def motor_powers(u1, u2, dq1, dq2, dq3):
+    """(P1, P2) = (u1 (dq1 - dq3), u2 (dq2 - dq3)) [W]: the hip motors' power (dq . B u, B of eq. 4)."""
+    return u1 * (dq1 - dq3), u2 * (dq2 - dq3)
+
+
 def saturate(value, limit):
     """value clipped to [-limit, limit] (NaN stays NaN, as Python's min/max would not guarantee)."""
     if value < -limit:
@@ -157,6 +163,7 @@ torso_fall_margin_kernel = _compile(torso_fall_margin)
 step_length_kernel = _compile(step_length)
 hip_velocity_kernel = _compile(hip_velocity)
 hip_x_kernel = _compile(hip_x)
+motor_powers_kernel = _compile(motor_powers)
 saturate = _compile(saturate)
 
 
@@ -180,5 +187,5 @@ def has_fallen(q, model: np.ndarray, rules: HybridRules = COURSE_RULES) -> bool:
 
 __all__ = [
     "COURSE_RULES", "EVENT_NAMES", "GROUND_FALL_RULES", "HybridRules", "event_value", "has_fallen",
-    "hip_fall_margin", "hip_velocity", "hip_x", "impact_event", "saturate", "step_length", "torso_fall_margin",
+    "hip_fall_margin", "hip_velocity", "hip_x", "impact_event", "motor_powers", "saturate", "step_length", "torso_fall_margin",
 ]

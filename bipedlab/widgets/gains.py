@@ -31,7 +31,6 @@ import ipywidgets as widgets
 import numpy as np
 
 from ..analysis import GaitMetrics, analyse
-from ..energetics import dimensionless_cost_of_transport
 from ..kinematics import forward_kinematics
 from ..optimize import GaitObjective, GaitParameters
 from ..simulate import Solution, simulate
@@ -58,7 +57,7 @@ class GainView:
 
     ``metrics`` is None when the simulation could not run at all (``error`` says why); ``elapsed`` is the
     wall-clock time of the update (simulate + analyse + draw + PNG) [s]. ``cost_of_transport`` is the
-    dimensionless E / (m g d) of :func:`bipedlab.energetics.dimensionless_cost_of_transport`.
+    dimensionless E / (m g d) (``GaitMetrics.dimensionless_cost_of_transport``).
     """
 
     figure: object
@@ -418,7 +417,7 @@ def gain_view(
         solution = simulate(q0, dq0, gait.controller(), num_steps, params)
         metrics = analyse(solution)
         reward = objective.reward(metrics).value
-        cot = dimensionless_cost_of_transport(solution)
+        cot = metrics.dimensionless_cost_of_transport
     except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
         error = str(exc)
         solution = metrics = None
