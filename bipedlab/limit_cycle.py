@@ -1,0 +1,430 @@
+"""Limit-cycle stability of a gait: the Poincaré return map at the post-impact section (beyond the report).
+
+A periodic gait is a closed orbit of the hybrid model (swing phase, eq. 4, joined by the impact map,
+eq. 5-8). Cut every orbit at the **post-impact section** S, the set of states right after an impact, and
+follow one step: from x on S, integrate the swing phase until the next impact, apply the impact map, and
+land on S again at P(x). P is the (Poincaré) **return map** and a periodic one-step gait is a **fixed
+point** x* = P(x*). Small deviations evolve as dx_{k+1} = J dx_k with J = dP/dx at x*: the gait is a
+(locally) **stable limit cycle** when every eigenvalue of J has |lambda| < 1, and the largest |lambda| is the
+factor by which a deviation shrinks per step.
+
+The section is 5-dimensional, not 6. Right after an impact the configuration is that of the impact event
+(the swing foot touching the virtual ground, ``bipedlab.simulate.impact_event_value(q-) = 0``) with the
+legs relabelled (q+ = [q2-, q1-, q3-]). So q2+ is not free: given q1+ it is the root q2+ in (0, pi/2) of
+``impact_event_value([q2+, q1+, q3])`` = 0 (the old stance leg, now the swing leg, trails behind the hip),
+found here numerically from the package's event function rather than by retyping it. The coordinates of S
+are therefore
+
+    x = (q1, q3, dq1, dq2, dq3)          (:data:`SECTION_COORDINATES`)
+
+and :func:`lift` / :func:`project` convert between x and the full state (q, dq). Working on S removes the
+eigenvalue 1 that a 6-D map would carry along the orbit (a shift along the flow changes nothing), so the five
+eigenvalues of J are the Floquet multipliers that decide stability.
+
+Every evaluation of P is one step of :func:`bipedlab.simulate` on the compiled engine, batched through
+:func:`bipedlab.batch.simulate_many`: the finite-difference Jacobian (central differences, 2 n + 1 states)
+is a single batch. Newton's method solves P(x) - x = 0:  x <- x - (J - I)^-1 (P(x) - x).
+
+The simulator integrates at rtol = 1e-5 (the course's ode45 setting), so P itself carries an integration
+error of about 1e-6 that also changes, in small jumps, with x (the adaptive step sequence changes). Newton
+therefore stops at that level (``residual`` ~ 1e-7-1e-6, not machine precision), and the difference step of
+the Jacobian is 1e-3, large enough for those jumps not to matter (checked against 3e-4 and 3e-3 in the
+tests) and small enough for the O(h^2) error of central differences to be negligible.
+
+:func:`basin_of_attraction` scans two coordinates of the initial state on a grid and classifies each
+walk (metrics-only batch runs): attracted to the cycle, another gait, a fall, or standing still.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ._validate import params_or_default
+from .batch import simulate_many
+from .controllers import VirtualConstraintPD
+from .impact import impact_map
+from .params import BipedParams
+from .simulate import COURSE_DQ0, COURSE_Q0, StopReason, has_fallen, impact_event_value, simulate
+
+SECTION_COORDINATES = ("q1", "q3", "dq1", "dq2", "dq3")
+"""Coordinates x of the post-impact section (q2 follows from q1 through the impact event)."""
+
+STATE_NAMES = ("q1", "q2", "q3", "dq1", "dq2", "dq3")
+"""Names of the six entries of the full state [q, dq] (for :func:`basin_of_attraction`)."""
+
+BASIN_OUTCOMES = ("attracted", "other gait", "fell", "stood still", "fallen at start")
+"""Meaning of the codes 0-4 in :attr:`Basin.outcome`."""
+
+FD_STEP = 1e-3  # difference step of the Jacobian [rad, rad/s]; see the module docstring
+
+
+class ReturnMapError(ValueError):
+    """The return map is undefined at a state: the step starting there ends without an impact."""
+
+
+# ---------------------------------------------------------------------------------------------------------
+# the section
+
+
+def section_q2(q1: float, q3: float = 0.0, params: BipedParams | None = None) -> float:
+    """q2 right after an impact, given q1 (and q3, which the event does not involve) [rad].
+
+    The root in (0, pi/2) of ``impact_event_value([q2, q1, q3]) = 0``: the pre-impact configuration is the
+    relabelled post-impact one, q- = [q2+, q1+, q3+], and it sits exactly on the impact event.
+    """
+    p = params_or_default(params)
+    q1 = float(q1)
+    if not np.isfinite(q1) or abs(q1) >= np.pi / 2:
+        raise ValueError(f"q1 must be finite with |q1| < pi/2 on the post-impact section, got {q1!r}")
+
+    def event(a):
+        return float(impact_event_value(np.array([a, q1, q3]), p))
+
+    lo, hi = 0.0, np.pi / 2
+    if event(lo) * event(hi) > 0:
+        raise ValueError(f"no post-impact configuration with q1 = {q1!r}: the impact event has no root in (0, pi/2)")
+    return float(brentq(event, lo, hi, xtol=1e-15, rtol=1e-15))
+
+
+def lift(x, params: BipedParams | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(q, dq) on the post-impact section for the section coordinates x = (q1, q3, dq1, dq2, dq3)."""
+    x = _vector(x, len(SECTION_COORDINATES), "x")
+    q = np.array([x[0], section_q2(x[0], x[1], params), x[1]])
+    return q, x[2:5].copy()
+
+
+def project(q, dq) -> np.ndarray:
+    """Section coordinates x = (q1, q3, dq1, dq2, dq3) of a post-impact state (q2 is dropped)."""
+    q, dq = _vector(q, 3, "q"), _vector(dq, 3, "dq")
+    return np.array([q[0], q[2], dq[0], dq[1], dq[2]])
+
+
+def _vector(value, n, name) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be {n} real numbers, got {value!r}") from None
+    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be {n} finite numbers, got {value!r}")
+    return arr
+
+
+# ---------------------------------------------------------------------------------------------------------
+# the return map
+
+
+@dataclass(frozen=True)
+class ReturnMap:
+    """The return map P of the post-impact section for one controller (one step of the hybrid walk).
+
+    ``P(x)`` maps section coordinates to section coordinates; ``P.many(xs)`` a batch (n, 5) -> (n, 5) in
+    one :func:`~bipedlab.batch.simulate_many` call (compiled engine, ``workers`` threads). A state whose
+    step ends without an impact (a fall, or no impact within 2 s) raises :class:`ReturnMapError`.
+    """
+
+    controller: Callable | None = field(default_factory=VirtualConstraintPD)
+    params: BipedParams | None = None
+    workers: int = 1
+
+    def __call__(self, x) -> np.ndarray:
+        return self.many(np.atleast_2d(np.asarray(x, dtype=float)))[0]
+
+    def states(self, xs) -> tuple[np.ndarray, np.ndarray]:
+        """Full initial states (q, dq), each (n, 3), of the section points xs."""
+        xs = np.atleast_2d(np.asarray(xs, dtype=float))
+        lifted = [lift(x, self.params) for x in xs]
+        return np.array([q for q, _ in lifted]), np.array([dq for _, dq in lifted])
+
+    def steps(self, xs):
+        """The one-step Solutions from the section points xs."""
+        q0s, dq0s = self.states(xs)
+        return simulate_many(q0s, dq0s, self.controller, 1, self.params, workers=self.workers).solutions
+
+    def many(self, xs) -> np.ndarray:
+        out = []
+        for x, solution in zip(np.atleast_2d(xs), self.steps(xs)):
+            step = solution.steps[0]
+            if step.q_minus is None:
+                raise ReturnMapError(f"no impact from the section point x = {np.round(x, 6).tolist()}: {solution.message}")
+            q_plus, dq_plus = impact_map(step.q_minus, step.dq_minus, solution.params)
+            out.append(project(q_plus, dq_plus))
+        return np.array(out)
+
+
+def _batched(func) -> Callable[[np.ndarray], np.ndarray]:
+    """A map R^n -> R^n as a batch function (n_points, n) -> (n_points, n)."""
+    if hasattr(func, "many"):
+        return func.many
+    return lambda xs: np.array([np.asarray(func(x), dtype=float) for x in xs])
+
+
+def jacobian(func, x, step: float = FD_STEP) -> np.ndarray:
+    """dP/dx at x by central differences (one batch of 2 n + 1 evaluations; the centre is unused)."""
+    x = np.asarray(x, dtype=float)
+    if not (np.isfinite(step) and step > 0):
+        raise ValueError(f"step must be a positive number, got {step!r}")
+    n = len(x)
+    pts = np.vstack([x + step * e for e in np.eye(n)] + [x - step * e for e in np.eye(n)])
+    values = _batched(func)(pts)
+    return ((values[:n] - values[n:]) / (2 * step)).T
+
+
+@dataclass(frozen=True)
+class LimitCycle:
+    """A fixed point of a return map and its stability.
+
+    Attributes
+    ----------
+    fixed_point : (n,) x* with P(x*) = x* (for the gait: section coordinates :data:`SECTION_COORDINATES`)
+    eigenvalues : (n,) complex eigenvalues of J = dP/dx at x*, largest modulus first (Floquet multipliers)
+    jacobian : (n, n) J (central differences)
+    stable : all |lambda| < 1
+    spectral_radius : max |lambda|, the per-step contraction of a small deviation
+    iterations : Newton iterations taken
+    residual : max |P(x*) - x*| at the returned point
+    converged : residual <= the tolerance asked for
+    q, dq : the full post-impact state of the gait [rad, rad/s] (None for a generic map)
+    step_duration, step_length : of the periodic step [s], [m] (None for a generic map)
+    """
+
+    fixed_point: np.ndarray
+    eigenvalues: np.ndarray
+    jacobian: np.ndarray
+    stable: bool
+    spectral_radius: float
+    iterations: int
+    residual: float
+    converged: bool
+    q: np.ndarray | None = None
+    dq: np.ndarray | None = None
+    step_duration: float | None = None
+    step_length: float | None = None
+    controller: Callable | None = field(default=None, repr=False, compare=False)
+    params: BipedParams | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def moduli(self) -> np.ndarray:
+        return np.abs(self.eigenvalues)
+
+
+def find_fixed_point(
+    func,
+    x0,
+    *,
+    step: float = FD_STEP,
+    tol: float = 1e-6,
+    max_iterations: int = 20,
+) -> LimitCycle:
+    """Newton's method on P(x) - x = 0 for any map ``func`` (R^n -> R^n, or an object with ``many``).
+
+    Each iteration builds J by central differences (:func:`jacobian`) and steps x <- x - (J - I)^-1 r with
+    r = P(x) - x. It stops when max |r| <= tol, or when the Newton step is below tol / 10 (the map's own
+    noise level), or after ``max_iterations``. The eigenvalues come from J at the returned point.
+    """
+    if isinstance(max_iterations, bool) or int(max_iterations) < 0:
+        raise ValueError(f"max_iterations must be a non-negative integer, got {max_iterations!r}")
+    if not (np.isfinite(tol) and tol > 0):
+        raise ValueError(f"tol must be a positive number, got {tol!r}")
+    x = _vector(x0, np.size(x0), "x0")
+    many = _batched(func)
+    n = len(x)
+    iterations = 0
+    best_x, best_r = x, np.inf
+    while True:
+        J = jacobian(func, x, step)
+        r = many(x[None, :])[0] - x
+        res = float(np.max(np.abs(r)))
+        if res < best_r:
+            best_x, best_r, best_J = x, res, J
+        if res <= tol or iterations >= max_iterations:
+            break
+        dx = np.linalg.solve(J - np.eye(n), -r)
+        x = x + dx
+        iterations += 1
+        if float(np.max(np.abs(dx))) < tol / 10:
+            # the step is below the map's noise: evaluate once more and stop
+            r = many(x[None, :])[0] - x
+            res = float(np.max(np.abs(r)))
+            if res < best_r:
+                best_x, best_r, best_J = x, res, jacobian(func, x, step)
+            break
+    eig = np.linalg.eigvals(best_J)
+    eig = eig[np.argsort(-np.abs(eig), kind="stable")]
+    radius = float(np.max(np.abs(eig)))
+    return LimitCycle(
+        fixed_point=best_x, eigenvalues=eig, jacobian=best_J, stable=bool(radius < 1.0),
+        spectral_radius=radius, iterations=iterations, residual=best_r, converged=bool(best_r <= tol),
+    )
+
+
+def gait_start(controller=None, params: BipedParams | None = None, warmup_steps: int = 10) -> np.ndarray:
+    """A first guess of the fixed point: the post-impact state after ``warmup_steps`` steps from the
+    course's initial state (the walk has usually settled by then)."""
+    controller = VirtualConstraintPD() if controller is None else controller
+    solution = simulate(COURSE_Q0, COURSE_DQ0, controller, warmup_steps + 1, params)
+    if solution.num_impacts < warmup_steps:
+        raise ReturnMapError(f"the course start does not walk {warmup_steps} steps with this controller: "
+                             f"{solution.message}")
+    step = solution.steps[warmup_steps]
+    return project(step.q[0], step.dq[0])
+
+
+def limit_cycle(
+    controller=None,
+    x0=None,
+    params: BipedParams | None = None,
+    *,
+    step: float = FD_STEP,
+    tol: float = 1e-6,
+    max_iterations: int = 20,
+    workers: int = 1,
+) -> LimitCycle:
+    """The one-step periodic gait of ``controller`` (default: the course's :class:`VirtualConstraintPD`)
+    and its stability.
+
+    x0 : first guess in section coordinates (default :func:`gait_start`, the state after 10 steps from the
+        course start). Returns a :class:`LimitCycle` with the fixed point, the five eigenvalues of the
+        return-map Jacobian, and the periodic step's full state, duration and length.
+    """
+    controller = VirtualConstraintPD() if controller is None else controller
+    p = params_or_default(params)
+    P = ReturnMap(controller, p, workers)
+    x0 = gait_start(controller, p) if x0 is None else _vector(x0, len(SECTION_COORDINATES), "x0")
+    cycle = find_fixed_point(P, x0, step=step, tol=tol, max_iterations=max_iterations)
+    q, dq = lift(cycle.fixed_point, p)
+    one = P.steps(cycle.fixed_point[None, :])[0].steps[0]
+    return LimitCycle(
+        **{k: getattr(cycle, k) for k in ("fixed_point", "eigenvalues", "jacobian", "stable", "spectral_radius",
+                                          "iterations", "residual", "converged")},
+        q=q, dq=dq, step_duration=float(one.t_impact - one.t[0]), step_length=one.length,
+        controller=controller, params=p,
+    )
+
+
+# ---------------------------------------------------------------------------------------------------------
+# basin of attraction
+
+
+@dataclass(frozen=True)
+class Basin:
+    """Outcome of walks started on a grid of two initial-state coordinates.
+
+    Attributes
+    ----------
+    coordinates : the two varied entries of the state (names from :data:`STATE_NAMES`)
+    values : the grid values of each coordinate [rad or rad/s]; ``outcome[j, i]`` belongs to
+        (values[0][i], values[1][j])
+    outcome : (n1, n0) int codes, see :data:`BASIN_OUTCOMES` (0 = attracted to the cycle)
+    num_steps : steps walked from each start
+    tolerance : relative match of the last step's length and duration to the cycle's, for "attracted"
+    centre : the cycle's state the other coordinates are held at
+    """
+
+    coordinates: tuple[str, str]
+    values: tuple[np.ndarray, np.ndarray]
+    outcome: np.ndarray
+    num_steps: int
+    tolerance: float
+    centre: np.ndarray
+
+    @property
+    def attracted(self) -> np.ndarray:
+        return self.outcome == 0
+
+    @property
+    def fraction(self) -> float:
+        """Share of the grid attracted to the cycle."""
+        return float(np.mean(self.attracted))
+
+    def counts(self) -> dict[str, int]:
+        return {name: int(np.sum(self.outcome == k)) for k, name in enumerate(BASIN_OUTCOMES)}
+
+
+def basin_of_attraction(
+    cycle: LimitCycle,
+    coordinates: Sequence[str] = ("dq1", "dq3"),
+    ranges: Sequence[tuple[float, float]] | None = None,
+    resolution: int | Sequence[int] = 21,
+    *,
+    num_steps: int = 20,
+    tolerance: float = 0.01,
+    workers: int = 1,
+) -> Basin:
+    """Walk ``num_steps`` steps from every point of a grid over two state coordinates around the cycle.
+
+    The other coordinates stay at the cycle's post-impact state; when q1 is varied and q2 is not, q2
+    follows the post-impact section (:func:`section_q2`) so every start is a configuration right after an
+    impact. A start counts as attracted when all steps are taken and the last step's length and duration
+    match the cycle's within the relative ``tolerance``. ``ranges`` default to +-0.15 rad for angles and
+    +-1.5 rad/s for rates around the cycle. Runs are metrics-only batches of
+    :func:`~bipedlab.batch.simulate_many` (compiled engine).
+    """
+    if cycle.q is None or cycle.step_length is None:
+        raise ValueError("cycle must come from limit_cycle() (a gait's cycle, with its state and step)")
+    names = tuple(coordinates)
+    if len(names) != 2 or len(set(names)) != 2 or not set(names) <= set(STATE_NAMES):
+        raise ValueError(f"coordinates must be two different names from {STATE_NAMES}, got {coordinates!r}")
+    if isinstance(resolution, (int, np.integer)):
+        resolution = (int(resolution), int(resolution))
+    n0, n1 = (int(r) for r in resolution)
+    if n0 < 2 or n1 < 2:
+        raise ValueError(f"resolution must be at least 2 points per coordinate, got {resolution!r}")
+    if not (np.isfinite(tolerance) and tolerance > 0):
+        raise ValueError(f"tolerance must be a positive number, got {tolerance!r}")
+    centre = np.concatenate([cycle.q, cycle.dq])
+    idx = [STATE_NAMES.index(n) for n in names]
+    if ranges is None:
+        ranges = [(centre[i] - (0.15 if i < 3 else 1.5), centre[i] + (0.15 if i < 3 else 1.5)) for i in idx]
+    ranges = [tuple(float(v) for v in r) for r in ranges]
+    if len(ranges) != 2 or any(len(r) != 2 or not r[0] < r[1] for r in ranges):
+        raise ValueError(f"ranges must be two (low, high) pairs with low < high, got {ranges!r}")
+    v0, v1 = np.linspace(*ranges[0], n0), np.linspace(*ranges[1], n1)
+    p = params_or_default(cycle.params)
+    states = np.tile(centre, (n1, n0, 1))
+    states[:, :, idx[0]] = v0[None, :]
+    states[:, :, idx[1]] = v1[:, None]
+    states = states.reshape(-1, 6)
+    if "q1" in names and "q2" not in names:
+        for s in states:
+            try:
+                s[1] = section_q2(s[0], s[2], p)
+            except ValueError:
+                s[1] = np.nan
+    outcome = np.full(len(states), 4, dtype=int)
+    ok = np.array([np.all(np.isfinite(s)) and not has_fallen(s[:3], p) for s in states], dtype=bool)
+    if np.any(ok):
+        result = simulate_many(states[ok, :3], states[ok, 3:], cycle.controller, int(num_steps), p,
+                               workers=workers, metrics_only=True)
+        codes = []
+        for m in result.metrics:
+            if m.status is StopReason.COMPLETED:
+                close = (abs(m.step_lengths[-1] - cycle.step_length) <= tolerance * abs(cycle.step_length)
+                         and abs(m.step_durations[-1] - cycle.step_duration) <= tolerance * cycle.step_duration)
+                codes.append(0 if close else 1)
+            else:
+                codes.append(2 if m.status is StopReason.FELL else 3)
+        outcome[ok] = codes
+    return Basin(coordinates=names, values=(v0, v1), outcome=outcome.reshape(n1, n0), num_steps=int(num_steps),
+                 tolerance=float(tolerance), centre=centre)
+
+
+__all__ = [
+    "BASIN_OUTCOMES",
+    "Basin",
+    "LimitCycle",
+    "ReturnMap",
+    "ReturnMapError",
+    "SECTION_COORDINATES",
+    "STATE_NAMES",
+    "basin_of_attraction",
+    "find_fixed_point",
+    "gait_start",
+    "jacobian",
+    "lift",
+    "limit_cycle",
+    "project",
+    "section_q2",
+]

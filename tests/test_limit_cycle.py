@@ -1,0 +1,166 @@
+"""bipedlab.limit_cycle: Newton and eigenvalues on maps with known answers, the post-impact section, and the
+default gait's fixed point, stability and basin."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import bipedlab
+from bipedlab.impact import RELABEL
+from bipedlab.limit_cycle import (
+    BASIN_OUTCOMES,
+    SECTION_COORDINATES,
+    ReturnMap,
+    ReturnMapError,
+    basin_of_attraction,
+    find_fixed_point,
+    jacobian,
+    lift,
+    limit_cycle,
+    project,
+    section_q2,
+)
+from bipedlab.simulate import impact_event_value
+
+
+# --- known answers -----------------------------------------------------------------------------------------
+
+
+def test_linear_map_fixed_point_and_eigenvalues():
+    # A = S diag(0.5, -0.3, rotation 0.8 e^{+-i 0.6}) S^-1: known eigenvalues, known fixed point
+    rng = np.random.default_rng(3)
+    S = rng.normal(size=(4, 4)) + 3 * np.eye(4)
+    r, th = 0.8, 0.6
+    D = np.zeros((4, 4))
+    D[0, 0], D[1, 1] = 0.5, -0.3
+    D[2:, 2:] = r * np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+    A = S @ D @ np.linalg.inv(S)
+    b = rng.normal(size=4)
+    cycle = find_fixed_point(lambda x: A @ x + b, np.zeros(4))
+    expected = np.linalg.solve(np.eye(4) - A, b)
+    np.testing.assert_allclose(cycle.fixed_point, expected, atol=1e-9)
+    assert cycle.converged and cycle.residual < 1e-9 and cycle.iterations == 1  # Newton is exact on a linear map
+    np.testing.assert_allclose(cycle.moduli, [0.8, 0.8, 0.5, 0.3], atol=1e-8)
+    assert np.isclose(abs(np.angle(cycle.eigenvalues[0])), th, atol=1e-8)
+    assert cycle.stable and cycle.spectral_radius == pytest.approx(0.8, abs=1e-8)
+
+
+def test_unstable_linear_map_is_found_and_flagged():
+    A = np.array([[1.5, 0.2], [0.0, 0.4]])
+    b = np.array([1.0, -2.0])
+    cycle = find_fixed_point(lambda x: A @ x + b, [5.0, 5.0])
+    np.testing.assert_allclose(cycle.fixed_point, np.linalg.solve(np.eye(2) - A, b), atol=1e-9)
+    assert not cycle.stable and cycle.spectral_radius == pytest.approx(1.5, abs=1e-8)
+
+
+@pytest.mark.parametrize("rate, stable", [(2.5, True), (3.2, False)])
+def test_logistic_map(rate, stable):
+    # x -> r x (1 - x): fixed point 1 - 1/r with derivative 2 - r (stable for 1 < r < 3)
+    cycle = find_fixed_point(lambda x: rate * x * (1 - x), [0.5], step=1e-5, tol=1e-12)
+    assert cycle.fixed_point[0] == pytest.approx(1 - 1 / rate, abs=1e-10)
+    assert cycle.eigenvalues[0].real == pytest.approx(2 - rate, abs=1e-8)
+    assert cycle.stable is stable
+
+
+def test_bad_arguments_are_value_errors():
+    with pytest.raises(ValueError, match="tol"):
+        find_fixed_point(lambda x: x / 2, [1.0], tol=0)
+    with pytest.raises(ValueError, match="step"):
+        jacobian(lambda x: x / 2, [1.0], step=-1)
+    with pytest.raises(ValueError, match="q1"):
+        section_q2(np.nan)
+    with pytest.raises(ValueError, match="x must be 5"):
+        lift([0.1, 0.2])
+
+
+# --- the post-impact section ---------------------------------------------------------------------------------
+
+
+def test_section_lies_on_the_impact_event():
+    for q1 in (-0.4, -0.3, -0.2):
+        q, dq = lift([q1, 0.2, 0.8, -1.1, 4.6])
+        assert q[1] > 0
+        # the pre-impact configuration (legs relabelled back) is exactly on the event
+        assert abs(impact_event_value(RELABEL @ q)) < 1e-12
+        np.testing.assert_array_equal(project(q, dq), [q1, 0.2, 0.8, -1.1, 4.6])
+
+
+def test_post_impact_states_of_a_walk_are_on_the_section():
+    walk = bipedlab.default_walk(6)
+    for step in walk.steps[1:]:
+        q, dq = lift(project(step.q[0], step.dq[0]))
+        assert q[1] == pytest.approx(step.q[0, 1], abs=1e-9)
+
+
+# --- the default gait --------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def cycle():
+    return limit_cycle()
+
+
+def test_default_gait_fixed_point_maps_to_itself(cycle):
+    assert cycle.converged and cycle.residual < 1e-5
+    P = ReturnMap()
+    np.testing.assert_allclose(P(cycle.fixed_point), cycle.fixed_point, atol=1e-5)
+    # and the walk from the course start settles there: the 10th post-impact state is within 1e-3
+    walk = bipedlab.default_walk(11)
+    np.testing.assert_allclose(project(walk.steps[10].q[0], walk.steps[10].dq[0]), cycle.fixed_point, atol=1e-3)
+    assert cycle.step_length == pytest.approx(bipedlab.analyse(walk).step_lengths[-1], abs=1e-3)
+    assert len(cycle.eigenvalues) == len(SECTION_COORDINATES)
+
+
+def test_default_gait_is_a_stable_limit_cycle(cycle):
+    assert cycle.stable
+    assert 0.3 < cycle.spectral_radius < 0.5  # 0.40 measured: a deviation shrinks by 60 % per step
+    # the dominant pair does not depend on the difference step
+    for h in (3e-4, 3e-3):
+        moduli = np.abs(np.linalg.eigvals(jacobian(ReturnMap(), cycle.fixed_point, h)))
+        assert np.max(moduli) == pytest.approx(cycle.spectral_radius, abs=0.02)
+
+
+def test_eigenvalues_predict_the_simulated_decay(cycle):
+    P = ReturnMap()
+    rng = np.random.default_rng(0)
+    delta0 = 2e-3 * rng.normal(size=5)
+    x = cycle.fixed_point + delta0
+    predicted = delta0.copy()
+    norms = [np.linalg.norm(delta0)]
+    for k in range(1, 7):
+        x = P(x)
+        predicted = cycle.jacobian @ predicted  # J^k delta0 = V Lambda^k V^-1 delta0
+        simulated = x - cycle.fixed_point
+        norms.append(np.linalg.norm(simulated))
+        assert np.linalg.norm(simulated - predicted) < 0.15 * np.linalg.norm(predicted) + 2e-6, k
+    # J is far from normal (a deviation first grows, then decays), but the decay rate per step over
+    # steps 2-6 is the spectral radius: 0.41 simulated against 0.40
+    rate = (norms[6] / norms[2]) ** 0.25
+    assert rate == pytest.approx(cycle.spectral_radius, rel=0.25)
+
+
+def test_a_step_without_impact_is_a_clear_error():
+    with pytest.raises(ReturnMapError, match="no impact"):
+        ReturnMap(controller=None)([-0.3, 0.25, 0.8, -1.1, 9.0])  # passive, torso thrown forward: falls
+
+
+def test_basin_of_attraction(cycle):
+    basin = basin_of_attraction(cycle, ("dq1", "dq3"), resolution=(5, 5), num_steps=15)
+    assert basin.outcome.shape == (5, 5)
+    assert basin.attracted[2, 2]  # the centre of the grid is the fixed point itself
+    assert 0 < basin.fraction <= 1
+    assert sum(basin.counts().values()) == 25 and set(basin.counts()) == set(BASIN_OUTCOMES)
+    # hip and torso both thrown forward hard: the walker falls (torso past horizontal)
+    far = basin_of_attraction(cycle, ("dq1", "dq3"), ranges=((2.0, 3.0), (10.0, 12.0)), resolution=(2, 2),
+                              num_steps=10)
+    assert far.counts()["fell"] == 4
+    with pytest.raises(ValueError, match="coordinates"):
+        basin_of_attraction(cycle, ("dq1", "x"))
+    with pytest.raises(ValueError, match="limit_cycle"):
+        basin_of_attraction(find_fixed_point(lambda x: x / 2, [1.0]))
+
+
+def test_basin_over_q1_stays_on_the_section(cycle):
+    basin = basin_of_attraction(cycle, ("q1", "dq1"), ranges=((-0.35, -0.25), (0.6, 1.0)), resolution=3,
+                                num_steps=10)
+    assert basin.attracted[1, 1]
