@@ -1,0 +1,165 @@
+"""Reference solutions and typical wrong answers, keyed by exercise (see ``tests/test_exercises.py``)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import sympy as sp
+
+from bipedlab import VirtualConstraintPD
+
+L1, L2, L3 = 0.5, 0.5, 0.35
+M1, M2, M3, G0 = 7.0, 7.0, 17.0, 9.81
+ALPHA = math.radians(10.4)
+
+# --- 01 kinematics ---------------------------------------------------------------------------------------
+q1, q2, q3, l1, l2, l3 = sp.symbols("q1 q2 q3 l1 l2 l3")
+z_t = l1 * sp.cos(q1) + l3 * sp.cos(q3)
+
+
+def z_swf(q):
+    return L1 * math.cos(q[0]) - L2 * math.cos(q[1])
+
+
+def z_swf_plus(q):  # wrong: the swing leg added
+    return L1 * math.cos(q[0]) + L2 * math.cos(q[1])
+
+
+half = math.asin(0.15 / L1)  # the legs span 0.3 m: sin(q1) = 0.15 / l1
+
+# --- 02 dynamics ---------------------------------------------------------------------------------------------
+
+
+def V(q):
+    hip_z = L1 * math.cos(q[0])
+    return G0 * (M1 * hip_z / 2 + M2 * (hip_z - L2 / 2 * math.cos(q[1])) + M3 * (hip_z + L3 / 2 * math.cos(q[2])))
+
+
+def V_full_lengths(q):  # wrong: the masses at the ends of the links
+    hip_z = L1 * math.cos(q[0])
+    return G0 * (M1 * hip_z + M2 * (hip_z - L2 * math.cos(q[1])) + M3 * (hip_z + L3 * math.cos(q[2])))
+
+
+def G(q):
+    return np.array([-G0 * (M1 / 2 + M2 + M3) * L1 * math.sin(q[0]),
+                     G0 * M2 * L2 / 2 * math.sin(q[1]),
+                     -G0 * M3 * L3 / 2 * math.sin(q[2])])
+
+
+def G_flipped(q):  # wrong: the sign of the report's eq. 2
+    return -G(q)
+
+
+# --- 03 impact ---------------------------------------------------------------------------------------------
+
+
+def _loss(a):
+    from bipedlab import kinetic_energy_loss  # the student may use the package's loss: the exercise is the search
+
+    return kinetic_energy_loss([a, -a, math.pi / 10], [1.0, 0.2, 0.0])
+
+
+def max_loss_alpha():
+    grid = np.linspace(0.01, math.pi / 2 - 0.01, 2001)
+    a = grid[np.argmax([_loss(x) for x in grid])]
+    from scipy.optimize import minimize_scalar
+
+    return minimize_scalar(lambda x: -_loss(x), bracket=(a - 0.01, a, a + 0.01), tol=1e-12).x
+
+
+def report_loss():
+    from bipedlab import impact_map, kinetic_energy
+
+    qm, dqm = np.array([math.pi / 6, -math.pi / 6, math.pi / 10]), np.array([1.0, 0.2, 0.0])
+    qp, dqp = impact_map(qm, dqm)
+    return 1 - kinetic_energy(qp, dqp) / kinetic_energy(qm, dqm)
+
+
+# --- 04 integrators ---------------------------------------------------------------------------------------------
+
+
+def semi_implicit_step(f, t, x, dt):
+    n = len(x) // 2
+    v = x[n:] + dt * f(t, x)[n:]
+    return np.concatenate([x[:n] + dt * v, v])
+
+
+def explicit_step(f, t, x, dt):  # wrong: explicit Euler
+    return x + dt * f(t, x)
+
+
+def rk4_order():
+    from bipedlab.integrators import Oscillator, integrate, rk4
+
+    osc = Oscillator()
+    errors = [abs(integrate(rk4, osc.rhs, osc.x0, dt, 5.0).x[-1, 0] - osc.exact(5.0)[0]) for dt in (0.05, 0.025)]
+    return math.log2(errors[0] / errors[1])
+
+
+# --- 05 virtual constraints ---------------------------------------------------------------------------------------------
+
+
+def y(q):
+    return np.array([q[2] - ALPHA, -q[1] - q[0]])
+
+
+def y_wrong(q):  # wrong: y2 = q2 - q1
+    return np.array([q[2] - ALPHA, q[1] - q[0]])
+
+
+def reward_by_hand():
+    from bipedlab import analyse, default_walk
+
+    m = analyse(default_walk())
+    return abs(0.4 - m.mean_velocity) + 0.5 * m.effort / m.distance
+
+
+def steps_to_shrink():
+    from bipedlab.limit_cycle import limit_cycle
+
+    rho = max(abs(limit_cycle().eigenvalues))
+    n = 1
+    while rho**n > 1e-3:
+        n += 1
+    return n
+
+
+REFERENCE = {
+    "01.jacobian_entry": sp.diff(z_t, q3),
+    "01.swing_foot_height": z_swf,
+    "01.double_support_ik": [half, -half, 0.0],
+    "02.mass_matrix_entry": (M1 / 4 + M2 + M3) * L1**2,
+    "02.potential_energy": V,
+    "02.gravity_vector": G,
+    "03.relabel": [-math.pi / 6, math.pi / 6, math.pi / 10],
+    "03.energy_loss": report_loss,
+    "03.max_loss_alpha": max_loss_alpha,
+    "04.semi_implicit_euler": semi_implicit_step,
+    "04.stability_limit": 2 / math.sqrt(5),
+    "04.rk4_order": rk4_order,
+    "05.outputs": y,
+    "05.reward": reward_by_hand,
+    "05.tune_for_half_metre": VirtualConstraintPD(alpha=0.03),
+    "05.limit_cycle_steps": steps_to_shrink,
+}
+"""The right answer per exercise; a zero-argument function stands for the value it computes."""
+
+WRONG = {
+    "01.jacobian_entry": [sp.Integer(0), -sp.diff(z_t, q3), lambda q: L3 * math.cos(q[2])],
+    "01.swing_foot_height": [z_swf_plus],
+    "01.double_support_ik": [[-half, half, 0.0], [half, half, 0.0]],
+    "02.mass_matrix_entry": [M1 * (L1 / 2) ** 2, (M1 + M2 + M3) * L1**2],
+    "02.potential_energy": [V_full_lengths],
+    "02.gravity_vector": [G_flipped],
+    "03.relabel": [[math.pi / 6, -math.pi / 6, math.pi / 10]],
+    "03.energy_loss": [27.9, 0.721],
+    "03.max_loss_alpha": [math.pi / 4, 0.3205, 48.5],
+    "04.semi_implicit_euler": [explicit_step],
+    "04.stability_limit": [math.sqrt(20) / 2, 2 / 5],
+    "04.rk4_order": [5.0, 2.0],
+    "05.outputs": [y_wrong],
+    "05.reward": [0.47, abs(0.4 - 0.87)],
+    "05.tune_for_half_metre": [VirtualConstraintPD(), VirtualConstraintPD(alpha=0.4), "fast"],
+    "05.limit_cycle_steps": [5, 3.5],
+}
+"""Typical wrong answers per exercise (each must be judged wrong)."""
