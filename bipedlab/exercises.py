@@ -348,13 +348,16 @@ def _energy_loss(answer):
     return f"correct: {100 * expected:.2f} % of the kinetic energy is lost (report: 27.9 %)."
 
 
+MAX_LOSS_DQ_MINUS = (1.0, 0.0, 0.0)  # the swing leg not rotating at impact (Figure 4 of notebook 03 uses [1, 0.2, 0])
+
+
 def _max_loss_alpha() -> tuple[float, float]:
     from scipy.optimize import minimize_scalar
 
     from .impact import kinetic_energy_loss
 
     def loss(a):
-        return kinetic_energy_loss([a, -a, REPORT_Q_MINUS[2]], REPORT_DQ_MINUS)
+        return kinetic_energy_loss([a, -a, REPORT_Q_MINUS[2]], MAX_LOSS_DQ_MINUS)
 
     res = minimize_scalar(lambda a: -loss(a), bounds=(0.01, math.pi / 2 - 0.01), method="bounded",
                           options={"xatol": 1e-10})
@@ -363,10 +366,10 @@ def _max_loss_alpha() -> tuple[float, float]:
 
 @_exercise(
     "03.max_loss_alpha",
-    "Impacts at q- = [a, -a, pi/10] (half inter-leg angle a), dq- = [1, 0.2, 0]: which a in (0, pi/2) "
-    "loses the largest fraction of kinetic energy? [rad]",
-    "Scan kinetic_energy_loss over a (or use scipy.optimize.minimize_scalar on minus the loss); the "
-    "maximum is inside the interval, not at an end.",
+    "Impacts at q- = [a, -a, pi/10] (half inter-leg angle a) with the swing leg not rotating, "
+    "dq- = [1, 0, 0]: which a in (0, pi/2) loses the largest fraction of kinetic energy? [rad], to 1e-3",
+    "Scan kinetic_energy_loss over a, then refine (e.g. scipy.optimize.minimize_scalar on minus the loss); "
+    "the maximum is inside the interval, and it moves with dq-.",
 )
 def _max_loss(answer):
     a_star, loss_star = _max_loss_alpha()
@@ -375,11 +378,13 @@ def _max_loss(answer):
         extra = ""
         if math.isclose(got, loss_star, rel_tol=1e-2):
             extra = " That is the loss, not the angle."
+        elif abs(got - 0.85) < 0.01:
+            extra = " That is Figure 4's peak, for dq- = [1, 0.2, 0]."
         elif abs(got - math.degrees(a_star)) < 0.2:
             extra = " Give the angle in radians."
         raise _Wrong(f"a = {got:.4g} rad is not the maximiser.{extra}")
     return (f"correct: a* = {a_star:.4f} rad ({math.degrees(a_star):.1f} deg) loses {100 * loss_star:.1f} % "
-            f"(at pi/6 it is 27.9 %).")
+            f"(for dq- = [1, 0.2, 0] the peak is near 0.85 rad).")
 
 
 # ---------------------------------------------------------------------------------------------------------

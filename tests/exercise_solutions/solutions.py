@@ -56,7 +56,7 @@ def G_flipped(q):  # wrong: the sign of the report's eq. 2
 def _loss(a):
     from bipedlab import kinetic_energy_loss  # the student may use the package's loss: the exercise is the search
 
-    return kinetic_energy_loss([a, -a, math.pi / 10], [1.0, 0.2, 0.0])
+    return kinetic_energy_loss([a, -a, math.pi / 10], [1.0, 0.0, 0.0])
 
 
 def max_loss_alpha():
@@ -153,7 +153,7 @@ WRONG = {
     "02.gravity_vector": [G_flipped],
     "03.relabel": [[math.pi / 6, -math.pi / 6, math.pi / 10]],
     "03.energy_loss": [27.9, 0.721],
-    "03.max_loss_alpha": [math.pi / 4, 0.3205, 48.5],
+    "03.max_loss_alpha": [math.pi / 4, 0.85, 0.3254, 45.6],
     "04.semi_implicit_euler": [explicit_step],
     "04.stability_limit": [math.sqrt(20) / 2, 2 / 5],
     "04.rk4_order": [5.0, 2.0],
