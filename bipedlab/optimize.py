@@ -630,3 +630,56 @@ __all__ = [
     "default_bounds",
     "optimize_gait",
 ]
+
+
+# ---------------------------------------------------------------------------------------------------------
+# slow gaits: Table 1 at 0.05 m/s
+
+MIN_HIP_HEIGHT = 0.25  # [m], l1 / 2 for the course legs: the fall rule "hip below half the leg length"
+
+
+def lowest_hip(solution: Solution) -> float:
+    """The lowest hip height l1 cos q1 over every sample of a walk [m]."""
+    return float(np.min(solution.params.l1 * np.cos(solution.q[:, 0])))
+
+
+@dataclass(frozen=True)
+class ConstrainedGaitObjective(GaitObjective):
+    """The reward of eq. 14 (:class:`GaitObjective`) with two more corner cases that score the penalty:
+
+    * the hip drops below ``min_hip_height`` [m] at any sample (reason "hip too low"; default l1 / 2 =
+      0.25 m, which makes a gait valid under both fall rules, "hip at the ground" and "hip below half the
+      leg length", and excludes the "splits" gaits of notebook 05, section 2.4);
+    * a step lasts longer than ``max_step_duration`` [s] (reason "step too long"; None: only the 2 s rule
+      of the simulator). A margin below 2 s keeps a search away from gaits that just make the 2 s rule.
+
+    The hip check re-simulates the candidates that pass every other test (one more batch of
+    :func:`bipedlab.batch.simulate_many`, keeping the trajectories).
+    """
+
+    min_hip_height: float = MIN_HIP_HEIGHT
+    max_step_duration: float | None = None
+
+    def evaluate_many(self, ps, workers: int = 1) -> list[Evaluation]:
+        evaluations = super().evaluate_many(ps, workers)
+        ok = []
+        for i, e in enumerate(evaluations):
+            if e.reason != "ok":
+                continue
+            if self.max_step_duration is not None and np.any(e.metrics.step_durations > self.max_step_duration):
+                evaluations[i] = Evaluation(self.penalty, "step too long", e.metrics)
+            else:
+                ok.append(i)
+        if ok and self.min_hip_height > 0:
+            gaits = [self.gait(ps[i]) for i in ok]
+            result = simulate_many(
+                np.array([g.q0 for g in gaits]), np.array([g.dq0 for g in gaits]),
+                [g.controller() for g in gaits], self.num_steps, self.params, workers=max(1, int(workers)),
+            )
+            for i, solution in zip(ok, result.solutions):
+                if lowest_hip(solution) < self.min_hip_height:
+                    evaluations[i] = Evaluation(self.penalty, "hip too low", evaluations[i].metrics)
+        return evaluations
+
+
+__all__ += ["ConstrainedGaitObjective", "MIN_HIP_HEIGHT", "lowest_hip"]
