@@ -16,6 +16,7 @@ shows a traceback: an exception in the student's code is reported in one line, w
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -351,6 +352,7 @@ def _energy_loss(answer):
 MAX_LOSS_DQ_MINUS = (1.0, 0.0, 0.0)  # the swing leg not rotating at impact (Figure 4 of notebook 03 uses [1, 0.2, 0])
 
 
+@functools.cache
 def _max_loss_alpha() -> tuple[float, float]:
     from scipy.optimize import minimize_scalar
 
@@ -523,6 +525,7 @@ def _tune(answer):
     return f"correct: {m.mean_velocity:.3f} m/s over the last step, 10 steps."
 
 
+@functools.cache
 def _steps_to_shrink(factor: float = 1000.0) -> int:
     from .limit_cycle import limit_cycle
 

@@ -651,7 +651,10 @@ class ConstrainedGaitObjective(GaitObjective):
       0.25 m, which makes a gait valid under both fall rules, "hip at the ground" and "hip below half the
       leg length", and excludes the "splits" gaits of notebook 05, section 2.4);
     * a step lasts longer than ``max_step_duration`` [s] (reason "step too long"; None: only the 2 s rule
-      of the simulator). A margin below 2 s keeps a search away from gaits that just make the 2 s rule.
+      of the simulator). A margin below 2 s keeps a search away from gaits that just make the 2 s rule;
+    * a step is shorter than ``min_step_length`` [m] (reason "step too short"; default 0: any forward step).
+      Without it a search for a slow last step finds "tap dancing": the swing foot grazing the virtual
+      clearance every few tens of milliseconds, centimetre steps that go nowhere.
 
     The hip check re-simulates the candidates that pass every other test (one more batch of
     :func:`bipedlab.batch.simulate_many`, keeping the trajectories).
@@ -659,6 +662,7 @@ class ConstrainedGaitObjective(GaitObjective):
 
     min_hip_height: float = MIN_HIP_HEIGHT
     max_step_duration: float | None = None
+    min_step_length: float = 0.0
 
     def evaluate_many(self, ps, workers: int = 1) -> list[Evaluation]:
         evaluations = super().evaluate_many(ps, workers)
@@ -668,6 +672,8 @@ class ConstrainedGaitObjective(GaitObjective):
                 continue
             if self.max_step_duration is not None and np.any(e.metrics.step_durations > self.max_step_duration):
                 evaluations[i] = Evaluation(self.penalty, "step too long", e.metrics)
+            elif self.min_step_length > 0 and np.any(e.metrics.step_lengths < self.min_step_length):
+                evaluations[i] = Evaluation(self.penalty, "step too short", e.metrics)
             else:
                 ok.append(i)
         if ok and self.min_hip_height > 0:
