@@ -689,3 +689,78 @@ class ConstrainedGaitObjective(GaitObjective):
 
 
 __all__ += ["ConstrainedGaitObjective", "MIN_HIP_HEIGHT", "lowest_hip"]
+
+
+@dataclass
+class SlowGaitSearch:
+    """What :func:`find_slow_gait` found: the final (local) result, the global stage (None when skipped),
+    the objective both used, and the checks of the best walk (lowest hip [m], longest step [s])."""
+
+    result: OptimizationResult
+    global_result: OptimizationResult | None
+    objective: ConstrainedGaitObjective
+    lowest_hip: float
+    longest_step: float
+
+    @property
+    def best(self) -> GaitParameters:
+        return self.result.best
+
+    @property
+    def metrics(self) -> GaitMetrics | None:
+        return self.result.metrics
+
+    def solution(self) -> Solution:
+        return self.result.solution()
+
+
+def find_slow_gait(
+    target_velocity: float = 0.05,
+    start: GaitParameters | Sequence[float] | None = None,
+    *,
+    global_evaluations: int = 60000,
+    local_evaluations: int = 3000,
+    seed: int | None = 0,
+    popsize: int = 15,
+    free: Sequence[str] | None = None,
+    max_step_duration: float | None = 1.5,
+    min_step_length: float = 0.05,
+    min_hip_height: float = MIN_HIP_HEIGHT,
+    on_ground: bool = True,
+    workers: int = 1,
+    progress: bool = True,
+) -> SlowGaitSearch:
+    """A 10-step gait whose last step walks at ``target_velocity`` (report Table 1, w = (1, 0, 0)).
+
+    Two stages on the eq. 14 reward with w = (1, 0, 0), as :class:`ConstrainedGaitObjective` (hip never
+    below ``min_hip_height``, no step longer than ``max_step_duration`` or shorter than
+    ``min_step_length``): a global search, differential evolution over the decision space of
+    :func:`default_bounds` *including the initial state* (``global_evaluations``, ``popsize``, ``seed``;
+    ``start`` is one member of its first population), then Nelder-Mead from its best
+    (``local_evaluations``). ``global_evaluations=0`` skips the global stage: Nelder-Mead starts at
+    ``start`` (e.g. a stored result, to verify and polish it). ``free`` as in :func:`optimize_gait`.
+    """
+    if isinstance(global_evaluations, bool) or int(global_evaluations) < 0:
+        raise ValueError(f"global_evaluations must be a non-negative integer, got {global_evaluations!r}")
+    objective = ConstrainedGaitObjective(
+        w1=1.0, target_velocity=float(target_velocity), num_steps=10, on_ground=on_ground,
+        min_hip_height=min_hip_height, max_step_duration=max_step_duration, min_step_length=min_step_length,
+    )
+    x0 = GaitParameters() if start is None else start
+    global_result = None
+    if int(global_evaluations) > 0:
+        global_result = optimize_gait(objective, "differential-evolution", x0=x0, free=free, seed=seed,
+                                      max_evaluations=int(global_evaluations), popsize=popsize, workers=workers,
+                                      progress=progress)
+        x0 = global_result.best
+    result = optimize_gait(objective, "nelder-mead", x0=x0, free=free, max_evaluations=local_evaluations,
+                           workers=workers, progress=progress)
+    if global_result is not None and global_result.best_value < result.best_value:
+        result = global_result  # cannot happen (NM starts at the DE best), but never return a worse gait
+    solution = result.solution()
+    durations = [s.duration for s in solution.steps]
+    return SlowGaitSearch(result=result, global_result=global_result, objective=objective,
+                          lowest_hip=lowest_hip(solution), longest_step=float(max(durations)))
+
+
+__all__ += ["SlowGaitSearch", "find_slow_gait"]
