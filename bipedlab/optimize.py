@@ -648,3 +648,137 @@ __all__ = [
     "default_bounds",
     "optimize_gait",
 ]
+
+
+# ---------------------------------------------------------------------------------------------------------
+# slow gaits: Table 1 at 0.05 m/s
+
+MIN_HIP_HEIGHT = 0.25  # [m], l1 / 2 for the course legs: the fall rule "hip below half the leg length"
+
+
+def lowest_hip(solution: Solution) -> float:
+    """The lowest hip height l1 cos q1 over every sample of a walk [m]."""
+    return float(np.min(solution.params.l1 * np.cos(solution.q[:, 0])))
+
+
+@dataclass(frozen=True)
+class ConstrainedGaitObjective(GaitObjective):
+    """The reward of eq. 14 (:class:`GaitObjective`) with two more corner cases that score the penalty:
+
+    * the hip drops below ``min_hip_height`` [m] at any sample (reason "hip too low"; default l1 / 2 =
+      0.25 m, which makes a gait valid under both fall rules, "hip at the ground" and "hip below half the
+      leg length", and excludes the "splits" gaits of notebook 05, section 2.4);
+    * a step lasts longer than ``max_step_duration`` [s] (reason "step too long"; None: only the 2 s rule
+      of the simulator). A margin below 2 s keeps a search away from gaits that just make the 2 s rule;
+    * a step is shorter than ``min_step_length`` [m] (reason "step too short"; default 0: any forward step).
+      Without it a search for a slow last step finds "tap dancing": the swing foot grazing the virtual
+      clearance every few tens of milliseconds, centimetre steps that go nowhere.
+
+    The hip check re-simulates the candidates that pass every other test (one more batch of
+    :func:`bipedlab.batch.simulate_many`, keeping the trajectories).
+    """
+
+    min_hip_height: float = MIN_HIP_HEIGHT
+    max_step_duration: float | None = None
+    min_step_length: float = 0.0
+
+    def evaluate_many(self, ps, workers: int = 1) -> list[Evaluation]:
+        evaluations = super().evaluate_many(ps, workers)
+        ok = []
+        for i, e in enumerate(evaluations):
+            if e.reason != "ok":
+                continue
+            if self.max_step_duration is not None and np.any(e.metrics.step_durations > self.max_step_duration):
+                evaluations[i] = Evaluation(self.penalty, "step too long", e.metrics)
+            elif self.min_step_length > 0 and np.any(e.metrics.step_lengths < self.min_step_length):
+                evaluations[i] = Evaluation(self.penalty, "step too short", e.metrics)
+            else:
+                ok.append(i)
+        if ok and self.min_hip_height > 0:
+            gaits = [self.gait(ps[i]) for i in ok]
+            result = simulate_many(
+                np.array([g.q0 for g in gaits]), np.array([g.dq0 for g in gaits]),
+                [g.controller() for g in gaits], self.num_steps, self.params, workers=max(1, int(workers)),
+            )
+            for i, solution in zip(ok, result.solutions):
+                if lowest_hip(solution) < self.min_hip_height:
+                    evaluations[i] = Evaluation(self.penalty, "hip too low", evaluations[i].metrics)
+        return evaluations
+
+
+__all__ += ["ConstrainedGaitObjective", "MIN_HIP_HEIGHT", "lowest_hip"]
+
+
+@dataclass
+class SlowGaitSearch:
+    """What :func:`find_slow_gait` found: the final (local) result, the global stage (None when skipped),
+    the objective both used, and the checks of the best walk (lowest hip [m], longest step [s])."""
+
+    result: OptimizationResult
+    global_result: OptimizationResult | None
+    objective: ConstrainedGaitObjective
+    lowest_hip: float
+    longest_step: float
+
+    @property
+    def best(self) -> GaitParameters:
+        return self.result.best
+
+    @property
+    def metrics(self) -> GaitMetrics | None:
+        return self.result.metrics
+
+    def solution(self) -> Solution:
+        return self.result.solution()
+
+
+def find_slow_gait(
+    target_velocity: float = 0.05,
+    start: GaitParameters | Sequence[float] | None = None,
+    *,
+    global_evaluations: int = 60000,
+    local_evaluations: int = 3000,
+    seed: int | None = 0,
+    popsize: int = 15,
+    free: Sequence[str] | None = None,
+    max_step_duration: float | None = 1.5,
+    min_step_length: float = 0.05,
+    min_hip_height: float = MIN_HIP_HEIGHT,
+    on_ground: bool = True,
+    workers: int = 1,
+    progress: bool = True,
+) -> SlowGaitSearch:
+    """A 10-step gait whose last step walks at ``target_velocity`` (report Table 1, w = (1, 0, 0)).
+
+    Two stages on the eq. 14 reward with w = (1, 0, 0), as :class:`ConstrainedGaitObjective` (hip never
+    below ``min_hip_height``, no step longer than ``max_step_duration`` or shorter than
+    ``min_step_length``): a global search, differential evolution over the decision space of
+    :func:`default_bounds` *including the initial state* (``global_evaluations``, ``popsize``, ``seed``;
+    ``start`` is one member of its first population), then Nelder-Mead from its best
+    (``local_evaluations``). ``global_evaluations=0`` skips the global stage: Nelder-Mead starts at
+    ``start`` (e.g. a stored result, to verify and polish it). ``free`` as in :func:`optimize_gait`.
+    """
+    if isinstance(global_evaluations, bool) or int(global_evaluations) < 0:
+        raise ValueError(f"global_evaluations must be a non-negative integer, got {global_evaluations!r}")
+    objective = ConstrainedGaitObjective(
+        w1=1.0, target_velocity=float(target_velocity), num_steps=10, on_ground=on_ground,
+        min_hip_height=min_hip_height, max_step_duration=max_step_duration, min_step_length=min_step_length,
+    )
+    x0 = GaitParameters() if start is None else start
+    global_result = None
+    if int(global_evaluations) > 0:
+        global_result = optimize_gait(objective, "differential-evolution", x0=x0, free=free, seed=seed,
+                                      max_evaluations=int(global_evaluations), popsize=popsize, workers=workers,
+                                      progress=progress)
+        x0 = global_result.best
+    result = optimize_gait(objective, "nelder-mead", x0=x0, free=free, max_evaluations=local_evaluations,
+                           workers=workers, progress=progress)
+    if global_result is not None and global_result.best_value < result.best_value:
+        result = global_result  # cannot happen (NM starts at the DE best), but never return a worse gait
+    solution = result.solution()
+    durations = [s.duration for s in solution.steps]
+    return SlowGaitSearch(result=result, global_result=global_result, objective=objective,
+                          lowest_hip=lowest_hip(solution), longest_step=float(max(durations)))
+
+
+__all__ += ["SlowGaitSearch", "find_slow_gait"]
