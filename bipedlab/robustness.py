@@ -1,0 +1,410 @@
+"""Robustness of a gait to pushes and to sensor noise (report sections 2.3.8 and 2.3.9).
+
+* :func:`push_threshold`: the largest horizontal push (F_x > 0) or pull (F_x < 0) on the hip, lasting
+  0.2 s from a given onset, that the walker survives, found by bisection and then checked on a grid,
+  because survival need not be monotone in the force. **Survived** means: at least
+  :data:`IMPACTS_AFTER_PUSH` = 10 impacts after the push has ended, without a fall before them.
+* :func:`push_phase_sweep`: that threshold for onsets spread over one gait cycle (:func:`gait_cycle`).
+* :func:`noise_tolerance`: per state coordinate, the largest noise standard deviation sigma at which at
+  least 5 of 6 seeds still walk 20 steps. The controller is sampled at 1 kHz with zero-order hold and
+  one fresh, seeded Gaussian draw per sample (:class:`~bipedlab.SampledControl`); noise drawn at every
+  integrator call would make the adaptive step size collapse.
+
+Every search runs its candidates in batches through :func:`bipedlab.simulate_many` (compiled engine,
+threads). Results are small frozen dataclasses.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .batch import simulate_many
+from .params import BipedParams
+from .simulate import COURSE_DQ0, COURSE_Q0, simulate
+from .simulation.inputs import STATE_NAMES, Push, SampledControl
+from .simulation.results import Solution, StopReason
+
+IMPACTS_AFTER_PUSH = 10
+"""A push is survived when the walker makes this many impacts after the push ends, without falling first."""
+PUSH_DURATION = 0.2
+"""[s], report section 2.3.8."""
+NOISE_STEPS = 20
+"""A noisy run walks when it completes this many steps."""
+NOISE_SEEDS = 6
+NOISE_REQUIRED = 5
+"""At least this many of :data:`NOISE_SEEDS` seeds must walk."""
+
+
+def _check_positive_int(name, value, minimum=1):
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def _check_positive(name, value):
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a number, got {value!r}")
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be positive and finite, got {value!r}")
+    return float(value)
+
+
+# ------------------------------------------------------------------------------------------- gait cycle
+
+
+@dataclass(frozen=True)
+class GaitCycle:
+    """The periodic pattern of a walk's impacts (the VMC gait repeats every few impacts, not every one).
+
+    Attributes
+    ----------
+    impacts : int
+        Impacts per cycle (1 for a one-step limit cycle; the report's optimised VMC set gives 3).
+    duration : float
+        Length of the cycle [s].
+    start_time : float
+        Absolute time of the impact that starts the chosen cycle [s].
+    start_step : int
+        Index (0-based) of the step that starts at ``start_time``.
+    q, dq : (3,) arrays
+        The post-impact state at ``start_time`` [rad, rad/s]: a start on the cycle.
+    mismatch : float
+        max |x_k - x_{k - impacts}| over the checked post-impact states (how periodic it is).
+    """
+
+    impacts: int
+    duration: float
+    start_time: float
+    start_step: int
+    q: np.ndarray
+    dq: np.ndarray
+    mismatch: float
+
+
+def gait_cycle(solution: Solution, *, max_period: int = 8, tol: float = 1e-3, after_time: float = 0.0,
+               check: int = 3) -> GaitCycle:
+    """Find the period (in impacts) of a walk's post-impact states, and a cycle starting after ``after_time``.
+
+    The period is the smallest p <= max_period with |x_k - x_{k-p}| <= tol for the last ``check`` cycles'
+    worth of post-impact states x_k (max norm over q [rad] and dq [rad/s]). Raises ValueError when the walk
+    is too short or not periodic to that tolerance (simulate more steps, or loosen tol).
+    """
+    if not isinstance(solution, Solution):
+        raise TypeError(f"solution must be a Solution from simulate(), got {type(solution).__name__}")
+    max_period = _check_positive_int("max_period", max_period)
+    check = _check_positive_int("check", check)
+    starts = [s for s in solution.steps[1:]]  # steps that begin with an impact
+    x = np.array([np.concatenate((s.q[0], s.dq[0])) for s in starts])
+    best = None
+    for p in range(1, max_period + 1):
+        n_check = check * p
+        if len(x) < n_check + p:
+            break
+        mismatch = float(np.max(np.abs(x[-n_check:] - x[-n_check - p:-p])))
+        if mismatch <= tol:
+            best = (p, mismatch)
+            break
+    if best is None:
+        raise ValueError(f"no period of at most {max_period} impacts found to tol = {tol} in "
+                         f"{len(x)} post-impact states; simulate more steps or loosen tol")
+    p, mismatch = best
+    times = np.array([s.t[0] for s in starts])
+    # the cycle's phase reference: the post-impact state of the cycle that matches the last one
+    ref = len(x) - p
+    candidates = [k for k in range(ref % p, len(x) - p + 1, p) if times[k] >= after_time]
+    if not candidates:
+        raise ValueError(f"no complete cycle starts after t = {after_time} s")
+    k = candidates[0]
+    duration = float(times[k + p] - times[k]) if k + p < len(times) else float(times[-1] - times[-1 - p])
+    return GaitCycle(impacts=p, duration=duration, start_time=float(times[k]), start_step=k + 1,
+                     q=x[k, :3].copy(), dq=x[k, 3:].copy(), mismatch=mismatch)
+
+
+def step_midpoint(solution: Solution, step: int) -> float:
+    """The time midpoint of step ``step`` (1-based; step 1 starts at the initial state) [s]."""
+    step = _check_positive_int("step", step)
+    if step > len(solution.steps) or solution.steps[step - 1].t_impact is None:
+        raise ValueError(f"the walk has no complete step {step}")
+    s = solution.steps[step - 1]
+    return 0.5 * (float(s.t[0]) + float(s.t_impact))
+
+
+# ----------------------------------------------------------------------------------------------- pushes
+
+
+def _push_survived(metrics, push_end: float, impacts_after: int) -> bool:
+    times = np.asarray(metrics.impact_times)
+    return int(np.sum(times > push_end)) >= impacts_after
+
+
+@dataclass(frozen=True)
+class PushThreshold:
+    """The largest push survived in one direction (report section 2.3.8).
+
+    Attributes
+    ----------
+    direction : int
+        +1: pushes (F_x > 0, forwards); -1: pulls (F_x < 0).
+    threshold : float
+        Signed force [N]: the largest |F_x| that bisection found survived (direction * |F|).
+    bracket : (float, float)
+        |F| survived and |F| failed that bisection ended with [N] (threshold = direction * bracket[0]).
+    onset : float
+        Absolute start time of the push [s]; it lasts ``duration`` [s].
+    duration : float
+    grid_forces : (n,) array
+        Signed forces of the grid check [N].
+    grid_survived : (n,) bool array
+    monotone : bool
+        True when the grid agrees with a single threshold (survived below it, failed above it).
+    largest_survived_on_grid : float
+        Signed largest grid force survived [N] (differs from ``threshold`` when survival is not monotone).
+    capped : bool
+        True when even the largest force tried was survived (the threshold is at least ``bracket[0]``).
+    simulations : int
+    """
+
+    direction: int
+    threshold: float
+    bracket: tuple[float, float]
+    onset: float
+    duration: float
+    grid_forces: np.ndarray = field(repr=False)
+    grid_survived: np.ndarray = field(repr=False)
+    monotone: bool
+    largest_survived_on_grid: float
+    capped: bool
+    simulations: int
+
+
+def _survives_pushes(controller, forces, onset, duration, num_steps, q0, dq0, params, workers,
+                     impacts_after, point="hip"):
+    pushes = [Push((float(f), 0.0), onset, duration, point) for f in forces]
+    result = simulate_many(q0, dq0, controller, num_steps, params, workers=workers, metrics_only=True,
+                           push=pushes)
+    return np.array([_push_survived(m, onset + duration, impacts_after) for m in result.metrics])
+
+
+def _steps_needed(controller, onset, duration, q0, dq0, params, impacts_after):
+    """Steps to simulate so that the unpushed walk makes impacts_after impacts after the push, plus slack
+    (a push can add corrective impacts)."""
+    probe = simulate(q0, dq0, controller, 200, params)
+    times = np.asarray(probe.impact_times)
+    before = int(np.sum(times <= onset + duration))
+    return before + 2 * impacts_after + 5
+
+
+def push_threshold(controller, direction: int = 1, *, onset: float, duration: float = PUSH_DURATION,
+                   max_force: float = 400.0, tol: float = 1.0, grid: int = 41, q0=COURSE_Q0,
+                   dq0=COURSE_DQ0, params: BipedParams | None = None, workers: int | None = None,
+                   impacts_after: int = IMPACTS_AFTER_PUSH, point: str = "hip") -> PushThreshold:
+    """Largest push (direction +1) or pull (-1) on the hip survived, by bisection on |F| in [0, max_force]
+    to ``tol`` [N], then a grid check of ``grid`` forces over [0, max_force] for non-monotone survival.
+
+    onset : absolute time the push starts [s] (e.g. :func:`step_midpoint` of step 5).
+    """
+    if direction not in (1, -1):
+        raise ValueError(f"direction must be +1 (push) or -1 (pull), got {direction!r}")
+    onset = float(onset)
+    if not (math.isfinite(onset) and onset >= 0):
+        raise ValueError(f"onset must be a non-negative time in seconds, got {onset!r}")
+    duration = _check_positive("duration", duration)
+    max_force = _check_positive("max_force", max_force)
+    tol = _check_positive("tol", tol)
+    grid = _check_positive_int("grid", grid, 2)
+    impacts_after = _check_positive_int("impacts_after", impacts_after)
+    num_steps = _steps_needed(controller, onset, duration, q0, dq0, params, impacts_after)
+
+    def survived(magnitudes):
+        return _survives_pushes(controller, direction * np.asarray(magnitudes, float), onset, duration,
+                                num_steps, q0, dq0, params, workers, impacts_after, point)
+
+    simulations = 2
+    ends = survived([0.0, max_force])
+    if not ends[0]:
+        raise ValueError(f"the walk does not survive {impacts_after} impacts after t = {onset + duration:.3f} s "
+                         "even without a push (a longer walk, or an earlier onset)")
+    lo, hi = 0.0, max_force
+    capped = bool(ends[1])
+    if not capped:
+        # bisection, three forces per round (one batch for the threads): the bracket shrinks 4x per round
+        while hi - lo > tol:
+            trial = lo + (hi - lo) * np.array([0.25, 0.5, 0.75])
+            ok = survived(trial)
+            simulations += 3
+            first_fail = int(np.argmin(ok)) if not ok.all() else 3
+            lo = trial[first_fail - 1] if first_fail > 0 else lo
+            hi = trial[first_fail] if first_fail < 3 else hi
+    else:
+        lo = hi = max_force
+    magnitudes = np.linspace(0.0, max_force, grid)
+    grid_ok = survived(magnitudes)
+    simulations += grid
+    largest = float(magnitudes[grid_ok].max()) if grid_ok.any() else 0.0
+    below, above = magnitudes <= lo, magnitudes >= hi
+    monotone = bool(grid_ok[below].all() and not grid_ok[above & ~below].any())
+    return PushThreshold(direction=direction, threshold=direction * float(lo), bracket=(float(lo), float(hi)),
+                         onset=onset, duration=duration, grid_forces=direction * magnitudes,
+                         grid_survived=grid_ok, monotone=monotone,
+                         largest_survived_on_grid=direction * largest, capped=capped, simulations=simulations)
+
+
+@dataclass(frozen=True)
+class PhaseSweep:
+    """Push and pull thresholds for onsets spread over one gait cycle.
+
+    phases : (n,) fractions of the cycle in [0, 1); onsets : (n,) absolute onset times [s];
+    push, pull : (n,) signed thresholds [N]; monotone : (n, 2) bool (push, pull); cycle : the GaitCycle.
+    """
+
+    phases: np.ndarray
+    onsets: np.ndarray
+    push: np.ndarray
+    pull: np.ndarray
+    monotone: np.ndarray
+    capped: np.ndarray
+    cycle: GaitCycle
+    thresholds: tuple = field(repr=False)
+
+
+def push_phase_sweep(controller, *, phases: int = 8, cycle: GaitCycle | None = None, after_time: float = 1.0,
+                     max_push: float = 400.0, max_pull: float = 200.0, tol: float = 2.0, grid: int = 21,
+                     q0=COURSE_Q0, dq0=COURSE_DQ0, params: BipedParams | None = None,
+                     workers: int | None = None) -> PhaseSweep:
+    """:func:`push_threshold` (both directions) at ``phases`` onsets equally spaced over the gait cycle
+    that starts after ``after_time`` [s] (found by :func:`gait_cycle` on a 60-step walk if not given)."""
+    phases = _check_positive_int("phases", phases)
+    if cycle is None:
+        cycle = gait_cycle(simulate(q0, dq0, controller, 60, params), after_time=after_time)
+    fractions = np.arange(phases) / phases
+    onsets = cycle.start_time + fractions * cycle.duration
+    results = []
+    for onset in onsets:
+        for direction, fmax in ((1, max_push), (-1, max_pull)):
+            results.append(push_threshold(controller, direction, onset=float(onset), max_force=fmax, tol=tol,
+                                          grid=grid, q0=q0, dq0=dq0, params=params, workers=workers))
+    push = np.array([r.threshold for r in results[0::2]])
+    pull = np.array([r.threshold for r in results[1::2]])
+    monotone = np.array([[a.monotone, b.monotone] for a, b in zip(results[0::2], results[1::2])])
+    capped = np.array([[a.capped, b.capped] for a, b in zip(results[0::2], results[1::2])])
+    return PhaseSweep(phases=fractions, onsets=onsets, push=push, pull=pull, monotone=monotone, capped=capped,
+                      cycle=cycle, thresholds=tuple(results))
+
+
+# ------------------------------------------------------------------------------------------------ noise
+
+
+@dataclass(frozen=True)
+class NoiseTolerance:
+    """Largest noise standard deviation tolerated per state coordinate (report section 2.3.9).
+
+    Attributes
+    ----------
+    coordinates : tuple of str
+        ("q1", "q2", "q3", "dq1", "dq2", "dq3").
+    sigma : (6,) array
+        Largest sigma [rad or rad/s] with at least ``required`` of ``seeds`` seeds walking ``num_steps``
+        steps, at every grid sigma up to it (refined by bisection between the last passing and the first
+        failing grid value).
+    largest_passing_on_grid : (6,) array
+        The largest grid sigma that passes anywhere (> sigma when survival is not monotone in sigma).
+    grid : (6, n) array of the sigmas tried per coordinate; walking : (6, n) int, seeds that walked.
+    capped : (6,) bool: even the largest sigma tried passed.
+    simulations : int
+    """
+
+    coordinates: tuple
+    sigma: np.ndarray
+    largest_passing_on_grid: np.ndarray
+    grid: np.ndarray = field(repr=False)
+    walking: np.ndarray = field(repr=False)
+    capped: np.ndarray
+    seeds: int
+    required: int
+    num_steps: int
+    period: float
+    simulations: int
+
+    @property
+    def monotone(self) -> np.ndarray:
+        return self.largest_passing_on_grid <= self.sigma * (1 + 1e-12)
+
+    def as_dict(self) -> dict[str, float]:
+        return dict(zip(self.coordinates, self.sigma.tolist()))
+
+
+DEFAULT_NOISE_MAX = (1.0, 1.0, 1.0, 30.0, 10.0, 10.0)
+"""Largest sigma tried per coordinate [rad, rad, rad, rad/s, rad/s, rad/s]."""
+
+
+def _walking_counts(controller, coordinate, sigmas, seeds, num_steps, q0, dq0, params, workers, period):
+    samplings = [SampledControl.with_noise(coordinate, float(s), seed=seed, period=period)
+                 for s in sigmas for seed in range(seeds)]
+    result = simulate_many(q0, dq0, controller, num_steps, params, workers=workers, metrics_only=True,
+                           sampling=samplings)
+    ok = np.array([m.status is StopReason.COMPLETED for m in result.metrics]).reshape(len(sigmas), seeds)
+    return ok.sum(axis=1)
+
+
+def noise_tolerance(controller, *, q0=COURSE_Q0, dq0=COURSE_DQ0, params: BipedParams | None = None,
+                    coordinates=STATE_NAMES, sigma_max=DEFAULT_NOISE_MAX, grid: int = 12,
+                    refine: int = 4, seeds: int = NOISE_SEEDS, required: int = NOISE_REQUIRED,
+                    num_steps: int = NOISE_STEPS, period: float = 1e-3,
+                    workers: int | None = None) -> NoiseTolerance:
+    """Per coordinate, the largest sigma at which at least ``required`` of ``seeds`` seeds walk ``num_steps``
+    steps, with the controller sampled every ``period`` s (zero-order hold, one noise draw per sample).
+
+    The sigmas tried are a geometric grid of ``grid`` values from sigma_max / 64 to sigma_max per coordinate;
+    the interval between the last passing value before the first failure and that failure is then refined
+    by ``refine`` bisection steps, each judged on all seeds (a single-seed bisection is not reliable).
+    """
+    seeds = _check_positive_int("seeds", seeds)
+    required = _check_positive_int("required", required)
+    if required > seeds:
+        raise ValueError(f"required ({required}) cannot exceed seeds ({seeds})")
+    grid = _check_positive_int("grid", grid, 2)
+    refine = _check_positive_int("refine", refine, 0)
+    num_steps = _check_positive_int("num_steps", num_steps)
+    coordinates = tuple(coordinates)
+    for c in coordinates:
+        if c not in STATE_NAMES:
+            raise ValueError(f"coordinates must be among {STATE_NAMES}, got {c!r}")
+    sigma_max = np.broadcast_to(np.asarray(sigma_max, dtype=float), (len(STATE_NAMES),))
+    if not np.all(np.isfinite(sigma_max) & (sigma_max > 0)):
+        raise ValueError(f"sigma_max must be positive, got {sigma_max}")
+    simulations = 0
+    sig, largest, grids, counts, capped = [], [], [], [], []
+    for c in coordinates:
+        top = float(sigma_max[STATE_NAMES.index(c)])
+        sigmas = top * np.geomspace(1.0 / 64.0, 1.0, grid)
+        walking = _walking_counts(controller, c, sigmas, seeds, num_steps, q0, dq0, params, workers, period)
+        simulations += grid * seeds
+        passing = walking >= required
+        grids.append(sigmas)
+        counts.append(walking)
+        largest.append(float(sigmas[passing].max()) if passing.any() else 0.0)
+        if passing.all():
+            sig.append(top)
+            capped.append(True)
+            continue
+        capped.append(False)
+        first_fail = int(np.argmin(passing))
+        lo = float(sigmas[first_fail - 1]) if first_fail > 0 else 0.0
+        hi = float(sigmas[first_fail])
+        for _ in range(refine):
+            mid = 0.5 * (lo + hi)
+            n_ok = _walking_counts(controller, c, [mid], seeds, num_steps, q0, dq0, params, workers, period)[0]
+            simulations += seeds
+            lo, hi = (mid, hi) if n_ok >= required else (lo, mid)
+        sig.append(lo)
+    return NoiseTolerance(coordinates=coordinates, sigma=np.array(sig), largest_passing_on_grid=np.array(largest),
+                          grid=np.array(grids), walking=np.array(counts), capped=np.array(capped), seeds=seeds,
+                          required=required, num_steps=num_steps, period=float(period), simulations=simulations)
+
+
+__all__ = [
+    "DEFAULT_NOISE_MAX", "GaitCycle", "IMPACTS_AFTER_PUSH", "NoiseTolerance", "PUSH_DURATION", "PhaseSweep",
+    "PushThreshold", "gait_cycle", "noise_tolerance", "push_phase_sweep", "push_threshold", "step_midpoint",
+]
