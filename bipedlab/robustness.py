@@ -349,14 +349,14 @@ def _walking_counts(controller, coordinate, sigmas, seeds, num_steps, q0, dq0, p
 
 
 def noise_tolerance(controller, *, q0=COURSE_Q0, dq0=COURSE_DQ0, params: BipedParams | None = None,
-                    coordinates=STATE_NAMES, sigma_max=DEFAULT_NOISE_MAX, grid: int = 12,
+                    coordinates=STATE_NAMES, sigma_max=DEFAULT_NOISE_MAX, grid: int = 14,
                     refine: int = 4, seeds: int = NOISE_SEEDS, required: int = NOISE_REQUIRED,
                     num_steps: int = NOISE_STEPS, period: float = 1e-3,
                     workers: int | None = None) -> NoiseTolerance:
     """Per coordinate, the largest sigma at which at least ``required`` of ``seeds`` seeds walk ``num_steps``
     steps, with the controller sampled every ``period`` s (zero-order hold, one noise draw per sample).
 
-    The sigmas tried are a geometric grid of ``grid`` values from sigma_max / 64 to sigma_max per coordinate;
+    The sigmas tried are a geometric grid of ``grid`` values from sigma_max / 256 to sigma_max per coordinate;
     the interval between the last passing value before the first failure and that failure is then refined
     by ``refine`` bisection steps, each judged on all seeds (a single-seed bisection is not reliable).
     """
@@ -378,7 +378,7 @@ def noise_tolerance(controller, *, q0=COURSE_Q0, dq0=COURSE_DQ0, params: BipedPa
     sig, largest, grids, counts, capped = [], [], [], [], []
     for c in coordinates:
         top = float(sigma_max[STATE_NAMES.index(c)])
-        sigmas = top * np.geomspace(1.0 / 64.0, 1.0, grid)
+        sigmas = top * np.geomspace(1.0 / 256.0, 1.0, grid)
         walking = _walking_counts(controller, c, sigmas, seeds, num_steps, q0, dq0, params, workers, period)
         simulations += grid * seeds
         passing = walking >= required
