@@ -63,13 +63,14 @@ class GaitCycle:
     impacts : int
         Impacts per cycle (1 for a one-step limit cycle; the report's optimised VMC set gives 3).
     duration : float
-        Length of the cycle [s].
+        Length of the chosen cycle (the one starting at ``start_time``) [s].
     start_time : float
         Absolute time of the impact that starts the chosen cycle [s].
     start_step : int
         Index (0-based) of the step that starts at ``start_time``.
     q, dq : (3,) arrays
-        The post-impact state at ``start_time`` [rad, rad/s]: a start on the cycle.
+        A start on the cycle [rad, rad/s]: the post-impact state at the same phase as ``start_time`` but in
+        the *last* complete cycle of the walk (the best converged one).
     mismatch : float
         max |x_k - x_{k - impacts}| over the checked post-impact states (how periodic it is).
     """
@@ -118,8 +119,9 @@ def gait_cycle(solution: Solution, *, max_period: int = 8, tol: float = 1e-3, af
         raise ValueError(f"no complete cycle starts after t = {after_time} s")
     k = candidates[0]
     duration = float(times[k + p] - times[k]) if k + p < len(times) else float(times[-1] - times[-1 - p])
+    last = k + p * ((len(x) - 1 - k) // p)
     return GaitCycle(impacts=p, duration=duration, start_time=float(times[k]), start_step=k + 1,
-                     q=x[k, :3].copy(), dq=x[k, 3:].copy(), mismatch=mismatch)
+                     q=x[last, :3].copy(), dq=x[last, 3:].copy(), mismatch=mismatch)
 
 
 def step_midpoint(solution: Solution, step: int) -> float:
@@ -148,9 +150,9 @@ class PushThreshold:
     direction : int
         +1: pushes (F_x > 0, forwards); -1: pulls (F_x < 0).
     threshold : float
-        Signed force [N]: the largest |F_x| that bisection found survived (direction * |F|).
+        Signed force [N] (direction * |F|): every |F_x| up to it was survived (to within ``tol``).
     bracket : (float, float)
-        |F| survived and |F| failed that bisection ended with [N] (threshold = direction * bracket[0]).
+        |F| survived and the first |F| failed that bisection ended with [N] (threshold = direction * bracket[0]).
     onset : float
         Absolute start time of the push [s]; it lasts ``duration`` [s].
     duration : float
@@ -158,11 +160,11 @@ class PushThreshold:
         Signed forces of the grid check [N].
     grid_survived : (n,) bool array
     monotone : bool
-        True when the grid agrees with a single threshold (survived below it, failed above it).
+        True when no grid force beyond the first failure is survived again.
     largest_survived_on_grid : float
         Signed largest grid force survived [N] (differs from ``threshold`` when survival is not monotone).
     capped : bool
-        True when even the largest force tried was survived (the threshold is at least ``bracket[0]``).
+        True when every grid force was survived (the threshold is then at least ``max_force``).
     simulations : int
     """
 
@@ -200,8 +202,11 @@ def push_threshold(controller, direction: int = 1, *, onset: float, duration: fl
                    max_force: float = 400.0, tol: float = 1.0, grid: int = 41, q0=COURSE_Q0,
                    dq0=COURSE_DQ0, params: BipedParams | None = None, workers: int | None = None,
                    impacts_after: int = IMPACTS_AFTER_PUSH, point: str = "hip") -> PushThreshold:
-    """Largest push (direction +1) or pull (-1) on the hip survived, by bisection on |F| in [0, max_force]
-    to ``tol`` [N], then a grid check of ``grid`` forces over [0, max_force] for non-monotone survival.
+    """Largest push (direction +1) or pull (-1) on the hip survived: every |F| up to the threshold survives.
+
+    A grid of ``grid`` forces over [0, max_force] finds the first failure; bisection between it and the
+    grid force before it refines the threshold to ``tol`` [N]. Survival need not be monotone in F: any grid
+    force above the threshold that survives is reported (``monotone`` False, ``largest_survived_on_grid``).
 
     onset : absolute time the push starts [s] (e.g. :func:`step_midpoint` of step 5).
     """
@@ -221,30 +226,27 @@ def push_threshold(controller, direction: int = 1, *, onset: float, duration: fl
         return _survives_pushes(controller, direction * np.asarray(magnitudes, float), onset, duration,
                                 num_steps, q0, dq0, params, workers, impacts_after, point)
 
-    simulations = 2
-    ends = survived([0.0, max_force])
-    if not ends[0]:
+    magnitudes = np.linspace(0.0, max_force, grid)
+    grid_ok = survived(magnitudes)
+    simulations = grid
+    if not grid_ok[0]:
         raise ValueError(f"the walk does not survive {impacts_after} impacts after t = {onset + duration:.3f} s "
                          "even without a push (a longer walk, or an earlier onset)")
-    lo, hi = 0.0, max_force
-    capped = bool(ends[1])
-    if not capped:
+    capped = bool(grid_ok.all())
+    if capped:
+        lo = hi = max_force
+    else:
+        first_fail = int(np.argmin(grid_ok))
+        lo, hi = float(magnitudes[first_fail - 1]), float(magnitudes[first_fail])
         # bisection, three forces per round (one batch for the threads): the bracket shrinks 4x per round
         while hi - lo > tol:
             trial = lo + (hi - lo) * np.array([0.25, 0.5, 0.75])
             ok = survived(trial)
             simulations += 3
-            first_fail = int(np.argmin(ok)) if not ok.all() else 3
-            lo = trial[first_fail - 1] if first_fail > 0 else lo
-            hi = trial[first_fail] if first_fail < 3 else hi
-    else:
-        lo = hi = max_force
-    magnitudes = np.linspace(0.0, max_force, grid)
-    grid_ok = survived(magnitudes)
-    simulations += grid
-    largest = float(magnitudes[grid_ok].max()) if grid_ok.any() else 0.0
-    below, above = magnitudes <= lo, magnitudes >= hi
-    monotone = bool(grid_ok[below].all() and not grid_ok[above & ~below].any())
+            k = int(np.argmin(ok)) if not ok.all() else 3
+            lo, hi = (trial[k - 1] if k > 0 else lo), (trial[k] if k < 3 else hi)
+    largest = float(magnitudes[grid_ok].max())
+    monotone = bool(not grid_ok[magnitudes >= hi].any()) if not capped else True
     return PushThreshold(direction=direction, threshold=direction * float(lo), bracket=(float(lo), float(hi)),
                          onset=onset, duration=duration, grid_forces=direction * magnitudes,
                          grid_survived=grid_ok, monotone=monotone,
@@ -269,12 +271,13 @@ class PhaseSweep:
     thresholds: tuple = field(repr=False)
 
 
-def push_phase_sweep(controller, *, phases: int = 8, cycle: GaitCycle | None = None, after_time: float = 1.0,
+def push_phase_sweep(controller, *, phases: int = 8, cycle: GaitCycle | None = None, after_time: float = 3.0,
                      max_push: float = 400.0, max_pull: float = 200.0, tol: float = 2.0, grid: int = 21,
                      q0=COURSE_Q0, dq0=COURSE_DQ0, params: BipedParams | None = None,
                      workers: int | None = None) -> PhaseSweep:
     """:func:`push_threshold` (both directions) at ``phases`` onsets equally spaced over the gait cycle
-    that starts after ``after_time`` [s] (found by :func:`gait_cycle` on a 60-step walk if not given)."""
+    that starts after ``after_time`` [s] (found by :func:`gait_cycle` on a 60-step walk if not given; the
+    default 3 s lets the walk from the course start settle on its cycle first)."""
     phases = _check_positive_int("phases", phases)
     if cycle is None:
         cycle = gait_cycle(simulate(q0, dq0, controller, 60, params), after_time=after_time)

@@ -1,0 +1,107 @@
+"""Push thresholds, gait cycles and noise tolerance (report sections 2.3.8-2.3.9) on small cases."""
+import numpy as np
+import pytest
+
+from bipedlab import COURSE_DQ0, COURSE_Q0, StopReason, VirtualConstraintPD, simulate
+from bipedlab.controllers.vmc import VMCOscillators
+from bipedlab.robustness import (
+    IMPACTS_AFTER_PUSH,
+    gait_cycle,
+    noise_tolerance,
+    push_threshold,
+    step_midpoint,
+)
+from bipedlab.simulation.inputs import Push, SampledControl
+
+VMC = VMCOscillators()
+
+
+@pytest.fixture(scope="module")
+def walk():
+    return simulate(COURSE_Q0, COURSE_DQ0, VMC, 60)
+
+
+def test_vmc_gait_repeats_every_three_impacts(walk):
+    cycle = gait_cycle(walk, after_time=3.0)
+    assert cycle.impacts == 3 and cycle.mismatch < 1e-3
+    assert cycle.start_time >= 3.0
+    assert 0.3 < cycle.duration < 0.5
+    # starting on the cycle: three impacts later the post-impact state is back
+    again = simulate(cycle.q, cycle.dq, VMC, 3 * 5)
+    x = lambda s: np.concatenate((s.q[0], s.dq[0]))  # noqa: E731
+    np.testing.assert_allclose(x(again.steps[12]), x(again.steps[9]), atol=2e-3)
+    assert again.impact_times[2] - again.t[0] == pytest.approx(cycle.duration, abs=5e-3)  # still settling at 3 s
+
+
+def test_gait_cycle_errors(walk):
+    with pytest.raises(ValueError, match="no period"):
+        gait_cycle(simulate(COURSE_Q0, COURSE_DQ0, VMC, 4))
+    with pytest.raises(TypeError, match="Solution"):
+        gait_cycle("walk")
+    with pytest.raises(ValueError, match="step"):
+        step_midpoint(walk, 0)
+    assert walk.steps[4].t[0] < step_midpoint(walk, 5) < walk.steps[4].t_impact
+
+
+def _survived(force, onset, steps=60):
+    run = simulate(COURSE_Q0, COURSE_DQ0, VMC, steps, push=Push((force, 0.0), onset))
+    return int(np.sum(run.impact_times > onset + 0.2)) >= IMPACTS_AFTER_PUSH
+
+
+def test_push_threshold_brackets_survival(walk):
+    onset = step_midpoint(walk, 5)
+    result = push_threshold(VMC, +1, onset=onset, max_force=300.0, tol=4.0, grid=7, workers=1)
+    lo, hi = result.bracket
+    assert 0 < lo < hi <= lo + 4.0 and result.threshold == lo and not result.capped
+    assert _survived(lo, onset) and not _survived(hi, onset)
+    np.testing.assert_array_equal(result.grid_survived, [_survived(f, onset) for f in result.grid_forces])
+    pull = push_threshold(VMC, -1, onset=onset, max_force=60.0, tol=4.0, grid=4, workers=1)
+    assert pull.threshold <= 0 and np.all(pull.grid_forces <= 0)
+
+
+def test_push_threshold_flags_non_monotone_survival(walk):
+    # pulls at this onset: survived up to about 125 N, lost in between, survived again from about 170 N
+    result = push_threshold(VMC, -1, onset=step_midpoint(walk, 5), max_force=200.0, tol=5.0, grid=41, workers=1)
+    assert not result.monotone
+    assert abs(result.largest_survived_on_grid) > abs(result.threshold)
+
+
+def test_push_threshold_errors(walk):
+    with pytest.raises(ValueError, match="direction"):
+        push_threshold(VMC, 0, onset=1.0)
+    with pytest.raises(ValueError, match="onset"):
+        push_threshold(VMC, 1, onset=-1.0)
+    with pytest.raises(ValueError, match="max_force"):
+        push_threshold(VMC, 1, onset=1.0, max_force=0.0)
+    with pytest.raises(ValueError, match="without a push"):
+        push_threshold(VirtualConstraintPD(kp1=0.0, kd1=0.0), 1, onset=0.5)
+
+
+def test_noise_tolerance_small_case_is_reproducible_and_consistent():
+    kwargs = dict(coordinates=("q3",), sigma_max=(1.0,) * 6, grid=5, refine=2, seeds=3, required=2, num_steps=8,
+                  workers=1)
+    first = noise_tolerance(VMC, **kwargs)
+    second = noise_tolerance(VMC, **kwargs)
+    np.testing.assert_array_equal(first.sigma, second.sigma)
+    np.testing.assert_array_equal(first.walking, second.walking)
+    sigma = float(first.sigma[0])
+    grid, walking = first.grid[0], first.walking[0]
+    assert np.all(walking[grid <= sigma] >= 2)  # every grid sigma up to the answer passes
+    assert not first.capped[0] and sigma < 1.0
+    runs = [simulate(COURSE_Q0, COURSE_DQ0, VMC, 8, sampling=SampledControl.with_noise("q3", sigma, seed=s))
+            for s in range(3)]
+    assert sum(r.status is StopReason.COMPLETED for r in runs) >= 2
+
+
+def test_sampled_control_without_noise_still_walks():
+    run = simulate(COURSE_Q0, COURSE_DQ0, VMC, 20, sampling=SampledControl(period=1e-3))
+    assert run.status is StopReason.COMPLETED
+
+
+def test_noise_tolerance_errors():
+    with pytest.raises(ValueError, match="required"):
+        noise_tolerance(VMC, seeds=3, required=4)
+    with pytest.raises(ValueError, match="coordinates"):
+        noise_tolerance(VMC, coordinates=("x",))
+    with pytest.raises(ValueError, match="sigma_max"):
+        noise_tolerance(VMC, sigma_max=0.0)
