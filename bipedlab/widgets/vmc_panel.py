@@ -70,12 +70,14 @@ def _figure():
     return fig, fig.add_subplot(grid[0]), fig.add_subplot(grid[1])
 
 
-def _draw_torques(ax, solution: Solution, push: Push | None) -> None:
+def _draw_torques(ax, solution: Solution, push: Push | None, every: int = 3) -> None:
+    """u1, u2 against time (every ``every``-th sample: drawing is what costs), saturated stretches shaded."""
     limit = solution.params.torque_limit
+    t, u = solution.t[::every], solution.u[::every]
     for i, color in ((0, "#1f5fa8"), (1, "#d1495b")):
-        ax.plot(solution.t, solution.u[:, i], color=color, lw=0.9, label=f"u{i + 1}")
-        saturated = np.abs(solution.u[:, i]) >= limit * (1 - 1e-9)
-        ax.fill_between(solution.t, -limit, limit, where=saturated, color=color, alpha=0.08, lw=0)
+        ax.plot(t, u[:, i], color=color, lw=0.9, label=f"u{i + 1}")
+        saturated = np.abs(u[:, i]) >= limit * (1 - 1e-9)
+        ax.fill_between(t, -limit, limit, where=saturated, color=color, alpha=0.08, lw=0)
     for sign in (1, -1):
         ax.axhline(sign * limit, color="k", ls="--", lw=0.8)
     if push is not None:
@@ -100,7 +102,7 @@ def vmc_view(b_h, b_s, b_t, q_target_1, q_target_2, q_target_3, sigma_swf, f_lif
     except (TypeError, ValueError, ArithmeticError) as exc:
         error = str(exc)
     if solution is not None:
-        draw_strip(ax_strip, solution)
+        draw_strip(ax_strip, solution, max_poses=14)
         _draw_torques(ax_u, solution, push)
         title = "fell" if metrics.fell else solution.status.value
         ax_strip.set_title(f"{title}: {metrics.num_steps} impacts, d = {metrics.distance:.2f} m", fontsize=10)
