@@ -13,7 +13,9 @@ distance, l_step = d / impacts (the report's step length for this gait) and f_st
 1 / (step duration) (``frequency="mean"``, the report's reading) or impacts / s (``"rate"``). A negative w4 or
 w5 maximises the step length or frequency. A fall, no impact within 2 s, a diverged run, a negative
 distance or velocity, or a non-finite value scores the report's constant 10000 (:data:`~bipedlab.optimize.PENALTY`).
-Optionally every evaluation also has to survive a push (re-optimising under the push, section 2.3.8).
+Optionally every evaluation also has to survive a push (re-optimising under the push, section 2.3.8): the
+cost is then that of the pushed walk, which must make 10 impacts after the push, and the same controller
+must also walk all its steps without the push.
 
 :func:`optimize_vmc` is the machinery of :func:`bipedlab.optimize.optimize_gait` (budget, seed, progress
 bar, ``workers`` as an int, a process pool or a Dask map, best-so-far on interrupt) over this vector, with
@@ -71,7 +73,7 @@ class VMCObjective:
     Attributes: w1..w5 [-]; target_velocity [m/s]; num_steps per evaluation; velocity_window (impacts, or
     None for the whole walk); frequency "mean" or "rate"; q0, dq0 the start [rad, rad/s]; push an optional
     :class:`~bipedlab.Push` the walk must survive (:data:`~bipedlab.robustness.IMPACTS_AFTER_PUSH` impacts
-    after it; num_steps must leave room for them); penalty; params.
+    after it; num_steps must leave room for them; the unpushed walk must complete too); penalty; params.
     """
 
     w1: float = 0.0
@@ -155,10 +157,22 @@ class VMCObjective:
             except (TypeError, ValueError) as exc:
                 out[i] = Evaluation(self.penalty, f"invalid parameters: {exc}", None)
         if runnable:
-            result = simulate_many(self.q0, self.dq0, [c for _, c in runnable], self.num_steps, self.params,
-                                   workers=max(1, int(workers)), metrics_only=True, push=self.push)
-            for (i, _), metrics in zip(runnable, result.metrics):
-                out[i] = self.reward(metrics)
+            controllers = [c for _, c in runnable]
+            if self.push is None:
+                result = simulate_many(self.q0, self.dq0, controllers, self.num_steps, self.params,
+                                       workers=max(1, int(workers)), metrics_only=True)
+                for (i, _), metrics in zip(runnable, result.metrics):
+                    out[i] = self.reward(metrics)
+            else:  # each controller twice: with the push, and without it
+                result = simulate_many(self.q0, self.dq0, [c for c in controllers for _ in (0, 1)], self.num_steps,
+                                       self.params, workers=max(1, int(workers)), metrics_only=True,
+                                       push=[self.push, None] * len(controllers))
+                for k, (i, _) in enumerate(runnable):
+                    pushed, free = result.metrics[2 * k], result.metrics[2 * k + 1]
+                    if free.status is not StopReason.COMPLETED:
+                        out[i] = Evaluation(self.penalty, "does not walk without the push", pushed)
+                    else:
+                        out[i] = self.reward(pushed)
         return out
 
     def evaluate(self, p) -> Evaluation:

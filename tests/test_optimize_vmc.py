@@ -41,6 +41,11 @@ def test_push_requirement():
     # too few steps to see 10 impacts after the push: not survived, even without a fall
     short = VMCObjective(num_steps=8, push=Push((20.0, 0.0), start=0.8)).evaluate(VMCOscillators())
     assert short.reason == "did not survive the push"
+    # a controller that walks only while pushed does not count as robust to the push
+    helped = VMCOscillators(f_lift=0.0)  # falls in step 10 on its own
+    assert simulate(COURSE_Q0, COURSE_DQ0, helped, 12).fell
+    pushed_only = VMCObjective(num_steps=12, push=Push((0.0, 0.0), start=0.1)).evaluate(helped)
+    assert pushed_only.value == PENALTY and pushed_only.reason == "does not walk without the push"
     assert VMCObjective(num_steps=30, push=Push((20.0, 0.0), start=0.8)).evaluate(VMCOscillators()).reason == "ok"
 
 
