@@ -2,7 +2,7 @@
 make it walk. See the notebooks in ``notebooks/``; the public API is listed in ``__all__``."""
 from .analysis import GaitMetrics, analyse
 from .batch import BatchResult, simulate_many
-from .controllers import Controller, VirtualConstraintPD, compiled_law
+from .controllers import Controller, VMCOscillators, VirtualConstraintPD, compiled_law
 from .dynamics import (
     coriolis_matrix,
     forward_dynamics,
@@ -57,6 +57,7 @@ __all__ = [
     "Step",
     "StopReason",
     "UnreachableError",
+    "VMCOscillators",
     "VirtualConstraintPD",
     "analyse",
     "compiled_law",

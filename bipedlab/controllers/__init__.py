@@ -5,15 +5,18 @@ engine. See :mod:`bipedlab.controllers.base` for how to add a compiled controlle
 """
 from .base import Controller, LAW_SIGNATURE, compiled_law, compiled_law_of, is_compiled_law, passive_law
 from .virtual_constraints import COURSE_ALPHA, VirtualConstraintPD, virtual_constraint_law
+from .vmc import VMCOscillators, vmc_law
 
 __all__ = [
     "COURSE_ALPHA",
     "Controller",
     "LAW_SIGNATURE",
+    "VMCOscillators",
     "VirtualConstraintPD",
     "compiled_law",
     "compiled_law_of",
     "is_compiled_law",
     "passive_law",
     "virtual_constraint_law",
+    "vmc_law",
 ]

@@ -18,12 +18,14 @@ from numba.extending import overload
 
 from ..numba_cache import track_dependencies
 
-track_dependencies(__file__, "controllers/virtual_constraints.py", "controllers/base.py", "models/three_link.py")
+track_dependencies(__file__, "controllers/virtual_constraints.py", "controllers/vmc.py", "controllers/base.py",
+                   "models/three_link.py", "models/three_link_kernels.py")
 
 from .base import passive_law  # noqa: E402  (after the cache check)
 from .virtual_constraints import virtual_constraint_law  # noqa: E402
+from .vmc import vmc_law  # noqa: E402
 
-INLINED_LAWS = {passive_law: 1, virtual_constraint_law: 2}
+INLINED_LAWS = {passive_law: 1, virtual_constraint_law: 2, vmc_law: 3}
 """law -> its number in the by-name variant of apply_law."""
 
 
@@ -43,8 +45,10 @@ def _apply_law(law, x, model, gains, u):
         def by_name(law, x, model, gains, u):
             if law == 1:
                 passive_law(x, model, gains, u)
-            else:
+            elif law == 2:
                 virtual_constraint_law(x, model, gains, u)
+            else:
+                vmc_law(x, model, gains, u)
         return by_name
 
     def through_pointer(law, x, model, gains, u):

@@ -52,12 +52,16 @@ from typing import ClassVar
 import numpy as np
 from numba import njit
 
-from ..models.three_link import (
+from ..numba_cache import track_dependencies
+
+track_dependencies(__file__, "models/three_link.py", "models/three_link_kernels.py", "controllers/base.py")
+
+from ..models.three_link import (  # noqa: E402  (after the cache check)
     P_G, P_L1, P_L2, P_L3, P_M1, P_M2, P_M3, P_TORQUE_LIMIT, saturate,
 )
-from ..models.three_link_kernels import task_jacobian
-from ..params import BipedParams, DEFAULT_PARAMS
-from .base import Controller, compiled_law
+from ..models.three_link_kernels import task_jacobian  # noqa: E402
+from ..params import BipedParams, DEFAULT_PARAMS  # noqa: E402
+from .base import Controller, compiled_law  # noqa: E402
 
 INPUT_MATRIX = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, -1.0]])
 """B of eq. 1: tau = B u (u1 between torso and stance leg, u2 between torso and swing leg)."""

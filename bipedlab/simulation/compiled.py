@@ -38,7 +38,8 @@ from numba import njit, types
 from ..numba_cache import track_dependencies
 
 track_dependencies(__file__, "models/three_link.py", "models/three_link_kernels.py", "simulation/inputs.py",
-                   "controllers/base.py", "controllers/registry.py", "controllers/virtual_constraints.py")
+                   "controllers/base.py", "controllers/registry.py", "controllers/virtual_constraints.py",
+                   "controllers/vmc.py")
 
 from ..controllers.base import LAW_TYPE
 from ..controllers.registry import apply_law, inlined_law_number
