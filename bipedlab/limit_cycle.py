@@ -42,7 +42,7 @@ from typing import Callable, Sequence
 import numpy as np
 from scipy.optimize import brentq
 
-from ._validate import params_or_default
+from .validation import params_or_default
 from .batch import simulate_many
 from .controllers import VirtualConstraintPD
 from .impact import impact_map

@@ -21,7 +21,8 @@ from ..controllers.vmc import VMCOscillators
 from ..simulate import COURSE_DQ0, COURSE_Q0, simulate
 from ..simulation.inputs import Push
 from ..simulation.results import Solution
-from .gains import _png, draw_strip
+from ._render import png_bytes as _png
+from .gains import draw_strip
 
 SLIDERS = {
     # name: (low, high, step, description)
