@@ -2,7 +2,13 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, fields
+
+MASS_RANGE = (0.01, 1000.0)  # [kg]
+LENGTH_RANGE = (0.01, 10.0)  # [m]
+GRAVITY_RANGE = (0.1, 100.0)  # [m/s^2]
+TORQUE_LIMIT_RANGE = (1e-3, 1e5)  # [N m]
 
 
 @dataclass(frozen=True)
@@ -21,6 +27,21 @@ class BipedParams:
     torque_limit : float
         Saturation of each hip torque, |u_i| <= torque_limit [N m]; also the U_max of the effort metric
         (report eq. 14).
+
+    Accepted ranges (edges included; anything else, a bool or a string is a ValueError naming the field):
+
+    * masses m1, m2, m3 in [0.01, 1000] kg: from a 10 g toy walker to a one-tonne machine. Below, the
+      default gains act on a vanishing inertia and the swing phase becomes so stiff that the adaptive
+      integrator crawls (m3 = 1e-9 hung; run time grows as 1/m3); 1e-300 divided by zero.
+    * lengths l1, l2, l3 in [0.01, 10] m: a centimetre-sized model to a ten-metre giant. Zero-length links
+      make the mass matrix singular; 1e-300 underflows the initial step size.
+    * gravity g in [0.1, 100] m/s^2: from a small moon (Ceres 0.28) past Jupiter (24.8) with margin. g = 0
+      never lands a step and 1e300 overflows the state.
+    * torque_limit in [0.001, 1e+05] N m: a micro servo to a large industrial joint; it must be positive
+      because it divides the effort metric (eq. 14).
+
+    In-range but extreme combinations (say m3 = 0.01 kg with l3 = 0.01 m under the course gains) are valid
+    and stiff: the simulation budget ends them with a labelled status rather than hanging.
     """
 
     m1: float = 7.0
@@ -35,17 +56,30 @@ class BipedParams:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            try:
-                number = float(value)
-            except (TypeError, ValueError):
-                raise ValueError(f"BipedParams.{f.name} must be a real number, got {value!r}") from None
+            # numbers only: True would silently become 1 kg and "7" 7 kg
+            if isinstance(value, (bool, str, bytes)) or not isinstance(value, numbers.Real):
+                raise ValueError(f"BipedParams.{f.name} must be a real number, got {value!r}")
+            number = float(value)
             if not math.isfinite(number) or number <= 0.0:
                 raise ValueError(f"BipedParams.{f.name} must be finite and positive, got {value!r}")
+            low, high, unit = _RANGES[f.name]
+            if not low <= number <= high:
+                raise ValueError(
+                    f"BipedParams.{f.name} must be in [{low:g}, {high:g}] {unit}, got {value!r} "
+                    f"(the physically sensible range, see the BipedParams docstring)"
+                )
             object.__setattr__(self, f.name, number)
 
     def as_tuple(self) -> tuple[float, ...]:
         """(m1, m2, m3, l1, l2, l3, g): the argument order of the generated numeric functions."""
         return (self.m1, self.m2, self.m3, self.l1, self.l2, self.l3, self.g)
 
+
+_RANGES = {
+    **{name: (*MASS_RANGE, "kg") for name in ("m1", "m2", "m3")},
+    **{name: (*LENGTH_RANGE, "m") for name in ("l1", "l2", "l3")},
+    "g": (*GRAVITY_RANGE, "m/s^2"),
+    "torque_limit": (*TORQUE_LIMIT_RANGE, "N m"),
+}
 
 DEFAULT_PARAMS = BipedParams()
