@@ -25,3 +25,32 @@ def params_or_default(params: BipedParams | None) -> BipedParams:
     if not isinstance(params, BipedParams):
         raise TypeError(f"params must be a BipedParams, got {type(params).__name__}")
     return params
+
+
+def real_number(value, name: str, *, finite: bool = True) -> float:
+    """``value`` as a float, refusing bools, strings and other non-numbers (no silent coercion)."""
+    import numbers
+
+    if isinstance(value, (bool, np.bool_, str, bytes)) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be a real number, got {value!r}")
+    number = float(value)
+    if finite and not np.isfinite(number):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return number
+
+
+def positive_int(value, name: str) -> int:
+    """``value`` as an int >= 1; an integral float (1e3) is accepted, 2.7, True and '3' are not."""
+    import numbers
+
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be a positive integer, got {value!r}")
+    if isinstance(value, numbers.Integral):
+        number = int(value)
+    else:
+        if not (np.isfinite(value) and float(value).is_integer()):
+            raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        number = int(value)
+    if number < 1:
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    return number

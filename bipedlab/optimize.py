@@ -37,6 +37,7 @@ import numpy as np
 from scipy import optimize as _sciopt
 from scipy.stats import qmc as _qmc
 
+from ._validate import positive_int, real_number
 from .analysis import GaitMetrics, analyse
 from .batch import simulate_many
 from .controllers import COURSE_ALPHA, VirtualConstraintPD
@@ -72,23 +73,39 @@ class GaitParameters:
     kd2: float = 5.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "q0", tuple(float(v) for v in self.q0))
-        object.__setattr__(self, "dq0", tuple(float(v) for v in self.dq0))
-        if len(self.q0) != 3 or len(self.dq0) != 3:
-            raise ValueError("q0 and dq0 must have 3 entries each")
+        for name in ("q0", "dq0"):
+            value = getattr(self, name)
+            try:
+                items = None if isinstance(value, (str, bytes)) else list(value)
+            except TypeError:
+                items = None
+            if items is None:
+                raise TypeError(f"GaitParameters.{name} must be a sequence of 3 real numbers, got {value!r}")
+            if len(items) != 3:
+                raise ValueError(f"GaitParameters.{name} must have 3 entries, got {len(items)}: {value!r}")
+            object.__setattr__(self, name, tuple(
+                real_number(v, f"GaitParameters.{name}[{i}]") for i, v in enumerate(items)))
         for name in ("alpha", "kp1", "kd1", "kp2", "kd2"):
-            object.__setattr__(self, name, float(getattr(self, name)))
+            object.__setattr__(self, name, real_number(getattr(self, name), f"GaitParameters.{name}"))
 
     def to_vector(self) -> np.ndarray:
         """p = [q0, dq0, alpha, kP1, kD1, kP2, kD2] (11 numbers, the report's order)."""
         return np.array([*self.q0, *self.dq0, self.alpha, self.kp1, self.kd1, self.kp2, self.kd2])
 
     @classmethod
-    def from_vector(cls, p: Sequence[float]) -> "GaitParameters":
-        """Inverse of :meth:`to_vector`."""
-        p = np.asarray(p, dtype=float).ravel()
+    def from_vector(cls, p: Sequence[float], name: str = "p") -> "GaitParameters":
+        """Inverse of :meth:`to_vector`; ``name`` is the argument named in the error of a bad ``p``."""
+        if isinstance(p, (str, bytes)) or (isinstance(p, np.ndarray) and p.dtype.kind not in "iuf"):
+            raise TypeError(f"{name} must be a sequence of {len(PARAMETER_NAMES)} real numbers, got {p!r}")
+        try:
+            p = np.asarray(p, dtype=float).ravel()
+        except (TypeError, ValueError):
+            raise TypeError(f"{name} must be a sequence of {len(PARAMETER_NAMES)} real numbers, got {p!r}") from None
         if p.shape != (len(PARAMETER_NAMES),):
-            raise ValueError(f"p must have {len(PARAMETER_NAMES)} entries {PARAMETER_NAMES}, got {p.shape}")
+            raise ValueError(f"{name} must have {len(PARAMETER_NAMES)} entries {PARAMETER_NAMES}, got {p.shape}")
+        bad = [f"{name}[{i}] ({n}) = {v}" for i, (n, v) in enumerate(zip(PARAMETER_NAMES, p)) if not np.isfinite(v)]
+        if bad:
+            raise ValueError(f"{name} must be finite: {', '.join(bad)}")
         return cls(tuple(p[0:3]), tuple(p[3:6]), *p[6:11])
 
     def on_ground(self) -> "GaitParameters":
@@ -163,6 +180,20 @@ class GaitObjective:
     penalty: float = PENALTY
     params: BipedParams | None = None
 
+    def __post_init__(self) -> None:
+        # a NaN weight or target, or num_steps = 0, would make every evaluation the penalty: the optimiser
+        # would then "optimise" a constant and return the start with best_value = 10000
+        for name in ("w1", "w2", "w3", "target_velocity", "penalty"):
+            object.__setattr__(self, name, real_number(getattr(self, name), f"GaitObjective.{name}"))
+        object.__setattr__(self, "num_steps", positive_int(self.num_steps, "GaitObjective.num_steps"))
+        for name in ("on_ground", "forward_steps_only"):
+            value = getattr(self, name)
+            if not isinstance(value, (bool, np.bool_)):
+                raise TypeError(f"GaitObjective.{name} must be True or False, got {value!r}")
+            object.__setattr__(self, name, bool(value))
+        if self.params is not None and not isinstance(self.params, BipedParams):
+            raise TypeError(f"GaitObjective.params must be a BipedParams or None, got {type(self.params).__name__}")
+
     def gait(self, p) -> GaitParameters:
         g = p if isinstance(p, GaitParameters) else GaitParameters.from_vector(p)
         return g.on_ground() if self.on_ground else g
@@ -202,6 +233,7 @@ class GaitObjective:
         A batch that raises is redone one :func:`~bipedlab.simulate` at a time, to score the offending
         candidate. Single evaluations take the same route, so a batch and a one-by-one (pool, Dask)
         evaluation give bit-identical metrics."""
+        workers = positive_int(workers, "workers")
         gaits = [self.gait(p) for p in ps]
         out: list[Evaluation | None] = [None] * len(gaits)
         runnable = []
@@ -223,7 +255,7 @@ class GaitObjective:
                 result = many(
                     np.array([r[1] for r in runnable]), np.array([r[2] for r in runnable]),
                     [r[3] for r in runnable], self.num_steps, self.params,
-                    workers=max(1, int(workers)), metrics_only=True,
+                    workers=workers, metrics_only=True,
                 )
             except (ValueError, ArithmeticError, np.linalg.LinAlgError):
                 many = None  # let the one-by-one path find and score the offending candidate
@@ -389,6 +421,7 @@ class _Tracker:
                 v = float(getattr(self.objective, "penalty", PENALTY))
             if self.count == 0:
                 self.first_value = v
+                self._warn_if_penalty(z, v)
             self.count += 1
             if v < self.best_value:  # strict: the first of equal values wins, whatever the map
                 self.best_value, self.best_z = v, np.array(z, dtype=float)
@@ -396,6 +429,25 @@ class _Tracker:
         if self.bar is not None:
             self.bar.update(len(values))
             self.bar.set_postfix(best=f"{self.best_value:.5g}", refresh=False)
+
+    def _warn_if_penalty(self, z, value) -> None:
+        penalty = float(getattr(self.objective, "penalty", PENALTY))
+        if value < penalty:
+            return
+        reason = ""
+        if hasattr(self.objective, "evaluate"):
+            try:  # one more run of x0, only in this case, to say why it is the penalty
+                reason = f" ({self.objective.evaluate(self.full(z)).reason})"
+            except Exception:  # noqa: BLE001 - the warning must not break the search
+                reason = ""
+        warnings.warn(
+            f"optimize_gait: the search starts in the flat penalty region: x0 scores the penalty {penalty:g}"
+            f"{reason}. Every nearby candidate scores the same, so a local search has no slope to follow and "
+            "stops at the start. Try a start that walks (the course gait GaitParameters() does), smaller "
+            "initial rates or a torso lean closer to the course's in x0, or method='differential-evolution', "
+            "which samples the whole bounds.",
+            UserWarning, stacklevel=4,
+        )
 
     def close(self) -> None:
         if self.bar is not None:
@@ -443,6 +495,33 @@ def _evaluate_batch(tracker: _Tracker, reduced: _Reduced, pool: _Pool, zs) -> li
     if len(todo) < len(zs):
         raise _BudgetExhausted
     return values
+
+
+def _check_bounds(bounds) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) arrays of one (low, high) pair per entry of p, or an error naming the bad pair."""
+    try:
+        bounds = None if isinstance(bounds, (str, bytes)) else list(bounds)
+    except TypeError:
+        bounds = None
+    if bounds is None or len(bounds) != len(PARAMETER_NAMES):
+        got = "not a sequence" if bounds is None else f"{len(bounds)}"
+        raise ValueError(f"bounds needs {len(PARAMETER_NAMES)} (low, high) pairs, one per {PARAMETER_NAMES}, "
+                         f"got {got}")
+    lower, upper = np.empty(len(bounds)), np.empty(len(bounds))
+    for i, pair in enumerate(bounds):
+        label = f"bounds[{i}] ({PARAMETER_NAMES[i]})"
+        try:
+            lo, hi = pair
+        except (TypeError, ValueError):
+            raise ValueError(f"{label} must be a (low, high) pair, got {pair!r}") from None
+        lo = real_number(lo, f"{label} low", finite=False)
+        hi = real_number(hi, f"{label} high", finite=False)
+        if math.isnan(lo) or math.isnan(hi):
+            raise ValueError(f"{label} must not be NaN, got ({lo}, {hi})")
+        if lo > hi:
+            raise ValueError(f"{label} needs low <= high, got ({lo}, {hi})")
+        lower[i], upper[i] = lo, hi
+    return lower, upper
 
 
 def _initial_simplex(z0, lower, upper, scale=0.1):
@@ -503,7 +582,15 @@ def optimize_gait(
 
     A KeyboardInterrupt (Ctrl-C, the notebook's stop button) returns the best so far with
     ``stop_reason = "interrupted"``.
+
+    Every argument is checked before the first evaluation (a NaN in x0 or a bound, ``free=[]``,
+    ``max_evaluations=2.7``, ... raise ValueError or TypeError naming it). A start that already scores the
+    penalty warns (UserWarning) that the search begins in the flat penalty region, and what to try.
     """
+    if not callable(objective):
+        raise TypeError(f"objective must be callable as objective(p) -> float, got {type(objective).__name__}")
+    if not isinstance(method, str):
+        raise TypeError(f"method must be 'nelder-mead' or 'differential-evolution', got {method!r}")
     method_key = method.lower().replace("_", "-").replace(" ", "-")
     if method_key in ("nm", "nelder-mead", "fminsearch"):
         method_key = "nelder-mead"
@@ -511,36 +598,55 @@ def optimize_gait(
         method_key = "differential-evolution"
     else:
         raise ValueError(f"method must be 'nelder-mead' or 'differential-evolution', got {method!r}")
-    if isinstance(max_evaluations, bool) or int(max_evaluations) < 1:
-        raise ValueError(f"max_evaluations must be a positive integer, got {max_evaluations!r}")
-    max_evaluations = int(max_evaluations)
+    max_evaluations = positive_int(max_evaluations, "max_evaluations")
+    popsize = positive_int(popsize, "popsize")
+    tol = real_number(tol, "tol")
+    if tol <= 0:
+        raise ValueError(f"tol must be positive, got {tol!r}")
+    if options is not None and not isinstance(options, dict):
+        raise TypeError(f"options must be a dict of scipy options or None, got {type(options).__name__}")
 
-    start = x0 if isinstance(x0, GaitParameters) else (
-        GaitParameters() if x0 is None else GaitParameters.from_vector(x0))
+    if x0 is None:
+        start = GaitParameters()
+    elif isinstance(x0, GaitParameters):
+        start = x0
+    else:
+        start = GaitParameters.from_vector(x0, name="x0")
     on_ground = bool(getattr(objective, "on_ground", False))
     if on_ground:
         start = start.on_ground()
-    bounds = list(default_bounds() if bounds is None else bounds)
-    if len(bounds) != len(PARAMETER_NAMES):
-        raise ValueError(f"bounds needs {len(PARAMETER_NAMES)} (low, high) pairs, got {len(bounds)}")
-    lower = np.array([b[0] for b in bounds], dtype=float)
-    upper = np.array([b[1] for b in bounds], dtype=float)
-    if np.any(lower > upper):
-        raise ValueError("every bound needs low <= high")
+    lower, upper = _check_bounds(default_bounds() if bounds is None else bounds)
     if free is None:
         free = [n for n in PARAMETER_NAMES if not (on_ground and n == "q2_0")]
-    unknown = set(free) - set(PARAMETER_NAMES)
+    elif isinstance(free, str):
+        free = [free]
+    try:
+        free = list(free)
+    except TypeError:
+        raise TypeError(f"free must be a list of parameter names from {PARAMETER_NAMES}, got {free!r}") from None
+    if not free:
+        raise ValueError(f"free must name at least one parameter to optimise; choose from {PARAMETER_NAMES}")
+    unknown = [n for n in free if n not in PARAMETER_NAMES]
     if unknown:
-        raise ValueError(f"unknown parameter names {sorted(unknown)}; choose from {PARAMETER_NAMES}")
+        raise ValueError(f"unknown parameter names {unknown} in free; choose from {PARAMETER_NAMES}")
     free_idx = np.array([i for i, n in enumerate(PARAMETER_NAMES) if n in set(free)])
     # fixed-equal bounds are fixed parameters: differential evolution cannot sample a zero-width range
     free_idx = free_idx[lower[free_idx] < upper[free_idx]]
+    if free_idx.size == 0:
+        raise ValueError(f"free = {free}: every one of them is fixed by equal bounds (low == high), so there "
+                         "is nothing to optimise; widen their bounds or free other parameters")
+    if method_key == "differential-evolution":
+        infinite = [f"bounds[{i}] ({PARAMETER_NAMES[i]})" for i in free_idx
+                    if not (math.isfinite(lower[i]) and math.isfinite(upper[i]))]
+        if infinite:
+            raise ValueError(f"differential-evolution samples inside the bounds, so they must be finite: "
+                             f"{', '.join(infinite)} is not")
+    pool = _Pool(workers)  # checked before the progress bar opens
     template = np.clip(start.to_vector(), lower, upper)
     reduced = _Reduced(objective, template, free_idx)
     z0, zl, zu = template[free_idx], lower[free_idx], upper[free_idx]
 
     tracker = _Tracker(objective, reduced.full, max_evaluations, progress, desc=method_key)
-    pool = _Pool(workers)
     stop_reason, message, t_start = "converged", "", time.perf_counter()
     interrupted = False
     try:
@@ -611,6 +717,8 @@ def optimize_gait(
             best = best.on_ground()
     if stop_reason == "converged" and tracker.count >= max_evaluations:
         stop_reason = "budget exhausted"
+    if tracker.count and best_value >= float(getattr(objective, "penalty", PENALTY)):
+        message += " (every evaluation scored the penalty: no walking gait was found)"
     return OptimizationResult(
         best=best, best_value=best_value, metrics=metrics, evaluations=tracker.count,
         history=np.array(tracker.history), stop_reason=stop_reason, method=method_key, wall_time=wall,

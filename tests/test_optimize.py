@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
@@ -173,3 +174,92 @@ def test_serial_pool_and_dask_give_the_same_result():
         np.testing.assert_array_equal(run.history, serial.history, err_msg=name)
         np.testing.assert_array_equal(run.x, serial.x, err_msg=name)
         assert run.best_value == serial.best_value, name
+
+
+# --------------------------------------------------------------------------- bad input: clear errors (issue 12)
+
+NAN = float("nan")
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    (dict(num_steps=0), "num_steps"), (dict(num_steps=-3), "num_steps"), (dict(num_steps=2.5), "num_steps"),
+    (dict(num_steps=True), "num_steps"), (dict(num_steps="10"), "num_steps"),
+    (dict(target_velocity=NAN), "target_velocity"), (dict(target_velocity=np.inf), "target_velocity"),
+    (dict(target_velocity="fast"), "target_velocity"), (dict(w1=NAN), "w1"), (dict(w2=None), "w2"),
+    (dict(w3=True), "w3"), (dict(penalty=NAN), "penalty"), (dict(params="heavy"), "params"),
+])
+def test_objective_refuses_bad_fields(kwargs, name):
+    with pytest.raises((ValueError, TypeError), match=f"GaitObjective.{name}"):
+        GaitObjective(**kwargs)
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    (dict(q0=(NAN, 0.0, 0.0)), "q0"), (dict(dq0=(0.0, np.inf, 0.0)), "dq0"), (dict(q0=(0.1, 0.2)), "q0"),
+    (dict(q0="abc"), "q0"), (dict(alpha=NAN), "alpha"), (dict(kp1="abc"), "kp1"), (dict(kd2=None), "kd2"),
+    (dict(kp2=True), "kp2"),
+])
+def test_gait_parameters_refuse_bad_fields(kwargs, name):
+    with pytest.raises((ValueError, TypeError), match=f"GaitParameters.{name}"):
+        GaitParameters(**kwargs)
+
+
+def _nan_bounds():
+    bounds = default_bounds()
+    bounds[7] = (0.0, NAN)
+    return bounds
+
+
+@pytest.mark.parametrize("kwargs, pattern", [
+    (dict(x0=[NAN] + [0.0] * 10), "x0"),
+    (dict(x0=GaitParameters().to_vector()[:5]), "x0 must have 11 entries"),
+    (dict(x0="abc"), "x0"),
+    (dict(bounds=_nan_bounds()), r"bounds\[7\] \(kp1\)"),
+    (dict(bounds=[(0, 1)] * 3), "bounds"),
+    (dict(bounds=[1.0] * 11), r"bounds\[0\]"),
+    (dict(method=None), "method"),
+    (dict(method=3), "method"),
+    (dict(free=[]), "free"),
+    (dict(free=["kp1"], bounds=[(b[0], b[0]) if i == 7 else b for i, b in enumerate(default_bounds())]), "free"),
+    (dict(max_evaluations="abc"), "max_evaluations"),
+    (dict(max_evaluations=None), "max_evaluations"),
+    (dict(max_evaluations=2.7), "max_evaluations"),
+    (dict(max_evaluations=True), "max_evaluations"),
+    (dict(workers=2.5), "workers"),
+    (dict(workers=0), "workers"),
+    (dict(popsize=0), "popsize"),
+    (dict(tol=NAN), "tol"),
+    (dict(tol=-1.0), "tol"),
+    (dict(options="fast"), "options"),
+])
+def test_optimize_gait_refuses_bad_arguments_before_running(kwargs, pattern):
+    objective = CountingObjective()
+    with pytest.raises((ValueError, TypeError), match=pattern):
+        optimize_gait(objective, **{"max_evaluations": 5, "progress": False, **kwargs})
+    assert objective.calls == 0  # refused up front, not after a search of a constant
+
+
+def test_optimize_gait_refuses_a_non_callable_objective():
+    with pytest.raises(TypeError, match="objective"):
+        optimize_gait("reward", max_evaluations=5, progress=False)
+
+
+def test_integral_float_budget_is_accepted():
+    objective = CountingObjective()
+    result = optimize_gait(objective, max_evaluations=13.0, progress=False)
+    assert result.evaluations == objective.calls == 13
+
+
+def test_evaluate_many_refuses_a_fractional_worker_count():
+    with pytest.raises((ValueError, TypeError), match="workers"):
+        GaitObjective(num_steps=STEPS).evaluate_many([GaitParameters().to_vector()], workers=2.5)
+
+
+def test_start_in_the_penalty_region_warns_with_advice():
+    objective = GaitObjective(w1=1.0, target_velocity=0.4, num_steps=STEPS)
+    falls = GaitParameters(kp1=0.0, kd1=0.0, kp2=0.0, kd2=0.0)  # passive: the torso drops at once
+    with pytest.warns(UserWarning, match=r"penalty region.*fell.*Try") as record:
+        optimize_gait(objective, x0=falls, max_evaluations=5, progress=False)
+    assert len([w for w in record if "penalty region" in str(w.message)]) == 1
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a start that walks does not warn
+        optimize_gait(objective, max_evaluations=3, progress=False)
