@@ -18,10 +18,13 @@ eq. 12 writes ``f(x, t)``). A stepper is ``step(f, t, x, dt) -> x_next``.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Callable, Iterator, Sequence
 
 import numpy as np
+
+from ._validate import positive_int, real_number
 
 Rhs = Callable[[float, np.ndarray], np.ndarray]
 Stepper = Callable[[Rhs, float, np.ndarray, float], np.ndarray]
@@ -181,6 +184,42 @@ def _check_positive_finite(value, name: str) -> float:
     return number
 
 
+MAX_STEPS = 1_000_000
+"""Default limit on the number of steps of one :func:`integrate` call (about 10 s of Python RK4 on the
+oscillator; a larger run is almost always a mistyped dt). Raise it with ``max_steps=``."""
+
+MAX_STATE_VALUES = 100_000_000
+"""Limit on the size of the stored trajectory, (steps + 1) x len(x0) floats (800 MB)."""
+
+FAR_PAST_LIMIT_GROWTH = 10.0
+"""integrate warns when one step multiplies the linearised error by more than this (far past the limit)."""
+
+
+def _linearised_growth(step, f: Rhs, t0: float, x: np.ndarray, dt: float, second_order: bool):
+    """(ρ(G(dt)), A) for the built-in ``step`` on f linearised at (t0, x0) by central differences, or None."""
+    n = x.size
+    if n > 50:
+        return None
+    try:
+        A = np.empty((n, n))
+        for j in range(n):
+            h = 1e-6 * max(1.0, abs(x[j]))
+            e = np.zeros(n)
+            e[j] = h
+            A[:, j] = (np.asarray(f(t0, x + e), dtype=float) - np.asarray(f(t0, x - e), dtype=float)) / (2 * h)
+        if not np.all(np.isfinite(A)):
+            return None
+        if second_order:  # exact structure of [u, a(y, u)]: rounding must not hide it
+            half = n // 2
+            A[:half, :half] = 0.0
+            A[:half, half:] = np.eye(half)
+        with np.errstate(all="ignore"):
+            rho = spectral_radius(amplification_matrix(step, A, dt))
+    except Exception:  # noqa: BLE001 - only a diagnostic: a probe that fails gives no warning
+        return None
+    return (float(rho), A) if np.isfinite(rho) or rho == np.inf else None
+
+
 def integrate(
     method: str | Stepper,
     f: Rhs,
@@ -188,6 +227,8 @@ def integrate(
     dt: float,
     t_end: float,
     t0: float = 0.0,
+    *,
+    max_steps: int = MAX_STEPS,
 ) -> IntegrationResult:
     """Integrate ẋ = f(t, x) from ``t0`` to ``t_end`` with a fixed step ``dt``.
 
@@ -205,17 +246,30 @@ def integrate(
         Finite initial state.
     dt, t_end, t0 : float
         Step (finite, > 0), end time (> t0) and start time.
+    max_steps : int
+        Refuse (before the first step) a run of more steps than this; default :data:`MAX_STEPS` = 10⁶.
 
     Raises
     ------
     ValueError
-        For a non-positive or non-finite ``dt``, ``t_end <= t0``, non-finite ``x0``, an unknown method, or a
+        For a non-positive or non-finite ``dt``, ``t_end <= t0``, non-finite ``x0``, an unknown method, a
+        run longer than ``max_steps`` (or a trajectory above :data:`MAX_STATE_VALUES` numbers), or a
         right-hand side that returns a wrong shape or non-finite values.
+
+    Warns
+    -----
+    RuntimeWarning
+        When a built-in method's step is far past its stability limit for f linearised at x0 (one step
+        multiplies errors by more than :data:`FAR_PAST_LIMIT_GROWTH`); the message gives the limit
+        (:func:`stability_limit`). The result is then likely finite garbage.
     """
     step = get_method(method)
+    if not callable(f):
+        raise TypeError(f"f must be callable as f(t, x) -> dx/dt, got {type(f).__name__}")
     dt = _check_positive_finite(dt, "dt")
-    t0 = float(t0)
-    t_end = float(t_end)
+    max_steps = positive_int(max_steps, "max_steps")
+    t0 = real_number(t0, "t0", finite=False)
+    t_end = real_number(t_end, "t_end", finite=False)
     if not (math.isfinite(t0) and math.isfinite(t_end)):
         raise ValueError(f"t0 and t_end must be finite, got t0={t0!r}, t_end={t_end!r}")
     if t_end <= t0:
@@ -244,7 +298,21 @@ def integrate(
 
     span = t_end - t0
     # A relative slack so that 5 / 0.1 counts as 50 steps, not 51 with a last step of 1e-15.
-    n_steps = max(1, math.ceil(span / dt - 1e-9))
+    wanted = span / dt - 1e-9
+    if not wanted <= max_steps:  # also catches an infinite ratio
+        raise ValueError(
+            f"dt = {dt:g} from t0 = {t0:g} to t_end = {t_end:g} needs {wanted:.3g} steps, more than "
+            f"max_steps = {max_steps}: use a larger dt or a shorter span (or raise max_steps)"
+        )
+    n_steps = max(1, math.ceil(wanted))
+    if (n_steps + 1) * x.size > MAX_STATE_VALUES:
+        raise ValueError(
+            f"the trajectory would hold {(n_steps + 1) * x.size:.3g} numbers ({n_steps} steps x {x.size} states), "
+            f"more than the limit of {MAX_STATE_VALUES:.0e} ({MAX_STATE_VALUES * 8 / 1e9:.1f} GB): "
+            "use a larger dt or a shorter span"
+        )
+    if step in METHODS.values():
+        _warn_if_far_past_limit(method, step, f, t0, x, dt, span, step is semi_implicit_euler)
     times = t0 + dt * np.arange(n_steps + 1, dtype=float)
     times[-1] = t_end
     states = np.empty((n_steps + 1, x.size))
@@ -257,6 +325,27 @@ def integrate(
     if not np.all(np.isfinite(states[-1])):
         raise ValueError(f"{_method_name(method)} produced a non-finite state at t={t_end:.6g} (overflow)")
     return IntegrationResult(t=times, x=states, method=_method_name(method), nfev=rhs.nfev)
+
+
+def _warn_if_far_past_limit(method, step, f, t0, x, dt, span, second_order) -> None:
+    h = min(dt, span)  # a dt longer than the span is one shortened step
+    found = _linearised_growth(step, f, t0, x, h, second_order)
+    if found is None or not found[0] > FAR_PAST_LIMIT_GROWTH:
+        return
+    rho, A = found
+    try:
+        value = stability_limit(step, A)
+        limit = ("unstable for every dt" if value == 0.0 else
+                 "no limit found" if value == math.inf else f"stable for dt up to about {value:.3g} s")
+    except ValueError:
+        limit = "limit unknown"
+    taken = f" (one step of {h:g} s to t_end)" if h < dt else ""
+    warnings.warn(
+        f"dt = {dt:g} s{taken} is far past the stability limit of {_method_name(method)} for this problem "
+        f"(linearised at x0: {limit}); each step multiplies errors by up to {rho:.3g}, so the result is "
+        "likely meaningless even if finite. Use a smaller dt or a more stable method.",
+        RuntimeWarning, stacklevel=3,
+    )
 
 
 # --------------------------------------------------------------------------------------------------------
@@ -478,6 +567,10 @@ def _problem_matrix(problem) -> np.ndarray:
     raise ValueError(f"problem must be an Oscillator, a scalar eigenvalue or a finite square matrix, got {problem!r}")
 
 
+MIN_XTOL = 1e-15
+"""Smallest relative bisection width :func:`stability_limit` accepts (about 4.5 x the float spacing)."""
+
+
 def stability_limit(
     method: str | Stepper,
     problem=None,
@@ -501,6 +594,10 @@ def stability_limit(
         form), or a matrix A of ẋ = A x.
     max_dt, min_dt : float, optional
         Scan range; default 1e-4/|λ|max to 1e4/|λ|max (every explicit method here is unstable well inside).
+    tol : float in [0, 1)
+        Slack on ρ <= 1 (default 1e-12).
+    xtol : float in [1e-15, 1)
+        Relative width at which the bisection stops (default 1e-14).
 
     Returns
     -------
@@ -512,6 +609,16 @@ def stability_limit(
     Closed forms for the default oscillator (ω = √5): semi-implicit Euler 2/ω ≈ 0.894 (stable for dt < 2/ω:
     at dt = 2/ω the double eigenvalue −1 grows linearly), RK4 2√2/ω ≈ 1.265, explicit Euler 0.0.
     """
+    tol = real_number(tol, "tol")
+    if not 0.0 <= tol < 1.0:
+        raise ValueError(f"tol must be in [0, 1) (rho <= 1 + tol counts as stable), got {tol!r}")
+    xtol = real_number(xtol, "xtol")
+    if not MIN_XTOL <= xtol < 1.0:
+        raise ValueError(
+            f"xtol must be in [{MIN_XTOL:g}, 1) (relative width of the bisection; below about 1e-15 the "
+            f"interval cannot shrink further in double precision), got {xtol!r}"
+        )
+    get_method(method)
     if problem is None:
         problem = Oscillator()
     A = _problem_matrix(problem)
@@ -537,6 +644,8 @@ def stability_limit(
             a, b = stable_dt, float(dt)
             while b - a > xtol * b:
                 mid = 0.5 * (a + b)
+                if mid <= a or mid >= b:  # adjacent floats: no narrower interval exists
+                    break
                 if unstable(mid):
                     b = mid
                 else:

@@ -353,3 +353,61 @@ def test_plot_methods_and_explorer():
     w.children[0].value = 0.3
     assert w.result["explicit_euler"]["spectral_radius"] > 1.0
     plt.close("all")
+
+
+# ---------------------------------------------------------------------------------------------------- bad input (issue 12)
+@pytest.mark.parametrize("xtol", [0.0, 1e-17, 1e-300, -1e-3, math.nan, math.inf, 1.0, "tiny", None, True])
+def test_stability_limit_refuses_bad_xtol(xtol):
+    # xtol = 0 (or below the float spacing) used to bisect forever; NaN returned 1.2444 instead of 1.2649
+    with pytest.raises((ValueError, TypeError), match="xtol"):
+        stability_limit("rk4", xtol=xtol)
+
+
+@pytest.mark.parametrize("tol", [math.nan, -1.0, math.inf, 1.0, "0", None])
+def test_stability_limit_refuses_bad_tol(tol):
+    # tol = nan gave inf and tol = -1 gave 0.0
+    with pytest.raises((ValueError, TypeError), match="tol"):
+        stability_limit("rk4", tol=tol)
+
+
+def test_stability_limit_smallest_xtol_ends_and_is_accurate():
+    assert stability_limit("rk4", xtol=1e-15) == pytest.approx(2 * math.sqrt(2) / OMEGA, rel=1e-14)
+
+
+def test_integrate_refuses_too_many_steps():
+    # dt = 1e-12 over 5 s is 5e12 steps (7 TiB of states); dt = 1e-6 over 100 s is 1e8 Python steps
+    for dt, t_end in ((1e-12, 5.0), (1e-6, 100.0)):
+        with pytest.raises(ValueError, match=r"dt = .* needs .* steps.*max_steps = 1000000"):
+            integrate("rk4", COURSE.rhs, COURSE.x0, dt, t_end)
+    calls = []
+    with pytest.raises(ValueError, match="max_steps"):
+        integrate("rk4", lambda t, x: calls.append(t) or -x, [1.0], 0.1, 100.0, max_steps=999)
+    assert not calls  # refused before any step
+    assert len(integrate("rk4", COURSE.rhs, COURSE.x0, 0.1, 100.0, max_steps=1000).t) == 1001
+
+
+@pytest.mark.parametrize("max_steps", [0, -5, 2.5, "many", None, True])
+def test_integrate_refuses_bad_max_steps(max_steps):
+    with pytest.raises((ValueError, TypeError), match="max_steps"):
+        integrate("rk4", COURSE.rhs, COURSE.x0, 0.1, 1.0, max_steps=max_steps)
+
+
+def test_integrate_warns_far_past_the_stability_limit():
+    # rk4 with dt = 1e6 on the course oscillator returned finite garbage without a word
+    with pytest.warns(RuntimeWarning, match=r"dt = 1e\+06 .*stability limit of rk4.*1\.26"):
+        res = integrate("rk4", COURSE.rhs, COURSE.x0, 1e6, 5.0)
+    assert res.t[-1] == 5.0
+    with pytest.warns(RuntimeWarning, match="explicit_euler"):
+        integrate("explicit_euler", stiff_oscillator(1000.0).rhs, [1.0, 0.0], 0.05, 1.0)
+
+
+def test_integrate_stays_quiet_near_and_below_the_limit():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        integrate("rk4", COURSE.rhs, COURSE.x0, 1.3, 60.0)  # just unstable (rho = 1.02): the notebook's demo
+        integrate("explicit_euler", COURSE.rhs, COURSE.x0, 0.1, 5.0)  # slowly growing energy, on purpose
+        integrate("explicit_euler", COURSE.rhs, COURSE.x0, 1.5, 10.0)  # the widget's largest dt
+        integrate("semi_implicit_euler", COURSE.rhs, COURSE.x0, 0.5, 5.0)
+        integrate(rk4, lambda t, x: np.array([3.0 * t * t]), [0.0], 0.5, 2.0)
