@@ -24,7 +24,7 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
-from ._validate import as_vector, params_or_default
+from ._validate import as_vector, params_or_default, real_number
 from .params import BipedParams
 
 POINT_NAMES = ("hip", "swing_foot", "torso_tip", "stance_mass", "swing_mass", "torso_mass")
@@ -153,6 +153,10 @@ def step_length(q, params: BipedParams | None = None):
     return p.l1 * np.sin(q[..., 0]) - p.l2 * np.sin(q[..., 1])
 
 
+MAX_IK_TOL = 0.1
+"""Largest relative tolerance :func:`inverse_kinematics` accepts (10 % of a link length)."""
+
+
 class UnreachableError(ValueError):
     """An inverse-kinematics target that no configuration of the rigid, knee-less biped reaches."""
 
@@ -181,9 +185,13 @@ def inverse_kinematics(
 
     The torso comes from ``torso_angle`` (q3 directly) or ``torso_tip`` (q3 = atan2 of the hip->tip vector,
     whose length must be l3). A target no configuration reaches raises :class:`UnreachableError` (a
-    ``ValueError``) saying which distance is off.
+    ``ValueError``) saying which distance is off. ``tol`` must be in [0, 0.1].
     """
     p = params_or_default(params)
+    tol = real_number(tol, "tol")
+    if not 0.0 <= tol <= MAX_IK_TOL:
+        # a NaN tol accepted any distance (a wrong pose), a negative one blamed a reachable target
+        raise ValueError(f"tol must be in [0, {MAX_IK_TOL:g}] (relative tolerance on the link lengths), got {tol!r}")
     if swing_foot is None:
         raise ValueError("inverse_kinematics needs the swing_foot position (and optionally the hip)")
     foot = as_vector(swing_foot, 2, "swing_foot")

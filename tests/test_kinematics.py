@@ -111,3 +111,26 @@ def test_unreachable_targets_are_clear_errors():
 def test_bad_configurations_raise(bad):
     with pytest.raises(ValueError, match="q"):
         forward_kinematics(bad)
+
+
+@pytest.mark.parametrize("tol", [np.nan, -1.0, np.inf, 0.5, "1e-9", None, True])
+def test_inverse_kinematics_refuses_bad_tol(tol):
+    # tol = nan accepted any distance and returned a wrong pose; tol = -1 blamed the target instead of tol
+    with pytest.raises((ValueError, TypeError), match="tol") as info:
+        inverse_kinematics(swing_foot=[0.3, 0.0], hip=[0.15, 0.4770], torso_angle=0.0, tol=tol)
+    assert not isinstance(info.value, UnreachableError)
+
+
+def test_inverse_kinematics_with_nan_tol_used_to_accept_a_wrong_hip():
+    # the hip below is 0.2 m from the stance foot, not l1 = 0.5 m: no pose reaches it whatever tol says
+    with pytest.raises(UnreachableError, match="hip"):
+        inverse_kinematics(swing_foot=[0.3, 0.0], hip=[0.0, 0.2], torso_angle=0.0, tol=1e-6)
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    (dict(torso_angle=np.nan), "torso_angle"), (dict(torso_angle="up"), "torso_angle"),
+    (dict(torso_angle=0.0, params="default"), "params"),
+])
+def test_inverse_kinematics_bad_arguments_name_themselves(kwargs, name):
+    with pytest.raises((ValueError, TypeError), match=name):
+        inverse_kinematics(swing_foot=[0.3, 0.0], **kwargs)
