@@ -261,7 +261,9 @@ class BipedAnimation:
             from matplotlib.animation import PillowWriter
 
             writer = PillowWriter(fps=self.fps)
-        self.animation.save(path, writer=writer, fps=self.fps, dpi=dpi)
+        # a writer instance carries its own fps: matplotlib refuses fps= beside it (the --out walk.png crash)
+        fps = None if not isinstance(writer, str) else self.fps
+        self.animation.save(path, writer=writer, fps=fps, dpi=dpi)
 
     def to_jshtml(self) -> str:
         """HTML + JavaScript player (what JupyterLab shows inline)."""
