@@ -279,6 +279,34 @@ class BipedAnimation:
         )
 
 
+MAX_FRAME_INTERVAL_MS = 3.6e6  # one hour per frame
+MAX_DPI = 1000.0
+
+
+def _check_animate_input(solution, skip, interval_ms, speed, dpi, window) -> None:
+    """TypeError / ValueError naming the bad argument of :func:`animate` (before any drawing)."""
+    from ._validate import real_number
+    from .simulate import Solution
+
+    if not isinstance(solution, Solution):
+        raise TypeError(f"animate expects a Solution from simulate(), got {type(solution).__name__}")
+    if interval_ms is None:
+        speed = real_number(speed, "speed")
+        if not speed > 0 or 1000.0 * skip * SAMPLE_PERIOD / speed > MAX_FRAME_INTERVAL_MS:
+            raise ValueError(f"speed must be positive and at least {1000.0 * skip * SAMPLE_PERIOD / MAX_FRAME_INTERVAL_MS:g} "
+                             f"(at most an hour per frame), got {speed!r}")
+    else:
+        interval_ms = real_number(interval_ms, "interval_ms")
+        if not 0 < interval_ms <= MAX_FRAME_INTERVAL_MS:
+            raise ValueError(f"interval_ms must be in (0, {MAX_FRAME_INTERVAL_MS:g}], got {interval_ms!r}")
+    dpi = real_number(dpi, "dpi")
+    if not 0 < dpi <= MAX_DPI:
+        raise ValueError(f"dpi must be in (0, {MAX_DPI:g}], got {dpi!r}")
+    window = real_number(window, "window")
+    if not window > 0:
+        raise ValueError(f"window must be a positive width [m], got {window!r}")
+
+
 def animate(
     solution,
     skip: int = 20,
@@ -307,6 +335,7 @@ def animate(
         raise ValueError(f"skip must be a positive integer, got {skip!r}")
     if camera not in ("follow", "fixed"):
         raise ValueError(f"camera must be 'follow' or 'fixed', got {camera!r}")
+    _check_animate_input(solution, skip, interval_ms, speed, dpi, window)
     p = solution.params
     t, q, r0, hip_x = solution.t, solution.q, solution.r0, solution.hip_x
     if len(t) == 0:
