@@ -1,0 +1,585 @@
+"""Fuzz suite (issue 12): every public entry point, driven by hypothesis with hostile input.
+
+Arbitrary floats (NaN, +-inf, 1e+-300, negative, zero), wrong types and wrong shapes go into ``simulate``,
+``simulate_many``, the controllers, ``BipedParams``, ``integrate``, ``stability_limit``,
+``inverse_kinematics``, ``optimize_gait``, ``analyse``, ``animate`` and the CLI. Each call must end in one of
+
+* a labelled result: a Solution / BatchResult whose status says what happened (and nothing non-finite hides
+  behind "completed"), or a finite number / array where one is promised;
+* a ValueError or TypeError whose message names the argument at fault,
+
+within a time budget. The budget is enforced by running each call in a forked child process that is
+killed when it overruns (``os.fork``: the child shares the parent's warm numba code, so a call costs a
+few milliseconds). Anything else (another exception, a hang, a silent NaN) fails the test and shows the
+input. Examples are bounded and derandomised (``derandomize=True``): CI runs the same inputs every time.
+
+Tests marked ``xfail(reason="needs the core budget (lead)")`` exercise failures fixed by the redesign of
+the simulation core (a budget on integrator steps, the num_steps memory limit, clearer messages in
+simulate_many and the controllers); they are not strict, so they pass silently once that lands.
+"""
+from __future__ import annotations
+
+import math
+import os
+import pickle
+import select
+import signal
+import traceback
+from contextlib import contextmanager
+from unittest import mock
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from hypothesis import HealthCheck, Phase, example, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+import bipedlab  # noqa: E402
+from bipedlab import (  # noqa: E402
+    COURSE_DQ0,
+    COURSE_Q0,
+    BipedParams,
+    GaitObjective,
+    Solution,
+    StopReason,
+    VirtualConstraintPD,
+    analyse,
+    integrate,
+    inverse_kinematics,
+    optimize_gait,
+    simulate,
+    simulate_many,
+    stability_limit,
+)
+from bipedlab.integrators import Oscillator  # noqa: E402
+
+LEAD = pytest.mark.xfail(reason="needs the core budget (lead)", strict=False)
+
+CALL_BUDGET = 15.0  # [s] per call in the child process, generous for a loaded 2-core CI machine
+LEAD_BUDGET = 5.0  # [s] for the calls that hang today: each such test costs at most one budget
+MEMORY_HEADROOM = 2 << 30  # [bytes] a child may allocate beyond what the parent holds, then MemoryError
+
+
+def fuzz_settings(n: int):
+    """Bounded, reproducible, no shrinking (a failing example that hangs must not be re-run many times)."""
+    return settings(
+        max_examples=n, deadline=None, derandomize=True, database=None, report_multiple_bugs=False,
+        phases=[Phase.explicit, Phase.generate],
+        suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.filter_too_much],
+    )
+
+
+# ----------------------------------------------------------------------------------------- strategies
+
+SPECIAL_FLOATS = [math.nan, math.inf, -math.inf, 0.0, -0.0, 1e300, -1e300, 1e-300, -1e-300, 5e-324, -1.0, 1e-9]
+WRONG_TYPES = [None, True, False, "abc", "1.0", b"1", [1.0], (1.0, 2.0), {}, 1j, object()]
+
+floats = st.sampled_from(SPECIAL_FLOATS) | st.floats(allow_nan=True, allow_infinity=True)
+wrong = st.sampled_from(WRONG_TYPES)
+anything = floats | wrong | st.integers(-(10**20), 10**20)
+
+
+def vectors(size: int):
+    """A size-vector of hostile floats, sometimes of the wrong length or shape, or not a vector at all."""
+    return (
+        st.lists(floats, min_size=size, max_size=size)
+        | st.lists(floats, min_size=0, max_size=size + 2)
+        | st.lists(st.lists(floats, min_size=size, max_size=size), min_size=1, max_size=2)
+        | wrong
+    )
+
+
+def near(values, spread=0.3):
+    """Plausible vectors around ``values`` (most fuzz of a simulation should get past the input checks)."""
+    return st.tuples(*[st.floats(v - spread, v + spread) for v in values]).map(list)
+
+
+# ----------------------------------------------------------------------------------------- the harness
+
+@contextmanager
+def _alarm(seconds: float):
+    def handler(signum, frame):
+        raise TimeoutError(f"over the {seconds:g} s budget")
+
+    old = signal.signal(signal.SIGALRM, handler)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+
+
+def bounded(call, budget: float = CALL_BUDGET):
+    """Run ``call()`` in a forked child, killed after ``budget`` seconds. Returns (kind, detail):
+
+    ("ok", summary) when it returned (summary is what call returned, made small by call itself),
+    ("error", (type name, message)) for a ValueError/TypeError, ("crash", traceback) for anything else,
+    ("hang", "") when the budget ran out.
+    """
+    read_end, write_end = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # child: never return into pytest
+        try:
+            os.close(read_end)
+            _limit_memory()
+            try:
+                outcome = ("ok", call())
+            except (ValueError, TypeError) as exc:
+                outcome = ("error", (type(exc).__name__, str(exc)))
+            except BaseException:  # noqa: BLE001 - exactly what the fuzz looks for
+                outcome = ("crash", traceback.format_exc())
+            try:
+                data = pickle.dumps(outcome)
+            except Exception:  # noqa: BLE001
+                data = pickle.dumps(("ok", repr(outcome[1])[:200]) if outcome[0] == "ok" else ("crash", repr(outcome)))
+            with os.fdopen(write_end, "wb") as pipe:
+                pipe.write(data)
+        finally:
+            os._exit(0)
+    os.close(write_end)
+    chunks, deadline = [], _now() + budget
+    with os.fdopen(read_end, "rb") as pipe:
+        while True:
+            remaining = deadline - _now()
+            ready, _, _ = select.select([pipe], [], [], max(remaining, 0))
+            if not ready:
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+                return ("hang", f"no answer within {budget:g} s")
+            chunk = os.read(pipe.fileno(), 1 << 20)
+            if not chunk:
+                break
+            chunks.append(chunk)
+    os.waitpid(pid, 0)
+    if not chunks:
+        return ("crash", "the child died without an answer")
+    return pickle.loads(b"".join(chunks))
+
+
+def _limit_memory() -> None:
+    """Cap the child's address space (an unbounded allocation becomes a MemoryError, not a swapped machine)."""
+    import resource
+
+    with open("/proc/self/status") as status:
+        vm = next(int(line.split()[1]) * 1024 for line in status if line.startswith("VmSize:"))
+    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+    cap = vm + MEMORY_HEADROOM
+    if hard != resource.RLIM_INFINITY:
+        cap = min(cap, hard)
+    resource.setrlimit(resource.RLIMIT_AS, (cap, hard))
+
+
+def _now() -> float:
+    import time
+
+    return time.monotonic()
+
+
+def check(outcome, names, what=""):
+    """A labelled result, or ValueError/TypeError naming one of ``names``; else fail with the detail."""
+    kind, detail = outcome
+    assert kind != "hang", f"{what}: hang ({detail})"
+    assert kind != "crash", f"{what}: crashed with an unrelated exception:\n{detail}"
+    if kind == "error":
+        name, message = detail
+        assert any(n in message for n in names), f"{what}: {name} does not name the argument: {message!r}"
+    return outcome
+
+
+def labelled_solution(solution) -> str:
+    """Summary of a Solution; fails (AssertionError, a crash) if a non-finite value hides behind it."""
+    assert isinstance(solution, Solution), type(solution)
+    assert isinstance(solution.status, StopReason) and solution.message
+    if solution.status is StopReason.COMPLETED:
+        for name in ("t", "q", "dq", "u"):
+            values = np.asarray(getattr(solution, name))
+            assert np.all(np.isfinite(values)), f"'completed' with non-finite {name}"
+    return solution.status.value
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _warm_parent():
+    """Load the compiled engine (numba's cache) once in this process, so no forked child pays for it."""
+    bipedlab.default_walk(num_steps=1)
+    simulate_many(num_steps=1, workers=1, metrics_only=True)
+    optimize_gait(GaitObjective(num_steps=1), max_evaluations=2, progress=False)
+
+
+# ----------------------------------------------------------------------------------------- BipedParams
+
+PARAM_FIELDS = ["m1", "m2", "m3", "l1", "l2", "l3", "g", "torque_limit"]
+
+
+@fuzz_settings(150)
+@given(field=st.sampled_from(PARAM_FIELDS), value=anything)
+@example(field="m1", value=True)
+@example(field="g", value=1e300)
+@example(field="m3", value=1e-300)
+def test_biped_params(field, value):
+    with _alarm(5):
+        try:
+            p = BipedParams(**{field: value})
+        except ValueError as exc:
+            assert f"BipedParams.{field}" in str(exc)
+        else:
+            number = getattr(p, field)
+            assert type(number) is float and math.isfinite(number) and number > 0
+            assert not isinstance(value, (bool, str)) and float(value) == number
+
+
+# ----------------------------------------------------------------------------------------- integrators
+
+OSC = Oscillator()
+METHOD_NAMES = ["explicit_euler", "semi_implicit_euler", "rk4"]
+
+
+@fuzz_settings(60)
+@given(
+    method=st.sampled_from(METHOD_NAMES) | anything,
+    x0=st.just(list(OSC.x0)) | vectors(2),
+    dt=st.sampled_from([0.1, 0.01]) | floats | wrong,
+    t_end=st.sampled_from([1.0, 5.0]) | floats | wrong,
+    t0=st.just(0.0) | floats,
+)
+@example(method="rk4", x0=[-5.0, 0.0], dt=1e-12, t_end=5.0, t0=0.0)  # 7 TiB of states
+@example(method="rk4", x0=[-5.0, 0.0], dt=1e6, t_end=5.0, t0=0.0)  # far past the limit: warns
+def test_integrate(method, x0, dt, t_end, t0):
+    def call():
+        res = integrate(method, OSC.rhs, x0, dt, t_end, t0, max_steps=20_000)
+        assert np.all(np.isfinite(res.x)) and res.t[-1] == float(t_end)
+        return res.x.shape
+
+    check(bounded(call, 10), ["method", "x0", "dt", "t_end", "t0", "steps", "non-finite", "diverged"],
+          f"integrate({method!r}, x0={x0!r}, dt={dt!r}, t_end={t_end!r}, t0={t0!r})")
+
+
+@fuzz_settings(80)
+@given(
+    method=st.sampled_from(METHOD_NAMES) | anything,
+    problem=st.none() | floats | st.complex_numbers(allow_nan=True, allow_infinity=True) | wrong
+    | st.lists(st.lists(floats, min_size=2, max_size=2), min_size=2, max_size=2),
+    tol=st.just(1e-12) | floats | wrong,
+    xtol=st.just(1e-14) | floats | wrong,
+    min_dt=st.none() | floats,
+    max_dt=st.none() | floats,
+)
+@example(method="rk4", problem=None, tol=1e-12, xtol=0.0, min_dt=None, max_dt=None)  # looped forever
+@example(method="rk4", problem=None, tol=1e-12, xtol=math.nan, min_dt=None, max_dt=None)
+def test_stability_limit(method, problem, tol, xtol, min_dt, max_dt):
+    def call():
+        value = stability_limit(method, problem, tol=tol, xtol=xtol, min_dt=min_dt, max_dt=max_dt)
+        assert isinstance(value, float) and (value >= 0) and not math.isnan(value)
+        return value
+
+    check(bounded(call, 10),
+          ["method", "problem", "eigenvalue", "tol", "xtol", "min_dt", "max_dt", "A must", "second-order"],
+          f"stability_limit({method!r}, {problem!r}, tol={tol!r}, xtol={xtol!r}, min_dt={min_dt!r}, "
+          f"max_dt={max_dt!r})")
+
+
+# ----------------------------------------------------------------------------------------- kinematics
+
+@fuzz_settings(120)
+@given(
+    swing_foot=near([0.3, 0.0], 0.6) | vectors(2),
+    hip=st.none() | near([0.15, 0.47], 0.2) | vectors(2),
+    torso=st.sampled_from(["angle", "tip"]),
+    torso_value=floats | vectors(2),
+    tol=st.just(1e-9) | floats | wrong,
+)
+@example(swing_foot=[0.3, 0.0], hip=None, torso="angle", torso_value=0.0, tol=math.nan)
+def test_inverse_kinematics(swing_foot, hip, torso, torso_value, tol):
+    kwargs = {"torso_angle": torso_value} if torso == "angle" else {"torso_tip": torso_value}
+
+    def call():
+        q = inverse_kinematics(swing_foot=swing_foot, hip=hip, tol=tol, **kwargs)
+        assert q.shape == (3,) and np.all(np.isfinite(q))
+        # the pose really puts the swing foot there (no wrong pose for a loose tol)
+        pts = bipedlab.forward_kinematics(q)
+        assert np.allclose(pts.swing_foot, np.asarray(swing_foot, float), atol=1e-6)
+        return q.tolist()
+
+    with _alarm(5):
+        outcome = bounded(call, 10)
+    check(outcome, ["swing_foot", "swing foot", "hip", "torso", "tol"],
+          f"inverse_kinematics(swing_foot={swing_foot!r}, hip={hip!r}, {kwargs}, tol={tol!r})")
+
+
+# ----------------------------------------------------------------------------------------- controllers
+
+GAIN_FIELDS = ["kp1", "kp2", "kd1", "kd2", "alpha", "torque_limit"]
+
+
+@LEAD
+@fuzz_settings(40)
+@given(field=st.sampled_from(GAIN_FIELDS), value=anything)
+@example(field="kp1", value="abc")
+@example(field="kp1", value=None)
+def test_controller_fields(field, value):
+    def call():
+        c = VirtualConstraintPD(**{field: value})
+        number = getattr(c, field)
+        assert math.isfinite(number) and not isinstance(value, (bool, str))
+        return number
+
+    check(bounded(call, LEAD_BUDGET), [f"VirtualConstraintPD.{field}"], f"VirtualConstraintPD({field}={value!r})")
+
+
+@LEAD
+@fuzz_settings(40)
+@given(q=vectors(3), dq=vectors(3))
+def test_controller_call(q, dq):
+    def call():
+        u = VirtualConstraintPD()(q, dq)
+        u = np.asarray(u)
+        assert u.shape == (2,) and np.all(np.isfinite(u)), u
+        return u.tolist()
+
+    check(bounded(call, LEAD_BUDGET), ["q", "dq"], f"VirtualConstraintPD()({q!r}, {dq!r})")
+
+
+# ----------------------------------------------------------------------------------------- simulate
+
+SIM_NAMES = ["q0", "dq0", "num_steps", "controller", "params", "engine", "budget", "memory"]
+
+
+@fuzz_settings(40)
+@given(q0=vectors(3), dq0=vectors(3), num_steps=st.sampled_from([1, 2]) | anything)
+def test_simulate_wrong_input(q0, dq0, num_steps):
+    check(bounded(lambda: labelled_solution(simulate(q0, dq0, VirtualConstraintPD(), num_steps))), SIM_NAMES,
+          f"simulate({q0!r}, {dq0!r}, num_steps={num_steps!r})")
+
+
+@LEAD
+@fuzz_settings(12)
+@given(
+    q0=near(COURSE_Q0, 0.4),
+    dq0=st.lists(floats, min_size=3, max_size=3) | near(COURSE_DQ0, 5.0),
+    engine=st.sampled_from(["compiled", "scipy"]),
+)
+@example(q0=list(COURSE_Q0), dq0=[0.0, 0.0, 1e300], engine="compiled")  # ZeroDivisionError in the engine
+@example(q0=[0.35, -0.1, 0.0], dq0=list(COURSE_DQ0), engine="compiled")  # swing foot 2.8 cm under ground
+@example(q0=list(COURSE_Q0), dq0=[0.0, 1e10, 8.0], engine="scipy")  # reported "completed"
+def test_simulate_hostile_states(q0, dq0, engine):
+    def call():
+        return labelled_solution(simulate(q0, dq0, VirtualConstraintPD(), 3, engine=engine))
+
+    check(bounded(call, LEAD_BUDGET), SIM_NAMES, f"simulate({q0!r}, {dq0!r}, engine={engine!r})")
+
+
+@LEAD
+@fuzz_settings(8)
+@given(field=st.sampled_from(PARAM_FIELDS[:7]), scale=st.sampled_from([0.01, 0.1, 10.0, 100.0]),
+       engine=st.sampled_from(["compiled", "scipy"]))
+@example(field="m3", scale=0.01 / 17.0, engine="compiled")  # the lightest torso: stiff
+def test_simulate_extreme_params(field, scale, engine):
+    default = getattr(BipedParams(), field)
+    low, high = {"g": (0.1, 100.0)}.get(field, (0.01, 1000.0 if field.startswith("m") else 10.0))
+    params = BipedParams(**{field: min(max(default * scale, low), high)})
+
+    def call():
+        return labelled_solution(simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 3, params, engine=engine))
+
+    check(bounded(call, LEAD_BUDGET), SIM_NAMES, f"simulate(..., params={params}, engine={engine!r})")
+
+
+@LEAD
+@fuzz_settings(3)
+@given(num_steps=st.sampled_from([10**6, 2**63, 10**9]))
+def test_simulate_huge_num_steps(num_steps):
+    check(bounded(lambda: labelled_solution(simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), num_steps)),
+                  LEAD_BUDGET),
+          ["num_steps"], f"simulate(num_steps={num_steps})")
+
+
+@LEAD
+@fuzz_settings(20)
+@given(
+    q0s=st.none() | st.sampled_from([np.empty((0, 3)), np.zeros((2, 2)), np.full((2, 3), np.nan)])
+    | st.lists(near(COURSE_Q0, 0.2), min_size=1, max_size=3) | wrong,
+    controllers=st.none() | st.just(VirtualConstraintPD()) | wrong
+    | st.lists(st.just(VirtualConstraintPD()), min_size=1, max_size=3),
+    workers=st.none() | st.sampled_from([1, 2, 0, -1, 2.5, "two", True]),
+)
+@example(q0s=np.empty((0, 3)), controllers=None, workers=None)  # said "(each must be 1 or 1)"
+@example(q0s=None, controllers=None, workers="two")
+@example(q0s=None, controllers=None, workers=2.5)  # became 2
+def test_simulate_many(q0s, controllers, workers):
+    def call():
+        result = simulate_many(q0s, None, controllers, 2, workers=workers, metrics_only=True)
+        assert all(isinstance(s, StopReason) for s in result.statuses)
+        return [s.value for s in result.statuses]
+
+    check(bounded(call, LEAD_BUDGET), ["q0s", "dq0s", "controllers", "workers", "num_steps", "params", "initial state",
+                          "no simulations"],
+          f"simulate_many({q0s!r}, controllers={controllers!r}, workers={workers!r})")
+
+
+@LEAD
+@fuzz_settings(6)
+@given(returned=st.sampled_from([["a", "b"], "ab", [1.0], None, [np.nan, 0.0], [1e300, 1e300]]))
+def test_a_controller_that_returns_garbage(returned):
+    def call():
+        return labelled_solution(simulate(COURSE_Q0, COURSE_DQ0, lambda q, dq: returned, 1))
+
+    check(bounded(call, LEAD_BUDGET), ["controller"], f"simulate with a controller returning {returned!r}")
+
+
+# ----------------------------------------------------------------------------------------- analyse
+
+@fuzz_settings(20)
+@given(thing=anything | st.just(np.zeros(3)))
+def test_analyse_refuses_non_solutions(thing):
+    check(bounded(lambda: analyse(thing).status.value, 10), ["Solution", "solution"], f"analyse({thing!r})")
+
+
+@fuzz_settings(8)
+@given(q0=near(COURSE_Q0, 0.2), dq0=near(COURSE_DQ0, 2.0))
+def test_analyse_of_any_run_is_labelled(q0, dq0):
+    def call():
+        try:
+            solution = simulate(q0, dq0, VirtualConstraintPD(), 1)
+        except ValueError:
+            return "refused"  # e.g. a start that has already fallen
+        metrics = analyse(solution)
+        assert isinstance(metrics.status, StopReason)
+        if metrics.status is StopReason.COMPLETED:
+            assert math.isfinite(metrics.mean_velocity) and math.isfinite(metrics.effort)
+        return metrics.status.value
+
+    check(bounded(call), SIM_NAMES, f"analyse(simulate({q0!r}, {dq0!r}))")
+
+
+# ----------------------------------------------------------------------------------------- optimize
+
+@fuzz_settings(30)
+@given(
+    method=st.sampled_from(["nelder-mead", "differential-evolution"]) | anything,
+    x0=st.none() | st.lists(floats, min_size=11, max_size=11) | vectors(11),
+    max_evaluations=st.just(3) | anything,
+    workers=st.just(1) | anything,
+    free=st.none() | st.just([]) | st.lists(st.sampled_from(["kp1", "alpha", "nope", 3]), max_size=2) | wrong,
+)
+@example(method=None, x0=None, max_evaluations=3, workers=1, free=None)
+@example(method="nelder-mead", x0=[math.nan] * 11, max_evaluations=3, workers=1, free=None)
+@example(method="nelder-mead", x0=None, max_evaluations=2.7, workers=1, free=None)
+@example(method="nelder-mead", x0=None, max_evaluations=3, workers=2.5, free=None)
+@example(method="nelder-mead", x0=None, max_evaluations=3, workers=1, free=[])
+def test_optimize_gait(method, x0, max_evaluations, workers, free):
+    def call():
+        result = optimize_gait(GaitObjective(num_steps=1), method, x0, free=free,
+                               max_evaluations=max_evaluations, workers=workers, progress=False, popsize=1)
+        assert math.isfinite(result.best_value) and np.all(np.isfinite(result.x))
+        assert result.stop_reason in ("converged", "budget exhausted")
+        return result.best_value
+
+    check(bounded(call), ["method", "x0", "max_evaluations", "workers", "free", "objective", "GaitParameters"],
+          f"optimize_gait({method!r}, x0={x0!r}, max_evaluations={max_evaluations!r}, workers={workers!r}, "
+          f"free={free!r})")
+
+
+@fuzz_settings(60)
+@given(field=st.sampled_from(["w1", "w2", "w3", "target_velocity", "num_steps", "penalty", "on_ground"]),
+       value=anything)
+@example(field="num_steps", value=0)
+@example(field="target_velocity", value=math.nan)
+def test_gait_objective(field, value):
+    with _alarm(5):
+        try:
+            GaitObjective(**{field: value})
+        except (ValueError, TypeError) as exc:
+            assert f"GaitObjective.{field}" in str(exc)
+
+
+@fuzz_settings(10)
+@given(i=st.integers(0, 10), low=floats, high=floats)
+@example(i=7, low=0.0, high=math.nan)
+def test_optimize_gait_bounds(i, low, high):
+    bounds = bipedlab.optimize.default_bounds()
+    bounds[i] = (low, high)
+
+    def call():
+        result = optimize_gait(GaitObjective(num_steps=1), bounds=bounds, max_evaluations=2, progress=False)
+        assert np.all(np.isfinite(result.x))
+        return result.best_value
+
+    check(bounded(call), ["bounds", "x0"], f"optimize_gait(bounds[{i}] = ({low!r}, {high!r}))")
+
+
+# ----------------------------------------------------------------------------------------- animate
+
+@pytest.fixture(scope="module")
+def short_walk():
+    return bipedlab.default_walk(num_steps=1)
+
+
+@fuzz_settings(40)
+@given(
+    what=st.sampled_from(["solution"]) | anything,
+    skip=st.just(20) | anything,
+    speed=st.just(1.0) | floats | wrong,
+    dpi=st.just(40) | floats | wrong,
+)
+@example(what="x", skip=20, speed=1.0, dpi=40)  # AttributeError before
+def test_animate(short_walk, what, skip, speed, dpi):
+    target = short_walk if what == "solution" else what
+
+    def call():
+        anim = bipedlab.animate(target, skip=skip, speed=speed, dpi=dpi)
+        assert anim.num_frames >= 1 and math.isfinite(anim.real_time_factor)
+        return anim.num_frames
+
+    check(bounded(call, 10), ["Solution", "skip", "speed", "dpi", "interval_ms"],
+          f"animate({what!r}, skip={skip!r}, speed={speed!r}, dpi={dpi!r})")
+
+
+# ----------------------------------------------------------------------------------------- CLI
+
+class _Started(Exception):
+    pass
+
+
+@fuzz_settings(40)
+@given(
+    option=st.sampled_from(["--steps", "--skip", "--speed", "--dpi", "--out", "--camera"]),
+    value=st.sampled_from(["inf", "-inf", "nan", "1e-300", "1e300", "1e6", "0", "-1", "2.5", "1000000", "",
+                           "abc", "/nonexistent/x.gif", "walk.jpg", "/", "walk"])
+    | st.text(max_size=12) | st.floats(allow_nan=True, allow_infinity=True).map(repr),
+)
+@example(option="--speed", value="inf")
+@example(option="--dpi", value="1e6")
+@example(option="--steps", value="1000000")
+def test_cli(tmp_path_factory, option, value):
+    from bipedlab.__main__ import main
+
+    here = tmp_path_factory.mktemp("cli")
+    if value.startswith("-") and not value.lstrip("-")[:1].isdigit() and value.lstrip("-")[:3] != "inf":
+        value = "x" + value  # argparse would read it as another option
+    argv = ["walk", option, value] + ([] if option == "--out" else ["--out", str(here / "w.gif")])
+
+    def call():
+        import io
+        import sys
+
+        err = io.StringIO()
+        sim = __import__("importlib").import_module("bipedlab.simulate")
+        with mock.patch.object(sim, "default_walk", side_effect=_Started), mock.patch.object(sys, "stderr", err), \
+                mock.patch.object(sys, "stdout", io.StringIO()):
+            try:
+                main(argv)
+            except _Started:
+                return "accepted"
+            except SystemExit as exc:
+                message = err.getvalue().strip()
+                assert exc.code == 2 and len(message.splitlines()) == 1, (exc.code, message)
+                assert "Traceback" not in message
+                raise ValueError(message) from None
+        return "finished"
+
+    kind, detail = check(bounded(call, 10), [option, "--out", "argument"], f"python -m bipedlab {' '.join(argv)}")
+    if kind == "error":
+        assert option in detail[1] or (option != "--out" and "--skip" in detail[1]), detail
