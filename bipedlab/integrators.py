@@ -185,8 +185,9 @@ def _check_positive_finite(value, name: str) -> float:
 
 
 MAX_STEPS = 1_000_000
-"""Default limit on the number of steps of one :func:`integrate` call (about 10 s of Python RK4 on the
-oscillator; a larger run is almost always a mistyped dt). Raise it with ``max_steps=``."""
+"""Default limit on the number of steps of one :func:`integrate` call. Each step is a few Python calls of
+the right-hand side (RK4 on the oscillator: 0.05-0.2 ms per step, so 10⁶ steps are one to three minutes);
+a larger run is almost always a mistyped dt. Raise it with ``max_steps=``."""
 
 MAX_STATE_VALUES = 100_000_000
 """Limit on the size of the stored trajectory, (steps + 1) x len(x0) floats (800 MB)."""
