@@ -356,7 +356,7 @@ def _warn_if_far_past_limit(method, step, f, t0, x, dt, span, second_order) -> N
 class Oscillator:
     """The report's test problem, eq. 11: m ÿ + d ẏ + k y = 0, y(0) = y0, ẏ(0) = u0.
 
-    Defaults are the course exercise (CONVENTIONS.md): m = 1, d = 0, k = 5, y0 = -5, u0 = 0, whose
+    Defaults are the course exercise (docs/model.md): m = 1, d = 0, k = 5, y0 = -5, u0 = 0, whose
     eigenvalues are ±i√5 (the report writes ±i√20/2, the same number). State x = [y, ẏ].
     """
 

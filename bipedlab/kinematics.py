@@ -1,6 +1,6 @@
 """Direct and inverse kinematics of the three-link biped (report "Kinematics", eq. 15-17).
 
-Conventions (CONVENTIONS.md): origin at the stance foot, x forward, z up; every angle is measured from the
+Conventions (docs/model.md): origin at the stance foot, x forward, z up; every angle is measured from the
 vertical, positive from +z towards +x, with e(a) = (sin a, cos a):
 
 * q1, stance leg, the foot->hip vector: hip p_h = l1 e(q1);

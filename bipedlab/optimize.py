@@ -60,7 +60,7 @@ class GaitParameters:
     """The decision vector p of report eq. 14: initial state and controller parameters.
 
     Units: angles [rad], rates [rad/s], kP [N m/rad], kD [N m s/rad]. The defaults are the course's
-    (CONVENTIONS.md): q0 = [pi/9, -pi/9, 0], dq0 = [0, 0, 8], alpha = 10.4 deg, kP1 = 457.5, kD1 = 77.05,
+    (docs/model.md): q0 = [pi/9, -pi/9, 0], dq0 = [0, 0, 8], alpha = 10.4 deg, kP1 = 457.5, kD1 = 77.05,
     kP2 = 161, kD2 = 5.
     """
 
@@ -174,7 +174,7 @@ class GaitObjective:
     w2: float = 0.0
     w3: float = 0.0
     target_velocity: float = 0.0  # xdot_target [m/s]
-    num_steps: int = 10  # the report's runs are 10 steps (CONVENTIONS.md)
+    num_steps: int = 10  # the report's runs are 10 steps (docs/model.md)
     on_ground: bool = True
     forward_steps_only: bool = True
     penalty: float = PENALTY

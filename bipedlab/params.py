@@ -1,4 +1,4 @@
-"""Model parameters of the three-link biped (CONVENTIONS.md, "Three-link biped")."""
+"""Model parameters of the three-link biped (docs/model.md, "Three-link biped")."""
 from __future__ import annotations
 
 import math
