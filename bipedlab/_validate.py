@@ -8,6 +8,14 @@ from .params import BipedParams, DEFAULT_PARAMS
 
 def as_vector(value, size: int, name: str) -> np.ndarray:
     """``value`` as a finite float array of shape (size,), or a ValueError naming ``name``."""
+    raw = value if isinstance(value, np.ndarray) else None
+    if raw is None:
+        try:
+            raw = np.asarray(value)
+        except (TypeError, ValueError):
+            raw = None
+    if raw is not None and raw.dtype.kind in "bUSV":  # True -> 1 rad and "0.3" -> 0.3 rad would be silent
+        raise ValueError(f"{name} must be a sequence of {size} real numbers, got {value!r}")
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -54,3 +62,11 @@ def positive_int(value, name: str) -> int:
     if number < 1:
         raise ValueError(f"{name} must be a positive integer, got {value!r}")
     return number
+
+
+def finite_result(value, what: str, **inputs):
+    """``value`` if every entry is finite, else a ValueError saying the inputs overflowed ``what``."""
+    if not np.all(np.isfinite(value)):
+        given = ", ".join(f"{k}={np.asarray(v).tolist()}" for k, v in inputs.items())
+        raise ValueError(f"{what} overflowed (non-finite result) for {given}: the inputs are too large")
+    return value

@@ -24,7 +24,7 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
-from ._validate import as_vector, params_or_default
+from ._validate import as_vector, finite_result, params_or_default
 from .kinematics import symbolic_points, symbols
 from .params import BipedParams
 
@@ -115,7 +115,10 @@ def mass_matrix(q, params: BipedParams | None = None) -> np.ndarray:
 def coriolis_matrix(q, dq, params: BipedParams | None = None) -> np.ndarray:
     """C(q, dq) of eq. 4 [kg m^2/s] (Christoffel form)."""
     p = params_or_default(params)
-    return np.asarray(_numeric()["C"](as_vector(q, 3, "q"), as_vector(dq, 3, "dq"), p.as_tuple()), dtype=float)
+    q, dq = as_vector(q, 3, "q"), as_vector(dq, 3, "dq")
+    with np.errstate(all="ignore"):
+        C = np.asarray(_numeric()["C"](q, dq, p.as_tuple()), dtype=float)
+    return finite_result(C, "coriolis_matrix", q=q, dq=dq)
 
 
 def gravity_vector(q, params: BipedParams | None = None) -> np.ndarray:
@@ -133,7 +136,10 @@ def input_matrix(params: BipedParams | None = None) -> np.ndarray:
 def kinetic_energy(q, dq, params: BipedParams | None = None) -> float:
     """T(q, dq) [J]."""
     p = params_or_default(params)
-    return float(_numeric()["T"](as_vector(q, 3, "q"), as_vector(dq, 3, "dq"), p.as_tuple()))
+    q, dq = as_vector(q, 3, "q"), as_vector(dq, 3, "dq")
+    with np.errstate(all="ignore"):
+        T = float(_numeric()["T"](q, dq, p.as_tuple()))
+    return finite_result(T, "kinetic_energy", q=q, dq=dq)
 
 
 def potential_energy(q, params: BipedParams | None = None) -> float:
@@ -158,7 +164,9 @@ def forward_dynamics(q, dq, u=None, params: BipedParams | None = None) -> np.nda
     dq = as_vector(dq, 3, "dq")
     u = np.zeros(2) if u is None else as_vector(u, 2, "u")
     M, bias = _numeric()["M_bias"](q, dq, p.as_tuple())
-    return np.linalg.solve(np.asarray(M, dtype=float), INPUT_MATRIX @ u - np.asarray(bias, dtype=float).reshape(3))
+    with np.errstate(all="ignore"):
+        ddq = np.linalg.solve(np.asarray(M, dtype=float), INPUT_MATRIX @ u - np.asarray(bias, dtype=float).reshape(3))
+    return finite_result(ddq, "forward_dynamics", q=q, dq=dq, u=u)
 
 
 def swing_rhs(params: BipedParams | None = None, controller=None):

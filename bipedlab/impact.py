@@ -29,7 +29,7 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
-from ._validate import as_vector, params_or_default
+from ._validate import as_vector, finite_result, params_or_default
 from .dynamics import MASS_POINTS, kinetic_energy
 from .kinematics import symbolic_points, symbols
 from .params import BipedParams
@@ -95,7 +95,9 @@ def impact_map(q_minus, dq_minus, params: BipedParams | None = None) -> tuple[np
     q_minus = as_vector(q_minus, 3, "q_minus")
     dq_minus = as_vector(dq_minus, 3, "dq_minus")
     A_minus, A_plus = momentum_matrices(q_minus, params)
-    return RELABEL @ q_minus, np.linalg.solve(A_plus, A_minus @ dq_minus)
+    with np.errstate(all="ignore"):
+        dq_plus = np.linalg.solve(A_plus, A_minus @ dq_minus)
+    return RELABEL @ q_minus, finite_result(dq_plus, "impact_map", q_minus=q_minus, dq_minus=dq_minus)
 
 
 @dataclass(frozen=True)
@@ -160,7 +162,9 @@ def impulsive_impact(q_minus, dq_minus, params: BipedParams | None = None) -> Im
     E = np.asarray(fn["E"](q_minus, p.as_tuple()), dtype=float)
     dqe_minus = np.concatenate(([0.0, 0.0], dq_minus))
     kkt = np.block([[De, -E.T], [E, np.zeros((2, 2))]])
-    solution = np.linalg.solve(kkt, np.concatenate((De @ dqe_minus, np.zeros(2))))
+    with np.errstate(all="ignore"):
+        solution = np.linalg.solve(kkt, np.concatenate((De @ dqe_minus, np.zeros(2))))
+    finite_result(solution, "impulsive_impact", q_minus=q_minus, dq_minus=dq_minus)
     dqe_plus, impulse = solution[:5], solution[5:]
     q_plus = RELABEL @ q_minus
     dq_plus = RELABEL @ dqe_plus[2:]

@@ -207,6 +207,8 @@ def _warm_parent():
     bipedlab.default_walk(num_steps=1)
     simulate_many(num_steps=1, workers=1, metrics_only=True)
     optimize_gait(GaitObjective(num_steps=1), max_evaluations=2, progress=False)
+    for function in MODEL_FUNCTIONS.values():  # the sympy lambdify caches, filled once here
+        function(COURSE_Q0, COURSE_DQ0)
 
 
 # ----------------------------------------------------------------------------------------- BipedParams
@@ -309,6 +311,39 @@ def test_inverse_kinematics(swing_foot, hip, torso, torso_value, tol):
           f"inverse_kinematics(swing_foot={swing_foot!r}, hip={hip!r}, {kwargs}, tol={tol!r})")
 
 
+MODEL_FUNCTIONS = {
+    "forward_kinematics": lambda q, dq: bipedlab.forward_kinematics(q).as_array(),
+    "point_velocities": lambda q, dq: bipedlab.point_velocities(q, dq).as_array(),
+    "point_jacobian": lambda q, dq: bipedlab.point_jacobian("swing_foot", q),
+    "task_space_jacobian": lambda q, dq: bipedlab.task_space_jacobian(q),
+    "mass_matrix": lambda q, dq: bipedlab.mass_matrix(q),
+    "coriolis_matrix": lambda q, dq: bipedlab.coriolis_matrix(q, dq),
+    "gravity_vector": lambda q, dq: bipedlab.gravity_vector(q),
+    "forward_dynamics": lambda q, dq: bipedlab.forward_dynamics(q, dq, [1.0, -1.0]),
+    "total_energy": lambda q, dq: bipedlab.total_energy(q, dq),
+    "impact_map": lambda q, dq: np.concatenate(bipedlab.impact_map(q, dq)),
+    "impulsive_impact": lambda q, dq: bipedlab.impulsive_impact(q, dq).dq_plus,
+    "kinetic_energy_loss": lambda q, dq: bipedlab.kinetic_energy_loss(q, dq),
+}
+
+
+@fuzz_settings(150)
+@given(name=st.sampled_from(sorted(MODEL_FUNCTIONS)), q=vectors(3) | near(COURSE_Q0), dq=vectors(3) | near(COURSE_DQ0))
+@example(name="kinetic_energy_loss", q=[1e300, 0.0, 0.0], dq=[1e300, 0.0, 0.0])  # returned NaN
+@example(name="forward_dynamics", q=[1e300, 0.0, 0.0], dq=[1e300, 0.0, 0.0])  # returned +-inf
+@example(name="forward_kinematics", q=[True, False, True], dq=[0.0, 0.0, 0.0])  # booleans became radians
+@example(name="mass_matrix", q=["0.1", "0.2", "0.3"], dq=[0.0, 0.0, 0.0])  # strings became radians
+def test_model_functions(name, q, dq):
+    def call():
+        value = np.asarray(MODEL_FUNCTIONS[name](q, dq), dtype=float)
+        assert np.all(np.isfinite(value)), f"silent non-finite result {value}"
+        return value.shape
+
+    with _alarm(10):
+        outcome = bounded(call, 10)
+    check(outcome, ["q", "dq", "u", "overflow"], f"{name}({q!r}, {dq!r})")
+
+
 # ----------------------------------------------------------------------------------------- controllers
 
 GAIN_FIELDS = ["kp1", "kp2", "kd1", "kd2", "alpha", "torque_limit"]
@@ -371,7 +406,6 @@ def test_simulate_hostile_states(q0, dq0, engine):
     check(bounded(call, LEAD_BUDGET), SIM_NAMES, f"simulate({q0!r}, {dq0!r}, engine={engine!r})")
 
 
-@LEAD
 @fuzz_settings(8)
 @given(field=st.sampled_from(PARAM_FIELDS[:7]), scale=st.sampled_from([0.01, 0.1, 10.0, 100.0]),
        engine=st.sampled_from(["compiled", "scipy"]))
@@ -380,6 +414,20 @@ def test_simulate_extreme_params(field, scale, engine):
     default = getattr(BipedParams(), field)
     low, high = {"g": (0.1, 100.0)}.get(field, (0.01, 1000.0 if field.startswith("m") else 10.0))
     params = BipedParams(**{field: min(max(default * scale, low), high)})
+
+    def call():
+        return labelled_solution(simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 3, params, engine=engine))
+
+    check(bounded(call), SIM_NAMES, f"simulate(..., params={params}, engine={engine!r})")
+
+
+@LEAD
+@fuzz_settings(2)
+@given(engine=st.sampled_from(["compiled", "scipy"]))
+def test_simulate_stiff_but_valid_params(engine):
+    # the lightest, shortest torso the ranges allow: valid, and so stiff under the course gains that the run
+    # takes minutes without a budget on integrator steps
+    params = BipedParams(m3=0.01, l3=0.01)
 
     def call():
         return labelled_solution(simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 3, params, engine=engine))
