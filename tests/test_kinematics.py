@@ -134,3 +134,19 @@ def test_inverse_kinematics_with_nan_tol_used_to_accept_a_wrong_hip():
 def test_inverse_kinematics_bad_arguments_name_themselves(kwargs, name):
     with pytest.raises((ValueError, TypeError), match=name):
         inverse_kinematics(swing_foot=[0.3, 0.0], **kwargs)
+
+
+@pytest.mark.parametrize("bad", [[True, False, True], ["0.1", "0.2", "0.3"], np.array([1, 0, 1], dtype=bool)])
+def test_booleans_and_strings_are_not_angles(bad):
+    # they used to become 1 rad / 0.1 rad silently
+    with pytest.raises(ValueError, match="q must be a sequence of 3 real numbers"):
+        forward_kinematics(bad)
+
+
+def test_overflow_is_an_error_not_a_silent_nan():
+    from bipedlab import forward_dynamics, kinetic_energy_loss
+
+    with pytest.raises(ValueError, match="overflow"):
+        kinetic_energy_loss([1e300, 0.0, 0.0], [1e300, 0.0, 0.0])  # returned nan
+    with pytest.raises(ValueError, match="forward_dynamics overflowed"):
+        forward_dynamics([0.3, -0.3, 0.0], [1e300, 0.0, 0.0])  # returned +-inf
