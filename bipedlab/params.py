@@ -1,4 +1,4 @@
-"""Model parameters of the three-link biped (docs/model.md, "Three-link biped")."""
+"""Model parameters of the three-link biped (conventions in docs/model.md)."""
 from __future__ import annotations
 
 import math
@@ -35,13 +35,14 @@ class BipedParams:
       integrator crawls (m3 = 1e-9 hung; run time grows as 1/m3); 1e-300 divided by zero.
     * lengths l1, l2, l3 in [0.01, 10] m: a centimetre-sized model to a ten-metre giant. Zero-length links
       make the mass matrix singular; 1e-300 underflows the initial step size.
-    * gravity g in [0.1, 100] m/s^2: from a small moon (Ceres 0.28) past Jupiter (24.8) with margin. g = 0
-      never lands a step and 1e300 overflows the state.
+    * gravity g in [0.1, 100] m/s^2: from a small moon (Ceres 0.28) past Jupiter (24.8) with margin. Without
+      gravity there is no walking problem, and g = 1e300 overflows the state.
     * torque_limit in [0.001, 1e+05] N m: a micro servo to a large industrial joint; it must be positive
       because it divides the effort metric (eq. 14).
 
     In-range but extreme combinations (say m3 = 0.01 kg with l3 = 0.01 m under the course gains) are valid
-    and stiff: the simulation budget ends them with a labelled status rather than hanging.
+    and stiff: the integrator-step budget of :func:`bipedlab.simulate` ends them with a labelled status
+    rather than hanging.
     """
 
     m1: float = 7.0
