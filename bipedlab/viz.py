@@ -292,9 +292,9 @@ def _check_animate_input(solution, skip, interval_ms, speed, dpi, window) -> Non
         raise TypeError(f"animate expects a Solution from simulate(), got {type(solution).__name__}")
     if interval_ms is None:
         speed = real_number(speed, "speed")
-        if not speed > 0 or 1000.0 * skip * SAMPLE_PERIOD / speed > MAX_FRAME_INTERVAL_MS:
-            raise ValueError(f"speed must be positive and at least {1000.0 * skip * SAMPLE_PERIOD / MAX_FRAME_INTERVAL_MS:g} "
-                             f"(at most an hour per frame), got {speed!r}")
+        slowest = 1000.0 * skip * SAMPLE_PERIOD / MAX_FRAME_INTERVAL_MS  # an hour per frame
+        if not speed >= slowest:
+            raise ValueError(f"speed must be at least {slowest:g} (an hour per frame), got {speed!r}")
     else:
         interval_ms = real_number(interval_ms, "interval_ms")
         if not 0 < interval_ms <= MAX_FRAME_INTERVAL_MS:
