@@ -163,8 +163,8 @@ def forward_dynamics(q, dq, u=None, params: BipedParams | None = None) -> np.nda
     q = as_vector(q, 3, "q")
     dq = as_vector(dq, 3, "dq")
     u = np.zeros(2) if u is None else as_vector(u, 2, "u")
-    M, bias = _numeric()["M_bias"](q, dq, p.as_tuple())
-    with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"):  # an overflow is reported below, as an error
+        M, bias = _numeric()["M_bias"](q, dq, p.as_tuple())
         ddq = np.linalg.solve(np.asarray(M, dtype=float), INPUT_MATRIX @ u - np.asarray(bias, dtype=float).reshape(3))
     return finite_result(ddq, "forward_dynamics", q=q, dq=dq, u=u)
 
