@@ -24,7 +24,7 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
-from .validation import as_vector, params_or_default
+from .validation import as_vector, finite_result, params_or_default
 from .kinematics import symbolic_points, symbols
 from .params import BipedParams
 
@@ -115,7 +115,10 @@ def mass_matrix(q, params: BipedParams | None = None) -> np.ndarray:
 def coriolis_matrix(q, dq, params: BipedParams | None = None) -> np.ndarray:
     """C(q, dq) of eq. 4 [kg m^2/s] (Christoffel form)."""
     p = params_or_default(params)
-    return np.asarray(_numeric()["C"](as_vector(q, 3, "q"), as_vector(dq, 3, "dq"), p.as_tuple()), dtype=float)
+    q, dq = as_vector(q, 3, "q"), as_vector(dq, 3, "dq")
+    with np.errstate(all="ignore"):
+        C = np.asarray(_numeric()["C"](q, dq, p.as_tuple()), dtype=float)
+    return finite_result(C, "coriolis_matrix", q=q, dq=dq)
 
 
 def gravity_vector(q, params: BipedParams | None = None) -> np.ndarray:
@@ -133,7 +136,10 @@ def input_matrix(params: BipedParams | None = None) -> np.ndarray:
 def kinetic_energy(q, dq, params: BipedParams | None = None) -> float:
     """T(q, dq) [J]."""
     p = params_or_default(params)
-    return float(_numeric()["T"](as_vector(q, 3, "q"), as_vector(dq, 3, "dq"), p.as_tuple()))
+    q, dq = as_vector(q, 3, "q"), as_vector(dq, 3, "dq")
+    with np.errstate(all="ignore"):
+        T = float(_numeric()["T"](q, dq, p.as_tuple()))
+    return finite_result(T, "kinetic_energy", q=q, dq=dq)
 
 
 def potential_energy(q, params: BipedParams | None = None) -> float:
@@ -157,7 +163,9 @@ def forward_dynamics(q, dq, u=None, params: BipedParams | None = None) -> np.nda
     q = as_vector(q, 3, "q")
     dq = as_vector(dq, 3, "dq")
     u = np.zeros(2) if u is None else as_vector(u, 2, "u")
-    return forward_dynamics_kernel(np.concatenate((q, dq)), u, None, p.as_array())
+    with np.errstate(all="ignore"):  # an overflow is reported below, as an error
+        ddq = forward_dynamics_kernel(np.concatenate((q, dq)), u, None, p.as_array())
+    return finite_result(ddq, "forward_dynamics", q=q, dq=dq, u=u)
 
 
 def forward_dynamics_kernel(x, u, tau_extra, model) -> np.ndarray:

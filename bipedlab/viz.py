@@ -288,7 +288,9 @@ class BipedAnimation:
             from matplotlib.animation import PillowWriter
 
             writer = PillowWriter(fps=self.fps)
-        self.animation.save(path, writer=writer, fps=self.fps, dpi=dpi)
+        # a writer instance carries its own fps: matplotlib refuses fps= beside it (the --out walk.png crash)
+        fps = None if not isinstance(writer, str) else self.fps
+        self.animation.save(path, writer=writer, fps=fps, dpi=dpi)
 
     def to_jshtml(self) -> str:
         """HTML + JavaScript player (what JupyterLab shows inline)."""
@@ -302,6 +304,34 @@ class BipedAnimation:
             f"BipedAnimation({self.num_frames} frames, skip={self.skip}, interval={self.interval_ms:g} ms, "
             f"simulated {self.simulated_time:.3f} s, real-time factor {self.real_time_factor:.3g})"
         )
+
+
+MAX_FRAME_INTERVAL_MS = 3.6e6  # one hour per frame
+MAX_DPI = 1000.0
+
+
+def _check_animate_input(solution, skip, interval_ms, speed, dpi, window) -> None:
+    """TypeError / ValueError naming the bad argument of :func:`animate` (before any drawing)."""
+    from .validation import real_number
+    from .simulate import Solution
+
+    if not isinstance(solution, Solution):
+        raise TypeError(f"animate expects a Solution from simulate(), got {type(solution).__name__}")
+    if interval_ms is None:
+        speed = real_number(speed, "speed")
+        slowest = 1000.0 * skip * SAMPLE_PERIOD / MAX_FRAME_INTERVAL_MS  # an hour per frame
+        if not speed >= slowest:
+            raise ValueError(f"speed must be at least {slowest:g} (an hour per frame), got {speed!r}")
+    else:
+        interval_ms = real_number(interval_ms, "interval_ms")
+        if not 0 < interval_ms <= MAX_FRAME_INTERVAL_MS:
+            raise ValueError(f"interval_ms must be in (0, {MAX_FRAME_INTERVAL_MS:g}], got {interval_ms!r}")
+    dpi = real_number(dpi, "dpi")
+    if not 0 < dpi <= MAX_DPI:
+        raise ValueError(f"dpi must be in (0, {MAX_DPI:g}], got {dpi!r}")
+    window = real_number(window, "window")
+    if not window > 0:
+        raise ValueError(f"window must be a positive width [m], got {window!r}")
 
 
 def animate(
@@ -334,6 +364,7 @@ def animate(
         raise ValueError(f"skip must be a positive integer, got {skip!r}")
     if camera not in ("follow", "fixed"):
         raise ValueError(f"camera must be 'follow' or 'fixed', got {camera!r}")
+    _check_animate_input(solution, skip, interval_ms, speed, dpi, window)
     p = solution.params
     t, q, r0, hip_x = solution.t, solution.q, solution.r0, solution.hip_x
     if len(t) == 0:

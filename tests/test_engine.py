@@ -323,8 +323,8 @@ def test_budget_labels_a_stiff_model(engine_name):
     from bipedlab import HybridRules
 
     rules = HybridRules(max_integrator_steps=300)
-    sol = simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 3, BipedParams(m3=1e-3), engine=engine_name,
-                   rules=rules)
+    sol = simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 3, BipedParams(m3=0.01, l3=0.01),
+                   engine=engine_name, rules=rules)
     assert sol.status is StopReason.BUDGET
     assert "budget of 300 integrator steps" in sol.message
 
@@ -347,12 +347,12 @@ def test_fall_rule_half_leg_versus_ground():
 
 @pytest.mark.parametrize("params, dq0", [
     (BipedParams(), (0.0, 0.0, 1e300)),        # huge rates: the initial step underflows
-    (BipedParams(g=1e300), COURSE_DQ0),        # absurd gravity (finite): both engines take 10-ulp steps
-    (BipedParams(l1=1e-300, l2=1e-300), COURSE_DQ0),  # a singular mass matrix
-    (BipedParams(m3=1e-300), COURSE_DQ0),      # stiff: the step budget runs out
+    (BipedParams(), (0.0, 1e10, 0.0)),         # a swing leg at 1e10 rad/s
+    (BipedParams(m3=0.01, l3=0.01), COURSE_DQ0),  # valid but stiff: the step budget runs out
 ])
 def test_extreme_inputs_get_the_same_label_on_both_engines(params, dq0):
-    """Inputs that used to raise ZeroDivisionError in the compiled engine, or disagree, now give one label."""
+    """Inputs that used to raise ZeroDivisionError in the compiled engine, hang, or disagree now give one label.
+    (Models outside BipedParams' ranges, e.g. g = 1e300 or l = 1e-300, are refused before simulating.)"""
     from bipedlab import HybridRules
 
     rules = HybridRules(max_integrator_steps=500)

@@ -69,7 +69,7 @@ def test_law_matches_an_independent_evaluation(c, q1, q2, q3, dq1, dq2, dq3):
 
 
 def test_law_uses_the_model_parameters():
-    heavy = BipedParams(m3=25.0, l3=0.4, torque_limit=1e6)
+    heavy = BipedParams(m3=25.0, l3=0.4, torque_limit=1e5)
     c, q, dq = VMCOscillators(), np.array([-0.2, 0.25, 0.05]), np.array([1.0, -2.0, 0.5])
     np.testing.assert_allclose(c(q, dq, heavy), reference_torques(c, q, dq, heavy), rtol=1e-9)
     assert not np.allclose(c(q, dq, heavy), c(q, dq))

@@ -45,7 +45,7 @@ import numpy as np
 from numba import njit, types
 from numba.core.registry import CPUDispatcher
 
-from ..params import BipedParams, DEFAULT_PARAMS
+from ..params import BipedParams
 
 _VECTOR = types.float64[::1]
 LAW_SIGNATURE = types.void(_VECTOR, _VECTOR, _VECTOR, _VECTOR)
@@ -112,8 +112,10 @@ class Controller:
         return np.array([getattr(self, name) for name in self.parameter_names()], dtype=np.float64)
 
     def __call__(self, q, dq, params: BipedParams | None = None) -> np.ndarray:
-        x = np.ascontiguousarray(np.concatenate((np.asarray(q, float), np.asarray(dq, float))))
-        model = (params or DEFAULT_PARAMS).as_array()
+        from ..validation import as_vector, params_or_default
+
+        x = np.ascontiguousarray(np.concatenate((as_vector(q, 3, "q"), as_vector(dq, 3, "dq"))))
+        model = params_or_default(params).as_array()
         u = np.zeros(2)
         type(self).law(x, model, self.parameter_vector(), u)
         return u

@@ -74,7 +74,7 @@ class HybridRules:
     clearance_const: float = 1e-4
     fall_hip_fraction: float = 0.5
     torso_fall_angle: float = math.pi / 2
-    max_integrator_steps: int = 20_000
+    max_integrator_steps: int = 10_000
 
     def __post_init__(self) -> None:
         for f in fields(self):
