@@ -7,6 +7,9 @@ An update is timed from the slider's value change to the redrawn figure encoded 
   drawn on its Agg canvas and encoded as the PNG the ``Image`` widget sends;
 * **integrators explorer** (notebook 04): ``explorer.children[0].value = dt`` — three integrators, the
   two-panel figure redrawn and encoded;
+* **VMC panel** (notebook 06): ``panel.sliders["push_force"].value = f`` on a
+  :class:`~bipedlab.widgets.vmc_panel.VMCPanel` — a 20-step VMC walk with a push, ``analyse``, the strip +
+  torques (saturation lines, shaded saturated stretches, push window) figure drawn and encoded;
 * **pose panel** (notebook 01, ``continuous_update=True``: one update per drag event):
   ``panel.sliders[0].value = q1`` — kinematics, inverse kinematics read-out, the pose redrawn and encoded.
 
@@ -14,7 +17,8 @@ Each is compared with a **baseline written out below as a fixed reference**: the
 issue 10, which built a new figure and re-plotted every artist on every update (the gains panel: one
 ``visualize`` per strip pose, ``savefig`` to PNG; the explorer: a new pyplot figure per update shown by the
 inline backend, i.e. ``savefig(..., bbox_inches="tight")``; the pose panel: its artists moved, then a full
-``print_png``). Baseline and new updates alternate over the
+``print_png``; the VMC panel: a new figure per update, the strip and torques plotted, fully drawn).
+Baseline and new updates alternate over the
 same slider values in one process, so both see the same machine load. Prints median and p90 [ms] of
 the wall-clock time and of the process's CPU time (on a shared machine the wall clock includes waiting for
 a core; on a quiet one the two agree, as drawing is single-threaded), the ratio baseline / new of the
@@ -171,6 +175,50 @@ def baseline_integrator_update(dt, d, t_end=5.0) -> bytes:
     return buffer.getvalue()
 
 
+# ------------------------------------------------------------------ baseline: the VMC panel before its rewrite
+
+def _baseline_vmc_torques(ax, solution, push, every=3):
+    limit = solution.params.torque_limit
+    t, u = solution.t[::every], solution.u[::every]
+    for i, color in ((0, "#1f5fa8"), (1, "#d1495b")):
+        ax.plot(t, u[:, i], color=color, lw=0.9, label=f"u{i + 1}")
+        saturated = np.abs(u[:, i]) >= limit * (1 - 1e-9)
+        ax.fill_between(t, -limit, limit, where=saturated, color=color, alpha=0.08, lw=0)
+    for sign in (1, -1):
+        ax.axhline(sign * limit, color="k", ls="--", lw=0.8)
+    if push is not None:
+        ax.axvspan(push.start, push.end, color="#f2a541", alpha=0.3, label="push")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("torque [N m]")
+    ax.legend(loc="upper right", fontsize=8, ncol=3)
+
+
+def baseline_vmc_update(values: dict, push_force: float, num_steps=20, push_onset=0.83) -> bytes:
+    """The VMC panel's update before its rewrite: new figure, strip and torques plotted, full draw + PNG."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from bipedlab.controllers.vmc import VMCOscillators
+    from bipedlab.simulate import COURSE_DQ0, COURSE_Q0
+    from bipedlab.simulation.inputs import Push
+    from bipedlab.widgets._render import png_bytes
+    from bipedlab.widgets.gains import draw_strip
+
+    fig = Figure(figsize=(9.0, 5.2), dpi=80)
+    FigureCanvasAgg(fig)
+    grid = fig.add_gridspec(2, 1, height_ratios=(1.15, 1.0), left=0.08, right=0.98, bottom=0.1, top=0.94,
+                            hspace=0.35)
+    ax_strip, ax_u = fig.add_subplot(grid[0]), fig.add_subplot(grid[1])
+    push = Push((float(push_force), 0.0), push_onset) if push_force else None
+    solution = simulate(COURSE_Q0, COURSE_DQ0, VMCOscillators(**values), num_steps, push=push)
+    metrics = analyse(solution)
+    draw_strip(ax_strip, solution, max_poses=14)
+    _baseline_vmc_torques(ax_u, solution, push)
+    title = "fell" if metrics.fell else solution.status.value
+    ax_strip.set_title(f"{title}: {metrics.num_steps} impacts, d = {metrics.distance:.2f} m", fontsize=10)
+    return png_bytes(fig)
+
+
 # ------------------------------------------------------------------ timing
 
 def _stats(times):
@@ -269,6 +317,29 @@ def bench_pose(repeats: int):
     return old, new, panel.blitter.full_draws - full
 
 
+def bench_vmc(repeats: int):
+    from bipedlab.controllers.vmc import VMCOscillators
+    from bipedlab.widgets.vmc_panel import vmc_panel
+
+    start = VMCOscillators()
+    values = {name: getattr(start, name) for name in VMCOscillators.parameter_names()}
+    panel = vmc_panel(start)
+    slider = panel.sliders["push_force"]
+    baseline_vmc_update(values, 50.0)  # warm up both
+    slider.value = 50.0
+    old, new = _Clock(), _Clock()
+    full = panel.figure.blitter.full_draws
+    for i in range(repeats):
+        f = 20.0 + 5.0 * (i % 13)  # 20 ... 80 N on the slider's 5 N grid, each differs from the one before
+        with old:
+            baseline_vmc_update(values, float(f))
+        before = panel.updates
+        with new:
+            slider.value = float(f)  # -> interactive -> panel.update -> simulate, analyse, draw, PNG, widgets
+        assert panel.updates == before + 1
+    return old, new, panel.figure.blitter.full_draws - full
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=30, help="updates per panel (default 30)")
@@ -280,7 +351,8 @@ def main(argv=None):
     print(f"{'':<50} {'wall median':>11} {'p90':>7} {'ratio':>7}   {'CPU median':>10} {'p90':>7} {'ratio':>7}")
     for name, bench in (("gains panel (10-step walk + strip + velocity)", bench_gains),
                         ("integrators explorer (3 methods, 2 panels)", bench_integrators),
-                        ("pose panel (one pose + read-out)", bench_pose)):
+                        ("pose panel (one pose + read-out)", bench_pose),
+                        ("VMC panel (20-step walk + strip + torques)", bench_vmc)):
         old, new, full = bench(args.repeats)
         (om, op), (nm, np90) = _stats(old.wall), _stats(new.wall)
         (cm, cp), (dm, dp) = _stats(old.cpu), _stats(new.cpu)

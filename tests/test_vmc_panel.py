@@ -1,5 +1,6 @@
 """The live VMC panel: the pure update function and the widget wiring, without a kernel."""
 import numpy as np
+import pytest
 
 from bipedlab.controllers.vmc import VMCOscillators
 from bipedlab.widgets.vmc_panel import SLIDERS, vmc_panel, vmc_view
@@ -33,3 +34,57 @@ def test_panel_sliders_drive_the_update():
     first = panel.image.value
     panel.sliders["q_target_1"].value = 0.25
     assert panel.view.controller.q_target_1 == 0.25 and panel.image.value != first
+
+
+def _pixels(png: bytes):
+    import io
+
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
+
+
+def test_fast_redraw_shows_the_same_picture_as_a_full_redraw():
+    from bipedlab.widgets._render import png_bytes
+
+    panel = vmc_panel()
+    panel.sliders["push_force"].value = 50.0
+    full_draws = panel.figure.blitter.full_draws
+    panel.sliders["push_force"].value = 55.0
+    assert panel.figure.blitter.full_draws == full_draws  # this picture was blitted
+    fast = _pixels(bytes(panel.image.value))
+    full = _pixels(png_bytes(panel.figure.figure))  # everything drawn from scratch
+    differ = np.any(fast != full, axis=2)
+    assert differ.mean() < 0.002, f"{differ.sum()} pixels differ"
+
+
+def test_torques_show_the_limits_the_saturated_stretches_and_the_push_window():
+    panel = vmc_panel()
+    panel.sliders["push_force"].value = 50.0
+    view, torques = panel.view, panel.figure.torques
+    limit = view.solution.params.torque_limit
+    assert [line.get_ydata()[0] for line in torques.limits] == [limit, -limit]
+    for i, (line, shade) in enumerate(zip(torques.torques, torques.shading)):
+        np.testing.assert_array_equal(line.get_ydata(), view.solution.u[::torques.every, i])
+        boxes = [path.vertices for path in shade.get_paths()]
+        assert boxes and all(np.allclose(np.abs(b[:4, 1]), limit) for b in boxes)
+        # each shaded stretch is saturated throughout (u1 is at the limit most of the time, report 2.4.1)
+        t, u = line.get_xdata(), line.get_ydata()
+        for b in boxes:
+            inside = (t >= b[:, 0].min()) & (t <= b[:, 0].max())
+            assert np.all(np.abs(u[inside]) >= limit * (1 - 1e-9))
+    assert torques.push.get_visible()
+    assert torques.push.get_x() == pytest.approx(0.83) and torques.push.get_width() == pytest.approx(0.2)
+    assert "push" in [t.get_text() for t in panel.figure.ax_torque.get_legend().get_texts()]
+    panel.sliders["push_force"].value = 0.0
+    assert not torques.push.get_visible()
+    assert "push" not in [t.get_text() for t in panel.figure.ax_torque.get_legend().get_texts()]
+
+
+def test_a_bad_parameter_after_a_walk_clears_the_shared_figure():
+    panel = vmc_panel()
+    bad = vmc_view(**{**DEFAULTS, "sigma_swf": 0.0}, figure=panel.figure)
+    assert bad.solution is None and bad.png().startswith(b"\x89PNG")
+    assert all(len(line.get_xdata()) == 0 for line in panel.figure.torques.torques)
+    assert panel.figure.ax_strip.get_title() == "could not simulate"
+    assert "sigma_swf" in panel.figure.torques.message.get_text()

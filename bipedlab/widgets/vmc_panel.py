@@ -3,9 +3,15 @@
 :func:`vmc_panel` returns a :class:`VMCPanel`: sliders for the three dampings, the three targets, sigma_swf,
 f_lift, the lift trigger and a horizontal push on the hip (0.2 s from the midpoint of step 5 of the
 unpushed walk), ``continuous_update=False``. Each release re-simulates the walk on the compiled path and
-redraws a stick-figure strip, the hip torques with their saturated stretches shaded, and the VMC metrics.
+redraws a stick-figure strip, the hip torques with the ±limit lines, their saturated stretches shaded and
+the push window, and the VMC metrics.
 :func:`vmc_view` is the pure update function (slider values -> figure + text), so tests drive it without a
 kernel. A gait that falls is drawn and reported, never raised.
+
+Speed: as in the gains panel (:mod:`bipedlab.widgets.gains`), the figure (:class:`VMCFigure`) is made once
+with the gains panel's strip (:class:`~bipedlab.widgets.gains.StripArtists`) and a :class:`TorqueArtists`;
+an update moves their artists and blits them over the cached axes (:class:`._render.Blitter`), with the
+axis limits held on a coarse grid, so it costs tens of milliseconds (``benchmarks/bench_widgets.py``).
 """
 from __future__ import annotations
 
@@ -21,8 +27,8 @@ from ..controllers.vmc import VMCOscillators
 from ..simulate import COURSE_DQ0, COURSE_Q0, simulate
 from ..simulation.inputs import Push
 from ..simulation.results import Solution
-from ._render import png_bytes as _png
-from .gains import draw_strip
+from ._render import Blitter, png_bytes as _png
+from .gains import StripArtists, _limits
 
 SLIDERS = {
     # name: (low, high, step, description)
@@ -60,39 +66,141 @@ class VMCView:
         return self.png_bytes
 
 
-def _figure():
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(9.0, 5.2), dpi=80)
-    FigureCanvasAgg(fig)
-    grid = fig.add_gridspec(2, 1, height_ratios=(1.15, 1.0), left=0.08, right=0.98, bottom=0.1, top=0.94,
-                            hspace=0.35)
-    return fig, fig.add_subplot(grid[0]), fig.add_subplot(grid[1])
+TORQUE_COLORS = ("#1f5fa8", "#d1495b")
+PUSH_COLOR = "#f2a541"
+STRIP_POSES = 14
 
 
-def _draw_torques(ax, solution: Solution, push: Push | None, every: int = 3) -> None:
-    """u1, u2 against time (every ``every``-th sample: drawing is what costs), saturated stretches shaded."""
-    limit = solution.params.torque_limit
-    t, u = solution.t[::every], solution.u[::every]
-    for i, color in ((0, "#1f5fa8"), (1, "#d1495b")):
-        ax.plot(t, u[:, i], color=color, lw=0.9, label=f"u{i + 1}")
-        saturated = np.abs(u[:, i]) >= limit * (1 - 1e-9)
-        ax.fill_between(t, -limit, limit, where=saturated, color=color, alpha=0.08, lw=0)
-    for sign in (1, -1):
-        ax.axhline(sign * limit, color="k", ls="--", lw=0.8)
-    if push is not None:
-        ax.axvspan(push.start, push.end, color="#f2a541", alpha=0.3, label="push")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("torque [N m]")
-    ax.legend(loc="upper right", fontsize=8, ncol=3)
+def _runs(mask: np.ndarray) -> np.ndarray:
+    """(first, last) index of each run of True in ``mask``, as a (k, 2) array."""
+    edges = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
+    return np.column_stack((np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1))
+
+
+class TorqueArtists:
+    """u1, u2 against time on ``ax`` (every ``every``-th sample), their saturated stretches shaded, the
+    ±torque-limit lines and the push window; made once and moved by :meth:`update`.
+
+    The y limits hold the torque limit with room above it for the legend, so the torques (clipped at the
+    limit) never pass under it; the x limits sit on a 0.5 s grid (sticky in a panel, see ``gains._limits``).
+    """
+
+    def __init__(self, ax, *, every: int = 3, sticky: bool = False):
+        from matplotlib.collections import PolyCollection
+        from matplotlib.lines import Line2D
+        from matplotlib.patches import Rectangle
+
+        self.ax, self.every, self.sticky = ax, int(every), sticky
+        self._xlim = None
+        self._legend_key = None
+        self.shading = [PolyCollection([], facecolors=c, alpha=0.08, linewidths=0) for c in TORQUE_COLORS]
+        for collection in self.shading:
+            ax.add_collection(collection)
+        self.push = Rectangle((0.0, 0.0), 0.0, 1.0, transform=ax.get_xaxis_transform(), color=PUSH_COLOR,
+                              alpha=0.3, lw=0, label="push", visible=False)
+        ax.add_patch(self.push)
+        self.torques = [ax.plot([], [], color=c, lw=0.9, label=f"u{i + 1}")[0] for i, c in enumerate(TORQUE_COLORS)]
+        self.limits = [Line2D([0.0, 1.0], [0.0, 0.0], color="k", ls="--", lw=0.8, transform=ax.get_yaxis_transform())
+                       for _ in (1, -1)]
+        for line in self.limits:
+            ax.add_line(line)
+        self.message = ax.text(0.5, 0.5, "", ha="center", va="center", transform=ax.transAxes, wrap=True)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("torque [N m]")
+
+    @property
+    def artists(self) -> tuple:
+        """The artists that move with the walk."""
+        return (*self.shading, self.push, *self.torques, *self.limits, self.message)
+
+    def update(self, solution: Solution, push: Push | None) -> None:
+        limit = float(solution.params.torque_limit)
+        t, u = solution.t[:: self.every], solution.u[:: self.every]
+        for i, (line, shade) in enumerate(zip(self.torques, self.shading)):
+            line.set_data(t, u[:, i])
+            runs = _runs(np.abs(u[:, i]) >= limit * (1 - 1e-9))
+            shade.set_verts([[(t[a], -limit), (t[b], -limit), (t[b], limit), (t[a], limit)] for a, b in runs])
+        for sign, line in zip((1, -1), self.limits):
+            line.set_ydata([sign * limit, sign * limit])
+        if push is not None:
+            self.push.set_x(push.start)
+            self.push.set_width(push.end - push.start)
+        self.push.set_visible(push is not None)
+        self.message.set_text("")
+        self._xlim = _limits(self._xlim, float(solution.t[0]), float(solution.t[-1]), 0.5, self.sticky)
+        self.ax.set_xlim(*self._xlim)
+        self.ax.set_ylim(-1.15 * limit, 1.6 * limit)  # room above the limit for the legend
+        key = (push is not None, limit)
+        if key != self._legend_key:  # a new legend (and a redrawn background) only when its entries change
+            self.limits[0].set_label(f"±{limit:g} N m (saturation)")
+            handles = [*self.torques, self.limits[0]] + ([self.push] if push is not None else [])
+            self.ax.legend(handles=handles, loc="upper right", fontsize=7, ncol=4, framealpha=1.0,
+                           borderaxespad=0.3)
+            self._legend_key = key
+
+    def clear(self, message: str = "") -> None:
+        for line in self.torques:
+            line.set_data([], [])
+        for shade in self.shading:
+            shade.set_verts([])
+        self.push.set_visible(False)
+        self.message.set_text(message)
+
+
+class VMCFigure:
+    """The panel's figure (strip above, torques below) on its own Agg canvas, made once; :meth:`show` and
+    :meth:`show_error` move its artists, :meth:`png` blits them over the cached axes (``_render.Blitter``)."""
+
+    def __init__(self, figsize=(9.0, 5.2), dpi=80):
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        self.figure = Figure(figsize=figsize, dpi=dpi)
+        FigureCanvasAgg(self.figure)
+        grid = self.figure.add_gridspec(2, 1, height_ratios=(1.15, 1.0), left=0.08, right=0.98, bottom=0.1,
+                                        top=0.94, hspace=0.35)
+        self.ax_strip = self.figure.add_subplot(grid[0])
+        self.ax_torque = self.figure.add_subplot(grid[1])
+        self.strip = StripArtists(self.ax_strip, max_poses=STRIP_POSES, sticky=True)
+        self.torques = TorqueArtists(self.ax_torque, sticky=True)
+        self.blitter = Blitter(self.figure, self.strip.artists + self.torques.artists + (self.ax_strip.title,))
+
+    def show(self, solution: Solution, metrics: GaitMetrics, push: Push | None) -> None:
+        self.strip.update(solution)
+        self.torques.update(solution, push)
+        title = "fell" if metrics.fell else solution.status.value
+        self.ax_strip.set_title(f"{title}: {metrics.num_steps} impacts, d = {metrics.distance:.2f} m", fontsize=10)
+
+    def show_error(self, error: str) -> None:
+        self.strip.clear()
+        self.torques.clear(error)
+        self.ax_strip.set_title("could not simulate", fontsize=10)
+
+    def png(self) -> bytes:
+        return self.blitter.png()
+
+
+def _text(solution: Solution, metrics: GaitMetrics) -> str:
+    sat = metrics.saturation_fraction
+    return "\n".join([
+        f"{'FELL - ' if metrics.fell else ''}{solution.message}",
+        f"velocity d/T {metrics.average_velocity:.3f} m/s, last 10 impacts {metrics.window_velocity(10):.3f} m/s,"
+        f" peak hip velocity {metrics.max_velocity:.2f} m/s",
+        f"d/impacts {metrics.distance_per_impact:.3f} m, peak step length {metrics.peak_step_length:.3f} m",
+        f"mean 1/T {metrics.mean_step_frequency:.1f} Hz, {metrics.impact_rate:.1f} impacts/s",
+        f"saturated: u1 {100 * sat[0]:.0f} %, u2 {100 * sat[1]:.0f} % of the samples; effort {metrics.effort:.0f}",
+    ])
 
 
 def vmc_view(b_h, b_s, b_t, q_target_1, q_target_2, q_target_3, sigma_swf, f_lift, q1_lift_trigger,
-             push_force=0.0, *, num_steps: int = 20, push_onset: float = PUSH_ONSET, params=None) -> VMCView:
-    """Slider values -> re-simulated walk from the course start, figure and metrics text."""
+             push_force=0.0, *, num_steps: int = 20, push_onset: float = PUSH_ONSET, params=None,
+             figure: VMCFigure | None = None) -> VMCView:
+    """Slider values -> re-simulated walk from the course start, figure and metrics text.
+
+    ``figure``: the :class:`VMCFigure` to redraw (the panel passes its own; default a new one).
+    """
     t0 = time.perf_counter()
-    fig, ax_strip, ax_u = _figure()
+    figure = figure if figure is not None else VMCFigure()
     controller = solution = metrics = error = None
     push = Push((float(push_force), 0.0), push_onset) if push_force else None
     try:
@@ -102,27 +210,17 @@ def vmc_view(b_h, b_s, b_t, q_target_1, q_target_2, q_target_3, sigma_swf, f_lif
         metrics = analyse(solution)
     except (TypeError, ValueError, ArithmeticError) as exc:
         error = str(exc)
+        solution = metrics = None
     if solution is not None:
-        draw_strip(ax_strip, solution, max_poses=14)
-        _draw_torques(ax_u, solution, push)
-        title = "fell" if metrics.fell else solution.status.value
-        ax_strip.set_title(f"{title}: {metrics.num_steps} impacts, d = {metrics.distance:.2f} m", fontsize=10)
-        sat = metrics.saturation_fraction
-        text = "\n".join([
-            f"{'FELL - ' if metrics.fell else ''}{solution.message}",
-            f"velocity d/T {metrics.average_velocity:.3f} m/s, last 10 impacts {metrics.window_velocity(10):.3f} m/s,"
-            f" peak hip velocity {metrics.max_velocity:.2f} m/s",
-            f"d/impacts {metrics.distance_per_impact:.3f} m, peak step length {metrics.peak_step_length:.3f} m",
-            f"mean 1/T {metrics.mean_step_frequency:.1f} Hz, {metrics.impact_rate:.1f} impacts/s",
-            f"saturated: u1 {100 * sat[0]:.0f} %, u2 {100 * sat[1]:.0f} % of the samples; effort {metrics.effort:.0f}",
-        ])
+        figure.show(solution, metrics, push)
+        text = _text(solution, metrics)
     else:
-        ax_strip.set_title("could not simulate", fontsize=10)
+        figure.show_error(error)
         text = f"could not simulate: {error}"
-    png = _png(fig)
+    png = figure.png()  # rasterise now, so the measured latency includes the drawing
     elapsed = time.perf_counter() - t0
     text += f"\nupdate took {1000 * elapsed:.0f} ms"
-    return VMCView(fig, text, controller, solution, metrics, elapsed, error, png)
+    return VMCView(figure.figure, text, controller, solution, metrics, elapsed, error, png)
 
 
 class VMCPanel(widgets.VBox):
@@ -140,17 +238,20 @@ class VMCPanel(widgets.VBox):
                                       style=style, layout=widgets.Layout(width="420px"))
             for name, (lo, hi, step, label) in SLIDERS.items()
         }
+        self.figure = VMCFigure()
         self.image = widgets.Image(format="png")
         self.readout = widgets.HTML()
         self.view: VMCView | None = None
+        self.updates = 0
         self.interactive = widgets.interactive(self.update, **self.sliders)
         super().__init__([widgets.HBox([widgets.VBox(list(self.sliders.values())), self.readout]), self.image])
 
     def update(self, **values) -> VMCView:
-        view = vmc_view(**values, num_steps=self.num_steps, params=self.params)
+        view = vmc_view(**values, num_steps=self.num_steps, params=self.params, figure=self.figure)
         self.image.value = view.png()
         self.readout.value = "<pre style='line-height:1.3'>" + html.escape(view.text) + "</pre>"
         self.view = view
+        self.updates += 1
         return view
 
 
@@ -159,4 +260,4 @@ def vmc_panel(start: VMCOscillators | None = None, *, num_steps: int = 20, param
     return VMCPanel(start, num_steps=num_steps, params=params)
 
 
-__all__ = ["SLIDERS", "VMCPanel", "VMCView", "vmc_panel", "vmc_view"]
+__all__ = ["SLIDERS", "TorqueArtists", "VMCFigure", "VMCPanel", "VMCView", "vmc_panel", "vmc_view"]
