@@ -55,15 +55,26 @@ LAW_TYPE = types.FunctionType(LAW_SIGNATURE)
 
 
 def compiled_law(function):
-    """Compile ``function(x, model, gains, u)`` as a controller law (numba, cached on disk, nogil)."""
-    return njit(LAW_SIGNATURE, cache=True, nogil=True)(function)
+    """Compile ``function(x, model, gains, u)`` as a controller law (numba, cached on disk, nogil).
+
+    Compilation is lazy (paid on first use, then cached): a law the engine inlines by name
+    (:mod:`bipedlab.controllers.registry`) is compiled into the engine, any other one for
+    :data:`LAW_SIGNATURE` the first time the engine calls it through its pointer.
+    """
+    return njit(cache=True, nogil=True)(function)
 
 
 def is_compiled_law(law) -> bool:
-    """True when ``law`` was compiled with :func:`compiled_law` (the compiled engine can call it)."""
-    return isinstance(law, CPUDispatcher) and any(
-        sig == LAW_SIGNATURE.args for sig in law.signatures
-    )
+    """True when ``law`` is a numba function that compiles for :data:`LAW_SIGNATURE` (compiling it if needed)."""
+    if not isinstance(law, CPUDispatcher):
+        return False
+    if LAW_SIGNATURE.args in law.signatures:
+        return True
+    try:
+        law.compile(LAW_SIGNATURE)
+    except Exception:  # noqa: BLE001 - any typing error means: not a law(x, model, gains, u)
+        return False
+    return True
 
 
 @compiled_law

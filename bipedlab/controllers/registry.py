@@ -5,6 +5,9 @@ listed here: the engine then calls it through a first-class function pointer. A 
 instead called by name, which lets numba optimise it into the integrator; a walk of the course gait then
 takes about 1.1 ms instead of 2.5 ms (measured: a function-pointer call anywhere in the integrator's code
 stops that optimisation, so the engine is compiled in two variants, one per kind of ``law`` argument).
+Only light laws gain: the VMC law (a Jacobian and three oscillators per call) runs as fast through its
+pointer (7.9 against 7.3 ms for 20 steps, measured), and every listed law adds to the engine's one-time
+compile, so it is not listed.
 
 The engine takes the by-name branch only when the controller's law *is* the listed function (by
 identity), so a patched or subclassed law still runs as written.
@@ -18,14 +21,12 @@ from numba.extending import overload
 
 from ..numba_cache import track_dependencies
 
-track_dependencies(__file__, "controllers/virtual_constraints.py", "controllers/vmc.py", "controllers/base.py",
-                   "models/three_link.py", "models/three_link_kernels.py")
+track_dependencies(__file__, "controllers/virtual_constraints.py", "controllers/base.py", "models/three_link.py")
 
 from .base import passive_law  # noqa: E402  (after the cache check)
 from .virtual_constraints import virtual_constraint_law  # noqa: E402
-from .vmc import vmc_law  # noqa: E402
 
-INLINED_LAWS = {passive_law: 1, virtual_constraint_law: 2, vmc_law: 3}
+INLINED_LAWS = {passive_law: 1, virtual_constraint_law: 2}
 """law -> its number in the by-name variant of apply_law."""
 
 
@@ -45,10 +46,8 @@ def _apply_law(law, x, model, gains, u):
         def by_name(law, x, model, gains, u):
             if law == 1:
                 passive_law(x, model, gains, u)
-            elif law == 2:
-                virtual_constraint_law(x, model, gains, u)
             else:
-                vmc_law(x, model, gains, u)
+                virtual_constraint_law(x, model, gains, u)
         return by_name
 
     def through_pointer(law, x, model, gains, u):

@@ -38,10 +38,9 @@ from numba import njit, types
 from ..numba_cache import track_dependencies
 
 track_dependencies(__file__, "models/three_link.py", "models/three_link_kernels.py", "simulation/inputs.py",
-                   "controllers/base.py", "controllers/registry.py", "controllers/virtual_constraints.py",
-                   "controllers/vmc.py")
+                   "controllers/base.py", "controllers/registry.py", "controllers/virtual_constraints.py")
 
-from ..controllers.base import LAW_TYPE
+from ..controllers.base import LAW_SIGNATURE, LAW_TYPE
 from ..controllers.registry import apply_law, inlined_law_number
 from ..models.three_link import (
     EVENT_IMPACT, P_L1, P_L2, P_TORQUE_LIMIT, R_ATOL, R_MAX_INTEGRATOR_STEPS, R_MAX_STEP_DURATION, R_RTOL,
@@ -504,7 +503,7 @@ def run_into(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, 
         y[3 + i] = dq0[i]
     t0 = 0.0
     r0 = 0.0
-    n = 0
+    n = np.int64(0)  # typed, not a literal: one compiled integrate_segment for every call
     status = STATUS_COMPLETED
     which = -1
     t_event = 0.0
@@ -527,7 +526,7 @@ def run_into(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, 
         code = SEGMENT_REACHED_END
         if not sampled:
             n, code, which, t_event, grid_i, used = integrate_segment(
-                t0, t_bound, y, model, law, gains, rules, pushes, False, u_held,
+                t0, t_bound, y, model, law, gains, rules, pushes, sampled, u_held,
                 t0, grid_i, grid_points, T, X, U, n, budget)
         else:
             j = np.int64(0)
@@ -540,7 +539,7 @@ def run_into(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, 
                 sample += 1
                 control(measured, model, law, gains, u_held)
                 n, code, which, t_event, grid_i, used = integrate_segment(
-                    seg_start, seg_end, y, model, law, gains, rules, pushes, True, u_held,
+                    seg_start, seg_end, y, model, law, gains, rules, pushes, sampled, u_held,
                     t0, grid_i, grid_points, T, X, U, n, budget)
                 budget -= used
                 if code != SEGMENT_REACHED_END or seg_end >= t_bound:
@@ -587,6 +586,8 @@ def run_into_any(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps,
                         T, X, U)
     if POINTER_RUN_SIGNATURE.args not in run_into.signatures:
         run_into.compile(POINTER_RUN_SIGNATURE)
+    if LAW_SIGNATURE.args not in law.signatures:
+        law.compile(LAW_SIGNATURE)
     return run_into(q0, dq0, model, law, gains, rules, pushes, sampling, np.int64(num_steps), T, X, U)
 
 
