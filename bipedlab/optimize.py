@@ -723,22 +723,24 @@ def find_slow_gait(
     seed: int | None = 0,
     popsize: int = 15,
     free: Sequence[str] | None = None,
-    max_step_duration: float | None = 1.5,
+    max_step_duration: float | None = 1.9,
     min_step_length: float = 0.05,
     min_hip_height: float = MIN_HIP_HEIGHT,
     on_ground: bool = True,
     workers: int = 1,
     progress: bool = True,
+    options: dict[str, Any] | None = None,
 ) -> SlowGaitSearch:
     """A 10-step gait whose last step walks at ``target_velocity`` (report Table 1, w = (1, 0, 0)).
 
     Two stages on the eq. 14 reward with w = (1, 0, 0), as :class:`ConstrainedGaitObjective` (hip never
-    below ``min_hip_height``, no step longer than ``max_step_duration`` or shorter than
-    ``min_step_length``): a global search, differential evolution over the decision space of
+    below ``min_hip_height``, no step longer than ``max_step_duration`` (default 1.9 s, a margin under the
+    2 s rule) or shorter than ``min_step_length``): a global search, differential evolution over the decision space of
     :func:`default_bounds` *including the initial state* (``global_evaluations``, ``popsize``, ``seed``;
     ``start`` is one member of its first population), then Nelder-Mead from its best
     (``local_evaluations``). ``global_evaluations=0`` skips the global stage: Nelder-Mead starts at
-    ``start`` (e.g. a stored result, to verify and polish it). ``free`` as in :func:`optimize_gait`.
+    ``start`` (e.g. a stored result, to verify and polish it). ``free`` as in :func:`optimize_gait`;
+    ``options`` go to the global stage's scipy optimiser (e.g. ``{"strategy": "rand1bin"}``).
     """
     if isinstance(global_evaluations, bool) or int(global_evaluations) < 0:
         raise ValueError(f"global_evaluations must be a non-negative integer, got {global_evaluations!r}")
@@ -751,7 +753,7 @@ def find_slow_gait(
     if int(global_evaluations) > 0:
         global_result = optimize_gait(objective, "differential-evolution", x0=x0, free=free, seed=seed,
                                       max_evaluations=int(global_evaluations), popsize=popsize, workers=workers,
-                                      progress=progress)
+                                      progress=progress, options=options)
         x0 = global_result.best
     result = optimize_gait(objective, "nelder-mead", x0=x0, free=free, max_evaluations=local_evaluations,
                            workers=workers, progress=progress)
@@ -764,3 +766,24 @@ def find_slow_gait(
 
 
 __all__ += ["SlowGaitSearch", "find_slow_gait"]
+
+
+SLOW_GAIT_START = GaitParameters.from_vector([
+    0.3084944592949292, -0.3084944592949292, -0.5089745794526715, 3.51787627778398, 1.1725992496750304,
+    0.25024799550899646, -0.6748531368189759, 852.2363788818907, 139.50829753280243, 80.48068526763518,
+    139.53231112867587,
+])
+"""A slow start for Table 1 at 0.05 m/s: the best of a global search over the whole decision space,
+``find_slow_gait(0.05, global_evaluations=60000, seed=4, popsize=10, options={"strategy": "rand1bin"},
+max_step_duration=None, min_step_length=0.0).global_result.best`` (short quick steps that decelerate to
+0.17 m/s on the last step; hip never below 0.25 m)."""
+
+SLOW_GAIT = GaitParameters.from_vector([
+    0.3084513719259475, -0.3084513719259475, -0.5088729855904025, 3.517003351943738, 1.9206168786214826,
+    0.2498149960620192, -0.6750251753042886, 852.7458444874635, 139.4514818186399, 80.73573215897838,
+    139.55190744487533,
+])
+"""Nelder-Mead from :data:`SLOW_GAIT_START` under the default rules of :func:`find_slow_gait` (3207
+evaluations, converged): the slowest last step we found that obeys them, 0.066 m/s."""
+
+__all__ += ["SLOW_GAIT", "SLOW_GAIT_START"]

@@ -37,10 +37,26 @@ def test_find_slow_gait_local_stage_from_a_start():
                                               progress=False)
     assert search.global_result is None and search.result.evaluations <= 40
     assert search.result.best_value <= search.result.start_value < PENALTY
-    assert search.lowest_hip >= 0.25 and search.longest_step < 1.5
+    assert search.lowest_hip >= 0.25 and search.longest_step < 1.9
     assert search.metrics.num_steps == 10
 
 
 def test_find_slow_gait_rejects_a_negative_budget():
     with pytest.raises(ValueError, match="global_evaluations"):
         bipedlab.optimize.find_slow_gait(global_evaluations=-1)
+
+
+def test_stored_slow_gait_obeys_the_rules():
+    from bipedlab.optimize import SLOW_GAIT, SLOW_GAIT_START
+
+    solution = SLOW_GAIT.simulate(10)
+    m = bipedlab.analyse(solution)
+    assert m.status is bipedlab.StopReason.COMPLETED and m.num_steps == 10
+    assert lowest_hip(solution) >= 0.25  # valid under both fall rules (hip <= 0, hip < l1 / 2)
+    assert np.max(np.abs(solution.q[:, 2])) < np.pi / 2
+    assert np.all(m.step_lengths >= 0.05) and np.max(m.step_durations) <= 1.9 + 1e-6
+    # the slowest last step found (the report's 0.05 m/s is not reached): 0.066 m/s over 1.08 m in 3.49 s
+    assert m.mean_velocity == pytest.approx(0.0664, abs=2e-3)
+    assert m.distance == pytest.approx(1.083, abs=0.01) and m.duration == pytest.approx(3.49, abs=0.02)
+    objective = ConstrainedGaitObjective(w1=1, target_velocity=0.05, max_step_duration=1.9, min_step_length=0.05)
+    assert objective(SLOW_GAIT.to_vector()) < objective(SLOW_GAIT_START.to_vector()) < PENALTY
