@@ -776,7 +776,8 @@ SLOW_GAIT_START = GaitParameters.from_vector([
 """A slow start for Table 1 at 0.05 m/s: the best of a global search over the whole decision space,
 ``find_slow_gait(0.05, global_evaluations=60000, seed=4, popsize=10, options={"strategy": "rand1bin"},
 max_step_duration=None, min_step_length=0.0).global_result.best`` (short quick steps that decelerate to
-0.17 m/s on the last step; hip never below 0.25 m)."""
+0.17 m/s on the last step; hip never below 0.25 m). That call reproduces it exactly (about 2.5 minutes on
+one core); it is stored so that notebook 05 need not rerun it."""
 
 SLOW_GAIT = GaitParameters.from_vector([
     0.3084513719259475, -0.3084513719259475, -0.5088729855904025, 3.517003351943738, 1.9206168786214826,
