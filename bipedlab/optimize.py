@@ -635,9 +635,6 @@ __all__ = [
 # ---------------------------------------------------------------------------------------------------------
 # slow gaits: Table 1 at 0.05 m/s
 
-MIN_HIP_HEIGHT = 0.25  # [m], l1 / 2 for the course legs: the fall rule "hip below half the leg length"
-
-
 def lowest_hip(solution: Solution) -> float:
     """The lowest hip height l1 cos q1 over every sample of a walk [m]."""
     return float(np.min(solution.params.l1 * np.cos(solution.q[:, 0])))
@@ -645,11 +642,12 @@ def lowest_hip(solution: Solution) -> float:
 
 @dataclass(frozen=True)
 class ConstrainedGaitObjective(GaitObjective):
-    """The reward of eq. 14 (:class:`GaitObjective`) with two more corner cases that score the penalty:
+    """The reward of eq. 14 (:class:`GaitObjective`) with three more corner cases that score the penalty:
 
-    * the hip drops below ``min_hip_height`` [m] at any sample (reason "hip too low"; default l1 / 2 =
-      0.25 m, which makes a gait valid under both fall rules, "hip at the ground" and "hip below half the
-      leg length", and excludes the "splits" gaits of notebook 05, section 2.4);
+    * the hip drops below ``min_hip_height`` [m] at any sample (reason "hip too low"; default None: half
+      the stance-leg length, l1 / 2 = 0.25 m for the course legs, which makes a gait valid under both fall
+      rules, "hip at the ground" and "hip below half the leg length", and excludes the "splits" gaits of
+      notebook 05, section 2.4; 0 switches the check off);
     * a step lasts longer than ``max_step_duration`` [s] (reason "step too long"; None: only the 2 s rule
       of the simulator). A margin below 2 s keeps a search away from gaits that just make the 2 s rule;
     * a step is shorter than ``min_step_length`` [m] (reason "step too short"; default 0: any forward step).
@@ -660,9 +658,15 @@ class ConstrainedGaitObjective(GaitObjective):
     :func:`bipedlab.batch.simulate_many`, keeping the trajectories).
     """
 
-    min_hip_height: float = MIN_HIP_HEIGHT
+    min_hip_height: float | None = None
     max_step_duration: float | None = None
     min_step_length: float = 0.0
+
+    def hip_limit(self) -> float:
+        """The lowest hip height allowed [m] (``min_hip_height``, or l1 / 2 when it is None)."""
+        if self.min_hip_height is None:
+            return (self.params or BipedParams()).l1 / 2
+        return float(self.min_hip_height)
 
     def evaluate_many(self, ps, workers: int = 1) -> list[Evaluation]:
         evaluations = super().evaluate_many(ps, workers)
@@ -676,19 +680,20 @@ class ConstrainedGaitObjective(GaitObjective):
                 evaluations[i] = Evaluation(self.penalty, "step too short", e.metrics)
             else:
                 ok.append(i)
-        if ok and self.min_hip_height > 0:
+        limit = self.hip_limit()
+        if ok and limit > 0:
             gaits = [self.gait(ps[i]) for i in ok]
             result = simulate_many(
                 np.array([g.q0 for g in gaits]), np.array([g.dq0 for g in gaits]),
                 [g.controller() for g in gaits], self.num_steps, self.params, workers=max(1, int(workers)),
             )
             for i, solution in zip(ok, result.solutions):
-                if lowest_hip(solution) < self.min_hip_height:
+                if lowest_hip(solution) < limit:
                     evaluations[i] = Evaluation(self.penalty, "hip too low", evaluations[i].metrics)
         return evaluations
 
 
-__all__ += ["ConstrainedGaitObjective", "MIN_HIP_HEIGHT", "lowest_hip"]
+__all__ += ["ConstrainedGaitObjective", "lowest_hip"]
 
 
 @dataclass
@@ -725,7 +730,7 @@ def find_slow_gait(
     free: Sequence[str] | None = None,
     max_step_duration: float | None = 1.9,
     min_step_length: float = 0.05,
-    min_hip_height: float = MIN_HIP_HEIGHT,
+    min_hip_height: float | None = None,
     on_ground: bool = True,
     workers: int = 1,
     progress: bool = True,
@@ -734,7 +739,7 @@ def find_slow_gait(
     """A 10-step gait whose last step walks at ``target_velocity`` (report Table 1, w = (1, 0, 0)).
 
     Two stages on the eq. 14 reward with w = (1, 0, 0), as :class:`ConstrainedGaitObjective` (hip never
-    below ``min_hip_height``, no step longer than ``max_step_duration`` (default 1.9 s, a margin under the
+    below ``min_hip_height``, default l1 / 2, no step longer than ``max_step_duration`` (default 1.9 s, a margin under the
     2 s rule) or shorter than ``min_step_length``): a global search, differential evolution over the decision space of
     :func:`default_bounds` *including the initial state* (``global_evaluations``, ``popsize``, ``seed``;
     ``start`` is one member of its first population), then Nelder-Mead from its best
