@@ -774,22 +774,22 @@ __all__ += ["SlowGaitSearch", "find_slow_gait"]
 
 
 SLOW_GAIT_START = GaitParameters.from_vector([
-    0.3084944592949292, -0.3084944592949292, -0.5089745794526715, 3.51787627778398, 1.1725992496750304,
-    0.25024799550899646, -0.6748531368189759, 852.2363788818907, 139.50829753280243, 80.48068526763518,
-    139.53231112867587,
+    0.05473397593178625, -0.05473397593178625, -0.06795627857430699, -1.5502773284548488, -4.552117656161205,
+    4.599659735003829, -0.2678789801988728, 114.1218801510787, 34.740807708227486, 5.6704571745646035,
+    3.6053572915893,
 ])
 """A slow start for Table 1 at 0.05 m/s: the best of a global search over the whole decision space,
-``find_slow_gait(0.05, global_evaluations=60000, seed=4, popsize=10, options={"strategy": "rand1bin"},
-max_step_duration=None, min_step_length=0.0).global_result.best`` (short quick steps that decelerate to
-0.17 m/s on the last step; hip never below 0.25 m). That call reproduces it exactly (about 2.5 minutes on
-one core); it is stored so that notebook 05 need not rerun it."""
+initial state included, under the default rules of :func:`find_slow_gait`:
+``find_slow_gait(0.05, global_evaluations=200000, seed=30).global_result.best`` (differential evolution,
+200000 evaluations, about 20 minutes on one busy core; stored so that notebook 05 need not rerun it).
+Slow steps of 12 cm that take 1.3-1.9 s; the last one walks at 0.062 m/s."""
 
 SLOW_GAIT = GaitParameters.from_vector([
-    0.3084513719259475, -0.3084513719259475, -0.5088729855904025, 3.517003351943738, 1.9206168786214826,
-    0.2498149960620192, -0.6750251753042886, 852.7458444874635, 139.4514818186399, 80.73573215897838,
-    139.55190744487533,
+    0.054725657462909964, -0.054725657462909964, -0.06795322724496437, -1.550129826537706, -4.552409428282098,
+    4.599946770675523, -0.26790281943080335, 114.11409901177971, 34.743637882943986, 5.670320505386875,
+    3.6056974626634406,
 ])
-"""Nelder-Mead from :data:`SLOW_GAIT_START` under the default rules of :func:`find_slow_gait` (3207
-evaluations, converged): the slowest last step we found that obeys them, 0.066 m/s."""
+"""Nelder-Mead from :data:`SLOW_GAIT_START` under the same rules (the local stage of that call; 2239
+evaluations, converged): the slowest last step we found that obeys them, 0.061 m/s."""
 
 __all__ += ["SLOW_GAIT", "SLOW_GAIT_START"]
