@@ -781,7 +781,8 @@ SLOW_GAIT_START = GaitParameters.from_vector([
 """A slow start for Table 1 at 0.05 m/s: the best of a global search over the whole decision space,
 initial state included, under the default rules of :func:`find_slow_gait`:
 ``find_slow_gait(0.05, global_evaluations=200000, seed=30).global_result.best`` (differential evolution,
-200000 evaluations, about 20 minutes on one busy core; stored so that notebook 05 need not rerun it).
+200000 evaluations, about 7 minutes on one core; stored so that notebook 05 need not rerun it). That call
+reproduces this vector and :data:`SLOW_GAIT` exactly (checked: 400 s).
 Slow steps of 12 cm that take 1.3-1.9 s; the last one walks at 0.062 m/s."""
 
 SLOW_GAIT = GaitParameters.from_vector([
