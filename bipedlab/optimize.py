@@ -761,9 +761,6 @@ __all__ = [
 # ---------------------------------------------------------------------------------------------------------
 # slow gaits: Table 1 at 0.05 m/s
 
-MIN_HIP_HEIGHT = 0.25  # [m], l1 / 2 for the course legs: the fall rule "hip below half the leg length"
-
-
 def lowest_hip(solution: Solution) -> float:
     """The lowest hip height l1 cos q1 over every sample of a walk [m]."""
     return float(np.min(solution.params.l1 * np.cos(solution.q[:, 0])))
@@ -771,11 +768,12 @@ def lowest_hip(solution: Solution) -> float:
 
 @dataclass(frozen=True)
 class ConstrainedGaitObjective(GaitObjective):
-    """The reward of eq. 14 (:class:`GaitObjective`) with two more corner cases that score the penalty:
+    """The reward of eq. 14 (:class:`GaitObjective`) with three more corner cases that score the penalty:
 
-    * the hip drops below ``min_hip_height`` [m] at any sample (reason "hip too low"; default l1 / 2 =
-      0.25 m, which makes a gait valid under both fall rules, "hip at the ground" and "hip below half the
-      leg length", and excludes the "splits" gaits of notebook 05, section 2.4);
+    * the hip drops below ``min_hip_height`` [m] at any sample (reason "hip too low"; default None: half
+      the stance-leg length, l1 / 2 = 0.25 m for the course legs, which makes a gait valid under both fall
+      rules, "hip at the ground" and "hip below half the leg length", and excludes the "splits" gaits of
+      notebook 05, section 2.4; 0 switches the check off);
     * a step lasts longer than ``max_step_duration`` [s] (reason "step too long"; None: only the 2 s rule
       of the simulator). A margin below 2 s keeps a search away from gaits that just make the 2 s rule;
     * a step is shorter than ``min_step_length`` [m] (reason "step too short"; default 0: any forward step).
@@ -786,9 +784,15 @@ class ConstrainedGaitObjective(GaitObjective):
     :func:`bipedlab.batch.simulate_many`, keeping the trajectories).
     """
 
-    min_hip_height: float = MIN_HIP_HEIGHT
+    min_hip_height: float | None = None
     max_step_duration: float | None = None
     min_step_length: float = 0.0
+
+    def hip_limit(self) -> float:
+        """The lowest hip height allowed [m] (``min_hip_height``, or l1 / 2 when it is None)."""
+        if self.min_hip_height is None:
+            return (self.params or BipedParams()).l1 / 2
+        return float(self.min_hip_height)
 
     def evaluate_many(self, ps, workers: int = 1) -> list[Evaluation]:
         evaluations = super().evaluate_many(ps, workers)
@@ -802,19 +806,20 @@ class ConstrainedGaitObjective(GaitObjective):
                 evaluations[i] = Evaluation(self.penalty, "step too short", e.metrics)
             else:
                 ok.append(i)
-        if ok and self.min_hip_height > 0:
+        limit = self.hip_limit()
+        if ok and limit > 0:
             gaits = [self.gait(ps[i]) for i in ok]
             result = simulate_many(
                 np.array([g.q0 for g in gaits]), np.array([g.dq0 for g in gaits]),
                 [g.controller() for g in gaits], self.num_steps, self.params, workers=max(1, int(workers)),
             )
             for i, solution in zip(ok, result.solutions):
-                if lowest_hip(solution) < self.min_hip_height:
+                if lowest_hip(solution) < limit:
                     evaluations[i] = Evaluation(self.penalty, "hip too low", evaluations[i].metrics)
         return evaluations
 
 
-__all__ += ["ConstrainedGaitObjective", "MIN_HIP_HEIGHT", "lowest_hip"]
+__all__ += ["ConstrainedGaitObjective", "lowest_hip"]
 
 
 @dataclass
@@ -849,22 +854,24 @@ def find_slow_gait(
     seed: int | None = 0,
     popsize: int = 15,
     free: Sequence[str] | None = None,
-    max_step_duration: float | None = 1.5,
+    max_step_duration: float | None = 1.9,
     min_step_length: float = 0.05,
-    min_hip_height: float = MIN_HIP_HEIGHT,
+    min_hip_height: float | None = None,
     on_ground: bool = True,
     workers: int = 1,
     progress: bool = True,
+    options: dict[str, Any] | None = None,
 ) -> SlowGaitSearch:
     """A 10-step gait whose last step walks at ``target_velocity`` (report Table 1, w = (1, 0, 0)).
 
     Two stages on the eq. 14 reward with w = (1, 0, 0), as :class:`ConstrainedGaitObjective` (hip never
-    below ``min_hip_height``, no step longer than ``max_step_duration`` or shorter than
-    ``min_step_length``): a global search, differential evolution over the decision space of
+    below ``min_hip_height``, default l1 / 2, no step longer than ``max_step_duration`` (default 1.9 s, a margin under the
+    2 s rule) or shorter than ``min_step_length``): a global search, differential evolution over the decision space of
     :func:`default_bounds` *including the initial state* (``global_evaluations``, ``popsize``, ``seed``;
     ``start`` is one member of its first population), then Nelder-Mead from its best
     (``local_evaluations``). ``global_evaluations=0`` skips the global stage: Nelder-Mead starts at
-    ``start`` (e.g. a stored result, to verify and polish it). ``free`` as in :func:`optimize_gait`.
+    ``start`` (e.g. a stored result, to verify and polish it). ``free`` as in :func:`optimize_gait`;
+    ``options`` go to the global stage's scipy optimiser (e.g. ``{"strategy": "rand1bin"}``).
     """
     if isinstance(global_evaluations, bool) or int(global_evaluations) < 0:
         raise ValueError(f"global_evaluations must be a non-negative integer, got {global_evaluations!r}")
@@ -877,7 +884,7 @@ def find_slow_gait(
     if int(global_evaluations) > 0:
         global_result = optimize_gait(objective, "differential-evolution", x0=x0, free=free, seed=seed,
                                       max_evaluations=int(global_evaluations), popsize=popsize, workers=workers,
-                                      progress=progress)
+                                      progress=progress, options=options)
         x0 = global_result.best
     result = optimize_gait(objective, "nelder-mead", x0=x0, free=free, max_evaluations=local_evaluations,
                            workers=workers, progress=progress)
@@ -890,3 +897,26 @@ def find_slow_gait(
 
 
 __all__ += ["SlowGaitSearch", "find_slow_gait"]
+
+
+SLOW_GAIT_START = GaitParameters.from_vector([
+    0.05473397593178625, -0.05473397593178625, -0.06795627857430699, -1.5502773284548488, -4.552117656161205,
+    4.599659735003829, -0.2678789801988728, 114.1218801510787, 34.740807708227486, 5.6704571745646035,
+    3.6053572915893,
+])
+"""A slow start for Table 1 at 0.05 m/s: the best of a global search over the whole decision space,
+initial state included, under the default rules of :func:`find_slow_gait`:
+``find_slow_gait(0.05, global_evaluations=200000, seed=30).global_result.best`` (differential evolution,
+200000 evaluations, about 7 minutes on one core; stored so that notebook 05 need not rerun it). That call
+reproduces this vector and :data:`SLOW_GAIT` exactly (checked: 400 s).
+Slow steps of 12 cm that take 1.3-1.9 s; the last one walks at 0.062 m/s."""
+
+SLOW_GAIT = GaitParameters.from_vector([
+    0.054725657462909964, -0.054725657462909964, -0.06795322724496437, -1.550129826537706, -4.552409428282098,
+    4.599946770675523, -0.26790281943080335, 114.11409901177971, 34.743637882943986, 5.670320505386875,
+    3.6056974626634406,
+])
+"""Nelder-Mead from :data:`SLOW_GAIT_START` under the same rules (the local stage of that call; 2239
+evaluations, converged): the slowest last step we found that obeys them, 0.061 m/s."""
+
+__all__ += ["SLOW_GAIT", "SLOW_GAIT_START"]
