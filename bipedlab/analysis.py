@@ -256,4 +256,14 @@ def analyse(solution: Solution) -> GaitMetrics:
                                solution.params)
 
 
+def __getattr__(name):
+    # bipedlab.analysis.limit_cycle: the limit-cycle analysis lives in its own module, which builds on
+    # bipedlab.batch (and so on this module); resolved on first use to avoid an import cycle.
+    if name in ("limit_cycle", "LimitCycle", "basin_of_attraction", "Basin"):
+        from . import limit_cycle as module
+
+        return getattr(module, name)
+    raise AttributeError(f"module 'bipedlab.analysis' has no attribute {name!r}")
+
+
 __all__ = ["GaitMetrics", "analyse", "effort", "metrics_from_arrays"]

@@ -770,8 +770,9 @@ def lowest_hip(solution: Solution) -> float:
 class ConstrainedGaitObjective(GaitObjective):
     """The reward of eq. 14 (:class:`GaitObjective`) with three more corner cases that score the penalty:
 
-    * the hip drops below ``min_hip_height`` [m] at any sample (reason "hip too low"; default None: half
-      the stance-leg length, l1 / 2 = 0.25 m for the course legs, which makes a gait valid under both fall
+    * the hip drops below ``min_hip_height`` [m] at any sample (reason "hip too low"; default None: the
+      course fall rule's height, COURSE_RULES.fall_hip_fraction * l1 = 0.25 m for the course legs, which
+      makes a gait valid under both fall
       rules, "hip at the ground" and "hip below half the leg length", and excludes the "splits" gaits of
       notebook 05, section 2.4; 0 switches the check off);
     * a step lasts longer than ``max_step_duration`` [s] (reason "step too long"; None: only the 2 s rule
@@ -789,9 +790,9 @@ class ConstrainedGaitObjective(GaitObjective):
     min_step_length: float = 0.0
 
     def hip_limit(self) -> float:
-        """The lowest hip height allowed [m] (``min_hip_height``, or l1 / 2 when it is None)."""
+        """The lowest hip height allowed [m] (``min_hip_height``, or the course fall height when it is None)."""
         if self.min_hip_height is None:
-            return (self.params or BipedParams()).l1 / 2
+            return COURSE_RULES.fall_hip_fraction * (self.params or BipedParams()).l1
         return float(self.min_hip_height)
 
     def evaluate_many(self, ps, workers: int = 1) -> list[Evaluation]:
