@@ -275,7 +275,11 @@ def symbolic_ground_force() -> tuple[sp.Matrix, tuple]:
 
     zd_damped = zd - one_sided * (zd + sp.Abs(zd)) / 2  # min(zd, 0) when one_sided = 1 (eq. 49)
     fx = -d_x * sigmoid_below(alpha) * xd
-    fz = -k * sp.exp(-beta * z) * z - d_z * sigmoid_below(gamma) * zd_damped
+    # e^{-beta z}, with its exponent capped at 40 (a depth of 40 / beta) so that it never overflows; the
+    # force is saturated long before (k e^40 z >> force_limit), so the law is unchanged.
+    exponent = -beta * z
+    exponent = (exponent + 40 - sp.Abs(exponent - 40)) / 2
+    fz = -k * sp.exp(exponent) * z - d_z * sigmoid_below(gamma) * zd_damped
 
     def saturate(f):
         return (sp.Abs(f + F) - sp.Abs(f - F)) / 2
@@ -738,3 +742,33 @@ def standing_state(params: ContinuousParams | None = None, q_legs: float = 0.0, 
         share = max(share1, 1.0 - share1)
         q[1] -= static_depth(share * weight, p)
     return np.concatenate((q, np.zeros(5), [b.l1, b.l2]))
+
+
+def draw(ax, x, params: ContinuousParams | None = None, color: str = "tab:blue", alpha: float = 1.0,
+         label: str | None = None):
+    """Draw the robot of state ``x`` (length 10 or 12) on matplotlib axes: legs 1 (solid) and 2 (dashed),
+    torso, masses."""
+    p = _params(params)
+    x = _state(x, p)
+    pts = forward_kinematics(x[:5], p, x[10:12])
+    for foot, style in ((pts.foot1, "-"), (pts.foot2, "--")):
+        ax.plot([pts.hip[0], foot[0]], [pts.hip[1], foot[1]], style, color=color, alpha=alpha, lw=2)
+    ax.plot([pts.hip[0], pts.torso_tip[0]], [pts.hip[1], pts.torso_tip[1]], "-", color=color, alpha=alpha,
+            lw=3, label=label)
+    masses = np.array([pts.mass1, pts.mass2, pts.mass3])
+    ax.plot(masses[:, 0], masses[:, 1], "o", color=color, alpha=alpha, ms=5)
+
+
+def draw_frames(ax, t, x, params: ContinuousParams | None = None, every: float = 0.1, cmap: str = "viridis"):
+    """Snapshots of a run every ``every`` seconds, coloured by time, with the ground line."""
+    import matplotlib.pyplot as plt
+
+    t = np.asarray(t)
+    idx = np.unique(np.searchsorted(t, np.arange(t[0], t[-1] + 1e-9, every)).clip(0, len(t) - 1))
+    colors = plt.get_cmap(cmap)(np.linspace(0, 1, len(idx)))
+    for i, col in zip(idx, colors):
+        draw(ax, x[i], params, color=col, alpha=0.8)
+    ax.axhline(0.0, color="k", lw=1)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("z [m]")

@@ -1,0 +1,486 @@
+"""Nonlinear MPC on the continuous model (report section 3.2.5, 3.3 and 3.4), with CasADi and IPOPT.
+
+Both controllers solve, every ``dt`` seconds, an optimal-control problem over ``horizon`` intervals by
+direct collocation (Radau, degree ``degree``) on the continuous model of :mod:`bipedlab.models.continuous`,
+warm-started from the shifted previous solution. The first input is applied to the plant, which is the
+continuous model with the report's contact law (eq. 49) integrated by CVODES with the input held
+(:class:`bipedlab.models.continuous.Plant`). Inputs w = [u1, u2, L1_dot, L2_dot]: the two hip torques
+(|u| <= 30 N m) and the rates of the massless leg extensions of section 3.3 (zero with fixed legs).
+
+* :class:`ReportNMPC`: the report's formulation (section 3.4): stage cost
+  -w_g x_g - w_l (L1 + L2) + w_q q3^2 + w_u |u|^2, leg lengths in [r_red l, l] with r_red = 0.8 (or fixed),
+  a bound on z_g to keep the robot up, and the report's contact law in the predictor.
+* :class:`WalkingNMPC`: a formulation that walks (our departure, explained in notebook 07): the report's
+  unimplemented velocity term w_v (x_hip_dot - v_target)^2, an upright torso, the swing leg mirroring the
+  stance leg (the virtual constraint of the hybrid controller, q_sw = -q_st), swing-leg retraction while the
+  legs cross, and an event-driven stance/swing schedule (the labels swap at each touchdown of the swing foot
+  in the plant). The predictor uses a softened, C-infinity version of the contact law; the plant keeps the
+  report's law.
+
+:func:`closed_loop` runs either controller against the plant and returns a :class:`ClosedLoopResult`.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .models import continuous as cm
+
+FOOT_DOWN_FRACTION = 0.05
+"""A foot is *down* when its normal force exceeds this fraction of the body weight."""
+FOOT_UP_FORCE = 1.0
+"""... and *up* (airborne) when its normal force is below this many newtons [N]."""
+
+
+def _ca():
+    import casadi as ca
+
+    return ca
+
+
+def _radau(degree: int):
+    """Collocation matrices (C: derivative, D: end-point) of the Radau IIA points, as in CasADi's example."""
+    ca = _ca()
+    tau = np.append(0.0, ca.collocation_points(degree, "radau"))
+    C = np.zeros((degree + 1, degree + 1))
+    D = np.zeros(degree + 1)
+    for j in range(degree + 1):
+        p = np.poly1d([1.0])
+        for r in range(degree + 1):
+            if r != j:
+                p *= np.poly1d([1.0, -tau[r]]) / (tau[j] - tau[r])
+        D[j] = p(1.0)
+        dp = np.polyder(p)
+        for r in range(degree + 1):
+            C[j, r] = dp(tau[r])
+    return C, D
+
+
+@dataclass
+class _Solve:
+    w: np.ndarray
+    iterations: int
+    converged: bool
+    seconds: float
+
+
+class _CollocationNMPC:
+    """The shared machinery: Opti problem, warm start, one solve per call."""
+
+    def __init__(self, *, dt: float, horizon: int, degree: int, predictor: cm.ContinuousParams,
+                 smooth_eps: float | None, variable_legs: bool, leg_rate: float, r_red: float,
+                 max_iter: int, plant_params: cm.ContinuousParams, solver: str = "ipopt"):
+        for name, value in (("dt", dt), ("leg_rate", leg_rate), ("r_red", r_red)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive number, got {value!r}")
+        if not (isinstance(horizon, int) and horizon >= 1):
+            raise ValueError(f"horizon must be a positive integer, got {horizon!r}")
+        if degree not in (1, 2, 3, 4):
+            raise ValueError(f"degree must be 1-4, got {degree!r}")
+        if r_red > 1:
+            raise ValueError(f"r_red must be in (0, 1], got {r_red!r}")
+        self.dt = float(dt)
+        self.horizon = horizon
+        self.degree = degree
+        self.predictor = predictor
+        self.plant_params = plant_params
+        self.smooth_eps = smooth_eps
+        self.variable_legs = variable_legs
+        self.leg_rate = float(leg_rate)
+        self.r_red = float(r_red)
+        self.max_iter = int(max_iter)
+        self.solver = solver
+        self._built = False
+        self._guess = None
+
+    # -- problem ---------------------------------------------------------------------------------------
+    def _stage_cost(self, x, w, par):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _parameters(self, t, x) -> np.ndarray:
+        return np.zeros(0)
+
+    def _extra_constraints(self, opti, X):
+        pass
+
+    def _build(self):
+        ca = _ca()
+        b = self.predictor.biped
+        N, d = self.horizon, self.degree
+        C, D = _radau(d)
+        f = cm.casadi_dynamics(self.predictor, self.smooth_eps)
+        opti = ca.Opti()
+        X = opti.variable(cm.NX, N + 1)
+        XC = [opti.variable(cm.NX, d) for _ in range(N)]
+        W = opti.variable(cm.NW, N)
+        x0 = opti.parameter(cm.NX)
+        npar = len(self._parameters(0.0, np.zeros(cm.NX)))
+        par = opti.parameter(max(npar, 1))
+        self._npar = npar
+        opti.subject_to(X[:, 0] == x0)
+        cost = 0
+        h = self.dt
+        for k in range(N):
+            pts = [X[:, k]] + [XC[k][:, j] for j in range(d)]
+            for j in range(1, d + 1):
+                xp = sum(C[r, j] * pts[r] for r in range(d + 1))
+                opti.subject_to(h * f(pts[j], W[:, k]) == xp)
+            opti.subject_to(X[:, k + 1] == sum(D[r] * pts[r] for r in range(d + 1)))
+            cost += h * self._stage_cost(X[:, k + 1], W[:, k], par)
+        lim = b.torque_limit
+        opti.subject_to(opti.bounded(-lim, ca.vec(W[0:2, :]), lim))
+        if self.variable_legs:
+            opti.subject_to(opti.bounded(-self.leg_rate, ca.vec(W[2:4, :]), self.leg_rate))
+            opti.subject_to(opti.bounded(self.r_red * b.l1, X[10, 1:], b.l1))
+            opti.subject_to(opti.bounded(self.r_red * b.l2, X[11, 1:], b.l2))
+        else:
+            opti.subject_to(ca.vec(W[2:4, :]) == 0)
+        self._extra_constraints(opti, X)
+        opti.minimize(cost)
+        opts = {"expand": True, "print_time": False}
+        if self.solver == "ipopt":
+            opts["ipopt"] = {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "acceptable_tol": 1e-2,
+                             "acceptable_iter": 3, "sb": "yes", "mu_strategy": "adaptive",
+                             "warm_start_init_point": "yes", "linear_solver": "mumps"}
+        else:
+            opts.update({"structure_detection": "auto", "debug": False,
+                         "fatrop": {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4}})
+        opti.solver(self.solver, opts)
+        self._opti, self._X, self._XC, self._W, self._x0, self._par = opti, X, XC, W, x0, par
+        self._built = True
+
+    def reset(self):
+        """Forget the warm start (and any controller state)."""
+        self._guess = None
+
+    def _initial_guess(self, x):
+        N, d = self.horizon, self.degree
+        X = np.tile(x[:, None], (1, N + 1))
+        return X, [np.tile(x[:, None], (1, d)) for _ in range(N)], np.zeros((cm.NW, N))
+
+    def solve(self, t: float, x) -> _Solve:
+        """One NMPC solve from the plant state ``x`` (length 12) at time ``t``; returns the first input."""
+        if not self._built:
+            self._build()
+        x = np.asarray(x, dtype=float)
+        opti = self._opti
+        opti.set_value(self._x0, x)
+        par = self._parameters(t, x)
+        opti.set_value(self._par, par if len(par) else np.zeros(1))
+        X, XC, W = self._guess if self._guess is not None else self._initial_guess(x)
+        X = X.copy()
+        X[:, 0] = x
+        opti.set_initial(self._X, X)
+        for k in range(self.horizon):
+            opti.set_initial(self._XC[k], XC[k])
+        opti.set_initial(self._W, W)
+        start = time.perf_counter()
+        try:
+            sol = opti.solve_limited() if hasattr(opti, "solve_limited") else opti.solve()
+            stats = sol.stats()
+            Xs, Ws = sol.value(self._X), sol.value(self._W)
+            XCs = [sol.value(xc) for xc in self._XC]
+        except RuntimeError:
+            try:
+                stats = opti.stats()
+                Xs, Ws = opti.debug.value(self._X), opti.debug.value(self._W)
+                XCs = [opti.debug.value(xc) for xc in self._XC]
+            except RuntimeError:  # the solver did not even start (e.g. NaN at the initial point)
+                stats = {"success": False, "iter_count": 0}
+                Xs, XCs, Ws = self._initial_guess(x)
+        seconds = time.perf_counter() - start
+        converged = bool(stats.get("success", False))
+        iterations = int(stats.get("iter_count", -1))
+        if not (np.all(np.isfinite(Xs)) and np.all(np.isfinite(Ws))):
+            Xs, XCs, Ws = self._initial_guess(x)
+            converged = False
+        Ws = np.asarray(Ws).reshape(cm.NW, self.horizon)
+        # shift for the next warm start
+        self._guess = (np.hstack((Xs[:, 1:], Xs[:, -1:])), XCs[1:] + XCs[-1:], np.hstack((Ws[:, 1:], Ws[:, -1:])))
+        w = Ws[:, 0].copy()
+        w[:2] = np.clip(w[:2], -self.plant_params.biped.torque_limit, self.plant_params.biped.torque_limit)
+        if not self.variable_legs:
+            w[2:] = 0.0
+        return _Solve(w=w, iterations=iterations, converged=converged, seconds=seconds)
+
+    def observe(self, t: float, x_samples: np.ndarray, forces: np.ndarray) -> None:
+        """Called by :func:`closed_loop` after each plant interval (event-driven controllers use it)."""
+
+    def default_x0(self) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    # helpers for the cost
+    def _hip_velocity(self, x):
+        ca = _ca()
+        if not hasattr(self, "_hipvel"):
+            xs = ca.SX.sym("x", cm.NX)
+            pts = cm.casadi_points(self.predictor)(xs)
+            hip = pts[0, :].T
+            self._hipvel = ca.Function("hip_velocity", [xs], [ca.jtimes(hip, xs[0:5], xs[5:10])])
+            self._points = cm.casadi_points(self.predictor)
+        return self._hipvel(x)
+
+
+class ReportNMPC(_CollocationNMPC):
+    """The report's NMPC (section 3.4) on the report's contact law.
+
+    Stage cost -w_g x_g - w_l (L1 + L2) + w_q q3^2 + w_u (u1^2 + u2^2); with ``variable_legs`` the leg lengths
+    are in [r_red l, l] (r_red = 0.8) with |L_dot| <= leg_rate [m/s] (the report's "maximal extension
+    rate"); otherwise they are fixed at l. Constraints: |u| <= 30 N m, |q_i| <= q_max [rad], z_g >= z_min [m].
+    Default start: standing with the legs at +-0.15 rad (:meth:`default_x0`).
+    """
+
+    def __init__(self, *, variable_legs: bool = False, w_g: float = 10.0, w_l: float = 10.0, w_q: float = 10.0,
+                 w_u: float = 1e-3, dt: float = 0.02, horizon: int = 15, degree: int = 2, leg_rate: float = 1.0,
+                 r_red: float = 0.8, q_max: float = 1.2, z_min: float = 0.3, max_iter: int = 20,
+                 params: cm.ContinuousParams | None = None, solver: str = "ipopt"):
+        p = cm._params(params)
+        super().__init__(dt=dt, horizon=horizon, degree=degree, predictor=p, smooth_eps=None,
+                         variable_legs=variable_legs, leg_rate=leg_rate, r_red=r_red, max_iter=max_iter,
+                         plant_params=p, solver=solver)
+        self.weights = dict(w_g=w_g, w_l=w_l, w_q=w_q, w_u=w_u)
+        self.q_max = q_max
+        self.z_min = z_min
+
+    def _stage_cost(self, x, w, par):
+        wt = self.weights
+        legs = x[10] + x[11] if self.variable_legs else 0
+        return -wt["w_g"] * x[0] - wt["w_l"] * legs + wt["w_q"] * x[4] ** 2 + wt["w_u"] * (w[0] ** 2 + w[1] ** 2)
+
+    def _extra_constraints(self, opti, X):
+        opti.subject_to(opti.bounded(-self.q_max, X[2:5, 1:], self.q_max))
+        opti.subject_to(X[1, 1:] >= self.z_min)
+
+    def default_x0(self) -> np.ndarray:
+        return cm.standing_state(self.plant_params, q_legs=0.15)
+
+
+class WalkingNMPC(_CollocationNMPC):
+    """An NMPC that walks (our formulation; departures from the report explained in notebook 07).
+
+    Stage cost, with s the stance leg and w the swing leg (labels swapped at each touchdown of the swing foot
+    in the plant, so the schedule is event-driven):
+
+        w_v (x_hip_dot - v_target)^2 + w_q (q3 - torso_lean)^2 + w_m (q_w + q_s)^2
+        + w_l [(L_w - L_ref(q_w - q_s))^2 + (L_s - l)^2] + w_u |u|^2 + w_r |L_dot|^2 + w_z (z_hip - z_ref)^2,
+
+    with L_ref = l - retraction * sigmoid((q_w - q_s + cross) / width): the swing leg is short while its
+    foot is behind or beside the stance foot and extends as it swings ahead. Leg lengths in [r_red l, l],
+    |L_dot| <= leg_rate. The predictor uses the contact law with softer constants (``predictor``) and |.|
+    smoothed by ``smooth_eps``; the plant keeps the report's law.
+    """
+
+    def __init__(self, *, v_target: float = 0.4, w_v: float = 50.0, w_q: float = 50.0, torso_lean: float = 0.05,
+                 w_m: float = 20.0, w_l: float = 2000.0, w_u: float = 1e-3, w_r: float = 1.0, w_z: float = 1000.0,
+                 z_ref: float = 0.47, retraction: float = 0.08, cross: float = 0.25, width: float = 0.05,
+                 dt: float = 0.025, horizon: int = 12, degree: int = 1, leg_rate: float = 0.5, r_red: float = 0.8,
+                 max_iter: int = 15, params: cm.ContinuousParams | None = None,
+                 predictor: cm.ContinuousParams | None = None, smooth_eps: float = 1e-2,
+                 start_speed: float = 0.0, solver: str = "ipopt"):
+        p = cm._params(params)
+        if predictor is None:
+            predictor = p.replace(d_x=2000.0, d_z=2000.0, alpha=200.0, beta=200.0, gamma=200.0, k=2000.0)
+        super().__init__(dt=dt, horizon=horizon, degree=degree, predictor=predictor, smooth_eps=smooth_eps,
+                         variable_legs=True, leg_rate=leg_rate, r_red=r_red, max_iter=max_iter, plant_params=p,
+                         solver=solver)
+        self.weights = dict(w_v=w_v, w_q=w_q, w_m=w_m, w_l=w_l, w_u=w_u, w_r=w_r, w_z=w_z)
+        self.v_target = float(v_target)
+        self.torso_lean = torso_lean
+        self.z_ref = z_ref
+        self.retraction = retraction
+        self.cross = cross
+        self.width = width
+        self.start_speed = start_speed
+        self.stance = 0  # index of the stance leg (0: leg 1, 1: leg 2)
+        self._last_switch = -1.0
+        self._up = [False, False]
+
+    def reset(self):
+        super().reset()
+        self.stance = 0
+        self._last_switch = -1.0
+        self._up = [False, False]
+
+    def _parameters(self, t, x):
+        return np.array([1.0 if self.stance == 0 else 0.0, self.v_target])
+
+    def _stage_cost(self, x, w, par):
+        ca = _ca()
+        b = self.predictor.biped
+        wt = self.weights
+        s = par[0]
+        v_target = par[1]
+        q_s = s * x[2] + (1 - s) * x[3]
+        q_w = s * x[3] + (1 - s) * x[2]
+        L_s = s * x[10] + (1 - s) * x[11]
+        L_w = s * x[11] + (1 - s) * x[10]
+        L_ref = b.l1 - self.retraction * 0.5 * (1 + ca.tanh((q_w - q_s + self.cross) / (2 * self.width)))
+        v_hip = self._hip_velocity(x)
+        z_hip = self._points(x)[0, 1]
+        return (wt["w_v"] * (v_hip[0] - v_target) ** 2 + wt["w_q"] * (x[4] - self.torso_lean) ** 2
+                + wt["w_m"] * (q_w + q_s) ** 2 + wt["w_l"] * ((L_w - L_ref) ** 2 + (L_s - b.l1) ** 2)
+                + wt["w_u"] * (w[0] ** 2 + w[1] ** 2) + wt["w_r"] * (w[2] ** 2 + w[3] ** 2)
+                + wt["w_z"] * (z_hip - self.z_ref) ** 2)
+
+    def _extra_constraints(self, opti, X):
+        opti.subject_to(opti.bounded(-1.2, X[2:5, 1:], 1.2))
+
+    def observe(self, t, x_samples, forces):
+        """Swap the stance label when the swing foot touches down ahead of the stance foot."""
+        weight = self.plant_params.total_mass * self.plant_params.biped.g
+        for xk, fk in zip(x_samples, forces):
+            swing = 1 - self.stance
+            fz = fk[swing, 1]
+            if fz < FOOT_UP_FORCE:
+                self._up[swing] = True
+            if self._up[swing] and fz > FOOT_DOWN_FRACTION * weight:
+                pts = cm.forward_kinematics(xk[:5], self.plant_params, xk[10:12])
+                feet = (pts.foot1[0], pts.foot2[0])
+                if feet[swing] > feet[self.stance]:
+                    self.stance = swing
+                    self._up = [False, False]
+                    self._last_switch = t
+
+    def default_x0(self) -> np.ndarray:
+        x = cm.standing_state(self.plant_params, q_legs=0.0)
+        x[5] = self.start_speed
+        return x
+
+
+@dataclass(frozen=True)
+class ClosedLoopResult:
+    """A closed-loop run of an NMPC on the plant (continuous model, report contact law, CVODES).
+
+    ``t`` [s], ``x`` (n, 12) and ``w`` (n, 4) are the plant samples (every ``dt / samples``) and the input
+    held over the interval ending at each sample; ``forces`` (n, 2, 2) the ground forces [N].
+    ``touchdowns``: (time [s], foot index 0/1, foot x [m]) in order; ``steps``: the touchdowns of the other
+    foot ahead of the previous touchdown (forward steps); ``fell``: the fall rule fired; ``solve_times`` [s],
+    ``iterations``, ``converged``: per solve; ``real_time_factor``: simulated time / wall time of the whole
+    loop (solves plus plant); ``flight_fraction``: fraction of samples with both feet up; ``mean_speed``
+    [m/s]: hip advance / duration; ``saturation``: fraction of solves with a torque at its limit.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    w: np.ndarray
+    forces: np.ndarray
+    touchdowns: list
+    steps: int
+    fell: bool
+    fall_time: float | None
+    solve_times: np.ndarray
+    iterations: np.ndarray
+    converged: np.ndarray
+    real_time_factor: float
+    flight_fraction: float
+    mean_speed: float
+    saturation: float
+    params: cm.ContinuousParams = field(repr=False)
+
+    @property
+    def convergence_rate(self) -> float:
+        return float(np.mean(self.converged)) if len(self.converged) else float("nan")
+
+    def points(self) -> dict[str, np.ndarray]:
+        return cm.ContinuousSolution(self.t, self.x, self.w, self.params).points()
+
+
+def detect_touchdowns(t, x, forces, params: cm.ContinuousParams | None = None):
+    """(touchdowns, steps, flight_fraction) from plant samples: a touchdown is a foot going from up (normal
+    force < FOOT_UP_FORCE) to down (> FOOT_DOWN_FRACTION of the weight); a forward step is a touchdown of the
+    other foot than the previous touchdown, ahead of it."""
+    p = cm._params(params)
+    weight = p.total_mass * p.biped.g
+    up = [False, False]
+    touchdowns = []
+    for k in range(len(t)):
+        for i in (0, 1):
+            fz = forces[k, i, 1]
+            if fz < FOOT_UP_FORCE:
+                up[i] = True
+            elif up[i] and fz > FOOT_DOWN_FRACTION * weight:
+                up[i] = False
+                pts = cm.forward_kinematics(x[k, :5], p, x[k, 10:12])
+                touchdowns.append((float(t[k]), i, float((pts.foot1, pts.foot2)[i][0])))
+    steps = 0
+    last = None
+    for td in touchdowns:
+        if last is not None and td[1] != last[1] and td[2] > last[2]:
+            steps += 1
+        if last is None or td[1] != last[1]:
+            last = td
+    both_up = np.mean((forces[:, 0, 1] < FOOT_UP_FORCE) & (forces[:, 1, 1] < FOOT_UP_FORCE)) if len(t) else 0.0
+    return touchdowns, steps, float(both_up)
+
+
+def closed_loop(controller: _CollocationNMPC, duration: float, x0=None, samples: int = 10,
+                progress: bool = False) -> ClosedLoopResult:
+    """Run ``controller`` (a :class:`ReportNMPC` or :class:`WalkingNMPC`) on the plant for ``duration`` [s].
+
+    The plant is the continuous model with the report's contact law (``controller.plant_params``), integrated
+    by CVODES over each ``controller.dt`` with the input held; ``samples`` plant samples per interval.
+    ``x0`` defaults to the formulation's documented start (``controller.default_x0()``). Stops early at a fall.
+    """
+    if not isinstance(controller, _CollocationNMPC):
+        raise TypeError(f"controller must be a ReportNMPC or WalkingNMPC, got {type(controller).__name__}")
+    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
+        raise ValueError(f"duration must be a positive number of seconds, got {duration!r}")
+    p = controller.plant_params
+    x = controller.default_x0() if x0 is None else cm._state(x0, p)
+    controller.reset()
+    plant = cm.Plant(p, interval=controller.dt, samples=samples)
+    n = int(round(duration / controller.dt))
+    ts, xs, ws, fs = [0.0], [x.copy()], [np.zeros(cm.NW)], [cm.ground_forces(x, p)]
+    solve_times, iterations, converged = [], [], []
+    fell, fall_time = False, None
+    saturated = 0
+    start = time.perf_counter()
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=n, desc="closed loop")
+    for i in range(n):
+        t0 = i * controller.dt
+        sol = controller.solve(t0, x)
+        solve_times.append(sol.seconds)
+        iterations.append(sol.iterations)
+        converged.append(sol.converged)
+        saturated += bool(np.any(np.abs(sol.w[:2]) >= p.biped.torque_limit - 1e-6))
+        w = sol.w.copy()
+        if controller.variable_legs:  # keep the plant's leg lengths inside their bounds
+            b = p.biped
+            lo = controller.r_red * np.array([b.l1, b.l2])
+            hi = np.array([b.l1, b.l2])
+            w[2:] = np.clip(w[2:], (lo - x[10:12]) / controller.dt, (hi - x[10:12]) / controller.dt)
+        seg = plant.step(x, w)
+        seg_f = np.array([cm.ground_forces(xk, p, w[2:4]) for xk in seg])
+        seg_t = t0 + controller.dt * np.arange(1, samples + 1) / samples
+        controller.observe(t0 + controller.dt, seg, seg_f)
+        ts.extend(seg_t)
+        xs.extend(seg)
+        ws.extend([w] * samples)
+        fs.extend(seg_f)
+        x = seg[-1].copy()
+        if bar is not None:
+            bar.update(1)
+        if not np.all(np.isfinite(x)) or cm.has_fallen(x, p):
+            fell, fall_time = True, float(seg_t[-1])
+            break
+    wall = time.perf_counter() - start
+    if bar is not None:
+        bar.close()
+    t = np.array(ts)
+    X = np.array(xs)
+    F = np.array(fs)
+    touchdowns, steps, flight = detect_touchdowns(t, X, F, p)
+    hip0 = cm.forward_kinematics(X[0, :5], p).hip[0]
+    hip1 = cm.forward_kinematics(X[-1, :5], p).hip[0]
+    return ClosedLoopResult(
+        t=t, x=X, w=np.array(ws), forces=F, touchdowns=touchdowns, steps=steps, fell=fell, fall_time=fall_time,
+        solve_times=np.array(solve_times), iterations=np.array(iterations), converged=np.array(converged),
+        real_time_factor=float(t[-1] / wall) if wall > 0 else float("inf"), flight_fraction=flight,
+        mean_speed=float((hip1 - hip0) / t[-1]), saturation=saturated / max(len(solve_times), 1), params=p)
