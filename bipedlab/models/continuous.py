@@ -769,6 +769,11 @@ def draw_frames(ax, t, x, params: ContinuousParams | None = None, every: float =
     for i, col in zip(idx, colors):
         draw(ax, x[i], params, color=col, alpha=0.8)
     ax.axhline(0.0, color="k", lw=1)
+    pts = [forward_kinematics(_state(x[i], _params(params))[:5], params) for i in (idx[0], idx[-1])]
+    lo = min(pt.hip[0] for pt in pts) - 0.6
+    hi = max(pt.hip[0] for pt in pts) + 0.6
+    ax.set_xlim(lo, hi)
+    ax.set_ylim(-0.05, 1.0)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("z [m]")
