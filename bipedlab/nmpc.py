@@ -32,7 +32,9 @@ from .models import continuous as cm
 FOOT_DOWN_FRACTION = 0.05
 """A foot is *down* when its normal force exceeds this fraction of the body weight."""
 FOOT_UP_FORCE = 1.0
-"""... and *up* (airborne) when its normal force is below this many newtons [N]."""
+"""Both feet below this normal force [N] count as flight."""
+FOOT_UP_HEIGHT = 0.005
+"""A foot counts as lifted (so that its next contact is a touchdown) once it is this high above z = 0 [m]."""
 
 
 def _ca():
@@ -101,7 +103,8 @@ class _CollocationNMPC:
         raise NotImplementedError
 
     def _parameters(self, t, x) -> np.ndarray:
-        return np.zeros(0)
+        """Per-stage parameters of the cost, shape (m, horizon) (references); none by default."""
+        return np.zeros((1, self.horizon))
 
     def _extra_constraints(self, opti, X):
         pass
@@ -117,9 +120,8 @@ class _CollocationNMPC:
         XC = [opti.variable(cm.NX, d) for _ in range(N)]
         W = opti.variable(cm.NW, N)
         x0 = opti.parameter(cm.NX)
-        npar = len(self._parameters(0.0, np.zeros(cm.NX)))
-        par = opti.parameter(max(npar, 1))
-        self._npar = npar
+        npar = self._parameters(0.0, np.zeros(cm.NX)).shape[0]
+        par = opti.parameter(npar, N)
         opti.subject_to(X[:, 0] == x0)
         cost = 0
         h = self.dt
@@ -129,7 +131,7 @@ class _CollocationNMPC:
                 xp = sum(C[r, j] * pts[r] for r in range(d + 1))
                 opti.subject_to(h * f(pts[j], W[:, k]) == xp)
             opti.subject_to(X[:, k + 1] == sum(D[r] * pts[r] for r in range(d + 1)))
-            cost += h * self._stage_cost(X[:, k + 1], W[:, k], par)
+            cost += h * self._stage_cost(X[:, k + 1], W[:, k], par[:, k])
         lim = b.torque_limit
         opti.subject_to(opti.bounded(-lim, ca.vec(W[0:2, :]), lim))
         if self.variable_legs:
@@ -168,8 +170,7 @@ class _CollocationNMPC:
         x = np.asarray(x, dtype=float)
         opti = self._opti
         opti.set_value(self._x0, x)
-        par = self._parameters(t, x)
-        opti.set_value(self._par, par if len(par) else np.zeros(1))
+        opti.set_value(self._par, self._parameters(t, x))
         X, XC, W = self._guess if self._guess is not None else self._initial_guess(x)
         X = X.copy()
         X[:, 0] = x
@@ -259,95 +260,107 @@ class ReportNMPC(_CollocationNMPC):
 
 
 class WalkingNMPC(_CollocationNMPC):
-    """An NMPC that walks (our formulation; departures from the report explained in notebook 07).
+    """An NMPC that tracks an event-driven gait reference (our formulation; see notebook 07).
 
-    Stage cost, with s the stance leg and w the swing leg (labels swapped at each touchdown of the swing foot
-    in the plant, so the schedule is event-driven):
+    The reference is a phase clock that is **reset at every touchdown** of the swing foot in the plant (the
+    stance/swing labels swap then), so the schedule is event-driven; within the horizon the clock runs on at
+    the nominal step period ``step_time`` (a predicted swap if the horizon passes the nominal end of the step;
+    if the touchdown is late, the current phase waits at the end of the step). With phase phi in [0, 1]:
 
-        w_v (x_hip_dot - v_target)^2 + w_q (q3 - torso_lean)^2 + w_m (q_w + q_s)^2
-        + w_l [(L_w - L_ref(q_w - q_s))^2 + (L_s - l)^2] + w_u |u|^2 + w_r |L_dot|^2 + w_z (z_hip - z_ref)^2,
+        stance leg q_s = -step_angle + 2 step_angle phi,  swing leg q_w = -q_s (the mirror of notebook 05),
+        swing leg length L_w = l - retraction sin^2(pi phi) (no extension rate at touchdown), L_s = l,
+        hip speed v_target (ramped up over ``ramp_time`` from the start), torso at ``torso_lean``.
 
-    with L_ref = l - retraction * sigmoid((q_w - q_s + cross) / width): the swing leg is short while its
-    foot is behind or beside the stance foot and extends as it swings ahead. Leg lengths in [r_red l, l],
-    |L_dot| <= leg_rate. The predictor uses the contact law with softer constants (``predictor``) and |.|
-    smoothed by ``smooth_eps``; the plant keeps the report's law.
+    Stage cost: w_q |q_legs - ref|^2 + w_l |L - L_ref|^2 + w_v (x_hip_dot - v_ref)^2 (the report's
+    unimplemented velocity term) + w_t (q3 - torso_lean)^2 + w_u |u|^2 + w_r |L_dot|^2.
+    Leg lengths in [r_red l, l], |L_dot| <= leg_rate, |u| <= 30 N m. The predictor uses the contact law with
+    softer constants (``predictor``) and |.| smoothed by ``smooth_eps``; the plant keeps the report's law.
+    Default start (:meth:`default_x0`): standing at rest in double support, legs at +-step_angle.
     """
 
-    def __init__(self, *, v_target: float = 0.4, w_v: float = 50.0, w_q: float = 50.0, torso_lean: float = 0.05,
-                 w_m: float = 20.0, w_l: float = 2000.0, w_u: float = 1e-3, w_r: float = 1.0, w_z: float = 1000.0,
-                 z_ref: float = 0.47, retraction: float = 0.08, cross: float = 0.25, width: float = 0.05,
-                 dt: float = 0.025, horizon: int = 12, degree: int = 1, leg_rate: float = 0.5, r_red: float = 0.8,
+    def __init__(self, *, v_target: float = 0.4, step_angle: float = 0.2, step_time: float | None = None,
+                 retraction: float = 0.08, torso_lean: float = 0.05, ramp_time: float = 0.5,
+                 w_q: float = 200.0, w_l: float = 2000.0, w_v: float = 50.0, w_t: float = 50.0,
+                 w_u: float = 1e-3, w_r: float = 1.0,
+                 dt: float = 0.025, horizon: int = 12, degree: int = 1, leg_rate: float = 1.0, r_red: float = 0.8,
                  max_iter: int = 15, params: cm.ContinuousParams | None = None,
-                 predictor: cm.ContinuousParams | None = None, smooth_eps: float = 1e-2,
-                 start_speed: float = 0.0, solver: str = "ipopt"):
+                 predictor: cm.ContinuousParams | None = None, smooth_eps: float = 1e-2, solver: str = "ipopt"):
         p = cm._params(params)
         if predictor is None:
             predictor = p.replace(d_x=2000.0, d_z=2000.0, alpha=200.0, beta=200.0, gamma=200.0, k=2000.0)
         super().__init__(dt=dt, horizon=horizon, degree=degree, predictor=predictor, smooth_eps=smooth_eps,
                          variable_legs=True, leg_rate=leg_rate, r_red=r_red, max_iter=max_iter, plant_params=p,
                          solver=solver)
-        self.weights = dict(w_v=w_v, w_q=w_q, w_m=w_m, w_l=w_l, w_u=w_u, w_r=w_r, w_z=w_z)
+        if not (isinstance(v_target, (int, float)) and math.isfinite(v_target) and v_target > 0):
+            raise ValueError(f"v_target must be a positive speed [m/s], got {v_target!r}")
+        self.weights = dict(w_q=w_q, w_l=w_l, w_v=w_v, w_t=w_t, w_u=w_u, w_r=w_r)
         self.v_target = float(v_target)
-        self.torso_lean = torso_lean
-        self.z_ref = z_ref
-        self.retraction = retraction
-        self.cross = cross
-        self.width = width
-        self.start_speed = start_speed
-        self.stance = 0  # index of the stance leg (0: leg 1, 1: leg 2)
-        self._last_switch = -1.0
-        self._up = [False, False]
+        self.step_angle = float(step_angle)
+        step_length = 2 * p.biped.l1 * math.sin(self.step_angle)
+        self.step_time = float(step_time) if step_time is not None else step_length / self.v_target
+        self.retraction = float(retraction)
+        self.torso_lean = float(torso_lean)
+        self.ramp_time = float(ramp_time)
+        self.reset()
 
     def reset(self):
         super().reset()
-        self.stance = 0
-        self._last_switch = -1.0
+        self.stance = 1  # leg 2 is ahead in the default start
+        self._t_touchdown = 0.0
         self._up = [False, False]
 
+    def reference(self, t: float) -> np.ndarray:
+        """The reference per stage of the horizon starting at ``t``: rows q1, q2, L1, L2, v (shape (5, N))."""
+        b = self.plant_params.biped
+        elapsed = min(t - self._t_touchdown, self.step_time)
+        ref = np.empty((5, self.horizon))
+        for k in range(self.horizon):
+            tk = elapsed + (k + 1) * self.dt
+            swaps, phase = divmod(tk / self.step_time, 1.0)
+            stance = self.stance if int(swaps) % 2 == 0 else 1 - self.stance
+            q_s = -self.step_angle + 2 * self.step_angle * phase
+            L_w = b.l1 - self.retraction * math.sin(math.pi * phase) ** 2
+            q = [0.0, 0.0]
+            L = [b.l1, b.l2]
+            q[stance], q[1 - stance] = q_s, -q_s
+            L[1 - stance] = L_w
+            ramp = min(1.0, (t + (k + 1) * self.dt) / self.ramp_time) if self.ramp_time > 0 else 1.0
+            ref[:, k] = (q[0], q[1], L[0], L[1], self.v_target * ramp)
+        return ref
+
     def _parameters(self, t, x):
-        return np.array([1.0 if self.stance == 0 else 0.0, self.v_target])
+        return self.reference(t)
 
     def _stage_cost(self, x, w, par):
-        ca = _ca()
-        b = self.predictor.biped
         wt = self.weights
-        s = par[0]
-        v_target = par[1]
-        q_s = s * x[2] + (1 - s) * x[3]
-        q_w = s * x[3] + (1 - s) * x[2]
-        L_s = s * x[10] + (1 - s) * x[11]
-        L_w = s * x[11] + (1 - s) * x[10]
-        L_ref = b.l1 - self.retraction * 0.5 * (1 + ca.tanh((q_w - q_s + self.cross) / (2 * self.width)))
         v_hip = self._hip_velocity(x)
-        z_hip = self._points(x)[0, 1]
-        return (wt["w_v"] * (v_hip[0] - v_target) ** 2 + wt["w_q"] * (x[4] - self.torso_lean) ** 2
-                + wt["w_m"] * (q_w + q_s) ** 2 + wt["w_l"] * ((L_w - L_ref) ** 2 + (L_s - b.l1) ** 2)
-                + wt["w_u"] * (w[0] ** 2 + w[1] ** 2) + wt["w_r"] * (w[2] ** 2 + w[3] ** 2)
-                + wt["w_z"] * (z_hip - self.z_ref) ** 2)
+        return (wt["w_q"] * ((x[2] - par[0]) ** 2 + (x[3] - par[1]) ** 2)
+                + wt["w_l"] * ((x[10] - par[2]) ** 2 + (x[11] - par[3]) ** 2)
+                + wt["w_v"] * (v_hip[0] - par[4]) ** 2 + wt["w_t"] * (x[4] - self.torso_lean) ** 2
+                + wt["w_u"] * (w[0] ** 2 + w[1] ** 2) + wt["w_r"] * (w[2] ** 2 + w[3] ** 2))
 
     def _extra_constraints(self, opti, X):
         opti.subject_to(opti.bounded(-1.2, X[2:5, 1:], 1.2))
 
     def observe(self, t, x_samples, forces):
-        """Swap the stance label when the swing foot touches down ahead of the stance foot."""
+        """Reset the clock and swap the labels when the swing foot touches down ahead of the stance foot."""
         weight = self.plant_params.total_mass * self.plant_params.biped.g
-        for xk, fk in zip(x_samples, forces):
+        n = len(x_samples)
+        for j, (xk, fk) in enumerate(zip(x_samples, forces)):
             swing = 1 - self.stance
             fz = fk[swing, 1]
-            if fz < FOOT_UP_FORCE:
+            pts = cm.forward_kinematics(xk[:5], self.plant_params, xk[10:12])
+            if (pts.foot1, pts.foot2)[swing][1] > FOOT_UP_HEIGHT:
                 self._up[swing] = True
             if self._up[swing] and fz > FOOT_DOWN_FRACTION * weight:
-                pts = cm.forward_kinematics(xk[:5], self.plant_params, xk[10:12])
                 feet = (pts.foot1[0], pts.foot2[0])
                 if feet[swing] > feet[self.stance]:
                     self.stance = swing
                     self._up = [False, False]
-                    self._last_switch = t
+                    self._t_touchdown = t - self.dt + self.dt * (j + 1) / n
 
     def default_x0(self) -> np.ndarray:
-        x = cm.standing_state(self.plant_params, q_legs=0.0)
-        x[5] = self.start_speed
-        return x
+        return cm.standing_state(self.plant_params, q_legs=self.step_angle)
 
 
 @dataclass(frozen=True)
@@ -389,22 +402,24 @@ class ClosedLoopResult:
 
 
 def detect_touchdowns(t, x, forces, params: cm.ContinuousParams | None = None):
-    """(touchdowns, steps, flight_fraction) from plant samples: a touchdown is a foot going from up (normal
-    force < FOOT_UP_FORCE) to down (> FOOT_DOWN_FRACTION of the weight); a forward step is a touchdown of the
-    other foot than the previous touchdown, ahead of it."""
+    """(touchdowns, steps, flight_fraction) from plant samples: a touchdown is a foot going from lifted
+    (higher than FOOT_UP_HEIGHT) to down (normal force > FOOT_DOWN_FRACTION of the weight); a forward step is
+    a touchdown of the other foot than the previous touchdown, ahead of it; flight: both normal forces below
+    FOOT_UP_FORCE."""
     p = cm._params(params)
     weight = p.total_mass * p.biped.g
     up = [False, False]
     touchdowns = []
     for k in range(len(t)):
+        pts = cm.forward_kinematics(x[k, :5], p, x[k, 10:12])
         for i in (0, 1):
             fz = forces[k, i, 1]
-            if fz < FOOT_UP_FORCE:
+            foot = (pts.foot1, pts.foot2)[i]
+            if foot[1] > FOOT_UP_HEIGHT:
                 up[i] = True
             elif up[i] and fz > FOOT_DOWN_FRACTION * weight:
                 up[i] = False
-                pts = cm.forward_kinematics(x[k, :5], p, x[k, 10:12])
-                touchdowns.append((float(t[k]), i, float((pts.foot1, pts.foot2)[i][0])))
+                touchdowns.append((float(t[k]), i, float(foot[0])))
     steps = 0
     last = None
     for td in touchdowns:
@@ -416,13 +431,24 @@ def detect_touchdowns(t, x, forces, params: cm.ContinuousParams | None = None):
     return touchdowns, steps, float(both_up)
 
 
+def hip_push(x, impulse: float, params: cm.ContinuousParams | None = None) -> np.ndarray:
+    """The state right after a horizontal impulse ``impulse`` [N s] at the hip: dq += M^-1 J_hip^T [P, 0]."""
+    p = cm._params(params)
+    x = cm._state(x, p).copy()
+    J = cm.point_jacobian("hip", x[:5], p, x[10:12])
+    x[5:10] += np.linalg.solve(cm.mass_matrix(x[:5], p), J.T @ np.array([float(impulse), 0.0]))
+    return x
+
+
 def closed_loop(controller: _CollocationNMPC, duration: float, x0=None, samples: int = 10,
-                progress: bool = False) -> ClosedLoopResult:
+                progress: bool = False, push: tuple[float, float] | None = None) -> ClosedLoopResult:
     """Run ``controller`` (a :class:`ReportNMPC` or :class:`WalkingNMPC`) on the plant for ``duration`` [s].
 
     The plant is the continuous model with the report's contact law (``controller.plant_params``), integrated
     by CVODES over each ``controller.dt`` with the input held; ``samples`` plant samples per interval.
     ``x0`` defaults to the formulation's documented start (``controller.default_x0()``). Stops early at a fall.
+    ``push = (time [s], impulse [N s])`` applies a horizontal impulse at the hip (:func:`hip_push`) at the
+    first interval boundary at or after ``time``.
     """
     if not isinstance(controller, _CollocationNMPC):
         raise TypeError(f"controller must be a ReportNMPC or WalkingNMPC, got {type(controller).__name__}")
@@ -443,8 +469,12 @@ def closed_loop(controller: _CollocationNMPC, duration: float, x0=None, samples:
         from tqdm.auto import tqdm
 
         bar = tqdm(total=n, desc="closed loop")
+    pushed = push is None
     for i in range(n):
         t0 = i * controller.dt
+        if not pushed and t0 >= push[0] - 1e-12:
+            x = hip_push(x, push[1], p)
+            pushed = True
         sol = controller.solve(t0, x)
         solve_times.append(sol.seconds)
         iterations.append(sol.iterations)

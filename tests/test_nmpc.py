@@ -21,10 +21,12 @@ def test_collocation_matrices_integrate_polynomials_exactly():
 
 def test_detect_touchdowns_counts_alternating_forward_steps():
     p = cm.DEFAULT_CONTINUOUS_PARAMS
-    x = np.tile(cm.standing_state(p), (8, 1))
     t = np.arange(8) * 0.1
     w = p.total_mass * p.biped.g
-    # foot 2 lifts and lands, then foot 1 lifts and lands: two touchdowns
+    # foot 2 lifts (leg 2 retracted by 2 cm) and lands, then foot 1 lifts and lands: two touchdowns
+    x = np.tile(cm.standing_state(p), (8, 1))
+    x[1, 11] -= 0.02
+    x[4, 10] -= 0.02
     fz = np.array([[w / 2, w / 2], [w, 0.0], [w / 2, w / 2], [w / 2, w / 2], [0.0, w], [w / 2, w / 2],
                    [w / 2, w / 2], [w / 2, w / 2]])
     forces = np.zeros((8, 2, 2))
@@ -68,3 +70,25 @@ def test_closed_loop_rejects_bad_input():
         nmpc.ReportNMPC(horizon=0)
     with pytest.raises(ValueError, match="r_red"):
         nmpc.ReportNMPC(r_red=1.5)
+
+
+def test_hip_push_changes_linear_momentum_by_the_impulse():
+    p = cm.DEFAULT_CONTINUOUS_PARAMS
+    x = cm.standing_state(p, q_legs=0.2)
+    pushed = nmpc.hip_push(x, 12.0, p)
+    assert p.total_mass * (pushed[5] - x[5]) == pytest.approx(12.0, rel=1e-12)
+    assert pushed[6] - x[6] == pytest.approx(0.0, abs=1e-12)
+    hip_velocity = cm.point_jacobian("hip", pushed[:5], p) @ pushed[5:10]
+    assert hip_velocity[0] > 0.3
+
+
+def test_walking_reference_is_event_driven():
+    """The phase clock restarts at a touchdown and the reference swaps the legs at the nominal step end."""
+    c = nmpc.WalkingNMPC()
+    ref = c.reference(0.0)
+    assert ref[1, 0] < 0 < ref[0, 0]  # leg 2 (stance) ahead, leg 1 behind at the start
+    late = c.reference(10.0)  # no touchdown for 10 s: the clock waits at the end of the step
+    assert np.allclose(late[:, 0], c.reference(c.step_time - c.dt)[:, 1])
+    c.stance, c._t_touchdown = 0, 1.0
+    after = c.reference(1.0)
+    assert after[0, 0] < 0 < after[1, 0]  # now leg 1 is the stance leg, ahead
