@@ -35,6 +35,10 @@ FOOT_UP_FORCE = 1.0
 """Both feet below this normal force [N] count as flight."""
 FOOT_UP_HEIGHT = 0.005
 """A foot counts as lifted (so that its next contact is a touchdown) once it is this high above z = 0 [m]."""
+PREDICTOR_CONTACT = dict(k=2000.0, d_x=2000.0, d_z=2.0e4, alpha=200.0, beta=200.0, gamma=200.0)
+"""The softer contact constants of the WalkingNMPC predictor (the plant keeps the report's): a shallower
+exponential (beta = 200 1/m, so a foot at rest under half the weight sinks about 1 cm instead of 5.6 mm), smoother sigmoids and
+ten times less damping than the report's d_x, five times less than its d_z."""
 
 
 def _ca():
@@ -280,14 +284,14 @@ class WalkingNMPC(_CollocationNMPC):
 
     def __init__(self, *, v_target: float = 0.4, step_angle: float = 0.2, step_time: float | None = None,
                  retraction: float = 0.08, torso_lean: float = 0.05, ramp_time: float = 0.5,
-                 w_q: float = 200.0, w_l: float = 2000.0, w_v: float = 50.0, w_t: float = 50.0,
-                 w_u: float = 1e-3, w_r: float = 1.0,
-                 dt: float = 0.025, horizon: int = 12, degree: int = 1, leg_rate: float = 1.0, r_red: float = 0.8,
+                 w_q: float = 500.0, w_l: float = 2000.0, w_v: float = 50.0, w_t: float = 50.0,
+                 w_u: float = 1e-3, w_r: float = 50.0,
+                 dt: float = 0.025, horizon: int = 16, degree: int = 1, leg_rate: float = 1.0, r_red: float = 0.8,
                  max_iter: int = 15, params: cm.ContinuousParams | None = None,
                  predictor: cm.ContinuousParams | None = None, smooth_eps: float = 1e-2, solver: str = "ipopt"):
         p = cm._params(params)
         if predictor is None:
-            predictor = p.replace(d_x=2000.0, d_z=2000.0, alpha=200.0, beta=200.0, gamma=200.0, k=2000.0)
+            predictor = p.replace(**PREDICTOR_CONTACT)
         super().__init__(dt=dt, horizon=horizon, degree=degree, predictor=predictor, smooth_eps=smooth_eps,
                          variable_legs=True, leg_rate=leg_rate, r_red=r_red, max_iter=max_iter, plant_params=p,
                          solver=solver)
