@@ -92,3 +92,13 @@ def test_walking_reference_is_event_driven():
     c.stance, c._t_touchdown = 0, 1.0
     after = c.reference(1.0)
     assert after[0, 0] < 0 < after[1, 0]  # now leg 1 is the stance leg, ahead
+
+
+@pytest.mark.slow
+def test_walking_nmpc_walks_from_standing():
+    """From standing at rest: at least 3 forward steps in 1.7 s without a fall (the full run: 22 in 12 s)."""
+    result = nmpc.closed_loop(nmpc.WalkingNMPC(), 1.7)
+    assert not result.fell
+    assert result.steps >= 3
+    assert result.convergence_rate >= 0.8
+    assert result.flight_fraction < 0.25
