@@ -5,7 +5,7 @@ real-time factor (simulated time / wall time of the whole loop, solves plus plan
 run is the plant alone (CVODES over the same simulated time with the input held at zero), so the ratio
 "loop / plant" says how much of the time the optimiser takes.
 
-    python benchmarks/bench_nmpc.py [--duration 1.0]
+    python benchmarks/bench_nmpc.py [--duration 1.0] [--walking-only] [--jit]
 """
 from __future__ import annotations
 
@@ -21,12 +21,17 @@ from bipedlab.models import continuous as cm
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=1.0, help="simulated seconds per formulation")
+    parser.add_argument("--walking-only", action="store_true", help="skip the (slow) report formulations")
+    parser.add_argument("--jit", action="store_true", help="also run the walking NMPC with jit-compiled NLP "
+                        "functions (gcc; the compile time is counted in the wall time of that run)")
     args = parser.parse_args()
-    controllers = {
-        "report, fixed legs": nmpc.ReportNMPC(),
-        "report, variable legs": nmpc.ReportNMPC(variable_legs=True),
-        "walking": nmpc.WalkingNMPC(),
-    }
+    controllers = {}
+    if not args.walking_only:
+        controllers["report, fixed legs"] = nmpc.ReportNMPC()
+        controllers["report, variable legs"] = nmpc.ReportNMPC(variable_legs=True)
+    controllers["walking"] = nmpc.WalkingNMPC()
+    if args.jit:
+        controllers["walking, jit"] = nmpc.WalkingNMPC(jit=True)
     plant = cm.Plant(cm.DEFAULT_CONTINUOUS_PARAMS, interval=0.02, samples=10)
     x = cm.standing_state()
     plant.step(x, np.zeros(cm.NW))  # warm-up

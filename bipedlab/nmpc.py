@@ -78,7 +78,7 @@ class _CollocationNMPC:
 
     def __init__(self, *, dt: float, horizon: int, degree: int, predictor: cm.ContinuousParams,
                  smooth_eps: float | None, variable_legs: bool, leg_rate: float, r_red: float,
-                 max_iter: int, plant_params: cm.ContinuousParams, solver: str = "ipopt"):
+                 max_iter: int, plant_params: cm.ContinuousParams, solver: str = "ipopt", jit: bool = False):
         for name, value in (("dt", dt), ("leg_rate", leg_rate), ("r_red", r_red)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
@@ -99,6 +99,7 @@ class _CollocationNMPC:
         self.r_red = float(r_red)
         self.max_iter = int(max_iter)
         self.solver = solver
+        self.jit = bool(jit)
         self._built = False
         self._guess = None
 
@@ -147,6 +148,8 @@ class _CollocationNMPC:
         self._extra_constraints(opti, X)
         opti.minimize(cost)
         opts = {"expand": True, "print_time": False}
+        if self.jit:  # compile the NLP functions with gcc (seconds once per controller; not cached on disk)
+            opts.update({"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}})
         if self.solver == "ipopt":
             opts["ipopt"] = {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "acceptable_tol": 1e-2,
                              "acceptable_iter": 3, "sb": "yes", "mu_strategy": "adaptive",
@@ -288,13 +291,14 @@ class WalkingNMPC(_CollocationNMPC):
                  w_u: float = 1e-3, w_r: float = 50.0,
                  dt: float = 0.025, horizon: int = 16, degree: int = 1, leg_rate: float = 1.0, r_red: float = 0.8,
                  max_iter: int = 15, params: cm.ContinuousParams | None = None,
-                 predictor: cm.ContinuousParams | None = None, smooth_eps: float = 1e-2, solver: str = "ipopt"):
+                 predictor: cm.ContinuousParams | None = None, smooth_eps: float = 1e-2, solver: str = "ipopt",
+                 jit: bool = False):
         p = cm._params(params)
         if predictor is None:
             predictor = p.replace(**PREDICTOR_CONTACT)
         super().__init__(dt=dt, horizon=horizon, degree=degree, predictor=predictor, smooth_eps=smooth_eps,
                          variable_legs=True, leg_rate=leg_rate, r_red=r_red, max_iter=max_iter, plant_params=p,
-                         solver=solver)
+                         solver=solver, jit=jit)
         if not (isinstance(v_target, (int, float)) and math.isfinite(v_target) and v_target > 0):
             raise ValueError(f"v_target must be a positive speed [m/s], got {v_target!r}")
         self.weights = dict(w_q=w_q, w_l=w_l, w_v=w_v, w_t=w_t, w_u=w_u, w_r=w_r)
