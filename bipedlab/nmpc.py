@@ -10,12 +10,13 @@ continuous model with the report's contact law (eq. 49) integrated by CVODES wit
 * :class:`ReportNMPC`: the report's formulation (section 3.4): stage cost
   -w_g x_g - w_l (L1 + L2) + w_q q3^2 + w_u |u|^2, leg lengths in [r_red l, l] with r_red = 0.8 (or fixed),
   a bound on z_g to keep the robot up, and the report's contact law in the predictor.
-* :class:`WalkingNMPC`: a formulation that walks (our departure, explained in notebook 07): the report's
-  unimplemented velocity term w_v (x_hip_dot - v_target)^2, an upright torso, the swing leg mirroring the
-  stance leg (the virtual constraint of the hybrid controller, q_sw = -q_st), swing-leg retraction while the
-  legs cross, and an event-driven stance/swing schedule (the labels swap at each touchdown of the swing foot
-  in the plant). The predictor uses a softened, C-infinity version of the contact law; the plant keeps the
-  report's law.
+* :class:`WalkingNMPC`: a formulation that walks (our departure, explained in notebook 07): it tracks a
+  phase-clock gait reference (stance leg rotating through +-step_angle, the swing leg mirroring it as in the
+  hybrid controller, q_sw = -q_st, the swing leg retracted by a sin^2 profile), with the report's
+  unimplemented velocity term w_v (x_hip_dot - v_target)^2; the clock restarts and the stance/swing labels
+  swap at each touchdown of the swing foot in the plant (an event-driven schedule). The predictor uses a
+  softened, C-infinity version of the contact law; the plant keeps the report's law. From standing at rest
+  it made 22 forward steps in 12 s without a fall in our runs (notebook 07).
 
 :func:`closed_loop` runs either controller against the plant and returns a :class:`ClosedLoopResult`.
 """
