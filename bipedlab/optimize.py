@@ -37,11 +37,15 @@ import numpy as np
 from scipy import optimize as _sciopt
 from scipy.stats import qmc as _qmc
 
+from .validation import positive_int, real_number
 from .analysis import GaitMetrics, analyse
 from .batch import simulate_many
-from .controllers import COURSE_ALPHA, VirtualConstraintPD
+from .controllers import VirtualConstraintPD
+from .models.three_link import COURSE_RULES, HybridRules
 from .params import BipedParams
 from .simulate import COURSE_DQ0, COURSE_Q0, Solution, StopReason, has_fallen, simulate
+
+_COURSE_PD = VirtualConstraintPD()  # the course gains, defined once in the controller
 
 PENALTY = 10000.0
 """The report's large constant for a gait that falls, walks backwards or does not step."""
@@ -59,36 +63,52 @@ class GaitParameters:
     """The decision vector p of report eq. 14: initial state and controller parameters.
 
     Units: angles [rad], rates [rad/s], kP [N m/rad], kD [N m s/rad]. The defaults are the course's
-    (CONVENTIONS.md): q0 = [pi/9, -pi/9, 0], dq0 = [0, 0, 8], alpha = 10.4 deg, kP1 = 457.5, kD1 = 77.05,
+    (docs/model.md): q0 = [pi/9, -pi/9, 0], dq0 = [0, 0, 8], alpha = 10.4 deg, kP1 = 457.5, kD1 = 77.05,
     kP2 = 161, kD2 = 5.
     """
 
     q0: tuple[float, float, float] = COURSE_Q0
     dq0: tuple[float, float, float] = COURSE_DQ0
-    alpha: float = COURSE_ALPHA
-    kp1: float = 457.5
-    kd1: float = 77.05
-    kp2: float = 161.0
-    kd2: float = 5.0
+    alpha: float = _COURSE_PD.alpha
+    kp1: float = _COURSE_PD.kp1
+    kd1: float = _COURSE_PD.kd1
+    kp2: float = _COURSE_PD.kp2
+    kd2: float = _COURSE_PD.kd2
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "q0", tuple(float(v) for v in self.q0))
-        object.__setattr__(self, "dq0", tuple(float(v) for v in self.dq0))
-        if len(self.q0) != 3 or len(self.dq0) != 3:
-            raise ValueError("q0 and dq0 must have 3 entries each")
+        for name in ("q0", "dq0"):
+            value = getattr(self, name)
+            try:
+                items = None if isinstance(value, (str, bytes)) else list(value)
+            except TypeError:
+                items = None
+            if items is None:
+                raise TypeError(f"GaitParameters.{name} must be a sequence of 3 real numbers, got {value!r}")
+            if len(items) != 3:
+                raise ValueError(f"GaitParameters.{name} must have 3 entries, got {len(items)}: {value!r}")
+            object.__setattr__(self, name, tuple(
+                real_number(v, f"GaitParameters.{name}[{i}]") for i, v in enumerate(items)))
         for name in ("alpha", "kp1", "kd1", "kp2", "kd2"):
-            object.__setattr__(self, name, float(getattr(self, name)))
+            object.__setattr__(self, name, real_number(getattr(self, name), f"GaitParameters.{name}"))
 
     def to_vector(self) -> np.ndarray:
         """p = [q0, dq0, alpha, kP1, kD1, kP2, kD2] (11 numbers, the report's order)."""
         return np.array([*self.q0, *self.dq0, self.alpha, self.kp1, self.kd1, self.kp2, self.kd2])
 
     @classmethod
-    def from_vector(cls, p: Sequence[float]) -> "GaitParameters":
-        """Inverse of :meth:`to_vector`."""
-        p = np.asarray(p, dtype=float).ravel()
+    def from_vector(cls, p: Sequence[float], name: str = "p") -> "GaitParameters":
+        """Inverse of :meth:`to_vector`; ``name`` is the argument named in the error of a bad ``p``."""
+        if isinstance(p, (str, bytes)) or (isinstance(p, np.ndarray) and p.dtype.kind not in "iuf"):
+            raise TypeError(f"{name} must be a sequence of {len(PARAMETER_NAMES)} real numbers, got {p!r}")
+        try:
+            p = np.asarray(p, dtype=float).ravel()
+        except (TypeError, ValueError):
+            raise TypeError(f"{name} must be a sequence of {len(PARAMETER_NAMES)} real numbers, got {p!r}") from None
         if p.shape != (len(PARAMETER_NAMES),):
-            raise ValueError(f"p must have {len(PARAMETER_NAMES)} entries {PARAMETER_NAMES}, got {p.shape}")
+            raise ValueError(f"{name} must have {len(PARAMETER_NAMES)} entries {PARAMETER_NAMES}, got {p.shape}")
+        bad = [f"{name}[{i}] ({n}) = {v}" for i, (n, v) in enumerate(zip(PARAMETER_NAMES, p)) if not np.isfinite(v)]
+        if bad:
+            raise ValueError(f"{name} must be finite: {', '.join(bad)}")
         return cls(tuple(p[0:3]), tuple(p[3:6]), *p[6:11])
 
     def on_ground(self) -> "GaitParameters":
@@ -103,10 +123,11 @@ class GaitParameters:
         """(q0, dq0) as arrays."""
         return np.array(self.q0), np.array(self.dq0)
 
-    def simulate(self, num_steps: int = 10, params: BipedParams | None = None) -> Solution:
+    def simulate(self, num_steps: int = 10, params: BipedParams | None = None,
+                 rules: HybridRules = COURSE_RULES) -> Solution:
         """Simulate this gait (see :func:`bipedlab.simulate`)."""
         q0, dq0 = self.initial_state()
-        return simulate(q0, dq0, self.controller(), num_steps, params)
+        return simulate(q0, dq0, self.controller(), num_steps, params, rules=rules)
 
     def as_dict(self) -> dict[str, float]:
         return dict(zip(PARAMETER_NAMES, self.to_vector().tolist()))
@@ -157,11 +178,26 @@ class GaitObjective:
     w2: float = 0.0
     w3: float = 0.0
     target_velocity: float = 0.0  # xdot_target [m/s]
-    num_steps: int = 10  # the report's runs are 10 steps (CONVENTIONS.md)
+    num_steps: int = 10  # the report's runs are 10 steps (docs/model.md)
     on_ground: bool = True
     forward_steps_only: bool = True
     penalty: float = PENALTY
     params: BipedParams | None = None
+    rules: HybridRules = COURSE_RULES  # the fall rule etc.; GROUND_FALL_RULES is the earlier hip-at-ground rule
+
+    def __post_init__(self) -> None:
+        # a NaN weight or target, or num_steps = 0, would make every evaluation the penalty: the optimiser
+        # would then "optimise" a constant and return the start with best_value = 10000
+        for name in ("w1", "w2", "w3", "target_velocity", "penalty"):
+            object.__setattr__(self, name, real_number(getattr(self, name), f"GaitObjective.{name}"))
+        object.__setattr__(self, "num_steps", positive_int(self.num_steps, "GaitObjective.num_steps"))
+        for name in ("on_ground", "forward_steps_only"):
+            value = getattr(self, name)
+            if not isinstance(value, (bool, np.bool_)):
+                raise TypeError(f"GaitObjective.{name} must be True or False, got {value!r}")
+            object.__setattr__(self, name, bool(value))
+        if self.params is not None and not isinstance(self.params, BipedParams):
+            raise TypeError(f"GaitObjective.params must be a BipedParams or None, got {type(self.params).__name__}")
 
     def gait(self, p) -> GaitParameters:
         g = p if isinstance(p, GaitParameters) else GaitParameters.from_vector(p)
@@ -175,6 +211,8 @@ class GaitObjective:
             return Evaluation(self.penalty, "no impact", metrics)
         if metrics.status is StopReason.DIVERGED:
             return Evaluation(self.penalty, "diverged", metrics)
+        if metrics.status is StopReason.BUDGET:
+            return Evaluation(self.penalty, "integrator budget ran out", metrics)
         if metrics.walked_backwards or metrics.distance <= 0:
             # d <= 0 also makes CoT infinite; neither is walking
             return Evaluation(self.penalty, "walked backwards", metrics)
@@ -202,6 +240,7 @@ class GaitObjective:
         A batch that raises is redone one :func:`~bipedlab.simulate` at a time, to score the offending
         candidate. Single evaluations take the same route, so a batch and a one-by-one (pool, Dask)
         evaluation give bit-identical metrics."""
+        workers = positive_int(workers, "workers")
         gaits = [self.gait(p) for p in ps]
         out: list[Evaluation | None] = [None] * len(gaits)
         runnable = []
@@ -211,7 +250,7 @@ class GaitObjective:
                 q0, dq0 = g.initial_state()
                 if not (np.all(np.isfinite(q0)) and np.all(np.isfinite(dq0))):
                     raise ValueError("non-finite initial state")
-                if has_fallen(q0, self.params):
+                if has_fallen(q0, self.params, self.rules):
                     raise ValueError(f"the initial state has already fallen (q0 = {q0.tolist()})")
             except ValueError as exc:
                 out[i] = Evaluation(self.penalty, f"simulation failed: {exc}", None)
@@ -223,7 +262,7 @@ class GaitObjective:
                 result = many(
                     np.array([r[1] for r in runnable]), np.array([r[2] for r in runnable]),
                     [r[3] for r in runnable], self.num_steps, self.params,
-                    workers=max(1, int(workers)), metrics_only=True,
+                    workers=workers, metrics_only=True, rules=self.rules,
                 )
             except (ValueError, ArithmeticError, np.linalg.LinAlgError):
                 many = None  # let the one-by-one path find and score the offending candidate
@@ -233,7 +272,7 @@ class GaitObjective:
         if runnable and many is None:
             for i, q0, dq0, controller in runnable:
                 try:
-                    solution = simulate(q0, dq0, controller, self.num_steps, self.params)
+                    solution = simulate(q0, dq0, controller, self.num_steps, self.params, rules=self.rules)
                 except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
                     out[i] = Evaluation(self.penalty, f"simulation failed: {exc}", None)
                 else:
@@ -333,6 +372,7 @@ class OptimizationResult:
     message: str = ""
     start_value: float = float("nan")  # the objective at x0 (the first evaluation)
     num_steps: int = 10  # the objective's steps per run, for :meth:`solution`
+    rules: HybridRules = COURSE_RULES  # the objective's simulation rules, for :meth:`solution`
 
     @property
     def interrupted(self) -> bool:
@@ -344,7 +384,7 @@ class OptimizationResult:
 
     def solution(self, num_steps: int | None = None, params: BipedParams | None = None) -> Solution:
         """Re-simulate the best gait (deterministic: the same run the optimiser scored)."""
-        return self.best.simulate(num_steps if num_steps is not None else self.num_steps, params)
+        return self.best.simulate(num_steps if num_steps is not None else self.num_steps, params, self.rules)
 
     def summary(self) -> str:
         m = self.metrics
@@ -389,6 +429,7 @@ class _Tracker:
                 v = float(getattr(self.objective, "penalty", PENALTY))
             if self.count == 0:
                 self.first_value = v
+                self._warn_if_penalty(z, v)
             self.count += 1
             if v < self.best_value:  # strict: the first of equal values wins, whatever the map
                 self.best_value, self.best_z = v, np.array(z, dtype=float)
@@ -397,9 +438,37 @@ class _Tracker:
             self.bar.update(len(values))
             self.bar.set_postfix(best=f"{self.best_value:.5g}", refresh=False)
 
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
+    def _warn_if_penalty(self, z, value) -> None:
+        penalty = float(getattr(self.objective, "penalty", PENALTY))
+        if value < penalty:
+            return
+        reason = ""
+        if hasattr(self.objective, "evaluate"):
+            try:  # one more run of x0, only in this case, to say why it is the penalty
+                reason = f" ({self.objective.evaluate(self.full(z)).reason})"
+            except Exception:  # noqa: BLE001 - the warning must not break the search
+                reason = ""
+        warnings.warn(
+            f"optimize_gait: the search starts in the flat penalty region: x0 scores the penalty {penalty:g}"
+            f"{reason}. Every nearby candidate scores the same, so a local search has no slope to follow and "
+            "stops at the start. Try a start that walks (the course gait GaitParameters() does), smaller "
+            "initial rates or a torso lean closer to the course's in x0, or method='differential-evolution', "
+            "which samples the whole bounds.",
+            UserWarning, stacklevel=4,
+        )
+
+    def close(self, complete: bool = False) -> None:
+        """Close the bar; ``complete`` (a converged run) first sets its total to the evaluations made, so
+        the bar ends at 100 % (green in JupyterLab) instead of at evaluations / budget (red)."""
+        if self.bar is None:
+            return
+        if complete and self.bar.n < (self.bar.total or 0):
+            self.bar.total = self.bar.n
+            container = getattr(self.bar, "container", None)  # the JupyterLab bar keeps its own maximum
+            if container is not None:
+                container.children[1].max = self.bar.n
+            self.bar.refresh()
+        self.bar.close()
 
 
 class _Reduced:
@@ -443,6 +512,33 @@ def _evaluate_batch(tracker: _Tracker, reduced: _Reduced, pool: _Pool, zs) -> li
     if len(todo) < len(zs):
         raise _BudgetExhausted
     return values
+
+
+def _check_bounds(bounds) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) arrays of one (low, high) pair per entry of p, or an error naming the bad pair."""
+    try:
+        bounds = None if isinstance(bounds, (str, bytes)) else list(bounds)
+    except TypeError:
+        bounds = None
+    if bounds is None or len(bounds) != len(PARAMETER_NAMES):
+        got = "not a sequence" if bounds is None else f"{len(bounds)}"
+        raise ValueError(f"bounds needs {len(PARAMETER_NAMES)} (low, high) pairs, one per {PARAMETER_NAMES}, "
+                         f"got {got}")
+    lower, upper = np.empty(len(bounds)), np.empty(len(bounds))
+    for i, pair in enumerate(bounds):
+        label = f"bounds[{i}] ({PARAMETER_NAMES[i]})"
+        try:
+            lo, hi = pair
+        except (TypeError, ValueError):
+            raise ValueError(f"{label} must be a (low, high) pair, got {pair!r}") from None
+        lo = real_number(lo, f"{label} low", finite=False)
+        hi = real_number(hi, f"{label} high", finite=False)
+        if math.isnan(lo) or math.isnan(hi):
+            raise ValueError(f"{label} must not be NaN, got ({lo}, {hi})")
+        if lo > hi:
+            raise ValueError(f"{label} needs low <= high, got ({lo}, {hi})")
+        lower[i], upper[i] = lo, hi
+    return lower, upper
 
 
 def _initial_simplex(z0, lower, upper, scale=0.1):
@@ -503,7 +599,15 @@ def optimize_gait(
 
     A KeyboardInterrupt (Ctrl-C, the notebook's stop button) returns the best so far with
     ``stop_reason = "interrupted"``.
+
+    Every argument is checked before the first evaluation (a NaN in x0 or a bound, ``free=[]``,
+    ``max_evaluations=2.7``, ... raise ValueError or TypeError naming it). A start that already scores the
+    penalty warns (UserWarning) that the search begins in the flat penalty region, and what to try.
     """
+    if not callable(objective):
+        raise TypeError(f"objective must be callable as objective(p) -> float, got {type(objective).__name__}")
+    if not isinstance(method, str):
+        raise TypeError(f"method must be 'nelder-mead' or 'differential-evolution', got {method!r}")
     method_key = method.lower().replace("_", "-").replace(" ", "-")
     if method_key in ("nm", "nelder-mead", "fminsearch"):
         method_key = "nelder-mead"
@@ -511,36 +615,55 @@ def optimize_gait(
         method_key = "differential-evolution"
     else:
         raise ValueError(f"method must be 'nelder-mead' or 'differential-evolution', got {method!r}")
-    if isinstance(max_evaluations, bool) or int(max_evaluations) < 1:
-        raise ValueError(f"max_evaluations must be a positive integer, got {max_evaluations!r}")
-    max_evaluations = int(max_evaluations)
+    max_evaluations = positive_int(max_evaluations, "max_evaluations")
+    popsize = positive_int(popsize, "popsize")
+    tol = real_number(tol, "tol")
+    if tol <= 0:
+        raise ValueError(f"tol must be positive, got {tol!r}")
+    if options is not None and not isinstance(options, dict):
+        raise TypeError(f"options must be a dict of scipy options or None, got {type(options).__name__}")
 
-    start = x0 if isinstance(x0, GaitParameters) else (
-        GaitParameters() if x0 is None else GaitParameters.from_vector(x0))
+    if x0 is None:
+        start = GaitParameters()
+    elif isinstance(x0, GaitParameters):
+        start = x0
+    else:
+        start = GaitParameters.from_vector(x0, name="x0")
     on_ground = bool(getattr(objective, "on_ground", False))
     if on_ground:
         start = start.on_ground()
-    bounds = list(default_bounds() if bounds is None else bounds)
-    if len(bounds) != len(PARAMETER_NAMES):
-        raise ValueError(f"bounds needs {len(PARAMETER_NAMES)} (low, high) pairs, got {len(bounds)}")
-    lower = np.array([b[0] for b in bounds], dtype=float)
-    upper = np.array([b[1] for b in bounds], dtype=float)
-    if np.any(lower > upper):
-        raise ValueError("every bound needs low <= high")
+    lower, upper = _check_bounds(default_bounds() if bounds is None else bounds)
     if free is None:
         free = [n for n in PARAMETER_NAMES if not (on_ground and n == "q2_0")]
-    unknown = set(free) - set(PARAMETER_NAMES)
+    elif isinstance(free, str):
+        free = [free]
+    try:
+        free = list(free)
+    except TypeError:
+        raise TypeError(f"free must be a list of parameter names from {PARAMETER_NAMES}, got {free!r}") from None
+    if not free:
+        raise ValueError(f"free must name at least one parameter to optimise; choose from {PARAMETER_NAMES}")
+    unknown = [n for n in free if n not in PARAMETER_NAMES]
     if unknown:
-        raise ValueError(f"unknown parameter names {sorted(unknown)}; choose from {PARAMETER_NAMES}")
+        raise ValueError(f"unknown parameter names {unknown} in free; choose from {PARAMETER_NAMES}")
     free_idx = np.array([i for i, n in enumerate(PARAMETER_NAMES) if n in set(free)])
     # fixed-equal bounds are fixed parameters: differential evolution cannot sample a zero-width range
     free_idx = free_idx[lower[free_idx] < upper[free_idx]]
+    if free_idx.size == 0:
+        raise ValueError(f"free = {free}: every one of them is fixed by equal bounds (low == high), so there "
+                         "is nothing to optimise; widen their bounds or free other parameters")
+    if method_key == "differential-evolution":
+        infinite = [f"bounds[{i}] ({PARAMETER_NAMES[i]})" for i in free_idx
+                    if not (math.isfinite(lower[i]) and math.isfinite(upper[i]))]
+        if infinite:
+            raise ValueError(f"differential-evolution samples inside the bounds, so they must be finite: "
+                             f"{', '.join(infinite)} is not")
+    pool = _Pool(workers)  # checked before the progress bar opens
     template = np.clip(start.to_vector(), lower, upper)
     reduced = _Reduced(objective, template, free_idx)
     z0, zl, zu = template[free_idx], lower[free_idx], upper[free_idx]
 
     tracker = _Tracker(objective, reduced.full, max_evaluations, progress, desc=method_key)
-    pool = _Pool(workers)
     stop_reason, message, t_start = "converged", "", time.perf_counter()
     interrupted = False
     try:
@@ -590,7 +713,7 @@ def optimize_gait(
         stop_reason, message = "interrupted", f"interrupted after {tracker.count} evaluations"
     finally:
         pool.close(cancel=interrupted)
-        tracker.close()
+        tracker.close(complete=stop_reason == "converged")
     wall = time.perf_counter() - t_start
     start_value = tracker.first_value
 
@@ -611,11 +734,14 @@ def optimize_gait(
             best = best.on_ground()
     if stop_reason == "converged" and tracker.count >= max_evaluations:
         stop_reason = "budget exhausted"
+    if tracker.count and best_value >= float(getattr(objective, "penalty", PENALTY)):
+        message += " (every evaluation scored the penalty: no walking gait was found)"
     return OptimizationResult(
         best=best, best_value=best_value, metrics=metrics, evaluations=tracker.count,
         history=np.array(tracker.history), stop_reason=stop_reason, method=method_key, wall_time=wall,
         message=message, start_value=start_value if tracker.count else float("nan"),
         num_steps=int(getattr(objective, "num_steps", 10)),
+        rules=getattr(objective, "rules", COURSE_RULES),
     )
 
 
@@ -630,3 +756,137 @@ __all__ = [
     "default_bounds",
     "optimize_gait",
 ]
+
+
+# ---------------------------------------------------------------------------------------------------------
+# slow gaits: Table 1 at 0.05 m/s
+
+MIN_HIP_HEIGHT = 0.25  # [m], l1 / 2 for the course legs: the fall rule "hip below half the leg length"
+
+
+def lowest_hip(solution: Solution) -> float:
+    """The lowest hip height l1 cos q1 over every sample of a walk [m]."""
+    return float(np.min(solution.params.l1 * np.cos(solution.q[:, 0])))
+
+
+@dataclass(frozen=True)
+class ConstrainedGaitObjective(GaitObjective):
+    """The reward of eq. 14 (:class:`GaitObjective`) with two more corner cases that score the penalty:
+
+    * the hip drops below ``min_hip_height`` [m] at any sample (reason "hip too low"; default l1 / 2 =
+      0.25 m, which makes a gait valid under both fall rules, "hip at the ground" and "hip below half the
+      leg length", and excludes the "splits" gaits of notebook 05, section 2.4);
+    * a step lasts longer than ``max_step_duration`` [s] (reason "step too long"; None: only the 2 s rule
+      of the simulator). A margin below 2 s keeps a search away from gaits that just make the 2 s rule;
+    * a step is shorter than ``min_step_length`` [m] (reason "step too short"; default 0: any forward step).
+      Without it a search for a slow last step finds "tap dancing": the swing foot grazing the virtual
+      clearance every few tens of milliseconds, centimetre steps that go nowhere.
+
+    The hip check re-simulates the candidates that pass every other test (one more batch of
+    :func:`bipedlab.batch.simulate_many`, keeping the trajectories).
+    """
+
+    min_hip_height: float = MIN_HIP_HEIGHT
+    max_step_duration: float | None = None
+    min_step_length: float = 0.0
+
+    def evaluate_many(self, ps, workers: int = 1) -> list[Evaluation]:
+        evaluations = super().evaluate_many(ps, workers)
+        ok = []
+        for i, e in enumerate(evaluations):
+            if e.reason != "ok":
+                continue
+            if self.max_step_duration is not None and np.any(e.metrics.step_durations > self.max_step_duration):
+                evaluations[i] = Evaluation(self.penalty, "step too long", e.metrics)
+            elif self.min_step_length > 0 and np.any(e.metrics.step_lengths < self.min_step_length):
+                evaluations[i] = Evaluation(self.penalty, "step too short", e.metrics)
+            else:
+                ok.append(i)
+        if ok and self.min_hip_height > 0:
+            gaits = [self.gait(ps[i]) for i in ok]
+            result = simulate_many(
+                np.array([g.q0 for g in gaits]), np.array([g.dq0 for g in gaits]),
+                [g.controller() for g in gaits], self.num_steps, self.params, workers=max(1, int(workers)),
+            )
+            for i, solution in zip(ok, result.solutions):
+                if lowest_hip(solution) < self.min_hip_height:
+                    evaluations[i] = Evaluation(self.penalty, "hip too low", evaluations[i].metrics)
+        return evaluations
+
+
+__all__ += ["ConstrainedGaitObjective", "MIN_HIP_HEIGHT", "lowest_hip"]
+
+
+@dataclass
+class SlowGaitSearch:
+    """What :func:`find_slow_gait` found: the final (local) result, the global stage (None when skipped),
+    the objective both used, and the checks of the best walk (lowest hip [m], longest step [s])."""
+
+    result: OptimizationResult
+    global_result: OptimizationResult | None
+    objective: ConstrainedGaitObjective
+    lowest_hip: float
+    longest_step: float
+
+    @property
+    def best(self) -> GaitParameters:
+        return self.result.best
+
+    @property
+    def metrics(self) -> GaitMetrics | None:
+        return self.result.metrics
+
+    def solution(self) -> Solution:
+        return self.result.solution()
+
+
+def find_slow_gait(
+    target_velocity: float = 0.05,
+    start: GaitParameters | Sequence[float] | None = None,
+    *,
+    global_evaluations: int = 60000,
+    local_evaluations: int = 3000,
+    seed: int | None = 0,
+    popsize: int = 15,
+    free: Sequence[str] | None = None,
+    max_step_duration: float | None = 1.5,
+    min_step_length: float = 0.05,
+    min_hip_height: float = MIN_HIP_HEIGHT,
+    on_ground: bool = True,
+    workers: int = 1,
+    progress: bool = True,
+) -> SlowGaitSearch:
+    """A 10-step gait whose last step walks at ``target_velocity`` (report Table 1, w = (1, 0, 0)).
+
+    Two stages on the eq. 14 reward with w = (1, 0, 0), as :class:`ConstrainedGaitObjective` (hip never
+    below ``min_hip_height``, no step longer than ``max_step_duration`` or shorter than
+    ``min_step_length``): a global search, differential evolution over the decision space of
+    :func:`default_bounds` *including the initial state* (``global_evaluations``, ``popsize``, ``seed``;
+    ``start`` is one member of its first population), then Nelder-Mead from its best
+    (``local_evaluations``). ``global_evaluations=0`` skips the global stage: Nelder-Mead starts at
+    ``start`` (e.g. a stored result, to verify and polish it). ``free`` as in :func:`optimize_gait`.
+    """
+    if isinstance(global_evaluations, bool) or int(global_evaluations) < 0:
+        raise ValueError(f"global_evaluations must be a non-negative integer, got {global_evaluations!r}")
+    objective = ConstrainedGaitObjective(
+        w1=1.0, target_velocity=float(target_velocity), num_steps=10, on_ground=on_ground,
+        min_hip_height=min_hip_height, max_step_duration=max_step_duration, min_step_length=min_step_length,
+    )
+    x0 = GaitParameters() if start is None else start
+    global_result = None
+    if int(global_evaluations) > 0:
+        global_result = optimize_gait(objective, "differential-evolution", x0=x0, free=free, seed=seed,
+                                      max_evaluations=int(global_evaluations), popsize=popsize, workers=workers,
+                                      progress=progress)
+        x0 = global_result.best
+    result = optimize_gait(objective, "nelder-mead", x0=x0, free=free, max_evaluations=local_evaluations,
+                           workers=workers, progress=progress)
+    if global_result is not None and global_result.best_value < result.best_value:
+        result = global_result  # cannot happen (NM starts at the DE best), but never return a worse gait
+    solution = result.solution()
+    durations = [s.duration for s in solution.steps]
+    return SlowGaitSearch(result=result, global_result=global_result, objective=objective,
+                          lowest_hip=lowest_hip(solution), longest_step=float(max(durations)))
+
+
+__all__ += ["SlowGaitSearch", "find_slow_gait"]

@@ -47,7 +47,7 @@ from typing import Callable
 import numpy as np
 import sympy as sp
 
-from .._validate import as_vector
+from ..validation import as_vector
 from ..dynamics import christoffel_coriolis
 from ..params import DEFAULT_PARAMS, BipedParams
 
