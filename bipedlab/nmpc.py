@@ -1,0 +1,525 @@
+"""Nonlinear MPC on the continuous model (report section 3.2.5, 3.3 and 3.4), with CasADi and IPOPT.
+
+Both controllers solve, every ``dt`` seconds, an optimal-control problem over ``horizon`` intervals by
+direct collocation (Radau, degree ``degree``) on the continuous model of :mod:`bipedlab.models.continuous`,
+warm-started from the shifted previous solution. The first input is applied to the plant, which is the
+continuous model with the report's contact law (eq. 49) integrated by CVODES with the input held
+(:class:`bipedlab.models.continuous.Plant`). Inputs w = [u1, u2, L1_dot, L2_dot]: the two hip torques
+(|u| <= 30 N m) and the rates of the massless leg extensions of section 3.3 (zero with fixed legs).
+
+* :class:`ReportNMPC`: the report's formulation (section 3.4): stage cost
+  -w_g x_g - w_l (L1 + L2) + w_q q3^2 + w_u |u|^2, leg lengths in [r_red l, l] with r_red = 0.8 (or fixed),
+  a bound on z_g to keep the robot up, and the report's contact law in the predictor.
+* :class:`WalkingNMPC`: a formulation that walks (our departure, explained in notebook 07): it tracks a
+  phase-clock gait reference (stance leg rotating through +-step_angle, the swing leg mirroring it as in the
+  hybrid controller, q_sw = -q_st, the swing leg retracted by a sin^2 profile), with the report's
+  unimplemented velocity term w_v (x_hip_dot - v_target)^2; the clock restarts and the stance/swing labels
+  swap at each touchdown of the swing foot in the plant (an event-driven schedule). The predictor uses a
+  softened, C-infinity version of the contact law; the plant keeps the report's law. From standing at rest
+  it made 22 forward steps in 12 s without a fall in our runs (notebook 07).
+
+:func:`closed_loop` runs either controller against the plant and returns a :class:`ClosedLoopResult`.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .models import continuous as cm
+
+FOOT_DOWN_FRACTION = 0.05
+"""A foot is *down* when its normal force exceeds this fraction of the body weight."""
+FOOT_UP_FORCE = 1.0
+"""Both feet below this normal force [N] count as flight."""
+FOOT_UP_HEIGHT = 0.005
+"""A foot counts as lifted (so that its next contact is a touchdown) once it is this high above z = 0 [m]."""
+PREDICTOR_CONTACT = dict(k=2000.0, d_x=2000.0, d_z=2.0e4, alpha=200.0, beta=200.0, gamma=200.0)
+"""The softer contact constants of the WalkingNMPC predictor (the plant keeps the report's): a shallower
+exponential (beta = 200 1/m, so a foot at rest under half the weight sinks about 1 cm instead of 5.6 mm), smoother sigmoids and
+ten times less damping than the report's d_x, five times less than its d_z."""
+
+
+def _ca():
+    import casadi as ca
+
+    return ca
+
+
+def _radau(degree: int):
+    """Collocation matrices (C: derivative, D: end-point) of the Radau IIA points, as in CasADi's example."""
+    ca = _ca()
+    tau = np.append(0.0, ca.collocation_points(degree, "radau"))
+    C = np.zeros((degree + 1, degree + 1))
+    D = np.zeros(degree + 1)
+    for j in range(degree + 1):
+        p = np.poly1d([1.0])
+        for r in range(degree + 1):
+            if r != j:
+                p *= np.poly1d([1.0, -tau[r]]) / (tau[j] - tau[r])
+        D[j] = p(1.0)
+        dp = np.polyder(p)
+        for r in range(degree + 1):
+            C[j, r] = dp(tau[r])
+    return C, D
+
+
+@dataclass
+class _Solve:
+    w: np.ndarray
+    iterations: int
+    converged: bool
+    seconds: float
+
+
+class _CollocationNMPC:
+    """The shared machinery: Opti problem, warm start, one solve per call."""
+
+    def __init__(self, *, dt: float, horizon: int, degree: int, predictor: cm.ContinuousParams,
+                 smooth_eps: float | None, variable_legs: bool, leg_rate: float, r_red: float,
+                 max_iter: int, plant_params: cm.ContinuousParams, solver: str = "ipopt", jit: bool = False):
+        for name, value in (("dt", dt), ("leg_rate", leg_rate), ("r_red", r_red)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive number, got {value!r}")
+        if not (isinstance(horizon, int) and horizon >= 1):
+            raise ValueError(f"horizon must be a positive integer, got {horizon!r}")
+        if degree not in (1, 2, 3, 4):
+            raise ValueError(f"degree must be 1-4, got {degree!r}")
+        if r_red > 1:
+            raise ValueError(f"r_red must be in (0, 1], got {r_red!r}")
+        self.dt = float(dt)
+        self.horizon = horizon
+        self.degree = degree
+        self.predictor = predictor
+        self.plant_params = plant_params
+        self.smooth_eps = smooth_eps
+        self.variable_legs = variable_legs
+        self.leg_rate = float(leg_rate)
+        self.r_red = float(r_red)
+        self.max_iter = int(max_iter)
+        self.solver = solver
+        self.jit = bool(jit)
+        self._built = False
+        self._guess = None
+
+    # -- problem ---------------------------------------------------------------------------------------
+    def _stage_cost(self, x, w, par):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _parameters(self, t, x) -> np.ndarray:
+        """Per-stage parameters of the cost, shape (m, horizon) (references); none by default."""
+        return np.zeros((1, self.horizon))
+
+    def _extra_constraints(self, opti, X):
+        pass
+
+    def _build(self):
+        ca = _ca()
+        b = self.predictor.biped
+        N, d = self.horizon, self.degree
+        C, D = _radau(d)
+        f = cm.casadi_dynamics(self.predictor, self.smooth_eps)
+        opti = ca.Opti()
+        X = opti.variable(cm.NX, N + 1)
+        XC = [opti.variable(cm.NX, d) for _ in range(N)]
+        W = opti.variable(cm.NW, N)
+        x0 = opti.parameter(cm.NX)
+        npar = self._parameters(0.0, np.zeros(cm.NX)).shape[0]
+        par = opti.parameter(npar, N)
+        opti.subject_to(X[:, 0] == x0)
+        cost = 0
+        h = self.dt
+        for k in range(N):
+            pts = [X[:, k]] + [XC[k][:, j] for j in range(d)]
+            for j in range(1, d + 1):
+                xp = sum(C[r, j] * pts[r] for r in range(d + 1))
+                opti.subject_to(h * f(pts[j], W[:, k]) == xp)
+            opti.subject_to(X[:, k + 1] == sum(D[r] * pts[r] for r in range(d + 1)))
+            cost += h * self._stage_cost(X[:, k + 1], W[:, k], par[:, k])
+        lim = b.torque_limit
+        opti.subject_to(opti.bounded(-lim, ca.vec(W[0:2, :]), lim))
+        if self.variable_legs:
+            opti.subject_to(opti.bounded(-self.leg_rate, ca.vec(W[2:4, :]), self.leg_rate))
+            opti.subject_to(opti.bounded(self.r_red * b.l1, X[10, 1:], b.l1))
+            opti.subject_to(opti.bounded(self.r_red * b.l2, X[11, 1:], b.l2))
+        else:
+            opti.subject_to(ca.vec(W[2:4, :]) == 0)
+        self._extra_constraints(opti, X)
+        opti.minimize(cost)
+        opts = {"expand": True, "print_time": False}
+        if self.jit:  # compile the NLP functions with gcc (seconds once per controller; not cached on disk)
+            opts.update({"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}})
+        if self.solver == "ipopt":
+            opts["ipopt"] = {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "acceptable_tol": 1e-2,
+                             "acceptable_iter": 3, "sb": "yes", "mu_strategy": "adaptive",
+                             "warm_start_init_point": "yes", "linear_solver": "mumps"}
+        else:
+            opts.update({"structure_detection": "auto", "debug": False,
+                         "fatrop": {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4}})
+        opti.solver(self.solver, opts)
+        self._opti, self._X, self._XC, self._W, self._x0, self._par = opti, X, XC, W, x0, par
+        self._built = True
+
+    def reset(self):
+        """Forget the warm start (and any controller state)."""
+        self._guess = None
+
+    def _initial_guess(self, x):
+        N, d = self.horizon, self.degree
+        X = np.tile(x[:, None], (1, N + 1))
+        return X, [np.tile(x[:, None], (1, d)) for _ in range(N)], np.zeros((cm.NW, N))
+
+    def solve(self, t: float, x) -> _Solve:
+        """One NMPC solve from the plant state ``x`` (length 12) at time ``t``; returns the first input."""
+        if not self._built:
+            self._build()
+        x = np.asarray(x, dtype=float)
+        opti = self._opti
+        opti.set_value(self._x0, x)
+        opti.set_value(self._par, self._parameters(t, x))
+        X, XC, W = self._guess if self._guess is not None else self._initial_guess(x)
+        X = X.copy()
+        X[:, 0] = x
+        opti.set_initial(self._X, X)
+        for k in range(self.horizon):
+            opti.set_initial(self._XC[k], XC[k])
+        opti.set_initial(self._W, W)
+        start = time.perf_counter()
+        try:
+            sol = opti.solve_limited() if hasattr(opti, "solve_limited") else opti.solve()
+            stats = sol.stats()
+            Xs, Ws = sol.value(self._X), sol.value(self._W)
+            XCs = [sol.value(xc) for xc in self._XC]
+        except RuntimeError:
+            try:
+                stats = opti.stats()
+                Xs, Ws = opti.debug.value(self._X), opti.debug.value(self._W)
+                XCs = [opti.debug.value(xc) for xc in self._XC]
+            except RuntimeError:  # the solver did not even start (e.g. NaN at the initial point)
+                stats = {"success": False, "iter_count": 0}
+                Xs, XCs, Ws = self._initial_guess(x)
+        seconds = time.perf_counter() - start
+        converged = bool(stats.get("success", False))
+        iterations = int(stats.get("iter_count", -1))
+        if not (np.all(np.isfinite(Xs)) and np.all(np.isfinite(Ws))):
+            Xs, XCs, Ws = self._initial_guess(x)
+            converged = False
+        Ws = np.asarray(Ws).reshape(cm.NW, self.horizon)
+        # shift for the next warm start
+        self._guess = (np.hstack((Xs[:, 1:], Xs[:, -1:])), XCs[1:] + XCs[-1:], np.hstack((Ws[:, 1:], Ws[:, -1:])))
+        w = Ws[:, 0].copy()
+        w[:2] = np.clip(w[:2], -self.plant_params.biped.torque_limit, self.plant_params.biped.torque_limit)
+        if not self.variable_legs:
+            w[2:] = 0.0
+        return _Solve(w=w, iterations=iterations, converged=converged, seconds=seconds)
+
+    def observe(self, t: float, x_samples: np.ndarray, forces: np.ndarray) -> None:
+        """Called by :func:`closed_loop` after each plant interval (event-driven controllers use it)."""
+
+    def default_x0(self) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    # helpers for the cost
+    def _hip_velocity(self, x):
+        ca = _ca()
+        if not hasattr(self, "_hipvel"):
+            xs = ca.SX.sym("x", cm.NX)
+            pts = cm.casadi_points(self.predictor)(xs)
+            hip = pts[0, :].T
+            self._hipvel = ca.Function("hip_velocity", [xs], [ca.jtimes(hip, xs[0:5], xs[5:10])])
+            self._points = cm.casadi_points(self.predictor)
+        return self._hipvel(x)
+
+
+class ReportNMPC(_CollocationNMPC):
+    """The report's NMPC (section 3.4) on the report's contact law.
+
+    Stage cost -w_g x_g - w_l (L1 + L2) + w_q q3^2 + w_u (u1^2 + u2^2); with ``variable_legs`` the leg lengths
+    are in [r_red l, l] (r_red = 0.8) with |L_dot| <= leg_rate [m/s] (the report's "maximal extension
+    rate"); otherwise they are fixed at l. Constraints: |u| <= 30 N m, |q_i| <= q_max [rad], z_g >= z_min [m].
+    Default start: standing with the legs at +-0.15 rad (:meth:`default_x0`).
+    """
+
+    def __init__(self, *, variable_legs: bool = False, w_g: float = 10.0, w_l: float = 10.0, w_q: float = 10.0,
+                 w_u: float = 1e-3, dt: float = 0.02, horizon: int = 15, degree: int = 2, leg_rate: float = 1.0,
+                 r_red: float = 0.8, q_max: float = 1.2, z_min: float = 0.3, max_iter: int = 20,
+                 params: cm.ContinuousParams | None = None, solver: str = "ipopt"):
+        p = cm._params(params)
+        super().__init__(dt=dt, horizon=horizon, degree=degree, predictor=p, smooth_eps=None,
+                         variable_legs=variable_legs, leg_rate=leg_rate, r_red=r_red, max_iter=max_iter,
+                         plant_params=p, solver=solver)
+        self.weights = dict(w_g=w_g, w_l=w_l, w_q=w_q, w_u=w_u)
+        self.q_max = q_max
+        self.z_min = z_min
+
+    def _stage_cost(self, x, w, par):
+        wt = self.weights
+        legs = x[10] + x[11] if self.variable_legs else 0
+        return -wt["w_g"] * x[0] - wt["w_l"] * legs + wt["w_q"] * x[4] ** 2 + wt["w_u"] * (w[0] ** 2 + w[1] ** 2)
+
+    def _extra_constraints(self, opti, X):
+        opti.subject_to(opti.bounded(-self.q_max, X[2:5, 1:], self.q_max))
+        opti.subject_to(X[1, 1:] >= self.z_min)
+
+    def default_x0(self) -> np.ndarray:
+        return cm.standing_state(self.plant_params, q_legs=0.15)
+
+
+class WalkingNMPC(_CollocationNMPC):
+    """An NMPC that tracks an event-driven gait reference (our formulation; see notebook 07).
+
+    The reference is a phase clock that is **reset at every touchdown** of the swing foot in the plant (the
+    stance/swing labels swap then), so the schedule is event-driven; within the horizon the clock runs on at
+    the nominal step period ``step_time`` (a predicted swap if the horizon passes the nominal end of the step;
+    if the touchdown is late, the current phase waits at the end of the step). With phase phi in [0, 1]:
+
+        stance leg q_s = -step_angle + 2 step_angle phi,  swing leg q_w = -q_s (the mirror of notebook 05),
+        swing leg length L_w = l - retraction sin^2(pi phi) (no extension rate at touchdown), L_s = l,
+        hip speed v_target (ramped up over ``ramp_time`` from the start), torso at ``torso_lean``.
+
+    Stage cost: w_q |q_legs - ref|^2 + w_l |L - L_ref|^2 + w_v (x_hip_dot - v_ref)^2 (the report's
+    unimplemented velocity term) + w_t (q3 - torso_lean)^2 + w_u |u|^2 + w_r |L_dot|^2.
+    Leg lengths in [r_red l, l], |L_dot| <= leg_rate, |u| <= 30 N m. The predictor uses the contact law with
+    softer constants (``predictor``) and |.| smoothed by ``smooth_eps``; the plant keeps the report's law.
+    Default start (:meth:`default_x0`): standing at rest in double support, legs at +-step_angle.
+    """
+
+    def __init__(self, *, v_target: float = 0.4, step_angle: float = 0.2, step_time: float | None = None,
+                 retraction: float = 0.08, torso_lean: float = 0.05, ramp_time: float = 0.5,
+                 w_q: float = 500.0, w_l: float = 2000.0, w_v: float = 50.0, w_t: float = 50.0,
+                 w_u: float = 1e-3, w_r: float = 50.0,
+                 dt: float = 0.025, horizon: int = 16, degree: int = 1, leg_rate: float = 1.0, r_red: float = 0.8,
+                 max_iter: int = 15, params: cm.ContinuousParams | None = None,
+                 predictor: cm.ContinuousParams | None = None, smooth_eps: float = 1e-2, solver: str = "ipopt",
+                 jit: bool = False):
+        p = cm._params(params)
+        if predictor is None:
+            predictor = p.replace(**PREDICTOR_CONTACT)
+        super().__init__(dt=dt, horizon=horizon, degree=degree, predictor=predictor, smooth_eps=smooth_eps,
+                         variable_legs=True, leg_rate=leg_rate, r_red=r_red, max_iter=max_iter, plant_params=p,
+                         solver=solver, jit=jit)
+        if not (isinstance(v_target, (int, float)) and math.isfinite(v_target) and v_target > 0):
+            raise ValueError(f"v_target must be a positive speed [m/s], got {v_target!r}")
+        self.weights = dict(w_q=w_q, w_l=w_l, w_v=w_v, w_t=w_t, w_u=w_u, w_r=w_r)
+        self.v_target = float(v_target)
+        self.step_angle = float(step_angle)
+        step_length = 2 * p.biped.l1 * math.sin(self.step_angle)
+        self.step_time = float(step_time) if step_time is not None else step_length / self.v_target
+        self.retraction = float(retraction)
+        self.torso_lean = float(torso_lean)
+        self.ramp_time = float(ramp_time)
+        self.reset()
+
+    def reset(self):
+        super().reset()
+        self.stance = 1  # leg 2 is ahead in the default start
+        self._t_touchdown = 0.0
+        self._up = [False, False]
+
+    def reference(self, t: float) -> np.ndarray:
+        """The reference per stage of the horizon starting at ``t``: rows q1, q2, L1, L2, v (shape (5, N))."""
+        b = self.plant_params.biped
+        elapsed = min(t - self._t_touchdown, self.step_time)
+        ref = np.empty((5, self.horizon))
+        for k in range(self.horizon):
+            tk = elapsed + (k + 1) * self.dt
+            swaps, phase = divmod(tk / self.step_time, 1.0)
+            stance = self.stance if int(swaps) % 2 == 0 else 1 - self.stance
+            q_s = -self.step_angle + 2 * self.step_angle * phase
+            L_w = b.l1 - self.retraction * math.sin(math.pi * phase) ** 2
+            q = [0.0, 0.0]
+            L = [b.l1, b.l2]
+            q[stance], q[1 - stance] = q_s, -q_s
+            L[1 - stance] = L_w
+            ramp = min(1.0, (t + (k + 1) * self.dt) / self.ramp_time) if self.ramp_time > 0 else 1.0
+            ref[:, k] = (q[0], q[1], L[0], L[1], self.v_target * ramp)
+        return ref
+
+    def _parameters(self, t, x):
+        return self.reference(t)
+
+    def _stage_cost(self, x, w, par):
+        wt = self.weights
+        v_hip = self._hip_velocity(x)
+        return (wt["w_q"] * ((x[2] - par[0]) ** 2 + (x[3] - par[1]) ** 2)
+                + wt["w_l"] * ((x[10] - par[2]) ** 2 + (x[11] - par[3]) ** 2)
+                + wt["w_v"] * (v_hip[0] - par[4]) ** 2 + wt["w_t"] * (x[4] - self.torso_lean) ** 2
+                + wt["w_u"] * (w[0] ** 2 + w[1] ** 2) + wt["w_r"] * (w[2] ** 2 + w[3] ** 2))
+
+    def _extra_constraints(self, opti, X):
+        opti.subject_to(opti.bounded(-1.2, X[2:5, 1:], 1.2))
+
+    def observe(self, t, x_samples, forces):
+        """Reset the clock and swap the labels when the swing foot touches down ahead of the stance foot."""
+        weight = self.plant_params.total_mass * self.plant_params.biped.g
+        n = len(x_samples)
+        for j, (xk, fk) in enumerate(zip(x_samples, forces)):
+            swing = 1 - self.stance
+            fz = fk[swing, 1]
+            pts = cm.forward_kinematics(xk[:5], self.plant_params, xk[10:12])
+            if (pts.foot1, pts.foot2)[swing][1] > FOOT_UP_HEIGHT:
+                self._up[swing] = True
+            if self._up[swing] and fz > FOOT_DOWN_FRACTION * weight:
+                feet = (pts.foot1[0], pts.foot2[0])
+                if feet[swing] > feet[self.stance]:
+                    self.stance = swing
+                    self._up = [False, False]
+                    self._t_touchdown = t - self.dt + self.dt * (j + 1) / n
+
+    def default_x0(self) -> np.ndarray:
+        return cm.standing_state(self.plant_params, q_legs=self.step_angle)
+
+
+@dataclass(frozen=True)
+class ClosedLoopResult:
+    """A closed-loop run of an NMPC on the plant (continuous model, report contact law, CVODES).
+
+    ``t`` [s], ``x`` (n, 12) and ``w`` (n, 4) are the plant samples (every ``dt / samples``) and the input
+    held over the interval ending at each sample; ``forces`` (n, 2, 2) the ground forces [N].
+    ``touchdowns``: (time [s], foot index 0/1, foot x [m]) in order; ``steps``: the touchdowns of the other
+    foot ahead of the previous touchdown (forward steps); ``fell``: the fall rule fired; ``solve_times`` [s],
+    ``iterations``, ``converged``: per solve; ``real_time_factor``: simulated time / wall time of the whole
+    loop (solves plus plant); ``flight_fraction``: fraction of samples with both feet up; ``mean_speed``
+    [m/s]: hip advance / duration; ``saturation``: fraction of solves with a torque at its limit.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    w: np.ndarray
+    forces: np.ndarray
+    touchdowns: list
+    steps: int
+    fell: bool
+    fall_time: float | None
+    solve_times: np.ndarray
+    iterations: np.ndarray
+    converged: np.ndarray
+    real_time_factor: float
+    flight_fraction: float
+    mean_speed: float
+    saturation: float
+    params: cm.ContinuousParams = field(repr=False)
+
+    @property
+    def convergence_rate(self) -> float:
+        return float(np.mean(self.converged)) if len(self.converged) else float("nan")
+
+    def points(self) -> dict[str, np.ndarray]:
+        return cm.ContinuousSolution(self.t, self.x, self.w, self.params).points()
+
+
+def detect_touchdowns(t, x, forces, params: cm.ContinuousParams | None = None):
+    """(touchdowns, steps, flight_fraction) from plant samples: a touchdown is a foot going from lifted
+    (higher than FOOT_UP_HEIGHT) to down (normal force > FOOT_DOWN_FRACTION of the weight); a forward step is
+    a touchdown of the other foot than the previous touchdown, ahead of it; flight: both normal forces below
+    FOOT_UP_FORCE."""
+    p = cm._params(params)
+    weight = p.total_mass * p.biped.g
+    up = [False, False]
+    touchdowns = []
+    for k in range(len(t)):
+        pts = cm.forward_kinematics(x[k, :5], p, x[k, 10:12])
+        for i in (0, 1):
+            fz = forces[k, i, 1]
+            foot = (pts.foot1, pts.foot2)[i]
+            if foot[1] > FOOT_UP_HEIGHT:
+                up[i] = True
+            elif up[i] and fz > FOOT_DOWN_FRACTION * weight:
+                up[i] = False
+                touchdowns.append((float(t[k]), i, float(foot[0])))
+    steps = 0
+    last = None
+    for td in touchdowns:
+        if last is not None and td[1] != last[1] and td[2] > last[2]:
+            steps += 1
+        if last is None or td[1] != last[1]:
+            last = td
+    both_up = np.mean((forces[:, 0, 1] < FOOT_UP_FORCE) & (forces[:, 1, 1] < FOOT_UP_FORCE)) if len(t) else 0.0
+    return touchdowns, steps, float(both_up)
+
+
+def hip_push(x, impulse: float, params: cm.ContinuousParams | None = None) -> np.ndarray:
+    """The state right after a horizontal impulse ``impulse`` [N s] at the hip: dq += M^-1 J_hip^T [P, 0]."""
+    p = cm._params(params)
+    x = cm._state(x, p).copy()
+    J = cm.point_jacobian("hip", x[:5], p, x[10:12])
+    x[5:10] += np.linalg.solve(cm.mass_matrix(x[:5], p), J.T @ np.array([float(impulse), 0.0]))
+    return x
+
+
+def closed_loop(controller: _CollocationNMPC, duration: float, x0=None, samples: int = 10,
+                progress: bool = False, push: tuple[float, float] | None = None) -> ClosedLoopResult:
+    """Run ``controller`` (a :class:`ReportNMPC` or :class:`WalkingNMPC`) on the plant for ``duration`` [s].
+
+    The plant is the continuous model with the report's contact law (``controller.plant_params``), integrated
+    by CVODES over each ``controller.dt`` with the input held; ``samples`` plant samples per interval.
+    ``x0`` defaults to the formulation's documented start (``controller.default_x0()``). Stops early at a fall.
+    ``push = (time [s], impulse [N s])`` applies a horizontal impulse at the hip (:func:`hip_push`) at the
+    first interval boundary at or after ``time``.
+    """
+    if not isinstance(controller, _CollocationNMPC):
+        raise TypeError(f"controller must be a ReportNMPC or WalkingNMPC, got {type(controller).__name__}")
+    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
+        raise ValueError(f"duration must be a positive number of seconds, got {duration!r}")
+    p = controller.plant_params
+    x = controller.default_x0() if x0 is None else cm._state(x0, p)
+    controller.reset()
+    plant = cm.Plant(p, interval=controller.dt, samples=samples)
+    n = int(round(duration / controller.dt))
+    ts, xs, ws, fs = [0.0], [x.copy()], [np.zeros(cm.NW)], [cm.ground_forces(x, p)]
+    solve_times, iterations, converged = [], [], []
+    fell, fall_time = False, None
+    saturated = 0
+    start = time.perf_counter()
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=n, desc="closed loop")
+    pushed = push is None
+    for i in range(n):
+        t0 = i * controller.dt
+        if not pushed and t0 >= push[0] - 1e-12:
+            x = hip_push(x, push[1], p)
+            pushed = True
+        sol = controller.solve(t0, x)
+        solve_times.append(sol.seconds)
+        iterations.append(sol.iterations)
+        converged.append(sol.converged)
+        saturated += bool(np.any(np.abs(sol.w[:2]) >= p.biped.torque_limit - 1e-6))
+        w = sol.w.copy()
+        if controller.variable_legs:  # keep the plant's leg lengths inside their bounds
+            b = p.biped
+            lo = controller.r_red * np.array([b.l1, b.l2])
+            hi = np.array([b.l1, b.l2])
+            w[2:] = np.clip(w[2:], (lo - x[10:12]) / controller.dt, (hi - x[10:12]) / controller.dt)
+        seg = plant.step(x, w)
+        seg_f = np.array([cm.ground_forces(xk, p, w[2:4]) for xk in seg])
+        seg_t = t0 + controller.dt * np.arange(1, samples + 1) / samples
+        controller.observe(t0 + controller.dt, seg, seg_f)
+        ts.extend(seg_t)
+        xs.extend(seg)
+        ws.extend([w] * samples)
+        fs.extend(seg_f)
+        x = seg[-1].copy()
+        if bar is not None:
+            bar.update(1)
+        if not np.all(np.isfinite(x)) or cm.has_fallen(x, p):
+            fell, fall_time = True, float(seg_t[-1])
+            break
+    wall = time.perf_counter() - start
+    if bar is not None:
+        bar.close()
+    t = np.array(ts)
+    X = np.array(xs)
+    F = np.array(fs)
+    touchdowns, steps, flight = detect_touchdowns(t, X, F, p)
+    hip0 = cm.forward_kinematics(X[0, :5], p).hip[0]
+    hip1 = cm.forward_kinematics(X[-1, :5], p).hip[0]
+    return ClosedLoopResult(
+        t=t, x=X, w=np.array(ws), forces=F, touchdowns=touchdowns, steps=steps, fell=fell, fall_time=fall_time,
+        solve_times=np.array(solve_times), iterations=np.array(iterations), converged=np.array(converged),
+        real_time_factor=float(t[-1] / wall) if wall > 0 else float("inf"), flight_fraction=flight,
+        mean_speed=float((hip1 - hip0) / t[-1]), saturation=saturated / max(len(solve_times), 1), params=p)
