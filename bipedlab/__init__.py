@@ -27,7 +27,9 @@ from .kinematics import (
 from .integrators import Oscillator, integrate, stability_limit
 from .optimize import GaitObjective, GaitParameters, OptimizationResult, optimize_gait
 from .params import BipedParams
+from .models.continuous import ContinuousParams, ContinuousSolution, simulate_continuous
 from .models.three_link import COURSE_RULES, GROUND_FALL_RULES, HybridRules
+from .nmpc import ClosedLoopResult, ReportNMPC, WalkingNMPC, closed_loop
 from .simulate import COURSE_DQ0, COURSE_Q0, Solution, Step, StopReason, default_walk, simulate
 from .simulation.inputs import Push, SampledControl
 from .viz import BipedAnimation, animate, plot_angles, plot_torques, plot_velocities, visualize
@@ -40,6 +42,13 @@ __all__ = [
     "BipedParams",
     "BipedPoints",
     "COURSE_DQ0",
+    "ClosedLoopResult",
+    "ContinuousParams",
+    "ContinuousSolution",
+    "ReportNMPC",
+    "WalkingNMPC",
+    "closed_loop",
+    "simulate_continuous",
     "COURSE_Q0",
     "COURSE_RULES",
     "Controller",
