@@ -54,17 +54,15 @@ from numba import njit
 
 from ..numba_cache import track_dependencies
 
-track_dependencies(__file__, "models/three_link.py", "models/three_link_kernels.py", "controllers/base.py")
+track_dependencies(__file__, "models/three_link.py", "models/three_link_kernels.py", "controllers/base.py", "dynamics.py")
 
 from ..models.three_link import (  # noqa: E402  (after the cache check)
     P_G, P_L1, P_L2, P_L3, P_M1, P_M2, P_M3, P_TORQUE_LIMIT, saturate,
 )
+from ..dynamics import INPUT_MATRIX  # noqa: E402  (B of eq. 4, defined once)
 from ..models.three_link_kernels import task_jacobian  # noqa: E402
 from ..params import BipedParams, DEFAULT_PARAMS  # noqa: E402
 from .base import Controller, compiled_law  # noqa: E402
-
-INPUT_MATRIX = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, -1.0]])
-"""B of eq. 1: tau = B u (u1 between torso and stance leg, u2 between torso and swing leg)."""
 
 OSCILLATORS = ("hip", "swing foot", "torso tip")
 """The three oscillators, driven by q1, q2, q3 with the masses and lengths of links 1, 2, 3."""
@@ -83,7 +81,7 @@ def input_pseudo_inverse(B=INPUT_MATRIX) -> np.ndarray:
 
 
 B_PINV = input_pseudo_inverse()
-"""1/3 [[2, -1, -1], [-1, 2, -1]]: u = B^+ tau (the law writes these entries out)."""
+"""1/3 [[2, -1, -1], [-1, 2, -1]]: u = B^+ tau (a constant of the compiled law, computed from B)."""
 
 
 def critical_stiffness(b, m, l, g, gravity_sign):
@@ -176,9 +174,8 @@ def vmc_torques(x, model, gains, variant, u):
         t1 += J[i, 0] * F[i]
         t2 += J[i, 1] * F[i]
         t3 += J[i, 2] * F[i]
-    # B^+ = 1/3 [[2, -1, -1], [-1, 2, -1]] (input_pseudo_inverse)
-    u[0] = (2.0 * t1 - t2 - t3) / 3.0
-    u[1] = (-t1 + 2.0 * t2 - t3) / 3.0
+    u[0] = B_PINV[0, 0] * t1 + B_PINV[0, 1] * t2 + B_PINV[0, 2] * t3
+    u[1] = B_PINV[1, 0] * t1 + B_PINV[1, 1] * t2 + B_PINV[1, 2] * t3
 
 
 @njit(cache=True, nogil=True)
