@@ -201,7 +201,7 @@ def baseline_vmc_update(values: dict, push_force: float, num_steps=20, push_onse
     from bipedlab.controllers.vmc import VMCOscillators
     from bipedlab.simulate import COURSE_DQ0, COURSE_Q0
     from bipedlab.simulation.inputs import Push
-    from bipedlab.widgets._render import png_bytes
+    from bipedlab.widgets.rendering import png_bytes
     from bipedlab.widgets.gains import draw_strip
 
     fig = Figure(figsize=(9.0, 5.2), dpi=80)

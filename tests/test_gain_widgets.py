@@ -112,7 +112,7 @@ def _pixels(png: bytes):
 
 
 def test_fast_redraw_shows_the_same_picture_as_a_full_redraw():
-    from bipedlab.widgets._render import png_bytes
+    from bipedlab.widgets.rendering import png_bytes
 
     panel = gain_panel(target_velocity=0.4)
     panel.sliders["kp1"].value = 450.0

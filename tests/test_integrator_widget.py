@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from bipedlab.widgets._render import png_bytes
+from bipedlab.widgets.rendering import png_bytes
 from bipedlab.widgets.integrators import integrator_explorer
 
 

@@ -93,7 +93,7 @@ def test_fast_redraw_matches_a_full_redraw(panel):
 
     from PIL import Image
 
-    from bipedlab.widgets._render import png_bytes
+    from bipedlab.widgets.rendering import png_bytes
 
     panel.update([0.2, -0.1, 0.3])
     draws = panel.blitter.full_draws

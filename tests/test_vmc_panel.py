@@ -45,7 +45,7 @@ def _pixels(png: bytes):
 
 
 def test_fast_redraw_shows_the_same_picture_as_a_full_redraw():
-    from bipedlab.widgets._render import png_bytes
+    from bipedlab.widgets.rendering import png_bytes
 
     panel = vmc_panel()
     panel.sliders["push_force"].value = 50.0

@@ -508,7 +508,7 @@ def run_into(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, 
     which = -1
     t_event = 0.0
     k_last = 0
-    sample = 0
+    sample = np.int64(0)
     for k in range(num_steps):
         if n + grid_points + 1 > T.shape[0]:
             rows = max(2 * T.shape[0], n + grid_points + 1)

@@ -7,7 +7,7 @@ kernel) from the widget wiring.
 
 The pictures are drawn on Agg canvases and sent as PNG ``Image`` widgets (no interactive matplotlib backend
 needed). The figures are made once; an update moves their artists and redraws only those over a cached
-picture of the axes (:mod:`bipedlab.widgets._render`), so an update costs tens of milliseconds
+picture of the axes (:mod:`bipedlab.widgets.rendering`), so an update costs tens of milliseconds
 (``benchmarks/bench_widgets.py``).
 """
 from .gains import GainPanel, gain_panel, gain_view

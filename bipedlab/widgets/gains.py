@@ -35,7 +35,7 @@ from ..kinematics import forward_kinematics
 from ..optimize import GaitObjective, GaitParameters
 from ..simulate import Solution, simulate
 from ..viz import COLORS, LEG_COLORS, LEG_NAMES
-from ._render import Blitter, png_bytes
+from .rendering import Blitter, png_bytes
 
 SLIDERS = {
     # name: (low, high, step, description); defaults come from the start GaitParameters
@@ -92,7 +92,7 @@ def _limits(current, lo: float, hi: float, step: float, sticky: bool, shrink: fl
 
     ``sticky`` (a panel): keep the ``current`` limits while they cover the data and the data fill at least
     ``shrink`` of them, and leave ``headroom`` (a fraction of the span) above when they must change: most
-    slider moves then keep the axes, which are not redrawn (see ``_render``).
+    slider moves then keep the axes, which are not redrawn (see ``rendering``).
     """
     if sticky and current is not None:
         c_lo, c_hi = current
@@ -337,7 +337,7 @@ class GainFigure:
         self.velocity.clear(error)
 
     def png(self) -> bytes:
-        """The figure as PNG: the moving artists redrawn over the cached axes (:class:`._render.Blitter`)."""
+        """The figure as PNG: the moving artists redrawn over the cached axes (:class:`.rendering.Blitter`)."""
         return self.blitter.png()
 
 

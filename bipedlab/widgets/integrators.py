@@ -12,7 +12,7 @@ import html
 import numpy as np
 
 from ..integrators import METHODS, Oscillator, amplification_matrix, integrate, spectral_radius
-from ._render import Blitter
+from .rendering import Blitter
 
 STYLES = {
     "explicit_euler": dict(color="tab:red", label="explicit Euler (eq. 9)"),

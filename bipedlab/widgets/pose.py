@@ -19,7 +19,7 @@ import numpy as np
 from ..validation import as_vector, params_or_default
 from ..kinematics import UnreachableError, forward_kinematics, inverse_kinematics, swing_foot_height
 from ..params import BipedParams
-from ._render import Blitter
+from .rendering import Blitter
 
 SLIDER_RANGE = (-math.pi / 2, math.pi / 2)
 SLIDER_STEP = 0.005  # [rad]; with the 640 px layout the track is ~470 px for pi rad (~150 px per rad)

@@ -10,7 +10,7 @@ kernel. A gait that falls is drawn and reported, never raised.
 
 Speed: as in the gains panel (:mod:`bipedlab.widgets.gains`), the figure (:class:`VMCFigure`) is made once
 with the gains panel's strip (:class:`~bipedlab.widgets.gains.StripArtists`) and a :class:`TorqueArtists`;
-an update moves their artists and blits them over the cached axes (:class:`._render.Blitter`), with the
+an update moves their artists and blits them over the cached axes (:class:`.rendering.Blitter`), with the
 axis limits held on a coarse grid, so it costs tens of milliseconds (``benchmarks/bench_widgets.py``).
 """
 from __future__ import annotations
@@ -27,7 +27,7 @@ from ..controllers.vmc import VMCOscillators
 from ..simulate import COURSE_DQ0, COURSE_Q0, simulate
 from ..simulation.inputs import Push
 from ..simulation.results import Solution
-from ._render import Blitter, png_bytes as _png
+from .rendering import Blitter, png_bytes as _png
 from .gains import StripArtists, _limits
 
 SLIDERS = {
@@ -149,7 +149,7 @@ class TorqueArtists:
 
 class VMCFigure:
     """The panel's figure (strip above, torques below) on its own Agg canvas, made once; :meth:`show` and
-    :meth:`show_error` move its artists, :meth:`png` blits them over the cached axes (``_render.Blitter``)."""
+    :meth:`show_error` move its artists, :meth:`png` blits them over the cached axes (``rendering.Blitter``)."""
 
     def __init__(self, figsize=(9.0, 5.2), dpi=80):
         from matplotlib.backends.backend_agg import FigureCanvasAgg
