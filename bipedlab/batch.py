@@ -155,6 +155,18 @@ _pools_lock = threading.Lock()
 _THREAD_PREFIX = "bipedlab-batch"
 
 
+def _forget_pools_after_fork() -> None:
+    # A forked child inherits the pool objects but not their threads: submitting to them would wait
+    # forever (e.g. simulate_many inside a multiprocessing "fork" worker). The child starts its own.
+    global _pools_lock
+    _pools.clear()
+    _pools_lock = threading.Lock()
+    _local.__dict__.clear()
+
+
+os.register_at_fork(after_in_child=_forget_pools_after_fork)
+
+
 def _pool(workers: int) -> ThreadPoolExecutor:
     """A persistent pool per worker count: its threads keep their sample buffers between calls, which
     matters for the small batches of an optimiser's generations."""

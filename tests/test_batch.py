@@ -141,3 +141,18 @@ def test_concurrent_callers_get_their_own_results():
             np.testing.assert_array_equal(sol.q, expected[i])
     assert got[0].efforts.shape == (4,) and got[0].distances.shape == (4,)
     assert np.all(np.isfinite(got[0].costs_of_transport))
+
+
+def test_simulate_many_works_in_a_forked_child_after_the_parent_used_its_pool():
+    """A forked process inherits the thread pool objects but not their threads: it must not hang."""
+    import multiprocessing
+
+    simulate_many(q0s=[COURSE_Q0, COURSE_Q0], num_steps=2, workers=2)  # the parent's persistent pool now exists
+    ctx = multiprocessing.get_context("fork")
+    with ctx.Pool(1) as pool:
+        result = pool.apply_async(_two_runs_in_a_child)
+        assert result.get(timeout=120) == 2
+
+
+def _two_runs_in_a_child():
+    return len(simulate_many(q0s=[COURSE_Q0, COURSE_Q0], num_steps=2, workers=2, metrics_only=True))
