@@ -115,6 +115,9 @@ def _controllers(value) -> list:
         return [value]
     if isinstance(value, (list, tuple)) and len(value) > 0 and all(_is_controller_like(c) for c in value):
         return list(value)
+    if isinstance(value, (bool, np.bool_, str, bytes)):
+        raise TypeError(f"controllers must be a controller, a sequence of controllers, or an array of "
+                        f"VirtualConstraintPD parameters; got {value!r}")
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -126,7 +129,7 @@ def _controllers(value) -> list:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] not in (5, 6) or arr.shape[0] == 0:
         raise ValueError(
-            "a controller parameter array must have shape (5,), (6,), (n, 5) or (n, 6) "
+            "controllers: a parameter array must have shape (5,), (6,), (n, 5) or (n, 6) "
             f"([kp1, kp2, kd1, kd2, alpha(, torque_limit)]), got shape {np.shape(value)}"
         )
     return [VirtualConstraintPD(*row) for row in arr.tolist()]
