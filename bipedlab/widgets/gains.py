@@ -35,7 +35,7 @@ from ..kinematics import forward_kinematics
 from ..optimize import GaitObjective, GaitParameters
 from ..simulate import Solution, simulate
 from ..viz import COLORS, LEG_COLORS, LEG_NAMES
-from .rendering import Blitter, png_bytes
+from .rendering import Blitter, png_bytes, two_row_figure
 
 SLIDERS = {
     # name: (low, high, step, description); defaults come from the start GaitParameters
@@ -296,16 +296,7 @@ class GainFigure:
     :meth:`show` / :meth:`show_error` by moving its artists."""
 
     def __init__(self, figsize=(9.0, 5.2), dpi=80):
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
-
-        self.figure = Figure(figsize=figsize, dpi=dpi)
-        FigureCanvasAgg(self.figure)
-        # fixed margins: a constrained layout would double the drawing time of every update
-        grid = self.figure.add_gridspec(2, 1, height_ratios=(1.15, 1.0), left=0.08, right=0.98, bottom=0.1,
-                                        top=0.94, hspace=0.35)
-        self.ax_strip = self.figure.add_subplot(grid[0])
-        self.ax_velocity = self.figure.add_subplot(grid[1])
+        self.figure, self.ax_strip, self.ax_velocity = two_row_figure(figsize, dpi)
         self.strip = StripArtists(self.ax_strip, sticky=True)
         self.velocity = VelocityArtists(self.ax_velocity, sticky=True)
         self.single = None  # the one pose drawn when a start cannot be simulated

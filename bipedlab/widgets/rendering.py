@@ -119,3 +119,16 @@ def png_bytes(figure) -> bytes:
         for artist in animated:
             artist.set_animated(True)
     return encode_png(figure)
+
+
+def two_row_figure(figsize=(9.0, 5.2), dpi=80):
+    """(figure, top axes, bottom axes) on their own Agg canvas, with fixed margins: the layout the panels
+    share (a constrained layout would double the drawing time of every update)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=figsize, dpi=dpi)
+    FigureCanvasAgg(figure)
+    grid = figure.add_gridspec(2, 1, height_ratios=(1.15, 1.0), left=0.08, right=0.98, bottom=0.1, top=0.94,
+                               hspace=0.35)
+    return figure, figure.add_subplot(grid[0]), figure.add_subplot(grid[1])

@@ -27,7 +27,7 @@ from ..controllers.vmc import VMCOscillators
 from ..simulate import COURSE_DQ0, COURSE_Q0, simulate
 from ..simulation.inputs import Push
 from ..simulation.results import Solution
-from .rendering import Blitter, png_bytes as _png
+from .rendering import Blitter, png_bytes as _png, two_row_figure
 from .gains import StripArtists, _limits
 
 SLIDERS = {
@@ -152,15 +152,7 @@ class VMCFigure:
     :meth:`show_error` move its artists, :meth:`png` blits them over the cached axes (``rendering.Blitter``)."""
 
     def __init__(self, figsize=(9.0, 5.2), dpi=80):
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
-
-        self.figure = Figure(figsize=figsize, dpi=dpi)
-        FigureCanvasAgg(self.figure)
-        grid = self.figure.add_gridspec(2, 1, height_ratios=(1.15, 1.0), left=0.08, right=0.98, bottom=0.1,
-                                        top=0.94, hspace=0.35)
-        self.ax_strip = self.figure.add_subplot(grid[0])
-        self.ax_torque = self.figure.add_subplot(grid[1])
+        self.figure, self.ax_strip, self.ax_torque = two_row_figure(figsize, dpi)
         self.strip = StripArtists(self.ax_strip, max_poses=STRIP_POSES, sticky=True)
         self.torques = TorqueArtists(self.ax_torque, sticky=True)
         self.blitter = Blitter(self.figure, self.strip.artists + self.torques.artists + (self.ax_strip.title,))
