@@ -25,6 +25,7 @@ from .params import BipedParams
 from .simulate import COURSE_DQ0, COURSE_Q0, simulate
 from .simulation.inputs import STATE_NAMES, Push, SampledControl
 from .simulation.results import Solution, StopReason
+from .validation import real_number
 
 IMPACTS_AFTER_PUSH = 10
 """A push is survived when the walker makes this many impacts after the push ends, without falling first."""
@@ -44,11 +45,10 @@ def _check_positive_int(name, value, minimum=1):
 
 
 def _check_positive(name, value):
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{name} must be a number, got {value!r}")
-    if not (math.isfinite(value) and value > 0):
+    number = real_number(value, name)
+    if not number > 0:
         raise ValueError(f"{name} must be positive and finite, got {value!r}")
-    return float(value)
+    return number
 
 
 # ------------------------------------------------------------------------------------------- gait cycle

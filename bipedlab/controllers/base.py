@@ -37,7 +37,6 @@ The torque limit is applied once, by the simulation (:func:`bipedlab.models.thre
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
 from typing import ClassVar
 
@@ -86,12 +85,9 @@ def passive_law(x, model, gains, u):
 
 def _as_parameter(owner: str, name: str, value) -> float:
     """A controller parameter as a finite float, or a clear error naming it (no silent coercion)."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{owner}.{name} must be a real number, got {value!r}")
-    number = float(value)
-    if not math.isfinite(number):
-        raise ValueError(f"{owner}.{name} must be finite, got {value!r}")
-    return number
+    from ..validation import real_number
+
+    return real_number(value, f"{owner}.{name}")
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from ..validation import real_number
+
 PUSH_POINTS = ("hip", "swing_foot", "torso_tip")
 """Points a push can act on, in the row order of the task-space Jacobian's (x, z) pairs."""
 
@@ -18,11 +20,7 @@ STATE_NAMES = ("q1", "q2", "q3", "dq1", "dq2", "dq3")
 
 
 def _real(owner, name, value) -> float:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{owner}.{name} must be a real number, got {value!r}")
-    if not math.isfinite(value):
-        raise ValueError(f"{owner}.{name} must be finite, got {value!r}")
-    return float(value)
+    return real_number(value, f"{owner}.{name}")
 
 
 @dataclass(frozen=True)
