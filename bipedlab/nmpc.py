@@ -40,6 +40,8 @@ PREDICTOR_CONTACT = dict(k=2000.0, d_x=2000.0, d_z=2.0e4, alpha=200.0, beta=200.
 """The softer contact constants of the WalkingNMPC predictor (the plant keeps the report's): a shallower
 exponential (beta = 200 1/m, so a foot at rest under half the weight sinks about 1 cm instead of 5.6 mm), smoother sigmoids and
 ten times less damping than the report's d_x, five times less than its d_z."""
+SOLVERS = ("ipopt", "fatrop")
+"""The NLP solvers the controllers accept (both ship with CasADi)."""
 
 
 def _ca():
@@ -75,11 +77,21 @@ class _Solve:
 
 
 class _CollocationNMPC:
-    """The shared machinery: Opti problem, warm start, one solve per call."""
+    """The shared machinery: the collocation NLP (stage-wise), its solver (compiled or not), warm start.
+
+    Decision variables, stage by stage (the order a structure-exploiting solver such as fatrop needs):
+    z = [x_0, u_0, x_1, u_1, ..., x_{N-1}, u_{N-1}, x_N] with u_k = [w_k (4), the collocation states of
+    interval k (12 degree)]. Constraints, stage by stage: the continuity x_{k+1} = end point of interval k,
+    then the path constraints of stage k (x_0 = the plant state for k = 0, else the state bounds on x_k;
+    the collocation equations of interval k; the input bounds on w_k); last, the state bounds on x_N.
+    The cost is separable: sum_k dt [L_x(x_{k+1}, p_k) + L_u(w_k, p_k)] with per-stage parameters p_k
+    (references and weights are parameters, so one compiled NLP serves every choice of them).
+    """
 
     def __init__(self, *, dt: float, horizon: int, degree: int, predictor: cm.ContinuousParams,
                  smooth_eps: float | None, variable_legs: bool, leg_rate: float, r_red: float,
-                 max_iter: int, plant_params: cm.ContinuousParams, solver: str = "ipopt", jit: bool = False):
+                 max_iter: int, plant_params: cm.ContinuousParams, solver: str = "ipopt",
+                 compiled: bool = False):
         for name, value in (("dt", dt), ("leg_rate", leg_rate), ("r_red", r_red)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
@@ -89,6 +101,10 @@ class _CollocationNMPC:
             raise ValueError(f"degree must be 1-4, got {degree!r}")
         if r_red > 1:
             raise ValueError(f"r_red must be in (0, 1], got {r_red!r}")
+        if solver not in SOLVERS:
+            raise ValueError(f"solver must be one of {SOLVERS}, got {solver!r}")
+        if not isinstance(max_iter, int) or max_iter < 1:
+            raise ValueError(f"max_iter must be a positive integer, got {max_iter!r}")
         self.dt = float(dt)
         self.horizon = horizon
         self.degree = degree
@@ -98,68 +114,126 @@ class _CollocationNMPC:
         self.variable_legs = variable_legs
         self.leg_rate = float(leg_rate)
         self.r_red = float(r_red)
-        self.max_iter = int(max_iter)
+        self.max_iter = max_iter
         self.solver = solver
-        self.jit = bool(jit)
+        self.compiled = bool(compiled)
+        self.compile_info = None
+        """How the compiled NLP was obtained (:class:`bipedlab.casadi_compile.CompileInfo`), after the
+        first solve; None when it runs uncompiled."""
         self._built = False
         self._guess = None
 
-    # -- problem ---------------------------------------------------------------------------------------
-    def _stage_cost(self, x, w, par):  # pragma: no cover - abstract
+    # -- problem (the subclasses' part) -------------------------------------------------------------------
+    def _state_cost(self, x, par):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _input_cost(self, w, par):  # pragma: no cover - abstract
         raise NotImplementedError
 
     def _parameters(self, t, x) -> np.ndarray:
-        """Per-stage parameters of the cost, shape (m, horizon) (references); none by default."""
+        """Per-stage parameters of the cost, shape (m, horizon) (references, weights)."""
         return np.zeros((1, self.horizon))
 
-    def _extra_constraints(self, opti, X):
-        pass
+    def _state_bounds(self) -> list:
+        """Bounds on each predicted state x_1..x_N: a list of (index into x, lower, upper)."""
+        b = self.predictor.biped
+        if self.variable_legs:
+            return [(10, self.r_red * b.l1, b.l1), (11, self.r_red * b.l2, b.l2)]
+        return []
+
+    # -- the NLP -------------------------------------------------------------------------------------------
+    @property
+    def stage_size(self) -> int:
+        """Variables per stage: state, input and collocation states."""
+        return cm.NX + cm.NW + cm.NX * self.degree
 
     def _build(self):
         ca = _ca()
         b = self.predictor.biped
-        N, d = self.horizon, self.degree
+        N, d, h, nx, nw = self.horizon, self.degree, self.dt, cm.NX, cm.NW
+        nu = nw + nx * d
         C, D = _radau(d)
         f = cm.casadi_dynamics(self.predictor, self.smooth_eps)
-        opti = ca.Opti()
-        X = opti.variable(cm.NX, N + 1)
-        XC = [opti.variable(cm.NX, d) for _ in range(N)]
-        W = opti.variable(cm.NW, N)
-        x0 = opti.parameter(cm.NX)
-        npar = self._parameters(0.0, np.zeros(cm.NX)).shape[0]
-        par = opti.parameter(npar, N)
-        opti.subject_to(X[:, 0] == x0)
-        cost = 0
-        h = self.dt
-        for k in range(N):
-            pts = [X[:, k]] + [XC[k][:, j] for j in range(d)]
-            for j in range(1, d + 1):
-                xp = sum(C[r, j] * pts[r] for r in range(d + 1))
-                opti.subject_to(h * f(pts[j], W[:, k]) == xp)
-            opti.subject_to(X[:, k + 1] == sum(D[r] * pts[r] for r in range(d + 1)))
-            cost += h * self._stage_cost(X[:, k + 1], W[:, k], par[:, k])
+        npar = self._parameters(0.0, np.zeros(nx)).shape[0]
+        # one interval: collocation equations, input bounds, continuity (SX, mapped over the horizon)
+        xk, uk, xk1 = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("x_next", nx)
+        pk = ca.SX.sym("p", npar)
+        wk = uk[0:nw]
+        pts = [xk] + [uk[nw + nx * j: nw + nx * (j + 1)] for j in range(d)]
+        coll = ca.vertcat(*[h * f(pts[j], wk) - sum(C[r, j] * pts[r] for r in range(d + 1))
+                            for j in range(1, d + 1)])
+        gap = xk1 - sum(D[r] * pts[r] for r in range(d + 1))
         lim = b.torque_limit
-        opti.subject_to(opti.bounded(-lim, ca.vec(W[0:2, :]), lim))
-        if self.variable_legs:
-            opti.subject_to(opti.bounded(-self.leg_rate, ca.vec(W[2:4, :]), self.leg_rate))
-            opti.subject_to(opti.bounded(self.r_red * b.l1, X[10, 1:], b.l1))
-            opti.subject_to(opti.bounded(self.r_red * b.l2, X[11, 1:], b.l2))
-        else:
-            opti.subject_to(ca.vec(W[2:4, :]) == 0)
-        self._extra_constraints(opti, X)
-        opti.minimize(cost)
-        opts = {"expand": True, "print_time": False}
-        if self.jit:  # compile the NLP functions with gcc (seconds once per controller; not cached on disk)
-            opts.update({"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}})
+        rate = self.leg_rate if self.variable_legs else 0.0
+        ubounds = [(0, -lim, lim), (1, -lim, lim), (2, -rate, rate), (3, -rate, rate)]
+        xbounds = self._state_bounds()
+        # IPOPT takes the bounds as bounds on the variables; fatrop as stage-wise constraints
+        simple = self.solver == "ipopt"
+        lbz, ubz = np.full(N * (nx + nu) + nx, -np.inf), np.full(N * (nx + nu) + nx, np.inf)
+        if simple:
+            for k in range(N):
+                for i, lo, hi in ubounds:
+                    lbz[k * (nx + nu) + nx + i], ubz[k * (nx + nu) + nx + i] = lo, hi
+                for i, lo, hi in xbounds:
+                    lbz[(k + 1) * (nx + nu) + i], ubz[(k + 1) * (nx + nu) + i] = lo, hi
+            ubounds, xbounds = [], []
+        self._lbz, self._ubz = lbz, ubz
+        interval = ca.Function("interval", [xk, uk, xk1], [ca.vertcat(coll, *[wk[i] for i, _, _ in ubounds]), gap])
+        xs = ca.SX.sym("x", nx)
+        state_bounds = ca.Function("state_bounds", [xs], [ca.vertcat(*[xs[i] for i, _, _ in xbounds])])
+        cost = ca.Function("cost", [xk1, uk, pk], [h * (self._state_cost(xk1, pk) + self._input_cost(wk, pk))])
+        # the whole horizon (MX over mapped SX functions: compact generated code)
+        z = ca.MX.sym("z", N * (nx + nu) + nx)
+        P = ca.MX.sym("p", nx + npar * N)
+        X = [z[k * (nx + nu): k * (nx + nu) + nx] for k in range(N + 1)]
+        U = [z[k * (nx + nu) + nx: (k + 1) * (nx + nu)] for k in range(N)]
+        Xk, Uk, Xk1 = ca.horzcat(*X[:N]), ca.horzcat(*U), ca.horzcat(*X[1:])
+        Pk = ca.reshape(P[nx:], npar, N)
+        path, gaps = interval.map(N)(Xk, Uk, Xk1)
+        XB = state_bounds.map(N)(Xk1) if xbounds else None
+        g, lbg, ubg = [], [], []
+        zero = np.zeros(nx)
+        for k in range(N):
+            g.append(gaps[:, k])
+            lbg.append(zero), ubg.append(zero)
+            if k == 0:
+                g.append(X[0] - P[0:nx])
+                lbg.append(zero), ubg.append(zero)
+            elif xbounds:
+                g.append(XB[:, k - 1])
+                lbg.append([lo for _, lo, _ in xbounds]), ubg.append([hi for _, _, hi in xbounds])
+            g.append(path[:, k])
+            lbg.append(np.r_[np.zeros(nx * d), [lo for _, lo, _ in ubounds]])
+            ubg.append(np.r_[np.zeros(nx * d), [hi for _, _, hi in ubounds]])
+        if xbounds:
+            g.append(XB[:, N - 1])
+            lbg.append([lo for _, lo, _ in xbounds]), ubg.append([hi for _, _, hi in xbounds])
+        J = ca.sum2(cost.map(N)(Xk1, Uk, Pk))
+        self._lbg = np.concatenate([np.ravel(a) for a in lbg]).astype(float)
+        self._ubg = np.concatenate([np.ravel(a) for a in ubg]).astype(float)
+        nlp = {"x": z, "p": P, "f": J, "g": ca.vertcat(*g)}
         if self.solver == "ipopt":
-            opts["ipopt"] = {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "acceptable_tol": 1e-2,
-                             "acceptable_iter": 3, "sb": "yes", "mu_strategy": "adaptive",
-                             "warm_start_init_point": "yes", "linear_solver": "mumps"}
+            opts = {"ipopt": {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "acceptable_tol": 1e-2,
+                              "acceptable_iter": 3, "sb": "yes", "mu_strategy": "adaptive",
+                              "warm_start_init_point": "yes", "linear_solver": "mumps"}}
         else:
-            opts.update({"structure_detection": "auto", "debug": False,
-                         "fatrop": {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4}})
-        opti.solver(self.solver, opts)
-        self._opti, self._X, self._XC, self._W, self._x0, self._par = opti, X, XC, W, x0, par
+            npath = nx * d + len(ubounds)
+            opts = {"structure_detection": "manual", "N": N, "nx": [nx] * (N + 1), "nu": [nu] * N + [0],
+                    "ng": [nx + npath] + [len(xbounds) + npath] * (N - 1) + [len(xbounds)],
+                    "equality": [bool(e) for e in self._lbg == self._ubg],
+                    "fatrop": {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "mu_init": 1e-3,
+                               "warm_start_init_point": True}}
+        opts.update({"print_time": False, "error_on_fail": False})
+        self._solver = None
+        if self.compiled:
+            from .casadi_compile import compiled_nlpsol
+
+            plain = ca.nlpsol("nmpc_codegen", self.solver, nlp, dict(opts))
+            tag = f"nmpc_{type(self).__name__.lower()}_{self.solver}"
+            self._solver, self.compile_info = compiled_nlpsol("nmpc", self.solver, plain, opts, tag=tag)
+        if self._solver is None:
+            self._solver = ca.nlpsol("nmpc", self.solver, nlp, dict(opts, expand=True))
+        self._nz, self._nu = z.shape[0], nu
         self._built = True
 
     def reset(self):
@@ -168,48 +242,47 @@ class _CollocationNMPC:
 
     def _initial_guess(self, x):
         N, d = self.horizon, self.degree
-        X = np.tile(x[:, None], (1, N + 1))
-        return X, [np.tile(x[:, None], (1, d)) for _ in range(N)], np.zeros((cm.NW, N))
+        stage = np.r_[x, np.zeros(cm.NW), np.tile(x, d)]
+        return np.r_[np.tile(stage, N), x]
+
+    def _split(self, z):
+        """(X (12, N+1), W (4, N)) from the decision vector."""
+        N, s = self.horizon, self.stage_size
+        stages = z[: N * s].reshape(N, s)
+        X = np.hstack((stages[:, : cm.NX].T, z[N * s:, None]))
+        return X, stages[:, cm.NX: cm.NX + cm.NW].T
+
+    def _shift(self, z):
+        """The solution shifted by one interval (the last interval repeated): the next warm start."""
+        N, s = self.horizon, self.stage_size
+        stages = z[: N * s].reshape(N, s)
+        shifted = np.vstack((stages[1:], stages[-1:]))
+        shifted[-1, : cm.NX] = z[N * s:]
+        return np.r_[shifted.ravel(), z[N * s:]]
 
     def solve(self, t: float, x) -> _Solve:
         """One NMPC solve from the plant state ``x`` (length 12) at time ``t``; returns the first input."""
         if not self._built:
             self._build()
         x = np.asarray(x, dtype=float)
-        opti = self._opti
-        opti.set_value(self._x0, x)
-        opti.set_value(self._par, self._parameters(t, x))
-        X, XC, W = self._guess if self._guess is not None else self._initial_guess(x)
-        X = X.copy()
-        X[:, 0] = x
-        opti.set_initial(self._X, X)
-        for k in range(self.horizon):
-            opti.set_initial(self._XC[k], XC[k])
-        opti.set_initial(self._W, W)
+        z0 = self._guess.copy() if self._guess is not None else self._initial_guess(x)
+        z0[: cm.NX] = x
+        p = np.r_[x, self._parameters(t, x).ravel(order="F")]
         start = time.perf_counter()
         try:
-            sol = opti.solve_limited() if hasattr(opti, "solve_limited") else opti.solve()
-            stats = sol.stats()
-            Xs, Ws = sol.value(self._X), sol.value(self._W)
-            XCs = [sol.value(xc) for xc in self._XC]
-        except RuntimeError:
-            try:
-                stats = opti.stats()
-                Xs, Ws = opti.debug.value(self._X), opti.debug.value(self._W)
-                XCs = [opti.debug.value(xc) for xc in self._XC]
-            except RuntimeError:  # the solver did not even start (e.g. NaN at the initial point)
-                stats = {"success": False, "iter_count": 0}
-                Xs, XCs, Ws = self._initial_guess(x)
+            out = self._solver(x0=z0, p=p, lbg=self._lbg, ubg=self._ubg, lbx=self._lbz, ubx=self._ubz)
+            z = np.asarray(out["x"], dtype=float).ravel()
+            stats = self._solver.stats()
+        except RuntimeError:  # the solver did not even start (e.g. NaN at the initial point)
+            z, stats = self._initial_guess(x), {"success": False, "iter_count": 0}
         seconds = time.perf_counter() - start
         converged = bool(stats.get("success", False))
         iterations = int(stats.get("iter_count", -1))
-        if not (np.all(np.isfinite(Xs)) and np.all(np.isfinite(Ws))):
-            Xs, XCs, Ws = self._initial_guess(x)
+        if not np.all(np.isfinite(z)):
+            z = self._initial_guess(x)
             converged = False
-        Ws = np.asarray(Ws).reshape(cm.NW, self.horizon)
-        # shift for the next warm start
-        self._guess = (np.hstack((Xs[:, 1:], Xs[:, -1:])), XCs[1:] + XCs[-1:], np.hstack((Ws[:, 1:], Ws[:, -1:])))
-        w = Ws[:, 0].copy()
+        self._guess = self._shift(z)
+        w = self._split(z)[1][:, 0].copy()
         w[:2] = np.clip(w[:2], -self.plant_params.biped.torque_limit, self.plant_params.biped.torque_limit)
         if not self.variable_legs:
             w[2:] = 0.0
@@ -229,7 +302,6 @@ class _CollocationNMPC:
             pts = cm.casadi_points(self.predictor)(xs)
             hip = pts[0, :].T
             self._hipvel = ca.Function("hip_velocity", [xs], [ca.jtimes(hip, xs[0:5], xs[5:10])])
-            self._points = cm.casadi_points(self.predictor)
         return self._hipvel(x)
 
 
@@ -245,23 +317,29 @@ class ReportNMPC(_CollocationNMPC):
     def __init__(self, *, variable_legs: bool = False, w_g: float = 10.0, w_l: float = 10.0, w_q: float = 10.0,
                  w_u: float = 1e-3, dt: float = 0.02, horizon: int = 15, degree: int = 2, leg_rate: float = 1.0,
                  r_red: float = 0.8, q_max: float = 1.2, z_min: float = 0.3, max_iter: int = 20,
-                 params: cm.ContinuousParams | None = None, solver: str = "ipopt"):
+                 params: cm.ContinuousParams | None = None, solver: str = "ipopt", compiled: bool = False):
         p = cm._params(params)
         super().__init__(dt=dt, horizon=horizon, degree=degree, predictor=p, smooth_eps=None,
                          variable_legs=variable_legs, leg_rate=leg_rate, r_red=r_red, max_iter=max_iter,
-                         plant_params=p, solver=solver)
+                         plant_params=p, solver=solver, compiled=compiled)
         self.weights = dict(w_g=w_g, w_l=w_l, w_q=w_q, w_u=w_u)
         self.q_max = q_max
         self.z_min = z_min
 
-    def _stage_cost(self, x, w, par):
+    def _parameters(self, t, x):
         wt = self.weights
-        legs = x[10] + x[11] if self.variable_legs else 0
-        return -wt["w_g"] * x[0] - wt["w_l"] * legs + wt["w_q"] * x[4] ** 2 + wt["w_u"] * (w[0] ** 2 + w[1] ** 2)
+        return np.tile([[wt["w_g"]], [wt["w_l"]], [wt["w_q"]], [wt["w_u"]]], (1, self.horizon))
 
-    def _extra_constraints(self, opti, X):
-        opti.subject_to(opti.bounded(-self.q_max, X[2:5, 1:], self.q_max))
-        opti.subject_to(X[1, 1:] >= self.z_min)
+    def _state_cost(self, x, par):
+        legs = x[10] + x[11] if self.variable_legs else 0
+        return -par[0] * x[0] - par[1] * legs + par[2] * x[4] ** 2
+
+    def _input_cost(self, w, par):
+        return par[3] * (w[0] ** 2 + w[1] ** 2)
+
+    def _state_bounds(self):
+        return super()._state_bounds() + [(i, -self.q_max, self.q_max) for i in (2, 3, 4)] + [
+            (1, self.z_min, math.inf)]
 
     def default_x0(self) -> np.ndarray:
         return cm.standing_state(self.plant_params, q_legs=0.15)
@@ -293,13 +371,13 @@ class WalkingNMPC(_CollocationNMPC):
                  dt: float = 0.025, horizon: int = 16, degree: int = 1, leg_rate: float = 1.0, r_red: float = 0.8,
                  max_iter: int = 15, params: cm.ContinuousParams | None = None,
                  predictor: cm.ContinuousParams | None = None, smooth_eps: float = 1e-2, solver: str = "ipopt",
-                 jit: bool = False):
+                 compiled: bool = True):
         p = cm._params(params)
         if predictor is None:
             predictor = p.replace(**PREDICTOR_CONTACT)
         super().__init__(dt=dt, horizon=horizon, degree=degree, predictor=predictor, smooth_eps=smooth_eps,
                          variable_legs=True, leg_rate=leg_rate, r_red=r_red, max_iter=max_iter, plant_params=p,
-                         solver=solver, jit=jit)
+                         solver=solver, compiled=compiled)
         if not (isinstance(v_target, (int, float)) and math.isfinite(v_target) and v_target > 0):
             raise ValueError(f"v_target must be a positive speed [m/s], got {v_target!r}")
         self.weights = dict(w_q=w_q, w_l=w_l, w_v=w_v, w_t=w_t, w_u=w_u, w_r=w_r)
@@ -337,19 +415,25 @@ class WalkingNMPC(_CollocationNMPC):
             ref[:, k] = (q[0], q[1], L[0], L[1], self.v_target * ramp)
         return ref
 
+    WEIGHT_NAMES = ("w_q", "w_l", "w_v", "w_t", "w_u", "w_r")
+
     def _parameters(self, t, x):
-        return self.reference(t)
+        """The reference (rows 0-4), then the weights and the torso lean (the same in every stage)."""
+        extra = [self.weights[n] for n in self.WEIGHT_NAMES] + [self.torso_lean]
+        return np.vstack((self.reference(t), np.tile(np.array(extra)[:, None], (1, self.horizon))))
 
-    def _stage_cost(self, x, w, par):
-        wt = self.weights
+    def _state_cost(self, x, par):
+        w_q, w_l, w_v, w_t = par[5], par[6], par[7], par[8]
         v_hip = self._hip_velocity(x)
-        return (wt["w_q"] * ((x[2] - par[0]) ** 2 + (x[3] - par[1]) ** 2)
-                + wt["w_l"] * ((x[10] - par[2]) ** 2 + (x[11] - par[3]) ** 2)
-                + wt["w_v"] * (v_hip[0] - par[4]) ** 2 + wt["w_t"] * (x[4] - self.torso_lean) ** 2
-                + wt["w_u"] * (w[0] ** 2 + w[1] ** 2) + wt["w_r"] * (w[2] ** 2 + w[3] ** 2))
+        return (w_q * ((x[2] - par[0]) ** 2 + (x[3] - par[1]) ** 2)
+                + w_l * ((x[10] - par[2]) ** 2 + (x[11] - par[3]) ** 2)
+                + w_v * (v_hip[0] - par[4]) ** 2 + w_t * (x[4] - par[11]) ** 2)
 
-    def _extra_constraints(self, opti, X):
-        opti.subject_to(opti.bounded(-1.2, X[2:5, 1:], 1.2))
+    def _input_cost(self, w, par):
+        return par[9] * (w[0] ** 2 + w[1] ** 2) + par[10] * (w[2] ** 2 + w[3] ** 2)
+
+    def _state_bounds(self):
+        return super()._state_bounds() + [(i, -1.2, 1.2) for i in (2, 3, 4)]
 
     def observe(self, t, x_samples, forces):
         """Reset the clock and swap the labels when the swing foot touches down ahead of the stance foot."""
