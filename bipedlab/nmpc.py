@@ -236,6 +236,12 @@ class _CollocationNMPC:
         self._nz, self._nu = z.shape[0], nu
         self._built = True
 
+    def build(self):
+        """Build the NLP and its solver now (otherwise the first :meth:`solve` does); returns ``self``."""
+        if not self._built:
+            self._build()
+        return self
+
     def reset(self):
         """Forget the warm start (and any controller state)."""
         self._guess = None
@@ -370,7 +376,7 @@ class WalkingNMPC(_CollocationNMPC):
                  w_u: float = 1e-3, w_r: float = 50.0,
                  dt: float = 0.025, horizon: int = 16, degree: int = 1, leg_rate: float = 1.0, r_red: float = 0.8,
                  max_iter: int = 15, params: cm.ContinuousParams | None = None,
-                 predictor: cm.ContinuousParams | None = None, smooth_eps: float = 1e-2, solver: str = "ipopt",
+                 predictor: cm.ContinuousParams | None = None, smooth_eps: float = 1e-2, solver: str = "fatrop",
                  compiled: bool = True):
         p = cm._params(params)
         if predictor is None:
