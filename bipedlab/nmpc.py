@@ -221,8 +221,7 @@ class _CollocationNMPC:
             opts = {"structure_detection": "manual", "N": N, "nx": [nx] * (N + 1), "nu": [nu] * N + [0],
                     "ng": [nx + npath] + [len(xbounds) + npath] * (N - 1) + [len(xbounds)],
                     "equality": [bool(e) for e in self._lbg == self._ubg],
-                    "fatrop": {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "mu_init": 1e-3,
-                               "warm_start_init_point": True}}
+                    "fatrop": {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "mu_init": 1e-3}}
         opts.update({"print_time": False, "error_on_fail": False})
         self._solver = None
         if self.compiled:
@@ -370,13 +369,13 @@ class WalkingNMPC(_CollocationNMPC):
     Default start (:meth:`default_x0`): standing at rest in double support, legs at +-step_angle.
     """
 
-    def __init__(self, *, v_target: float = 0.4, step_angle: float = 0.2, step_time: float | None = None,
+    def __init__(self, *, v_target: float = 0.45, step_angle: float = 0.2, step_time: float | None = None,
                  retraction: float = 0.08, torso_lean: float = 0.05, ramp_time: float = 0.5,
                  w_q: float = 500.0, w_l: float = 2000.0, w_v: float = 50.0, w_t: float = 50.0,
                  w_u: float = 1e-3, w_r: float = 50.0,
                  dt: float = 0.025, horizon: int = 16, degree: int = 1, leg_rate: float = 1.0, r_red: float = 0.8,
                  max_iter: int = 15, params: cm.ContinuousParams | None = None,
-                 predictor: cm.ContinuousParams | None = None, smooth_eps: float = 1e-2, solver: str = "fatrop",
+                 predictor: cm.ContinuousParams | None = None, smooth_eps: float = 1e-2, solver: str = "ipopt",
                  compiled: bool = True):
         p = cm._params(params)
         if predictor is None:
@@ -471,7 +470,7 @@ class ClosedLoopResult:
     ``touchdowns``: (time [s], foot index 0/1, foot x [m]) in order; ``steps``: the touchdowns of the other
     foot ahead of the previous touchdown (forward steps); ``fell``: the fall rule fired; ``solve_times`` [s],
     ``iterations``, ``converged``: per solve; ``real_time_factor``: simulated time / wall time of the whole
-    loop (solves plus plant); ``flight_fraction``: fraction of samples with both feet up; ``mean_speed``
+    loop (solves, plant, bookkeeping; the one-time building of the solver and the plant integrator excluded); ``flight_fraction``: fraction of samples with both feet up; ``mean_speed``
     [m/s]: hip advance / duration; ``saturation``: fraction of solves with a torque at its limit.
     """
 
@@ -556,7 +555,9 @@ def closed_loop(controller: _CollocationNMPC, duration: float, x0=None, samples:
     p = controller.plant_params
     x = controller.default_x0() if x0 is None else cm._state(x0, p)
     controller.reset()
+    controller.build()  # one-time set-up, not counted in the real-time factor: the solver, the plant
     plant = cm.Plant(p, interval=controller.dt, samples=samples)
+    cm.forward_kinematics(x[:5], p, x[10:12])
     n = int(round(duration / controller.dt))
     ts, xs, ws, fs = [0.0], [x.copy()], [np.zeros(cm.NW)], [cm.ground_forces(x, p)]
     solve_times, iterations, converged = [], [], []

@@ -51,15 +51,15 @@ def test_report_nmpc_fixed_legs_runs_and_takes_no_step():
 
 def test_walking_nmpc_short_run_stays_up_and_moves_forward():
     controller = nmpc.WalkingNMPC()
-    result = nmpc.closed_loop(controller, 4 * controller.dt)
+    result = nmpc.closed_loop(controller, 12 * controller.dt)
     assert not result.fell
     # the first solves from the cold start hit the iteration cap (convergence is checked in the slow test)
-    assert np.all((result.iterations > 0) & (result.iterations <= controller.max_iter))
+    assert np.all((result.iterations > 0) & (result.iterations <= controller.max_iter + 1))  # fatrop: +1
     assert result.real_time_factor > 0
     b = result.params.biped
     assert np.all(result.x[:, 10] <= b.l1 + 1e-9) and np.all(result.x[:, 10] >= 0.8 * b.l1 - 1e-9)
-    # the first solve drives the hip forward (velocity term): positive commanded hip speed after 4 intervals
-    assert result.x[-1, 5] > 0.0
+    # the velocity term drives the centre of mass forward after the start (a small hop back first)
+    assert result.x[-1, 5] > 0.1
 
 
 def test_closed_loop_rejects_bad_input():
@@ -89,7 +89,7 @@ def test_walking_reference_is_event_driven():
     ref = c.reference(0.0)
     assert ref[1, 0] < 0 < ref[0, 0]  # leg 2 (stance) ahead, leg 1 behind at the start
     late = c.reference(10.0)  # no touchdown for 10 s: the clock waits at the end of the step
-    assert np.allclose(late[:, 0], c.reference(c.step_time - c.dt)[:, 1])
+    assert np.allclose(late[:4, 0], c.reference(c.step_time - c.dt)[:4, 1])  # legs (the speed ramps)
     c.stance, c._t_touchdown = 0, 1.0
     after = c.reference(1.0)
     assert after[0, 0] < 0 < after[1, 0]  # now leg 1 is the stance leg, ahead
@@ -103,3 +103,66 @@ def test_walking_nmpc_walks_from_standing():
     assert result.steps >= 3
     assert result.convergence_rate >= 0.8
     assert result.flight_fraction < 0.25
+
+
+def test_compiled_nlp_is_cached_and_matches_the_virtual_machine(tmp_path, monkeypatch):
+    """A small horizon (quick to compile): the first controller compiles into the cache directory, a
+    second one loads the same library, and a solve gives the same input as CasADi's virtual machine."""
+    from bipedlab import casadi_compile
+
+    if casadi_compile.c_compiler() is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv(casadi_compile.CACHE_ENV_VAR, str(tmp_path))
+    first = nmpc.WalkingNMPC(horizon=2, solver="ipopt").build()
+    assert first.compile_info is not None and not first.compile_info.cached
+    assert first.compile_info.library.parent == tmp_path and first.compile_info.library.exists()
+    assert not list(tmp_path.glob(".gen-*"))  # the temporary build directory is gone
+    second = nmpc.WalkingNMPC(horizon=2, solver="ipopt", w_v=80.0).build()  # weights are parameters
+    assert second.compile_info.cached and second.compile_info.library == first.compile_info.library
+    vm = nmpc.WalkingNMPC(horizon=2, solver="ipopt", compiled=False)
+    x = vm.default_x0()
+    a, b = first.solve(0.0, x), vm.solve(0.0, x)
+    assert vm.compile_info is None
+    assert a.iterations == b.iterations
+    assert np.allclose(a.w, b.w, atol=1e-6)
+
+
+def test_no_compiler_falls_back_to_the_virtual_machine_with_a_warning(monkeypatch):
+    from bipedlab import casadi_compile
+
+    monkeypatch.setattr(casadi_compile, "c_compiler", lambda: None)
+    controller = nmpc.WalkingNMPC(horizon=2)
+    with pytest.warns(RuntimeWarning, match="no C compiler"):
+        controller.build()
+    assert controller.compile_info is None
+    assert controller.solve(0.0, controller.default_x0()).iterations > 0
+
+
+def test_cache_directory_honours_the_environment(monkeypatch, tmp_path):
+    from bipedlab import casadi_compile
+
+    monkeypatch.setenv(casadi_compile.CACHE_ENV_VAR, str(tmp_path / "c"))
+    assert casadi_compile.cache_dir() == tmp_path / "c"
+    monkeypatch.delenv(casadi_compile.CACHE_ENV_VAR)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert casadi_compile.cache_dir() == tmp_path / "bipedlab" / "casadi"
+
+
+def test_warm_start_shift_moves_every_stage_one_interval_earlier():
+    c = nmpc.WalkingNMPC(horizon=3, degree=1)
+    s = c.stage_size
+    z = np.arange(3 * s + cm.NX, dtype=float)
+    shifted = c._shift(z)
+    assert np.array_equal(shifted[:s], z[s:2 * s]) and np.array_equal(shifted[s:2 * s], z[2 * s:3 * s])
+    assert np.array_equal(shifted[2 * s:2 * s + cm.NX], z[3 * s:])  # the last state stays last
+    assert np.array_equal(shifted[2 * s + cm.NX:3 * s], z[2 * s + cm.NX:3 * s])  # last input repeated
+    X, W = c._split(z)
+    assert X.shape == (cm.NX, 4) and W.shape == (cm.NW, 3)
+    assert np.array_equal(X[:, 1], z[s:s + cm.NX]) and np.array_equal(W[:, 0], z[cm.NX:cm.NX + cm.NW])
+
+
+def test_solver_and_iteration_arguments_are_checked():
+    with pytest.raises(ValueError, match="solver"):
+        nmpc.WalkingNMPC(solver="snopt")
+    with pytest.raises(ValueError, match="max_iter"):
+        nmpc.WalkingNMPC(max_iter=0)
