@@ -614,3 +614,13 @@ def closed_loop(controller: _CollocationNMPC, duration: float, x0=None, samples:
         solve_times=np.array(solve_times), iterations=np.array(iterations), converged=np.array(converged),
         real_time_factor=float(t[-1] / wall) if wall > 0 else float("inf"), flight_fraction=flight,
         mean_speed=float((hip1 - hip0) / t[-1]), saturation=saturated / max(len(solve_times), 1), params=p)
+
+
+def velocity_sweep(v_targets, duration: float, **controller_options) -> dict[float, ClosedLoopResult]:
+    """Closed-loop runs of :class:`WalkingNMPC` from standing, one per velocity target [m/s] (the slider of
+    notebook 07 shows them): ``{v_target: ClosedLoopResult}``. ``controller_options`` go to WalkingNMPC;
+    the controllers share one compiled NLP (the target is a parameter of it)."""
+    targets = [float(v) for v in v_targets]
+    if not targets:
+        raise ValueError("v_targets must hold at least one speed")
+    return {v: closed_loop(WalkingNMPC(v_target=v, **controller_options), duration) for v in targets}
