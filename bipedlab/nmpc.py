@@ -1,4 +1,4 @@
-"""Nonlinear MPC on the continuous model (report section 3.2.5, 3.3 and 3.4), with CasADi and IPOPT.
+"""Nonlinear MPC on the continuous model (report section 3.2.5, 3.3 and 3.4), with CasADi and IPOPT (or fatrop).
 
 Both controllers solve, every ``dt`` seconds, an optimal-control problem over ``horizon`` intervals by
 direct collocation (Radau, degree ``degree``) on the continuous model of :mod:`bipedlab.models.continuous`,
@@ -16,9 +16,17 @@ continuous model with the report's contact law (eq. 49) integrated by CVODES wit
   unimplemented velocity term w_v (x_hip_dot - v_target)^2; the clock restarts and the stance/swing labels
   swap at each touchdown of the swing foot in the plant (an event-driven schedule). The predictor uses a
   softened, C-infinity version of the contact law; the plant keeps the report's law. From standing at rest
-  it made 22 forward steps in 12 s without a fall in our runs (notebook 07).
+  it made 26 forward steps in 12 s without a fall in our runs, at about real time (notebook 07).
 
-:func:`closed_loop` runs either controller against the plant and returns a :class:`ClosedLoopResult`.
+The NLP is built stage by stage (:class:`_CollocationNMPC`): one collocation interval as a CasADi function,
+mapped over the horizon, so its generated C code is compact. ``compiled=True`` (WalkingNMPC's default)
+compiles that code once per machine into a cache directory and loads it from there
+(:mod:`bipedlab.casadi_compile`): a solve is about 3× faster than on CasADi's virtual machine. The weights,
+references and velocity target are parameters of the NLP, so every WalkingNMPC with the same horizon, degree,
+time step and predictor shares one compiled library.
+
+:func:`closed_loop` runs either controller against the plant and returns a :class:`ClosedLoopResult`;
+:func:`velocity_sweep` runs WalkingNMPC for several velocity targets.
 """
 from __future__ import annotations
 
@@ -367,6 +375,8 @@ class WalkingNMPC(_CollocationNMPC):
     Leg lengths in [r_red l, l], |L_dot| <= leg_rate, |u| <= 30 N m. The predictor uses the contact law with
     softer constants (``predictor``) and |.| smoothed by ``smooth_eps``; the plant keeps the report's law.
     Default start (:meth:`default_x0`): standing at rest in double support, legs at +-step_angle.
+    ``solver``: "ipopt" (default) or "fatrop"; ``compiled``: run the NLP as compiled C (cached on disk; a
+    warning and the virtual machine when there is no C compiler).
     """
 
     def __init__(self, *, v_target: float = 0.45, step_angle: float = 0.2, step_time: float | None = None,
@@ -470,8 +480,9 @@ class ClosedLoopResult:
     ``touchdowns``: (time [s], foot index 0/1, foot x [m]) in order; ``steps``: the touchdowns of the other
     foot ahead of the previous touchdown (forward steps); ``fell``: the fall rule fired; ``solve_times`` [s],
     ``iterations``, ``converged``: per solve; ``real_time_factor``: simulated time / wall time of the whole
-    loop (solves, plant, bookkeeping; the one-time building of the solver and the plant integrator excluded); ``flight_fraction``: fraction of samples with both feet up; ``mean_speed``
-    [m/s]: hip advance / duration; ``saturation``: fraction of solves with a torque at its limit.
+    loop (solves, plant, bookkeeping; the one-time building of the solver and the plant integrator
+    excluded); ``flight_fraction``: fraction of samples with both feet up; ``mean_speed`` [m/s]: hip
+    advance / duration; ``saturation``: fraction of solves with a torque at its limit.
     """
 
     t: np.ndarray

@@ -108,9 +108,9 @@ def animate_run(t, x, forces, params: cm.ContinuousParams | None = None, *, fps:
 
     ``fps`` frames per second of playback, ``speed`` simulated seconds per second of playback (1: real
     time), ``duration`` [s] the simulated time shown (default all), ``window`` [m] the width of the view,
-    which follows the hip (default: what the axes show at equal scales). ``touchdowns`` ((time, foot, x), as in ``ClosedLoopResult``) are drawn as
-    footprints once they have happened. A foot's triangle shows while it carries more than
-    ``nmpc.FOOT_DOWN_FRACTION`` of the weight (stance).
+    which follows the hip (default: what the axes show at equal scales). ``touchdowns`` ((time, foot, x),
+    as in ``ClosedLoopResult``) are drawn as footprints once they have happened. A foot's triangle shows
+    while it carries more than ``nmpc.FOOT_DOWN_FRACTION`` of the weight (stance).
     """
     from matplotlib.animation import FuncAnimation
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -220,7 +220,8 @@ class DropFigure:
     def __init__(self, figsize=(9.0, 5.2), dpi=80):
         self.figure, self.ax_z, self.ax_f = two_row_figure(figsize, dpi)
         weight = cm.DEFAULT_CONTINUOUS_PARAMS.total_mass * cm.DEFAULT_CONTINUOUS_PARAMS.biped.g
-        self.heights = [self.ax_z.plot([], [], color=c, lw=1.4, label=f"{n} z")[0] for c, n in zip(LEG_COLORS, LEG_NAMES)]
+        self.heights = [self.ax_z.plot([], [], color=c, lw=1.4, label=f"{n} z")[0]
+                        for c, n in zip(LEG_COLORS, LEG_NAMES)]
         self.slip = self.ax_z.plot([], [], color=LEG_COLORS[0], lw=1.0, ls="--", label="leg 1 foot x slip")[0]
         self.ax_z.axhline(0.0, color=COLORS["ground"], lw=1)
         self.ax_z.set(xlim=(0, DROP_DURATION), ylim=(-20, 55), ylabel="[mm]")
@@ -280,7 +281,8 @@ def drop_view(k: float, d_x: float, d_z: float, height: float = 0.02, *, figure:
     if solution is not None:
         figure.show(solution, metrics)
         text = (f"k = {p.k:.4g} N/m, d_x = {p.d_x:.4g} N s/m, d_z = {p.d_z:.4g} N s/m, drop from "
-                f"{1000 * height:.0f} mm\nlowest foot {1000 * metrics.lowest:.2f} mm, slip {1000 * metrics.slip:.2f} mm,"
+                f"{1000 * height:.0f} mm\nlowest foot {1000 * metrics.lowest:.2f} mm, "
+                f"slip {1000 * metrics.slip:.2f} mm,"
                 f" rebound {1000 * metrics.rebound:.3f} mm, peak normal force {metrics.peak_force:.0f} N\n"
                 f"report's claim (sinks < 5 mm, slips < 1 cm, no rebound > 1 mm): "
                 f"{'holds' if metrics.claim_holds else 'FAILS'}")
