@@ -379,7 +379,7 @@ class GalleryFigure:
         width, height = self.figure.get_size_inches()
         span = max(hi - lo, 1.05 * (box.width * width) / (box.height * height))  # 1 m is 1 m, if it fits
         left = math.floor(2 * ((lo + hi) / 2 - span / 2)) / 2
-        limits = (left, left + math.ceil(2 * span) / 2, math.ceil(result.t[-1]))
+        limits = (left, left + math.ceil(2 * span) / 2, math.ceil(result.t[-1] - 1e-6))
         if limits != self._limits:  # the axes (and the cached background) change only on a coarse grid
             self.ax_strip.set_xlim(limits[0], limits[1])
             self.ax_feet.set_xlim(0.0, max(limits[2], 0.1))
