@@ -105,23 +105,44 @@ def test_walking_nmpc_walks_from_standing():
     assert result.flight_fraction < 0.25
 
 
-def test_compiled_nlp_is_cached_and_matches_the_virtual_machine(tmp_path, monkeypatch):
-    """A small horizon (quick to compile): the first controller compiles into the cache directory, a
-    second one loads the same library, and a solve gives the same input as CasADi's virtual machine."""
+def test_compiled_nlp_is_cached_under_the_hash_of_its_source(tmp_path, monkeypatch):
+    """A small NLP: the first call compiles into the cache directory (through a temporary directory that
+    is removed), a second call with the same NLP loads the same library, a different NLP gets another."""
+    import casadi as ca
+
     from bipedlab import casadi_compile
 
     if casadi_compile.c_compiler() is None:
         pytest.skip("no C compiler")
     monkeypatch.setenv(casadi_compile.CACHE_ENV_VAR, str(tmp_path))
-    first = nmpc.WalkingNMPC(horizon=2, solver="ipopt").build()
-    assert first.compile_info is not None and not first.compile_info.cached
-    assert first.compile_info.library.parent == tmp_path and first.compile_info.library.exists()
-    assert not list(tmp_path.glob(".gen-*"))  # the temporary build directory is gone
-    second = nmpc.WalkingNMPC(horizon=2, solver="ipopt", w_v=80.0).build()  # weights are parameters
-    assert second.compile_info.cached and second.compile_info.library == first.compile_info.library
-    vm = nmpc.WalkingNMPC(horizon=2, solver="ipopt", compiled=False)
+    x, p = ca.MX.sym("x", 2), ca.MX.sym("p")
+    opts = {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes"}}
+
+    def rosenbrock(a):
+        nlp = {"x": x, "p": p, "f": (a - x[0]) ** 2 + p * (x[1] - x[0] ** 2) ** 2}
+        return ca.nlpsol("plain", "ipopt", nlp, opts)
+
+    solver, info = casadi_compile.compiled_nlpsol("test", "ipopt", rosenbrock(1.0), opts, tag="test")
+    assert not info.cached and info.library.parent == tmp_path and info.library.exists()
+    assert not list(tmp_path.glob(".gen-*"))
+    assert np.allclose(np.asarray(solver(x0=[0.0, 0.0], p=100.0)["x"]).ravel(), [1.0, 1.0], atol=1e-6)
+    again = casadi_compile.compiled_nlpsol("test", "ipopt", rosenbrock(1.0), opts, tag="test")[1]
+    assert again.cached and again.library == info.library
+    other = casadi_compile.compiled_nlpsol("test", "ipopt", rosenbrock(2.0), opts, tag="test")[1]
+    assert not other.cached and other.library != info.library
+
+
+def test_compiled_walking_nmpc_matches_the_virtual_machine():
+    """The default (compiled, cached) controller and CasADi's virtual machine solve the same NLP: same
+    iterations and the same first input from the standing start; weights are NLP parameters, so a
+    controller with other weights loads the same library."""
+    compiled = nmpc.WalkingNMPC().build()
+    if compiled.compile_info is None:
+        pytest.skip("no C compiler")
+    assert nmpc.WalkingNMPC(w_v=80.0).build().compile_info.library == compiled.compile_info.library
+    vm = nmpc.WalkingNMPC(compiled=False)
     x = vm.default_x0()
-    a, b = first.solve(0.0, x), vm.solve(0.0, x)
+    a, b = compiled.solve(0.0, x), vm.solve(0.0, x)
     assert vm.compile_info is None
     assert a.iterations == b.iterations
     assert np.allclose(a.w, b.w, atol=1e-6)
