@@ -63,17 +63,26 @@ def compiled_nlpsol(name: str, solver: str, nlp_solver, options: dict, *, tag: s
 
     ``solver`` and ``options`` are the plugin name and options of the returned solver (the same as for
     ``nlp_solver``, without ``expand``/``jit``). Returns ``(solver, CompileInfo)``, or ``(None, None)``
-    with a warning when no C compiler is available or compiling fails.
+    with a warning when no C compiler is available, the cache directory cannot be written or compiling fails.
     """
-    import casadi as ca
-
     compiler = c_compiler()
     if compiler is None:
         warnings.warn("no C compiler found (set CC or install gcc): the NMPC runs uncompiled, several times "
                       "slower", RuntimeWarning, stacklevel=3)
         return None, None
     directory = cache_dir()
-    directory.mkdir(parents=True, exist_ok=True)
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        return _compiled(name, solver, nlp_solver, options, tag, compiler, directory)
+    except OSError as exc:  # e.g. a read-only cache directory
+        warnings.warn(f"cannot use the cache directory {directory} ({exc}; set {CACHE_ENV_VAR}): the NMPC runs "
+                      "uncompiled", RuntimeWarning, stacklevel=3)
+        return None, None
+
+
+def _compiled(name, solver, nlp_solver, options, tag, compiler, directory):
+    import casadi as ca
+
     start = time.perf_counter()
     with tempfile.TemporaryDirectory(dir=directory, prefix=".gen-") as tmp:
         source = Path(tmp) / f"{tag}.c"
@@ -96,7 +105,7 @@ def compiled_nlpsol(name: str, solver: str, nlp_solver, options: dict, *, tag: s
                                  capture_output=True, text=True)
             if run.returncode != 0:
                 warnings.warn(f"compiling the NMPC's NLP failed ({compiler}): {run.stderr[-500:]}; it runs "
-                              "uncompiled", RuntimeWarning, stacklevel=3)
+                              "uncompiled", RuntimeWarning, stacklevel=4)
                 return None, None
             os.replace(partial, library)  # atomic: a concurrent build of the same key writes the same bytes
             seconds = time.perf_counter() - start

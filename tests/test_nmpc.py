@@ -187,3 +187,13 @@ def test_solver_and_iteration_arguments_are_checked():
         nmpc.WalkingNMPC(solver="snopt")
     with pytest.raises(ValueError, match="max_iter"):
         nmpc.WalkingNMPC(max_iter=0)
+
+
+def test_unusable_cache_directory_falls_back_with_a_warning(tmp_path, monkeypatch):
+    from bipedlab import casadi_compile
+
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a directory")
+    monkeypatch.setenv(casadi_compile.CACHE_ENV_VAR, str(blocker / "cache"))
+    with pytest.warns(RuntimeWarning, match="cache directory"):
+        assert casadi_compile.compiled_nlpsol("x", "ipopt", None, {}) == (None, None)
