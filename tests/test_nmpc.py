@@ -192,6 +192,8 @@ def test_solver_and_iteration_arguments_are_checked():
 def test_unusable_cache_directory_falls_back_with_a_warning(tmp_path, monkeypatch):
     from bipedlab import casadi_compile
 
+    if casadi_compile.c_compiler() is None:
+        pytest.skip("no C compiler")
     blocker = tmp_path / "a_file"
     blocker.write_text("not a directory")
     monkeypatch.setenv(casadi_compile.CACHE_ENV_VAR, str(blocker / "cache"))
