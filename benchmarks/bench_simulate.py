@@ -8,9 +8,11 @@ In one process:
 3. ``simulate_many`` on 200 perturbed gaits (2 workers, with Solutions + analysed metrics, and the
    metrics-only mode) against the serial compiled path ``[analyse(simulate(...)) for ...]``;
 4. the first-call time in fresh processes (``--no-first-call`` skips it): a cold numba cache (compiles
-   everything) and then a warm one (loads the machine code).
+   everything) and then a warm one (loads the machine code); ``--first-call-against CHECKOUT`` times
+   another checkout the same way, interleaved, and prints the CPU-time ratio.
 
-Prints medians and ratios. Run:  python benchmarks/bench_simulate.py [--repeats N] [--no-first-call]
+Prints medians and ratios. Run:  python benchmarks/bench_simulate.py [--repeats N] [--no-first-call | --first-call-only]
+      [--first-call-against CHECKOUT]
 """
 from __future__ import annotations
 
@@ -108,22 +110,45 @@ def perturbed(n, seed=0):
 
 
 FIRST_CALL = (
-    "import time; t = time.perf_counter(); import bipedlab; t1 = time.perf_counter(); "
-    "bipedlab.default_walk(); t2 = time.perf_counter(); bipedlab.default_walk(); t3 = time.perf_counter(); "
-    "print(t1 - t, t2 - t1, t3 - t2)"
+    "import time; c = time.process_time(); t = time.perf_counter(); import bipedlab; t1 = time.perf_counter(); "
+    "bipedlab.default_walk(); t2 = time.perf_counter(); c2 = time.process_time(); bipedlab.default_walk(); "
+    "t3 = time.perf_counter(); print(t1 - t, t2 - t1, t3 - t2, c2 - c)"
 )
 
 
-def first_call_times():
-    """(import, first default_walk, second default_walk) [s] in fresh processes: cold then warm cache."""
+def first_call_times(checkout=None):
+    """(import, first default_walk, second default_walk, CPU of import + first walk) [s] in fresh processes:
+    cold then warm numba cache. ``checkout``: run another copy of the package (its root directory) instead."""
     out = {}
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        if checkout is not None:
+            env["PYTHONPATH"] = os.path.abspath(checkout)
         for label in ("cold cache", "warm cache"):
             text = subprocess.run([sys.executable, "-c", FIRST_CALL], env=env, check=True,
                                   capture_output=True, text=True).stdout
             out[label] = tuple(float(v) for v in text.split())
     return out
+
+
+def print_first_calls(against=None, repeats=3):
+    """Fresh-process timings of this package, and of ``against`` (another checkout) interleaved in the same
+    run, with the ratio of the CPU time (import + first walk; wall time is at the mercy of other jobs)."""
+    print("\nfirst call in a fresh process (import bipedlab / first default_walk / second; CPU of import + first):")
+    runs = {"this": []} if against is None else {"this": [], "against": []}
+    for _ in range(repeats if against is not None else 1):
+        for name in runs:
+            runs[name].append(first_call_times(None if name == "this" else against))
+    for name, results in runs.items():
+        for label in ("cold cache", "warm cache"):
+            for imp, first, second, cpu in (r[label] for r in results):
+                tag = "" if against is None else f"{name:8s}"
+                print(f"  {tag}{label}: {imp:.2f} s / {first:.2f} s / {second * 1e3:.1f} ms; CPU {cpu:.2f} s")
+    if against is not None:
+        for label in ("cold cache", "warm cache"):
+            this = statistics.median(r[label][3] for r in runs["this"])
+            other = statistics.median(r[label][3] for r in runs["against"])
+            print(f"  {label}: median CPU {this:.2f} s vs {other:.2f} s ({against}): ratio {this / other:.2f}")
 
 
 def machine():
@@ -155,10 +180,17 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=7, help="repetitions of the slow timings (median)")
     ap.add_argument("--no-first-call", action="store_true", help="skip the fresh-process compile timings")
+    ap.add_argument("--first-call-against", metavar="CHECKOUT", help="also time the first call of another "
+                    "checkout of bipedlab (its root directory, e.g. a git worktree of an older commit), "
+                    "interleaved with this one")
+    ap.add_argument("--first-call-only", action="store_true", help="only the fresh-process timings")
     args = ap.parse_args(argv)
 
     info = machine()
     print("machine:", ", ".join(f"{k} {v}" for k, v in info.items()))
+    if args.first_call_only:
+        print_first_calls(args.first_call_against, repeats=args.repeats if args.first_call_against else 1)
+        return 0
     params = BipedParams()
     pd = VirtualConstraintPD()
 
@@ -213,9 +245,7 @@ def main(argv=None):
           f"metrics-only {t_light / N_BATCH * 1e3:.2f} ms")
 
     if not args.no_first_call:
-        print("\nfirst call in a fresh process (import bipedlab / first default_walk / second):")
-        for label, (imp, first, second) in first_call_times().items():
-            print(f"  {label}: {imp:.2f} s / {first:.2f} s / {second * 1e3:.1f} ms")
+        print_first_calls(args.first_call_against, repeats=args.repeats if args.first_call_against else 1)
     print(f"\nload average (1 min) at the end: {os.getloadavg()[0]:.2f}")
     return 0
 

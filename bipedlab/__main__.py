@@ -55,17 +55,16 @@ def writable_extensions() -> dict[str, str]:
 def simulator_needs_compiling() -> bool:
     """True when numba has no valid cached machine code for the compiled engine yet (a cold cache).
 
-    Reads numba's cache index of every compiled function of :mod:`bipedlab.simulation.compiled` (it is
-    empty when the file is missing or its source changed). If numba's internals differ, falls back to
-    looking for the engine's index files next to the module.
+    Reads numba's cache index of the engine's entry point, :func:`bipedlab.simulation.compiled.run_into`,
+    whose cached machine code includes everything it calls (the index is empty when the file is missing or
+    its source changed). If numba's internals differ, falls back to looking for the engine's index files.
     """
     try:
         from .simulation import compiled as engine
     except Exception:  # noqa: BLE001 - no compiled engine: nothing to compile
         return False
-    dispatchers = [obj for obj in vars(engine).values() if hasattr(obj, "_cache") and hasattr(obj, "py_func")]
     try:
-        return any(not d._cache._cache_file._load_index() for d in dispatchers)
+        return not engine.run_into._cache._cache_file._load_index()
     except Exception:  # noqa: BLE001
         cache_dir = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(os.path.dirname(engine.__file__), "__pycache__")
         return not glob.glob(os.path.join(cache_dir, "**", "compiled.*.nbi"), recursive=True)

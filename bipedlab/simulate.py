@@ -24,7 +24,7 @@ from .controllers.base import compiled_law_of
 from .models import three_link
 from .models.three_link import COURSE_RULES, GROUND_FALL_RULES, HybridRules
 from .params import BipedParams
-from .simulation import compiled, scipy_path
+from .simulation import compiled
 from .simulation.inputs import Push, SampledControl, push_table, sampling_array
 from .simulation.results import EngineRun, Solution, Step, StopReason
 
@@ -112,6 +112,9 @@ def run_engine(q0, dq0, controller, num_steps: int, params: BipedParams, rules: 
                pushes: np.ndarray, sampling: np.ndarray, law_and_gains) -> EngineRun:
     """One walk on the engine chosen by :func:`choose_law` (inputs already checked)."""
     if law_and_gains is None:
+        # imported here: a compiled walk never needs scipy's integrators or the sympy model
+        from .simulation import scipy_path
+
         return scipy_path.run(q0, dq0, controller, params, rules, pushes, sampling, num_steps)
     law, gains = law_and_gains
     return compiled.run(np.ascontiguousarray(q0, dtype=np.float64), np.ascontiguousarray(dq0, dtype=np.float64),

@@ -76,3 +76,18 @@ def test_model_torque_limit_applies_to_every_law():
     sol = simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 2, weak)
     assert np.max(np.abs(sol.u)) <= 5.0 + 1e-12
     assert sol.status in tuple(StopReason)
+
+
+def test_every_pointer_law_shares_one_compiled_engine():
+    """A law outside the registry runs through its function pointer in one engine variant per combination
+    of inputs; the engine is never specialised to a law (that would compile a whole engine per law)."""
+    from numba import types
+
+    from bipedlab import VMCOscillators
+    from bipedlab.simulation import compiled
+
+    simulate(COURSE_Q0, COURSE_DQ0, TorsoHold(), 2, engine="compiled")
+    simulate(COURSE_Q0, COURSE_DQ0, VMCOscillators(), 2, engine="compiled")
+    law_types = [signature[3] for signature in compiled.run_into.signatures]
+    assert not [t for t in law_types if isinstance(t, types.Dispatcher)], law_types
+    assert sum(isinstance(t, types.FunctionType) for t in law_types) >= 1

@@ -47,11 +47,10 @@ def test_kernels_match_numpy_model(params):
     ws = [np.empty((3, 3)), np.empty(3), np.empty(2), np.empty(3), np.empty(3), np.empty((6, 3))]
     controller = VirtualConstraintPD()
     law, gains = compiled_law_of(controller)
-    no_push = np.zeros((0, 5))
     for _ in range(20):
         x = np.concatenate((rng.uniform(-0.6, 0.6, 3), rng.uniform(-3, 3, 3)))
         out = np.empty(6)
-        compiled.rhs(0.0, x, model, law, gains, False, np.zeros(2), no_push, out, *ws)
+        compiled.rhs(0.0, x, model, law, gains, None, None, out, *ws)
         u = np.clip(controller(x[:3], x[3:]), -params.torque_limit, params.torque_limit)
         np.testing.assert_allclose(out[3:], forward_dynamics(x[:3], x[3:], u, params), rtol=1e-12, atol=1e-10)
         np.testing.assert_array_equal(out[:3], x[3:])
@@ -260,17 +259,17 @@ def test_push_on_each_point_enters_as_jacobian_transpose():
     law, gains = compiled_law_of(None)
     ws = [np.empty((3, 3)), np.empty(3), np.empty(2), np.empty(3), np.empty(3), np.empty((6, 3))]
     base = np.empty(6)
-    compiled.rhs(0.5, x, model, law, gains, False, np.zeros(2), np.zeros((0, 5)), base, *ws)
+    compiled.rhs(0.5, x, model, law, gains, None, None, base, *ws)
     for index, point in enumerate(("hip", "swing_foot", "torso_tip")):
         F = np.array([12.0, -7.0])
         table = np.array([[0.0, 1.0, index, *F]])
         out = np.empty(6)
-        compiled.rhs(0.5, x, model, law, gains, False, np.zeros(2), table, out, *ws)
+        compiled.rhs(0.5, x, model, law, gains, None, table, out, *ws)
         J = point_jacobian(point, x[:3])
         expected = np.linalg.solve(mass_matrix(x[:3]), J.T @ F)
         np.testing.assert_allclose(out[3:] - base[3:], expected, rtol=1e-10, atol=1e-10)
         outside = np.empty(6)
-        compiled.rhs(1.5, x, model, law, gains, False, np.zeros(2), table, outside, *ws)
+        compiled.rhs(1.5, x, model, law, gains, None, table, outside, *ws)
         np.testing.assert_array_equal(outside, base)
 
 

@@ -6,8 +6,8 @@ instead called by name, which lets numba optimise it into the integrator; a walk
 takes about 1.1 ms instead of 2.5 ms (measured: a function-pointer call anywhere in the integrator's code
 stops that optimisation, so the engine is compiled in two variants, one per kind of ``law`` argument).
 Only light laws gain: the VMC law (a Jacobian and three oscillators per call) runs as fast through its
-pointer (7.9 against 7.3 ms for 20 steps, measured), and every listed law adds to the engine's one-time
-compile, so it is not listed.
+pointer (20 steps: 4.5 ms, against 4.7 ms for an engine compiled for that law alone, measured), and every
+listed law adds to the engine's one-time compile, so it is not listed.
 
 The engine takes the by-name branch only when the controller's law *is* the listed function (by
 identity), so a patched or subclassed law still runs as written.

@@ -156,7 +156,7 @@ def saturate(value, limit):
     return value
 
 
-_compile = njit(cache=True, nogil=True)
+_compile = njit(cache=True, nogil=True, inline="always")  # small formulas: typed into the caller, no separate library
 impact_event_kernel = _compile(impact_event)
 hip_fall_margin_kernel = _compile(hip_fall_margin)
 torso_fall_margin_kernel = _compile(torso_fall_margin)

@@ -83,9 +83,15 @@ for _a in (RK_C, RK_A, RK_B, RK_E, RK_P):
     _a.setflags(write=False)
 
 
+_internal = njit(cache=True, nogil=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
+"""For functions only compiled code calls: numba then builds no Python or C entry point for them, which
+saves about 0.4 s of the engine's one-time compile of about 6 s (measured)."""
+
+
 # --------------------------------------------------------------------------------------------- model
 
-@njit(cache=True, nogil=True, error_model="numpy")  # a singular M gives inf/NaN (then DIVERGED), not an exception
+# error_model numpy: a singular M gives inf/NaN (then DIVERGED), not an exception
+@njit(cache=True, nogil=True, error_model="numpy", no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def _solve3(A, r, out):
     """out = A^-1 r for a 3x3 A by LU with partial pivoting (A and r are overwritten)."""
     n = 3
@@ -116,7 +122,7 @@ def _solve3(A, r, out):
         out[i] = s / A[i, i]
 
 
-@njit(cache=True, nogil=True)
+@_internal
 def control(x, model, law, gains, u):
     """u = the law's torques at the (measured) state x, saturated at the model's torque limit."""
     apply_law(law, x, model, gains, u)
@@ -126,22 +132,23 @@ def control(x, model, law, gains, u):
 
 
 @njit(cache=True, nogil=True)
-def rhs(t, x, model, law, gains, held, u_held, pushes, out, M, b, u, tau, ddq, J):
+def rhs(t, x, model, law, gains, u_held, pushes, out, M, b, u, tau, ddq, J):
     """out = f(t, x) = [dq, ddq]: M ddq = B u + sum of active pushes J_p^T F - (C dq + G).
 
-    ``held`` True: u = u_held (sampled control); else u = the law at x (continuous control).
-    M, b, u, tau, ddq, J: workspace.
+    ``u_held`` None: u = the law at x (continuous control); else u = u_held (sampled control).
+    ``pushes`` None or rows [start, end, point, F_x, F_z]. M, b, u, tau, ddq, J: workspace.
+    (None is a type to numba, so a walk without pushes or sampling compiles without their code.)
     """
     mass_bias(x, model, M, b)
-    if held:
+    if u_held is None:
+        control(x, model, law, gains, u)
+    else:
         u[0] = u_held[0]
         u[1] = u_held[1]
-    else:
-        control(x, model, law, gains, u)
     input_torques(u, tau)
     for i in range(3):
         tau[i] -= b[i]
-    if pushes.shape[0] > 0:
+    if pushes is not None:
         have_jacobian = False
         for k in range(pushes.shape[0]):
             if pushes[k, 0] <= t < pushes[k, 1]:
@@ -177,7 +184,7 @@ def impact(q_minus, dq_minus, model, q_plus, dq_plus):
 
 # ---------------------------------------------------------------------------------------- integrator
 
-@njit(cache=True, nogil=True)
+@_internal
 def _rms(v):
     s = 0.0
     for i in range(v.shape[0]):
@@ -185,7 +192,7 @@ def _rms(v):
     return math.sqrt(s) / v.shape[0] ** 0.5
 
 
-@njit(cache=True, nogil=True)
+@_internal
 def _dense(t, t_old, h, y_old, Q, out):
     """RK45's dense output: y_old + h Q [x, x^2, x^3, x^4], x = (t - t_old) / h."""
     x = (t - t_old) / h
@@ -197,13 +204,13 @@ def _dense(t, t_old, h, y_old, Q, out):
         out[i] = h * (Q[i, 0] * p0 + Q[i, 1] * p1 + Q[i, 2] * p2 + Q[i, 3] * p3) + y_old[i]
 
 
-@njit(cache=True, nogil=True)
+@_internal
 def _event_on_dense(which, t, t_old, h, y_old, Q, model, rules, tmp):
     _dense(t, t_old, h, y_old, Q, tmp)
     return event_value(which, tmp, model, rules)
 
 
-@njit(cache=True, nogil=True)
+@_internal
 def _brentq(which, xa, xb, t_old, h, y_old, Q, model, rules, tmp):
     """scipy.optimize.brentq (scipy/optimize/Zeros/brentq.c) with xtol = rtol = 4 eps, maxiter 100."""
     xtol = 4 * EPS
@@ -265,7 +272,7 @@ def _brentq(which, xa, xb, t_old, h, y_old, Q, model, rules, tmp):
     return xcur
 
 
-@njit(cache=True, nogil=True)
+@_internal
 def _grow1(a, rows):
     new = np.empty(rows)
     for i in range(a.shape[0]):  # explicit loops: slice assignment costs seconds of compile time
@@ -273,7 +280,7 @@ def _grow1(a, rows):
     return new
 
 
-@njit(cache=True, nogil=True)
+@_internal
 def _grow2(a, rows):
     new = np.empty((rows, a.shape[1]))
     for i in range(a.shape[0]):
@@ -284,8 +291,8 @@ def _grow2(a, rows):
 
 
 
-@njit(cache=True, nogil=True)
-def integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, held, u_held,
+@_internal
+def integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, u_held,
                       grid_t0, grid_i, grid_end, T, X, U, n, budget):
     """One ``solve_ivp(RK45, (t0, t_bound), t_eval=grid, events=...)`` call, the swing phase or one hold
     interval of it.
@@ -293,7 +300,7 @@ def integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, held, u_
     ``y`` (6,) is the state at t0, overwritten with the state at the segment's end. The output grid is
     grid_t0 + k h for k = grid_i .. grid_end - 1 (h = the rules' sample period); the samples in
     (t0, t_bound] (and t0 itself when grid_i points at it) and the terminal event point are written into
-    T[n:], X[n:] and, for sampled control, the held torques into U[n:]. ``budget`` is the number of
+    T[n:], X[n:] and, for sampled control (``u_held`` not None), the held torques into U[n:]. ``budget`` is the number of
     integrator steps left in this swing phase.
 
     Returns (n_new, code, which, t_event, grid_i_new, steps_used): code SEGMENT_REACHED_END, SEGMENT_EVENT
@@ -318,7 +325,7 @@ def integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, held, u_
     err = np.empty(ny)
     steps = 0
 
-    rhs(t0, y, model, law, gains, held, u_held, pushes, f, M, b, u, tau, ddq, J)
+    rhs(t0, y, model, law, gains, u_held, pushes, f, M, b, u, tau, ddq, J)
 
     # select_initial_step (Hairer, Norsett & Wanner II.4), as scipy.
     interval = abs(t_bound - t0)
@@ -335,7 +342,7 @@ def integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, held, u_
     h0 = min(h0, interval)
     for i in range(ny):
         ystage[i] = y[i] + h0 * f[i]
-    rhs(t0 + h0, ystage, model, law, gains, held, u_held, pushes, tmp, M, b, u, tau, ddq, J)
+    rhs(t0 + h0, ystage, model, law, gains, u_held, pushes, tmp, M, b, u, tau, ddq, J)
     for i in range(ny):
         err[i] = (tmp[i] - f[i]) / (atol + abs(y[i]) * rtol)
     d2 = _rms(err) / h0 if h0 > 0 else np.inf
@@ -379,13 +386,13 @@ def integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, held, u_
                     for j in range(s):
                         acc += K[j, i] * RK_A[s, j]
                     ystage[i] = y[i] + acc * h
-                rhs(t + RK_C[s] * h, ystage, model, law, gains, held, u_held, pushes, K[s], M, b, u, tau, ddq, J)
+                rhs(t + RK_C[s] * h, ystage, model, law, gains, u_held, pushes, K[s], M, b, u, tau, ddq, J)
             for i in range(ny):
                 acc = 0.0
                 for j in range(6):
                     acc += K[j, i] * RK_B[j]
                 y_new[i] = y[i] + h * acc
-            rhs(t + h, y_new, model, law, gains, held, u_held, pushes, K[6], M, b, u, tau, ddq, J)
+            rhs(t + h, y_new, model, law, gains, u_held, pushes, K[6], M, b, u, tau, ddq, J)
             for i in range(ny):
                 acc = 0.0
                 for j in range(7):
@@ -438,7 +445,7 @@ def integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, held, u_
                 break
             T[n] = tg
             _dense(tg, t_old, hd, y, Q, X[n])
-            if held:
+            if u_held is not None:
                 U[n, 0] = u_held[0]
                 U[n, 1] = u_held[1]
             n += 1
@@ -447,7 +454,7 @@ def integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, held, u_
             if n == 0 or T[n - 1] < t_event:
                 T[n] = t_event
                 _dense(t_event, t_old, hd, y, Q, X[n])
-                if held:
+                if u_held is not None:
                     U[n, 0] = u_held[0]
                     U[n, 1] = u_held[1]
                 n += 1
@@ -462,15 +469,21 @@ def integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, held, u_
             g[e] = g_new[e]
 
 
-POINTER_RUN_SIGNATURE = types.Tuple((
+_RUN_RESULT = types.Tuple((
     types.float64[::1], types.float64[:, ::1], types.float64[:, ::1], types.int64, types.int64[::1],
     types.float64[::1], types.int64, types.int64, types.float64, types.int64,
-))(
-    types.float64[::1], types.float64[::1], types.float64[::1], LAW_TYPE, types.float64[::1],
-    types.float64[::1], types.float64[:, ::1], types.float64[::1], types.int64,
-    types.float64[::1], types.float64[:, ::1], types.float64[:, ::1],
-)
-"""run_into for a law called through its function pointer (compiled on first use, then cached)."""
+))
+
+
+def pointer_run_signature(pushes, sampling):
+    """The signature of run_into for a law called through its function pointer, with these pushes and
+    sampling arguments (None or arrays): one machine code per combination serves every such law."""
+    return _RUN_RESULT(
+        types.float64[::1], types.float64[::1], types.float64[::1], LAW_TYPE, types.float64[::1],
+        types.float64[::1], types.none if pushes is None else types.float64[:, ::1],
+        types.none if sampling is None else types.float64[::1], types.int64,
+        types.float64[::1], types.float64[:, ::1], types.float64[:, ::1],
+    )
 
 
 @njit(cache=True, nogil=True)
@@ -479,8 +492,10 @@ def run_into(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, 
 
     ``model`` = BipedParams.as_array(), ``law``/``gains`` the controller's (``law`` is a registered
     law's number, see :mod:`bipedlab.controllers.registry`, or a compiled law), ``rules`` =
-    HybridRules.as_array(), ``pushes`` = rows [start, end, point, F_x, F_z], ``sampling`` =
-    SampledControl.as_array() (period 0: continuous control). Buffers too small are replaced by larger
+    HybridRules.as_array(), ``pushes`` = None or rows [start, end, point, F_x, F_z], ``sampling`` =
+    None (continuous control) or SampledControl.as_array(). None is its own type to numba: each
+    combination used is compiled once (on first use, then cached), and the plain walk carries no push
+    or sampling code. Buffers too small are replaced by larger
     ones (returned), so a caller that keeps them (one set per thread, :mod:`bipedlab.batch`) stops
     allocating after the first runs. Returns (T, X, U, n, bounds, r0s, status, which, t_event, k_last)
     with the samples in the first n rows and bounds / r0s valid up to k_last (+ 1).
@@ -488,8 +503,6 @@ def run_into(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, 
     grid_points = np.int64(round(rules[R_MAX_STEP_DURATION] / rules[R_SAMPLE_PERIOD])) + 1
     h_grid = rules[R_SAMPLE_PERIOD]
     step_budget = np.int64(rules[R_MAX_INTEGRATOR_STEPS])
-    period = sampling[0]
-    sampled = period > 0
     bounds = np.zeros(num_steps + 1, dtype=np.int64)
     r0s = np.zeros(num_steps)
     y = np.empty(6)
@@ -524,11 +537,12 @@ def run_into(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, 
         for i in range(6):
             y_start[i] = y[i]
         code = SEGMENT_REACHED_END
-        if not sampled:
+        if sampling is None:
             n, code, which, t_event, grid_i, used = integrate_segment(
-                t0, t_bound, y, model, law, gains, rules, pushes, sampled, u_held,
+                t0, t_bound, y, model, law, gains, rules, pushes, None,
                 t0, grid_i, grid_points, T, X, U, n, budget)
         else:
+            period = sampling[0]
             j = np.int64(0)
             seg_start = t0
             while True:
@@ -539,7 +553,7 @@ def run_into(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, 
                 sample += 1
                 control(measured, model, law, gains, u_held)
                 n, code, which, t_event, grid_i, used = integrate_segment(
-                    seg_start, seg_end, y, model, law, gains, rules, pushes, sampled, u_held,
+                    seg_start, seg_end, y, model, law, gains, rules, pushes, u_held,
                     t0, grid_i, grid_points, T, X, U, n, budget)
                 budget -= used
                 if code != SEGMENT_REACHED_END or seg_end >= t_bound:
@@ -571,7 +585,7 @@ def run_into(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, 
             y[i] = q_plus[i]
             y[3 + i] = dq_plus[i]
         t0 = t_event
-    if not sampled:
+    if sampling is None:
         for i in range(n):
             control(X[i], model, law, gains, U[i])
     return T, X, U, n, bounds, r0s, status, which, t_event, k_last
@@ -580,15 +594,23 @@ def run_into(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, 
 def run_into_any(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, X, U):
     """:func:`run_into` for any compiled law: a registered law by its number (inlined), any other one
     through its function pointer (that variant is compiled the first time it is needed)."""
+    if pushes is not None and pushes.shape[0] == 0:
+        pushes = None
+    if sampling is not None and not sampling[0] > 0:
+        sampling = None
     number = inlined_law_number(law)
     if number is not None:
         return run_into(q0, dq0, model, np.int64(number), gains, rules, pushes, sampling, np.int64(num_steps),
                         T, X, U)
-    if POINTER_RUN_SIGNATURE.args not in run_into.signatures:
-        run_into.compile(POINTER_RUN_SIGNATURE)
+    signature = pointer_run_signature(pushes, sampling)
+    if signature.args not in run_into.signatures:
+        run_into.compile(signature)
     if LAW_SIGNATURE.args not in law.signatures:
         law.compile(LAW_SIGNATURE)
-    return run_into(q0, dq0, model, law, gains, rules, pushes, sampling, np.int64(num_steps), T, X, U)
+    # Called through the compiled variant's own entry point: calling run_into itself would type the law
+    # as its dispatcher and compile a whole engine for each law (and for each patched copy of one).
+    engine = run_into.overloads[signature.args].entry_point
+    return engine(q0, dq0, model, law, gains, rules, pushes, sampling, np.int64(num_steps), T, X, U)
 
 
 def run(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps):
