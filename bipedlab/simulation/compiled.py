@@ -83,15 +83,16 @@ for _a in (RK_C, RK_A, RK_B, RK_E, RK_P):
     _a.setflags(write=False)
 
 
-_internal = njit(cache=True, nogil=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
-"""For functions only compiled code calls: numba then builds no Python or C entry point for them, which
-saves about 0.4 s of the engine's one-time compile of about 6 s (measured)."""
+_INTERNAL = {"cache": True, "nogil": True, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
+"""njit options of functions only compiled code calls: numba then builds no Python or C entry point for
+them, which saves about 0.4 s of the engine's one-time compile of about 6 s (measured)."""
+_internal = njit(**_INTERNAL)
 
 
 # --------------------------------------------------------------------------------------------- model
 
 # error_model numpy: a singular M gives inf/NaN (then DIVERGED), not an exception
-@njit(cache=True, nogil=True, error_model="numpy", no_cpython_wrapper=True, no_cfunc_wrapper=True)
+@njit(**_INTERNAL, error_model="numpy")
 def _solve3(A, r, out):
     """out = A^-1 r for a 3x3 A by LU with partial pivoting (A and r are overwritten)."""
     n = 3
@@ -300,8 +301,8 @@ def integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, u_held,
     ``y`` (6,) is the state at t0, overwritten with the state at the segment's end. The output grid is
     grid_t0 + k h for k = grid_i .. grid_end - 1 (h = the rules' sample period); the samples in
     (t0, t_bound] (and t0 itself when grid_i points at it) and the terminal event point are written into
-    T[n:], X[n:] and, for sampled control (``u_held`` not None), the held torques into U[n:]. ``budget`` is the number of
-    integrator steps left in this swing phase.
+    T[n:], X[n:] and, for sampled control (``u_held`` not None), the held torques into U[n:]. ``budget``
+    is the number of integrator steps left in this swing phase.
 
     Returns (n_new, code, which, t_event, grid_i_new, steps_used): code SEGMENT_REACHED_END, SEGMENT_EVENT
     (terminal event ``which`` at ``t_event``), SEGMENT_FAILED or SEGMENT_BUDGET.
