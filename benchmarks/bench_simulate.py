@@ -112,22 +112,25 @@ def perturbed(n, seed=0):
 FIRST_CALL = (
     "import time; c = time.process_time(); t = time.perf_counter(); import bipedlab; t1 = time.perf_counter(); "
     "bipedlab.default_walk(); t2 = time.perf_counter(); c2 = time.process_time(); bipedlab.default_walk(); "
-    "t3 = time.perf_counter(); print(t1 - t, t2 - t1, t3 - t2, c2 - c)"
+    "t3 = time.perf_counter(); print(t1 - t, t2 - t1, t3 - t2, c2 - c, bipedlab.__file__)"
 )
 
 
 def first_call_times(checkout=None):
     """(import, first default_walk, second default_walk, CPU of import + first walk) [s] in fresh processes:
     cold then warm numba cache. ``checkout``: run another copy of the package (its root directory) instead."""
+    root = os.path.abspath(checkout) if checkout else os.path.dirname(os.path.dirname(bipedlab.__file__))
     out = {}
     with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        if checkout is not None:
-            env["PYTHONPATH"] = os.path.abspath(checkout)
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=root)
         for label in ("cold cache", "warm cache"):
-            text = subprocess.run([sys.executable, "-c", FIRST_CALL], env=env, check=True,
+            # cwd = the checkout too: ``python -c`` puts the working directory first on sys.path
+            text = subprocess.run([sys.executable, "-c", FIRST_CALL], env=env, cwd=root, check=True,
                                   capture_output=True, text=True).stdout
-            out[label] = tuple(float(v) for v in text.split())
+            *times, package = text.split()
+            if not package.startswith(root):
+                raise RuntimeError(f"the timed process imported {package}, not the package under {root}")
+            out[label] = tuple(float(v) for v in times)
     return out
 
 

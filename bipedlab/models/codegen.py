@@ -29,6 +29,7 @@ Scalar numba kernels of the swing-phase model M(q) ddq + C(q, dq) dq + G(q) = B 
 (leg relabelling of eq. 5, momentum matrices A-(q), A+(q)) and of the task-space Jacobian (report eq. 17,
 derived).
 ``par`` is BipedParams.as_array(): (m1, m2, m3, l1, l2, l3, g, torque_limit).
+Only compiled code calls them, so numba builds no Python or C entry point for them (a faster first compile).
 """
 import math
 
@@ -45,7 +46,7 @@ def _function(name: str, args: str, unpack: list[tuple[str, str]], outputs: list
     """One njit function: unpack the arguments, the cse temporaries, then ``out[...] = expr`` lines."""
     exprs = [e for _, e in outputs]
     temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("x"))
-    lines = ["@njit(cache=True, nogil=True)", f"def {name}({args}):"]
+    lines = ["@njit(cache=True, nogil=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)", f"def {name}({args}):"]
     lines += _unpack(unpack)
     for sym, expr in temps:
         lines.append(f"    {sym} = {pycode(expr, fully_qualified_modules=True)}")

@@ -4,12 +4,13 @@ Scalar numba kernels of the swing-phase model M(q) ddq + C(q, dq) dq + G(q) = B 
 (leg relabelling of eq. 5, momentum matrices A-(q), A+(q)) and of the task-space Jacobian (report eq. 17,
 derived).
 ``par`` is BipedParams.as_array(): (m1, m2, m3, l1, l2, l3, g, torque_limit).
+Only compiled code calls them, so numba builds no Python or C entry point for them (a faster first compile).
 """
 import math
 
 from numba import njit
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def mass_bias(x, par, M, b):
     q1 = x[0]
     q2 = x[1]
@@ -51,7 +52,7 @@ def mass_bias(x, par, M, b):
     b[2] = -x10*x12 - x11*x6*math.sin(q3)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def momentum_minus(q, par, A):
     q1 = q[0]
     q2 = q[1]
@@ -79,7 +80,7 @@ def momentum_minus(q, par, A):
     A[2, 2] = -l3**2*x4
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def momentum_plus(q, par, A):
     q1 = q[0]
     q2 = q[1]
@@ -110,7 +111,7 @@ def momentum_plus(q, par, A):
     A[2, 2] = -l3**2*x6
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def input_torques(u, tau):
     u1 = u[0]
     u2 = u[1]
@@ -119,7 +120,7 @@ def input_torques(u, tau):
     tau[2] = -u1 - u2
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def relabel(q_minus, q_plus):
     qm1 = q_minus[0]
     qm2 = q_minus[1]
@@ -129,7 +130,7 @@ def relabel(q_minus, q_plus):
     q_plus[2] = qm3
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def task_jacobian(q, par, J):
     q1 = q[0]
     q2 = q[1]
