@@ -36,7 +36,7 @@ walk (metrics-only batch runs): attracted to the cycle, another gait, a fall, or
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Sequence
 
 import numpy as np
@@ -47,6 +47,7 @@ from .batch import simulate_many
 from .controllers import VirtualConstraintPD
 from .impact import impact_map
 from .params import BipedParams
+from .models.three_link import COURSE_RULES, HybridRules
 from .simulate import COURSE_DQ0, COURSE_Q0, StopReason, has_fallen, impact_event_value, simulate
 
 SECTION_COORDINATES = ("q1", "q3", "dq1", "dq2", "dq3")
@@ -57,6 +58,10 @@ STATE_NAMES = ("q1", "q2", "q3", "dq1", "dq2", "dq3")
 
 BASIN_OUTCOMES = ("attracted", "other gait", "fell", "stood still", "fallen at start")
 """Meaning of the codes 0-4 in :attr:`Basin.outcome`."""
+
+PRECISE_RULES = replace(COURSE_RULES, rtol=1e-10, atol=1e-11)
+"""The course's hybrid rules with the integrator tightened from rtol 1e-5 to 1e-10 (atol 1e-11): for a return
+map, such as the VMC's, whose integration noise at the course tolerance hides the effect of a difference step."""
 
 FD_STEP = 1e-3  # difference step of the Jacobian [rad, rad/s]; see the module docstring
 
@@ -118,7 +123,11 @@ def _vector(value, n, name) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ReturnMap:
-    """The return map P of the post-impact section for one controller (one step of the hybrid walk).
+    """The return map P of the post-impact section for one controller (one step of the hybrid walk, or
+    ``impacts`` steps: the map over a gait that repeats every few impacts, such as the VMC's long step and
+    two corrective scuffs, whose one-step map has no fixed point). ``rules`` are the simulator's (a tighter
+    ``rtol`` makes P smooth where the course's 1e-5 leaves integration noise larger than a difference step's
+    effect, as for the VMC map).
 
     ``P(x)`` maps section coordinates to section coordinates; ``P.many(xs)`` a batch (n, 5) -> (n, 5) in
     one :func:`~bipedlab.batch.simulate_many` call (compiled engine, ``workers`` threads). A state whose
@@ -128,6 +137,12 @@ class ReturnMap:
     controller: Callable | None = field(default_factory=VirtualConstraintPD)
     params: BipedParams | None = None
     workers: int = 1
+    impacts: int = 1
+    rules: HybridRules = COURSE_RULES
+
+    def __post_init__(self) -> None:
+        if isinstance(self.impacts, bool) or not isinstance(self.impacts, (int, np.integer)) or self.impacts < 1:
+            raise ValueError(f"impacts must be a positive integer, got {self.impacts!r}")
 
     def __call__(self, x) -> np.ndarray:
         return self.many(np.atleast_2d(np.asarray(x, dtype=float)))[0]
@@ -139,15 +154,16 @@ class ReturnMap:
         return np.array([q for q, _ in lifted]), np.array([dq for _, dq in lifted])
 
     def steps(self, xs):
-        """The one-step Solutions from the section points xs."""
+        """The Solutions of ``impacts`` steps from the section points xs."""
         q0s, dq0s = self.states(xs)
-        return simulate_many(q0s, dq0s, self.controller, 1, self.params, workers=self.workers).solutions
+        return simulate_many(q0s, dq0s, self.controller, int(self.impacts), self.params,
+                             workers=self.workers, rules=self.rules).solutions
 
     def many(self, xs) -> np.ndarray:
         out = []
         for x, solution in zip(np.atleast_2d(xs), self.steps(xs)):
-            step = solution.steps[0]
-            if step.q_minus is None:
+            step = solution.steps[-1]
+            if solution.num_impacts < self.impacts or step.q_minus is None:
                 raise ReturnMapError(f"no impact from the section point x = {np.round(x, 6).tolist()}: {solution.message}")
             q_plus, dq_plus = impact_map(step.q_minus, step.dq_minus, solution.params)
             out.append(project(q_plus, dq_plus))
@@ -187,7 +203,9 @@ class LimitCycle:
     residual : max |P(x*) - x*| at the returned point
     converged : residual <= the tolerance asked for
     q, dq : the full post-impact state of the gait [rad, rad/s] (None for a generic map)
-    step_duration, step_length : of the periodic step [s], [m] (None for a generic map)
+    step_duration, step_length : of the periodic step [s], [m] (None for a generic map); for a cycle of
+        several impacts, the cycle's duration and the sum of its step lengths (its hip advance)
+    impacts : steps per period of the gait (1 for a one-step gait and for a generic map)
     """
 
     fixed_point: np.ndarray
@@ -202,12 +220,18 @@ class LimitCycle:
     dq: np.ndarray | None = None
     step_duration: float | None = None
     step_length: float | None = None
+    impacts: int = 1
     controller: Callable | None = field(default=None, repr=False, compare=False)
     params: BipedParams | None = field(default=None, repr=False, compare=False)
+    rules: HybridRules = field(default=COURSE_RULES, repr=False, compare=False)
 
     @property
     def moduli(self) -> np.ndarray:
         return np.abs(self.eigenvalues)
+
+
+FIXED_POINT_METHODS = ("newton", "iteration")
+"""How :func:`find_fixed_point` solves P(x) = x."""
 
 
 def find_fixed_point(
@@ -217,13 +241,23 @@ def find_fixed_point(
     step: float = FD_STEP,
     tol: float = 1e-6,
     max_iterations: int = 20,
+    method: str = "newton",
 ) -> LimitCycle:
-    """Newton's method on P(x) - x = 0 for any map ``func`` (R^n -> R^n, or an object with ``many``).
+    """Solve P(x) = x for any map ``func`` (R^n -> R^n, or an object with ``many``).
 
-    Each iteration builds J by central differences (:func:`jacobian`) and steps x <- x - (J - I)^-1 r with
-    r = P(x) - x. It stops when max |r| <= tol, or when the Newton step is below tol / 10 (the map's own
-    noise level), or after ``max_iterations``. The eigenvalues come from J at the returned point.
+    ``method="newton"``: each iteration builds J by central differences (:func:`jacobian`) and steps
+    x <- x - (J - I)^-1 r with r = P(x) - x. It stops when max |r| <= tol, or when the Newton step is below
+    tol / 10 (the map's own noise level), or after ``max_iterations``.
+
+    ``method="iteration"``: x <- P(x), the walk itself, until max |r| <= tol or ``max_iterations``. It
+    converges only to a stable fixed point, but it needs no derivative: the choice for a map that is not
+    smooth at the scale of a difference step (the VMC's three-impact map, whose scuff impacts and
+    bang-bang torques make the finite-difference Jacobian depend on the step; notebook 06).
+
+    Either way the eigenvalues come from J (central differences, ``step``) at the returned point.
     """
+    if method not in FIXED_POINT_METHODS:
+        raise ValueError(f"method must be one of {FIXED_POINT_METHODS}, got {method!r}")
     if isinstance(max_iterations, bool) or int(max_iterations) < 0:
         raise ValueError(f"max_iterations must be a non-negative integer, got {max_iterations!r}")
     if not (np.isfinite(tol) and tol > 0):
@@ -233,7 +267,18 @@ def find_fixed_point(
     n = len(x)
     iterations = 0
     best_x, best_r = x, np.inf
-    while True:
+    if method == "iteration":
+        while True:
+            image = many(x[None, :])[0]
+            res = float(np.max(np.abs(image - x)))
+            if res < best_r:
+                best_x, best_r = x, res
+            if res <= tol or iterations >= max_iterations:
+                break
+            x = image
+            iterations += 1
+        best_J = jacobian(func, best_x, step)
+    while method == "newton":
         J = jacobian(func, x, step)
         r = many(x[None, :])[0] - x
         res = float(np.max(np.abs(r)))
@@ -260,15 +305,23 @@ def find_fixed_point(
     )
 
 
-def gait_start(controller=None, params: BipedParams | None = None, warmup_steps: int = 10) -> np.ndarray:
-    """A first guess of the fixed point: the post-impact state after ``warmup_steps`` steps from the
-    course's initial state (the walk has usually settled by then)."""
+def gait_start(controller=None, params: BipedParams | None = None, warmup_steps: int = 10,
+               impacts: int = 1, rules: HybridRules = COURSE_RULES) -> np.ndarray:
+    """A first guess of the fixed point: a post-impact state after ``warmup_steps`` steps from the course's
+    initial state (the walk has usually settled by then).
+
+    With ``impacts`` > 1 (a gait that repeats every few impacts) it is the post-impact state, among the
+    ``impacts`` that follow the warm-up, that starts the longest step: the phase of the cycle where the old
+    stance leg trails behind the hip (q2 > 0), as the section requires.
+    """
     controller = VirtualConstraintPD() if controller is None else controller
-    solution = simulate(COURSE_Q0, COURSE_DQ0, controller, warmup_steps + 1, params)
-    if solution.num_impacts < warmup_steps:
-        raise ReturnMapError(f"the course start does not walk {warmup_steps} steps with this controller: "
-                             f"{solution.message}")
-    step = solution.steps[warmup_steps]
+    impacts = ReturnMap(controller, params, impacts=impacts).impacts  # validates impacts
+    solution = simulate(COURSE_Q0, COURSE_DQ0, controller, warmup_steps + impacts + 1, params, rules=rules)
+    if solution.num_impacts < warmup_steps + impacts:
+        raise ReturnMapError(f"the course start does not walk {warmup_steps + impacts} steps with this "
+                             f"controller: {solution.message}")
+    candidates = solution.steps[warmup_steps:warmup_steps + impacts]
+    step = max(candidates, key=lambda s: float(s.t_impact - s.t[0]))
     return project(step.q[0], step.dq[0])
 
 
@@ -277,30 +330,39 @@ def limit_cycle(
     x0=None,
     params: BipedParams | None = None,
     *,
+    impacts: int = 1,
+    warmup_steps: int = 10,
+    method: str = "newton",
+    rules: HybridRules = COURSE_RULES,
     step: float = FD_STEP,
     tol: float = 1e-6,
     max_iterations: int = 20,
     workers: int = 1,
 ) -> LimitCycle:
-    """The one-step periodic gait of ``controller`` (default: the course's :class:`VirtualConstraintPD`)
-    and its stability.
+    """The periodic gait of ``controller`` (default: the course's :class:`VirtualConstraintPD`) and its
+    stability.
 
-    x0 : first guess in section coordinates (default :func:`gait_start`, the state after 10 steps from the
-        course start). Returns a :class:`LimitCycle` with the fixed point, the five eigenvalues of the
-        return-map Jacobian, and the periodic step's full state, duration and length.
+    impacts : the period of the gait in impacts; the return map is taken over that many steps (1 for a
+        one-step gait; 3 for the VMC's settled cycle of one long step and two scuffs).
+    x0 : first guess in section coordinates (default :func:`gait_start`, a state ``warmup_steps`` steps
+        after the course start). method : "newton" (default) or "iteration", see :func:`find_fixed_point`.
+        Returns a :class:`LimitCycle` with the fixed point, the five eigenvalues of
+        the return-map Jacobian, and the periodic step's (or cycle's) full state, duration and length.
     """
     controller = VirtualConstraintPD() if controller is None else controller
     p = params_or_default(params)
-    P = ReturnMap(controller, p, workers)
-    x0 = gait_start(controller, p) if x0 is None else _vector(x0, len(SECTION_COORDINATES), "x0")
-    cycle = find_fixed_point(P, x0, step=step, tol=tol, max_iterations=max_iterations)
+    P = ReturnMap(controller, p, workers, impacts, rules)
+    x0 = (gait_start(controller, p, warmup_steps, P.impacts, rules) if x0 is None
+          else _vector(x0, len(SECTION_COORDINATES), "x0"))
+    cycle = find_fixed_point(P, x0, step=step, tol=tol, max_iterations=max_iterations, method=method)
     q, dq = lift(cycle.fixed_point, p)
-    one = P.steps(cycle.fixed_point[None, :])[0].steps[0]
+    steps = P.steps(cycle.fixed_point[None, :])[0].steps
     return LimitCycle(
         **{k: getattr(cycle, k) for k in ("fixed_point", "eigenvalues", "jacobian", "stable", "spectral_radius",
                                           "iterations", "residual", "converged")},
-        q=q, dq=dq, step_duration=float(one.t_impact - one.t[0]), step_length=one.length,
-        controller=controller, params=p,
+        q=q, dq=dq, step_duration=float(sum(s.t_impact - s.t[0] for s in steps)),
+        step_length=float(sum(s.length for s in steps)), impacts=P.impacts,
+        controller=controller, params=p, rules=rules,
     )
 
 
@@ -357,7 +419,8 @@ def basin_of_attraction(
 
     The other coordinates stay at the cycle's post-impact state; when q1 is varied and q2 is not, q2
     follows the post-impact section (:func:`section_q2`) so every start is a configuration right after an
-    impact. A start counts as attracted when all steps are taken and the last step's length and duration
+    impact. A start counts as attracted when all steps are taken and the last period's length and duration (its last
+    ``cycle.impacts`` steps)
     match the cycle's within the relative ``tolerance``. ``ranges`` default to +-0.15 rad for angles and
     +-1.5 rad/s for rates around the cycle. Runs are metrics-only batches of
     :func:`~bipedlab.batch.simulate_many` (compiled engine).
@@ -397,12 +460,14 @@ def basin_of_attraction(
     ok = np.array([np.all(np.isfinite(s)) and not has_fallen(s[:3], p) for s in states], dtype=bool)
     if np.any(ok):
         result = simulate_many(states[ok, :3], states[ok, 3:], cycle.controller, int(num_steps), p,
-                               workers=workers, metrics_only=True)
+                               workers=workers, metrics_only=True, rules=cycle.rules)
         codes = []
         for m in result.metrics:
             if m.status is StopReason.COMPLETED:
-                close = (abs(m.step_lengths[-1] - cycle.step_length) <= tolerance * abs(cycle.step_length)
-                         and abs(m.step_durations[-1] - cycle.step_duration) <= tolerance * cycle.step_duration)
+                n = cycle.impacts  # a full period: its sums do not depend on the phase the walk ends in
+                close = (abs(np.sum(m.step_lengths[-n:]) - cycle.step_length) <= tolerance * abs(cycle.step_length)
+                         and abs(np.sum(m.step_durations[-n:]) - cycle.step_duration)
+                         <= tolerance * cycle.step_duration)
                 codes.append(0 if close else 1)
             else:
                 codes.append(2 if m.status is StopReason.FELL else 3)
@@ -413,6 +478,8 @@ def basin_of_attraction(
 
 __all__ = [
     "BASIN_OUTCOMES",
+    "FIXED_POINT_METHODS",
+    "PRECISE_RULES",
     "Basin",
     "LimitCycle",
     "ReturnMap",

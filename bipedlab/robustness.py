@@ -58,6 +58,10 @@ def _check_positive(name, value):
 class GaitCycle:
     """The periodic pattern of a walk's impacts (the VMC gait repeats every few impacts, not every one).
 
+    It gives the period and the timing of a simulated walk (what a push sweep over the cycle needs). The
+    periodic state itself, the fixed point of the return map over ``impacts`` steps, and its stability come
+    from :func:`bipedlab.limit_cycle.limit_cycle` (``impacts=cycle.impacts``).
+
     Attributes
     ----------
     impacts : int
@@ -68,9 +72,6 @@ class GaitCycle:
         Absolute time of the impact that starts the chosen cycle [s].
     start_step : int
         Index (0-based) of the step that starts at ``start_time``.
-    q, dq : (3,) arrays
-        A start on the cycle [rad, rad/s]: the post-impact state at the same phase as ``start_time`` but in
-        the *last* complete cycle of the walk (the best converged one).
     mismatch : float
         max |x_k - x_{k - impacts}| over the checked post-impact states (how periodic it is).
     """
@@ -79,8 +80,6 @@ class GaitCycle:
     duration: float
     start_time: float
     start_step: int
-    q: np.ndarray
-    dq: np.ndarray
     mismatch: float
 
 
@@ -119,9 +118,8 @@ def gait_cycle(solution: Solution, *, max_period: int = 8, tol: float = 1e-3, af
         raise ValueError(f"no complete cycle starts after t = {after_time} s")
     k = candidates[0]
     duration = float(times[k + p] - times[k]) if k + p < len(times) else float(times[-1] - times[-1 - p])
-    last = k + p * ((len(x) - 1 - k) // p)
     return GaitCycle(impacts=p, duration=duration, start_time=float(times[k]), start_step=k + 1,
-                     q=x[last, :3].copy(), dq=x[last, 3:].copy(), mismatch=mismatch)
+                     mismatch=mismatch)
 
 
 def step_midpoint(solution: Solution, step: int) -> float:

@@ -164,3 +164,58 @@ def test_basin_over_q1_stays_on_the_section(cycle):
     basin = basin_of_attraction(cycle, ("q1", "dq1"), ranges=((-0.35, -0.25), (0.6, 1.0)), resolution=3,
                                 num_steps=10)
     assert basin.attracted[1, 1]
+
+
+# --- the VMC gait: a cycle of three impacts ------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def vmc_cycle():
+    from bipedlab.controllers.vmc import VMCOscillators
+    from bipedlab.limit_cycle import PRECISE_RULES
+
+    return limit_cycle(VMCOscillators(), impacts=3, warmup_steps=30, rules=PRECISE_RULES, tol=1e-9)
+
+
+def test_vmc_three_impact_fixed_point(vmc_cycle):
+    from bipedlab.controllers.vmc import VMCOscillators
+    from bipedlab.limit_cycle import PRECISE_RULES
+
+    assert vmc_cycle.impacts == 3 and vmc_cycle.converged
+    # the residual, recomputed here with a fresh map: three steps from x* land on x*
+    P3 = ReturnMap(VMCOscillators(), impacts=3, rules=PRECISE_RULES)
+    assert np.max(np.abs(P3(vmc_cycle.fixed_point) - vmc_cycle.fixed_point)) < 1e-8
+    # but not one step: the one-step map moves x* (the gait is not a one-impact cycle)
+    P1 = ReturnMap(VMCOscillators(), impacts=1, rules=PRECISE_RULES)
+    assert np.max(np.abs(P1(vmc_cycle.fixed_point) - vmc_cycle.fixed_point)) > 0.1
+    # the course walk (course tolerance rtol 1e-5) settles there: 57 steps in, within the integration error
+    walk = bipedlab.simulate(bipedlab.COURSE_Q0, bipedlab.COURSE_DQ0, VMCOscillators(), 60)
+    starts = [project(s.q[0], s.dq[0]) for s in walk.steps[57:60]]
+    assert min(np.max(np.abs(x - vmc_cycle.fixed_point)) for x in starts) < 1e-3
+    # one long step and two short scuffs
+    durations = [s.t_impact - s.t[0] for s in P3.steps(vmc_cycle.fixed_point[None, :])[0].steps]
+    assert durations[0] > 0.3 and max(durations[1:]) < 0.05
+    assert vmc_cycle.step_duration == pytest.approx(sum(durations), abs=1e-12)
+
+
+def test_vmc_cycle_eigenvalues(vmc_cycle):
+    from bipedlab.controllers.vmc import VMCOscillators
+    from bipedlab.limit_cycle import PRECISE_RULES
+
+    P3 = ReturnMap(VMCOscillators(), impacts=3, rules=PRECISE_RULES)
+    # the Jacobian recomputed with other difference steps (central, and one-sided here): the same spectrum
+    x = vmc_cycle.fixed_point
+    h = 1e-4
+    base = P3(x)
+    forward = np.array([(P3(x + h * e) - base) / h for e in np.eye(5)]).T
+    for J in (forward, jacobian(P3, x, 3e-3)):
+        rho = np.max(np.abs(np.linalg.eigvals(J)))
+        assert rho == pytest.approx(vmc_cycle.spectral_radius, abs=0.01)
+    assert vmc_cycle.stable and vmc_cycle.spectral_radius < 1
+    # the eigenvalues predict the simulated decay of a small deviation over three cycles
+    rng = np.random.default_rng(1)
+    delta = 1e-4 * rng.normal(size=5)
+    y, predicted = x + delta, delta.copy()
+    for _ in range(3):
+        y, predicted = P3(y), vmc_cycle.jacobian @ predicted
+    assert np.linalg.norm((y - x) - predicted) < 0.05 * np.linalg.norm(predicted) + 1e-8

@@ -26,11 +26,12 @@ def test_vmc_gait_repeats_every_three_impacts(walk):
     assert cycle.impacts == 3 and cycle.mismatch < 1e-3
     assert cycle.start_time >= 3.0
     assert 0.3 < cycle.duration < 0.5
-    # starting on the cycle: three impacts later the post-impact state is back
-    again = simulate(cycle.q, cycle.dq, VMC, 3 * 5)
-    x = lambda s: np.concatenate((s.q[0], s.dq[0]))  # noqa: E731
-    np.testing.assert_allclose(x(again.steps[12]), x(again.steps[9]), atol=2e-3)
-    assert again.impact_times[2] - again.t[0] == pytest.approx(cycle.duration, abs=5e-3)  # still settling at 3 s
+    # the chosen cycle: three impacts from start_time, and the next three take as long (settled)
+    k = cycle.start_step
+    assert walk.steps[k].t[0] == pytest.approx(cycle.start_time)
+    assert walk.steps[k + 2].t_impact - walk.steps[k].t[0] == pytest.approx(cycle.duration, abs=1e-9)
+    assert walk.steps[k + 5].t_impact - walk.steps[k + 3].t[0] == pytest.approx(cycle.duration, abs=5e-3)
+    # the periodic state itself is the fixed point of the three-impact return map (tests/test_limit_cycle.py)
 
 
 def test_gait_cycle_errors(walk):
