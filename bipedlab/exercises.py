@@ -9,7 +9,8 @@ and runs the check cell below it:
     … 03.energy_loss: not attempted yet (replace the ... in the cell above with your answer)
 
 The checks compare with the package's own functions (``bipedlab.kinematics``, ``dynamics``, ``impact``,
-``integrators``, ``simulate``, ``optimize``, ``limit_cycle``): one source for every formula. A check never
+``integrators``, ``simulate``, ``optimize``, ``limit_cycle``, ``controllers.vmc``, ``robustness``,
+``models.continuous``): one source for every formula. A check never
 shows a traceback: an exception in the student's code is reported in one line, with the hint.
 :func:`evaluate` returns the verdict as a :class:`Feedback` instead of printing it (the tests use it).
 :func:`exercises` lists the exercises of a notebook; reference solutions are in the repository's tests.
@@ -73,7 +74,7 @@ def _exercise(key: str, task: str, hint: str):
 
 
 def exercises(notebook: str | None = None) -> list[Exercise]:
-    """The exercises, all or those of one notebook ("01" ... "05")."""
+    """The exercises, all or those of one notebook ("01" ... "07")."""
     return [e for k, e in _REGISTRY.items() if notebook is None or k.split(".")[0] == notebook]
 
 
@@ -549,5 +550,247 @@ def _limit_cycle_steps(answer):
         raise _Wrong(f"n = {int(round(got))} steps is not the estimate.")
     return f"correct: {expected} steps."
 
+
+
+# ---------------------------------------------------------------------------------------------------------
+# 06 virtual model control
+
+
+@_exercise(
+    "06.critical_stiffness",
+    "The critical spring constants (k_h, k_s, k_t) [N/rad] of the three oscillators for the report's initial "
+    "set, b = 100 N s/rad each, with the default masses and lengths (eq. 27): 3 numbers.",
+    "Critical damping b_sys^2 = 4 m_sys k_sys with m_sys = m (l/2)^2, b_sys = b l and k_sys = k l -+ m g l / 2 "
+    "gives k = b^2 / (m l) + m g / 2 for the inverted pendulums (hip: link 1, torso: link 3) and "
+    "k = b^2 / (m l) - m g / 2 for the hanging swing leg (link 2).",
+)
+def _critical_stiffness(answer):
+    from .controllers.vmc import VMCOscillators
+    from .params import DEFAULT_PARAMS as p
+
+    expected = np.array(VMCOscillators.report_initial().stiffnesses())
+    got = _array(answer, (3,), "(k_h, k_s, k_t)")
+    if not np.allclose(got, expected, rtol=1e-6):
+        extra = ""
+        bs = [b * b / (m * l) for b, m, l in ((100, p.m1, p.l1), (100, p.m2, p.l2), (100, p.m3, p.l3))]
+        if np.allclose(got, bs, rtol=1e-6):
+            extra = " That is b^2 / (m l) without the gravity term."
+        elif np.allclose(got[[0, 2]], expected[[0, 2]], rtol=1e-6):
+            extra = " The hip and torso are right: check the sign of the gravity term for the swing leg."
+        elif np.allclose(got, [100.0**2 / m for m in (p.m1, p.m2, p.m3)], rtol=1e-6):
+            extra = " That is b^2 / m, the k_sys / m_sys ratio's numerator, not the spring constant k."
+        raise _Wrong(f"{np.round(got, 2).tolist()} N/rad are not the critical constants.{extra}")
+    return f"correct: k = {np.round(expected, 1).tolist()} N/rad (the report's table prints these as k_sys)."
+
+
+@_exercise(
+    "06.pseudo_inverse",
+    "The pseudo-inverse B+ of B = [[1, 0], [0, 1], [-1, -1]] (eq. 18): a 2 x 3 array.",
+    "B+ = (B^T B)^-1 B^T for a B with independent columns; check that B+ B is the 2 x 2 identity.",
+)
+def _pseudo_inverse(answer):
+    from .controllers.vmc import B_PINV, INPUT_MATRIX
+
+    got = _array(answer, B_PINV.shape, "B+")
+    if not np.allclose(got, B_PINV, atol=1e-9):
+        extra = ""
+        if np.allclose(got, INPUT_MATRIX.T):
+            extra = " That is B^T: B^T B is not the identity here."
+        elif np.allclose(got, 3 * B_PINV):
+            extra = " Right shape and pattern, but the factor (B^T B)^-1 brings a 1/3."
+        elif np.allclose(got @ INPUT_MATRIX, np.eye(2), atol=1e-9):
+            extra = " It is a left inverse (X B = I) but not the pseudo-inverse, which is the one whose rows lie in the range of B."
+        raise _Wrong(f"{np.round(got, 4).tolist()} is not B+.{extra}")
+    return "correct: B+ = 1/3 [[2, -1, -1], [-1, 2, -1]], and B B+ projects onto the torques that sum to zero."
+
+
+VMC_EXERCISE_Q = (0.1, -0.25, 0.2)
+VMC_EXERCISE_DQ = (0.5, 1.0, -1.0)
+
+
+@_exercise(
+    "06.vmc_torque",
+    "The two hip torques u = B+ J^T F [N m] (eq. 18, before the +-30 N m clip) of the optimised set "
+    "VMCOscillators() at q = [0.1, -0.25, 0.2], dq = [0.5, 1.0, -1.0]: 2 numbers.",
+    "Get the key-point forces with VMCOscillators().task_forces(q, dq) (6 numbers) and the Jacobian with "
+    "bipedlab.kinematics.task_space_jacobian(q) (6 x 3); tau = J^T F has 3 entries, and B+ maps it to the 2 "
+    "motor torques.",
+)
+def _vmc_torque(answer):
+    from .controllers.vmc import B_PINV, VMCOscillators
+    from .kinematics import task_space_jacobian
+    from .params import DEFAULT_PARAMS as p
+
+    vmc = VMCOscillators()
+    expected = vmc.unclipped_torques(VMC_EXERCISE_Q, VMC_EXERCISE_DQ)
+    got = _array(answer, (2,), "u")
+    if not np.allclose(got, expected, rtol=1e-6, atol=1e-6):
+        tau = task_space_jacobian(np.array(VMC_EXERCISE_Q)).T @ vmc.task_forces(VMC_EXERCISE_Q, VMC_EXERCISE_DQ)
+        extra = ""
+        if np.allclose(got, np.clip(expected, -p.torque_limit, p.torque_limit)):
+            extra = " That is the clipped torque; the exercise asks for u before the clip."
+        elif np.allclose(got, tau[:2]):
+            extra = " That is the first two entries of J^T F: B+ is missing."
+        elif np.allclose(got, B_PINV @ -tau):
+            extra = " The sign is flipped."
+        raise _Wrong(f"u = {np.round(got, 3).tolist()} N m is not the VMC torque.{extra}")
+    inside = bool(np.all(np.abs(expected) <= p.torque_limit))
+    return (f"correct: u = {np.round(expected, 2).tolist()} N m ({'inside' if inside else 'beyond'} the "
+            f"+-{p.torque_limit:g} N m clip at this state).")
+
+
+PUSH_EXERCISE_STEP = 5
+PUSH_EXERCISE_TOLERANCE = 3.0  # [N]
+
+
+@functools.cache
+def _pd_push_threshold() -> float:
+    from .controllers import VirtualConstraintPD
+    from .robustness import push_threshold, step_midpoint
+    from .simulate import default_walk
+
+    onset = step_midpoint(default_walk(PUSH_EXERCISE_STEP), PUSH_EXERCISE_STEP)
+    return push_threshold(VirtualConstraintPD(), +1, onset=onset, max_force=400.0, tol=0.25, grid=41,
+                          workers=1).threshold
+
+
+@_exercise(
+    "06.pd_push",
+    "The largest forward push F_x [N] on the hip, for 0.2 s from the midpoint of step 5, that the course's PD "
+    "gait (VirtualConstraintPD(), course start) survives, to +-3 N. Survived: 10 impacts after the push, no fall.",
+    "Simulate with push=Push((F, 0), start=onset) and count the impacts after onset + 0.2 s; bisect on F "
+    "between a force that is survived and one that is not (bipedlab.robustness.step_midpoint gives the onset). "
+    "The PD gait is far less robust than the VMC set.",
+)
+def _pd_push(answer):
+    expected = _pd_push_threshold()
+    got = _number(answer, "F")
+    if abs(got - expected) > PUSH_EXERCISE_TOLERANCE:
+        extra = " Is that the VMC set's threshold?" if got > 80 else ""
+        extra += " A pull is negative; the exercise asks for a push (F_x > 0)." if got < 0 else ""
+        raise _Wrong(f"F = {got:.1f} N is not the threshold.{extra}")
+    return f"correct: the PD gait survives pushes up to about {expected:.0f} N at that onset."
+
+
+# ---------------------------------------------------------------------------------------------------------
+# 07 continuous model
+
+
+@functools.cache
+def _ground_force_law():
+    """The package's ground force of eq. 49 (saturated) as a function (z, xdot, zdot) -> (f_x, f_z), default
+    continuous parameters."""
+    import sympy as sp
+
+    from .models import continuous as cm
+
+    force, (z, xd, zd) = cm.symbolic_ground_force()
+    values = dict(zip(cm.symbols()[5], cm.DEFAULT_CONTINUOUS_PARAMS.contact_args()))
+    f = sp.lambdify((z, xd, zd), force.subs(values), "numpy")
+    return lambda x: np.asarray(f(*x), dtype=float).reshape(2)
+
+
+CONTACT_PROBES = (
+    (-0.002, 0.01, -0.05),   # in the ground, sinking slowly
+    (-0.003, 0.0, -0.2),     # sinking fast: the damper saturates at 5000 N
+    (-0.002, 0.2, 0.05),     # rising: the one-sided damper is off
+    (0.002, 0.1, -0.05),     # 2 mm above the ground: the sigmoids already act
+    (-0.004, -1.0, 0.0),     # sliding backwards: f_x saturates
+)
+
+
+@_exercise(
+    "07.contact_force",
+    "Write f(z, xdot, zdot) -> (f_x, f_z): the ground force [N] of eq. 49 on a foot at height z [m] with "
+    "velocity (xdot, zdot) [m/s], with k = 100, d_x = 1e4, d_z = 1e5, alpha = beta = gamma = 1000 and each "
+    "component saturated at +-5000 N.",
+    "f_x = -d_x xdot / (1 + e^(alpha z)); f_z = -k e^(-beta z) z - d_z min(zdot, 0) / (1 + e^(gamma z)) "
+    "(eq. 49: the damper only acts while the foot moves down); then clip each component to [-5000, 5000].",
+)
+def _contact_force(answer):
+    if not callable(answer):
+        raise _Wrong(f"expected a function f(z, xdot, zdot), got {type(answer).__name__}.")
+    law = _ground_force_law()
+
+    def diagnose(got, expected, x):
+        z, xd, zd = x
+        if np.any(np.abs(got) > 5000 + 1e-6):
+            return "The saturation at +-5000 N is missing."
+        if zd > 0 and not np.isclose(got[1], expected[1]):
+            return "While the foot rises the damper is off (eq. 49, min(zdot, 0)); that is eq. 46's two-sided damper."
+        if np.allclose(got, -expected):
+            return "The signs are flipped: the ground pushes up (f_z > 0) on a foot below z = 0."
+        return ""
+
+    for x in CONTACT_PROBES:
+        expected = law(x)
+        got = _array(_call(answer, *x), (2,), "f(z, xdot, zdot)")
+        if not np.allclose(got, expected, rtol=1e-6, atol=1e-6):
+            extra = diagnose(got, expected, x)
+            raise _Wrong(f"at (z, xdot, zdot) = {list(x)} your f gives {np.round(got, 3).tolist()} N, expected "
+                         f"{np.round(expected, 3).tolist()} N.{' ' + extra if extra else ''}")
+    return "correct: eq. 49 with the saturation (the code writes min and clip with |.|, one expression for numpy and CasADi)."
+
+
+DET_EXERCISE_Q = (0.0, 0.45, 0.3, 0.3, 0.3)
+
+
+@_exercise(
+    "07.mass_matrix_determinant",
+    "det M of the continuous model at q = [x_g, z_g, q1, q2, q3] = [0, 0.45, 0.3, 0.3, 0.3], for the report's "
+    "point masses and for rods (I = m l^2 / 12): 2 numbers [det_point, det_rods].",
+    "All three links are parallel at this q. With point masses the hip can slide across the links without "
+    "moving any mass; use bipedlab.models.continuous.mass_matrix(q, params) with REPORT_PARAMS and "
+    "DEFAULT_CONTINUOUS_PARAMS.",
+)
+def _det_mass_matrix(answer):
+    from .models import continuous as cm
+
+    point = cm.mass_matrix_determinant(DET_EXERCISE_Q, cm.REPORT_PARAMS)
+    rods = cm.mass_matrix_determinant(DET_EXERCISE_Q, cm.DEFAULT_CONTINUOUS_PARAMS)
+    got = _array(answer, (2,), "[det_point, det_rods]")
+    scale = abs(rods)
+    if abs(got[0] - point) > 1e-6 * scale:
+        raise _Wrong(f"det_point = {got[0]:.6g} is not right: what do parallel links do to a point-mass model?")
+    if not math.isclose(got[1], rods, rel_tol=1e-6):
+        extra = " That is the point-mass value." if abs(got[1]) < 1e-6 * scale else ""
+        raise _Wrong(f"det_rods = {got[1]:.6g} is not right.{extra}")
+    return f"correct: det M = 0 with point masses (singular), {rods:.4g} with rods."
+
+
+@functools.cache
+def _stiff_state_and_limit() -> tuple[float, float]:
+    from .integrators import stability_limit
+    from .models import continuous as cm
+
+    x = cm.standing_state(cm.DEFAULT_CONTINUOUS_PARAMS, q_legs=0.15)
+    x[6] = -0.01  # sinking at 1 cm/s
+    eig = np.linalg.eigvals(cm.dynamics_jacobian(x, None, cm.DEFAULT_CONTINUOUS_PARAMS))
+    fastest = complex(eig[np.argmax(np.abs(eig))])
+    return abs(fastest), stability_limit("rk4", fastest)
+
+
+@_exercise(
+    "07.rk4_step_limit",
+    "The robot standing with the legs at +-0.15 rad (standing_state(q_legs=0.15)), sinking at 1 cm/s (x[6] = "
+    "-0.01): the largest RK4 step [s] that is stable on the fastest eigenvalue of the dynamics Jacobian.",
+    "Take the eigenvalue of largest modulus of cm.dynamics_jacobian(x) and find where RK4's amplification "
+    "|1 + z + z^2/2 + z^3/6 + z^4/24|, z = lambda dt, reaches 1 (notebook 04's stability_limit does it); on "
+    "the negative real axis that is |lambda| dt = 2.785.",
+)
+def _rk4_step_limit(answer):
+    modulus, expected = _stiff_state_and_limit()
+    got = _number(answer, "dt")
+    if not math.isclose(got, expected, rel_tol=0.01):
+        extra = ""
+        if math.isclose(got, 2.0 / modulus, rel_tol=0.02):
+            extra = " 2 / |lambda| is explicit Euler's limit; RK4's stability region reaches further."
+        elif math.isclose(got, 1.0 / modulus, rel_tol=0.02):
+            extra = " 1 / |lambda| is the fastest time constant, not a step limit."
+        elif math.isclose(got, 1000 * expected, rel_tol=0.01):
+            extra = " That looks like milliseconds; give seconds."
+        raise _Wrong(f"dt = {got:.4g} s is not the limit.{extra}")
+    return (f"correct: |lambda| = {modulus:.0f} 1/s, so RK4 needs dt < {1000 * expected:.3f} ms, far below the 1-2 ms one "
+            f"would like: the contact law is stiff.")
 
 __all__ = ["Exercise", "Feedback", "check", "evaluate", "exercises"]

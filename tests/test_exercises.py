@@ -10,7 +10,7 @@ from tests.exercise_solutions.solutions import REFERENCE, WRONG as WRONG_ANSWERS
 
 KEYS = [e.key for e in exercises()]
 FUNCTION_EXERCISES = ("01.jacobian_entry", "01.swing_foot_height", "02.potential_energy", "02.gravity_vector",
-                      "04.semi_implicit_euler", "05.outputs")  # the answer is a function the student writes
+                      "04.semi_implicit_euler", "05.outputs", "07.contact_force")  # the answer is a function the student writes
 
 
 def _value(answer):
@@ -20,7 +20,7 @@ def _value(answer):
 
 def test_every_exercise_has_a_reference_and_wrong_answers():
     assert set(KEYS) == set(REFERENCE) == set(WRONG_ANSWERS)
-    for nb in ("01", "02", "03", "04", "05"):
+    for nb in ("01", "02", "03", "04", "05", "06", "07"):
         assert 2 <= len(exercises(nb)) <= 4, nb
 
 
@@ -34,7 +34,7 @@ def test_reference_solution_passes(key):
 @pytest.mark.parametrize("key", KEYS)
 def test_typical_wrong_answers_fail_with_a_hint(key):
     for answer in WRONG_ANSWERS[key]:
-        feedback = evaluate(key, answer)
+        feedback = evaluate(key, _value(answer))
         assert feedback.status == WRONG, (answer, str(feedback))
         assert str(feedback).startswith("✘") and "Hint:" in feedback.message
 
@@ -82,6 +82,18 @@ def test_hints_name_the_typical_mistake():
     assert "percentage" in evaluate("03.energy_loss", 27.9).message
     assert "explicit Euler" in evaluate("04.semi_implicit_euler", WRONG_ANSWERS["04.semi_implicit_euler"][0]).message
     assert "report prints" in evaluate("01.jacobian_entry", 0 * WRONG_ANSWERS["01.jacobian_entry"][1]).message
+
+
+def test_hints_of_06_and_07_name_the_typical_mistake():
+    from tests.exercise_solutions import solutions as s
+
+    assert "swing leg" in evaluate("06.critical_stiffness", s.critical_constants_all_plus()).message
+    assert "1/3" in evaluate("06.pseudo_inverse", 3 * s.pseudo_inverse()).message
+    assert "B+ is missing" in evaluate("06.vmc_torque", s.vmc_torque_without_pinv()).message
+    assert "saturation" in evaluate("07.contact_force", s.contact_force_unsaturated).message
+    assert "two-sided" in evaluate("07.contact_force", s.contact_force_two_sided).message
+    assert "explicit Euler" in evaluate("07.rk4_step_limit", s.euler_step_limit()).message
+    assert "point-mass" in evaluate("07.mass_matrix_determinant", [0.0, 0.0]).message
 
 
 def test_unknown_exercise_is_a_value_error():

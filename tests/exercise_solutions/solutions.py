@@ -124,6 +124,110 @@ def steps_to_shrink():
     return n
 
 
+# --- 06 virtual model control ---------------------------------------------------------------------------------------------
+
+
+def critical_constants():
+    b = 100.0
+    return [b**2 / (M1 * L1) + M1 * G0 / 2, b**2 / (M2 * L2) - M2 * G0 / 2, b**2 / (M3 * L3) + M3 * G0 / 2]
+
+
+def critical_constants_all_plus():  # wrong: the swing leg treated as an inverted pendulum
+    b = 100.0
+    return [b**2 / (M1 * L1) + M1 * G0 / 2, b**2 / (M2 * L2) + M2 * G0 / 2, b**2 / (M3 * L3) + M3 * G0 / 2]
+
+
+B_MATRIX = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, -1.0]])
+
+
+def pseudo_inverse():
+    return np.linalg.inv(B_MATRIX.T @ B_MATRIX) @ B_MATRIX.T
+
+
+VMC_Q, VMC_DQ = np.array([0.1, -0.25, 0.2]), np.array([0.5, 1.0, -1.0])
+
+
+def vmc_torque():
+    from bipedlab.controllers.vmc import VMCOscillators
+    from bipedlab.kinematics import task_space_jacobian
+
+    F = VMCOscillators().task_forces(VMC_Q, VMC_DQ)
+    return pseudo_inverse() @ task_space_jacobian(VMC_Q).T @ F
+
+
+def vmc_torque_without_pinv():  # wrong: J^T F, first two entries
+    from bipedlab.controllers.vmc import VMCOscillators
+    from bipedlab.kinematics import task_space_jacobian
+
+    return (task_space_jacobian(VMC_Q).T @ VMCOscillators().task_forces(VMC_Q, VMC_DQ))[:2]
+
+
+def pd_push_by_bisection():
+    from bipedlab import COURSE_DQ0, COURSE_Q0, Push, default_walk, simulate
+    from bipedlab.robustness import step_midpoint
+
+    onset = step_midpoint(default_walk(5), 5)
+
+    def survived(force):
+        run = simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 40, push=Push((force, 0.0), start=onset))
+        return int(np.sum(run.impact_times > onset + 0.2)) >= 10
+
+    lo, hi = 0.0, 20.0
+    while survived(hi):  # march up in 20 N steps to the first failure, then bisect
+        lo, hi = hi, hi + 20.0
+    while hi - lo > 1.0:
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if survived(mid) else (lo, mid)
+    return lo
+
+
+# --- 07 continuous model ---------------------------------------------------------------------------------------------
+
+
+def contact_force(z, xdot, zdot):
+    k, d_x, d_z, a = 100.0, 1e4, 1e5, 1000.0
+    fx = -d_x * xdot / (1 + math.exp(a * z))
+    fz = -k * math.exp(-a * z) * z - d_z * min(zdot, 0.0) / (1 + math.exp(a * z))
+    return np.clip([fx, fz], -5000.0, 5000.0)
+
+
+def contact_force_unsaturated(z, xdot, zdot):  # wrong: no saturation
+    k, d_x, d_z, a = 100.0, 1e4, 1e5, 1000.0
+    return np.array([-d_x * xdot / (1 + math.exp(a * z)),
+                     -k * math.exp(-a * z) * z - d_z * min(zdot, 0.0) / (1 + math.exp(a * z))])
+
+
+def contact_force_two_sided(z, xdot, zdot):  # wrong: eq. 46's damper, also while the foot rises
+    k, d_x, d_z, a = 100.0, 1e4, 1e5, 1000.0
+    return np.clip([-d_x * xdot / (1 + math.exp(a * z)),
+                    -k * math.exp(-a * z) * z - d_z * zdot / (1 + math.exp(a * z))], -5000.0, 5000.0)
+
+
+def determinants():
+    from bipedlab.models import continuous as cm
+
+    q = [0.0, 0.45, 0.3, 0.3, 0.3]
+    return [np.linalg.det(cm.mass_matrix(q, cm.REPORT_PARAMS)), np.linalg.det(cm.mass_matrix(q, cm.DEFAULT_CONTINUOUS_PARAMS))]
+
+
+def rk4_step_limit():
+    from bipedlab.integrators import stability_limit
+    from bipedlab.models import continuous as cm
+
+    x = cm.standing_state(q_legs=0.15)
+    x[6] = -0.01
+    eig = np.linalg.eigvals(cm.dynamics_jacobian(x))
+    return stability_limit("rk4", complex(eig[np.argmax(np.abs(eig))]))
+
+
+def euler_step_limit():  # wrong: explicit Euler's 2 / |lambda|
+    from bipedlab.models import continuous as cm
+
+    x = cm.standing_state(q_legs=0.15)
+    x[6] = -0.01
+    return 2.0 / np.max(np.abs(np.linalg.eigvals(cm.dynamics_jacobian(x))))
+
+
 REFERENCE = {
     "01.jacobian_entry": sp.diff(z_t, q3),
     "01.swing_foot_height": z_swf,
@@ -141,6 +245,13 @@ REFERENCE = {
     "05.reward": reward_by_hand,
     "05.tune_for_half_metre": VirtualConstraintPD(alpha=0.03),
     "05.limit_cycle_steps": steps_to_shrink,
+    "06.critical_stiffness": critical_constants,
+    "06.pseudo_inverse": pseudo_inverse,
+    "06.vmc_torque": vmc_torque,
+    "06.pd_push": pd_push_by_bisection,
+    "07.contact_force": contact_force,
+    "07.mass_matrix_determinant": determinants,
+    "07.rk4_step_limit": rk4_step_limit,
 }
 """The right answer per exercise; a zero-argument function stands for the value it computes."""
 
@@ -161,5 +272,12 @@ WRONG = {
     "05.reward": [0.47, abs(0.4 - 0.87)],
     "05.tune_for_half_metre": [VirtualConstraintPD(), VirtualConstraintPD(alpha=0.4), "fast"],
     "05.limit_cycle_steps": [5, 3.5],
+    "06.critical_stiffness": [critical_constants_all_plus, [100.0**2 / m for m in (M1, M2, M3)]],
+    "06.pseudo_inverse": [B_MATRIX.T, 3 * np.linalg.pinv(B_MATRIX), [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]],
+    "06.vmc_torque": [vmc_torque_without_pinv, [30.0, 30.0]],
+    "06.pd_push": [98.0, -44.0, 20.0],
+    "07.contact_force": [contact_force_unsaturated, contact_force_two_sided],
+    "07.mass_matrix_determinant": [[56.749, 56.749], [1e-3, 0.0]],
+    "07.rk4_step_limit": [euler_step_limit, 1.0 / 7696.0],
 }
 """Typical wrong answers per exercise (each must be judged wrong)."""
