@@ -921,3 +921,34 @@ SLOW_GAIT = GaitParameters.from_vector([
 evaluations, converged): the slowest last step we found that obeys them, 0.061 m/s."""
 
 __all__ += ["SLOW_GAIT", "SLOW_GAIT_START"]
+
+
+TABLE1_SLOW_GAIT = GaitParameters.from_vector([
+    0.34922617991373606, 0.21497996892466292, -0.2324192404660529, 7.743582891200544, 9.167268090179716,
+    -9.599789482299117, -0.03543977395083656, 889.6968796492309, 73.33251620332477, 197.1654150863679,
+    7.089199975887922,
+])
+"""Table 1 at 0.05 m/s under the report's rules: the last step of the 10-step walk averages 0.0503 m/s.
+
+The rules it obeys (:data:`TABLE1_RULES`, checked in tests/test_slow_gait.py by re-simulation): both feet on the
+ground at the start (q2_0 is replaced by -q1_0), no step of 1.9 s or more (a margin under the 2 s rule; its
+longest step takes 0.91 s), the hip never below l1 / 2 and the torso never past horizontal, a forward distance
+and a forward last step. After a first impact at 3 ms (the start is almost a touchdown) it walks three steps
+of 34-38 cm, then rocks: steps 5, 7 and 9 land *behind* the stance foot (-0.33 m), so the walker ends 1.11 m
+ahead after 5.72 s (report: 1.10 m, 5.71 s), in the report's words "starts far too fast, stops and
+oscillates to fit the velocity at the last frame". The default objective forbids such backward steps (``GaitObjective.forward_steps_only``, a bipedlab
+rule, not the report's); it also has none shorter than 5 cm (:func:`find_slow_gait`'s ``min_step_length``).
+
+Found by differential evolution over :func:`default_bounds` (initial state included) on
+``ConstrainedGaitObjective(**TABLE1_RULES)``, plus a steering term 0.02 (|t_f - 5.71 s| + |d - 1.1047 m|)
+towards the report's row among the many gaits with f ~ 0 (the row's d and t_f, used as a search aid only;
+``benchmarks/search_table1_slow_gait.py``, seed 51, 50000 evaluations, about 3 minutes)."""
+
+TABLE1_RULES = dict(w1=1.0, target_velocity=0.05, num_steps=10, max_step_duration=1.9, min_step_length=0.0,
+                    forward_steps_only=False)
+"""The arguments of :class:`ConstrainedGaitObjective` for :data:`TABLE1_SLOW_GAIT`: eq. 14 with w = (1, 0, 0) and
+target 0.05 m/s, the report's rules (2 s with a 0.1 s margin, fall = hip below l1 / 2 or torso past horizontal,
+forward distance and last step), and no bipedlab rule on top (no minimum step length, backward steps
+allowed)."""
+
+__all__ += ["TABLE1_RULES", "TABLE1_SLOW_GAIT"]

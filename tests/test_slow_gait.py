@@ -60,3 +60,34 @@ def test_stored_slow_gait_obeys_the_rules():
     assert m.distance == pytest.approx(1.156, abs=0.01) and m.duration == pytest.approx(13.52, abs=0.05)
     objective = ConstrainedGaitObjective(w1=1, target_velocity=0.05, max_step_duration=1.9, min_step_length=0.05)
     assert objective(SLOW_GAIT.to_vector()) < objective(SLOW_GAIT_START.to_vector()) < PENALTY
+
+
+REPORT_ROW_005 = dict(velocity=0.05, effort=3165, cot=2865, distance=1.1047, duration=5.71)  # Table 1, 0.05 m/s
+
+
+def test_table1_slow_gait_meets_the_report_row():
+    from bipedlab.optimize import TABLE1_RULES, TABLE1_SLOW_GAIT
+
+    gait = TABLE1_SLOW_GAIT.on_ground()  # both feet on the ground at the start, as the objective starts it
+    solution = gait.simulate(10)
+    m = bipedlab.analyse(solution)
+    # the report's rules, re-simulated: 10 steps, none of 2 s (nor of the 1.9 s margin), no fall
+    assert m.status is bipedlab.StopReason.COMPLETED and m.num_steps == 10
+    assert np.max(m.step_durations) < 1.9
+    assert lowest_hip(solution) >= 0.25 and np.max(np.abs(solution.q[:, 2])) < np.pi / 2
+    assert m.distance > 0 and m.step_mean_velocities[-1] > 0
+    # the row: the last step's mean velocity to +-0.005 m/s, d to +-0.02 m, t_f to +-0.05 s
+    assert m.mean_velocity == pytest.approx(REPORT_ROW_005["velocity"], abs=0.005)
+    assert m.distance == pytest.approx(REPORT_ROW_005["distance"], abs=0.02)
+    assert m.duration == pytest.approx(REPORT_ROW_005["duration"], abs=0.05)
+    # effort and CoT are by-products of the reward: of the report's order (within 20 %), not reproduced
+    assert m.effort == pytest.approx(REPORT_ROW_005["effort"], rel=0.2)
+    assert m.cost_of_transport == pytest.approx(REPORT_ROW_005["cot"], rel=0.2)
+    # what it takes: steps 5, 7 and 9 land behind the stance foot. The report's rules allow that; bipedlab's
+    # default objective (forward steps only) does not, and the rocking steps are long, not scuffs (>= 5 cm)
+    assert np.flatnonzero(m.step_lengths < 0).tolist() == [4, 6, 8]
+    assert np.all(np.abs(m.step_lengths) >= 0.05)
+    report_rules = ConstrainedGaitObjective(**TABLE1_RULES)
+    assert report_rules.evaluate(gait.to_vector()).reason == "ok"
+    forward_only = ConstrainedGaitObjective(**{**TABLE1_RULES, "forward_steps_only": True})
+    assert forward_only.evaluate(gait.to_vector()).reason == "walked backwards"
