@@ -31,6 +31,12 @@ therefore stops at that level (``residual`` ~ 1e-7-1e-6, not machine precision),
 the Jacobian is 1e-3, large enough for those jumps not to matter (checked against 3e-4 and 3e-3 in the
 tests) and small enough for the O(h^2) error of central differences to be negligible.
 
+A gait that repeats only every few impacts (the VMC's long step and two corrective scuffs, notebook 06) has no
+one-step fixed point; ``impacts=n`` takes the return map over n steps, P^n, cut at one phase of the cycle
+(:func:`gait_start` picks the start of the longest step). Where the course tolerance leaves P^n noisy at the
+scale of a difference step, :data:`PRECISE_RULES` (rtol 1e-10) makes it smooth; ``method="iteration"``
+(x <- P(x)) is the derivative-free alternative to Newton for a stable cycle.
+
 :func:`basin_of_attraction` scans two coordinates of the initial state on a grid and classifies each
 walk (metrics-only batch runs): attracted to the cycle, another gait, a fall, or standing still.
 """

@@ -219,3 +219,17 @@ def test_vmc_cycle_eigenvalues(vmc_cycle):
     for _ in range(3):
         y, predicted = P3(y), vmc_cycle.jacobian @ predicted
     assert np.linalg.norm((y - x) - predicted) < 0.05 * np.linalg.norm(predicted) + 1e-8
+
+
+def test_fixed_point_iteration_on_a_contraction():
+    # x -> A x + b with |eig(A)| < 1: the iteration converges to (I - A)^-1 b, and J is A
+    A = np.array([[0.5, 0.2], [-0.1, 0.3]])
+    b = np.array([1.0, -2.0])
+    cycle = find_fixed_point(lambda x: A @ x + b, [0.0, 0.0], method="iteration", tol=1e-12, max_iterations=200)
+    np.testing.assert_allclose(cycle.fixed_point, np.linalg.solve(np.eye(2) - A, b), atol=1e-11)
+    np.testing.assert_allclose(cycle.jacobian, A, atol=1e-9)
+    assert cycle.converged and cycle.iterations > 10  # linear convergence, unlike Newton's single step
+    with pytest.raises(ValueError, match="method"):
+        find_fixed_point(lambda x: x / 2, [1.0], method="bisection")
+    with pytest.raises(ValueError, match="impacts"):
+        ReturnMap(impacts=0)
