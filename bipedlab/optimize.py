@@ -918,7 +918,8 @@ SLOW_GAIT = GaitParameters.from_vector([
     3.6056974626634406,
 ])
 """Nelder-Mead from :data:`SLOW_GAIT_START` under the same rules (the local stage of that call; 2239
-evaluations, converged): the slowest last step we found that obeys them, 0.061 m/s."""
+evaluations, converged): the slowest last step we found that obeys them, 0.061 m/s. Under the report's rules
+alone (backward steps allowed, no minimum step length) :data:`TABLE1_SLOW_GAIT` reaches 0.05 m/s."""
 
 __all__ += ["SLOW_GAIT", "SLOW_GAIT_START"]
 
