@@ -55,8 +55,8 @@ def test_stored_slow_gait_obeys_the_rules():
     assert lowest_hip(solution) >= 0.25  # valid under both fall rules (hip <= 0, hip < l1 / 2)
     assert np.max(np.abs(solution.q[:, 2])) < np.pi / 2
     assert np.all(m.step_lengths >= 0.05) and np.max(m.step_durations) <= 1.9 + 1e-6
-    # the slowest last step found with forward steps of >= 5 cm (0.05 m/s needs a backward step, see below):
-    # 0.061 m/s, 1.16 m in 13.5 s
+    # the slowest last step found with forward steps of >= 5 cm: 0.061 m/s, 1.16 m in 13.5 s (TABLE1_SLOW_GAIT,
+    # below, reaches 0.05 m/s with backward steps)
     assert m.mean_velocity == pytest.approx(0.0613, abs=2e-3)
     assert m.distance == pytest.approx(1.156, abs=0.01) and m.duration == pytest.approx(13.52, abs=0.05)
     objective = ConstrainedGaitObjective(w1=1, target_velocity=0.05, max_step_duration=1.9, min_step_length=0.05)
