@@ -3,7 +3,10 @@ kernel) from the widget wiring.
 
 * :func:`pose_panel` (notebook 01): pose the biped by q1, q2, q3;
 * :func:`integrator_explorer` (notebook 04): the fixed-step integrators against dt and damping;
-* :func:`gain_panel` (notebook 05): the virtual-constraint gains, re-simulated when a slider is released.
+* :func:`gain_panel` (notebook 05): the virtual-constraint gains, re-simulated when a slider is released;
+* :func:`bipedlab.widgets.vmc_panel.vmc_panel` (notebook 06): the VMC oscillators' parameters;
+* :mod:`bipedlab.widgets.nmpc_panel` (notebook 07): the passive drop's contact parameters, a gallery of
+  precomputed closed-loop NMPC runs, and the walk's animation (imported from their modules: they need CasADi).
 
 The pictures are drawn on Agg canvases and sent as PNG ``Image`` widgets (no interactive matplotlib backend
 needed). The figures are made once; an update moves their artists and redraws only those over a cached
