@@ -21,7 +21,7 @@ pytestmark = pytest.mark.slow
 
 REPO = Path(__file__).resolve().parents[1]
 BOOK = REPO / "docs" / "book"
-BUILD_TIMEOUT = 900  # [s]; about 2.5 min on the fast path with the five notebooks on a loaded 2-core machine
+BUILD_TIMEOUT = 900  # [s]; about 4 min on the fast path with the seven notebooks on a loaded 2-core machine
 
 
 def _in_ci() -> bool:

@@ -39,7 +39,7 @@ def virtual_constraint_outputs(q1, q2, q3, dq1, dq2, dq3, alpha):
     return q3 - alpha, -q2 - q1, dq3, -dq2 - dq1
 
 
-_outputs_kernel = njit(cache=True, nogil=True)(virtual_constraint_outputs)
+_outputs_kernel = njit(cache=True, nogil=True, inline="always")(virtual_constraint_outputs)  # typed into the law
 
 
 @compiled_law

@@ -29,7 +29,8 @@ Scalar numba kernels of the swing-phase model M(q) ddq + C(q, dq) dq + G(q) = B 
 (leg relabelling of eq. 5, momentum matrices A-(q), A+(q)) and of the task-space Jacobian (report eq. 17,
 derived).
 ``par`` is BipedParams.as_array(): (m1, m2, m3, l1, l2, l3, g, torque_limit).
-Only compiled code calls them, so numba builds no Python or C entry point for them (a faster first compile).
+Only compiled code calls them, so numba builds no Python or C entry point for them, and the two that are a
+few assignments are inlined into their caller (a faster first compile).
 """
 import math
 
@@ -42,11 +43,16 @@ def _unpack(names) -> list[str]:
     return [f"    {name} = {src}" for name, src in names]
 
 
-def _function(name: str, args: str, unpack: list[tuple[str, str]], outputs: list[tuple[str, sp.Expr]]) -> str:
+_INTERNAL = "@njit(cache=True, nogil=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)"
+_INLINED = '@njit(cache=True, nogil=True, inline="always")'  # a few assignments: typed into the caller
+
+
+def _function(name: str, args: str, unpack: list[tuple[str, str]], outputs: list[tuple[str, sp.Expr]],
+              decorator: str = _INTERNAL) -> str:
     """One njit function: unpack the arguments, the cse temporaries, then ``out[...] = expr`` lines."""
     exprs = [e for _, e in outputs]
     temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("x"))
-    lines = ["@njit(cache=True, nogil=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)", f"def {name}({args}):"]
+    lines = [decorator, f"def {name}({args}):"]
     lines += _unpack(unpack)
     for sym, expr in temps:
         lines.append(f"    {sym} = {pycode(expr, fully_qualified_modules=True)}")
@@ -83,6 +89,7 @@ def generate_source() -> str:
     forces = model.B * u
     parts.append("\n\n" + _function(
         "input_torques", "u, tau", [("u1", "u[0]"), ("u2", "u[1]")], [(f"tau[{i}]", forces[i]) for i in range(3)],
+        decorator=_INLINED,
     ))
     from ..impact import RELABEL
 
@@ -90,7 +97,7 @@ def generate_source() -> str:
     relabelled = sp.Matrix(RELABEL.astype(int).tolist()) * q_minus
     parts.append("\n\n" + _function(
         "relabel", "q_minus, q_plus", [(f"qm{i + 1}", f"q_minus[{i}]") for i in range(3)],
-        [(f"q_plus[{i}]", relabelled[i]) for i in range(3)],
+        [(f"q_plus[{i}]", relabelled[i]) for i in range(3)], decorator=_INLINED,
     ))
     J = symbolic_task_jacobian()
     parts.append("\n\n" + _function(

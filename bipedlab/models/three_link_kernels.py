@@ -4,7 +4,8 @@ Scalar numba kernels of the swing-phase model M(q) ddq + C(q, dq) dq + G(q) = B 
 (leg relabelling of eq. 5, momentum matrices A-(q), A+(q)) and of the task-space Jacobian (report eq. 17,
 derived).
 ``par`` is BipedParams.as_array(): (m1, m2, m3, l1, l2, l3, g, torque_limit).
-Only compiled code calls them, so numba builds no Python or C entry point for them (a faster first compile).
+Only compiled code calls them, so numba builds no Python or C entry point for them, and the two that are a
+few assignments are inlined into their caller (a faster first compile).
 """
 import math
 
@@ -111,7 +112,7 @@ def momentum_plus(q, par, A):
     A[2, 2] = -l3**2*x6
 
 
-@njit(cache=True, nogil=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
+@njit(cache=True, nogil=True, inline="always")
 def input_torques(u, tau):
     u1 = u[0]
     u2 = u[1]
@@ -120,7 +121,7 @@ def input_torques(u, tau):
     tau[2] = -u1 - u2
 
 
-@njit(cache=True, nogil=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
+@njit(cache=True, nogil=True, inline="always")
 def relabel(q_minus, q_plus):
     qm1 = q_minus[0]
     qm2 = q_minus[1]

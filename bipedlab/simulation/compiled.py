@@ -83,9 +83,10 @@ for _a in (RK_C, RK_A, RK_B, RK_E, RK_P):
     _a.setflags(write=False)
 
 
-_INTERNAL = {"cache": True, "nogil": True, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
-"""njit options of functions only compiled code calls: numba then builds no Python or C entry point for
-them, which saves about 0.4 s of the engine's one-time compile of about 6 s (measured)."""
+_INTERNAL = {"cache": False, "nogil": True, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
+"""njit options of functions only compiled code calls: numba builds no Python or C entry point for them
+and writes no cache file of their own (the cached engine that calls them contains their machine code).
+Together about 0.6 s of the engine's one-time compile of about 6 s (measured)."""
 _internal = njit(**_INTERNAL)
 
 
@@ -504,12 +505,14 @@ def run_into(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, 
     grid_points = np.int64(round(rules[R_MAX_STEP_DURATION] / rules[R_SAMPLE_PERIOD])) + 1
     h_grid = rules[R_SAMPLE_PERIOD]
     step_budget = np.int64(rules[R_MAX_INTEGRATOR_STEPS])
-    bounds = np.zeros(num_steps + 1, dtype=np.int64)
-    r0s = np.zeros(num_steps)
+    # np.empty only, filled below before they are read: each numpy constructor costs its own compile
+    bounds = np.empty(num_steps + 1, dtype=np.int64)
+    bounds[0] = 0
+    r0s = np.empty(num_steps)
     y = np.empty(6)
     measured = np.empty(6)
     y_start = np.empty(6)
-    u_held = np.zeros(2)
+    u_held = np.empty(2)
     q_plus = np.empty(3)
     dq_plus = np.empty(3)
     for i in range(3):
