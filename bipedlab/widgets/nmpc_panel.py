@@ -303,9 +303,11 @@ class DropPanel(widgets.VBox):
         self.params = cm._params(params)
         style = {"description_width": "110px"}
         layout = widgets.Layout(width="420px")
+        # no read-out on the log sliders: its box is too narrow for "3.16e+4" (seen in JupyterLab); the text
+        # beside the sliders gives each value
         self.sliders = {
             name: widgets.FloatLogSlider(value=getattr(self.params, name), base=10, min=lo, max=hi, step=step,
-                                         description=label, continuous_update=False, readout_format=".3g",
+                                         description=label, continuous_update=False, readout=False,
                                          style=style, layout=layout)
             for name, (lo, hi, step, label) in DROP_SLIDERS.items()
         }
