@@ -283,7 +283,9 @@ def _wait_kernel_idle(page, timeout: float = 120.0):
 
 
 def open_notebook(page, lab: Lab, name: str):
-    page.goto(f"{lab.url}/lab/tree/{name}")
+    # a workspace of its own (reset): otherwise the tabs of earlier tests are restored beside it, and their
+    # hidden cells and sliders match the locators
+    page.goto(f"{lab.url}/lab/workspaces/{Path(name).stem}/tree/{name}?reset")
     page.locator(".jp-NotebookPanel .jp-Cell").first.wait_for(state="visible", timeout=120_000)
     _wait_kernel_idle(page, timeout=120.0)
 
@@ -480,3 +482,16 @@ def test_a_missing_browser_skips_locally_and_fails_in_ci(monkeypatch, ci, outcom
     monkeypatch.setattr(sys.modules[__name__], "_chromium_path", lambda: None)
     with pytest.raises(outcome, match="chromium"):
         _require_browser()
+
+
+def test_drop_panel_of_07_follows_the_stiffness_slider(lab, browser, artifacts):
+    page = browser.new_page()
+    try:
+        result = move_slider_and_check(
+            page, lab, artifacts, notebook="07_continuous_nmpc.ipynb", label="k [N/m]",
+            keys=["PageUp", "PageUp", "PageUp"], min_changed_pixels=0.0005,
+        )
+    finally:
+        page.close()
+    before, after = (_number(v.split("k = ")[1]) for v in result["text"])
+    assert after > before  # PageUp moves the handle up: the stiffness in the read-out grew
