@@ -47,7 +47,7 @@ from typing import Callable
 import numpy as np
 import sympy as sp
 
-from ..validation import as_vector
+from ..validation import as_vector, real_number
 from ..dynamics import christoffel_coriolis
 from ..params import DEFAULT_PARAMS, BipedParams
 
@@ -110,11 +110,8 @@ class ContinuousParams:
             if f.name in ("biped", "inertia", "damper"):
                 continue
             value = getattr(self, f.name)
-            try:
-                number = float(value)
-            except (TypeError, ValueError):
-                raise ValueError(f"ContinuousParams.{f.name} must be a real number, got {value!r}") from None
-            if not math.isfinite(number) or number <= 0.0:
+            number = real_number(value, f"ContinuousParams.{f.name}")
+            if number <= 0.0:
                 raise ValueError(f"ContinuousParams.{f.name} must be finite and positive, got {value!r}")
             object.__setattr__(self, f.name, number)
 
