@@ -11,7 +11,7 @@ Runs (the levers of the speed-up, each against the others in the same run):
 
 * ``walking, VM``: the walking NMPC with CasADi's virtual machine (``compiled=False``, SX expanded), IPOPT;
 * ``walking, compiled``: the default, its NLP compiled to C once and loaded from the cache
-  (:mod:`bipedlab.casadi_compile`), IPOPT;
+  (:mod:`bipedlab.controllers.casadi_compile`), IPOPT;
 * ``walking, compiled, fatrop``: the same with the structure-exploiting solver fatrop;
 * ``walking, fatrop, VM``: fatrop uncompiled;
 * ``report, ...``: the report's formulations (``--report``; about 1 s per solve uncompiled).
@@ -28,8 +28,8 @@ import time
 
 import numpy as np
 
-from bipedlab import nmpc
-from bipedlab.models import continuous as cm
+from bipedlab.controllers import nmpc
+from bipedlab.continuous import model as cm
 
 RUNS = {
     "walking, VM": lambda: nmpc.WalkingNMPC(compiled=False),

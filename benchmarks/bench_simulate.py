@@ -31,11 +31,11 @@ from scipy.integrate import solve_ivp
 
 import bipedlab
 from bipedlab import VirtualConstraintPD, analyse, simulate
-from bipedlab.batch import default_workers, simulate_many
-from bipedlab.dynamics import symbolic_model
-from bipedlab.impact import impact_map
+from bipedlab.simulation.batch import default_workers, simulate_many
+from bipedlab.three_link.dynamics import symbolic_model
+from bipedlab.three_link.impact import impact_map
 from bipedlab.params import BipedParams
-from bipedlab.simulate import COURSE_DQ0, COURSE_Q0
+from bipedlab.simulation.hybrid import COURSE_DQ0, COURSE_Q0
 
 N_BATCH = 200
 

@@ -17,9 +17,9 @@ import statistics
 import time
 
 from bipedlab import COURSE_DQ0, COURSE_Q0, simulate
-from bipedlab.batch import default_workers
+from bipedlab.simulation.batch import default_workers
 from bipedlab.controllers.vmc import VMCOscillators
-from bipedlab.robustness import gait_cycle, noise_tolerance, push_phase_sweep
+from bipedlab.analysis.robustness import gait_cycle, noise_tolerance, push_phase_sweep
 
 
 def median_time(fn, repeats):

@@ -42,9 +42,9 @@ import numpy as np  # noqa: E402
 
 import bipedlab  # noqa: E402
 from bipedlab import analyse, simulate  # noqa: E402
-from bipedlab.integrators import METHODS, Oscillator, amplification_matrix, integrate, spectral_radius  # noqa: E402
-from bipedlab.kinematics import forward_kinematics  # noqa: E402
-from bipedlab.optimize import GaitObjective, GaitParameters  # noqa: E402
+from bipedlab.course.integrators import METHODS, Oscillator, amplification_matrix, integrate, spectral_radius  # noqa: E402
+from bipedlab.three_link.kinematics import forward_kinematics  # noqa: E402
+from bipedlab.optimization.pd import GaitObjective, GaitParameters  # noqa: E402
 from bipedlab.widgets import gain_panel, integrator_explorer  # noqa: E402
 
 # ------------------------------------------------------------------ baseline: the gains panel before issue 10
@@ -199,7 +199,7 @@ def baseline_vmc_update(values: dict, push_force: float, num_steps=20, push_onse
     from matplotlib.figure import Figure
 
     from bipedlab.controllers.vmc import VMCOscillators
-    from bipedlab.simulate import COURSE_DQ0, COURSE_Q0
+    from bipedlab.simulation.hybrid import COURSE_DQ0, COURSE_Q0
     from bipedlab.simulation.inputs import Push
     from bipedlab.widgets.rendering import png_bytes
     from bipedlab.widgets.gains import draw_strip

@@ -55,12 +55,12 @@ def writable_extensions() -> dict[str, str]:
 def simulator_needs_compiling() -> bool:
     """True when numba has no valid cached machine code for the compiled engine yet (a cold cache).
 
-    Reads numba's cache index of the engine's entry point, :func:`bipedlab.simulation.compiled.run_into`,
+    Reads numba's cache index of the engine's entry point, :func:`bipedlab.simulation.compiled_engine.run_into`,
     whose cached machine code includes everything it calls (the index is empty when the file is missing or
     its source changed). If numba's internals differ, falls back to looking for the engine's index files.
     """
     try:
-        from .simulation import compiled as engine
+        from bipedlab.simulation import compiled_engine as engine
     except Exception:  # noqa: BLE001 - no compiled engine: nothing to compile
         return False
     try:
@@ -186,8 +186,8 @@ def _check_walk(args, parser) -> None:
 
 
 def _walk(args) -> int:
-    from .analysis import analyse
-    from .simulate import default_walk
+    from bipedlab.analysis.metrics import analyse
+    from bipedlab.simulation.hybrid import default_walk
 
     if simulator_needs_compiling():
         print(COMPILING_MESSAGE, flush=True)
@@ -200,7 +200,7 @@ def _walk(args) -> int:
     print(f"{'status':<26} {solution.status.value:>12}")
     print(f"stopped because: {solution.message}")
     if _wants_animation(args.out):
-        from .viz import animate
+        from bipedlab.viz import animate
 
         writer = writable_extensions()[os.path.splitext(args.out)[1].lower()]
         anim = animate(solution, skip=args.skip, speed=args.speed, dpi=args.dpi, camera=args.camera)

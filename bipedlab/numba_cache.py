@@ -2,7 +2,7 @@
 
 numba (``cache=True``) keys a function's cached machine code on the stamp of *its own* source file only. A
 compiled function that calls into another file (the engine calls the rule formulas of
-:mod:`bipedlab.models.three_link` and the generated kernels; a controller law calls ``saturate``) would keep
+:mod:`bipedlab.three_link.rules` and the generated kernels; a controller law calls ``saturate``) would keep
 running the old code after an edit of that other file. :func:`track_dependencies`, called at the top of
 such a module, hashes the files it depends on and, when they changed since the last import, touches the
 module's own file so that numba recompiles it (once) instead of loading stale code.

@@ -75,7 +75,7 @@ class BipedParams:
 
     def as_array(self) -> np.ndarray:
         """(m1, m2, m3, l1, l2, l3, g, torque_limit) as float64: the ``model`` array of compiled code and of
-        the controller laws (indices ``P_*`` in :mod:`bipedlab.models.three_link`)."""
+        the controller laws (indices ``P_*`` in :mod:`bipedlab.three_link.rules`)."""
         return np.array([*self.as_tuple(), self.torque_limit], dtype=np.float64)
 
     def as_tuple(self) -> tuple[float, ...]:

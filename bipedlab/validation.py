@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .params import BipedParams, DEFAULT_PARAMS
+from bipedlab.params import BipedParams, DEFAULT_PARAMS
 
 
 def as_vector(value, size: int, name: str) -> np.ndarray:

@@ -3,7 +3,7 @@
 * :func:`visualize` draws one pose q in the global frame: the stance foot at x = r0 on the ground line,
   the stance leg, the swing leg, the torso and the three point masses. It returns a :class:`BipedFrame`
   whose :meth:`BipedFrame.update` moves the same artists to a new pose (use it in a loop).
-* :func:`animate` turns a :class:`~bipedlab.simulate.Solution` into a matplotlib ``FuncAnimation`` wrapped
+* :func:`animate` turns a :class:`~bipedlab.simulation.results.Solution` into a matplotlib ``FuncAnimation`` wrapped
   in a :class:`BipedAnimation`: it plays inline in JupyterLab (``_repr_html_`` / ``to_jshtml()``), saves as
   a GIF (pillow writer) and reports its **real-time factor**
 
@@ -30,10 +30,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .validation import as_vector, params_or_default
-from .kinematics import forward_kinematics
-from .params import BipedParams
-from .simulate import SAMPLE_PERIOD
+from bipedlab.validation import as_vector, params_or_default
+from bipedlab.three_link.kinematics import forward_kinematics
+from bipedlab.params import BipedParams
+from bipedlab.simulation.hybrid import SAMPLE_PERIOD
 
 COLORS = {
     "stance": "#1f5fa8",
@@ -312,8 +312,8 @@ MAX_DPI = 1000.0
 
 def _check_animate_input(solution, skip, interval_ms, speed, dpi, window) -> None:
     """TypeError / ValueError naming the bad argument of :func:`animate` (before any drawing)."""
-    from .validation import real_number
-    from .simulate import Solution
+    from bipedlab.validation import real_number
+    from bipedlab.simulation.hybrid import Solution
 
     if not isinstance(solution, Solution):
         raise TypeError(f"animate expects a Solution from simulate(), got {type(solution).__name__}")
@@ -347,7 +347,7 @@ def animate(
     show_time: bool = True,
     footprints: bool = True,
 ) -> BipedAnimation:
-    """Animate a :class:`~bipedlab.simulate.Solution` (report "Animate").
+    """Animate a :class:`~bipedlab.simulation.results.Solution` (report "Animate").
 
     ``skip``: draw every k-th sample (the samples are 1 ms apart). ``interval_ms``: time between frames;
     by default ``skip * h / speed`` (h = 1 ms, the sample period), so that ``speed = 1`` plays in real time
@@ -567,7 +567,7 @@ def save_walk_picture(path="docs/walk.png", solution=None, *, every: int = 70, d
     from matplotlib.figure import Figure
 
     if solution is None:
-        from .simulate import default_walk
+        from bipedlab.simulation.hybrid import default_walk
 
         solution = default_walk()
     fig = Figure(figsize=(10, 2.4))

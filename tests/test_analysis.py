@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from bipedlab import analyse, default_walk, simulate
-from bipedlab.simulate import SAMPLE_PERIOD
+from bipedlab.simulation.hybrid import SAMPLE_PERIOD
 
 
 @pytest.fixture(scope="module")

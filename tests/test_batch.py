@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from bipedlab import BipedParams, StopReason, VirtualConstraintPD, analyse, simulate
-from bipedlab.batch import BatchResult, simulate_many
-from bipedlab.simulate import COURSE_DQ0, COURSE_Q0
+from bipedlab.simulation.batch import BatchResult, simulate_many
+from bipedlab.simulation.hybrid import COURSE_DQ0, COURSE_Q0
 
 SCALARS = ("mean_velocity", "min_velocity", "max_velocity", "distance", "effort", "cost_of_transport", "duration")
 ARRAYS = ("step_mean_velocities", "step_lengths", "step_durations", "step_frequencies")

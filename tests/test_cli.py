@@ -71,7 +71,7 @@ def no_simulation(monkeypatch):
     def boom(*args, **kwargs):
         raise AssertionError("the simulation started")
 
-    monkeypatch.setattr(importlib.import_module("bipedlab.simulate"), "default_walk", boom)
+    monkeypatch.setattr(importlib.import_module("bipedlab.simulation.hybrid"), "default_walk", boom)
 
 
 def _bad(tmp_path):

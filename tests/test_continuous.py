@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from bipedlab import dynamics, kinematics
-from bipedlab.models import continuous as c
+from bipedlab.three_link import dynamics; from bipedlab.three_link import kinematics
+from bipedlab.continuous import model as c
 
 RNG = np.random.default_rng(11)
 RODS = c.DEFAULT_CONTINUOUS_PARAMS

@@ -84,7 +84,7 @@ def test_every_pointer_law_shares_one_compiled_engine():
     from numba import types
 
     from bipedlab import VMCOscillators
-    from bipedlab.simulation import compiled
+    from bipedlab.simulation import compiled_engine as compiled
 
     simulate(COURSE_Q0, COURSE_DQ0, TorsoHold(), 2, engine="compiled")
     simulate(COURSE_Q0, COURSE_DQ0, VMCOscillators(), 2, engine="compiled")

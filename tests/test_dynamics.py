@@ -18,7 +18,7 @@ from bipedlab import (
     symbolic_model,
     total_energy,
 )
-from bipedlab.dynamics import swing_rhs
+from bipedlab.three_link.dynamics import swing_rhs
 
 P = BipedParams()
 angle = st.floats(-1.3, 1.3)

@@ -1,12 +1,12 @@
-"""bipedlab.energetics: motor work and the dimensionless cost of transport E / (m g d)."""
+"""bipedlab.analysis.energetics: motor work and the dimensionless cost of transport E / (m g d)."""
 import numpy as np
 import pytest
 
 import bipedlab
 from bipedlab import VirtualConstraintPD, simulate
-from bipedlab.dynamics import total_energy
-from bipedlab.energetics import dimensionless_cost_of_transport, motor_power, motor_work
-from bipedlab.simulate import COURSE_DQ0, COURSE_Q0
+from bipedlab.three_link.dynamics import total_energy
+from bipedlab.analysis.energetics import dimensionless_cost_of_transport, motor_power, motor_work
+from bipedlab.simulation.hybrid import COURSE_DQ0, COURSE_Q0
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""The compiled engine (bipedlab.simulation.compiled) against the scipy reference engine."""
+"""The compiled engine (bipedlab.simulation.compiled_engine) against the scipy reference engine."""
 from __future__ import annotations
 
 import numpy as np
@@ -6,11 +6,11 @@ import pytest
 
 from bipedlab import BipedParams, GROUND_FALL_RULES, StopReason, VirtualConstraintPD, simulate
 from bipedlab.controllers import compiled_law, compiled_law_of
-from bipedlab.dynamics import forward_dynamics
-from bipedlab.impact import impact_map
-from bipedlab.models import codegen
-from bipedlab.simulate import COURSE_DQ0, COURSE_Q0
-from bipedlab.simulation import compiled
+from bipedlab.three_link.dynamics import forward_dynamics
+from bipedlab.three_link.impact import impact_map
+from bipedlab.three_link import codegen
+from bipedlab.simulation.hybrid import COURSE_DQ0, COURSE_Q0
+from bipedlab.simulation import compiled_engine as compiled
 
 T_TOL = 1e-6  # impact times [s]
 X_TOL = 1e-5  # states
@@ -251,8 +251,8 @@ def test_push_agrees_and_matters():
 def test_push_on_each_point_enters_as_jacobian_transpose():
     """tau = J^T F: a vertical pull on the torso tip, hip and swing foot each changes q_ddot as predicted."""
     from bipedlab import Push
-    from bipedlab.kinematics import point_jacobian
-    from bipedlab.dynamics import mass_matrix
+    from bipedlab.three_link.kinematics import point_jacobian
+    from bipedlab.three_link.dynamics import mass_matrix
 
     x = np.array([0.2, -0.1, 0.1, 0.5, -0.3, 0.2])
     model = BipedParams().as_array()

@@ -1,11 +1,11 @@
-"""bipedlab.exercises: every check passes its reference solution, fails typical wrong answers, says "not
+"""bipedlab.course.exercises: every check passes its reference solution, fails typical wrong answers, says "not
 attempted" for the stub, and never lets the student's exception escape."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from bipedlab.exercises import CORRECT, NOT_ATTEMPTED, WRONG, check, evaluate, exercises
+from bipedlab.course.exercises import CORRECT, NOT_ATTEMPTED, WRONG, check, evaluate, exercises
 from tests.exercise_solutions.solutions import REFERENCE, WRONG as WRONG_ANSWERS
 
 KEYS = [e.key for e in exercises()]

@@ -54,7 +54,7 @@ from bipedlab import (  # noqa: E402
     simulate_many,
     stability_limit,
 )
-from bipedlab.integrators import Oscillator  # noqa: E402
+from bipedlab.course.integrators import Oscillator  # noqa: E402
 
 
 CALL_BUDGET = 60.0  # [s] per call in the child process: a hang guard, generous for a loaded 2-core machine
@@ -539,7 +539,7 @@ def test_gait_objective(field, value):
 @given(i=st.integers(0, 10), low=floats, high=floats)
 @example(i=7, low=0.0, high=math.nan)
 def test_optimize_gait_bounds(i, low, high):
-    bounds = bipedlab.optimize.default_bounds()
+    bounds = bipedlab.optimization.pd.default_bounds()
     bounds[i] = (low, high)
 
     def call():
@@ -606,7 +606,7 @@ def test_cli(tmp_path_factory, option, value):
         import sys
 
         err = io.StringIO()
-        sim = __import__("importlib").import_module("bipedlab.simulate")
+        sim = __import__("importlib").import_module("bipedlab.simulation.hybrid")
         with mock.patch.object(sim, "default_walk", side_effect=_Started), mock.patch.object(sys, "stderr", err), \
                 mock.patch.object(sys, "stdout", io.StringIO()):
             try:

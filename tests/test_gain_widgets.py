@@ -6,7 +6,7 @@ import io
 import numpy as np
 import pytest
 
-from bipedlab.optimize import GaitParameters
+from bipedlab.optimization.pd import GaitParameters
 from bipedlab.widgets.gains import SLIDERS, GainView, gain_panel, gain_view
 
 STEPS = 3
@@ -97,7 +97,7 @@ def test_the_velocity_plot_has_no_mean_for_the_step_that_fell():
 
 
 def test_readout_gives_units_and_the_dimensionless_cost_of_transport():
-    from bipedlab.energetics import dimensionless_cost_of_transport
+    from bipedlab.analysis.energetics import dimensionless_cost_of_transport
 
     view = gain_view(457.5, 77.05, 161.0, 5.0, 0.181514, 8.0, num_steps=STEPS)
     assert "N·m/s per 1 ms sample" in view.text and "CoT = effort/d" in view.text

@@ -1,4 +1,4 @@
-"""Tests of bipedlab.integrators: expected values come from closed forms, never from the code under test."""
+"""Tests of bipedlab.course.integrators: expected values come from closed forms, never from the code under test."""
 from __future__ import annotations
 
 import math
@@ -13,7 +13,7 @@ import pytest  # noqa: E402
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from bipedlab.integrators import (  # noqa: E402
+from bipedlab.course.integrators import (  # noqa: E402
     METHODS,
     Oscillator,
     amplification_matrix,

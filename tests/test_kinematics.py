@@ -4,7 +4,7 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from bipedlab import BipedParams, UnreachableError, forward_kinematics, inverse_kinematics
-from bipedlab.kinematics import (
+from bipedlab.three_link.kinematics import (
     POINT_NAMES,
     hip_velocity,
     point_jacobian,

@@ -1,4 +1,4 @@
-"""bipedlab.limit_cycle: Newton and eigenvalues on maps with known answers, the post-impact section, and the
+"""bipedlab.analysis.limit_cycle: Newton and eigenvalues on maps with known answers, the post-impact section, and the
 default gait's fixed point, stability and basin."""
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import bipedlab
-from bipedlab.impact import RELABEL
-from bipedlab.limit_cycle import (
+from bipedlab.three_link.impact import RELABEL
+from bipedlab.analysis.limit_cycle import (
     BASIN_OUTCOMES,
     SECTION_COORDINATES,
     ReturnMap,
@@ -20,7 +20,7 @@ from bipedlab.limit_cycle import (
     project,
     section_q2,
 )
-from bipedlab.simulate import impact_event_value
+from bipedlab.simulation.hybrid import impact_event_value
 
 
 # --- known answers -----------------------------------------------------------------------------------------
@@ -172,14 +172,14 @@ def test_basin_over_q1_stays_on_the_section(cycle):
 @pytest.fixture(scope="module")
 def vmc_cycle():
     from bipedlab.controllers.vmc import VMCOscillators
-    from bipedlab.limit_cycle import PRECISE_RULES
+    from bipedlab.analysis.limit_cycle import PRECISE_RULES
 
     return limit_cycle(VMCOscillators(), impacts=3, warmup_steps=30, rules=PRECISE_RULES, tol=1e-9)
 
 
 def test_vmc_three_impact_fixed_point(vmc_cycle):
     from bipedlab.controllers.vmc import VMCOscillators
-    from bipedlab.limit_cycle import PRECISE_RULES
+    from bipedlab.analysis.limit_cycle import PRECISE_RULES
 
     assert vmc_cycle.impacts == 3 and vmc_cycle.converged
     # the residual, recomputed here with a fresh map: three steps from x* land on x*
@@ -200,7 +200,7 @@ def test_vmc_three_impact_fixed_point(vmc_cycle):
 
 def test_vmc_cycle_eigenvalues(vmc_cycle):
     from bipedlab.controllers.vmc import VMCOscillators
-    from bipedlab.limit_cycle import PRECISE_RULES
+    from bipedlab.analysis.limit_cycle import PRECISE_RULES
 
     P3 = ReturnMap(VMCOscillators(), impacts=3, rules=PRECISE_RULES)
     # the Jacobian recomputed with other difference steps (central, and one-sided here): the same spectrum

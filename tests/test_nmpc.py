@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from bipedlab import nmpc
-from bipedlab.models import continuous as cm
+from bipedlab.controllers import nmpc
+from bipedlab.continuous import model as cm
 
 
 def test_collocation_matrices_integrate_polynomials_exactly():
@@ -110,7 +110,7 @@ def test_compiled_nlp_is_cached_under_the_hash_of_its_source(tmp_path, monkeypat
     is removed), a second call with the same NLP loads the same library, a different NLP gets another."""
     import casadi as ca
 
-    from bipedlab import casadi_compile
+    from bipedlab.controllers import casadi_compile
 
     if casadi_compile.c_compiler() is None:
         pytest.skip("no C compiler")
@@ -149,7 +149,7 @@ def test_compiled_walking_nmpc_matches_the_virtual_machine():
 
 
 def test_no_compiler_falls_back_to_the_virtual_machine_with_a_warning(monkeypatch):
-    from bipedlab import casadi_compile
+    from bipedlab.controllers import casadi_compile
 
     monkeypatch.setattr(casadi_compile, "c_compiler", lambda: None)
     controller = nmpc.WalkingNMPC(horizon=2)
@@ -160,7 +160,7 @@ def test_no_compiler_falls_back_to_the_virtual_machine_with_a_warning(monkeypatc
 
 
 def test_cache_directory_honours_the_environment(monkeypatch, tmp_path):
-    from bipedlab import casadi_compile
+    from bipedlab.controllers import casadi_compile
 
     monkeypatch.setenv(casadi_compile.CACHE_ENV_VAR, str(tmp_path / "c"))
     assert casadi_compile.cache_dir() == tmp_path / "c"
@@ -190,7 +190,7 @@ def test_solver_and_iteration_arguments_are_checked():
 
 
 def test_unusable_cache_directory_falls_back_with_a_warning(tmp_path, monkeypatch):
-    from bipedlab import casadi_compile
+    from bipedlab.controllers import casadi_compile
 
     if casadi_compile.c_compiler() is None:
         pytest.skip("no C compiler")

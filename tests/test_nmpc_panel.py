@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from bipedlab import nmpc
-from bipedlab.models import continuous as cm
+from bipedlab.controllers import nmpc
+from bipedlab.continuous import model as cm
 from bipedlab.widgets import nmpc_panel as npn
 
 REPORT = cm.DEFAULT_CONTINUOUS_PARAMS

@@ -4,7 +4,7 @@ What is checked is the version in the git index (``git show :notebooks/x.ipynb``
 staged for the next commit), not the file on disk: JupyterLab autosaves outputs into the notebook a
 student is running, and that must not fail their ``pytest``. Outside a git checkout (e.g. an unpacked
 archive) there is nothing committed to check and the test is skipped. Strip with
-``python -m bipedlab.strip_notebooks``.
+``python -m bipedlab.course.strip_notebooks``.
 """
 import json
 import shutil
@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from bipedlab import strip_notebooks as sn
+from bipedlab.course import strip_notebooks as sn
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
@@ -34,7 +34,7 @@ def test_committed_notebook_is_stripped(path):
         pytest.skip(f"{path.name} is not tracked by git yet")
     found = sn.problems(json.loads(text))
     assert not found, (f"{path.name} as committed/staged carries {', '.join(found)}; strip it with "
-                       f"`python -m bipedlab.strip_notebooks {path.relative_to(ROOT)}` and `git add` it again")
+                       f"`python -m bipedlab.course.strip_notebooks {path.relative_to(ROOT)}` and `git add` it again")
 
 
 # ------------------------------------------------------------------------------------ the tools themselves
@@ -98,7 +98,7 @@ def test_staged_outputs_are_caught_and_the_hook_refuses_them(repo, monkeypatch, 
     assert sn.problems(json.loads(sn.committed_text(path)))
     monkeypatch.chdir(root)
     assert sn.main(["--check"]) == 1
-    assert "python -m bipedlab.strip_notebooks notebooks/n.ipynb" in capsys.readouterr().err
+    assert "python -m bipedlab.course.strip_notebooks notebooks/n.ipynb" in capsys.readouterr().err
     hook = sn.install_hook(root)
     assert hook.exists() and "--check" in hook.read_text()
     # the one-command fix: strip, stage, and the check passes

@@ -1,4 +1,4 @@
-"""bipedlab.optimize: the reward of report eq. 14, its corner cases, and the optimisers' contract
+"""bipedlab.optimization.pd: the reward of report eq. 14, its corner cases, and the optimisers' contract
 (budget, best so far, interrupt, same answer on every map)."""
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import bipedlab
-from bipedlab.optimize import (
+from bipedlab.optimization.pd import (
     PARAMETER_NAMES,
     PENALTY,
     GaitObjective,
@@ -19,7 +19,7 @@ from bipedlab.optimize import (
     default_bounds,
     optimize_gait,
 )
-from bipedlab.simulate import StopReason
+from bipedlab.simulation.hybrid import StopReason
 
 STEPS = 3  # short runs keep the suite fast on the scipy engine too
 

@@ -4,8 +4,8 @@ import pytest
 
 from bipedlab import analyse, simulate, COURSE_DQ0, COURSE_Q0
 from bipedlab.controllers.vmc import VMCOscillators
-from bipedlab.optimize import PENALTY
-from bipedlab.optimize_vmc import VMC_PARAMETER_NAMES, VMCObjective, optimize_vmc, vmc_bounds
+from bipedlab.optimization.pd import PENALTY
+from bipedlab.optimization.vmc import VMC_PARAMETER_NAMES, VMCObjective, optimize_vmc, vmc_bounds
 from bipedlab.simulation.inputs import Push
 
 

@@ -12,8 +12,8 @@ def test_every_public_name_resolves():
 
 
 def test_simulate_is_the_function_even_after_its_submodule_is_imported():
-    import bipedlab.batch  # noqa: F401  (imports bipedlab.simulate, the submodule of the same name)
-    import bipedlab.simulate  # noqa: F401
+    import bipedlab.simulation.batch  # noqa: F401
+    import bipedlab.simulation.hybrid  # noqa: F401
 
     assert callable(bipedlab.simulate) and bipedlab.simulate.__name__ == "simulate"
 

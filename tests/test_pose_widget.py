@@ -8,7 +8,7 @@ matplotlib.use("Agg")
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from bipedlab.kinematics import forward_kinematics  # noqa: E402
+from bipedlab.three_link.kinematics import forward_kinematics  # noqa: E402
 from bipedlab.widgets.pose import SLIDER_RANGE, pose_panel, pose_readout  # noqa: E402
 
 

@@ -13,7 +13,7 @@ import tqdm.auto
 pytest.importorskip("ipywidgets")
 from tqdm.notebook import tqdm as notebook_tqdm  # noqa: E402
 
-from bipedlab.optimize import GaitParameters, optimize_gait  # noqa: E402
+from bipedlab.optimization.pd import GaitParameters, optimize_gait  # noqa: E402
 
 TARGET = GaitParameters().to_vector()
 

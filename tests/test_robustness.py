@@ -4,7 +4,7 @@ import pytest
 
 from bipedlab import COURSE_DQ0, COURSE_Q0, StopReason, VirtualConstraintPD, simulate
 from bipedlab.controllers.vmc import VMCOscillators
-from bipedlab.robustness import (
+from bipedlab.analysis.robustness import (
     IMPACTS_AFTER_PUSH,
     gait_cycle,
     noise_tolerance,

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from bipedlab import COURSE_DQ0, COURSE_Q0, BipedParams, StopReason, VirtualConstraintPD, analyse, default_walk, simulate
-from bipedlab.kinematics import step_length
-from bipedlab.simulate import SAMPLE_PERIOD, impact_event_value
+from bipedlab.three_link.kinematics import step_length
+from bipedlab.simulation.hybrid import SAMPLE_PERIOD, impact_event_value
 
 P = BipedParams()
 STEADY_SPEED = 0.87  # docs/model.md: the course default gait settles near 0.87 m/s

@@ -12,7 +12,7 @@ from PIL import Image  # noqa: E402
 
 import bipedlab  # noqa: E402
 from bipedlab import viz  # noqa: E402
-from bipedlab.kinematics import forward_kinematics  # noqa: E402
+from bipedlab.three_link.kinematics import forward_kinematics  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -20,7 +20,7 @@ from bipedlab.controllers.vmc import (
     input_pseudo_inverse,
     vmc_law,
 )
-from bipedlab.kinematics import task_space_jacobian
+from bipedlab.three_link.kinematics import task_space_jacobian
 
 P = BipedParams()
 

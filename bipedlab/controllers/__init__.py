@@ -3,14 +3,14 @@
 Any Python callable ``controller(q, dq) -> u`` (two hip torques [N m]) also works; it runs on the scipy
 engine. See :mod:`bipedlab.controllers.base` for how to add a compiled controller.
 """
-from .base import Controller, LAW_SIGNATURE, compiled_law, compiled_law_of, is_compiled_law, passive_law
-from .virtual_constraints import COURSE_ALPHA, VirtualConstraintPD, virtual_constraint_law
+from bipedlab.controllers.base import Controller, LAW_SIGNATURE, compiled_law, compiled_law_of, is_compiled_law, passive_law
+from bipedlab.controllers.virtual_constraints import COURSE_ALPHA, VirtualConstraintPD, virtual_constraint_law
 
 
 def __getattr__(name: str):
     # the VMC controller (and the sympy model it reads B from) is imported on first use
     if name in ("VMCOscillators", "vmc_law"):
-        from . import vmc
+        from bipedlab.controllers import vmc
 
         return getattr(vmc, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -33,7 +33,7 @@ What runs where (:func:`compiled_law_of`):
   any other callable ``controller(q, dq) -> u``, run on the scipy engine *as written*;
   ``engine="compiled"`` refuses them with a message that says why. Nothing is ever silently replaced.
 
-The torque limit is applied once, by the simulation (:func:`bipedlab.models.three_link.saturate`).
+The torque limit is applied once, by the simulation (:func:`bipedlab.three_link.rules.saturate`).
 """
 from __future__ import annotations
 
@@ -44,7 +44,7 @@ import numpy as np
 from numba import njit, types
 from numba.core.registry import CPUDispatcher
 
-from ..params import BipedParams
+from bipedlab.params import BipedParams
 
 _VECTOR = types.float64[::1]
 LAW_SIGNATURE = types.void(_VECTOR, _VECTOR, _VECTOR, _VECTOR)
@@ -85,7 +85,7 @@ def passive_law(x, model, gains, u):
 
 def _as_parameter(owner: str, name: str, value) -> float:
     """A controller parameter as a finite float, or a clear error naming it (no silent coercion)."""
-    from ..validation import real_number
+    from bipedlab.validation import real_number
 
     return real_number(value, f"{owner}.{name}")
 
@@ -119,7 +119,7 @@ class Controller:
         return np.array([getattr(self, name) for name in self.parameter_names()], dtype=np.float64)
 
     def __call__(self, q, dq, params: BipedParams | None = None) -> np.ndarray:
-        from ..validation import as_vector, params_or_default
+        from bipedlab.validation import as_vector, params_or_default
 
         x = np.ascontiguousarray(np.concatenate((as_vector(q, 3, "q"), as_vector(dq, 3, "dq"))))
         model = params_or_default(params).as_array()

@@ -21,11 +21,11 @@ from __future__ import annotations
 from numba import types
 from numba.extending import overload
 
-from ..numba_cache import track_dependencies
+from bipedlab.numba_cache import track_dependencies
 
-track_dependencies(__file__, "controllers/virtual_constraints.py", "controllers/base.py", "models/three_link.py")
+track_dependencies(__file__, "controllers/virtual_constraints.py", "controllers/base.py", "three_link/rules.py")
 
-from .virtual_constraints import virtual_constraint_law  # noqa: E402  (after the cache check)
+from bipedlab.controllers.virtual_constraints import virtual_constraint_law  # noqa: E402  (after the cache check)
 
 INLINED_LAWS = {virtual_constraint_law: 1}
 """law -> its number in the by-name variant of apply_law."""

@@ -23,12 +23,12 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..numba_cache import track_dependencies
+from bipedlab.numba_cache import track_dependencies
 
-track_dependencies(__file__, "models/three_link.py", "controllers/base.py")
+track_dependencies(__file__, "three_link/rules.py", "controllers/base.py")
 
-from ..models.three_link import saturate
-from .base import Controller, compiled_law
+from bipedlab.three_link.rules import saturate
+from bipedlab.controllers.base import Controller, compiled_law
 
 COURSE_ALPHA = math.radians(10.4)
 """The course's torso lean target, 10.4 degrees [rad]."""

@@ -52,17 +52,17 @@ from typing import ClassVar
 import numpy as np
 from numba import njit
 
-from ..numba_cache import track_dependencies
+from bipedlab.numba_cache import track_dependencies
 
-track_dependencies(__file__, "models/three_link.py", "models/three_link_kernels.py", "controllers/base.py", "dynamics.py")
+track_dependencies(__file__, "three_link/rules.py", "three_link/kernels.py", "controllers/base.py", "three_link/dynamics.py")
 
-from ..models.three_link import (  # noqa: E402  (after the cache check)
+from bipedlab.three_link.rules import (  # noqa: E402  (after the cache check)
     P_G, P_L1, P_L2, P_L3, P_M1, P_M2, P_M3, P_TORQUE_LIMIT, saturate,
 )
-from ..dynamics import INPUT_MATRIX  # noqa: E402  (B of eq. 4, defined once)
-from ..models.three_link_kernels import task_jacobian  # noqa: E402
-from ..params import BipedParams, DEFAULT_PARAMS  # noqa: E402
-from .base import Controller, compiled_law  # noqa: E402
+from bipedlab.three_link.dynamics import INPUT_MATRIX  # noqa: E402  (B of eq. 4, defined once)
+from bipedlab.three_link.kernels import task_jacobian  # noqa: E402
+from bipedlab.params import BipedParams, DEFAULT_PARAMS  # noqa: E402
+from bipedlab.controllers.base import Controller, compiled_law  # noqa: E402
 
 OSCILLATORS = ("hip", "swing foot", "torso tip")
 """The three oscillators, driven by q1, q2, q3 with the masses and lengths of links 1, 2, 3."""

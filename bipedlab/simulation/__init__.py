@@ -3,10 +3,10 @@
 * :mod:`~bipedlab.simulation.results`: :class:`Step`, :class:`Solution`, :class:`StopReason`, and the
   engines' common raw result :class:`EngineRun` with its conversion to a Solution;
 * :mod:`~bipedlab.simulation.inputs`: :class:`Push`, :class:`SampledControl` (and the noise generator);
-* :mod:`~bipedlab.simulation.scipy_path`: the reference engine, ``scipy.integrate.solve_ivp``;
-* :mod:`~bipedlab.simulation.compiled`: the numba engine, a replica of the reference in machine code.
+* :mod:`~bipedlab.simulation.reference_engine`: the reference engine, ``scipy.integrate.solve_ivp``;
+* :mod:`~bipedlab.simulation.compiled_engine`: the numba engine, a replica of the reference in machine code.
 
-:func:`bipedlab.simulate.simulate` chooses between the engines; both read the model parameters
-(``BipedParams.as_array()``), the rules (:class:`bipedlab.models.three_link.HybridRules`) and the
+:func:`bipedlab.simulation.hybrid.simulate` chooses between the engines; both read the model parameters
+(``BipedParams.as_array()``), the rules (:class:`bipedlab.three_link.rules.HybridRules`) and the
 controller's law as data, so there is nothing to keep in sync between them.
 """

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..validation import real_number
+from bipedlab.validation import real_number
 
 PUSH_POINTS = ("hip", "swing_foot", "torso_tip")
 """Points a push can act on, in the row order of the task-space Jacobian's (x, z) pairs."""

@@ -7,8 +7,8 @@ from functools import cached_property
 
 import numpy as np
 
-from ..models import three_link
-from ..params import BipedParams
+from bipedlab.three_link import rules as three_link
+from bipedlab.params import BipedParams
 
 
 class StopReason(str, enum.Enum):
@@ -149,13 +149,13 @@ class EngineRun:
 
     @property
     def num_impacts(self) -> int:
-        from .compiled import STATUS_COMPLETED
+        from bipedlab.simulation.compiled_engine import STATUS_COMPLETED
 
         return self.num_steps_stored if self.status == STATUS_COMPLETED else self.num_steps_stored - 1
 
     def stop(self, num_steps: int, params: BipedParams, rules: three_link.HybridRules) -> tuple[StopReason, str]:
         """(StopReason, message), worded the same for both engines."""
-        from . import compiled
+        from bipedlab.simulation import compiled_engine as compiled
 
         k = self.num_steps_stored
         if self.status == compiled.STATUS_COMPLETED:

@@ -13,9 +13,9 @@ needed). The figures are made once; an update moves their artists and redraws on
 picture of the axes (:mod:`bipedlab.widgets.rendering`), so an update costs tens of milliseconds
 (``benchmarks/bench_widgets.py``).
 """
-from .gains import GainPanel, gain_panel, gain_view
-from .integrators import integrator_explorer, plot_methods
-from .pose import PosePanel, pose_panel, pose_readout
+from bipedlab.widgets.gains import GainPanel, gain_panel, gain_view
+from bipedlab.widgets.integrators import integrator_explorer, plot_methods
+from bipedlab.widgets.pose import PosePanel, pose_panel, pose_readout
 
 __all__ = [
     "GainPanel",

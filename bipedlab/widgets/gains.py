@@ -9,7 +9,7 @@ torso velocity dq3_0 (``continuous_update=False``: one re-simulation per release
   of the leg that stands on it,
 * the forward hip velocity against time with each completed step's mean and the target velocity,
 * the metrics of :func:`bipedlab.analyse` (with their units), the dimensionless cost of transport of
-  :mod:`bipedlab.energetics`, the reward of report eq. 14, and the update's latency.
+  :mod:`bipedlab.analysis.energetics`, the reward of report eq. 14, and the update's latency.
 
 Speed: the figure and its artists are made once (:class:`GainFigure`); an update only moves them
 (``set_segments`` / ``set_data``) and redraws the one Agg canvas, which is what makes an update take tens
@@ -30,12 +30,16 @@ from dataclasses import dataclass
 import ipywidgets as widgets
 import numpy as np
 
-from ..analysis import GaitMetrics, analyse
-from ..kinematics import forward_kinematics
-from ..optimize import GaitObjective, GaitParameters
-from ..simulate import Solution, simulate
-from ..viz import COLORS, LEG_COLORS, LEG_NAMES
-from .rendering import Blitter, png_bytes, two_row_figure
+from bipedlab.analysis.metrics import GaitMetrics
+
+from bipedlab.analysis.metrics import analyse
+from bipedlab.three_link.kinematics import forward_kinematics
+from bipedlab.optimization.pd import GaitObjective
+from bipedlab.optimization.pd import GaitParameters
+from bipedlab.simulation.hybrid import Solution
+from bipedlab.simulation.hybrid import simulate
+from bipedlab.viz import COLORS, LEG_COLORS, LEG_NAMES
+from bipedlab.widgets.rendering import Blitter, png_bytes, two_row_figure
 
 SLIDERS = {
     # name: (low, high, step, description); defaults come from the start GaitParameters
@@ -313,7 +317,7 @@ class GainFigure:
         self.ax_strip.set_title(_title(metrics), fontsize=10)
 
     def show_error(self, q0, error: str, params=None) -> None:
-        from ..viz import visualize
+        from bipedlab.viz import visualize
 
         self.strip.clear()
         if self.single is None:

@@ -11,8 +11,16 @@ import html
 
 import numpy as np
 
-from ..integrators import METHODS, Oscillator, amplification_matrix, integrate, spectral_radius
-from .rendering import Blitter
+from bipedlab.course.integrators import METHODS
+
+from bipedlab.course.integrators import Oscillator
+
+from bipedlab.course.integrators import amplification_matrix
+
+from bipedlab.course.integrators import integrate
+
+from bipedlab.course.integrators import spectral_radius
+from bipedlab.widgets.rendering import Blitter
 
 STYLES = {
     "explicit_euler": dict(color="tab:red", label="explicit Euler (eq. 9)"),

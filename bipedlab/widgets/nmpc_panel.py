@@ -4,7 +4,7 @@
   release re-simulates the passive drop of Figure 18 with CVODES (about 60 ms) and redraws the foot heights,
   the slip and the normal forces, with the report's claim checked (:func:`drop_view` is the pure update).
 * :func:`gallery_panel`: a slider over closed-loop NMPC runs computed beforehand (one per velocity target,
-  :func:`bipedlab.nmpc.velocity_sweep`): a stick-figure strip and the foot heights with the touchdowns
+  :func:`bipedlab.controllers.nmpc.velocity_sweep`): a stick-figure strip and the foot heights with the touchdowns
   (:func:`gallery_view` is the pure update). A run is drawn, never re-solved, so the slider is instant.
 * :func:`animate_run`: a matplotlib animation of a run (an NMPC closed loop or a simulation of the
   continuous model) that follows the hip, with the legs coloured by identity (leg 1 / leg 2, as in
@@ -23,9 +23,9 @@ from dataclasses import dataclass
 import ipywidgets as widgets
 import numpy as np
 
-from ..models import continuous as cm
-from ..viz import COLORS, LEG_COLORS, LEG_NAMES
-from .rendering import Blitter, two_row_figure
+from bipedlab.continuous import model as cm
+from bipedlab.viz import COLORS, LEG_COLORS, LEG_NAMES
+from bipedlab.widgets.rendering import Blitter, two_row_figure
 
 DROP_SLIDERS = {
     # name: (log10 low, log10 high, log10 step, description): log sliders, the constants span decades
@@ -42,7 +42,7 @@ DROP_LEGS = 0.2
 
 def _loaded(forces: np.ndarray, params: cm.ContinuousParams) -> np.ndarray:
     """(n, 2) bool: foot i carries more than FOOT_DOWN_FRACTION of the weight (the stance rule of nmpc)."""
-    from ..nmpc import FOOT_DOWN_FRACTION
+    from bipedlab.controllers.nmpc import FOOT_DOWN_FRACTION
 
     return forces[..., 1] > FOOT_DOWN_FRACTION * params.total_mass * params.biped.g
 

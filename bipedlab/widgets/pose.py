@@ -16,10 +16,13 @@ import math
 import ipywidgets as widgets
 import numpy as np
 
-from ..validation import as_vector, params_or_default
-from ..kinematics import UnreachableError, forward_kinematics, inverse_kinematics, swing_foot_height
-from ..params import BipedParams
-from .rendering import Blitter
+from bipedlab.validation import as_vector, params_or_default
+from bipedlab.three_link.kinematics import UnreachableError
+from bipedlab.three_link.kinematics import forward_kinematics
+from bipedlab.three_link.kinematics import inverse_kinematics
+from bipedlab.three_link.kinematics import swing_foot_height
+from bipedlab.params import BipedParams
+from bipedlab.widgets.rendering import Blitter
 
 SLIDER_RANGE = (-math.pi / 2, math.pi / 2)
 SLIDER_STEP = 0.005  # [rad]; with the 640 px layout the track is ~470 px for pi rad (~150 px per rad)
@@ -89,7 +92,7 @@ class PosePanel(widgets.VBox):
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
-        from ..viz import visualize
+        from bipedlab.viz import visualize
 
         self.params = params_or_default(params)
         q0 = as_vector(q0, 3, "q0")

@@ -22,13 +22,17 @@ from dataclasses import dataclass
 import ipywidgets as widgets
 import numpy as np
 
-from ..analysis import GaitMetrics, analyse
-from ..controllers.vmc import VMCOscillators
-from ..simulate import COURSE_DQ0, COURSE_Q0, simulate
-from ..simulation.inputs import Push
-from ..simulation.results import Solution
-from .rendering import Blitter, png_bytes as _png, two_row_figure
-from .gains import StripArtists, _limits
+from bipedlab.analysis.metrics import GaitMetrics
+
+from bipedlab.analysis.metrics import analyse
+from bipedlab.controllers.vmc import VMCOscillators
+from bipedlab.simulation.hybrid import COURSE_DQ0
+from bipedlab.simulation.hybrid import COURSE_Q0
+from bipedlab.simulation.hybrid import simulate
+from bipedlab.simulation.inputs import Push
+from bipedlab.simulation.results import Solution
+from bipedlab.widgets.rendering import Blitter, png_bytes as _png, two_row_figure
+from bipedlab.widgets.gains import StripArtists, _limits
 
 SLIDERS = {
     # name: (low, high, step, description)

@@ -89,7 +89,7 @@ def explicit_step(f, t, x, dt):  # wrong: explicit Euler
 
 
 def rk4_order():
-    from bipedlab.integrators import Oscillator, integrate, rk4
+    from bipedlab.course.integrators import Oscillator, integrate, rk4
 
     osc = Oscillator()
     errors = [abs(integrate(rk4, osc.rhs, osc.x0, dt, 5.0).x[-1, 0] - osc.exact(5.0)[0]) for dt in (0.05, 0.025)]
@@ -115,7 +115,7 @@ def reward_by_hand():
 
 
 def steps_to_shrink():
-    from bipedlab.limit_cycle import limit_cycle
+    from bipedlab.analysis.limit_cycle import limit_cycle
 
     rho = max(abs(limit_cycle().eigenvalues))
     n = 1
@@ -149,7 +149,7 @@ VMC_Q, VMC_DQ = np.array([0.1, -0.25, 0.2]), np.array([0.5, 1.0, -1.0])
 
 def vmc_torque():
     from bipedlab.controllers.vmc import VMCOscillators
-    from bipedlab.kinematics import task_space_jacobian
+    from bipedlab.three_link.kinematics import task_space_jacobian
 
     F = VMCOscillators().task_forces(VMC_Q, VMC_DQ)
     return pseudo_inverse() @ task_space_jacobian(VMC_Q).T @ F
@@ -157,14 +157,14 @@ def vmc_torque():
 
 def vmc_torque_without_pinv():  # wrong: J^T F, first two entries
     from bipedlab.controllers.vmc import VMCOscillators
-    from bipedlab.kinematics import task_space_jacobian
+    from bipedlab.three_link.kinematics import task_space_jacobian
 
     return (task_space_jacobian(VMC_Q).T @ VMCOscillators().task_forces(VMC_Q, VMC_DQ))[:2]
 
 
 def pd_push_by_bisection():
     from bipedlab import COURSE_DQ0, COURSE_Q0, Push, default_walk, simulate
-    from bipedlab.robustness import step_midpoint
+    from bipedlab.analysis.robustness import step_midpoint
 
     onset = step_midpoint(default_walk(5), 5)
 
@@ -204,15 +204,15 @@ def contact_force_two_sided(z, xdot, zdot):  # wrong: eq. 46's damper, also whil
 
 
 def determinants():
-    from bipedlab.models import continuous as cm
+    from bipedlab.continuous import model as cm
 
     q = [0.0, 0.45, 0.3, 0.3, 0.3]
     return [np.linalg.det(cm.mass_matrix(q, cm.REPORT_PARAMS)), np.linalg.det(cm.mass_matrix(q, cm.DEFAULT_CONTINUOUS_PARAMS))]
 
 
 def rk4_step_limit():
-    from bipedlab.integrators import stability_limit
-    from bipedlab.models import continuous as cm
+    from bipedlab.course.integrators import stability_limit
+    from bipedlab.continuous import model as cm
 
     x = cm.standing_state(q_legs=0.15)
     x[6] = -0.01
@@ -221,7 +221,7 @@ def rk4_step_limit():
 
 
 def euler_step_limit():  # wrong: explicit Euler's 2 / |lambda|
-    from bipedlab.models import continuous as cm
+    from bipedlab.continuous import model as cm
 
     x = cm.standing_state(q_legs=0.15)
     x[6] = -0.01

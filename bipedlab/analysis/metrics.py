@@ -1,7 +1,7 @@
 """Gait metrics of a simulated walk (report eq. 14 and 29; definitions in docs/model.md, "Gait metrics").
 
 One kernel, :func:`metrics_from_arrays`, computes every metric from the sample arrays; :func:`analyse` (a
-Solution), :func:`bipedlab.batch.simulate_many` (the engines' raw arrays) and the optimisers all call it.
+Solution), :func:`bipedlab.simulation.batch.simulate_many` (the engines' raw arrays) and the optimisers all call it.
 
 * hip velocity x_hip_dot = l1 cos(q1) q1_dot [m/s]; the **mean velocity** is its mean over the samples of
   the *last* step (what the report's section-1 optimisation targets), and per step for the whole run;
@@ -14,7 +14,7 @@ Solution), :func:`bipedlab.batch.simulate_many` (the engines' raw arrays) and th
 * cost of transport CoT = effort / d (the report's; not dimensionless, infinite when d <= 0), and beside it
   the usual **dimensionless** cost of transport E / (m g d), with E = integral of |u1 (dq1 - dq3)| +
   |u2 (dq2 - dq3)| dt the absolute mechanical work of the two hip motors [J] (trapezoidal rule within each
-  step, never across an impact; braking counts as spent) and m the total mass (:mod:`bipedlab.energetics`);
+  step, never across an impact; braking counts as spent) and m the total mass (:mod:`bipedlab.analysis.energetics`);
 * step length: per impact x_swf, their peak, and d / impacts (the report's VMC reading); step frequency:
   impacts / T [Hz] and the mean of 1 / (step duration) [Hz], which short scuff steps dominate;
 * saturation: the fraction of samples at which each torque sits at the limit.
@@ -27,13 +27,21 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .numba_cache import track_dependencies
+from bipedlab.numba_cache import track_dependencies
 
-track_dependencies(__file__, "models/three_link.py")
+track_dependencies(__file__, "three_link/rules.py")
 
-from .models.three_link import hip_velocity_kernel, hip_x, hip_x_kernel, motor_powers_kernel, step_length_kernel
-from .params import BipedParams
-from .simulation.results import Solution, StopReason
+from bipedlab.three_link.rules import hip_velocity_kernel
+
+from bipedlab.three_link.rules import hip_x
+
+from bipedlab.three_link.rules import hip_x_kernel
+
+from bipedlab.three_link.rules import motor_powers_kernel
+
+from bipedlab.three_link.rules import step_length_kernel
+from bipedlab.params import BipedParams
+from bipedlab.simulation.results import Solution, StopReason
 
 SATURATION_TOLERANCE = 1e-9
 """|u| >= (1 - this) * U_max counts as saturated."""
@@ -247,23 +255,13 @@ def metrics_from_arrays(T, X, U, bounds, r0s, num_impacts: int, status: StopReas
 
 
 def analyse(solution: Solution) -> GaitMetrics:
-    """Compute :class:`GaitMetrics` for a :class:`~bipedlab.simulate.Solution`."""
+    """Compute :class:`GaitMetrics` for a :class:`~bipedlab.simulation.results.Solution`."""
     if not isinstance(solution, Solution):
         raise TypeError(f"analyse expects a Solution from simulate(), got {type(solution).__name__}")
     X = np.ascontiguousarray(np.hstack((solution.q, solution.dq)))
     return metrics_from_arrays(np.ascontiguousarray(solution.t), X, np.ascontiguousarray(solution.u),
                                solution.step_bounds, solution.step_r0, solution.num_impacts, solution.status,
                                solution.params)
-
-
-def __getattr__(name):
-    # bipedlab.analysis.limit_cycle: the limit-cycle analysis lives in its own module, which builds on
-    # bipedlab.batch (and so on this module); resolved on first use to avoid an import cycle.
-    if name in ("limit_cycle", "LimitCycle", "basin_of_attraction", "Basin"):
-        from . import limit_cycle as module
-
-        return getattr(module, name)
-    raise AttributeError(f"module 'bipedlab.analysis' has no attribute {name!r}")
 
 
 __all__ = ["GaitMetrics", "analyse", "effort", "metrics_from_arrays"]

@@ -4,11 +4,11 @@ Every notebook ends with a few exercises in the spirit of the course's questions
 a marked cell (a stub: ``answer = ...`` or a function whose body is ``...`` / ``raise NotImplementedError``)
 and runs the check cell below it:
 
-    >>> from bipedlab.exercises import check
+    >>> from bipedlab.course.exercises import check
     >>> check("03.energy_loss", ...)
     … 03.energy_loss: not attempted yet (replace the ... in the cell above with your answer)
 
-The checks compare with the package's own functions (``bipedlab.kinematics``, ``dynamics``, ``impact``,
+The checks compare with the package's own functions (``bipedlab.three_link.kinematics``, ``dynamics``, ``impact``,
 ``integrators``, ``simulate``, ``optimize``, ``limit_cycle``, ``controllers.vmc``, ``robustness``,
 ``models.continuous``): one source for every formula. A check never
 shows a traceback: an exception in the student's code is reported in one line, with the hint.
@@ -157,8 +157,8 @@ def _sympy_or_function(answer, nargs: int):
     except ImportError:  # pragma: no cover - sympy is a dependency
         sp = None
     if sp is not None and isinstance(answer, sp.Basic):
-        from .kinematics import symbols
-        from .params import DEFAULT_PARAMS
+        from bipedlab.three_link.kinematics import symbols
+        from bipedlab.params import DEFAULT_PARAMS
 
         q, _, par = symbols()
         # match the student's symbols by name (sp.symbols("q1") without assumptions is another symbol)
@@ -203,7 +203,8 @@ def _compare_functions(student, reference, points, *, rtol=1e-6, atol=1e-9, shap
     "has 0 here, which is one of its typos.",
 )
 def _jacobian_entry(answer):
-    from .kinematics import TASK_COORDINATES, task_space_jacobian
+    from bipedlab.three_link.kinematics import TASK_COORDINATES
+    from bipedlab.three_link.kinematics import task_space_jacobian
 
     row, col = TASK_COORDINATES.index("z_torso_tip"), 2
     f = _sympy_or_function(answer, 3)
@@ -227,7 +228,7 @@ def _jacobian_entry(answer):
     "q2 is measured from the swing foot up to the hip.",
 )
 def _swing_foot_height(answer):
-    from .kinematics import forward_kinematics
+    from bipedlab.three_link.kinematics import forward_kinematics
 
     def diagnose(got, expected, q):
         return "Check the sign of the l2 term." if got > 0.6 else ""
@@ -244,7 +245,7 @@ def _swing_foot_height(answer):
     "from the vertical, positive towards +x, q2 from the swing foot to the hip.",
 )
 def _double_support_ik(answer):
-    from .kinematics import inverse_kinematics
+    from bipedlab.three_link.kinematics import inverse_kinematics
 
     expected = inverse_kinematics(swing_foot=(0.3, 0.0), torso_angle=0.0)
     got = _array(answer, (3,), "q")
@@ -266,8 +267,8 @@ def _double_support_ik(answer):
     "masses, which ride on the hip at l1.",
 )
 def _mass_matrix_entry(answer):
-    from .dynamics import mass_matrix
-    from .params import DEFAULT_PARAMS as p
+    from bipedlab.three_link.dynamics import mass_matrix
+    from bipedlab.params import DEFAULT_PARAMS as p
 
     expected = float(mass_matrix(np.zeros(3))[0, 0])
     got = _number(answer)
@@ -286,7 +287,7 @@ def _mass_matrix_entry(answer):
     "below the hip along the swing leg.",
 )
 def _potential_energy(answer):
-    from .dynamics import potential_energy
+    from bipedlab.three_link.dynamics import potential_energy
 
     _compare_functions(lambda q: _call(answer, np.asarray(q)), lambda q: potential_energy(q), _probe_states(6, 21))
     return "correct."
@@ -299,7 +300,7 @@ def _potential_energy(answer):
     "typo.",
 )
 def _gravity_vector(answer):
-    from .dynamics import gravity_vector
+    from bipedlab.three_link.dynamics import gravity_vector
 
     def diagnose(got, expected, q):
         return "You have -G (the sign of the report's eq. 2)." if np.allclose(got, -expected) else ""
@@ -322,7 +323,7 @@ REPORT_DQ_MINUS = (1.0, 0.2, 0.0)
     "The configuration does not move during the impact, but the legs swap names (eq. 5).",
 )
 def _relabel(answer):
-    from .impact import impact_map
+    from bipedlab.three_link.impact import impact_map
 
     expected = impact_map(REPORT_Q_MINUS, REPORT_DQ_MINUS)[0]
     got = _array(answer, (3,), "q+")
@@ -340,7 +341,7 @@ def _relabel(answer):
     "a percentage.",
 )
 def _energy_loss(answer):
-    from .impact import kinetic_energy_loss
+    from bipedlab.three_link.impact import kinetic_energy_loss
 
     expected = kinetic_energy_loss(REPORT_Q_MINUS, REPORT_DQ_MINUS)
     got = _number(answer)
@@ -357,7 +358,7 @@ MAX_LOSS_DQ_MINUS = (1.0, 0.0, 0.0)  # the swing leg not rotating at impact (Fig
 def _max_loss_alpha() -> tuple[float, float]:
     from scipy.optimize import minimize_scalar
 
-    from .impact import kinetic_energy_loss
+    from bipedlab.three_link.impact import kinetic_energy_loss
 
     def loss(a):
         return kinetic_energy_loss([a, -a, REPORT_Q_MINUS[2]], MAX_LOSS_DQ_MINUS)
@@ -402,7 +403,9 @@ def _max_loss(answer):
     "NEW velocity (moving it with the old one is explicit Euler).",
 )
 def _semi_implicit(answer):
-    from .integrators import Oscillator, explicit_euler, semi_implicit_euler
+    from bipedlab.course.integrators import Oscillator
+    from bipedlab.course.integrators import explicit_euler
+    from bipedlab.course.integrators import semi_implicit_euler
 
     osc = Oscillator()
 
@@ -428,7 +431,7 @@ def _semi_implicit(answer):
     "circle (the eigenvalues of the oscillator are +-i sqrt(5)).",
 )
 def _stability_limit(answer):
-    from .integrators import stability_limit
+    from bipedlab.course.integrators import stability_limit
 
     expected = stability_limit("semi_implicit_euler")
     got = _number(answer, "dt")
@@ -439,7 +442,9 @@ def _stability_limit(answer):
 
 
 def _rk4_measured_order() -> float:
-    from .integrators import Oscillator, convergence_order, integrate
+    from bipedlab.course.integrators import Oscillator
+    from bipedlab.course.integrators import convergence_order
+    from bipedlab.course.integrators import integrate
 
     osc = Oscillator()
     dts = (0.1, 0.05, 0.025)
@@ -474,7 +479,7 @@ def _rk4_order(answer):
     "q2 = -q1).",
 )
 def _outputs(answer):
-    from .controllers import VirtualConstraintPD
+    from bipedlab.controllers import VirtualConstraintPD
 
     c = VirtualConstraintPD()
     _compare_functions(lambda q: _call(answer, np.asarray(q)), lambda q: c.outputs(q, np.zeros(3))[0],
@@ -490,7 +495,8 @@ def _outputs(answer):
     "(use analyse(default_walk())).",
 )
 def _reward(answer):
-    from .optimize import GaitObjective, GaitParameters
+    from bipedlab.optimization.pd import GaitObjective
+    from bipedlab.optimization.pd import GaitParameters
 
     expected = GaitObjective(w1=1.0, w2=0.5, w3=0.0, target_velocity=0.4)(GaitParameters().to_vector())
     got = _number(answer, "f")
@@ -510,9 +516,12 @@ HALF_METRE_TOLERANCE = 0.02  # [m/s]
     "forward, the faster the walker falls into its steps. Try the gain panel of section 3.",
 )
 def _tune(answer):
-    from .analysis import analyse
-    from .controllers import VirtualConstraintPD
-    from .simulate import COURSE_DQ0, COURSE_Q0, StopReason, simulate
+    from bipedlab.analysis.metrics import analyse
+    from bipedlab.controllers import VirtualConstraintPD
+    from bipedlab.simulation.hybrid import COURSE_DQ0
+    from bipedlab.simulation.hybrid import COURSE_Q0
+    from bipedlab.simulation.hybrid import StopReason
+    from bipedlab.simulation.hybrid import simulate
 
     if isinstance(answer, dict):
         answer = VirtualConstraintPD(**answer)
@@ -528,7 +537,7 @@ def _tune(answer):
 
 @functools.cache
 def _steps_to_shrink(factor: float = 1000.0) -> int:
-    from .limit_cycle import limit_cycle
+    from bipedlab.analysis.limit_cycle import limit_cycle
 
     rho = limit_cycle().spectral_radius
     return int(math.ceil(math.log(factor) / -math.log(rho)))
@@ -565,8 +574,8 @@ def _limit_cycle_steps(answer):
     "k = b^2 / (m l) - m g / 2 for the hanging swing leg (link 2).",
 )
 def _critical_stiffness(answer):
-    from .controllers.vmc import VMCOscillators
-    from .params import DEFAULT_PARAMS as p
+    from bipedlab.controllers.vmc import VMCOscillators
+    from bipedlab.params import DEFAULT_PARAMS as p
 
     expected = np.array(VMCOscillators.report_initial().stiffnesses())
     got = _array(answer, (3,), "(k_h, k_s, k_t)")
@@ -589,7 +598,7 @@ def _critical_stiffness(answer):
     "B+ = (B^T B)^-1 B^T for a B with independent columns; check that B+ B is the 2 x 2 identity.",
 )
 def _pseudo_inverse(answer):
-    from .controllers.vmc import B_PINV, INPUT_MATRIX
+    from bipedlab.controllers.vmc import B_PINV, INPUT_MATRIX
 
     got = _array(answer, B_PINV.shape, "B+")
     if not np.allclose(got, B_PINV, atol=1e-9):
@@ -613,13 +622,13 @@ VMC_EXERCISE_DQ = (0.5, 1.0, -1.0)
     "The two hip torques u = B+ J^T F [N m] (eq. 18, before the +-30 N m clip) of the optimised set "
     "VMCOscillators() at q = [0.1, -0.25, 0.2], dq = [0.5, 1.0, -1.0]: 2 numbers.",
     "Get the key-point forces with VMCOscillators().task_forces(q, dq) (6 numbers) and the Jacobian with "
-    "bipedlab.kinematics.task_space_jacobian(q) (6 x 3); tau = J^T F has 3 entries, and B+ maps it to the 2 "
+    "bipedlab.three_link.kinematics.task_space_jacobian(q) (6 x 3); tau = J^T F has 3 entries, and B+ maps it to the 2 "
     "motor torques.",
 )
 def _vmc_torque(answer):
-    from .controllers.vmc import B_PINV, VMCOscillators
-    from .kinematics import task_space_jacobian
-    from .params import DEFAULT_PARAMS as p
+    from bipedlab.controllers.vmc import B_PINV, VMCOscillators
+    from bipedlab.three_link.kinematics import task_space_jacobian
+    from bipedlab.params import DEFAULT_PARAMS as p
 
     vmc = VMCOscillators()
     expected = vmc.unclipped_torques(VMC_EXERCISE_Q, VMC_EXERCISE_DQ)
@@ -645,9 +654,10 @@ PUSH_EXERCISE_TOLERANCE = 3.0  # [N]
 
 @functools.cache
 def _pd_push_threshold() -> float:
-    from .controllers import VirtualConstraintPD
-    from .robustness import push_threshold, step_midpoint
-    from .simulate import default_walk
+    from bipedlab.controllers import VirtualConstraintPD
+    from bipedlab.analysis.robustness import push_threshold
+    from bipedlab.analysis.robustness import step_midpoint
+    from bipedlab.simulation.hybrid import default_walk
 
     onset = step_midpoint(default_walk(PUSH_EXERCISE_STEP), PUSH_EXERCISE_STEP)
     return push_threshold(VirtualConstraintPD(), +1, onset=onset, max_force=400.0, tol=0.25, grid=41,
@@ -659,7 +669,7 @@ def _pd_push_threshold() -> float:
     "The largest forward push F_x [N] on the hip, for 0.2 s from the midpoint of step 5, that the course's PD "
     "gait (VirtualConstraintPD(), course start) survives, to +-3 N. Survived: 10 impacts after the push, no fall.",
     "Simulate with push=Push((F, 0), start=onset) and count the impacts after onset + 0.2 s; bisect on F "
-    "between a force that is survived and one that is not (bipedlab.robustness.step_midpoint gives the onset). "
+    "between a force that is survived and one that is not (bipedlab.analysis.robustness.step_midpoint gives the onset). "
     "The PD gait is far less robust than the VMC set.",
 )
 def _pd_push(answer):
@@ -682,7 +692,7 @@ def _ground_force_law():
     continuous parameters."""
     import sympy as sp
 
-    from .models import continuous as cm
+    from bipedlab.continuous import model as cm
 
     force, (z, xd, zd) = cm.symbolic_ground_force()
     values = dict(zip(cm.symbols()[5], cm.DEFAULT_CONTINUOUS_PARAMS.contact_args()))
@@ -740,11 +750,11 @@ DET_EXERCISE_Q = (0.0, 0.45, 0.3, 0.3, 0.3)
     "det M of the continuous model at q = [x_g, z_g, q1, q2, q3] = [0, 0.45, 0.3, 0.3, 0.3], for the report's "
     "point masses and for rods (I = m l^2 / 12): 2 numbers [det_point, det_rods].",
     "All three links are parallel at this q. With point masses the hip can slide across the links without "
-    "moving any mass; use bipedlab.models.continuous.mass_matrix(q, params) with REPORT_PARAMS and "
+    "moving any mass; use bipedlab.continuous.model.mass_matrix(q, params) with REPORT_PARAMS and "
     "DEFAULT_CONTINUOUS_PARAMS.",
 )
 def _det_mass_matrix(answer):
-    from .models import continuous as cm
+    from bipedlab.continuous import model as cm
 
     point = cm.mass_matrix_determinant(DET_EXERCISE_Q, cm.REPORT_PARAMS)
     rods = cm.mass_matrix_determinant(DET_EXERCISE_Q, cm.DEFAULT_CONTINUOUS_PARAMS)
@@ -760,8 +770,8 @@ def _det_mass_matrix(answer):
 
 @functools.cache
 def _stiff_state_and_limit() -> tuple[float, float]:
-    from .integrators import stability_limit
-    from .models import continuous as cm
+    from bipedlab.course.integrators import stability_limit
+    from bipedlab.continuous import model as cm
 
     x = cm.standing_state(cm.DEFAULT_CONTINUOUS_PARAMS, q_legs=0.15)
     x[6] = -0.01  # sinking at 1 cm/s

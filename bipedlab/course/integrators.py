@@ -24,7 +24,7 @@ from typing import Callable, Iterator, Sequence
 
 import numpy as np
 
-from .validation import positive_int, real_number
+from bipedlab.validation import positive_int, real_number
 
 Rhs = Callable[[float, np.ndarray], np.ndarray]
 Stepper = Callable[[Rhs, float, np.ndarray, float], np.ndarray]

@@ -16,8 +16,8 @@ Everything a simulation of the pinned-stance model decides besides the equations
   - motor power   P1 = u1 (dq1 - dq3), P2 = u2 (dq2 - dq3).
 
 The dynamics (M, C dq + G, B u, the impact momenta, the task-space Jacobian) come from the sympy
-derivation in :mod:`bipedlab.dynamics`, :mod:`bipedlab.impact` and :mod:`bipedlab.kinematics`, printed into
-:mod:`bipedlab.models.three_link_kernels` by :mod:`bipedlab.models.codegen`.
+derivation in :mod:`bipedlab.three_link.dynamics`, :mod:`bipedlab.three_link.impact` and :mod:`bipedlab.three_link.kinematics`, printed into
+:mod:`bipedlab.three_link.kernels` by :mod:`bipedlab.three_link.codegen`.
 """
 from __future__ import annotations
 

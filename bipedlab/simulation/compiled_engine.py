@@ -1,15 +1,15 @@
 """The compiled hybrid simulation: numba machine code for the whole multi-step walk.
 
 What runs compiled (``njit(cache=True, nogil=True)``: the machine code is cached on disk across processes,
-and the calls release the GIL for :func:`bipedlab.batch.simulate_many`):
+and the calls release the GIL for :func:`bipedlab.simulation.batch.simulate_many`):
 
 * the swing-phase right-hand side from the kernels printed from the sympy model
-  (:mod:`bipedlab.models.three_link_kernels`: ``M``, ``C dq + G``, ``B u``, the task-space Jacobian for
+  (:mod:`bipedlab.three_link.kernels`: ``M``, ``C dq + G``, ``B u``, the task-space Jacobian for
   pushes, the impact momenta), with a 3x3 LU solve with partial pivoting;
 * the controller's own law, the very function its class names (``Controller.law``), called through a
   first-class function pointer (:data:`bipedlab.controllers.base.LAW_SIGNATURE`), so one machine code serves
   every law and a new law needs no change here;
-* the rules of :mod:`bipedlab.models.three_link` (event functions, fall rule, torque clip), read from the
+* the rules of :mod:`bipedlab.three_link.rules` (event functions, fall rule, torque clip), read from the
   ``rules`` array, never copied;
 * a Dormand-Prince 5(4) integrator that replicates ``scipy.integrate.RK45`` as driven by ``solve_ivp``:
   the same initial step (``select_initial_step``), stage arithmetic, RMS error norm with
@@ -19,7 +19,7 @@ and the calls release the GIL for :func:`bipedlab.batch.simulate_many`):
   change of an event function between step ends (with its direction), then Brent's method (``brentq``,
   xtol = rtol = 4 eps) on the dense output of that step, the earliest root terminating;
 * sampled control (the law evaluated every ``period`` on the measured state, the torques held in between):
-  each hold interval is one fresh ``solve_ivp`` call, exactly as :mod:`bipedlab.simulation.scipy_path`
+  each hold interval is one fresh ``solve_ivp`` call, exactly as :mod:`bipedlab.simulation.reference_engine`
   does it;
 * the impact map (leg relabelling and ``dq+ = (A+)^-1 A- dq-``) and the step loop.
 
@@ -35,21 +35,21 @@ import math
 import numpy as np
 from numba import njit, types
 
-from ..numba_cache import track_dependencies
+from bipedlab.numba_cache import track_dependencies
 
-track_dependencies(__file__, "models/three_link.py", "models/three_link_kernels.py", "simulation/inputs.py",
+track_dependencies(__file__, "three_link/rules.py", "three_link/kernels.py", "simulation/inputs.py",
                    "controllers/base.py", "controllers/registry.py", "controllers/virtual_constraints.py")
 
-from ..controllers.base import LAW_SIGNATURE, LAW_TYPE
-from ..controllers.registry import apply_law, inlined_law_number
-from ..models.three_link import (
+from bipedlab.controllers.base import LAW_SIGNATURE, LAW_TYPE
+from bipedlab.controllers.registry import apply_law, inlined_law_number
+from bipedlab.three_link.rules import (
     EVENT_IMPACT, P_L1, P_L2, P_TORQUE_LIMIT, R_ATOL, R_MAX_INTEGRATOR_STEPS, R_MAX_STEP_DURATION, R_RTOL,
     R_SAMPLE_PERIOD, event_value, saturate, step_length_kernel,
 )
-from ..models.three_link_kernels import (
+from bipedlab.three_link.kernels import (
     input_torques, mass_bias, momentum_minus, momentum_plus, relabel, task_jacobian,
 )
-from .inputs import measure
+from bipedlab.simulation.inputs import measure
 
 STATUS_COMPLETED, STATUS_FELL_EVENT, STATUS_NO_IMPACT, STATUS_FAILED, STATUS_BUDGET = 0, 1, 2, 3, 4
 SEGMENT_REACHED_END, SEGMENT_EVENT, SEGMENT_FAILED, SEGMENT_BUDGET = 0, 1, -1, -2
@@ -169,7 +169,7 @@ def rhs(t, x, model, law, gains, u_held, pushes, out, M, b, u, tau, ddq, J):
 
 @njit(cache=True, nogil=True)
 def impact(q_minus, dq_minus, model, q_plus, dq_plus):
-    """The impact map of bipedlab.impact: q+ = [q2-, q1-, q3-], A+(q+) dq+ = A-(q-) dq-."""
+    """The impact map of bipedlab.three_link.impact: q+ = [q2-, q1-, q3-], A+(q+) dq+ = A-(q-) dq-."""
     Am = np.empty((3, 3))
     Ap = np.empty((3, 3))
     relabel(q_minus, q_plus)
@@ -498,7 +498,7 @@ def run_into(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, 
     None (continuous control) or SampledControl.as_array(). None is its own type to numba: each
     combination used is compiled once (on first use, then cached), and the plain walk carries no push
     or sampling code. Buffers too small are replaced by larger
-    ones (returned), so a caller that keeps them (one set per thread, :mod:`bipedlab.batch`) stops
+    ones (returned), so a caller that keeps them (one set per thread, :mod:`bipedlab.simulation.batch`) stops
     allocating after the first runs. Returns (T, X, U, n, bounds, r0s, status, which, t_event, k_last)
     with the samples in the first n rows and bounds / r0s valid up to k_last (+ 1).
     """
@@ -619,7 +619,7 @@ def run_into_any(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps,
 
 def run(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps):
     """The hybrid walk in fresh arrays (Python wrapper of :func:`run_into`), as a :class:`EngineRun`."""
-    from .results import EngineRun
+    from bipedlab.simulation.results import EngineRun
 
     cap = (int(round(rules[R_MAX_STEP_DURATION] / rules[R_SAMPLE_PERIOD])) + 2) * min(num_steps, 4)
     T, X, U, n, bounds, r0s, status, which, t_event, k_last = run_into_any(

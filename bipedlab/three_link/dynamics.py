@@ -24,9 +24,10 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
-from .validation import as_vector, finite_result, params_or_default
-from .kinematics import symbolic_points, symbols
-from .params import BipedParams
+from bipedlab.validation import as_vector, finite_result, params_or_default
+from bipedlab.three_link.kinematics import symbolic_points
+from bipedlab.three_link.kinematics import symbols
+from bipedlab.params import BipedParams
 
 INPUT_MATRIX = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, -1.0]])
 INPUT_MATRIX.setflags(write=False)
@@ -187,7 +188,7 @@ def swing_rhs(params: BipedParams | None = None, controller=None):
     model = p.as_array()
     if controller is None:
         return lambda t, x: np.concatenate((x[3:], forward_dynamics_kernel(x, np.zeros(2), None, model)))
-    from .simulation.scipy_path import python_torques
+    from bipedlab.simulation.reference_engine import python_torques
 
     torques = python_torques(controller, p)
     return lambda t, x: np.concatenate((x[3:], forward_dynamics_kernel(x, torques(x), None, model)))

@@ -1,6 +1,6 @@
 """The motors' mechanical work and the dimensionless cost of transport (beyond the report).
 
-The report's "cost of transport" CoT = effort / d (eq. 14, :mod:`bipedlab.analysis`) ranks gaits, but it is
+The report's "cost of transport" CoT = effort / d (eq. 14, :mod:`bipedlab.analysis.metrics`) ranks gaits, but it is
 not the quantity usually called cost of transport: *effort* sums squared torques over the 1 ms samples
 (units N·m/s per sample, it scales with 1/h), so CoT has units of N·m/(s·m) per sample and cannot be
 compared with anything outside this simulation. The usual, dimensionless, **mechanical cost of transport**
@@ -22,9 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .analysis import analyse
-from .models.three_link import motor_powers
-from .simulate import Solution
+from bipedlab.analysis.metrics import analyse
+from bipedlab.three_link.rules import motor_powers
+from bipedlab.simulation.hybrid import Solution
 
 
 @dataclass(frozen=True)
@@ -53,7 +53,7 @@ def motor_power(solution: Solution) -> np.ndarray:
 
 def motor_work(solution: Solution) -> MotorWork:
     """The motors' mechanical work over the walk (trapezoidal rule within each step), from the metrics
-    kernel of :mod:`bipedlab.analysis`."""
+    kernel of :mod:`bipedlab.analysis.metrics`."""
     _check(solution)
     metrics = analyse(solution)
     return MotorWork(metrics.mechanical_work, metrics.positive_work, metrics.negative_work)

@@ -9,7 +9,7 @@ point** x* = P(x*). Small deviations evolve as dx_{k+1} = J dx_k with J = dP/dx 
 factor by which a deviation shrinks per step.
 
 The section is 5-dimensional, not 6. Right after an impact the configuration is that of the impact event
-(the swing foot touching the virtual ground, ``bipedlab.simulate.impact_event_value(q-) = 0``) with the
+(the swing foot touching the virtual ground, ``bipedlab.simulation.hybrid.impact_event_value(q-) = 0``) with the
 legs relabelled (q+ = [q2-, q1-, q3-]). So q2+ is not free: given q1+ it is the root q2+ in (0, pi/2) of
 ``impact_event_value([q2+, q1+, q3])`` = 0 (the old stance leg, now the swing leg, trails behind the hip),
 found here numerically from the package's event function rather than by retyping it. The coordinates of S
@@ -22,7 +22,7 @@ eigenvalue 1 that a 6-D map would carry along the orbit (a shift along the flow 
 eigenvalues of J are the Floquet multipliers that decide stability.
 
 Every evaluation of P is one step of :func:`bipedlab.simulate` on the compiled engine, batched through
-:func:`bipedlab.batch.simulate_many`: the finite-difference Jacobian (central differences, 2 n + 1 states)
+:func:`bipedlab.simulation.batch.simulate_many`: the finite-difference Jacobian (central differences, 2 n + 1 states)
 is a single batch. Newton's method solves P(x) - x = 0:  x <- x - (J - I)^-1 (P(x) - x).
 
 The simulator integrates at rtol = 1e-5 (the course's ode45 setting), so P itself carries an integration
@@ -48,13 +48,19 @@ from typing import Callable, Sequence
 import numpy as np
 from scipy.optimize import brentq
 
-from .validation import params_or_default
-from .batch import simulate_many
-from .controllers import VirtualConstraintPD
-from .impact import impact_map
-from .params import BipedParams
-from .models.three_link import COURSE_RULES, HybridRules
-from .simulate import COURSE_DQ0, COURSE_Q0, StopReason, has_fallen, impact_event_value, simulate
+from bipedlab.validation import params_or_default
+from bipedlab.simulation.batch import simulate_many
+from bipedlab.controllers import VirtualConstraintPD
+from bipedlab.three_link.impact import impact_map
+from bipedlab.params import BipedParams
+from bipedlab.three_link.rules import COURSE_RULES
+from bipedlab.three_link.rules import HybridRules
+from bipedlab.simulation.hybrid import COURSE_DQ0
+from bipedlab.simulation.hybrid import COURSE_Q0
+from bipedlab.simulation.hybrid import StopReason
+from bipedlab.simulation.hybrid import has_fallen
+from bipedlab.simulation.hybrid import impact_event_value
+from bipedlab.simulation.hybrid import simulate
 
 SECTION_COORDINATES = ("q1", "q3", "dq1", "dq2", "dq3")
 """Coordinates x of the post-impact section (q2 follows from q1 through the impact event)."""
@@ -136,7 +142,7 @@ class ReturnMap:
     effect, as for the VMC map).
 
     ``P(x)`` maps section coordinates to section coordinates; ``P.many(xs)`` a batch (n, 5) -> (n, 5) in
-    one :func:`~bipedlab.batch.simulate_many` call (compiled engine, ``workers`` threads). A state whose
+    one :func:`~bipedlab.simulation.batch.simulate_many` call (compiled engine, ``workers`` threads). A state whose
     step ends without an impact (a fall, or no impact within 2 s) raises :class:`ReturnMapError`.
     """
 
@@ -429,7 +435,7 @@ def basin_of_attraction(
     ``cycle.impacts`` steps)
     match the cycle's within the relative ``tolerance``. ``ranges`` default to +-0.15 rad for angles and
     +-1.5 rad/s for rates around the cycle. Runs are metrics-only batches of
-    :func:`~bipedlab.batch.simulate_many` (compiled engine).
+    :func:`~bipedlab.simulation.batch.simulate_many` (compiled engine).
     """
     if cycle.q is None or cycle.step_length is None:
         raise ValueError("cycle must come from limit_cycle() (a gait's cycle, with its state and step)")

@@ -12,12 +12,12 @@ with v the hip advance / time over the last ``velocity_window`` impacts (the who
 distance, l_step = d / impacts (the report's step length for this gait) and f_step the mean of
 1 / (step duration) (``frequency="mean"``, the report's reading) or impacts / s (``"rate"``). A negative w4 or
 w5 maximises the step length or frequency. A fall, no impact within 2 s, a diverged run, a negative
-distance or velocity, or a non-finite value scores the report's constant 10000 (:data:`~bipedlab.optimize.PENALTY`).
+distance or velocity, or a non-finite value scores the report's constant 10000 (:data:`~bipedlab.optimization.pd.PENALTY`).
 Optionally every evaluation also has to survive a push (re-optimising under the push, section 2.3.8): the
 cost is then that of the pushed walk, which must make 10 impacts after the push, and the same controller
 must also walk all its steps without the push.
 
-:func:`optimize_vmc` is the machinery of :func:`bipedlab.optimize.optimize_gait` (budget, seed, progress
+:func:`optimize_vmc` is the machinery of :func:`bipedlab.optimization.pd.optimize_gait` (budget, seed, progress
 bar, ``workers`` as an int, a process pool or a Dask map, best-so-far on interrupt) over this vector, with
 three methods: Nelder-Mead (local), differential evolution (global), and "multi-start" - the honest
 analogue of MATLAB's GlobalSearch that the report used: a seeded Latin-hypercube scatter of trial points
@@ -35,10 +35,10 @@ import numpy as np
 from scipy import optimize as _sciopt
 from scipy.stats import qmc as _qmc
 
-from .analysis import GaitMetrics
-from .batch import simulate_many
-from .controllers.vmc import VMCOscillators
-from .optimize import (
+from bipedlab.analysis.metrics import GaitMetrics
+from bipedlab.simulation.batch import simulate_many
+from bipedlab.controllers.vmc import VMCOscillators
+from bipedlab.optimization.pd import (
     PENALTY,
     Evaluation,
     _BudgetExhausted,
@@ -48,11 +48,13 @@ from .optimize import (
     _Reduced,
     _Tracker,
 )
-from .params import BipedParams
-from .robustness import IMPACTS_AFTER_PUSH, _push_survived
-from .simulate import COURSE_DQ0, COURSE_Q0
-from .simulation.inputs import Push
-from .simulation.results import StopReason
+from bipedlab.params import BipedParams
+from bipedlab.analysis.robustness import IMPACTS_AFTER_PUSH
+from bipedlab.analysis.robustness import _push_survived
+from bipedlab.simulation.hybrid import COURSE_DQ0
+from bipedlab.simulation.hybrid import COURSE_Q0
+from bipedlab.simulation.inputs import Push
+from bipedlab.simulation.results import StopReason
 
 VMC_PARAMETER_NAMES = VMCOscillators.parameter_names()
 """The nine entries of the decision vector, in the order of VMCOscillators' fields."""
@@ -72,7 +74,7 @@ class VMCObjective:
 
     Attributes: w1..w5 [-]; target_velocity [m/s]; num_steps per evaluation; velocity_window (impacts, or
     None for the whole walk); frequency "mean" or "rate"; q0, dq0 the start [rad, rad/s]; push an optional
-    :class:`~bipedlab.Push` the walk must survive (:data:`~bipedlab.robustness.IMPACTS_AFTER_PUSH` impacts
+    :class:`~bipedlab.Push` the walk must survive (:data:`~bipedlab.analysis.robustness.IMPACTS_AFTER_PUSH` impacts
     after it; num_steps must leave room for them; the unpushed walk must complete too); penalty; params.
     """
 
@@ -248,7 +250,7 @@ def optimize_vmc(
         the budget), "nelder-mead" (from x0), or "differential-evolution" (x0 in the initial population).
     x0 : the start (default: the report's optimised set); bounds default :func:`vmc_bounds`; free : names
         of the parameters to optimise (the others stay at x0). seed, max_evaluations, workers, progress,
-        popsize, tol, options : as in :func:`bipedlab.optimize.optimize_gait`.
+        popsize, tol, options : as in :func:`bipedlab.optimization.pd.optimize_gait`.
     """
     method_key = _method_key(method)
     if isinstance(max_evaluations, bool) or not isinstance(max_evaluations, (int, np.integer)) or max_evaluations < 1:

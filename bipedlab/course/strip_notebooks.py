@@ -6,10 +6,10 @@ you are working on; that is fine — only what goes into git must be clean.
 
 Command line::
 
-    python -m bipedlab.strip_notebooks                  # strip notebooks/*.ipynb in place
-    python -m bipedlab.strip_notebooks a.ipynb b.ipynb  # strip these
-    python -m bipedlab.strip_notebooks --check          # exit 1 if a *staged* notebook carries outputs
-    python -m bipedlab.strip_notebooks --install-hook   # a git pre-commit hook running --check
+    python -m bipedlab.course.strip_notebooks                  # strip notebooks/*.ipynb in place
+    python -m bipedlab.course.strip_notebooks a.ipynb b.ipynb  # strip these
+    python -m bipedlab.course.strip_notebooks --check          # exit 1 if a *staged* notebook carries outputs
+    python -m bipedlab.course.strip_notebooks --install-hook   # a git pre-commit hook running --check
 
 :func:`problems` says what is not clean in a notebook (a dict), :func:`strip` removes it, and
 :func:`committed_text` reads the version in the git index (``git show :path``), which is what
@@ -28,8 +28,8 @@ CELL_METADATA_DROPPED = ("execution", "ExecuteTime", "collapsed", "scrolled")
 
 HOOK = """#!/bin/sh
 # bipedlab: refuse to commit notebooks that carry outputs (installed by
-# `python -m bipedlab.strip_notebooks --install-hook`; delete this file to remove it).
-exec "{python}" -m bipedlab.strip_notebooks --check
+# `python -m bipedlab.course.strip_notebooks --install-hook`; delete this file to remove it).
+exec "{python}" -m bipedlab.course.strip_notebooks --check
 """
 
 
@@ -129,14 +129,14 @@ def install_hook(root) -> Path:
     hook = hooks / "pre-commit"
     text = HOOK.format(python=sys.executable)
     if hook.exists() and hook.read_text() != text:
-        raise ValueError(f"{hook} exists already; add `python -m bipedlab.strip_notebooks --check` to it")
+        raise ValueError(f"{hook} exists already; add `python -m bipedlab.course.strip_notebooks --check` to it")
     hook.write_text(text)
     hook.chmod(0o755)
     return hook
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bipedlab.strip_notebooks", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m bipedlab.course.strip_notebooks", description=__doc__.split("\n\n")[0])
     parser.add_argument("paths", nargs="*", help="notebooks to strip (default: notebooks/*.ipynb)")
     parser.add_argument("--check", action="store_true",
                         help="check the staged notebooks (git index) instead of stripping; exit 1 if one is not clean")
@@ -161,7 +161,7 @@ def main(argv=None) -> int:
                 print(f"{path.relative_to(root)}: {', '.join(found)}", file=sys.stderr)
         if bad:
             names = " ".join(str(p.relative_to(root)) for p in bad)
-            print(f"strip them and stage again:  python -m bipedlab.strip_notebooks {names} && git add {names}",
+            print(f"strip them and stage again:  python -m bipedlab.course.strip_notebooks {names} && git add {names}",
                   file=sys.stderr)
             return 1
         return 0

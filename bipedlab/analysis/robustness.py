@@ -20,12 +20,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .batch import simulate_many
-from .params import BipedParams
-from .simulate import COURSE_DQ0, COURSE_Q0, simulate
-from .simulation.inputs import STATE_NAMES, Push, SampledControl
-from .simulation.results import Solution, StopReason
-from .validation import real_number
+from bipedlab.simulation.batch import simulate_many
+from bipedlab.params import BipedParams
+from bipedlab.simulation.hybrid import COURSE_DQ0
+from bipedlab.simulation.hybrid import COURSE_Q0
+from bipedlab.simulation.hybrid import simulate
+from bipedlab.simulation.inputs import STATE_NAMES, Push, SampledControl
+from bipedlab.simulation.results import Solution, StopReason
+from bipedlab.validation import real_number
 
 IMPACTS_AFTER_PUSH = 10
 """A push is survived when the walker makes this many impacts after the push ends, without falling first."""
@@ -60,7 +62,7 @@ class GaitCycle:
 
     It gives the period and the timing of a simulated walk (what a push sweep over the cycle needs). The
     periodic state itself, the fixed point of the return map over ``impacts`` steps, and its stability come
-    from :func:`bipedlab.limit_cycle.limit_cycle` (``impacts=cycle.impacts``).
+    from :func:`bipedlab.analysis.limit_cycle.limit_cycle` (``impacts=cycle.impacts``).
 
     Attributes
     ----------

@@ -3,7 +3,7 @@
 Per step: integrate the swing-phase model (eq. 4) from the post-impact state on the output grid
 t0 + k h (h = 1 ms, at most 2 s) at rtol = 1e-5, atol = 1e-6, with three terminal events crossed
 downwards (the impact event, the hip fall rule, the torso fall rule; all from
-:mod:`bipedlab.models.three_link`); append the event point to the step's samples, apply the impact map
+:mod:`bipedlab.three_link.rules`); append the event point to the step's samples, apply the impact map
 (eq. 5-8), advance the stance-foot position r0 by the step length, and go on. Under sampled control each
 hold interval is its own ``solve_ivp`` call with the torques fixed.
 
@@ -15,14 +15,15 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ..dynamics import forward_dynamics_kernel
-from ..kinematics import task_space_jacobian
-from ..models import three_link
-from ..models.three_link import EVENT_IMPACT, HybridRules
-from ..params import BipedParams
-from . import compiled
-from .inputs import measure
-from .results import EngineRun
+from bipedlab.three_link.dynamics import forward_dynamics_kernel
+from bipedlab.three_link.kinematics import task_space_jacobian
+from bipedlab.three_link import rules as three_link
+from bipedlab.three_link.rules import EVENT_IMPACT
+from bipedlab.three_link.rules import HybridRules
+from bipedlab.params import BipedParams
+from bipedlab.simulation import compiled_engine as compiled
+from bipedlab.simulation.inputs import measure
+from bipedlab.simulation.results import EngineRun
 
 
 class _BudgetExhausted(Exception):
@@ -39,7 +40,7 @@ class ControllerError(ValueError):
 
 def python_torques(controller, params: BipedParams):
     """torques(x) -> u (2,), saturated, for a controller run from Python: a Controller's law or a callable."""
-    from ..controllers.base import Controller, compiled_law_of
+    from bipedlab.controllers.base import Controller, compiled_law_of
 
     limit = params.torque_limit
     model = params.as_array()
@@ -218,7 +219,7 @@ def run(q0, dq0, controller, params: BipedParams, rules: HybridRules, pushes: np
             break
         q_minus, dq_minus = xs[-1, :3], xs[-1, 3:]
         r0 += float(three_link.step_length(q_minus[0], q_minus[1], params.l1, params.l2))
-        from ..impact import impact_map
+        from bipedlab.three_link.impact import impact_map
 
         q_plus, dq_plus = impact_map(q_minus, dq_minus, params)
         y = np.concatenate((q_plus, dq_plus))

@@ -1,9 +1,9 @@
 """Many hybrid simulations at once: :func:`simulate_many` for optimisers, robustness sweeps and sliders.
 
-Each simulation is one call of the compiled engine (:mod:`bipedlab.simulation.compiled`), which releases the GIL, so a
+Each simulation is one call of the compiled engine (:mod:`bipedlab.simulation.compiled_engine`), which releases the GIL, so a
 pool of threads runs them on all cores; only the light Python bookkeeping (building the
-:class:`~bipedlab.simulate.Solution` objects and the :class:`~bipedlab.analysis.GaitMetrics`) holds the
-GIL. The solutions are identical to calling :func:`bipedlab.simulate.simulate` one by one (same engine,
+:class:`~bipedlab.simulation.results.Solution` objects and the :class:`~bipedlab.analysis.metrics.GaitMetrics`) holds the
+GIL. The solutions are identical to calling :func:`bipedlab.simulation.hybrid.simulate` one by one (same engine,
 same order of operations), whatever the number of workers; the metrics equal ``analyse`` to round-off.
 """
 from __future__ import annotations
@@ -15,17 +15,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .validation import params_or_default
-from .analysis import GaitMetrics, metrics_from_arrays
-from .controllers import VirtualConstraintPD
-from .models.three_link import COURSE_RULES, HybridRules
-from .params import BipedParams
-from .simulate import (
+from bipedlab.validation import params_or_default
+from bipedlab.analysis.metrics import GaitMetrics
+from bipedlab.analysis.metrics import metrics_from_arrays
+from bipedlab.controllers import VirtualConstraintPD
+from bipedlab.three_link.rules import COURSE_RULES
+from bipedlab.three_link.rules import HybridRules
+from bipedlab.params import BipedParams
+from bipedlab.simulation.hybrid import (
     COURSE_DQ0, COURSE_Q0, check_engine, check_num_steps, check_rules, check_start, choose_law, run_engine,
 )
-from .simulation import compiled
-from .simulation.inputs import push_table, sampling_array
-from .simulation.results import EngineRun, Solution, StopReason
+from bipedlab.simulation import compiled_engine as compiled
+from bipedlab.simulation.inputs import push_table, sampling_array
+from bipedlab.simulation.results import EngineRun, Solution, StopReason
 
 __all__ = ["BatchResult", "simulate_many", "default_workers"]
 
@@ -232,7 +234,7 @@ def simulate_many(
     sampling=None,
     rules: HybridRules = COURSE_RULES,
 ) -> BatchResult:
-    """Run many hybrid simulations (each exactly as :func:`bipedlab.simulate.simulate` would) in parallel.
+    """Run many hybrid simulations (each exactly as :func:`bipedlab.simulation.hybrid.simulate` would) in parallel.
 
     Parameters
     ----------
@@ -258,11 +260,11 @@ def simulate_many(
         True skips building the Solution objects: ``BatchResult.solutions`` is None and only the metrics
         are returned (the same numbers). The light mode for optimisers.
     engine : "auto", "compiled" or "scipy"
-        As in :func:`~bipedlab.simulate.simulate`.
-    push, sampling : as in :func:`~bipedlab.simulate.simulate`, or a *list* with one entry per run
+        As in :func:`~bipedlab.simulation.hybrid.simulate`.
+    push, sampling : as in :func:`~bipedlab.simulation.hybrid.simulate`, or a *list* with one entry per run
         (a list of pushes for one run is given as a tuple).
     rules : HybridRules
-        As in :func:`~bipedlab.simulate.simulate` (the same for every run).
+        As in :func:`~bipedlab.simulation.hybrid.simulate` (the same for every run).
 
     Broadcasting: every input given for one simulation (a single state, controller, parameter row,
     BipedParams, push or sampling) is used for all n; inputs given per simulation must all have length n.

@@ -47,9 +47,9 @@ from typing import Callable
 import numpy as np
 import sympy as sp
 
-from ..validation import as_vector, real_number
-from ..dynamics import christoffel_coriolis
-from ..params import DEFAULT_PARAMS, BipedParams
+from bipedlab.validation import as_vector, real_number
+from bipedlab.three_link.dynamics import christoffel_coriolis
+from bipedlab.params import DEFAULT_PARAMS, BipedParams
 
 NQ = 5
 NX = 12  # [q (5), q_dot (5), L1, L2]
@@ -492,7 +492,7 @@ def _rhs_numpy(p: ContinuousParams):
 
 
 def numpy_rhs(params: ContinuousParams | None = None, w=None) -> Callable[[float, np.ndarray], np.ndarray]:
-    """f(t, x) with the input ``w`` held (for the explicit steppers of :mod:`bipedlab.integrators`)."""
+    """f(t, x) with the input ``w`` held (for the explicit steppers of :mod:`bipedlab.course.integrators`)."""
     p = _params(params)
     w = _input(w)
     rhs = _rhs_numpy(p)

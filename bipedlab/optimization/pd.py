@@ -13,7 +13,7 @@ Reward (report eq. 14), minimised::
     f(p) = w1 |xdot_target - xbar_dot| + w2 CoT - w3 d
 
 with xbar_dot the mean hip velocity over the last step, CoT = effort / d and d the distance walked
-(definitions in :mod:`bipedlab.analysis`). A run that falls, walks backwards, stands still (no impact
+(definitions in :mod:`bipedlab.analysis.metrics`). A run that falls, walks backwards, stands still (no impact
 within 2 s), diverges, or cannot be simulated at all scores the report's large constant
 :data:`PENALTY` = 10000 instead.
 
@@ -37,13 +37,20 @@ import numpy as np
 from scipy import optimize as _sciopt
 from scipy.stats import qmc as _qmc
 
-from .validation import positive_int, real_number
-from .analysis import GaitMetrics, analyse
-from .batch import simulate_many
-from .controllers import VirtualConstraintPD
-from .models.three_link import COURSE_RULES, HybridRules
-from .params import BipedParams
-from .simulate import COURSE_DQ0, COURSE_Q0, Solution, StopReason, has_fallen, simulate
+from bipedlab.validation import positive_int, real_number
+from bipedlab.analysis.metrics import GaitMetrics
+from bipedlab.analysis.metrics import analyse
+from bipedlab.simulation.batch import simulate_many
+from bipedlab.controllers import VirtualConstraintPD
+from bipedlab.three_link.rules import COURSE_RULES
+from bipedlab.three_link.rules import HybridRules
+from bipedlab.params import BipedParams
+from bipedlab.simulation.hybrid import COURSE_DQ0
+from bipedlab.simulation.hybrid import COURSE_Q0
+from bipedlab.simulation.hybrid import Solution
+from bipedlab.simulation.hybrid import StopReason
+from bipedlab.simulation.hybrid import has_fallen
+from bipedlab.simulation.hybrid import simulate
 
 _COURSE_PD = VirtualConstraintPD()  # the course gains, defined once in the controller
 
@@ -235,7 +242,7 @@ class GaitObjective:
         return self.evaluate_many([p], workers=1)[0]
 
     def evaluate_many(self, ps, workers: int = 1) -> list[Evaluation]:
-        """Score many p at once with :func:`bipedlab.batch.simulate_many` (compiled engine, threads).
+        """Score many p at once with :func:`bipedlab.simulation.batch.simulate_many` (compiled engine, threads).
 
         A batch that raises is redone one :func:`~bipedlab.simulate` at a time, to score the offending
         candidate. Single evaluations take the same route, so a batch and a one-by-one (pool, Dask)
@@ -591,7 +598,7 @@ def optimize_gait(
         ``stop_reason = "budget exhausted"``.
     workers : 1 (serial), an int n > 1 (n local workers, -1 for all cores), or a map-like callable
         ``map(func, iterable)`` such as :func:`dask_map` or ``ProcessPoolExecutor().map``. With an int, a
-        :class:`GaitObjective` batches through :func:`bipedlab.batch.simulate_many` (compiled engine,
+        :class:`GaitObjective` batches through :func:`bipedlab.simulation.batch.simulate_many` (compiled engine,
         n threads) when it is installed, and otherwise uses a process pool of n. Nelder-Mead is
         sequential: the workers only evaluate its initial simplex (n + 1 points) in parallel.
     progress : show a tqdm bar (terminal or JupyterLab) with the best value so far.
@@ -782,7 +789,7 @@ class ConstrainedGaitObjective(GaitObjective):
       clearance every few tens of milliseconds, centimetre steps that go nowhere.
 
     The hip check re-simulates the candidates that pass every other test (one more batch of
-    :func:`bipedlab.batch.simulate_many`, keeping the trajectories).
+    :func:`bipedlab.simulation.batch.simulate_many`, keeping the trajectories).
     """
 
     min_hip_height: float | None = None

@@ -1,10 +1,10 @@
 """Nonlinear MPC on the continuous model (report section 3.2.5, 3.3 and 3.4), with CasADi and IPOPT (or fatrop).
 
 Both controllers solve, every ``dt`` seconds, an optimal-control problem over ``horizon`` intervals by
-direct collocation (Radau, degree ``degree``) on the continuous model of :mod:`bipedlab.models.continuous`,
+direct collocation (Radau, degree ``degree``) on the continuous model of :mod:`bipedlab.continuous.model`,
 warm-started from the shifted previous solution. The first input is applied to the plant, which is the
 continuous model with the report's contact law (eq. 49) integrated by CVODES with the input held
-(:class:`bipedlab.models.continuous.Plant`). Inputs w = [u1, u2, L1_dot, L2_dot]: the two hip torques
+(:class:`bipedlab.continuous.model.Plant`). Inputs w = [u1, u2, L1_dot, L2_dot]: the two hip torques
 (|u| <= 30 N m) and the rates of the massless leg extensions of section 3.3 (zero with fixed legs).
 
 * :class:`ReportNMPC`: the report's formulation (section 3.4): stage cost
@@ -21,7 +21,7 @@ continuous model with the report's contact law (eq. 49) integrated by CVODES wit
 The NLP is built stage by stage (:class:`_CollocationNMPC`): one collocation interval as a CasADi function,
 mapped over the horizon, so its generated C code is compact. ``compiled=True`` (WalkingNMPC's default)
 compiles that code once per machine into a cache directory and loads it from there
-(:mod:`bipedlab.casadi_compile`): a solve is about 3× faster than on CasADi's virtual machine. The weights,
+(:mod:`bipedlab.controllers.casadi_compile`): a solve is about 3× faster than on CasADi's virtual machine. The weights,
 references and velocity target are parameters of the NLP, so every WalkingNMPC with the same horizon, degree,
 time step and predictor shares one compiled library.
 
@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .models import continuous as cm
+from bipedlab.continuous import model as cm
 
 FOOT_DOWN_FRACTION = 0.05
 """A foot is *down* when its normal force exceeds this fraction of the body weight."""
@@ -126,7 +126,7 @@ class _CollocationNMPC:
         self.solver = solver
         self.compiled = bool(compiled)
         self.compile_info = None
-        """How the compiled NLP was obtained (:class:`bipedlab.casadi_compile.CompileInfo`), after the
+        """How the compiled NLP was obtained (:class:`bipedlab.controllers.casadi_compile.CompileInfo`), after the
         first solve; None when it runs uncompiled."""
         self._built = False
         self._guess = None
@@ -233,7 +233,7 @@ class _CollocationNMPC:
         opts.update({"print_time": False, "error_on_fail": False})
         self._solver = None
         if self.compiled:
-            from .casadi_compile import compiled_nlpsol
+            from bipedlab.controllers.casadi_compile import compiled_nlpsol
 
             plain = ca.nlpsol("nmpc_codegen", self.solver, nlp, dict(opts))
             tag = f"nmpc_{type(self).__name__.lower()}_{self.solver}"

@@ -10,8 +10,8 @@ A run ends when all steps are done, when the walker falls (the hip below half th
 past horizontal: a *result*, in :attr:`Solution.status`), when no impact comes within 2 s, or when the
 integrator fails or runs out of its step budget. The rules are :class:`HybridRules` (``rules=``).
 
-Two engines compute this loop from the same data: :mod:`bipedlab.simulation.compiled` (numba, the default)
-and :mod:`bipedlab.simulation.scipy_path` (``scipy.integrate.solve_ivp``, ``engine="scipy"``). Both run the
+Two engines compute this loop from the same data: :mod:`bipedlab.simulation.compiled_engine` (numba, the default)
+and :mod:`bipedlab.simulation.reference_engine` (``scipy.integrate.solve_ivp``, ``engine="scipy"``). Both run the
 controller's own law (:mod:`bipedlab.controllers.base`), so they agree to round-off; a controller written in
 Python runs on the scipy path.
 """
@@ -19,14 +19,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from .validation import as_vector, params_or_default
-from .controllers.base import compiled_law_of
-from .models import three_link
-from .models.three_link import COURSE_RULES, GROUND_FALL_RULES, HybridRules
-from .params import BipedParams
-from .simulation import compiled
-from .simulation.inputs import Push, SampledControl, push_table, sampling_array
-from .simulation.results import EngineRun, Solution, Step, StopReason
+from bipedlab.validation import as_vector, params_or_default
+from bipedlab.controllers.base import compiled_law_of
+from bipedlab.three_link import rules as three_link
+from bipedlab.three_link.rules import COURSE_RULES
+from bipedlab.three_link.rules import GROUND_FALL_RULES
+from bipedlab.three_link.rules import HybridRules
+from bipedlab.params import BipedParams
+from bipedlab.simulation import compiled_engine as compiled
+from bipedlab.simulation.inputs import Push, SampledControl, push_table, sampling_array
+from bipedlab.simulation.results import EngineRun, Solution, Step, StopReason
 
 COURSE_Q0 = (np.pi / 9, -np.pi / 9, 0.0)
 """Course initial configuration [rad]: on the ground (q2 = -q1), so step 1 is a short pseudo-step."""
@@ -113,7 +115,7 @@ def run_engine(q0, dq0, controller, num_steps: int, params: BipedParams, rules: 
     """One walk on the engine chosen by :func:`choose_law` (inputs already checked)."""
     if law_and_gains is None:
         # imported here: a compiled walk never needs scipy's integrators or the sympy model
-        from .simulation import scipy_path
+        from bipedlab.simulation import reference_engine as scipy_path
 
         return scipy_path.run(q0, dq0, controller, params, rules, pushes, sampling, num_steps)
     law, gains = law_and_gains
@@ -171,7 +173,7 @@ def simulate(
 def default_walk(num_steps: int = 10, params: BipedParams | None = None, **kwargs) -> Solution:
     """The course's default gait: :class:`VirtualConstraintPD` with the course gains from
     (COURSE_Q0, COURSE_DQ0); walks at about 0.87 m/s."""
-    from .controllers import VirtualConstraintPD
+    from bipedlab.controllers import VirtualConstraintPD
 
     return simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), num_steps, params, **kwargs)
 

@@ -29,10 +29,12 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
-from .validation import as_vector, finite_result, params_or_default
-from .dynamics import MASS_POINTS, kinetic_energy
-from .kinematics import symbolic_points, symbols
-from .params import BipedParams
+from bipedlab.validation import as_vector, finite_result, params_or_default
+from bipedlab.three_link.dynamics import MASS_POINTS
+from bipedlab.three_link.dynamics import kinetic_energy
+from bipedlab.three_link.kinematics import symbolic_points
+from bipedlab.three_link.kinematics import symbols
+from bipedlab.params import BipedParams
 
 RELABEL = np.array([[0, 1, 0], [1, 0, 0], [0, 0, 1]], dtype=float)
 """Leg swap of eq. 5: q+ = RELABEL @ q- (its own inverse)."""

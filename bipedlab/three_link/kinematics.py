@@ -8,7 +8,7 @@ vertical, positive from +z towards +x, with e(a) = (sin a, cos a):
 * q3, torso, hip->tip: torso tip p_t = p_h + l3 e(q3).
 
 The point masses sit at the link mid-points. Everything here is derived once with sympy and lambdified
-(``cse=True``); the symbolic expressions are also what :mod:`bipedlab.dynamics` and :mod:`bipedlab.impact`
+(``cse=True``); the symbolic expressions are also what :mod:`bipedlab.three_link.dynamics` and :mod:`bipedlab.three_link.impact`
 differentiate, so the kinematics and the dynamics cannot disagree.
 
 Departure from the report: eq. 16 prints x_swf = l1 sin q1 + l2 sin q2, z_t = l1 cos q1 + l3 sin q3 and
@@ -24,9 +24,9 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
-from .models import three_link
-from .validation import as_vector, params_or_default, real_number
-from .params import BipedParams
+from bipedlab.three_link import rules as three_link
+from bipedlab.validation import as_vector, params_or_default, real_number
+from bipedlab.params import BipedParams
 
 POINT_NAMES = ("hip", "swing_foot", "torso_tip", "stance_mass", "swing_mass", "torso_mass")
 TASK_COORDINATES = ("x_hip", "z_hip", "x_swing_foot", "z_swing_foot", "x_torso_tip", "z_torso_tip")
