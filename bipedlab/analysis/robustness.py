@@ -136,7 +136,10 @@ def step_midpoint(solution: Solution, step: int) -> float:
 # ----------------------------------------------------------------------------------------------- pushes
 
 
-def _push_survived(metrics, push_end: float, impacts_after: int) -> bool:
+def push_survived(metrics, push_end: float, impacts_after: int = IMPACTS_AFTER_PUSH) -> bool:
+    """The survival rule of section 2.3.8: at least ``impacts_after`` impacts after ``push_end`` [s].
+
+    A fall ends the walk, so it leaves fewer impacts: the rule needs no separate fall test."""
     times = np.asarray(metrics.impact_times)
     return int(np.sum(times > push_end)) >= impacts_after
 
@@ -186,7 +189,7 @@ def _survives_pushes(controller, forces, onset, duration, num_steps, q0, dq0, pa
     pushes = [Push((float(f), 0.0), onset, duration, point) for f in forces]
     result = simulate_many(q0, dq0, controller, num_steps, params, workers=workers, metrics_only=True,
                            push=pushes)
-    return np.array([_push_survived(m, onset + duration, impacts_after) for m in result.metrics])
+    return np.array([push_survived(m, onset + duration, impacts_after) for m in result.metrics])
 
 
 def _steps_needed(controller, onset, duration, q0, dq0, params, impacts_after):
@@ -409,5 +412,6 @@ def noise_tolerance(controller, *, q0=COURSE_Q0, dq0=COURSE_DQ0, params: BipedPa
 
 __all__ = [
     "DEFAULT_NOISE_MAX", "GaitCycle", "IMPACTS_AFTER_PUSH", "NoiseTolerance", "PUSH_DURATION", "PhaseSweep",
-    "PushThreshold", "gait_cycle", "noise_tolerance", "push_phase_sweep", "push_threshold", "step_midpoint",
+    "PushThreshold", "gait_cycle", "noise_tolerance", "push_phase_sweep", "push_survived", "push_threshold",
+    "step_midpoint",
 ]
