@@ -34,12 +34,11 @@ from bipedlab.analysis.metrics import GaitMetrics
 
 from bipedlab.analysis.metrics import analyse
 from bipedlab.three_link.kinematics import forward_kinematics
-from bipedlab.optimization.pd import GaitObjective
-from bipedlab.optimization.pd import GaitParameters
+from bipedlab.optimization.pd_objective import GaitObjective, GaitParameters
 from bipedlab.simulation.hybrid import Solution
 from bipedlab.simulation.hybrid import simulate
 from bipedlab.viz import COLORS, LEG_COLORS, LEG_NAMES
-from bipedlab.widgets.rendering import Blitter, png_bytes, two_row_figure
+from bipedlab.widgets.rendering import Blitter, grid_limits, png_bytes, two_row_figure
 
 SLIDERS = {
     # name: (low, high, step, description); defaults come from the start GaitParameters
@@ -80,30 +79,6 @@ class GainView:
         if not self.png_bytes:
             self.png_bytes = png_bytes(self.figure)
         return self.png_bytes
-
-
-def _ceil(x: float, q: float) -> float:
-    return q * math.ceil(x / q - 1e-9)
-
-
-def _floor(x: float, q: float) -> float:
-    return q * math.floor(x / q + 1e-9)
-
-
-def _limits(current, lo: float, hi: float, step: float, sticky: bool, shrink: float = 0.4,
-            headroom: float = 0.15):
-    """Axis limits covering [lo, hi] on a ``step`` grid.
-
-    ``sticky`` (a panel): keep the ``current`` limits while they cover the data and the data fill at least
-    ``shrink`` of them, and leave ``headroom`` (a fraction of the span) above when they must change: most
-    slider moves then keep the axes, which are not redrawn (see ``rendering``).
-    """
-    if sticky and current is not None:
-        c_lo, c_hi = current
-        if c_lo <= lo and hi <= c_hi and (hi - lo) >= shrink * (c_hi - c_lo):
-            return current
-        hi = hi + headroom * (hi - lo)
-    return _floor(lo, step), max(_ceil(hi, step), _floor(lo, step) + step)
 
 
 def _pick_samples(solution: Solution, max_poses: int) -> np.ndarray:
@@ -194,7 +169,7 @@ class StripArtists:
             marker.set_data(mine, np.zeros_like(mine))
         # limits on a 0.5 m grid (sticky in a panel): nearby gaits share them, so no ticks are redrawn
         lo = min(-0.5, float(np.min(solution.hip_x)) - 0.6)
-        self._xlim = x_min, x_max = _limits(self._xlim, lo, float(np.max(solution.hip_x)) + 0.6, 0.5, self.sticky)
+        self._xlim = x_min, x_max = grid_limits(self._xlim, lo, float(np.max(solution.hip_x)) + 0.6, 0.5, self.sticky)
         self.ground.set_data([x_min, x_max], [0.0, 0.0])
         self.ax.set_xlim(x_min, x_max)
         self.ax.set_ylim(-0.05, p.l1 + p.l3 + 0.25)  # room above the head for the legend
@@ -263,8 +238,8 @@ class VelocityArtists:
         else:
             self.target.set_data([], [])
         # limits on a 0.5 s / 0.25 m/s grid (sticky in a panel): nearby gaits share them, no ticks redrawn
-        self._xlim = _limits(self._xlim, t0, t1, 0.5, self.sticky)
-        self._ylim = _limits(self._ylim, lo - 0.05, hi + 0.3, 0.25, self.sticky)  # room for the legend
+        self._xlim = grid_limits(self._xlim, t0, t1, 0.5, self.sticky)
+        self._ylim = grid_limits(self._ylim, lo - 0.05, hi + 0.3, 0.25, self.sticky)  # room for the legend
         self.ax.set_xlim(*self._xlim)
         self.ax.set_ylim(*self._ylim)
         self.message.set_text("")

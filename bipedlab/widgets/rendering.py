@@ -8,6 +8,7 @@ The pixels are those of a full redraw (the tests compare the two).
 """
 from __future__ import annotations
 
+import math
 import struct
 import zlib
 
@@ -119,6 +120,30 @@ def png_bytes(figure) -> bytes:
         for artist in animated:
             artist.set_animated(True)
     return encode_png(figure)
+
+
+def _ceil_to_grid(x: float, q: float) -> float:
+    return q * math.ceil(x / q - 1e-9)
+
+
+def _floor_to_grid(x: float, q: float) -> float:
+    return q * math.floor(x / q + 1e-9)
+
+
+def grid_limits(current, lo: float, hi: float, step: float, sticky: bool, shrink: float = 0.4,
+                headroom: float = 0.15):
+    """Axis limits covering [lo, hi] on a ``step`` grid.
+
+    ``sticky`` (a panel): keep the ``current`` limits while they cover the data and the data fill at least
+    ``shrink`` of them, and leave ``headroom`` (a fraction of the span) above when they must change: most
+    slider moves then keep the axes, so the cached background of :class:`Blitter` is reused.
+    """
+    if sticky and current is not None:
+        c_lo, c_hi = current
+        if c_lo <= lo and hi <= c_hi and (hi - lo) >= shrink * (c_hi - c_lo):
+            return current
+        hi = hi + headroom * (hi - lo)
+    return _floor_to_grid(lo, step), max(_ceil_to_grid(hi, step), _floor_to_grid(lo, step) + step)
 
 
 def two_row_figure(figsize=(9.0, 5.2), dpi=80):

@@ -31,8 +31,8 @@ from bipedlab.simulation.hybrid import COURSE_Q0
 from bipedlab.simulation.hybrid import simulate
 from bipedlab.simulation.inputs import Push
 from bipedlab.simulation.results import Solution
-from bipedlab.widgets.rendering import Blitter, png_bytes as _png, two_row_figure
-from bipedlab.widgets.gains import StripArtists, _limits
+from bipedlab.widgets.gains import StripArtists
+from bipedlab.widgets.rendering import Blitter, grid_limits, png_bytes, two_row_figure
 
 SLIDERS = {
     # name: (low, high, step, description)
@@ -66,7 +66,7 @@ class VMCView:
 
     def png(self) -> bytes:
         if not self.png_bytes:
-            self.png_bytes = _png(self.figure)
+            self.png_bytes = png_bytes(self.figure)
         return self.png_bytes
 
 
@@ -86,7 +86,8 @@ class TorqueArtists:
     ±torque-limit lines and the push window; made once and moved by :meth:`update`.
 
     The y limits hold the torque limit with room above it for the legend, so the torques (clipped at the
-    limit) never pass under it; the x limits sit on a 0.5 s grid (sticky in a panel, see ``gains._limits``).
+    limit) never pass under it; the x limits sit on a 0.5 s grid (sticky in a panel,
+    see :func:`.rendering.grid_limits`).
     """
 
     def __init__(self, ax, *, every: int = 3, sticky: bool = False):
@@ -131,7 +132,7 @@ class TorqueArtists:
             self.push.set_width(push.end - push.start)
         self.push.set_visible(push is not None)
         self.message.set_text("")
-        self._xlim = _limits(self._xlim, float(solution.t[0]), float(solution.t[-1]), 0.5, self.sticky)
+        self._xlim = grid_limits(self._xlim, float(solution.t[0]), float(solution.t[-1]), 0.5, self.sticky)
         self.ax.set_xlim(*self._xlim)
         self.ax.set_ylim(-1.15 * limit, 1.6 * limit)  # room above the limit for the legend
         key = (push is not None, limit)
