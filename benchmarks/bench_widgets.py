@@ -44,7 +44,7 @@ import bipedlab  # noqa: E402
 from bipedlab import analyse, simulate  # noqa: E402
 from bipedlab.course.integrators import METHODS, Oscillator, amplification_matrix, integrate, spectral_radius  # noqa: E402
 from bipedlab.three_link.kinematics import forward_kinematics  # noqa: E402
-from bipedlab.optimization.pd import GaitObjective, GaitParameters  # noqa: E402
+from bipedlab.optimization.pd_objective import GaitObjective, GaitParameters  # noqa: E402
 from bipedlab.widgets import gain_panel, integrator_explorer  # noqa: E402
 
 # ------------------------------------------------------------------ baseline: the gains panel before issue 10

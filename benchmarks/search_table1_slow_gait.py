@@ -1,4 +1,4 @@
-"""The search that found ``bipedlab.optimization.pd.TABLE1_SLOW_GAIT`` (Table 1 at 0.05 m/s; not a speed benchmark).
+"""The search that found ``bipedlab.optimization.table1.TABLE1_SLOW_GAIT`` (Table 1 at 0.05 m/s; not a speed benchmark).
 
 Differential evolution (scipy, seed 51, population 20 x 11, 50000 evaluations, about 3 minutes on one core)
 over ``default_bounds()``, initial state included, on ``ConstrainedGaitObjective(**TABLE1_RULES)`` plus a
@@ -15,7 +15,8 @@ import time
 import numpy as np
 from scipy.optimize import differential_evolution
 
-from bipedlab.optimization.pd import TABLE1_RULES, ConstrainedGaitObjective, default_bounds
+from bipedlab.optimization.pd_objective import default_bounds
+from bipedlab.optimization.table1 import TABLE1_RULES, ConstrainedGaitObjective
 
 REPORT_DISTANCE, REPORT_DURATION = 1.1047, 5.71  # [m], [s]: the report's Table 1 row at 0.05 m/s
 STEERING = 0.02

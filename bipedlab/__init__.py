@@ -22,7 +22,8 @@ _EXPORTS = {
     "simulation.inputs": ["Push", "SampledControl"],
     "simulation.batch": ["BatchResult", "simulate_many"],
     "analysis.metrics": ["GaitMetrics", "analyse"],
-    "optimization.pd": ["GaitObjective", "GaitParameters", "OptimizationResult", "optimize_gait"],
+    "optimization.pd_objective": ["GaitObjective", "GaitParameters"],
+    "optimization.driver": ["OptimizationResult", "optimize_gait"],
     "course.integrators": ["Oscillator", "integrate", "stability_limit"],
     "viz": ["BipedAnimation", "animate", "plot_angles", "plot_torques", "plot_velocities", "visualize"],
 }

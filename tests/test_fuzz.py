@@ -539,7 +539,7 @@ def test_gait_objective(field, value):
 @given(i=st.integers(0, 10), low=floats, high=floats)
 @example(i=7, low=0.0, high=math.nan)
 def test_optimize_gait_bounds(i, low, high):
-    bounds = bipedlab.optimization.pd.default_bounds()
+    bounds = bipedlab.optimization.pd_objective.default_bounds()
     bounds[i] = (low, high)
 
     def call():

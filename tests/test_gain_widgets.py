@@ -6,7 +6,7 @@ import io
 import numpy as np
 import pytest
 
-from bipedlab.optimization.pd import GaitParameters
+from bipedlab.optimization.pd_objective import GaitParameters
 from bipedlab.widgets.gains import SLIDERS, GainView, gain_panel, gain_view
 
 STEPS = 3

@@ -1,4 +1,4 @@
-"""bipedlab.optimization.pd: the reward of report eq. 14, its corner cases, and the optimisers' contract
+"""bipedlab.optimization: the reward of report eq. 14, its corner cases, and the driver's contract
 (budget, best so far, interrupt, same answer on every map)."""
 from __future__ import annotations
 
@@ -10,15 +10,9 @@ import numpy as np
 import pytest
 
 import bipedlab
-from bipedlab.optimization.pd import (
-    PARAMETER_NAMES,
-    PENALTY,
-    GaitObjective,
-    GaitParameters,
-    dask_map,
-    default_bounds,
-    optimize_gait,
-)
+from bipedlab.optimization.driver import dask_map, optimize_gait
+from bipedlab.optimization.pd_objective import PARAMETER_NAMES, GaitObjective, GaitParameters, default_bounds
+from bipedlab.optimization.scoring import PENALTY
 from bipedlab.simulation.hybrid import StopReason
 
 STEPS = 3  # short runs keep the suite fast on the scipy engine too

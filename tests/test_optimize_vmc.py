@@ -4,8 +4,9 @@ import pytest
 
 from bipedlab import analyse, simulate, COURSE_DQ0, COURSE_Q0
 from bipedlab.controllers.vmc import VMCOscillators
-from bipedlab.optimization.pd import PENALTY
-from bipedlab.optimization.vmc import VMC_PARAMETER_NAMES, VMCObjective, optimize_vmc, vmc_bounds
+from bipedlab.optimization.driver import optimize_vmc
+from bipedlab.optimization.scoring import PENALTY
+from bipedlab.optimization.vmc_objective import VMC_PARAMETER_NAMES, VMCObjective, vmc_bounds
 from bipedlab.simulation.inputs import Push
 
 

@@ -13,7 +13,8 @@ import tqdm.auto
 pytest.importorskip("ipywidgets")
 from tqdm.notebook import tqdm as notebook_tqdm  # noqa: E402
 
-from bipedlab.optimization.pd import GaitParameters, optimize_gait  # noqa: E402
+from bipedlab.optimization.driver import optimize_gait  # noqa: E402
+from bipedlab.optimization.pd_objective import GaitParameters  # noqa: E402
 
 TARGET = GaitParameters().to_vector()
 

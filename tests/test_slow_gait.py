@@ -5,7 +5,9 @@ import numpy as np
 import pytest
 
 import bipedlab
-from bipedlab.optimization.pd import PENALTY, ConstrainedGaitObjective, GaitObjective, GaitParameters, lowest_hip
+from bipedlab.optimization.pd_objective import GaitObjective, GaitParameters
+from bipedlab.optimization.scoring import PENALTY
+from bipedlab.optimization.table1 import ConstrainedGaitObjective, find_slow_gait, lowest_hip
 
 
 def test_lowest_hip_is_the_minimum_over_the_samples():
@@ -33,8 +35,7 @@ def test_constraints_add_corner_cases_and_change_nothing_else():
 
 def test_find_slow_gait_local_stage_from_a_start():
     start = GaitParameters()  # the course gait: walks at 0.87 m/s, so Nelder-Mead can only improve on it
-    search = bipedlab.optimization.pd.find_slow_gait(0.4, start=start, global_evaluations=0, local_evaluations=40,
-                                              progress=False)
+    search = find_slow_gait(0.4, start=start, global_evaluations=0, local_evaluations=40, progress=False)
     assert search.global_result is None and search.result.evaluations <= 40
     assert search.result.best_value <= search.result.start_value < PENALTY
     assert search.lowest_hip >= 0.25 and search.longest_step < 1.9
@@ -43,11 +44,11 @@ def test_find_slow_gait_local_stage_from_a_start():
 
 def test_find_slow_gait_rejects_a_negative_budget():
     with pytest.raises(ValueError, match="global_evaluations"):
-        bipedlab.optimization.pd.find_slow_gait(global_evaluations=-1)
+        find_slow_gait(global_evaluations=-1)
 
 
 def test_stored_slow_gait_obeys_the_rules():
-    from bipedlab.optimization.pd import SLOW_GAIT, SLOW_GAIT_START
+    from bipedlab.optimization.table1 import SLOW_GAIT, SLOW_GAIT_START
 
     solution = SLOW_GAIT.simulate(10)
     m = bipedlab.analyse(solution)
@@ -67,7 +68,7 @@ REPORT_ROW_005 = dict(velocity=0.05, effort=3165, cot=2865, distance=1.1047, dur
 
 
 def test_table1_slow_gait_meets_the_report_row():
-    from bipedlab.optimization.pd import TABLE1_RULES, TABLE1_SLOW_GAIT
+    from bipedlab.optimization.table1 import TABLE1_RULES, TABLE1_SLOW_GAIT
 
     gait = TABLE1_SLOW_GAIT.on_ground()  # both feet on the ground at the start, as the objective starts it
     solution = gait.simulate(10)

@@ -495,8 +495,7 @@ def _outputs(answer):
     "(use analyse(default_walk())).",
 )
 def _reward(answer):
-    from bipedlab.optimization.pd import GaitObjective
-    from bipedlab.optimization.pd import GaitParameters
+    from bipedlab.optimization.pd_objective import GaitObjective, GaitParameters
 
     expected = GaitObjective(w1=1.0, w2=0.5, w3=0.0, target_velocity=0.4)(GaitParameters().to_vector())
     got = _number(answer, "f")

@@ -1,4 +1,5 @@
-"""Global optimisation of the virtual-oscillator controller (report sections 2.3.2-2.3.7, eq. 29).
+"""The virtual-oscillator controller as a decision vector, and the cost of report eq. 29 on it
+(sections 2.3.2-2.3.7).
 
 Decision vector: the nine parameters of :class:`~bipedlab.controllers.vmc.VMCOscillators`, in its field
 order (:data:`VMC_PARAMETER_NAMES`): b_h, b_s, b_t, q_target_1, q_target_2, q_target_3, sigma_swf, f_lift,
@@ -11,48 +12,26 @@ Cost (eq. 29), minimised::
 with v the hip advance / time over the last ``velocity_window`` impacts (the whole walk with None), d the
 distance, l_step = d / impacts (the report's step length for this gait) and f_step the mean of
 1 / (step duration) (``frequency="mean"``, the report's reading) or impacts / s (``"rate"``). A negative w4 or
-w5 maximises the step length or frequency. A fall, no impact within 2 s, a diverged run, a negative
-distance or velocity, or a non-finite value scores the report's constant 10000 (:data:`~bipedlab.optimization.pd.PENALTY`).
-Optionally every evaluation also has to survive a push (re-optimising under the push, section 2.3.8): the
-cost is then that of the pushed walk, which must make 10 impacts after the push, and the same controller
-must also walk all its steps without the push.
-
-:func:`optimize_vmc` is the machinery of :func:`bipedlab.optimization.pd.optimize_gait` (budget, seed, progress
-bar, ``workers`` as an int, a process pool or a Dask map, best-so-far on interrupt) over this vector, with
-three methods: Nelder-Mead (local), differential evolution (global), and "multi-start" - the honest
-analogue of MATLAB's GlobalSearch that the report used: a seeded Latin-hypercube scatter of trial points
-scored in one batch, then Nelder-Mead runs from the best distinct ones.
+w5 maximises the step length or frequency. The corner cases of eq. 14 score the report's constant 10000
+instead (:func:`bipedlab.optimization.scoring.corner_case`: a fall, no impact within 2 s, a diverged run, a
+distance or velocity that is not positive, a non-finite value). Optionally every evaluation also has to
+survive a push (re-optimising under the push, section 2.3.8): the cost is then that of the pushed walk,
+which must make 10 impacts after the push, and the same controller must also walk all its steps without
+the push. :func:`bipedlab.optimization.driver.optimize_vmc` minimises it.
 """
 from __future__ import annotations
 
 import math
-import time
-import warnings
-from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize as _sciopt
-from scipy.stats import qmc as _qmc
 
 from bipedlab.analysis.metrics import GaitMetrics
-from bipedlab.simulation.batch import simulate_many
 from bipedlab.controllers.vmc import VMCOscillators
-from bipedlab.optimization.pd import (
-    PENALTY,
-    Evaluation,
-    _BudgetExhausted,
-    _evaluate_batch,
-    _initial_simplex,
-    _Pool,
-    _Reduced,
-    _Tracker,
-)
+from bipedlab.optimization.scoring import PENALTY, Evaluation, corner_case, scored
 from bipedlab.params import BipedParams
-from bipedlab.analysis.robustness import IMPACTS_AFTER_PUSH
-from bipedlab.analysis.robustness import _push_survived
-from bipedlab.simulation.hybrid import COURSE_DQ0
-from bipedlab.simulation.hybrid import COURSE_Q0
+from bipedlab.simulation.batch import simulate_many
+from bipedlab.simulation.hybrid import COURSE_DQ0, COURSE_Q0
 from bipedlab.simulation.inputs import Push
 from bipedlab.simulation.results import StopReason
 
@@ -131,23 +110,16 @@ class VMCObjective:
 
     def reward(self, metrics: GaitMetrics) -> Evaluation:
         """Eq. 29 on given metrics, with the corner cases mapped to the penalty."""
-        if metrics.status is StopReason.FELL:
-            return Evaluation(self.penalty, "fell", metrics)
-        if metrics.status is not StopReason.COMPLETED:
-            return Evaluation(self.penalty, metrics.status.value, metrics)
-        if self.push is not None and not _push_survived(metrics, self.push.end, IMPACTS_AFTER_PUSH):
-            return Evaluation(self.penalty, "did not survive the push", metrics)
         v = self.velocity(metrics)
-        if not metrics.distance > 0 or not v > 0:
-            return Evaluation(self.penalty, "walked backwards", metrics)
+        reason = corner_case(metrics, v, push_end=None if self.push is None else self.push.end)
+        if reason is not None:
+            return Evaluation(self.penalty, reason, metrics)
         value = (self.w1 * abs(self.target_velocity - v)
                  + (self.w2 * metrics.cost_of_transport if self.w2 else 0.0)
                  - self.w3 * metrics.distance
                  + self.w4 * metrics.distance_per_impact ** 2
                  + (self.w5 * self.step_frequency(metrics) ** 2 if self.w5 else 0.0))
-        if not math.isfinite(value):
-            return Evaluation(self.penalty, "not finite", metrics)
-        return Evaluation(float(value), "ok", metrics)
+        return scored(value, metrics, self.penalty)
 
     def evaluate_many(self, ps, workers: int = 1) -> list[Evaluation]:
         """Score many parameter vectors in one :func:`bipedlab.simulate_many` batch (compiled, threads)."""
@@ -184,186 +156,4 @@ class VMCObjective:
         return self.evaluate(p).value
 
 
-@dataclass
-class VMCOptimizationResult:
-    """What :func:`optimize_vmc` found: the best controller, its cost and metrics, and the run's record
-    (``history``: best cost after each evaluation; ``stop_reason``: "converged", "budget exhausted" or
-    "interrupted")."""
-
-    best: VMCOscillators
-    best_value: float
-    metrics: GaitMetrics | None
-    reason: str
-    evaluations: int
-    history: np.ndarray = field(repr=False)
-    stop_reason: str
-    method: str
-    wall_time: float
-    start_value: float = float("nan")
-
-    @property
-    def x(self) -> np.ndarray:
-        return self.best.parameter_vector()
-
-    def summary(self) -> str:
-        text = (f"{self.method}: f = {self.best_value:.6g} after {self.evaluations} evaluations "
-                f"({self.stop_reason}, {self.wall_time:.1f} s)")
-        m = self.metrics
-        if m is not None:
-            text += (f"\n  window velocity {m.window_velocity(10):.4f} m/s, d {m.distance:.3f} m in "
-                     f"{m.num_steps} impacts, d/impacts {m.distance_per_impact:.3f} m, "
-                     f"mean 1/T {m.mean_step_frequency:.2f} Hz, {m.impact_rate:.2f} impacts/s")
-        return text
-
-
-def _method_key(method: str) -> str:
-    key = str(method).lower().replace("_", "-").replace(" ", "-")
-    aliases = {"nm": "nelder-mead", "fminsearch": "nelder-mead", "nelder-mead": "nelder-mead",
-               "de": "differential-evolution", "differential-evolution": "differential-evolution",
-               "multi-start": "multi-start", "multistart": "multi-start", "globalsearch": "multi-start"}
-    if key not in aliases:
-        raise ValueError(f"method must be 'multi-start', 'nelder-mead' or 'differential-evolution', got {method!r}")
-    return aliases[key]
-
-
-def optimize_vmc(
-    objective: VMCObjective,
-    method: str = "multi-start",
-    x0: VMCOscillators | Sequence[float] | None = None,
-    bounds: Sequence[tuple[float, float]] | None = None,
-    *,
-    free: Sequence[str] | None = None,
-    seed: int | None = 0,
-    max_evaluations: int = 400,
-    workers: int | Callable = 1,
-    progress: bool = True,
-    starts: int = 4,
-    scatter: int | None = None,
-    popsize: int = 8,
-    tol: float = 1e-6,
-    options: dict[str, Any] | None = None,
-) -> VMCOptimizationResult:
-    """Minimise ``objective`` (:class:`VMCObjective`, eq. 29) over the nine VMC parameters.
-
-    method : "multi-start" (default; GlobalSearch's analogue: ``scatter`` Latin-hypercube trial points plus
-        x0 in one batch, then Nelder-Mead from the ``starts`` best, each with an equal share of the rest of
-        the budget), "nelder-mead" (from x0), or "differential-evolution" (x0 in the initial population).
-    x0 : the start (default: the report's optimised set); bounds default :func:`vmc_bounds`; free : names
-        of the parameters to optimise (the others stay at x0). seed, max_evaluations, workers, progress,
-        popsize, tol, options : as in :func:`bipedlab.optimization.pd.optimize_gait`.
-    """
-    method_key = _method_key(method)
-    if isinstance(max_evaluations, bool) or not isinstance(max_evaluations, (int, np.integer)) or max_evaluations < 1:
-        raise ValueError(f"max_evaluations must be a positive integer, got {max_evaluations!r}")
-    if isinstance(starts, bool) or not isinstance(starts, (int, np.integer)) or starts < 1:
-        raise ValueError(f"starts must be a positive integer, got {starts!r}")
-    start = x0 if isinstance(x0, VMCOscillators) else (VMCOscillators() if x0 is None else VMCOscillators(*x0))
-    bounds = list(vmc_bounds() if bounds is None else bounds)
-    if len(bounds) != len(VMC_PARAMETER_NAMES):
-        raise ValueError(f"bounds needs {len(VMC_PARAMETER_NAMES)} (low, high) pairs, got {len(bounds)}")
-    lower = np.array([b[0] for b in bounds], dtype=float)
-    upper = np.array([b[1] for b in bounds], dtype=float)
-    if np.any(lower > upper):
-        raise ValueError("every bound needs low <= high")
-    free = list(VMC_PARAMETER_NAMES if free is None else free)
-    unknown = set(free) - set(VMC_PARAMETER_NAMES)
-    if unknown:
-        raise ValueError(f"unknown parameter names {sorted(unknown)}; choose from {VMC_PARAMETER_NAMES}")
-    free_idx = np.array([i for i, n in enumerate(VMC_PARAMETER_NAMES) if n in set(free)], dtype=int)
-    free_idx = free_idx[lower[free_idx] < upper[free_idx]]
-    template = np.clip(start.parameter_vector(), lower, upper)
-    reduced = _Reduced(objective, template, free_idx)
-    z0, zl, zu = template[free_idx], lower[free_idx], upper[free_idx]
-    tracker = _Tracker(objective, reduced.full, int(max_evaluations), progress, desc=method_key)
-    pool = _Pool(workers)
-    rng = np.random.default_rng(seed)
-    stop_reason, t_start, interrupted = "converged", time.perf_counter(), False
-
-    def nelder_mead(z_start, budget):
-        simplex = _initial_simplex(z_start, zl, zu)
-        values = _evaluate_batch(tracker, reduced, pool, simplex)
-        cache = {np.asarray(z, float).tobytes(): v for z, v in zip(simplex, values)}
-        limit = tracker.count + budget
-
-        def serial(z):
-            key = np.asarray(z, float).tobytes()
-            if key in cache:
-                return cache.pop(key)
-            if tracker.count >= limit:
-                raise _LocalBudget
-            return _evaluate_batch(tracker, reduced, _Pool(1), [z])[0]
-
-        opts = {"maxfev": 10 * budget, "xatol": tol, "fatol": tol, "initial_simplex": simplex,
-                "adaptive": len(z_start) > 5}
-        opts.update(options or {})
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            try:
-                res = _sciopt.minimize(serial, z_start, method="Nelder-Mead", bounds=list(zip(zl, zu)),
-                                       options=opts)
-                return bool(res.success)
-            except _LocalBudget:
-                return False
-
-    try:
-        if method_key == "nelder-mead":
-            if not nelder_mead(z0, int(max_evaluations)):
-                stop_reason = "budget exhausted"
-        elif method_key == "multi-start":
-            n_scatter = scatter if scatter is not None else max(4 * len(z0), int(max_evaluations) // 4)
-            trial = zl + _qmc.LatinHypercube(d=len(z0), rng=rng).random(int(n_scatter)) * (zu - zl)
-            trial = np.vstack((z0[None, :], trial))
-            values = np.asarray(_evaluate_batch(tracker, reduced, pool, trial))
-            order = [k for k in np.argsort(values, kind="stable") if values[k] < objective.penalty]
-            chosen = [trial[k] for k in order[:starts]] or [z0]
-            converged = True
-            for j, z_start in enumerate(chosen):
-                share = tracker.remaining() // (len(chosen) - j)
-                if share <= len(z0) + 1:
-                    converged = False
-                    break
-                converged &= nelder_mead(np.asarray(z_start), share)
-            if not converged:
-                stop_reason = "budget exhausted"
-        else:
-            def batch_map(func, iterable):
-                return _evaluate_batch(tracker, reduced, pool, list(iterable))
-
-            n_pop = max(5, popsize * len(z0))
-            init = zl + _qmc.LatinHypercube(d=len(z0), rng=rng).random(n_pop) * (zu - zl)
-            init[0] = z0
-            opts = dict(strategy="best1bin", maxiter=int(max_evaluations), popsize=popsize, tol=tol, atol=0.0,
-                        mutation=(0.5, 1.0), recombination=0.7, rng=rng, polish=False, init=init,
-                        updating="deferred", workers=batch_map)
-            opts.update(options or {})
-            res = _sciopt.differential_evolution(reduced, list(zip(zl, zu)), **opts)
-            stop_reason = "converged" if res.success else "budget exhausted"
-    except _BudgetExhausted:
-        stop_reason = "budget exhausted"
-    except KeyboardInterrupt:
-        interrupted, stop_reason = True, "interrupted"
-    finally:
-        pool.close(cancel=interrupted)
-        tracker.close()
-    wall = time.perf_counter() - t_start
-    if tracker.best_z is None:
-        best, best_value, evaluation = start, math.inf, None
-    else:
-        best = VMCOscillators(*reduced.full(tracker.best_z).tolist())
-        best_value = tracker.best_value
-        evaluation = objective.evaluate(best)
-    if stop_reason == "converged" and tracker.count >= max_evaluations:
-        stop_reason = "budget exhausted"
-    return VMCOptimizationResult(
-        best=best, best_value=best_value, metrics=None if evaluation is None else evaluation.metrics,
-        reason="" if evaluation is None else evaluation.reason, evaluations=tracker.count,
-        history=np.array(tracker.history), stop_reason=stop_reason, method=method_key, wall_time=wall,
-        start_value=tracker.first_value,
-    )
-
-
-class _LocalBudget(Exception):
-    """One Nelder-Mead run of a multi-start used its share of the budget."""
-
-
-__all__ = ["VMCObjective", "VMCOptimizationResult", "VMC_PARAMETER_NAMES", "optimize_vmc", "vmc_bounds"]
+__all__ = ["VMCObjective", "VMC_PARAMETER_NAMES", "vmc_bounds"]
