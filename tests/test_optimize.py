@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import bipedlab
-from bipedlab.optimization.driver import dask_map, optimize_gait
+from bipedlab.optimization.driver import canonical_method, dask_map, optimize_gait
 from bipedlab.optimization.pd_objective import PARAMETER_NAMES, GaitObjective, GaitParameters, default_bounds
 from bipedlab.optimization.scoring import PENALTY
 from bipedlab.simulation.hybrid import StopReason
@@ -257,3 +257,35 @@ def test_start_in_the_penalty_region_warns_with_advice():
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # a start that walks does not warn
         optimize_gait(objective, max_evaluations=3, progress=False)
+
+
+# --------------------------------------------------------------------------- one driver (issue 18)
+
+
+@pytest.mark.parametrize("alias, method", [
+    ("NM", "nelder-mead"), ("fminsearch", "nelder-mead"), ("Nelder_Mead", "nelder-mead"),
+    ("DE", "differential-evolution"), ("differential evolution", "differential-evolution"),
+    ("GlobalSearch", "multi-start"), ("multistart", "multi-start"), ("multi_start", "multi-start"),
+])
+def test_method_aliases(alias, method):
+    assert canonical_method(alias) == method
+
+
+def test_an_unknown_method_lists_the_accepted_ones():
+    with pytest.raises(ValueError, match="'nelder-mead', 'differential-evolution', 'multi-start'.*'simplex'"):
+        canonical_method("simplex")
+    with pytest.raises(TypeError, match="method"):
+        canonical_method(None)
+
+
+def test_multi_start_on_the_gait_objective_keeps_the_budget_the_seed_and_the_start():
+    objective = GaitObjective(w1=1.0, target_velocity=0.4, num_steps=STEPS)
+    kwargs = dict(max_evaluations=40, scatter=8, starts=2, seed=1, progress=False)
+    first = optimize_gait(objective, "multi-start", **kwargs)
+    again = optimize_gait(objective, "multi-start", **kwargs)
+    assert first.method == "multi-start" and first.evaluations == 40 and first.stop_reason == "budget exhausted"
+    np.testing.assert_array_equal(first.x, again.x)
+    np.testing.assert_array_equal(first.history, again.history)
+    assert first.start_value == pytest.approx(objective(GaitParameters().to_vector()), rel=1e-9)  # x0 is scored first
+    assert first.best_value <= first.start_value and first.best_value == pytest.approx(objective(first.x))
+    assert first.reason == "ok" and first.best.q0[1] == -first.best.q0[0]

@@ -1,13 +1,17 @@
 """The eq. 29 cost and the VMC optimiser (report sections 2.3.2-2.3.7)."""
+import dataclasses
+
 import numpy as np
 import pytest
 
 from bipedlab import analyse, simulate, COURSE_DQ0, COURSE_Q0
 from bipedlab.controllers.vmc import VMCOscillators
 from bipedlab.optimization.driver import optimize_vmc
+from bipedlab.optimization.pd_objective import GaitObjective
 from bipedlab.optimization.scoring import PENALTY
 from bipedlab.optimization.vmc_objective import VMC_PARAMETER_NAMES, VMCObjective, vmc_bounds
 from bipedlab.simulation.inputs import Push
+from bipedlab.simulation.results import StopReason
 
 
 def test_cost_is_eq_29_on_the_metrics():
@@ -78,3 +82,28 @@ def test_budget_seed_and_start(method):
         optimize_vmc(objective, "globalsearch-ish", **kwargs)
     with pytest.raises(ValueError, match="unknown parameter"):
         optimize_vmc(objective, method, free=["k_h"], **kwargs)
+
+
+@pytest.fixture(scope="module")
+def vmc_walk_metrics():
+    return analyse(simulate(COURSE_Q0, COURSE_DQ0, VMCOscillators(), 12))
+
+
+@pytest.mark.parametrize("status, reason", [
+    (StopReason.FELL, "fell"), (StopReason.STOOD_STILL, "no impact"), (StopReason.DIVERGED, "diverged"),
+    (StopReason.BUDGET, "integrator budget ran out"),
+])
+def test_both_objectives_score_an_unfinished_walk_alike(vmc_walk_metrics, status, reason):
+    bad = dataclasses.replace(vmc_walk_metrics, status=status, fell=status is StopReason.FELL)
+    for objective in (GaitObjective(w1=1.0, target_velocity=0.4), VMCObjective(w3=1.0)):
+        evaluation = objective.reward(bad)
+        assert (evaluation.value, evaluation.reason) == (10000.0, reason), type(objective).__name__
+
+
+def test_both_objectives_score_walking_backwards_alike(vmc_walk_metrics):
+    assert vmc_walk_metrics.status is StopReason.COMPLETED and vmc_walk_metrics.distance > 0
+    backwards = dataclasses.replace(vmc_walk_metrics, distance=-0.3)
+    # forward_steps_only, a rule of eq. 14's objective alone, would refuse this walk's scuffs behind the stance foot
+    for objective in (GaitObjective(w1=0.0, w3=1.0, forward_steps_only=False), VMCObjective(w3=1.0)):
+        assert objective.reward(backwards).reason == "walked backwards", type(objective).__name__
+        assert objective.reward(vmc_walk_metrics).reason == "ok", type(objective).__name__

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import bipedlab
+from bipedlab import GROUND_FALL_RULES, BipedParams, HybridRules
 from bipedlab.optimization.pd_objective import GaitObjective, GaitParameters
 from bipedlab.optimization.scoring import PENALTY
 from bipedlab.optimization.table1 import ConstrainedGaitObjective, find_slow_gait, lowest_hip
@@ -93,3 +94,12 @@ def test_table1_slow_gait_meets_the_report_row():
     assert report_rules.evaluate(gait.to_vector()).reason == "ok"
     forward_only = ConstrainedGaitObjective(**{**TABLE1_RULES, "forward_steps_only": True})
     assert forward_only.evaluate(gait.to_vector()).reason == "walked backwards"
+
+
+def test_the_hip_limit_is_the_objectives_own_fall_rule():
+    # l1 = 0.5 m for the course legs: the course rule (hip below l1 / 2) gives 0.25 m, the ground rule 0
+    assert ConstrainedGaitObjective().hip_limit() == pytest.approx(0.25)
+    assert ConstrainedGaitObjective(rules=GROUND_FALL_RULES).hip_limit() == 0.0
+    assert ConstrainedGaitObjective(rules=HybridRules(fall_hip_fraction=0.3)).hip_limit() == pytest.approx(0.15)
+    assert ConstrainedGaitObjective(params=BipedParams(l1=0.8)).hip_limit() == pytest.approx(0.4)
+    assert ConstrainedGaitObjective(rules=GROUND_FALL_RULES, min_hip_height=0.2).hip_limit() == 0.2
