@@ -224,6 +224,10 @@ def _nan_bounds():
     (dict(tol=NAN), "tol"),
     (dict(tol=-1.0), "tol"),
     (dict(options="fast"), "options"),
+    (dict(method="multi-start", starts=0), "starts"),
+    (dict(method="multi-start", scatter=2.5), "scatter"),
+    (dict(method="multi-start", bounds=[(lo, np.inf) if i == 7 else (lo, hi) for i, (lo, hi) in enumerate(default_bounds())]),
+     r"finite: bounds\[7\] \(kp1\)"),
 ])
 def test_optimize_gait_refuses_bad_arguments_before_running(kwargs, pattern):
     objective = CountingObjective()

@@ -186,8 +186,9 @@ class _Tracker:
     serial, pool and Dask maps. ``full(z)`` maps the optimiser's reduced vector to the full p.
     """
 
-    def __init__(self, objective, full, budget, progress, desc, warning):
-        self.objective, self.full, self.budget, self.warning = objective, full, budget, warning
+    def __init__(self, objective, full, budget, progress, desc, caller, advice):
+        self.objective, self.full, self.budget = objective, full, budget
+        self.caller, self.advice = caller, advice  # for the warning of a start in the penalty region
         self.count, self.best_value, self.best_z = 0, math.inf, None
         self.first_value = float("nan")  # x0 is always evaluated first (NM simplex vertex 0, DE member 0)
         self.history: list[float] = []
@@ -227,9 +228,9 @@ class _Tracker:
             except Exception:  # noqa: BLE001 - the warning must not break the search
                 reason = ""
         warnings.warn(
-            f"{self.warning[0]}: the search starts in the flat penalty region: x0 scores the penalty {penalty:g}"
+            f"{self.caller}: the search starts in the flat penalty region: x0 scores the penalty {penalty:g}"
             f"{reason}. Every nearby candidate scores the same, so a local search has no slope to follow and "
-            f"stops at the start. {self.warning[1]}",
+            f"stops at the start. {self.advice}",
             UserWarning, stacklevel=2,
         )
 
@@ -394,6 +395,7 @@ def minimize(
     max_evaluations = positive_int(max_evaluations, "max_evaluations")
     popsize = positive_int(popsize, "popsize")
     starts = positive_int(starts, "starts")
+    scatter = None if scatter is None else positive_int(scatter, "scatter")
     tol = real_number(tol, "tol")
     if tol <= 0:
         raise ValueError(f"tol must be positive, got {tol!r}")
@@ -412,8 +414,8 @@ def minimize(
     reduced = _Reduced(objective, template, free_idx)
     z0, zl, zu = template[free_idx], lower[free_idx], upper[free_idx]
     penalty = float(getattr(objective, "penalty", PENALTY))
-    tracker = _Tracker(objective, reduced.full, max_evaluations, progress, desc=method_key,
-                       warning=(caller, space.advice))
+    tracker = _Tracker(objective, reduced.full, max_evaluations, progress, desc=method_key, caller=caller,
+                       advice=space.advice)
     rng = np.random.default_rng(seed)  # the scatter of multi-start, the population of differential evolution
 
     def nelder_mead(z_start, budget: int) -> tuple[bool, str]:
@@ -421,13 +423,13 @@ def minimize(
         scipy's message). The simplex is the only parallel part of Nelder-Mead."""
         simplex = _initial_simplex(z_start, zl, zu)
         values = _evaluate_batch(tracker, reduced, pool, simplex)
-        scored = {np.asarray(z, float).tobytes(): v for z, v in zip(simplex, values)}
+        simplex_values = {np.asarray(z, float).tobytes(): v for z, v in zip(simplex, values)}
         limit = tracker.count + budget
 
         def serial(z):
             key = np.asarray(z, float).tobytes()
-            if key in scored:  # scipy re-evaluates the initial simplex we already scored
-                return scored.pop(key)
+            if key in simplex_values:  # scipy re-evaluates the initial simplex we already scored
+                return simplex_values.pop(key)
             if tracker.count >= limit:
                 raise _LocalBudget
             return _evaluate_batch(tracker, reduced, _Pool(1), [z])[0]
@@ -451,19 +453,20 @@ def minimize(
             converged, message = nelder_mead(z0, max_evaluations)
         elif method_key == "multi-start":
             n_scatter = scatter if scatter is not None else max(4 * len(z0), max_evaluations // 4)
-            trial = zl + qmc.LatinHypercube(d=len(z0), rng=rng).random(int(n_scatter)) * (zu - zl)
+            trial = zl + qmc.LatinHypercube(d=len(z0), rng=rng).random(n_scatter) * (zu - zl)
             trial = np.vstack((z0[None, :], trial))  # x0 is one trial point: the result is at least as good
             values = np.asarray(_evaluate_batch(tracker, reduced, pool, trial))
             order = [k for k in np.argsort(values, kind="stable") if values[k] < penalty]
             chosen = [trial[k] for k in order[:starts]] or [z0]
-            converged = True
+            converged, runs = True, 0
             for j, z_start in enumerate(chosen):
                 share = tracker.remaining() // (len(chosen) - j)
-                if share <= len(z0) + 1:
+                if share <= len(z0) + 1:  # too little left for a simplex and a step
                     converged = False
                     break
                 converged &= nelder_mead(np.asarray(z_start), share)[0]
-            message = f"Nelder-Mead from the best {len(chosen)} of {len(trial)} trial points"
+                runs += 1
+            message = f"Nelder-Mead from {runs} of the best {len(chosen)} of {len(trial)} trial points"
         else:
             def batch_map(func, iterable):
                 # scipy hands us its own wrapper of `reduced`; we evaluate `reduced` itself so the
