@@ -28,7 +28,7 @@ import os
 import time
 import warnings
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any, Callable, Iterable, NamedTuple, Sequence
 
 import numpy as np
 from scipy import optimize as scipy_optimize
@@ -177,6 +177,13 @@ class _BudgetExhausted(Exception):
 
 class _LocalBudget(Exception):
     """One Nelder-Mead run of a multi-start used its share of the budget."""
+
+
+class _LocalRun(NamedTuple):
+    """How one Nelder-Mead run ended: converged (scipy's tolerances met) or not, and why."""
+
+    converged: bool
+    message: str
 
 
 class _Tracker:
@@ -418,9 +425,9 @@ def minimize(
                        advice=space.advice)
     rng = np.random.default_rng(seed)  # the scatter of multi-start, the population of differential evolution
 
-    def nelder_mead(z_start, budget: int) -> tuple[bool, str]:
-        """One Nelder-Mead run of at most ``budget`` evaluations after its initial simplex: (converged,
-        scipy's message). The simplex is the only parallel part of Nelder-Mead."""
+    def nelder_mead(z_start, budget: int) -> _LocalRun:
+        """One Nelder-Mead run of at most ``budget`` evaluations after its initial simplex. The simplex is
+        the only parallel part of Nelder-Mead."""
         simplex = _initial_simplex(z_start, zl, zu)
         values = _evaluate_batch(tracker, reduced, pool, simplex)
         simplex_values = {np.asarray(z, float).tobytes(): v for z, v in zip(simplex, values)}
@@ -444,8 +451,8 @@ def minimize(
                 res = scipy_optimize.minimize(serial, z_start, method="Nelder-Mead", bounds=list(zip(zl, zu)),
                                               options=opts)
             except _LocalBudget:
-                return False, f"a Nelder-Mead run used its share of {budget} evaluations"
-        return bool(res.success), str(res.message)
+                return _LocalRun(False, f"a Nelder-Mead run used its share of {budget} evaluations")
+        return _LocalRun(bool(res.success), str(res.message))
 
     stop_reason, message, t_start, interrupted = "converged", "", time.perf_counter(), False
     try:
@@ -464,7 +471,7 @@ def minimize(
                 if share <= len(z0) + 1:  # too little left for a simplex and a step
                     converged = False
                     break
-                converged &= nelder_mead(np.asarray(z_start), share)[0]
+                converged &= nelder_mead(np.asarray(z_start), share).converged
                 runs += 1
             message = f"Nelder-Mead from {runs} of the best {len(chosen)} of {len(trial)} trial points"
         else:
