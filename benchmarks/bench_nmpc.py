@@ -29,7 +29,7 @@ import time
 import numpy as np
 
 from bipedlab.controllers import nmpc
-from bipedlab.continuous import model as cm
+from bipedlab import continuous as cm
 
 RUNS = {
     "walking, VM": lambda: nmpc.WalkingNMPC(compiled=False),

@@ -6,7 +6,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from bipedlab.three_link import dynamics; from bipedlab.three_link import kinematics
-from bipedlab.continuous import model as c
+from bipedlab import continuous as c
+from bipedlab.three_link.rules import COURSE_RULES, GROUND_FALL_RULES
 
 RNG = np.random.default_rng(11)
 RODS = c.DEFAULT_CONTINUOUS_PARAMS
@@ -218,3 +219,23 @@ def test_bad_input_is_rejected():
         c.simulate_continuous(c.standing_state(), None, -1.0)
     with pytest.raises(TypeError, match="controller"):
         c.simulate_continuous(c.standing_state(), 3.0, 0.1)
+
+
+def _with_hip_height(height, q_torso=0.0):
+    x = c.standing_state(RODS, q_legs=0.3, settle=False, q_torso=q_torso)
+    x[1] += height - c.forward_kinematics(x[:5], RODS).hip[1]
+    return x
+
+
+def test_fall_rule_is_the_three_link_rule():
+    """The hip below fall_hip_fraction l1 (0.5 in the course rules, 0 in the ground rule) or the torso past
+    horizontal: the same rule as the hybrid model, read from its HybridRules."""
+    l1 = RODS.biped.l1
+    assert not c.has_fallen(_with_hip_height(0.55 * l1), RODS)
+    assert c.has_fallen(_with_hip_height(0.45 * l1), RODS)
+    assert c.has_fallen(_with_hip_height(0.45 * l1), RODS, COURSE_RULES)
+    assert not c.has_fallen(_with_hip_height(0.45 * l1), RODS, GROUND_FALL_RULES)
+    assert not c.has_fallen(_with_hip_height(0.9 * l1, q_torso=1.5), RODS)
+    assert c.has_fallen(_with_hip_height(0.9 * l1, q_torso=-1.6), RODS)
+    with pytest.raises(TypeError, match="rules"):
+        c.has_fallen(_with_hip_height(0.9 * l1), RODS, rules=0.5)

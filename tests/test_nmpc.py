@@ -3,13 +3,14 @@ import numpy as np
 import pytest
 
 from bipedlab.controllers import nmpc
-from bipedlab.continuous import model as cm
+from bipedlab import continuous as cm
+from bipedlab.continuous import touchdown
 
 
 def test_collocation_matrices_integrate_polynomials_exactly():
     """Radau collocation of degree d reproduces x' = t^(d-1) exactly (C: derivatives, D: end point)."""
     for d in (1, 2, 3):
-        C, D = nmpc._radau(d)
+        C, D = nmpc.radau_collocation(d)
         import casadi as ca
 
         tau = np.append(0.0, ca.collocation_points(d, "radau"))
@@ -31,7 +32,7 @@ def test_detect_touchdowns_counts_alternating_forward_steps():
                    [w / 2, w / 2], [w / 2, w / 2]])
     forces = np.zeros((8, 2, 2))
     forces[:, :, 1] = fz
-    touchdowns, steps, flight = nmpc.detect_touchdowns(t, x, forces, p)
+    touchdowns, steps, flight = touchdown.detect_touchdowns(t, x, forces, p)
     assert [(round(a, 3), f) for a, f, _ in touchdowns] == [(0.2, 1), (0.5, 0)]
     assert steps == 0  # both feet at the same x: not ahead
     assert flight == 0.0
@@ -199,3 +200,42 @@ def test_unusable_cache_directory_falls_back_with_a_warning(tmp_path, monkeypatc
     monkeypatch.setenv(casadi_compile.CACHE_ENV_VAR, str(blocker / "cache"))
     with pytest.warns(RuntimeWarning, match="cache directory"):
         assert casadi_compile.compiled_nlpsol("x", "ipopt", None, {}) == (None, None)
+
+
+def test_touchdown_rule_needs_a_lift_and_a_load_below_the_lift_height():
+    w = 200.0
+    loaded, light = 1.1 * touchdown.FOOT_DOWN_FRACTION * w, 0.9 * touchdown.FOOT_DOWN_FRACTION * w
+    high, low = 1.2 * touchdown.FOOT_UP_HEIGHT, 0.5 * touchdown.FOOT_UP_HEIGHT
+    assert touchdown.foot_event(False, high, loaded, w) == (True, False)  # above the lift height: lifted, not down
+    assert touchdown.foot_event(True, high, loaded, w) == (True, False)
+    assert touchdown.foot_event(True, low, loaded, w) == (False, True)  # lifted, then loaded: a touchdown
+    assert touchdown.foot_event(True, low, light, w) == (True, False)  # not loaded yet
+    assert touchdown.foot_event(False, low, loaded, w) == (False, False)  # never lifted: standing, no touchdown
+
+
+def test_gait_clock_and_step_count_see_the_same_touchdown():
+    """WalkingNMPC.observe (the gait clock) and detect_touchdowns (the step count) use one rule: fed the same
+    samples, the clock restarts at the sample the count records; a loaded foot above the lift height is no
+    touchdown for either."""
+    p = cm.DEFAULT_CONTINUOUS_PARAMS
+    c = nmpc.WalkingNMPC()
+    assert c.stance == 1  # foot 1 swings; it lands ahead of foot 2 below
+    x = np.tile(cm.standing_state(p, q_legs=-0.2), (4, 1))
+    hip_z, q1 = cm.forward_kinematics(x[0, :5], p).hip[1], x[0, 2]
+
+    def foot1_at(height):
+        return (hip_z - height) / np.cos(q1)
+
+    forces = np.zeros((4, 2, 2))
+    forces[:, 1, 1] = p.weight
+    x[0, 10] = foot1_at(0.02)  # lifted
+    x[1, 10], forces[1, 0, 1] = foot1_at(1.2 * touchdown.FOOT_UP_HEIGHT), 0.5 * p.weight  # loaded, but up
+    x[2, 10], forces[2, 0, 1] = foot1_at(0.5 * touchdown.FOOT_UP_HEIGHT), 0.01 * p.weight  # low, not loaded
+    forces[3, 0, 1] = 0.5 * p.weight  # on the ground (legs at l1) and loaded: the touchdown
+    assert cm.forward_kinematics(x[1, :5], p, x[1, 10:12]).foot1[1] == pytest.approx(0.006)
+    t_end = 0.1
+    t = t_end - c.dt + c.dt * np.arange(1, 5) / 4
+    c.observe(t_end, x, forces)
+    counted = touchdown.detect_touchdowns(t, x, forces, p)
+    assert [(td.time, td.foot) for td in counted.touchdowns] == [(pytest.approx(t[3]), 0)]
+    assert c.stance == 0 and c._t_touchdown == pytest.approx(t[3])

@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from bipedlab.controllers import nmpc
-from bipedlab.continuous import model as cm
+from bipedlab import continuous as cm
+from bipedlab.continuous.touchdown import FOOT_DOWN_FRACTION
 from bipedlab.widgets import nmpc_panel as npn
 
 REPORT = cm.DEFAULT_CONTINUOUS_PARAMS
@@ -57,7 +58,7 @@ def test_animation_marks_the_loaded_feet_and_follows_the_hip(short_runs):
     r = short_runs[0.45]
     anim = npn.animate_run(r.t, r.x, r.forces, r.params, fps=200.0, touchdowns=r.touchdowns)
     assert anim.num_frames == len(np.arange(r.t[0], r.t[-1] + 1e-9, 1 / 200.0))
-    loaded = r.forces[:, :, 1] > nmpc.FOOT_DOWN_FRACTION * r.params.total_mass * r.params.biped.g
+    loaded = r.forces[:, :, 1] > FOOT_DOWN_FRACTION * r.params.total_mass * r.params.biped.g
     for i in (0, anim.num_frames - 1):
         artists = anim.animation._func(i)
         feet = artists[4:6]  # RobotArtists: two legs, torso, masses, then the two foot markers

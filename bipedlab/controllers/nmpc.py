@@ -1,10 +1,10 @@
 """Nonlinear MPC on the continuous model (report section 3.2.5, 3.3 and 3.4), with CasADi and IPOPT (or fatrop).
 
 Both controllers solve, every ``dt`` seconds, an optimal-control problem over ``horizon`` intervals by
-direct collocation (Radau, degree ``degree``) on the continuous model of :mod:`bipedlab.continuous.model`,
+direct collocation (Radau, degree ``degree``) on the continuous model of :mod:`bipedlab.continuous`,
 warm-started from the shifted previous solution. The first input is applied to the plant, which is the
 continuous model with the report's contact law (eq. 49) integrated by CVODES with the input held
-(:class:`bipedlab.continuous.model.Plant`). Inputs w = [u1, u2, L1_dot, L2_dot]: the two hip torques
+(:class:`bipedlab.continuous.plant.Plant`). Inputs w = [u1, u2, L1_dot, L2_dot]: the two hip torques
 (|u| <= 30 N m) and the rates of the massless leg extensions of section 3.3 (zero with fixed legs).
 
 * :class:`ReportNMPC`: the report's formulation (section 3.4): stage cost
@@ -14,11 +14,12 @@ continuous model with the report's contact law (eq. 49) integrated by CVODES wit
   phase-clock gait reference (stance leg rotating through +-step_angle, the swing leg mirroring it as in the
   hybrid controller, q_sw = -q_st, the swing leg retracted by a sin^2 profile), with the report's
   unimplemented velocity term w_v (x_hip_dot - v_target)^2; the clock restarts and the stance/swing labels
-  swap at each touchdown of the swing foot in the plant (an event-driven schedule). The predictor uses a
+  swap at each touchdown of the swing foot in the plant (an event-driven schedule; the touchdown rule is
+  :func:`bipedlab.continuous.touchdown.foot_event`, the one that also counts the steps of a run). The predictor uses a
   softened, C-infinity version of the contact law; the plant keeps the report's law. From standing at rest
   it made 26 forward steps in 12 s without a fall in our runs, at about real time (notebook 07).
 
-The NLP is built stage by stage (:class:`_CollocationNMPC`): one collocation interval as a CasADi function,
+The NLP is built stage by stage (:class:`CollocationNMPC`): one collocation interval as a CasADi function,
 mapped over the horizon, so its generated C code is compact. ``compiled=True`` (WalkingNMPC's default)
 compiles that code once per machine into a cache directory and loads it from there
 (:mod:`bipedlab.controllers.casadi_compile`): a solve is about 3× faster than on CasADi's virtual machine. The weights,
@@ -26,24 +27,27 @@ references and velocity target are parameters of the NLP, so every WalkingNMPC w
 time step and predictor shares one compiled library.
 
 :func:`closed_loop` runs either controller against the plant and returns a :class:`ClosedLoopResult`;
-:func:`velocity_sweep` runs WalkingNMPC for several velocity targets.
+:func:`velocity_sweep` runs WalkingNMPC for several velocity targets. The closed loop lives here, next to
+the controllers, because it is their protocol (:meth:`~CollocationNMPC.solve` each interval,
+:meth:`~CollocationNMPC.observe` the plant samples, :meth:`~CollocationNMPC.default_x0`) run against the
+continuous plant; the hybrid model's simulation (:mod:`bipedlab.simulation`) shares none of it.
 """
 from __future__ import annotations
 
 import math
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
-from bipedlab.continuous import model as cm
-
-FOOT_DOWN_FRACTION = 0.05
-"""A foot is *down* when its normal force exceeds this fraction of the body weight."""
-FOOT_UP_FORCE = 1.0
-"""Both feet below this normal force [N] count as flight."""
-FOOT_UP_HEIGHT = 0.005
-"""A foot counts as lifted (so that its next contact is a touchdown) once it is this high above z = 0 [m]."""
+from bipedlab.continuous.casadi_model import casadi_dynamics, casadi_points
+from bipedlab.continuous.contact import ground_forces
+from bipedlab.continuous.numeric import forward_kinematics, mass_matrix, point_jacobian
+from bipedlab.continuous.params import ContinuousParams, continuous_params
+from bipedlab.continuous.plant import ContinuousSolution, Plant, has_fallen, standing_state
+from bipedlab.continuous.state import NW, NX, full_state
+from bipedlab.continuous.touchdown import detect_touchdowns, foot_event
 PREDICTOR_CONTACT = dict(k=2000.0, d_x=2000.0, d_z=2.0e4, alpha=200.0, beta=200.0, gamma=200.0)
 """The softer contact constants of the WalkingNMPC predictor (the plant keeps the report's): a shallower
 exponential (beta = 200 1/m, so a foot at rest under half the weight sinks about 1 cm instead of 5.6 mm), smoother sigmoids and
@@ -58,8 +62,16 @@ def _ca():
     return ca
 
 
-def _radau(degree: int):
-    """Collocation matrices (C: derivative, D: end-point) of the Radau IIA points, as in CasADi's example."""
+class Collocation(NamedTuple):
+    """Collocation matrices: ``C[r, j]`` the derivative at point j of the Lagrange polynomial of point r,
+    ``D[r]`` its value at the end of the interval (points tau_0 = 0, then the collocation points)."""
+
+    C: np.ndarray
+    D: np.ndarray
+
+
+def radau_collocation(degree: int) -> Collocation:
+    """Collocation matrices of the Radau IIA points of ``degree``, as in CasADi's example."""
     ca = _ca()
     tau = np.append(0.0, ca.collocation_points(degree, "radau"))
     C = np.zeros((degree + 1, degree + 1))
@@ -73,18 +85,21 @@ def _radau(degree: int):
         dp = np.polyder(p)
         for r in range(degree + 1):
             C[j, r] = dp(tau[r])
-    return C, D
+    return Collocation(C, D)
 
 
 @dataclass
-class _Solve:
+class SolveResult:
+    """One NMPC solve: the first input ``w`` (4), the solver's ``iterations``, whether it ``converged``, and
+    the wall time ``seconds`` of the solve."""
+
     w: np.ndarray
     iterations: int
     converged: bool
     seconds: float
 
 
-class _CollocationNMPC:
+class CollocationNMPC:
     """The shared machinery: the collocation NLP (stage-wise), its solver (compiled or not), warm start.
 
     Decision variables, stage by stage (the order a structure-exploiting solver such as fatrop needs):
@@ -96,9 +111,9 @@ class _CollocationNMPC:
     (references and weights are parameters, so one compiled NLP serves every choice of them).
     """
 
-    def __init__(self, *, dt: float, horizon: int, degree: int, predictor: cm.ContinuousParams,
+    def __init__(self, *, dt: float, horizon: int, degree: int, predictor: ContinuousParams,
                  smooth_eps: float | None, variable_legs: bool, leg_rate: float, r_red: float,
-                 max_iter: int, plant_params: cm.ContinuousParams, solver: str = "ipopt",
+                 max_iter: int, plant_params: ContinuousParams, solver: str = "ipopt",
                  compiled: bool = False):
         for name, value in (("dt", dt), ("leg_rate", leg_rate), ("r_red", r_red)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -153,15 +168,15 @@ class _CollocationNMPC:
     @property
     def stage_size(self) -> int:
         """Variables per stage: state, input and collocation states."""
-        return cm.NX + cm.NW + cm.NX * self.degree
+        return NX + NW + NX * self.degree
 
     def _build(self):
         ca = _ca()
         b = self.predictor.biped
-        N, d, h, nx, nw = self.horizon, self.degree, self.dt, cm.NX, cm.NW
+        N, d, h, nx, nw = self.horizon, self.degree, self.dt, NX, NW
         nu = nw + nx * d
-        C, D = _radau(d)
-        f = cm.casadi_dynamics(self.predictor, self.smooth_eps)
+        C, D = radau_collocation(d)
+        f = casadi_dynamics(self.predictor, self.smooth_eps)
         npar = self._parameters(0.0, np.zeros(nx)).shape[0]
         # one interval: collocation equations, input bounds, continuity (SX, mapped over the horizon)
         xk, uk, xk1 = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("x_next", nx)
@@ -255,31 +270,31 @@ class _CollocationNMPC:
 
     def _initial_guess(self, x):
         N, d = self.horizon, self.degree
-        stage = np.r_[x, np.zeros(cm.NW), np.tile(x, d)]
+        stage = np.r_[x, np.zeros(NW), np.tile(x, d)]
         return np.r_[np.tile(stage, N), x]
 
     def _split(self, z):
         """(X (12, N+1), W (4, N)) from the decision vector."""
         N, s = self.horizon, self.stage_size
         stages = z[: N * s].reshape(N, s)
-        X = np.hstack((stages[:, : cm.NX].T, z[N * s:, None]))
-        return X, stages[:, cm.NX: cm.NX + cm.NW].T
+        X = np.hstack((stages[:, : NX].T, z[N * s:, None]))
+        return X, stages[:, NX: NX + NW].T
 
     def _shift(self, z):
         """The solution shifted by one interval (the last interval repeated): the next warm start."""
         N, s = self.horizon, self.stage_size
         stages = z[: N * s].reshape(N, s)
         shifted = np.vstack((stages[1:], stages[-1:]))
-        shifted[-1, : cm.NX] = z[N * s:]
+        shifted[-1, : NX] = z[N * s:]
         return np.r_[shifted.ravel(), z[N * s:]]
 
-    def solve(self, t: float, x) -> _Solve:
+    def solve(self, t: float, x) -> SolveResult:
         """One NMPC solve from the plant state ``x`` (length 12) at time ``t``; returns the first input."""
         if not self._built:
             self._build()
         x = np.asarray(x, dtype=float)
         z0 = self._guess.copy() if self._guess is not None else self._initial_guess(x)
-        z0[: cm.NX] = x
+        z0[: NX] = x
         p = np.r_[x, self._parameters(t, x).ravel(order="F")]
         start = time.perf_counter()
         try:
@@ -299,7 +314,7 @@ class _CollocationNMPC:
         w[:2] = np.clip(w[:2], -self.plant_params.biped.torque_limit, self.plant_params.biped.torque_limit)
         if not self.variable_legs:
             w[2:] = 0.0
-        return _Solve(w=w, iterations=iterations, converged=converged, seconds=seconds)
+        return SolveResult(w=w, iterations=iterations, converged=converged, seconds=seconds)
 
     def observe(self, t: float, x_samples: np.ndarray, forces: np.ndarray) -> None:
         """Called by :func:`closed_loop` after each plant interval (event-driven controllers use it)."""
@@ -311,14 +326,14 @@ class _CollocationNMPC:
     def _hip_velocity(self, x):
         ca = _ca()
         if not hasattr(self, "_hipvel"):
-            xs = ca.SX.sym("x", cm.NX)
-            pts = cm.casadi_points(self.predictor)(xs)
+            xs = ca.SX.sym("x", NX)
+            pts = casadi_points(self.predictor)(xs)
             hip = pts[0, :].T
             self._hipvel = ca.Function("hip_velocity", [xs], [ca.jtimes(hip, xs[0:5], xs[5:10])])
         return self._hipvel(x)
 
 
-class ReportNMPC(_CollocationNMPC):
+class ReportNMPC(CollocationNMPC):
     """The report's NMPC (section 3.4) on the report's contact law.
 
     Stage cost -w_g x_g - w_l (L1 + L2) + w_q q3^2 + w_u (u1^2 + u2^2); with ``variable_legs`` the leg lengths
@@ -330,8 +345,8 @@ class ReportNMPC(_CollocationNMPC):
     def __init__(self, *, variable_legs: bool = False, w_g: float = 10.0, w_l: float = 10.0, w_q: float = 10.0,
                  w_u: float = 1e-3, dt: float = 0.02, horizon: int = 15, degree: int = 2, leg_rate: float = 1.0,
                  r_red: float = 0.8, q_max: float = 1.2, z_min: float = 0.3, max_iter: int = 20,
-                 params: cm.ContinuousParams | None = None, solver: str = "ipopt", compiled: bool = False):
-        p = cm._params(params)
+                 params: ContinuousParams | None = None, solver: str = "ipopt", compiled: bool = False):
+        p = continuous_params(params)
         super().__init__(dt=dt, horizon=horizon, degree=degree, predictor=p, smooth_eps=None,
                          variable_legs=variable_legs, leg_rate=leg_rate, r_red=r_red, max_iter=max_iter,
                          plant_params=p, solver=solver, compiled=compiled)
@@ -355,10 +370,10 @@ class ReportNMPC(_CollocationNMPC):
             (1, self.z_min, math.inf)]
 
     def default_x0(self) -> np.ndarray:
-        return cm.standing_state(self.plant_params, q_legs=0.15)
+        return standing_state(self.plant_params, q_legs=0.15)
 
 
-class WalkingNMPC(_CollocationNMPC):
+class WalkingNMPC(CollocationNMPC):
     """An NMPC that tracks an event-driven gait reference (our formulation; see notebook 07).
 
     The reference is a phase clock that is **reset at every touchdown** of the swing foot in the plant (the
@@ -384,10 +399,10 @@ class WalkingNMPC(_CollocationNMPC):
                  w_q: float = 500.0, w_l: float = 2000.0, w_v: float = 50.0, w_t: float = 50.0,
                  w_u: float = 1e-3, w_r: float = 50.0,
                  dt: float = 0.025, horizon: int = 16, degree: int = 1, leg_rate: float = 1.0, r_red: float = 0.8,
-                 max_iter: int = 15, params: cm.ContinuousParams | None = None,
-                 predictor: cm.ContinuousParams | None = None, smooth_eps: float = 1e-2, solver: str = "ipopt",
+                 max_iter: int = 15, params: ContinuousParams | None = None,
+                 predictor: ContinuousParams | None = None, smooth_eps: float = 1e-2, solver: str = "ipopt",
                  compiled: bool = True):
-        p = cm._params(params)
+        p = continuous_params(params)
         if predictor is None:
             predictor = p.replace(**PREDICTOR_CONTACT)
         super().__init__(dt=dt, horizon=horizon, degree=degree, predictor=predictor, smooth_eps=smooth_eps,
@@ -409,7 +424,7 @@ class WalkingNMPC(_CollocationNMPC):
         super().reset()
         self.stance = 1  # leg 2 is ahead in the default start
         self._t_touchdown = 0.0
-        self._up = [False, False]
+        self._lifted = [False, False]
 
     def reference(self, t: float) -> np.ndarray:
         """The reference per stage of the horizon starting at ``t``: rows q1, q2, L1, L2, v (shape (5, N))."""
@@ -452,23 +467,21 @@ class WalkingNMPC(_CollocationNMPC):
 
     def observe(self, t, x_samples, forces):
         """Reset the clock and swap the labels when the swing foot touches down ahead of the stance foot."""
-        weight = self.plant_params.total_mass * self.plant_params.biped.g
+        weight = self.plant_params.weight
         n = len(x_samples)
         for j, (xk, fk) in enumerate(zip(x_samples, forces)):
             swing = 1 - self.stance
-            fz = fk[swing, 1]
-            pts = cm.forward_kinematics(xk[:5], self.plant_params, xk[10:12])
-            if (pts.foot1, pts.foot2)[swing][1] > FOOT_UP_HEIGHT:
-                self._up[swing] = True
-            if self._up[swing] and fz > FOOT_DOWN_FRACTION * weight:
-                feet = (pts.foot1[0], pts.foot2[0])
-                if feet[swing] > feet[self.stance]:
-                    self.stance = swing
-                    self._up = [False, False]
-                    self._t_touchdown = t - self.dt + self.dt * (j + 1) / n
+            pts = forward_kinematics(xk[:5], self.plant_params, xk[10:12])
+            feet = (pts.foot1, pts.foot2)
+            event = foot_event(self._lifted[swing], feet[swing][1], fk[swing, 1], weight)
+            self._lifted[swing] = event.lifted
+            if event.touchdown and feet[swing][0] > feet[self.stance][0]:
+                self.stance = swing
+                self._lifted = [False, False]
+                self._t_touchdown = t - self.dt + self.dt * (j + 1) / n
 
     def default_x0(self) -> np.ndarray:
-        return cm.standing_state(self.plant_params, q_legs=self.step_angle)
+        return standing_state(self.plant_params, q_legs=self.step_angle)
 
 
 @dataclass(frozen=True)
@@ -477,7 +490,8 @@ class ClosedLoopResult:
 
     ``t`` [s], ``x`` (n, 12) and ``w`` (n, 4) are the plant samples (every ``dt / samples``) and the input
     held over the interval ending at each sample; ``forces`` (n, 2, 2) the ground forces [N].
-    ``touchdowns``: (time [s], foot index 0/1, foot x [m]) in order; ``steps``: the touchdowns of the other
+    ``touchdowns``: :class:`bipedlab.continuous.touchdown.Touchdown` (time [s], foot index 0/1, foot x [m])
+    in order; ``steps``: the touchdowns of the other
     foot ahead of the previous touchdown (forward steps); ``fell``: the fall rule fired; ``solve_times`` [s],
     ``iterations``, ``converged``: per solve; ``real_time_factor``: simulated time / wall time of the whole
     loop (solves, plant, bookkeeping; the one-time building of the solver and the plant integrator
@@ -500,56 +514,26 @@ class ClosedLoopResult:
     flight_fraction: float
     mean_speed: float
     saturation: float
-    params: cm.ContinuousParams = field(repr=False)
+    params: ContinuousParams = field(repr=False)
 
     @property
     def convergence_rate(self) -> float:
         return float(np.mean(self.converged)) if len(self.converged) else float("nan")
 
     def points(self) -> dict[str, np.ndarray]:
-        return cm.ContinuousSolution(self.t, self.x, self.w, self.params).points()
+        return ContinuousSolution(self.t, self.x, self.w, self.params).points()
 
 
-def detect_touchdowns(t, x, forces, params: cm.ContinuousParams | None = None):
-    """(touchdowns, steps, flight_fraction) from plant samples: a touchdown is a foot going from lifted
-    (higher than FOOT_UP_HEIGHT) to down (normal force > FOOT_DOWN_FRACTION of the weight); a forward step is
-    a touchdown of the other foot than the previous touchdown, ahead of it; flight: both normal forces below
-    FOOT_UP_FORCE."""
-    p = cm._params(params)
-    weight = p.total_mass * p.biped.g
-    up = [False, False]
-    touchdowns = []
-    for k in range(len(t)):
-        pts = cm.forward_kinematics(x[k, :5], p, x[k, 10:12])
-        for i in (0, 1):
-            fz = forces[k, i, 1]
-            foot = (pts.foot1, pts.foot2)[i]
-            if foot[1] > FOOT_UP_HEIGHT:
-                up[i] = True
-            elif up[i] and fz > FOOT_DOWN_FRACTION * weight:
-                up[i] = False
-                touchdowns.append((float(t[k]), i, float(foot[0])))
-    steps = 0
-    last = None
-    for td in touchdowns:
-        if last is not None and td[1] != last[1] and td[2] > last[2]:
-            steps += 1
-        if last is None or td[1] != last[1]:
-            last = td
-    both_up = np.mean((forces[:, 0, 1] < FOOT_UP_FORCE) & (forces[:, 1, 1] < FOOT_UP_FORCE)) if len(t) else 0.0
-    return touchdowns, steps, float(both_up)
-
-
-def hip_push(x, impulse: float, params: cm.ContinuousParams | None = None) -> np.ndarray:
+def hip_push(x, impulse: float, params: ContinuousParams | None = None) -> np.ndarray:
     """The state right after a horizontal impulse ``impulse`` [N s] at the hip: dq += M^-1 J_hip^T [P, 0]."""
-    p = cm._params(params)
-    x = cm._state(x, p).copy()
-    J = cm.point_jacobian("hip", x[:5], p, x[10:12])
-    x[5:10] += np.linalg.solve(cm.mass_matrix(x[:5], p), J.T @ np.array([float(impulse), 0.0]))
+    p = continuous_params(params)
+    x = full_state(x, p).copy()
+    J = point_jacobian("hip", x[:5], p, x[10:12])
+    x[5:10] += np.linalg.solve(mass_matrix(x[:5], p), J.T @ np.array([float(impulse), 0.0]))
     return x
 
 
-def closed_loop(controller: _CollocationNMPC, duration: float, x0=None, samples: int = 10,
+def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: int = 10,
                 progress: bool = False, push: tuple[float, float] | None = None) -> ClosedLoopResult:
     """Run ``controller`` (a :class:`ReportNMPC` or :class:`WalkingNMPC`) on the plant for ``duration`` [s].
 
@@ -559,18 +543,17 @@ def closed_loop(controller: _CollocationNMPC, duration: float, x0=None, samples:
     ``push = (time [s], impulse [N s])`` applies a horizontal impulse at the hip (:func:`hip_push`) at the
     first interval boundary at or after ``time``.
     """
-    if not isinstance(controller, _CollocationNMPC):
+    if not isinstance(controller, CollocationNMPC):
         raise TypeError(f"controller must be a ReportNMPC or WalkingNMPC, got {type(controller).__name__}")
     if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
         raise ValueError(f"duration must be a positive number of seconds, got {duration!r}")
     p = controller.plant_params
-    x = controller.default_x0() if x0 is None else cm._state(x0, p)
+    x = controller.default_x0() if x0 is None else full_state(x0, p)
     controller.reset()
     controller.build()  # one-time set-up, not counted in the real-time factor: the solver, the plant
-    plant = cm.Plant(p, interval=controller.dt, samples=samples)
-    cm.forward_kinematics(x[:5], p, x[10:12])
+    plant = Plant(p, interval=controller.dt, samples=samples)
     n = int(round(duration / controller.dt))
-    ts, xs, ws, fs = [0.0], [x.copy()], [np.zeros(cm.NW)], [cm.ground_forces(x, p)]
+    ts, xs, ws, fs = [0.0], [x.copy()], [np.zeros(NW)], [ground_forces(x, p)]
     solve_times, iterations, converged = [], [], []
     fell, fall_time = False, None
     saturated = 0
@@ -598,7 +581,7 @@ def closed_loop(controller: _CollocationNMPC, duration: float, x0=None, samples:
             hi = np.array([b.l1, b.l2])
             w[2:] = np.clip(w[2:], (lo - x[10:12]) / controller.dt, (hi - x[10:12]) / controller.dt)
         seg = plant.step(x, w)
-        seg_f = np.array([cm.ground_forces(xk, p, w[2:4]) for xk in seg])
+        seg_f = np.array([ground_forces(xk, p, w[2:4]) for xk in seg])
         seg_t = t0 + controller.dt * np.arange(1, samples + 1) / samples
         controller.observe(t0 + controller.dt, seg, seg_f)
         ts.extend(seg_t)
@@ -608,7 +591,7 @@ def closed_loop(controller: _CollocationNMPC, duration: float, x0=None, samples:
         x = seg[-1].copy()
         if bar is not None:
             bar.update(1)
-        if not np.all(np.isfinite(x)) or cm.has_fallen(x, p):
+        if not np.all(np.isfinite(x)) or has_fallen(x, p):
             fell, fall_time = True, float(seg_t[-1])
             break
     wall = time.perf_counter() - start
@@ -617,13 +600,15 @@ def closed_loop(controller: _CollocationNMPC, duration: float, x0=None, samples:
     t = np.array(ts)
     X = np.array(xs)
     F = np.array(fs)
-    touchdowns, steps, flight = detect_touchdowns(t, X, F, p)
-    hip0 = cm.forward_kinematics(X[0, :5], p).hip[0]
-    hip1 = cm.forward_kinematics(X[-1, :5], p).hip[0]
+    footfalls = detect_touchdowns(t, X, F, p)
+    hip0 = forward_kinematics(X[0, :5], p).hip[0]
+    hip1 = forward_kinematics(X[-1, :5], p).hip[0]
     return ClosedLoopResult(
-        t=t, x=X, w=np.array(ws), forces=F, touchdowns=touchdowns, steps=steps, fell=fell, fall_time=fall_time,
+        t=t, x=X, w=np.array(ws), forces=F, touchdowns=footfalls.touchdowns, steps=footfalls.steps, fell=fell,
+        fall_time=fall_time,
         solve_times=np.array(solve_times), iterations=np.array(iterations), converged=np.array(converged),
-        real_time_factor=float(t[-1] / wall) if wall > 0 else float("inf"), flight_fraction=flight,
+        real_time_factor=float(t[-1] / wall) if wall > 0 else float("inf"),
+        flight_fraction=footfalls.flight_fraction,
         mean_speed=float((hip1 - hip0) / t[-1]), saturation=saturated / max(len(solve_times), 1), params=p)
 
 

@@ -692,7 +692,7 @@ def _ground_force_law():
     continuous parameters."""
     import sympy as sp
 
-    from bipedlab.continuous import model as cm
+    from bipedlab import continuous as cm
 
     force, (z, xd, zd) = cm.symbolic_ground_force()
     values = dict(zip(cm.symbols()[5], cm.DEFAULT_CONTINUOUS_PARAMS.contact_args()))
@@ -750,11 +750,11 @@ DET_EXERCISE_Q = (0.0, 0.45, 0.3, 0.3, 0.3)
     "det M of the continuous model at q = [x_g, z_g, q1, q2, q3] = [0, 0.45, 0.3, 0.3, 0.3], for the report's "
     "point masses and for rods (I = m l^2 / 12): 2 numbers [det_point, det_rods].",
     "All three links are parallel at this q. With point masses the hip can slide across the links without "
-    "moving any mass; use bipedlab.continuous.model.mass_matrix(q, params) with REPORT_PARAMS and "
+    "moving any mass; use bipedlab.continuous.mass_matrix(q, params) with REPORT_PARAMS and "
     "DEFAULT_CONTINUOUS_PARAMS.",
 )
 def _det_mass_matrix(answer):
-    from bipedlab.continuous import model as cm
+    from bipedlab import continuous as cm
 
     point = cm.mass_matrix_determinant(DET_EXERCISE_Q, cm.REPORT_PARAMS)
     rods = cm.mass_matrix_determinant(DET_EXERCISE_Q, cm.DEFAULT_CONTINUOUS_PARAMS)
@@ -771,7 +771,7 @@ def _det_mass_matrix(answer):
 @functools.cache
 def _stiff_state_and_limit() -> tuple[float, float]:
     from bipedlab.course.integrators import stability_limit
-    from bipedlab.continuous import model as cm
+    from bipedlab import continuous as cm
 
     x = cm.standing_state(cm.DEFAULT_CONTINUOUS_PARAMS, q_legs=0.15)
     x[6] = -0.01  # sinking at 1 cm/s

@@ -23,7 +23,11 @@ from dataclasses import dataclass
 import ipywidgets as widgets
 import numpy as np
 
-from bipedlab.continuous import model as cm
+from bipedlab.continuous.numeric import forward_kinematics
+from bipedlab.continuous.params import DEFAULT_CONTINUOUS_PARAMS, ContinuousParams, continuous_params
+from bipedlab.continuous.plant import ContinuousSolution, simulate_continuous, standing_state
+from bipedlab.continuous.state import NX
+from bipedlab.continuous.touchdown import loaded_feet
 from bipedlab.viz import COLORS, LEG_COLORS, LEG_NAMES
 from bipedlab.widgets.rendering import Blitter, two_row_figure
 
@@ -40,20 +44,13 @@ DROP_LEGS = 0.2
 """[rad] leg angles of the dropped robot (+-, as in notebook 07)."""
 
 
-def _loaded(forces: np.ndarray, params: cm.ContinuousParams) -> np.ndarray:
-    """(n, 2) bool: foot i carries more than FOOT_DOWN_FRACTION of the weight (the stance rule of nmpc)."""
-    from bipedlab.controllers.nmpc import FOOT_DOWN_FRACTION
-
-    return forces[..., 1] > FOOT_DOWN_FRACTION * params.total_mass * params.biped.g
-
-
 # ------------------------------------------------------------------------------------------- the robot
 class RobotArtists:
     """The continuous-model robot on ``ax``: legs 1 and 2 in their identity colours, torso, masses, a
     triangle on each loaded foot (filled in the leg's colour), the ground line; made once, moved by
     :meth:`update`."""
 
-    def __init__(self, ax, params: cm.ContinuousParams, *, linewidth: float = 2.5):
+    def __init__(self, ax, params: ContinuousParams, *, linewidth: float = 2.5):
         self.ax, self.params = ax, params
         self.legs = [ax.plot([], [], color=c, lw=linewidth, solid_capstyle="round", label=n)[0]
                      for c, n in zip(LEG_COLORS, LEG_NAMES)]
@@ -66,7 +63,7 @@ class RobotArtists:
         return (*self.legs, self.torso, self.masses, *self.feet)
 
     def update(self, x: np.ndarray, loaded=(False, False)) -> None:
-        pts = cm.forward_kinematics(x[:5], self.params, x[10:12])
+        pts = forward_kinematics(x[:5], self.params, x[10:12])
         for line, foot in zip(self.legs, (pts.foot1, pts.foot2)):
             line.set_data([pts.hip[0], foot[0]], [pts.hip[1], foot[1]])
         self.torso.set_data([pts.hip[0], pts.torso_tip[0]], [pts.hip[1], pts.torso_tip[1]])
@@ -101,7 +98,7 @@ class RunAnimation:
         return self.to_jshtml()
 
 
-def animate_run(t, x, forces, params: cm.ContinuousParams | None = None, *, fps: float = 20.0,
+def animate_run(t, x, forces, params: ContinuousParams | None = None, *, fps: float = 20.0,
                 speed: float = 1.0, duration: float | None = None, window: float | None = None, touchdowns=(),
                 title: str = "", figsize=(7.0, 2.9), dpi: int = 72) -> RunAnimation:
     """Animate samples ``t`` [s], ``x`` (n, 12) and ground ``forces`` (n, 2, 2) [N] of the continuous model.
@@ -110,16 +107,16 @@ def animate_run(t, x, forces, params: cm.ContinuousParams | None = None, *, fps:
     time), ``duration`` [s] the simulated time shown (default all), ``window`` [m] the width of the view,
     which follows the hip (default: what the axes show at equal scales). ``touchdowns`` ((time, foot, x),
     as in ``ClosedLoopResult``) are drawn as footprints once they have happened. A foot's triangle shows
-    while it carries more than ``nmpc.FOOT_DOWN_FRACTION`` of the weight (stance).
+    while it is loaded (:func:`bipedlab.continuous.touchdown.loaded_feet`: the stance feet).
     """
     from matplotlib.animation import FuncAnimation
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    p = cm._params(params)
+    p = continuous_params(params)
     t, x, forces = np.asarray(t, float), np.asarray(x, float), np.asarray(forces, float)
-    if x.ndim != 2 or x.shape[1] != cm.NX or len(t) != len(x) or forces.shape != (len(t), 2, 2):
-        raise ValueError(f"t, x, forces must have shapes (n,), (n, {cm.NX}), (n, 2, 2); got {t.shape}, "
+    if x.ndim != 2 or x.shape[1] != NX or len(t) != len(x) or forces.shape != (len(t), 2, 2):
+        raise ValueError(f"t, x, forces must have shapes (n,), (n, {NX}), (n, 2, 2); got {t.shape}, "
                          f"{x.shape}, {forces.shape}")
     for name, value in (("fps", fps), ("speed", speed), ("window", 1.0 if window is None else window)):
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -127,8 +124,8 @@ def animate_run(t, x, forces, params: cm.ContinuousParams | None = None, *, fps:
     end = t[-1] if duration is None else min(t[-1], t[0] + float(duration))
     frame_times = np.arange(t[0], end + 1e-9, speed / fps)
     idx = np.clip(np.searchsorted(t, frame_times), 0, len(t) - 1)
-    loaded = _loaded(forces, p)
-    hip = np.array([cm.forward_kinematics(xk[:5], p).hip[0] for xk in x[idx]])
+    loaded = loaded_feet(forces, p)
+    hip = np.array([forward_kinematics(xk[:5], p).hip[0] for xk in x[idx]])
 
     figure = Figure(figsize=figsize, dpi=dpi)
     FigureCanvasAgg(figure)
@@ -180,11 +177,11 @@ class DropMetrics:
         return self.lowest > -0.005 and self.slip < 0.01 and self.rebound < 0.001
 
 
-def drop_metrics(solution: cm.ContinuousSolution) -> DropMetrics:
+def drop_metrics(solution: ContinuousSolution) -> DropMetrics:
     """:class:`DropMetrics` of a passive drop."""
     P = solution.points()
     forces = solution.forces()
-    loaded = _loaded(forces, solution.params)
+    loaded = loaded_feet(forces, solution.params)
     lowest, slip, rebound = math.inf, 0.0, 0.0
     for i, name in enumerate(("foot1", "foot2")):
         z, xf = P[name][:, 1], P[name][:, 0]
@@ -203,8 +200,8 @@ class DropView:
 
     figure: object
     text: str
-    params: cm.ContinuousParams | None
-    solution: cm.ContinuousSolution | None
+    params: ContinuousParams | None
+    solution: ContinuousSolution | None
     metrics: DropMetrics | None
     elapsed: float
     error: str | None = None
@@ -219,7 +216,7 @@ class DropFigure:
 
     def __init__(self, figsize=(9.0, 5.2), dpi=80):
         self.figure, self.ax_z, self.ax_f = two_row_figure(figsize, dpi)
-        weight = cm.DEFAULT_CONTINUOUS_PARAMS.total_mass * cm.DEFAULT_CONTINUOUS_PARAMS.biped.g
+        weight = DEFAULT_CONTINUOUS_PARAMS.weight
         self.heights = [self.ax_z.plot([], [], color=c, lw=1.4, label=f"{n} z")[0]
                         for c, n in zip(LEG_COLORS, LEG_NAMES)]
         self.slip = self.ax_z.plot([], [], color=LEG_COLORS[0], lw=1.0, ls="--", label="leg 1 foot x slip")[0]
@@ -235,7 +232,7 @@ class DropFigure:
         self.blitter = Blitter(self.figure, (*self.heights, self.slip, *self.forces, self.message,
                                              self.ax_z.title))
 
-    def show(self, solution: cm.ContinuousSolution, metrics: DropMetrics) -> None:
+    def show(self, solution: ContinuousSolution, metrics: DropMetrics) -> None:
         P, F = solution.points(), solution.forces()
         for i, name in enumerate(("foot1", "foot2")):
             self.heights[i].set_data(solution.t, 1000 * np.clip(P[name][:, 1], -1, 1))
@@ -258,21 +255,21 @@ class DropFigure:
 
 
 def drop_view(k: float, d_x: float, d_z: float, height: float = 0.02, *, figure: DropFigure | None = None,
-              params: cm.ContinuousParams | None = None) -> DropView:
+              params: ContinuousParams | None = None) -> DropView:
     """Contact constants (eq. 49: k [N/m], d_x, d_z [N s/m]) and drop height [m] -> the passive drop of
     the robot (legs at +-DROP_LEGS, no torque) over DROP_DURATION, simulated with CVODES, drawn and checked.
     A bad value is reported in the view (``error``), never raised."""
     t0 = time.perf_counter()
     figure = figure if figure is not None else DropFigure()
-    base = cm._params(params)
+    base = continuous_params(params)
     p = solution = metrics = error = None
     try:
         if not (isinstance(height, (int, float)) and math.isfinite(height) and 0 <= height <= 0.5):
             raise ValueError(f"height must be in [0, 0.5] m, got {height!r}")
         p = base.replace(k=float(k), d_x=float(d_x), d_z=float(d_z))
-        x0 = cm.standing_state(p, q_legs=DROP_LEGS, settle=False)
+        x0 = standing_state(p, q_legs=DROP_LEGS, settle=False)
         x0[1] += height
-        solution = cm.simulate_continuous(x0, None, DROP_DURATION, p)
+        solution = simulate_continuous(x0, None, DROP_DURATION, p)
         if not np.all(np.isfinite(solution.x)):
             raise ArithmeticError("the integration diverged")
         metrics = drop_metrics(solution)
@@ -299,8 +296,8 @@ class DropPanel(widgets.VBox):
     """Log sliders for k, d_x, d_z, a drop-height slider, the picture and the text; ``sliders[name]``,
     ``image``, ``readout``, ``view``."""
 
-    def __init__(self, params: cm.ContinuousParams | None = None):
-        self.params = cm._params(params)
+    def __init__(self, params: ContinuousParams | None = None):
+        self.params = continuous_params(params)
         style = {"description_width": "110px"}
         layout = widgets.Layout(width="420px")
         # no read-out on the log sliders: its box is too narrow for "3.16e+4" (seen in JupyterLab); the text
@@ -330,7 +327,7 @@ class DropPanel(widgets.VBox):
         return view
 
 
-def drop_panel(params: cm.ContinuousParams | None = None) -> DropPanel:
+def drop_panel(params: ContinuousParams | None = None) -> DropPanel:
     """The live passive-drop panel (see the module docstring); ``params`` gives the other constants."""
     return DropPanel(params)
 

@@ -204,7 +204,7 @@ def contact_force_two_sided(z, xdot, zdot):  # wrong: eq. 46's damper, also whil
 
 
 def determinants():
-    from bipedlab.continuous import model as cm
+    from bipedlab import continuous as cm
 
     q = [0.0, 0.45, 0.3, 0.3, 0.3]
     return [np.linalg.det(cm.mass_matrix(q, cm.REPORT_PARAMS)), np.linalg.det(cm.mass_matrix(q, cm.DEFAULT_CONTINUOUS_PARAMS))]
@@ -212,7 +212,7 @@ def determinants():
 
 def rk4_step_limit():
     from bipedlab.course.integrators import stability_limit
-    from bipedlab.continuous import model as cm
+    from bipedlab import continuous as cm
 
     x = cm.standing_state(q_legs=0.15)
     x[6] = -0.01
@@ -221,7 +221,7 @@ def rk4_step_limit():
 
 
 def euler_step_limit():  # wrong: explicit Euler's 2 / |lambda|
-    from bipedlab.continuous import model as cm
+    from bipedlab import continuous as cm
 
     x = cm.standing_state(q_legs=0.15)
     x[6] = -0.01

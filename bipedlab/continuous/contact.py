@@ -1,0 +1,145 @@
+"""The ground contact of the continuous model (report eq. 44-49): derived once with sympy, evaluated here
+with numpy and lambdified for CasADi by :mod:`bipedlab.continuous.casadi_model` (the same expressions).
+
+Ground reaction (eq. 46 and 49) on each foot, saturated component-wise at +-force_limit:
+f_x = -d_x x_dot / (1 + e^{alpha z}),
+f_z = -k e^{-beta z} z - d_z min(z_dot, 0) / (1 + e^{gamma z})   (eq. 49; eq. 46 uses z_dot instead),
+applied through the foot Jacobians, Q_contact = sum_i J_i^T f_i (eq. 44). The foot velocity includes the
+extension rate of the massless leg (section 3.3), r_foot_dot = J q_dot - L_dot e(q).
+
+The saturation level is not given in the report; ``force_limit`` = 5000 N per component (about 16 body
+weights) is our choice.
+"""
+from __future__ import annotations
+
+import math
+from functools import cache
+from typing import NamedTuple
+
+import numpy as np
+import sympy as sp
+
+from bipedlab.continuous.params import ContinuousParams, continuous_params
+from bipedlab.continuous.state import NQ, full_state
+from bipedlab.continuous.symbolic import direction, numpy_function, symbolic_points, symbols
+from bipedlab.validation import as_vector
+
+SPRING_EXPONENT_CAP = 40
+"""The exponent of e^{-beta z} is capped at this value (a depth of 40 / beta) so that it never overflows; the
+force is saturated long before (k e^40 z >> force_limit), so the law is unchanged."""
+
+
+class GroundForceLaw(NamedTuple):
+    """The saturated ground force (f_x, f_z) on one point, and its variables (z, x_dot, z_dot)."""
+
+    force: sp.Matrix
+    variables: tuple
+
+
+@cache
+def symbolic_ground_force() -> GroundForceLaw:
+    """The ground force (eq. 46/49) on a point at height z with velocity (x_dot, z_dot), saturated.
+
+    min(z_dot, 0) = (z_dot - |z_dot|) / 2 and the saturation clip(f, -F, F) = (|f + F| - |f - F|) / 2 are
+    written with |.| so that one expression serves numpy, CasADi and the smoothed predictor.
+    1 / (1 + e^{a z}) is written as (1 - tanh(a z / 2)) / 2 (the same function, without overflow).
+    """
+    z, xd, zd = sp.symbols("z xdot zdot", real=True)
+    k, d_x, d_z, alpha, beta, gamma, F, one_sided = symbols().contact
+
+    def sigmoid_below(a):  # 1 / (1 + exp(a z))
+        return (1 - sp.tanh(a * z / 2)) / 2
+
+    zd_damped = zd - one_sided * (zd + sp.Abs(zd)) / 2  # min(zd, 0) when one_sided = 1 (eq. 49)
+    fx = -d_x * sigmoid_below(alpha) * xd
+    exponent = -beta * z
+    exponent = (exponent + SPRING_EXPONENT_CAP - sp.Abs(exponent - SPRING_EXPONENT_CAP)) / 2  # min(., cap)
+    fz = -k * sp.exp(exponent) * z - d_z * sigmoid_below(gamma) * zd_damped
+
+    def saturate(f):
+        return (sp.Abs(f + F) - sp.Abs(f - F)) / 2
+
+    return GroundForceLaw(sp.Matrix([saturate(fx), saturate(fz)]), (z, xd, zd))
+
+
+class ContactForces(NamedTuple):
+    """The generalised contact force Q (5 x 1, eq. 44) and the foot forces (2 x 2: rows foot 1, foot 2)."""
+
+    generalized: sp.Matrix
+    feet: sp.Matrix
+
+
+def _smooth_abs(expr, eps):
+    return expr.replace(sp.Abs, lambda a: sp.sqrt(a**2 + eps**2))
+
+
+@cache
+def symbolic_contact(smooth_eps: float | None = None) -> ContactForces:
+    """Generalised contact force Q = sum_i J_i^T f_i (eq. 44, 47) and the two foot forces, as sympy.
+
+    With ``smooth_eps`` every |a| is replaced by sqrt(a^2 + eps^2) (a C-infinity law for a predictor).
+    """
+    s = symbols()
+    pts = symbolic_points("com")
+    force, (z, xd, zd) = symbolic_ground_force()
+    Q = sp.zeros(NQ, 1)
+    forces = []
+    for i, name in enumerate(("foot1", "foot2")):
+        J = pts[name].jacobian(s.q)
+        v = J * s.dq - s.dlegs[i] * direction(s.q[2 + i])
+        f = force.subs({z: pts[name][1], xd: v[0], zd: v[1]}, simultaneous=True)
+        if smooth_eps is not None:
+            f = _smooth_abs(f, sp.Float(smooth_eps))
+        forces.append(f)
+        Q += J.T * f
+    return ContactForces(Q, sp.Matrix.hstack(*forces).T)
+
+
+@cache
+def numpy_contact():
+    """The numpy function (q, dq, model_args, legs, leg_rates, contact_args) -> ContactForces of arrays."""
+    s = symbols()
+    f = numpy_function((s.q, s.dq, s.model, s.legs, s.dlegs, s.contact), tuple(symbolic_contact()))
+
+    def contact(q, dq, model_args, legs, leg_rates, contact_args) -> ContactForces:
+        with np.errstate(over="ignore"):  # tanh of a large argument; the result is finite
+            Q, feet = f(q, dq, model_args, legs, leg_rates, contact_args)
+        return ContactForces(np.asarray(Q, dtype=float).reshape(NQ), np.asarray(feet, dtype=float))
+
+    return contact
+
+
+def ground_forces(x, params: ContinuousParams | None = None, leg_rates=None) -> np.ndarray:
+    """Ground force [N] on each foot, shape (2, 2) = [[fx1, fz1], [fx2, fz2]] (eq. 49 or 46, saturated).
+
+    ``x`` is a state of length 10 ([q, dq], legs at l1, l2) or 12 ([q, dq, L1, L2]).
+    """
+    p = continuous_params(params)
+    x = full_state(x, p)
+    dl = np.zeros(2) if leg_rates is None else as_vector(leg_rates, 2, "leg_rates")
+    return numpy_contact()(x[:5], x[5:10], p.model_args(), x[10:12], dl, p.contact_args()).feet
+
+
+@cache
+def _point_force():
+    force, variables = symbolic_ground_force()
+    return numpy_function((*variables, symbols().contact), force)
+
+
+def static_depth(load: float, params: ContinuousParams | None = None) -> float:
+    """The depth d > 0 [m] at which a foot at rest carries ``load`` [N]: f_z(z = -d, 0, 0) = load, i.e.
+    k e^{beta d} d = load (eq. 49)."""
+    from scipy.optimize import brentq
+
+    p = continuous_params(params)
+    if not (math.isfinite(load) and load > 0):
+        raise ValueError(f"load must be a positive number of newtons, got {load!r}")
+    if load >= p.force_limit:
+        raise ValueError(f"load {load} N exceeds the force_limit {p.force_limit} N")
+    force = _point_force()
+    contact_args = p.contact_args()
+
+    def residual(depth):
+        return float(force(-depth, 0.0, 0.0, contact_args)[1, 0]) - load
+
+    return brentq(residual, 0.0, 1.0 / p.beta * 50.0, xtol=1e-12)
