@@ -15,9 +15,10 @@ continuous model with the report's contact law (eq. 49) integrated by CVODES wit
   hybrid controller, q_sw = -q_st, the swing leg retracted by a sin^2 profile), with the report's
   unimplemented velocity term w_v (x_hip_dot - v_target)^2; the clock restarts and the stance/swing labels
   swap at each touchdown of the swing foot in the plant (an event-driven schedule; the touchdown rule is
-  :func:`bipedlab.continuous.touchdown.foot_event`, the one that also counts the steps of a run). The predictor uses a
-  softened, C-infinity version of the contact law; the plant keeps the report's law. From standing at rest
-  it made 26 forward steps in 12 s without a fall in our runs, at about real time (notebook 07).
+  :func:`bipedlab.continuous.touchdown.foot_event`, the one that also counts the steps of a run). The
+  predictor uses a softened, C-infinity version of the contact law; the plant keeps the report's law. From
+  standing at rest it made 26 forward steps in 12 s without a fall in our runs, at about real time
+  (notebook 07).
 
 The NLP is built stage by stage (:class:`CollocationNMPC`): one collocation interval as a CasADi function,
 mapped over the horizon, so its generated C code is compact. ``compiled=True`` (WalkingNMPC's default)
@@ -48,6 +49,7 @@ from bipedlab.continuous.params import ContinuousParams, continuous_params
 from bipedlab.continuous.plant import ContinuousSolution, Plant, has_fallen, standing_state
 from bipedlab.continuous.state import NW, NX, full_state
 from bipedlab.continuous.touchdown import detect_touchdowns, foot_event
+
 PREDICTOR_CONTACT = dict(k=2000.0, d_x=2000.0, d_z=2.0e4, alpha=200.0, beta=200.0, gamma=200.0)
 """The softer contact constants of the WalkingNMPC predictor (the plant keeps the report's): a shallower
 exponential (beta = 200 1/m, so a foot at rest under half the weight sinks about 1 cm instead of 5.6 mm), smoother sigmoids and
