@@ -1,0 +1,135 @@
+"""Strides, scuffs and backward impacts: what a walk's impacts really are (beyond the report).
+
+The report counts impacts as "steps". An impact is a step only if the swing foot lands well ahead of the
+stance foot after a real swing; the VMC gaits also touch down a few centimetres after a step, or behind the
+stance foot. Each impact is classified by the step length x_swf at the impact (report eq. 16,
+:func:`~bipedlab.three_link.rules.step_length`) and the time since the previous impact (or since the start,
+for the first):
+
+* ``BACKWARD``: x_swf <= -min_length (the foot lands behind the stance foot);
+* ``SCUFF``: |x_swf| < min_length, or the swing lasted less than min_interval (a touch-down, not a step);
+* ``STRIDE``: everything else, a forward step of at least min_length after at least min_interval.
+
+Defaults: :data:`MIN_STRIDE_LENGTH` = 5 cm (a sixth of the course gaits' ~0.3 m steps) and
+:data:`MIN_STRIDE_INTERVAL` = 50 ms (an eighth of their ~0.36 s swing).
+"""
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from bipedlab.simulation.results import Solution
+
+MIN_STRIDE_LENGTH = 0.05
+"""Shortest forward step that counts as a stride [m]."""
+MIN_STRIDE_INTERVAL = 0.05
+"""Shortest swing that counts as a stride [s]."""
+
+
+class ImpactKind(str, enum.Enum):
+    """What an impact is (module docstring)."""
+
+    STRIDE = "stride"
+    SCUFF = "scuff"
+    BACKWARD = "backward"
+
+
+def classify_impact(length: float, interval: float, min_length: float = MIN_STRIDE_LENGTH,
+                    min_interval: float = MIN_STRIDE_INTERVAL) -> ImpactKind:
+    """The kind of one impact from its step length [m] and the time since the previous impact [s]."""
+    if length <= -min_length:
+        return ImpactKind.BACKWARD
+    if abs(length) < min_length or interval < min_interval:
+        return ImpactKind.SCUFF
+    return ImpactKind.STRIDE
+
+
+@dataclass(frozen=True)
+class StrideReport:
+    """The impacts of a walk, classified (:func:`stride_report`).
+
+    Attributes
+    ----------
+    kinds : (k,) ImpactKind of each impact
+    lengths : (k,) step length x_swf at each impact [m]
+    intervals : (k,) time since the previous impact (the first: since the start) [s]
+    times : (k,) impact times [s]
+    hip_x : (k,) global hip x at each impact [m]
+    """
+
+    kinds: tuple[ImpactKind, ...]
+    lengths: np.ndarray
+    intervals: np.ndarray
+    times: np.ndarray
+    hip_x: np.ndarray
+
+    def count(self, kind: ImpactKind) -> int:
+        return sum(k is kind for k in self.kinds)
+
+    @property
+    def num_strides(self) -> int:
+        return self.count(ImpactKind.STRIDE)
+
+    @property
+    def num_scuffs(self) -> int:
+        return self.count(ImpactKind.SCUFF)
+
+    @property
+    def num_backward(self) -> int:
+        return self.count(ImpactKind.BACKWARD)
+
+    @property
+    def is_stride(self) -> np.ndarray:
+        return np.array([k is ImpactKind.STRIDE for k in self.kinds], dtype=bool)
+
+    @property
+    def stride_length(self) -> float:
+        """Mean step length of the strides [m] (NaN without a stride)."""
+        return float(np.mean(self.lengths[self.is_stride])) if self.num_strides else math.nan
+
+    @property
+    def stride_period(self) -> float:
+        """Mean time from one stride to the next [s] (NaN with fewer than two strides)."""
+        times = self.times[self.is_stride]
+        return float(np.mean(np.diff(times))) if len(times) >= 2 else math.nan
+
+    @property
+    def stride_speed(self) -> float:
+        """Hip advance / time from the first stride to the last [m/s], backward impacts and scuffs included
+        in between (NaN with fewer than two strides)."""
+        times, hip = self.times[self.is_stride], self.hip_x[self.is_stride]
+        return float((hip[-1] - hip[0]) / (times[-1] - times[0])) if len(times) >= 2 else math.nan
+
+    @property
+    def stride_fraction(self) -> float:
+        """Strides / impacts [-]: 1 for a walk, about 1/3 for the report's VMC gait (NaN without impacts)."""
+        return self.num_strides / len(self.kinds) if self.kinds else math.nan
+
+
+def stride_report(solution: Solution, min_length: float = MIN_STRIDE_LENGTH,
+                  min_interval: float = MIN_STRIDE_INTERVAL) -> StrideReport:
+    """Classify every impact of a walk as stride, scuff or backward (module docstring)."""
+    if not isinstance(solution, Solution):
+        raise TypeError(f"stride_report expects a Solution from simulate(), got {type(solution).__name__}")
+    for name, value in (("min_length", min_length), ("min_interval", min_interval)):
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise TypeError(f"{name} must be a real number, got {value!r}")
+        if not 0 <= value < math.inf:
+            raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+    impacts = [s for s in solution.steps if s.q_minus is not None]
+    lengths = np.array([s.length for s in impacts], dtype=float)
+    times = np.array([s.t_impact for s in impacts], dtype=float)
+    intervals = np.diff(np.concatenate(([solution.t[0]], times)))
+    ends = solution.step_bounds[1:len(impacts) + 1] - 1
+    return StrideReport(
+        kinds=tuple(classify_impact(length, interval, min_length, min_interval)
+                    for length, interval in zip(lengths, intervals)),
+        lengths=lengths, intervals=intervals, times=times, hip_x=solution.hip_x[ends].copy(),
+    )
+
+
+__all__ = ["ImpactKind", "MIN_STRIDE_INTERVAL", "MIN_STRIDE_LENGTH", "StrideReport", "classify_impact",
+           "stride_report"]

@@ -1,0 +1,58 @@
+"""bipedlab.analysis.strides: each impact a stride, a scuff or a backward impact."""
+import numpy as np
+import pytest
+
+import bipedlab
+from bipedlab import VMCOscillators, simulate
+from bipedlab.analysis.strides import ImpactKind, classify_impact, stride_report
+from bipedlab.simulation.hybrid import COURSE_DQ0, COURSE_Q0
+
+
+@pytest.mark.parametrize("length, interval, kind", [
+    (0.30, 0.36, ImpactKind.STRIDE),
+    (0.05, 0.05, ImpactKind.STRIDE),  # the limits themselves count as a stride
+    (0.049, 0.36, ImpactKind.SCUFF),
+    (-0.04, 0.36, ImpactKind.SCUFF),  # a few cm behind is a scuff, not a step back
+    (0.24, 0.022, ImpactKind.SCUFF),  # long, but 22 ms after the previous impact
+    (-0.26, 0.032, ImpactKind.BACKWARD),
+    (-0.05, 0.5, ImpactKind.BACKWARD),
+])
+def test_classify_impact(length, interval, kind):
+    assert classify_impact(length, interval) is kind
+
+
+def test_the_pd_gait_strides_after_its_pseudo_step():
+    walk = bipedlab.default_walk(num_steps=10)
+    report = stride_report(walk)
+    assert report.kinds[0] is ImpactKind.SCUFF and report.intervals[0] < 0.05  # the course's start
+    assert report.kinds[1:] == (ImpactKind.STRIDE,) * 9
+    metrics = bipedlab.analyse(walk)
+    np.testing.assert_allclose(report.lengths, metrics.step_lengths)
+    assert report.stride_length == pytest.approx(np.mean(metrics.step_lengths[1:]))
+    assert report.stride_period == pytest.approx(np.mean(np.diff(metrics.impact_times[1:])))
+    span = metrics.impact_times[-1] - metrics.impact_times[1]
+    assert report.stride_speed == pytest.approx((metrics.impact_hip_x[-1] - metrics.impact_hip_x[1]) / span)
+
+
+def test_the_vmc_gait_is_a_stride_a_step_back_and_a_scuff():
+    # issue 16, measured on main: every three impacts, a 0.32 m stride, a -0.26 m impact 32 ms later and a
+    # +0.24 m impact 22 ms after that
+    walk = simulate(COURSE_Q0, COURSE_DQ0, VMCOscillators(), 60)
+    report = stride_report(walk)
+    tail = report.kinds[-30:]
+    first = tail.index(ImpactKind.STRIDE)
+    cycle = (ImpactKind.STRIDE, ImpactKind.BACKWARD, ImpactKind.SCUFF)
+    assert all(tail[i] is cycle[(i - first) % 3] for i in range(len(tail)))
+    assert 0.3 < report.stride_fraction < 0.4
+    assert report.stride_length == pytest.approx(0.31, abs=0.02)
+    assert report.stride_period == pytest.approx(0.362 + 0.032 + 0.022, abs=0.03)  # one stride per cycle
+
+
+def test_stride_report_refuses_bad_input():
+    walk = bipedlab.default_walk(num_steps=2)
+    with pytest.raises(TypeError, match="Solution"):
+        stride_report(walk.q)
+    with pytest.raises(ValueError, match="min_length"):
+        stride_report(walk, min_length=-0.01)
+    with pytest.raises(TypeError, match="min_interval"):
+        stride_report(walk, min_interval="50 ms")
