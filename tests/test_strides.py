@@ -44,8 +44,11 @@ def test_the_vmc_gait_is_a_stride_a_step_back_and_a_scuff():
     cycle = (ImpactKind.STRIDE, ImpactKind.BACKWARD, ImpactKind.SCUFF)
     assert all(tail[i] is cycle[(i - first) % 3] for i in range(len(tail)))
     assert 0.3 < report.stride_fraction < 0.4
-    assert report.stride_length == pytest.approx(0.31, abs=0.02)
-    assert report.stride_period == pytest.approx(0.362 + 0.032 + 0.022, abs=0.03)  # one stride per cycle
+    np.testing.assert_allclose(report.lengths[-3:][np.argsort([cycle.index(k) for k in report.kinds[-3:]])],
+                               [0.319, -0.263, 0.242], atol=1e-3)
+    stride_times = report.times[report.is_stride]
+    np.testing.assert_allclose(np.diff(stride_times)[-5:], 0.362 + 0.032 + 0.022, atol=2e-3)
+    assert report.stride_length == pytest.approx(0.319, abs=0.02)  # the mean, with the first strides
 
 
 def test_stride_report_refuses_bad_input():
