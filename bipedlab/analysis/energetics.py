@@ -41,7 +41,7 @@ where the law *jumps* (the VMC hip gate of eq. 24 flips the hip torque at q1 = 0
 :data:`TORQUE_JUMP` of the limit between samples) on :data:`JUMP_SUBSAMPLES`, error |Delta P| h / (2 * 256)
 ≈ 2e-4 J instead of the trapezoid's ≈ 0.1 J. What remains is the integrator's error on Delta E itself
 (rtol 1e-5 of E ≈ 150 J): measured per step, the books close to 3e-4 J on the PD gait, 1.5e-3 J with a
-30 N push, 1e-2 J on the VMC gait (its stiff, switching law) and 7e-2 J in the step where the VMC gait falls
+30 N push, 1e-2 to 2e-2 J on the VMC gait (its stiff, switching law) and 7e-2 J in the step where the VMC gait falls
 after a 100 N push. With the integrator at rtol = 1e-9, atol = 1e-10 they close to
 :data:`BOOKS_TOLERANCE` = 1e-3 J on all of them (largest 8e-4 J), on both engines.
 """
