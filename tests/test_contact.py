@@ -39,7 +39,8 @@ def finite_difference_force(step, p, push=None, stride=2):
     # where the torque bends or jumps (saturation, the VMC gate) a difference over 2 stride ms cannot follow
     bend = np.abs(step.u[index + stride] - 2 * step.u[index] + step.u[index - stride]).max(axis=1)
     index = index[bend < 0.2]
-    a = (velocity[index + stride] - velocity[index - stride]) / (step.t[index + stride] - step.t[index - stride])[:, None]
+    span = step.t[index + stride] - step.t[index - stride]
+    a = (velocity[index + stride] - velocity[index - stride]) / span[:, None]
     force = mass * a + np.array([0.0, mass * p.g])
     if push is not None:
         force -= np.outer((step.t[index] >= push.start) & (step.t[index] < push.end), push.force)

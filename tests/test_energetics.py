@@ -1,11 +1,13 @@
-"""bipedlab.analysis.energetics: motor work and the dimensionless cost of transport E / (m g d)."""
+"""bipedlab.analysis.energetics: motor work, the dimensionless cost of transport E / (m g d) and the
+energy books of a walk (energy_balance)."""
 import numpy as np
 import pytest
 
 import bipedlab
-from bipedlab import VirtualConstraintPD, simulate
-from bipedlab.three_link.dynamics import total_energy
-from bipedlab.analysis.energetics import dimensionless_cost_of_transport, motor_power, motor_work
+from bipedlab import HybridRules, Push, VirtualConstraintPD, VMCOscillators, simulate
+from bipedlab.analysis.energetics import (BOOKS_TOLERANCE, dimensionless_cost_of_transport, energy_balance,
+                                          motor_power, motor_work)
+from bipedlab.three_link.dynamics import kinetic_energy, total_energy
 from bipedlab.simulation.hybrid import COURSE_DQ0, COURSE_Q0
 
 
@@ -52,9 +54,6 @@ def test_bad_input_is_refused(walk):
 
 # ---------------------------------------------------------------- energy books (energy_balance)
 
-from bipedlab import HybridRules, Push, VMCOscillators  # noqa: E402
-from bipedlab.analysis.energetics import BOOKS_TOLERANCE, energy_balance  # noqa: E402
-from bipedlab.three_link.dynamics import kinetic_energy  # noqa: E402
 
 TIGHT = HybridRules(rtol=1e-9, atol=1e-10)  # the integrator's error on Delta E below the books' tolerance
 PASSIVE = VirtualConstraintPD(kp1=0, kd1=0, kp2=0, kd2=0)

@@ -54,7 +54,7 @@ import numpy as np
 
 from bipedlab.analysis.metrics import analyse
 from bipedlab.params import BipedParams
-from bipedlab.simulation.inputs import Push
+from bipedlab.simulation.inputs import Push, push_table
 from bipedlab.simulation.results import Solution, Step
 from bipedlab.three_link.dynamics import kinetic_energy, potential_energy
 from bipedlab.three_link.impact import impact_map
@@ -193,15 +193,9 @@ def _step_push_work(step: Step, pushes: tuple[Push, ...], params: BipedParams) -
 
 
 def as_pushes(push) -> tuple[Push, ...]:
-    """None, one Push or a sequence of Push as a tuple (TypeError for anything else)."""
-    if push is None:
-        return ()
-    if isinstance(push, Push):
-        return (push,)
-    if isinstance(push, (list, tuple)) and all(isinstance(p, Push) for p in push):
-        return tuple(push)
-    raise TypeError(f"push must be None, a bipedlab.Push or a sequence of Push (the ones the walk was "
-                    f"simulated with), got {push!r}")
+    """None, one Push or a sequence of Push as a tuple, checked as :func:`simulate` checks its ``push``."""
+    push_table(push)  # the simulation's own TypeError for anything else
+    return () if push is None else (push,) if isinstance(push, Push) else tuple(push)
 
 
 @dataclass(frozen=True)
