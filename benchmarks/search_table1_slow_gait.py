@@ -6,15 +6,20 @@ steering term 0.02 (|t_f - 5.71 s| + |d - 1.1047 m|) for the walks that obey the
 target (f ~ 0), and the term picks the one closest to the report's row. The result is judged on the rules and
 the velocity alone (tests/test_slow_gait.py).
 
-    PYTHONPATH=. python benchmarks/search_table1_slow_gait.py
+    PYTHONPATH=. python benchmarks/search_table1_slow_gait.py [--store]
+
+``--store`` writes the best gait, its figures, the evaluations and the wall time, with the date, the machine
+and the command, to ``docs/results/table1_slow_gait_search.json`` (:mod:`bipedlab.course.results`).
 """
 from __future__ import annotations
 
+import argparse
 import time
 
 import numpy as np
 from scipy.optimize import differential_evolution
 
+from bipedlab.course.results import write_result
 from bipedlab.optimization.pd import TABLE1_RULES, ConstrainedGaitObjective, default_bounds
 
 REPORT_DISTANCE, REPORT_DURATION = 1.1047, 5.71  # [m], [s]: the report's Table 1 row at 0.05 m/s
@@ -23,6 +28,9 @@ SEED, EVALUATIONS, POPULATION = 51, 50000, 20
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--store", action="store_true", help="write docs/results/table1_slow_gait_search.json")
+    args = parser.parse_args()
     objective = ConstrainedGaitObjective(**TABLE1_RULES)
     best = {"f": np.inf}
 
@@ -43,12 +51,18 @@ def main() -> None:
         return np.array(out)
 
     start = time.perf_counter()
-    differential_evolution(batch, default_bounds(), vectorized=True, popsize=POPULATION,
+    result = differential_evolution(batch, default_bounds(), vectorized=True, popsize=POPULATION,
                            maxiter=EVALUATIONS // (POPULATION * 11), seed=SEED, polish=False, tol=0, atol=-1,
                            updating="deferred")
-    print(f"{time.perf_counter() - start:.0f} s; last step {best['v']:.4f} m/s, d = {best['d']:.4f} m, "
+    wall = time.perf_counter() - start
+    print(f"{wall:.0f} s; last step {best['v']:.4f} m/s, d = {best['d']:.4f} m, "
           f"t_f = {best['t']:.3f} s")
     print(repr(best["x"].tolist()))
+    if args.store:
+        print("stored:", write_result("table1_slow_gait_search", {
+            "seed": SEED, "population": POPULATION, "steering": STEERING, "evaluations": int(result.nfev),
+            "wall_time_s": wall, "best_objective": float(best["f"]), "last_step_velocity_m_s": float(best["v"]),
+            "distance_m": float(best["d"]), "duration_s": float(best["t"]), "best": best["x"].tolist()}))
 
 
 if __name__ == "__main__":

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import pytest
 
-from bipedlab.course.results import RESULTS_DIR
+from bipedlab.course.results import RESULTS_DIR, Machine, load_result, write_result
 
 NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("[0-9][0-9]_*.ipynb"))
 
@@ -193,3 +193,29 @@ def test_stored_result_backs_its_numbers_at_the_written_precision(tmp_path):
 def test_notebook_numbers_beside_the_report_are_backed(path):
     problems = unbacked_numbers(json.loads(path.read_text()))
     assert not problems, "\n".join(f"cell {i}: {n!r} in: {b[:160]}" for i, n, b in problems)
+
+
+def test_stored_result_round_trip_records_date_machine_and_command(tmp_path):
+    machine = Machine(uname="Linux box 6.1 #1 SMP x86_64", cores=2, load=(1.5, 1.0, 0.5))
+    path = write_result("bench", {"rtf": 1.12, "runs": {"a": [1, 2]}}, argv=["benchmarks/x.py", "--store"],
+                        machine=machine, directory=tmp_path)
+    assert path == tmp_path / "bench.json"
+    stored = load_result("bench", directory=tmp_path)
+    assert stored.results == {"rtf": 1.12, "runs": {"a": [1, 2]}}
+    assert stored.command == "python benchmarks/x.py --store" and stored.machine == machine
+    assert re.fullmatch(r"\d{4}-\d\d-\d\d \d\d:\d\d UTC", stored.date)
+    assert "2 cores" in stored.provenance() and "load average 1.50, 1.00, 0.50" in stored.provenance()
+
+
+def test_stored_result_refuses_bad_names_and_values(tmp_path):
+    with pytest.raises(TypeError, match="name"):
+        load_result(3, directory=tmp_path)
+    for bad in ("", "a/b", "x.json"):
+        with pytest.raises(ValueError, match="name"):
+            write_result(bad, {}, directory=tmp_path)
+    with pytest.raises(TypeError, match="results"):
+        write_result("x", [1, 2], directory=tmp_path)
+    with pytest.raises(ValueError):      # a NaN is not a stored number
+        write_result("x", {"v": float("nan")}, directory=tmp_path)
+    with pytest.raises(ValueError, match="no stored result 'missing'"):
+        load_result("missing", directory=tmp_path)
