@@ -16,7 +16,10 @@ Runs (the levers of the speed-up, each against the others in the same run):
 * ``walking, fatrop, VM``: fatrop uncompiled;
 * ``report, ...``: the report's formulations (``--report``; about 1 s per solve uncompiled).
 
-    python benchmarks/bench_nmpc.py [--duration 3.0] [--report] [--only compiled,fatrop]
+    python benchmarks/bench_nmpc.py [--duration 3.0] [--report] [--only compiled,fatrop] [--store]
+
+``--store`` writes the table, with the date, the machine and the command, to ``docs/results/nmpc_speed.json``
+(:mod:`bipedlab.course.results`), which notebook 07 loads.
 
 The cache directory is ``$BIPEDLAB_CASADI_CACHE`` (default ``~/.cache/bipedlab/casadi``); point it at an
 empty directory to measure the cold compile.
@@ -30,6 +33,7 @@ import numpy as np
 
 from bipedlab.controllers import nmpc
 from bipedlab.continuous import model as cm
+from bipedlab.course.results import write_result
 
 RUNS = {
     "walking, VM": lambda: nmpc.WalkingNMPC(compiled=False),
@@ -58,12 +62,14 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=3.0, help="simulated seconds per run")
     parser.add_argument("--report", action="store_true", help="also run the (slow) report formulations")
     parser.add_argument("--only", default="", help="comma-separated substrings: run only the matching runs")
+    parser.add_argument("--store", action="store_true", help="write the table to docs/results/nmpc_speed.json")
     args = parser.parse_args()
     runs = dict(RUNS, **(REPORT_RUNS if args.report else {}))
     if args.only:
         keys = [s.strip() for s in args.only.split(",")]
         runs = {k: v for k, v in runs.items() if any(s in k for s in keys)}
     rtf0 = plant_rtf(args.duration)
+    table = {"duration": args.duration, "plant_real_time_factor": rtf0, "runs": {}}
     print(f"baseline: plant alone (CVODES, passive, 25 ms intervals): real-time factor {rtf0:.1f}")
     print(f"{'run':27s} {'build s':>8s} {'compile s':>9s} {'solves':>6s} {'median ms':>9s} {'p90 ms':>7s} "
           f"{'iters':>5s} {'conv %':>6s} {'RTF':>6s} {'steps':>5s} {'fell':>5s}")
@@ -78,6 +84,14 @@ def main() -> None:
         print(f"{name:27s} {build:8.1f} {compile_s:>9s} {len(r.solve_times):6d} {1000 * np.median(r.solve_times):9.1f} "
               f"{1000 * np.percentile(r.solve_times, 90):7.1f} {np.median(r.iterations):5.0f} "
               f"{100 * r.convergence_rate:6.0f} {r.real_time_factor:6.3f} {r.steps:5d} {str(r.fell):>5s}", flush=True)
+        table["runs"][name] = {
+            "build_s": build, "compile_s": None if info is None or info.cached else info.seconds,
+            "solves": len(r.solve_times), "median_solve_ms": 1000 * float(np.median(r.solve_times)),
+            "p90_solve_ms": 1000 * float(np.percentile(r.solve_times, 90)),
+            "median_iterations": float(np.median(r.iterations)), "converged_percent": 100 * r.convergence_rate,
+            "real_time_factor": r.real_time_factor, "steps": r.steps, "fell": r.fell, "fall_time": r.fall_time}
+    if args.store:
+        print("stored:", write_result("nmpc_speed", table))
 
 
 if __name__ == "__main__":

@@ -27,7 +27,8 @@ RESULTS_DIR = Path(__file__).resolve().parents[2] / "docs" / "results"
 @dataclass(frozen=True)
 class Machine:
     """Where a result was measured: ``uname`` is ``uname -a``'s fields, ``cores`` os.cpu_count(),
-    ``load`` the 1, 5 and 15 minute load averages when the run started."""
+    ``load`` the 1, 5 and 15 minute load averages when the result was written (at the end of the run: the
+    15-minute figure covers most runs)."""
 
     uname: str
     cores: int
@@ -54,7 +55,7 @@ class StoredResult:
         """One line to print under the numbers: what made them, when, where."""
         load = ", ".join(f"{x:.2f}" for x in self.machine.load)
         return (f"stored result {self.name}.json: `{self.command}` on {self.date}, {self.machine.cores} cores "
-                f"(load average {load} at the start), {self.machine.uname}")
+                f"(load average {load} at the end), {self.machine.uname}")
 
 
 def _check_name(name: str) -> str:
@@ -72,8 +73,8 @@ def result_path(name: str) -> Path:
 
 def write_result(name: str, results: dict[str, Any], argv: list[str] | None = None,
                  machine: Machine | None = None, directory: Path | None = None) -> Path:
-    """Write ``results`` (a JSON-serialisable dict) as the stored result ``name``, with today's date (UTC),
-    the machine and the command line (``argv``, default ``sys.argv``, run with ``python``). Returns the path."""
+    """Write ``results`` (a JSON-serialisable dict) as the stored result ``name``, with the date and time (UTC),
+    the machine (:meth:`Machine.here`, now) and the command line (``argv``, default ``sys.argv``, run with ``python``). Returns the path."""
     _check_name(name)
     if not isinstance(results, dict):
         raise TypeError(f"results must be a dict of names to numbers, got {type(results).__name__}")
