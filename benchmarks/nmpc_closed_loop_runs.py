@@ -1,0 +1,75 @@
+"""The full-length closed-loop runs of notebook 07, stored for its fast path.
+
+Notebook 07 runs its NMPCs for a fraction of a second in CI. This script runs them as the full path does
+(the report's two formulations for 1 s, the walking NMPC for 12 s from standing, hip pushes of 5-30 N s
+at t = 4 s in runs of 7 s, and the velocity sweep 0.35-0.55 m/s over 12 s each) and, with ``--store``,
+writes their figures with the date, the machine and the command to ``docs/results/nmpc_runs.json``
+(:mod:`bipedlab.course.results`), which the notebook loads and shows.
+
+    python benchmarks/nmpc_closed_loop_runs.py [--store]
+
+About 2-4 minutes on one free core (the walking loop runs near real time; the report's NMPC at about 1/20).
+"""
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from bipedlab.controllers import nmpc
+from bipedlab.course.results import write_result
+
+REPORT_DURATION = 1.0
+WALK_DURATION = 12.0
+PUSH_DURATION, PUSH_AT, PUSH_IMPULSES = 7.0, 4.0, (5.0, 10.0, 20.0, 30.0)
+SWEEP_TARGETS = (0.35, 0.4, 0.45, 0.5, 0.55)
+SETTLED_AFTER = 1.0   # [s] the start-up hop is over by then
+
+
+def summary(r: nmpc.ClosedLoopResult) -> dict:
+    """The figures of one closed-loop run that the notebook states (JSON-ready)."""
+    points = r.points()
+    settled = r.t > SETTLED_AFTER
+    feet = [points["foot1"][:, 1], points["foot2"][:, 1]]
+    return {
+        "duration_s": float(r.t[-1]), "steps": int(r.steps), "fell": bool(r.fell), "fall_time_s": r.fall_time,
+        "mean_speed_m_s": r.mean_speed, "hip_advance_m": r.mean_speed * float(r.t[-1]),
+        "flight_fraction": r.flight_fraction, "saturated_percent": 100 * r.saturation,
+        "solves": len(r.solve_times), "converged_percent": 100 * r.convergence_rate,
+        "median_iterations": float(np.median(r.iterations)),
+        "median_solve_ms": 1000 * float(np.median(r.solve_times)),
+        "p90_solve_ms": 1000 * float(np.percentile(r.solve_times, 90)),
+        "real_time_factor": r.real_time_factor,
+        "highest_foot_mm": 1000 * float(max(f.max() for f in feet)),
+        "highest_foot_after_1s_mm": [1000 * float(f[settled].max()) if settled.any() else None for f in feet],
+        "touchdowns": [[round(t, 3), int(foot), round(x, 4)] for t, foot, x in r.touchdowns],
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--store", action="store_true", help="write docs/results/nmpc_runs.json")
+    args = parser.parse_args()
+    results = {
+        "report_fixed_legs": summary(nmpc.closed_loop(nmpc.ReportNMPC(variable_legs=False), REPORT_DURATION)),
+        "report_variable_legs": summary(nmpc.closed_loop(nmpc.ReportNMPC(variable_legs=True), REPORT_DURATION)),
+        "walk": summary(nmpc.closed_loop(nmpc.WalkingNMPC(), WALK_DURATION)),
+        "push_at_s": PUSH_AT,
+        "pushes_N_s": {str(p): summary(nmpc.closed_loop(nmpc.WalkingNMPC(), PUSH_DURATION, push=(PUSH_AT, p)))
+                       for p in PUSH_IMPULSES},
+        "sweep": {str(v): summary(r) for v, r in nmpc.velocity_sweep(SWEEP_TARGETS, WALK_DURATION).items()},
+    }
+    for name in ("report_fixed_legs", "report_variable_legs", "walk"):
+        s = results[name]
+        print(f"{name}: {s['steps']} steps, fell {s['fell']} at {s['fall_time_s']}, {s['mean_speed_m_s']:.2f} m/s, "
+              f"RTF {s['real_time_factor']:.3f}", flush=True)
+    for key, s in results["pushes_N_s"].items():
+        print(f"push {key} N s: fell {s['fell']} at {s['fall_time_s']}, {s['steps']} steps")
+    for key, s in results["sweep"].items():
+        print(f"target {key} m/s: {s['steps']} steps, {s['mean_speed_m_s']:.2f} m/s, fell {s['fell']}")
+    if args.store:
+        print("stored:", write_result("nmpc_runs", results))
+
+
+if __name__ == "__main__":
+    main()
