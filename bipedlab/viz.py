@@ -482,7 +482,7 @@ def plot_velocities(solution, ax=None, *, joints: bool = False):
         t, v = _with_breaks(solution, solution.hip_velocity)
         ax.plot(t, v, color=COLORS["stance"], label="hip velocity")
         for n, s in enumerate(solution.steps):
-            mean = float(np.mean(solution.params.l1 * np.cos(s.q[:, 0]) * s.dq[:, 0]))
+            mean = float(np.mean(s.hip_velocity))
             ax.hlines(mean, s.t[0], s.t[-1], color=COLORS["mass"], lw=2, label="step mean" if n == 0 else None)
         ax.set_ylabel("hip velocity [m/s]")
         ax.set_title("Hip velocity")

@@ -26,8 +26,9 @@ class TorsoHold(Controller):
 
 
 def test_readme_example_runs_compiled_and_agrees_with_scipy():
-    law, gains = compiled_law_of(TorsoHold())
-    assert law is torso_hold_law and list(gains) == [300.0, 50.0]
+    lookup = compiled_law_of(TorsoHold())
+    assert lookup.runs_compiled and lookup.reason == ""
+    assert lookup.law is torso_hold_law and list(lookup.gains) == [300.0, 50.0]
     a = simulate(COURSE_Q0, COURSE_DQ0, TorsoHold(), 2, engine="compiled")
     b = simulate(COURSE_Q0, COURSE_DQ0, TorsoHold(), 2, engine="scipy")
     assert a.status is b.status

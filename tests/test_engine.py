@@ -46,7 +46,8 @@ def test_kernels_match_numpy_model(params):
     model = params.as_array()
     ws = [np.empty((3, 3)), np.empty(3), np.empty(2), np.empty(3), np.empty(3), np.empty((6, 3))]
     controller = VirtualConstraintPD()
-    law, gains = compiled_law_of(controller)
+    lookup = compiled_law_of(controller)
+    law, gains = lookup.law, lookup.gains
     for _ in range(20):
         x = np.concatenate((rng.uniform(-0.6, 0.6, 3), rng.uniform(-3, 3, 3)))
         out = np.empty(6)
@@ -155,7 +156,9 @@ def test_subclass_overriding_call_is_not_compiled():
         def __call__(self, q, dq):
             return 0.5 * super().__call__(q, dq)
 
-    assert compiled_law_of(Softer())[0] is None
+    lookup = compiled_law_of(Softer())
+    assert lookup.law is None and lookup.gains is None and not lookup.runs_compiled
+    assert "overrides __call__" in lookup.reason
     with pytest.raises(ValueError, match="overrides __call__"):
         simulate(COURSE_Q0, COURSE_DQ0, Softer(), 2, engine="compiled")
     a = simulate(COURSE_Q0, COURSE_DQ0, Softer(), 2)
@@ -256,7 +259,8 @@ def test_push_on_each_point_enters_as_jacobian_transpose():
 
     x = np.array([0.2, -0.1, 0.1, 0.5, -0.3, 0.2])
     model = BipedParams().as_array()
-    law, gains = compiled_law_of(None)
+    lookup = compiled_law_of(None)
+    law, gains = lookup.law, lookup.gains
     ws = [np.empty((3, 3)), np.empty(3), np.empty(2), np.empty(3), np.empty(3), np.empty((6, 3))]
     base = np.empty(6)
     compiled.rhs(0.5, x, model, law, gains, None, None, base, *ws)

@@ -151,8 +151,8 @@ def test_parameters_and_report_sets():
 
 
 def test_runs_on_the_compiled_path():
-    law, gains = compiled_law_of(VMCOscillators())
-    assert law is vmc_law and gains.shape == (9,)
+    lookup = compiled_law_of(VMCOscillators())
+    assert lookup.law is vmc_law and lookup.gains.shape == (9,)
 
 
 def test_opposite_gate_sign_falls_and_report_sign_walks():

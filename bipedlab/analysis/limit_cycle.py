@@ -58,15 +58,13 @@ from bipedlab.three_link.rules import HybridRules
 from bipedlab.simulation.hybrid import COURSE_DQ0
 from bipedlab.simulation.hybrid import COURSE_Q0
 from bipedlab.simulation.hybrid import StopReason
-from bipedlab.simulation.hybrid import has_fallen
+from bipedlab.three_link.rules import has_fallen
 from bipedlab.simulation.hybrid import impact_event_value
 from bipedlab.simulation.hybrid import simulate
+from bipedlab.simulation.inputs import STATE_NAMES
 
 SECTION_COORDINATES = ("q1", "q3", "dq1", "dq2", "dq3")
 """Coordinates x of the post-impact section (q2 follows from q1 through the impact event)."""
-
-STATE_NAMES = ("q1", "q2", "q3", "dq1", "dq2", "dq3")
-"""Names of the six entries of the full state [q, dq] (for :func:`basin_of_attraction`)."""
 
 BASIN_OUTCOMES = ("attracted", "other gait", "fell", "stood still", "fallen at start")
 """Meaning of the codes 0-4 in :attr:`Basin.outcome`."""

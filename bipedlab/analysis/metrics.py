@@ -23,25 +23,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from bipedlab.numba_cache import track_dependencies
 
-track_dependencies(__file__, "three_link/rules.py")
+track_dependencies(__file__, "three_link/rules.py", "simulation/inputs.py")
 
-from bipedlab.three_link.rules import hip_velocity_kernel
-
-from bipedlab.three_link.rules import hip_x
-
-from bipedlab.three_link.rules import hip_x_kernel
-
-from bipedlab.three_link.rules import motor_powers_kernel
-
-from bipedlab.three_link.rules import step_length_kernel
-from bipedlab.params import BipedParams
-from bipedlab.simulation.results import Solution, StopReason
+from bipedlab.three_link.rules import (  # noqa: E402  (after the cache check)
+    P_L1, P_TORQUE_LIMIT, hip_velocity_kernel, hip_x, hip_x_kernel, motor_powers_kernel, step_length_kernel,
+)
+from bipedlab.params import BipedParams  # noqa: E402
+from bipedlab.simulation.inputs import DQ1, DQ2, DQ3, Q1, Q2  # noqa: E402
+from bipedlab.simulation.results import Solution, StopReason  # noqa: E402
 
 SATURATION_TOLERANCE = 1e-9
 """|u| >= (1 - this) * U_max counts as saturated."""
@@ -162,12 +158,26 @@ def _effort_from_sum(sum_u_squared: float, duration: float, torque_limit: float)
     return 0.0 if duration <= 0 else float(sum_u_squared / (2.0 * duration * torque_limit))
 
 
+class SampleSums(NamedTuple):
+    """What :func:`sample_sums` accumulates over a walk's samples."""
+
+    step_means: np.ndarray  # mean hip velocity of each step [m/s]
+    min_velocity: float  # smallest hip velocity of any sample [m/s]
+    max_velocity: float
+    end_hip_x: np.ndarray  # global hip x at the last sample of each step [m]
+    sum_u_squared: float  # sum over samples of u1^2 + u2^2 [N^2 m^2]
+    positive_work: float  # motor work while driving [J] (trapezoidal within each step)
+    negative_work: float  # while braking (<= 0) [J]
+    saturated_u1: int  # samples with |u1| at the torque limit
+    saturated_u2: int
+
+
 @njit(cache=True, nogil=True)
-def _sums(T, X, U, bounds, r0s, model):
-    """Per-step mean hip velocity, its extremes, hip x per step end, sum u^2, positive and negative motor
-    work (trapezoidal within each step), saturated sample counts."""
-    l1 = model[3]
-    limit = model[7] * (1.0 - SATURATION_TOLERANCE)
+def sample_sums(T, X, U, bounds, r0s, model) -> SampleSums:
+    """The sums over the samples behind every metric, in one pass (machine code, no GIL): see
+    :class:`SampleSums`."""
+    l1 = model[P_L1]
+    limit = model[P_TORQUE_LIMIT] * (1.0 - SATURATION_TOLERANCE)
     k = bounds.shape[0] - 1
     step_means = np.empty(k)
     end_hip_x = np.empty(k)
@@ -181,7 +191,7 @@ def _sums(T, X, U, bounds, r0s, model):
     for s in range(k):
         acc = 0.0
         for i in range(bounds[s], bounds[s + 1]):
-            v = hip_velocity_kernel(X[i, 0], X[i, 3], l1)
+            v = hip_velocity_kernel(X[i, Q1], X[i, DQ1], l1)
             acc += v
             if v < v_min:
                 v_min = v
@@ -194,14 +204,14 @@ def _sums(T, X, U, bounds, r0s, model):
                 sat2 += 1
             if i + 1 < bounds[s + 1]:
                 half_dt = 0.5 * (T[i + 1] - T[i])
-                a1, a2 = motor_powers_kernel(U[i, 0], U[i, 1], X[i, 3], X[i, 4], X[i, 5])
-                b1, b2 = motor_powers_kernel(U[i + 1, 0], U[i + 1, 1], X[i + 1, 3], X[i + 1, 4], X[i + 1, 5])
+                a1, a2 = motor_powers_kernel(U[i, 0], U[i, 1], X[i, DQ1], X[i, DQ2], X[i, DQ3])
+                b1, b2 = motor_powers_kernel(U[i + 1, 0], U[i + 1, 1], X[i + 1, DQ1], X[i + 1, DQ2], X[i + 1, DQ3])
                 positive += half_dt * (max(a1, 0.0) + max(b1, 0.0) + max(a2, 0.0) + max(b2, 0.0))
                 negative += half_dt * (min(a1, 0.0) + min(b1, 0.0) + min(a2, 0.0) + min(b2, 0.0))
         last = bounds[s + 1] - 1
         step_means[s] = acc / (bounds[s + 1] - bounds[s])
-        end_hip_x[s] = hip_x_kernel(r0s[s], X[last, 0], l1)
-    return step_means, v_min, v_max, end_hip_x, usq, positive, negative, sat1, sat2
+        end_hip_x[s] = hip_x_kernel(r0s[s], X[last, Q1], l1)
+    return SampleSums(step_means, v_min, v_max, end_hip_x, usq, positive, negative, sat1, sat2)
 
 
 def metrics_from_arrays(T, X, U, bounds, r0s, num_impacts: int, status: StopReason,
@@ -211,26 +221,26 @@ def metrics_from_arrays(T, X, U, bounds, r0s, num_impacts: int, status: StopReas
     T (n,), X (n, 6) = [q, dq], U (n, 2) over all samples; bounds (k + 1,) the first sample of each step
     and the end; r0s (k,) each step's stance-foot x; the first ``num_impacts`` steps ended in an impact.
     """
-    model = params.as_array()
-    step_means, v_min, v_max, end_hip_x, usq, positive, negative, sat1, sat2 = _sums(T, X, U, bounds, r0s, model)
-    work = positive - negative
+    sums = sample_sums(T, X, U, bounds, r0s, params.as_array())
+    step_means, end_hip_x = sums.step_means, sums.end_hip_x
+    work = sums.positive_work - sums.negative_work
     ends = bounds[1:num_impacts + 1] - 1
     starts = bounds[:num_impacts]
-    lengths = np.array([step_length_kernel(X[i, 0], X[i, 1], params.l1, params.l2) for i in ends], dtype=float)
+    lengths = np.array([step_length_kernel(X[i, Q1], X[i, Q2], params.l1, params.l2) for i in ends], dtype=float)
     durations = T[ends] - T[starts]
     with np.errstate(divide="ignore"):
         frequencies = np.where(durations > 0, 1.0 / np.maximum(durations, 1e-300), np.inf)
     duration = float(T[-1] - T[0])
-    start_hip_x = float(hip_x(r0s[0], X[0, 0], params.l1))
+    start_hip_x = float(hip_x(r0s[0], X[0, Q1], params.l1))
     distance = float(end_hip_x[-1] - start_hip_x)
-    eff = _effort_from_sum(usq, duration, params.torque_limit)
+    eff = _effort_from_sum(sums.sum_u_squared, duration, params.torque_limit)
     total_mass = params.m1 + params.m2 + params.m3
     n = len(T)
     return GaitMetrics(
         mean_velocity=float(step_means[-1]),
         step_mean_velocities=step_means,
-        min_velocity=float(v_min),
-        max_velocity=float(v_max),
+        min_velocity=float(sums.min_velocity),
+        max_velocity=float(sums.max_velocity),
         distance=distance,
         effort=eff,
         cost_of_transport=eff / distance if distance > 0 else math.inf,
@@ -244,9 +254,9 @@ def metrics_from_arrays(T, X, U, bounds, r0s, num_impacts: int, status: StopReas
         average_velocity=distance / duration if duration > 0 else math.nan,
         dimensionless_cost_of_transport=work / (total_mass * params.g * distance) if distance > 0 else math.inf,
         mechanical_work=float(work),
-        positive_work=float(positive),
-        negative_work=float(negative),
-        saturation_fraction=(sat1 / n, sat2 / n),
+        positive_work=float(sums.positive_work),
+        negative_work=float(sums.negative_work),
+        saturation_fraction=(sums.saturated_u1 / n, sums.saturated_u2 / n),
         impact_times=T[ends].copy(),
         impact_hip_x=end_hip_x[:num_impacts].copy(),
         end_time=float(T[-1]),

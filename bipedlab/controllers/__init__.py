@@ -8,7 +8,7 @@ from bipedlab.controllers.virtual_constraints import COURSE_ALPHA, VirtualConstr
 
 
 def __getattr__(name: str):
-    # the VMC controller (and the sympy model it reads B from) is imported on first use
+    # the VMC controller is imported on first use (a script that walks the PD gait never needs it)
     if name in ("VMCOscillators", "vmc_law"):
         from bipedlab.controllers import vmc
 

@@ -25,7 +25,7 @@ A controller class subclasses :class:`Controller` as a frozen dataclass whose fi
         kp: float = 10.0
         law = my_law          # the one-line registration: simulate() now runs it compiled
 
-What runs where (:func:`compiled_law_of`):
+What runs where (:func:`compiled_law_of`, a :class:`LawLookup`):
 
 * ``None`` (passive) and a :class:`Controller` whose class keeps the base ``__call__`` and whose ``law`` is
   compiled with the law signature run on the compiled engine;
@@ -38,13 +38,15 @@ The torque limit is applied once, by the simulation (:func:`bipedlab.three_link.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-from typing import ClassVar
+from typing import Callable, ClassVar
 
 import numpy as np
 from numba import njit, types
 from numba.core.registry import CPUDispatcher
 
 from bipedlab.params import BipedParams
+from bipedlab.three_link.rules import saturate
+from bipedlab.validation import as_vector, params_or_default, real_number
 
 _VECTOR = types.float64[::1]
 LAW_SIGNATURE = types.void(_VECTOR, _VECTOR, _VECTOR, _VECTOR)
@@ -85,8 +87,6 @@ def passive_law(x, model, gains, u):
 
 def _as_parameter(owner: str, name: str, value) -> float:
     """A controller parameter as a finite float, or a clear error naming it (no silent coercion)."""
-    from bipedlab.validation import real_number
-
     return real_number(value, f"{owner}.{name}")
 
 
@@ -119,8 +119,6 @@ class Controller:
         return np.array([getattr(self, name) for name in self.parameter_names()], dtype=np.float64)
 
     def __call__(self, q, dq, params: BipedParams | None = None) -> np.ndarray:
-        from bipedlab.validation import as_vector, params_or_default
-
         x = np.ascontiguousarray(np.concatenate((as_vector(q, 3, "q"), as_vector(dq, 3, "dq"))))
         model = params_or_default(params).as_array()
         u = np.zeros(2)
@@ -128,20 +126,80 @@ class Controller:
         return u
 
 
-def compiled_law_of(controller):
-    """(law, gains) for a controller the compiled engine runs, or (None, reason) for one it does not."""
+@dataclass(frozen=True)
+class LawLookup:
+    """What :func:`compiled_law_of` finds: the compiled ``law`` and its ``gains`` when the compiled engine
+    can run the controller, else ``law`` None and the ``reason`` it cannot (``gains`` None)."""
+
+    law: Callable | None
+    gains: np.ndarray | None
+    reason: str = ""
+
+    @property
+    def runs_compiled(self) -> bool:
+        return self.law is not None
+
+
+def compiled_law_of(controller) -> LawLookup:
+    """The controller's compiled law and gains, or the reason the compiled engine cannot run it."""
     if controller is None:
-        return passive_law, np.zeros(1)
+        return LawLookup(law=passive_law, gains=np.zeros(1))
     cls = type(controller)
     name = cls.__name__
     if not isinstance(controller, Controller):
-        return None, f"{name} is a Python callable, not a bipedlab Controller"
+        return LawLookup(law=None, gains=None, reason=f"{name} is a Python callable, not a bipedlab Controller")
     if cls.__call__ is not Controller.__call__:
-        return None, f"{name} overrides __call__, so its torques come from Python code"
+        return LawLookup(law=None, gains=None, reason=f"{name} overrides __call__, so its torques come from Python code")
     if not is_compiled_law(cls.law):
-        return None, (f"{name}.law is not compiled with bipedlab.controllers.compiled_law "
-                      "(law(x, model, gains, u) with float64 arrays)")
-    return cls.law, np.ascontiguousarray(controller.parameter_vector(), dtype=np.float64)
+        return LawLookup(law=None, gains=None, reason=(
+            f"{name}.law is not compiled with bipedlab.controllers.compiled_law "
+            "(law(x, model, gains, u) with float64 arrays)"))
+    return LawLookup(law=cls.law, gains=np.ascontiguousarray(controller.parameter_vector(), dtype=np.float64))
 
 
-__all__ = ["Controller", "LAW_SIGNATURE", "compiled_law", "compiled_law_of", "is_compiled_law", "passive_law"]
+class ControllerError(ValueError):
+    """A Python controller returned something that is not two finite torques."""
+
+
+def torque_function(controller, params: BipedParams) -> Callable[[np.ndarray], np.ndarray]:
+    """torques(x) -> u (2,) [N m], saturated at ``params.torque_limit``, for a controller run from Python
+    (x = [q, dq]): the passive walker for None, a Controller's law (compiled or a plain Python law, run as
+    written), or any callable ``controller(q, dq) -> u``. Non-finite torques raise ControllerError."""
+    limit = params.torque_limit
+    model = params.as_array()
+    if controller is None:
+        return lambda x: np.zeros(2)
+    lookup = compiled_law_of(controller)
+    law, gains = lookup.law, lookup.gains
+    if law is None and isinstance(controller, Controller) and type(controller).__call__ is Controller.__call__:
+        law, gains = type(controller).law, controller.parameter_vector()  # a Python law, run as written
+    if law is not None:
+        def torques(x):
+            u = np.zeros(2)
+            law(np.ascontiguousarray(x, dtype=np.float64), model, gains, u)
+            return _finite(_saturated(u, limit), x)
+        return torques
+
+    def torques(x):
+        try:
+            u = np.asarray(controller(x[:3].copy(), x[3:].copy()), dtype=float)
+        except (TypeError, ValueError) as err:
+            raise ControllerError(f"controller must return 2 real torques, got an error: {err}") from None
+        if u.shape != (2,):
+            raise ControllerError(f"controller must return 2 torques, got shape {u.shape}")
+        return _finite(_saturated(u, limit), x)
+    return torques
+
+
+def _saturated(u, limit):
+    return np.array([saturate(float(u[0]), limit), saturate(float(u[1]), limit)])
+
+
+def _finite(u, x):
+    if not np.all(np.isfinite(u)):
+        raise ControllerError(f"controller returned non-finite torques {u.tolist()} at state {np.asarray(x).tolist()}")
+    return u
+
+
+__all__ = ["Controller", "ControllerError", "LAW_SIGNATURE", "LawLookup", "compiled_law", "compiled_law_of",
+           "is_compiled_law", "passive_law", "torque_function"]

@@ -59,7 +59,7 @@ track_dependencies(__file__, "three_link/rules.py", "three_link/kernels.py", "co
 from bipedlab.three_link.rules import (  # noqa: E402  (after the cache check)
     P_G, P_L1, P_L2, P_L3, P_M1, P_M2, P_M3, P_TORQUE_LIMIT, saturate,
 )
-from bipedlab.three_link.dynamics import INPUT_MATRIX  # noqa: E402  (B of eq. 4, defined once)
+from bipedlab.three_link.rules import INPUT_MATRIX  # noqa: E402  (B of eq. 4, defined once)
 from bipedlab.three_link.kernels import task_jacobian  # noqa: E402
 from bipedlab.params import BipedParams, DEFAULT_PARAMS  # noqa: E402
 from bipedlab.controllers.base import Controller, compiled_law  # noqa: E402

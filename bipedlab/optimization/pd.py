@@ -49,7 +49,7 @@ from bipedlab.simulation.hybrid import COURSE_DQ0
 from bipedlab.simulation.hybrid import COURSE_Q0
 from bipedlab.simulation.hybrid import Solution
 from bipedlab.simulation.hybrid import StopReason
-from bipedlab.simulation.hybrid import has_fallen
+from bipedlab.three_link.rules import has_fallen
 from bipedlab.simulation.hybrid import simulate
 
 _COURSE_PD = VirtualConstraintPD()  # the course gains, defined once in the controller

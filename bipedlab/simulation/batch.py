@@ -19,6 +19,7 @@ from bipedlab.validation import params_or_default
 from bipedlab.analysis.metrics import GaitMetrics
 from bipedlab.analysis.metrics import metrics_from_arrays
 from bipedlab.controllers import VirtualConstraintPD
+from bipedlab.controllers.base import LawLookup
 from bipedlab.three_link.rules import COURSE_RULES
 from bipedlab.three_link.rules import HybridRules
 from bipedlab.params import BipedParams
@@ -182,18 +183,17 @@ def _pool(workers: int) -> ThreadPoolExecutor:
         return pool
 
 
-def _run_buffered(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps) -> EngineRun:
+def _run_buffered(q0, dq0, model, compiled_law: LawLookup, rules, pushes, sampling, num_steps) -> EngineRun:
     """compiled.run_into with this thread's reusable sample buffers; the EngineRun holds views of the
     filled rows (valid until this thread's next run)."""
     bufs = getattr(_local, "buffers", None)
     if bufs is None:
         cap = (rules.grid_points + 1) * 12
         bufs = (np.empty(cap), np.empty((cap, 6)), np.empty((cap, 2)))
-    T, X, U, n, bounds, r0s, status, which, t_event, k_last = compiled.run_into_any(
-        q0, dq0, model, law, gains, rules.as_array(), pushes, sampling, num_steps, *bufs)
-    _local.buffers = (T, X, U)
-    return EngineRun(T[:n], X[:n], U[:n], bounds[: k_last + 1], r0s[:k_last], int(status), int(which),
-                     float(t_event), int(k_last))
+    buffers = compiled.run_into_any(q0, dq0, model, compiled_law.law, compiled_law.gains, rules.as_array(),
+                                    pushes, sampling, num_steps, *bufs)
+    _local.buffers = (buffers.T, buffers.X, buffers.U)
+    return EngineRun.from_buffers(buffers)
 
 
 def _metrics(run: EngineRun, num_steps: int, params: BipedParams, rules: HybridRules) -> GaitMetrics:
@@ -318,19 +318,16 @@ def simulate_many(
 
     def one(i):
         p = pick(plist, i)
-        law_and_gains = pick(laws, i)
-        if law_and_gains is None:
+        compiled_law = pick(laws, i)
+        if compiled_law is None:
             run = run_engine(pick(q0s, i), pick(dq0s, i), pick(ctrls, i), num_steps, p, rules, pick(pushes, i),
                              pick(samplings, i), None)
         else:
-            law, gains = law_and_gains
-            run = _run_buffered(pick(q0s, i), pick(dq0s, i), pick(models, i), law, gains, rules,
+            run = _run_buffered(pick(q0s, i), pick(dq0s, i), pick(models, i), compiled_law, rules,
                                 pick(pushes, i), pick(samplings, i), num_steps)
         metrics[i] = _metrics(run, num_steps, p, rules)
         if not metrics_only:
-            owned = EngineRun(run.T.copy(), run.X.copy(), run.U.copy(), run.bounds.copy(), run.r0s.copy(),
-                              run.status, run.which, run.t_event, run.num_steps_stored)
-            solutions[i] = owned.to_solution(num_steps, p, rules)
+            solutions[i] = run.owned().to_solution(num_steps, p, rules)
 
     def chunk(indices):
         for i in indices:

@@ -25,12 +25,13 @@ and the calls release the GIL for :func:`bipedlab.simulation.batch.simulate_many
 
 So the compiled path and ``engine="scipy"`` take the same steps and agree to round-off.
 
-Status codes (``STATUS_*``): completed, a fall event (``which`` says which), no impact within the step's
-time, the integrator failed (step size underflow or a non-finite state), the step budget ran out.
+A walk ends with one of the status codes of :mod:`bipedlab.simulation.status`; :func:`run_into` returns
+the filled buffers as a :class:`RunBuffers`.
 """
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, types
@@ -38,7 +39,8 @@ from numba import njit, types
 from bipedlab.numba_cache import track_dependencies
 
 track_dependencies(__file__, "three_link/rules.py", "three_link/kernels.py", "simulation/inputs.py",
-                   "controllers/base.py", "controllers/registry.py", "controllers/virtual_constraints.py")
+                   "simulation/status.py", "controllers/base.py", "controllers/registry.py",
+                   "controllers/virtual_constraints.py")
 
 from bipedlab.controllers.base import LAW_SIGNATURE, LAW_TYPE
 from bipedlab.controllers.registry import apply_law, inlined_law_number
@@ -46,12 +48,13 @@ from bipedlab.three_link.rules import (
     EVENT_IMPACT, P_L1, P_L2, P_TORQUE_LIMIT, R_ATOL, R_MAX_INTEGRATOR_STEPS, R_MAX_STEP_DURATION, R_RTOL,
     R_SAMPLE_PERIOD, event_value, saturate, step_length_kernel,
 )
-from bipedlab.three_link.kernels import (
-    input_torques, mass_bias, momentum_minus, momentum_plus, relabel, task_jacobian,
+from bipedlab.three_link.kernels import input_torques, mass_bias, momentum_minus, momentum_plus, relabel
+from bipedlab.simulation.inputs import add_push_torques, measure
+from bipedlab.simulation.results import EngineRun
+from bipedlab.simulation.status import (
+    STATUS_BUDGET, STATUS_COMPLETED, STATUS_FAILED, STATUS_FELL_EVENT, STATUS_NO_IMPACT,
 )
-from bipedlab.simulation.inputs import measure
 
-STATUS_COMPLETED, STATUS_FELL_EVENT, STATUS_NO_IMPACT, STATUS_FAILED, STATUS_BUDGET = 0, 1, 2, 3, 4
 SEGMENT_REACHED_END, SEGMENT_EVENT, SEGMENT_FAILED, SEGMENT_BUDGET = 0, 1, -1, -2
 
 EPS = float(np.finfo(float).eps)
@@ -151,15 +154,7 @@ def rhs(t, x, model, law, gains, u_held, pushes, out, M, b, u, tau, ddq, J):
     for i in range(3):
         tau[i] -= b[i]
     if pushes is not None:
-        have_jacobian = False
-        for k in range(pushes.shape[0]):
-            if pushes[k, 0] <= t < pushes[k, 1]:
-                if not have_jacobian:
-                    task_jacobian(x, model, J)
-                    have_jacobian = True
-                row = 2 * int(pushes[k, 2])
-                for i in range(3):
-                    tau[i] += J[row, i] * pushes[k, 3] + J[row + 1, i] * pushes[k, 4]
+        add_push_torques(t, x, model, pushes, J, tau)
     _solve3(M, tau, ddq)
     for i in range(3):
         out[i] = x[3 + i]
@@ -471,10 +466,32 @@ def integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, u_held,
             g[e] = g_new[e]
 
 
-_RUN_RESULT = types.Tuple((
+class RunBuffers(NamedTuple):
+    """What :func:`run_into` returns: its sample buffers (replaced by larger ones when they were too
+    small) with the walk in their first ``num_samples`` rows, and how the walk ended.
+
+    T (cap,) times [s], X (cap, 6) states [q, dq], U (cap, 2) torques [N m]; bounds (num_steps + 1,) the
+    first sample of each step and the end, and r0s (num_steps,) each step's stance-foot x [m], both valid
+    up to ``num_steps_stored`` (+ 1); status a ``STATUS_*`` code; which the event that ended a fall;
+    t_event its time [s]. :meth:`EngineRun.from_buffers` takes the filled part.
+    """
+
+    T: np.ndarray
+    X: np.ndarray
+    U: np.ndarray
+    num_samples: int
+    bounds: np.ndarray
+    r0s: np.ndarray
+    status: int
+    which: int
+    t_event: float
+    num_steps_stored: int
+
+
+_RUN_RESULT = types.NamedTuple((
     types.float64[::1], types.float64[:, ::1], types.float64[:, ::1], types.int64, types.int64[::1],
     types.float64[::1], types.int64, types.int64, types.float64, types.int64,
-))
+), RunBuffers)
 
 
 def pointer_run_signature(pushes, sampling):
@@ -499,8 +516,7 @@ def run_into(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, 
     combination used is compiled once (on first use, then cached), and the plain walk carries no push
     or sampling code. Buffers too small are replaced by larger
     ones (returned), so a caller that keeps them (one set per thread, :mod:`bipedlab.simulation.batch`) stops
-    allocating after the first runs. Returns (T, X, U, n, bounds, r0s, status, which, t_event, k_last)
-    with the samples in the first n rows and bounds / r0s valid up to k_last (+ 1).
+    allocating after the first runs. Returns a :class:`RunBuffers`.
     """
     grid_points = np.int64(round(rules[R_MAX_STEP_DURATION] / rules[R_SAMPLE_PERIOD])) + 1
     h_grid = rules[R_SAMPLE_PERIOD]
@@ -592,10 +608,10 @@ def run_into(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, 
     if sampling is None:
         for i in range(n):
             control(X[i], model, law, gains, U[i])
-    return T, X, U, n, bounds, r0s, status, which, t_event, k_last
+    return RunBuffers(T, X, U, n, bounds, r0s, status, which, t_event, k_last)
 
 
-def run_into_any(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, X, U):
+def run_into_any(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, X, U) -> RunBuffers:
     """:func:`run_into` for any compiled law: a registered law by its number (inlined), any other one
     through its function pointer (that variant is compiled the first time it is needed)."""
     if pushes is not None and pushes.shape[0] == 0:
@@ -617,13 +633,9 @@ def run_into_any(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps,
     return engine(q0, dq0, model, law, gains, rules, pushes, sampling, np.int64(num_steps), T, X, U)
 
 
-def run(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps):
+def run(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps) -> EngineRun:
     """The hybrid walk in fresh arrays (Python wrapper of :func:`run_into`), as a :class:`EngineRun`."""
-    from bipedlab.simulation.results import EngineRun
-
     cap = (int(round(rules[R_MAX_STEP_DURATION] / rules[R_SAMPLE_PERIOD])) + 2) * min(num_steps, 4)
-    T, X, U, n, bounds, r0s, status, which, t_event, k_last = run_into_any(
-        q0, dq0, model, law, gains, rules, pushes, sampling, num_steps,
-        np.empty(cap), np.empty((cap, 6)), np.empty((cap, 2)))
-    return EngineRun(T[:n].copy(), X[:n].copy(), U[:n].copy(), bounds[: k_last + 1].copy(), r0s[:k_last].copy(),
-                     int(status), int(which), float(t_event), int(k_last))
+    buffers = run_into_any(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps,
+                           np.empty(cap), np.empty((cap, 6)), np.empty((cap, 2)))
+    return EngineRun.from_buffers(buffers).owned()

@@ -20,11 +20,12 @@ from __future__ import annotations
 import numpy as np
 
 from bipedlab.validation import as_vector, params_or_default
-from bipedlab.controllers.base import compiled_law_of
+from bipedlab.controllers.base import LawLookup, compiled_law_of
 from bipedlab.three_link import rules as three_link
 from bipedlab.three_link.rules import COURSE_RULES
 from bipedlab.three_link.rules import GROUND_FALL_RULES
 from bipedlab.three_link.rules import HybridRules
+from bipedlab.three_link.rules import has_fallen
 from bipedlab.params import BipedParams
 from bipedlab.simulation import compiled_engine as compiled
 from bipedlab.simulation.inputs import Push, SampledControl, push_table, sampling_array
@@ -48,11 +49,6 @@ def impact_event_value(q, params: BipedParams | None = None, rules: HybridRules 
     p = params_or_default(params)
     q = np.asarray(q, dtype=float)
     return three_link.impact_event(q[..., 0], q[..., 1], p.l1, p.l2, rules.clearance_cos, rules.clearance_const)
-
-
-def has_fallen(q, params: BipedParams | None = None, rules: HybridRules = COURSE_RULES) -> bool:
-    """True when q is past the fall rule: hip below ``rules.fall_hip_fraction * l1`` or torso tipped over."""
-    return three_link.has_fallen(np.asarray(q, dtype=float), params_or_default(params).as_array(), rules)
 
 
 def check_num_steps(num_steps, rules: HybridRules = COURSE_RULES) -> int:
@@ -90,38 +86,38 @@ def check_start(q0, params: BipedParams, rules: HybridRules, what: str = "the in
                          f"{rules.fall_hip_fraction:g} l1 and |q3| below {rules.torso_fall_angle:.4g} rad)")
     clearance = float(impact_event_value(q0, params, rules))
     if clearance < 0:
-        z_swf = params.l1 * np.cos(q0[0]) - params.l2 * np.cos(q0[1])
+        z_swf = three_link.swing_foot_height(q0[0], q0[1], params.l1, params.l2)
         raise ValueError(f"{what} has the swing foot {-z_swf * 100:.3g} cm below the ground, beyond the virtual "
                          f"clearance of the impact event (q0 = {np.asarray(q0).tolist()}): the impact event "
                          f"z_swf + {rules.clearance_cos:g} cos q1 + {rules.clearance_const:g} must be >= 0 at the start")
 
 
-def choose_law(controller, engine: str):
-    """(law, gains) for the compiled engine, or None for the scipy engine; engine='compiled' with a
-    controller it cannot run is a ValueError that says why."""
+def choose_law(controller, engine: str) -> LawLookup | None:
+    """The compiled law to run the controller with (a :class:`LawLookup` that runs compiled), or None for
+    the scipy engine; engine='compiled' with a controller it cannot run is a ValueError that says why."""
     if engine == "scipy":
         return None
-    law, gains = compiled_law_of(controller)
-    if law is None:
+    lookup = compiled_law_of(controller)
+    if not lookup.runs_compiled:
         if engine == "compiled":
-            raise ValueError(f"engine='compiled' cannot run this controller: {gains}; use engine='auto' or "
+            raise ValueError(f"engine='compiled' cannot run this controller: {lookup.reason}; use engine='auto' or "
                              "engine='scipy' to run it as written")
         return None
-    return law, gains
+    return lookup
 
 
 def run_engine(q0, dq0, controller, num_steps: int, params: BipedParams, rules: HybridRules,
-               pushes: np.ndarray, sampling: np.ndarray, law_and_gains) -> EngineRun:
-    """One walk on the engine chosen by :func:`choose_law` (inputs already checked)."""
-    if law_and_gains is None:
+               pushes: np.ndarray, sampling: np.ndarray, compiled_law: LawLookup | None) -> EngineRun:
+    """One walk on the engine chosen by :func:`choose_law` (inputs already checked): the compiled engine
+    with ``compiled_law``, or the scipy engine when it is None."""
+    if compiled_law is None:
         # imported here: a compiled walk never needs scipy's integrators or the sympy model
-        from bipedlab.simulation import reference_engine as scipy_path
+        from bipedlab.simulation import reference_engine
 
-        return scipy_path.run(q0, dq0, controller, params, rules, pushes, sampling, num_steps)
-    law, gains = law_and_gains
+        return reference_engine.run(q0, dq0, controller, params, rules, pushes, sampling, num_steps)
     return compiled.run(np.ascontiguousarray(q0, dtype=np.float64), np.ascontiguousarray(dq0, dtype=np.float64),
-                        params.as_array(), law, gains, rules.as_array(), np.ascontiguousarray(pushes),
-                        sampling, num_steps)
+                        params.as_array(), compiled_law.law, compiled_law.gains, rules.as_array(),
+                        np.ascontiguousarray(pushes), sampling, num_steps)
 
 
 def simulate(
@@ -165,8 +161,8 @@ def simulate(
     check_start(q0, p, rules)
     pushes = push_table(push)
     sampling_data = sampling_array(sampling)
-    law_and_gains = choose_law(controller, engine)
-    run = run_engine(q0, dq0, controller, num_steps, p, rules, pushes, sampling_data, law_and_gains)
+    compiled_law = choose_law(controller, engine)
+    run = run_engine(q0, dq0, controller, num_steps, p, rules, pushes, sampling_data, compiled_law)
     return run.to_solution(num_steps, p, rules)
 
 
@@ -180,5 +176,5 @@ def default_walk(num_steps: int = 10, params: BipedParams | None = None, **kwarg
 
 __all__ = [
     "COURSE_DQ0", "COURSE_Q0", "COURSE_RULES", "GROUND_FALL_RULES", "HybridRules", "Push", "SampledControl",
-    "Solution", "Step", "StopReason", "default_walk", "has_fallen", "impact_event_value", "simulate",
+    "Solution", "Step", "StopReason", "default_walk", "impact_event_value", "simulate",
 ]

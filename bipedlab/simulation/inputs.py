@@ -11,12 +11,23 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from bipedlab.validation import real_number
+from bipedlab.numba_cache import track_dependencies
+
+track_dependencies(__file__, "three_link/kernels.py")
+
+from bipedlab.three_link.kernels import task_jacobian  # noqa: E402  (after the cache check)
+from bipedlab.validation import real_number  # noqa: E402
 
 PUSH_POINTS = ("hip", "swing_foot", "torso_tip")
 """Points a push can act on, in the row order of the task-space Jacobian's (x, z) pairs."""
 
 STATE_NAMES = ("q1", "q2", "q3", "dq1", "dq2", "dq3")
+"""The coordinates of the state x = [q, dq] of the three-link model, in order (rad, rad/s)."""
+Q1, Q2, Q3, DQ1, DQ2, DQ3 = range(len(STATE_NAMES))
+"""Indices of the state's coordinates (x[Q1] = q1, ...)."""
+
+PUSH_START, PUSH_END, PUSH_POINT, PUSH_FORCE_X, PUSH_FORCE_Z = range(5)
+"""Columns of a row of :func:`push_table`."""
 
 
 def _real(owner, name, value) -> float:
@@ -65,7 +76,8 @@ class Push:
 
 
 def push_table(push) -> np.ndarray:
-    """Rows [start, end, point index, F_x, F_z] for None, one Push or a sequence of Push (shape (n, 5))."""
+    """Rows [start, end, point index, F_x, F_z] (columns ``PUSH_*``) for None, one Push or a sequence of
+    Push (shape (n, 5))."""
     if push is None:
         return np.zeros((0, 5))
     pushes = [push] if isinstance(push, Push) else list(push) if isinstance(push, (list, tuple)) else None
@@ -73,6 +85,23 @@ def push_table(push) -> np.ndarray:
         raise TypeError(f"push must be None, a bipedlab.Push or a sequence of Push, got {push!r}")
     return np.array([[p.start, p.end, PUSH_POINTS.index(p.point), *p.force] for p in pushes],
                     dtype=np.float64).reshape(len(pushes), 5)
+
+
+@njit(cache=True, nogil=True)
+def add_push_torques(t, x, model, pushes, J, tau):
+    """tau += J_p(q)^T F for every push row active at time t (start <= t < end), J_p the (x, z) rows of
+    the task-space Jacobian (report eq. 17) of the pushed point, x = [q, dq], model =
+    BipedParams.as_array(). J (6, 3) is workspace, computed only when a push is active. Both engines call
+    this one function."""
+    have_jacobian = False
+    for k in range(pushes.shape[0]):
+        if pushes[k, PUSH_START] <= t < pushes[k, PUSH_END]:
+            if not have_jacobian:
+                task_jacobian(x, model, J)
+                have_jacobian = True
+            row = 2 * int(pushes[k, PUSH_POINT])
+            for i in range(3):
+                tau[i] += J[row, i] * pushes[k, PUSH_FORCE_X] + J[row + 1, i] * pushes[k, PUSH_FORCE_Z]
 
 
 @dataclass(frozen=True)

@@ -15,85 +15,43 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from bipedlab.controllers.base import torque_function
 from bipedlab.three_link.dynamics import forward_dynamics_kernel
-from bipedlab.three_link.kinematics import task_space_jacobian
+from bipedlab.three_link.impact import impact_map
 from bipedlab.three_link import rules as three_link
 from bipedlab.three_link.rules import EVENT_IMPACT
 from bipedlab.three_link.rules import HybridRules
 from bipedlab.params import BipedParams
-from bipedlab.simulation import compiled_engine as compiled
-from bipedlab.simulation.inputs import measure
+from bipedlab.simulation.inputs import add_push_torques, measure
 from bipedlab.simulation.results import EngineRun
+from bipedlab.simulation.status import (
+    STATUS_BUDGET, STATUS_COMPLETED, STATUS_FAILED, STATUS_FELL_EVENT, STATUS_NO_IMPACT,
+)
 
 
 class _BudgetExhausted(Exception):
-    pass
+    """The swing phase used up its right-hand-side budget (ends the run with STATUS_BUDGET)."""
 
 
 class _Diverged(Exception):
-    pass
-
-
-class ControllerError(ValueError):
-    """A Python controller returned something that is not two finite torques."""
-
-
-def python_torques(controller, params: BipedParams):
-    """torques(x) -> u (2,), saturated, for a controller run from Python: a Controller's law or a callable."""
-    from bipedlab.controllers.base import Controller, compiled_law_of
-
-    limit = params.torque_limit
-    model = params.as_array()
-    if controller is None:
-        return lambda x: np.zeros(2)
-    law, gains = compiled_law_of(controller)
-    if law is None and isinstance(controller, Controller) and type(controller).__call__ is Controller.__call__:
-        law, gains = type(controller).law, controller.parameter_vector()  # a Python law, run as written
-    if law is not None:
-        def torques(x):
-            u = np.zeros(2)
-            law(np.ascontiguousarray(x, dtype=np.float64), model, gains, u)
-            return _checked(_saturated(u, limit), x)
-        return torques
-
-    def torques(x):
-        try:
-            u = np.asarray(controller(x[:3].copy(), x[3:].copy()), dtype=float)
-        except (TypeError, ValueError) as err:
-            raise ControllerError(f"controller must return 2 real torques, got an error: {err}") from None
-        if u.shape != (2,):
-            raise ControllerError(f"controller must return 2 torques, got shape {u.shape}")
-        return _checked(_saturated(u, limit), x)
-    return torques
-
-
-def _saturated(u, limit):
-    return np.array([three_link.saturate(float(u[0]), limit), three_link.saturate(float(u[1]), limit)])
-
-
-def _checked(u, x):
-    if not np.all(np.isfinite(u)):
-        raise ControllerError(f"controller returned non-finite torques {u.tolist()} at state {np.asarray(x).tolist()}")
-    return u
+    """A non-finite state or a singular mass matrix (ends the run with STATUS_FAILED)."""
 
 
 def run(q0, dq0, controller, params: BipedParams, rules: HybridRules, pushes: np.ndarray,
         sampling: np.ndarray, num_steps: int) -> EngineRun:
     model = params.as_array()
     rules_array = rules.as_array()
-    torques = python_torques(controller, params)
+    torques = torque_function(controller, params)
     h = rules.sample_period
     grid_points = rules.grid_points
     period = sampling[0]
 
-    def push_torques(t, q):
+    push_rows = np.ascontiguousarray(pushes, dtype=np.float64)
+    jacobian_workspace = np.empty((6, 3))
+
+    def push_torques(t, x):
         tau = np.zeros(3)
-        active = [row for row in pushes if row[0] <= t < row[1]]
-        if active:
-            J = task_space_jacobian(q, params)
-            for start, end, point, fx, fz in active:
-                r = 2 * int(point)
-                tau += J[r] * fx + J[r + 1] * fz
+        add_push_torques(t, np.ascontiguousarray(x), model, push_rows, jacobian_workspace, tau)
         return tau
 
     calls = [0]
@@ -108,7 +66,7 @@ def run(q0, dq0, controller, params: BipedParams, rules: HybridRules, pushes: np
             if not np.all(np.isfinite(x)):
                 raise _Diverged
             u = torques(x) if u_held is None else u_held
-            tau_push = push_torques(t, x[:3]) if len(pushes) else None
+            tau_push = push_torques(t, x) if len(pushes) else None
             try:
                 ddq = forward_dynamics_kernel(x, u, tau_push, model)
             except np.linalg.LinAlgError:
@@ -130,7 +88,7 @@ def run(q0, dq0, controller, params: BipedParams, rules: HybridRules, pushes: np
     bounds, r0s = [0], []
     y = np.concatenate((q0, dq0)).astype(float)
     t0, r0, n, sample = 0.0, 0.0, 0, 0
-    status, which, t_event = compiled.STATUS_COMPLETED, -1, 0.0
+    status, which, t_event = STATUS_COMPLETED, -1, 0.0
     for k in range(num_steps):
         r0s.append(r0)
         grid = t0 + h * np.arange(grid_points)
@@ -206,23 +164,22 @@ def run(q0, dq0, controller, params: BipedParams, rules: HybridRules, pushes: np
         n += len(ts)
         bounds.append(n)
         if outcome == "failed":
-            status = compiled.STATUS_FAILED
+            status = STATUS_FAILED
             break
         if outcome == "budget":
-            status = compiled.STATUS_BUDGET
+            status = STATUS_BUDGET
             break
         if outcome == "end":
-            status = compiled.STATUS_NO_IMPACT
+            status = STATUS_NO_IMPACT
             break
         if which != EVENT_IMPACT:
-            status = compiled.STATUS_FELL_EVENT
+            status = STATUS_FELL_EVENT
             break
         q_minus, dq_minus = xs[-1, :3], xs[-1, 3:]
         r0 += float(three_link.step_length(q_minus[0], q_minus[1], params.l1, params.l2))
-        from bipedlab.three_link.impact import impact_map
-
         q_plus, dq_plus = impact_map(q_minus, dq_minus, params)
         y = np.concatenate((q_plus, dq_plus))
         t0 = float(t_event)
-    return EngineRun(np.concatenate(T_parts), np.concatenate(X_parts), np.concatenate(U_parts),
-                     np.array(bounds, dtype=np.int64), np.array(r0s), status, which, float(t_event), len(r0s))
+    return EngineRun(T=np.concatenate(T_parts), X=np.concatenate(X_parts), U=np.concatenate(U_parts),
+                     bounds=np.array(bounds, dtype=np.int64), r0s=np.array(r0s), status=status, which=which,
+                     t_event=float(t_event), num_steps_stored=len(r0s))

@@ -2,13 +2,16 @@
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
 
 from bipedlab.three_link import rules as three_link
 from bipedlab.params import BipedParams
+from bipedlab.simulation.status import (
+    STATUS_BUDGET, STATUS_COMPLETED, STATUS_FAILED, STATUS_NO_IMPACT,
+)
 
 
 class StopReason(str, enum.Enum):
@@ -48,6 +51,11 @@ class Step:
     @property
     def duration(self) -> float:
         return float(self.t[-1] - self.t[0])
+
+    @property
+    def hip_velocity(self) -> np.ndarray:
+        """Forward hip velocity l1 cos q1 dq1 for every sample of the step [m/s]."""
+        return three_link.hip_velocity(self.q[:, 0], self.dq[:, 0], self._params.l1)
 
     @property
     def length(self) -> float | None:
@@ -133,8 +141,9 @@ class EngineRun:
     """The raw result both engines produce (arrays over all samples), before it becomes a Solution.
 
     T (n,), X (n, 6) = [q, dq], U (n, 2); bounds (k + 1,) the first sample of each step and the end;
-    r0s (k,) the global stance-foot x of each step; status one of ``compiled.STATUS_*``; which the event
-    that ended a fall; t_event its time; num_steps_stored k.
+    r0s (k,) the global stance-foot x of each step; status one of the ``STATUS_*`` codes of
+    :mod:`bipedlab.simulation.status`; which the event that ended a fall; t_event its time;
+    num_steps_stored k.
     """
 
     T: np.ndarray
@@ -147,36 +156,48 @@ class EngineRun:
     t_event: float
     num_steps_stored: int
 
+    @classmethod
+    def from_buffers(cls, buffers) -> "EngineRun":
+        """The filled part of the compiled engine's buffers (a
+        :class:`~bipedlab.simulation.compiled_engine.RunBuffers`), as views: valid until the buffers are
+        reused (:meth:`owned` copies them)."""
+        n, k = int(buffers.num_samples), int(buffers.num_steps_stored)
+        return cls(T=buffers.T[:n], X=buffers.X[:n], U=buffers.U[:n], bounds=buffers.bounds[: k + 1],
+                   r0s=buffers.r0s[:k], status=int(buffers.status), which=int(buffers.which),
+                   t_event=float(buffers.t_event), num_steps_stored=k)
+
+    def owned(self) -> "EngineRun":
+        """A copy whose arrays belong to it alone."""
+        return replace(self, T=self.T.copy(), X=self.X.copy(), U=self.U.copy(), bounds=self.bounds.copy(),
+                       r0s=self.r0s.copy())
+
     @property
     def num_impacts(self) -> int:
-        from bipedlab.simulation.compiled_engine import STATUS_COMPLETED
-
         return self.num_steps_stored if self.status == STATUS_COMPLETED else self.num_steps_stored - 1
 
     def stop(self, num_steps: int, params: BipedParams, rules: three_link.HybridRules) -> tuple[StopReason, str]:
         """(StopReason, message), worded the same for both engines."""
-        from bipedlab.simulation import compiled_engine as compiled
-
         k = self.num_steps_stored
-        if self.status == compiled.STATUS_COMPLETED:
+        if self.status == STATUS_COMPLETED:
             return StopReason.COMPLETED, f"completed {num_steps} steps"
-        if self.status == compiled.STATUS_FAILED:
+        if self.status == STATUS_FAILED:
             return StopReason.DIVERGED, (
-                f"integration failed in step {k} at t = {self._last_time():.6g} s: the step size underflowed "
+                f"integration failed in step {k} at t = {self.last_time():.6g} s: the step size underflowed "
                 "or the state is not finite (an exploding controller or an extreme model)")
-        if self.status == compiled.STATUS_BUDGET:
+        if self.status == STATUS_BUDGET:
             return StopReason.BUDGET, (
                 f"step {k} used up its budget of {rules.max_integrator_steps} integrator steps "
-                f"(HybridRules.max_integrator_steps) by t = {self._last_time():.6g} s: the model is very stiff "
+                f"(HybridRules.max_integrator_steps) by t = {self.last_time():.6g} s: the model is very stiff "
                 "or the motion explodes")
-        if self.status == compiled.STATUS_NO_IMPACT:
-            fallen = three_link.has_fallen(self.X[-1, :3], params.as_array(), rules)
+        if self.status == STATUS_NO_IMPACT:
+            fallen = three_link.has_fallen(self.X[-1, :3], params, rules)
             return (StopReason.FELL if fallen else StopReason.STOOD_STILL,
                     f"no impact within {rules.max_step_duration:g} s in step {k}"
                     + (" (fell)" if fallen else " (stood still)"))
         return StopReason.FELL, f"fell in step {k} at t = {self.t_event:.3f} s: {three_link.EVENT_NAMES[self.which]}"
 
-    def _last_time(self) -> float:
+    def last_time(self) -> float:
+        """The time of the last sample [s] (0 when there is none)."""
         return float(self.T[-1]) if len(self.T) else 0.0
 
     def to_solution(self, num_steps: int, params: BipedParams, rules: three_link.HybridRules) -> Solution:
@@ -185,11 +206,13 @@ class EngineRun:
         for i in range(self.num_steps_stored):
             a, b = int(self.bounds[i]), int(self.bounds[i + 1])
             x = self.X[a:b]
-            if i < impacts:
-                steps.append(Step(self.T[a:b], x[:, :3], x[:, 3:], self.U[a:b], float(self.r0s[i]),
-                                  t_impact=float(self.T[b - 1]), q_minus=x[-1, :3].copy(),
-                                  dq_minus=x[-1, 3:].copy(), _params=params))
-            else:
-                steps.append(Step(self.T[a:b], x[:, :3], x[:, 3:], self.U[a:b], float(self.r0s[i]), _params=params))
+            ended_in_impact = i < impacts
+            steps.append(Step(
+                t=self.T[a:b], q=x[:, :3], dq=x[:, 3:], u=self.U[a:b], r0=float(self.r0s[i]),
+                t_impact=float(self.T[b - 1]) if ended_in_impact else None,
+                q_minus=x[-1, :3].copy() if ended_in_impact else None,
+                dq_minus=x[-1, 3:].copy() if ended_in_impact else None,
+                _params=params,
+            ))
         stop, message = self.stop(num_steps, params, rules)
         return Solution(steps=tuple(steps), status=stop, message=message, params=params)

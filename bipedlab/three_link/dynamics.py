@@ -25,12 +25,11 @@ import numpy as np
 import sympy as sp
 
 from bipedlab.validation import as_vector, finite_result, params_or_default
+from bipedlab.controllers.base import torque_function
 from bipedlab.three_link.kinematics import symbolic_points
 from bipedlab.three_link.kinematics import symbols
+from bipedlab.three_link.rules import INPUT_MATRIX
 from bipedlab.params import BipedParams
-
-INPUT_MATRIX = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, -1.0]])
-INPUT_MATRIX.setflags(write=False)
 
 MASS_POINTS = ("stance_mass", "swing_mass", "torso_mass")
 
@@ -188,7 +187,5 @@ def swing_rhs(params: BipedParams | None = None, controller=None):
     model = p.as_array()
     if controller is None:
         return lambda t, x: np.concatenate((x[3:], forward_dynamics_kernel(x, np.zeros(2), None, model)))
-    from bipedlab.simulation.reference_engine import python_torques
-
-    torques = python_torques(controller, p)
+    torques = torque_function(controller, p)
     return lambda t, x: np.concatenate((x[3:], forward_dynamics_kernel(x, torques(x), None, model)))

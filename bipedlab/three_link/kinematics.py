@@ -151,7 +151,7 @@ def swing_foot_height(q, params: BipedParams | None = None):
     """z_swf = l1 cos q1 - l2 cos q2 [m]; zero in double support (q2 = -q1) and at mid-swing (q2 = q1)."""
     p = params_or_default(params)
     q = np.asarray(q, dtype=float)
-    return p.l1 * np.cos(q[..., 0]) - p.l2 * np.cos(q[..., 1])
+    return three_link.swing_foot_height(q[..., 0], q[..., 1], p.l1, p.l2)
 
 
 def step_length(q, params: BipedParams | None = None):

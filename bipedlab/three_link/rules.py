@@ -8,12 +8,14 @@ Everything a simulation of the pinned-stance model decides besides the equations
 * the formulas, each written once as a plain function of scalars or numpy arrays and compiled from that
   same source for the machine-code engine (the ``*_kernel`` names):
 
+  - swing-foot height  z_swf = l1 cos q1 - l2 cos q2 (report eq. 16);
   - impact event  z_swf + c_cos cos q1 + c_0, crossed downwards  (c_cos = 0.01, c_0 = 1e-4 m);
   - fall rule     z_hip < f l1 (f = 1/2: the hip below half the leg length), or |q3| past pi/2;
   - step length   x_swf = l1 sin q1 - l2 sin q2 at the impact state;
   - hip velocity  x_hip_dot = l1 cos(q1) q1_dot, global hip x = r0 + l1 sin q1;
   - torque clip   |u_i| <= u_max;
-  - motor power   P1 = u1 (dq1 - dq3), P2 = u2 (dq2 - dq3).
+  - motor power   P = u * (B^T dq), element by element, B the input matrix of eq. 4
+                  (:data:`INPUT_MATRIX`; B^T dq are the joint-relative rates dq1 - dq3, dq2 - dq3).
 
 The dynamics (M, C dq + G, B u, the impact momenta, the task-space Jacobian) come from the sympy
 derivation in :mod:`bipedlab.three_link.dynamics`, :mod:`bipedlab.three_link.impact` and :mod:`bipedlab.three_link.kinematics`, printed into
@@ -26,6 +28,10 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 from numba import njit
+from numba.extending import register_jitable
+
+from bipedlab.params import BipedParams
+from bipedlab.validation import params_or_default
 
 # Indices of HybridRules.as_array(): what compiled code reads.
 R_SAMPLE_PERIOD, R_MAX_STEP_DURATION, R_RTOL, R_ATOL = 0, 1, 2, 3
@@ -33,6 +39,11 @@ R_CLEARANCE_COS, R_CLEARANCE_CONST, R_FALL_HIP_FRACTION, R_TORSO_FALL_ANGLE, R_M
 
 # Indices of BipedParams.as_array().
 P_M1, P_M2, P_M3, P_L1, P_L2, P_L3, P_G, P_TORQUE_LIMIT = range(8)
+
+INPUT_MATRIX = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, -1.0]])
+"""B of eq. 4 (tau = B u): u1 acts between torso and stance leg, u2 between torso and swing leg. The one
+statement of it: the sympy model, the generated ``input_torques`` kernel and :func:`motor_powers` read it."""
+INPUT_MATRIX.setflags(write=False)
 
 EVENT_IMPACT, EVENT_HIP_DOWN, EVENT_TORSO_DOWN = 0, 1, 2
 EVENT_NAMES = ("impact", "hip below the fall height", "torso tipped past horizontal")
@@ -112,9 +123,16 @@ GROUND_FALL_RULES = HybridRules(fall_hip_fraction=0.0)
 
 # ------------------------------------------------------------------ formulas (numpy and numba, one source)
 
+@register_jitable  # plain Python for numpy callers; compiled into impact_event_kernel by numba
+def swing_foot_height(q1, q2, l1, l2):
+    """z_swf = l1 cos q1 - l2 cos q2 [m] (report eq. 16); zero in double support (q2 = -q1) and at
+    mid-swing (q2 = q1)."""
+    return l1 * np.cos(q1) - l2 * np.cos(q2)
+
+
 def impact_event(q1, q2, l1, l2, clearance_cos, clearance_const):
     """z_swf + clearance_cos cos q1 + clearance_const [m]: zero at impact, crossed downwards."""
-    return l1 * np.cos(q1) - l2 * np.cos(q2) + clearance_cos * np.cos(q1) + clearance_const
+    return swing_foot_height(q1, q2, l1, l2) + clearance_cos * np.cos(q1) + clearance_const
 
 
 def hip_fall_margin(q1, l1, fall_hip_fraction):
@@ -143,8 +161,11 @@ def hip_velocity(q1, dq1, l1):
 
 
 def motor_powers(u1, u2, dq1, dq2, dq3):
-    """(P1, P2) = (u1 (dq1 - dq3), u2 (dq2 - dq3)) [W]: the hip motors' power (dq . B u, B of eq. 4)."""
-    return u1 * (dq1 - dq3), u2 * (dq2 - dq3)
+    """(P1, P2) [W], the hip motors' power: P_i = u_i (B^T dq)_i, so that P1 + P2 = dq . B u, the power
+    of the generalised forces of eq. 4 (B = :data:`INPUT_MATRIX`)."""
+    B = INPUT_MATRIX
+    return (u1 * (B[0, 0] * dq1 + B[1, 0] * dq2 + B[2, 0] * dq3),
+            u2 * (B[0, 1] * dq1 + B[1, 1] * dq2 + B[2, 1] * dq3))
 
 
 def saturate(value, limit):
@@ -157,6 +178,7 @@ def saturate(value, limit):
 
 
 _compile = njit(cache=True, nogil=True, inline="always")  # small formulas: typed into the caller, no separate library
+swing_foot_height_kernel = _compile(swing_foot_height)
 impact_event_kernel = _compile(impact_event)
 hip_fall_margin_kernel = _compile(hip_fall_margin)
 torso_fall_margin_kernel = _compile(torso_fall_margin)
@@ -179,13 +201,16 @@ def event_value(which, x, model, rules):
     return torso_fall_margin_kernel(x[2], rules[R_TORSO_FALL_ANGLE])
 
 
-def has_fallen(q, model: np.ndarray, rules: HybridRules = COURSE_RULES) -> bool:
-    """True when configuration q is past the fall rule (hip below the fall height or torso tipped)."""
-    return bool(hip_fall_margin(q[0], model[P_L1], rules.fall_hip_fraction) < 0
+def has_fallen(q, params: BipedParams | None = None, rules: HybridRules = COURSE_RULES) -> bool:
+    """True when configuration q [rad] is past the fall rule: hip below ``rules.fall_hip_fraction * l1`` or
+    torso tipped over (``|q3| >= rules.torso_fall_angle``)."""
+    q = np.asarray(q, dtype=float)
+    return bool(hip_fall_margin(q[0], params_or_default(params).l1, rules.fall_hip_fraction) < 0
                 or torso_fall_margin(q[2], rules.torso_fall_angle) <= 0)
 
 
 __all__ = [
-    "COURSE_RULES", "EVENT_NAMES", "GROUND_FALL_RULES", "HybridRules", "event_value", "has_fallen",
-    "hip_fall_margin", "hip_velocity", "hip_x", "impact_event", "motor_powers", "saturate", "step_length", "torso_fall_margin",
+    "COURSE_RULES", "EVENT_NAMES", "GROUND_FALL_RULES", "HybridRules", "INPUT_MATRIX", "event_value",
+    "has_fallen", "hip_fall_margin", "hip_velocity", "hip_x", "impact_event", "motor_powers", "saturate",
+    "step_length", "swing_foot_height", "torso_fall_margin",
 ]

@@ -90,7 +90,7 @@ def _floor(x: float, q: float) -> float:
     return q * math.floor(x / q + 1e-9)
 
 
-def _limits(current, lo: float, hi: float, step: float, sticky: bool, shrink: float = 0.4,
+def axis_limits(current, lo: float, hi: float, step: float, sticky: bool, shrink: float = 0.4,
             headroom: float = 0.15):
     """Axis limits covering [lo, hi] on a ``step`` grid.
 
@@ -194,7 +194,7 @@ class StripArtists:
             marker.set_data(mine, np.zeros_like(mine))
         # limits on a 0.5 m grid (sticky in a panel): nearby gaits share them, so no ticks are redrawn
         lo = min(-0.5, float(np.min(solution.hip_x)) - 0.6)
-        self._xlim = x_min, x_max = _limits(self._xlim, lo, float(np.max(solution.hip_x)) + 0.6, 0.5, self.sticky)
+        self._xlim = x_min, x_max = axis_limits(self._xlim, lo, float(np.max(solution.hip_x)) + 0.6, 0.5, self.sticky)
         self.ground.set_data([x_min, x_max], [0.0, 0.0])
         self.ax.set_xlim(x_min, x_max)
         self.ax.set_ylim(-0.05, p.l1 + p.l3 + 0.25)  # room above the head for the legend
@@ -244,9 +244,8 @@ class VelocityArtists:
         return (self.velocity, self.means, self.impacts, self.target, self.message)
 
     def update(self, solution: Solution, metrics: GaitMetrics, target: float | None = None) -> None:
-        p = solution.params
         steps = solution.steps
-        v = [p.l1 * np.cos(s.q[:, 0]) * s.dq[:, 0] for s in steps]
+        v = [s.hip_velocity for s in steps]
         self.velocity.set_data(*_with_breaks([s.t for s in steps], v))
         done = [(s, m) for s, m in zip(steps, metrics.step_mean_velocities) if s.t_impact is not None
                 or not metrics.fell]  # no "mean" for the step that fell
@@ -263,8 +262,8 @@ class VelocityArtists:
         else:
             self.target.set_data([], [])
         # limits on a 0.5 s / 0.25 m/s grid (sticky in a panel): nearby gaits share them, no ticks redrawn
-        self._xlim = _limits(self._xlim, t0, t1, 0.5, self.sticky)
-        self._ylim = _limits(self._ylim, lo - 0.05, hi + 0.3, 0.25, self.sticky)  # room for the legend
+        self._xlim = axis_limits(self._xlim, t0, t1, 0.5, self.sticky)
+        self._ylim = axis_limits(self._ylim, lo - 0.05, hi + 0.3, 0.25, self.sticky)  # room for the legend
         self.ax.set_xlim(*self._xlim)
         self.ax.set_ylim(*self._ylim)
         self.message.set_text("")

@@ -32,7 +32,7 @@ from bipedlab.simulation.hybrid import simulate
 from bipedlab.simulation.inputs import Push
 from bipedlab.simulation.results import Solution
 from bipedlab.widgets.rendering import Blitter, png_bytes as _png, two_row_figure
-from bipedlab.widgets.gains import StripArtists, _limits
+from bipedlab.widgets.gains import StripArtists, axis_limits
 
 SLIDERS = {
     # name: (low, high, step, description)
@@ -86,7 +86,7 @@ class TorqueArtists:
     ±torque-limit lines and the push window; made once and moved by :meth:`update`.
 
     The y limits hold the torque limit with room above it for the legend, so the torques (clipped at the
-    limit) never pass under it; the x limits sit on a 0.5 s grid (sticky in a panel, see ``gains._limits``).
+    limit) never pass under it; the x limits sit on a 0.5 s grid (sticky in a panel, see ``gains.axis_limits``).
     """
 
     def __init__(self, ax, *, every: int = 3, sticky: bool = False):
@@ -131,7 +131,7 @@ class TorqueArtists:
             self.push.set_width(push.end - push.start)
         self.push.set_visible(push is not None)
         self.message.set_text("")
-        self._xlim = _limits(self._xlim, float(solution.t[0]), float(solution.t[-1]), 0.5, self.sticky)
+        self._xlim = axis_limits(self._xlim, float(solution.t[0]), float(solution.t[-1]), 0.5, self.sticky)
         self.ax.set_xlim(*self._xlim)
         self.ax.set_ylim(-1.15 * limit, 1.6 * limit)  # room above the limit for the legend
         key = (push is not None, limit)
