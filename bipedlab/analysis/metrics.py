@@ -30,7 +30,7 @@ from numba import njit
 
 from bipedlab.numba_cache import track_dependencies
 
-track_dependencies(__file__, "three_link/rules.py", "simulation/inputs.py")
+track_dependencies(__file__, "three_link/rules.py", "three_link/kernels.py", "simulation/inputs.py")
 
 from bipedlab.three_link.rules import (  # noqa: E402  (after the cache check)
     P_L1, P_TORQUE_LIMIT, hip_velocity_kernel, hip_x, hip_x_kernel, motor_powers_kernel, step_length_kernel,

@@ -54,7 +54,7 @@ from numba import njit
 
 from bipedlab.numba_cache import track_dependencies
 
-track_dependencies(__file__, "three_link/rules.py", "three_link/kernels.py", "controllers/base.py", "three_link/dynamics.py")
+track_dependencies(__file__, "three_link/rules.py", "three_link/kernels.py", "controllers/base.py")
 
 from bipedlab.three_link.rules import (  # noqa: E402  (after the cache check)
     P_G, P_L1, P_L2, P_L3, P_M1, P_M2, P_M3, P_TORQUE_LIMIT, saturate,

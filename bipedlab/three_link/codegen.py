@@ -1,5 +1,5 @@
-"""Code generation: the sympy model (M, C dq + G, B u, impact A-, A+, the task-space Jacobian) printed as
-numba-compilable Python.
+"""Code generation: the sympy model (M, C dq + G, B u, impact A-, A+, the task-space Jacobian, and the
+kinematic formulas of the simulation rules) printed as numba-compilable Python.
 
 The compiled engine (:mod:`bipedlab.simulation.compiled_engine`) and the compiled controller laws need the
 swing-phase model, the impact momenta and the key-point Jacobian as plain
@@ -19,6 +19,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import sympy as sp
+from sympy.printing.numpy import NumPyPrinter
 from sympy.printing.pycode import pycode
 
 GENERATED_PATH = Path(__file__).with_name("kernels.py")
@@ -31,10 +32,16 @@ derived).
 ``par`` is BipedParams.as_array(): (m1, m2, m3, l1, l2, l3, g, torque_limit).
 Only compiled code calls them, so numba builds no Python or C entry point for them, and the two that are a
 few assignments are inlined into their caller (a faster first compile).
+
+Then the kinematic formulas the simulation rules use (:mod:`bipedlab.three_link.rules`), printed from the
+same derivation: plain numpy functions of scalars or arrays, which numba compiles into any compiled caller
+(``register_jitable``).
 """
 import math
 
+import numpy
 from numba import njit
+from numba.extending import register_jitable
 
 '''
 
@@ -59,6 +66,49 @@ def _function(name: str, args: str, unpack: list[tuple[str, str]], outputs: list
     for (target, _), expr in zip(outputs, reduced):
         lines.append(f"    {target} = {pycode(expr, fully_qualified_modules=True)}")
     return "\n".join(lines) + "\n"
+
+
+_FORMULA = "@register_jitable"
+
+
+def _formula(name: str, args: tuple[str, ...], outputs: tuple[sp.Expr, ...], doc: str) -> str:
+    """A plain numpy function ``name(*args)`` returning ``outputs`` (one expression each, no temporaries),
+    usable on arrays from Python and compiled into numba callers."""
+    free = {str(s) for expr in outputs for s in expr.free_symbols}
+    if not free <= set(args):
+        raise ValueError(f"{name}: the expressions use {sorted(free - set(args))}, not among its arguments {args}")
+    printer = NumPyPrinter({"fully_qualified_modules": True})
+    body = ", ".join(printer.doprint(expr) for expr in outputs)
+    return f'{_FORMULA}\ndef {name}({", ".join(args)}):\n    """{doc}"""\n    return {body}\n'
+
+
+def formula_sources() -> list[str]:
+    """The kinematic formulas of the rules, from the sympy points and B (report eq. 4, 16, 17)."""
+    from bipedlab.three_link.dynamics import symbolic_model
+    from bipedlab.three_link.kinematics import symbolic_points, symbols
+
+    q, dq, _ = symbols()
+    points = symbolic_points()
+    hip, swing_foot = points["hip"], points["swing_foot"]
+    r0 = sp.Symbol("r0", real=True)
+    u = sp.Matrix(sp.symbols("u1 u2", real=True))
+    relative_rates = symbolic_model().B.T * dq  # the rates the two hip motors turn at
+    return [
+        _formula("hip_height", ("q1", "l1"), (hip[1],), "z_hip = l1 cos q1 [m] (report eq. 16)."),
+        _formula("hip_x", ("r0", "q1", "l1"), (r0 + hip[0],),
+                 "Global hip x = r0 + l1 sin q1 [m], r0 the global x of the stance foot."),
+        _formula("hip_velocity", ("q1", "dq1", "l1"), ((hip.jacobian(q) * dq)[0],),
+                 "x_hip_dot = l1 cos(q1) dq1 [m/s], the forward hip velocity (report eq. 17)."),
+        _formula("step_length", ("q1", "q2", "l1", "l2"), (swing_foot[0],),
+                 "x_swf = l1 sin q1 - l2 sin q2 [m] (report eq. 16, derived): the step length at an impact state."),
+        _formula("swing_foot_height", ("q1", "q2", "l1", "l2"), (swing_foot[1],),
+                 "z_swf = l1 cos q1 - l2 cos q2 [m] (report eq. 16): zero in double support (q2 = -q1) and "
+                 "at mid-swing (q2 = q1)."),
+        _formula("motor_powers", ("u1", "u2", "dq1", "dq2", "dq3"),
+                 (u[0] * relative_rates[0], u[1] * relative_rates[1]),
+                 "(P1, P2) [W], the hip motors' power P_i = u_i (B^T dq)_i, B of eq. 4: "
+                 "P1 + P2 = dq . B u."),
+    ]
 
 
 def generate_source() -> str:
@@ -104,6 +154,7 @@ def generate_source() -> str:
         "task_jacobian", "q, par, J", unpack_qonly + unpack_par,
         [(f"J[{i}, {j}]", J[i, j]) for i in range(J.shape[0]) for j in range(J.shape[1])],
     ))
+    parts += ["\n\n" + source for source in formula_sources()]
     return "".join(parts)
 
 

@@ -6,10 +6,16 @@ derived).
 ``par`` is BipedParams.as_array(): (m1, m2, m3, l1, l2, l3, g, torque_limit).
 Only compiled code calls them, so numba builds no Python or C entry point for them, and the two that are a
 few assignments are inlined into their caller (a faster first compile).
+
+Then the kinematic formulas the simulation rules use (:mod:`bipedlab.three_link.rules`), printed from the
+same derivation: plain numpy functions of scalars or arrays, which numba compiles into any compiled caller
+(``register_jitable``).
 """
 import math
 
+import numpy
 from numba import njit
+from numba.extending import register_jitable
 
 @njit(cache=True, nogil=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def mass_bias(x, par, M, b):
@@ -163,3 +169,39 @@ def task_jacobian(q, par, J):
     J[5, 0] = x1
     J[5, 1] = 0
     J[5, 2] = -l3*math.sin(q3)
+
+
+@register_jitable
+def hip_height(q1, l1):
+    """z_hip = l1 cos q1 [m] (report eq. 16)."""
+    return l1*numpy.cos(q1)
+
+
+@register_jitable
+def hip_x(r0, q1, l1):
+    """Global hip x = r0 + l1 sin q1 [m], r0 the global x of the stance foot."""
+    return l1*numpy.sin(q1) + r0
+
+
+@register_jitable
+def hip_velocity(q1, dq1, l1):
+    """x_hip_dot = l1 cos(q1) dq1 [m/s], the forward hip velocity (report eq. 17)."""
+    return dq1*l1*numpy.cos(q1)
+
+
+@register_jitable
+def step_length(q1, q2, l1, l2):
+    """x_swf = l1 sin q1 - l2 sin q2 [m] (report eq. 16, derived): the step length at an impact state."""
+    return l1*numpy.sin(q1) - l2*numpy.sin(q2)
+
+
+@register_jitable
+def swing_foot_height(q1, q2, l1, l2):
+    """z_swf = l1 cos q1 - l2 cos q2 [m] (report eq. 16): zero in double support (q2 = -q1) and at mid-swing (q2 = q1)."""
+    return l1*numpy.cos(q1) - l2*numpy.cos(q2)
+
+
+@register_jitable
+def motor_powers(u1, u2, dq1, dq2, dq3):
+    """(P1, P2) [W], the hip motors' power P_i = u_i (B^T dq)_i, B of eq. 4: P1 + P2 = dq . B u."""
+    return u1*(dq1 - dq3), u2*(dq2 - dq3)

@@ -8,14 +8,13 @@ Everything a simulation of the pinned-stance model decides besides the equations
 * the formulas, each written once as a plain function of scalars or numpy arrays and compiled from that
   same source for the machine-code engine (the ``*_kernel`` names):
 
-  - swing-foot height  z_swf = l1 cos q1 - l2 cos q2 (report eq. 16);
   - impact event  z_swf + c_cos cos q1 + c_0, crossed downwards  (c_cos = 0.01, c_0 = 1e-4 m);
   - fall rule     z_hip < f l1 (f = 1/2: the hip below half the leg length), or |q3| past pi/2;
-  - step length   x_swf = l1 sin q1 - l2 sin q2 at the impact state;
-  - hip velocity  x_hip_dot = l1 cos(q1) q1_dot, global hip x = r0 + l1 sin q1;
   - torque clip   |u_i| <= u_max;
-  - motor power   P = u * (B^T dq), element by element, B the input matrix of eq. 4
-                  (:data:`INPUT_MATRIX`; B^T dq are the joint-relative rates dq1 - dq3, dq2 - dq3).
+  - from the sympy derivation, printed into :mod:`bipedlab.three_link.kernels` and imported here: the
+    swing-foot height z_swf, the hip height and global x, the hip velocity, the step length x_swf at an
+    impact state, and the motor power P_i = u_i (B^T dq)_i from the input matrix B of eq. 4
+    (:data:`INPUT_MATRIX`).
 
 The dynamics (M, C dq + G, B u, the impact momenta, the task-space Jacobian) come from the sympy
 derivation in :mod:`bipedlab.three_link.dynamics`, :mod:`bipedlab.three_link.impact` and :mod:`bipedlab.three_link.kinematics`, printed into
@@ -28,9 +27,9 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 from numba import njit
-from numba.extending import register_jitable
 
 from bipedlab.params import BipedParams
+from bipedlab.three_link.kernels import hip_height, hip_velocity, hip_x, motor_powers, step_length, swing_foot_height
 from bipedlab.validation import params_or_default
 
 # Indices of HybridRules.as_array(): what compiled code reads.
@@ -122,13 +121,8 @@ GROUND_FALL_RULES = HybridRules(fall_hip_fraction=0.0)
 
 
 # ------------------------------------------------------------------ formulas (numpy and numba, one source)
-
-@register_jitable  # plain Python for numpy callers; compiled into impact_event_kernel by numba
-def swing_foot_height(q1, q2, l1, l2):
-    """z_swf = l1 cos q1 - l2 cos q2 [m] (report eq. 16); zero in double support (q2 = -q1) and at
-    mid-swing (q2 = q1)."""
-    return l1 * np.cos(q1) - l2 * np.cos(q2)
-
+# The kinematic ones (swing_foot_height, hip_height, hip_x, hip_velocity, step_length, motor_powers) are
+# printed from the sympy derivation into the generated kernels module; the rules combine them here.
 
 def impact_event(q1, q2, l1, l2, clearance_cos, clearance_const):
     """z_swf + clearance_cos cos q1 + clearance_const [m]: zero at impact, crossed downwards."""
@@ -137,35 +131,12 @@ def impact_event(q1, q2, l1, l2, clearance_cos, clearance_const):
 
 def hip_fall_margin(q1, l1, fall_hip_fraction):
     """z_hip - fall_hip_fraction l1 [m]: negative once the walker has fallen."""
-    return l1 * np.cos(q1) - fall_hip_fraction * l1
+    return hip_height(q1, l1) - fall_hip_fraction * l1
 
 
 def torso_fall_margin(q3, torso_fall_angle):
     """torso_fall_angle - |q3| [rad]: negative once the torso has tipped over."""
     return torso_fall_angle - np.abs(q3)
-
-
-def step_length(q1, q2, l1, l2):
-    """x_swf = l1 sin q1 - l2 sin q2 [m], the step length at an impact state."""
-    return l1 * np.sin(q1) - l2 * np.sin(q2)
-
-
-def hip_x(r0, q1, l1):
-    """Global hip x = r0 + l1 sin q1 [m], r0 the global x of the stance foot."""
-    return r0 + l1 * np.sin(q1)
-
-
-def hip_velocity(q1, dq1, l1):
-    """x_hip_dot = l1 cos(q1) q1_dot [m/s], the forward hip velocity."""
-    return l1 * np.cos(q1) * dq1
-
-
-def motor_powers(u1, u2, dq1, dq2, dq3):
-    """(P1, P2) [W], the hip motors' power: P_i = u_i (B^T dq)_i, so that P1 + P2 = dq . B u, the power
-    of the generalised forces of eq. 4 (B = :data:`INPUT_MATRIX`)."""
-    B = INPUT_MATRIX
-    return (u1 * (B[0, 0] * dq1 + B[1, 0] * dq2 + B[2, 0] * dq3),
-            u2 * (B[0, 1] * dq1 + B[1, 1] * dq2 + B[2, 1] * dq3))
 
 
 def saturate(value, limit):
