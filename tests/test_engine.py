@@ -362,3 +362,27 @@ def test_extreme_inputs_get_the_same_label_on_both_engines(params, dq0):
     a = simulate(COURSE_Q0, dq0, VirtualConstraintPD(), 10, params, engine="scipy", rules=rules)
     b = simulate(COURSE_Q0, dq0, VirtualConstraintPD(), 10, params, engine="compiled", rules=rules)
     assert a.status is b.status and a.message == b.message
+
+
+def test_run_into_returns_named_buffers_and_engine_run_takes_the_filled_rows():
+    from bipedlab import COURSE_RULES
+    from bipedlab.simulation.results import EngineRun
+    from bipedlab.simulation.status import STATUS_COMPLETED
+
+    lookup = compiled_law_of(VirtualConstraintPD())
+    small = 8  # far below the two steps' samples: the engine must grow the buffers and say so
+    buffers = compiled.run_into_any(
+        np.array(COURSE_Q0), np.array(COURSE_DQ0), BipedParams().as_array(), lookup.law, lookup.gains,
+        COURSE_RULES.as_array(), None, None, 2, np.empty(small), np.empty((small, 6)), np.empty((small, 2)))
+    assert isinstance(buffers, compiled.RunBuffers)
+    assert buffers.status == STATUS_COMPLETED and buffers.num_steps_stored == 2 and buffers.which == 0
+    assert buffers.T.shape[0] >= buffers.num_samples > small
+    run = EngineRun.from_buffers(buffers)
+    assert len(run.T) == run.bounds[-1] == buffers.num_samples and len(run.r0s) == 2
+    assert np.shares_memory(run.X, buffers.X)  # views: the batch reuses its buffers
+    owned = run.owned()
+    assert not np.shares_memory(owned.X, buffers.X) and not np.shares_memory(owned.bounds, buffers.bounds)
+    solution = simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 2)
+    np.testing.assert_array_equal(owned.T, solution.t)
+    np.testing.assert_array_equal(owned.X[:, :3], solution.q)
+    assert owned.t_event == solution.steps[-1].t_impact

@@ -150,3 +150,33 @@ def test_overflow_is_an_error_not_a_silent_nan():
         kinetic_energy_loss([1e300, 0.0, 0.0], [1e300, 0.0, 0.0])  # returned nan
     with pytest.raises(ValueError, match="forward_dynamics overflowed"):
         forward_dynamics([0.3, -0.3, 0.0], [1e300, 0.0, 0.0])  # returned +-inf
+
+
+def test_rule_formulas_are_the_kinematics_on_arrays_and_in_compiled_code():
+    from bipedlab.three_link import rules
+
+    rng = np.random.default_rng(3)
+    q = rng.uniform(-1.2, 1.2, (5, 3))
+    dq = rng.uniform(-3, 3, (5, 3))
+    for qi, dqi, z_swf, x_swf, v_hip in zip(q, dq, swing_foot_height(q), step_length(q), hip_velocity(q, dq)):
+        pts = forward_kinematics(qi)
+        assert z_swf == pytest.approx(pts.swing_foot[1], abs=1e-14)
+        assert x_swf == pytest.approx(pts.swing_foot[0], abs=1e-14)
+        assert v_hip == pytest.approx(point_velocities(qi, dqi).hip[0], abs=1e-13)
+        clearance = rules.impact_event_kernel(qi[0], qi[1], P.l1, P.l2, 0.01, 1e-4)
+        assert clearance == pytest.approx(z_swf + 0.01 * np.cos(qi[0]) + 1e-4, abs=1e-15)
+        assert rules.hip_velocity_kernel(qi[0], dqi[0], P.l1) == pytest.approx(v_hip, abs=1e-15)
+        assert rules.hip_x_kernel(2.0, qi[0], P.l1) == pytest.approx(2.0 + pts.hip[0], abs=1e-14)
+
+
+def test_motor_power_is_the_power_of_b_u():
+    from bipedlab.three_link import rules
+
+    B = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, -1.0]])  # report eq. 4
+    rng = np.random.default_rng(4)
+    for u, dq in zip(rng.uniform(-30, 30, (5, 2)), rng.uniform(-3, 3, (5, 3))):
+        p1, p2 = rules.motor_powers(u[0], u[1], *dq)
+        assert p1 == pytest.approx(u[0] * (dq[0] - dq[2]), abs=1e-12)
+        assert p2 == pytest.approx(u[1] * (dq[1] - dq[2]), abs=1e-12)
+        assert p1 + p2 == pytest.approx(dq @ B @ u, abs=1e-12)
+        assert rules.motor_powers_kernel(u[0], u[1], *dq) == pytest.approx((p1, p2), abs=1e-15)

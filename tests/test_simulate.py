@@ -110,3 +110,23 @@ def test_other_parameters_change_the_walk(walk):
     sol = default_walk(num_steps=3, params=longer_legs)
     assert sol.params is longer_legs
     assert not np.allclose(sol.impact_times, walk.impact_times[:3])
+
+
+def test_has_fallen_reads_the_leg_length_and_the_rules():
+    from bipedlab import GROUND_FALL_RULES
+    from bipedlab.three_link.rules import has_fallen
+
+    # hip height l1 cos q1: cos 1.1 = 0.45 is below half the leg, cos 1.0 = 0.54 above
+    assert has_fallen([1.1, -1.1, 0.0]) and not has_fallen([1.0, -1.0, 0.0])
+    assert not has_fallen([1.1, -1.1, 0.0], P, GROUND_FALL_RULES)  # the hip is still above the ground
+    assert has_fallen([0.1, -0.1, np.pi / 2]) and not has_fallen([0.1, -0.1, 1.5])
+    with pytest.raises(TypeError, match="params"):
+        has_fallen([0.1, -0.1, 0.0], P.as_array())
+
+
+def test_each_steps_hip_velocity_is_the_one_the_metrics_average(walk):
+    np.testing.assert_array_equal(np.concatenate([s.hip_velocity for s in walk.steps]), walk.hip_velocity)
+    means = [np.mean(s.hip_velocity) for s in walk.steps]
+    np.testing.assert_allclose(means, analyse(walk).step_mean_velocities, rtol=1e-12)
+    last = walk.steps[-1]
+    assert last.hip_velocity[0] == pytest.approx(P.l1 * np.cos(last.q[0, 0]) * last.dq[0, 0], rel=1e-15)

@@ -24,7 +24,7 @@ from bipedlab.three_link.rules import COURSE_RULES
 from bipedlab.three_link.rules import HybridRules
 from bipedlab.params import BipedParams
 from bipedlab.simulation.hybrid import (
-    COURSE_DQ0, COURSE_Q0, check_engine, check_num_steps, check_rules, check_start, choose_law, run_engine,
+    COURSE_DQ0, COURSE_Q0, check_engine, check_num_steps, check_rules, check_start, compiled_law_for, run_engine,
 )
 from bipedlab.simulation import compiled_engine as compiled
 from bipedlab.simulation.inputs import push_table, sampling_array
@@ -308,7 +308,7 @@ def simulate_many(
     for c in ctrls:
         if c is not None and not callable(c):
             raise TypeError(f"controller must be callable as controller(q, dq) -> u, got {type(c).__name__}")
-    laws = [choose_law(c, engine) for c in ctrls]
+    laws = [compiled_law_for(c, engine) for c in ctrls]
     for i in range(n):
         check_start(pick(q0s, i), pick(plist, i), rules, what=f"initial state {i}")
 

@@ -92,7 +92,7 @@ def check_start(q0, params: BipedParams, rules: HybridRules, what: str = "the in
                          f"z_swf + {rules.clearance_cos:g} cos q1 + {rules.clearance_const:g} must be >= 0 at the start")
 
 
-def choose_law(controller, engine: str) -> LawLookup | None:
+def compiled_law_for(controller, engine: str) -> LawLookup | None:
     """The compiled law to run the controller with (a :class:`LawLookup` that runs compiled), or None for
     the scipy engine; engine='compiled' with a controller it cannot run is a ValueError that says why."""
     if engine == "scipy":
@@ -108,7 +108,7 @@ def choose_law(controller, engine: str) -> LawLookup | None:
 
 def run_engine(q0, dq0, controller, num_steps: int, params: BipedParams, rules: HybridRules,
                pushes: np.ndarray, sampling: np.ndarray, compiled_law: LawLookup | None) -> EngineRun:
-    """One walk on the engine chosen by :func:`choose_law` (inputs already checked): the compiled engine
+    """One walk on the engine chosen by :func:`compiled_law_for` (inputs already checked): the compiled engine
     with ``compiled_law``, or the scipy engine when it is None."""
     if compiled_law is None:
         # imported here: a compiled walk never needs scipy's integrators or the sympy model
@@ -161,7 +161,7 @@ def simulate(
     check_start(q0, p, rules)
     pushes = push_table(push)
     sampling_data = sampling_array(sampling)
-    compiled_law = choose_law(controller, engine)
+    compiled_law = compiled_law_for(controller, engine)
     run = run_engine(q0, dq0, controller, num_steps, p, rules, pushes, sampling_data, compiled_law)
     return run.to_solution(num_steps, p, rules)
 

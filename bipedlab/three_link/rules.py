@@ -149,7 +149,6 @@ def saturate(value, limit):
 
 
 _compile = njit(cache=True, nogil=True, inline="always")  # small formulas: typed into the caller, no separate library
-swing_foot_height_kernel = _compile(swing_foot_height)
 impact_event_kernel = _compile(impact_event)
 hip_fall_margin_kernel = _compile(hip_fall_margin)
 torso_fall_margin_kernel = _compile(torso_fall_margin)
