@@ -288,6 +288,27 @@ def _grow2(a, rows):
 
 
 
+class SegmentEnd(NamedTuple):
+    """How :func:`integrate_segment` ended."""
+
+    num_samples: int  # samples written so far (the caller's new n)
+    code: int  # SEGMENT_REACHED_END, SEGMENT_EVENT, SEGMENT_FAILED or SEGMENT_BUDGET
+    which: int  # the terminal event (an EVENT_* of three_link.rules) for SEGMENT_EVENT, else -1
+    t_event: float  # that event's time; otherwise where the segment stopped [s]
+    grid_index: int  # the next output-grid index
+    steps_used: int  # integrator steps taken (accepted and rejected)
+
+
+@njit(**_INTERNAL, inline="always")
+def _store_sample(t, t_old, h, y_old, Q, u_held, T, X, U, n):
+    """Output sample n: time t, the dense-output state there and, under sampled control, the held torques."""
+    T[n] = t
+    _dense(t, t_old, h, y_old, Q, X[n])
+    if u_held is not None:
+        U[n, 0] = u_held[0]
+        U[n, 1] = u_held[1]
+
+
 @_internal
 def integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, u_held,
                       grid_t0, grid_i, grid_end, T, X, U, n, budget):
@@ -300,8 +321,7 @@ def integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, u_held,
     T[n:], X[n:] and, for sampled control (``u_held`` not None), the held torques into U[n:]. ``budget``
     is the number of integrator steps left in this swing phase.
 
-    Returns (n_new, code, which, t_event, grid_i_new, steps_used): code SEGMENT_REACHED_END, SEGMENT_EVENT
-    (terminal event ``which`` at ``t_event``), SEGMENT_FAILED or SEGMENT_BUDGET.
+    Returns a :class:`SegmentEnd`.
     """
     ny = 6
     rtol = rules[R_RTOL]
@@ -349,7 +369,7 @@ def integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, u_held,
         h1 = (0.01 / max(d1, d2)) ** (1 / 5)
     h_abs = min(100 * h0, h1, interval)
     if math.isnan(h_abs):  # a non-finite state or model: no step can be taken (h_abs = 0 goes on, as scipy)
-        return n, SEGMENT_FAILED, -1, t0, grid_i, steps
+        return SegmentEnd(n, SEGMENT_FAILED, -1, t0, grid_i, steps)
 
     g = np.empty(3)
     g_new = np.empty(3)
@@ -365,9 +385,9 @@ def integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, u_held,
         step_rejected = False
         while True:
             if h_abs < min_step:
-                return n, SEGMENT_FAILED, -1, t, grid_i, steps
+                return SegmentEnd(n, SEGMENT_FAILED, -1, t, grid_i, steps)
             if steps >= budget:
-                return n, SEGMENT_BUDGET, -1, t, grid_i, steps
+                return SegmentEnd(n, SEGMENT_BUDGET, -1, t, grid_i, steps)
             steps += 1
             h = h_abs
             t_new = t + h
@@ -440,28 +460,20 @@ def integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, u_held,
             tg = grid_t0 + h_grid * grid_i
             if tg > t_end:
                 break
-            T[n] = tg
-            _dense(tg, t_old, hd, y, Q, X[n])
-            if u_held is not None:
-                U[n, 0] = u_held[0]
-                U[n, 1] = u_held[1]
+            _store_sample(tg, t_old, hd, y, Q, u_held, T, X, U, n)
             n += 1
             grid_i += 1
         if which >= 0:
             if n == 0 or T[n - 1] < t_event:
-                T[n] = t_event
-                _dense(t_event, t_old, hd, y, Q, X[n])
-                if u_held is not None:
-                    U[n, 0] = u_held[0]
-                    U[n, 1] = u_held[1]
+                _store_sample(t_event, t_old, hd, y, Q, u_held, T, X, U, n)
                 n += 1
             _dense(t_event, t_old, hd, y, Q, y)
-            return n, SEGMENT_EVENT, which, t_event, grid_i, steps
+            return SegmentEnd(n, SEGMENT_EVENT, which, t_event, grid_i, steps)
         for i in range(ny):
             y[i] = y_new[i]
             f[i] = K[6, i]
         if finished:
-            return n, SEGMENT_REACHED_END, -1, t, grid_i, steps
+            return SegmentEnd(n, SEGMENT_REACHED_END, -1, t, grid_i, steps)
         for e in range(3):
             g[e] = g_new[e]
 
@@ -558,9 +570,9 @@ def run_into(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, 
             y_start[i] = y[i]
         code = SEGMENT_REACHED_END
         if sampling is None:
-            n, code, which, t_event, grid_i, used = integrate_segment(
-                t0, t_bound, y, model, law, gains, rules, pushes, None,
-                t0, grid_i, grid_points, T, X, U, n, budget)
+            end = integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, None,
+                                    t0, grid_i, grid_points, T, X, U, n, budget)
+            n, code, which, t_event = end.num_samples, end.code, end.which, end.t_event
         else:
             period = sampling[0]
             j = np.int64(0)
@@ -572,10 +584,10 @@ def run_into(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, 
                 measure(y, sampling, sample, measured)
                 sample += 1
                 control(measured, model, law, gains, u_held)
-                n, code, which, t_event, grid_i, used = integrate_segment(
-                    seg_start, seg_end, y, model, law, gains, rules, pushes, u_held,
-                    t0, grid_i, grid_points, T, X, U, n, budget)
-                budget -= used
+                end = integrate_segment(seg_start, seg_end, y, model, law, gains, rules, pushes, u_held,
+                                        t0, grid_i, grid_points, T, X, U, n, budget)
+                n, code, which, t_event, grid_i = end.num_samples, end.code, end.which, end.t_event, end.grid_index
+                budget -= end.steps_used
                 if code != SEGMENT_REACHED_END or seg_end >= t_bound:
                     break
                 seg_start = seg_end
