@@ -31,7 +31,8 @@ from bipedlab.controllers import VirtualConstraintPD
 from bipedlab.optimization.scoring import PENALTY, Evaluation, corner_case, scored
 from bipedlab.params import BipedParams
 from bipedlab.simulation.batch import simulate_many
-from bipedlab.simulation.hybrid import COURSE_DQ0, COURSE_Q0, Solution, has_fallen, simulate
+from bipedlab.simulation.hybrid import COURSE_DQ0, COURSE_Q0, Solution, simulate
+from bipedlab.three_link.rules import has_fallen
 from bipedlab.three_link.rules import COURSE_RULES, HybridRules
 from bipedlab.validation import positive_int, real_number
 

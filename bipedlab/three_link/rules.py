@@ -10,10 +10,11 @@ Everything a simulation of the pinned-stance model decides besides the equations
 
   - impact event  z_swf + c_cos cos q1 + c_0, crossed downwards  (c_cos = 0.01, c_0 = 1e-4 m);
   - fall rule     z_hip < f l1 (f = 1/2: the hip below half the leg length), or |q3| past pi/2;
-  - step length   x_swf = l1 sin q1 - l2 sin q2 at the impact state;
-  - hip velocity  x_hip_dot = l1 cos(q1) q1_dot, global hip x = r0 + l1 sin q1;
   - torque clip   |u_i| <= u_max;
-  - motor power   P1 = u1 (dq1 - dq3), P2 = u2 (dq2 - dq3).
+  - from the sympy derivation, printed into :mod:`bipedlab.three_link.kernels` and imported here: the
+    swing-foot height z_swf, the hip height and global x, the hip velocity, the step length x_swf at an
+    impact state, and the motor power P_i = u_i (B^T dq)_i from the input matrix B of eq. 4
+    (:data:`INPUT_MATRIX`).
 
 The dynamics (M, C dq + G, B u, the impact momenta, the task-space Jacobian) come from the sympy
 derivation in :mod:`bipedlab.three_link.dynamics`, :mod:`bipedlab.three_link.impact` and :mod:`bipedlab.three_link.kinematics`, printed into
@@ -27,12 +28,21 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numba import njit
 
+from bipedlab.params import BipedParams
+from bipedlab.three_link.kernels import hip_height, hip_velocity, hip_x, motor_powers, step_length, swing_foot_height
+from bipedlab.validation import params_or_default
+
 # Indices of HybridRules.as_array(): what compiled code reads.
 R_SAMPLE_PERIOD, R_MAX_STEP_DURATION, R_RTOL, R_ATOL = 0, 1, 2, 3
 R_CLEARANCE_COS, R_CLEARANCE_CONST, R_FALL_HIP_FRACTION, R_TORSO_FALL_ANGLE, R_MAX_INTEGRATOR_STEPS = 4, 5, 6, 7, 8
 
 # Indices of BipedParams.as_array().
 P_M1, P_M2, P_M3, P_L1, P_L2, P_L3, P_G, P_TORQUE_LIMIT = range(8)
+
+INPUT_MATRIX = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, -1.0]])
+"""B of eq. 4 (tau = B u): u1 acts between torso and stance leg, u2 between torso and swing leg. The one
+statement of it: the sympy model, the generated ``input_torques`` kernel and :func:`motor_powers` read it."""
+INPUT_MATRIX.setflags(write=False)
 
 EVENT_IMPACT, EVENT_HIP_DOWN, EVENT_TORSO_DOWN = 0, 1, 2
 EVENT_NAMES = ("impact", "hip below the fall height", "torso tipped past horizontal")
@@ -111,40 +121,22 @@ GROUND_FALL_RULES = HybridRules(fall_hip_fraction=0.0)
 
 
 # ------------------------------------------------------------------ formulas (numpy and numba, one source)
+# The kinematic ones (swing_foot_height, hip_height, hip_x, hip_velocity, step_length, motor_powers) are
+# printed from the sympy derivation into the generated kernels module; the rules combine them here.
 
 def impact_event(q1, q2, l1, l2, clearance_cos, clearance_const):
     """z_swf + clearance_cos cos q1 + clearance_const [m]: zero at impact, crossed downwards."""
-    return l1 * np.cos(q1) - l2 * np.cos(q2) + clearance_cos * np.cos(q1) + clearance_const
+    return swing_foot_height(q1, q2, l1, l2) + clearance_cos * np.cos(q1) + clearance_const
 
 
 def hip_fall_margin(q1, l1, fall_hip_fraction):
     """z_hip - fall_hip_fraction l1 [m]: negative once the walker has fallen."""
-    return l1 * np.cos(q1) - fall_hip_fraction * l1
+    return hip_height(q1, l1) - fall_hip_fraction * l1
 
 
 def torso_fall_margin(q3, torso_fall_angle):
     """torso_fall_angle - |q3| [rad]: negative once the torso has tipped over."""
     return torso_fall_angle - np.abs(q3)
-
-
-def step_length(q1, q2, l1, l2):
-    """x_swf = l1 sin q1 - l2 sin q2 [m], the step length at an impact state."""
-    return l1 * np.sin(q1) - l2 * np.sin(q2)
-
-
-def hip_x(r0, q1, l1):
-    """Global hip x = r0 + l1 sin q1 [m], r0 the global x of the stance foot."""
-    return r0 + l1 * np.sin(q1)
-
-
-def hip_velocity(q1, dq1, l1):
-    """x_hip_dot = l1 cos(q1) q1_dot [m/s], the forward hip velocity."""
-    return l1 * np.cos(q1) * dq1
-
-
-def motor_powers(u1, u2, dq1, dq2, dq3):
-    """(P1, P2) = (u1 (dq1 - dq3), u2 (dq2 - dq3)) [W]: the hip motors' power (dq . B u, B of eq. 4)."""
-    return u1 * (dq1 - dq3), u2 * (dq2 - dq3)
 
 
 def saturate(value, limit):
@@ -179,13 +171,16 @@ def event_value(which, x, model, rules):
     return torso_fall_margin_kernel(x[2], rules[R_TORSO_FALL_ANGLE])
 
 
-def has_fallen(q, model: np.ndarray, rules: HybridRules = COURSE_RULES) -> bool:
-    """True when configuration q is past the fall rule (hip below the fall height or torso tipped)."""
-    return bool(hip_fall_margin(q[0], model[P_L1], rules.fall_hip_fraction) < 0
+def has_fallen(q, params: BipedParams | None = None, rules: HybridRules = COURSE_RULES) -> bool:
+    """True when configuration q [rad] is past the fall rule: hip below ``rules.fall_hip_fraction * l1`` or
+    torso tipped over (``|q3| >= rules.torso_fall_angle``)."""
+    q = np.asarray(q, dtype=float)
+    return bool(hip_fall_margin(q[0], params_or_default(params).l1, rules.fall_hip_fraction) < 0
                 or torso_fall_margin(q[2], rules.torso_fall_angle) <= 0)
 
 
 __all__ = [
-    "COURSE_RULES", "EVENT_NAMES", "GROUND_FALL_RULES", "HybridRules", "event_value", "has_fallen",
-    "hip_fall_margin", "hip_velocity", "hip_x", "impact_event", "motor_powers", "saturate", "step_length", "torso_fall_margin",
+    "COURSE_RULES", "EVENT_NAMES", "GROUND_FALL_RULES", "HybridRules", "INPUT_MATRIX", "event_value",
+    "has_fallen", "hip_fall_margin", "hip_velocity", "hip_x", "impact_event", "motor_powers", "saturate",
+    "step_length", "swing_foot_height", "torso_fall_margin",
 ]

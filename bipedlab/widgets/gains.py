@@ -219,9 +219,8 @@ class VelocityArtists:
         return (self.velocity, self.means, self.impacts, self.target, self.message)
 
     def update(self, solution: Solution, metrics: GaitMetrics, target: float | None = None) -> None:
-        p = solution.params
         steps = solution.steps
-        v = [p.l1 * np.cos(s.q[:, 0]) * s.dq[:, 0] for s in steps]
+        v = [s.hip_velocity for s in steps]
         self.velocity.set_data(*_with_breaks([s.t for s in steps], v))
         done = [(s, m) for s, m in zip(steps, metrics.step_mean_velocities) if s.t_impact is not None
                 or not metrics.fell]  # no "mean" for the step that fell
