@@ -35,6 +35,7 @@ import sympy as sp
 
 from bipedlab.analysis.energetics import as_pushes
 from bipedlab.params import BipedParams
+from bipedlab.simulation.inputs import push_is_active
 from bipedlab.simulation.results import Solution
 from bipedlab.three_link.dynamics import MASS_POINTS, forward_dynamics_kernel
 from bipedlab.three_link.impact import impact_map
@@ -211,7 +212,7 @@ def active_push_force(pushes, t: float, point: str) -> np.ndarray:
     apply them) [N]."""
     force = np.zeros(2)
     for push in pushes:
-        if push.point == point and push.start <= t < push.end:
+        if push.point == point and push_is_active(push.start, push.end, t):
             force += push.force
     return force
 

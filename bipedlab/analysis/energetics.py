@@ -53,6 +53,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bipedlab.analysis.metrics import analyse
+from bipedlab.controllers.base import torque_function
 from bipedlab.params import BipedParams
 from bipedlab.simulation.inputs import Push, push_table
 from bipedlab.simulation.results import Solution, Step
@@ -308,9 +309,7 @@ def energy_balance(solution: Solution, *, controller=None, push=None) -> EnergyB
     p = solution.params
     torques = None
     if controller is not None:
-        from bipedlab.simulation.reference_engine import python_torques  # the simulation's saturated law
-
-        torques = python_torques(controller, p)
+        torques = torque_function(controller, p)  # the simulation's saturated law
     columns = {name: [] for name in ("motor", "positive", "push", "clearance", "impact", "kinetic", "potential",
                                      "length")}
     for step in solution.steps:

@@ -87,6 +87,14 @@ def push_table(push) -> np.ndarray:
                     dtype=np.float64).reshape(len(pushes), 5)
 
 
+def push_is_active(start, end, t):
+    """The one rule of when a push acts: over start <= t < end [s]."""
+    return start <= t < end
+
+
+push_is_active_kernel = njit(cache=True, nogil=True, inline="always")(push_is_active)
+
+
 @njit(cache=True, nogil=True)
 def add_push_torques(t, x, model, pushes, J, tau):
     """tau += J_p(q)^T F for every push row active at time t (start <= t < end), J_p the (x, z) rows of
@@ -95,7 +103,7 @@ def add_push_torques(t, x, model, pushes, J, tau):
     this one function."""
     have_jacobian = False
     for k in range(pushes.shape[0]):
-        if pushes[k, PUSH_START] <= t < pushes[k, PUSH_END]:
+        if push_is_active_kernel(pushes[k, PUSH_START], pushes[k, PUSH_END], t):
             if not have_jacobian:
                 task_jacobian(x, model, J)
                 have_jacobian = True
