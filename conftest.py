@@ -1,11 +1,33 @@
-"""Test-session set-up shared by the unit tests and the notebooks run under nbval.
+"""Test-session set-up shared by the unit tests and the notebooks.
 
 * The notebooks take their fast path (``BIPEDLAB_FAST=1``: same code, smaller optimisation budgets)
-  unless the caller chose otherwise: ``BIPEDLAB_FAST=0 pytest`` executes the full runs. The kernels that
-  nbval starts inherit this environment.
-* Figures render off-screen.
+  unless the caller chose otherwise: ``BIPEDLAB_FAST=0 pytest`` executes the full runs. The notebook
+  kernels inherit this environment.
+* Figures of the unit tests render off-screen (Agg). The notebooks choose the inline backend themselves
+  (``%matplotlib inline`` in their first code cell), so their figures are in their outputs under any
+  ``MPLBACKEND``; ``tests/test_notebook_figures.py`` counts them.
+* Every notebook in ``notebooks/`` is one test, ``notebooks/NN_x.ipynb::run`` (marked ``notebook`` and
+  ``slow``). It is executed once per session with nbclient, in a kernel of this interpreter, next to the
+  notebook (as a student runs it); the first cell that raises fails the test, and the failure shows that
+  cell and its traceback. The executed copy (outputs and widget state) is written to ``build/notebooks/``
+  (git-ignored): the course site (``tests/test_book.py``) is built from those copies and the figure
+  test reads them, so no notebook runs twice.
+* The executions start in one background thread as soon as collection ends, one kernel at a time, while
+  the unit tests run in this process: the notebooks use the second core. The tests that wait for them
+  (the notebooks, then the tests that use the ``notebook_runner`` fixture) are moved to the end.
 """
+from __future__ import annotations
+
 import os
+import queue
+import re
+import threading
+import time
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
 
 os.environ.setdefault("BIPEDLAB_FAST", "1")
 os.environ.setdefault("MPLBACKEND", "Agg")
@@ -19,3 +41,169 @@ try:
     settings.load_profile("bipedlab")
 except ImportError:  # hypothesis is a test dependency; without it only the property tests are missing
     pass
+
+ROOT = Path(__file__).resolve().parent
+NOTEBOOK_DIR = ROOT / "notebooks"
+EXECUTED_DIR = ROOT / "build" / "notebooks"
+CELL_TIMEOUT = 600  # [s] per cell; the slowest fast-path cell takes about a minute on a busy 2-core machine
+ANSI_ESCAPE = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")  # the kernel colours its tracebacks; CI logs are plain
+
+
+def course_notebooks() -> list[Path]:
+    """The notebooks of the course, in chapter order (the file names start with the chapter number)."""
+    return sorted(NOTEBOOK_DIR.glob("*.ipynb"))
+
+
+@dataclass(frozen=True)
+class NotebookRun:
+    """One execution of a notebook: where its executed copy is, how long it took, what went wrong."""
+
+    source: Path
+    executed: Path  # written even when a cell failed (the outputs up to that cell), unless unreadable
+    seconds: float  # wall-clock time of the execution, kernel start included
+    error: str | None  # the failing cell and its traceback; None when every cell ran
+
+
+def execute_notebook(source: Path, out_dir: Path, cell_timeout: float) -> NotebookRun:
+    """Execute ``source`` top to bottom in a fresh kernel whose working directory is the notebook's folder."""
+    import nbformat
+    from nbclient import NotebookClient
+    from nbclient.exceptions import CellExecutionError, CellTimeoutError, DeadKernelError
+
+    executed = out_dir / source.name
+    error = None
+    start = time.perf_counter()
+    try:
+        notebook = nbformat.read(source, as_version=4)
+        client = NotebookClient(notebook, timeout=cell_timeout, resources={"metadata": {"path": str(source.parent)}})
+        try:
+            client.execute()
+        finally:  # the outputs up to a failing cell help to read its traceback
+            out_dir.mkdir(parents=True, exist_ok=True)
+            nbformat.write(notebook, executed)
+    except (CellExecutionError, CellTimeoutError, DeadKernelError) as failure:
+        error = ANSI_ESCAPE.sub("", str(failure))
+    except Exception:  # the kernel did not start, an unreadable notebook, ...: report it, never hang the session
+        error = traceback.format_exc()
+    seconds = time.perf_counter() - start
+    return NotebookRun(source=source, executed=executed, seconds=seconds, error=error)
+
+
+class NotebookRunner:
+    """Executes notebooks in one background thread, each at most once per session, in the order requested."""
+
+    def __init__(self, out_dir: Path, cell_timeout: float):
+        self.out_dir = out_dir
+        self.cell_timeout = cell_timeout
+        self.runs: dict[Path, NotebookRun] = {}
+        self._finished: dict[Path, threading.Event] = {}
+        self._todo: queue.Queue[Path] = queue.Queue()
+        self._lock = threading.Lock()
+        self._worker: threading.Thread | None = None
+
+    def request(self, sources) -> None:
+        """Queue the notebooks not queued yet; returns at once."""
+        with self._lock:
+            for source in sources:
+                if source not in self._finished:
+                    self._finished[source] = threading.Event()
+                    self._todo.put(source)
+            if self._worker is None and self._finished:
+                # daemon: an interrupted session does not wait for the notebook that is running
+                self._worker = threading.Thread(target=self._work, name="notebook-runner", daemon=True)
+                self._worker.start()
+
+    def result(self, source: Path) -> NotebookRun:
+        """The run of ``source``, waiting for it (and queueing it if nobody asked before)."""
+        self.request([source])
+        self._finished[source].wait()
+        return self.runs[source]
+
+    def _work(self) -> None:
+        while True:
+            source = self._todo.get()
+            self.runs[source] = execute_notebook(source, self.out_dir, self.cell_timeout)
+            self._finished[source].set()
+
+
+RUNNER = pytest.StashKey[NotebookRunner]()
+
+
+class NotebookError(Exception):
+    """A cell of a notebook raised (or timed out); the message shows the cell and its traceback."""
+
+
+class NotebookItem(pytest.Item):
+    """A notebook executed top to bottom: it passes when no cell raises."""
+
+    def runtest(self) -> None:
+        run = self.config.stash[RUNNER].result(self.path)
+        if run.error is not None:
+            raise NotebookError(f"{self.path.name} (executed copy: {run.executed}):\n{run.error}")
+
+    def repr_failure(self, excinfo, style=None):
+        if isinstance(excinfo.value, NotebookError):
+            return str(excinfo.value)
+        return super().repr_failure(excinfo, style)
+
+    def reportinfo(self):
+        return self.path, None, f"notebook {self.path.name}"
+
+
+class NotebookFile(pytest.File):
+    def collect(self):
+        item = NotebookItem.from_parent(self, name="run")
+        item.add_marker(pytest.mark.notebook)
+        item.add_marker(pytest.mark.slow)
+        yield item
+
+
+def pytest_configure(config):
+    config.stash[RUNNER] = NotebookRunner(EXECUTED_DIR, CELL_TIMEOUT)
+
+
+def pytest_collect_file(file_path, parent):
+    if file_path.suffix == ".ipynb" and file_path.parent == NOTEBOOK_DIR:
+        return NotebookFile.from_parent(parent, path=file_path)
+    return None
+
+
+@pytest.fixture(scope="session")
+def notebook_runner(pytestconfig) -> NotebookRunner:
+    """The session's notebook executions: ``notebook_runner.result(path)`` is the run of one notebook."""
+    return pytestconfig.stash[RUNNER]
+
+
+def _needed_notebooks(item) -> list[Path]:
+    """The notebooks a selected test waits for: its own, the one it is parametrised with, or all of them."""
+    if isinstance(item, NotebookItem):
+        return [item.path]
+    if "notebook_runner" not in getattr(item, "fixturenames", ()):
+        return []
+    params = getattr(getattr(item, "callspec", None), "params", {})
+    named = [value for value in params.values() if isinstance(value, Path) and value.suffix == ".ipynb"]
+    return named or course_notebooks()
+
+
+@pytest.hookimpl(trylast=True)  # after -m/-k/--deselect have removed what does not run
+def pytest_collection_modifyitems(session, config, items):
+    waiting = {id(item): _needed_notebooks(item) for item in items}
+    # notebook tests first among the waiting ones (in chapter order), the tests reading their copies last
+    rank = {id(item): (0 if not waiting[id(item)] else 1 if isinstance(item, NotebookItem) else 2) for item in items}
+    items.sort(key=lambda item: rank[id(item)])  # stable: the order within each group is kept
+    if config.option.collectonly:
+        return
+    runner = config.stash[RUNNER]
+    for item in items:
+        runner.request(waiting[id(item)])
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    runs = config.stash[RUNNER].runs
+    if not runs:
+        return
+    terminalreporter.section("notebook executions (background, one kernel at a time)")
+    for run in sorted(runs.values(), key=lambda r: r.source.name):
+        state = "ok" if run.error is None else "FAILED"
+        terminalreporter.write_line(f"{run.seconds:7.1f} s  {run.source.name}  {state}  -> {run.executed}")
+    terminalreporter.write_line(f"{sum(r.seconds for r in runs.values()):7.1f} s  in total")
