@@ -32,6 +32,7 @@ def test_step_metrics(walk):
     assert m.min_velocity <= m.mean_velocity <= m.max_velocity
 
 
+@pytest.mark.slow
 def test_effort_of_a_constant_torque_is_its_closed_form():
     # u = (c, c) at every sample: effort = N * 2 c^2 / (2 T U_max) with N samples over T seconds
     c = 4.0
@@ -45,6 +46,7 @@ def test_effort_of_a_constant_torque_is_its_closed_form():
     assert m.cost_of_transport == pytest.approx(m.effort / m.distance)
 
 
+@pytest.mark.slow
 def test_a_walker_that_does_not_advance_has_infinite_cost_of_transport():
     m = analyse(simulate([0.0, 0.0, 0.0], [0.0, 0.0, 0.0], None, 1))
     assert m.distance == 0.0 and m.cost_of_transport == np.inf and m.num_steps == 0

@@ -17,6 +17,7 @@ def random_q(rng, n=5):
     return [np.concatenate((rng.uniform(-1, 1, 2), rng.uniform(-1.2, 1.2, 3))) for _ in range(n)]
 
 
+@pytest.mark.slow
 def test_mass_matrix_symmetric_positive_definite_with_rods():
     for q in random_q(RNG, 8) + [np.zeros(5)]:
         M = c.mass_matrix(q, RODS)
@@ -106,6 +107,7 @@ def test_coriolis_skew_property():
         assert np.allclose(S, -S.T, atol=1e-6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("params", [RODS, POINT], ids=["rods", "point"])
 def test_energy_conserved_in_flight_without_torque(params):
     """High above the ground (no contact force) with u = 0, T + V is conserved (rel. 1e-7 over 0.5 s)."""

@@ -78,6 +78,7 @@ def test_model_torque_limit_applies_to_every_law():
     assert sol.status in tuple(StopReason)
 
 
+@pytest.mark.slow
 def test_every_pointer_law_shares_one_compiled_engine():
     """A law outside the registry runs through its function pointer in one engine variant per combination
     of inputs; the engine is never specialised to a law (that would compile a whole engine per law)."""

@@ -67,6 +67,7 @@ def test_mdot_minus_two_c_is_skew_symmetric(q, dq):
     np.testing.assert_allclose(N, -N.T, atol=1e-7)
 
 
+@pytest.mark.slow
 @given(configs, rates, st.tuples(st.floats(-30, 30), st.floats(-30, 30)).map(np.array))
 def test_forward_dynamics_solves_the_equation_of_motion(q, dq, u):
     ddq = forward_dynamics(q, dq, u)
@@ -82,6 +83,7 @@ def test_input_matrix_is_the_virtual_work_of_the_hip_motors():
         assert (input_matrix() @ u) @ dq == pytest.approx(u[0] * (dq[0] - dq[2]) + u[1] * (dq[1] - dq[2]))
 
 
+@pytest.mark.slow
 def test_passive_swing_conserves_energy_tightly():
     x0 = np.array([0.2, -0.2, 0.1, 1.0, 0.0, 0.0])
     sol = solve_ivp(swing_rhs(), (0.0, 1.0), x0, method="DOP853", rtol=1e-11, atol=1e-12, dense_output=True)
@@ -92,6 +94,7 @@ def test_passive_swing_conserves_energy_tightly():
 @settings(max_examples=15)
 @given(st.tuples(st.floats(-0.5, 0.5), st.floats(-0.5, 0.5), st.floats(-0.5, 0.5)),
        st.tuples(st.floats(-2, 2), st.floats(-2, 2), st.floats(-2, 2)))
+@pytest.mark.slow
 def test_passive_swing_conserves_energy_from_any_start(q0, dq0):
     x0 = np.array([*q0, *dq0])
     sol = solve_ivp(swing_rhs(), (0.0, 0.25), x0, method="DOP853", rtol=1e-11, atol=1e-12)

@@ -85,6 +85,7 @@ def random_walkers():
     return walking, others
 
 
+@pytest.mark.slow
 def test_random_walking_initial_conditions_agree(random_walkers):
     walking, others = random_walkers
     for q0, dq0, ref in walking + others:
@@ -103,6 +104,7 @@ def test_random_walking_initial_conditions_agree(random_walkers):
         (None, (0.05, 0.3, 0.0), (4.0, 0.0, 0.0), StopReason.FELL),  # hip reaches the ground in step 4
     ],
 )
+@pytest.mark.slow
 def test_falls_and_standing_agree(controller, q0, dq0, status):
     a = simulate(q0, dq0, controller, 10, engine="scipy")
     b = simulate(q0, dq0, controller, 10, engine="compiled")
@@ -235,6 +237,7 @@ def test_python_law_is_run_as_written_or_refused(monkeypatch):
 
 # ------------------------------------------------------------------------------ pushes, sampled control
 
+@pytest.mark.slow
 def test_push_agrees_and_matters():
     from bipedlab import Push
 
@@ -248,6 +251,7 @@ def test_push_agrees_and_matters():
     assert not np.allclose(free.q[-50:], b.q[-50:])
 
 
+@pytest.mark.slow
 def test_push_on_each_point_enters_as_jacobian_transpose():
     """tau = J^T F: a vertical pull on the torso tip, hip and swing foot each changes q_ddot as predicted."""
     from bipedlab import Push
@@ -273,6 +277,7 @@ def test_push_on_each_point_enters_as_jacobian_transpose():
         np.testing.assert_array_equal(outside, base)
 
 
+@pytest.mark.slow
 def test_sampled_control_agrees_and_holds_torques():
     from bipedlab import SampledControl
 

@@ -246,6 +246,7 @@ METHOD_NAMES = ["explicit_euler", "semi_implicit_euler", "rk4"]
     t_end=st.sampled_from([1.0, 5.0]) | floats | wrong,
     t0=st.just(0.0) | floats,
 )
+@pytest.mark.slow
 @example(method="rk4", x0=[-5.0, 0.0], dt=1e-12, t_end=5.0, t0=0.0)  # 7 TiB of states
 @example(method="rk4", x0=[-5.0, 0.0], dt=1e6, t_end=5.0, t0=0.0)  # far past the limit: warns
 def test_integrate(method, x0, dt, t_end, t0):
@@ -268,6 +269,7 @@ def test_integrate(method, x0, dt, t_end, t0):
     min_dt=st.none() | floats,
     max_dt=st.none() | floats,
 )
+@pytest.mark.slow
 @example(method="rk4", problem=None, tol=1e-12, xtol=0.0, min_dt=None, max_dt=None)  # looped forever
 @example(method="rk4", problem=None, tol=1e-12, xtol=math.nan, min_dt=None, max_dt=None)
 def test_stability_limit(method, problem, tol, xtol, min_dt, max_dt):
@@ -292,6 +294,7 @@ def test_stability_limit(method, problem, tol, xtol, min_dt, max_dt):
     torso_value=floats | vectors(2),
     tol=st.just(1e-9) | floats | wrong,
 )
+@pytest.mark.slow
 @example(swing_foot=[0.3, 0.0], hip=None, torso="angle", torso_value=0.0, tol=math.nan)
 def test_inverse_kinematics(swing_foot, hip, torso, torso_value, tol):
     kwargs = {"torso_angle": torso_value} if torso == "angle" else {"torso_tip": torso_value}
@@ -326,6 +329,7 @@ MODEL_FUNCTIONS = {
 }
 
 
+@pytest.mark.slow
 @fuzz_settings(150)
 @given(name=st.sampled_from(sorted(MODEL_FUNCTIONS)), q=vectors(3) | near(COURSE_Q0), dq=vectors(3) | near(COURSE_DQ0))
 @example(name="kinetic_energy_loss", q=[1e300, 0.0, 0.0], dq=[1e300, 0.0, 0.0])  # returned NaN
@@ -417,6 +421,7 @@ def test_simulate_extreme_params(field, scale, engine):
     check(bounded(call), SIM_NAMES, f"simulate(..., params={params}, engine={engine!r})")
 
 
+@pytest.mark.slow
 @fuzz_settings(2)
 @given(engine=st.sampled_from(["compiled", "scipy"]))
 def test_simulate_stiff_but_valid_params(engine):
@@ -590,6 +595,7 @@ class _Started(Exception):
                            "abc", "/nonexistent/x.gif", "walk.jpg", "/", "walk"])
     | st.text(max_size=12) | st.floats(allow_nan=True, allow_infinity=True).map(repr),
 )
+@pytest.mark.slow
 @example(option="--speed", value="inf")
 @example(option="--dpi", value="1e6")
 @example(option="--steps", value="1000000")

@@ -152,6 +152,7 @@ def test_explicit_euler_energy_grows_geometrically():
     assert COURSE.energy(res.x[-1]) > 1e30 * COURSE.energy(COURSE.x0)
 
 
+@pytest.mark.slow
 def test_semi_implicit_euler_energy_bounded_over_1000_periods():
     dt = 0.05
     n_steps = round(1000 * COURSE.period / dt)  # a whole number of equal steps (no shortened last step)

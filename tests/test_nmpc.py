@@ -37,6 +37,7 @@ def test_detect_touchdowns_counts_alternating_forward_steps():
     assert flight == 0.0
 
 
+@pytest.mark.slow
 def test_report_nmpc_fixed_legs_runs_and_takes_no_step():
     """Three solves of the report's formulation from standing: no fall, no forward step, IPOPT iterates."""
     controller = nmpc.ReportNMPC()
@@ -49,6 +50,7 @@ def test_report_nmpc_fixed_legs_runs_and_takes_no_step():
     assert np.all(result.w[:, 2:] == 0.0)  # fixed legs
 
 
+@pytest.mark.slow
 def test_walking_nmpc_short_run_stays_up_and_moves_forward():
     controller = nmpc.WalkingNMPC()
     result = nmpc.closed_loop(controller, 12 * controller.dt)
@@ -132,6 +134,7 @@ def test_compiled_nlp_is_cached_under_the_hash_of_its_source(tmp_path, monkeypat
     assert not other.cached and other.library != info.library
 
 
+@pytest.mark.slow
 def test_compiled_walking_nmpc_matches_the_virtual_machine():
     """The default (compiled, cached) controller and CasADi's virtual machine solve the same NLP: solved to
     convergence from the standing start, the same first input; weights are NLP parameters, so a controller

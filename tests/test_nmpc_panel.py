@@ -53,6 +53,7 @@ def test_gallery_slider_shows_each_precomputed_run(short_runs):
         npn.gallery_panel({})
 
 
+@pytest.mark.slow
 def test_animation_marks_the_loaded_feet_and_follows_the_hip(short_runs):
     r = short_runs[0.45]
     anim = npn.animate_run(r.t, r.x, r.forces, r.params, fps=200.0, touchdowns=r.touchdowns)

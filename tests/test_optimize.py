@@ -160,6 +160,7 @@ def _de_run(workers):
                          workers=workers, progress=False)
 
 
+@pytest.mark.slow
 def test_serial_pool_and_dask_give_the_same_result():
     distributed = pytest.importorskip("dask.distributed")
     serial = _de_run(1)

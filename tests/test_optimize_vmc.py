@@ -34,6 +34,7 @@ def test_falls_and_bad_vectors_score_the_penalty():
         VMCObjective(push=(100.0, 0.0))
 
 
+@pytest.mark.slow
 def test_push_requirement():
     push = Push((400.0, 0.0), start=0.8)
     pushed = VMCObjective(num_steps=30, push=push).evaluate(VMCOscillators())
@@ -56,6 +57,7 @@ def test_bounds_contain_the_report_sets():
         assert np.all((lower <= c.parameter_vector()) & (c.parameter_vector() <= upper))
 
 
+@pytest.mark.slow
 def test_velocity_target_within_5_mm_per_s_in_400_evaluations():
     objective = VMCObjective(w1=1.0, w3=0.0, target_velocity=0.6, num_steps=20)
     result = optimize_vmc(objective, "multi-start", max_evaluations=400, workers=2, progress=False, seed=0)

@@ -78,6 +78,7 @@ def test_push_threshold_errors(walk):
         push_threshold(VirtualConstraintPD(kp1=0.0, kd1=0.0), 1, onset=0.5)
 
 
+@pytest.mark.slow
 def test_noise_tolerance_small_case_is_reproducible_and_consistent():
     kwargs = dict(coordinates=("q3",), sigma_max=(1.0,) * 6, grid=5, refine=2, seeds=3, required=2, num_steps=8,
                   workers=1)

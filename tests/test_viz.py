@@ -110,6 +110,7 @@ def test_gif_save_is_readable(walk, tmp_path):
         assert im.info["duration"] == pytest.approx(anim.interval_ms, abs=10)
 
 
+@pytest.mark.slow
 def test_jshtml_and_repr(walk):
     anim = viz.animate(walk, skip=50, dpi=30)
     html = anim._repr_html_()

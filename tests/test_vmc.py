@@ -166,6 +166,7 @@ def test_opposite_gate_sign_falls_and_report_sign_walks():
 @pytest.mark.parametrize("engine, controller", [
     ("compiled", VMCOscillators()), ("scipy", VMCOscillators()), ("compiled", VMCOscillators.report_initial())],
     ids=["optimised-compiled", "optimised-scipy", "initial-compiled"])
+@pytest.mark.slow
 def test_report_sets_walk_100_steps_from_the_course_start(engine, controller):
     run = simulate(COURSE_Q0, COURSE_DQ0, controller, 100, engine=engine)
     assert run.status is StopReason.COMPLETED and run.num_impacts == 100

@@ -6,6 +6,8 @@
 # it you get the full runs. The outputs are cached per notebook (docs/book/_build/.jupyter_cache): only a
 # notebook whose code changed runs again; `jupyter-book clean --all docs/book` forgets them (e.g. to switch between fast and full outputs).
 # `notebooks` here is a link to the repository's notebooks/ folder, so the book has no copy of its own.
+# The test session builds the book too (tests/test_book.py), from the notebooks it has just executed (one run
+# each, conftest.py) with `execute_notebooks` switched off, so CI executes every notebook once.
 title: "bipedlab: walking with a three-link biped"
 author: the bipedlab contributors
 copyright: "2026"
