@@ -19,6 +19,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import yaml  # jupyterlab's (jupyter-events) dependency, so installed with the course
 
 from bipedlab.config import fast_mode
 
@@ -33,7 +34,7 @@ def _in_ci() -> bool:
     return os.environ.get("CI", "").strip().lower() in {"true", "1", "yes"}
 
 
-def _book_source(executed: dict[str, Path], root: Path, yaml) -> Path:
+def _book_source(executed: dict[str, Path], root: Path) -> Path:
     """A copy of the repository made of links, whose ``docs/book/notebooks`` holds the executed notebooks.
 
     Everything else is a link to the repository, so the book's relative paths (``../../README.md``,
@@ -68,14 +69,12 @@ def book(tmp_path_factory, notebook_runner):
         if _in_ci():
             pytest.fail(reason + " -- CI=true, so this is an error")
         pytest.skip(reason)
-    import yaml  # installed with jupyter-book
-
     runs = [notebook_runner.result(path) for path in sorted((REPO / "notebooks").glob("*.ipynb"))]
     failed = [run.source.name for run in runs if run.error is not None]
     if failed:
         pytest.fail(f"no book without the notebooks: {', '.join(failed)} failed (see their own tests)")
     work = tmp_path_factory.mktemp("book")
-    source = _book_source({run.source.name: run.executed for run in runs}, work / "source", yaml)
+    source = _book_source({run.source.name: run.executed for run in runs}, work / "source")
     out = work / "out"
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(REPO), os.environ.get("PYTHONPATH")])))
     # the console script `jupyter-book`, run with this interpreter
