@@ -75,6 +75,7 @@ def test_parameter_arrays_broadcast_against_one_state():
     np.testing.assert_array_equal(single.solutions[0].q, result.solutions[0].q)
 
 
+@pytest.mark.slow
 def test_controller_list_params_list_and_python_controller():
     pd = VirtualConstraintPD()
     heavy = BipedParams(m3=15.0)

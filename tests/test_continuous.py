@@ -146,6 +146,7 @@ def test_ground_force_law():
     assert np.all(c.ground_forces(slip, p)[:, 0] < -1.0)
 
 
+@pytest.mark.slow
 def test_passive_drop_feet_neither_slip_nor_sink():
     """Figure 18: dropped from 2 cm with u = 0 the feet land, stay within a few mm and do not bounce."""
     x0 = c.standing_state(RODS, q_legs=0.2, settle=False)

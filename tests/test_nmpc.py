@@ -151,6 +151,7 @@ def test_compiled_walking_nmpc_matches_the_virtual_machine():
     assert np.allclose(a.w, b.w, rtol=1e-3, atol=1e-3)  # the same optimum, to the solver's tolerance
 
 
+@pytest.mark.slow
 def test_no_compiler_falls_back_to_the_virtual_machine_with_a_warning(monkeypatch):
     from bipedlab.controllers import casadi_compile
 
