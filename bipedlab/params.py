@@ -1,11 +1,11 @@
 """Model parameters of the three-link biped (docs/model.md, "Three-link biped")."""
 from __future__ import annotations
 
-import math
-import numbers
 from dataclasses import dataclass, fields
 
 import numpy as np
+
+from bipedlab.validation import instance, real_number
 
 MASS_RANGE = (0.01, 1000.0)  # [kg]
 LENGTH_RANGE = (0.01, 10.0)  # [m]
@@ -30,7 +30,8 @@ class BipedParams:
         Saturation of each hip torque, |u_i| <= torque_limit [N m]; also the U_max of the effort metric
         (report eq. 14).
 
-    Accepted ranges (edges included; anything else, a bool or a string is a ValueError naming the field):
+    Accepted ranges (edges included; a value outside is a ValueError, a bool, a string or another
+    non-number a TypeError, each naming the field and its range):
 
     * masses m1, m2, m3 in [0.01, 1000] kg: from a 10 g toy walker to a one-tonne machine. Below, the
       default gains act on a vanishing inertia and the swing phase becomes so stiff that the adaptive
@@ -58,19 +59,8 @@ class BipedParams:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            value = getattr(self, f.name)
-            # numbers only: True would silently become 1 kg and "7" 7 kg
-            if isinstance(value, (bool, str, bytes)) or not isinstance(value, numbers.Real):
-                raise ValueError(f"BipedParams.{f.name} must be a real number, got {value!r}")
-            number = float(value)
-            if not math.isfinite(number) or number <= 0.0:
-                raise ValueError(f"BipedParams.{f.name} must be finite and positive, got {value!r}")
             low, high, unit = _RANGES[f.name]
-            if not low <= number <= high:
-                raise ValueError(
-                    f"BipedParams.{f.name} must be in [{low:g}, {high:g}] {unit}, got {value!r} "
-                    f"(the physically sensible range, see the BipedParams docstring)"
-                )
+            number = real_number(getattr(self, f.name), f"BipedParams.{f.name}", low=low, high=high, unit=unit)
             object.__setattr__(self, f.name, number)
 
     def as_array(self) -> np.ndarray:
@@ -91,3 +81,10 @@ _RANGES = {
 }
 
 DEFAULT_PARAMS = BipedParams()
+
+
+def params_or_default(params: BipedParams | None) -> BipedParams:
+    """``params``, or the course defaults for None; a TypeError for anything else."""
+    if params is None:
+        return DEFAULT_PARAMS
+    return instance(params, "params", BipedParams)

@@ -1,67 +1,155 @@
-"""Input checks shared by the public functions: bad input gets a clear error, never a silent NaN."""
+"""The one home of input checks: every public function and dataclass checks its arguments here.
+
+The rule, the same everywhere:
+
+* a **TypeError** for a wrong type: a bool, a string, None or a complex number where a real number is
+  wanted, a float with a fraction where a count is wanted, another class where an instance is wanted;
+* a **ValueError** for a wrong value: non-finite, out of the accepted range, wrong shape, not among the
+  options;
+* the message names the argument as its caller knows it (``BipedParams.m1``, ``num_steps``) and states
+  the accepted type or range, then what it got::
+
+      BipedParams.m1 must be a real number in [0.01, 1000] kg, got 1e+300
+      BipedParams.m1 must be a real number in [0.01, 1000] kg, got bool True
+      num_steps must be an integer in [1, 1000], got 0
+      engine must be one of ('auto', 'compiled', 'scipy'), got 'fast'
+
+NumPy scalars are accepted wherever Python numbers are (``np.int64(16)``, ``np.float32(0.5)``); bools are
+refused even though Python counts them as integers (``True`` would silently become 1 kg). Intervals are
+written ``[a, b]`` with an edge included and ``(a, b)`` with it excluded. Never a silent NaN: a check
+returns a plain finite ``float`` / ``int`` / array or raises, and :func:`finite_result` refuses a
+computation whose inputs were valid but too large for floating point.
+"""
 from __future__ import annotations
+
+import math
+import numbers
 
 import numpy as np
 
-from bipedlab.params import BipedParams, DEFAULT_PARAMS
+
+def interval_text(low=None, high=None, *, above=None, below=None) -> str:
+    """The accepted range as text: ``[low, high]`` for included edges, ``(above, below)`` for excluded ones."""
+    left = f"[{low:g}" if low is not None else f"({above:g}" if above is not None else "(-inf"
+    right = f"{high:g}]" if high is not None else f"{below:g})" if below is not None else "inf)"
+    return f"{left}, {right}"
+
+
+def _got(value, type_error: bool) -> str:
+    """What was given: the value, and for a TypeError its type too (``bool True``, ``str '7'``)."""
+    return f"got {type(value).__name__} {value!r}" if type_error else f"got {value!r}"
+
+
+def real_number(value, name: str, *, low: float | None = None, high: float | None = None,
+                above: float | None = None, below: float | None = None, unit: str = "",
+                finite: bool = True) -> float:
+    """``value`` as a float in the accepted range.
+
+    ``low`` / ``high`` are included edges, ``above`` / ``below`` excluded ones (``above=0.0``: positive);
+    ``unit`` is appended to the range in the message. ``finite=False`` lets +-inf through (never NaN), for
+    an argument such as an end time whose infinity the caller explains itself.
+
+    TypeError for anything but a real number (bool, str, bytes, None, complex, a sequence); ValueError for
+    NaN, an infinity (unless ``finite=False``) or a value outside the range.
+    """
+    bounded = any(edge is not None for edge in (low, high, above, below))
+    wanted = "a real number" + (f" in {interval_text(low, high, above=above, below=below)}" if bounded else "")
+    wanted += f" {unit}" if unit and bounded else ""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be {wanted}, {_got(value, True)}")
+    number = float(value)
+    if math.isnan(number) or (finite and math.isinf(number)):
+        raise ValueError(f"{name} must be {wanted if bounded else 'a finite real number'}, {_got(value, False)}")
+    if ((low is not None and number < low) or (high is not None and number > high)
+            or (above is not None and number <= above) or (below is not None and number >= below)):
+        raise ValueError(f"{name} must be {wanted}, {_got(value, False)}")
+    return number
+
+
+def integer(value, name: str, *, low: int, high: int | None = None) -> int:
+    """``value`` as an int in [low, high] (``high=None``: no upper limit).
+
+    An integral float (``1e3``, ``np.float64(3.0)``) is accepted as that integer. TypeError for a bool, a
+    string, None or a float with a fraction (2.7 is no count); ValueError outside the range.
+    """
+    wanted = f"an integer in [{low}, {'inf)' if high is None else f'{high}]'}"
+    integral_float = isinstance(value, numbers.Real) and not isinstance(value, numbers.Integral) and (
+        math.isfinite(value) and float(value).is_integer())
+    if isinstance(value, (bool, np.bool_)) or not (isinstance(value, numbers.Integral) or integral_float):
+        raise TypeError(f"{name} must be {wanted}, {_got(value, True)}")
+    number = int(value)
+    if number < low or (high is not None and number > high):
+        raise ValueError(f"{name} must be {wanted}, {_got(value, False)}")
+    return number
+
+
+def positive_int(value, name: str, *, high: int | None = None) -> int:
+    """``value`` as an int >= 1 (and <= ``high``): a count of steps, evaluations, seeds ... (see :func:`integer`)."""
+    return integer(value, name, low=1, high=high)
 
 
 def as_vector(value, size: int, name: str) -> np.ndarray:
-    """``value`` as a finite float array of shape (size,), or a ValueError naming ``name``."""
-    raw = value if isinstance(value, np.ndarray) else None
-    if raw is None:
-        try:
-            raw = np.asarray(value)
-        except (TypeError, ValueError):
-            raw = None
-    if raw is not None and raw.dtype.kind in "bUSV":  # True -> 1 rad and "0.3" -> 0.3 rad would be silent
-        raise ValueError(f"{name} must be a sequence of {size} real numbers, got {value!r}")
+    """``value`` as a finite float array of shape (size,).
+
+    TypeError for entries that are not real numbers (bools: True would become 1 rad; strings: "0.3" would
+    become 0.3 rad; None, complex numbers, objects); ValueError for a wrong shape or a non-finite entry.
+    """
+    wanted = f"{name} must be a sequence of {size} real numbers"
+    if _holds_bool_or_text(value):  # np.asarray([True, 0.5]) would be [1.0, 0.5] without a trace
+        raise TypeError(f"{wanted}, got {value!r}")
     try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a sequence of {size} real numbers, got {value!r}") from None
+        raw = np.asarray(value)
+    except ValueError:  # a ragged nesting such as [[1, 2], [3]]
+        raise ValueError(f"{wanted}, got the ragged {value!r}") from None
+    if raw.dtype.kind not in "iuf":
+        try:
+            if raw.dtype.kind != "O":
+                raise TypeError
+            raw = raw.astype(float)  # exact numbers such as Fraction or Decimal
+        except (TypeError, ValueError):
+            raise TypeError(f"{wanted}, got {value!r} ({raw.dtype.name} entries)") from None
+    array = raw.astype(float)
     if array.shape != (size,):
-        raise ValueError(f"{name} must have shape ({size},), got shape {array.shape}")
+        raise ValueError(f"{wanted}, got shape {array.shape}")
     if not np.all(np.isfinite(array)):
-        raise ValueError(f"{name} must be finite, got {array.tolist()}")
+        raise ValueError(f"{wanted} (all finite), got {array.tolist()}")
     return array
 
 
-def params_or_default(params: BipedParams | None) -> BipedParams:
-    if params is None:
-        return DEFAULT_PARAMS
-    if not isinstance(params, BipedParams):
-        raise TypeError(f"params must be a BipedParams, got {type(params).__name__}")
-    return params
+def _holds_bool_or_text(value) -> bool:
+    """True for a bool or a string anywhere in a (nested) list or tuple."""
+    if isinstance(value, (list, tuple)):
+        return any(_holds_bool_or_text(entry) for entry in value)
+    return isinstance(value, (bool, np.bool_, str, bytes))
 
 
-def real_number(value, name: str, *, finite: bool = True) -> float:
-    """``value`` as a float, refusing bools, strings and other non-numbers (no silent coercion)."""
-    import numbers
+def choice(value, name: str, options: tuple):
+    """``value`` if it is one of ``options``.
 
-    if isinstance(value, (bool, np.bool_, str, bytes)) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} must be a real number, got {value!r}")
-    number = float(value)
-    if finite and not np.isfinite(number):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return number
+    TypeError when the type cannot be one of them (not a str where the options are names; a bool where
+    they are numbers); ValueError for a value of the right type that is not among them.
+    """
+    wanted = f"{name} must be one of {tuple(options)}"
+    wants_names = all(isinstance(option, str) for option in options)
+    bool_option = any(isinstance(option, (bool, np.bool_)) for option in options)
+    if (wants_names and not isinstance(value, str)) or (isinstance(value, (bool, np.bool_)) and not bool_option):
+        raise TypeError(f"{wanted}, {_got(value, True)}")
+    try:
+        found = any(value == option for option in options)
+    except (TypeError, ValueError):  # an array compares element-wise
+        raise TypeError(f"{wanted}, {_got(value, True)}") from None
+    if not found:
+        raise ValueError(f"{wanted}, {_got(value, False)}")
+    return value
 
 
-def positive_int(value, name: str) -> int:
-    """``value`` as an int >= 1; an integral float (1e3) is accepted, 2.7, True and '3' are not."""
-    import numbers
-
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} must be a positive integer, got {value!r}")
-    if isinstance(value, numbers.Integral):
-        number = int(value)
-    else:
-        if not (np.isfinite(value) and float(value).is_integer()):
-            raise ValueError(f"{name} must be a positive integer, got {value!r}")
-        number = int(value)
-    if number < 1:
-        raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    return number
+def instance(value, name: str, cls: type | tuple[type, ...]):
+    """``value`` if it is an instance of ``cls`` (a class or a tuple of classes), else a TypeError."""
+    if not isinstance(value, cls):
+        classes = cls if isinstance(cls, tuple) else (cls,)
+        wanted = " or ".join(c.__name__ for c in classes)
+        raise TypeError(f"{name} must be a {wanted}, {_got(value, True)}")
+    return value
 
 
 def finite_result(value, what: str, **inputs):

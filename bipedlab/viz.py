@@ -30,7 +30,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bipedlab.validation import as_vector, params_or_default
+from bipedlab.validation import as_vector
+from bipedlab.params import params_or_default
 from bipedlab.three_link.kinematics import forward_kinematics
 from bipedlab.params import BipedParams
 from bipedlab.simulation.hybrid import SAMPLE_PERIOD

@@ -42,13 +42,15 @@ walk (metrics-only batch runs): attracted to the cycle, another gait, a fall, or
 """
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass, field, replace
 from typing import Callable, Sequence
 
 import numpy as np
 from scipy.optimize import brentq
 
-from bipedlab.validation import params_or_default
+from bipedlab.params import params_or_default
+from bipedlab.validation import as_vector, choice, integer, positive_int, real_number
 from bipedlab.simulation.batch import simulate_many
 from bipedlab.controllers import VirtualConstraintPD
 from bipedlab.three_link.impact import impact_map
@@ -93,9 +95,7 @@ def section_q2(q1: float, q3: float = 0.0, params: BipedParams | None = None) ->
     relabelled post-impact one, q- = [q2+, q1+, q3+], and it sits exactly on the impact event.
     """
     p = params_or_default(params)
-    q1 = float(q1)
-    if not np.isfinite(q1) or abs(q1) >= np.pi / 2:
-        raise ValueError(f"q1 must be finite with |q1| < pi/2 on the post-impact section, got {q1!r}")
+    q1 = real_number(q1, "q1 (post-impact stance angle)", above=-np.pi / 2, below=np.pi / 2, unit="rad")
 
     def event(a):
         return float(impact_event_value(np.array([a, q1, q3]), p))
@@ -108,25 +108,15 @@ def section_q2(q1: float, q3: float = 0.0, params: BipedParams | None = None) ->
 
 def lift(x, params: BipedParams | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(q, dq) on the post-impact section for the section coordinates x = (q1, q3, dq1, dq2, dq3)."""
-    x = _vector(x, len(SECTION_COORDINATES), "x")
+    x = as_vector(x, len(SECTION_COORDINATES), "x")
     q = np.array([x[0], section_q2(x[0], x[1], params), x[1]])
     return q, x[2:5].copy()
 
 
 def project(q, dq) -> np.ndarray:
     """Section coordinates x = (q1, q3, dq1, dq2, dq3) of a post-impact state (q2 is dropped)."""
-    q, dq = _vector(q, 3, "q"), _vector(dq, 3, "dq")
+    q, dq = as_vector(q, 3, "q"), as_vector(dq, 3, "dq")
     return np.array([q[0], q[2], dq[0], dq[1], dq[2]])
-
-
-def _vector(value, n, name) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float).ravel()
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be {n} real numbers, got {value!r}") from None
-    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be {n} finite numbers, got {value!r}")
-    return arr
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -153,8 +143,7 @@ class ReturnMap:
     rules: HybridRules = COURSE_RULES
 
     def __post_init__(self) -> None:
-        if isinstance(self.impacts, bool) or not isinstance(self.impacts, (int, np.integer)) or self.impacts < 1:
-            raise ValueError(f"impacts must be a positive integer, got {self.impacts!r}")
+        object.__setattr__(self, "impacts", positive_int(self.impacts, "ReturnMap.impacts"))
 
     def __call__(self, x) -> np.ndarray:
         return self.many(np.atleast_2d(np.asarray(x, dtype=float)))[0]
@@ -192,8 +181,7 @@ def _batched(func) -> Callable[[np.ndarray], np.ndarray]:
 def jacobian(func, x, step: float = FD_STEP) -> np.ndarray:
     """dP/dx at x by central differences (one batch of 2 n + 1 evaluations; the centre is unused)."""
     x = np.asarray(x, dtype=float)
-    if not (np.isfinite(step) and step > 0):
-        raise ValueError(f"step must be a positive number, got {step!r}")
+    step = real_number(step, "step", above=0.0)
     n = len(x)
     pts = np.vstack([x + step * e for e in np.eye(n)] + [x - step * e for e in np.eye(n)])
     values = _batched(func)(pts)
@@ -268,13 +256,10 @@ def find_fixed_point(
 
     Either way the eigenvalues come from J (central differences, ``step``) at the returned point.
     """
-    if method not in FIXED_POINT_METHODS:
-        raise ValueError(f"method must be one of {FIXED_POINT_METHODS}, got {method!r}")
-    if isinstance(max_iterations, bool) or int(max_iterations) < 0:
-        raise ValueError(f"max_iterations must be a non-negative integer, got {max_iterations!r}")
-    if not (np.isfinite(tol) and tol > 0):
-        raise ValueError(f"tol must be a positive number, got {tol!r}")
-    x = _vector(x0, np.size(x0), "x0")
+    choice(method, "method", FIXED_POINT_METHODS)
+    max_iterations = integer(max_iterations, "max_iterations", low=0)
+    tol = real_number(tol, "tol", above=0.0)
+    x = as_vector(x0, np.size(x0), "x0")
     many = _batched(func)
     n = len(x)
     iterations = 0
@@ -365,7 +350,7 @@ def limit_cycle(
     p = params_or_default(params)
     P = ReturnMap(controller, p, workers, impacts, rules)
     x0 = (gait_start(controller, p, warmup_steps, P.impacts, rules) if x0 is None
-          else _vector(x0, len(SECTION_COORDINATES), "x0"))
+          else as_vector(x0, len(SECTION_COORDINATES), "x0"))
     cycle = find_fixed_point(P, x0, step=step, tol=tol, max_iterations=max_iterations, method=method)
     q, dq = lift(cycle.fixed_point, p)
     steps = P.steps(cycle.fixed_point[None, :])[0].steps
@@ -442,13 +427,11 @@ def basin_of_attraction(
     names = tuple(coordinates)
     if len(names) != 2 or len(set(names)) != 2 or not set(names) <= set(STATE_NAMES):
         raise ValueError(f"coordinates must be two different names from {STATE_NAMES}, got {coordinates!r}")
-    if isinstance(resolution, (int, np.integer)):
-        resolution = (int(resolution), int(resolution))
-    n0, n1 = (int(r) for r in resolution)
-    if n0 < 2 or n1 < 2:
-        raise ValueError(f"resolution must be at least 2 points per coordinate, got {resolution!r}")
-    if not (np.isfinite(tolerance) and tolerance > 0):
-        raise ValueError(f"tolerance must be a positive number, got {tolerance!r}")
+    per_coordinate = (resolution, resolution) if isinstance(resolution, numbers.Real) else tuple(resolution)
+    if len(per_coordinate) != 2:
+        raise ValueError(f"resolution must be one count or a pair of counts, got {resolution!r}")
+    n0, n1 = (integer(r, "resolution (points per coordinate)", low=2) for r in per_coordinate)
+    tolerance = real_number(tolerance, "tolerance", above=0.0)
     centre = np.concatenate([cycle.q, cycle.dq])
     idx = [STATE_NAMES.index(n) for n in names]
     if ranges is None:

@@ -15,7 +15,6 @@ threads). Results are small frozen dataclasses.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -27,7 +26,7 @@ from bipedlab.simulation.hybrid import COURSE_Q0
 from bipedlab.simulation.hybrid import simulate
 from bipedlab.simulation.inputs import STATE_NAMES, Push, SampledControl
 from bipedlab.simulation.results import Solution, StopReason
-from bipedlab.validation import real_number
+from bipedlab.validation import choice, instance, integer, positive_int, real_number
 
 IMPACTS_AFTER_PUSH = 10
 """A push is survived when the walker makes this many impacts after the push ends, without falling first."""
@@ -38,19 +37,6 @@ NOISE_STEPS = 20
 NOISE_SEEDS = 6
 NOISE_REQUIRED = 5
 """At least this many of :data:`NOISE_SEEDS` seeds must walk."""
-
-
-def _check_positive_int(name, value, minimum=1):
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
-def _check_positive(name, value):
-    number = real_number(value, name)
-    if not number > 0:
-        raise ValueError(f"{name} must be positive and finite, got {value!r}")
-    return number
 
 
 # ------------------------------------------------------------------------------------------- gait cycle
@@ -93,10 +79,9 @@ def gait_cycle(solution: Solution, *, max_period: int = 8, tol: float = 1e-3, af
     worth of post-impact states x_k (max norm over q [rad] and dq [rad/s]). Raises ValueError when the walk
     is too short or not periodic to that tolerance (simulate more steps, or loosen tol).
     """
-    if not isinstance(solution, Solution):
-        raise TypeError(f"solution must be a Solution from simulate(), got {type(solution).__name__}")
-    max_period = _check_positive_int("max_period", max_period)
-    check = _check_positive_int("check", check)
+    instance(solution, "solution", Solution)
+    max_period = positive_int(max_period, "max_period")
+    check = positive_int(check, "check")
     starts = [s for s in solution.steps[1:]]  # steps that begin with an impact
     x = np.array([np.concatenate((s.q[0], s.dq[0])) for s in starts])
     best = None
@@ -126,7 +111,7 @@ def gait_cycle(solution: Solution, *, max_period: int = 8, tol: float = 1e-3, af
 
 def step_midpoint(solution: Solution, step: int) -> float:
     """The time midpoint of step ``step`` (1-based; step 1 starts at the initial state) [s]."""
-    step = _check_positive_int("step", step)
+    step = positive_int(step, "step")
     if step > len(solution.steps) or solution.steps[step - 1].t_impact is None:
         raise ValueError(f"the walk has no complete step {step}")
     s = solution.steps[step - 1]
@@ -210,16 +195,13 @@ def push_threshold(controller, direction: int = 1, *, onset: float, duration: fl
 
     onset : absolute time the push starts [s] (e.g. :func:`step_midpoint` of step 5).
     """
-    if direction not in (1, -1):
-        raise ValueError(f"direction must be +1 (push) or -1 (pull), got {direction!r}")
-    onset = float(onset)
-    if not (math.isfinite(onset) and onset >= 0):
-        raise ValueError(f"onset must be a non-negative time in seconds, got {onset!r}")
-    duration = _check_positive("duration", duration)
-    max_force = _check_positive("max_force", max_force)
-    tol = _check_positive("tol", tol)
-    grid = _check_positive_int("grid", grid, 2)
-    impacts_after = _check_positive_int("impacts_after", impacts_after)
+    direction = choice(direction, "direction (+1 push, -1 pull)", (1, -1))
+    onset = real_number(onset, "onset", low=0.0, unit="s")
+    duration = real_number(duration, "duration", above=0.0, unit="s")
+    max_force = real_number(max_force, "max_force", above=0.0, unit="N")
+    tol = real_number(tol, "tol", above=0.0, unit="N")
+    grid = integer(grid, "grid", low=2)
+    impacts_after = positive_int(impacts_after, "impacts_after")
     num_steps = _steps_needed(controller, onset, duration, q0, dq0, params, impacts_after)
 
     def survived(magnitudes):
@@ -278,7 +260,7 @@ def push_phase_sweep(controller, *, phases: int = 8, cycle: GaitCycle | None = N
     """:func:`push_threshold` (both directions) at ``phases`` onsets equally spaced over the gait cycle
     that starts after ``after_time`` [s] (found by :func:`gait_cycle` on a 60-step walk if not given; the
     default 3 s lets the walk from the course start settle on its cycle first)."""
-    phases = _check_positive_int("phases", phases)
+    phases = positive_int(phases, "phases")
     if cycle is None:
         cycle = gait_cycle(simulate(q0, dq0, controller, 60, params), after_time=after_time)
     fractions = np.arange(phases) / phases
@@ -363,17 +345,12 @@ def noise_tolerance(controller, *, q0=COURSE_Q0, dq0=COURSE_DQ0, params: BipedPa
     the interval between the last passing value before the first failure and that failure is then refined
     by ``refine`` bisection steps, each judged on all seeds (a single-seed bisection is not reliable).
     """
-    seeds = _check_positive_int("seeds", seeds)
-    required = _check_positive_int("required", required)
-    if required > seeds:
-        raise ValueError(f"required ({required}) cannot exceed seeds ({seeds})")
-    grid = _check_positive_int("grid", grid, 2)
-    refine = _check_positive_int("refine", refine, 0)
-    num_steps = _check_positive_int("num_steps", num_steps)
-    coordinates = tuple(coordinates)
-    for c in coordinates:
-        if c not in STATE_NAMES:
-            raise ValueError(f"coordinates must be among {STATE_NAMES}, got {c!r}")
+    seeds = positive_int(seeds, "seeds")
+    required = positive_int(required, "required (of the seeds)", high=seeds)
+    grid = integer(grid, "grid", low=2)
+    refine = integer(refine, "refine", low=0)
+    num_steps = positive_int(num_steps, "num_steps")
+    coordinates = tuple(choice(c, "each of coordinates", STATE_NAMES) for c in coordinates)
     sigma_max = np.broadcast_to(np.asarray(sigma_max, dtype=float), (len(STATE_NAMES),))
     if not np.all(np.isfinite(sigma_max) & (sigma_max > 0)):
         raise ValueError(f"sigma_max must be positive, got {sigma_max}")

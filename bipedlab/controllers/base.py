@@ -119,7 +119,8 @@ class Controller:
         return np.array([getattr(self, name) for name in self.parameter_names()], dtype=np.float64)
 
     def __call__(self, q, dq, params: BipedParams | None = None) -> np.ndarray:
-        from bipedlab.validation import as_vector, params_or_default
+        from bipedlab.validation import as_vector
+        from bipedlab.params import params_or_default
 
         x = np.ascontiguousarray(np.concatenate((as_vector(q, 3, "q"), as_vector(dq, 3, "dq"))))
         model = params_or_default(params).as_array()

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bipedlab.validation import params_or_default
+from bipedlab.params import params_or_default
 from bipedlab.analysis.metrics import GaitMetrics
 from bipedlab.analysis.metrics import metrics_from_arrays
 from bipedlab.controllers import VirtualConstraintPD

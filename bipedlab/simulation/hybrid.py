@@ -19,7 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from bipedlab.validation import as_vector, params_or_default
+from bipedlab.validation import as_vector, choice, instance, positive_int
+from bipedlab.params import params_or_default
 from bipedlab.controllers.base import compiled_law_of
 from bipedlab.three_link import rules as three_link
 from bipedlab.three_link.rules import COURSE_RULES
@@ -56,31 +57,22 @@ def has_fallen(q, params: BipedParams | None = None, rules: HybridRules = COURSE
 
 
 def check_num_steps(num_steps, rules: HybridRules = COURSE_RULES) -> int:
-    """num_steps as an int, or a ValueError: a positive integer whose output fits in memory."""
-    if isinstance(num_steps, bool) or not isinstance(num_steps, (int, np.integer)) or num_steps < 1:
-        raise ValueError(f"num_steps must be a positive integer, got {num_steps!r}")
-    limit = MAX_SAMPLES // rules.grid_points
-    if num_steps > limit:
-        raise ValueError(f"num_steps = {num_steps} is too many: at most {limit} steps fit the sample budget "
-                         f"({MAX_SAMPLES:.0e} samples of {rules.grid_points} per step)")
-    return int(num_steps)
+    """num_steps as an int in [1, the steps whose output fits the sample budget MAX_SAMPLES]."""
+    return positive_int(num_steps, "num_steps", high=MAX_SAMPLES // rules.grid_points)
 
 
 def check_engine(engine) -> str:
-    if engine not in ENGINES:
-        raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
-    return engine
+    return choice(engine, "engine", ENGINES)
 
 
 def check_rules(rules) -> HybridRules:
-    if not isinstance(rules, HybridRules):
-        raise TypeError(f"rules must be a bipedlab.HybridRules, got {type(rules).__name__}")
-    return rules
+    return instance(rules, "rules", HybridRules)
 
 
 def check_controller(controller) -> None:
     if controller is not None and not callable(controller):
-        raise TypeError(f"controller must be callable as controller(q, dq) -> u, got {type(controller).__name__}")
+        raise TypeError(f"controller must be None or callable as controller(q, dq) -> u, "
+                        f"got {type(controller).__name__} {controller!r}")
 
 
 def check_start(q0, params: BipedParams, rules: HybridRules, what: str = "the initial state") -> None:

@@ -24,7 +24,8 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
-from bipedlab.validation import as_vector, finite_result, params_or_default
+from bipedlab.validation import as_vector, finite_result
+from bipedlab.params import params_or_default
 from bipedlab.three_link.kinematics import symbolic_points
 from bipedlab.three_link.kinematics import symbols
 from bipedlab.params import BipedParams

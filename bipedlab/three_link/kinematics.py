@@ -25,7 +25,8 @@ import numpy as np
 import sympy as sp
 
 from bipedlab.three_link import rules as three_link
-from bipedlab.validation import as_vector, params_or_default, real_number
+from bipedlab.validation import as_vector, real_number
+from bipedlab.params import params_or_default
 from bipedlab.params import BipedParams
 
 POINT_NAMES = ("hip", "swing_foot", "torso_tip", "stance_mass", "swing_mass", "torso_mass")

@@ -27,6 +27,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numba import njit
 
+from bipedlab.validation import positive_int, real_number
+
 # Indices of HybridRules.as_array(): what compiled code reads.
 R_SAMPLE_PERIOD, R_MAX_STEP_DURATION, R_RTOL, R_ATOL = 0, 1, 2, 3
 R_CLEARANCE_COS, R_CLEARANCE_CONST, R_FALL_HIP_FRACTION, R_TORSO_FALL_ANGLE, R_MAX_INTEGRATOR_STEPS = 4, 5, 6, 7, 8
@@ -36,6 +38,17 @@ P_M1, P_M2, P_M3, P_L1, P_L2, P_L3, P_G, P_TORQUE_LIMIT = range(8)
 
 EVENT_IMPACT, EVENT_HIP_DOWN, EVENT_TORSO_DOWN = 0, 1, 2
 EVENT_NAMES = ("impact", "hip below the fall height", "torso tipped past horizontal")
+
+
+MAX_SAMPLES_PER_STEP = 1e7
+"""Largest output grid of one step, max_step_duration / sample_period (the arrays of a step fit in memory)."""
+_RULE_RANGES = {
+    **{name: {"above": 0.0, "unit": "s"} for name in ("sample_period", "max_step_duration")},
+    **{name: {"above": 0.0} for name in ("rtol", "atol")},
+    "fall_hip_fraction": {"low": 0.0, "below": 1.0},
+    "torso_fall_angle": {"above": 0.0, "unit": "rad"},
+}
+"""Accepted range of each real-valued field of :class:`HybridRules` (none given: any finite number)."""
 
 
 @dataclass(frozen=True)
@@ -78,21 +91,16 @@ class HybridRules:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-                raise TypeError(f"HybridRules.{f.name} must be a number, got {value!r}")
-            if not math.isfinite(value):
-                raise ValueError(f"HybridRules.{f.name} must be finite, got {value!r}")
-        positive = ("sample_period", "max_step_duration", "rtol", "atol", "torso_fall_angle",
-                    "max_integrator_steps")
-        for name in positive:
-            if getattr(self, name) <= 0:
-                raise ValueError(f"HybridRules.{name} must be positive, got {getattr(self, name)!r}")
-        if not 0.0 <= self.fall_hip_fraction < 1.0:
-            raise ValueError(f"HybridRules.fall_hip_fraction must be in [0, 1), got {self.fall_hip_fraction!r}")
-        if self.max_step_duration / self.sample_period > 1e7:
-            raise ValueError("HybridRules: max_step_duration / sample_period must be at most 1e7 samples per step")
-        object.__setattr__(self, "max_integrator_steps", int(self.max_integrator_steps))
+            label, value = f"HybridRules.{f.name}", getattr(self, f.name)
+            if f.name == "max_integrator_steps":
+                checked = positive_int(value, label)
+            else:  # the clearances may be any finite length, the fall fraction is a fraction of l1
+                checked = real_number(value, label, **_RULE_RANGES.get(f.name, {}))
+            object.__setattr__(self, f.name, checked)
+        samples_per_step = self.max_step_duration / self.sample_period
+        if samples_per_step > MAX_SAMPLES_PER_STEP:
+            raise ValueError(f"HybridRules.max_step_duration / HybridRules.sample_period must be at most "
+                             f"{MAX_SAMPLES_PER_STEP:g} samples per step, got {samples_per_step:g}")
 
     @property
     def grid_points(self) -> int:

@@ -16,7 +16,8 @@ import math
 import ipywidgets as widgets
 import numpy as np
 
-from bipedlab.validation import as_vector, params_or_default
+from bipedlab.validation import as_vector
+from bipedlab.params import params_or_default
 from bipedlab.three_link.kinematics import UnreachableError
 from bipedlab.three_link.kinematics import forward_kinematics
 from bipedlab.three_link.kinematics import inverse_kinematics
