@@ -88,6 +88,13 @@ def positive_int(value, name: str, *, high: int | None = None) -> int:
     return integer(value, name, low=1, high=high)
 
 
+def boolean(value, name: str) -> bool:
+    """``value`` as a bool: True or False (``np.bool_`` too); a TypeError for 1, "yes" or None."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name} must be True or False, {_got(value, True)}")
+    return bool(value)
+
+
 def as_vector(value, size: int, name: str) -> np.ndarray:
     """``value`` as a finite float array of shape (size,).
 

@@ -69,7 +69,7 @@ def test_bad_arguments_are_value_errors():
         jacobian(lambda x: x / 2, [1.0], step=-1)
     with pytest.raises(ValueError, match="q1"):
         section_q2(np.nan)
-    with pytest.raises(ValueError, match="x must be 5"):
+    with pytest.raises(ValueError, match="x must be a sequence of 5 real numbers"):
         lift([0.1, 0.2])
 
 

@@ -1,5 +1,6 @@
 import math
 
+import numpy as np
 import pytest
 
 from bipedlab import BipedParams
@@ -16,23 +17,22 @@ def test_frozen():
 
 
 @pytest.mark.parametrize("field", ["m1", "m2", "m3", "l1", "l2", "l3", "g", "torque_limit"])
-@pytest.mark.parametrize("bad", [0.0, -1.0, math.nan, math.inf, "heavy", None])
+@pytest.mark.parametrize("bad", [0.0, -1.0, math.nan, math.inf, -math.inf])
 def test_bad_values_name_the_field(field, bad):
-    with pytest.raises(ValueError, match=field):
+    with pytest.raises(ValueError, match=rf"BipedParams.{field} must be a real number in \["):
         BipedParams(**{field: bad})
 
 
 @pytest.mark.parametrize("field", ["m1", "m2", "m3", "l1", "l2", "l3", "g", "torque_limit"])
-@pytest.mark.parametrize("bad", [True, False, "7", b"7", [7.0], 1j])
+@pytest.mark.parametrize("bad", [True, False, np.bool_(True), "7", "heavy", b"7", None, [7.0], 1j])
 def test_no_silent_coercion(field, bad):
-    # m1=True used to become 1 kg and m1="7" 7 kg: a mistyped value must be refused, not converted
-    with pytest.raises(ValueError, match=f"BipedParams.{field} must be a real number"):
+    # m1=True used to become 1 kg and m1="7" 7 kg: a mistyped value is a TypeError (as in HybridRules and
+    # every other dataclass), not a conversion
+    with pytest.raises(TypeError, match=rf"BipedParams.{field} must be a real number in \[.*, got {type(bad).__name__} "):
         BipedParams(**{field: bad})
 
 
 def test_numpy_and_int_numbers_are_accepted():
-    import numpy as np
-
     p = BipedParams(m1=np.float64(6.5), m2=np.int64(6), l3=np.float32(0.25), g=10)
     assert (p.m1, p.m2, p.g) == (6.5, 6.0, 10.0) and type(p.m2) is float and type(p.l3) is float
 

@@ -47,7 +47,7 @@ from typing import Callable
 import numpy as np
 import sympy as sp
 
-from bipedlab.validation import as_vector, real_number
+from bipedlab.validation import as_vector, choice, instance, positive_int, real_number
 from bipedlab.three_link.dynamics import christoffel_coriolis
 from bipedlab.params import DEFAULT_PARAMS, BipedParams
 
@@ -100,19 +100,13 @@ class ContinuousParams:
     damper: str = "one_sided"
 
     def __post_init__(self) -> None:
-        if not isinstance(self.biped, BipedParams):
-            raise TypeError(f"ContinuousParams.biped must be a BipedParams, got {type(self.biped).__name__}")
-        if self.inertia not in INERTIA_MODELS:
-            raise ValueError(f"ContinuousParams.inertia must be one of {INERTIA_MODELS}, got {self.inertia!r}")
-        if self.damper not in DAMPER_MODELS:
-            raise ValueError(f"ContinuousParams.damper must be one of {DAMPER_MODELS}, got {self.damper!r}")
+        instance(self.biped, "ContinuousParams.biped", BipedParams)
+        choice(self.inertia, "ContinuousParams.inertia", INERTIA_MODELS)
+        choice(self.damper, "ContinuousParams.damper", DAMPER_MODELS)
         for f in fields(self):
             if f.name in ("biped", "inertia", "damper"):
                 continue
-            value = getattr(self, f.name)
-            number = real_number(value, f"ContinuousParams.{f.name}")
-            if number <= 0.0:
-                raise ValueError(f"ContinuousParams.{f.name} must be finite and positive, got {value!r}")
+            number = real_number(getattr(self, f.name), f"ContinuousParams.{f.name}", above=0.0)
             object.__setattr__(self, f.name, number)
 
     @property
@@ -148,9 +142,7 @@ REPORT_PARAMS = ContinuousParams(inertia="point")
 def _params(params) -> ContinuousParams:
     if params is None:
         return DEFAULT_CONTINUOUS_PARAMS
-    if not isinstance(params, ContinuousParams):
-        raise TypeError(f"params must be a ContinuousParams, got {type(params).__name__}")
-    return params
+    return instance(params, "params", ContinuousParams)
 
 
 # --------------------------------------------------------------------------------------------- symbols
@@ -182,12 +174,7 @@ def symbolic_points(base: str = "com") -> dict[str, sp.Matrix]:
     base_point = sp.Matrix([q[0], q[1]])
     # eq. 33, derived: the mid-point masses give l_i / 2 (the report prints l_i).
     delta = (m3 * l3 / 2 * _e(q[4]) - m1 * l1 / 2 * _e(q[2]) - m2 * l2 / 2 * _e(q[3])) / mass
-    if base == "com":
-        hip = base_point - delta
-    elif base == "hip":
-        hip = base_point
-    else:
-        raise ValueError(f"base must be 'com' or 'hip', got {base!r}")
+    hip = base_point - delta if choice(base, "base", ("com", "hip")) == "com" else base_point
     return {
         "hip": hip,
         "foot1": hip - legs[0] * _e(q[2]),
@@ -424,8 +411,7 @@ def forward_kinematics(q, params: ContinuousParams | None = None, legs=None) -> 
 
 def point_jacobian(point: str, q, params: ContinuousParams | None = None, legs=None) -> np.ndarray:
     """d(point)/dq, shape (2, 5), for point in ``JACOBIAN_POINTS`` (the rows of the report's J, eq. 44)."""
-    if point not in JACOBIAN_POINTS:
-        raise ValueError(f"point must be one of {JACOBIAN_POINTS}, got {point!r}")
+    choice(point, "point", JACOBIAN_POINTS)
     p = _params(params)
     jac = _numeric()["jacobians"](_q(q), p.model_args(), _legs(legs, p))
     return np.asarray(jac[JACOBIAN_POINTS.index(point)], dtype=float)
@@ -445,10 +431,10 @@ def ground_forces(x, params: ContinuousParams | None = None, leg_rates=None) -> 
 
 
 def _state(x, p: ContinuousParams) -> np.ndarray:
-    arr = np.asarray(x, dtype=float) if not isinstance(x, np.ndarray) else x.astype(float)
-    if arr.shape == (10,):
-        arr = np.concatenate((arr, [p.biped.l1, p.biped.l2]))
-    return as_vector(arr, NX, "x")
+    without_legs = x.shape == (NX - 2,) if isinstance(x, np.ndarray) else isinstance(x, (list, tuple)) and len(x) == NX - 2
+    if without_legs:  # the state without L1, L2: the nominal leg lengths
+        return np.concatenate((as_vector(x, NX - 2, "x (without the leg lengths)"), [p.biped.l1, p.biped.l2]))
+    return as_vector(x, NX, "x")
 
 
 def state_derivative(x, w=None, params: ContinuousParams | None = None) -> np.ndarray:
@@ -603,10 +589,8 @@ class Plant:
     def __init__(self, params: ContinuousParams | None = None, interval: float = 0.02, samples: int = 20,
                  rtol: float = 1e-6, atol: float = 1e-8):
         ca = _casadi()
-        if not (isinstance(interval, (int, float)) and math.isfinite(interval) and interval > 0):
-            raise ValueError(f"interval must be a positive number of seconds, got {interval!r}")
-        if not (isinstance(samples, int) and samples >= 1):
-            raise ValueError(f"samples must be a positive integer, got {samples!r}")
+        interval = real_number(interval, "interval", above=0.0, unit="s")
+        samples = positive_int(samples, "samples")
         self.params = _params(params)
         self.interval = float(interval)
         self.samples = samples
@@ -675,8 +659,7 @@ def simulate_continuous(x0, controller: Callable | None = None, duration: float 
     """
     p = _params(params)
     x = _state(x0, p)
-    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
-        raise ValueError(f"duration must be a positive number of seconds, got {duration!r}")
+    duration = real_number(duration, "duration", above=0.0, unit="s")
     if controller is not None and not callable(controller):
         raise TypeError(f"controller must be callable (t, x) -> w or None, got {type(controller).__name__}")
     n = int(round(duration / control_period))
@@ -706,8 +689,7 @@ def static_depth(load: float, params: ContinuousParams | None = None) -> float:
     from scipy.optimize import brentq
 
     p = _params(params)
-    if not (math.isfinite(load) and load > 0):
-        raise ValueError(f"load must be a positive number of newtons, got {load!r}")
+    load = real_number(load, "load", above=0.0, unit="N")
 
     def residual(depth):
         return min(p.k * math.exp(p.beta * depth) * depth, p.force_limit) - load

@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bipedlab.continuous import model as cm
+from bipedlab.validation import choice, instance, integer, positive_int, real_number
 
 FOOT_DOWN_FRACTION = 0.05
 """A foot is *down* when its normal force exceeds this fraction of the body weight."""
@@ -100,19 +101,13 @@ class _CollocationNMPC:
                  smooth_eps: float | None, variable_legs: bool, leg_rate: float, r_red: float,
                  max_iter: int, plant_params: cm.ContinuousParams, solver: str = "ipopt",
                  compiled: bool = False):
-        for name, value in (("dt", dt), ("leg_rate", leg_rate), ("r_red", r_red)):
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a positive number, got {value!r}")
-        if not (isinstance(horizon, int) and horizon >= 1):
-            raise ValueError(f"horizon must be a positive integer, got {horizon!r}")
-        if degree not in (1, 2, 3, 4):
-            raise ValueError(f"degree must be 1-4, got {degree!r}")
-        if r_red > 1:
-            raise ValueError(f"r_red must be in (0, 1], got {r_red!r}")
-        if solver not in SOLVERS:
-            raise ValueError(f"solver must be one of {SOLVERS}, got {solver!r}")
-        if not isinstance(max_iter, int) or max_iter < 1:
-            raise ValueError(f"max_iter must be a positive integer, got {max_iter!r}")
+        dt = real_number(dt, "dt", above=0.0, unit="s")
+        leg_rate = real_number(leg_rate, "leg_rate", above=0.0)
+        r_red = real_number(r_red, "r_red", above=0.0, high=1.0)
+        horizon = positive_int(horizon, "horizon")
+        degree = integer(degree, "degree", low=1, high=4)
+        choice(solver, "solver", SOLVERS)
+        max_iter = positive_int(max_iter, "max_iter")
         self.dt = float(dt)
         self.horizon = horizon
         self.degree = degree
@@ -393,8 +388,7 @@ class WalkingNMPC(_CollocationNMPC):
         super().__init__(dt=dt, horizon=horizon, degree=degree, predictor=predictor, smooth_eps=smooth_eps,
                          variable_legs=True, leg_rate=leg_rate, r_red=r_red, max_iter=max_iter, plant_params=p,
                          solver=solver, compiled=compiled)
-        if not (isinstance(v_target, (int, float)) and math.isfinite(v_target) and v_target > 0):
-            raise ValueError(f"v_target must be a positive speed [m/s], got {v_target!r}")
+        v_target = real_number(v_target, "v_target", above=0.0, unit="m/s")
         self.weights = dict(w_q=w_q, w_l=w_l, w_v=w_v, w_t=w_t, w_u=w_u, w_r=w_r)
         self.v_target = float(v_target)
         self.step_angle = float(step_angle)
@@ -559,10 +553,8 @@ def closed_loop(controller: _CollocationNMPC, duration: float, x0=None, samples:
     ``push = (time [s], impulse [N s])`` applies a horizontal impulse at the hip (:func:`hip_push`) at the
     first interval boundary at or after ``time``.
     """
-    if not isinstance(controller, _CollocationNMPC):
-        raise TypeError(f"controller must be a ReportNMPC or WalkingNMPC, got {type(controller).__name__}")
-    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
-        raise ValueError(f"duration must be a positive number of seconds, got {duration!r}")
+    instance(controller, "controller", (ReportNMPC, WalkingNMPC))
+    duration = real_number(duration, "duration", above=0.0, unit="s")
     p = controller.plant_params
     x = controller.default_x0() if x0 is None else cm._state(x0, p)
     controller.reset()

@@ -37,7 +37,7 @@ import numpy as np
 from scipy import optimize as _sciopt
 from scipy.stats import qmc as _qmc
 
-from bipedlab.validation import positive_int, real_number
+from bipedlab.validation import boolean, instance, integer, positive_int, real_number
 from bipedlab.analysis.metrics import GaitMetrics
 from bipedlab.analysis.metrics import analyse
 from bipedlab.simulation.batch import simulate_many
@@ -199,12 +199,9 @@ class GaitObjective:
             object.__setattr__(self, name, real_number(getattr(self, name), f"GaitObjective.{name}"))
         object.__setattr__(self, "num_steps", positive_int(self.num_steps, "GaitObjective.num_steps"))
         for name in ("on_ground", "forward_steps_only"):
-            value = getattr(self, name)
-            if not isinstance(value, (bool, np.bool_)):
-                raise TypeError(f"GaitObjective.{name} must be True or False, got {value!r}")
-            object.__setattr__(self, name, bool(value))
-        if self.params is not None and not isinstance(self.params, BipedParams):
-            raise TypeError(f"GaitObjective.params must be a BipedParams or None, got {type(self.params).__name__}")
+            object.__setattr__(self, name, boolean(getattr(self, name), f"GaitObjective.{name}"))
+        if self.params is not None:
+            instance(self.params, "GaitObjective.params (or None)", BipedParams)
 
     def gait(self, p) -> GaitParameters:
         g = p if isinstance(p, GaitParameters) else GaitParameters.from_vector(p)
@@ -881,8 +878,7 @@ def find_slow_gait(
     ``start`` (e.g. a stored result, to verify and polish it). ``free`` as in :func:`optimize_gait`;
     ``options`` go to the global stage's scipy optimiser (e.g. ``{"strategy": "rand1bin"}``).
     """
-    if isinstance(global_evaluations, bool) or int(global_evaluations) < 0:
-        raise ValueError(f"global_evaluations must be a non-negative integer, got {global_evaluations!r}")
+    global_evaluations = integer(global_evaluations, "global_evaluations", low=0)
     objective = ConstrainedGaitObjective(
         w1=1.0, target_velocity=float(target_velocity), num_steps=10, on_ground=on_ground,
         min_hip_height=min_hip_height, max_step_duration=max_step_duration, min_step_length=min_step_length,

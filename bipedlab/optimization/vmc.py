@@ -55,6 +55,7 @@ from bipedlab.simulation.hybrid import COURSE_DQ0
 from bipedlab.simulation.hybrid import COURSE_Q0
 from bipedlab.simulation.inputs import Push
 from bipedlab.simulation.results import StopReason
+from bipedlab.validation import choice, instance, positive_int, real_number
 
 VMC_PARAMETER_NAMES = VMCOscillators.parameter_names()
 """The nine entries of the decision vector, in the order of VMCOscillators' fields."""
@@ -95,22 +96,14 @@ class VMCObjective:
 
     def __post_init__(self) -> None:
         for name in ("w1", "w2", "w3", "w4", "w5", "target_velocity", "penalty"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-                raise TypeError(f"VMCObjective.{name} must be a number, got {value!r}")
-            if not math.isfinite(value):
-                raise ValueError(f"VMCObjective.{name} must be finite, got {value!r}")
-        if isinstance(self.num_steps, bool) or not isinstance(self.num_steps, (int, np.integer)) or self.num_steps < 1:
-            raise ValueError(f"VMCObjective.num_steps must be a positive integer, got {self.num_steps!r}")
-        if self.velocity_window is not None and (
-                isinstance(self.velocity_window, bool) or not isinstance(self.velocity_window, (int, np.integer))
-                or self.velocity_window < 1):
-            raise ValueError(f"VMCObjective.velocity_window must be None or a positive integer, "
-                             f"got {self.velocity_window!r}")
-        if self.frequency not in ("mean", "rate"):
-            raise ValueError(f"VMCObjective.frequency must be 'mean' or 'rate', got {self.frequency!r}")
-        if self.push is not None and not isinstance(self.push, Push):
-            raise TypeError(f"VMCObjective.push must be None or a bipedlab.Push, got {self.push!r}")
+            object.__setattr__(self, name, real_number(getattr(self, name), f"VMCObjective.{name}"))
+        object.__setattr__(self, "num_steps", positive_int(self.num_steps, "VMCObjective.num_steps"))
+        if self.velocity_window is not None:  # None: the whole walk
+            object.__setattr__(self, "velocity_window",
+                               positive_int(self.velocity_window, "VMCObjective.velocity_window (or None)"))
+        choice(self.frequency, "VMCObjective.frequency", ("mean", "rate"))
+        if self.push is not None:
+            instance(self.push, "VMCObjective.push (or None)", Push)
 
     def controller(self, p) -> VMCOscillators:
         if isinstance(p, VMCOscillators):
@@ -253,10 +246,8 @@ def optimize_vmc(
         popsize, tol, options : as in :func:`bipedlab.optimization.pd.optimize_gait`.
     """
     method_key = _method_key(method)
-    if isinstance(max_evaluations, bool) or not isinstance(max_evaluations, (int, np.integer)) or max_evaluations < 1:
-        raise ValueError(f"max_evaluations must be a positive integer, got {max_evaluations!r}")
-    if isinstance(starts, bool) or not isinstance(starts, (int, np.integer)) or starts < 1:
-        raise ValueError(f"starts must be a positive integer, got {starts!r}")
+    max_evaluations = positive_int(max_evaluations, "max_evaluations")
+    starts = positive_int(starts, "starts")
     start = x0 if isinstance(x0, VMCOscillators) else (VMCOscillators() if x0 is None else VMCOscillators(*x0))
     bounds = list(vmc_bounds() if bounds is None else bounds)
     if len(bounds) != len(VMC_PARAMETER_NAMES):
