@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bipedlab.validation import as_vector
+from bipedlab.validation import as_vector, choice, instance, positive_int, real_number
 from bipedlab.params import params_or_default
 from bipedlab.three_link.kinematics import forward_kinematics
 from bipedlab.params import BipedParams
@@ -313,26 +313,16 @@ MAX_DPI = 1000.0
 
 def _check_animate_input(solution, skip, interval_ms, speed, dpi, window) -> None:
     """TypeError / ValueError naming the bad argument of :func:`animate` (before any drawing)."""
-    from bipedlab.validation import real_number
     from bipedlab.simulation.hybrid import Solution
 
-    if not isinstance(solution, Solution):
-        raise TypeError(f"animate expects a Solution from simulate(), got {type(solution).__name__}")
+    instance(solution, "solution (of simulate())", Solution)
     if interval_ms is None:
-        speed = real_number(speed, "speed")
         slowest = 1000.0 * skip * SAMPLE_PERIOD / MAX_FRAME_INTERVAL_MS  # an hour per frame
-        if not speed >= slowest:
-            raise ValueError(f"speed must be at least {slowest:g} (an hour per frame), got {speed!r}")
+        real_number(speed, "speed (at most an hour per frame)", low=slowest)
     else:
-        interval_ms = real_number(interval_ms, "interval_ms")
-        if not 0 < interval_ms <= MAX_FRAME_INTERVAL_MS:
-            raise ValueError(f"interval_ms must be in (0, {MAX_FRAME_INTERVAL_MS:g}], got {interval_ms!r}")
-    dpi = real_number(dpi, "dpi")
-    if not 0 < dpi <= MAX_DPI:
-        raise ValueError(f"dpi must be in (0, {MAX_DPI:g}], got {dpi!r}")
-    window = real_number(window, "window")
-    if not window > 0:
-        raise ValueError(f"window must be a positive width [m], got {window!r}")
+        real_number(interval_ms, "interval_ms", above=0.0, high=MAX_FRAME_INTERVAL_MS, unit="ms")
+    real_number(dpi, "dpi", above=0.0, high=MAX_DPI)
+    real_number(window, "window", above=0.0, unit="m")
 
 
 def animate(
@@ -361,10 +351,8 @@ def animate(
     """
     from matplotlib.animation import FuncAnimation
 
-    if isinstance(skip, bool) or not isinstance(skip, (int, np.integer)) or skip < 1:
-        raise ValueError(f"skip must be a positive integer, got {skip!r}")
-    if camera not in ("follow", "fixed"):
-        raise ValueError(f"camera must be 'follow' or 'fixed', got {camera!r}")
+    skip = positive_int(skip, "skip")
+    choice(camera, "camera", ("follow", "fixed"))
     _check_animate_input(solution, skip, interval_ms, speed, dpi, window)
     p = solution.params
     t, q, r0, hip_x = solution.t, solution.q, solution.r0, solution.hip_x
@@ -372,12 +360,8 @@ def animate(
         raise ValueError("the solution has no samples to animate")
     indices = np.arange(0, len(t), int(skip))
     if interval_ms is None:
-        if not speed > 0:
-            raise ValueError(f"speed must be positive, got {speed!r}")
         interval_ms = 1000.0 * skip * SAMPLE_PERIOD / speed
     interval_ms = float(interval_ms)
-    if not interval_ms > 0:
-        raise ValueError(f"interval_ms must be positive, got {interval_ms!r}")
 
     y_range = (-0.08, p.l1 + p.l3 + 0.3)  # room above the head for the time label and the legend
     x_range = window if camera == "follow" else float(hip_x.max() - hip_x.min()) + 2 * 0.8

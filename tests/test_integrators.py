@@ -107,9 +107,10 @@ def test_driver_accepts_a_stepper_function():
     np.testing.assert_array_equal(a, b)
 
 
-@pytest.mark.parametrize("dt", [0.0, -0.1, math.nan, math.inf, "abc"])
-def test_driver_rejects_bad_dt(dt):
-    with pytest.raises(ValueError, match="dt"):
+@pytest.mark.parametrize("dt, error", [(0.0, ValueError), (-0.1, ValueError), (math.nan, ValueError),
+                                       (math.inf, ValueError), ("abc", TypeError), (None, TypeError)])
+def test_driver_rejects_bad_dt(dt, error):
+    with pytest.raises(error, match=r"dt must be a real number in \(0, inf\)"):
         integrate("rk4", COURSE.rhs, COURSE.x0, dt, 5.0)
 
 
@@ -120,8 +121,10 @@ def test_driver_rejects_non_finite_x0(x0):
 
 
 def test_driver_rejects_bad_method_and_time_span():
-    with pytest.raises(ValueError, match="unknown integration method"):
+    with pytest.raises(ValueError, match="method .* must be one of .*'rk4'"):
         integrate("rk5", COURSE.rhs, COURSE.x0, 0.1, 5.0)
+    with pytest.raises(TypeError, match="method"):
+        integrate(4, COURSE.rhs, COURSE.x0, 0.1, 5.0)
     with pytest.raises(ValueError, match="t_end"):
         integrate("rk4", COURSE.rhs, COURSE.x0, 0.1, 0.0)
     with pytest.raises(ValueError, match="t_end"):

@@ -42,6 +42,7 @@ from bipedlab.three_link.rules import motor_powers_kernel
 from bipedlab.three_link.rules import step_length_kernel
 from bipedlab.params import BipedParams
 from bipedlab.simulation.results import Solution, StopReason
+from bipedlab.validation import instance, positive_int
 
 SATURATION_TOLERANCE = 1e-9
 """|u| >= (1 - this) * U_max counts as saturated."""
@@ -115,8 +116,7 @@ class GaitMetrics:
 
         With ``last_steps`` >= the number of impacts this is the whole walk's average velocity.
         """
-        if isinstance(last_steps, bool) or not isinstance(last_steps, (int, np.integer)) or last_steps < 1:
-            raise ValueError(f"last_steps must be a positive integer, got {last_steps!r}")
+        last_steps = positive_int(last_steps, "last_steps")
         k = len(self.impact_times)
         if last_steps >= k:
             return self.average_velocity
@@ -256,8 +256,7 @@ def metrics_from_arrays(T, X, U, bounds, r0s, num_impacts: int, status: StopReas
 
 def analyse(solution: Solution) -> GaitMetrics:
     """Compute :class:`GaitMetrics` for a :class:`~bipedlab.simulation.results.Solution`."""
-    if not isinstance(solution, Solution):
-        raise TypeError(f"analyse expects a Solution from simulate(), got {type(solution).__name__}")
+    instance(solution, "solution (of simulate())", Solution)
     X = np.ascontiguousarray(np.hstack((solution.q, solution.dq)))
     return metrics_from_arrays(np.ascontiguousarray(solution.t), X, np.ascontiguousarray(solution.u),
                                solution.step_bounds, solution.step_r0, solution.num_impacts, solution.status,

@@ -29,6 +29,7 @@ track_dependencies(__file__, "three_link/rules.py", "controllers/base.py")
 
 from bipedlab.three_link.rules import saturate
 from bipedlab.controllers.base import Controller, compiled_law
+from bipedlab.validation import real_number
 
 COURSE_ALPHA = math.radians(10.4)
 """The course's torso lean target, 10.4 degrees [rad]."""
@@ -77,8 +78,7 @@ class VirtualConstraintPD(Controller):
     law = virtual_constraint_law
 
     def validate(self) -> None:
-        if self.torque_limit <= 0:
-            raise ValueError(f"VirtualConstraintPD.torque_limit must be positive, got {self.torque_limit!r}")
+        real_number(self.torque_limit, "VirtualConstraintPD.torque_limit", above=0.0, unit="N m")
 
     def outputs(self, q, dq):
         """(y, y_dot), each (2,): the virtual-constraint errors and their rates."""

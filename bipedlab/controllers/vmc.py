@@ -61,7 +61,8 @@ from bipedlab.three_link.rules import (  # noqa: E402  (after the cache check)
 )
 from bipedlab.three_link.dynamics import INPUT_MATRIX  # noqa: E402  (B of eq. 4, defined once)
 from bipedlab.three_link.kernels import task_jacobian  # noqa: E402
-from bipedlab.params import BipedParams, DEFAULT_PARAMS  # noqa: E402
+from bipedlab.params import BipedParams, params_or_default  # noqa: E402
+from bipedlab.validation import as_vector, real_number  # noqa: E402
 from bipedlab.controllers.base import Controller, compiled_law  # noqa: E402
 
 OSCILLATORS = ("hip", "swing foot", "torso tip")
@@ -249,10 +250,8 @@ class VMCOscillators(Controller):
 
     def validate(self) -> None:
         for name in ("b_h", "b_s", "b_t"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"VMCOscillators.{name} must be non-negative, got {getattr(self, name)!r}")
-        if self.sigma_swf <= 0:
-            raise ValueError(f"VMCOscillators.sigma_swf must be positive, got {self.sigma_swf!r}")
+            real_number(getattr(self, name), f"VMCOscillators.{name}", low=0.0, unit="N s/rad")
+        real_number(self.sigma_swf, "VMCOscillators.sigma_swf", above=0.0, unit="rad")
 
     @classmethod
     def report_initial(cls) -> "VMCOscillators":
@@ -263,7 +262,7 @@ class VMCOscillators(Controller):
 
     def stiffnesses(self, params: BipedParams | None = None) -> tuple[float, float, float]:
         """(k_h, k_s, k_t) [N/rad], the critical spring constants of eq. 27 for these dampings."""
-        p = params or DEFAULT_PARAMS
+        p = params_or_default(params)
         return tuple(float(critical_stiffness(b, m, l, p.g, s)) for b, m, l, s in zip(
             (self.b_h, self.b_s, self.b_t), (p.m1, p.m2, p.m3), (p.l1, p.l2, p.l3), GRAVITY_SIGN))
 
@@ -307,10 +306,8 @@ class VMCNoSync(VMCOscillators):
 
 
 def _state_arrays(q, dq, params):
-    x = np.ascontiguousarray(np.concatenate((np.asarray(q, float).ravel(), np.asarray(dq, float).ravel())))
-    if x.shape != (6,):
-        raise ValueError(f"q and dq must have 3 entries each, got {np.shape(q)} and {np.shape(dq)}")
-    return x, (params or DEFAULT_PARAMS).as_array()
+    x = np.ascontiguousarray(np.concatenate((as_vector(q, 3, "q"), as_vector(dq, 3, "dq"))))
+    return x, params_or_default(params).as_array()
 
 
 __all__ = [

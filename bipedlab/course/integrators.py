@@ -24,7 +24,7 @@ from typing import Callable, Iterator, Sequence
 
 import numpy as np
 
-from bipedlab.validation import positive_int, real_number
+from bipedlab.validation import as_vector, choice, positive_int, real_number
 
 Rhs = Callable[[float, np.ndarray], np.ndarray]
 Stepper = Callable[[Rhs, float, np.ndarray, float], np.ndarray]
@@ -114,9 +114,7 @@ def get_method(method: str | Stepper) -> Stepper:
     """The stepper for a name in :data:`METHODS`, or ``method`` itself if it is callable."""
     if callable(method):
         return method
-    if isinstance(method, str) and method in METHODS:
-        return METHODS[method]
-    raise ValueError(f"unknown integration method {method!r}; choose one of {sorted(METHODS)} or pass a stepper")
+    return METHODS[choice(method, "method (or a stepper function)", tuple(sorted(METHODS)))]
 
 
 def _method_name(method: str | Stepper) -> str:
@@ -172,16 +170,6 @@ class CountingRhs:
                     f"reduce dt or choose a more stable method"
                 )
         return out
-
-
-def _check_positive_finite(value, name: str) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number, got {value!r}") from None
-    if not math.isfinite(number) or number <= 0.0:
-        raise ValueError(f"{name} must be finite and positive, got {value!r}")
-    return number
 
 
 MAX_STEPS = 1_000_000
@@ -267,22 +255,13 @@ def integrate(
     step = get_method(method)
     if not callable(f):
         raise TypeError(f"f must be callable as f(t, x) -> dx/dt, got {type(f).__name__}")
-    dt = _check_positive_finite(dt, "dt")
+    dt = real_number(dt, "dt", above=0.0)
     max_steps = positive_int(max_steps, "max_steps")
-    t0 = real_number(t0, "t0", finite=False)
-    t_end = real_number(t_end, "t_end", finite=False)
-    if not (math.isfinite(t0) and math.isfinite(t_end)):
-        raise ValueError(f"t0 and t_end must be finite, got t0={t0!r}, t_end={t_end!r}")
-    if t_end <= t0:
-        raise ValueError(f"t_end must be greater than t0, got t0={t0!r}, t_end={t_end!r}")
-    try:
-        x = np.array(x0, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"x0 must be an array of real numbers, got {x0!r}") from None
-    if x.ndim != 1 or x.size == 0:
-        raise ValueError(f"x0 must be a non-empty 1-D array, got shape {x.shape}")
-    if not np.all(np.isfinite(x)):
-        raise ValueError(f"x0 must be finite, got {x.tolist()}")
+    t0 = real_number(t0, "t0")
+    t_end = real_number(t_end, "t_end (after t0)", above=t0)
+    x = as_vector(x0, np.size(x0), "x0")
+    if x.size == 0:
+        raise ValueError("x0 must be a non-empty sequence of real numbers, got an empty one")
 
     rhs = CountingRhs(f, x.shape)
     if step is semi_implicit_euler:
@@ -367,21 +346,9 @@ class Oscillator:
     u0: float = 0.0
 
     def __post_init__(self) -> None:
+        ranges = {"m": {"above": 0.0}, "k": {"above": 0.0}, "d": {"low": 0.0}}
         for name in ("m", "d", "k", "y0", "u0"):
-            value = getattr(self, name)
-            try:
-                number = float(value)
-            except (TypeError, ValueError):
-                raise ValueError(f"Oscillator.{name} must be a real number, got {value!r}") from None
-            if not math.isfinite(number):
-                raise ValueError(f"Oscillator.{name} must be finite, got {value!r}")
-            object.__setattr__(self, name, number)
-        if self.m <= 0.0:
-            raise ValueError(f"Oscillator.m must be positive, got {self.m!r}")
-        if self.k <= 0.0:
-            raise ValueError(f"Oscillator.k must be positive, got {self.k!r}")
-        if self.d < 0.0:
-            raise ValueError(f"Oscillator.d must be non-negative, got {self.d!r}")
+            object.__setattr__(self, name, real_number(getattr(self, name), f"Oscillator.{name}", **ranges.get(name, {})))
 
     # -- model ------------------------------------------------------------------------------------------
     @property
@@ -490,7 +457,7 @@ def stiff_oscillator(stiffness: float = 1000.0, y0: float = 1.0, u0: float = 0.0
     at once but limits every explicit method to dt ≲ 2.8/stiffness. Like the continuous model's soft ground
     contact (k = 100, d_z = 1e5), it is a very stiff, heavily damped spring.
     """
-    stiffness = _check_positive_finite(stiffness, "stiffness")
+    stiffness = real_number(stiffness, "stiffness", above=0.0)
     return Oscillator(m=1.0, d=1.0 + stiffness, k=stiffness, y0=y0, u0=u0)
 
 
@@ -510,7 +477,7 @@ def amplification_matrix(method: str | Stepper, A, dt: float) -> np.ndarray:
     A = np.asarray(A)
     if A.ndim != 2 or A.shape[0] != A.shape[1]:
         raise ValueError(f"A must be a square matrix, got shape {A.shape}")
-    dt = _check_positive_finite(dt, "dt")
+    dt = real_number(dt, "dt", above=0.0)
     n = A.shape[0]
     if step is semi_implicit_euler:
         half = n // 2
@@ -612,15 +579,9 @@ def stability_limit(
     Closed forms for the default oscillator (ω = √5): semi-implicit Euler 2/ω ≈ 0.894 (stable for dt < 2/ω:
     at dt = 2/ω the double eigenvalue −1 grows linearly), RK4 2√2/ω ≈ 1.265, explicit Euler 0.0.
     """
-    tol = real_number(tol, "tol")
-    if not 0.0 <= tol < 1.0:
-        raise ValueError(f"tol must be in [0, 1) (rho <= 1 + tol counts as stable), got {tol!r}")
-    xtol = real_number(xtol, "xtol")
-    if not MIN_XTOL <= xtol < 1.0:
-        raise ValueError(
-            f"xtol must be in [{MIN_XTOL:g}, 1) (relative width of the bisection; below about 1e-15 the "
-            f"interval cannot shrink further in double precision), got {xtol!r}"
-        )
+    tol = real_number(tol, "tol (rho <= 1 + tol counts as stable)", low=0.0, below=1.0)
+    # below about 1e-15 the bisection interval cannot shrink further in double precision
+    xtol = real_number(xtol, "xtol (relative width of the bisection)", low=MIN_XTOL, below=1.0)
     get_method(method)
     if problem is None:
         problem = Oscillator()
@@ -628,12 +589,10 @@ def stability_limit(
     scale = float(np.max(np.abs(np.linalg.eigvals(A))))
     if scale == 0.0:
         scale = 1.0
-    lo = float(min_dt) if min_dt is not None else 1e-4 / scale
-    hi = float(max_dt) if max_dt is not None else 1e4 / scale
-    lo = _check_positive_finite(lo, "min_dt")
-    hi = _check_positive_finite(hi, "max_dt")
-    if hi <= lo:
-        raise ValueError(f"max_dt must exceed min_dt, got min_dt={lo!r}, max_dt={hi!r}")
+    lo = real_number(min_dt, "min_dt", above=0.0) if min_dt is not None else 1e-4 / scale
+    hi = real_number(max_dt, "max_dt (above min_dt)", above=lo) if max_dt is not None else 1e4 / scale
+    if hi <= lo:  # a given min_dt at or above the default max_dt
+        raise ValueError(f"min_dt must be below the default max_dt = {hi:g} s (or give max_dt), got {lo!r}")
 
     def unstable(dt: float) -> bool:
         return spectral_radius(amplification_matrix(method, A, dt)) > 1.0 + tol

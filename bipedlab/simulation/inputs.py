@@ -11,16 +11,12 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from bipedlab.validation import real_number
+from bipedlab.validation import as_vector, choice, instance, integer, real_number
 
 PUSH_POINTS = ("hip", "swing_foot", "torso_tip")
 """Points a push can act on, in the row order of the task-space Jacobian's (x, z) pairs."""
 
 STATE_NAMES = ("q1", "q2", "q3", "dq1", "dq2", "dq3")
-
-
-def _real(owner, name, value) -> float:
-    return real_number(value, f"{owner}.{name}")
 
 
 @dataclass(frozen=True)
@@ -49,15 +45,11 @@ class Push:
             fx, fz = self.force
         except (TypeError, ValueError):
             raise TypeError(f"Push.force must be a pair (F_x, F_z) in newtons, got {self.force!r}") from None
-        object.__setattr__(self, "force", (_real("Push", "force[0]", fx), _real("Push", "force[1]", fz)))
-        object.__setattr__(self, "start", _real("Push", "start", self.start))
-        object.__setattr__(self, "duration", _real("Push", "duration", self.duration))
-        if self.start < 0:
-            raise ValueError(f"Push.start must be >= 0 s, got {self.start!r}")
-        if self.duration <= 0:
-            raise ValueError(f"Push.duration must be positive, got {self.duration!r}")
-        if self.point not in PUSH_POINTS:
-            raise ValueError(f"Push.point must be one of {PUSH_POINTS}, got {self.point!r}")
+        force = (real_number(fx, "Push.force[0]", unit="N"), real_number(fz, "Push.force[1]", unit="N"))
+        object.__setattr__(self, "force", force)
+        object.__setattr__(self, "start", real_number(self.start, "Push.start", low=0.0, unit="s"))
+        object.__setattr__(self, "duration", real_number(self.duration, "Push.duration", above=0.0, unit="s"))
+        choice(self.point, "Push.point", PUSH_POINTS)
 
     @property
     def end(self) -> float:
@@ -101,29 +93,18 @@ class SampledControl:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        period = _real("SampledControl", "period", self.period)
-        if not 1e-6 <= period <= 0.1:
-            raise ValueError(f"SampledControl.period must be between 1e-6 and 0.1 s, got {self.period!r}")
-        object.__setattr__(self, "period", period)
-        try:
-            std = tuple(self.noise_std)
-        except TypeError:
-            raise TypeError(f"SampledControl.noise_std must be 6 numbers, got {self.noise_std!r}") from None
-        if len(std) != 6:
-            raise ValueError(f"SampledControl.noise_std must have 6 entries {STATE_NAMES}, got {len(std)}")
-        std = tuple(_real("SampledControl", f"noise_std[{i}]", s) for i, s in enumerate(std))
-        if any(s < 0 for s in std):
-            raise ValueError(f"SampledControl.noise_std must be non-negative, got {std}")
+        object.__setattr__(self, "period", real_number(self.period, "SampledControl.period", low=1e-6, high=0.1,
+                                                       unit="s"))
+        std = as_vector(self.noise_std, len(STATE_NAMES), f"SampledControl.noise_std {STATE_NAMES}")
+        std = tuple(real_number(s, f"SampledControl.noise_std[{i}]", low=0.0) for i, s in enumerate(std))
         object.__setattr__(self, "noise_std", std)
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or not 0 <= self.seed < 2**53:
-            raise ValueError(f"SampledControl.seed must be a non-negative integer, got {self.seed!r}")
-        object.__setattr__(self, "seed", int(self.seed))
+        # the noise generator keys on the seed as a float64 (exact up to 2^53)
+        object.__setattr__(self, "seed", integer(self.seed, "SampledControl.seed", low=0, high=2**53 - 1))
 
     @classmethod
     def with_noise(cls, coordinate: str, std: float, seed: int = 0, period: float = 1e-3) -> "SampledControl":
         """Noise of standard deviation ``std`` on one coordinate ("q1" ... "dq3"), none on the others."""
-        if coordinate not in STATE_NAMES:
-            raise ValueError(f"coordinate must be one of {STATE_NAMES}, got {coordinate!r}")
+        choice(coordinate, "coordinate", STATE_NAMES)
         noise = [0.0] * 6
         noise[STATE_NAMES.index(coordinate)] = std
         return cls(period=period, noise_std=tuple(noise), seed=seed)
@@ -169,6 +150,4 @@ def measure(x, sampling, sample, out):
 def sampling_array(sampling) -> np.ndarray:
     if sampling is None:
         return CONTINUOUS
-    if not isinstance(sampling, SampledControl):
-        raise TypeError(f"sampling must be None (continuous control) or a SampledControl, got {sampling!r}")
-    return sampling.as_array()
+    return instance(sampling, "sampling (or None: continuous control)", SampledControl).as_array()
