@@ -37,7 +37,8 @@ def interval_text(low=None, high=None, *, above=None, below=None) -> str:
 
 def _got(value, type_error: bool) -> str:
     """What was given: the value, and for a TypeError its type too (``bool True``, ``str '7'``)."""
-    return f"got {type(value).__name__} {value!r}" if type_error else f"got {value!r}"
+    shown = value.item() if isinstance(value, np.generic) else value  # -1, not np.int64(-1)
+    return f"got {type(value).__name__} {shown!r}" if type_error else f"got {shown!r}"
 
 
 def real_number(value, name: str, *, low: float | None = None, high: float | None = None,
@@ -108,13 +109,10 @@ def as_vector(value, size: int, name: str) -> np.ndarray:
         raw = np.asarray(value)
     except ValueError:  # a ragged nesting such as [[1, 2], [3]]
         raise ValueError(f"{wanted}, got the ragged {value!r}") from None
-    if raw.dtype.kind not in "iuf":
-        try:
-            if raw.dtype.kind != "O":
-                raise TypeError
-            raw = raw.astype(float)  # exact numbers such as Fraction or Decimal
-        except (TypeError, ValueError):
-            raise TypeError(f"{wanted}, got {value!r} ({raw.dtype.name} entries)") from None
+    exact_numbers = raw.dtype.kind == "O" and all(  # Fraction, Decimal; not None, which would become NaN
+        isinstance(entry, numbers.Real) and not isinstance(entry, (bool, np.bool_)) for entry in raw.ravel())
+    if raw.dtype.kind not in "iuf" and not exact_numbers:
+        raise TypeError(f"{wanted}, got {value!r} ({raw.dtype.name} entries)")
     array = raw.astype(float)
     if array.shape != (size,):
         raise ValueError(f"{wanted}, got shape {array.shape}")

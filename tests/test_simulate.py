@@ -86,11 +86,17 @@ def test_standing_still_ends_the_run():
     "kwargs, error, match",
     [
         (dict(q0=[np.nan, 0, 0]), ValueError, "q0"),
+        (dict(q0=[True, False, 0.0]), TypeError, "q0"),
         (dict(dq0=[0, 0]), ValueError, "dq0"),
-        (dict(num_steps=0), ValueError, "num_steps"),
-        (dict(num_steps=2.5), ValueError, "num_steps"),
+        (dict(num_steps=0), ValueError, r"num_steps must be an integer in \[1, \d+\], got 0"),
+        (dict(num_steps=10**9), ValueError, r"num_steps must be an integer in \[1, \d+\]"),
+        (dict(num_steps=2.5), TypeError, "num_steps must be an integer"),
+        (dict(num_steps="2"), TypeError, "num_steps must be an integer"),
+        (dict(num_steps=True), TypeError, "num_steps must be an integer"),
         (dict(controller="pd"), TypeError, "callable"),
-        (dict(engine="matlab"), ValueError, "engine"),
+        (dict(engine="matlab"), ValueError, r"engine must be one of \('auto', 'compiled', 'scipy'\)"),
+        (dict(engine=None), TypeError, "engine must be one of"),
+        (dict(rules="course"), TypeError, "rules must be a HybridRules"),
     ],
 )
 def test_bad_input_raises_clear_errors(kwargs, error, match):

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bipedlab.params import params_or_default
+from bipedlab.validation import positive_int
 from bipedlab.analysis.metrics import GaitMetrics
 from bipedlab.analysis.metrics import metrics_from_arrays
 from bipedlab.controllers import VirtualConstraintPD
@@ -213,11 +214,7 @@ def _per_run(value, name, convert) -> list:
 def check_workers(workers) -> int:
     if workers is None:
         return default_workers()
-    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)):
-        raise TypeError(f"workers must be a positive integer or None, got {workers!r}")
-    if workers < 1:
-        raise ValueError(f"workers must be a positive integer, got {workers!r}")
-    return int(workers)
+    return positive_int(workers, "workers (or None: all cores)")
 
 
 def simulate_many(
