@@ -221,15 +221,22 @@ PARAM_FIELDS = ["m1", "m2", "m3", "l1", "l2", "l3", "g", "torque_limit"]
 @example(field="g", value=1e300)
 @example(field="m3", value=1e-300)
 def test_biped_params(field, value):
+    # the rule of bipedlab.validation: TypeError exactly when the value is not a real number (a bool is
+    # none), ValueError for a number that is non-finite or out of the field's range
+    is_number = isinstance(value, (int, float)) and not isinstance(value, bool)
     with _alarm(5):
         try:
             p = BipedParams(**{field: value})
+        except TypeError as exc:
+            assert not is_number, f"a number {value!r} raised TypeError: {exc}"
+            assert f"BipedParams.{field} must be a real number in [" in str(exc)
         except ValueError as exc:
-            assert f"BipedParams.{field}" in str(exc)
+            assert is_number, f"a non-number {value!r} raised ValueError: {exc}"
+            assert f"BipedParams.{field} must be a real number in [" in str(exc)
         else:
             number = getattr(p, field)
             assert type(number) is float and math.isfinite(number) and number > 0
-            assert not isinstance(value, (bool, str)) and float(value) == number
+            assert is_number and float(value) == number
 
 
 # ----------------------------------------------------------------------------------------- integrators

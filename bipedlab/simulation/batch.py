@@ -124,7 +124,7 @@ def _controllers(value) -> list:
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(
+        raise TypeError(
             "controllers must be a controller, a sequence of controllers, or an array of VirtualConstraintPD "
             f"parameters of shape (5,), (6,), (n, 5) or (n, 6); got {value!r}"
         ) from None

@@ -42,7 +42,7 @@ EVENT_NAMES = ("impact", "hip below the fall height", "torso tipped past horizon
 
 MAX_SAMPLES_PER_STEP = 1e7
 """Largest output grid of one step, max_step_duration / sample_period (the arrays of a step fit in memory)."""
-_RULE_RANGES = {
+RULE_RANGES = {
     **{name: {"above": 0.0, "unit": "s"} for name in ("sample_period", "max_step_duration")},
     **{name: {"above": 0.0} for name in ("rtol", "atol")},
     "fall_hip_fraction": {"low": 0.0, "below": 1.0},
@@ -77,6 +77,11 @@ class HybridRules:
         Budget of accepted + rejected integrator steps per swing phase; exhausting it ends the run with
         StopReason.BUDGET (a stiff or exploding model, instead of a frozen kernel). The course gait takes
         about 100 per step.
+
+    Accepted values (:data:`RULE_RANGES`): h, the step duration, the tolerances and the torso angle positive;
+    fall_hip_fraction in [0, 1); the clearances any finite length; max_integrator_steps a positive integer;
+    at most :data:`MAX_SAMPLES_PER_STEP` samples per step. A value outside is a ValueError, a bool, a string
+    or another non-number a TypeError, each naming the field and its range.
     """
 
     sample_period: float = 1e-3
@@ -95,7 +100,7 @@ class HybridRules:
             if f.name == "max_integrator_steps":
                 checked = positive_int(value, label)
             else:  # the clearances may be any finite length, the fall fraction is a fraction of l1
-                checked = real_number(value, label, **_RULE_RANGES.get(f.name, {}))
+                checked = real_number(value, label, **RULE_RANGES.get(f.name, {}))
             object.__setattr__(self, f.name, checked)
         samples_per_step = self.max_step_duration / self.sample_period
         if samples_per_step > MAX_SAMPLES_PER_STEP:
