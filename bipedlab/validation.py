@@ -48,7 +48,7 @@ def real_number(value, name: str, *, low: float | None = None, high: float | Non
 
     ``low`` / ``high`` are included edges, ``above`` / ``below`` excluded ones (``above=0.0``: positive);
     ``unit`` is appended to the range in the message. ``finite=False`` lets +-inf through (never NaN), for
-    an argument such as an end time whose infinity the caller explains itself.
+    an argument where infinity means something (an open side of the optimiser's bounds).
 
     TypeError for anything but a real number (bool, str, bytes, None, complex, a sequence); ValueError for
     NaN, an infinity (unless ``finite=False``) or a value outside the range.

@@ -315,7 +315,7 @@ def _check_animate_input(solution, skip, interval_ms, speed, dpi, window) -> Non
     """TypeError / ValueError naming the bad argument of :func:`animate` (before any drawing)."""
     from bipedlab.simulation.hybrid import Solution
 
-    instance(solution, "solution (of simulate())", Solution)
+    instance(solution, "animate's solution", Solution)
     if interval_ms is None:
         slowest = 1000.0 * skip * SAMPLE_PERIOD / MAX_FRAME_INTERVAL_MS  # an hour per frame
         real_number(speed, "speed (at most an hour per frame)", low=slowest)

@@ -107,9 +107,10 @@ def test_unreachable_targets_are_clear_errors():
         inverse_kinematics(swing_foot=[0.3, 0.0])
 
 
-@pytest.mark.parametrize("bad", [[np.nan, 0, 0], [0, 0], "abc", [[0, 0, 0]]])
-def test_bad_configurations_raise(bad):
-    with pytest.raises(ValueError, match="q"):
+@pytest.mark.parametrize("bad, error", [([np.nan, 0, 0], ValueError), ([0, 0], ValueError), ("abc", TypeError),
+                                        ([[0, 0, 0]], ValueError), (None, TypeError)])
+def test_bad_configurations_raise(bad, error):
+    with pytest.raises(error, match="q must be a sequence of 3 real numbers"):
         forward_kinematics(bad)
 
 
@@ -138,8 +139,8 @@ def test_inverse_kinematics_bad_arguments_name_themselves(kwargs, name):
 
 @pytest.mark.parametrize("bad", [[True, False, True], ["0.1", "0.2", "0.3"], np.array([1, 0, 1], dtype=bool)])
 def test_booleans_and_strings_are_not_angles(bad):
-    # they used to become 1 rad / 0.1 rad silently
-    with pytest.raises(ValueError, match="q must be a sequence of 3 real numbers"):
+    # they used to become 1 rad / 0.1 rad silently; a wrong type is a TypeError
+    with pytest.raises(TypeError, match="q must be a sequence of 3 real numbers"):
         forward_kinematics(bad)
 
 

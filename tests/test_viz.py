@@ -118,8 +118,8 @@ def test_jshtml_and_repr(walk):
 
 
 def test_animate_rejects_bad_arguments(walk):
-    for bad in (0, -1, 1.5, True):
-        with pytest.raises(ValueError):
+    for bad, error in ((0, ValueError), (-1, ValueError), (1.5, TypeError), (True, TypeError)):
+        with pytest.raises(error, match=r"skip must be an integer in \[1, inf\)"):
             viz.animate(walk, skip=bad)
     with pytest.raises(ValueError):
         viz.animate(walk, interval_ms=0)

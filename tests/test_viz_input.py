@@ -19,7 +19,7 @@ def walk():
 @pytest.mark.parametrize("bad", ["x", None, 3.0, [0.1, 0.2]])
 def test_animate_needs_a_solution(bad):
     # animate('x') raised AttributeError: 'str' object has no attribute 'params'
-    with pytest.raises(TypeError, match="animate expects a Solution"):
+    with pytest.raises(TypeError, match="animate's solution must be a Solution, got"):
         viz.animate(bad)
 
 

@@ -256,7 +256,7 @@ def metrics_from_arrays(T, X, U, bounds, r0s, num_impacts: int, status: StopReas
 
 def analyse(solution: Solution) -> GaitMetrics:
     """Compute :class:`GaitMetrics` for a :class:`~bipedlab.simulation.results.Solution`."""
-    instance(solution, "solution (of simulate())", Solution)
+    instance(solution, "analyse's solution", Solution)
     X = np.ascontiguousarray(np.hstack((solution.q, solution.dq)))
     return metrics_from_arrays(np.ascontiguousarray(solution.t), X, np.ascontiguousarray(solution.u),
                                solution.step_bounds, solution.step_r0, solution.num_impacts, solution.status,

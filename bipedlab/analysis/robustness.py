@@ -26,7 +26,7 @@ from bipedlab.simulation.hybrid import COURSE_Q0
 from bipedlab.simulation.hybrid import simulate
 from bipedlab.simulation.inputs import STATE_NAMES, Push, SampledControl
 from bipedlab.simulation.results import Solution, StopReason
-from bipedlab.validation import choice, instance, integer, positive_int, real_number
+from bipedlab.validation import as_vector, choice, instance, integer, positive_int, real_number
 
 IMPACTS_AFTER_PUSH = 10
 """A push is survived when the walker makes this many impacts after the push ends, without falling first."""
@@ -351,9 +351,11 @@ def noise_tolerance(controller, *, q0=COURSE_Q0, dq0=COURSE_DQ0, params: BipedPa
     refine = integer(refine, "refine", low=0)
     num_steps = positive_int(num_steps, "num_steps")
     coordinates = tuple(choice(c, "each of coordinates", STATE_NAMES) for c in coordinates)
-    sigma_max = np.broadcast_to(np.asarray(sigma_max, dtype=float), (len(STATE_NAMES),))
-    if not np.all(np.isfinite(sigma_max) & (sigma_max > 0)):
-        raise ValueError(f"sigma_max must be positive, got {sigma_max}")
+    if np.ndim(sigma_max) == 0:  # one sigma for every coordinate
+        sigma_max = [real_number(sigma_max, "sigma_max", above=0.0)] * len(STATE_NAMES)
+    sigma_max = as_vector(sigma_max, len(STATE_NAMES), f"sigma_max {STATE_NAMES}")
+    for name, sigma in zip(STATE_NAMES, sigma_max):
+        real_number(sigma, f"sigma_max of {name}", above=0.0)
     simulations = 0
     sig, largest, grids, counts, capped = [], [], [], [], []
     for c in coordinates:

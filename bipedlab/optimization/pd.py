@@ -535,10 +535,8 @@ def _check_bounds(bounds) -> tuple[np.ndarray, np.ndarray]:
             lo, hi = pair
         except (TypeError, ValueError):
             raise ValueError(f"{label} must be a (low, high) pair, got {pair!r}") from None
-        lo = real_number(lo, f"{label} low", finite=False)
+        lo = real_number(lo, f"{label} low", finite=False)  # +-inf: an open side
         hi = real_number(hi, f"{label} high", finite=False)
-        if math.isnan(lo) or math.isnan(hi):
-            raise ValueError(f"{label} must not be NaN, got ({lo}, {hi})")
         if lo > hi:
             raise ValueError(f"{label} needs low <= high, got ({lo}, {hi})")
         lower[i], upper[i] = lo, hi
