@@ -53,18 +53,23 @@ def real_number(value, name: str, *, low: float | None = None, high: float | Non
     TypeError for anything but a real number (bool, str, bytes, None, complex, a sequence); ValueError for
     NaN, an infinity (unless ``finite=False``) or a value outside the range.
     """
-    bounded = any(edge is not None for edge in (low, high, above, below))
-    wanted = "a real number" + (f" in {interval_text(low, high, above=above, below=below)}" if bounded else "")
-    wanted += f" {unit}" if unit and bounded else ""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} must be {wanted}, {_got(value, True)}")
+        raise TypeError(f"{name} must be {_wanted_number(low, high, above, below, unit)}, {_got(value, True)}")
     number = float(value)
-    if math.isnan(number) or (finite and math.isinf(number)):
-        raise ValueError(f"{name} must be {wanted if bounded else 'a finite real number'}, {_got(value, False)}")
-    if ((low is not None and number < low) or (high is not None and number > high)
+    if math.isnan(number) or (finite and math.isinf(number)) or (
+            (low is not None and number < low) or (high is not None and number > high)
             or (above is not None and number <= above) or (below is not None and number >= below)):
-        raise ValueError(f"{name} must be {wanted}, {_got(value, False)}")
+        wanted = _wanted_number(low, high, above, below, unit)
+        raise ValueError(f"{name} must be {'a finite real number' if wanted == 'a real number' else wanted}, "
+                         f"{_got(value, False)}")
     return number
+
+
+def _wanted_number(low, high, above, below, unit: str) -> str:
+    """'a real number', with its range and unit when it has one (built only for a message)."""
+    if all(edge is None for edge in (low, high, above, below)):
+        return "a real number"
+    return f"a real number in {interval_text(low, high, above=above, below=below)}" + (f" {unit}" if unit else "")
 
 
 def integer(value, name: str, *, low: int, high: int | None = None) -> int:
@@ -103,17 +108,19 @@ def as_vector(value, size: int, name: str) -> np.ndarray:
     become 0.3 rad; None, complex numbers, objects); ValueError for a wrong shape or a non-finite entry.
     """
     wanted = f"{name} must be a sequence of {size} real numbers"
-    if _holds_bool_or_text(value):  # np.asarray([True, 0.5]) would be [1.0, 0.5] without a trace
-        raise TypeError(f"{wanted}, got {value!r}")
-    try:
-        raw = np.asarray(value)
-    except ValueError:  # a ragged nesting such as [[1, 2], [3]]
-        raise ValueError(f"{wanted}, got the ragged {value!r}") from None
-    exact_numbers = raw.dtype.kind == "O" and all(  # Fraction, Decimal; not None, which would become NaN
-        isinstance(entry, numbers.Real) and not isinstance(entry, (bool, np.bool_)) for entry in raw.ravel())
-    if raw.dtype.kind not in "iuf" and not exact_numbers:
-        raise TypeError(f"{wanted}, got {value!r} ({raw.dtype.name} entries)")
-    array = raw.astype(float)
+    if not (isinstance(value, np.ndarray) and value.dtype.kind in "iuf"):  # (the engines' arrays skip this)
+        if _holds_bool_or_text(value):  # np.asarray([True, 0.5]) would be [1.0, 0.5] without a trace
+            raise TypeError(f"{wanted}, got {value!r}")
+        try:
+            raw = np.asarray(value)
+        except ValueError:  # a ragged nesting such as [[1, 2], [3]]
+            raise ValueError(f"{wanted}, got the ragged {value!r}") from None
+        exact_numbers = raw.dtype.kind == "O" and all(  # Fraction, Decimal; not None, which would become NaN
+            isinstance(entry, numbers.Real) and not isinstance(entry, (bool, np.bool_)) for entry in raw.ravel())
+        if raw.dtype.kind not in "iuf" and not exact_numbers:
+            raise TypeError(f"{wanted}, got {value!r} ({raw.dtype.name} entries)")
+        value = raw
+    array = np.asarray(value, dtype=float)
     if array.shape != (size,):
         raise ValueError(f"{wanted}, got shape {array.shape}")
     if not np.all(np.isfinite(array)):
