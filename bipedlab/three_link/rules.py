@@ -97,7 +97,7 @@ class HybridRules:
     def __post_init__(self) -> None:
         for f in fields(self):
             label, value = f"HybridRules.{f.name}", getattr(self, f.name)
-            if f.name == "max_integrator_steps":
+            if f.type == "int":  # by the annotation (a string here): a count such as max_integrator_steps
                 checked = positive_int(value, label)
             else:  # the clearances may be any finite length, the fall fraction is a fraction of l1
                 checked = real_number(value, label, **RULE_RANGES.get(f.name, {}))
