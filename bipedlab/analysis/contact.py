@@ -40,7 +40,8 @@ from bipedlab.simulation.results import Solution
 from bipedlab.three_link.dynamics import MASS_POINTS, forward_dynamics_kernel
 from bipedlab.three_link.impact import impact_map
 from bipedlab.three_link.kinematics import point_jacobian, point_velocities, symbolic_points, symbols
-from bipedlab.validation import as_vector, params_or_default
+from bipedlab.params import params_or_default
+from bipedlab.validation import as_vector
 
 RUBBER_ON_CONCRETE = 0.8
 """Friction coefficient mu of rubber on dry concrete (about 0.6-0.85 in handbooks) [-]."""

@@ -22,7 +22,7 @@ import sympy as sp
 from bipedlab.continuous.params import ContinuousParams, continuous_params
 from bipedlab.continuous.state import NQ, full_state
 from bipedlab.continuous.symbolic import direction, numpy_function, symbolic_points, symbols
-from bipedlab.validation import as_vector
+from bipedlab.validation import as_vector, real_number
 
 SPRING_EXPONENT_CAP = 40
 """The exponent of e^{-beta z} is capped at this value (a depth of 40 / beta) so that it never overflows; the
@@ -132,8 +132,7 @@ def static_depth(load: float, params: ContinuousParams | None = None) -> float:
     from scipy.optimize import brentq
 
     p = continuous_params(params)
-    if not (math.isfinite(load) and load > 0):
-        raise ValueError(f"load must be a positive number of newtons, got {load!r}")
+    load = real_number(load, "load", above=0.0, unit="N")
     if load >= p.force_limit:
         raise ValueError(f"load {load} N exceeds the force_limit {p.force_limit} N")
     force = _point_force()

@@ -15,7 +15,7 @@ from bipedlab.continuous.state import NQ, full_input, full_state
 from bipedlab.continuous.symbolic import (
     INPUT_MATRIX, JACOBIAN_POINTS, POINT_NAMES, HipBaseMatrices, numpy_function, symbolic_hip_base_matrices,
     symbolic_model, symbolic_points, symbols)
-from bipedlab.validation import as_vector
+from bipedlab.validation import as_vector, choice
 
 
 @dataclass(frozen=True)
@@ -141,8 +141,7 @@ def forward_kinematics(q, params: ContinuousParams | None = None, legs=None) -> 
 
 def point_jacobian(point: str, q, params: ContinuousParams | None = None, legs=None) -> np.ndarray:
     """d(point)/dq, shape (2, 5), for point in ``JACOBIAN_POINTS`` (the rows of the report's J, eq. 44)."""
-    if point not in JACOBIAN_POINTS:
-        raise ValueError(f"point must be one of {JACOBIAN_POINTS}, got {point!r}")
+    choice(point, "point", JACOBIAN_POINTS)
     p = continuous_params(params)
     jac = numpy_model().jacobians(_q(q), p.model_args(), _legs(legs, p))
     return np.asarray(jac[JACOBIAN_POINTS.index(point)], dtype=float)

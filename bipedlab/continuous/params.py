@@ -4,7 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields, replace
 
 from bipedlab.params import DEFAULT_PARAMS, BipedParams
-from bipedlab.validation import real_number
+from bipedlab.validation import choice, instance, real_number
 
 INERTIA_MODELS = ("point", "rods")
 DAMPER_MODELS = ("one_sided", "two_sided")
@@ -46,19 +46,13 @@ class ContinuousParams:
     damper: str = "one_sided"
 
     def __post_init__(self) -> None:
-        if not isinstance(self.biped, BipedParams):
-            raise TypeError(f"ContinuousParams.biped must be a BipedParams, got {type(self.biped).__name__}")
-        if self.inertia not in INERTIA_MODELS:
-            raise ValueError(f"ContinuousParams.inertia must be one of {INERTIA_MODELS}, got {self.inertia!r}")
-        if self.damper not in DAMPER_MODELS:
-            raise ValueError(f"ContinuousParams.damper must be one of {DAMPER_MODELS}, got {self.damper!r}")
+        instance(self.biped, "ContinuousParams.biped", BipedParams)
+        choice(self.inertia, "ContinuousParams.inertia", INERTIA_MODELS)
+        choice(self.damper, "ContinuousParams.damper", DAMPER_MODELS)
         for f in fields(self):
             if f.name in ("biped", "inertia", "damper"):
                 continue
-            value = getattr(self, f.name)
-            number = real_number(value, f"ContinuousParams.{f.name}")
-            if number <= 0.0:
-                raise ValueError(f"ContinuousParams.{f.name} must be finite and positive, got {value!r}")
+            number = real_number(getattr(self, f.name), f"ContinuousParams.{f.name}", above=0.0)
             object.__setattr__(self, f.name, number)
 
     @property
@@ -100,6 +94,4 @@ def continuous_params(params: ContinuousParams | None) -> ContinuousParams:
     """``params``, or the default parameters for None; a TypeError for anything else."""
     if params is None:
         return DEFAULT_CONTINUOUS_PARAMS
-    if not isinstance(params, ContinuousParams):
-        raise TypeError(f"params must be a ContinuousParams, got {type(params).__name__}")
-    return params
+    return instance(params, "params", ContinuousParams)

@@ -15,6 +15,7 @@ from bipedlab.continuous.params import ContinuousParams, continuous_params
 from bipedlab.continuous.state import NW, NX, full_input, full_state
 from bipedlab.continuous.symbolic import POINT_NAMES
 from bipedlab.three_link.rules import COURSE_RULES, HybridRules, torso_fall_margin
+from bipedlab.validation import instance, positive_int, real_number
 
 
 class Plant:
@@ -26,10 +27,8 @@ class Plant:
                  rtol: float = 1e-6, atol: float = 1e-8):
         import casadi as ca
 
-        if not (isinstance(interval, (int, float)) and math.isfinite(interval) and interval > 0):
-            raise ValueError(f"interval must be a positive number of seconds, got {interval!r}")
-        if not (isinstance(samples, int) and samples >= 1):
-            raise ValueError(f"samples must be a positive integer, got {samples!r}")
+        interval = real_number(interval, "interval", above=0.0, unit="s")
+        samples = positive_int(samples, "samples")
         self.params = continuous_params(params)
         self.interval = float(interval)
         self.samples = samples
@@ -76,8 +75,7 @@ def has_fallen(x, params: ContinuousParams | None = None, rules: HybridRules = C
     below ``rules.fall_hip_fraction`` of the leg length l1 above the ground, or the torso past
     ``rules.torso_fall_angle`` from the vertical."""
     p = continuous_params(params)
-    if not isinstance(rules, HybridRules):
-        raise TypeError(f"rules must be a HybridRules, got {type(rules).__name__}")
+    instance(rules, "rules", HybridRules)
     x = full_state(x, p)
     hip = forward_kinematics(x[:5], p).hip
     return bool(hip[1] < rules.fall_hip_fraction * p.biped.l1 or torso_fall_margin(x[4], rules.torso_fall_angle) <= 0)
@@ -96,8 +94,7 @@ def simulate_continuous(x0, controller: Callable | None = None, duration: float 
     """
     p = continuous_params(params)
     x = full_state(x0, p)
-    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
-        raise ValueError(f"duration must be a positive number of seconds, got {duration!r}")
+    duration = real_number(duration, "duration", above=0.0, unit="s")
     if controller is not None and not callable(controller):
         raise TypeError(f"controller must be callable (t, x) -> w or None, got {type(controller).__name__}")
     n = int(round(duration / control_period))

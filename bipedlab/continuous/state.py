@@ -17,10 +17,10 @@ NW = 4  # [u1, u2, L1_dot, L2_dot]
 
 def full_state(x, params: ContinuousParams) -> np.ndarray:
     """``x`` of length 12, or of length 10 ([q, q_dot]) completed with the rest leg lengths l1, l2."""
-    arr = np.asarray(x, dtype=float) if not isinstance(x, np.ndarray) else x.astype(float)
-    if arr.shape == (10,):
-        arr = np.concatenate((arr, [params.biped.l1, params.biped.l2]))
-    return as_vector(arr, NX, "x")
+    without_legs = x.shape == (NX - 2,) if isinstance(x, np.ndarray) else isinstance(x, (list, tuple)) and len(x) == NX - 2
+    if without_legs:  # the state without L1, L2: the nominal leg lengths
+        return np.concatenate((as_vector(x, NX - 2, "x (without the leg lengths)"), [params.biped.l1, params.biped.l2]))
+    return as_vector(x, NX, "x")
 
 
 def full_input(w) -> np.ndarray:

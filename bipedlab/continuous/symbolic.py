@@ -40,6 +40,7 @@ import numpy as np
 import sympy as sp
 
 from bipedlab.three_link.dynamics import christoffel_coriolis
+from bipedlab.validation import choice
 
 POINT_NAMES = ("hip", "foot1", "foot2", "torso_tip", "mass1", "mass2", "mass3", "com")
 JACOBIAN_POINTS = ("hip", "foot1", "foot2", "torso_tip")
@@ -97,12 +98,7 @@ def symbolic_points(base: str = "com") -> dict[str, sp.Matrix]:
     base_point = sp.Matrix([q[0], q[1]])
     # eq. 33, derived: the mid-point masses give l_i / 2 (the report prints l_i).
     delta = (m3 * l3 / 2 * direction(q[4]) - m1 * l1 / 2 * direction(q[2]) - m2 * l2 / 2 * direction(q[3])) / mass
-    if base == "com":
-        hip = base_point - delta
-    elif base == "hip":
-        hip = base_point
-    else:
-        raise ValueError(f"base must be 'com' or 'hip', got {base!r}")
+    hip = base_point - delta if choice(base, "base", ("com", "hip")) == "com" else base_point
     return {
         "hip": hip,
         "foot1": hip - legs[0] * direction(q[2]),

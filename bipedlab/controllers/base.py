@@ -44,9 +44,9 @@ import numpy as np
 from numba import njit, types
 from numba.core.registry import CPUDispatcher
 
-from bipedlab.params import BipedParams
+from bipedlab.params import BipedParams, params_or_default
 from bipedlab.three_link.rules import saturate
-from bipedlab.validation import as_vector, params_or_default, real_number
+from bipedlab.validation import as_vector, real_number
 
 _VECTOR = types.float64[::1]
 LAW_SIGNATURE = types.void(_VECTOR, _VECTOR, _VECTOR, _VECTOR)

@@ -34,7 +34,7 @@ from bipedlab.simulation.batch import simulate_many
 from bipedlab.simulation.hybrid import COURSE_DQ0, COURSE_Q0, Solution, simulate
 from bipedlab.three_link.rules import has_fallen
 from bipedlab.three_link.rules import COURSE_RULES, HybridRules
-from bipedlab.validation import positive_int, real_number
+from bipedlab.validation import boolean, instance, positive_int, real_number
 
 _COURSE_PD = VirtualConstraintPD()  # the course gains, defined once in the controller
 
@@ -181,12 +181,9 @@ class GaitObjective:
             object.__setattr__(self, name, real_number(getattr(self, name), f"GaitObjective.{name}"))
         object.__setattr__(self, "num_steps", positive_int(self.num_steps, "GaitObjective.num_steps"))
         for name in ("on_ground", "forward_steps_only"):
-            value = getattr(self, name)
-            if not isinstance(value, (bool, np.bool_)):
-                raise TypeError(f"GaitObjective.{name} must be True or False, got {value!r}")
-            object.__setattr__(self, name, bool(value))
-        if self.params is not None and not isinstance(self.params, BipedParams):
-            raise TypeError(f"GaitObjective.params must be a BipedParams or None, got {type(self.params).__name__}")
+            object.__setattr__(self, name, boolean(getattr(self, name), f"GaitObjective.{name}"))
+        if self.params is not None:
+            instance(self.params, "GaitObjective.params (or None)", BipedParams)
 
     def gait(self, p) -> GaitParameters:
         g = p if isinstance(p, GaitParameters) else GaitParameters.from_vector(p)

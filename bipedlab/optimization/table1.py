@@ -21,6 +21,7 @@ from bipedlab.optimization.scoring import Evaluation
 from bipedlab.params import BipedParams
 from bipedlab.simulation.batch import simulate_many
 from bipedlab.simulation.hybrid import Solution
+from bipedlab.validation import integer
 
 
 def lowest_hip(solution: Solution) -> float:
@@ -135,8 +136,7 @@ def find_slow_gait(
     as in :func:`~bipedlab.optimization.driver.optimize_gait`; ``options`` go to the global stage's scipy
     optimiser (e.g. ``{"strategy": "rand1bin"}``).
     """
-    if isinstance(global_evaluations, bool) or int(global_evaluations) < 0:
-        raise ValueError(f"global_evaluations must be a non-negative integer, got {global_evaluations!r}")
+    global_evaluations = integer(global_evaluations, "global_evaluations", low=0)
     objective = ConstrainedGaitObjective(
         w1=1.0, target_velocity=float(target_velocity), num_steps=10, on_ground=on_ground,
         min_hip_height=min_hip_height, max_step_duration=max_step_duration, min_step_length=min_step_length,
