@@ -163,6 +163,8 @@ def pytest_configure(config):
 
 
 def pytest_collect_file(file_path, parent):
+    if parent.config.getoption("nbval", False) or parent.config.getoption("nbval_lax", False):
+        return None  # `pytest --nbval-lax notebooks/x.ipynb`: nbval checks the notebook cell by cell instead
     if file_path.suffix == ".ipynb" and file_path.parent == NOTEBOOK_DIR:
         return NotebookFile.from_parent(parent, path=file_path)
     return None
