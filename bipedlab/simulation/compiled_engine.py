@@ -18,6 +18,11 @@ and the calls release the GIL for :func:`bipedlab.simulation.batch.simulate_many
   output (RK45's ``P`` matrix) for the output grid, and event location as ``solve_ivp`` does it: a sign
   change of an event function between step ends (with its direction), then Brent's method (``brentq``,
   xtol = rtol = 4 eps) on the dense output of that step, the earliest root terminating;
+* the touchdown rule (:func:`bipedlab.three_link.rules.is_touchdown`): an impact crossing short of the
+  rules' minimum step length is ignored, the segment ends there without a sample, and a fresh segment
+  (as a fresh ``solve_ivp`` call) starts from that point seeking EVENT_REARM upwards (the foot back above
+  the ground, :data:`~bipedlab.three_link.rules.REARM_HEIGHT`), after which another fresh segment seeks
+  the impact event downwards again;
 * sampled control (the law evaluated every ``period`` on the measured state, the torques held in between):
   each hold interval is one fresh ``solve_ivp`` call, exactly as :mod:`bipedlab.simulation.reference_engine`
   does it;
@@ -45,8 +50,8 @@ track_dependencies(__file__, "three_link/rules.py", "three_link/kernels.py", "si
 from bipedlab.controllers.base import LAW_SIGNATURE, LAW_TYPE
 from bipedlab.controllers.registry import apply_law, inlined_law_number
 from bipedlab.three_link.rules import (
-    EVENT_IMPACT, P_L1, P_L2, P_TORQUE_LIMIT, R_ATOL, R_MAX_INTEGRATOR_STEPS, R_MAX_STEP_DURATION, R_RTOL,
-    R_SAMPLE_PERIOD, event_value, saturate, step_length_kernel,
+    EVENT_IMPACT, EVENT_REARM, P_L1, P_L2, P_TORQUE_LIMIT, R_ATOL, R_MAX_INTEGRATOR_STEPS,
+    R_MAX_STEP_DURATION, R_RTOL, R_SAMPLE_PERIOD, event_value, is_touchdown, saturate, step_length_kernel,
 )
 from bipedlab.three_link.kernels import input_torques, mass_bias, momentum_minus, momentum_plus, relabel
 from bipedlab.simulation.inputs import add_push_torques, measure
@@ -55,7 +60,7 @@ from bipedlab.simulation.status import (
     STATUS_BUDGET, STATUS_COMPLETED, STATUS_FAILED, STATUS_FELL_EVENT, STATUS_NO_IMPACT,
 )
 
-SEGMENT_REACHED_END, SEGMENT_EVENT, SEGMENT_FAILED, SEGMENT_BUDGET = 0, 1, -1, -2
+SEGMENT_REACHED_END, SEGMENT_EVENT, SEGMENT_FAILED, SEGMENT_BUDGET, SEGMENT_RESTART = 0, 1, -1, -2, 2
 
 EPS = float(np.finfo(float).eps)
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
@@ -290,7 +295,7 @@ def _grow2(a, rows):
 
 @_internal
 def integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, u_held,
-                      grid_t0, grid_i, grid_end, T, X, U, n, budget):
+                      grid_t0, grid_i, grid_end, T, X, U, n, budget, first_event):
     """One ``solve_ivp(RK45, (t0, t_bound), t_eval=grid, events=...)`` call, the swing phase or one hold
     interval of it.
 
@@ -298,10 +303,14 @@ def integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, u_held,
     grid_t0 + k h for k = grid_i .. grid_end - 1 (h = the rules' sample period); the samples in
     (t0, t_bound] (and t0 itself when grid_i points at it) and the terminal event point are written into
     T[n:], X[n:] and, for sampled control (``u_held`` not None), the held torques into U[n:]. ``budget``
-    is the number of integrator steps left in this swing phase.
+    is the number of integrator steps left in this swing phase. ``first_event`` EVENT_IMPACT seeks the
+    impact event downwards, EVENT_REARM seeks the re-arming event upwards in its place (the fall events
+    are always sought, downwards).
 
     Returns (n_new, code, which, t_event, grid_i_new, steps_used): code SEGMENT_REACHED_END, SEGMENT_EVENT
-    (terminal event ``which`` at ``t_event``), SEGMENT_FAILED or SEGMENT_BUDGET.
+    (terminal event ``which`` at ``t_event``), SEGMENT_RESTART (``which`` EVENT_IMPACT: a crossing that is
+    no touchdown, or EVENT_REARM, at ``t_event``: ``y`` is the state there, no sample written for it),
+    SEGMENT_FAILED or SEGMENT_BUDGET.
     """
     ny = 6
     rtol = rules[R_RTOL]
@@ -353,8 +362,12 @@ def integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, u_held,
 
     g = np.empty(3)
     g_new = np.empty(3)
+    events = np.empty(3, dtype=np.int64)
+    events[0] = first_event
+    events[1] = 1
+    events[2] = 2
     for e in range(3):
-        g[e] = event_value(e, y, model, rules)
+        g[e] = event_value(events[e], y, model, rules)
 
     t = t0
     while True:
@@ -425,15 +438,23 @@ def integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, u_held,
         hd = t - t_old
         # ---- events (solve_ivp: sign change between step ends, direction -1, earliest root terminates)
         for e in range(3):
-            g_new[e] = event_value(e, y_new, model, rules)
+            g_new[e] = event_value(events[e], y_new, model, rules)
         which = -1
         t_event = 0.0
         for e in range(3):
-            if g[e] >= 0 and g_new[e] <= 0:
-                root = _brentq(e, t_old, t, t_old, hd, y, Q, model, rules, tmp)
+            if events[e] == EVENT_REARM:
+                crossed = g[e] <= 0 and g_new[e] >= 0
+            else:
+                crossed = g[e] >= 0 and g_new[e] <= 0
+            if crossed:
+                root = _brentq(events[e], t_old, t, t_old, hd, y, Q, model, rules, tmp)
                 if which < 0 or root < t_event:
-                    which = e
+                    which = events[e]
                     t_event = root
+        restart = which == EVENT_REARM
+        if which == EVENT_IMPACT:
+            _dense(t_event, t_old, hd, y, Q, tmp)
+            restart = not is_touchdown(tmp, model, rules)
         t_end = t if which < 0 else t_event
         # ---- output grid points in (previous, t_end]
         while grid_i < grid_end:
@@ -447,6 +468,9 @@ def integrate_segment(t0, t_bound, y, model, law, gains, rules, pushes, u_held,
                 U[n, 1] = u_held[1]
             n += 1
             grid_i += 1
+        if restart:
+            _dense(t_event, t_old, hd, y, Q, y)
+            return n, SEGMENT_RESTART, which, t_event, grid_i, steps
         if which >= 0:
             if n == 0 or T[n - 1] < t_event:
                 T[n] = t_event
@@ -557,10 +581,18 @@ def run_into(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, 
         for i in range(6):
             y_start[i] = y[i]
         code = SEGMENT_REACHED_END
+        first_event = EVENT_IMPACT
         if sampling is None:
-            n, code, which, t_event, grid_i, used = integrate_segment(
-                t0, t_bound, y, model, law, gains, rules, pushes, None,
-                t0, grid_i, grid_points, T, X, U, n, budget)
+            seg_start = t0
+            while True:
+                n, code, which, t_event, grid_i, used = integrate_segment(
+                    seg_start, t_bound, y, model, law, gains, rules, pushes, None,
+                    t0, grid_i, grid_points, T, X, U, n, budget, first_event)
+                budget -= used
+                if code != SEGMENT_RESTART:
+                    break
+                seg_start = t_event
+                first_event = EVENT_REARM if which == EVENT_IMPACT else EVENT_IMPACT
         else:
             period = sampling[0]
             j = np.int64(0)
@@ -572,10 +604,15 @@ def run_into(q0, dq0, model, law, gains, rules, pushes, sampling, num_steps, T, 
                 measure(y, sampling, sample, measured)
                 sample += 1
                 control(measured, model, law, gains, u_held)
-                n, code, which, t_event, grid_i, used = integrate_segment(
-                    seg_start, seg_end, y, model, law, gains, rules, pushes, u_held,
-                    t0, grid_i, grid_points, T, X, U, n, budget)
-                budget -= used
+                while True:  # the hold interval, restarted at each ignored or re-arming crossing
+                    n, code, which, t_event, grid_i, used = integrate_segment(
+                        seg_start, seg_end, y, model, law, gains, rules, pushes, u_held,
+                        t0, grid_i, grid_points, T, X, U, n, budget, first_event)
+                    budget -= used
+                    if code != SEGMENT_RESTART:
+                        break
+                    seg_start = t_event
+                    first_event = EVENT_REARM if which == EVENT_IMPACT else EVENT_IMPACT
                 if code != SEGMENT_REACHED_END or seg_end >= t_bound:
                     break
                 seg_start = seg_end

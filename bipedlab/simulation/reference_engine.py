@@ -5,7 +5,11 @@ t0 + k h (h = 1 ms, at most 2 s) at rtol = 1e-5, atol = 1e-6, with three termina
 downwards (the impact event, the hip fall rule, the torso fall rule; all from
 :mod:`bipedlab.three_link.rules`); append the event point to the step's samples, apply the impact map
 (eq. 5-8), advance the stance-foot position r0 by the step length, and go on. Under sampled control each
-hold interval is its own ``solve_ivp`` call with the torques fixed.
+hold interval is its own ``solve_ivp`` call with the torques fixed. An impact crossing that is no touchdown
+(:func:`bipedlab.three_link.rules.is_touchdown`: the swing foot short of the rules' minimum step length)
+ends its ``solve_ivp`` call without a sample; a fresh call goes on from that point seeking EVENT_REARM
+upwards (the foot back above the ground, :data:`~bipedlab.three_link.rules.REARM_HEIGHT`), then another one
+the impact event downwards again.
 
 It reads exactly what the compiled engine reads (model array, rules, the controller's law, the push
 table, the sampling array) and returns the same :class:`~bipedlab.simulation.results.EngineRun`.
@@ -19,7 +23,7 @@ from bipedlab.controllers.base import torque_function
 from bipedlab.three_link.dynamics import forward_dynamics_kernel
 from bipedlab.three_link.impact import impact_map
 from bipedlab.three_link import rules as three_link
-from bipedlab.three_link.rules import EVENT_IMPACT
+from bipedlab.three_link.rules import EVENT_IMPACT, EVENT_REARM
 from bipedlab.three_link.rules import HybridRules
 from bipedlab.params import BipedParams
 from bipedlab.simulation.inputs import add_push_torques, measure
@@ -79,10 +83,11 @@ def run(q0, dq0, controller, params: BipedParams, rules: HybridRules, pushes: np
     def event(which):
         def g(t, x):
             return three_link.event_value(which, np.ascontiguousarray(x), model, rules_array)
-        g.terminal, g.direction = True, -1
+        g.terminal, g.direction = True, 1 if which == EVENT_REARM else -1
         return g
 
-    events = tuple(event(e) for e in range(3))
+    falls = (event(1), event(2))
+    events_for = {first: (event(first),) + falls for first in (EVENT_IMPACT, EVENT_REARM)}
 
     T_parts, X_parts, U_parts = [], [], []
     bounds, r0s = [0], []
@@ -102,14 +107,19 @@ def run(q0, dq0, controller, params: BipedParams, rules: HybridRules, pushes: np
         calls[0] = 0
         outcome = "end"
         grid_i = 0
-        for a, b in segments:
-            if period > 0:
+        first_event = EVENT_IMPACT
+        segments.reverse()  # popped from the end; an ignored crossing pushes the rest of its interval back
+        measured_segment = True
+        while segments:
+            a, b = segments.pop()
+            if period > 0 and measured_segment:
                 measured = np.empty(6)
                 measure(y, sampling, sample, measured)
                 sample += 1
                 u_held = torques(measured)
-            else:
+            elif period == 0:
                 u_held = None
+            measured_segment = True
             stop = grid_i
             while stop < grid_points and grid[stop] <= b:
                 stop += 1
@@ -120,8 +130,8 @@ def run(q0, dq0, controller, params: BipedParams, rules: HybridRules, pushes: np
                 t_eval = np.append(t_eval, b)
             try:
                 with np.errstate(all="ignore"):
-                    sol = solve_ivp(make_rhs(u_held), (a, b), y, method="RK45", t_eval=t_eval, events=events,
-                                    rtol=rules.rtol, atol=rules.atol)
+                    sol = solve_ivp(make_rhs(u_held), (a, b), y, method="RK45", t_eval=t_eval,
+                                    events=events_for[first_event], rtol=rules.rtol, atol=rules.atol)
             except _BudgetExhausted:
                 outcome = "budget"
                 break
@@ -141,8 +151,23 @@ def run(q0, dq0, controller, params: BipedParams, rules: HybridRules, pushes: np
                 break
             fired = [i for i, te in enumerate(sol.t_events) if len(te)]
             if fired:
-                which = min(fired, key=lambda i: sol.t_events[i][0])
-                t_event, x_event = sol.t_events[which][0], sol.y_events[which][0]
+                slot = min(fired, key=lambda i: sol.t_events[i][0])
+                t_event, x_event = sol.t_events[slot][0], sol.y_events[slot][0]
+                which = first_event if slot == 0 else slot
+            if fired and (which == EVENT_REARM or which == EVENT_IMPACT and not three_link.is_touchdown(
+                    np.ascontiguousarray(x_event), model, rules_array)):
+                # no touchdown (or the foot back above the ground): the samples so far, then a fresh call
+                # from the crossing to the end of this interval, with the torques held as they were
+                grid_i += len(t)
+                step_t.append(t), step_x.append(x.reshape(-1, 6))
+                if u_held is not None:
+                    step_u.append(np.tile(u_held, (len(t), 1)))
+                segments.append((float(t_event), b))
+                measured_segment = False
+                first_event = EVENT_REARM if which == EVENT_IMPACT else EVENT_IMPACT
+                y = np.array(x_event, dtype=float)
+                continue
+            if fired:
                 if len(t) == 0 or t[-1] < t_event:
                     t, x = np.append(t, t_event), np.vstack((x.reshape(-1, 6), x_event))
             grid_i += len(sol.t)
