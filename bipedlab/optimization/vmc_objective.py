@@ -34,6 +34,7 @@ from bipedlab.simulation.batch import simulate_many
 from bipedlab.simulation.hybrid import COURSE_DQ0, COURSE_Q0
 from bipedlab.simulation.inputs import Push
 from bipedlab.simulation.results import StopReason
+from bipedlab.three_link.rules import COURSE_RULES, HybridRules
 
 VMC_PARAMETER_NAMES = VMCOscillators.parameter_names()
 """The nine entries of the decision vector, in the order of VMCOscillators' fields."""
@@ -54,7 +55,9 @@ class VMCObjective:
     Attributes: w1..w5 [-]; target_velocity [m/s]; num_steps per evaluation; velocity_window (impacts, or
     None for the whole walk); frequency "mean" or "rate"; q0, dq0 the start [rad, rad/s]; push an optional
     :class:`~bipedlab.Push` the walk must survive (:data:`~bipedlab.analysis.robustness.IMPACTS_AFTER_PUSH` impacts
-    after it; num_steps must leave room for them; the unpushed walk must complete too); penalty; params.
+    after it; num_steps must leave room for them; the unpushed walk must complete too); penalty; params;
+    rules the :class:`~bipedlab.three_link.rules.HybridRules` of the walks (the course's, or
+    :data:`~bipedlab.three_link.rules.LEVEL_GROUND_RULES`).
     """
 
     w1: float = 0.0
@@ -71,6 +74,7 @@ class VMCObjective:
     push: Push | None = None
     penalty: float = PENALTY
     params: BipedParams | None = None
+    rules: HybridRules = COURSE_RULES
 
     def __post_init__(self) -> None:
         for name in ("w1", "w2", "w3", "w4", "w5", "target_velocity", "penalty"):
@@ -90,6 +94,8 @@ class VMCObjective:
             raise ValueError(f"VMCObjective.frequency must be 'mean' or 'rate', got {self.frequency!r}")
         if self.push is not None and not isinstance(self.push, Push):
             raise TypeError(f"VMCObjective.push must be None or a bipedlab.Push, got {self.push!r}")
+        if not isinstance(self.rules, HybridRules):
+            raise TypeError(f"VMCObjective.rules must be a bipedlab.HybridRules, got {self.rules!r}")
 
     def controller(self, p) -> VMCOscillators:
         if isinstance(p, VMCOscillators):
@@ -134,13 +140,13 @@ class VMCObjective:
             controllers = [c for _, c in runnable]
             if self.push is None:
                 result = simulate_many(self.q0, self.dq0, controllers, self.num_steps, self.params,
-                                       workers=max(1, int(workers)), metrics_only=True)
+                                       workers=max(1, int(workers)), metrics_only=True, rules=self.rules)
                 for (i, _), metrics in zip(runnable, result.metrics):
                     out[i] = self.reward(metrics)
             else:  # each controller twice: with the push, and without it
                 result = simulate_many(self.q0, self.dq0, [c for c in controllers for _ in (0, 1)], self.num_steps,
                                        self.params, workers=max(1, int(workers)), metrics_only=True,
-                                       push=[self.push, None] * len(controllers))
+                                       push=[self.push, None] * len(controllers), rules=self.rules)
                 for k, (i, _) in enumerate(runnable):
                     pushed, free = result.metrics[2 * k], result.metrics[2 * k + 1]
                     if free.status is not StopReason.COMPLETED:
