@@ -1,0 +1,93 @@
+"""The searches behind ``bipedlab.optimization.level_ground``: the default PD gait and the report's VMC set,
+re-optimised on level ground (``LEVEL_GROUND_RULES``), stored in docs/results/level_ground.json (not a speed
+benchmark).
+
+For each gait it records, on the course rules and on level ground: mean velocity, effort, cost of transport,
+distance, impacts and the stop reason, for the course's controller and for the re-optimised one; plus the
+date, the machine (``uname -a``, nproc, load), the command and the budgets.
+
+    PYTHONPATH=. python benchmarks/search_level_ground.py
+"""
+from __future__ import annotations
+
+import datetime
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+from bipedlab.analysis.metrics import analyse
+from bipedlab.controllers.vmc import VMCOscillators
+from bipedlab.optimization import level_ground
+from bipedlab.optimization.pd_objective import GaitParameters
+from bipedlab.simulation.hybrid import COURSE_DQ0, COURSE_Q0, simulate
+from bipedlab.three_link.rules import COURSE_RULES, LEVEL_GROUND_RULES
+
+RESULT = Path(__file__).resolve().parents[1] / "docs" / "results" / "level_ground.json"
+RULES = {"course": COURSE_RULES, "level ground": LEVEL_GROUND_RULES}
+
+
+def walk_figures(solution) -> dict:
+    m = analyse(solution)
+    return {"velocity [m/s]": m.mean_velocity, "effort": m.effort, "cost of transport": m.cost_of_transport,
+            "distance [m]": m.distance, "impacts": m.num_steps, "status": solution.status.name,
+            "step lengths [m]": [round(float(x), 4) for x in m.step_lengths]}
+
+
+def pd_walks(gait: GaitParameters) -> dict:
+    q0, dq0 = gait.initial_state()
+    return {name: walk_figures(simulate(q0, dq0, gait.controller(), level_ground.SEARCH_STEPS, rules=rules))
+            for name, rules in RULES.items()}
+
+
+def vmc_walks(controller: VMCOscillators) -> dict:
+    return {name: walk_figures(simulate(COURSE_Q0, COURSE_DQ0, controller, level_ground.SEARCH_STEPS, rules=rules))
+            for name, rules in RULES.items()}
+
+
+def main() -> None:
+    load_start = os.getloadavg()
+    start = time.perf_counter()
+    found = level_ground.search_level_ground()
+    wall = time.perf_counter() - start
+    result = {
+        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "machine": {"uname -a": " ".join(platform.uname()), "nproc": os.cpu_count(),
+                    "load average (1, 5, 15 min) at start": load_start,
+                    "load average at the end": os.getloadavg()},
+        "command": "PYTHONPATH=. python " + " ".join(["benchmarks/search_level_ground.py", *sys.argv[1:]]),
+        "wall time [s]": wall,
+        "rules": {"clearance_cos": LEVEL_GROUND_RULES.clearance_cos,
+                  "clearance_const": LEVEL_GROUND_RULES.clearance_const,
+                  "min_step_length [m]": LEVEL_GROUND_RULES.min_step_length},
+        "steps per walk": level_ground.SEARCH_STEPS,
+        "pd": {
+            "objective": "GaitObjective(w1=1, target_velocity=0.87, num_steps=20, rules=LEVEL_GROUND_RULES)",
+            "method": found.pd.method, "seed": level_ground.SEED, "evaluations": found.pd.evaluations,
+            "stop reason": found.pd.stop_reason, "start value": found.pd.start_value,
+            "best value": found.pd.best_value,
+            "parameters": dict(zip(("q0", "dq0", "alpha", "kp1", "kd1", "kp2", "kd2"),
+                                   (list(found.pd.best.q0), list(found.pd.best.dq0), found.pd.best.alpha,
+                                    found.pd.best.kp1, found.pd.best.kd1, found.pd.best.kp2, found.pd.best.kd2))),
+            "course gait": pd_walks(GaitParameters()),
+            "re-optimised gait": pd_walks(found.pd.best),
+        },
+        "vmc": {
+            "objective": "VMCObjective(num_steps=20, rules=LEVEL_GROUND_RULES) (maximise distance)",
+            "method": found.vmc.method, "seed": level_ground.SEED, "evaluations": found.vmc.evaluations,
+            "stop reason": found.vmc.stop_reason, "start value": found.vmc.start_value,
+            "best value": found.vmc.best_value,
+            "parameters": dict(zip(VMCOscillators.parameter_names(), found.vmc.best.parameter_vector().tolist())),
+            "report set": vmc_walks(VMCOscillators()),
+            "re-optimised set": vmc_walks(found.vmc.best),
+        },
+    }
+    RESULT.parent.mkdir(parents=True, exist_ok=True)
+    RESULT.write_text(json.dumps(result, indent=2) + "\n")
+    print(json.dumps(result, indent=2))
+
+
+if __name__ == "__main__":
+    main()
