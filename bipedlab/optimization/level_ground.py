@@ -73,7 +73,7 @@ LEVEL_GROUND_PD_GAIT = GaitParameters(
     kd2=3.6168687625045646)
 """The default PD gait re-optimised on level ground (:func:`pd_level_ground_objective`; Nelder-Mead from
 the course gait, converged after 1435 evaluations, docs/results/level_ground.json): 20 steps, 0.870 m/s on
-the last, 4.12 m, steps of 0.18-0.23 m after the first (the course gait on the course rules: 0.30-0.34 m)."""
+the last, 4.12 m, steps of 0.18-0.22 m after the first (the course gait on the course rules: 0.30-0.34 m)."""
 
 LEVEL_GROUND_VMC = VMCOscillators(
     b_h=131.48895966269964, b_s=132.34401167002835, b_t=132.1401154520172, q_target_1=0.02512253262273875,
