@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import math
+import sys
 import time
 import warnings
 from dataclasses import dataclass, replace
@@ -403,6 +404,16 @@ class OptimizationResult:
         return text
 
 
+START_ADVICE = {
+    "optimize_gait": "a start that walks (the course gait GaitParameters() does), smaller initial rates or a "
+                     "torso lean alpha closer to the course's in x0",
+    "optimize_vmc": "a start that survives the objective's walk (the report's optimised set VMCOscillators() "
+                    "walks unpushed), or a weaker push in the objective",
+}
+"""What to try when a Nelder-Mead search starts in the penalty region, per optimiser (the PD gains and torso
+lean of eq. 13 for :func:`optimize_gait`, the oscillators of eq. 18-27 for ``optimize_vmc``)."""
+
+
 class _BudgetExhausted(Exception):
     pass
 
@@ -415,7 +426,7 @@ class _Tracker:
     """
 
     def __init__(self, objective, full, budget, progress, desc):
-        self.objective, self.full, self.budget = objective, full, budget
+        self.objective, self.full, self.budget, self.method = objective, full, budget, desc
         self.count, self.best_value, self.best_z = 0, math.inf, None
         self.first_value = float("nan")  # x0 is always evaluated first (NM simplex vertex 0, DE member 0)
         self.history: list[float] = []
@@ -447,21 +458,25 @@ class _Tracker:
 
     def _warn_if_penalty(self, z, value) -> None:
         penalty = float(getattr(self.objective, "penalty", PENALTY))
-        if value < penalty:
-            return
+        if value < penalty or self.method != "nelder-mead":
+            return  # the global methods sample the whole bounds: a start in the penalty region does not stall them
         reason = ""
         if hasattr(self.objective, "evaluate"):
             try:  # one more run of x0, only in this case, to say why it is the penalty
                 reason = f" ({self.objective.evaluate(self.full(z)).reason})"
             except Exception:  # noqa: BLE001 - the warning must not break the search
                 reason = ""
+        # point the warning at the student's line, and name the function called there: the first frame
+        # outside this package and the bipedlab function it called
+        frame, level, called = sys._getframe(1), 2, "the optimiser"
+        while frame is not None and frame.f_globals.get("__name__", "").partition(".")[0] == "bipedlab":
+            called, frame, level = frame.f_code.co_name, frame.f_back, level + 1
+        advice = START_ADVICE.get(called, "a start that walks")
         warnings.warn(
-            f"optimize_gait: the search starts in the flat penalty region: x0 scores the penalty {penalty:g}"
-            f"{reason}. Every nearby candidate scores the same, so a local search has no slope to follow and "
-            "stops at the start. Try a start that walks (the course gait GaitParameters() does), smaller "
-            "initial rates or a torso lean closer to the course's in x0, or method='differential-evolution', "
-            "which samples the whole bounds.",
-            UserWarning, stacklevel=4,
+            f"{called}: the search starts in the flat penalty region: x0 scores the penalty {penalty:g}"
+            f"{reason}. Every nearby candidate scores the same, so Nelder-Mead has no slope to follow and "
+            f"stops at the start. Try {advice}, or a global method, which samples the whole bounds.",
+            UserWarning, stacklevel=level,
         )
 
     def close(self, complete: bool = False) -> None:
