@@ -151,3 +151,25 @@ def test_strip_colours_the_legs_by_identity():
         ends = np.concatenate([seg[[0]] for seg in collection.get_segments()])
         for x in feet[leg::2]:
             assert np.any(np.isclose(ends[:, 0], x) & np.isclose(ends[:, 1], 0.0))
+
+
+# ------------------------------------------------------------------ issue 16: a penalised gait says why
+
+WALKS_BACKWARDS = (457.5, 77.05, 401.0, 5.0, 0.181514, 8.0)  # kP2 = 401: completes 10 impacts, some backward
+
+
+def test_a_penalised_gait_shows_the_penalty_and_its_reason():
+    view = gain_view(*WALKS_BACKWARDS, num_steps=10, target_velocity=0.4)
+    assert not view.metrics.fell and view.metrics.num_steps == 10
+    assert view.reward == 1e4 and view.reward_reason == "walked backwards"
+    backward = int(np.sum(np.asarray(view.metrics.step_lengths) <= 0))
+    assert backward >= 1
+    assert "the penalty 10000, not the formula (reason: walked backwards)" in view.text
+    assert f"10 steps ({backward} of them backward)" in view.text
+    assert f"({backward} of them backward)" in view.figure.axes[0].get_title()
+
+
+def test_a_gait_that_scores_the_formula_shows_no_penalty():
+    view = gain_view(457.5, 77.05, 161.0, 5.0, 0.181514, 8.0, num_steps=STEPS, target_velocity=0.4)
+    assert view.reward_reason == "ok"
+    assert "penalty" not in view.text and "backward" not in view.text

@@ -36,6 +36,7 @@ from bipedlab.analysis.metrics import analyse
 from bipedlab.three_link.kinematics import forward_kinematics
 from bipedlab.optimization.pd import GaitObjective
 from bipedlab.optimization.pd import GaitParameters
+from bipedlab.optimization.pd import PENALTY
 from bipedlab.simulation.hybrid import Solution
 from bipedlab.simulation.hybrid import simulate
 from bipedlab.viz import COLORS, LEG_COLORS, LEG_NAMES
@@ -61,7 +62,9 @@ class GainView:
 
     ``metrics`` is None when the simulation could not run at all (``error`` says why); ``elapsed`` is the
     wall-clock time of the update (simulate + analyse + draw + PNG) [s]. ``cost_of_transport`` is the
-    dimensionless E / (m g d) (``GaitMetrics.dimensionless_cost_of_transport``).
+    dimensionless E / (m g d) (``GaitMetrics.dimensionless_cost_of_transport``). ``reward_reason`` is the
+    objective's reason for the reward ("ok", or the corner case that gave the penalty, e.g. "walked
+    backwards"; :class:`~bipedlab.optimization.pd.Evaluation`).
     """
 
     figure: object
@@ -74,6 +77,7 @@ class GainView:
     error: str | None = None
     png_bytes: bytes = b""
     cost_of_transport: float | None = None
+    reward_reason: str | None = None
 
     def png(self) -> bytes:
         """The figure as PNG (rendered once, during the update)."""
@@ -340,11 +344,23 @@ def _plural(n: int, word: str) -> str:
     return f"{n} {word}{'' if n == 1 else 's'}"
 
 
+def backward_steps(metrics: GaitMetrics) -> int:
+    """How many completed steps landed behind the stance foot (step length <= 0: what the reward's
+    ``forward_steps_only`` rule penalises)."""
+    return int(np.count_nonzero(np.asarray(metrics.step_lengths[:metrics.num_steps]) <= 0))
+
+
+def _backward_note(metrics: GaitMetrics) -> str:
+    backward = backward_steps(metrics)
+    return f" ({backward} of them backward)" if backward else ""
+
+
 def _title(metrics: GaitMetrics) -> str:
     if metrics.fell:
-        return (f"fell during step {metrics.num_steps + 1} after {_plural(metrics.num_steps, 'completed step')}, "
-                f"d = {metrics.distance:.2f} m")
-    return f"{metrics.status.value}: {_plural(metrics.num_steps, 'step')}, d = {metrics.distance:.2f} m"
+        return (f"fell during step {metrics.num_steps + 1} after {_plural(metrics.num_steps, 'completed step')}"
+                f"{_backward_note(metrics)}, d = {metrics.distance:.2f} m")
+    return (f"{metrics.status.value}: {_plural(metrics.num_steps, 'step')}{_backward_note(metrics)}, "
+            f"d = {metrics.distance:.2f} m")
 
 
 def _last_completed_mean(metrics: GaitMetrics) -> float | None:
@@ -353,19 +369,28 @@ def _last_completed_mean(metrics: GaitMetrics) -> float | None:
     return float(metrics.step_mean_velocities[n - 1]) if n >= 1 else None
 
 
-def metrics_text(metrics, reward, solution, elapsed, error, cost_of_transport=None) -> str:
-    """The panel's read-out: what happened, the metrics with their units, the reward, the latency."""
+def _reward_line(reward: float, reason: str | None, penalty: float) -> str:
+    """The reward, and when it is the penalty, why (the objective's reason)."""
+    if reason is None or reason == "ok":
+        return f"reward f (eq. 14) {reward:.4g}"
+    return f"reward f (eq. 14) {reward:.4g}: the penalty {penalty:g}, not the formula (reason: {reason})"
+
+
+def metrics_text(metrics, reward, solution, elapsed, error, cost_of_transport=None, reward_reason=None,
+                 penalty=PENALTY) -> str:
+    """The panel's read-out: what happened, the metrics with their units, the reward (with the reason
+    when it is the ``penalty``), the latency."""
     if metrics is None:
         return f"could not simulate: {error}"
     if metrics.fell:
         last = _last_completed_mean(metrics)
-        head = (f"FELL during step {metrics.num_steps + 1}, after {_plural(metrics.num_steps, 'completed step')} "
-                f"in {metrics.duration:.2f} s  ({solution.message})")
+        head = (f"FELL during step {metrics.num_steps + 1}, after {_plural(metrics.num_steps, 'completed step')}"
+                f"{_backward_note(metrics)} in {metrics.duration:.2f} s  ({solution.message})")
         speed = ("mean velocity: none (no completed step)" if last is None else
                  f"mean velocity of the last completed step {last:.3f} m/s")
     else:
-        head = (f"{solution.status.value}: {_plural(metrics.num_steps, 'step')} in {metrics.duration:.2f} s  "
-                f"({solution.message})")
+        head = (f"{solution.status.value}: {_plural(metrics.num_steps, 'step')}{_backward_note(metrics)} in "
+                f"{metrics.duration:.2f} s  ({solution.message})")
         speed = f"mean velocity (last step) {metrics.mean_velocity:.3f} m/s"
     lines = [
         head,
@@ -375,7 +400,7 @@ def metrics_text(metrics, reward, solution, elapsed, error, cost_of_transport=No
         f"cost of transport E/(m g d) {cost_of_transport:.3g} (dimensionless: motor work per weight and distance)"
         if cost_of_transport is not None and math.isfinite(cost_of_transport) else
         "cost of transport E/(m g d): undefined (no forward distance)",
-        f"reward f (eq. 14) {reward:.4g}",
+        _reward_line(reward, reward_reason, penalty),
         f"update took {1000 * elapsed:.0f} ms",
     ]
     return "\n".join(lines)
@@ -406,12 +431,13 @@ def gain_view(
         objective = GaitObjective(w1=1.0, target_velocity=target_velocity or 0.0, num_steps=num_steps,
                                   on_ground=False, params=params)
     figure = figure if figure is not None else GainFigure()
-    solution = metrics = reward = error = cot = None
+    solution = metrics = reward = reason = error = cot = None
     try:
         q0, dq0 = gait.initial_state()
         solution = simulate(q0, dq0, gait.controller(), num_steps, params)
         metrics = analyse(solution)
-        reward = objective.reward(metrics).value
+        evaluation = objective.reward(metrics)
+        reward, reason = evaluation.value, evaluation.reason
         cot = metrics.dimensionless_cost_of_transport
     except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
         error = str(exc)
@@ -422,8 +448,8 @@ def gain_view(
         figure.show_error(np.asarray(gait.q0, dtype=float), error, params)
     png = figure.png()  # rasterise now, so the measured latency includes the drawing
     elapsed = time.perf_counter() - t0
-    text = metrics_text(metrics, reward, solution, elapsed, error, cot)
-    return GainView(figure.figure, text, gait, solution, metrics, reward, elapsed, error, png, cot)
+    text = metrics_text(metrics, reward, solution, elapsed, error, cot, reason, objective.penalty)
+    return GainView(figure.figure, text, gait, solution, metrics, reward, elapsed, error, png, cot, reason)
 
 
 class GainPanel(widgets.VBox):
@@ -472,5 +498,5 @@ def gain_panel(start: GaitParameters | None = None, *, num_steps: int = 10,
     return GainPanel(start, num_steps=num_steps, target_velocity=target_velocity, params=params)
 
 
-__all__ = ["SLIDERS", "GainFigure", "GainPanel", "GainView", "StripArtists", "VelocityArtists", "draw_strip",
+__all__ = ["SLIDERS", "GainFigure", "backward_steps", "GainPanel", "GainView", "StripArtists", "VelocityArtists", "draw_strip",
            "draw_velocity", "gain_panel", "gain_view", "metrics_text", "png_bytes"]
