@@ -88,3 +88,32 @@ def test_a_bad_parameter_after_a_walk_clears_the_shared_figure():
     assert all(len(line.get_xdata()) == 0 for line in panel.figure.torques.torques)
     assert panel.figure.ax_strip.get_title() == "could not simulate"
     assert "sigma_swf" in panel.figure.torques.message.get_text()
+
+
+# ------------------------------------------------------------------ issue 16: what the student sees
+
+def test_a_walker_that_falls_before_the_push_says_the_push_never_happened():
+    view = vmc_view(**{**DEFAULTS, "b_h": 110.0}, push_force=50.0)  # falls at about 0.73 s, push at 0.83 s
+    end = float(view.solution.t[-1])
+    assert view.metrics.fell and end < 0.83
+    message = f"no push: the walker fell at t = {end:.2f} s, before the push at 0.83 s"
+    assert message in view.text and message in view.figure.axes[0].get_title()
+    legend = [t.get_text() for t in view.figure.axes[1].get_legend().get_texts()]
+    assert "push (not reached)" in legend
+
+
+def test_a_push_that_acts_is_not_called_missed():
+    view = vmc_view(**DEFAULTS, push_force=50.0)
+    assert float(view.solution.t[-1]) > 0.83 + 0.2
+    assert "no push" not in view.text and "no push" not in view.figure.axes[0].get_title()
+    assert "push" in [t.get_text() for t in view.figure.axes[1].get_legend().get_texts()]
+
+
+def test_slider_steps_are_fine_enough_for_the_fragile_gait_and_the_readouts_fit():
+    panel = vmc_panel()
+    # PageUp moves five steps: from the optimised b_h = 100 it must not jump past 100.75, where it falls
+    assert 5 * panel.sliders["b_h"].step <= 0.5
+    for name, slider in panel.sliders.items():
+        shown = format(slider.max, slider.readout_format), format(slider.min, slider.readout_format)
+        assert max(len(text) for text in shown) <= 7, name  # fits the 72-px read-out box of ipywidgets
+    assert all(len(line) <= 90 for line in panel.view.text.splitlines())  # read-out lines do not wrap

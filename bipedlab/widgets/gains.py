@@ -22,7 +22,6 @@ drawn and reported, never raised.
 """
 from __future__ import annotations
 
-import html
 import math
 import time
 from dataclasses import dataclass
@@ -40,7 +39,8 @@ from bipedlab.optimization.pd import PENALTY
 from bipedlab.simulation.hybrid import Solution
 from bipedlab.simulation.hybrid import simulate
 from bipedlab.viz import COLORS, LEG_COLORS, LEG_NAMES
-from bipedlab.widgets.rendering import Blitter, png_bytes, two_row_figure
+from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter,
+                                       panel_image, png_bytes, readout_html, two_row_figure)
 
 SLIDERS = {
     # name: (low, high, step, description); defaults come from the start GaitParameters
@@ -303,7 +303,7 @@ class GainFigure:
     """The panel's figure (strip above, velocity below) on its own Agg canvas, made once, redrawn by
     :meth:`show` / :meth:`show_error` by moving its artists."""
 
-    def __init__(self, figsize=(9.0, 5.2), dpi=80):
+    def __init__(self, figsize=PANEL_FIGSIZE, dpi=PANEL_DPI):
         self.figure, self.ax_strip, self.ax_velocity = two_row_figure(figsize, dpi)
         self.strip = StripArtists(self.ax_strip, sticky=True)
         self.velocity = VelocityArtists(self.ax_velocity, sticky=True)
@@ -471,7 +471,7 @@ class GainPanel(widgets.VBox):
             for name, (lo, hi, step, label) in SLIDERS.items()
         }
         self.figure = GainFigure()
-        self.image = widgets.Image(format="png")
+        self.image = panel_image(self.figure.figure)
         self.readout = widgets.HTML()
         self.view: GainView | None = None
         self.updates = 0
@@ -485,7 +485,7 @@ class GainPanel(widgets.VBox):
         view = gain_view(kp1, kd1, kp2, kd2, alpha, dq3_0, start=self.start, num_steps=self.num_steps,
                          target_velocity=self.target_velocity, params=self.params, figure=self.figure)
         self.image.value = view.png()
-        self.readout.value = "<pre style='line-height:1.3'>" + html.escape(view.text) + "</pre>"
+        self.readout.value = readout_html(view.text)
         self.view = view
         self.updates += 1
         return view
@@ -498,5 +498,6 @@ def gain_panel(start: GaitParameters | None = None, *, num_steps: int = 10,
     return GainPanel(start, num_steps=num_steps, target_velocity=target_velocity, params=params)
 
 
-__all__ = ["SLIDERS", "GainFigure", "backward_steps", "GainPanel", "GainView", "StripArtists", "VelocityArtists", "draw_strip",
-           "draw_velocity", "gain_panel", "gain_view", "metrics_text", "png_bytes"]
+__all__ = ["SLIDERS", "GainFigure", "GainPanel", "GainView", "StripArtists", "VelocityArtists", "draw_strip",
+           "draw_velocity", "gain_panel", "gain_view", "metrics_text", "png_bytes",
+           "backward_steps"]

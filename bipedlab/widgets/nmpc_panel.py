@@ -15,7 +15,6 @@ update moves its artists and blits them over the cached axes, and the picture is
 """
 from __future__ import annotations
 
-import html
 import math
 import time
 from dataclasses import dataclass
@@ -25,7 +24,8 @@ import numpy as np
 
 from bipedlab.continuous import model as cm
 from bipedlab.viz import COLORS, LEG_COLORS, LEG_NAMES
-from bipedlab.widgets.rendering import Blitter, two_row_figure
+from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter,
+                                       panel_image, readout_html, two_row_figure)
 
 DROP_SLIDERS = {
     # name: (log10 low, log10 high, log10 step, description): log sliders, the constants span decades
@@ -217,7 +217,7 @@ class DropView:
 class DropFigure:
     """Foot heights and slip (top) and the normal forces (bottom), with fixed limits (one background)."""
 
-    def __init__(self, figsize=(9.0, 5.2), dpi=80):
+    def __init__(self, figsize=PANEL_FIGSIZE, dpi=PANEL_DPI):
         self.figure, self.ax_z, self.ax_f = two_row_figure(figsize, dpi)
         weight = cm.DEFAULT_CONTINUOUS_PARAMS.total_mass * cm.DEFAULT_CONTINUOUS_PARAMS.biped.g
         self.heights = [self.ax_z.plot([], [], color=c, lw=1.4, label=f"{n} z")[0]
@@ -316,7 +316,7 @@ class DropPanel(widgets.VBox):
                                                      continuous_update=False, readout_format=".3f", style=style,
                                                      layout=layout)
         self.figure = DropFigure()
-        self.image = widgets.Image(format="png")
+        self.image = panel_image(self.figure.figure)
         self.readout = widgets.HTML()
         self.view: DropView | None = None
         self.interactive = widgets.interactive(self.update, **self.sliders)
@@ -325,7 +325,7 @@ class DropPanel(widgets.VBox):
     def update(self, **values) -> DropView:
         view = drop_view(**values, figure=self.figure, params=self.params)
         self.image.value = view.png()
-        self.readout.value = "<pre style='line-height:1.3'>" + html.escape(view.text) + "</pre>"
+        self.readout.value = readout_html(view.text)
         self.view = view
         return view
 
@@ -342,7 +342,7 @@ STRIP_POSES = 16
 class GalleryFigure:
     """A stick-figure strip of a run (top) and the foot heights with the touchdowns (bottom)."""
 
-    def __init__(self, figsize=(9.0, 5.2), dpi=80):
+    def __init__(self, figsize=PANEL_FIGSIZE, dpi=PANEL_DPI):
         from matplotlib.collections import LineCollection
 
         self.figure, self.ax_strip, self.ax_feet = two_row_figure(figsize, dpi)
@@ -438,7 +438,7 @@ class GalleryPanel(widgets.VBox):
                                               style={"description_width": "110px"},
                                               layout=widgets.Layout(width="420px"))
         self.figure = GalleryFigure()
-        self.image = widgets.Image(format="png")
+        self.image = panel_image(self.figure.figure)
         self.readout = widgets.HTML()
         self.view: GalleryView | None = None
         self.interactive = widgets.interactive(self.update, label=self.slider)
@@ -447,7 +447,7 @@ class GalleryPanel(widgets.VBox):
     def update(self, label) -> GalleryView:
         view = gallery_view(self.runs[label], figure=self.figure)
         self.image.value = view.png()
-        self.readout.value = "<pre style='line-height:1.3'>" + html.escape(view.text) + "</pre>"
+        self.readout.value = readout_html(view.text)
         self.view = view
         return view
 

@@ -8,6 +8,7 @@ The pixels are those of a full redraw (the tests compare the two).
 """
 from __future__ import annotations
 
+import html
 import struct
 import zlib
 
@@ -121,7 +122,25 @@ def png_bytes(figure) -> bytes:
     return encode_png(figure)
 
 
-def two_row_figure(figsize=(9.0, 5.2), dpi=80):
+PANEL_FIGSIZE = (9.0, 5.2)
+"""[in] of a panel's figure."""
+PANEL_DPI = 93
+"""A panel's figure is 9 in x 93 dpi = 837 px wide: about the width of a notebook's output area in
+JupyterLab at 1280 px with the file browser open (844 px, measured in Chromium). :func:`panel_image` shows it
+at that size, so the browser never stretches it (at 80 dpi, 720 px stretched to 844, the text was soft).
+Drawing at 2x instead would sharpen it on high-density screens, but costs about 1.7x per update."""
+
+
+def panel_image(figure) -> "widgets.Image":
+    """The ``Image`` widget a panel shows ``figure`` in: at the figure's own pixel size, shrunk (never
+    stretched) when the notebook is narrower."""
+    import ipywidgets as widgets
+
+    width, _ = figure.canvas.get_width_height()
+    return widgets.Image(format="png", layout=widgets.Layout(width=f"{width}px", max_width="100%", height="auto"))
+
+
+def two_row_figure(figsize=PANEL_FIGSIZE, dpi=PANEL_DPI):
     """(figure, top axes, bottom axes) on their own Agg canvas, with fixed margins: the layout the panels
     share (a constrained layout would double the drawing time of every update)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -132,3 +151,10 @@ def two_row_figure(figsize=(9.0, 5.2), dpi=80):
     grid = figure.add_gridspec(2, 1, height_ratios=(1.15, 1.0), left=0.08, right=0.98, bottom=0.1, top=0.94,
                                hspace=0.35)
     return figure, figure.add_subplot(grid[0]), figure.add_subplot(grid[1])
+
+
+def readout_html(text: str) -> str:
+    """A panel's text read-out as HTML: monospace lines that never wrap (a wrap inside a number misreads
+    it), scrolled sideways when the notebook is narrower than a line."""
+    return ("<pre style='line-height:1.3; white-space:pre; overflow-x:auto; margin:2px 0'>" + html.escape(text)
+            + "</pre>")

@@ -15,7 +15,6 @@ axis limits held on a coarse grid, so it costs tens of milliseconds (``benchmark
 """
 from __future__ import annotations
 
-import html
 import time
 from dataclasses import dataclass
 
@@ -31,22 +30,27 @@ from bipedlab.simulation.hybrid import COURSE_Q0
 from bipedlab.simulation.hybrid import simulate
 from bipedlab.simulation.inputs import Push
 from bipedlab.simulation.results import Solution
-from bipedlab.widgets.rendering import Blitter, png_bytes as _png, two_row_figure
-from bipedlab.widgets.gains import StripArtists, _limits
+from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter,
+                                       panel_image, png_bytes as _png, readout_html, two_row_figure)
+from bipedlab.widgets.gains import StripArtists, _limits, _plural
 
 SLIDERS = {
-    # name: (low, high, step, description)
-    "b_h": (20.0, 200.0, 0.5, "b_h [N s/rad]"),
-    "b_s": (20.0, 200.0, 0.5, "b_s [N s/rad]"),
-    "b_t": (20.0, 200.0, 0.5, "b_t [N s/rad]"),
-    "q_target_1": (0.0, 0.6, 0.005, "q_target,1 [rad]"),
-    "q_target_2": (-0.6, 0.0, 0.005, "q_target,2 [rad]"),
-    "q_target_3": (-0.2, 0.3, 0.005, "q_target,3 [rad]"),
-    "sigma_swf": (0.03, 0.4, 0.005, "σ_swf [rad]"),
-    "f_lift": (0.0, 200.0, 1.0, "f_lift [N]"),
-    "q1_lift_trigger": (-0.5, 0.0, 0.005, "q1,lift [rad]"),
-    "push_force": (-300.0, 300.0, 5.0, "push F_x [N]"),
+    # name: (low, high, step, description, read-out format). The steps are fine because the optimised gait
+    # is fragile: b_h = 100.75 N s/rad already falls (an arrow key moves one step, PageUp / PageDown five).
+    "b_h": (20.0, 200.0, 0.1, "b_h [N s/rad]", ".1f"),
+    "b_s": (20.0, 200.0, 0.1, "b_s [N s/rad]", ".1f"),
+    "b_t": (20.0, 200.0, 0.1, "b_t [N s/rad]", ".1f"),
+    "f_lift": (0.0, 200.0, 0.5, "f_lift [N]", ".1f"),
+    "push_force": (-300.0, 300.0, 1.0, "push F_x [N]", ".0f"),
+    "q_target_1": (0.0, 0.6, 0.001, "q_target,1 [rad]", ".3f"),
+    "q_target_2": (-0.6, 0.0, 0.001, "q_target,2 [rad]", ".3f"),
+    "q_target_3": (-0.2, 0.3, 0.001, "q_target,3 [rad]", ".3f"),
+    "sigma_swf": (0.03, 0.4, 0.001, "σ_swf [rad]", ".3f"),
+    "q1_lift_trigger": (-0.5, 0.0, 0.001, "q1,lift [rad]", ".3f"),
 }
+SLIDER_COLUMNS = (("b_h", "b_s", "b_t", "f_lift", "push_force"),
+                  ("q_target_1", "q_target_2", "q_target_3", "sigma_swf", "q1_lift_trigger"))
+"""The two columns of sliders: dampings, lift and push on the left, angles on the right."""
 PUSH_ONSET = 0.83
 """[s]: about the midpoint of step 5 of the optimised set's walk from the course start."""
 
@@ -117,7 +121,8 @@ class TorqueArtists:
         """The artists that move with the walk."""
         return (*self.shading, self.push, *self.torques, *self.limits, self.message)
 
-    def update(self, solution: Solution, push: Push | None) -> None:
+    def update(self, solution: Solution, push: Push | None, push_reached: bool = True) -> None:
+        """Draw the walk's torques; ``push_reached`` False keys the push window as never applied."""
         limit = float(solution.params.torque_limit)
         t, u = solution.t[:: self.every], solution.u[:: self.every]
         for i, (line, shade) in enumerate(zip(self.torques, self.shading)):
@@ -134,9 +139,10 @@ class TorqueArtists:
         self._xlim = _limits(self._xlim, float(solution.t[0]), float(solution.t[-1]), 0.5, self.sticky)
         self.ax.set_xlim(*self._xlim)
         self.ax.set_ylim(-1.15 * limit, 1.6 * limit)  # room above the limit for the legend
-        key = (push is not None, limit)
+        key = (push is not None, push_reached, limit)
         if key != self._legend_key:  # a new legend (and a redrawn background) only when its entries change
             self.limits[0].set_label(f"±{limit:g} N m (saturation)")
+            self.push.set_label("push" if push_reached else "push (not reached)")
             handles = [*self.torques, self.limits[0]] + ([self.push] if push is not None else [])
             self.ax.legend(handles=handles, loc="upper right", fontsize=7, ncol=4, framealpha=1.0,
                            borderaxespad=0.3)
@@ -155,7 +161,7 @@ class VMCFigure:
     """The panel's figure (strip above, torques below) on its own Agg canvas, made once; :meth:`show` and
     :meth:`show_error` move its artists, :meth:`png` blits them over the cached axes (``rendering.Blitter``)."""
 
-    def __init__(self, figsize=(9.0, 5.2), dpi=80):
+    def __init__(self, figsize=PANEL_FIGSIZE, dpi=PANEL_DPI):
         self.figure, self.ax_strip, self.ax_torque = two_row_figure(figsize, dpi)
         self.strip = StripArtists(self.ax_strip, max_poses=STRIP_POSES, sticky=True)
         self.torques = TorqueArtists(self.ax_torque, sticky=True)
@@ -163,9 +169,11 @@ class VMCFigure:
 
     def show(self, solution: Solution, metrics: GaitMetrics, push: Push | None) -> None:
         self.strip.update(solution)
-        self.torques.update(solution, push)
+        missed = missed_push(solution, metrics, push)
+        self.torques.update(solution, push, push_reached=missed is None)
         title = "fell" if metrics.fell else solution.status.value
-        self.ax_strip.set_title(f"{title}: {metrics.num_steps} impacts, d = {metrics.distance:.2f} m", fontsize=10)
+        self.ax_strip.set_title(f"{title}: {_plural(metrics.num_steps, 'impact')}, d = {metrics.distance:.2f} m"
+                                + ("" if missed is None else f"; {missed}"), fontsize=10)
 
     def show_error(self, error: str) -> None:
         self.strip.clear()
@@ -176,14 +184,27 @@ class VMCFigure:
         return self.blitter.png()
 
 
-def _text(solution: Solution, metrics: GaitMetrics) -> str:
+def missed_push(solution: Solution, metrics: GaitMetrics, push: Push | None) -> str | None:
+    """Why ``push`` never acted on the walk (it fell or ended before the push's onset), or None when it did
+    (or there is no push): a push slider that changes nothing must say so."""
+    if push is None or float(solution.t[-1]) > push.start:
+        return None
+    ended = "fell" if metrics.fell else "stopped"
+    return f"no push: the walker {ended} at t = {float(solution.t[-1]):.2f} s, before the push at {push.start:.2f} s"
+
+
+def _text(solution: Solution, metrics: GaitMetrics, push: Push | None) -> str:
+    # short lines: the read-out sits below the sliders and never wraps (see rendering.readout_html)
     sat = metrics.saturation_fraction
-    return "\n".join([
-        f"{'FELL - ' if metrics.fell else ''}{solution.message}",
-        f"velocity d/T {metrics.average_velocity:.3f} m/s, last 10 impacts {metrics.window_velocity(10):.3f} m/s,"
-        f" peak hip velocity {metrics.max_velocity:.2f} m/s",
-        f"d/impacts {metrics.distance_per_impact:.3f} m, peak step length {metrics.peak_step_length:.3f} m",
-        f"mean 1/T {metrics.mean_step_frequency:.1f} Hz, {metrics.impact_rate:.1f} impacts/s",
+    lines = [f"{'FELL - ' if metrics.fell else ''}{solution.message}"]
+    missed = missed_push(solution, metrics, push)
+    if missed is not None:
+        lines.append(missed)
+    return "\n".join(lines + [
+        f"velocity d/T {metrics.average_velocity:.3f} m/s, last 10 impacts {metrics.window_velocity(10):.3f} m/s",
+        f"peak hip velocity {metrics.max_velocity:.2f} m/s, peak step length {metrics.peak_step_length:.3f} m",
+        f"d/impacts {metrics.distance_per_impact:.3f} m, mean 1/T {metrics.mean_step_frequency:.1f} Hz, "
+        f"{metrics.impact_rate:.1f} impacts/s",
         f"saturated: u1 {100 * sat[0]:.0f} %, u2 {100 * sat[1]:.0f} % of the samples; effort {metrics.effort:.0f}",
     ])
 
@@ -209,7 +230,7 @@ def vmc_view(b_h, b_s, b_t, q_target_1, q_target_2, q_target_3, sigma_swf, f_lif
         solution = metrics = None
     if solution is not None:
         figure.show(solution, metrics, push)
-        text = _text(solution, metrics)
+        text = _text(solution, metrics, push)
     else:
         figure.show_error(error)
         text = f"could not simulate: {error}"
@@ -227,25 +248,32 @@ class VMCPanel(widgets.VBox):
         self.num_steps, self.params = num_steps, params
         values = {name: getattr(start, name) for name in VMCOscillators.parameter_names()}
         values["push_force"] = 0.0
-        style = {"description_width": "120px"}
+        style = {"description_width": "110px"}
         self.sliders = {
             name: widgets.FloatSlider(value=float(np.clip(values[name], lo, hi)), min=lo, max=hi, step=step,
-                                      description=label, continuous_update=False, readout_format=".4g",
-                                      style=style, layout=widgets.Layout(width="420px"))
-            for name, (lo, hi, step, label) in SLIDERS.items()
+                                      description=label, continuous_update=False, readout_format=form,
+                                      style=style, layout=widgets.Layout(width="100%"))
+            for name, (lo, hi, step, label, form) in SLIDERS.items()
         }
         self.figure = VMCFigure()
-        self.image = widgets.Image(format="png")
+        self.image = panel_image(self.figure.figure)
         self.readout = widgets.HTML()
         self.view: VMCView | None = None
         self.updates = 0
         self.interactive = widgets.interactive(self.update, **self.sliders)
-        super().__init__([widgets.HBox([widgets.VBox(list(self.sliders.values())), self.readout]), self.image])
+        # two columns of sliders (one when the notebook is narrower than two), the read-out below them:
+        # beside them it squeezed the sliders' read-outs and wrapped inside its numbers (JupyterLab at
+        # 1280 px with the file browser open)
+        columns = [widgets.VBox([self.sliders[name] for name in column], layout=widgets.Layout(width="100%"))
+                   for column in SLIDER_COLUMNS]
+        grid = widgets.GridBox(columns, layout=widgets.Layout(
+            grid_template_columns="repeat(auto-fit, minmax(380px, 1fr))", grid_gap="0px 12px", width="100%"))
+        super().__init__([grid, self.readout, self.image])
 
     def update(self, **values) -> VMCView:
         view = vmc_view(**values, num_steps=self.num_steps, params=self.params, figure=self.figure)
         self.image.value = view.png()
-        self.readout.value = "<pre style='line-height:1.3'>" + html.escape(view.text) + "</pre>"
+        self.readout.value = readout_html(view.text)
         self.view = view
         self.updates += 1
         return view
@@ -256,4 +284,5 @@ def vmc_panel(start: VMCOscillators | None = None, *, num_steps: int = 20, param
     return VMCPanel(start, num_steps=num_steps, params=params)
 
 
-__all__ = ["SLIDERS", "TorqueArtists", "VMCFigure", "VMCPanel", "VMCView", "vmc_panel", "vmc_view"]
+__all__ = ["SLIDERS", "TorqueArtists", "VMCFigure", "VMCPanel", "VMCView", "vmc_panel", "vmc_view",
+           "SLIDER_COLUMNS", "missed_push"]
