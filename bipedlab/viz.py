@@ -48,6 +48,21 @@ impact the legs swap roles (stance <-> swing) but keep their colours."""
 LEG_NAMES = ("leg 1", "leg 2")
 
 
+def plural(n: int, word: str) -> str:
+    """``n`` and ``word``, plural unless n is 1 ("1 counted step", "2 counted steps")."""
+    return f"{n} {word}{'' if n == 1 else 's'}"
+
+
+def time_colorbar(ax, t_first: float, t_last: float, cmap: str = "viridis", label: str = "t [s]"):
+    """A colour bar of time beside ``ax``, for poses coloured by time from ``t_first`` to ``t_last`` [s]
+    (e.g. :func:`bipedlab.continuous.model.draw_frames`): without it the colours say nothing."""
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+
+    mappable = ScalarMappable(Normalize(float(t_first), float(t_last)), cmap)
+    return ax.figure.colorbar(mappable, ax=ax, label=label, fraction=0.025, pad=0.01)
+
+
 def _pyplot():
     import matplotlib.pyplot as plt
 

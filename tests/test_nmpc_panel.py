@@ -67,3 +67,23 @@ def test_animation_marks_the_loaded_feet_and_follows_the_hip(short_runs):
         npn.animate_run(r.t, r.x[:, :5], r.forces, r.params)
     with pytest.raises(ValueError, match="fps"):
         npn.animate_run(r.t, r.x, r.forces, r.params, fps=0)
+
+
+# ------------------------------------------------------------------ issue 16: what the student sees
+
+def test_the_drop_panel_force_axis_holds_the_peak_and_names_the_quantities():
+    view = npn.drop_view(REPORT.k, REPORT.d_x, REPORT.d_z, 0.02)
+    peak = float(view.solution.forces()[:, :, 1].max())
+    assert peak > 1000.0  # the report's stiff contact peaks above 1 kN from 2 cm (it was clipped at ~480 N)
+    ax_z, ax_f = view.figure.axes
+    assert ax_f.get_ylim()[1] >= peak
+    assert ax_f.get_ylabel() == "normal force f_z [N]" and ax_z.get_ylabel() == "foot z, slip x [mm]"
+    assert not any(ax.get_ylabel().startswith("[") for ax in view.figure.axes)
+
+
+def test_a_gentle_drop_keeps_the_default_force_axis():
+    figure = npn.DropFigure()
+    default_top = figure.ax_f.get_ylim()[1]
+    view = npn.drop_view(REPORT.k, REPORT.d_x, REPORT.d_z, 0.0, figure=figure)
+    assert view.metrics.peak_force < default_top / 1.35
+    assert figure.ax_f.get_ylim()[1] == default_top

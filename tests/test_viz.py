@@ -221,3 +221,26 @@ def test_strip_colours_legs_and_footholds_by_identity(walk):
     legs = {ln.get_color() for ln in ax.get_lines()
             if ln.get_linestyle() == "-" and ln.get_color() not in (viz.COLORS["torso"], viz.COLORS["ground"])}
     assert legs == {first.get_color(), next(t for t in triangles if t is not first).get_color()}
+
+
+# ------------------------------------------------------------------ issue 16: keys and colour bars
+
+def test_plural_says_one_step_and_two_steps():
+    assert viz.plural(1, "counted step") == "1 counted step"
+    assert viz.plural(0, "counted step") == "0 counted steps"
+    assert viz.plural(2, "forward step") == "2 forward steps"
+
+
+def test_poses_coloured_by_time_get_a_colour_bar_and_the_dashed_leg_a_key():
+    from bipedlab.continuous import model as cm
+
+    p = cm.DEFAULT_CONTINUOUS_PARAMS
+    x = np.tile(cm.standing_state(p, settle=False), (5, 1))
+    t = np.linspace(0.0, 0.4, 5)
+    fig, ax = plt.subplots()
+    cm.draw_frames(ax, t, x, p, every=0.1)
+    (bar_axes,) = [a for a in fig.axes if a is not ax]
+    assert bar_axes.get_ylabel() == "t [s]" and bar_axes.get_ylim() == pytest.approx((0.0, 0.4))
+    key = {text.get_text(): handle.get_linestyle() for text, handle in
+           zip(ax.get_legend().get_texts(), ax.get_legend().legend_handles)}
+    assert key["leg 1"] == "-" and key["leg 2"] == "--" and "torso" in key

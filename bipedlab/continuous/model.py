@@ -741,6 +741,10 @@ def standing_state(params: ContinuousParams | None = None, q_legs: float = 0.0, 
     return np.concatenate((q, np.zeros(5), [b.l1, b.l2]))
 
 
+LEG_STYLES = ("-", "--")
+"""Line styles of legs 1 and 2 in :func:`draw` (the poses' colour is time in :func:`draw_frames`)."""
+
+
 def draw(ax, x, params: ContinuousParams | None = None, color: str = "tab:blue", alpha: float = 1.0,
          label: str | None = None):
     """Draw the robot of state ``x`` (length 10 or 12) on matplotlib axes: legs 1 (solid) and 2 (dashed),
@@ -748,7 +752,7 @@ def draw(ax, x, params: ContinuousParams | None = None, color: str = "tab:blue",
     p = _params(params)
     x = _state(x, p)
     pts = forward_kinematics(x[:5], p, x[10:12])
-    for foot, style in ((pts.foot1, "-"), (pts.foot2, "--")):
+    for foot, style in zip((pts.foot1, pts.foot2), LEG_STYLES):
         ax.plot([pts.hip[0], foot[0]], [pts.hip[1], foot[1]], style, color=color, alpha=alpha, lw=2)
     ax.plot([pts.hip[0], pts.torso_tip[0]], [pts.hip[1], pts.torso_tip[1]], "-", color=color, alpha=alpha,
             lw=3, label=label)
@@ -757,8 +761,12 @@ def draw(ax, x, params: ContinuousParams | None = None, color: str = "tab:blue",
 
 
 def draw_frames(ax, t, x, params: ContinuousParams | None = None, every: float = 0.1, cmap: str = "viridis"):
-    """Snapshots of a run every ``every`` seconds, coloured by time, with the ground line."""
+    """Snapshots of a run every ``every`` seconds, coloured by time, with the ground line, a colour bar of
+    time and a key of the legs' line styles."""
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+
+    from bipedlab.viz import time_colorbar
 
     t = np.asarray(t)
     idx = np.unique(np.searchsorted(t, np.arange(t[0], t[-1] + 1e-9, every)).clip(0, len(t) - 1))
@@ -774,3 +782,7 @@ def draw_frames(ax, t, x, params: ContinuousParams | None = None, every: float =
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("z [m]")
+    time_colorbar(ax, t[idx[0]], t[idx[-1]], cmap)
+    key = [Line2D([], [], color="0.35", ls=style, lw=2, label=f"leg {i + 1}") for i, style in enumerate(LEG_STYLES)]
+    ax.legend(handles=key + [Line2D([], [], color="0.35", lw=3, label="torso")], loc="upper right", fontsize=8,
+              ncol=3, framealpha=0.9)

@@ -38,7 +38,7 @@ from bipedlab.optimization.pd import GaitParameters
 from bipedlab.optimization.pd import PENALTY
 from bipedlab.simulation.hybrid import Solution
 from bipedlab.simulation.hybrid import simulate
-from bipedlab.viz import COLORS, LEG_COLORS, LEG_NAMES
+from bipedlab.viz import COLORS, LEG_COLORS, LEG_NAMES, plural
 from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter,
                                        panel_image, png_bytes, readout_html, two_row_figure)
 
@@ -340,10 +340,6 @@ class GainFigure:
         return self.blitter.png()
 
 
-def _plural(n: int, word: str) -> str:
-    return f"{n} {word}{'' if n == 1 else 's'}"
-
-
 def backward_steps(metrics: GaitMetrics) -> int:
     """How many completed steps landed behind the stance foot (step length <= 0: what the reward's
     ``forward_steps_only`` rule penalises)."""
@@ -357,9 +353,9 @@ def _backward_note(metrics: GaitMetrics) -> str:
 
 def _title(metrics: GaitMetrics) -> str:
     if metrics.fell:
-        return (f"fell during step {metrics.num_steps + 1} after {_plural(metrics.num_steps, 'completed step')}"
+        return (f"fell during step {metrics.num_steps + 1} after {plural(metrics.num_steps, 'completed step')}"
                 f"{_backward_note(metrics)}, d = {metrics.distance:.2f} m")
-    return (f"{metrics.status.value}: {_plural(metrics.num_steps, 'step')}{_backward_note(metrics)}, "
+    return (f"{metrics.status.value}: {plural(metrics.num_steps, 'step')}{_backward_note(metrics)}, "
             f"d = {metrics.distance:.2f} m")
 
 
@@ -384,12 +380,12 @@ def metrics_text(metrics, reward, solution, elapsed, error, cost_of_transport=No
         return f"could not simulate: {error}"
     if metrics.fell:
         last = _last_completed_mean(metrics)
-        head = (f"FELL during step {metrics.num_steps + 1}, after {_plural(metrics.num_steps, 'completed step')}"
+        head = (f"FELL during step {metrics.num_steps + 1}, after {plural(metrics.num_steps, 'completed step')}"
                 f"{_backward_note(metrics)} in {metrics.duration:.2f} s  ({solution.message})")
         speed = ("mean velocity: none (no completed step)" if last is None else
                  f"mean velocity of the last completed step {last:.3f} m/s")
     else:
-        head = (f"{solution.status.value}: {_plural(metrics.num_steps, 'step')}{_backward_note(metrics)} in "
+        head = (f"{solution.status.value}: {plural(metrics.num_steps, 'step')}{_backward_note(metrics)} in "
                 f"{metrics.duration:.2f} s  ({solution.message})")
         speed = f"mean velocity (last step) {metrics.mean_velocity:.3f} m/s"
     lines = [

@@ -23,7 +23,7 @@ import ipywidgets as widgets
 import numpy as np
 
 from bipedlab.continuous import model as cm
-from bipedlab.viz import COLORS, LEG_COLORS, LEG_NAMES
+from bipedlab.viz import COLORS, LEG_COLORS, LEG_NAMES, plural
 from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter,
                                        panel_image, readout_html, two_row_figure)
 
@@ -224,12 +224,14 @@ class DropFigure:
                         for c, n in zip(LEG_COLORS, LEG_NAMES)]
         self.slip = self.ax_z.plot([], [], color=LEG_COLORS[0], lw=1.0, ls="--", label="leg 1 foot x slip")[0]
         self.ax_z.axhline(0.0, color=COLORS["ground"], lw=1)
-        self.ax_z.set(xlim=(0, DROP_DURATION), ylim=(-20, 55), ylabel="[mm]")
+        self.ax_z.set(xlim=(0, DROP_DURATION), ylim=(-20, 55), ylabel="foot z, slip x [mm]")
         self.ax_z.legend(loc="upper right", fontsize=7, ncol=3, framealpha=1.0)
         self.forces = [self.ax_f.plot([], [], color=c, lw=1.2, label=f"f_z on the {n} foot")[0]
                        for c, n in zip(LEG_COLORS, LEG_NAMES)]
         self.ax_f.axhline(weight / 2, color="k", ls=":", lw=0.8, label="half the weight")
-        self.ax_f.set(xlim=(0, DROP_DURATION), ylim=(-20, 1.6 * weight), xlabel="t [s]", ylabel="[N]")
+        self.min_force_top = 1.6 * weight  # [N]: room for the legend above the standing forces
+        self.ax_f.set(xlim=(0, DROP_DURATION), ylim=(-20, self.min_force_top), xlabel="t [s]",
+                      ylabel="normal force f_z [N]")
         self.ax_f.legend(loc="upper right", fontsize=7, ncol=3, framealpha=1.0)
         self.message = self.ax_f.text(0.5, 0.5, "", ha="center", va="center", transform=self.ax_f.transAxes)
         self.blitter = Blitter(self.figure, (*self.heights, self.slip, *self.forces, self.message,
@@ -241,6 +243,10 @@ class DropFigure:
             self.heights[i].set_data(solution.t, 1000 * np.clip(P[name][:, 1], -1, 1))
             self.forces[i].set_data(solution.t, np.clip(F[:, i, 1], -1e4, 1e4))
         self.slip.set_data(solution.t, 1000 * np.clip(P["foot1"][:, 0] - P["foot1"][0, 0], -1, 1))
+        # the force axis holds the peak (a stiff contact peaks at about 1.2 kN from 2 cm), on a 250 N grid so
+        # that nearby drops share the axes (no redrawn background); above it, room for the legend
+        top = max(self.min_force_top, 250.0 * math.ceil(1.35 * metrics.peak_force / 250.0))
+        self.ax_f.set_ylim(-0.04 * top, top)
         self.message.set_text("")
         verdict = "claim holds" if metrics.claim_holds else "claim fails"
         self.ax_z.set_title(f"passive drop: lowest foot {1000 * metrics.lowest:.1f} mm, slip "
@@ -357,7 +363,7 @@ class GalleryFigure:
         self.marks = [self.ax_feet.plot([], [], "^", color=c, mec="k", mew=0.5, ms=6, ls="",
                                         label=f"{n} touchdown")[0]
                       for c, n in zip(LEG_COLORS, LEG_NAMES)]
-        self.ax_feet.set(ylim=(-10, 70), xlabel="t [s]", ylabel="[mm]")
+        self.ax_feet.set(ylim=(-10, 70), xlabel="t [s]", ylabel="foot height z [mm]")
         self.ax_feet.legend(loc="upper right", fontsize=7, ncol=4, framealpha=1.0)
         self._limits = None
         self.blitter = Blitter(self.figure, (*self.legs, self.torso, *self.heights, *self.marks,
@@ -387,7 +393,7 @@ class GalleryFigure:
             self.ax_feet.set_xlim(0.0, max(limits[2], 0.1))
             self._limits = limits
         fate = f"fell at {result.fall_time:.2f} s" if result.fell else "no fall"
-        self.ax_strip.set_title(f"{result.steps} forward steps in {result.t[-1]:.1f} s, {fate}, mean speed "
+        self.ax_strip.set_title(f"{plural(result.steps, 'forward step')} in {result.t[-1]:.1f} s, {fate}, mean speed "
                                 f"{result.mean_speed:.2f} m/s", fontsize=10)
 
     def png(self) -> bytes:
@@ -408,7 +414,7 @@ class GalleryView:
 
 def run_summary(result) -> str:
     """The figures of a closed-loop run that notebook 07 reports (steps, fall, speed, flight, solves)."""
-    return (f"{result.steps} forward steps, {'FELL at %.2f s' % result.fall_time if result.fell else 'no fall'}"
+    return (f"{plural(result.steps, 'forward step')}, {'FELL at %.2f s' % result.fall_time if result.fell else 'no fall'}"
             f" in {result.t[-1]:.2f} s; mean speed {result.mean_speed:.2f} m/s; flight fraction "
             f"{result.flight_fraction:.2f}; torque saturated in {100 * result.saturation:.0f} % of the solves\n"
             f"solves: {len(result.solve_times)}, converged {100 * result.convergence_rate:.0f} %, median "

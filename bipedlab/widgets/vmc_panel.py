@@ -32,7 +32,8 @@ from bipedlab.simulation.inputs import Push
 from bipedlab.simulation.results import Solution
 from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter,
                                        panel_image, png_bytes as _png, readout_html, two_row_figure)
-from bipedlab.widgets.gains import StripArtists, _limits, _plural
+from bipedlab.viz import plural
+from bipedlab.widgets.gains import StripArtists, _limits
 
 SLIDERS = {
     # name: (low, high, step, description, read-out format). The steps are fine because the optimised gait
@@ -172,7 +173,7 @@ class VMCFigure:
         missed = missed_push(solution, metrics, push)
         self.torques.update(solution, push, push_reached=missed is None)
         title = "fell" if metrics.fell else solution.status.value
-        self.ax_strip.set_title(f"{title}: {_plural(metrics.num_steps, 'impact')}, d = {metrics.distance:.2f} m"
+        self.ax_strip.set_title(f"{title}: {plural(metrics.num_steps, 'impact')}, d = {metrics.distance:.2f} m"
                                 + ("" if missed is None else f"; {missed}"), fontsize=10)
 
     def show_error(self, error: str) -> None:
