@@ -173,3 +173,12 @@ def test_a_gait_that_scores_the_formula_shows_no_penalty():
     view = gain_view(457.5, 77.05, 161.0, 5.0, 0.181514, 8.0, num_steps=STEPS, target_velocity=0.4)
     assert view.reward_reason == "ok"
     assert "penalty" not in view.text and "backward" not in view.text
+
+
+def test_the_panel_picture_is_shown_at_its_own_pixel_size():
+    from PIL import Image
+
+    panel = gain_panel(num_steps=STEPS)
+    width, _ = Image.open(io.BytesIO(bytes(panel.image.value))).size
+    assert width == 837  # 9 in x 93 dpi: JupyterLab's output width at 1280 px with the file browser open
+    assert panel.image.layout.width == "837px" and panel.image.layout.max_width == "100%"  # never stretched

@@ -336,6 +336,28 @@ UPDATED_JS = """([cell, old]) => {
 }"""
 
 
+LAYOUT_JS = """(cell) => ({
+  readouts: Array.from(cell.querySelectorAll('.widget-readout')).filter(r => r.offsetParent)
+    .map(r => [r.innerText, r.scrollWidth, r.clientWidth]),
+  texts: Array.from(cell.querySelectorAll('.widget-html pre')).map(p => [p.scrollWidth, p.clientWidth]),
+  images: Array.from(cell.querySelectorAll('.jp-OutputArea img')).map(i => [i.naturalWidth, i.clientWidth]),
+})"""
+
+
+def check_layout(cell) -> dict:
+    """What a student reads: every slider read-out shows its whole value (no "100.(" cut off), the text
+    read-outs fit the cell without scrolling sideways, and no figure is stretched beyond its pixels (soft
+    text). Returns the measurements."""
+    layout = cell.evaluate(LAYOUT_JS)
+    cut = [text for text, scroll, client in layout["readouts"] if scroll > client]
+    assert not cut, f"slider read-outs cut off: {cut}"
+    assert all(scroll <= client for scroll, client in layout["texts"]), f"a text read-out overflows: {layout}"
+    # 2 % of slack: the pose panel of 01 shows its 336-px figure in a 340-px box
+    stretched = [(natural, shown) for natural, shown in layout["images"] if shown > 1.02 * natural]
+    assert not stretched, f"figures stretched beyond their pixels (natural, shown): {stretched}"
+    return layout
+
+
 def press_and_time_update(page, cell, handle, key: str) -> tuple[float, float | None]:
     """Press ``key`` on the focused slider handle: the time [s] until the panel shows a new picture and a
     new read-out (checked every animation frame), and the kernel-side update time the read-out states [s]
@@ -386,10 +408,16 @@ def evidence(page, artifacts: Path, name: str, lab: Lab):
 
 
 def move_slider_and_check(page, lab, artifacts, *, notebook: str, label: str, keys: list[str],
-                          min_changed_pixels: float):
+                          min_changed_pixels: float, file_browser: bool = False):
+    """Run ``notebook``, press ``keys`` on the slider ``label`` and check that the panel followed, with the
+    layout checks of :func:`check_layout` before and after; ``file_browser``: with JupyterLab's file browser
+    open beside the notebook (the narrowest usual layout)."""
     page_name = Path(notebook).stem
     with evidence(page, artifacts, page_name, lab):
         open_notebook(page, lab, notebook)
+        if file_browser and not page.locator(".jp-FileBrowser").is_visible():
+            page.locator("[data-id='filebrowser']").first.click()
+        assert page.locator(".jp-FileBrowser").is_visible() or not file_browser
         state = run_all_cells(page)
         assert state["errors"] == []
         handle_row = slider(page, label)
@@ -403,6 +431,7 @@ def move_slider_and_check(page, lab, artifacts, *, notebook: str, label: str, ke
         assert text_before, "the panel shows no read-out"
         assert figure_before and all(len(f) > 1000 for f in figure_before), "the panel shows no figure"
         cell.screenshot(path=str(artifacts / f"{page_name}-before.png"))
+        check_layout(cell)
 
         handle = handle_row.locator(".noUi-handle").first
         handle.focus()
@@ -430,6 +459,7 @@ def move_slider_and_check(page, lab, artifacts, *, notebook: str, label: str, ke
             (artifacts / f"{page_name}-figure{i}-after.png").write_bytes(b)
 
         assert text_after != text_before
+        check_layout(cell)
         assert len(figure_after) == len(figure_before)
         fraction = max(changed_pixels(a, b) for a, b in zip(figure_before, figure_after))
         assert fraction >= min_changed_pixels, f"only {fraction:.2%} of the figure's pixels changed"
@@ -456,6 +486,20 @@ def test_gain_panel_of_05_follows_a_gain_slider(lab, browser, artifacts):
         page.close()
     before, after = (_number(v) for v in result["value"])
     assert after > before  # PageUp moves the handle up: kP2 grew
+
+
+def test_vmc_panel_of_06_fits_a_1280_px_lab_and_says_when_a_push_never_happened(lab, browser, artifacts):
+    page = browser.new_page()
+    page.set_viewport_size({"width": 1280, "height": 900})  # a laptop, with the file browser open
+    try:
+        result = move_slider_and_check(
+            page, lab, artifacts, notebook="06_vmc_oscillators.ipynb", label="b_h", keys=["PageUp"],
+            min_changed_pixels=0.002, file_browser=True,
+        )
+    finally:
+        page.close()
+    before, after = (_number(v) for v in result["value"])
+    assert after == pytest.approx(before + 0.5)  # PageUp is five fine steps: the gait is fragile in b_h
 
 
 def test_pose_panel_of_01_follows_the_stance_angle_slider(lab, browser, artifacts):
