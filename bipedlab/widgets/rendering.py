@@ -89,22 +89,28 @@ class Blitter:
         return encode_png(self.figure)
 
 
-def encode_png(figure, level: int = 3) -> bytes:
-    """The figure's current Agg buffer as an RGB PNG.
+def encode_png(figure, level: int = 1) -> bytes:
+    """The figure's current Agg buffer as an RGBA PNG.
 
-    Written directly (rows unfiltered, zlib ``level``): about twice as fast as Pillow's encoder, whose
-    adaptive row filtering dominates the cost, and smaller on these mostly white pictures.
+    Written directly: each row stored as its difference from the row above (PNG filter "Up", one numpy
+    subtraction over the whole contiguous buffer), then zlib ``level``. On these mostly white pictures the
+    differences are mostly zero and compress fast; this takes about 9 ms for an 837 x 483 panel, against
+    14 ms for unfiltered RGB rows (the copy out of the RGBA buffer cost as much as the compression) and
+    twice that for Pillow's encoder, whose adaptive row filtering dominates its cost.
     """
     rgba = np.asarray(figure.canvas.buffer_rgba())
     height, width, _ = rgba.shape
-    raw = np.empty((height, 3 * width + 1), dtype=np.uint8)
-    raw[:, 0] = 0  # filter type "none" for every row
-    raw[:, 1:] = rgba[:, :, :3].reshape(height, -1)
+    rows = rgba.reshape(height, -1)
+    raw = np.empty((height, 4 * width + 1), dtype=np.uint8)
+    raw[:, 0] = 2  # filter type "Up" for every row but the first ...
+    raw[0, 0] = 0  # ... which has no row above: "None"
+    raw[0, 1:] = rows[0]
+    np.subtract(rows[1:], rows[:-1], out=raw[1:, 1:])  # modulo 256, as PNG defines it
 
     def chunk(kind: bytes, data: bytes) -> bytes:
         return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
 
-    header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)  # 8-bit RGB, no interlace
+    header = struct.pack(">IIBBBBB", width, height, 8, 6, 0, 0, 0)  # 8-bit RGBA, no interlace
     return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(raw.tobytes(), level))
             + chunk(b"IEND", b""))
 
