@@ -326,7 +326,8 @@ class DropPanel(widgets.VBox):
         self.readout = widgets.HTML()
         self.view: DropView | None = None
         self.interactive = widgets.interactive(self.update, **self.sliders)
-        super().__init__([widgets.HBox([widgets.VBox(list(self.sliders.values())), self.readout]), self.image])
+        # the read-out below the sliders: beside them its long lines squeezed the sliders (seen in JupyterLab)
+        super().__init__([widgets.VBox(list(self.sliders.values())), self.readout, self.image])
 
     def update(self, **values) -> DropView:
         view = drop_view(**values, figure=self.figure, params=self.params)
