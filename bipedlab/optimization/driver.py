@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import math
+import sys
 import os
 import time
 import warnings
@@ -194,7 +195,7 @@ class _Tracker:
     """
 
     def __init__(self, objective, full, budget, progress, desc, caller, advice):
-        self.objective, self.full, self.budget = objective, full, budget
+        self.objective, self.full, self.budget, self.method = objective, full, budget, desc
         self.caller, self.advice = caller, advice  # for the warning of a start in the penalty region
         self.count, self.best_value, self.best_z = 0, math.inf, None
         self.first_value = float("nan")  # x0 is always evaluated first (NM simplex vertex 0, DE member 0)
@@ -226,19 +227,23 @@ class _Tracker:
 
     def _warn_if_penalty(self, z, value) -> None:
         penalty = float(getattr(self.objective, "penalty", PENALTY))
-        if value < penalty:
-            return
+        if value < penalty or self.method != "nelder-mead":
+            return  # the global methods sample the whole bounds: a start in the penalty region does not stall them
         reason = ""
         if hasattr(self.objective, "evaluate"):
             try:  # one more run of x0, only in this case, to say why it is the penalty
                 reason = f" ({self.objective.evaluate(self.full(z)).reason})"
             except Exception:  # noqa: BLE001 - the warning must not break the search
                 reason = ""
+        # point the warning at the student's line: the first frame outside this package
+        frame, level = sys._getframe(1), 2
+        while frame is not None and frame.f_globals.get("__name__", "").partition(".")[0] == "bipedlab":
+            frame, level = frame.f_back, level + 1
         warnings.warn(
             f"{self.caller}: the search starts in the flat penalty region: x0 scores the penalty {penalty:g}"
-            f"{reason}. Every nearby candidate scores the same, so a local search has no slope to follow and "
+            f"{reason}. Every nearby candidate scores the same, so Nelder-Mead has no slope to follow and "
             f"stops at the start. {self.advice}",
-            UserWarning, stacklevel=2,
+            UserWarning, stacklevel=level,
         )
 
     def close(self, complete: bool = False) -> None:
@@ -627,7 +632,8 @@ def optimize_gait(
 
     space = DecisionSpace(PARAMETER_NAMES, decode, advice=(
         "Try a start that walks (the course gait GaitParameters() does), smaller initial rates or a torso "
-        "lean closer to the course's in x0, or method='differential-evolution', which samples the whole bounds."))
+        "lean alpha closer to the course's in x0, or method='differential-evolution', which samples the whole "
+        "bounds."))
     search = minimize(objective, space, method, start.to_vector(), default_bounds() if bounds is None else bounds,
                       free, caller="optimize_gait", seed=seed, max_evaluations=max_evaluations, workers=workers,
                       progress=progress, popsize=popsize, tol=tol, options=options, starts=starts, scatter=scatter)

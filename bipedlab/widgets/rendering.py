@@ -8,6 +8,7 @@ The pixels are those of a full redraw (the tests compare the two).
 """
 from __future__ import annotations
 
+import html
 import math
 import struct
 import zlib
@@ -89,22 +90,28 @@ class Blitter:
         return encode_png(self.figure)
 
 
-def encode_png(figure, level: int = 3) -> bytes:
-    """The figure's current Agg buffer as an RGB PNG.
+def encode_png(figure, level: int = 1) -> bytes:
+    """The figure's current Agg buffer as an RGBA PNG.
 
-    Written directly (rows unfiltered, zlib ``level``): about twice as fast as Pillow's encoder, whose
-    adaptive row filtering dominates the cost, and smaller on these mostly white pictures.
+    Written directly: each row stored as its difference from the row above (PNG filter "Up", one numpy
+    subtraction over the whole contiguous buffer), then zlib ``level``. On these mostly white pictures the
+    differences are mostly zero and compress fast; this takes about 9 ms for an 837 x 483 panel, against
+    14 ms for unfiltered RGB rows (the copy out of the RGBA buffer cost as much as the compression) and
+    twice that for Pillow's encoder, whose adaptive row filtering dominates its cost.
     """
     rgba = np.asarray(figure.canvas.buffer_rgba())
     height, width, _ = rgba.shape
-    raw = np.empty((height, 3 * width + 1), dtype=np.uint8)
-    raw[:, 0] = 0  # filter type "none" for every row
-    raw[:, 1:] = rgba[:, :, :3].reshape(height, -1)
+    rows = rgba.reshape(height, -1)
+    raw = np.empty((height, 4 * width + 1), dtype=np.uint8)
+    raw[:, 0] = 2  # filter type "Up" for every row but the first ...
+    raw[0, 0] = 0  # ... which has no row above: "None"
+    raw[0, 1:] = rows[0]
+    np.subtract(rows[1:], rows[:-1], out=raw[1:, 1:])  # modulo 256, as PNG defines it
 
     def chunk(kind: bytes, data: bytes) -> bytes:
         return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
 
-    header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)  # 8-bit RGB, no interlace
+    header = struct.pack(">IIBBBBB", width, height, 8, 6, 0, 0, 0)  # 8-bit RGBA, no interlace
     return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(raw.tobytes(), level))
             + chunk(b"IEND", b""))
 
@@ -146,7 +153,25 @@ def grid_limits(current, lo: float, hi: float, step: float, sticky: bool, shrink
     return _floor_to_grid(lo, step), max(_ceil_to_grid(hi, step), _floor_to_grid(lo, step) + step)
 
 
-def two_row_figure(figsize=(9.0, 5.2), dpi=80):
+PANEL_FIGSIZE = (9.0, 5.2)
+"""[in] of a panel's figure."""
+PANEL_DPI = 93
+"""A panel's figure is 9 in x 93 dpi = 837 px wide: about the width of a notebook's output area in
+JupyterLab at 1280 px with the file browser open (844 px, measured in Chromium). :func:`panel_image` shows it
+at that size, so the browser never stretches it (at 80 dpi, 720 px stretched to 844, the text was soft).
+Drawing at 2x instead would sharpen it on high-density screens, but costs about 1.7x per update."""
+
+
+def panel_image(figure) -> "widgets.Image":
+    """The ``Image`` widget a panel shows ``figure`` in: at the figure's own pixel size, shrunk (never
+    stretched) when the notebook is narrower."""
+    import ipywidgets as widgets
+
+    width, _ = figure.canvas.get_width_height()
+    return widgets.Image(format="png", layout=widgets.Layout(width=f"{width}px", max_width="100%", height="auto"))
+
+
+def two_row_figure(figsize=PANEL_FIGSIZE, dpi=PANEL_DPI):
     """(figure, top axes, bottom axes) on their own Agg canvas, with fixed margins: the layout the panels
     share (a constrained layout would double the drawing time of every update)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -157,3 +182,10 @@ def two_row_figure(figsize=(9.0, 5.2), dpi=80):
     grid = figure.add_gridspec(2, 1, height_ratios=(1.15, 1.0), left=0.08, right=0.98, bottom=0.1, top=0.94,
                                hspace=0.35)
     return figure, figure.add_subplot(grid[0]), figure.add_subplot(grid[1])
+
+
+def readout_html(text: str) -> str:
+    """A panel's text read-out as HTML: monospace lines that never wrap (a wrap inside a number misreads
+    it), scrolled sideways when the notebook is narrower than a line."""
+    return ("<pre style='line-height:1.3; white-space:pre; overflow-x:auto; margin:2px 0'>" + html.escape(text)
+            + "</pre>")
