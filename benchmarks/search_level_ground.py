@@ -6,26 +6,22 @@ For each gait it records, on the course rules and on level ground: mean velocity
 distance, impacts and the stop reason, for the course's controller and for the re-optimised one; plus the
 date, the machine (``uname -a``, nproc, load), the command and the budgets.
 
-    PYTHONPATH=. python benchmarks/search_level_ground.py
+    python benchmarks/search_level_ground.py
 """
 from __future__ import annotations
 
-import datetime
 import json
 import os
-import platform
-import sys
 import time
-from pathlib import Path
 
 from bipedlab.analysis.metrics import analyse
 from bipedlab.controllers.vmc import VMCOscillators
+from bipedlab.course.results import write_result
 from bipedlab.optimization import level_ground
 from bipedlab.optimization.pd_objective import GaitParameters
 from bipedlab.simulation.hybrid import COURSE_DQ0, COURSE_Q0, simulate
 from bipedlab.three_link.rules import COURSE_RULES, LEVEL_GROUND_RULES
 
-RESULT = Path(__file__).resolve().parents[1] / "docs" / "results" / "level_ground.json"
 RULES = {"course": COURSE_RULES, "level ground": LEVEL_GROUND_RULES}
 
 
@@ -53,12 +49,8 @@ def main() -> None:
     found = level_ground.search_level_ground()
     wall = time.perf_counter() - start
     result = {
-        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        "machine": {"uname -a": " ".join(platform.uname()), "nproc": os.cpu_count(),
-                    "load average (1, 5, 15 min) at start": load_start,
-                    "load average at the end": os.getloadavg()},
-        "command": "PYTHONPATH=. python " + " ".join(["benchmarks/search_level_ground.py", *sys.argv[1:]]),
         "wall time [s]": wall,
+        "load average at the start (1, 5, 15 min)": [round(x, 2) for x in load_start],
         "rules": {"clearance_cos": LEVEL_GROUND_RULES.clearance_cos,
                   "clearance_const": LEVEL_GROUND_RULES.clearance_const,
                   "min_step_length [m]": LEVEL_GROUND_RULES.min_step_length},
@@ -84,9 +76,9 @@ def main() -> None:
             "re-optimised set": vmc_walks(found.vmc.best),
         },
     }
-    RESULT.parent.mkdir(parents=True, exist_ok=True)
-    RESULT.write_text(json.dumps(result, indent=2) + "\n")
-    print(json.dumps(result, indent=2))
+    path = write_result("level_ground", result)
+    print(json.dumps(result, indent=1))
+    print("written:", path)
 
 
 if __name__ == "__main__":
