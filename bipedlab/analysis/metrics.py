@@ -79,10 +79,6 @@ class GaitMetrics:
     end_hip_x: float = math.nan
 
     @property
-    def walked_backwards(self) -> bool:
-        return self.distance < 0 or self.mean_velocity < 0
-
-    @property
     def peak_hip_velocity(self) -> float:
         """The largest forward hip velocity of any sample [m/s]."""
         return self.max_velocity

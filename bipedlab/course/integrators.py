@@ -105,10 +105,6 @@ METHODS: dict[str, Stepper] = {
     "rk4": rk4,
 }
 
-#: Right-hand-side evaluations per step of the built-in steppers (for cost estimates; the work-precision
-#: helper counts the real calls instead).
-EVALUATIONS_PER_STEP = {"explicit_euler": 1, "semi_implicit_euler": 1, "rk4": 4}
-
 
 def get_method(method: str | Stepper) -> Stepper:
     """The stepper for a name in :data:`METHODS`, or ``method`` itself if it is callable."""
