@@ -66,6 +66,7 @@ GAITS = {  # name: (controller, steps, push)
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ["compiled", "scipy"])
 @pytest.mark.parametrize("gait", sorted(GAITS))
 def test_the_books_close_per_step_on_both_engines(gait, engine):

@@ -105,6 +105,7 @@ def test_engines_agree_on_level_ground(level_walk):
     np.testing.assert_allclose(level_walk.q, reference.q, rtol=0, atol=1e-6)
 
 
+@pytest.mark.slow
 def test_engines_agree_on_level_ground_under_sampled_control():
     sampling = SampledControl(period=0.005)
     walks = [simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 4, engine=engine, sampling=sampling,
@@ -146,6 +147,7 @@ def test_vmc_objective_takes_the_rules():
     assert level.evaluate(LEVEL_GROUND_VMC).reason == "ok"
 
 
+@pytest.mark.slow
 def test_small_search_finds_a_level_ground_pd_gait():
     """The search of benchmarks/search_level_ground.py on a test budget: from the course gait (which
     falls within 20 level-ground steps, the penalty) Nelder-Mead reaches a gait that walks."""
