@@ -2,10 +2,12 @@
 
 ``BIPEDLAB_FAST=1`` selects the *fast path* used by CI: notebooks and optimisers run the same code with
 smaller budgets (fewer optimiser evaluations, fewer sweep points). Students get the full runs by default.
+:func:`cache_root` is where the on-disk caches live (compiled NMPCs, generated model code).
 """
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 FAST_ENV_VAR = "BIPEDLAB_FAST"
 
@@ -18,3 +20,10 @@ def fast_mode() -> bool:
 def budget(full: int, fast: int) -> int:
     """``full`` normally, ``fast`` when :func:`fast_mode` is on (same code path, smaller number)."""
     return fast if fast_mode() else full
+
+
+def cache_root() -> Path:
+    """``$XDG_CACHE_HOME/bipedlab``, else ``~/.cache/bipedlab``: the root of bipedlab's on-disk caches (never
+    inside the package, which may be read-only)."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "bipedlab"

@@ -6,31 +6,45 @@ from __future__ import annotations
 from functools import cache
 
 import numpy as np
-import sympy as sp
 
 from bipedlab.continuous.contact import symbolic_contact
 from bipedlab.continuous.params import ContinuousParams, continuous_params
 from bipedlab.continuous.state import NX, NW, full_input, full_state
-from bipedlab.continuous.symbolic import INPUT_MATRIX, POINT_NAMES, symbolic_model, symbolic_points, symbols
+from bipedlab.continuous.symbolic import INPUT_MATRIX, POINT_NAMES, lambdified, symbolic_model, symbolic_points, symbols
 
 
 @cache
 def _casadi_functions(smooth_eps: float | None):
     import casadi as ca
 
-    s = symbolic_model()
-    sym = symbols()
-    q, dq, model, legs, dlegs, contact = sym
     modules = [{"sin": ca.sin, "cos": ca.cos, "exp": ca.exp, "tanh": ca.tanh, "sqrt": ca.sqrt}, "math"]
 
-    def lam(args, expr):
-        return sp.lambdify(args, expr, modules, cse=True)
+    def model_terms():
+        sym = symbols()
+        return symbolic_model(), sym.q, sym.dq, sym.model, sym.legs, sym.dlegs, sym.contact
 
+    def mass_matrix():
+        s, q, dq, model, *_ = model_terms()
+        return (q, model), s.M.tolist()
+
+    def bias():
+        s, q, dq, model, *_ = model_terms()
+        return (q, dq, model), list(s.C * dq + s.G)
+
+    def contact():
+        s, q, dq, model, legs, dlegs, contact_args = model_terms()
+        return (q, dq, model, legs, dlegs, contact_args), list(symbolic_contact(smooth_eps).generalized)
+
+    def points():
+        s, q, dq, model, legs, *_ = model_terms()
+        return (q, model, legs), [list(symbolic_points("com")[n]) for n in POINT_NAMES]
+
+    contact_name = "casadi_contact" if smooth_eps is None else f"casadi_contact_smooth_{float(smooth_eps)!r}"
     return {
-        "M": lam((q, model), s.M.tolist()),
-        "bias": lam((q, dq, model), list(s.C * dq + s.G)),
-        "contact": lam((q, dq, model, legs, dlegs, contact), list(symbolic_contact(smooth_eps).generalized)),
-        "points": lam((q, model, legs), [list(symbolic_points("com")[n]) for n in POINT_NAMES]),
+        "M": lambdified("casadi_M", mass_matrix, modules),
+        "bias": lambdified("casadi_bias", bias, modules),
+        "contact": lambdified(contact_name, contact, modules),
+        "points": lambdified("casadi_points", points, modules),
     }
 
 

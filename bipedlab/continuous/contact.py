@@ -21,7 +21,7 @@ import sympy as sp
 
 from bipedlab.continuous.params import ContinuousParams, continuous_params
 from bipedlab.continuous.state import NQ, full_state
-from bipedlab.continuous.symbolic import direction, numpy_function, symbolic_points, symbols
+from bipedlab.continuous.symbolic import direction, lambdified, symbolic_points, symbols
 from bipedlab.validation import as_vector, real_number
 
 SPRING_EXPONENT_CAP = 40
@@ -98,8 +98,11 @@ def symbolic_contact(smooth_eps: float | None = None) -> ContactForces:
 @cache
 def numpy_contact():
     """The numpy function (q, dq, model_args, legs, leg_rates, contact_args) -> ContactForces of arrays."""
-    s = symbols()
-    f = numpy_function((s.q, s.dq, s.model, s.legs, s.dlegs, s.contact), tuple(symbolic_contact()))
+    def build():
+        s = symbols()
+        return (s.q, s.dq, s.model, s.legs, s.dlegs, s.contact), tuple(symbolic_contact())
+
+    f = lambdified("continuous_contact", build)
 
     def contact(q, dq, model_args, legs, leg_rates, contact_args) -> ContactForces:
         with np.errstate(over="ignore"):  # tanh of a large argument; the result is finite
@@ -122,8 +125,11 @@ def ground_forces(x, params: ContinuousParams | None = None, leg_rates=None) -> 
 
 @cache
 def _point_force():
-    force, variables = symbolic_ground_force()
-    return numpy_function((*variables, symbols().contact), force)
+    def build():
+        force, variables = symbolic_ground_force()
+        return (*variables, symbols().contact), force
+
+    return lambdified("continuous_point_force", build)
 
 
 def static_depth(load: float, params: ContinuousParams | None = None) -> float:

@@ -13,7 +13,7 @@ from bipedlab.continuous.contact import numpy_contact
 from bipedlab.continuous.params import ContinuousParams, continuous_params
 from bipedlab.continuous.state import NQ, full_input, full_state
 from bipedlab.continuous.symbolic import (
-    INPUT_MATRIX, JACOBIAN_POINTS, POINT_NAMES, HipBaseMatrices, numpy_function, symbolic_hip_base_matrices,
+    INPUT_MATRIX, JACOBIAN_POINTS, POINT_NAMES, HipBaseMatrices, lambdified, symbolic_hip_base_matrices,
     symbolic_model, symbolic_points, symbols)
 from bipedlab.validation import as_vector, choice
 
@@ -35,25 +35,52 @@ class NumpyModel:
     G_hip: Callable  # (q, model_args)
 
 
-@cache
-def numpy_model() -> NumpyModel:
-    """Lambdify the model once (cached)."""
+def _model_terms():
     s = symbolic_model()
     sym = symbols()
-    q, dq, model, legs = sym.q, sym.dq, sym.model, sym.legs
-    pts = symbolic_points("com")
-    hip_base = symbolic_hip_base_matrices()
+    return s, sym.q, sym.dq, sym.model, sym.legs
+
+
+def _point_terms():
+    sym = symbols()
+    return symbolic_points("com"), sym.q, sym.model, sym.legs
+
+
+@cache
+def numpy_model() -> NumpyModel:
+    """Lambdify the model once per process (cached; the generated code also on disk)."""
+    def model_function(name, args_and_expr):
+        def build():
+            s, q, dq, model, legs = _model_terms()
+            return args_and_expr(s, q, dq, model)
+        return lambdified(f"continuous_{name}", build)
+
+    def hip_function(name):
+        def build():
+            hip_base = symbolic_hip_base_matrices()
+            sym = symbols()
+            return (sym.q, sym.model), getattr(hip_base, name)
+        return lambdified(f"continuous_{name}_hip", build)
+
+    def points():
+        pts, q, model, legs = _point_terms()
+        return (q, model, legs), sp.Matrix.hstack(*[pts[n] for n in POINT_NAMES]).T
+
+    def jacobians():
+        pts, q, model, legs = _point_terms()
+        return (q, model, legs), [pts[n].jacobian(q) for n in JACOBIAN_POINTS]
+
     return NumpyModel(
-        points=numpy_function((q, model, legs), sp.Matrix.hstack(*[pts[n] for n in POINT_NAMES]).T),
-        jacobians=numpy_function((q, model, legs), [pts[n].jacobian(q) for n in JACOBIAN_POINTS]),
-        M=numpy_function((q, model), s.M),
-        C=numpy_function((q, dq, model), s.C),
-        G=numpy_function((q, model), s.G),
-        T=numpy_function((q, dq, model), s.T),
-        V=numpy_function((q, model), s.V),
-        M_bias=numpy_function((q, dq, model), (s.M, s.C * dq + s.G)),
-        M_hip=numpy_function((q, model), hip_base.M),
-        G_hip=numpy_function((q, model), hip_base.G),
+        points=lambdified("continuous_points", points),
+        jacobians=lambdified("continuous_jacobians", jacobians),
+        M=model_function("M", lambda s, q, dq, model: ((q, model), s.M)),
+        C=model_function("C", lambda s, q, dq, model: ((q, dq, model), s.C)),
+        G=model_function("G", lambda s, q, dq, model: ((q, model), s.G)),
+        T=model_function("T", lambda s, q, dq, model: ((q, dq, model), s.T)),
+        V=model_function("V", lambda s, q, dq, model: ((q, model), s.V)),
+        M_bias=model_function("M_bias", lambda s, q, dq, model: ((q, dq, model), (s.M, s.C * dq + s.G))),
+        M_hip=hip_function("M"),
+        G_hip=hip_function("G"),
     )
 
 

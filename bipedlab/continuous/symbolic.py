@@ -34,10 +34,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cache
+from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 import sympy as sp
+
+from bipedlab.lambdify_cache import cached_lambdify
 
 from bipedlab.three_link.dynamics import christoffel_coriolis
 from bipedlab.validation import choice
@@ -79,9 +82,11 @@ def direction(angle) -> sp.Matrix:
     return sp.Matrix([sp.sin(angle), sp.cos(angle)])
 
 
-def numpy_function(args, expr):
-    """``expr`` as a numpy function of ``args`` (common subexpressions evaluated once)."""
-    return sp.lambdify(args, expr, "numpy", cse=True)
+def lambdified(name: str, build, modules="numpy"):
+    """The function ``(args, expr) = build()`` lambdified with ``modules`` (common subexpressions evaluated
+    once); the generated code is cached on disk under ``name`` (:mod:`bipedlab.lambdify_cache`), so a
+    process with a warm cache never derives the model."""
+    return cached_lambdify(name, build, modules, derived_in=Path(__file__).parent)
 
 
 @cache

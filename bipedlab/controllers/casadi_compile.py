@@ -26,6 +26,8 @@ import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
+from bipedlab.config import cache_root
+
 CACHE_ENV_VAR = "BIPEDLAB_CASADI_CACHE"
 COMPILE_FLAGS = ("-O1", "-fPIC", "-shared")
 """gcc flags: -O1 compiles the generated code about twice as fast as -O2 and runs as fast here."""
@@ -35,8 +37,7 @@ def cache_dir() -> Path:
     """The directory of the compiled NLPs (created on demand; see the module docstring)."""
     if os.environ.get(CACHE_ENV_VAR):
         return Path(os.environ[CACHE_ENV_VAR]).expanduser()
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "bipedlab" / "casadi"
+    return cache_root() / "casadi"
 
 
 def c_compiler() -> str | None:

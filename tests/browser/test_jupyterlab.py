@@ -1,7 +1,8 @@
 """The sliders as a student meets them: JupyterLab in a real (headless) Chromium.
 
-Each test opens a notebook in JupyterLab, runs all its cells on the fast path (the server, and so the
-kernel, has ``BIPEDLAB_FAST=1``), moves a slider of the panel with the keyboard, as a student would with the
+Each test opens a notebook in JupyterLab, runs its imports cell and its panel cell with Shift+Enter on the
+fast path (the server, and so the kernel, has ``BIPEDLAB_FAST=1``; conftest.py executes every notebook whole
+anyway), moves a slider of the panel with the keyboard, as a student would with the
 arrow keys on the focused handle, and checks that the kernel answered: the panel's read-out text and the
 bytes of its figure changed.
 
@@ -45,7 +46,7 @@ CHROMIUM_FLAGS = [
     "--disable-background-networking", "--disable-component-update", "--disable-sync",
 ]
 SERVER_START_TIMEOUT = 90.0   # [s] JupyterLab up and answering /api/status
-RUN_ALL_TIMEOUT = 420.0       # [s] all cells of a notebook executed (fast path: ~40 s for 05 on a quiet machine)
+RUN_CELLS_TIMEOUT = 240.0     # [s] one cell executed (the imports cell compiles nothing: numba's cache is warm)
 UPDATE_TIMEOUT = 90.0         # [s] one slider move -> new read-out and figure
 
 
@@ -290,18 +291,51 @@ def open_notebook(page, lab: Lab, name: str):
     _wait_kernel_idle(page, timeout=120.0)
 
 
-def run_all_cells(page) -> dict:
-    """Run > Run All Cells (the menu a student uses), then wait until every code cell has run."""
-    page.locator(".lm-MenuBar-item", has_text=re.compile(r"^Run$")).click()
-    page.locator(".lm-Menu-item", has_text=re.compile(r"^Run All Cells")).first.click()
+CELL_INDEX_JS = """(marker) => {
+  const cells = window.jupyterapp.shell.currentWidget.content.model.cells;
+  let first = null, panel = null;
+  for (let i = 0; i < cells.length; i++) {
+    const cell = cells.get(i);
+    if (cell.type !== 'code') continue;
+    if (first === null) first = i;
+    if (panel === null && cell.sharedModel.getSource().includes(marker)) panel = i;
+  }
+  return [first, panel];
+}"""
+CELL_DONE_JS = """(i) => {
+  const cell = window.jupyterapp.shell.currentWidget.content.model.cells.get(i);
+  return cell.executionCount !== null && cell.executionCount !== undefined;
+}"""
+
+
+def run_cell(page, index: int) -> None:
+    """Click the cell's prompt (select it, command mode) and press Shift+Enter, as a student runs one cell;
+    wait until it has run."""
+    cell = page.locator(".jp-NotebookPanel:not(.lm-mod-hidden) .jp-Cell").nth(index)
+    cell.scroll_into_view_if_needed(timeout=20_000)
+    cell.locator(".jp-InputPrompt").first.click(timeout=20_000)
+    page.keyboard.press("Escape")
+    page.keyboard.press("Shift+Enter")
 
     def finished():
         s = _state(page)
         if s and s["errors"]:
             raise AssertionError("a cell raised: " + "; ".join(s["errors"]))
-        return s if s and s["done"] == s["code"] and s["kernel"] == "idle" and s["busyPrompts"] == 0 else None
+        done = page.evaluate(CELL_DONE_JS, index)
+        return s if done and s["kernel"] == "idle" and s["busyPrompts"] == 0 else None
 
-    return _wait(page, finished, RUN_ALL_TIMEOUT, "all cells to run")
+    _wait(page, finished, RUN_CELLS_TIMEOUT, f"cell {index} to run")
+
+
+def run_panel_cells(page, marker: str) -> dict:
+    """Run the notebook's first code cell (its imports) and then the cell whose source contains ``marker``
+    (the panel), each with Shift+Enter: how a student jumps to a panel. Every notebook is also executed
+    top to bottom by conftest.py, so running all of it here again would only cost time."""
+    first, panel = page.evaluate(CELL_INDEX_JS, marker)
+    assert panel is not None, f"no code cell contains {marker!r}"
+    run_cell(page, first)
+    run_cell(page, panel)
+    return _state(page)
 
 
 def slider(page, label: str):
@@ -407,9 +441,9 @@ def evidence(page, artifacts: Path, name: str, lab: Lab):
         raise AssertionError(f"{error}\n(screenshot and server log in {artifacts})") from error
 
 
-def move_slider_and_check(page, lab, artifacts, *, notebook: str, label: str, keys: list[str],
+def move_slider_and_check(page, lab, artifacts, *, notebook: str, panel_cell: str, label: str, keys: list[str],
                           min_changed_pixels: float, file_browser: bool = False):
-    """Run ``notebook``, press ``keys`` on the slider ``label`` and check that the panel followed, with the
+    """Open ``notebook``, run its imports and its panel (the code cell containing ``panel_cell``), press ``keys`` on the slider ``label`` and check that the panel followed, with the
     layout checks of :func:`check_layout` before and after; ``file_browser``: with JupyterLab's file browser
     open beside the notebook (the narrowest usual layout)."""
     page_name = Path(notebook).stem
@@ -418,7 +452,7 @@ def move_slider_and_check(page, lab, artifacts, *, notebook: str, label: str, ke
         if file_browser and not page.locator(".jp-FileBrowser").is_visible():
             page.locator("[data-id='filebrowser']").first.click()
         assert page.locator(".jp-FileBrowser").is_visible() or not file_browser
-        state = run_all_cells(page)
+        state = run_panel_cells(page, panel_cell)
         assert state["errors"] == []
         handle_row = slider(page, label)
         cell = page.locator(".jp-Cell").filter(has=handle_row)
@@ -479,7 +513,7 @@ def test_gain_panel_of_05_follows_a_gain_slider(lab, browser, artifacts):
     page = browser.new_page()
     try:
         result = move_slider_and_check(
-            page, lab, artifacts, notebook="05_virtual_constraints.ipynb", label="kP2",
+            page, lab, artifacts, notebook="05_virtual_constraints.ipynb", panel_cell="gain_panel(", label="kP2",
             keys=["PageUp", "PageUp", "PageUp", "PageUp"], min_changed_pixels=0.002,
         )
     finally:
@@ -493,7 +527,7 @@ def test_vmc_panel_of_06_fits_a_1280_px_lab_and_says_when_a_push_never_happened(
     page.set_viewport_size({"width": 1280, "height": 900})  # a laptop, with the file browser open
     try:
         result = move_slider_and_check(
-            page, lab, artifacts, notebook="06_vmc_oscillators.ipynb", label="b_h", keys=["PageUp"],
+            page, lab, artifacts, notebook="06_vmc_oscillators.ipynb", panel_cell="vmc_panel()", label="b_h", keys=["PageUp"],
             min_changed_pixels=0.002, file_browser=True,
         )
     finally:
@@ -506,7 +540,7 @@ def test_pose_panel_of_01_follows_the_stance_angle_slider(lab, browser, artifact
     page = browser.new_page()
     try:
         result = move_slider_and_check(
-            page, lab, artifacts, notebook="01_kinematics.ipynb", label="q1",
+            page, lab, artifacts, notebook="01_kinematics.ipynb", panel_cell="pose_panel()", label="q1",
             keys=["PageDown"] * 3, min_changed_pixels=0.002,
         )
     finally:
@@ -532,7 +566,7 @@ def test_drop_panel_of_07_follows_the_stiffness_slider(lab, browser, artifacts):
     page = browser.new_page()
     try:
         result = move_slider_and_check(
-            page, lab, artifacts, notebook="07_continuous_nmpc.ipynb", label="k [N/m]",
+            page, lab, artifacts, notebook="07_continuous_nmpc.ipynb", panel_cell="drop_panel(", label="k [N/m]",
             keys=["PageUp", "PageUp", "PageUp"], min_changed_pixels=0.0005,
         )
     finally:
