@@ -55,18 +55,20 @@ def _namespace(modules) -> dict:
 def cached_lambdify(name: str, build: Callable[[], tuple], modules, *, derived_in: str, cse: bool = True):
     """``sympy.lambdify(args, expr, modules, cse=cse)`` for ``(args, expr) = build()``, cached on disk.
 
-    ``name`` names the function uniquely among those derived in the package folder ``derived_in`` (a path;
-    its sources are part of the key); ``build`` is called only when the cache has no entry. ``modules`` is
+    ``name`` names the function uniquely among those derived in the package folder ``derived_in`` (a path,
+    or a module's ``__file__`` for its folder; the folder's sources are part of the key); ``build`` is called only when the cache has no entry. ``modules`` is
     lambdify's argument; a dict in it is keyed by its names and the modules of its values.
     """
     import sympy as sp
 
     directory = cache_dir()
+    folder = Path(derived_in)
+    folder = folder.parent if folder.is_file() else folder
     path = None
     if directory is not None:
         spec = repr([sorted((k, getattr(v, "__module__", type(v).__module__)) for k, v in m.items())
                      if isinstance(m, dict) else m for m in (modules if isinstance(modules, list) else [modules])])
-        key = hashlib.sha256("\0".join((name, spec, str(cse), sp.__version__, source_digest(str(derived_in))))
+        key = hashlib.sha256("\0".join((name, spec, str(cse), sp.__version__, source_digest(str(folder))))
                              .encode()).hexdigest()[:20]
         path = directory / f"{name}-{key}.py"
         try:

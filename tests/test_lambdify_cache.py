@@ -117,3 +117,21 @@ def test_the_cached_continuous_mass_matrix_is_a_fresh_derivation(cache):
     margs = cm.DEFAULT_CONTINUOUS_PARAMS.model_args()
     for q in np.random.default_rng(1).uniform(-1, 1, (10, 5)):
         assert np.allclose(from_disk(q, margs), fresh(q, margs), rtol=1e-13, atol=1e-13)
+
+
+def test_the_three_link_functions_in_use_are_fresh_derivations():
+    """Whatever the cache held when this process started: the mass matrix and the impact's momentum
+    matrices the package evaluates equal sympy's own lambdification of the derivation."""
+    from bipedlab import BipedParams
+    from bipedlab.three_link import dynamics, impact
+    from bipedlab.three_link.kinematics import symbols
+
+    q, dq, par = symbols()
+    model = dynamics.symbolic_model()
+    fresh_M = sp.lambdify((q, par), model.M, "numpy")
+    fresh_A = sp.lambdify((q, par), impact.symbolic_momentum_matrices()[0], "numpy")
+    p = BipedParams()
+    for angles in np.random.default_rng(2).uniform(-1, 1, (10, 3)):
+        assert np.allclose(dynamics.mass_matrix(angles, p), fresh_M(angles, p.as_tuple()), rtol=1e-13, atol=1e-13)
+        assert np.allclose(impact.momentum_matrices(angles, p)[0], fresh_A(angles, p.as_tuple()), rtol=1e-13,
+                           atol=1e-13)

@@ -24,6 +24,7 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
+from bipedlab.lambdify_cache import cached_lambdify
 from bipedlab.validation import as_vector, finite_result
 from bipedlab.params import params_or_default
 from bipedlab.controllers.base import torque_function
@@ -93,17 +94,20 @@ def symbolic_model() -> SymbolicModel:
 
 @cache
 def _numeric():
-    s = symbolic_model()
-    args_q = (s.q, s.params)
-    args_qdq = (s.q, s.dq, s.params)
+    def function(name, args_and_expr):
+        def build():
+            s = symbolic_model()
+            return args_and_expr(s, (s.q, s.params), (s.q, s.dq, s.params))
+        return cached_lambdify(f"three_link_{name}", build, "numpy", derived_in=__file__)
+
     return {
-        "M": sp.lambdify(args_q, s.M, "numpy", cse=True),
-        "C": sp.lambdify(args_qdq, s.C, "numpy", cse=True),
-        "G": sp.lambdify(args_q, s.G, "numpy", cse=True),
-        "T": sp.lambdify(args_qdq, s.T, "numpy", cse=True),
-        "V": sp.lambdify(args_q, s.V, "numpy", cse=True),
+        "M": function("M", lambda s, args_q, args_qdq: (args_q, s.M)),
+        "C": function("C", lambda s, args_q, args_qdq: (args_qdq, s.C)),
+        "G": function("G", lambda s, args_q, args_qdq: (args_q, s.G)),
+        "T": function("T", lambda s, args_q, args_qdq: (args_qdq, s.T)),
+        "V": function("V", lambda s, args_q, args_qdq: (args_q, s.V)),
         # M and the bias C dq + G together: one call per right-hand-side evaluation.
-        "M_bias": sp.lambdify(args_qdq, (s.M, s.C * s.dq + s.G), "numpy", cse=True),
+        "M_bias": function("M_bias", lambda s, args_q, args_qdq: (args_qdq, (s.M, s.C * s.dq + s.G))),
     }
 
 

@@ -29,6 +29,7 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
+from bipedlab.lambdify_cache import cached_lambdify
 from bipedlab.validation import as_vector, finite_result
 from bipedlab.params import params_or_default
 from bipedlab.three_link.dynamics import MASS_POINTS
@@ -72,14 +73,17 @@ def symbolic_momentum_matrices() -> tuple[sp.Matrix, sp.Matrix]:
 
 @cache
 def _numeric():
-    q, dq, par = symbols()
-    A_minus, A_plus = symbolic_momentum_matrices()
-    floating = _symbolic_floating_model()
+    def function(name, expression):
+        def build():
+            q, _, par = symbols()
+            return (q, par), expression()
+        return cached_lambdify(f"three_link_impact_{name}", build, "numpy", derived_in=__file__)
+
     return {
-        "A_minus": sp.lambdify((q, par), A_minus, "numpy", cse=True),
-        "A_plus": sp.lambdify((q, par), A_plus, "numpy", cse=True),
-        "De": sp.lambdify((q, par), floating[0], "numpy", cse=True),
-        "E": sp.lambdify((q, par), floating[1], "numpy", cse=True),
+        "A_minus": function("A_minus", lambda: symbolic_momentum_matrices()[0]),
+        "A_plus": function("A_plus", lambda: symbolic_momentum_matrices()[1]),
+        "De": function("De", lambda: _symbolic_floating_model()[0]),
+        "E": function("E", lambda: _symbolic_floating_model()[1]),
     }
 
 

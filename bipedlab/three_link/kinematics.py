@@ -24,6 +24,7 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
+from bipedlab.lambdify_cache import cached_lambdify
 from bipedlab.three_link import rules as three_link
 from bipedlab.validation import as_vector, real_number
 from bipedlab.params import params_or_default
@@ -71,16 +72,37 @@ def symbolic_task_jacobian() -> sp.Matrix:
 
 @cache
 def _numeric():
-    q, dq, par = symbols()
-    pts = symbolic_points()
-    stacked = sp.Matrix.vstack(*[pts[name].T for name in POINT_NAMES])  # 6 x 2
-    jacobians = [pts[name].jacobian(q) for name in POINT_NAMES]
-    velocities = sp.Matrix.vstack(*[(J * dq).T for J in jacobians])
+    def terms():
+        q, dq, par = symbols()
+        pts = symbolic_points()
+        return q, dq, par, pts, [pts[name].jacobian(q) for name in POINT_NAMES]
+
+    def positions():
+        q, dq, par, pts, _ = terms()
+        return (q, par), sp.Matrix.vstack(*[pts[name].T for name in POINT_NAMES])  # 6 x 2
+
+    def velocities():
+        q, dq, par, _, jacobians = terms()
+        return (q, dq, par), sp.Matrix.vstack(*[(J * dq).T for J in jacobians])
+
+    def jacobian(index):
+        def build():
+            q, dq, par, _, jacobians = terms()
+            return (q, par), jacobians[index]
+        return build
+
+    def task_jacobian():
+        q, dq, par = symbols()
+        return (q, par), symbolic_task_jacobian()
+
+    def function(name, build):
+        return cached_lambdify(f"three_link_{name}", build, "numpy", derived_in=__file__)
+
     return {
-        "positions": sp.lambdify((q, par), stacked, "numpy", cse=True),
-        "velocities": sp.lambdify((q, dq, par), velocities, "numpy", cse=True),
-        "jacobians": {name: sp.lambdify((q, par), J, "numpy", cse=True) for name, J in zip(POINT_NAMES, jacobians)},
-        "task_jacobian": sp.lambdify((q, par), symbolic_task_jacobian(), "numpy", cse=True),
+        "positions": function("positions", positions),
+        "velocities": function("velocities", velocities),
+        "jacobians": {name: function(f"jacobian_{name}", jacobian(i)) for i, name in enumerate(POINT_NAMES)},
+        "task_jacobian": function("task_jacobian", task_jacobian),
     }
 
 
