@@ -11,8 +11,11 @@ In one process:
    everything) and then a warm one (loads the machine code); ``--first-call-against CHECKOUT`` times
    another checkout the same way, interleaved, and prints the CPU-time ratio.
 
+``--steady-against CHECKOUT`` only compares the steady-state CPU time of walks and batches with another
+checkout, interleaved in fresh processes.
+
 Prints medians and ratios. Run:  python benchmarks/bench_simulate.py [--repeats N] [--no-first-call | --first-call-only]
-      [--first-call-against CHECKOUT]
+      [--first-call-against CHECKOUT] [--steady-against CHECKOUT]
 """
 from __future__ import annotations
 
@@ -154,6 +157,38 @@ def print_first_calls(against=None, repeats=3):
             print(f"  {label}: median CPU {this:.2f} s vs {other:.2f} s ({against}): ratio {this / other:.2f}")
 
 
+STEADY = (
+    "import sys, time, numpy as np; import bipedlab; from bipedlab import VirtualConstraintPD, simulate, simulate_many; "
+    "q0, dq0 = bipedlab.COURSE_Q0, bipedlab.COURSE_DQ0; pd = VirtualConstraintPD(); simulate(q0, dq0, pd, 10); "
+    "rng = np.random.default_rng(0); q0s = np.asarray(q0) + rng.normal(0, 0.01, (200, 3)); "
+    "dq0s = np.asarray(dq0) + rng.normal(0, 0.2, (200, 3)); simulate_many(q0s[:4], dq0s[:4], pd, 10, workers=1); "
+    "c = time.process_time(); [simulate(q0, dq0, pd, 10) for _ in range(200)]; c1 = time.process_time(); "
+    "simulate_many(q0s, dq0s, pd, 10, workers=1); c2 = time.process_time(); "
+    "print(c1 - c, c2 - c1, bipedlab.__file__)"
+)
+
+
+def print_steady_against(against, repeats=5):
+    """CPU time of 200 default walks and of ``simulate_many`` on 200 perturbed gaits (1 worker), this
+    checkout against ``against``, each in a fresh process with a warm numba cache, interleaved ``repeats``
+    times; prints the medians and the ratios (this / against)."""
+    roots = {"this": os.path.dirname(os.path.dirname(bipedlab.__file__)), "against": os.path.abspath(against)}
+    runs = {name: [] for name in roots}
+    for _ in range(repeats + 1):  # the first round warms both numba caches
+        for name, root in roots.items():
+            text = subprocess.run([sys.executable, "-c", STEADY], env=dict(os.environ, PYTHONPATH=root), cwd=root,
+                                  check=True, capture_output=True, text=True).stdout
+            walks, batch, package = text.split()
+            if not package.startswith(root):
+                raise RuntimeError(f"the timed process imported {package}, not the package under {root}")
+            runs[name].append((float(walks), float(batch)))
+    print(f"\nsteady state, CPU seconds (median of {repeats} interleaved fresh processes, warm caches):")
+    for i, what in enumerate(("200 x simulate(10 steps)", "simulate_many(200 gaits, 1 worker)")):
+        this = statistics.median(r[i] for r in runs["this"][1:])
+        other = statistics.median(r[i] for r in runs["against"][1:])
+        print(f"  {what:38s}: {this:.3f} s vs {other:.3f} s ({against}): ratio {this / other:.3f}")
+
+
 def machine():
     cpu = "unknown"
     try:
@@ -187,10 +222,15 @@ def main(argv=None):
                     "checkout of bipedlab (its root directory, e.g. a git worktree of an older commit), "
                     "interleaved with this one")
     ap.add_argument("--first-call-only", action="store_true", help="only the fresh-process timings")
+    ap.add_argument("--steady-against", metavar="CHECKOUT", help="only the steady-state CPU time of walks and "
+                    "batches, this checkout against another, interleaved in fresh processes")
     args = ap.parse_args(argv)
 
     info = machine()
     print("machine:", ", ".join(f"{k} {v}" for k, v in info.items()))
+    if args.steady_against:
+        print_steady_against(args.steady_against, repeats=args.repeats)
+        return 0
     if args.first_call_only:
         print_first_calls(args.first_call_against, repeats=args.repeats if args.first_call_against else 1)
         return 0
