@@ -101,6 +101,7 @@ def test_an_unwritable_cache_still_gives_the_function(monkeypatch, tmp_path):
     assert function(0.0, 1.0)[0] == pytest.approx(1.0)
 
 
+@pytest.mark.slow  # derives the continuous model (about 10 s)
 def test_the_cached_continuous_mass_matrix_is_a_fresh_derivation(cache):
     """Regenerate-and-compare for the model itself: the code read back from disk against sympy's own."""
     from bipedlab import continuous as cm
