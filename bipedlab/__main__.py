@@ -1,4 +1,6 @@
-"""Command line: ``python -m bipedlab walk [--steps N] [--out walk.gif] [--skip K]``.
+"""Command line: ``python -m bipedlab walk [--steps N] [--out walk.gif] [--skip K]``, and for lecturers
+``python -m bipedlab grade SUB.ipynb ... --out grades.csv`` (:mod:`bipedlab.course.grading`) and
+``python -m bipedlab release --student DIR`` (:mod:`bipedlab.course.release`).
 
 Simulates the course's default gait (:func:`bipedlab.default_walk`: the virtual-constraint PD controller
 from the course initial state), prints the gait metrics as a table and why the run stopped, and writes
@@ -27,6 +29,8 @@ MAX_ANIMATION_PIXELS = 4e9
 _FIGURE_INCHES = (6.0, 4.0)  # about the size of the follow-camera figure of :func:`bipedlab.animate`
 _MAX_STEP_SECONDS = 2.0  # a step lasts at most 2 s (then the walker stood still)
 
+TIME_LIMIT_RANGE = (1.0, 86400.0)  # [s] per submitted notebook: a second to a day
+MEMORY_GIB_RANGE = (0.25, 1024.0)  # [GiB] below 256 MiB Python and numpy do not start
 COMPILING_MESSAGE = "compiling the simulator (once per install)…"
 
 
@@ -141,7 +145,71 @@ def build_parser() -> argparse.ArgumentParser:
                       help=f"resolution of the animation, in [{DPI_RANGE[0]:g}, {DPI_RANGE[1]:g}]")
     walk.add_argument("--camera", choices=("follow", "fixed"), default="follow",
                       help="follow the hip or show the whole walk")
+    from bipedlab.course.grading import DEFAULT_MEMORY_BYTES, DEFAULT_TIME_LIMIT
+
+    grade = sub.add_parser(
+        "grade",
+        help="execute submitted notebooks, judge their check() answers, write grades.csv",
+        description="Execute each submitted notebook in its own kernel (a temporary copy of its folder, a time "
+        "limit, a memory cap), collect the answer of every check(key, answer) it calls, judge the answers again "
+        "in a fresh process from the installed package and write one CSV row per submission (docs/lecturers.md).",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    grade.add_argument("submissions", nargs="+", help="the submitted .ipynb files")
+    grade.add_argument("--out", default="grades.csv", help="CSV file to write, one row per submission")
+    grade.add_argument("--json", default=None,
+                       help="also write Gradescope's results.json (with several submissions the path needs "
+                       "{name}, the notebook's name without .ipynb)")
+    grade.add_argument("--exercises", default=None,
+                       help="the exercises graded, comma-separated keys or notebook numbers (e.g. 01,02.gravity_vector); "
+                       "default: every exercise some submission's code names")
+    grade.add_argument("--time-limit", type=_float_in(*TIME_LIMIT_RANGE), default=DEFAULT_TIME_LIMIT,
+                       help="wall-clock limit per notebook [s]")
+    grade.add_argument("--memory", type=_float_in(*MEMORY_GIB_RANGE), default=DEFAULT_MEMORY_BYTES / 2**30,
+                       help="address-space cap of each submission's kernel and judge [GiB]")
+    release = sub.add_parser(
+        "release",
+        help="write the student release of the notebooks (answer cells as stubs, no outputs)",
+        description="Write every notebook with its outputs stripped and each exercise answer cell (marked with "
+        "a pencil) turned into its stub (answer = ...), for students.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    release.add_argument("--student", required=True, metavar="DIR", help="folder to write the notebooks to")
+    release.add_argument("--notebooks", default=None, metavar="SRC",
+                         help="folder of the source notebooks (default: the repository's notebooks/)")
     return parser
+
+
+def _grade(args) -> int:
+    from bipedlab.course.grading import expected_exercises, grade, write_csv, write_gradescope
+
+    expected = expected_exercises(args.exercises) if args.exercises else None
+    missing = [s for s in args.submissions if not os.path.isfile(s)]
+    if missing:
+        raise ValueError(f"not a file: {', '.join(missing)}")
+    if args.json and len(args.submissions) > 1 and "{name}" not in args.json:
+        raise ValueError(f"--json: {len(args.submissions)} submissions need a path with {{name}} in it")
+
+    def progress(result):
+        problems = f"  [{'; '.join(result.problems)}]" if result.problems else ""
+        print(f"{result.file}: {result.score:g} / {result.max_score:g} in {result.seconds:.1f} s{problems}", flush=True)
+
+    grades = grade(args.submissions, expected, time_limit=args.time_limit,
+                   memory_bytes=int(args.memory * 2**30), progress=progress)
+    write_csv(grades, args.out)
+    print(f"wrote {args.out}: {len(grades)} submissions")
+    if args.json:
+        for path in write_gradescope(grades, args.json):
+            print(f"wrote {path}")
+    return 0
+
+
+def _release(args) -> int:
+    from bipedlab.course.release import release
+
+    for notebook in release(args.student, args.notebooks):
+        print(f"wrote {notebook.path} ({notebook.answer_cells} answer cells as stubs)")
+    return 0
 
 
 def _wants_animation(out: str) -> bool:
@@ -230,6 +298,16 @@ def main(argv=None) -> int:
             return 130
         except (OSError, ValueError) as exc:  # e.g. the disk filled up while writing: one line, no traceback
             print(f"{walk_parser.prog}: error: {exc}", file=sys.stderr)
+            return 2
+    if args.command in ("grade", "release"):
+        command_parser = parser._subparsers._group_actions[0].choices[args.command]
+        try:
+            return (_grade if args.command == "grade" else _release)(args)
+        except KeyboardInterrupt:
+            print(f"{command_parser.prog}: interrupted", file=sys.stderr)
+            return 130
+        except (OSError, ValueError) as exc:
+            print(f"{command_parser.prog}: error: {exc}", file=sys.stderr)
             return 2
     parser.print_help()
     return 0

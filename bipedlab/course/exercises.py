@@ -24,6 +24,8 @@ from typing import Any, Callable
 
 import numpy as np
 
+from bipedlab.course.answer_record import publish
+
 CORRECT, WRONG, NOT_ATTEMPTED = "correct", "wrong", "not attempted"
 SYMBOLS = {CORRECT: "✔", WRONG: "✘", NOT_ATTEMPTED: "…"}
 
@@ -54,20 +56,22 @@ class Feedback:
 
 @dataclass(frozen=True)
 class Exercise:
-    """One exercise: its key ("NN.name"), a one-line task, the judge and the hint shown when it is wrong."""
+    """One exercise: its key ("NN.name"), a one-line task, the judge, the hint shown when it is wrong and its
+    weight in a grade (``python -m bipedlab grade``: the points a correct answer earns)."""
 
     key: str
     task: str
     judge: Callable[[Any], str]  # returns the success message; raises _Wrong / _NotAttempted
     hint: str
+    weight: float = 1.0
 
 
 _REGISTRY: dict[str, Exercise] = {}
 
 
-def _exercise(key: str, task: str, hint: str):
+def _exercise(key: str, task: str, hint: str, weight: float = 1.0):
     def register(judge):
-        _REGISTRY[key] = Exercise(key, task, judge, hint)
+        _REGISTRY[key] = Exercise(key, task, judge, hint, weight)
         return judge
 
     return register
@@ -99,8 +103,12 @@ def evaluate(key: str, answer: Any) -> Feedback:
 
 
 def check(key: str, answer: Any) -> None:
-    """Print ✔ (correct), ✘ with a hint (wrong), or "not attempted yet" for exercise ``key``."""
+    """Print ✔ (correct), ✘ with a hint (wrong), or "not attempted yet" for exercise ``key``.
+
+    While a notebook is being graded it also publishes the answer for the grader
+    (:func:`bipedlab.course.answer_record.publish`), which judges it again in a fresh process."""
     print(evaluate(key, answer))
+    publish(key, answer)
 
 
 # ---------------------------------------------------------------------------------------------------------
