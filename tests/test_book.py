@@ -148,3 +148,18 @@ def test_report_map_and_model_conventions_pages(book):
     assert headings, "docs/model.md has no heading"
     plain = [re.sub(r"[`*_$\\]", "", h) for h in headings[:3]]
     assert all(h.split()[0] in model for h in plain), f"model.html does not show docs/model.md ({plain})"
+
+
+def test_every_notebook_page_has_binder_and_colab_buttons(book):
+    # the address and branch of docs/book/_config.yml's repository entry; the links open notebooks/ at the
+    # repository's root (the book's notebooks/ is a link that Colab cannot follow)
+    html_dir, _ = book
+    repository = yaml.safe_load((BOOK / "_config.yml").read_text(encoding="utf-8"))["repository"]
+    owner_and_name = repository["url"].removeprefix("https://github.com/")
+    for notebook in sorted((REPO / "notebooks").glob("*.ipynb")):
+        page = html.unescape(_page(html_dir / "notebooks", f"{notebook.stem}.html"))
+        binder = (f"https://mybinder.org/v2/gh/{owner_and_name}/{repository['branch']}"
+                  f"?urlpath=lab/tree/notebooks/{notebook.name}")
+        colab = f"https://colab.research.google.com/github/{owner_and_name}/blob/{repository['branch']}/notebooks/{notebook.name}"
+        assert f'href="{binder}"' in page, f"{notebook.name}: no Binder button ({binder})"
+        assert f'href="{colab}"' in page, f"{notebook.name}: no Colab button ({colab})"

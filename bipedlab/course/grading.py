@@ -166,7 +166,10 @@ def execute_submission(submission: Path, workdir: Path, time_limit: float, memor
     client = NotebookClient(notebook, kernel_name="python3", allow_errors=True, shutdown_kernel="immediate",
                             resources={"metadata": {"path": str(folder)}})
     try:
-        with client.setup_kernel(env=env, cwd=str(folder), preexec_fn=_memory_limiter(memory_bytes)):
+        # the kernel process's own stdout/stderr carry only its start-up warnings (a cell's output comes
+        # over the kernel's messages): kept off the lecturer's terminal
+        with client.setup_kernel(env=env, cwd=str(folder), preexec_fn=_memory_limiter(memory_bytes),
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL):
             for index, cell in enumerate(notebook.cells):
                 if cell.cell_type != "code":
                     continue

@@ -55,6 +55,7 @@ def judge(record: AnswerRecord, answer_seconds: float) -> JudgedAnswer:
     if record.payload is None:
         return JudgedAnswer(record.key, UNREADABLE, f"the answer could not be sent to the grader ({record.error})")
     signal.signal(signal.SIGALRM, _raise_timeout)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGALRM})  # a mask inherited from the grader would hold it
     signal.setitimer(signal.ITIMER_REAL, answer_seconds)
     try:
         try:

@@ -30,10 +30,21 @@ html:
   use_edit_page_button: false
   home_page_in_navbar: true
 
+# Where the course lives: the ONE place its address is written. The launch buttons of every notebook page
+# (Binder, Colab) and the notebooks' first cell (it installs bipedlab on Colab / Kaggle; rewrite it with
+# `python -m bipedlab.course.hosted` after changing this) are made from it.
+# PLACEHOLDER: the real URL is not known yet; replace github.com/bipedlab-course/bipedlab when it is.
+repository:
+  url: https://github.com/bipedlab-course/bipedlab
+  branch: main
+  # The launch links open notebooks/NN_x.ipynb at the repository's root: this book's notebooks/ is a
+  # symbolic link, which Colab (it reads files from GitHub) cannot follow.
+  path_to_book: ""
+
 launch_buttons:
   notebook_interface: jupyterlab
-  binderhub_url: ""
-  colab_url: ""
+  binderhub_url: https://mybinder.org     # Binder builds binder/requirements.txt (the pins of environment.txt)
+  colab_url: https://colab.research.google.com
   thebe: false
 
 sphinx:
