@@ -12,7 +12,8 @@ exit 1 when a notebook's cell differs). What it does when it runs:
 * not importable elsewhere (a local Python without the package): raises ModuleNotFoundError with the
   one-line set-up command, and installs nothing.
 
-The repository and branch come from the course site's configuration, ``docs/book/_config.yml``
+The site (jupyter-book) does not show the cell (tag ``remove-cell``); the notebooks that the launch
+buttons open have it. The repository and branch come from the course site's configuration, ``docs/book/_config.yml``
 (``repository: url, branch``), the one place they are written (the site's launch buttons use them too).
 """
 from __future__ import annotations
@@ -74,7 +75,9 @@ def with_install_cell(nb: dict, source: str) -> dict:
     replaced when it is there already (found by :data:`CELL_TITLE`), inserted before the first code cell
     otherwise."""
     first = _first_code_cell(nb)
-    cell = {"cell_type": "code", "execution_count": None, "metadata": {}, "outputs": [], "source": source}
+    # remove-cell: the course site (jupyter-book) leaves it out of the pages; it matters where the notebook runs
+    cell = {"cell_type": "code", "execution_count": None, "metadata": {"tags": ["remove-cell"]}, "outputs": [],
+            "source": source.splitlines(keepends=True)}  # nbformat's layout on disk: one string per line
     if first is not None and "".join(nb["cells"][first]["source"]).startswith(CELL_TITLE):
         nb["cells"][first] = cell
     else:
