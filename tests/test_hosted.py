@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import nbformat
 import yaml
 
 from bipedlab.course.hosted import CELL_TITLE, install_cell, main, repository, with_install_cell
@@ -33,6 +34,7 @@ def test_every_notebook_starts_with_the_current_cell():
         code = [c for c in json.loads(path.read_text())["cells"] if c["cell_type"] == "code"]
         assert "".join(code[0]["source"]) == CELL, path.name
         assert "%matplotlib inline" in "".join(code[1]["source"]), path.name
+        nbformat.validate(nbformat.reads(path.read_text(), as_version=4))  # e.g. the cell has its id
 
 
 def test_with_bipedlab_installed_the_cell_does_nothing(tmp_path):

@@ -28,6 +28,7 @@ CELL_TITLE = "# Run me first on Colab / Kaggle:"
 """The first line of the cell, by which it is found again (and replaced) in a notebook."""
 HOSTED_ENV_VARS = ("COLAB_RELEASE_TAG", "KAGGLE_KERNEL_RUN_TYPE")
 """Environment variables that Google Colab and Kaggle set in their kernels."""
+CELL_ID = "install-bipedlab-on-hosted-runtimes"
 CHECKOUT_FOLDER = "bipedlab-src"
 BOOK_CONFIG = Path(__file__).resolve().parents[2] / "docs" / "book" / "_config.yml"
 
@@ -78,6 +79,8 @@ def with_install_cell(nb: dict, source: str) -> dict:
     # remove-cell: the course site (jupyter-book) leaves it out of the pages; it matters where the notebook runs
     cell = {"cell_type": "code", "execution_count": None, "metadata": {"tags": ["remove-cell"]}, "outputs": [],
             "source": source.splitlines(keepends=True)}  # nbformat's layout on disk: one string per line
+    if (nb.get("nbformat", 0), nb.get("nbformat_minor", 0)) >= (4, 5):  # nbformat 4.5 gives every cell an id
+        cell["id"] = CELL_ID
     if first is not None and "".join(nb["cells"][first]["source"]).startswith(CELL_TITLE):
         nb["cells"][first] = cell
     else:
