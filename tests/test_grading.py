@@ -184,3 +184,16 @@ def test_several_gradescope_files_need_a_name_in_the_path(tmp_path):
     with pytest.raises(ValueError, match=r"\{name\}"):
         write_gradescope(grades, str(tmp_path / "results.json"))
     assert write_gradescope(grades, str(tmp_path / "{name}.json")) == [str(tmp_path / "a.json"), str(tmp_path / "b.json")]
+
+
+def test_bad_command_lines_are_one_line_errors(tmp_path, capsys):
+    assert main(["grade", str(tmp_path / "missing.ipynb"), "--out", str(tmp_path / "g.csv")]) == 2
+    assert "not a file" in capsys.readouterr().err
+    two = [write_notebook(tmp_path / f"{n}.ipynb", [HEADER]) for n in ("a", "b")]
+    assert main(["grade", *two, "--json", str(tmp_path / "results.json")]) == 2
+    assert "{name}" in capsys.readouterr().err
+    assert main(["release", "--student", str(tmp_path), "--notebooks", str(tmp_path / "none")]) == 2
+    assert "not a folder of notebooks" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["grade", *two, "--time-limit", "0"])
+    assert "--time-limit" in capsys.readouterr().err
