@@ -218,7 +218,7 @@ def judge_answers(records: list[AnswerRecord], workdir: Path, memory_bytes: int,
 
     # the package this grader runs, whatever the submission's folder holds; -P: no cwd on sys.path
     package_root = str(Path(bipedlab.__file__).resolve().parents[1])
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([package_root, os.environ.get("PYTHONPATH", "")])}
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [package_root, os.environ.get("PYTHONPATH")]))}
     env.pop(GRADING_ENV, None)
     total = answer_seconds * len(last) + 60
     outcome = None
