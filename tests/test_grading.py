@@ -150,6 +150,7 @@ def test_the_judge_labels_unreadable_and_hanging_answers():
     assert judge(_record("99.no_such_exercise", 1.0), 30).status == UNREADABLE
 
 
+@pytest.mark.slow
 def test_the_judging_process_stops_an_answer_that_hangs_and_judges_the_next(tmp_path):
     def hangs(f, t, x, dt):
         while True:
