@@ -1,6 +1,6 @@
 """The sliders as a student meets them: JupyterLab in a real (headless) Chromium.
 
-Each test opens a notebook in JupyterLab, runs its imports cell and its panel cell with Shift+Enter on the
+Each test opens a notebook in JupyterLab, runs its first cells (to its imports) and its panel cell with Shift+Enter on the
 fast path (the server, and so the kernel, has ``BIPEDLAB_FAST=1``; conftest.py executes every notebook whole
 anyway), moves a slider of the panel with the keyboard, as a student would with the
 arrow keys on the focused handle, and checks that the kernel answered: the panel's read-out text and the
@@ -291,16 +291,20 @@ def open_notebook(page, lab: Lab, name: str):
     _wait_kernel_idle(page, timeout=120.0)
 
 
-CELL_INDEX_JS = """(marker) => {
+SETUP_AND_PANEL_JS = """(marker) => {
+  // the code cells up to the first that imports bipedlab (the hosted-runtime cell, then the imports), and the
+  // first code cell whose source contains the marker (the panel)
   const cells = window.jupyterapp.shell.currentWidget.content.model.cells;
-  let first = null, panel = null;
+  const setup = [];
+  let imported = false, panel = null;
   for (let i = 0; i < cells.length; i++) {
     const cell = cells.get(i);
     if (cell.type !== 'code') continue;
-    if (first === null) first = i;
-    if (panel === null && cell.sharedModel.getSource().includes(marker)) panel = i;
+    const source = cell.sharedModel.getSource();
+    if (!imported) { setup.push(i); imported = /^(from|import) bipedlab/m.test(source); }
+    if (panel === null && source.includes(marker)) panel = i;
   }
-  return [first, panel];
+  return [setup, panel];
 }"""
 CELL_DONE_JS = """(i) => {
   const cell = window.jupyterapp.shell.currentWidget.content.model.cells.get(i);
@@ -328,12 +332,14 @@ def run_cell(page, index: int) -> None:
 
 
 def run_panel_cells(page, marker: str) -> dict:
-    """Run the notebook's first code cell (its imports) and then the cell whose source contains ``marker``
-    (the panel), each with Shift+Enter: how a student jumps to a panel. Every notebook is also executed
-    top to bottom by conftest.py, so running all of it here again would only cost time."""
-    first, panel = page.evaluate(CELL_INDEX_JS, marker)
+    """Run the notebook's first code cells up to its imports and then the cell whose source contains
+    ``marker`` (the panel), each with Shift+Enter: how a student jumps to a panel. Every notebook is also
+    executed top to bottom by conftest.py, so running all of it here again would only cost time."""
+    setup, panel = page.evaluate(SETUP_AND_PANEL_JS, marker)
     assert panel is not None, f"no code cell contains {marker!r}"
-    run_cell(page, first)
+    assert len(setup) <= 3, f"no bipedlab import among the first code cells: {setup}"
+    for index in setup:
+        run_cell(page, index)
     run_cell(page, panel)
     return _state(page)
 
