@@ -79,7 +79,7 @@ def test_wrong_types_are_reported_not_raised():
 
 def test_hints_name_the_typical_mistake():
     assert "eq. 2" in evaluate("02.gravity_vector", WRONG_ANSWERS["02.gravity_vector"][0]).message
-    assert "percentage" in evaluate("03.energy_loss", 27.9).message
+    assert "linear in the velocities" in evaluate("03.loss_at_double_speed", "larger").message
     assert "explicit Euler" in evaluate("04.semi_implicit_euler", WRONG_ANSWERS["04.semi_implicit_euler"][0]).message
     assert "report prints" in evaluate("01.jacobian_entry", 0 * WRONG_ANSWERS["01.jacobian_entry"][1]).message
 
@@ -87,13 +87,49 @@ def test_hints_name_the_typical_mistake():
 def test_hints_of_06_and_07_name_the_typical_mistake():
     from tests.exercise_solutions import solutions as s
 
-    assert "swing leg" in evaluate("06.critical_stiffness", s.critical_constants_all_plus()).message
-    assert "1/3" in evaluate("06.pseudo_inverse", 3 * s.pseudo_inverse()).message
     assert "B+ is missing" in evaluate("06.vmc_torque", s.vmc_torque_without_pinv()).message
     assert "saturation" in evaluate("07.contact_force", s.contact_force_unsaturated).message
     assert "two-sided" in evaluate("07.contact_force", s.contact_force_two_sided).message
     assert "explicit Euler" in evaluate("07.rk4_step_limit", s.euler_step_limit()).message
-    assert "point-mass" in evaluate("07.mass_matrix_determinant", [0.0, 0.0]).message
+
+
+PREDICTIONS = {
+    "03.clearance_vs_step_length": "the shallower the catch",
+    "03.loss_at_double_speed": "linear in the velocities",
+    "04.euler_limit_vs_stiffness": "the limit goes like 1/k",
+    "06.sample_period": "delays the feedback",
+    "06.push_friction": "the foot would slip",
+    "07.ground_step_limit_factors": "dying out on the damper",
+}
+"""The exercises that ask for a prediction, judged by a simulation (or the model) at check time, and the
+words of the physics their feedback explains."""
+
+
+@pytest.mark.parametrize("key", PREDICTIONS)
+def test_predictions_explain_the_physics_right_or_wrong(key):
+    # the feedback gives the measured values and the physics, whether the prediction was right or not
+    right = evaluate(key, _value(REFERENCE[key]))
+    wrong = evaluate(key, WRONG_ANSWERS[key][0])
+    assert right.status == CORRECT and wrong.status == WRONG
+    for feedback in (right, wrong):
+        explanation = feedback.message.split("Hint:")[0]
+        assert PREDICTIONS[key] in explanation, feedback.message
+        assert any(char.isdigit() for char in explanation), feedback.message  # the measured values
+
+
+def test_predictions_name_the_typical_mistake():
+    assert "1/omega" in evaluate("04.euler_limit_vs_stiffness", 1 / 2**0.5).message
+    assert "seconds" in evaluate("06.sample_period", 0.005).message
+    assert "slip" in evaluate("06.push_friction", "no").message
+    assert "spring" in evaluate("07.ground_step_limit_factors", [2**-0.5, 2**-0.5]).message
+    assert "swapped" in evaluate("07.ground_step_limit_factors", [0.53, 1.0]).message
+
+
+def test_choice_predictions_ignore_case_and_spaces_but_not_other_words():
+    assert evaluate("03.loss_at_double_speed", "  Same ").status == CORRECT
+    for answer in ("the same", "equal", 1.0):
+        feedback = evaluate("03.loss_at_double_speed", answer)
+        assert feedback.status == WRONG and "'larger', 'smaller', 'same'" in feedback.message
 
 
 def test_unknown_exercise_is_a_value_error():

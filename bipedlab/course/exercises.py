@@ -5,13 +5,20 @@ a marked cell (a stub: ``answer = ...`` or a function whose body is ``...`` / ``
 and runs the check cell below it:
 
     >>> from bipedlab.course.exercises import check
-    >>> check("03.energy_loss", ...)
-    … 03.energy_loss: not attempted yet (replace the ... in the cell above with your answer)
+    >>> check("03.loss_at_double_speed", ...)
+    … 03.loss_at_double_speed: not attempted yet (replace the ... in the cell above with your answer)
 
 The checks compare with the package's own functions (``bipedlab.three_link.kinematics``, ``dynamics``, ``impact``,
 ``integrators``, ``simulate``, ``optimize``, ``limit_cycle``, ``controllers.vmc``, ``robustness``,
-``models.continuous``): one source for every formula. A check never
+``analysis.energetics``, ``analysis.contact``, ``continuous``): one source for every formula. A check never
 shows a traceback: an exception in the student's code is reported in one line, with the hint.
+
+Some exercises are **predictions**: the task asks what will happen before the student runs it ("does the
+clearance gain grow or shrink with the step length?") and takes a simple answer, a choice string such as
+"grow" or a number with a stated tolerance. Their judge runs the simulation (or the model) at check time,
+each in well under a second once the package's models are built, and its feedback, right or wrong, gives
+the measured values and the physics that explains them.
+
 :func:`evaluate` returns the verdict as a :class:`Feedback` instead of printing it (the tests use it).
 :func:`exercises` lists the exercises of a notebook; reference solutions are in the repository's tests.
 """
@@ -20,7 +27,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
@@ -147,6 +154,17 @@ def _array(value, shape, what="the answer") -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise _Wrong(f"{what} contains non-finite values {arr.tolist()}.")
     return arr
+
+
+def _choice(answer, options: tuple[str, ...], what="the prediction") -> str:
+    """A prediction given as one of ``options`` (a string; case and surrounding spaces ignored)."""
+    listed = ", ".join(repr(option) for option in options)
+    if not isinstance(answer, str):
+        raise _Wrong(f"{what} should be one of {listed} (a string), got {type(answer).__name__}.")
+    choice = answer.strip().lower()
+    if choice not in options:
+        raise _Wrong(f"{what} {answer!r} is not one of {listed}.")
+    return choice
 
 
 def _sympy_or_function(answer, nargs: int):
@@ -317,38 +335,87 @@ REPORT_Q_MINUS = (math.pi / 6, -math.pi / 6, math.pi / 10)
 REPORT_DQ_MINUS = (1.0, 0.2, 0.0)
 
 
+CLEARANCE_LEANS = (0.1, 0.3)
+"""Torso leans alpha [rad] of two course PD gaits (VirtualConstraintPD(alpha=...), 10 steps from the course
+start): steps of about 0.29 m and 0.39 m, both walking."""
+SAME_CHANGE = 0.01
+"""A relative change below this counts as "same" in a prediction of a trend [-]."""
+
+
+@functools.cache
+def _clearance_by_step_length() -> tuple[tuple[float, float], ...]:
+    """(mean step length [m], clearance gain per impact [J]) of the CLEARANCE_LEANS gaits, shortest steps
+    first, from their energy books (the first, pseudo step of the course start left out)."""
+    from bipedlab.analysis.energetics import energy_balance
+    from bipedlab.controllers import VirtualConstraintPD
+    from bipedlab.simulation.hybrid import COURSE_DQ0, COURSE_Q0, simulate
+
+    rows = []
+    for lean in CLEARANCE_LEANS:
+        books = energy_balance(simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(alpha=lean), 10))
+        impacts = np.isfinite(books.step_length[1:])
+        rows.append((float(np.mean(books.step_length[1:][impacts])),
+                     float(np.mean(books.clearance_gain[1:][impacts]))))
+    return tuple(sorted(rows))
+
+
+def _trend(before: float, after: float, rising: str, falling: str) -> str:
+    """The word for how ``after`` compares with ``before``: ``rising``, ``falling`` or "same" (within
+    SAME_CHANGE)."""
+    change = (after - before) / abs(before)
+    return "same" if abs(change) < SAME_CHANGE else rising if change > 0 else falling
+
+
 @_exercise(
-    "03.relabel",
-    "q+ right after the impact at the report's state q- = [pi/6, -pi/6, pi/10] (3 numbers).",
-    "The configuration does not move during the impact, but the legs swap names (eq. 5).",
+    "03.clearance_vs_step_length",
+    "Predict before you run it: the course PD walker with a longer step (torso lean alpha = 0.3 rad instead "
+    "of 0.1 rad). Does the clearance gain per impact (the energy books' V(q+) - V(q-)) grow, shrink or stay "
+    "the same? \"grow\", \"shrink\" or \"same\".",
+    "The impact event fires at z_swf = -(0.01 cos q1- + 1e-4) m and the relabelling lifts the whole robot "
+    "back to z = 0: what happens to cos q1- when the legs are further apart at impact?",
 )
-def _relabel(answer):
-    from bipedlab.three_link.impact import impact_map
+def _clearance_vs_step_length(answer):
+    got = _choice(answer, ("grow", "shrink", "same"))
+    (short, gain_short), (long, gain_long) = _clearance_by_step_length()
+    expected = _trend(gain_short, gain_long, "grow", "shrink")
+    measured = (f"{gain_short:.3f} J per impact with {short:.3f} m steps, {gain_long:.3f} J with {long:.3f} m "
+                f"steps")
+    why = ("The robot is lifted by the depth at which the event catches the foot, 0.01 cos q1- + 1e-4 m: the "
+           "wider the legs at impact, the larger q1- and the shallower the catch, so each impact gains a little "
+           "less, and per metre walked the invisible staircase flattens even more.")
+    if got != expected:
+        raise _Wrong(f"{got!r} is not what the simulation gives: {measured}. {why}")
+    return f"correct: it {expected}s, {measured}. {why}"
 
-    expected = impact_map(REPORT_Q_MINUS, REPORT_DQ_MINUS)[0]
-    got = _array(answer, (3,), "q+")
-    if not np.allclose(got, expected, atol=1e-9):
-        extra = " That is q- unchanged." if np.allclose(got, REPORT_Q_MINUS) else ""
-        raise _Wrong(f"q+ = {np.round(got, 4).tolist()} is not right.{extra}")
-    return "correct: q+ = [q2-, q1-, q3-]."
 
-
-@_exercise(
-    "03.energy_loss",
-    "The fraction of kinetic energy lost at the report's impact (q- above, dq- = [1, 0.2, 0]): a number "
-    "between 0 and 1.",
-    "Compute T- and T+ = T(q+, dq+) with the impact map; the loss is (T- - T+) / T-. Give a fraction, not "
-    "a percentage.",
-)
-def _energy_loss(answer):
+@functools.cache
+def _loss_at_speeds() -> tuple[float, float]:
+    """The kinetic-energy fraction lost at the report's impact, at dq- and at 2 dq- (eq. 5-8)."""
     from bipedlab.three_link.impact import kinetic_energy_loss
 
-    expected = kinetic_energy_loss(REPORT_Q_MINUS, REPORT_DQ_MINUS)
-    got = _number(answer)
-    if not math.isclose(got, expected, rel_tol=1e-4):
-        extra = " That looks like a percentage." if math.isclose(got, 100 * expected, rel_tol=1e-3) else ""
-        raise _Wrong(f"{got:.6g} is not the loss.{extra}")
-    return f"correct: {100 * expected:.2f} % of the kinetic energy is lost (report: 27.9 %)."
+    return (kinetic_energy_loss(REPORT_Q_MINUS, REPORT_DQ_MINUS),
+            kinetic_energy_loss(REPORT_Q_MINUS, 2 * np.array(REPORT_DQ_MINUS)))
+
+
+@_exercise(
+    "03.loss_at_double_speed",
+    "Predict before you compute it: the report's impact (q- = [pi/6, -pi/6, pi/10]) with every velocity "
+    "doubled, dq- = [2, 0.4, 0] instead of [1, 0.2, 0]. Is the FRACTION of the kinetic energy lost larger, "
+    "smaller or the same? \"larger\", \"smaller\" or \"same\".",
+    "Look at eq. 8: how does dq+ depend on dq-? And how does the kinetic energy T = dq^T M dq / 2 scale when "
+    "all velocities double?",
+)
+def _loss_at_double_speed(answer):
+    got = _choice(answer, ("larger", "smaller", "same"))
+    slow, fast = _loss_at_speeds()
+    expected = _trend(slow, fast, "larger", "smaller")
+    measured = f"{100 * slow:.2f} % lost at dq-, {100 * fast:.2f} % at 2 dq-"
+    why = ("The impact map is linear in the velocities, dq+ = (A+)^-1 A- dq- (eq. 8), so T- and T+ both grow "
+           "with the square of the speed and their ratio does not change; only the pose and the direction of "
+           "dq- set the fraction (Figure 4).")
+    if got != expected:
+        raise _Wrong(f"{got!r} is not what the impact map gives: {measured}. {why}")
+    return f"correct: the {expected}, {measured}. {why}"
 
 
 MAX_LOSS_DQ_MINUS = (1.0, 0.0, 0.0)  # the swing leg not rotating at impact (Figure 4 of notebook 03 uses [1, 0.2, 0])
@@ -424,21 +491,46 @@ def _semi_implicit(answer):
     return "correct: velocity first, then the position with the new velocity."
 
 
-@_exercise(
-    "04.stability_limit",
-    "The largest stable step dt of semi-implicit Euler on the course oscillator (m = 1, k = 5, d = 0) [s].",
-    "One step multiplies x by a 2x2 amplification matrix G(dt); find where its eigenvalues leave the unit "
-    "circle (the eigenvalues of the oscillator are +-i sqrt(5)).",
-)
-def _stability_limit(answer):
-    from bipedlab.course.integrators import stability_limit
+EULER_DAMPED_OSCILLATOR = {"m": 1.0, "d": 1.0, "k": 5.0}
+"""The course oscillator with damping d = 1 N s/m (explicit Euler has no stable step on the undamped one)."""
+EULER_FACTOR_TOLERANCE = 0.02
 
-    expected = stability_limit("semi_implicit_euler")
-    got = _number(answer, "dt")
-    if not math.isclose(got, expected, rel_tol=1e-4):
-        extra = " That is sqrt(20)/2 = sqrt(5), the eigenvalue's modulus, not a step." if math.isclose(got, math.sqrt(5), rel_tol=1e-3) else ""
-        raise _Wrong(f"dt = {got:.6g} s is not the limit.{extra}")
-    return f"correct: dt < {expected:.6f} s = 2/sqrt(5)."
+
+@functools.cache
+def _euler_limits() -> tuple[float, float]:
+    """Explicit Euler's largest stable step on EULER_DAMPED_OSCILLATOR and on it with k doubled [s]."""
+    from bipedlab.course.integrators import Oscillator, stability_limit
+
+    base = Oscillator(**EULER_DAMPED_OSCILLATOR)
+    stiffer = Oscillator(**{**EULER_DAMPED_OSCILLATOR, "k": 2 * base.k})
+    return stability_limit("explicit_euler", base), stability_limit("explicit_euler", stiffer)
+
+
+@_exercise(
+    "04.euler_limit_vs_stiffness",
+    "Predict before you compute it: explicit Euler on the damped oscillator m = 1, d = 1, k = 5. When the "
+    "stiffness doubles (k = 10), the largest stable step dt is multiplied by which factor? One number (+-0.02).",
+    "Explicit Euler multiplies each mode by 1 + lambda dt and is stable while |1 + lambda dt| <= 1, a disc "
+    "of radius 1 around -1: where do the eigenvalues of m s^2 + d s + k = 0 go when k doubles, and when do "
+    "they leave that disc?",
+)
+def _euler_limit_vs_stiffness(answer):
+    got = _number(answer, "the factor")
+    base, stiffer = _euler_limits()
+    expected = stiffer / base
+    measured = f"dt < {base:.4f} s at k = 5, dt < {stiffer:.4f} s at k = 10: a factor {expected:.3f}"
+    why = ("For an underdamped mode lambda = -sigma +- i beta, |1 + lambda dt| <= 1 means "
+           "dt <= 2 sigma / |lambda|^2 = (d/m) / (k/m) = d / k: the damping sigma = d / 2m does not change with "
+           "k while |lambda|^2 = k/m doubles, so the limit goes like 1/k, not like 1/omega = sqrt(m/k).")
+    if abs(got - expected) > EULER_FACTOR_TOLERANCE:
+        extra = ""
+        if abs(got - 1 / math.sqrt(2)) < EULER_FACTOR_TOLERANCE:
+            extra = (" 1/sqrt(2) is how 1/omega scales: that is the rule of semi-implicit Euler's and RK4's "
+                     "limits on the undamped oscillator (2/omega, 2 sqrt(2)/omega), not of explicit Euler's.")
+        elif got > 1:
+            extra = " A stiffer spring has faster modes: it never allows a larger step."
+        raise _Wrong(f"a factor {got:.3g} is not what stability_limit finds: {measured}.{extra} {why}")
+    return f"correct: {measured}. {why}"
 
 
 def _rk4_measured_order() -> float:
@@ -564,52 +656,66 @@ def _limit_cycle_steps(answer):
 # 06 virtual model control
 
 
-@_exercise(
-    "06.critical_stiffness",
-    "The critical spring constants (k_h, k_s, k_t) [N/rad] of the three oscillators for the report's initial "
-    "set, b = 100 N s/rad each, with the default masses and lengths (eq. 27): 3 numbers.",
-    "Critical damping b_sys^2 = 4 m_sys k_sys with m_sys = m (l/2)^2, b_sys = b l and k_sys = k l -+ m g l / 2 "
-    "gives k = b^2 / (m l) + m g / 2 for the inverted pendulums (hip: link 1, torso: link 3) and "
-    "k = b^2 / (m l) - m g / 2 for the hanging swing leg (link 2).",
-)
-def _critical_stiffness(answer):
+SAMPLE_PERIODS_MS = (1, 5, 20, 50)
+"""The sample periods [ms] offered in the prediction of "06.sample_period"."""
+SAMPLED_WALK_IMPACTS = 30
+
+
+@functools.cache
+def _sampled_walks() -> tuple[tuple[int, bool, int], ...]:
+    """(period [ms], walked all SAMPLED_WALK_IMPACTS impacts, impacts made) of the optimised VMC set under
+    SampledControl at each of SAMPLE_PERIODS_MS, from the course start."""
     from bipedlab.controllers.vmc import VMCOscillators
+    from bipedlab.simulation.hybrid import COURSE_DQ0, COURSE_Q0, StopReason, simulate
+    from bipedlab.simulation.inputs import SampledControl
+
+    rows = []
+    for period in SAMPLE_PERIODS_MS:
+        run = simulate(COURSE_Q0, COURSE_DQ0, VMCOscillators(), SAMPLED_WALK_IMPACTS,
+                       sampling=SampledControl(period=period / 1000))
+        rows.append((period, run.status is StopReason.COMPLETED, run.num_impacts))
+    return tuple(rows)
+
+
+def _oscillator_time_constants_ms() -> tuple[float, ...]:
+    """tau = 2 m_sys / b_sys [ms] of the optimised set's three oscillators (eq. 20-21)."""
+    from bipedlab.controllers.vmc import GRAVITY_SIGN, VMCOscillators, equivalent_oscillator
     from bipedlab.params import DEFAULT_PARAMS as p
 
-    expected = np.array(VMCOscillators.report_initial().stiffnesses())
-    got = _array(answer, (3,), "(k_h, k_s, k_t)")
-    if not np.allclose(got, expected, rtol=1e-6):
-        extra = ""
-        bs = [b * b / (m * l) for b, m, l in ((100, p.m1, p.l1), (100, p.m2, p.l2), (100, p.m3, p.l3))]
-        if np.allclose(got, bs, rtol=1e-6):
-            extra = " That is b^2 / (m l) without the gravity term."
-        elif np.allclose(got[[0, 2]], expected[[0, 2]], rtol=1e-6):
-            extra = " The hip and torso are right: check the sign of the gravity term for the swing leg."
-        elif np.allclose(got, [100.0**2 / m for m in (p.m1, p.m2, p.m3)], rtol=1e-6):
-            extra = " That is b^2 / m, the k_sys / m_sys ratio's numerator, not the spring constant k."
-        raise _Wrong(f"{np.round(got, 2).tolist()} N/rad are not the critical constants.{extra}")
-    return f"correct: k = {np.round(expected, 1).tolist()} N/rad (the report's table prints these as k_sys)."
+    vmc = VMCOscillators()
+    taus = []
+    for b, m, l, sign in zip((vmc.b_h, vmc.b_s, vmc.b_t), (p.m1, p.m2, p.m3), (p.l1, p.l2, p.l3), GRAVITY_SIGN):
+        m_sys, b_sys, _ = equivalent_oscillator(b, m, l, p.g, sign)
+        taus.append(2000 * m_sys / b_sys)
+    return tuple(taus)
 
 
 @_exercise(
-    "06.pseudo_inverse",
-    "The pseudo-inverse B+ of B = [[1, 0], [0, 1], [-1, -1]] (eq. 18): a 2 x 3 array.",
-    "B+ = (B^T B)^-1 B^T for a B with independent columns; check that B+ B is the 2 x 2 identity.",
+    "06.sample_period",
+    "Predict before you run it: the optimised set VMCOscillators() evaluated every T_s and held in between "
+    "(simulate(..., sampling=SampledControl(period=T_s)), 30 impacts from the course start). Which is the "
+    "longest of T_s = 1, 5, 20, 50 ms with which it still walks? The period in ms.",
+    "A torque held for T_s acts on a state that is on average T_s / 2 old; compare with the time constants "
+    "tau = 2 m_sys / b_sys of the critically damped oscillators (section 3).",
 )
-def _pseudo_inverse(answer):
-    from bipedlab.controllers.vmc import B_PINV, INPUT_MATRIX
-
-    got = _array(answer, B_PINV.shape, "B+")
-    if not np.allclose(got, B_PINV, atol=1e-9):
-        extra = ""
-        if np.allclose(got, INPUT_MATRIX.T):
-            extra = " That is B^T: B^T B is not the identity here."
-        elif np.allclose(got, 3 * B_PINV):
-            extra = " Right shape and pattern, but the factor (B^T B)^-1 brings a 1/3."
-        elif np.allclose(got @ INPUT_MATRIX, np.eye(2), atol=1e-9):
-            extra = " It is a left inverse (X B = I) but not the pseudo-inverse, which is the one whose rows lie in the range of B."
-        raise _Wrong(f"{np.round(got, 4).tolist()} is not B+.{extra}")
-    return "correct: B+ = 1/3 [[2, -1, -1], [-1, 2, -1]], and B B+ projects onto the torques that sum to zero."
+def _sample_period(answer):
+    got = _number(answer, "T_s [ms]")
+    rows = _sampled_walks()
+    walking = [period for period, walked, _ in rows if walked]
+    expected = max(walking)
+    taus = _oscillator_time_constants_ms()
+    measured = ", ".join(f"{period} ms: {'walks' if walked else f'falls after {n} impacts'}"
+                         for period, walked, n in rows)
+    why = (f"The oscillators are critically damped with time constants tau = {min(taus):.1f}-{max(taus):.1f} ms; a "
+           "zero-order hold delays the feedback by about T_s / 2, and once the torque is held for a large "
+           "fraction of tau the damping is gone and the stiff springs overshoot. Digital control must sample "
+           "several times faster than the fastest time constant it shapes.")
+    if got not in SAMPLE_PERIODS_MS:
+        extra = " That looks like seconds; give milliseconds." if got * 1000 in SAMPLE_PERIODS_MS else ""
+        raise _Wrong(f"T_s = {got:g} ms is not one of {list(SAMPLE_PERIODS_MS)} ms.{extra}")
+    if got != expected:
+        raise _Wrong(f"{got:g} ms is not the longest period that walks ({measured}). {why}")
+    return f"correct: {expected} ms ({measured}). {why}"
 
 
 VMC_EXERCISE_Q = (0.1, -0.25, 0.2)
@@ -681,6 +787,70 @@ def _pd_push(answer):
     return f"correct: the PD gait survives pushes up to about {expected:.0f} N at that onset."
 
 
+FRICTION_PUSH_FORCE = 40.0
+"""[N] a forward push on the PD walker below its threshold of about 44 N ("06.pd_push")."""
+FRICTION_WALK_STEPS = 8
+
+
+class PushedFriction(NamedTuple):
+    """What the pinned stance foot of the PD walker needs under the "06.push_friction" push."""
+
+    peak_after: float  # the largest |F_x| / F_z from the push on [-]
+    peak_time: float  # when [s]
+    min_normal_after: float  # the smallest F_z from the push on [N]
+    peak_before: float  # the largest |F_x| / F_z before it, after the course's first, pseudo step [-]
+    shortest_step_after: float  # the shortest time between two impacts after the push's onset [s]
+
+
+@functools.cache
+def _friction_after_push() -> PushedFriction:
+    """contact_feasibility of the PD walker pushed with FRICTION_PUSH_FORCE at the "06.pd_push" onset,
+    FRICTION_WALK_STEPS steps from the course start."""
+    from bipedlab.analysis.contact import contact_feasibility
+    from bipedlab.analysis.robustness import step_midpoint
+    from bipedlab.controllers import VirtualConstraintPD
+    from bipedlab.simulation.hybrid import COURSE_DQ0, COURSE_Q0, default_walk, simulate
+    from bipedlab.simulation.inputs import Push
+
+    onset = step_midpoint(default_walk(PUSH_EXERCISE_STEP), PUSH_EXERCISE_STEP)
+    push = Push((FRICTION_PUSH_FORCE, 0.0), start=onset)
+    run = simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), FRICTION_WALK_STEPS, push=push)
+    contact = contact_feasibility(run, push=push).from_step(1)
+    after = contact.t >= onset
+    ratio = contact.friction_ratio
+    peak = int(np.argmax(np.where(after, ratio, -np.inf)))
+    return PushedFriction(peak_after=float(ratio[peak]), peak_time=float(contact.t[peak]),
+                          min_normal_after=float(np.min(contact.force[after, 1])),
+                          peak_before=float(np.max(ratio[~after])),
+                          shortest_step_after=float(np.min(np.diff(run.impact_times[run.impact_times >= onset]))))
+
+
+@_exercise(
+    "06.push_friction",
+    "Predict before you run it: the course PD walker survives a 40 N forward push (0.2 s from the midpoint "
+    "of step 5, as in Exercise 3). From the push on, does its pinned stance foot ever need more friction than "
+    "rubber on concrete, |F_x| / F_z > mu = 0.8 (contact_feasibility)? \"yes\" or \"no\".",
+    "Surviving is a statement about the pinned model; the floor must also supply F = m a_c - m g - F_push. "
+    "What does the walker do in the steps right after the push, and what horizontal force does that take?",
+)
+def _push_friction(answer):
+    from bipedlab.analysis.contact import RUBBER_ON_CONCRETE
+
+    got = _choice(answer, ("yes", "no"))
+    needs = _friction_after_push()
+    expected = "yes" if needs.peak_after > RUBBER_ON_CONCRETE else "no"
+    measured = (f"after the {FRICTION_PUSH_FORCE:g} N push |F_x| / F_z peaks at {needs.peak_after:.2f} (t = "
+                f"{needs.peak_time:.2f} s) with F_z >= {needs.min_normal_after:.0f} N; before it the gait needs at "
+                f"most {needs.peak_before:.2f}")
+    why = (f"The pushed walker stumbles into quick, short steps (the shortest {1000 * needs.shortest_step_after:.0f} "
+           "ms), and in each the stance foot must brake or redirect the body's extra forward momentum with a "
+           "horizontal force comparable to the normal one: surviving in the pinned model is not the same as "
+           "standing on a real floor, where the foot would slip.")
+    if got != expected:
+        raise _Wrong(f"{got!r} is not what contact_feasibility gives: {measured} (mu = {RUBBER_ON_CONCRETE}). {why}")
+    return f"correct: {expected}, {measured} (mu = {RUBBER_ON_CONCRETE}). {why}"
+
+
 # ---------------------------------------------------------------------------------------------------------
 # 07 continuous model
 
@@ -741,40 +911,24 @@ def _contact_force(answer):
     return "correct: eq. 49 with the saturation (the code writes min and clip with |.|, one expression for numpy and CasADi)."
 
 
-DET_EXERCISE_Q = (0.0, 0.45, 0.3, 0.3, 0.3)
-
-
-@_exercise(
-    "07.mass_matrix_determinant",
-    "det M of the continuous model at q = [x_g, z_g, q1, q2, q3] = [0, 0.45, 0.3, 0.3, 0.3], for the report's "
-    "point masses and for rods (I = m l^2 / 12): 2 numbers [det_point, det_rods].",
-    "All three links are parallel at this q. With point masses the hip can slide across the links without "
-    "moving any mass; use bipedlab.continuous.mass_matrix(q, params) with REPORT_PARAMS and "
-    "DEFAULT_CONTINUOUS_PARAMS.",
-)
-def _det_mass_matrix(answer):
-    from bipedlab import continuous as cm
-
-    point = cm.mass_matrix_determinant(DET_EXERCISE_Q, cm.REPORT_PARAMS)
-    rods = cm.mass_matrix_determinant(DET_EXERCISE_Q, cm.DEFAULT_CONTINUOUS_PARAMS)
-    got = _array(answer, (2,), "[det_point, det_rods]")
-    scale = abs(rods)
-    if abs(got[0] - point) > 1e-6 * scale:
-        raise _Wrong(f"det_point = {got[0]:.6g} is not right: what do parallel links do to a point-mass model?")
-    if not math.isclose(got[1], rods, rel_tol=1e-6):
-        extra = " That is the point-mass value." if abs(got[1]) < 1e-6 * scale else ""
-        raise _Wrong(f"det_rods = {got[1]:.6g} is not right.{extra}")
-    return f"correct: det M = 0 with point masses (singular), {rods:.4g} with rods."
+STIFF_LEG_ANGLE = 0.15
+"""[rad] the legs at +-this angle in the stiff state of "07.rk4_step_limit" (standing_state(q_legs=...))."""
+STIFF_SINK_RATE = -0.01
+"""[m/s] the stiff state's vertical velocity x[6]: sinking, so the one-sided damper of eq. 49 acts."""
 
 
 @functools.cache
-def _stiff_state_and_limit() -> tuple[float, float]:
+def _stiff_state_and_limit(params=None) -> tuple[float, float]:
+    """(|lambda| [1/s] of the fastest eigenvalue of the dynamics Jacobian, RK4's step limit on it [s]) for the
+    robot standing with the legs at +-STIFF_LEG_ANGLE and sinking at STIFF_SINK_RATE, on ``params`` (default:
+    the default continuous parameters)."""
     from bipedlab.course.integrators import stability_limit
     from bipedlab import continuous as cm
 
-    x = cm.standing_state(cm.DEFAULT_CONTINUOUS_PARAMS, q_legs=0.15)
-    x[6] = -0.01  # sinking at 1 cm/s
-    eig = np.linalg.eigvals(cm.dynamics_jacobian(x, None, cm.DEFAULT_CONTINUOUS_PARAMS))
+    params = cm.DEFAULT_CONTINUOUS_PARAMS if params is None else params
+    x = cm.standing_state(params, q_legs=STIFF_LEG_ANGLE)
+    x[6] = STIFF_SINK_RATE
+    eig = np.linalg.eigvals(cm.dynamics_jacobian(x, None, params))
     fastest = complex(eig[np.argmax(np.abs(eig))])
     return abs(fastest), stability_limit("rk4", fastest)
 
@@ -801,5 +955,50 @@ def _rk4_step_limit(answer):
         raise _Wrong(f"dt = {got:.4g} s is not the limit.{extra}")
     return (f"correct: |lambda| = {modulus:.0f} 1/s, so RK4 needs dt < {1000 * expected:.3f} ms, far below the 1-2 ms one "
             f"would like: the contact law is stiff.")
+
+
+GROUND_FACTOR_TOLERANCE = 0.05
+
+
+@functools.cache
+def _step_limit_factors() -> tuple[float, float, float, float]:
+    """RK4's step limit on the "07.rk4_step_limit" state with the ground spring k doubled and with the
+    damper d_z doubled, each divided by the limit on the default ground; then the fastest |lambda| on the
+    default ground [1/s] and the ground spring's own rate sqrt(k / m) for the whole robot [1/s]."""
+    from bipedlab import continuous as cm
+
+    ground = cm.DEFAULT_CONTINUOUS_PARAMS
+    modulus, base = _stiff_state_and_limit()
+    factor_k = _stiff_state_and_limit(ground.replace(k=2 * ground.k))[1] / base
+    factor_dz = _stiff_state_and_limit(ground.replace(d_z=2 * ground.d_z))[1] / base
+    return factor_k, factor_dz, modulus, math.sqrt(ground.k / ground.total_mass)
+
+
+@_exercise(
+    "07.ground_step_limit_factors",
+    "Predict before you compute it: on the state of Exercise 2 (legs at +-0.15 rad, sinking at 1 cm/s), by "
+    "which factor does RK4's largest stable step change when the ground's spring k doubles, and by which "
+    "when its damper d_z doubles? Two numbers [factor_k, factor_dz] (+-0.05 each).",
+    "The step limit is 2.785 / |lambda| for the fastest real eigenvalue. Which term of eq. 49 makes that "
+    "eigenvalue so fast: a spring (rate sqrt(k / m)) or a damper (rate d / m)?",
+)
+def _ground_step_limit_factors(answer):
+    got = _array(answer, (2,), "[factor_k, factor_dz]")
+    factor_k, factor_dz, modulus, spring_rate = _step_limit_factors()
+    expected = np.array([factor_k, factor_dz])
+    measured = (f"factors {factor_k:.3f} (k doubled) and {factor_dz:.3f} (d_z doubled), from |lambda| = "
+                f"{modulus:.0f} 1/s")
+    why = (f"The fastest mode is not the ground spring's oscillation (sqrt(k / m) = {spring_rate:.1f} 1/s for the "
+           "whole robot) but the foot's velocity dying out on the damper, lambda ~ -d_z / m_eff: its rate, and "
+           "so the step limit 2.785 / |lambda|, follows d_z (near 1/2 when d_z doubles) and barely notices k.")
+    if np.any(np.abs(got - expected) > GROUND_FACTOR_TOLERANCE):
+        extra = ""
+        if np.any(np.abs(got - 1 / math.sqrt(2)) < GROUND_FACTOR_TOLERANCE):
+            extra = " 1/sqrt(2) is the rule of a spring, omega = sqrt(k / m); a damper's rate is d / m."
+        elif np.all(np.abs(got[::-1] - expected) <= GROUND_FACTOR_TOLERANCE):
+            extra = " The two are swapped."
+        raise _Wrong(f"{np.round(got, 3).tolist()} is not what the eigenvalues give: {measured}.{extra} {why}")
+    return f"correct: {measured}. {why}"
+
 
 __all__ = ["Exercise", "Feedback", "check", "evaluate", "exercises"]

@@ -67,14 +67,6 @@ def max_loss_alpha():
     return minimize_scalar(lambda x: -_loss(x), bracket=(a - 0.01, a, a + 0.01), tol=1e-12).x
 
 
-def report_loss():
-    from bipedlab import impact_map, kinetic_energy
-
-    qm, dqm = np.array([math.pi / 6, -math.pi / 6, math.pi / 10]), np.array([1.0, 0.2, 0.0])
-    qp, dqp = impact_map(qm, dqm)
-    return 1 - kinetic_energy(qp, dqp) / kinetic_energy(qm, dqm)
-
-
 # --- 04 integrators ---------------------------------------------------------------------------------------------
 
 
@@ -125,16 +117,6 @@ def steps_to_shrink():
 
 
 # --- 06 virtual model control ---------------------------------------------------------------------------------------------
-
-
-def critical_constants():
-    b = 100.0
-    return [b**2 / (M1 * L1) + M1 * G0 / 2, b**2 / (M2 * L2) - M2 * G0 / 2, b**2 / (M3 * L3) + M3 * G0 / 2]
-
-
-def critical_constants_all_plus():  # wrong: the swing leg treated as an inverted pendulum
-    b = 100.0
-    return [b**2 / (M1 * L1) + M1 * G0 / 2, b**2 / (M2 * L2) + M2 * G0 / 2, b**2 / (M3 * L3) + M3 * G0 / 2]
 
 
 B_MATRIX = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, -1.0]])
@@ -203,13 +185,6 @@ def contact_force_two_sided(z, xdot, zdot):  # wrong: eq. 46's damper, also whil
                     -k * math.exp(-a * z) * z - d_z * zdot / (1 + math.exp(a * z))], -5000.0, 5000.0)
 
 
-def determinants():
-    from bipedlab import continuous as cm
-
-    q = [0.0, 0.45, 0.3, 0.3, 0.3]
-    return [np.linalg.det(cm.mass_matrix(q, cm.REPORT_PARAMS)), np.linalg.det(cm.mass_matrix(q, cm.DEFAULT_CONTINUOUS_PARAMS))]
-
-
 def rk4_step_limit():
     from bipedlab.course.integrators import stability_limit
     from bipedlab import continuous as cm
@@ -235,23 +210,23 @@ REFERENCE = {
     "02.mass_matrix_entry": (M1 / 4 + M2 + M3) * L1**2,
     "02.potential_energy": V,
     "02.gravity_vector": G,
-    "03.relabel": [-math.pi / 6, math.pi / 6, math.pi / 10],
-    "03.energy_loss": report_loss,
+    "03.clearance_vs_step_length": "shrink",  # the catch depth 0.01 cos q1- shrinks as q1- grows
+    "03.loss_at_double_speed": "same",  # eq. 8 is linear in dq-: T+ / T- does not depend on the speed
     "03.max_loss_alpha": max_loss_alpha,
     "04.semi_implicit_euler": semi_implicit_step,
-    "04.stability_limit": 2 / math.sqrt(5),
+    "04.euler_limit_vs_stiffness": 0.5,  # dt < 2 sigma / |lambda|^2 = d / k: halves when k doubles
     "04.rk4_order": rk4_order,
     "05.outputs": y,
     "05.reward": reward_by_hand,
     "05.tune_for_half_metre": VirtualConstraintPD(alpha=0.03),
     "05.limit_cycle_steps": steps_to_shrink,
-    "06.critical_stiffness": critical_constants,
-    "06.pseudo_inverse": pseudo_inverse,
+    "06.sample_period": 5,
     "06.vmc_torque": vmc_torque,
     "06.pd_push": pd_push_by_bisection,
+    "06.push_friction": "yes",
     "07.contact_force": contact_force,
-    "07.mass_matrix_determinant": determinants,
     "07.rk4_step_limit": rk4_step_limit,
+    "07.ground_step_limit_factors": [1.0, 0.5],  # the damper sets the fastest rate, lambda ~ -d_z / m
 }
 """The right answer per exercise; a zero-argument function stands for the value it computes."""
 
@@ -262,22 +237,22 @@ WRONG = {
     "02.mass_matrix_entry": [M1 * (L1 / 2) ** 2, (M1 + M2 + M3) * L1**2],
     "02.potential_energy": [V_full_lengths],
     "02.gravity_vector": [G_flipped],
-    "03.relabel": [[math.pi / 6, -math.pi / 6, math.pi / 10]],
-    "03.energy_loss": [27.9, 0.721],
+    "03.clearance_vs_step_length": ["grow", "same", " Shrinks", 2.88],
+    "03.loss_at_double_speed": ["larger", "smaller", "half", 0.279],
     "03.max_loss_alpha": [math.pi / 4, 0.85, 0.3254, 45.6],
     "04.semi_implicit_euler": [explicit_step],
-    "04.stability_limit": [math.sqrt(20) / 2, 2 / 5],
+    "04.euler_limit_vs_stiffness": [1 / math.sqrt(2), 2.0, 1.0, 0.25],
     "04.rk4_order": [5.0, 2.0],
     "05.outputs": [y_wrong],
     "05.reward": [0.47, abs(0.4 - 0.87)],
     "05.tune_for_half_metre": [VirtualConstraintPD(), VirtualConstraintPD(alpha=0.4), "fast"],
     "05.limit_cycle_steps": [5, 3.5],
-    "06.critical_stiffness": [critical_constants_all_plus, [100.0**2 / m for m in (M1, M2, M3)]],
-    "06.pseudo_inverse": [B_MATRIX.T, 3 * np.linalg.pinv(B_MATRIX), [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]],
+    "06.sample_period": [1, 20, 50, 0.005, 10],
     "06.vmc_torque": [vmc_torque_without_pinv, [30.0, 30.0]],
     "06.pd_push": [98.0, -44.0, 20.0],
+    "06.push_friction": ["no", True],
     "07.contact_force": [contact_force_unsaturated, contact_force_two_sided],
-    "07.mass_matrix_determinant": [[56.749, 56.749], [1e-3, 0.0]],
+    "07.ground_step_limit_factors": [[1 / math.sqrt(2), 1 / math.sqrt(2)], [0.5, 1.0], [1.0, 1.0], [0.5, 0.25]],
     "07.rk4_step_limit": [euler_step_limit, 1.0 / 7696.0],
 }
 """Typical wrong answers per exercise (each must be judged wrong)."""
