@@ -342,21 +342,30 @@ SAME_CHANGE = 0.01
 """A relative change below this counts as "same" in a prediction of a trend [-]."""
 
 
+class ClearanceOfGait(NamedTuple):
+    """The clearance gain of one "03.clearance_vs_step_length" gait, from its energy books."""
+
+    step_length: float  # mean step length [m]
+    gain_per_impact: float  # mean clearance gain per impact [J]
+    equivalent_slope: float  # the downhill slope that would give the same energy [deg]
+
+
 @functools.cache
-def _clearance_by_step_length() -> tuple[tuple[float, float], ...]:
-    """(mean step length [m], clearance gain per impact [J]) of the CLEARANCE_LEANS gaits, shortest steps
-    first, from their energy books (the first, pseudo step of the course start left out)."""
+def _clearance_by_step_length() -> tuple[ClearanceOfGait, ...]:
+    """The CLEARANCE_LEANS gaits' clearance, shortest steps first (the first, pseudo step of the course
+    start left out of the means)."""
     from bipedlab.analysis.energetics import energy_balance
     from bipedlab.controllers import VirtualConstraintPD
     from bipedlab.simulation.hybrid import COURSE_DQ0, COURSE_Q0, simulate
 
-    rows = []
+    gaits = []
     for lean in CLEARANCE_LEANS:
         books = energy_balance(simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(alpha=lean), 10))
         impacts = np.isfinite(books.step_length[1:])
-        rows.append((float(np.mean(books.step_length[1:][impacts])),
-                     float(np.mean(books.clearance_gain[1:][impacts]))))
-    return tuple(sorted(rows))
+        gaits.append(ClearanceOfGait(float(np.mean(books.step_length[1:][impacts])),
+                                     float(np.mean(books.clearance_gain[1:][impacts])),
+                                     math.degrees(books.equivalent_slope)))
+    return tuple(sorted(gaits))
 
 
 def _trend(before: float, after: float, rising: str, falling: str) -> str:
@@ -376,13 +385,14 @@ def _trend(before: float, after: float, rising: str, falling: str) -> str:
 )
 def _clearance_vs_step_length(answer):
     got = _choice(answer, ("grow", "shrink", "same"))
-    (short, gain_short), (long, gain_long) = _clearance_by_step_length()
-    expected = _trend(gain_short, gain_long, "grow", "shrink")
-    measured = (f"{gain_short:.3f} J per impact with {short:.3f} m steps, {gain_long:.3f} J with {long:.3f} m "
-                f"steps")
+    short, long = _clearance_by_step_length()
+    expected = _trend(short.gain_per_impact, long.gain_per_impact, "grow", "shrink")
+    measured = (f"{short.gain_per_impact:.3f} J per impact with {short.step_length:.3f} m steps, "
+                f"{long.gain_per_impact:.3f} J with {long.step_length:.3f} m steps")
     why = ("The robot is lifted by the depth at which the event catches the foot, 0.01 cos q1- + 1e-4 m: the "
            "wider the legs at impact, the larger q1- and the shallower the catch, so each impact gains a little "
-           "less, and per metre walked the invisible staircase flattens even more.")
+           "less, and per metre walked the invisible staircase flattens even more (equivalent slope "
+           f"{short.equivalent_slope:.2f} deg against {long.equivalent_slope:.2f} deg).")
     if got != expected:
         raise _Wrong(f"{got!r} is not what the simulation gives: {measured}. {why}")
     return f"correct: it {expected}s, {measured}. {why}"
@@ -706,10 +716,10 @@ def _sample_period(answer):
     taus = _oscillator_time_constants_ms()
     measured = ", ".join(f"{period} ms: {'walks' if walked else f'falls after {n} impacts'}"
                          for period, walked, n in rows)
-    why = (f"The oscillators are critically damped with time constants tau = {min(taus):.1f}-{max(taus):.1f} ms; a "
-           "zero-order hold delays the feedback by about T_s / 2, and once the torque is held for a large "
-           "fraction of tau the damping is gone and the stiff springs overshoot. Digital control must sample "
-           "several times faster than the fastest time constant it shapes.")
+    why = (f"The oscillators are critically damped with time constants tau = {min(taus):.1f}-{max(taus):.1f} ms. "
+           "A zero-order hold delays the feedback by about T_s / 2, and a loop shaped to settle within tau "
+           "tolerates a delay small against tau, not one comparable to it: digital control must sample several "
+           "times faster than the fastest time constant it shapes.")
     if got not in SAMPLE_PERIODS_MS:
         extra = " That looks like seconds; give milliseconds." if got * 1000 in SAMPLE_PERIODS_MS else ""
         raise _Wrong(f"T_s = {got:g} ms is not one of {list(SAMPLE_PERIODS_MS)} ms.{extra}")
@@ -961,17 +971,17 @@ GROUND_FACTOR_TOLERANCE = 0.05
 
 
 @functools.cache
-def _step_limit_factors() -> tuple[float, float, float, float]:
+def _step_limit_factors() -> tuple[float, float, float]:
     """RK4's step limit on the "07.rk4_step_limit" state with the ground spring k doubled and with the
     damper d_z doubled, each divided by the limit on the default ground; then the fastest |lambda| on the
-    default ground [1/s] and the ground spring's own rate sqrt(k / m) for the whole robot [1/s]."""
+    default ground [1/s]."""
     from bipedlab import continuous as cm
 
     ground = cm.DEFAULT_CONTINUOUS_PARAMS
     modulus, base = _stiff_state_and_limit()
     factor_k = _stiff_state_and_limit(ground.replace(k=2 * ground.k))[1] / base
     factor_dz = _stiff_state_and_limit(ground.replace(d_z=2 * ground.d_z))[1] / base
-    return factor_k, factor_dz, modulus, math.sqrt(ground.k / ground.total_mass)
+    return factor_k, factor_dz, modulus
 
 
 @_exercise(
@@ -984,13 +994,13 @@ def _step_limit_factors() -> tuple[float, float, float, float]:
 )
 def _ground_step_limit_factors(answer):
     got = _array(answer, (2,), "[factor_k, factor_dz]")
-    factor_k, factor_dz, modulus, spring_rate = _step_limit_factors()
+    factor_k, factor_dz, modulus = _step_limit_factors()
     expected = np.array([factor_k, factor_dz])
     measured = (f"factors {factor_k:.3f} (k doubled) and {factor_dz:.3f} (d_z doubled), from |lambda| = "
                 f"{modulus:.0f} 1/s")
-    why = (f"The fastest mode is not the ground spring's oscillation (sqrt(k / m) = {spring_rate:.1f} 1/s for the "
-           "whole robot) but the foot's velocity dying out on the damper, lambda ~ -d_z / m_eff: its rate, and "
-           "so the step limit 2.785 / |lambda|, follows d_z (near 1/2 when d_z doubles) and barely notices k.")
+    why = ("The fastest mode is not an oscillation on the ground's spring (doubling k leaves it where it is) but "
+           "the foot's velocity dying out on the damper, lambda ~ -d_z / m_eff: its rate, and so the step limit "
+           "2.785 / |lambda|, follows d_z, close to a factor 1/2 when d_z doubles.")
     if np.any(np.abs(got - expected) > GROUND_FACTOR_TOLERANCE):
         extra = ""
         if np.any(np.abs(got - 1 / math.sqrt(2)) < GROUND_FACTOR_TOLERANCE):
