@@ -21,7 +21,7 @@ def _value(answer):
 def test_every_exercise_has_a_reference_and_wrong_answers():
     assert set(KEYS) == set(REFERENCE) == set(WRONG_ANSWERS)
     for nb in ("01", "02", "03", "04", "05", "06", "07"):
-        assert 2 <= len(exercises(nb)) <= 4, nb
+        assert 2 <= len(exercises(nb)) <= 5, nb
 
 
 @pytest.mark.parametrize("key", KEYS)
@@ -97,6 +97,7 @@ PREDICTIONS = {
     "03.clearance_vs_step_length": "the shallower the catch",
     "03.loss_at_double_speed": "linear in the velocities",
     "04.euler_limit_vs_stiffness": "the limit goes like 1/k",
+    "05.where_the_clearance_goes": "the invisible staircase pays the rest",
     "06.sample_period": "delays the feedback",
     "06.push_friction": "the foot would slip",
     "07.ground_step_limit_factors": "dying out on the damper",

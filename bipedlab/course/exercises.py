@@ -368,11 +368,11 @@ def _clearance_by_step_length() -> tuple[ClearanceOfGait, ...]:
     return tuple(sorted(gaits))
 
 
-def _trend(before: float, after: float, rising: str, falling: str) -> str:
-    """The word for how ``after`` compares with ``before``: ``rising``, ``falling`` or "same" (within
-    SAME_CHANGE)."""
+def _trend(before: float, after: float, rising: str, falling: str, same: str = "same") -> str:
+    """The word for how ``after`` compares with ``before``: ``rising``, ``falling`` or ``same`` (a relative
+    change within SAME_CHANGE)."""
     change = (after - before) / abs(before)
-    return "same" if abs(change) < SAME_CHANGE else rising if change > 0 else falling
+    return same if abs(change) < SAME_CHANGE else rising if change > 0 else falling
 
 
 @_exercise(
@@ -660,6 +660,55 @@ def _limit_cycle_steps(answer):
         raise _Wrong(f"n = {int(round(got))} steps is not the estimate.")
     return f"correct: {expected} steps."
 
+
+
+STEADY_STEPS = 3
+"""The last steps of default_walk() averaged in "05.where_the_clearance_goes" (the gait is periodic there)."""
+
+
+class SteadyStepBooks(NamedTuple):
+    """The energy books of a steady step of the default walk, means over its last STEADY_STEPS steps [J]."""
+
+    motor_work: float  # W_motor, net
+    clearance_gain: float  # Delta V_clearance
+    impact_loss: float  # Delta T_impact
+    energy_change: float  # Delta E
+
+
+@functools.cache
+def _steady_step_books() -> SteadyStepBooks:
+    """The energy books of default_walk(), trapezoidal motor work (about 1e-3 J per step)."""
+    from bipedlab.analysis.energetics import energy_balance
+    from bipedlab.simulation.hybrid import default_walk
+
+    books = energy_balance(default_walk())
+    last = slice(-STEADY_STEPS, None)
+    return SteadyStepBooks(float(np.mean(books.motor_work[last])), float(np.mean(books.clearance_gain[last])),
+                           float(np.mean(books.impact_loss[last])), float(np.mean(books.energy_change[last])))
+
+
+@_exercise(
+    "05.where_the_clearance_goes",
+    "Predict before you compute it: in a steady step of the default walk (its last steps), which is larger, "
+    "the motors' net work W_motor or the kinetic energy the impact absorbs, Delta T_impact? \"motor work\", "
+    "\"impact loss\" or \"equal\".",
+    "The books of every step read W_motor + Delta V_clearance - Delta T_impact = Delta E. What is Delta E over "
+    "one period of a periodic gait?",
+)
+def _where_the_clearance_goes(answer):
+    got = _choice(answer, ("motor work", "impact loss", "equal"))
+    books = _steady_step_books()
+    expected = _trend(books.impact_loss, books.motor_work, "motor work", "impact loss", "equal")
+    measured = (f"per steady step W_motor = {books.motor_work:.2f} J, Delta V_clearance = "
+                f"{books.clearance_gain:.2f} J, Delta T_impact = {books.impact_loss:.2f} J, Delta E = "
+                f"{books.energy_change:+.3f} J")
+    why = ("Over a period of a periodic gait Delta E = 0, so the impact absorbs the motors' net work plus the "
+           f"clearance: the motors pay only {100 * books.motor_work / books.impact_loss:.0f} % of what the impacts "
+           "destroy, and the invisible staircase pays the rest. That is where the clearance energy goes; on "
+           "level ground the motors must pay all of it.")
+    if got != expected:
+        raise _Wrong(f"{got!r} is not what the energy books give: {measured}. {why}")
+    return f"correct: the {expected} is larger, {measured}. {why}"
 
 
 # ---------------------------------------------------------------------------------------------------------

@@ -220,6 +220,7 @@ REFERENCE = {
     "05.reward": reward_by_hand,
     "05.tune_for_half_metre": VirtualConstraintPD(alpha=0.03),
     "05.limit_cycle_steps": steps_to_shrink,
+    "05.where_the_clearance_goes": "impact loss",  # Delta E = 0 per period: loss = motor work + clearance
     "06.sample_period": 5,
     "06.vmc_torque": vmc_torque,
     "06.pd_push": pd_push_by_bisection,
@@ -247,6 +248,7 @@ WRONG = {
     "05.reward": [0.47, abs(0.4 - 0.87)],
     "05.tune_for_half_metre": [VirtualConstraintPD(), VirtualConstraintPD(alpha=0.4), "fast"],
     "05.limit_cycle_steps": [5, 3.5],
+    "05.where_the_clearance_goes": ["motor work", "equal", "clearance"],
     "06.sample_period": [1, 20, 50, 0.005, 10],
     "06.vmc_torque": [vmc_torque_without_pinv, [30.0, 30.0]],
     "06.pd_push": [98.0, -44.0, 20.0],
