@@ -347,7 +347,7 @@ class ClearanceOfGait(NamedTuple):
 
     step_length: float  # mean step length [m]
     gain_per_impact: float  # mean clearance gain per impact [J]
-    equivalent_slope: float  # the downhill slope that would give the same energy [deg]
+    equivalent_slope: float  # the downhill slope that would give the same energy, all impacts [deg]
 
 
 @functools.cache
