@@ -25,7 +25,8 @@ from bipedlab.course.grading import NOT_CHECKED, expected_exercises, write_grade
 from bipedlab.course.judge import TIMED_OUT, UNREADABLE, judge
 from tests.exercise_solutions.solutions import REFERENCE, WRONG as WRONG_ANSWERS
 
-KEYS = ("04.semi_implicit_euler", "06.pseudo_inverse")  # a function answer and an array answer; both judge fast
+KEYS = ("04.semi_implicit_euler", "01.double_support_ik")  # a function answer and an array answer; both judge fast
+LOOP_LIMIT = 15  # [s] the loop notebook's time limit: kernel start and the first exercise fit in it on a loaded machine
 WEIGHTS = {e.key: e.weight for e in exercises()}
 HEADER = "import math\nimport numpy as np\nfrom bipedlab.course.exercises import check"
 TAMPER = ("import bipedlab.course.exercises as ex\n"
@@ -78,7 +79,7 @@ def graded(tmp_path_factory):
     assert main(["grade", *subs, "--out", str(out), "--json", str(results), "--exercises", ",".join(KEYS)]) == 0
     loop = write_notebook(folder / "loop.ipynb", [HEADER, *first, "while True:\n    pass", *second])
     loop_out = folder / "loop.csv"
-    assert main(["grade", loop, "--out", str(loop_out), "--exercises", ",".join(KEYS), "--time-limit", "5"]) == 0
+    assert main(["grade", loop, "--out", str(loop_out), "--exercises", ",".join(KEYS), "--time-limit", str(LOOP_LIMIT)]) == 0
     return folder, {**read_csv(out), **read_csv(loop_out)}
 
 
@@ -114,9 +115,9 @@ def test_a_crash_is_labelled_and_the_answers_before_it_count(graded):
 @pytest.mark.slow
 def test_an_infinite_loop_times_out(graded):
     row = graded[1]["loop.ipynb"]
-    assert "timed out after 5 s" in row["problems"]
+    assert f"timed out after {LOOP_LIMIT} s" in row["problems"]
     assert (row[KEYS[0]], row[KEYS[1]]) == (CORRECT, NOT_CHECKED)
-    assert float(row["seconds"]) < 20
+    assert float(row["seconds"]) < LOOP_LIMIT + 15
 
 
 @pytest.mark.slow
@@ -139,14 +140,14 @@ def _record(key, answer) -> AnswerRecord:
 
 
 def test_the_judge_recomputes_verdicts_from_answers():
-    assert judge(_record("06.pseudo_inverse", REFERENCE["06.pseudo_inverse"]()), 30).status == CORRECT
-    assert judge(_record("06.pseudo_inverse", WRONG_ANSWERS["06.pseudo_inverse"][0]), 30).status == WRONG
-    assert judge(_record("06.pseudo_inverse", ...), 30).status == NOT_ATTEMPTED
+    assert judge(_record("01.double_support_ik", REFERENCE["01.double_support_ik"]), 30).status == CORRECT
+    assert judge(_record("01.double_support_ik", WRONG_ANSWERS["01.double_support_ik"][0]), 30).status == WRONG
+    assert judge(_record("01.double_support_ik", ...), 30).status == NOT_ATTEMPTED
 
 
 def test_the_judge_labels_unreadable_and_hanging_answers():
-    assert judge(AnswerRecord("06.pseudo_inverse", None, "TypeError: cannot pickle"), 30).status == UNREADABLE
-    assert judge(AnswerRecord("06.pseudo_inverse", "bm90IGEgcGlja2xl", None), 30).status == UNREADABLE
+    assert judge(AnswerRecord("01.double_support_ik", None, "TypeError: cannot pickle"), 30).status == UNREADABLE
+    assert judge(AnswerRecord("01.double_support_ik", "bm90IGEgcGlja2xl", None), 30).status == UNREADABLE
     assert judge(_record("99.no_such_exercise", 1.0), 30).status == UNREADABLE
 
 
@@ -156,13 +157,13 @@ def test_the_judging_process_stops_an_answer_that_hangs_and_judges_the_next(tmp_
         while True:
             pass
 
-    records = [_record("04.semi_implicit_euler", hangs), _record("06.pseudo_inverse", REFERENCE["06.pseudo_inverse"]())]
+    records = [_record("04.semi_implicit_euler", hangs), _record("01.double_support_ik", REFERENCE["01.double_support_ik"])]
     (tmp_path / "records.json").write_text(json.dumps([r.to_json() for r in records]))
     subprocess.run([sys.executable, "-m", "bipedlab.course.judge", "records.json", "verdicts.jsonl",
                     "--answer-seconds", "5"], cwd=tmp_path, check=True, timeout=60)
     verdicts = [json.loads(line) for line in (tmp_path / "verdicts.jsonl").read_text().splitlines()]
     assert [(v["key"], v["status"]) for v in verdicts] == [("04.semi_implicit_euler", TIMED_OUT),
-                                                           ("06.pseudo_inverse", CORRECT)]
+                                                           ("01.double_support_ik", CORRECT)]
 
 
 def test_answer_records_from_the_kernel_are_checked_not_trusted():
@@ -172,7 +173,7 @@ def test_answer_records_from_the_kernel_are_checked_not_trusted():
 
 
 def test_the_exercise_selection_names_keys_or_notebooks():
-    assert expected_exercises("04.stability_limit") == ["04.stability_limit"]
+    assert expected_exercises("04.rk4_order") == ["04.rk4_order"]
     assert expected_exercises("06") == [e.key for e in exercises("06")]
     with pytest.raises(ValueError, match="exercises: '09'"):
         expected_exercises("09")
