@@ -25,7 +25,7 @@ _EXPORTS = {
     "analysis.metrics": ["GaitMetrics", "analyse"],
     "analysis.energetics": ["EnergyBalance", "energy_balance"],
     "analysis.contact": ["ContactReport", "ImpactContact", "contact_feasibility"],
-    "analysis.strides": ["ImpactKind", "StrideReport", "stride_report"],
+    "analysis.strides": ["ImpactKind", "StrideReport"],
     "optimization.pd_objective": ["GaitObjective", "GaitParameters"],
     "optimization.driver": ["OptimizationResult", "optimize_gait", "optimize_vmc"],
     "optimization.level_ground": ["LEVEL_GROUND_PD_GAIT", "LEVEL_GROUND_VMC"],

@@ -17,6 +17,9 @@ Solution), :func:`bipedlab.simulation.batch.simulate_many` (the engines' raw arr
   step, never across an impact; braking counts as spent) and m the total mass (:mod:`bipedlab.analysis.energetics`);
 * step length: per impact x_swf, their peak, and d / impacts (the report's VMC reading); step frequency:
   impacts / T [Hz] and the mean of 1 / (step duration) [Hz], which short scuff steps dominate;
+* strides: each impact classified a stride, a scuff or a backward impact (:attr:`GaitMetrics.strides`, the
+  rule in :mod:`bipedlab.analysis.strides`): the report counts impacts as steps, a walk's true step count is
+  its number of strides;
 * saturation: the fraction of samples at which each torque sits at the limit.
 """
 from __future__ import annotations
@@ -35,6 +38,7 @@ track_dependencies(__file__, "three_link/rules.py", "three_link/kernels.py", "si
 from bipedlab.three_link.rules import (  # noqa: E402  (after the cache check)
     P_L1, P_TORQUE_LIMIT, hip_velocity_kernel, hip_x, hip_x_kernel, motor_powers_kernel, step_length_kernel,
 )
+from bipedlab.analysis.strides import StrideReport, classify_impacts  # noqa: E402
 from bipedlab.params import BipedParams  # noqa: E402
 from bipedlab.simulation.inputs import DQ1, DQ2, DQ3, Q1, Q2  # noqa: E402
 from bipedlab.simulation.results import Solution, StopReason  # noqa: E402
@@ -50,7 +54,9 @@ class GaitMetrics:
 
     ``effort`` and ``cost_of_transport`` follow report eq. 14 (units in the module docstring);
     ``step_*`` arrays have one entry per step that ended in an impact; ``step_mean_velocities`` one entry
-    per simulated step (including the last, possibly unfinished, one).
+    per simulated step (including the last, possibly unfinished, one). ``strides`` classifies each impact
+    (stride, scuff or backward, :mod:`bipedlab.analysis.strides`); ``strides.num_strides`` is the walk's
+    step count in the everyday sense, ``num_steps`` the report's (every impact).
     """
 
     mean_velocity: float
@@ -67,6 +73,7 @@ class GaitMetrics:
     duration: float
     fell: bool
     status: StopReason
+    strides: StrideReport
     average_velocity: float = math.nan
     dimensionless_cost_of_transport: float = math.nan
     mechanical_work: float = math.nan  # absolute motor work E [J]
@@ -127,7 +134,8 @@ class GaitMetrics:
             "effort, eq. 14 [N m/s per sample]": self.effort,
             "cost of transport, effort/d": self.cost_of_transport,
             "cost of transport, E/(m g d) [-]": self.dimensionless_cost_of_transport,
-            "steps": self.num_steps,
+            "steps (impacts)": self.num_steps,
+            "strides": self.strides.num_strides,
             "duration [s]": self.duration,
             # the last step, like the mean velocity: the first step from the course start is a pseudo-step
             # of a few tens of ms whose "frequency" would swamp an average
@@ -247,6 +255,7 @@ def metrics_from_arrays(T, X, U, bounds, r0s, num_impacts: int, status: StopReas
         duration=duration,
         fell=status is StopReason.FELL,
         status=status,
+        strides=classify_impacts(lengths, durations, T[ends], end_hip_x[:num_impacts]),
         average_velocity=distance / duration if duration > 0 else math.nan,
         dimensionless_cost_of_transport=work / (total_mass * params.g * distance) if distance > 0 else math.inf,
         mechanical_work=float(work),

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bipedlab.simulation.results import Solution
+from bipedlab.validation import real_number
 
 MIN_STRIDE_LENGTH = 0.05
 """Shortest forward step that counts as a stride [m]."""
@@ -49,7 +49,7 @@ def classify_impact(length: float, interval: float, min_length: float = MIN_STRI
 
 @dataclass(frozen=True)
 class StrideReport:
-    """The impacts of a walk, classified (:func:`stride_report`).
+    """The impacts of a walk, classified (:func:`classify_impacts`): ``GaitMetrics.strides``.
 
     Attributes
     ----------
@@ -109,27 +109,25 @@ class StrideReport:
         return self.num_strides / len(self.kinds) if self.kinds else math.nan
 
 
-def stride_report(solution: Solution, min_length: float = MIN_STRIDE_LENGTH,
-                  min_interval: float = MIN_STRIDE_INTERVAL) -> StrideReport:
-    """Classify every impact of a walk as stride, scuff or backward (module docstring)."""
-    if not isinstance(solution, Solution):
-        raise TypeError(f"stride_report expects a Solution from simulate(), got {type(solution).__name__}")
-    for name, value in (("min_length", min_length), ("min_interval", min_interval)):
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-            raise TypeError(f"{name} must be a real number, got {value!r}")
-        if not 0 <= value < math.inf:
-            raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
-    impacts = [s for s in solution.steps if s.q_minus is not None]
-    lengths = np.array([s.length for s in impacts], dtype=float)
-    times = np.array([s.t_impact for s in impacts], dtype=float)
-    intervals = np.diff(np.concatenate(([solution.t[0]], times)))
-    ends = solution.step_bounds[1:len(impacts) + 1] - 1
+def classify_impacts(lengths, intervals, times, hip_x, min_length: float = MIN_STRIDE_LENGTH,
+                     min_interval: float = MIN_STRIDE_INTERVAL) -> StrideReport:
+    """Classify every impact of a walk as stride, scuff or backward (module docstring), from its step
+    lengths x_swf [m], the time since the previous impact [s], the impact times [s] and the global hip x at
+    each impact [m], all (k,). :func:`bipedlab.analysis.metrics.metrics_from_arrays` calls it with the
+    default thresholds, so every walk's :class:`~bipedlab.analysis.metrics.GaitMetrics` carries its
+    ``strides``; call it with other thresholds to reclassify."""
+    min_length = real_number(min_length, "min_length", low=0.0, unit="m")
+    min_interval = real_number(min_interval, "min_interval", low=0.0, unit="s")
+    lengths, intervals, times, hip_x = (np.asarray(a, dtype=float) for a in (lengths, intervals, times, hip_x))
+    if not len(lengths) == len(intervals) == len(times) == len(hip_x):
+        raise ValueError(f"lengths, intervals, times and hip_x must have one entry per impact each, got "
+                         f"{len(lengths)}, {len(intervals)}, {len(times)} and {len(hip_x)}")
     return StrideReport(
         kinds=tuple(classify_impact(length, interval, min_length, min_interval)
                     for length, interval in zip(lengths, intervals)),
-        lengths=lengths, intervals=intervals, times=times, hip_x=solution.hip_x[ends].copy(),
+        lengths=lengths, intervals=intervals, times=times, hip_x=hip_x,
     )
 
 
 __all__ = ["ImpactKind", "MIN_STRIDE_INTERVAL", "MIN_STRIDE_LENGTH", "StrideReport", "classify_impact",
-           "stride_report"]
+           "classify_impacts"]
