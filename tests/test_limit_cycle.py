@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import bipedlab
-from bipedlab.three_link.impact import RELABEL
+from bipedlab.three_link.impact import RELABEL, impact_map
 from bipedlab.analysis.limit_cycle import (
     BASIN_OUTCOMES,
     SECTION_COORDINATES,
@@ -233,3 +233,46 @@ def test_fixed_point_iteration_on_a_contraction():
         find_fixed_point(lambda x: x / 2, [1.0], method="bisection")
     with pytest.raises(ValueError, match="impacts"):
         ReturnMap(impacts=0)
+
+
+# --- level ground --------------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def level_cycle():
+    from bipedlab.optimization.level_ground import LEVEL_GROUND_PD_GAIT
+    from bipedlab.three_link.rules import LEVEL_GROUND_RULES
+
+    return limit_cycle(LEVEL_GROUND_PD_GAIT.controller(), rules=LEVEL_GROUND_RULES)
+
+
+def test_level_ground_section_is_the_floor():
+    from bipedlab.three_link.rules import LEVEL_GROUND_RULES
+
+    # z_swf = l1 cos q1 - l2 cos q2 = 0 with l1 = l2: the old stance foot on the floor, q2+ = -q1+
+    assert section_q2(-0.22, 0.2, rules=LEVEL_GROUND_RULES) == pytest.approx(0.22, abs=1e-12)
+    # the course's section is 1 cm inside that floor: its q2+ is larger
+    assert section_q2(-0.22, 0.2) > 0.22 + 0.01
+
+
+def test_level_ground_pd_gait_is_a_stable_limit_cycle(level_cycle):
+    from bipedlab.optimization.level_ground import LEVEL_GROUND_PD_GAIT
+    from bipedlab.three_link.rules import LEVEL_GROUND_RULES
+
+    # measured: eigenvalues 0.72, -0.64, 0.36, -0.03, -0.0006; steps of 0.220 m in 0.253 s
+    assert level_cycle.converged and level_cycle.stable
+    assert 0.6 < level_cycle.spectral_radius < 0.85
+    assert level_cycle.q[1] == pytest.approx(-level_cycle.q[0], abs=1e-12)  # starts with both feet on the floor
+    # one step of simulate from the cycle's state lands on it again, at the floor
+    step = bipedlab.simulate(level_cycle.q, level_cycle.dq, LEVEL_GROUND_PD_GAIT.controller(), 1,
+                             rules=LEVEL_GROUND_RULES).steps[0]
+    q_minus = step.q_minus
+    assert abs(q_minus[0] + q_minus[1]) < 1e-9  # z_swf = 0 at the impact (equal legs)
+    q_plus, dq_plus = impact_map(q_minus, step.dq_minus)
+    np.testing.assert_allclose(project(q_plus, dq_plus), level_cycle.fixed_point, atol=1e-5)
+    # the gait's own walk settles on the cycle (a deviation shrinks by 0.72 per step): its 30th step is the
+    # cycle's step
+    last = LEVEL_GROUND_PD_GAIT.simulate(30, rules=LEVEL_GROUND_RULES).steps[29]
+    np.testing.assert_allclose(project(last.q[0], last.dq[0]), level_cycle.fixed_point, atol=5e-4)
+    assert level_cycle.step_length == pytest.approx(last.length, abs=1e-4)
+    assert level_cycle.step_duration == pytest.approx(last.t_impact - last.t[0], abs=1e-4)

@@ -9,7 +9,8 @@ point** x* = P(x*). Small deviations evolve as dx_{k+1} = J dx_k with J = dP/dx 
 factor by which a deviation shrinks per step.
 
 The section is 5-dimensional, not 6. Right after an impact the configuration is that of the impact event
-(the swing foot touching the virtual ground, ``bipedlab.simulation.hybrid.impact_event_value(q-) = 0``) with the
+(the swing foot touching the virtual ground, ``bipedlab.simulation.hybrid.impact_event_value(q-, rules=rules) = 0``
+for the rules of the walk: 1 cm below the ground on the course, at the ground on level ground) with the
 legs relabelled (q+ = [q2-, q1-, q3-]). So q2+ is not free: given q1+ it is the root q2+ in (0, pi/2) of
 ``impact_event_value([q2+, q1+, q3])`` = 0 (the old stance leg, now the swing leg, trails behind the hip),
 found here numerically from the package's event function rather than by retyping it. The coordinates of S
@@ -86,17 +87,20 @@ class ReturnMapError(ValueError):
 # the section
 
 
-def section_q2(q1: float, q3: float = 0.0, params: BipedParams | None = None) -> float:
-    """q2 right after an impact, given q1 (and q3, which the event does not involve) [rad].
+def section_q2(q1: float, q3: float = 0.0, params: BipedParams | None = None,
+               rules: HybridRules = COURSE_RULES) -> float:
+    """q2 right after an impact of ``rules``, given q1 (and q3, which the event does not involve) [rad].
 
-    The root in (0, pi/2) of ``impact_event_value([q2, q1, q3]) = 0``: the pre-impact configuration is the
-    relabelled post-impact one, q- = [q2+, q1+, q3+], and it sits exactly on the impact event.
+    The root in (0, pi/2) of ``impact_event_value([q2, q1, q3], params, rules) = 0``: the pre-impact
+    configuration is the relabelled post-impact one, q- = [q2+, q1+, q3+], and it sits exactly on the impact
+    event of those rules (a section taken on the course's event would start a level-ground step with the
+    swing foot 1 cm inside the floor).
     """
     p = params_or_default(params)
     q1 = real_number(q1, "q1 (post-impact stance angle)", above=-np.pi / 2, below=np.pi / 2, unit="rad")
 
     def event(a):
-        return float(impact_event_value(np.array([a, q1, q3]), p))
+        return float(impact_event_value(np.array([a, q1, q3]), p, rules))
 
     lo, hi = 0.0, np.pi / 2
     if event(lo) * event(hi) > 0:
@@ -104,10 +108,11 @@ def section_q2(q1: float, q3: float = 0.0, params: BipedParams | None = None) ->
     return float(brentq(event, lo, hi, xtol=1e-15, rtol=1e-15))
 
 
-def lift(x, params: BipedParams | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(q, dq) on the post-impact section for the section coordinates x = (q1, q3, dq1, dq2, dq3)."""
+def lift(x, params: BipedParams | None = None, rules: HybridRules = COURSE_RULES) -> tuple[np.ndarray, np.ndarray]:
+    """(q, dq) on the post-impact section of ``rules``' impact event for the section coordinates
+    x = (q1, q3, dq1, dq2, dq3)."""
     x = as_vector(x, len(SECTION_COORDINATES), "x")
-    q = np.array([x[0], section_q2(x[0], x[1], params), x[1]])
+    q = np.array([x[0], section_q2(x[0], x[1], params, rules), x[1]])
     return q, x[2:5].copy()
 
 
@@ -149,7 +154,7 @@ class ReturnMap:
     def states(self, xs) -> tuple[np.ndarray, np.ndarray]:
         """Full initial states (q, dq), each (n, 3), of the section points xs."""
         xs = np.atleast_2d(np.asarray(xs, dtype=float))
-        lifted = [lift(x, self.params) for x in xs]
+        lifted = [lift(x, self.params, self.rules) for x in xs]
         return np.array([q for q, _ in lifted]), np.array([dq for _, dq in lifted])
 
     def steps(self, xs):
@@ -350,7 +355,7 @@ def limit_cycle(
     x0 = (gait_start(controller, p, warmup_steps, P.impacts, rules) if x0 is None
           else as_vector(x0, len(SECTION_COORDINATES), "x0"))
     cycle = find_fixed_point(P, x0, step=step, tol=tol, max_iterations=max_iterations, method=method)
-    q, dq = lift(cycle.fixed_point, p)
+    q, dq = lift(cycle.fixed_point, p, rules)
     steps = P.steps(cycle.fixed_point[None, :])[0].steps
     return LimitCycle(
         **{k: getattr(cycle, k) for k in ("fixed_point", "eigenvalues", "jacobian", "stable", "spectral_radius",
@@ -446,7 +451,7 @@ def basin_of_attraction(
     if "q1" in names and "q2" not in names:
         for s in states:
             try:
-                s[1] = section_q2(s[0], s[2], p)
+                s[1] = section_q2(s[0], s[2], p, cycle.rules)
             except ValueError:
                 s[1] = np.nan
     outcome = np.full(len(states), 4, dtype=int)
