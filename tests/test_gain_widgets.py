@@ -182,3 +182,16 @@ def test_the_panel_picture_is_shown_at_its_own_pixel_size():
     width, _ = Image.open(io.BytesIO(bytes(panel.image.value))).size
     assert width == 837  # 9 in x 93 dpi: JupyterLab's output width at 1280 px with the file browser open
     assert panel.image.layout.width == "837px" and panel.image.layout.max_width == "100%"  # never stretched
+
+
+def test_gain_panel_takes_the_rules():
+    from bipedlab.three_link.rules import LEVEL_GROUND_RULES
+
+    # the course gait walks 20 steps on the course rules and falls on level ground (issue 16: it relied on
+    # the clearance's energy)
+    panel = gain_panel(rules=LEVEL_GROUND_RULES, num_steps=20)  # through gain_view
+    assert panel.view.metrics.fell and "FELL" in panel.view.text
+    p = GaitParameters()
+    course = gain_view(p.kp1, p.kd1, p.kp2, p.kd2, p.alpha, p.dq0[2], num_steps=20, figure=panel.figure)
+    assert not course.metrics.fell
+    assert "19 strides among them" in course.text  # all but the course start's pseudo-step

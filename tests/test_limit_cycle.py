@@ -276,3 +276,15 @@ def test_level_ground_pd_gait_is_a_stable_limit_cycle(level_cycle):
     np.testing.assert_allclose(project(last.q[0], last.dq[0]), level_cycle.fixed_point, atol=5e-4)
     assert level_cycle.step_length == pytest.approx(last.length, abs=1e-4)
     assert level_cycle.step_duration == pytest.approx(last.t_impact - last.t[0], abs=1e-4)
+
+
+def test_basin_on_level_ground_walks_under_the_cycles_rules(level_cycle):
+    from dataclasses import replace
+
+    from bipedlab.three_link.rules import COURSE_RULES
+
+    basin = basin_of_attraction(level_cycle, resolution=3, num_steps=15)
+    assert basin.outcome[1, 1] == 0  # the centre is the cycle itself
+    # the same starts under the course rules walk another gait: the basin takes the cycle's rules
+    on_course = basin_of_attraction(replace(level_cycle, rules=COURSE_RULES), resolution=3, num_steps=15)
+    assert on_course.outcome[1, 1] == BASIN_OUTCOMES.index("other gait")

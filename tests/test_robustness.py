@@ -107,3 +107,31 @@ def test_noise_tolerance_errors():
         noise_tolerance(VMC, coordinates=("x",))
     with pytest.raises(ValueError, match="sigma_max"):
         noise_tolerance(VMC, sigma_max=0.0)
+
+
+# --- level ground (rules=) -----------------------------------------------------------------------------------
+
+
+def test_push_threshold_on_level_ground():
+    from bipedlab.optimization.level_ground import LEVEL_GROUND_VMC
+    from bipedlab.three_link.rules import LEVEL_GROUND_RULES
+
+    # the set re-optimised on level ground walks there (slowly: 0.8 s per step) and falls in 3 s on the course
+    # rules, so the same push study survives on one and cannot even start on the other
+    level_walk = simulate(COURSE_Q0, COURSE_DQ0, LEVEL_GROUND_VMC, 20, rules=LEVEL_GROUND_RULES)
+    onset = step_midpoint(level_walk, 5)
+    kwargs = dict(onset=onset, max_force=100.0, tol=15.0, grid=3, workers=1)
+    result = push_threshold(LEVEL_GROUND_VMC, +1, rules=LEVEL_GROUND_RULES, **kwargs)
+    assert 50.0 <= result.threshold < 100.0 and result.bracket[1] - result.bracket[0] <= 15.0  # 72 N measured
+    with pytest.raises(ValueError, match="even without a push"):
+        push_threshold(LEVEL_GROUND_VMC, +1, **kwargs)
+
+
+def test_noise_tolerance_on_level_ground():
+    from bipedlab.three_link.rules import LEVEL_GROUND_RULES
+
+    # the course PD gait walks 20 steps on the course rules and falls in its 19th on level ground
+    kwargs = dict(coordinates=("q3",), grid=2, refine=0, seeds=2, required=2, sigma_max=0.01, workers=1)
+    assert noise_tolerance(VirtualConstraintPD(), **kwargs).sigma[0] == 0.01
+    level = noise_tolerance(VirtualConstraintPD(), rules=LEVEL_GROUND_RULES, **kwargs)
+    assert level.sigma[0] == 0.0 and level.walking[0, 0] == 0  # already the smallest sigma fails

@@ -117,3 +117,15 @@ def test_slider_steps_are_fine_enough_for_the_fragile_gait_and_the_readouts_fit(
         shown = format(slider.max, slider.readout_format), format(slider.min, slider.readout_format)
         assert max(len(text) for text in shown) <= 7, name  # fits the 72-px read-out box of ipywidgets
     assert all(len(line) <= 90 for line in panel.view.text.splitlines())  # read-out lines do not wrap
+
+
+def test_vmc_panel_takes_the_rules():
+    from bipedlab import COURSE_DQ0, COURSE_Q0, simulate
+    from bipedlab.optimization.level_ground import LEVEL_GROUND_VMC
+    from bipedlab.three_link.rules import LEVEL_GROUND_RULES
+
+    walk = simulate(COURSE_Q0, COURSE_DQ0, LEVEL_GROUND_VMC, 6, rules=LEVEL_GROUND_RULES)
+    view = vmc_panel(LEVEL_GROUND_VMC, rules=LEVEL_GROUND_RULES, num_steps=6).view  # through vmc_view
+    np.testing.assert_array_equal(view.solution.impact_times, walk.impact_times)
+    # the set re-optimised on level ground strides there, after the course start's pseudo-step
+    assert "5 strides of 6 impacts (1 scuff, 0 backward)" in view.text

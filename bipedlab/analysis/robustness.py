@@ -11,7 +11,8 @@
   integrator call would make the adaptive step size collapse.
 
 Every search runs its candidates in batches through :func:`bipedlab.simulate_many` (compiled engine,
-threads). Results are small frozen dataclasses.
+threads), under the hybrid rules given as ``rules`` (the course's by default; ``LEVEL_GROUND_RULES`` for the
+walk on level ground). Results are small frozen dataclasses.
 """
 from __future__ import annotations
 
@@ -26,6 +27,7 @@ from bipedlab.simulation.hybrid import COURSE_Q0
 from bipedlab.simulation.hybrid import simulate
 from bipedlab.simulation.inputs import STATE_NAMES, Push, SampledControl
 from bipedlab.simulation.results import Solution, StopReason
+from bipedlab.three_link.rules import COURSE_RULES, HybridRules
 from bipedlab.validation import as_vector, choice, instance, integer, positive_int, real_number
 
 IMPACTS_AFTER_PUSH = 10
@@ -170,17 +172,17 @@ class PushThreshold:
 
 
 def _survives_pushes(controller, forces, onset, duration, num_steps, q0, dq0, params, workers,
-                     impacts_after, point="hip"):
+                     impacts_after, point, rules):
     pushes = [Push((float(f), 0.0), onset, duration, point) for f in forces]
     result = simulate_many(q0, dq0, controller, num_steps, params, workers=workers, metrics_only=True,
-                           push=pushes)
+                           push=pushes, rules=rules)
     return np.array([push_survived(m, onset + duration, impacts_after) for m in result.metrics])
 
 
-def _steps_needed(controller, onset, duration, q0, dq0, params, impacts_after):
+def _steps_needed(controller, onset, duration, q0, dq0, params, impacts_after, rules):
     """Steps to simulate so that the unpushed walk makes impacts_after impacts after the push, plus slack
     (a push can add corrective impacts)."""
-    probe = simulate(q0, dq0, controller, 200, params)
+    probe = simulate(q0, dq0, controller, 200, params, rules=rules)
     times = np.asarray(probe.impact_times)
     before = int(np.sum(times <= onset + duration))
     return before + 2 * impacts_after + 5
@@ -189,14 +191,16 @@ def _steps_needed(controller, onset, duration, q0, dq0, params, impacts_after):
 def push_threshold(controller, direction: int = 1, *, onset: float, duration: float = PUSH_DURATION,
                    max_force: float = 400.0, tol: float = 1.0, grid: int = 41, q0=COURSE_Q0,
                    dq0=COURSE_DQ0, params: BipedParams | None = None, workers: int | None = None,
-                   impacts_after: int = IMPACTS_AFTER_PUSH, point: str = "hip") -> PushThreshold:
+                   impacts_after: int = IMPACTS_AFTER_PUSH, point: str = "hip",
+                   rules: HybridRules = COURSE_RULES) -> PushThreshold:
     """Largest push (direction +1) or pull (-1) on the hip survived: every |F| up to the threshold survives.
 
     A grid of ``grid`` forces over [0, max_force] finds the first failure; bisection between it and the
     grid force before it refines the threshold to ``tol`` [N]. Survival need not be monotone in F: any grid
     force above the threshold that survives is reported (``monotone`` False, ``largest_survived_on_grid``).
 
-    onset : absolute time the push starts [s] (e.g. :func:`step_midpoint` of step 5).
+    onset : absolute time the push starts [s] (e.g. :func:`step_midpoint` of step 5). rules : the hybrid
+    rules of every walk (the course's by default).
     """
     direction = choice(direction, "direction (+1 push, -1 pull)", (1, -1))
     onset = real_number(onset, "onset", low=0.0, unit="s")
@@ -205,11 +209,11 @@ def push_threshold(controller, direction: int = 1, *, onset: float, duration: fl
     tol = real_number(tol, "tol", above=0.0, unit="N")
     grid = integer(grid, "grid", low=2)
     impacts_after = positive_int(impacts_after, "impacts_after")
-    num_steps = _steps_needed(controller, onset, duration, q0, dq0, params, impacts_after)
+    num_steps = _steps_needed(controller, onset, duration, q0, dq0, params, impacts_after, rules)
 
     def survived(magnitudes):
         return _survives_pushes(controller, direction * np.asarray(magnitudes, float), onset, duration,
-                                num_steps, q0, dq0, params, workers, impacts_after, point)
+                                num_steps, q0, dq0, params, workers, impacts_after, point, rules)
 
     magnitudes = np.linspace(0.0, max_force, grid)
     grid_ok = survived(magnitudes)
@@ -259,20 +263,21 @@ class PhaseSweep:
 def push_phase_sweep(controller, *, phases: int = 8, cycle: GaitCycle | None = None, after_time: float = 3.0,
                      max_push: float = 400.0, max_pull: float = 200.0, tol: float = 2.0, grid: int = 21,
                      q0=COURSE_Q0, dq0=COURSE_DQ0, params: BipedParams | None = None,
-                     workers: int | None = None) -> PhaseSweep:
+                     workers: int | None = None, rules: HybridRules = COURSE_RULES) -> PhaseSweep:
     """:func:`push_threshold` (both directions) at ``phases`` onsets equally spaced over the gait cycle
     that starts after ``after_time`` [s] (found by :func:`gait_cycle` on a 60-step walk if not given; the
-    default 3 s lets the walk from the course start settle on its cycle first)."""
+    default 3 s lets the walk from the course start settle on its cycle first), every walk under ``rules``."""
     phases = positive_int(phases, "phases")
     if cycle is None:
-        cycle = gait_cycle(simulate(q0, dq0, controller, 60, params), after_time=after_time)
+        cycle = gait_cycle(simulate(q0, dq0, controller, 60, params, rules=rules), after_time=after_time)
     fractions = np.arange(phases) / phases
     onsets = cycle.start_time + fractions * cycle.duration
     results = []
     for onset in onsets:
         for direction, fmax in ((1, max_push), (-1, max_pull)):
             results.append(push_threshold(controller, direction, onset=float(onset), max_force=fmax, tol=tol,
-                                          grid=grid, q0=q0, dq0=dq0, params=params, workers=workers))
+                                          grid=grid, q0=q0, dq0=dq0, params=params, workers=workers,
+                                          rules=rules))
     push = np.array([r.threshold for r in results[0::2]])
     pull = np.array([r.threshold for r in results[1::2]])
     monotone = np.array([[a.monotone, b.monotone] for a, b in zip(results[0::2], results[1::2])])
@@ -327,11 +332,11 @@ DEFAULT_NOISE_MAX = (1.0, 1.0, 1.0, 30.0, 10.0, 10.0)
 """Largest sigma tried per coordinate [rad, rad, rad, rad/s, rad/s, rad/s]."""
 
 
-def _walking_counts(controller, coordinate, sigmas, seeds, num_steps, q0, dq0, params, workers, period):
+def _walking_counts(controller, coordinate, sigmas, seeds, num_steps, q0, dq0, params, workers, period, rules):
     samplings = [SampledControl.with_noise(coordinate, float(s), seed=seed, period=period)
                  for s in sigmas for seed in range(seeds)]
     result = simulate_many(q0, dq0, controller, num_steps, params, workers=workers, metrics_only=True,
-                           sampling=samplings)
+                           sampling=samplings, rules=rules)
     ok = np.array([m.status is StopReason.COMPLETED for m in result.metrics]).reshape(len(sigmas), seeds)
     return ok.sum(axis=1)
 
@@ -340,9 +345,10 @@ def noise_tolerance(controller, *, q0=COURSE_Q0, dq0=COURSE_DQ0, params: BipedPa
                     coordinates=STATE_NAMES, sigma_max=DEFAULT_NOISE_MAX, grid: int = 14,
                     refine: int = 4, seeds: int = NOISE_SEEDS, required: int = NOISE_REQUIRED,
                     num_steps: int = NOISE_STEPS, period: float = 1e-3,
-                    workers: int | None = None) -> NoiseTolerance:
+                    workers: int | None = None, rules: HybridRules = COURSE_RULES) -> NoiseTolerance:
     """Per coordinate, the largest sigma at which at least ``required`` of ``seeds`` seeds walk ``num_steps``
-    steps, with the controller sampled every ``period`` s (zero-order hold, one noise draw per sample).
+    steps under ``rules`` (the course's by default), with the controller sampled every ``period`` s
+    (zero-order hold, one noise draw per sample).
 
     The sigmas tried are a geometric grid of ``grid`` values from sigma_max / 256 to sigma_max per coordinate;
     the interval between the last passing value before the first failure and that failure is then refined
@@ -364,7 +370,8 @@ def noise_tolerance(controller, *, q0=COURSE_Q0, dq0=COURSE_DQ0, params: BipedPa
     for c in coordinates:
         top = float(sigma_max[STATE_NAMES.index(c)])
         sigmas = top * np.geomspace(1.0 / 256.0, 1.0, grid)
-        walking = _walking_counts(controller, c, sigmas, seeds, num_steps, q0, dq0, params, workers, period)
+        walking = _walking_counts(controller, c, sigmas, seeds, num_steps, q0, dq0, params, workers, period,
+                                  rules)
         simulations += grid * seeds
         passing = walking >= required
         grids.append(sigmas)
@@ -380,7 +387,8 @@ def noise_tolerance(controller, *, q0=COURSE_Q0, dq0=COURSE_DQ0, params: BipedPa
         hi = float(sigmas[first_fail])
         for _ in range(refine):
             mid = 0.5 * (lo + hi)
-            n_ok = _walking_counts(controller, c, [mid], seeds, num_steps, q0, dq0, params, workers, period)[0]
+            n_ok = _walking_counts(controller, c, [mid], seeds, num_steps, q0, dq0, params, workers, period,
+                                   rules)[0]
             simulations += seeds
             lo, hi = (mid, hi) if n_ok >= required else (lo, mid)
         sig.append(lo)

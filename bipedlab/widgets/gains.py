@@ -18,7 +18,8 @@ of milliseconds instead of hundreds (``benchmarks/bench_widgets.py``). The pictu
 
 Everything shown comes from :func:`gain_view` (slider values -> :class:`GainView`, the figure and the
 text), so tests drive it, and the ``interactive`` wiring, without a Jupyter kernel. A gait that falls is
-drawn and reported, never raised.
+drawn and reported, never raised. ``rules`` (default the course's) are the hybrid rules of every walk and
+of the reward, e.g. ``LEVEL_GROUND_RULES``.
 """
 from __future__ import annotations
 
@@ -32,11 +33,13 @@ import numpy as np
 from bipedlab.analysis.metrics import GaitMetrics
 
 from bipedlab.analysis.metrics import analyse
+from bipedlab.analysis.strides import MIN_STRIDE_INTERVAL, MIN_STRIDE_LENGTH
 from bipedlab.three_link.kinematics import forward_kinematics
 from bipedlab.optimization.pd_objective import GaitObjective, GaitParameters
 from bipedlab.optimization.scoring import PENALTY
 from bipedlab.simulation.hybrid import Solution
 from bipedlab.simulation.hybrid import simulate
+from bipedlab.three_link.rules import COURSE_RULES, HybridRules
 from bipedlab.viz import COLORS, LEG_COLORS, LEG_NAMES, plural
 from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter, grid_limits,
                                        panel_image, png_bytes, readout_html, two_row_figure)
@@ -364,6 +367,8 @@ def metrics_text(metrics, reward, solution, elapsed, error, cost_of_transport=No
         speed = f"mean velocity (last step) {metrics.mean_velocity:.3f} m/s"
     lines = [
         head,
+        f"{plural(metrics.strides.num_strides, 'stride')} among them (impacts at least "
+        f"{100 * MIN_STRIDE_LENGTH:g} cm ahead, {1000 * MIN_STRIDE_INTERVAL:g} ms after the previous one)",
         f"{speed},  distance d {metrics.distance:.3f} m",
         f"effort (eq. 14) {metrics.effort:.0f} N·m/s per 1 ms sample,  CoT = effort/d {metrics.cost_of_transport:.0f} "
         f"per m (the report's; not dimensionless)",
@@ -385,12 +390,14 @@ def gain_view(
     target_velocity: float | None = None,
     params=None,
     figure: GainFigure | None = None,
+    rules: HybridRules = COURSE_RULES,
 ) -> GainView:
     """Slider values -> re-simulated walk, figure and metrics text (the panel's pure update function).
 
     The rest of the initial state comes from ``start`` (default: the course start). ``objective``
     (default: tracking ``target_velocity`` with w = (1, 0, 0), or the velocity itself) gives the shown
     reward. ``figure``: the :class:`GainFigure` to redraw (the panel passes its own; default a new one).
+    ``rules``: the hybrid rules of the walk (and of the default objective).
     Never raises for a bad gait: a fall is drawn, an impossible start is reported in the text.
     """
     t0 = time.perf_counter()
@@ -399,12 +406,12 @@ def gain_view(
                           kp1=kp1, kd1=kd1, kp2=kp2, kd2=kd2)
     if objective is None:
         objective = GaitObjective(w1=1.0, target_velocity=target_velocity or 0.0, num_steps=num_steps,
-                                  on_ground=False, params=params)
+                                  on_ground=False, params=params, rules=rules)
     figure = figure if figure is not None else GainFigure()
     solution = metrics = reward = reason = error = cot = None
     try:
         q0, dq0 = gait.initial_state()
-        solution = simulate(q0, dq0, gait.controller(), num_steps, params)
+        solution = simulate(q0, dq0, gait.controller(), num_steps, params, rules=rules)
         metrics = analyse(solution)
         evaluation = objective.reward(metrics)
         reward, reason = evaluation.value, evaluation.reason
@@ -426,9 +433,9 @@ class GainPanel(widgets.VBox):
     """Sliders + picture + metrics; ``sliders[name]``, ``image``, ``readout``, ``interactive``, ``view``."""
 
     def __init__(self, start: GaitParameters | None = None, *, num_steps: int = 10,
-                 target_velocity: float | None = None, params=None):
+                 target_velocity: float | None = None, params=None, rules: HybridRules = COURSE_RULES):
         self.start = start or GaitParameters()
-        self.num_steps, self.target_velocity, self.params = num_steps, target_velocity, params
+        self.num_steps, self.target_velocity, self.params, self.rules = num_steps, target_velocity, params, rules
         values = {"kp1": self.start.kp1, "kd1": self.start.kd1, "kp2": self.start.kp2, "kd2": self.start.kd2,
                   "alpha": self.start.alpha, "dq3_0": self.start.dq0[2]}
         style = {"description_width": "110px"}
@@ -453,7 +460,8 @@ class GainPanel(widgets.VBox):
     def update(self, kp1, kd1, kp2, kd2, alpha, dq3_0) -> GainView:
         """Re-simulate and redraw from slider values; returns (and keeps) the :class:`GainView`."""
         view = gain_view(kp1, kd1, kp2, kd2, alpha, dq3_0, start=self.start, num_steps=self.num_steps,
-                         target_velocity=self.target_velocity, params=self.params, figure=self.figure)
+                         target_velocity=self.target_velocity, params=self.params, figure=self.figure,
+                         rules=self.rules)
         self.image.value = view.png()
         self.readout.value = readout_html(view.text)
         self.view = view
@@ -462,10 +470,11 @@ class GainPanel(widgets.VBox):
 
 
 def gain_panel(start: GaitParameters | None = None, *, num_steps: int = 10,
-               target_velocity: float | None = None, params=None) -> GainPanel:
+               target_velocity: float | None = None, params=None,
+               rules: HybridRules = COURSE_RULES) -> GainPanel:
     """The live gain panel (see the module docstring); ``start`` sets the slider defaults and the rest of
-    the initial state (e.g. ``result.best`` of an optimisation)."""
-    return GainPanel(start, num_steps=num_steps, target_velocity=target_velocity, params=params)
+    the initial state (e.g. ``result.best`` of an optimisation), ``rules`` the hybrid rules of its walks."""
+    return GainPanel(start, num_steps=num_steps, target_velocity=target_velocity, params=params, rules=rules)
 
 
 __all__ = ["SLIDERS", "GainFigure", "GainPanel", "GainView", "StripArtists", "VelocityArtists", "draw_strip",

@@ -4,7 +4,8 @@
 f_lift, the lift trigger and a horizontal push on the hip (0.2 s from the midpoint of step 5 of the
 unpushed walk), ``continuous_update=False``. Each release re-simulates the walk on the compiled path and
 redraws a stick-figure strip, the hip torques with the ±limit lines, their saturated stretches shaded and
-the push window, and the VMC metrics.
+the push window, and the VMC metrics (strides beside impacts: :attr:`GaitMetrics.strides`). ``rules``
+(default the course's) are the hybrid rules of every walk, e.g. ``LEVEL_GROUND_RULES``.
 :func:`vmc_view` is the pure update function (slider values -> figure + text), so tests drive it without a
 kernel. A gait that falls is drawn and reported, never raised.
 
@@ -30,6 +31,7 @@ from bipedlab.simulation.hybrid import COURSE_Q0
 from bipedlab.simulation.hybrid import simulate
 from bipedlab.simulation.inputs import Push
 from bipedlab.simulation.results import Solution
+from bipedlab.three_link.rules import COURSE_RULES, HybridRules
 from bipedlab.viz import plural
 from bipedlab.widgets.gains import StripArtists
 from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter, grid_limits,
@@ -207,14 +209,16 @@ def _text(solution: Solution, metrics: GaitMetrics, push: Push | None) -> str:
         f"peak hip velocity {metrics.max_velocity:.2f} m/s, peak step length {metrics.peak_step_length:.3f} m",
         f"d/impacts {metrics.distance_per_impact:.3f} m, mean 1/T {metrics.mean_step_frequency:.1f} Hz, "
         f"{metrics.impact_rate:.1f} impacts/s",
+        f"{plural(metrics.strides.num_strides, 'stride')} of {plural(metrics.num_steps, 'impact')} "
+        f"({plural(metrics.strides.num_scuffs, 'scuff')}, {metrics.strides.num_backward} backward)",
         f"saturated: u1 {100 * sat[0]:.0f} %, u2 {100 * sat[1]:.0f} % of the samples; effort {metrics.effort:.0f}",
     ])
 
 
 def vmc_view(b_h, b_s, b_t, q_target_1, q_target_2, q_target_3, sigma_swf, f_lift, q1_lift_trigger,
              push_force=0.0, *, num_steps: int = 20, push_onset: float = PUSH_ONSET, params=None,
-             figure: VMCFigure | None = None) -> VMCView:
-    """Slider values -> re-simulated walk from the course start, figure and metrics text.
+             figure: VMCFigure | None = None, rules: HybridRules = COURSE_RULES) -> VMCView:
+    """Slider values -> re-simulated walk from the course start under ``rules``, figure and metrics text.
 
     ``figure``: the :class:`VMCFigure` to redraw (the panel passes its own; default a new one).
     """
@@ -225,7 +229,7 @@ def vmc_view(b_h, b_s, b_t, q_target_1, q_target_2, q_target_3, sigma_swf, f_lif
     try:
         controller = VMCOscillators(b_h, b_s, b_t, q_target_1, q_target_2, q_target_3, sigma_swf, f_lift,
                                     q1_lift_trigger)
-        solution = simulate(COURSE_Q0, COURSE_DQ0, controller, num_steps, params, push=push)
+        solution = simulate(COURSE_Q0, COURSE_DQ0, controller, num_steps, params, push=push, rules=rules)
         metrics = analyse(solution)
     except (TypeError, ValueError, ArithmeticError) as exc:
         error = str(exc)
@@ -245,9 +249,10 @@ def vmc_view(b_h, b_s, b_t, q_target_1, q_target_2, q_target_3, sigma_swf, f_lif
 class VMCPanel(widgets.VBox):
     """Sliders + picture + metrics; ``sliders[name]``, ``image``, ``readout``, ``interactive``, ``view``."""
 
-    def __init__(self, start: VMCOscillators | None = None, *, num_steps: int = 20, params=None):
+    def __init__(self, start: VMCOscillators | None = None, *, num_steps: int = 20, params=None,
+                 rules: HybridRules = COURSE_RULES):
         start = start or VMCOscillators()
-        self.num_steps, self.params = num_steps, params
+        self.num_steps, self.params, self.rules = num_steps, params, rules
         values = {name: getattr(start, name) for name in VMCOscillators.parameter_names()}
         values["push_force"] = 0.0
         style = {"description_width": "110px"}
@@ -273,7 +278,8 @@ class VMCPanel(widgets.VBox):
         super().__init__([grid, self.readout, self.image])
 
     def update(self, **values) -> VMCView:
-        view = vmc_view(**values, num_steps=self.num_steps, params=self.params, figure=self.figure)
+        view = vmc_view(**values, num_steps=self.num_steps, params=self.params, figure=self.figure,
+                        rules=self.rules)
         self.image.value = view.png()
         self.readout.value = readout_html(view.text)
         self.view = view
@@ -281,9 +287,11 @@ class VMCPanel(widgets.VBox):
         return view
 
 
-def vmc_panel(start: VMCOscillators | None = None, *, num_steps: int = 20, params=None) -> VMCPanel:
-    """The live VMC panel (see the module docstring); ``start`` sets the slider defaults."""
-    return VMCPanel(start, num_steps=num_steps, params=params)
+def vmc_panel(start: VMCOscillators | None = None, *, num_steps: int = 20, params=None,
+              rules: HybridRules = COURSE_RULES) -> VMCPanel:
+    """The live VMC panel (see the module docstring); ``start`` sets the slider defaults, ``rules`` the
+    hybrid rules of its walks (the course's by default)."""
+    return VMCPanel(start, num_steps=num_steps, params=params, rules=rules)
 
 
 __all__ = ["SLIDERS", "TorqueArtists", "VMCFigure", "VMCPanel", "VMCView", "vmc_panel", "vmc_view",
