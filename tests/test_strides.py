@@ -77,3 +77,18 @@ def test_classify_impacts_refuses_bad_input():
         classify_impacts(*args, min_interval="50 ms")
     with pytest.raises(ValueError, match="one entry per impact"):
         classify_impacts([0.3, 0.2], *args[1:])
+
+
+def test_the_last_impacts_and_a_shuffle_in_place():
+    # a walk that strides three times, then shuffles: 2 cm scuffs 20 ms apart and a step back
+    report = classify_impacts([0.3, 0.3, 0.3, 0.02, -0.01, 0.02, -0.06], [0.36] * 3 + [0.02] * 4,
+                              np.arange(7.0), np.arange(7.0))
+    assert not report.shuffles_in_place and report.num_strides == 3
+    tail = report.last(4)
+    assert tail.kinds == (ImpactKind.SCUFF,) * 3 + (ImpactKind.BACKWARD,) and tail.shuffles_in_place
+    np.testing.assert_array_equal(tail.lengths, [0.02, -0.01, 0.02, -0.06])
+    assert report.last(5).num_strides == 1 and not report.last(5).shuffles_in_place
+    assert report.last(100).kinds == report.kinds
+    assert not classify_impacts([], [], [], []).shuffles_in_place  # no impact at all: standing, not shuffling
+    with pytest.raises(ValueError, match="impacts"):
+        report.last(0)

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bipedlab.validation import real_number
+from bipedlab.validation import positive_int, real_number
 
 MIN_STRIDE_LENGTH = 0.05
 """Shortest forward step that counts as a stride [m]."""
@@ -65,6 +65,21 @@ class StrideReport:
     intervals: np.ndarray
     times: np.ndarray
     hip_x: np.ndarray
+
+    def last(self, impacts: int) -> "StrideReport":
+        """The report of the last ``impacts`` impacts only (all of them when there are fewer): the steady
+        part of a walk, after its start."""
+        impacts = positive_int(impacts, "impacts")
+        return StrideReport(kinds=self.kinds[-impacts:], lengths=self.lengths[-impacts:],
+                            intervals=self.intervals[-impacts:], times=self.times[-impacts:],
+                            hip_x=self.hip_x[-impacts:])
+
+    @property
+    def shuffles_in_place(self) -> bool:
+        """True when the walk has impacts but not one stride among them: it scuffs or steps back and forth
+        on the spot (the ends of the VMC ranges at tens of Hz and a millimetre per impact, notebook 06), a
+        gait only in the report's impact count."""
+        return bool(self.kinds) and self.num_strides == 0
 
     def count(self, kind: ImpactKind) -> int:
         return sum(k is kind for k in self.kinds)
