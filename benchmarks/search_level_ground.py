@@ -3,8 +3,11 @@ re-optimised on level ground (``LEVEL_GROUND_RULES``), stored in docs/results/le
 benchmark).
 
 For each gait it records, on the course rules and on level ground: mean velocity, effort, cost of transport,
-distance, impacts and the stop reason, for the course's controller and for the re-optimised one; plus the
-date, the machine (``uname -a``, nproc, load), the command and the budgets.
+distance, impacts and the stop reason, for the course's controller and for the re-optimised one. Then the
+rows of the report's Table 1 (``level_ground.search_table1``), searched by Nelder-Mead and by differential
+evolution, each on the course rules and on level ground with one budget and seed, each row with its figures (velocity, effort, CoT, distance, t_f, impacts,
+strides) and its parameters. Plus the date, the machine (``uname -a``, nproc, load), the command and the
+budgets.
 
     python benchmarks/search_level_ground.py
 """
@@ -43,6 +46,19 @@ def vmc_walks(controller: VMCOscillators) -> dict:
             for name, rules in RULES.items()}
 
 
+def table1_rows(rules, method: str) -> list[dict]:
+    rows = []
+    for target, found in zip(level_ground.TABLE1_TARGETS, level_ground.search_table1(rules, method, workers=2)):
+        m = found.metrics
+        rows.append({"target [m/s]": target, "velocity [m/s]": m.mean_velocity, "effort": m.effort,
+                     "cost of transport": m.cost_of_transport, "distance [m]": m.distance,
+                     "t_f [s]": m.duration, "impacts": m.num_steps, "strides": m.strides.num_strides,
+                     "backward impacts": m.strides.num_backward, "status": m.status.name,
+                     "evaluations": found.evaluations, "stop reason": found.stop_reason,
+                     "best value": found.best_value, "parameters": found.best.as_dict()})
+    return rows
+
+
 def main() -> None:
     load_start = os.getloadavg()
     start = time.perf_counter()
@@ -76,6 +92,15 @@ def main() -> None:
             "re-optimised set": vmc_walks(found.vmc.best),
         },
     }
+    start = time.perf_counter()
+    result["table 1"] = {
+        "objective": f"GaitObjective(w1=1, target_velocity=target, num_steps={level_ground.TABLE1_STEPS}, rules=...)",
+        "start": "the course gait GaitParameters()", "seed": level_ground.SEED,
+        **{method: {"budget per row": budget, "course": table1_rows(COURSE_RULES, method),
+                    "level ground": table1_rows(LEVEL_GROUND_RULES, method)}
+           for method, budget in level_ground.TABLE1_EVALUATIONS.items()},
+    }
+    result["table 1"]["wall time [s]"] = time.perf_counter() - start
     path = write_result("level_ground", result)
     print(json.dumps(result, indent=1))
     print("written:", path)

@@ -155,3 +155,18 @@ def test_small_search_finds_a_level_ground_pd_gait():
         found = search_level_ground(pd_evaluations=60, vmc_evaluations=20)
     assert found.pd.start_value == 10000 and found.pd.reason == "ok"
     assert found.pd.best_value < 0.2
+
+
+def test_table1_search_runs_under_the_rules_given():
+    from bipedlab.optimization.level_ground import TABLE1_STEPS, search_table1, table1_objective
+    from bipedlab.three_link.rules import COURSE_RULES
+
+    objective = table1_objective(0.4)
+    assert objective.rules is LEVEL_GROUND_RULES and objective.num_steps == TABLE1_STEPS == 10
+    assert objective.w1 == 1.0 and objective.w2 == 0.0 and objective.w3 == 0.0
+    assert table1_objective(0.4, COURSE_RULES).rules is COURSE_RULES
+    (level,) = search_table1(evaluations=14, targets=(0.4,))
+    assert level.rules is LEVEL_GROUND_RULES and level.evaluations <= 14 and level.best_value < level.start_value
+    # from the course start on level ground the first impact is at once (both feet on the floor; on the
+    # course rules it comes tens of milliseconds later)
+    assert level.metrics.impact_times[0] == 0.0

@@ -10,7 +10,12 @@ its third. The two searches here re-optimise them with the package's optimisers,
   20 steps (twice the report's 10: a 10-step run would accept the default's accelerating gait, which
   falls at step 19), Nelder-Mead (the course's fminsearch) from the course gait;
 * :func:`vmc_level_ground_objective`: report eq. 29 as in section 2.3.2 ("maximum distance", 20 steps),
-  multi-start from the report's set.
+  multi-start from the report's set;
+* :func:`search_table1`: the rows of the report's Table 1 (eq. 14 with w = (1, 0, 0) at each of
+  :data:`TABLE1_TARGETS`, 10 steps, from the course gait, as notebook 05 section 2.1: Nelder-Mead, or
+  differential evolution with the course gait in its population), under any rules:
+  benchmarks/search_level_ground.py runs both methods on the course rules and on level ground, beside
+  each other, with one budget and one seed per method.
 
 benchmarks/search_level_ground.py runs :func:`search_level_ground` and stores what it found in
 docs/results/level_ground.json; :data:`LEVEL_GROUND_PD_GAIT` and :data:`LEVEL_GROUND_VMC` are those
@@ -24,7 +29,8 @@ from bipedlab.controllers.vmc import VMCOscillators
 from bipedlab.optimization.driver import OptimizationResult, VMCOptimizationResult, optimize_gait, optimize_vmc
 from bipedlab.optimization.pd_objective import GaitObjective, GaitParameters
 from bipedlab.optimization.vmc_objective import VMCObjective
-from bipedlab.three_link.rules import LEVEL_GROUND_RULES
+from bipedlab.three_link.rules import LEVEL_GROUND_RULES, HybridRules
+from bipedlab.validation import choice
 
 DEFAULT_GAIT_VELOCITY = 0.87
 """The course default gait's mean velocity under the course rules [m/s] (docs/model.md): the PD target."""
@@ -33,6 +39,12 @@ SEARCH_STEPS = 20
 SEED = 0
 PD_EVALUATIONS, VMC_EVALUATIONS = 2000, 3000
 """Budgets of the stored searches (a few minutes on one core together)."""
+TABLE1_TARGETS = (0.05, 0.2, 0.4, 0.6)
+"""The target velocities of the report's Table 1 [m/s]."""
+TABLE1_STEPS = 10
+"""Steps per evaluation of a Table 1 row (the report's)."""
+TABLE1_EVALUATIONS = {"nelder-mead": 4000, "differential-evolution": 8000}
+"""Budget of each stored Table 1 row per method (notebook 05's full budgets)."""
 
 
 def pd_level_ground_objective() -> GaitObjective:
@@ -45,6 +57,24 @@ def pd_level_ground_objective() -> GaitObjective:
 def vmc_level_ground_objective() -> VMCObjective:
     """Eq. 29 with the weights of section 2.3.2 (maximise the distance of a 20-step walk), on level ground."""
     return VMCObjective(num_steps=SEARCH_STEPS, rules=LEVEL_GROUND_RULES)
+
+
+def table1_objective(target_velocity: float, rules: HybridRules = LEVEL_GROUND_RULES) -> GaitObjective:
+    """A row of Table 1: eq. 14 with w = (1, 0, 0), |target - v| over 10 steps, under ``rules``."""
+    return GaitObjective(w1=1.0, target_velocity=target_velocity, num_steps=TABLE1_STEPS, rules=rules)
+
+
+def search_table1(rules: HybridRules = LEVEL_GROUND_RULES, method: str = "nelder-mead",
+                  evaluations: int | None = None, seed: int = SEED, targets=TABLE1_TARGETS, workers: int = 1,
+                  progress: bool = False) -> tuple[OptimizationResult, ...]:
+    """The rows of Table 1 under ``rules``: for each target velocity of ``targets``, ``method`` ("nelder-mead",
+    the course's fminsearch, or "differential-evolution") on :func:`table1_objective` from the course gait,
+    ``evaluations`` at most (default :data:`TABLE1_EVALUATIONS` of the method)."""
+    method = choice(method, "method", tuple(TABLE1_EVALUATIONS))
+    evaluations = TABLE1_EVALUATIONS[method] if evaluations is None else evaluations
+    return tuple(optimize_gait(table1_objective(target, rules), method, GaitParameters(), seed=seed,
+                               max_evaluations=evaluations, workers=workers, progress=progress)
+                 for target in targets)
 
 
 class LevelGroundSearch(NamedTuple):
@@ -86,5 +116,6 @@ set falls in its 3rd step there)."""
 
 __all__ = [
     "DEFAULT_GAIT_VELOCITY", "LEVEL_GROUND_PD_GAIT", "LEVEL_GROUND_VMC", "LevelGroundSearch", "SEARCH_STEPS",
-    "pd_level_ground_objective", "search_level_ground", "vmc_level_ground_objective",
+    "TABLE1_EVALUATIONS", "TABLE1_STEPS", "TABLE1_TARGETS", "pd_level_ground_objective", "search_level_ground",
+    "search_table1", "table1_objective", "vmc_level_ground_objective",
 ]
