@@ -170,3 +170,22 @@ def test_table1_search_runs_under_the_rules_given():
     # from the course start on level ground the first impact is at once (both feet on the floor; on the
     # course rules it comes tens of milliseconds later)
     assert level.metrics.impact_times[0] == 0.0
+
+
+def test_stored_table1_rows_are_the_walks_of_their_parameters():
+    from bipedlab.course.results import load_result
+    from bipedlab.optimization.level_ground import TABLE1_STEPS, TABLE1_TARGETS
+    from bipedlab.optimization.pd_objective import PARAMETER_NAMES, GaitParameters
+    from bipedlab.three_link.rules import COURSE_RULES
+
+    table1 = load_result("level_ground").results["table 1"]
+    for method in ("nelder-mead", "differential-evolution"):
+        for rules_name, rules in (("course", COURSE_RULES), ("level ground", LEVEL_GROUND_RULES)):
+            rows = table1[method][rules_name]
+            assert [row["target [m/s]"] for row in rows] == list(TABLE1_TARGETS)
+            for row in rows:
+                gait = GaitParameters.from_vector([row["parameters"][name] for name in PARAMETER_NAMES])
+                m = analyse(gait.simulate(TABLE1_STEPS, rules=rules))
+                assert m.mean_velocity == pytest.approx(row["velocity [m/s]"], abs=1e-9)
+                assert m.cost_of_transport == pytest.approx(row["cost of transport"], rel=1e-9)
+                assert m.strides.num_strides == row["strides"] and m.num_steps == row["impacts"]
