@@ -24,7 +24,9 @@ functions draw into ``ax`` when given, else into a new ``pyplot`` figure of the 
 """
 from __future__ import annotations
 
+import html
 import math
+import re
 import time
 from dataclasses import dataclass, field
 
@@ -36,17 +38,37 @@ from bipedlab.three_link.kinematics import forward_kinematics
 from bipedlab.params import BipedParams
 from bipedlab.simulation.hybrid import SAMPLE_PERIOD
 
-COLORS = {
-    "stance": "#1f5fa8",
-    "swing": "#d1495b",
+COLORS = {  # Okabe-Ito blue and vermillion: told apart under deuteranopia and protanopia too
+    "stance": "#0072B2",
+    "swing": "#D55E00",
     "torso": "#3b3b3b",
-    "mass": "#f2a541",
+    "mass": "#E69F00",
     "ground": "#6b5b45",
 }
-LEG_COLORS = ("#1f5fa8", "#d1495b")
+LEG_COLORS = (COLORS["stance"], COLORS["swing"])
 """Colours of the two legs by identity: leg 1 (the stance leg of the first step) and leg 2. At every
 impact the legs swap roles (stance <-> swing) but keep their colours."""
+LEG_LINESTYLES = ("-", "--")
+"""Line styles of the two legs by identity, as :data:`LEG_COLORS`: leg 1 solid, leg 2 dashed, so that the
+legs are told apart without seeing their hues (colour-blind readers, grey-scale prints). The continuous
+model's snapshots (:mod:`bipedlab.continuous.drawing`), coloured by time, use the same styles."""
 LEG_NAMES = ("leg 1", "leg 2")
+
+
+def animation_player_html(animation, fps: float, alt: str) -> str:
+    """matplotlib's HTML + JavaScript player of ``animation`` (a ``FuncAnimation``) at ``fps`` frames per
+    second, its frame image described by ``alt`` (the alt text of the picture on the course site, for
+    readers who do not see it).
+
+    matplotlib's player links Font Awesome (its buttons' icons) from a content delivery network; that link is
+    dropped, so the player works offline: the page's own Font Awesome draws the icons (JupyterLab ships one,
+    and so does the course site's theme)."""
+    player = animation.to_jshtml(fps=fps)
+    frame_image = '<img id="_anim_img'  # matplotlib's player template: the one image its frames are shown in
+    if frame_image not in player:
+        raise RuntimeError("matplotlib's animation player has no frame image to describe")
+    player = re.sub(r'<link rel="stylesheet"\s+href="https://[^"]*font-awesome[^"]*"\s*/?>', "", player)
+    return player.replace(frame_image, f'<img alt="{html.escape(alt)}" id="_anim_img', 1)
 
 
 def plural(n: int, word: str) -> str:
@@ -134,8 +156,8 @@ class BipedFrame:
             self.r0 = float(r0)
         if stance is not None and int(stance) % 2 != self.stance:
             self.stance = int(stance) % 2
-            self.stance_leg.set_color(LEG_COLORS[self.stance])
-            self.swing_leg.set_color(LEG_COLORS[1 - self.stance])
+            self.stance_leg.set(color=LEG_COLORS[self.stance], linestyle=LEG_LINESTYLES[self.stance])
+            self.swing_leg.set(color=LEG_COLORS[1 - self.stance], linestyle=LEG_LINESTYLES[1 - self.stance])
             if self.stance_foot is not None:
                 self.stance_foot.set_markerfacecolor(LEG_COLORS[self.stance])
         seg = segments(self.q, self.r0, self.params)
@@ -162,8 +184,9 @@ def visualize(
 ) -> BipedFrame:
     """Draw the biped in pose q [rad] with its stance foot at global x = r0 [m] (report "Visualize").
 
-    Draws the two legs in the colours of their identity (:data:`LEG_COLORS`; ``stance`` = 0: leg 1
-    stands, blue, and leg 2 swings, red; ``stance`` = 1 the other way round, as after an odd number of
+    Draws the two legs in the colours and line styles of their identity (:data:`LEG_COLORS`,
+    :data:`LEG_LINESTYLES`; ``stance`` = 0: leg 1 stands, blue and solid, and leg 2 swings, vermillion and
+    dashed; ``stance`` = 1 the other way round, as after an odd number of
     impacts), the torso (dark grey), the three point masses, a triangle under the stance foot
     (``mark_stance_foot``) and the ground line (from ``ground = (x_min, x_max)``, default r0 +- 1 m).
     ``limits``: set equal-aspect axis limits around the pose. Returns a :class:`BipedFrame`; call
@@ -178,9 +201,9 @@ def visualize(
     x_ground = ground if ground is not None else (r0 - 1.0, r0 + 1.0)
     (ground_line,) = ax.plot(x_ground, [0.0, 0.0], color=COLORS["ground"], lw=1.5, zorder=1)
     kw = dict(lw=linewidth, solid_capstyle="round", alpha=alpha, zorder=3)
-    (stance_line,) = ax.plot(*seg["stance_leg"].T, color=LEG_COLORS[stance],
+    (stance_line,) = ax.plot(*seg["stance_leg"].T, color=LEG_COLORS[stance], ls=LEG_LINESTYLES[stance],
                              label=f"stance leg ({LEG_NAMES[stance]})", **kw)
-    (swing,) = ax.plot(*seg["swing_leg"].T, color=LEG_COLORS[1 - stance],
+    (swing,) = ax.plot(*seg["swing_leg"].T, color=LEG_COLORS[1 - stance], ls=LEG_LINESTYLES[1 - stance],
                        label=f"swing leg ({LEG_NAMES[1 - stance]})", **kw)
     (torso,) = ax.plot(*seg["torso"].T, color=COLORS["torso"], label="torso", **kw)
     (masses,) = ax.plot(
@@ -309,8 +332,10 @@ class BipedAnimation:
         self.animation.save(path, writer=writer, fps=fps, dpi=dpi)
 
     def to_jshtml(self) -> str:
-        """HTML + JavaScript player (what JupyterLab shows inline)."""
-        return self.animation.to_jshtml(fps=self.fps)
+        """HTML + JavaScript player (what JupyterLab shows inline), with alt text."""
+        alt = (f"Animation of the three-link biped walking, {self.simulated_time:.2f} s in {self.num_frames} "
+               f"frames: {LEG_NAMES[0]} solid blue, {LEG_NAMES[1]} dashed vermillion, the torso grey.")
+        return animation_player_html(self.animation, self.fps, alt)
 
     def _repr_html_(self) -> str:
         return self.to_jshtml()
@@ -550,7 +575,8 @@ def _walk_legend(ax, *, footholds: bool = False, stance_marker: bool = True):
     """Legend of a walk picture: the legs by identity, the torso, the stance foot (and the footholds)."""
     from matplotlib.lines import Line2D
 
-    handles = [Line2D([], [], color=c, lw=2.5, label=name) for c, name in zip(LEG_COLORS, LEG_NAMES)]
+    handles = [Line2D([], [], color=c, ls=style, lw=2.5, label=name)
+               for c, style, name in zip(LEG_COLORS, LEG_LINESTYLES, LEG_NAMES)]
     handles.append(Line2D([], [], color=COLORS["torso"], lw=2.5, label="torso"))
     if stance_marker:
         label = "stance foot" if footholds else "stance foot (foothold)"

@@ -7,85 +7,23 @@ leaves the repository's ``docs/book/_build`` alone), and checks what a reader ge
 page for every notebook in ``notebooks/`` with the outputs of its executed cells (text and figures), the
 report-to-notebook map and the model conventions page showing ``docs/model.md``. The README's own command,
 ``BIPEDLAB_FAST=1 jupyter-book build docs/book``, executes the notebooks itself (``_config.yml``).
-Without jupyter-book installed it skips, except in CI (``CI=true``), where it fails.
+Without jupyter-book installed it skips, except in CI (``CI=true``), where it fails. The build is the
+session fixture ``book`` of ``tests/conftest.py``: the offline-site browser test (``tests/browser``) reads
+the same build.
 """
 from __future__ import annotations
 
 import html
-import os
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
-import yaml  # jupyterlab's (jupyter-events) dependency, so installed with the course
 
 from bipedlab.config import fast_mode
 
 pytestmark = pytest.mark.slow
 
 REPO = Path(__file__).resolve().parents[1]
-BOOK = REPO / "docs" / "book"
-BUILD_TIMEOUT = 600  # [s]; the build alone, without executing: about a minute on a loaded 2-core machine
-
-
-def _in_ci() -> bool:
-    return os.environ.get("CI", "").strip().lower() in {"true", "1", "yes"}
-
-
-def _book_source(executed: dict[str, Path], root: Path) -> Path:
-    """A copy of the repository made of links, whose ``docs/book/notebooks`` holds the executed notebooks.
-
-    Everything else is a link to the repository, so the book's relative paths (``../../README.md``,
-    ``../model.md``, ``../walk.png``) resolve as in the repository; ``_config.yml`` is the book's own
-    with the execution switched off.
-    """
-    def mirror(source: Path, target: Path, real: set[str]) -> None:
-        target.mkdir(parents=True)
-        for entry in source.iterdir():
-            if entry.name not in real | {".git", "build", "_build"}:
-                (target / entry.name).symlink_to(entry)
-
-    mirror(REPO, root, {"docs"})
-    mirror(REPO / "docs", root / "docs", {"book"})
-    book = root / "docs" / "book"
-    mirror(BOOK, book, {"notebooks", "_config.yml"})
-    (book / "notebooks").mkdir()
-    for name, path in executed.items():
-        (book / "notebooks" / name).symlink_to(path)
-    config = yaml.safe_load((BOOK / "_config.yml").read_text(encoding="utf-8"))
-    config["execute"]["execute_notebooks"] = "off"
-    (book / "_config.yml").write_text(yaml.safe_dump(config, sort_keys=False), encoding="utf-8")
-    return book
-
-
-@pytest.fixture(scope="module")
-def book(tmp_path_factory, notebook_runner):
-    try:
-        import jupyter_book  # noqa: F401
-    except ImportError:
-        reason = "the book build needs jupyter-book 1.x (python -m pip install -r environment.txt)"
-        if _in_ci():
-            pytest.fail(reason + " -- CI=true, so this is an error")
-        pytest.skip(reason)
-    runs = [notebook_runner.result(path) for path in sorted((REPO / "notebooks").glob("*.ipynb"))]
-    failed = [run.source.name for run in runs if run.error is not None]
-    if failed:
-        pytest.fail(f"no book without the notebooks: {', '.join(failed)} failed (see their own tests)")
-    work = tmp_path_factory.mktemp("book")
-    source = _book_source({run.source.name: run.executed for run in runs}, work / "source")
-    out = work / "out"
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(REPO), os.environ.get("PYTHONPATH")])))
-    # the console script `jupyter-book`, run with this interpreter
-    cmd = [sys.executable, "-c", "from jupyter_book.cli.main import main; main()",
-           "build", str(source), "--path-output", str(out)]
-    done = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=BUILD_TIMEOUT,
-                          stdin=subprocess.DEVNULL)
-    log = done.stdout + done.stderr
-    (work / "build.log").write_text(log)
-    assert done.returncode == 0, f"jupyter-book build failed ({done.returncode}):\n{log[-6000:]}"
-    return out / "_build" / "html", log
 
 
 def _page(html_dir: Path, name: str) -> str:
@@ -148,3 +86,16 @@ def test_report_map_and_model_conventions_pages(book):
     assert headings, "docs/model.md has no heading"
     plain = [re.sub(r"[`*_$\\]", "", h) for h in headings[:3]]
     assert all(h.split()[0] in model for h in plain), f"model.html does not show docs/model.md ({plain})"
+
+
+def test_every_image_of_the_site_has_alt_text(book):
+    """Every <img> of every page describes its picture (notebook figures: the cell metadata
+    ``mystnb.image.alt``; the walk animations: :func:`bipedlab.viz.animation_player_html`)."""
+    pages = sorted(book.html.rglob("*.html"))
+    images = {page.relative_to(book.html): re.findall(r"<img\b[^>]*>", page.read_text(encoding="utf-8"))
+              for page in pages}
+    assert sum(map(len, images.values())) >= 20
+    no_alt = [(str(page), tag[:120]) for page, tags in images.items() for tag in tags
+              if not re.search(r'\balt="[^"]*\S[^"]*"', tag)]
+    assert no_alt == []
+

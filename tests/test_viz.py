@@ -1,5 +1,6 @@
 """bipedlab.viz: frames match the kinematics, animation timing, GIF output, time plots."""
 import math
+import re
 
 import matplotlib
 
@@ -179,6 +180,31 @@ def test_legs_keep_their_colours_through_impacts(walk):
     assert frame.stance_leg.get_color() == leg1
 
 
+def test_the_legs_differ_in_line_style_not_only_in_hue(walk):
+    """Colour-blind readers (and grey-scale prints) tell the legs apart by their line style, which follows
+    the leg through the impacts as its colour does."""
+    anim = viz.animate(walk, skip=10)
+    frame = anim.frame
+    _frame_in_step(anim, walk, 0)
+    leg1, leg2 = frame.stance_leg.get_linestyle(), frame.swing_leg.get_linestyle()
+    assert {leg1, leg2} == {"-", "--"}
+    _frame_in_step(anim, walk, 1)
+    assert (frame.stance_leg.get_linestyle(), frame.swing_leg.get_linestyle()) == (leg2, leg1)
+    key = {text.get_text(): handle.get_linestyle() for text, handle in
+           zip(anim.frame.ax.get_legend().get_texts(), anim.frame.ax.get_legend().legend_handles)}
+    assert key["leg 1"] == leg1 and key["leg 2"] == leg2
+
+
+def test_the_gain_panels_strip_draws_the_legs_in_two_line_styles():
+    from bipedlab.widgets.gains import StripArtists
+
+    fig, ax = plt.subplots()
+    strip = StripArtists(ax)
+    styles = [tuple(map(str, collection.get_linestyle())) for collection in strip.legs]
+    assert len(set(styles)) == 2, styles
+    plt.close(fig)
+
+
 def _marked_stance_foot(ax):
     return [ln for ln in ax.get_lines() if ln.get_marker() == "^" and len(ln.get_xdata()) == 1]
 
@@ -220,7 +246,7 @@ def test_strip_colours_legs_and_footholds_by_identity(walk):
     first = next(t for t in triangles if np.isclose(t.get_xdata()[0], feet[0]))
     np.testing.assert_allclose(first.get_xdata(), feet[0::2])  # leg 1 stands on steps 1, 3, 5, ...
     legs = {ln.get_color() for ln in ax.get_lines()
-            if ln.get_linestyle() == "-" and ln.get_color() not in (viz.COLORS["torso"], viz.COLORS["ground"])}
+            if ln.get_marker() == "None" and ln.get_color() not in (viz.COLORS["torso"], viz.COLORS["ground"])}
     assert legs == {first.get_color(), next(t for t in triangles if t is not first).get_color()}
 
 
@@ -245,3 +271,17 @@ def test_poses_coloured_by_time_get_a_colour_bar_and_the_dashed_leg_a_key():
     key = {text.get_text(): handle.get_linestyle() for text, handle in
            zip(ax.get_legend().get_texts(), ax.get_legend().legend_handles)}
     assert key["leg 1"] == "-" and key["leg 2"] == "--" and "torso" in key
+
+
+def test_the_animation_player_describes_its_picture():
+    """The course site shows the player's frame image: it carries alt text for readers who do not see it."""
+    from matplotlib.animation import FuncAnimation
+
+    fig, ax = plt.subplots(figsize=(1, 1), dpi=20)
+    (line,) = ax.plot([0, 1], [0, 1])
+    animation = FuncAnimation(fig, lambda i: (line,), frames=2)
+    player = viz.animation_player_html(animation, 10.0, 'two "frames" of a line')
+    plt.close(fig)
+    images = re.findall(r"<img[^>]*>", player)
+    assert len(images) == 1 and 'alt="two &quot;frames&quot; of a line"' in images[0]
+    assert "https://" not in player  # matplotlib's Font Awesome link: the player works offline

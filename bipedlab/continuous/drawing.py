@@ -9,9 +9,8 @@ import numpy as np
 from bipedlab.continuous.numeric import forward_kinematics
 from bipedlab.continuous.params import ContinuousParams, continuous_params
 from bipedlab.continuous.state import full_state
+from bipedlab.viz import LEG_LINESTYLES
 
-LEG_STYLES = ("-", "--")
-"""Line styles of legs 1 and 2 in :func:`draw` (the poses' colour is time in :func:`draw_frames`)."""
 
 
 def draw(ax, x, params: ContinuousParams | None = None, color: str = "tab:blue", alpha: float = 1.0,
@@ -21,7 +20,7 @@ def draw(ax, x, params: ContinuousParams | None = None, color: str = "tab:blue",
     p = continuous_params(params)
     x = full_state(x, p)
     pts = forward_kinematics(x[:5], p, x[10:12])
-    for foot, style in zip((pts.foot1, pts.foot2), LEG_STYLES):
+    for foot, style in zip((pts.foot1, pts.foot2), LEG_LINESTYLES):
         ax.plot([pts.hip[0], foot[0]], [pts.hip[1], foot[1]], style, color=color, alpha=alpha, lw=2)
     ax.plot([pts.hip[0], pts.torso_tip[0]], [pts.hip[1], pts.torso_tip[1]], "-", color=color, alpha=alpha,
             lw=3, label=label)
@@ -53,6 +52,6 @@ def draw_frames(ax, t, x, params: ContinuousParams | None = None, every: float =
     ax.set_xlabel("x [m]")
     ax.set_ylabel("z [m]")
     time_colorbar(ax, t[idx[0]], t[idx[-1]], cmap)
-    key = [Line2D([], [], color="0.35", ls=style, lw=2, label=f"leg {i + 1}") for i, style in enumerate(LEG_STYLES)]
+    key = [Line2D([], [], color="0.35", ls=style, lw=2, label=f"leg {i + 1}") for i, style in enumerate(LEG_LINESTYLES)]
     ax.legend(handles=key + [Line2D([], [], color="0.35", lw=3, label="torso")], loc="upper right", fontsize=8,
               ncol=3, framealpha=0.9)

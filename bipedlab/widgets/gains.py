@@ -37,7 +37,7 @@ from bipedlab.optimization.pd_objective import GaitObjective, GaitParameters
 from bipedlab.optimization.scoring import PENALTY
 from bipedlab.simulation.hybrid import Solution
 from bipedlab.simulation.hybrid import simulate
-from bipedlab.viz import COLORS, LEG_COLORS, LEG_NAMES, plural
+from bipedlab.viz import COLORS, LEG_COLORS, LEG_LINESTYLES, LEG_NAMES, plural
 from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter, grid_limits,
                                        panel_image, png_bytes, readout_html, two_row_figure)
 
@@ -136,7 +136,7 @@ class StripArtists:
         self.ax, self.max_poses, self.sticky = ax, int(max_poses), sticky
         self._xlim = None
         kw = dict(linewidths=linewidth, capstyle="round", zorder=3)
-        self.legs = [LineCollection([], **kw) for _ in LEG_COLORS]
+        self.legs = [LineCollection([], linestyles=style, **kw) for style in LEG_LINESTYLES]
         self.torso = LineCollection([], **kw)
         for collection in (*self.legs, self.torso):
             ax.add_collection(collection)
@@ -147,7 +147,8 @@ class StripArtists:
         ax.set_xlabel("x [m]")
         ax.set_ylabel("z [m]")
         if legend:
-            handles = [Line2D([], [], color=c, lw=2, label=name) for c, name in zip(LEG_COLORS, LEG_NAMES)]
+            handles = [Line2D([], [], color=c, ls=style, lw=2, label=name)
+                       for c, style, name in zip(LEG_COLORS, LEG_LINESTYLES, LEG_NAMES)]
             handles += [Line2D([], [], color=COLORS["torso"], lw=2, label="torso"),
                         Line2D([], [], marker="^", color="0.5", mec="k", mew=0.5, ls="", label="stance foot")]
             ax.legend(handles=handles, loc="upper left", fontsize=7, ncol=4, framealpha=1.0,

@@ -27,7 +27,7 @@ from bipedlab.continuous.params import DEFAULT_CONTINUOUS_PARAMS, ContinuousPara
 from bipedlab.continuous.plant import ContinuousSolution, simulate_continuous, standing_state
 from bipedlab.continuous.state import NX
 from bipedlab.continuous.touchdown import loaded_feet
-from bipedlab.viz import COLORS, LEG_COLORS, LEG_NAMES, plural
+from bipedlab.viz import COLORS, LEG_COLORS, LEG_LINESTYLES, LEG_NAMES, animation_player_html, plural
 from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter,
                                        panel_image, readout_html, two_row_figure)
 
@@ -52,8 +52,8 @@ class RobotArtists:
 
     def __init__(self, ax, params: ContinuousParams, *, linewidth: float = 2.5):
         self.ax, self.params = ax, params
-        self.legs = [ax.plot([], [], color=c, lw=linewidth, solid_capstyle="round", label=n)[0]
-                     for c, n in zip(LEG_COLORS, LEG_NAMES)]
+        self.legs = [ax.plot([], [], color=c, ls=style, lw=linewidth, solid_capstyle="round", label=n)[0]
+                     for c, style, n in zip(LEG_COLORS, LEG_LINESTYLES, LEG_NAMES)]
         self.torso = ax.plot([], [], color=COLORS["torso"], lw=linewidth + 0.5, label="torso")[0]
         self.masses = ax.plot([], [], "o", color=COLORS["mass"], mec="k", mew=0.8, ms=6, zorder=4)[0]
         self.feet = [ax.plot([], [], "^", ms=9, mfc=c, mec="k", mew=0.8, zorder=5)[0] for c in LEG_COLORS]
@@ -91,8 +91,10 @@ class RunAnimation:
         return len(self.frame_indices)
 
     def to_jshtml(self) -> str:
-        """HTML + JavaScript player (what JupyterLab shows inline)."""
-        return self.animation.to_jshtml(fps=1000.0 / self.interval_ms)
+        """HTML + JavaScript player (what JupyterLab shows inline), with alt text."""
+        alt = (f"Animation of the continuous-model robot walking, {self.simulated_time:.2f} s in {self.num_frames} "
+               f"frames: {LEG_NAMES[0]} solid blue, {LEG_NAMES[1]} dashed vermillion, the torso grey.")
+        return animation_player_html(self.animation, 1000.0 / self.interval_ms, alt)
 
     def _repr_html_(self) -> str:
         return self.to_jshtml()
@@ -350,7 +352,8 @@ class GalleryFigure:
         from matplotlib.collections import LineCollection
 
         self.figure, self.ax_strip, self.ax_feet = two_row_figure(figsize, dpi)
-        self.legs = [LineCollection([], colors=c, linewidths=1.4, alpha=0.85) for c in LEG_COLORS]
+        self.legs = [LineCollection([], colors=c, linestyles=style, linewidths=1.4, alpha=0.85)
+                     for c, style in zip(LEG_COLORS, LEG_LINESTYLES)]
         self.torso = LineCollection([], colors=COLORS["torso"], linewidths=1.6, alpha=0.85)
         for collection in (*self.legs, self.torso):
             self.ax_strip.add_collection(collection)

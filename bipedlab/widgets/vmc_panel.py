@@ -30,7 +30,7 @@ from bipedlab.simulation.hybrid import COURSE_Q0
 from bipedlab.simulation.hybrid import simulate
 from bipedlab.simulation.inputs import Push
 from bipedlab.simulation.results import Solution
-from bipedlab.viz import plural
+from bipedlab.viz import COLORS, plural
 from bipedlab.widgets.gains import StripArtists
 from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter, grid_limits,
                                        panel_image, png_bytes, readout_html, two_row_figure)
@@ -75,8 +75,8 @@ class VMCView:
         return self.png_bytes
 
 
-TORQUE_COLORS = ("#1f5fa8", "#d1495b")
-PUSH_COLOR = "#f2a541"
+TORQUE_COLORS = (COLORS["stance"], COLORS["swing"])
+PUSH_COLOR = COLORS["mass"]
 STRIP_POSES = 14
 
 

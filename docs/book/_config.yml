@@ -13,7 +13,7 @@ author: the bipedlab contributors
 copyright: "2026"
 logo: ""
 only_build_toc_files: true
-exclude_patterns: [_build, "**/.ipynb_checkpoints", "**/__pycache__"]
+exclude_patterns: [_build, node_modules, "**/.ipynb_checkpoints", "**/__pycache__"]
 
 execute:
   execute_notebooks: cache
@@ -36,7 +36,12 @@ launch_buttons:
   colab_url: ""
   thebe: false
 
+# The site works offline: MathJax and the widgets' embed manager are served from its own _static/npm/,
+# installed from the npm registry at the versions pinned in package.json / package-lock.json beside this
+# file (`npm ci --prefix docs/book`, once). The extension bipedlab.course.book_site copies them into the site
+# and sets `mathjax_path` and `nb_ipywidgets_js` to them; it also warns about a figure without alt text.
 sphinx:
+  extra_extensions: [bipedlab.course.book_site]
   config:
     nb_merge_streams: true          # one block per stream (the optimisers' progress lines)
     html_show_sourcelink: false
