@@ -39,6 +39,13 @@ VENDORED = (
 """What the site serves, as paths inside ``node_modules``: files, or folders copied whole (a trailing
 ``/`` copies only the folder's font files, not its other bundles and source maps)."""
 
+REQUIRE_CONFIG = "widgets-require-config.js"
+"""Written by this extension into the site's ``_static``, between require.js and the widget manager."""
+REQUIRE_CONFIG_SOURCE = f"""// Written by bipedlab.course.book_site. require.js resolves the widget manager's modules, and with them
+// the URLs of its icon fonts, against its base URL: the site's _static/{VENDOR_DIR}/, not the page's folder.
+requirejs.config({{baseUrl: new URL("{VENDOR_DIR}/", document.currentScript.src).href}});
+"""
+
 FONT_SUFFIXES = (".woff2", ".woff", ".ttf", ".eot", ".svg")
 
 INSTALL_HINT = "npm ci --prefix docs/book"
@@ -59,8 +66,10 @@ def require_assets(modules: Path) -> None:
 
 
 def copy_assets(modules: Path, static_dir: Path) -> None:
-    """Copy every entry of :data:`VENDORED` from ``modules`` into ``static_dir/npm``."""
+    """Copy every entry of :data:`VENDORED` from ``modules`` into ``static_dir/npm``, and write
+    :data:`REQUIRE_CONFIG` into ``static_dir``."""
     require_assets(modules)
+    (static_dir / REQUIRE_CONFIG).write_text(REQUIRE_CONFIG_SOURCE, encoding="utf-8")
     for entry in VENDORED:
         source, target = modules / entry, static_dir / VENDOR_DIR / entry
         if entry.endswith("/"):
@@ -77,7 +86,8 @@ def copy_assets(modules: Path, static_dir: Path) -> None:
 def _point_at_the_assets(app, config) -> None:
     require_assets(node_modules(app.srcdir))  # fail before the long part of the build, not after it
     config.mathjax_path = f"{VENDOR_DIR}/{MATHJAX}"  # relative: Sphinx resolves it in the site's _static
-    config.nb_ipywidgets_js = {f"{VENDOR_DIR}/{REQUIREJS}": {}, f"{VENDOR_DIR}/{WIDGET_MANAGER}": {}}
+    config.nb_ipywidgets_js = {f"{VENDOR_DIR}/{REQUIREJS}": {}, REQUIRE_CONFIG: {},
+                               f"{VENDOR_DIR}/{WIDGET_MANAGER}": {}}  # in this order on every page with widgets
 
 
 def _warn_about_figures_without_alt(app, doctree, docname) -> None:
