@@ -12,7 +12,6 @@ from bipedlab.continuous.state import full_state
 from bipedlab.viz import LEG_LINESTYLES
 
 
-
 def draw(ax, x, params: ContinuousParams | None = None, color: str = "tab:blue", alpha: float = 1.0,
          label: str | None = None):
     """Draw the robot of state ``x`` (length 10 or 12) on matplotlib axes: legs 1 (solid) and 2 (dashed),
