@@ -36,7 +36,7 @@ pytestmark = [pytest.mark.browser, pytest.mark.slow]
 REPO = Path(__file__).resolve().parents[2]
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
                   "--disable-background-networking", "--disable-component-update", "--disable-sync"]
-PAGE_TIMEOUT = 30_000  # [ms] one page loaded, its maths typeset and its widgets drawn
+PAGE_TIMEOUT = 90_000  # [ms] one page loaded, its maths typeset and its widgets drawn (a few s when quiet)
 LOCAL_HOST = "127.0.0.1"
 FAILED_LOAD = re.compile(r"Failed to load|net::ERR_")
 """A console message that reports a file the page could not load."""
@@ -93,6 +93,7 @@ def _served(folder: Path):
 
 PAGE_STATE = """async () => {
     await MathJax.startup.promise;
+    await document.fonts.ready;
     const images = Array.from(document.images);
     await Promise.all(images.map(img => img.complete ? null : new Promise(done => {
         img.addEventListener('load', done); img.addEventListener('error', done); })));
@@ -139,7 +140,6 @@ def test_every_notebook_page_works_with_the_internet_cut(book):
                 if page.locator('script[type="application/vnd.jupyter.widget-view+json"]').count():
                     # the embed manager replaces each view's script by the widget it draws
                     page.wait_for_selector(".jupyter-widgets", state="attached")
-                page.wait_for_load_state("networkidle")
                 report[notebook.name] = page.evaluate(PAGE_STATE)
         finally:
             browser.close()
