@@ -170,3 +170,45 @@ def finite_result(value, what: str, **inputs):
         given = ", ".join(f"{k}={np.asarray(v).tolist()}" for k, v in inputs.items())
         raise ValueError(f"{what} overflowed (non-finite result) for {given}: the inputs are too large")
     return value
+
+
+MEMORY_LIMIT = 2 << 30
+"""[bytes] The most an entry point may allocate for one request (its grid, its samples): 2 GiB."""
+BISECTION_MAX_ROUNDS = 200
+"""A bisection stops after this many rounds whatever its tolerance (each round at least halves the bracket)."""
+
+
+def byte_text(size: float) -> str:
+    """A byte count in binary units: ``44 TiB``, ``1.5 GiB``, ``96 KiB``."""
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if size < 1024 or unit == "PiB":
+            return f"{size:.3g} {unit}"
+        size /= 1024
+    return f"{size:.3g} PiB"  # pragma: no cover - the loop returns
+
+
+def memory_budget(count, bytes_each: int, what: str, *, limit: int = MEMORY_LIMIT) -> None:
+    """Refuse, before anything is allocated, a request of ``count`` items of ``bytes_each`` bytes that needs
+    more than ``limit`` bytes: a ValueError naming ``what`` (the argument and its size), the need and the limit."""
+    need = float(count) * float(bytes_each)
+    if need > limit:
+        raise ValueError(f"{what} would need {byte_text(need)} of memory, over the limit of {byte_text(limit)}: "
+                         "ask for fewer points")
+
+
+def bisection_tolerance(tol: float, low: float, high: float) -> float:
+    """The tolerance a bisection of [low, high] can reach: ``tol``, but no finer than four float spacings of
+    the bracket's larger end (below that the midpoint equals an end and the bisection would never stop)."""
+    return max(float(tol), 4.0 * float(np.spacing(max(abs(low), abs(high)))))
+
+
+def real_sequence(value, name: str, *, min_size: int = 1, max_size: int, **limits) -> list[float]:
+    """``value`` as a list of floats, each checked by :func:`real_number` with ``limits`` (named
+    ``name[i]``): a TypeError for a single number, a string or a non-sequence, a ValueError for a length
+    outside [min_size, max_size]."""
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or not hasattr(value, "__iter__") or (
+            isinstance(value, np.ndarray) and value.ndim != 1):
+        raise TypeError(f"{name} must be a sequence of {min_size} to {max_size} real numbers, {_got(value, True)}")
+    if not min_size <= len(value) <= max_size:
+        raise ValueError(f"{name} must hold {min_size} to {max_size} numbers, got {len(value)}")
+    return [real_number(v, f"{name}[{i}]", **limits) for i, v in enumerate(value)]

@@ -50,8 +50,9 @@ import numpy as np
 from scipy.optimize import brentq
 
 from bipedlab.params import params_or_default
-from bipedlab.validation import as_vector, choice, integer, positive_int, real_number
-from bipedlab.simulation.batch import simulate_many
+from bipedlab.validation import (
+    as_vector, choice, instance, integer, memory_budget, positive_int, real_number)
+from bipedlab.simulation.batch import check_workers, simulate_many
 from bipedlab.controllers import VirtualConstraintPD
 from bipedlab.three_link.impact import impact_map
 from bipedlab.params import BipedParams
@@ -62,7 +63,7 @@ from bipedlab.simulation.hybrid import COURSE_Q0
 from bipedlab.simulation.hybrid import StopReason
 from bipedlab.three_link.rules import has_fallen
 from bipedlab.simulation.hybrid import impact_event_value
-from bipedlab.simulation.hybrid import simulate
+from bipedlab.simulation.hybrid import check_controller, check_num_steps, check_rules, simulate
 from bipedlab.simulation.inputs import STATE_NAMES
 
 SECTION_COORDINATES = ("q1", "q3", "dq1", "dq2", "dq3")
@@ -76,6 +77,18 @@ PRECISE_RULES = replace(COURSE_RULES, rtol=1e-10, atol=1e-11)
 map, such as the VMC's, whose integration noise at the course tolerance hides the effect of a difference step."""
 
 FD_STEP = 1e-3  # difference step of the Jacobian [rad, rad/s]; see the module docstring
+MAX_FD_STEP = 0.1
+"""[rad, rad/s] Largest difference step accepted (beyond it the 'derivative' spans a different gait)."""
+MAX_IMPACTS = 20
+"""Longest gait period, in impacts, a return map is taken over."""
+MAX_WARMUP_STEPS = 1000
+MAX_ITERATIONS = 200
+"""Most Newton / fixed-point iterations (each one costs 2 n + 1 walks of ``impacts`` steps)."""
+MAX_BASIN_RESOLUTION = 501
+"""Most grid points per coordinate of :func:`basin_of_attraction`."""
+BASIN_BYTES_PER_START = 6 * 8 + 8 + 512
+"""[bytes] What one start of :func:`basin_of_attraction` holds (its state, outcome and metrics, before the
+steps' own arrays): the basis of its memory estimate."""
 
 
 class ReturnMapError(ValueError):
@@ -94,6 +107,7 @@ def section_q2(q1: float, q3: float = 0.0, params: BipedParams | None = None) ->
     """
     p = params_or_default(params)
     q1 = real_number(q1, "q1 (post-impact stance angle)", above=-np.pi / 2, below=np.pi / 2, unit="rad")
+    q3 = real_number(q3, "q3 (torso angle)", unit="rad")
 
     def event(a):
         return float(impact_event_value(np.array([a, q1, q3]), p))
@@ -106,7 +120,7 @@ def section_q2(q1: float, q3: float = 0.0, params: BipedParams | None = None) ->
 
 def lift(x, params: BipedParams | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(q, dq) on the post-impact section for the section coordinates x = (q1, q3, dq1, dq2, dq3)."""
-    x = as_vector(x, len(SECTION_COORDINATES), "x")
+    x = as_vector(x, len(SECTION_COORDINATES), f"x {SECTION_COORDINATES}")
     q = np.array([x[0], section_q2(x[0], x[1], params), x[1]])
     return q, x[2:5].copy()
 
@@ -141,22 +155,41 @@ class ReturnMap:
     rules: HybridRules = COURSE_RULES
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "impacts", positive_int(self.impacts, "ReturnMap.impacts"))
+        check_controller(self.controller)
+        params_or_default(self.params)
+        object.__setattr__(self, "workers", check_workers(self.workers))
+        object.__setattr__(self, "impacts", positive_int(self.impacts, "ReturnMap.impacts", high=MAX_IMPACTS))
+        check_rules(self.rules)
 
     def __call__(self, x) -> np.ndarray:
         return self.many(np.atleast_2d(np.asarray(x, dtype=float)))[0]
 
     def states(self, xs) -> tuple[np.ndarray, np.ndarray]:
-        """Full initial states (q, dq), each (n, 3), of the section points xs."""
+        """Full initial states (q, dq), each (n, 3), of the section points xs; a :class:`ReturnMapError` for
+        a point with no post-impact configuration or one that has already fallen."""
         xs = np.atleast_2d(np.asarray(xs, dtype=float))
-        lifted = [lift(x, self.params) for x in xs]
+        p = params_or_default(self.params)
+        lifted = []
+        for x in xs:
+            try:
+                q, dq = lift(x, p)
+            except ValueError as exc:
+                raise ReturnMapError(f"the section point x = {np.round(x, 6).tolist()} has no post-impact "
+                                     f"configuration: {exc}") from None
+            if has_fallen(q, p, self.rules):
+                raise ReturnMapError(f"the section point x = {np.round(x, 6).tolist()} is a fallen configuration "
+                                     f"(q = {np.round(q, 6).tolist()})")
+            lifted.append((q, dq))
         return np.array([q for q, _ in lifted]), np.array([dq for _, dq in lifted])
 
     def steps(self, xs):
         """The Solutions of ``impacts`` steps from the section points xs."""
         q0s, dq0s = self.states(xs)
-        return simulate_many(q0s, dq0s, self.controller, int(self.impacts), self.params,
-                             workers=self.workers, rules=self.rules).solutions
+        try:
+            return simulate_many(q0s, dq0s, self.controller, int(self.impacts), self.params,
+                                 workers=self.workers, rules=self.rules).solutions
+        except ValueError as exc:  # a start the simulation refuses (the swing foot under the ground, ...)
+            raise ReturnMapError(f"no step from the section points: {exc}") from None
 
     def many(self, xs) -> np.ndarray:
         out = []
@@ -178,12 +211,23 @@ def _batched(func) -> Callable[[np.ndarray], np.ndarray]:
 
 def jacobian(func, x, step: float = FD_STEP) -> np.ndarray:
     """dP/dx at x by central differences (one batch of 2 n + 1 evaluations; the centre is unused)."""
-    x = np.asarray(x, dtype=float)
-    step = real_number(step, "step", above=0.0)
+    x = as_vector(x, np.size(x), "x")
+    step = real_number(step, "step", above=0.0, high=MAX_FD_STEP)
     n = len(x)
     pts = np.vstack([x + step * e for e in np.eye(n)] + [x - step * e for e in np.eye(n)])
-    values = _batched(func)(pts)
+    values = _finite_images(_batched(func), pts)
     return ((values[:n] - values[n:]) / (2 * step)).T
+
+
+def _finite_images(many, points) -> np.ndarray:
+    """P at a batch of points; a :class:`ReturnMapError` when an image is not finite (never a silent NaN)."""
+    values = np.asarray(many(points), dtype=float)
+    bad = ~np.all(np.isfinite(values), axis=-1) if values.ndim == 2 else np.array([True])
+    if values.shape != np.shape(points) or np.any(bad):
+        at = np.asarray(points)[int(np.argmax(bad))] if values.shape == np.shape(points) else np.asarray(points)[0]
+        raise ReturnMapError(f"the map has no finite image of the shape of its argument at x = "
+                             f"{np.round(at, 6).tolist()}")
+    return values
 
 
 @dataclass(frozen=True)
@@ -200,6 +244,7 @@ class LimitCycle:
     iterations : Newton iterations taken
     residual : max |P(x*) - x*| at the returned point
     converged : residual <= the tolerance asked for
+    message : how the search ended, in words (why it stopped when it did not converge)
     q, dq : the full post-impact state of the gait [rad, rad/s] (None for a generic map)
     step_duration, step_length : of the periodic step [s], [m] (None for a generic map); for a cycle of
         several impacts, the cycle's duration and the sum of its step lengths (its hip advance)
@@ -214,6 +259,7 @@ class LimitCycle:
     iterations: int
     residual: float
     converged: bool
+    message: str = ""
     q: np.ndarray | None = None
     dq: np.ndarray | None = None
     step_duration: float | None = None
@@ -252,51 +298,76 @@ def find_fixed_point(
     smooth at the scale of a difference step (the VMC's three-impact map, whose scuff impacts and
     bang-bang torques make the finite-difference Jacobian depend on the step; notebook 06).
 
-    Either way the eigenvalues come from J (central differences, ``step``) at the returned point.
+    Either way the eigenvalues come from J (central differences, ``step``) at the returned point. A map that
+    is undefined at x0 (:class:`ReturnMapError`: no impact, a non-finite image) raises, naming x0; an
+    iterate that leaves the map's domain later ends the search at the best point so far, ``converged``
+    False and the reason in ``message``.
     """
     choice(method, "method", FIXED_POINT_METHODS)
-    max_iterations = integer(max_iterations, "max_iterations", low=0)
+    max_iterations = integer(max_iterations, "max_iterations", low=0, high=MAX_ITERATIONS)
     tol = real_number(tol, "tol", above=0.0)
+    step = real_number(step, "step", above=0.0, high=MAX_FD_STEP)
     x = as_vector(x0, np.size(x0), "x0")
+    x_start = x
     many = _batched(func)
     n = len(x)
     iterations = 0
-    best_x, best_r = x, np.inf
-    if method == "iteration":
-        while True:
-            image = many(x[None, :])[0]
-            res = float(np.max(np.abs(image - x)))
-            if res < best_r:
-                best_x, best_r = x, res
-            if res <= tol or iterations >= max_iterations:
-                break
-            x = image
-            iterations += 1
-        best_J = jacobian(func, best_x, step)
-    while method == "newton":
-        J = jacobian(func, x, step)
-        r = many(x[None, :])[0] - x
-        res = float(np.max(np.abs(r)))
-        if res < best_r:
-            best_x, best_r, best_J = x, res, J
-        if res <= tol or iterations >= max_iterations:
-            break
-        dx = np.linalg.solve(J - np.eye(n), -r)
-        x = x + dx
-        iterations += 1
-        if float(np.max(np.abs(dx))) < tol / 10:
-            # the step is below the map's noise: evaluate once more and stop
-            r = many(x[None, :])[0] - x
+    best_x, best_r, best_J = x, np.inf, None
+    stopped = ""
+    try:
+        if method == "iteration":
+            while True:
+                image = _finite_images(many, x[None, :])[0]
+                res = float(np.max(np.abs(image - x)))
+                if res < best_r:
+                    best_x, best_r = x, res
+                if res <= tol or iterations >= max_iterations:
+                    break
+                x = image
+                iterations += 1
+            best_J = jacobian(func, best_x, step)
+        while method == "newton":
+            J = jacobian(func, x, step)
+            r = _finite_images(many, x[None, :])[0] - x
             res = float(np.max(np.abs(r)))
             if res < best_r:
-                best_x, best_r, best_J = x, res, jacobian(func, x, step)
-            break
+                best_x, best_r, best_J = x, res, J
+            if res <= tol or iterations >= max_iterations:
+                break
+            try:
+                dx = np.linalg.solve(J - np.eye(n), -r)
+            except np.linalg.LinAlgError:
+                stopped = f"J - I is singular at iteration {iterations} (a multiplier equal to 1)"
+                break
+            x = x + dx
+            iterations += 1
+            if float(np.max(np.abs(dx))) < tol / 10:
+                # the step is below the map's noise: evaluate once more and stop
+                r = _finite_images(many, x[None, :])[0] - x
+                res = float(np.max(np.abs(r)))
+                if res < best_r:
+                    best_x, best_r, best_J = x, res, jacobian(func, x, step)
+                break
+    except ReturnMapError as exc:
+        if best_J is None and np.isfinite(best_r):  # method "iteration": J at the best point reached
+            try:
+                best_J = jacobian(func, best_x, step)
+            except ReturnMapError:
+                pass
+        if best_J is None:  # nothing usable was evaluated: the start itself is the problem
+            raise ReturnMapError(f"x0 = {np.round(x_start, 6).tolist()} is no start for the fixed-point search: "
+                                 f"{exc}") from None
+        stopped = f"iteration {iterations} left the map's domain ({exc})"
+    converged = bool(best_r <= tol)
+    message = ("converged" if converged else
+               f"not converged: {stopped}; returned the best point found" if stopped else
+               f"not converged: residual {best_r:.3g} > tol {tol:g} after {iterations} iterations")
     eig = np.linalg.eigvals(best_J)
     eig = eig[np.argsort(-np.abs(eig), kind="stable")]
     radius = float(np.max(np.abs(eig)))
     return LimitCycle(
         fixed_point=best_x, eigenvalues=eig, jacobian=best_J, stable=bool(radius < 1.0),
-        spectral_radius=radius, iterations=iterations, residual=best_r, converged=bool(best_r <= tol),
+        spectral_radius=radius, iterations=iterations, residual=best_r, converged=converged, message=message,
     )
 
 
@@ -310,7 +381,8 @@ def gait_start(controller=None, params: BipedParams | None = None, warmup_steps:
     stance leg trails behind the hip (q2 > 0), as the section requires.
     """
     controller = VirtualConstraintPD() if controller is None else controller
-    impacts = ReturnMap(controller, params, impacts=impacts).impacts  # validates impacts
+    warmup_steps = integer(warmup_steps, "warmup_steps", low=0, high=MAX_WARMUP_STEPS)
+    impacts = ReturnMap(controller, params, impacts=impacts, rules=rules).impacts  # validates the rest
     solution = simulate(COURSE_Q0, COURSE_DQ0, controller, warmup_steps + impacts + 1, params, rules=rules)
     if solution.num_impacts < warmup_steps + impacts:
         raise ReturnMapError(f"the course start does not walk {warmup_steps + impacts} steps with this "
@@ -347,14 +419,25 @@ def limit_cycle(
     controller = VirtualConstraintPD() if controller is None else controller
     p = params_or_default(params)
     P = ReturnMap(controller, p, workers, impacts, rules)
-    x0 = (gait_start(controller, p, warmup_steps, P.impacts, rules) if x0 is None
-          else as_vector(x0, len(SECTION_COORDINATES), "x0"))
+    warmup_steps = integer(warmup_steps, "warmup_steps", low=0, high=MAX_WARMUP_STEPS)
+    choice(method, "method", FIXED_POINT_METHODS)
+    real_number(step, "step", above=0.0, high=MAX_FD_STEP)
+    real_number(tol, "tol", above=0.0)
+    integer(max_iterations, "max_iterations", low=0, high=MAX_ITERATIONS)
+    if x0 is None:
+        x0 = gait_start(controller, p, warmup_steps, P.impacts, rules)
+    else:
+        x0 = as_vector(x0, len(SECTION_COORDINATES), f"x0 {SECTION_COORDINATES}")
+        try:
+            P.states(x0)
+        except ReturnMapError as exc:
+            raise ValueError(f"x0 = {x0.tolist()} is no start on the post-impact section: {exc}") from None
     cycle = find_fixed_point(P, x0, step=step, tol=tol, max_iterations=max_iterations, method=method)
     q, dq = lift(cycle.fixed_point, p)
     steps = P.steps(cycle.fixed_point[None, :])[0].steps
     return LimitCycle(
         **{k: getattr(cycle, k) for k in ("fixed_point", "eigenvalues", "jacobian", "stable", "spectral_radius",
-                                          "iterations", "residual", "converged")},
+                                          "iterations", "residual", "converged", "message")},
         q=q, dq=dq, step_duration=float(sum(s.t_impact - s.t[0] for s in steps)),
         step_length=float(sum(s.length for s in steps)), impacts=P.impacts,
         controller=controller, params=p, rules=rules,
@@ -420,22 +503,38 @@ def basin_of_attraction(
     +-1.5 rad/s for rates around the cycle. Runs are metrics-only batches of
     :func:`~bipedlab.simulation.batch.simulate_many` (compiled engine).
     """
+    instance(cycle, "cycle (a LimitCycle from limit_cycle())", LimitCycle)
     if cycle.q is None or cycle.step_length is None:
         raise ValueError("cycle must come from limit_cycle() (a gait's cycle, with its state and step)")
+    if isinstance(coordinates, str) or not isinstance(coordinates, Sequence):
+        raise TypeError(f"coordinates must be a pair of names from {STATE_NAMES}, got {coordinates!r}")
     names = tuple(coordinates)
     if len(names) != 2 or len(set(names)) != 2 or not set(names) <= set(STATE_NAMES):
         raise ValueError(f"coordinates must be two different names from {STATE_NAMES}, got {coordinates!r}")
-    per_coordinate = (resolution, resolution) if isinstance(resolution, numbers.Real) else tuple(resolution)
+    if isinstance(resolution, (numbers.Real, np.generic)) and not isinstance(resolution, (str, bytes)):
+        per_coordinate = (resolution, resolution)
+    elif isinstance(resolution, Sequence) and not isinstance(resolution, (str, bytes)):
+        per_coordinate = tuple(resolution)
+    else:
+        raise TypeError(f"resolution must be one count or a pair of counts, got {resolution!r}")
     if len(per_coordinate) != 2:
         raise ValueError(f"resolution must be one count or a pair of counts, got {resolution!r}")
-    n0, n1 = (integer(r, "resolution (points per coordinate)", low=2) for r in per_coordinate)
+    n0, n1 = (integer(r, "resolution (points per coordinate)", low=2, high=MAX_BASIN_RESOLUTION)
+              for r in per_coordinate)
+    num_steps = check_num_steps(num_steps, cycle.rules)
+    memory_budget(n0 * n1, BASIN_BYTES_PER_START + 32 * num_steps,
+                  f"basin_of_attraction with resolution {n0} x {n1} and {num_steps} steps")
     tolerance = real_number(tolerance, "tolerance", above=0.0)
+    workers = check_workers(workers)
     centre = np.concatenate([cycle.q, cycle.dq])
     idx = [STATE_NAMES.index(n) for n in names]
     if ranges is None:
         ranges = [(centre[i] - (0.15 if i < 3 else 1.5), centre[i] + (0.15 if i < 3 else 1.5)) for i in idx]
-    ranges = [tuple(float(v) for v in r) for r in ranges]
-    if len(ranges) != 2 or any(len(r) != 2 or not r[0] < r[1] for r in ranges):
+    if isinstance(ranges, (str, bytes)) or not isinstance(ranges, (Sequence, np.ndarray)) or len(ranges) != 2 or any(
+            isinstance(r, (str, bytes)) or not isinstance(r, (Sequence, np.ndarray)) or len(r) != 2 for r in ranges):
+        raise TypeError(f"ranges must be two (low, high) pairs of numbers, got {ranges!r}")
+    ranges = [tuple(real_number(v, f"ranges[{k}][{j}]") for j, v in enumerate(r)) for k, r in enumerate(ranges)]
+    if any(not r[0] < r[1] for r in ranges):
         raise ValueError(f"ranges must be two (low, high) pairs with low < high, got {ranges!r}")
     v0, v1 = np.linspace(*ranges[0], n0), np.linspace(*ranges[1], n1)
     p = params_or_default(cycle.params)

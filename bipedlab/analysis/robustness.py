@@ -23,10 +23,14 @@ from bipedlab.simulation.batch import simulate_many
 from bipedlab.params import BipedParams
 from bipedlab.simulation.hybrid import COURSE_DQ0
 from bipedlab.simulation.hybrid import COURSE_Q0
-from bipedlab.simulation.hybrid import simulate
-from bipedlab.simulation.inputs import STATE_NAMES, Push, SampledControl
+from bipedlab.simulation.hybrid import check_controller, check_num_steps, simulate
+from bipedlab.simulation.inputs import (
+    MAX_NOISE_STD, MAX_PUSH_DURATION, MAX_PUSH_FORCE, PUSH_POINTS, SAMPLE_PERIOD_RANGE, STATE_NAMES, Push,
+    SampledControl)
 from bipedlab.simulation.results import Solution, StopReason
-from bipedlab.validation import as_vector, choice, instance, integer, positive_int, real_number
+from bipedlab.validation import (
+    BISECTION_MAX_ROUNDS, as_vector, bisection_tolerance, choice, instance, integer, memory_budget, positive_int,
+    real_number)
 
 IMPACTS_AFTER_PUSH = 10
 """A push is survived when the walker makes this many impacts after the push ends, without falling first."""
@@ -37,6 +41,15 @@ NOISE_STEPS = 20
 NOISE_SEEDS = 6
 NOISE_REQUIRED = 5
 """At least this many of :data:`NOISE_SEEDS` seeds must walk."""
+MAX_GRID = 1001
+"""Most grid values of a push or noise search (each is one batch of walks)."""
+MAX_IMPACTS_AFTER_PUSH = 100
+MAX_PHASES = 64
+MAX_SEEDS = 1000
+MAX_REFINE = 60
+"""Most bisection steps of the noise search (60 halve any bracket below the float spacing)."""
+WALK_BYTES = 1024
+"""[bytes] What one metrics-only walk of a search holds, about: the basis of the memory estimates."""
 
 
 # ------------------------------------------------------------------------------------------- gait cycle
@@ -82,6 +95,8 @@ def gait_cycle(solution: Solution, *, max_period: int = 8, tol: float = 1e-3, af
     instance(solution, "solution", Solution)
     max_period = positive_int(max_period, "max_period")
     check = positive_int(check, "check")
+    tol = real_number(tol, "tol", above=0.0)
+    after_time = real_number(after_time, "after_time", unit="s")
     starts = [s for s in solution.steps[1:]]  # steps that begin with an impact
     x = np.array([np.concatenate((s.q[0], s.dq[0])) for s in starts])
     best = None
@@ -111,6 +126,7 @@ def gait_cycle(solution: Solution, *, max_period: int = 8, tol: float = 1e-3, af
 
 def step_midpoint(solution: Solution, step: int) -> float:
     """The time midpoint of step ``step`` (1-based; step 1 starts at the initial state) [s]."""
+    instance(solution, "solution", Solution)
     step = positive_int(step, "step")
     if step > len(solution.steps) or solution.steps[step - 1].t_impact is None:
         raise ValueError(f"the walk has no complete step {step}")
@@ -183,6 +199,11 @@ def _steps_needed(controller, onset, duration, q0, dq0, params, impacts_after):
     probe = simulate(q0, dq0, controller, 200, params)
     times = np.asarray(probe.impact_times)
     before = int(np.sum(times <= onset + duration))
+    if probe.status is StopReason.COMPLETED and len(times) - before < impacts_after:
+        latest = float(times[-impacts_after]) - duration if len(times) >= impacts_after else 0.0
+        raise ValueError(f"onset must leave {impacts_after} impacts of the unpushed 200-step walk after the push "
+                         f"ends: that walk ends at t = {float(probe.t[-1]):.3f} s, so onset must be at most about "
+                         f"{max(latest, 0.0):.3f} s, got {onset!r}")
     return before + 2 * impacts_after + 5
 
 
@@ -198,13 +219,16 @@ def push_threshold(controller, direction: int = 1, *, onset: float, duration: fl
 
     onset : absolute time the push starts [s] (e.g. :func:`step_midpoint` of step 5).
     """
-    direction = choice(direction, "direction (+1 push, -1 pull)", (1, -1))
+    check_controller(controller)
+    direction = int(choice(direction, "direction (+1 push, -1 pull)", (1, -1)))
     onset = real_number(onset, "onset", low=0.0, unit="s")
-    duration = real_number(duration, "duration", above=0.0, unit="s")
-    max_force = real_number(max_force, "max_force", above=0.0, unit="N")
+    duration = real_number(duration, "duration", above=0.0, high=MAX_PUSH_DURATION, unit="s")
+    max_force = real_number(max_force, "max_force", above=0.0, high=MAX_PUSH_FORCE, unit="N")
     tol = real_number(tol, "tol", above=0.0, unit="N")
-    grid = integer(grid, "grid", low=2)
-    impacts_after = positive_int(impacts_after, "impacts_after")
+    grid = integer(grid, "grid", low=2, high=MAX_GRID)
+    impacts_after = positive_int(impacts_after, "impacts_after", high=MAX_IMPACTS_AFTER_PUSH)
+    choice(point, "point", PUSH_POINTS)
+    q0, dq0 = as_vector(q0, 3, "q0"), as_vector(dq0, 3, "dq0")
     num_steps = _steps_needed(controller, onset, duration, q0, dq0, params, impacts_after)
 
     def survived(magnitudes):
@@ -223,8 +247,11 @@ def push_threshold(controller, direction: int = 1, *, onset: float, duration: fl
     else:
         first_fail = int(np.argmin(grid_ok))
         lo, hi = float(magnitudes[first_fail - 1]), float(magnitudes[first_fail])
-        # bisection, three forces per round (one batch for the threads): the bracket shrinks 4x per round
-        while hi - lo > tol:
+        # bisection, three forces per round (one batch for the threads): the bracket shrinks 4x per round,
+        # down to tol but never below the float spacing of the bracket (where it could shrink no more)
+        rounds = 0
+        while hi - lo > bisection_tolerance(tol, lo, hi) and rounds < BISECTION_MAX_ROUNDS:
+            rounds += 1
             trial = lo + (hi - lo) * np.array([0.25, 0.5, 0.75])
             ok = survived(trial)
             simulations += 3
@@ -263,7 +290,15 @@ def push_phase_sweep(controller, *, phases: int = 8, cycle: GaitCycle | None = N
     """:func:`push_threshold` (both directions) at ``phases`` onsets equally spaced over the gait cycle
     that starts after ``after_time`` [s] (found by :func:`gait_cycle` on a 60-step walk if not given; the
     default 3 s lets the walk from the course start settle on its cycle first)."""
-    phases = positive_int(phases, "phases")
+    check_controller(controller)
+    phases = positive_int(phases, "phases", high=MAX_PHASES)
+    if cycle is not None:
+        instance(cycle, "cycle (a GaitCycle, or None)", GaitCycle)
+    after_time = real_number(after_time, "after_time", low=0.0, unit="s")
+    for name, value in (("max_push", max_push), ("max_pull", max_pull)):
+        real_number(value, name, above=0.0, high=MAX_PUSH_FORCE, unit="N")
+    real_number(tol, "tol", above=0.0, unit="N")
+    integer(grid, "grid", low=2, high=MAX_GRID)
     if cycle is None:
         cycle = gait_cycle(simulate(q0, dq0, controller, 60, params), after_time=after_time)
     fractions = np.arange(phases) / phases
@@ -300,6 +335,9 @@ class NoiseTolerance:
         The largest grid sigma that passes anywhere (> sigma when survival is not monotone in sigma).
     grid : (6, n) array of the sigmas tried per coordinate; walking : (6, n) int, seeds that walked.
     capped : (6,) bool: even the largest sigma tried passed.
+    nothing_passed : (6,) bool: not even the smallest sigma tried passed (``sigma`` is then 0, which means
+        "below ``smallest_tested``", not "no noise tolerated"); see :attr:`messages`.
+    smallest_tested : (6,) array: the smallest sigma tried per coordinate (grid or bisection).
     simulations : int
     """
 
@@ -314,6 +352,14 @@ class NoiseTolerance:
     num_steps: int
     period: float
     simulations: int
+    nothing_passed: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    smallest_tested: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    @property
+    def messages(self) -> dict[str, str]:
+        """For each coordinate where nothing passed: "nothing survived the smallest tested value sigma = ..."."""
+        return {c: f"nothing survived the smallest tested value sigma = {low:.3g} (try a smaller sigma_max)"
+                for c, failed, low in zip(self.coordinates, self.nothing_passed, self.smallest_tested) if failed}
 
     @property
     def monotone(self) -> np.ndarray:
@@ -348,19 +394,27 @@ def noise_tolerance(controller, *, q0=COURSE_Q0, dq0=COURSE_DQ0, params: BipedPa
     the interval between the last passing value before the first failure and that failure is then refined
     by ``refine`` bisection steps, each judged on all seeds (a single-seed bisection is not reliable).
     """
-    seeds = positive_int(seeds, "seeds")
+    check_controller(controller)
+    q0, dq0 = as_vector(q0, 3, "q0"), as_vector(dq0, 3, "dq0")
+    seeds = positive_int(seeds, "seeds", high=MAX_SEEDS)
     required = positive_int(required, "required (of the seeds)", high=seeds)
-    grid = integer(grid, "grid", low=2)
-    refine = integer(refine, "refine", low=0)
-    num_steps = positive_int(num_steps, "num_steps")
+    grid = integer(grid, "grid", low=2, high=MAX_GRID)
+    refine = integer(refine, "refine", low=0, high=MAX_REFINE)
+    num_steps = check_num_steps(num_steps)
+    period = real_number(period, "period", low=SAMPLE_PERIOD_RANGE[0], high=SAMPLE_PERIOD_RANGE[1], unit="s")
+    if isinstance(coordinates, str):  # one coordinate
+        coordinates = (coordinates,)
     coordinates = tuple(choice(c, "each of coordinates", STATE_NAMES) for c in coordinates)
+    if not coordinates:
+        raise ValueError(f"coordinates must name at least one of {STATE_NAMES}, got none")
     if np.ndim(sigma_max) == 0:  # one sigma for every coordinate
-        sigma_max = [real_number(sigma_max, "sigma_max", above=0.0)] * len(STATE_NAMES)
+        sigma_max = [real_number(sigma_max, "sigma_max", above=0.0, high=MAX_NOISE_STD)] * len(STATE_NAMES)
     sigma_max = as_vector(sigma_max, len(STATE_NAMES), f"sigma_max {STATE_NAMES}")
     for name, sigma in zip(STATE_NAMES, sigma_max):
-        real_number(sigma, f"sigma_max of {name}", above=0.0)
+        real_number(sigma, f"sigma_max of {name}", above=0.0, high=MAX_NOISE_STD)
+    memory_budget(grid * seeds, WALK_BYTES + 32 * num_steps, f"noise_tolerance with grid {grid} and {seeds} seeds")
     simulations = 0
-    sig, largest, grids, counts, capped = [], [], [], [], []
+    sig, largest, grids, counts, capped, smallest = [], [], [], [], [], []
     for c in coordinates:
         top = float(sigma_max[STATE_NAMES.index(c)])
         sigmas = top * np.geomspace(1.0 / 256.0, 1.0, grid)
@@ -370,6 +424,7 @@ def noise_tolerance(controller, *, q0=COURSE_Q0, dq0=COURSE_DQ0, params: BipedPa
         grids.append(sigmas)
         counts.append(walking)
         largest.append(float(sigmas[passing].max()) if passing.any() else 0.0)
+        smallest.append(float(sigmas[0]))
         if passing.all():
             sig.append(top)
             capped.append(True)
@@ -383,10 +438,12 @@ def noise_tolerance(controller, *, q0=COURSE_Q0, dq0=COURSE_DQ0, params: BipedPa
             n_ok = _walking_counts(controller, c, [mid], seeds, num_steps, q0, dq0, params, workers, period)[0]
             simulations += seeds
             lo, hi = (mid, hi) if n_ok >= required else (lo, mid)
+            smallest[-1] = min(smallest[-1], mid)
         sig.append(lo)
     return NoiseTolerance(coordinates=coordinates, sigma=np.array(sig), largest_passing_on_grid=np.array(largest),
                           grid=np.array(grids), walking=np.array(counts), capped=np.array(capped), seeds=seeds,
-                          required=required, num_steps=num_steps, period=float(period), simulations=simulations)
+                          required=required, num_steps=num_steps, period=float(period), simulations=simulations,
+                          nothing_passed=np.array(sig) == 0.0, smallest_tested=np.array(smallest))
 
 
 __all__ = [

@@ -141,4 +141,10 @@ def static_depth(load: float, params: ContinuousParams | None = None) -> float:
     def residual(depth):
         return float(force(-depth, 0.0, 0.0, contact_args)[1, 0]) - load
 
-    return brentq(residual, 0.0, 1.0 / p.beta * 50.0, xtol=1e-12)
+    # bracket the root from a shallow depth down: past a few 1/beta the saturated spring k e^40 z can be so
+    # much larger than force_limit that the clip (|f + F| - |f - F|) / 2 rounds to 0 in floating point
+    deepest = 50.0 / p.beta
+    high = 1.0 / p.beta
+    while residual(high) <= 0.0 and high < deepest:
+        high = min(2.0 * high, deepest)
+    return brentq(residual, 0.0, high, xtol=1e-12)

@@ -8,6 +8,11 @@ from bipedlab.validation import choice, instance, real_number
 
 INERTIA_MODELS = ("point", "rods")
 DAMPER_MODELS = ("one_sided", "two_sided")
+GROUND_CONSTANT_LIMITS = {"k": (1e5, "N/m"), "d_x": (1e8, "N s/m"), "d_z": (1e8, "N s/m"), "alpha": (1e5, "1/m"),
+                          "beta": (1e5, "1/m"), "gamma": (1e5, "1/m"), "force_limit": (1e7, "N")}
+"""Largest accepted value and unit of each ground constant (the report's are 100 N/m, 1e4 and 1e5 N s/m,
+1000 1/m, and our 5000 N): far above them, the plant's contact is too stiff for CVODES, and past k = 1e5 N/m
+the saturated spring loses its precision in floating point (k e^40 z >> 2^52 force_limit)."""
 
 
 @dataclass(frozen=True)
@@ -52,7 +57,8 @@ class ContinuousParams:
         for f in fields(self):
             if f.name in ("biped", "inertia", "damper"):
                 continue
-            number = real_number(getattr(self, f.name), f"ContinuousParams.{f.name}", above=0.0)
+            number = real_number(getattr(self, f.name), f"ContinuousParams.{f.name}", above=0.0,
+                                 high=GROUND_CONSTANT_LIMITS[f.name][0], unit=GROUND_CONSTANT_LIMITS[f.name][1])
             object.__setattr__(self, f.name, number)
 
     @property

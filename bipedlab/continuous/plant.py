@@ -3,6 +3,8 @@ robot) and its end (the fall rule, shared with the three-link model)."""
 from __future__ import annotations
 
 import math
+import re
+import time
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -15,7 +17,70 @@ from bipedlab.continuous.params import ContinuousParams, continuous_params
 from bipedlab.continuous.state import NW, NX, full_input, full_state
 from bipedlab.continuous.symbolic import POINT_NAMES
 from bipedlab.three_link.rules import COURSE_RULES, HybridRules, torso_fall_margin
-from bipedlab.validation import instance, positive_int, real_number
+from bipedlab.validation import boolean, instance, memory_budget, positive_int, real_number
+
+CONTROL_PERIOD_RANGE = (1e-5, 1.0)
+"""[s] Accepted control periods of :func:`simulate_continuous`."""
+RTOL_RANGE = (1e-12, 1e-1)
+ATOL_RANGE = (1e-14, 1.0)
+"""Accepted relative and absolute tolerances of the CVODES plant."""
+MAX_PLANT_SAMPLES = 100_000
+"""Most samples of one :class:`Plant` interval."""
+SAMPLE_BYTES = (NX + NW) * 8 * 2
+"""[bytes] What one sample of a continuous run holds (state and input, and the lists they are gathered in)."""
+MAX_START_DEPTH = 0.05
+"""[m] Deepest a foot may start under the ground (a foot at rest under the whole weight sinks about 6 mm);
+deeper, the contact force is saturated in a way CVODES cannot integrate."""
+MAX_CVODES_STEPS = 5_000
+"""Most internal CVODES steps per output sample (a run at rest takes a few; past this it labels the run
+"integrator failed" with CV_TOO_MUCH_WORK instead of grinding on)."""
+DEFAULT_WALL_BUDGET = 600.0
+"""[s] Wall time after which :func:`simulate_continuous` stops and labels its result."""
+STATUSES = ("completed", "integrator failed", "wall budget")
+"""How a run of :func:`simulate_continuous` ends (:attr:`ContinuousSolution.status`)."""
+CVODES_REASONS = {
+    "CV_TOO_MUCH_WORK": "it took more internal steps than its budget (a violent impact or a stiff contact)",
+    "CV_TOO_MUCH_ACC": "it could not reach the accuracy asked for",
+    "CV_ERR_FAILURE": "its error test failed repeatedly (a discontinuity or a stiff contact)",
+    "CV_CONV_FAILURE": "its corrector did not converge (a stiff contact)",
+    "CV_FIRST_RHSFUNC_ERR": "the dynamics were not finite at the start",
+    "CV_RHSFUNC_FAIL": "the dynamics were not finite",
+    "CV_REPTD_RHSFUNC_ERR": "the dynamics were repeatedly not finite",
+    "CV_ILL_INPUT": "an input of the integrator was illegal",
+}
+"""Plain words for the CVODES return codes."""
+
+
+class IntegratorFailed(RuntimeError):
+    """CVODES gave up on an interval of the :class:`Plant`: ``reason`` (the CVODES code and what it means)
+    and the ``state`` (12,) the interval started from."""
+
+    def __init__(self, reason: str, state: np.ndarray):
+        self.reason = reason
+        self.state = np.asarray(state, dtype=float)
+        super().__init__(f"the integrator (CVODES) failed: {reason}, on the interval starting at the state "
+                         f"x = {np.round(self.state, 4).tolist()}")
+
+
+def cvodes_reason(message: str) -> str:
+    """The CVODES return code in a CasADi error message, with what it means (or the message's last line)."""
+    found = re.search(r"CV_[A-Z_]+", message)
+    if found is None:
+        return message.strip().splitlines()[-1][:200] if message.strip() else "unknown reason"
+    code = found.group(0)
+    return f"{code} ({CVODES_REASONS.get(code, 'see the CVODES documentation')})"
+
+
+def check_start(x, params: ContinuousParams, name: str = "x0") -> None:
+    """Refuse a start (12,) with a foot deeper than :data:`MAX_START_DEPTH` under the ground or a leg length
+    that is not positive (CVODES cannot integrate either)."""
+    if np.any(x[10:12] <= 0):
+        raise ValueError(f"{name} must have positive leg lengths L1, L2 (its entries 10, 11), got {x[10:12].tolist()}")
+    pts = forward_kinematics(x[:5], params, x[10:12])
+    for foot, point in (("foot 1", pts.foot1), ("foot 2", pts.foot2)):
+        if point[1] < -MAX_START_DEPTH:
+            raise ValueError(f"{name} puts {foot} {-point[1]:.3g} m under the ground; a start may have its feet at "
+                             f"most {MAX_START_DEPTH} m deep (standing_state() gives a start at rest)")
 
 
 class Plant:
@@ -28,7 +93,9 @@ class Plant:
         import casadi as ca
 
         interval = real_number(interval, "interval", above=0.0, unit="s")
-        samples = positive_int(samples, "samples")
+        samples = positive_int(samples, "samples", high=MAX_PLANT_SAMPLES)
+        rtol = real_number(rtol, "rtol", low=RTOL_RANGE[0], high=RTOL_RANGE[1])
+        atol = real_number(atol, "atol", low=ATOL_RANGE[0], high=ATOL_RANGE[1])
         self.params = continuous_params(params)
         self.interval = float(interval)
         self.samples = samples
@@ -37,23 +104,37 @@ class Plant:
         w = ca.SX.sym("w", NW)
         grid = np.linspace(0.0, self.interval, samples + 1)[1:]
         self._integrator = ca.integrator("plant", "cvodes", {"x": x, "p": w, "ode": f(x, w)}, 0.0, grid,
-                                         {"abstol": atol, "reltol": rtol, "max_num_steps": 200000})
+                                         {"abstol": atol, "reltol": rtol, "max_num_steps": MAX_CVODES_STEPS})
 
     def step(self, x, w) -> np.ndarray:
-        """States at the ``samples`` grid points of the next interval, shape (samples, 12)."""
-        out = self._integrator(x0=full_state(x, self.params), p=full_input(w))
-        return np.asarray(out["xf"], dtype=float).T
+        """States at the ``samples`` grid points of the next interval, shape (samples, 12).
+
+        :class:`IntegratorFailed` when CVODES gives up (with its reason and the interval's start state), or
+        when it returns a state that is not finite."""
+        x = full_state(x, self.params)
+        try:
+            out = self._integrator(x0=x, p=full_input(w))
+        except RuntimeError as exc:
+            raise IntegratorFailed(cvodes_reason(str(exc)), x) from None
+        states = np.asarray(out["xf"], dtype=float).T
+        if not np.all(np.isfinite(states)):
+            raise IntegratorFailed("the state became non-finite", x)
+        return states
 
 
 @dataclass(frozen=True)
 class ContinuousSolution:
     """A run of the continuous model: times ``t`` [s], states ``x`` (n, 12) = [q, dq, L1, L2] and the inputs
-    ``w`` (n, 4) = [u1, u2, L1_dot, L2_dot] applied over the interval ending at each sample (w[0] = 0)."""
+    ``w`` (n, 4) = [u1, u2, L1_dot, L2_dot] applied over the interval ending at each sample (w[0] = 0).
+    ``status`` (one of :data:`STATUSES`) says how the run ended, ``message`` in words: "completed", or the
+    samples up to an "integrator failed" (CVODES's reason and the state) or a "wall budget" stop."""
 
     t: np.ndarray
     x: np.ndarray
     w: np.ndarray
     params: ContinuousParams = field(repr=False)
+    status: str = "completed"
+    message: str = "completed"
 
     def points(self) -> dict[str, np.ndarray]:
         """Every named point over time, each of shape (n, 2)."""
@@ -83,7 +164,8 @@ def has_fallen(x, params: ContinuousParams | None = None, rules: HybridRules = C
 
 def simulate_continuous(x0, controller: Callable | None = None, duration: float = 1.0,
                         params: ContinuousParams | None = None, control_period: float = 1e-3,
-                        rtol: float = 1e-6, atol: float = 1e-8) -> ContinuousSolution:
+                        rtol: float = 1e-6, atol: float = 1e-8,
+                        wall_budget: float = DEFAULT_WALL_BUDGET) -> ContinuousSolution:
     """Simulate the continuous model from ``x0`` (length 10 or 12) for ``duration`` [s].
 
     ``controller(t, x) -> w`` (two torques [N m], or torques and two leg-length rates [m/s]) is sampled every
@@ -91,33 +173,63 @@ def simulate_continuous(x0, controller: Callable | None = None, duration: float 
     ``None`` is the passive robot. The states are returned at every ``control_period``. Integration: CVODES
     (:class:`Plant`), implicit and adaptive, because the contact law is stiff
     (:func:`bipedlab.continuous.casadi_model.stiffness`).
+
+    Budgets: the samples must fit in memory (:data:`~bipedlab.validation.MEMORY_LIMIT`), and the run stops
+    after ``wall_budget`` seconds of wall time with status "wall budget". A CVODES failure ends the run with
+    status "integrator failed" (its reason and the state in ``message``); a start with a foot more than
+    :data:`MAX_START_DEPTH` under the ground is refused.
     """
     p = continuous_params(params)
-    x = full_state(x0, p)
+    x = full_state(x0, p, "x0")
+    check_start(x, p)
     duration = real_number(duration, "duration", above=0.0, unit="s")
     if controller is not None and not callable(controller):
         raise TypeError(f"controller must be callable (t, x) -> w or None, got {type(controller).__name__}")
+    control_period = real_number(control_period, "control_period", low=CONTROL_PERIOD_RANGE[0],
+                                 high=CONTROL_PERIOD_RANGE[1], unit="s")
+    rtol = real_number(rtol, "rtol", low=RTOL_RANGE[0], high=RTOL_RANGE[1])
+    atol = real_number(atol, "atol", low=ATOL_RANGE[0], high=ATOL_RANGE[1])
+    wall_budget = real_number(wall_budget, "wall_budget", above=0.0, unit="s")
     n = int(round(duration / control_period))
     if n < 1:
         raise ValueError(f"duration must be at least one control_period ({control_period} s), got {duration}")
+    memory_budget(n, SAMPLE_BYTES, f"simulate_continuous of duration {duration:g} s at control_period "
+                                   f"{control_period:g} s ({n} samples)")
     limit = p.biped.torque_limit
-    if controller is None:
-        plant = Plant(p, interval=n * control_period, samples=n, rtol=rtol, atol=atol)
-        xs = plant.step(x, np.zeros(NW))
-        ws = np.zeros((n, NW))
-    else:
-        plant = Plant(p, interval=control_period, samples=1, rtol=rtol, atol=atol)
-        xs = np.empty((n, NX))
-        ws = np.empty((n, NW))
-        for i in range(n):
-            w = full_input(controller(i * control_period, x.copy()))
+    # the passive robot is integrated over chunks of samples (one CVODES call each), a controlled one sample
+    # by sample; either way the wall budget is checked between calls
+    chunk = min(n, 100) if controller is None else 1
+    plant = Plant(p, interval=chunk * control_period, samples=chunk, rtol=rtol, atol=atol)
+    xs, ws = [x], [np.zeros(NW)]
+    status, message = "completed", "completed"
+    started = time.perf_counter()
+    while len(xs) <= n:
+        i = len(xs) - 1
+        if time.perf_counter() - started > wall_budget:
+            status, message = "wall budget", (f"stopped at t = {i * control_period:.4g} s of {duration:g} s: the "
+                                              f"wall budget of {wall_budget:g} s ran out")
+            break
+        if controller is None:
+            w = np.zeros(NW)
+        else:
+            returned = controller(i * control_period, x.copy())
+            try:
+                w = full_input(returned)
+            except (TypeError, ValueError) as exc:
+                raise type(exc)(f"controller(t, x) must return 2 torques or 4 inputs, all finite, at t = "
+                                f"{i * control_period:g} s: {exc}") from None
             w[:2] = np.clip(w[:2], -limit, limit)
-            x = plant.step(x, w)[-1]
-            xs[i] = x
-            ws[i] = w
-    t = np.arange(n + 1) * control_period
-    return ContinuousSolution(t=t, x=np.vstack((full_state(x0, p), xs)), w=np.vstack((np.zeros(NW), ws)),
-                              params=p)
+        try:
+            segment = plant.step(x, w)
+        except IntegratorFailed as exc:
+            status, message = "integrator failed", f"at t = {i * control_period:.4g} s, {exc}"
+            break
+        take = min(len(segment), n - i)
+        xs.extend(segment[:take])
+        ws.extend([w] * take)
+        x = segment[take - 1]
+    t = np.arange(len(xs)) * control_period
+    return ContinuousSolution(t=t, x=np.array(xs), w=np.array(ws), params=p, status=status, message=message)
 
 
 def standing_state(params: ContinuousParams | None = None, q_legs: float = 0.0, x_g: float = 0.0,
@@ -130,6 +242,10 @@ def standing_state(params: ContinuousParams | None = None, q_legs: float = 0.0, 
     """
     p = continuous_params(params)
     b = p.biped
+    q_legs = real_number(q_legs, "q_legs", above=-math.pi / 2, below=math.pi / 2, unit="rad")
+    q_torso = real_number(q_torso, "q_torso", low=-math.pi, high=math.pi, unit="rad")
+    x_g = real_number(x_g, "x_g", unit="m")
+    settle = boolean(settle, "settle")
     q = np.array([0.0, 0.0, q_legs, -q_legs, q_torso])
     pts = forward_kinematics(q, p)
     q[0] = x_g - (pts.foot1[0] + pts.foot2[0]) / 2

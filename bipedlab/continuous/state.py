@@ -15,12 +15,14 @@ NX = 12  # [q (5), q_dot (5), L1, L2]
 NW = 4  # [u1, u2, L1_dot, L2_dot]
 
 
-def full_state(x, params: ContinuousParams) -> np.ndarray:
-    """``x`` of length 12, or of length 10 ([q, q_dot]) completed with the rest leg lengths l1, l2."""
+def full_state(x, params: ContinuousParams, name: str = "x") -> np.ndarray:
+    """``x`` of length 12, or of length 10 ([q, q_dot]) completed with the rest leg lengths l1, l2 (``name``:
+    the argument's name in a message)."""
     without_legs = x.shape == (NX - 2,) if isinstance(x, np.ndarray) else isinstance(x, (list, tuple)) and len(x) == NX - 2
     if without_legs:  # the state without L1, L2: the nominal leg lengths
-        return np.concatenate((as_vector(x, NX - 2, "x (without the leg lengths)"), [params.biped.l1, params.biped.l2]))
-    return as_vector(x, NX, "x")
+        return np.concatenate((as_vector(x, NX - 2, f"{name} (without the leg lengths)"),
+                               [params.biped.l1, params.biped.l2]))
+    return as_vector(x, NX, f"{name} (12 entries [q, q_dot, L1, L2], or 10 without the leg lengths)")
 
 
 def full_input(w) -> np.ndarray:

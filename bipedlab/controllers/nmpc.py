@@ -46,10 +46,13 @@ from bipedlab.continuous.casadi_model import casadi_dynamics, casadi_points
 from bipedlab.continuous.contact import ground_forces
 from bipedlab.continuous.numeric import forward_kinematics, mass_matrix, point_jacobian
 from bipedlab.continuous.params import ContinuousParams, continuous_params
-from bipedlab.continuous.plant import ContinuousSolution, Plant, has_fallen, standing_state
+from bipedlab.continuous.plant import (
+    DEFAULT_WALL_BUDGET, SAMPLE_BYTES, ContinuousSolution, IntegratorFailed, Plant, check_start, has_fallen,
+    standing_state)
 from bipedlab.continuous.state import NW, NX, full_state
 from bipedlab.continuous.touchdown import detect_touchdowns, foot_event
-from bipedlab.validation import choice, instance, integer, positive_int, real_number
+from bipedlab.validation import (
+    boolean, choice, instance, integer, memory_budget, positive_int, real_number, real_sequence)
 
 PREDICTOR_CONTACT = dict(k=2000.0, d_x=2000.0, d_z=2.0e4, alpha=200.0, beta=200.0, gamma=200.0)
 """The softer contact constants of the WalkingNMPC predictor (the plant keeps the report's): a shallower
@@ -57,6 +60,24 @@ exponential (beta = 200 1/m, so a foot at rest under half the weight sinks about
 ten times less damping than the report's d_x, five times less than its d_z."""
 SOLVERS = ("ipopt", "fatrop")
 """The NLP solvers the controllers accept (both ship with CasADi)."""
+MAX_HORIZON = 100
+"""Most intervals of the NMPC horizon (the NLP grows linearly with it; 16 walks)."""
+MAX_DEGREE = 4
+"""Highest collocation degree."""
+DT_RANGE = (1e-3, 0.5)
+"""[s] Accepted NMPC time steps."""
+MAX_SOLVER_ITERATIONS = 1000
+MAX_WEIGHT = 1e8
+"""Largest |weight| of a stage cost."""
+MAX_V_TARGET = 5.0
+"""[m/s] Fastest velocity target of WalkingNMPC."""
+MAX_SWEEP = 20
+"""Most velocity targets of one :func:`velocity_sweep`."""
+MAX_SAMPLES_PER_INTERVAL = 1000
+MAX_IMPULSE = 1e4
+"""[N s] Largest |impulse| of a closed-loop push."""
+CLOSED_LOOP_STATUSES = ("completed", "fell", "integrator failed", "wall budget")
+"""How a :func:`closed_loop` run ends (:attr:`ClosedLoopResult.status`)."""
 
 
 def _ca():
@@ -118,13 +139,18 @@ class CollocationNMPC:
                  smooth_eps: float | None, variable_legs: bool, leg_rate: float, r_red: float,
                  max_iter: int, plant_params: ContinuousParams, solver: str = "ipopt",
                  compiled: bool = False):
-        dt = real_number(dt, "dt", above=0.0, unit="s")
-        leg_rate = real_number(leg_rate, "leg_rate", above=0.0)
+        dt = real_number(dt, "dt", low=DT_RANGE[0], high=DT_RANGE[1], unit="s")
+        leg_rate = real_number(leg_rate, "leg_rate", above=0.0, high=100.0, unit="m/s")
         r_red = real_number(r_red, "r_red", above=0.0, high=1.0)
-        horizon = positive_int(horizon, "horizon")
-        degree = integer(degree, "degree", low=1, high=4)
+        horizon = positive_int(horizon, "horizon", high=MAX_HORIZON)
+        degree = integer(degree, "degree", low=1, high=MAX_DEGREE)
         choice(solver, "solver", SOLVERS)
-        max_iter = positive_int(max_iter, "max_iter")
+        max_iter = positive_int(max_iter, "max_iter", high=MAX_SOLVER_ITERATIONS)
+        instance(predictor, "predictor (a ContinuousParams, or None)", ContinuousParams)
+        if smooth_eps is not None:
+            smooth_eps = real_number(smooth_eps, "smooth_eps (or None)", above=0.0, high=1.0)
+        variable_legs = boolean(variable_legs, "variable_legs")
+        compiled = boolean(compiled, "compiled")
         self.dt = float(dt)
         self.horizon = horizon
         self.degree = degree
@@ -347,9 +373,10 @@ class ReportNMPC(CollocationNMPC):
         super().__init__(dt=dt, horizon=horizon, degree=degree, predictor=p, smooth_eps=None,
                          variable_legs=variable_legs, leg_rate=leg_rate, r_red=r_red, max_iter=max_iter,
                          plant_params=p, solver=solver, compiled=compiled)
-        self.weights = dict(w_g=w_g, w_l=w_l, w_q=w_q, w_u=w_u)
-        self.q_max = q_max
-        self.z_min = z_min
+        self.weights = {name: real_number(value, name, low=-MAX_WEIGHT, high=MAX_WEIGHT)
+                        for name, value in dict(w_g=w_g, w_l=w_l, w_q=w_q, w_u=w_u).items()}
+        self.q_max = real_number(q_max, "q_max", above=0.0, high=math.pi, unit="rad")
+        self.z_min = real_number(z_min, "z_min", low=0.0, high=p.biped.l1 + p.biped.l3, unit="m")
 
     def _parameters(self, t, x):
         wt = self.weights
@@ -405,15 +432,19 @@ class WalkingNMPC(CollocationNMPC):
         super().__init__(dt=dt, horizon=horizon, degree=degree, predictor=predictor, smooth_eps=smooth_eps,
                          variable_legs=True, leg_rate=leg_rate, r_red=r_red, max_iter=max_iter, plant_params=p,
                          solver=solver, compiled=compiled)
-        v_target = real_number(v_target, "v_target", above=0.0, unit="m/s")
-        self.weights = dict(w_q=w_q, w_l=w_l, w_v=w_v, w_t=w_t, w_u=w_u, w_r=w_r)
+        v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
+        self.weights = {name: real_number(value, name, low=0.0, high=MAX_WEIGHT)
+                        for name, value in dict(w_q=w_q, w_l=w_l, w_v=w_v, w_t=w_t, w_u=w_u, w_r=w_r).items()}
         self.v_target = float(v_target)
-        self.step_angle = float(step_angle)
+        # the reference stays inside the predictor's state bounds |q| <= 1.2 rad
+        self.step_angle = real_number(step_angle, "step_angle", above=0.0, high=1.2, unit="rad")
         step_length = 2 * p.biped.l1 * math.sin(self.step_angle)
-        self.step_time = float(step_time) if step_time is not None else step_length / self.v_target
-        self.retraction = float(retraction)
-        self.torso_lean = float(torso_lean)
-        self.ramp_time = float(ramp_time)
+        self.step_time = (real_number(step_time, "step_time (or None)", above=0.0, high=10.0, unit="s")
+                          if step_time is not None else step_length / self.v_target)
+        self.retraction = real_number(retraction, "retraction", low=0.0, high=(1.0 - self.r_red) * p.biped.l1,
+                                      unit="m")
+        self.torso_lean = real_number(torso_lean, "torso_lean", low=-1.2, high=1.2, unit="rad")
+        self.ramp_time = real_number(ramp_time, "ramp_time", low=0.0, high=100.0, unit="s")
         self.reset()
 
     def reset(self):
@@ -492,7 +523,10 @@ class ClosedLoopResult:
     ``iterations``, ``converged``: per solve; ``real_time_factor``: simulated time / wall time of the whole
     loop (solves, plant, bookkeeping; the one-time building of the solver and the plant integrator
     excluded); ``flight_fraction``: fraction of samples with both feet up; ``mean_speed`` [m/s]: hip
-    advance / duration; ``saturation``: fraction of solves with a torque at its limit.
+    advance / duration; ``saturation``: fraction of solves with a torque at its limit. ``status`` (one of
+    :data:`CLOSED_LOOP_STATUSES`) says how the run ended and ``message`` in words: "completed", "fell",
+    "integrator failed" (CVODES's reason and the state; the samples stop before the failed interval) or
+    "wall budget".
     """
 
     t: np.ndarray
@@ -511,6 +545,8 @@ class ClosedLoopResult:
     mean_speed: float
     saturation: float
     params: ContinuousParams = field(repr=False)
+    status: str = "completed"
+    message: str = "completed"
 
     @property
     def convergence_rate(self) -> float:
@@ -524,13 +560,15 @@ def hip_push(x, impulse: float, params: ContinuousParams | None = None) -> np.nd
     """The state right after a horizontal impulse ``impulse`` [N s] at the hip: dq += M^-1 J_hip^T [P, 0]."""
     p = continuous_params(params)
     x = full_state(x, p).copy()
+    impulse = real_number(impulse, "impulse", low=-MAX_IMPULSE, high=MAX_IMPULSE, unit="N s")
     J = point_jacobian("hip", x[:5], p, x[10:12])
-    x[5:10] += np.linalg.solve(mass_matrix(x[:5], p), J.T @ np.array([float(impulse), 0.0]))
+    x[5:10] += np.linalg.solve(mass_matrix(x[:5], p), J.T @ np.array([impulse, 0.0]))
     return x
 
 
 def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: int = 10,
-                progress: bool = False, push: tuple[float, float] | None = None) -> ClosedLoopResult:
+                progress: bool = False, push: tuple[float, float] | None = None,
+                wall_budget: float = DEFAULT_WALL_BUDGET) -> ClosedLoopResult:
     """Run ``controller`` (a :class:`ReportNMPC` or :class:`WalkingNMPC`) on the plant for ``duration`` [s].
 
     The plant is the continuous model with the report's contact law (``controller.plant_params``), integrated
@@ -538,18 +576,35 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     ``x0`` defaults to the formulation's documented start (``controller.default_x0()``). Stops early at a fall.
     ``push = (time [s], impulse [N s])`` applies a horizontal impulse at the hip (:func:`hip_push`) at the
     first interval boundary at or after ``time``.
+
+    Budgets: the samples must fit in memory, and the loop stops after ``wall_budget`` seconds of wall time
+    (status "wall budget"); a CVODES failure of the plant ends it with status "integrator failed".
     """
     instance(controller, "controller", (ReportNMPC, WalkingNMPC))
     duration = real_number(duration, "duration", above=0.0, unit="s")
+    samples = positive_int(samples, "samples (plant samples per interval)", high=MAX_SAMPLES_PER_INTERVAL)
+    progress = boolean(progress, "progress")
+    wall_budget = real_number(wall_budget, "wall_budget", above=0.0, unit="s")
+    if push is not None:
+        if isinstance(push, (str, bytes)) or not hasattr(push, "__len__") or len(push) != 2:
+            raise TypeError(f"push must be None or a pair (time [s], impulse [N s]), got {push!r}")
+        push = (real_number(push[0], "push[0] (time)", low=0.0, unit="s"),
+                real_number(push[1], "push[1] (impulse)", low=-MAX_IMPULSE, high=MAX_IMPULSE, unit="N s"))
     p = controller.plant_params
-    x = controller.default_x0() if x0 is None else full_state(x0, p)
+    n = int(round(duration / controller.dt))
+    if n < 1:
+        raise ValueError(f"duration must be at least one controller.dt ({controller.dt} s), got {duration}")
+    memory_budget(n * samples, SAMPLE_BYTES + 4 * 8, f"closed_loop of duration {duration:g} s with {samples} "
+                                                      f"samples per interval ({n * samples} samples)")
+    x = controller.default_x0() if x0 is None else full_state(x0, p, "x0")
+    check_start(x, p)
     controller.reset()
     controller.build()  # one-time set-up, not counted in the real-time factor: the solver, the plant
     plant = Plant(p, interval=controller.dt, samples=samples)
-    n = int(round(duration / controller.dt))
     ts, xs, ws, fs = [0.0], [x.copy()], [np.zeros(NW)], [ground_forces(x, p)]
     solve_times, iterations, converged = [], [], []
     fell, fall_time = False, None
+    status, message = "completed", "completed"
     saturated = 0
     start = time.perf_counter()
     bar = None
@@ -560,6 +615,10 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     pushed = push is None
     for i in range(n):
         t0 = i * controller.dt
+        if time.perf_counter() - start > wall_budget:
+            status, message = "wall budget", (f"stopped at t = {t0:.4g} s of {duration:g} s: the wall budget of "
+                                              f"{wall_budget:g} s ran out")
+            break
         if not pushed and t0 >= push[0] - 1e-12:
             x = hip_push(x, push[1], p)
             pushed = True
@@ -574,7 +633,11 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
             lo = controller.r_red * np.array([b.l1, b.l2])
             hi = np.array([b.l1, b.l2])
             w[2:] = np.clip(w[2:], (lo - x[10:12]) / controller.dt, (hi - x[10:12]) / controller.dt)
-        seg = plant.step(x, w)
+        try:
+            seg = plant.step(x, w)
+        except IntegratorFailed as exc:
+            status, message = "integrator failed", f"at t = {t0:.4g} s, {exc}"
+            break
         seg_f = np.array([ground_forces(xk, p, w[2:4]) for xk in seg])
         seg_t = t0 + controller.dt * np.arange(1, samples + 1) / samples
         controller.observe(t0 + controller.dt, seg, seg_f)
@@ -587,6 +650,7 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
             bar.update(1)
         if not np.all(np.isfinite(x)) or has_fallen(x, p):
             fell, fall_time = True, float(seg_t[-1])
+            status, message = "fell", f"fell at t = {fall_time:.4g} s"
             break
     wall = time.perf_counter() - start
     if bar is not None:
@@ -603,14 +667,14 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
         solve_times=np.array(solve_times), iterations=np.array(iterations), converged=np.array(converged),
         real_time_factor=float(t[-1] / wall) if wall > 0 else float("inf"),
         flight_fraction=footfalls.flight_fraction,
-        mean_speed=float((hip1 - hip0) / t[-1]), saturation=saturated / max(len(solve_times), 1), params=p)
+        mean_speed=float((hip1 - hip0) / t[-1]) if t[-1] > 0 else 0.0,
+        saturation=saturated / max(len(solve_times), 1), params=p, status=status, message=message)
 
 
 def velocity_sweep(v_targets, duration: float, **controller_options) -> dict[float, ClosedLoopResult]:
     """Closed-loop runs of :class:`WalkingNMPC` from standing, one per velocity target [m/s] (the slider of
     notebook 07 shows them): ``{v_target: ClosedLoopResult}``. ``controller_options`` go to WalkingNMPC;
     the controllers share one compiled NLP (the target is a parameter of it)."""
-    targets = [float(v) for v in v_targets]
-    if not targets:
-        raise ValueError("v_targets must hold at least one speed")
+    targets = real_sequence(v_targets, "v_targets", max_size=MAX_SWEEP, above=0.0, high=MAX_V_TARGET, unit="m/s")
+    duration = real_number(duration, "duration", above=0.0, unit="s")
     return {v: closed_loop(WalkingNMPC(v_target=v, **controller_options), duration) for v in targets}

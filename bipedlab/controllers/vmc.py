@@ -62,7 +62,7 @@ from bipedlab.three_link.rules import (  # noqa: E402  (after the cache check)
 from bipedlab.three_link.rules import INPUT_MATRIX  # noqa: E402  (B of eq. 4, defined once)
 from bipedlab.three_link.kernels import task_jacobian  # noqa: E402
 from bipedlab.params import BipedParams, params_or_default  # noqa: E402
-from bipedlab.validation import as_vector, real_number  # noqa: E402
+from bipedlab.validation import as_vector, finite_result, real_number  # noqa: E402
 from bipedlab.controllers.base import Controller, compiled_law  # noqa: E402
 
 OSCILLATORS = ("hip", "swing foot", "torso tip")
@@ -121,6 +121,13 @@ VARIANT_REPORT, VARIANT_OPPOSITE_GATE, VARIANT_NO_GATE, VARIANT_NO_SYNC = 0, 1, 
 VARIANTS = ("eq. 18-27", "opposite gate sign (f_h while q1 > 0)", "no gate (f_h always)",
             "no swing synchronisation")
 """What each ``variant`` of :func:`vmc_forces` is; only 0 is the report's law."""
+
+MAX_DAMPING = 1e4
+"""[N s/rad] Largest damping b_h, b_s, b_t accepted (the optimiser's bounds are 20-200)."""
+SIGMA_SWF_RANGE = (1e-3, 10.0)
+"""[rad] Accepted sigma_swf (eq. 25-26): below 1e-3 the sigmoids are steps, and 2 sigma^2 underflows near 1e-160."""
+MAX_LIFT_FORCE = 1e4
+"""[N] Largest |f_lift| accepted (the optimiser's bounds are 0-200)."""
 
 # indices of VMCOscillators.parameter_vector()
 G_BH, G_BS, G_BT, G_QT1, G_QT2, G_QT3, G_SIGMA, G_FLIFT, G_QLIFT = range(9)
@@ -249,9 +256,15 @@ class VMCOscillators(Controller):
     variant: ClassVar[int] = VARIANT_REPORT
 
     def validate(self) -> None:
+        # the ranges keep every force of eq. 22-26 finite for any finite state: k = b^2 / (m l) + ... stays
+        # below about 1e8 N/rad, and 2 sigma_swf^2 >= 2e-6 rad^2 keeps the sigmoid slope of eq. 25-26 finite
         for name in ("b_h", "b_s", "b_t"):
-            real_number(getattr(self, name), f"VMCOscillators.{name}", low=0.0, unit="N s/rad")
-        real_number(self.sigma_swf, "VMCOscillators.sigma_swf", above=0.0, unit="rad")
+            real_number(getattr(self, name), f"VMCOscillators.{name}", low=0.0, high=MAX_DAMPING, unit="N s/rad")
+        for name in ("q_target_1", "q_target_2", "q_target_3", "q1_lift_trigger"):
+            real_number(getattr(self, name), f"VMCOscillators.{name}", low=-math.pi, high=math.pi, unit="rad")
+        real_number(self.sigma_swf, "VMCOscillators.sigma_swf", low=SIGMA_SWF_RANGE[0], high=SIGMA_SWF_RANGE[1],
+                    unit="rad")
+        real_number(self.f_lift, "VMCOscillators.f_lift", low=-MAX_LIFT_FORCE, high=MAX_LIFT_FORCE, unit="N")
 
     @classmethod
     def report_initial(cls) -> "VMCOscillators":
@@ -271,14 +284,14 @@ class VMCOscillators(Controller):
         x, model = _state_arrays(q, dq, params)
         F = np.zeros(6)
         vmc_forces(x, model, self.parameter_vector(), self.variant, F)
-        return F
+        return finite_result(F, "VMCOscillators.task_forces", q=q, dq=dq)
 
     def unclipped_torques(self, q, dq, params: BipedParams | None = None) -> np.ndarray:
         """u = B^+ J^T F (2,) [N m] before the torque clip (eq. 23)."""
         x, model = _state_arrays(q, dq, params)
         u = np.zeros(2)
         vmc_torques(x, model, self.parameter_vector(), self.variant, u)
-        return u
+        return finite_result(u, "VMCOscillators.unclipped_torques", q=q, dq=dq)
 
 
 @dataclass(frozen=True)
@@ -311,7 +324,7 @@ def _state_arrays(q, dq, params):
 
 
 __all__ = [
-    "B_PINV", "GRAVITY_SIGN", "INPUT_MATRIX", "OSCILLATORS", "VARIANTS", "VMCNoGate", "VMCNoSync", "VMCOppositeGate", "VMCOscillators",
+    "B_PINV", "GRAVITY_SIGN", "INPUT_MATRIX", "MAX_DAMPING", "MAX_LIFT_FORCE", "OSCILLATORS", "SIGMA_SWF_RANGE", "VARIANTS", "VMCNoGate", "VMCNoSync", "VMCOppositeGate", "VMCOscillators",
     "critical_stiffness", "equivalent_oscillator", "input_pseudo_inverse", "lift_weight", "sync_weight",
     "vmc_forces", "vmc_law", "vmc_law_no_gate", "vmc_law_no_sync", "vmc_law_opposite_gate", "vmc_torques",
 ]

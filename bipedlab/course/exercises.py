@@ -24,6 +24,8 @@ from typing import Any, Callable
 
 import numpy as np
 
+from bipedlab.validation import choice, instance, integer
+
 CORRECT, WRONG, NOT_ATTEMPTED = "correct", "wrong", "not attempted"
 SYMBOLS = {CORRECT: "✔", WRONG: "✘", NOT_ATTEMPTED: "…"}
 
@@ -73,13 +75,20 @@ def _exercise(key: str, task: str, hint: str):
     return register
 
 
-def exercises(notebook: str | None = None) -> list[Exercise]:
-    """The exercises, all or those of one notebook ("01" ... "07")."""
+def exercises(notebook: str | int | None = None) -> list[Exercise]:
+    """The exercises, all or those of one notebook: "01" ... "07", or its number 1 ... 7."""
+    if notebook is not None:
+        numbers = sorted({k.split(".")[0] for k in _REGISTRY})
+        if not isinstance(notebook, str):  # a notebook's number: 1 is "01"
+            number = integer(notebook, "notebook (a number, or a name such as '01')", low=1, high=len(numbers))
+            notebook = f"{number:02d}"
+        choice(notebook, "notebook", tuple(numbers))
     return [e for k, e in _REGISTRY.items() if notebook is None or k.split(".")[0] == notebook]
 
 
 def evaluate(key: str, answer: Any) -> Feedback:
     """Judge ``answer`` for exercise ``key`` and return the :class:`Feedback` (never raises for the answer)."""
+    instance(key, "key (an exercise name such as '01.jacobian_entry')", str)
     if key not in _REGISTRY:
         raise ValueError(f"unknown exercise {key!r}; the exercises are {sorted(_REGISTRY)}")
     ex = _REGISTRY[key]

@@ -43,7 +43,7 @@ from bipedlab.optimization.vmc_objective import VMC_PARAMETER_NAMES, VMCObjectiv
 from bipedlab.params import BipedParams
 from bipedlab.simulation.hybrid import Solution
 from bipedlab.three_link.rules import COURSE_RULES, HybridRules
-from bipedlab.validation import positive_int, real_number
+from bipedlab.validation import as_vector, positive_int, real_number
 
 METHODS = ("nelder-mead", "differential-evolution", "multi-start")
 """The driver's methods, by their canonical names."""
@@ -693,7 +693,15 @@ def optimize_vmc(
         of the parameters to optimise (the others stay at x0). seed, max_evaluations, workers, progress,
         popsize, tol, options : as in :func:`optimize_gait`.
     """
-    start = x0 if isinstance(x0, VMCOscillators) else (VMCOscillators() if x0 is None else VMCOscillators(*x0))
+    if not callable(objective):
+        raise TypeError(f"objective must be callable as objective(p) -> float (a VMCObjective), "
+                        f"got {type(objective).__name__}")
+    if x0 is None:
+        start = VMCOscillators()
+    elif isinstance(x0, VMCOscillators):
+        start = x0
+    else:
+        start = VMCOscillators(*as_vector(x0, len(VMC_PARAMETER_NAMES), f"x0 {VMC_PARAMETER_NAMES}").tolist())
     space = DecisionSpace(VMC_PARAMETER_NAMES, lambda p: VMCOscillators(*p.tolist()), advice=(
         "Try a start that walks (the report's set VMCOscillators() does), or method='multi-start' or "
         "'differential-evolution', which sample the whole bounds."))

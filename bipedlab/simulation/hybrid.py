@@ -17,6 +17,8 @@ Python runs on the scipy path.
 """
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from bipedlab.validation import as_vector, choice, instance, positive_int
@@ -29,7 +31,7 @@ from bipedlab.three_link.rules import HybridRules
 from bipedlab.three_link.rules import has_fallen
 from bipedlab.params import BipedParams
 from bipedlab.simulation import compiled_engine as compiled
-from bipedlab.simulation.inputs import Push, SampledControl, push_table, sampling_array
+from bipedlab.simulation.inputs import Push, SampledControl, push_table, pushes_after, sampling_array
 from bipedlab.simulation.results import EngineRun, Solution, Step, StopReason
 
 COURSE_Q0 = (np.pi / 9, -np.pi / 9, 0.0)
@@ -155,7 +157,14 @@ def simulate(
     sampling_data = sampling_array(sampling)
     compiled_law = compiled_law_for(controller, engine)
     run = run_engine(q0, dq0, controller, num_steps, p, rules, pushes, sampling_data, compiled_law)
-    return run.to_solution(num_steps, p, rules)
+    solution = run.to_solution(num_steps, p, rules)
+    late = pushes_after(pushes, float(solution.t[-1]))
+    if late and solution.status is StopReason.COMPLETED:
+        # a warning, not an error: the walk's end is known only once it is simulated, and the run is valid
+        warnings.warn(f"push starting at t = {late[0]:g} s never acted: the walk of {num_steps} steps ended at "
+                      f"t = {float(solution.t[-1]):.3f} s (simulate more steps, or start the push earlier)",
+                      stacklevel=2)
+    return solution
 
 
 def default_walk(num_steps: int = 10, params: BipedParams | None = None, **kwargs) -> Solution:

@@ -29,6 +29,15 @@ Q1, Q2, Q3, DQ1, DQ2, DQ3 = range(len(STATE_NAMES))
 PUSH_START, PUSH_END, PUSH_POINT, PUSH_FORCE_X, PUSH_FORCE_Z = range(5)
 """Columns of a row of :func:`push_table`."""
 
+MAX_PUSH_FORCE = 1e5
+"""[N] Largest |F_x|, |F_z| of a push (about 300 body weights: far past anything the walker survives)."""
+MAX_PUSH_DURATION = 100.0
+"""[s] Longest push."""
+SAMPLE_PERIOD_RANGE = (1e-6, 0.1)
+"""[s] Accepted sample periods of :class:`SampledControl` (1 MHz to 10 Hz)."""
+MAX_NOISE_STD = 1e3
+"""[rad, rad/s] Largest noise standard deviation of a state coordinate (the draws stay finite)."""
+
 
 @dataclass(frozen=True)
 class Push:
@@ -56,10 +65,12 @@ class Push:
             fx, fz = self.force
         except (TypeError, ValueError):
             raise TypeError(f"Push.force must be a pair (F_x, F_z) in newtons, got {self.force!r}") from None
-        force = (real_number(fx, "Push.force[0]", unit="N"), real_number(fz, "Push.force[1]", unit="N"))
+        force = tuple(real_number(f, f"Push.force[{i}]", low=-MAX_PUSH_FORCE, high=MAX_PUSH_FORCE, unit="N")
+                      for i, f in enumerate((fx, fz)))
         object.__setattr__(self, "force", force)
         object.__setattr__(self, "start", real_number(self.start, "Push.start", low=0.0, unit="s"))
-        object.__setattr__(self, "duration", real_number(self.duration, "Push.duration", above=0.0, unit="s"))
+        object.__setattr__(self, "duration", real_number(self.duration, "Push.duration", above=0.0,
+                                                         high=MAX_PUSH_DURATION, unit="s"))
         choice(self.point, "Push.point", PUSH_POINTS)
 
     @property
@@ -77,6 +88,12 @@ def push_table(push) -> np.ndarray:
         raise TypeError(f"push must be None, a bipedlab.Push or a sequence of Push, got {push!r}")
     return np.array([[p.start, p.end, PUSH_POINTS.index(p.point), *p.force] for p in pushes],
                     dtype=np.float64).reshape(len(pushes), 5)
+
+
+def pushes_after(pushes: np.ndarray, end_time: float) -> list[float]:
+    """Start times [s] of the rows of a :func:`push_table` that start at or after ``end_time`` (they never act
+    in a walk that ends then)."""
+    return [float(row[PUSH_START]) for row in pushes if row[PUSH_START] >= end_time]
 
 
 def push_is_active(start, end, t):
@@ -130,10 +147,11 @@ class SampledControl:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "period", real_number(self.period, "SampledControl.period", low=1e-6, high=0.1,
-                                                       unit="s"))
+        object.__setattr__(self, "period", real_number(self.period, "SampledControl.period", low=SAMPLE_PERIOD_RANGE[0],
+                                                       high=SAMPLE_PERIOD_RANGE[1], unit="s"))
         std = as_vector(self.noise_std, len(STATE_NAMES), f"SampledControl.noise_std {STATE_NAMES}")
-        std = tuple(real_number(s, f"SampledControl.noise_std[{i}]", low=0.0) for i, s in enumerate(std))
+        std = tuple(real_number(s, f"SampledControl.noise_std[{i}]", low=0.0, high=MAX_NOISE_STD)
+                    for i, s in enumerate(std))
         object.__setattr__(self, "noise_std", std)
         # the noise generator keys on the seed as a float64 (exact up to 2^53)
         object.__setattr__(self, "seed", integer(self.seed, "SampledControl.seed", low=0, high=2**53 - 1))
