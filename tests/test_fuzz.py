@@ -636,3 +636,357 @@ def test_cli(tmp_path_factory, option, value):
     kind, detail = check(bounded(call, 10), [option, "--out", "argument"], f"python -m bipedlab {' '.join(argv)}")
     if kind == "error":
         assert option in detail[1] or (option != "--out" and "--skip" in detail[1]), detail
+
+
+# ================================================================ the newer stages (issue 20)
+# VMC, pushes and sampled control, the limit cycle and its basin, the push and noise studies, optimize_vmc,
+# the exercises, the continuous model and the NMPC. The values a study would run on are small (a valid draw
+# costs a few walks); everything else is hostile.
+
+from bipedlab.analysis import limit_cycle as lc  # noqa: E402
+from bipedlab.analysis import robustness as rb  # noqa: E402
+from bipedlab.controllers import nmpc  # noqa: E402
+from bipedlab.controllers.vmc import VMCOscillators  # noqa: E402
+from bipedlab.course import exercises as course_exercises  # noqa: E402
+from bipedlab.optimization.driver import optimize_vmc  # noqa: E402
+from bipedlab.optimization.vmc_objective import VMCObjective  # noqa: E402
+from bipedlab.simulation.inputs import Push, SampledControl  # noqa: E402
+
+VMC_FIELDS = list(VMCOscillators.parameter_names())
+PD_CYCLE_X0 = [0.2, 0.0, -1.0, 0.0, 0.0]
+counts = st.sampled_from([0, -1, 2.5, 10**9, 2**63, math.nan, "3", None, True, np.int64(2)])
+
+
+def finite_summary(value):
+    """The returned numbers, asserted finite (a non-finite result is a silent wrong answer)."""
+    array = np.asarray(value, dtype=float)
+    assert np.all(np.isfinite(array)), f"non-finite result {array.tolist()}"
+    return array.round(6).tolist()
+
+
+@fuzz_settings(20)
+@given(field=st.sampled_from(VMC_FIELDS), value=anything)
+@example(field="sigma_swf", value=1e-300)  # ZeroDivisionError in the compiled engine
+@example(field="b_h", value=1e300)  # stiffnesses() was inf
+def test_vmc_fields(field, value):
+    def call():
+        c = VMCOscillators(**{field: value})
+        finite_summary(c.stiffnesses())
+        return finite_summary(c.task_forces(COURSE_Q0, COURSE_DQ0))
+
+    check(bounded(call), [f"VMCOscillators.{field}"], f"VMCOscillators({field}={value!r})")
+
+
+@fuzz_settings(15)
+@given(q=vectors(3) | near(COURSE_Q0, 1e3), dq=vectors(3) | near(COURSE_DQ0, 1e3),
+       method=st.sampled_from(["task_forces", "unclipped_torques", "__call__"]))
+@example(q=[0.1, 0.0, 0.0], dq=[1e308] * 3, method="unclipped_torques")  # returned NaN
+def test_vmc_state_functions(q, dq, method):
+    check(bounded(lambda: finite_summary(getattr(VMCOscillators(), method)(q, dq))), ["q", "dq", "overflowed"],
+          f"VMCOscillators().{method}({q!r}, {dq!r})")
+
+
+@fuzz_settings(15)
+@given(force=st.just((10.0, 0.0)) | vectors(2) | floats, start=st.just(0.1) | anything,
+       duration=st.just(0.2) | anything, point=st.just("hip") | anything)
+@example(force=5.0, start=1.0, duration=0.2, point="hip")
+def test_push(force, start, duration, point):
+    def call():
+        push = Push(force, start, duration, point)
+        return labelled_solution(simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 2, push=push))
+
+    check(bounded(call), ["Push.force", "Push.start", "Push.duration", "Push.point"], f"Push({force!r}, {start!r}, "
+          f"{duration!r}, {point!r})")
+
+
+@fuzz_settings(15)
+@given(period=st.just(1e-3) | anything, noise=st.just([0.0] * 6) | vectors(6), seed=st.just(0) | anything)
+@example(period=1e-3, noise=[1e300] * 6, seed=0)  # hung
+def test_sampled_control(period, noise, seed):
+    def call():
+        sampling = SampledControl(period, noise, seed)
+        return labelled_solution(simulate(COURSE_Q0, COURSE_DQ0, VirtualConstraintPD(), 2, sampling=sampling))
+
+    check(bounded(call), ["SampledControl.period", "SampledControl.noise_std", "SampledControl.seed"],
+          f"SampledControl({period!r}, {noise!r}, {seed!r})")
+
+
+def limit_cycle_calls():
+    """(name, call) pairs of the limit-cycle module's public functions with hostile arguments."""
+    x5 = st.just(PD_CYCLE_X0) | vectors(5)
+    return st.one_of(
+        st.tuples(st.just("section_q2"), st.tuples(floats | wrong, floats | wrong)),
+        st.tuples(st.just("lift"), st.tuples(x5)),
+        st.tuples(st.just("project"), st.tuples(vectors(3), vectors(3))),
+        st.tuples(st.just("jacobian"), st.tuples(vectors(2), floats | wrong)),
+        st.tuples(st.just("find_fixed_point"), st.tuples(vectors(2), floats | wrong, counts)),
+        st.tuples(st.just("ReturnMap"), st.tuples(x5, counts, counts)),
+        st.tuples(st.just("gait_start"), st.tuples(counts, counts)),
+        st.tuples(st.just("limit_cycle"), st.tuples(x5 | st.none(), counts, floats | wrong,
+                                                    st.sampled_from(["newton", "iteration", "x", 1]))),
+    )
+
+
+LIMIT_CYCLE_CALLS = {
+    "section_q2": lambda q1, q3: lc.section_q2(q1, q3),
+    "lift": lambda x: [a.tolist() for a in lc.lift(x)],
+    "project": lambda q, dq: lc.project(q, dq),
+    "jacobian": lambda x, step: lc.jacobian(lambda y: np.sin(y), x, step),
+    "find_fixed_point": lambda x0, tol, n: lc.find_fixed_point(lambda y: 0.5 * np.cos(y), x0, tol=tol,
+                                                               max_iterations=n).fixed_point,
+    "ReturnMap": lambda x, impacts, workers: lc.ReturnMap(impacts=impacts, workers=workers)(x),
+    "gait_start": lambda warmup, impacts: lc.gait_start(warmup_steps=warmup, impacts=impacts),
+    "limit_cycle": lambda x0, n, tol, method: lc.limit_cycle(x0=x0, max_iterations=n, tol=tol,
+                                                             method=method).fixed_point,
+}
+
+
+@pytest.mark.slow
+@fuzz_settings(40)
+@given(call=limit_cycle_calls())
+@example(call=("limit_cycle", ([0.3, 0.0, -5.0, 5.0, 5.0], 20, 1e-6, "newton")))  # named the Newton iterate
+@example(call=("find_fixed_point", ([0.1, 0.2], 1e-6, 20)))
+@example(call=("gait_start", (-1, 1)))  # "max() arg is an empty sequence"
+def test_limit_cycle_functions(call):
+    name, args = call
+
+    def run():
+        return finite_summary(LIMIT_CYCLE_CALLS[name](*args))
+
+    check(bounded(run), ["x0", "x ", "q1", "q3", "q", "dq", "step", "tol", "max_iterations", "impacts", "workers",
+                         "warmup_steps", "method", "x (", "section point", "map"], f"{name}{args!r}")
+
+
+def fake_cycle():
+    """A LimitCycle of the course gait's size (basin_of_attraction reads its state, step and controller)."""
+    return lc.LimitCycle(fixed_point=np.zeros(5), eigenvalues=np.zeros(5), jacobian=np.zeros((5, 5)), stable=True,
+                         spectral_radius=0.0, iterations=0, residual=0.0, converged=True,
+                         q=np.array([0.2, 0.2, 0.0]), dq=np.array([-1.0, 0.0, 0.0]), step_duration=0.5,
+                         step_length=0.4, controller=VirtualConstraintPD())
+
+
+@fuzz_settings(30)
+@given(resolution=st.sampled_from([2, (2, 3), 0, 2.5, 10**6, "ab", (2,), None, np.int64(2), (2, "a")]),
+       coordinates=st.sampled_from([("dq1", "dq3"), ("q1", "q3"), "dq1", ("dq1",), ("dq1", "dq1"), None, 5]),
+       ranges=st.sampled_from([None, [(0.0, 0.1), (0.0, 0.1)], [(0, 1)], "ab", [(math.nan, 1), (0, 1)],
+                               [(0.0, math.inf), (0.0, 1.0)], [(1.0, 0.0), (0.0, 1.0)]]),
+       num_steps=st.sampled_from([1, 2, 0, 10**9, 2.5]), tolerance=st.sampled_from([0.01, 0.0, math.nan, "x"]),
+       cycle=st.sampled_from(["cycle", "controller", None]))
+@example(resolution=10**6, coordinates=("dq1", "dq3"), ranges=None, num_steps=20, tolerance=0.01, cycle="cycle")
+@example(resolution=2, coordinates=("dq1", "dq3"), ranges=None, num_steps=20, tolerance=0.01, cycle="controller")
+def test_basin_of_attraction(resolution, coordinates, ranges, num_steps, tolerance, cycle):
+    target = {"cycle": fake_cycle(), "controller": VirtualConstraintPD(), None: None}[cycle]
+
+    def call():
+        basin = lc.basin_of_attraction(target, coordinates, ranges, resolution, num_steps=num_steps,
+                                       tolerance=tolerance)
+        assert basin.outcome.min() >= 0 and basin.outcome.max() < len(lc.BASIN_OUTCOMES)
+        return basin.counts()
+
+    check(bounded(call), ["cycle", "coordinates", "ranges", "resolution", "num_steps", "tolerance", "memory"],
+          f"basin_of_attraction({cycle}, {coordinates!r}, {ranges!r}, {resolution!r}, {num_steps!r}, {tolerance!r})")
+
+
+@pytest.mark.slow
+@fuzz_settings(16)
+@given(direction=st.sampled_from([1, -1, 0, np.int64(1), "up"]),
+       onset=st.sampled_from([1.0, 0.0, -1.0, 1e300, math.nan, 500.0]),
+       grid=st.sampled_from([3, 1, 10**9, 2.5]), tol=st.sampled_from([50.0, 1e-15, 0.0, math.nan]),
+       max_force=st.sampled_from([100.0, 1e300, -1.0]), point=st.sampled_from(["hip", "torso_tip", "knee"]))
+@example(direction=1, onset=1.0, grid=3, tol=1e-15, max_force=100.0, point="hip")  # hung
+@example(direction=1, onset=1.0, grid=10**9, tol=50.0, max_force=100.0, point="hip")  # 7 GiB
+@example(direction=1, onset=1e300, grid=3, tol=50.0, max_force=100.0, point="hip")
+def test_push_threshold(direction, onset, grid, tol, max_force, point):
+    def call():
+        result = rb.push_threshold(VirtualConstraintPD(), direction, onset=onset, grid=grid, tol=tol,
+                                   max_force=max_force, point=point)
+        return finite_summary([result.threshold, *result.bracket])
+
+    check(bounded(call), ["direction", "onset", "grid", "tol", "max_force", "point"],
+          f"push_threshold({direction!r}, onset={onset!r}, grid={grid!r}, tol={tol!r}, max_force={max_force!r})")
+
+
+@fuzz_settings(20)
+@given(phases=counts, cycle=st.sampled_from([None, "abc", 5]), max_push=st.sampled_from([-1.0, math.nan, "x", 0.0]),
+       after_time=floats)
+def test_push_phase_sweep_refuses_bad_input(phases, cycle, max_push, after_time):
+    # max_push is always bad here: a valid sweep is minutes of walks (notebook 05 runs one)
+    def call():
+        return rb.push_phase_sweep(VirtualConstraintPD(), phases=phases, cycle=cycle, max_push=max_push,
+                                   after_time=after_time).push.tolist()
+
+    kind, _ = check(bounded(call), ["phases", "cycle", "max_push", "after_time"], f"push_phase_sweep({phases!r}, "
+                    f"{cycle!r}, {max_push!r}, {after_time!r})")
+    assert kind == "error"
+
+
+@fuzz_settings(25)
+@given(coordinates=st.sampled_from(["q3", ("q1",), (), "q7", None, ("q1", 5)]),
+       sigma_max=st.sampled_from([1e3, 0.01, 1e300, 0.0, math.nan, [0.01] * 5, "x"]),
+       grid=st.sampled_from([2, 1, 10**9, 2.5]), refine=st.sampled_from([0, 1, -1, 10**9]),
+       seeds=st.sampled_from([1, 0, 10**9]), period=st.sampled_from([1e-3, 0.0, math.nan, 1.0]))
+@example(coordinates=("q1",), sigma_max=1e300, grid=4, refine=1, seeds=1, period=1e-3)  # reported 0 with no flag
+def test_noise_tolerance(coordinates, sigma_max, grid, refine, seeds, period):
+    def call():
+        result = rb.noise_tolerance(VirtualConstraintPD(), coordinates=coordinates, sigma_max=sigma_max, grid=grid,
+                                    refine=refine, seeds=seeds, required=1, num_steps=2, period=period)
+        finite_summary(result.sigma)
+        assert result.nothing_passed.tolist() == (result.sigma == 0).tolist()
+        return sorted(result.messages)
+
+    check(bounded(call), ["coordinates", "sigma_max", "grid", "refine", "seeds", "period", "memory"],
+          f"noise_tolerance({coordinates!r}, {sigma_max!r}, grid={grid!r}, refine={refine!r}, seeds={seeds!r})")
+
+
+@fuzz_settings(20)
+@given(thing=anything, step=counts, tol=floats | wrong)
+def test_gait_cycle_and_step_midpoint(short_walk, thing, step, tol):
+    def call():
+        target = short_walk if thing is None else thing
+        return [rb.step_midpoint(target, step), rb.gait_cycle(target, tol=tol).impacts]
+
+    check(bounded(call), ["solution", "step", "tol", "the walk has no", "no period"], f"({thing!r}, {step!r}, {tol!r})")
+
+
+@fuzz_settings(20)
+@given(x0=st.none() | vectors(9) | st.lists(floats, min_size=10, max_size=10), objective=st.sampled_from(["vmc", "abc"]),
+       free=st.sampled_from([None, ["b_h"], ["nope"], []]))
+@example(x0=[50.0] * 10, objective="vmc", free=None)  # "takes from 1 to 10 positional arguments"
+def test_optimize_vmc(x0, objective, free):
+    target = VMCObjective(num_steps=2) if objective == "vmc" else objective
+
+    def call():
+        return finite_summary(optimize_vmc(target, "nelder-mead", x0=x0, free=free, max_evaluations=2,
+                                           progress=False).best_value)
+
+    check(bounded(call), ["x0", "objective", "free", "VMCOscillators."], f"optimize_vmc(x0={x0!r}, free={free!r})")
+
+
+@fuzz_settings(30)
+@given(notebook=anything | st.sampled_from(["01", "07", "99", 1, 7, np.int64(3)]), key=anything)
+@example(notebook=1, key="01.jacobian_entry")  # exercises(1) was []
+def test_exercises(notebook, key):
+    with _alarm(5):
+        try:
+            found = course_exercises.exercises(notebook)
+        except (TypeError, ValueError) as exc:
+            assert "notebook" in str(exc)
+        else:
+            assert found, f"exercises({notebook!r}) found none"
+        try:
+            feedback = course_exercises.evaluate(key, ...)
+        except (TypeError, ValueError) as exc:
+            assert "exercise" in str(exc) or "key" in str(exc)
+        else:
+            assert feedback.status == course_exercises.NOT_ATTEMPTED
+
+
+# ----------------------------------------------------------------------------------------- continuous, NMPC
+
+@pytest.fixture(scope="module")
+def continuous_model():
+    """The continuous model's functions, built in this process once (test_continuous usually did it already)."""
+    from bipedlab import continuous as cm
+
+    cm.simulate_continuous(cm.standing_state(), None, 0.002)
+    return cm
+
+
+CONTINUOUS_FIELDS = ["k", "d_x", "d_z", "alpha", "beta", "gamma", "force_limit"]
+
+
+@fuzz_settings(30)
+@given(field=st.sampled_from(CONTINUOUS_FIELDS), value=anything)
+@example(field="k", value=1e12)  # CV_FIRST_RHSFUNC_ERR
+@example(field="force_limit", value=1e-300)  # sank through the ground
+def test_continuous_params(field, value):
+    from bipedlab.continuous import ContinuousParams
+
+    with _alarm(5):
+        try:
+            number = getattr(ContinuousParams(**{field: value}), field)
+        except (TypeError, ValueError) as exc:
+            assert f"ContinuousParams.{field} must" in str(exc)
+        else:
+            assert math.isfinite(number) and number > 0
+
+
+@pytest.mark.slow
+@fuzz_settings(25)
+@given(lift=st.sampled_from([0.0, 1.0, -0.1, 0.02]), x0=st.sampled_from(["rest", "7", "nan", "strings"]),
+       duration=st.sampled_from([0.01, 0.0, 1e9, math.nan, np.int64(1)]),
+       control_period=st.sampled_from([1e-3, 0.0, 1e-300, "x"]), rtol=st.sampled_from([1e-6, -1.0, math.nan]),
+       controller=st.sampled_from([None, "zero", "nan", "text", "abc"]))
+@example(lift=0.0, x0="rest", duration=1e9, control_period=1e-3, rtol=1e-6, controller=None)  # 7 TiB
+@example(lift=1.0, x0="rest", duration=np.int64(1), control_period=1e-3, rtol=1e-6, controller=None)  # CVODES
+def test_simulate_continuous(continuous_model, lift, x0, duration, control_period, rtol, controller):
+    from bipedlab.continuous.plant import STATUSES
+
+    cm = continuous_model
+    start = {"rest": cm.standing_state(), "7": [0.0] * 7, "nan": [math.nan] * 12, "strings": ["a"] * 12}[x0]
+    if x0 == "rest":
+        start[1] += lift
+    law = {None: None, "zero": lambda t, x: [0.0, 0.0], "nan": lambda t, x: [math.nan, 0.0],
+           "text": lambda t, x: "ab", "abc": "abc"}[controller]
+
+    def call():
+        run = cm.simulate_continuous(start, law, duration, control_period=control_period, rtol=rtol)
+        assert run.status in STATUSES
+        assert np.all(np.isfinite(run.x)) and (run.status != "completed" or len(run.t) > 1)
+        return run.status
+
+    check(bounded(call), ["x0", "duration", "control_period", "rtol", "controller", "memory"],
+          f"simulate_continuous({x0}, lift={lift}, {controller}, {duration!r}, {control_period!r}, {rtol!r})")
+
+
+@fuzz_settings(20)
+@given(x=vectors(12) | st.just("rest"), impulse=floats | wrong, q_legs=floats | wrong)
+def test_continuous_state_functions(continuous_model, x, impulse, q_legs):
+    cm = continuous_model
+
+    def call():
+        state = cm.standing_state() if isinstance(x, str) else x
+        return [cm.has_fallen(state), finite_summary(nmpc.hip_push(state, impulse)),
+                finite_summary(cm.standing_state(q_legs=q_legs))]
+
+    check(bounded(call), ["x (", "impulse", "q_legs"], f"({x!r}, {impulse!r}, {q_legs!r})")
+
+
+NMPC_OPTIONS = ["horizon", "degree", "dt", "v_target", "step_angle", "step_time", "retraction", "torso_lean",
+                "ramp_time", "w_q", "w_u", "smooth_eps", "max_iter", "predictor", "solver"]
+
+
+@fuzz_settings(25)
+@given(option=st.sampled_from(NMPC_OPTIONS), value=anything | st.sampled_from([np.int64(16), 10**6]),
+       report=st.booleans())
+@example(option="horizon", value=10**6, report=False)  # built for minutes
+@example(option="step_time", value=0.0, report=False)  # ZeroDivisionError
+def test_nmpc_options(option, value, report):
+    cls = nmpc.ReportNMPC if report and option in ("horizon", "degree", "dt", "max_iter", "solver") else nmpc.WalkingNMPC
+
+    def call():
+        controller = cls(**{option: value})
+        return finite_summary(controller.reference(0.0)) if cls is nmpc.WalkingNMPC else controller.horizon
+
+    check(bounded(call), [option], f"{cls.__name__}({option}={value!r})")
+
+
+@pytest.mark.slow
+@fuzz_settings(10)
+@given(duration=st.sampled_from([1e9, 0.0, math.nan, "x", 0.025]), samples=st.sampled_from([0, 10**6, 2.5, 4]),
+       push=st.sampled_from([None, 5.0, (0.0, math.nan), "ab", (0.0, 1.0)]),
+       x0=st.sampled_from([None, "5", "underground"]), v_targets=st.sampled_from([0.4, ["a"], [], [0.4] * 1000]))
+@example(duration=1e9, samples=4, push=None, x0=None, v_targets=[])
+def test_closed_loop_and_velocity_sweep(continuous_model, duration, samples, push, x0, v_targets):
+    walker = nmpc.WalkingNMPC()
+    start = {None: None, "5": [0.0] * 5, "underground": walker.default_x0() - np.r_[0.0, 0.1, np.zeros(10)]}[x0]
+
+    def call():
+        result = nmpc.closed_loop(walker, duration, x0=start, samples=samples, push=push)
+        assert result.status in nmpc.CLOSED_LOOP_STATUSES and np.all(np.isfinite(result.x))
+        return result.status
+
+    check(bounded(call), ["duration", "samples", "push", "x0", "memory"], f"closed_loop({duration!r}, {samples!r}, "
+          f"{push!r}, {x0!r})")
+    kind, _ = check(bounded(lambda: nmpc.velocity_sweep(v_targets, 0.025)), ["v_targets"], f"velocity_sweep({v_targets!r})")
+    assert kind == "error"

@@ -60,6 +60,9 @@ class ContinuousParams:
             number = real_number(getattr(self, f.name), f"ContinuousParams.{f.name}", above=0.0,
                                  high=GROUND_CONSTANT_LIMITS[f.name][0], unit=GROUND_CONSTANT_LIMITS[f.name][1])
             object.__setattr__(self, f.name, number)
+        if self.force_limit <= self.weight:  # the saturated ground could not hold the robot up
+            raise ValueError(f"ContinuousParams.force_limit must exceed the robot's weight m g = {self.weight:.4g} N "
+                             f"(one foot must be able to carry it), got {self.force_limit!r}")
 
     @property
     def inertias(self) -> tuple[float, float, float]:

@@ -181,7 +181,6 @@ def simulate_continuous(x0, controller: Callable | None = None, duration: float 
     """
     p = continuous_params(params)
     x = full_state(x0, p, "x0")
-    check_start(x, p)
     duration = real_number(duration, "duration", above=0.0, unit="s")
     if controller is not None and not callable(controller):
         raise TypeError(f"controller must be callable (t, x) -> w or None, got {type(controller).__name__}")
@@ -195,6 +194,7 @@ def simulate_continuous(x0, controller: Callable | None = None, duration: float 
         raise ValueError(f"duration must be at least one control_period ({control_period} s), got {duration}")
     memory_budget(n, SAMPLE_BYTES, f"simulate_continuous of duration {duration:g} s at control_period "
                                    f"{control_period:g} s ({n} samples)")
+    check_start(x, p)  # last: it builds the model's kinematics (the sympy derivation, once per process)
     limit = p.biped.torque_limit
     # the passive robot is integrated over chunks of samples (one CVODES call each), a controlled one sample
     # by sample; either way the wall budget is checked between calls
@@ -217,7 +217,7 @@ def simulate_continuous(x0, controller: Callable | None = None, duration: float 
                 w = full_input(returned)
             except (TypeError, ValueError) as exc:
                 raise type(exc)(f"controller(t, x) must return 2 torques or 4 inputs, all finite, at t = "
-                                f"{i * control_period:g} s: {exc}") from None
+                                f"{i * control_period:g} s, got {returned!r}") from None
             w[:2] = np.clip(w[:2], -limit, limit)
         try:
             segment = plant.step(x, w)
