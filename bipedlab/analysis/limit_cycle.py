@@ -120,7 +120,7 @@ def section_q2(q1: float, q3: float = 0.0, params: BipedParams | None = None) ->
 
 def lift(x, params: BipedParams | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(q, dq) on the post-impact section for the section coordinates x = (q1, q3, dq1, dq2, dq3)."""
-    x = as_vector(x, len(SECTION_COORDINATES), f"x {SECTION_COORDINATES}")
+    x = as_vector(x, len(SECTION_COORDINATES), "x")
     q = np.array([x[0], section_q2(x[0], x[1], params), x[1]])
     return q, x[2:5].copy()
 

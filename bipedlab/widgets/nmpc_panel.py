@@ -276,8 +276,8 @@ def drop_view(k: float, d_x: float, d_z: float, height: float = 0.02, *, figure:
         x0 = standing_state(p, q_legs=DROP_LEGS, settle=False)
         x0[1] += height
         solution = simulate_continuous(x0, None, DROP_DURATION, p)
-        if not np.all(np.isfinite(solution.x)):
-            raise ArithmeticError("the integration diverged")
+        if solution.status != "completed":  # the integrator failed: its reason, not a partial drop
+            raise ArithmeticError(solution.message)
         metrics = drop_metrics(solution)
     except (TypeError, ValueError, ArithmeticError, RuntimeError) as exc:
         error, solution, metrics = str(exc).splitlines()[0][:200], None, None
