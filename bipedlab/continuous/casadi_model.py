@@ -17,7 +17,9 @@ from bipedlab.continuous.symbolic import INPUT_MATRIX, POINT_NAMES, lambdified, 
 def _casadi_functions(smooth_eps: float | None):
     import casadi as ca
 
-    modules = [{"sin": ca.sin, "cos": ca.cos, "exp": ca.exp, "tanh": ca.tanh, "sqrt": ca.sqrt}, "math"]
+    # Abs named explicitly: the builtin abs() that lambdify prints fails on an SX in CasADi 3.6.0 (no __abs__)
+    modules = [{"sin": ca.sin, "cos": ca.cos, "exp": ca.exp, "tanh": ca.tanh, "sqrt": ca.sqrt, "Abs": ca.fabs},
+               "math"]
 
     def model_terms():
         sym = symbols()
