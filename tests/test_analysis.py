@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+from scipy.integrate import trapezoid  # numpy's own is numpy >= 2 only
 
 from bipedlab import analyse, default_walk, simulate
 from bipedlab.simulation.hybrid import SAMPLE_PERIOD
@@ -93,7 +94,7 @@ def test_dimensionless_cost_of_transport_is_work_over_weight_times_distance(walk
     work = 0.0
     for s in walk.steps:  # trapezoidal rule within each step, never across an impact
         power = np.abs(s.u[:, 0] * (s.dq[:, 0] - s.dq[:, 2])) + np.abs(s.u[:, 1] * (s.dq[:, 1] - s.dq[:, 2]))
-        work += np.trapezoid(power, s.t)
+        work += trapezoid(power, s.t)
     assert m.mechanical_work == pytest.approx(work, rel=1e-12)
     assert m.dimensionless_cost_of_transport == pytest.approx(work / ((p.m1 + p.m2 + p.m3) * p.g * m.distance))
     assert 0.01 < m.dimensionless_cost_of_transport < 2  # the order of walking machines and people

@@ -2,6 +2,7 @@
 energy books of a walk (energy_balance)."""
 import numpy as np
 import pytest
+from scipy.integrate import trapezoid  # numpy's own is numpy >= 2 only
 
 import bipedlab
 from bipedlab import HybridRules, Push, VirtualConstraintPD, VMCOscillators, simulate
@@ -123,7 +124,7 @@ def test_push_work_is_force_times_the_hip_path():
         if b > a:
             speed = walk.params.l1 * np.cos(step.q[:, 0]) * step.dq[:, 0]
             t = np.concatenate(([a], step.t[(step.t > a) & (step.t < b)], [b]))
-            by_velocity += np.trapezoid(40.0 * np.interp(t, step.t, speed), t)
+            by_velocity += trapezoid(40.0 * np.interp(t, step.t, speed), t)
     assert books.total_push_work == pytest.approx(by_velocity, abs=2e-3)
     assert energy_balance(walk).total_push_work == 0.0  # not told about the push: no push term
 
