@@ -51,6 +51,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import integrate  # integrate.trapezoid: numpy.trapezoid is numpy >= 2 only, the lower bound is 1.26
 
 from bipedlab.analysis.metrics import analyse
 from bipedlab.controllers.base import torque_function
@@ -159,7 +160,7 @@ def _step_motor_work(step: Step, torques, torque_limit: float) -> tuple[float, f
                            [(k, KINK_SUBSAMPLES, "simpson") for k in np.flatnonzero(kinks)]:
         times = np.linspace(step.t[k], step.t[k + 1], points + 1)
         fine = _law_power(step, times, torques)
-        quadrature = np.trapezoid if rule == "trapezoid" else _composite_simpson
+        quadrature = integrate.trapezoid if rule == "trapezoid" else _composite_simpson
         net[k] = quadrature(fine.sum(axis=1), times)
         positive[k] = quadrature(np.maximum(fine, 0).sum(axis=1), times)
     return float(net.sum()), float(positive.sum())
