@@ -190,8 +190,11 @@ def _needed_notebooks(item) -> list[Path]:
 @pytest.hookimpl(trylast=True)  # after -m/-k/--deselect have removed what does not run
 def pytest_collection_modifyitems(session, config, items):
     waiting = {id(item): _needed_notebooks(item) for item in items}
-    # notebook tests first among the waiting ones (in chapter order), the tests reading their copies last
-    rank = {id(item): (0 if not waiting[id(item)] else 1 if isinstance(item, NotebookItem) else 2) for item in items}
+    # notebook tests first among the waiting ones (in chapter order), the tests reading their copies after
+    # them, the browser tests last: chromium, the server and a kernel are three processes, so they use both
+    # cores once the background executions are done, while single-threaded unit tests run beside those
+    rank = {id(item): (3 if item.get_closest_marker("browser") else 0 if not waiting[id(item)]
+                       else 1 if isinstance(item, NotebookItem) else 2) for item in items}
     items.sort(key=lambda item: rank[id(item)])  # stable: the order within each group is kept
     if config.option.collectonly:
         return

@@ -6,8 +6,9 @@ functions the solver calls (objective, constraints, their derivatives, the Hessi
 returns a solver that loads that library. The library is kept in a cache directory under a name keyed by a
 hash of the generated source, the CasADi version and the compiler flags, so a second solver with the same
 NLP (same horizon, model and contact constants; the cost weights and references are NLP parameters) loads
-it in milliseconds. A build writes to a temporary name and renames it into place, so two processes
-building the same library at once never leave a half-written file.
+it in milliseconds. A build holds a lock on its key (a second process waits for the library instead of
+compiling it again) and writes to a temporary name that it renames into place, so no reader ever sees a
+half-written file.
 
 Cache directory: ``$BIPEDLAB_CASADI_CACHE`` if set, else ``$XDG_CACHE_HOME/bipedlab/casadi``, else
 ``~/.cache/bipedlab/casadi`` (never inside the package). With no C compiler (``$CC``, else ``gcc``/``cc``)
@@ -16,6 +17,7 @@ machine.
 """
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import os
 import shutil
@@ -97,17 +99,21 @@ def _compiled(name, solver, nlp_solver, options, tag, compiler, directory):
         generate_seconds = time.perf_counter() - start
         key = hashlib.sha256(text + ca.__version__.encode() + " ".join(COMPILE_FLAGS).encode()).hexdigest()[:16]
         library = directory / f"{tag}_{key}.so"
-        cached = library.exists()
         seconds = 0.0
-        if not cached:
-            start = time.perf_counter()
-            partial = Path(tmp) / f"{tag}_{key}.so"
-            run = subprocess.run([compiler, *COMPILE_FLAGS, str(source), "-o", str(partial), "-lm"],
-                                 capture_output=True, text=True)
-            if run.returncode != 0:
-                warnings.warn(f"compiling the NMPC's NLP failed ({compiler}): {run.stderr[-500:]}; it runs "
-                              "uncompiled", RuntimeWarning, stacklevel=4)
-                return None, None
-            os.replace(partial, library)  # atomic: a concurrent build of the same key writes the same bytes
-            seconds = time.perf_counter() - start
+        # one build per key at a time: a second process (a notebook kernel beside the tests) waits for the
+        # first one's library instead of compiling the same code again
+        with open(directory / f".{tag}_{key}.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            cached = library.exists()
+            if not cached:
+                start = time.perf_counter()
+                partial = Path(tmp) / f"{tag}_{key}.so"
+                run = subprocess.run([compiler, *COMPILE_FLAGS, str(source), "-o", str(partial), "-lm"],
+                                     capture_output=True, text=True)
+                if run.returncode != 0:
+                    warnings.warn(f"compiling the NMPC's NLP failed ({compiler}): {run.stderr[-500:]}; it runs "
+                                  "uncompiled", RuntimeWarning, stacklevel=4)
+                    return None, None
+                os.replace(partial, library)  # atomic: readers never see a half-written library
+                seconds = time.perf_counter() - start
     return ca.nlpsol(name, solver, str(library), options), CompileInfo(library, cached, seconds, generate_seconds)
