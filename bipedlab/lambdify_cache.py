@@ -56,8 +56,10 @@ def cached_lambdify(name: str, build: Callable[[], tuple], modules, *, derived_i
     """``sympy.lambdify(args, expr, modules, cse=cse)`` for ``(args, expr) = build()``, cached on disk.
 
     ``name`` names the function uniquely among those derived in the package folder ``derived_in`` (a path,
-    or a module's ``__file__`` for its folder; the folder's sources are part of the key); ``build`` is called only when the cache has no entry. ``modules`` is
-    lambdify's argument; a dict in it is keyed by its names and the modules of its values.
+    or a module's ``__file__`` for its folder; the folder's sources are part of the key). ``build`` is
+    called only when the cache has no entry. ``modules`` is lambdify's argument; a dict in it enters the key
+    by its names and the modules of its values. The cache is trusted as Python's own ``__pycache__`` is: it
+    lives in the user's cache directory and is executed.
     """
     import sympy as sp
 
