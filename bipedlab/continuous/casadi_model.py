@@ -18,6 +18,7 @@ def _casadi_functions(smooth_eps: float | None):
     import casadi as ca
 
     # Abs named explicitly: the builtin abs() that lambdify prints fails on an SX in CasADi 3.6.0 (no __abs__)
+    # each expression is derived inside its build function: only when the on-disk cache has no entry
     modules = [{"sin": ca.sin, "cos": ca.cos, "exp": ca.exp, "tanh": ca.tanh, "sqrt": ca.sqrt, "Abs": ca.fabs},
                "math"]
 

@@ -48,7 +48,8 @@ def _point_terms():
 
 @cache
 def numpy_model() -> NumpyModel:
-    """Lambdify the model once per process (cached; the generated code also on disk)."""
+    """Lambdify the model once per process (cached; the generated code also on disk: each expression is
+    derived inside its build function, only when the disk cache has no entry)."""
     def model_function(name, args_and_expr):
         def build():
             s, q, dq, model, legs = _model_terms()

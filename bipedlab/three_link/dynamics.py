@@ -94,6 +94,7 @@ def symbolic_model() -> SymbolicModel:
 
 @cache
 def _numeric():
+    # the model is derived inside build(): only when the on-disk cache has no entry (lambdify_cache)
     def function(name, args_and_expr):
         def build():
             s = symbolic_model()

@@ -73,6 +73,7 @@ def symbolic_momentum_matrices() -> tuple[sp.Matrix, sp.Matrix]:
 
 @cache
 def _numeric():
+    # the momentum matrices are derived inside build(): only when the on-disk cache has no entry
     def function(name, expression):
         def build():
             q, _, par = symbols()

@@ -72,6 +72,7 @@ def symbolic_task_jacobian() -> sp.Matrix:
 
 @cache
 def _numeric():
+    # each expression is derived inside its build function: only when the on-disk cache has no entry
     def terms():
         q, dq, par = symbols()
         pts = symbolic_points()
