@@ -161,17 +161,19 @@ STEADY = (
     "import sys, time, numpy as np; import bipedlab; from bipedlab import VirtualConstraintPD, simulate, simulate_many; "
     "q0, dq0 = bipedlab.COURSE_Q0, bipedlab.COURSE_DQ0; pd = VirtualConstraintPD(); simulate(q0, dq0, pd, 10); "
     "rng = np.random.default_rng(0); q0s = np.asarray(q0) + rng.normal(0, 0.01, (200, 3)); "
-    "dq0s = np.asarray(dq0) + rng.normal(0, 0.2, (200, 3)); simulate_many(q0s[:4], dq0s[:4], pd, 10, workers=1); "
-    "c = time.process_time(); [simulate(q0, dq0, pd, 10) for _ in range(200)]; c1 = time.process_time(); "
-    "simulate_many(q0s, dq0s, pd, 10, workers=1); c2 = time.process_time(); "
-    "print(c1 - c, c2 - c1, bipedlab.__file__)"
+    "dq0s = np.asarray(dq0) + rng.normal(0, 0.2, (200, 3)); simulate_many(q0s, dq0s, pd, 10, workers=1); "
+    "[simulate(q0, dq0, pd, 10) for _ in range(20)]; "
+    "c = time.process_time(); [simulate(q0, dq0, pd, 10) for _ in range(600)]; c1 = time.process_time(); "
+    "[simulate_many(q0s, dq0s, pd, 10, workers=1) for _ in range(3)]; c2 = time.process_time(); "
+    "print((c1 - c) / 3, (c2 - c1) / 3, bipedlab.__file__)"
 )
 
 
 def print_steady_against(against, repeats=5):
     """CPU time of 200 default walks and of ``simulate_many`` on 200 perturbed gaits (1 worker), this
-    checkout against ``against``, each in a fresh process with a warm numba cache, interleaved ``repeats``
-    times; prints the medians and the ratios (this / against)."""
+    checkout against ``against``, each in a fresh process with a warm numba cache, after one untimed batch
+    and 20 walks (a first call loads code and allocates: it is not the steady state), averaged over 600
+    walks and 3 batches, interleaved ``repeats`` times; prints the medians and the ratios (this / against)."""
     roots = {"this": os.path.dirname(os.path.dirname(bipedlab.__file__)), "against": os.path.abspath(against)}
     runs = {name: [] for name in roots}
     for _ in range(repeats + 1):  # the first round warms both numba caches
