@@ -10,6 +10,8 @@ from typing import NamedTuple
 import pytest
 import yaml  # jupyterlab's (jupyter-events) dependency, so installed with the course
 
+from tests.browser.support import in_ci
+
 REPO = Path(__file__).resolve().parents[1]
 BOOK = REPO / "docs" / "book"
 BUILD_TIMEOUT = 600  # [s]; the build alone, without executing: about a minute on a loaded 2-core machine
@@ -20,10 +22,6 @@ class BuiltBook(NamedTuple):
 
     html: Path  # the site's folder (index.html, notebooks/*.html, _static/)
     log: str    # jupyter-book's output
-
-
-def _in_ci() -> bool:
-    return os.environ.get("CI", "").strip().lower() in {"true", "1", "yes"}
 
 
 def _book_source(executed: dict[str, Path], root: Path) -> Path:
@@ -60,7 +58,7 @@ def book(tmp_path_factory, notebook_runner) -> BuiltBook:
         import jupyter_book  # noqa: F401
     except ImportError:
         reason = "the book build needs jupyter-book 1.x (python -m pip install -r environment.txt)"
-        if _in_ci():
+        if in_ci():
             pytest.fail(reason + " -- CI=true, so this is an error")
         pytest.skip(reason)
     runs = [notebook_runner.result(path) for path in sorted((REPO / "notebooks").glob("*.ipynb"))]

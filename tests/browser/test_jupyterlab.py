@@ -37,46 +37,16 @@ from pathlib import Path
 
 import pytest
 
+from tests.browser import support
+from tests.browser.support import CHROMIUM_FLAGS, require_browser
+
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 REPO = Path(__file__).resolve().parents[2]
 NOTEBOOKS = REPO / "notebooks"
-CHROMIUM_FLAGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-]
 SERVER_START_TIMEOUT = 90.0   # [s] JupyterLab up and answering /api/status
 RUN_CELLS_TIMEOUT = 240.0     # [s] one cell executed (the imports cell compiles nothing: numba's cache is warm)
 UPDATE_TIMEOUT = 90.0         # [s] one slider move -> new read-out and figure
-
-
-def _in_ci() -> bool:
-    return os.environ.get("CI", "").strip().lower() in {"true", "1", "yes"}
-
-
-def _chromium_path() -> str | None:
-    for candidate in (os.environ.get("BIPEDLAB_CHROMIUM"), shutil.which("chromium"), "/usr/bin/chromium"):
-        if candidate and os.path.isfile(candidate) and os.access(candidate, os.X_OK):
-            return candidate
-    return None
-
-
-def _require_browser() -> str:
-    """The chromium binary; skip (locally) or fail (in CI) with the reason when something is missing."""
-    missing = []
-    try:
-        import playwright.sync_api  # noqa: F401
-    except ImportError:
-        missing.append("playwright (python -m pip install -r environment.txt)")
-    chromium = _chromium_path()
-    if chromium is None:
-        missing.append("Debian's chromium at /usr/bin/chromium (apt-get install -y chromium)")
-    if missing:
-        reason = "browser test needs " + " and ".join(missing)
-        if _in_ci():
-            pytest.fail(reason + " -- CI=true, so this is an error (.ci/run installs both)")
-        pytest.skip(reason)
-    return chromium
 
 
 def _free_port() -> int:
@@ -183,7 +153,7 @@ class Lab:
 
 @pytest.fixture(scope="module")
 def chromium():
-    return _require_browser()
+    return require_browser()
 
 
 @pytest.fixture(scope="module")
@@ -563,9 +533,9 @@ def test_pose_panel_of_01_follows_the_stance_angle_slider(lab, browser, artifact
 @pytest.mark.parametrize("ci, outcome", [("", pytest.skip.Exception), ("true", pytest.fail.Exception)])
 def test_a_missing_browser_skips_locally_and_fails_in_ci(monkeypatch, ci, outcome):
     monkeypatch.setenv("CI", ci)
-    monkeypatch.setattr(sys.modules[__name__], "_chromium_path", lambda: None)
+    monkeypatch.setattr(support, "chromium_path", lambda: None)
     with pytest.raises(outcome, match="chromium"):
-        _require_browser()
+        require_browser()
 
 
 def test_drop_panel_of_07_follows_the_stiffness_slider(lab, browser, artifacts):

@@ -22,53 +22,22 @@ from __future__ import annotations
 import contextlib
 import functools
 import http.server
-import os
 import re
-import shutil
 import threading
 from pathlib import Path
 from urllib.parse import urlparse
 
 import pytest
 
+from tests.browser.support import CHROMIUM_FLAGS, require_browser
+
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 REPO = Path(__file__).resolve().parents[2]
-CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
-                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 PAGE_TIMEOUT = 90_000  # [ms] one page loaded, its maths typeset and its widgets drawn (a few s when quiet)
 LOCAL_HOST = "127.0.0.1"
 FAILED_LOAD = re.compile(r"Failed to load|net::ERR_")
 """A console message that reports a file the page could not load."""
-
-
-def _in_ci() -> bool:
-    return os.environ.get("CI", "").strip().lower() in {"true", "1", "yes"}
-
-
-def _chromium_path() -> str | None:
-    for candidate in (os.environ.get("BIPEDLAB_CHROMIUM"), shutil.which("chromium"), "/usr/bin/chromium"):
-        if candidate and os.path.isfile(candidate) and os.access(candidate, os.X_OK):
-            return candidate
-    return None
-
-
-def _require_browser() -> str:
-    """The chromium binary; skip (locally) or fail (in CI) with the reason when something is missing."""
-    missing = []
-    try:
-        import playwright.sync_api  # noqa: F401
-    except ImportError:
-        missing.append("playwright (python -m pip install -r environment.txt)")
-    chromium = _chromium_path()
-    if chromium is None:
-        missing.append("Debian's chromium at /usr/bin/chromium (apt-get install -y chromium)")
-    if missing:
-        reason = "browser test needs " + " and ".join(missing)
-        if _in_ci():
-            pytest.fail(reason + " -- CI=true, so this is an error (.ci/run installs both)")
-        pytest.skip(reason)
-    return chromium
 
 
 class _QuietHandler(http.server.SimpleHTTPRequestHandler):
@@ -110,7 +79,7 @@ PAGE_STATE = """async () => {
 
 
 def test_every_notebook_page_works_with_the_internet_cut(book):
-    chromium = _require_browser()
+    chromium = require_browser()
     from playwright.sync_api import sync_playwright
 
     notebooks = sorted((REPO / "notebooks").glob("*.ipynb"))
