@@ -12,10 +12,12 @@ In one process:
    another checkout the same way, interleaved, and prints the CPU-time ratio.
 
 ``--steady-against CHECKOUT`` only compares the steady-state CPU time of walks and batches with another
-checkout, interleaved in fresh processes.
+checkout, interleaved in fresh processes. ``--instructions`` makes that comparison count machine
+instructions instead (valgrind's callgrind, instrumenting only the timed walks and batches): the count is the
+same whatever else the machine is doing, so a shared or loaded machine gives the same ratio as a quiet one.
 
 Prints medians and ratios. Run:  python benchmarks/bench_simulate.py [--repeats N] [--no-first-call | --first-call-only]
-      [--first-call-against CHECKOUT] [--steady-against CHECKOUT]
+      [--first-call-against CHECKOUT] [--steady-against CHECKOUT [--instructions]]
 """
 from __future__ import annotations
 
@@ -34,7 +36,8 @@ from scipy.integrate import solve_ivp
 
 import bipedlab
 from bipedlab import VirtualConstraintPD, analyse, simulate
-from bipedlab.simulation.batch import default_workers, simulate_many
+from bipedlab.config import default_workers
+from bipedlab.simulation.batch import simulate_many
 from bipedlab.three_link.dynamics import symbolic_model
 from bipedlab.three_link.impact import impact_map
 from bipedlab.params import BipedParams
@@ -157,38 +160,99 @@ def print_first_calls(against=None, repeats=3):
             print(f"  {label}: median CPU {this:.2f} s vs {other:.2f} s ({against}): ratio {this / other:.2f}")
 
 
-STEADY = (
-    "import sys, time, numpy as np; import bipedlab; from bipedlab import VirtualConstraintPD, simulate, simulate_many; "
-    "q0, dq0 = bipedlab.COURSE_Q0, bipedlab.COURSE_DQ0; pd = VirtualConstraintPD(); simulate(q0, dq0, pd, 10); "
-    "rng = np.random.default_rng(0); q0s = np.asarray(q0) + rng.normal(0, 0.01, (200, 3)); "
-    "dq0s = np.asarray(dq0) + rng.normal(0, 0.2, (200, 3)); simulate_many(q0s, dq0s, pd, 10, workers=1); "
-    "[simulate(q0, dq0, pd, 10) for _ in range(20)]; "
-    "c = time.process_time(); [simulate(q0, dq0, pd, 10) for _ in range(600)]; c1 = time.process_time(); "
-    "[simulate_many(q0s, dq0s, pd, 10, workers=1) for _ in range(3)]; c2 = time.process_time(); "
-    "print((c1 - c) / 3, (c2 - c1) / 3, bipedlab.__file__)"
-)
+def steady_child(walks: int, batches: int, mark_start: str, mark_between: str, mark_end: str) -> str:
+    """The program of one fresh benchmark process: warm up (one untimed batch and 20 walks: a first call
+    loads code and allocates, it is not the steady state), then ``walks`` default walks and ``batches``
+    ``simulate_many`` batches of 200 perturbed gaits (1 worker), with ``mark_*`` statements around them."""
+    return (
+        "import sys, time, numpy as np; import bipedlab; from bipedlab import VirtualConstraintPD, simulate, "
+        "simulate_many; q0, dq0 = bipedlab.COURSE_Q0, bipedlab.COURSE_DQ0; pd = VirtualConstraintPD(); "
+        "simulate(q0, dq0, pd, 10); rng = np.random.default_rng(0); "
+        "q0s = np.asarray(q0) + rng.normal(0, 0.01, (200, 3)); dq0s = np.asarray(dq0) + rng.normal(0, 0.2, (200, 3)); "
+        "simulate_many(q0s, dq0s, pd, 10, workers=1); [simulate(q0, dq0, pd, 10) for _ in range(20)]; "
+        f"{mark_start}; [simulate(q0, dq0, pd, 10) for _ in range({walks})]; {mark_between}; "
+        f"[simulate_many(q0s, dq0s, pd, 10, workers=1) for _ in range({batches})]; {mark_end}; "
+        "print(bipedlab.__file__)"
+    )
 
 
-def print_steady_against(against, repeats=5):
+STEADY = steady_child(600, 3, "c = time.process_time()", "c1 = time.process_time()",
+                      "c2 = time.process_time(); print((c1 - c) / 3, (c2 - c1) / 3)")
+"""CPU seconds of 200 walks (averaged over 600) and of one batch (averaged over 3)."""
+
+CALLGRIND_MARKS = r"""
+#include <valgrind/callgrind.h>
+void bench_start(void) { CALLGRIND_ZERO_STATS; CALLGRIND_START_INSTRUMENTATION; }
+void bench_dump(void) { CALLGRIND_DUMP_STATS; }
+"""
+"""valgrind's client requests, compiled into a small library the child calls through ctypes: counting starts
+at the first timed walk, and each dump writes the count since the last one."""
+INSTRUCTION_WALKS, INSTRUCTION_BATCHES = 100, 1
+
+
+def callgrind_marks(workdir: str) -> str:
+    """Compile :data:`CALLGRIND_MARKS` (gcc and valgrind's headers) and return the library's path."""
+    source = os.path.join(workdir, "marks.c")
+    library = os.path.join(workdir, "libmarks.so")
+    with open(source, "w") as f:
+        f.write(CALLGRIND_MARKS)
+    subprocess.run(["gcc", "-shared", "-fPIC", "-O1", "-o", library, source], check=True)
+    return library
+
+
+def callgrind_total(path: str) -> int:
+    """The instruction count (Ir) a callgrind dump file states."""
+    with open(path) as f:
+        for line in f:
+            if line.startswith(("summary:", "totals:")):
+                return int(line.split()[1])
+    raise RuntimeError(f"no instruction total in {path}")
+
+
+def count_instructions(root: str, workdir: str, library: str) -> tuple[float, float]:
+    """Instructions of 200 walks and of one batch in a fresh process of ``root``, under callgrind."""
+    marks = f"import ctypes; m = ctypes.CDLL({library!r}); m.bench_start()"
+    program = steady_child(INSTRUCTION_WALKS, INSTRUCTION_BATCHES, marks, "m.bench_dump()", "m.bench_dump()")
+    out = os.path.join(workdir, f"cg-{os.path.basename(root)}-{time.time_ns()}")
+    text = subprocess.run(["valgrind", "--tool=callgrind", "--instr-atstart=no", f"--callgrind-out-file={out}",
+                           sys.executable, "-c", program], env=dict(os.environ, PYTHONPATH=root), cwd=root,
+                          check=True, capture_output=True, text=True).stdout
+    if not text.split()[-1].startswith(root):
+        raise RuntimeError(f"the counted process imported {text.split()[-1]}, not the package under {root}")
+    walks, batch = (callgrind_total(f"{out}.{i}") for i in (1, 2))
+    return walks * 200 / INSTRUCTION_WALKS, batch / INSTRUCTION_BATCHES
+
+
+def print_steady_against(against, repeats=5, instructions=False):
     """CPU time of 200 default walks and of ``simulate_many`` on 200 perturbed gaits (1 worker), this
-    checkout against ``against``, each in a fresh process with a warm numba cache, after one untimed batch
-    and 20 walks (a first call loads code and allocates: it is not the steady state), averaged over 600
-    walks and 3 batches, interleaved ``repeats`` times; prints the medians and the ratios (this / against)."""
+    checkout against ``against``, each in a fresh process with a warm numba cache (:func:`steady_child`),
+    averaged over 600 walks and 3 batches, interleaved ``repeats`` times; prints the medians and the ratios
+    (this / against). With ``instructions``, counts instructions under callgrind instead (100 walks and one
+    batch per process; the count barely varies, so ``repeats`` can be 1)."""
     roots = {"this": os.path.dirname(os.path.dirname(bipedlab.__file__)), "against": os.path.abspath(against)}
     runs = {name: [] for name in roots}
-    for _ in range(repeats + 1):  # the first round warms both numba caches
-        for name, root in roots.items():
-            text = subprocess.run([sys.executable, "-c", STEADY], env=dict(os.environ, PYTHONPATH=root), cwd=root,
-                                  check=True, capture_output=True, text=True).stdout
-            walks, batch, package = text.split()
-            if not package.startswith(root):
-                raise RuntimeError(f"the timed process imported {package}, not the package under {root}")
-            runs[name].append((float(walks), float(batch)))
-    print(f"\nsteady state, CPU seconds (median of {repeats} interleaved fresh processes, warm caches):")
+    with tempfile.TemporaryDirectory() as workdir:
+        library = callgrind_marks(workdir) if instructions else None
+        for round_ in range(repeats + 1):  # the first round warms both numba caches
+            for name, root in roots.items():
+                if instructions and round_ > 0:
+                    runs[name].append(count_instructions(root, workdir, library))
+                    continue
+                text = subprocess.run([sys.executable, "-c", STEADY], env=dict(os.environ, PYTHONPATH=root),
+                                      cwd=root, check=True, capture_output=True, text=True).stdout
+                walks, batch, package = text.split()
+                if not package.startswith(root):
+                    raise RuntimeError(f"the timed process imported {package}, not the package under {root}")
+                runs[name].append((float(walks), float(batch)))
+    unit = "instructions (callgrind)" if instructions else "CPU seconds"
+    print(f"\nsteady state, {unit} (median of {repeats} interleaved fresh processes, warm caches):")
     for i, what in enumerate(("200 x simulate(10 steps)", "simulate_many(200 gaits, 1 worker)")):
-        this = statistics.median(r[i] for r in runs["this"][1:])
-        other = statistics.median(r[i] for r in runs["against"][1:])
-        print(f"  {what:38s}: {this:.3f} s vs {other:.3f} s ({against}): ratio {this / other:.3f}")
+        this = [r[i] for r in runs["this"][1:]]
+        other = [r[i] for r in runs["against"][1:]]
+        spread = (f" (this {min(this):.4g}-{max(this):.4g}, against {min(other):.4g}-{max(other):.4g})"
+                  if repeats > 1 else "")
+        print(f"  {what:38s}: {statistics.median(this):.4g} vs {statistics.median(other):.4g} ({against}): "
+              f"ratio {statistics.median(this) / statistics.median(other):.3f}{spread}")
 
 
 def machine():
@@ -226,12 +290,14 @@ def main(argv=None):
     ap.add_argument("--first-call-only", action="store_true", help="only the fresh-process timings")
     ap.add_argument("--steady-against", metavar="CHECKOUT", help="only the steady-state CPU time of walks and "
                     "batches, this checkout against another, interleaved in fresh processes")
+    ap.add_argument("--instructions", action="store_true", help="with --steady-against: count instructions "
+                    "under valgrind's callgrind instead of CPU time (independent of the machine's load)")
     args = ap.parse_args(argv)
 
     info = machine()
     print("machine:", ", ".join(f"{k} {v}" for k, v in info.items()))
     if args.steady_against:
-        print_steady_against(args.steady_against, repeats=args.repeats)
+        print_steady_against(args.steady_against, repeats=args.repeats, instructions=args.instructions)
         return 0
     if args.first_call_only:
         print_first_calls(args.first_call_against, repeats=args.repeats if args.first_call_against else 1)

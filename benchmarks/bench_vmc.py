@@ -17,7 +17,7 @@ import statistics
 import time
 
 from bipedlab import COURSE_DQ0, COURSE_Q0, simulate
-from bipedlab.simulation.batch import default_workers
+from bipedlab.config import default_workers
 from bipedlab.controllers.vmc import VMCOscillators
 from bipedlab.analysis.robustness import gait_cycle, noise_tolerance, push_phase_sweep
 

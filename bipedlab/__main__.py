@@ -167,6 +167,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="wall-clock limit per notebook [s]")
     grade.add_argument("--memory", type=_float_in(*MEMORY_GIB_RANGE), default=DEFAULT_MEMORY_BYTES / 2**30,
                        help="address-space cap of each submission's kernel and judge [GiB]")
+    grade.add_argument("--workers", type=int, default=None,
+                       help="submissions graded at a time (default: the usable cores)")
     release = sub.add_parser(
         "release",
         help="write the student release of the notebooks (answer cells as stubs, no outputs)",
@@ -195,7 +197,7 @@ def _grade(args) -> int:
         print(f"{result.file}: {result.score:g} / {result.max_score:g} in {result.seconds:.1f} s{problems}", flush=True)
 
     grades = grade(args.submissions, expected, time_limit=args.time_limit,
-                   memory_bytes=int(args.memory * 2**30), progress=progress)
+                   memory_bytes=int(args.memory * 2**30), workers=args.workers, progress=progress)
     write_csv(grades, args.out)
     print(f"wrote {args.out}: {len(grades)} submissions")
     if args.json:

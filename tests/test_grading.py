@@ -199,3 +199,30 @@ def test_bad_command_lines_are_one_line_errors(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["grade", *two, "--time-limit", "0"])
     assert "--time-limit" in capsys.readouterr().err
+
+
+def test_workers_grade_at_once_and_keep_the_submissions_order(monkeypatch):
+    import threading
+    import time as time_
+
+    import bipedlab.course.grading as grading
+
+    running, peak, lock = [0], [0], threading.Lock()
+
+    def fake(sub, expected, *, time_limit, memory_bytes):
+        with lock:
+            running[0] += 1
+            peak[0] = max(peak[0], running[0])
+        time_.sleep(0.05 * (3 - int(sub[-1])))  # the first submission finishes last
+        with lock:
+            running[0] -= 1
+        return sub
+
+    monkeypatch.setattr(grading, "grade_submission", fake)
+    finished = []
+    subs = ["s0", "s1", "s2"]
+    assert grading.grade(subs, [], workers=3, progress=finished.append) == subs
+    assert finished == ["s2", "s1", "s0"] and peak[0] == 3
+    assert grading.grade(subs, [], workers=1) == subs
+    with pytest.raises(ValueError, match="workers"):
+        grading.grade(subs, [], workers=0)

@@ -14,6 +14,9 @@ For each submission, :func:`grade_submission`
    cap: the ✔ the notebook printed is never used;
 4. scores the exercises with their weights (:attr:`bipedlab.course.exercises.Exercise.weight`).
 
+Several submissions are graded at once (``workers``, default the usable cores): each one's work happens in
+its own kernel and judging process, so the submissions share nothing but the machine.
+
 A submission that crashes, runs out of time, kills its kernel, deletes files of its folder or never calls
 ``check`` gets a :class:`SubmissionGrade` that says so in its ``problems``, and grading goes on.
 :func:`write_csv` writes one row per submission, :func:`gradescope_results` Gradescope's ``results.json``.
@@ -29,10 +32,12 @@ import subprocess
 import sys
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from bipedlab.config import default_workers
 from bipedlab.course.answer_record import GRADING_ENV, MIME_TYPE, AnswerRecord
 from bipedlab.course.exercises import CORRECT, exercises
 from bipedlab.course.judge import TIMED_OUT
@@ -144,6 +149,24 @@ def _cell_error(index: int, outputs) -> str | None:
     return None
 
 
+def _cancel_leftover_tasks() -> None:
+    """Cancel what nbclient left running on this thread's event loop (the output poll of a kernel that
+    died): in a worker thread the loop is dropped with the thread, and a pending task would be reported
+    ("Task was destroyed but it is pending") long after its submission."""
+    import asyncio
+
+    from jupyter_core.utils import ensure_event_loop
+
+    loop = ensure_event_loop()
+    if loop.is_running():  # pragma: no cover - called from inside a running loop: leave it to its owner
+        return
+    pending = [task for task in asyncio.all_tasks(loop) if not task.done()]
+    for task in pending:
+        task.cancel()
+    if pending:
+        loop.run_until_complete(asyncio.gather(*pending, return_exceptions=True))
+
+
 def execute_submission(submission: Path, workdir: Path, time_limit: float, memory_bytes: int) -> Execution:
     """Run a copy of ``submission`` in ``workdir`` (see the module docstring) and collect its answer records."""
     import nbformat
@@ -190,6 +213,7 @@ def execute_submission(submission: Path, workdir: Path, time_limit: float, memor
         problems.append(f"{KERNEL_DIED} (e.g. it exited, or hit the memory cap of {memory_bytes / 2**30:g} GiB)")
     except Exception as exc:  # noqa: BLE001 - e.g. the kernel did not start: a labelled row, grading goes on
         problems.append(f"kernel failed: {type(exc).__name__}: {str(exc)[:200]}")
+    _cancel_leftover_tasks()
     deleted = sorted(before - _files(folder)) if folder.exists() else ["the whole folder"]
     if deleted:
         problems.append(f"deleted files in its folder: {', '.join(deleted[:5])}{' ...' if len(deleted) > 5 else ''}")
@@ -266,9 +290,14 @@ def grade_submission(submission: str | os.PathLike, expected: list[str] | None =
 
 
 def grade(submissions: list[str], expected: list[str] | None = None, *, time_limit: float = DEFAULT_TIME_LIMIT,
-          memory_bytes: int = DEFAULT_MEMORY_BYTES, progress=None) -> list[SubmissionGrade]:
+          memory_bytes: int = DEFAULT_MEMORY_BYTES, workers: int | None = None, progress=None) -> list[SubmissionGrade]:
     """Grade every submission on the same exercises: ``expected``, or the union of the keys that the
-    submissions' code cells name (so a student who deletes a check cell still has it counted)."""
+    submissions' code cells name (so a student who deletes a check cell still has it counted).
+
+    ``workers`` submissions are graded at a time (default: the usable cores, :func:`bipedlab.config.default_workers`;
+    the threads only wait for kernels and judges, which are processes). The grades come back in the order of
+    ``submissions``; ``progress(grade)`` is called as each one finishes."""
+    workers = default_workers() if workers is None else positive_int(workers, "workers", high=256)
     if expected is None:
         import nbformat
 
@@ -281,12 +310,18 @@ def grade(submissions: list[str], expected: list[str] | None = None, *, time_lim
                 continue
             found |= {k for k in known if k in source}
         expected = [k for k in known if k in found]
-    results = []
-    for sub in submissions:
-        result = grade_submission(sub, expected, time_limit=time_limit, memory_bytes=memory_bytes)
-        if progress is not None:
-            progress(result)
-        results.append(result)
+
+    def one(sub):
+        return grade_submission(sub, expected, time_limit=time_limit, memory_bytes=memory_bytes)
+
+    results: list[SubmissionGrade | None] = [None] * len(submissions)
+    with ThreadPoolExecutor(max_workers=max(1, min(workers, len(submissions)))) as pool:
+        futures = {pool.submit(one, sub): index for index, sub in enumerate(submissions)}
+        for future in as_completed(futures):
+            result = future.result()
+            if progress is not None:
+                progress(result)
+            results[futures[future]] = result
     return results
 
 

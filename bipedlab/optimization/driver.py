@@ -25,7 +25,6 @@ from __future__ import annotations
 import concurrent.futures
 import math
 import sys
-import os
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -35,6 +34,7 @@ import numpy as np
 from scipy import optimize as scipy_optimize
 from scipy.stats import qmc
 
+from bipedlab.config import default_workers
 from bipedlab.analysis.metrics import GaitMetrics
 from bipedlab.controllers.vmc import VMCOscillators
 from bipedlab.optimization.pd_objective import PARAMETER_NAMES, GaitParameters, default_bounds
@@ -100,7 +100,7 @@ class _Pool:
             self.map = workers
         elif isinstance(workers, (int, np.integer)) and not isinstance(workers, bool):
             if workers == -1:
-                workers = os.cpu_count() or 1
+                workers = default_workers()
             if workers < 1:
                 raise ValueError(f"workers must be >= 1 or -1 (all cores), got {workers}")
             self.threads = int(workers)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bipedlab.config import default_workers
 from bipedlab.params import params_or_default
 from bipedlab.validation import positive_int
 from bipedlab.analysis.metrics import GaitMetrics
@@ -31,7 +32,7 @@ from bipedlab.simulation import compiled_engine as compiled
 from bipedlab.simulation.inputs import push_table, sampling_array
 from bipedlab.simulation.results import EngineRun, Solution, StopReason
 
-__all__ = ["BatchResult", "simulate_many", "default_workers"]
+__all__ = ["BatchResult", "simulate_many"]
 
 
 @dataclass(frozen=True)
@@ -81,14 +82,6 @@ class BatchResult:
     @property
     def fell(self) -> np.ndarray:
         return np.array([m.fell for m in self.metrics], dtype=bool)
-
-
-def default_workers() -> int:
-    """The number of cores this process may run on."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # pragma: no cover - not Linux
-        return max(1, os.cpu_count() or 1)
 
 
 def _states(value, default, name) -> np.ndarray:
