@@ -9,6 +9,19 @@ extension rate of the massless leg (section 3.3), r_foot_dot = J q_dot - L_dot e
 
 The saturation level is not given in the report; ``force_limit`` = 5000 N per component (about 16 body
 weights) is our choice.
+
+Coulomb friction (``ContinuousParams.friction = "coulomb"``, not in the report): the horizontal damper force
+f_v = -d_x x_dot / (1 + e^{alpha z}) is clipped to the friction cone |f_x| <= mu N, N = max(f_z, 0), by the
+smooth clip
+
+    f_x = (sqrt((f_v + mu N)^2 + delta^2) - sqrt((f_v - mu N)^2 + delta^2)) / 2.
+
+Why this form: s -> sqrt(s^2 + delta^2) is 1-Lipschitz, so |f_x| <= mu N exactly (never outside the cone, at
+any state; a foot in the air, N = 0, gets f_x = 0); inside the cone it equals f_v up to a relative
+delta^2 / (2 ((mu N)^2 - f_v^2)) (the report's law, to 1e-4 for delta = 0.5 N once mu N - |f_v| > 35 N);
+and it is C-infinity in f_v and N for delta > 0, so CVODES integrates the onset of sliding without a kink
+(a tanh saturation, mu N tanh(f_v / (mu N)), would also stay in the cone but bends the law 8 % already at
+half the cone). ``"report"`` keeps the damper alone; both are one expression, switched by a parameter.
 """
 from __future__ import annotations
 
@@ -45,13 +58,13 @@ def symbolic_ground_force() -> GroundForceLaw:
     1 / (1 + e^{a z}) is written as (1 - tanh(a z / 2)) / 2 (the same function, without overflow).
     """
     z, xd, zd = sp.symbols("z xdot zdot", real=True)
-    k, d_x, d_z, alpha, beta, gamma, F, one_sided = symbols().contact
+    k, d_x, d_z, alpha, beta, gamma, F, one_sided, mu, coulomb, delta = symbols().contact
 
     def sigmoid_below(a):  # 1 / (1 + exp(a z))
         return (1 - sp.tanh(a * z / 2)) / 2
 
     zd_damped = zd - one_sided * (zd + sp.Abs(zd)) / 2  # min(zd, 0) when one_sided = 1 (eq. 49)
-    fx = -d_x * sigmoid_below(alpha) * xd
+    fx_damper = -d_x * sigmoid_below(alpha) * xd
     exponent = -beta * z
     exponent = (exponent + SPRING_EXPONENT_CAP - sp.Abs(exponent - SPRING_EXPONENT_CAP)) / 2  # min(., cap)
     fz = -k * sp.exp(exponent) * z - d_z * sigmoid_below(gamma) * zd_damped
@@ -59,7 +72,11 @@ def symbolic_ground_force() -> GroundForceLaw:
     def saturate(f):
         return (sp.Abs(f + F) - sp.Abs(f - F)) / 2
 
-    return GroundForceLaw(sp.Matrix([saturate(fx), saturate(fz)]), (z, xd, zd))
+    fz = saturate(fz)
+    cone = mu * (fz + sp.Abs(fz)) / 2  # mu max(f_z, 0): the ground cannot pull, so no friction in the air
+    fx_cone = (sp.sqrt((fx_damper + cone) ** 2 + delta**2) - sp.sqrt((fx_damper - cone) ** 2 + delta**2)) / 2
+    fx = coulomb * fx_cone + (1 - coulomb) * fx_damper  # coulomb = 0: the report's law, exactly
+    return GroundForceLaw(sp.Matrix([saturate(fx), fz]), (z, xd, zd))
 
 
 class ContactForces(NamedTuple):
@@ -87,9 +104,12 @@ def symbolic_contact(smooth_eps: float | None = None) -> ContactForces:
     for i, name in enumerate(("foot1", "foot2")):
         J = pts[name].jacobian(s.q)
         v = J * s.dq - s.dlegs[i] * direction(s.q[2 + i])
-        f = force.subs({z: pts[name][1], xd: v[0], zd: v[1]}, simultaneous=True)
-        if smooth_eps is not None:
-            f = _smooth_abs(f, sp.Float(smooth_eps))
+        # unevaluated: sympy's Abs would otherwise try to decide the sign of each (large) argument, which
+        # takes minutes; the expressions are the same, and they are only ever printed (lambdified)
+        with sp.evaluate(False):
+            f = force.xreplace({z: pts[name][1], xd: v[0], zd: v[1]})
+            if smooth_eps is not None:
+                f = _smooth_abs(f, sp.Float(smooth_eps))
         forces.append(f)
         Q += J.T * f
     return ContactForces(Q, sp.Matrix.hstack(*forces).T)

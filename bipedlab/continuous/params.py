@@ -8,8 +8,12 @@ from bipedlab.validation import choice, instance, real_number
 
 INERTIA_MODELS = ("point", "rods")
 DAMPER_MODELS = ("one_sided", "two_sided")
+FRICTION_MODELS = ("report", "coulomb")
+"""``"report"``: the tangential force is the damper of eq. 49 alone (any force, however light the load);
+``"coulomb"``: the same damper limited to the friction cone |f_x| <= mu f_z (:mod:`bipedlab.continuous.contact`)."""
 GROUND_CONSTANT_LIMITS = {"k": (1e5, "N/m"), "d_x": (1e8, "N s/m"), "d_z": (1e8, "N s/m"), "alpha": (1e5, "1/m"),
-                          "beta": (1e5, "1/m"), "gamma": (1e5, "1/m"), "force_limit": (1e7, "N")}
+                          "beta": (1e5, "1/m"), "gamma": (1e5, "1/m"), "force_limit": (1e7, "N"),
+                          "friction_coefficient": (10.0, "-"), "friction_smoothing": (100.0, "N")}
 """Largest accepted value and unit of each ground constant (the report's are 100 N/m, 1e4 and 1e5 N s/m,
 1000 1/m, and our 5000 N): far above them, the plant's contact is too stiff for CVODES, and past k = 1e5 N/m
 the saturated spring loses its precision in floating point (k e^40 z >> 2^52 force_limit)."""
@@ -37,6 +41,17 @@ class ContinuousParams:
     damper : str
         ``"one_sided"`` (eq. 49, default: the vertical damper acts only while the foot moves down) or
         ``"two_sided"`` (eq. 46).
+    friction : str
+        ``"report"`` (default: the report's law, a horizontal damper without a Coulomb limit) or
+        ``"coulomb"`` (the damper saturated smoothly at the friction cone, |f_x| <= mu f_z; the walking
+        plant's law, :data:`COULOMB_PARAMS`).
+    friction_coefficient : float
+        mu of the friction cone [-] (0.8: rubber on dry concrete, as
+        :data:`bipedlab.analysis.contact.RUBBER_ON_CONCRETE`); used by ``friction="coulomb"`` only.
+    friction_smoothing : float
+        delta [N] of the smooth saturation at the cone (:func:`bipedlab.continuous.contact.symbolic_ground_force`):
+        the corner of the clip is rounded over about delta; it never leaves the cone, and inside it differs from
+        the damper by a relative delta^2 / (2 (mu f_z)^2 - 2 f_x^2) at most.
     """
 
     biped: BipedParams = DEFAULT_PARAMS
@@ -49,13 +64,17 @@ class ContinuousParams:
     gamma: float = 1000.0
     force_limit: float = 5000.0
     damper: str = "one_sided"
+    friction: str = "report"
+    friction_coefficient: float = 0.8
+    friction_smoothing: float = 0.5
 
     def __post_init__(self) -> None:
         instance(self.biped, "ContinuousParams.biped", BipedParams)
         choice(self.inertia, "ContinuousParams.inertia", INERTIA_MODELS)
         choice(self.damper, "ContinuousParams.damper", DAMPER_MODELS)
+        choice(self.friction, "ContinuousParams.friction", FRICTION_MODELS)
         for f in fields(self):
-            if f.name in ("biped", "inertia", "damper"):
+            if f.name in ("biped", "inertia", "damper", "friction"):
                 continue
             number = real_number(getattr(self, f.name), f"ContinuousParams.{f.name}", above=0.0,
                                  high=GROUND_CONSTANT_LIMITS[f.name][0], unit=GROUND_CONSTANT_LIMITS[f.name][1])
@@ -86,9 +105,10 @@ class ContinuousParams:
         return self.biped.as_tuple() + self.inertias
 
     def contact_args(self) -> tuple[float, ...]:
-        """(k, d_x, d_z, alpha, beta, gamma, force_limit, one_sided)."""
+        """(k, d_x, d_z, alpha, beta, gamma, force_limit, one_sided, mu, coulomb, friction_smoothing)."""
         return (self.k, self.d_x, self.d_z, self.alpha, self.beta, self.gamma, self.force_limit,
-                1.0 if self.damper == "one_sided" else 0.0)
+                1.0 if self.damper == "one_sided" else 0.0, self.friction_coefficient,
+                1.0 if self.friction == "coulomb" else 0.0, self.friction_smoothing)
 
     def replace(self, **changes) -> "ContinuousParams":
         return replace(self, **changes)
@@ -97,6 +117,8 @@ class ContinuousParams:
 DEFAULT_CONTINUOUS_PARAMS = ContinuousParams()
 REPORT_PARAMS = ContinuousParams(inertia="point")
 """The report's model exactly: point masses (singular M when the links are parallel)."""
+COULOMB_PARAMS = ContinuousParams(friction="coulomb")
+"""The default model on a floor with a Coulomb limit (mu = 0.8): the plant of the walking NMPC."""
 
 
 def continuous_params(params: ContinuousParams | None) -> ContinuousParams:

@@ -12,10 +12,11 @@ import numpy as np
 
 from bipedlab.continuous.casadi_model import casadi_dynamics
 from bipedlab.continuous.contact import ground_forces, static_depth
-from bipedlab.continuous.numeric import forward_kinematics, numpy_model, total_energy
+from bipedlab.continuous.numeric import forward_kinematics, numpy_model, point_jacobian, total_energy
 from bipedlab.continuous.params import ContinuousParams, continuous_params
 from bipedlab.continuous.state import NW, NX, full_input, full_state
 from bipedlab.continuous.symbolic import POINT_NAMES
+from bipedlab.continuous.touchdown import loaded_feet
 from bipedlab.three_link.rules import COURSE_RULES, HybridRules, torso_fall_margin
 from bipedlab.validation import boolean, instance, memory_budget, positive_int, real_number
 
@@ -160,6 +161,49 @@ def has_fallen(x, params: ContinuousParams | None = None, rules: HybridRules = C
     x = full_state(x, p)
     hip = forward_kinematics(x[:5], p).hip
     return bool(hip[1] < rules.fall_hip_fraction * p.biped.l1 or torso_fall_margin(x[4], rules.torso_fall_angle) <= 0)
+
+
+SLIP_SPEED = 0.05
+"""[m/s] A loaded foot sliding faster than this is slipping (at the report's d_x = 1e4 N s/m the damper alone
+would give 500 N at this speed, more than the cone mu m g = 243 N of a foot under the whole weight: a foot
+this fast is on the cone, not creeping in the viscous ground)."""
+SLIP_DURATION = 0.05
+"""[s] A slip lasts longer than this (so the foot slid at least SLIP_SPEED x SLIP_DURATION = 2.5 mm)."""
+
+
+def foot_speeds(x, w, params: ContinuousParams | None = None) -> np.ndarray:
+    """(n, 2) horizontal speed [m/s] of each foot at samples ``x`` (n, 12) with inputs ``w`` (n, 4):
+    J q_dot - L_dot e(q), the foot velocity of the contact law."""
+    p = continuous_params(params)
+    x, w = np.atleast_2d(x), np.atleast_2d(w)
+    speeds = np.empty((len(x), 2))
+    for k, (xk, wk) in enumerate(zip(x, w)):
+        for i, name in enumerate(("foot1", "foot2")):
+            J = point_jacobian(name, xk[:5], p, xk[10:12])
+            speeds[k, i] = abs(J[0] @ xk[5:10] - wk[2 + i] * math.sin(xk[2 + i]))
+    return speeds
+
+
+def slip_time(t, x, w, forces, params: ContinuousParams | None = None) -> float | None:
+    """The slip rule: the first time [s] a foot has been loaded (at least 5 % of the weight,
+    :func:`bipedlab.continuous.touchdown.loaded_feet`) and sliding faster than :data:`SLIP_SPEED` at every
+    sample for longer than :data:`SLIP_DURATION`; None when no foot slipped. ``t`` (n,), ``x`` (n, 12),
+    ``w`` (n, 4) the inputs held over the interval ending at each sample, ``forces`` (n, 2, 2)."""
+    p = continuous_params(params)
+    t = np.asarray(t, dtype=float)
+    sliding = loaded_feet(forces, p) & (foot_speeds(x, w, p) > SLIP_SPEED)
+    first = []
+    for i in range(2):
+        since = None
+        for k in range(len(t)):
+            if not sliding[k, i]:
+                since = None
+                continue
+            since = t[k] if since is None else since
+            if t[k] - since > SLIP_DURATION:
+                first.append(float(t[k]))
+                break
+    return min(first) if first else None
 
 
 def simulate_continuous(x0, controller: Callable | None = None, duration: float = 1.0,

@@ -61,7 +61,7 @@ class ModelSymbols(NamedTuple):
     model: tuple  # m1, m2, m3, l1, l2, l3, g, I1, I2, I3 (ContinuousParams.model_args)
     legs: sp.Matrix  # L1, L2
     dlegs: sp.Matrix  # L1_dot, L2_dot
-    contact: tuple  # k, d_x, d_z, alpha, beta, gamma, F_max, one_sided (ContinuousParams.contact_args)
+    contact: tuple  # k, d_x, d_z, alpha, beta, gamma, F_max, one_sided, mu, coulomb, delta (ContinuousParams.contact_args)
 
 
 @cache
@@ -73,7 +73,7 @@ def symbols() -> ModelSymbols:
         model=sp.symbols("m1 m2 m3 l1 l2 l3 g I1 I2 I3", nonnegative=True),
         legs=sp.Matrix(sp.symbols("L1 L2", positive=True)),
         dlegs=sp.Matrix(sp.symbols("dL1 dL2", real=True)),
-        contact=sp.symbols("k d_x d_z alpha beta gamma F_max one_sided", nonnegative=True),
+        contact=sp.symbols("k d_x d_z alpha beta gamma F_max one_sided mu coulomb delta_friction", nonnegative=True),
     )
 
 

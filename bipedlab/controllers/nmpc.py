@@ -42,15 +42,17 @@ from typing import NamedTuple
 
 import numpy as np
 
+from bipedlab.continuous.actuator import LEG_ACTUATOR, LegActuator, casadi_support_forces, leg_forces, leg_power
 from bipedlab.continuous.casadi_model import casadi_dynamics, casadi_points
 from bipedlab.continuous.contact import ground_forces
 from bipedlab.continuous.numeric import forward_kinematics, mass_matrix, point_jacobian
-from bipedlab.continuous.params import ContinuousParams, continuous_params
+from bipedlab.continuous.params import COULOMB_PARAMS, ContinuousParams, continuous_params
 from bipedlab.continuous.plant import (
     DEFAULT_WALL_BUDGET, SAMPLE_BYTES, ContinuousSolution, IntegratorFailed, Plant, check_start, has_fallen,
-    standing_state)
+    slip_time, standing_state)
 from bipedlab.continuous.state import NW, NX, full_state
-from bipedlab.continuous.touchdown import detect_touchdowns, foot_event
+from bipedlab.continuous.symbolic import INPUT_MATRIX
+from bipedlab.continuous.touchdown import FOOT_DOWN_FRACTION, detect_touchdowns, foot_event, loaded_feet
 from bipedlab.validation import (
     boolean, choice, instance, integer, memory_budget, positive_int, real_number, real_sequence)
 
@@ -76,7 +78,7 @@ MAX_SWEEP = 20
 MAX_SAMPLES_PER_INTERVAL = 1000
 MAX_IMPULSE = 1e4
 """[N s] Largest |impulse| of a closed-loop push."""
-CLOSED_LOOP_STATUSES = ("completed", "fell", "integrator failed", "wall budget")
+CLOSED_LOOP_STATUSES = ("completed", "fell", "slipped", "integrator failed", "wall budget")
 """How a :func:`closed_loop` run ends (:attr:`ClosedLoopResult.status`)."""
 
 
@@ -114,8 +116,9 @@ def radau_collocation(degree: int) -> Collocation:
 
 @dataclass
 class SolveResult:
-    """One NMPC solve: the first input ``w`` (4), the solver's ``iterations``, whether it ``converged``, and
-    the wall time ``seconds`` of the solve."""
+    """One NMPC solve: the input ``w`` (4) it decided (the first of the horizon; with a modelled computation
+    delay the second, the first being the input already committed), the solver's ``iterations``, whether it
+    ``converged``, and the wall time ``seconds`` of the solve."""
 
     w: np.ndarray
     iterations: int
@@ -138,7 +141,7 @@ class CollocationNMPC:
     def __init__(self, *, dt: float, horizon: int, degree: int, predictor: ContinuousParams,
                  smooth_eps: float | None, variable_legs: bool, leg_rate: float, r_red: float,
                  max_iter: int, plant_params: ContinuousParams, solver: str = "ipopt",
-                 compiled: bool = False):
+                 compiled: bool = False, delay: bool = False):
         dt = real_number(dt, "dt", low=DT_RANGE[0], high=DT_RANGE[1], unit="s")
         leg_rate = real_number(leg_rate, "leg_rate", above=0.0, high=100.0, unit="m/s")
         r_red = real_number(r_red, "r_red", above=0.0, high=1.0)
@@ -151,6 +154,9 @@ class CollocationNMPC:
             smooth_eps = real_number(smooth_eps, "smooth_eps (or None)", above=0.0, high=1.0)
         variable_legs = boolean(variable_legs, "variable_legs")
         compiled = boolean(compiled, "compiled")
+        self.delay = boolean(delay, "delay")
+        """The computation delay is modelled: the input decided from the state at t_k is applied over
+        [t_{k+1}, t_{k+2}); the NLP's first input is fixed to the one committed at t_{k-1} (:meth:`solve`)."""
         self.dt = float(dt)
         self.horizon = horizon
         self.degree = degree
@@ -168,6 +174,7 @@ class CollocationNMPC:
         first solve; None when it runs uncompiled."""
         self._built = False
         self._guess = None
+        self._committed = np.zeros(NW)
 
     # -- problem (the subclasses' part) -------------------------------------------------------------------
     def _state_cost(self, x, par):  # pragma: no cover - abstract
@@ -179,6 +186,11 @@ class CollocationNMPC:
     def _parameters(self, t, x) -> np.ndarray:
         """Per-stage parameters of the cost, shape (m, horizon) (references, weights)."""
         return np.zeros((1, self.horizon))
+
+    def _path_constraints(self, x_next, w) -> list:
+        """Extra constraints of each stage on the state at its end and its input: (CasADi expression, lower,
+        upper) triples (none here)."""
+        return []
 
     def _state_bounds(self) -> list:
         """Bounds on each predicted state x_1..x_N: a list of (index into x, lower, upper)."""
@@ -213,6 +225,9 @@ class CollocationNMPC:
         rate = self.leg_rate if self.variable_legs else 0.0
         ubounds = [(0, -lim, lim), (1, -lim, lim), (2, -rate, rate), (3, -rate, rate)]
         xbounds = self._state_bounds()
+        extra = self._path_constraints(xk1, wk)
+        extra_lo = [lo for _, lo, _ in extra]
+        extra_hi = [hi for _, _, hi in extra]
         # IPOPT takes the bounds as bounds on the variables; fatrop as stage-wise constraints
         simple = self.solver == "ipopt"
         lbz, ubz = np.full(N * (nx + nu) + nx, -np.inf), np.full(N * (nx + nu) + nx, np.inf)
@@ -224,7 +239,9 @@ class CollocationNMPC:
                     lbz[(k + 1) * (nx + nu) + i], ubz[(k + 1) * (nx + nu) + i] = lo, hi
             ubounds, xbounds = [], []
         self._lbz, self._ubz = lbz, ubz
-        interval = ca.Function("interval", [xk, uk, xk1], [ca.vertcat(coll, *[wk[i] for i, _, _ in ubounds]), gap])
+        self._fixed_input_rows = [i for i, _, _ in ubounds]  # fatrop: where stage 0's input rows sit in g
+        interval = ca.Function("interval", [xk, uk, xk1], [ca.vertcat(coll, *[wk[i] for i, _, _ in ubounds],
+                                                                     *[e for e, _, _ in extra]), gap])
         xs = ca.SX.sym("x", nx)
         state_bounds = ca.Function("state_bounds", [xs], [ca.vertcat(*[xs[i] for i, _, _ in xbounds])])
         cost = ca.Function("cost", [xk1, uk, pk], [h * (self._state_cost(xk1, pk) + self._input_cost(wk, pk))])
@@ -249,8 +266,8 @@ class CollocationNMPC:
                 g.append(XB[:, k - 1])
                 lbg.append([lo for _, lo, _ in xbounds]), ubg.append([hi for _, _, hi in xbounds])
             g.append(path[:, k])
-            lbg.append(np.r_[np.zeros(nx * d), [lo for _, lo, _ in ubounds]])
-            ubg.append(np.r_[np.zeros(nx * d), [hi for _, _, hi in ubounds]])
+            lbg.append(np.r_[np.zeros(nx * d), [lo for _, lo, _ in ubounds], extra_lo])
+            ubg.append(np.r_[np.zeros(nx * d), [hi for _, _, hi in ubounds], extra_hi])
         if xbounds:
             g.append(XB[:, N - 1])
             lbg.append([lo for _, lo, _ in xbounds]), ubg.append([hi for _, _, hi in xbounds])
@@ -263,7 +280,7 @@ class CollocationNMPC:
                               "acceptable_iter": 3, "sb": "yes", "mu_strategy": "adaptive",
                               "warm_start_init_point": "yes", "linear_solver": "mumps"}}
         else:
-            npath = nx * d + len(ubounds)
+            npath = nx * d + len(ubounds) + len(extra)
             opts = {"structure_detection": "manual", "N": N, "nx": [nx] * (N + 1), "nu": [nu] * N + [0],
                     "ng": [nx + npath] + [len(xbounds) + npath] * (N - 1) + [len(xbounds)],
                     "equality": [bool(e) for e in self._lbg == self._ubg],
@@ -288,8 +305,15 @@ class CollocationNMPC:
         return self
 
     def reset(self):
-        """Forget the warm start (and any controller state)."""
+        """Forget the warm start and the committed input (and any controller state)."""
         self._guess = None
+        self._committed = np.zeros(NW)
+
+    @property
+    def committed_input(self) -> np.ndarray:
+        """With :attr:`delay`: the input decided by the previous solve, applied over the current interval
+        (zero before the first solve: the robot starts at rest with the motors off)."""
+        return self._committed.copy()
 
     def _initial_guess(self, x):
         N, d = self.horizon, self.degree
@@ -319,9 +343,21 @@ class CollocationNMPC:
         z0 = self._guess.copy() if self._guess is not None else self._initial_guess(x)
         z0[: NX] = x
         p = np.r_[x, self._parameters(t, x).ravel(order="F")]
+        lbz, ubz, lbg, ubg = self._lbz, self._ubz, self._lbg, self._ubg
+        if self.delay:  # the first interval's input is the one already committed: the NLP predicts through it
+            w0 = self._committed
+            z0[NX: NX + NW] = w0
+            if self.solver == "ipopt":
+                lbz, ubz = lbz.copy(), ubz.copy()
+                lbz[NX: NX + NW] = ubz[NX: NX + NW] = w0
+            else:  # fatrop: the input bounds of stage 0 are rows of g after its gaps, x_0 and collocation
+                lbg, ubg = lbg.copy(), ubg.copy()
+                row = 2 * NX + NX * self.degree
+                for j, i in enumerate(self._fixed_input_rows):
+                    lbg[row + j] = ubg[row + j] = w0[i]
         start = time.perf_counter()
         try:
-            out = self._solver(x0=z0, p=p, lbg=self._lbg, ubg=self._ubg, lbx=self._lbz, ubx=self._ubz)
+            out = self._solver(x0=z0, p=p, lbg=lbg, ubg=ubg, lbx=lbz, ubx=ubz)
             z = np.asarray(out["x"], dtype=float).ravel()
             stats = self._solver.stats()
         except RuntimeError:  # the solver did not even start (e.g. NaN at the initial point)
@@ -333,10 +369,13 @@ class CollocationNMPC:
             z = self._initial_guess(x)
             converged = False
         self._guess = self._shift(z)
-        w = self._split(z)[1][:, 0].copy()
+        W = self._split(z)[1]
+        w = W[:, 1 if self.delay and self.horizon > 1 else 0].copy()
         w[:2] = np.clip(w[:2], -self.plant_params.biped.torque_limit, self.plant_params.biped.torque_limit)
-        if not self.variable_legs:
-            w[2:] = 0.0
+        rate = self.leg_rate if self.variable_legs else 0.0
+        w[2:] = np.clip(w[2:], -rate, rate)
+        if self.delay:
+            self._committed = w.copy()
         return SolveResult(w=w, iterations=iterations, converged=converged, seconds=seconds)
 
     def observe(self, t: float, x_samples: np.ndarray, forces: np.ndarray) -> None:
@@ -411,8 +450,19 @@ class WalkingNMPC(CollocationNMPC):
 
     Stage cost: w_q |q_legs - ref|^2 + w_l |L - L_ref|^2 + w_v (x_hip_dot - v_ref)^2 (the report's
     unimplemented velocity term) + w_t (q3 - torso_lean)^2 + w_u |u|^2 + w_r |L_dot|^2.
-    Leg lengths in [r_red l, l], |L_dot| <= leg_rate, |u| <= 30 N m. The predictor uses the contact law with
-    softer constants (``predictor``) and |.| smoothed by ``smooth_eps``; the plant keeps the report's law.
+    Leg lengths in [r_red l, l], |u| <= 30 N m, and the leg ``actuator``
+    (:class:`bipedlab.continuous.actuator.LegActuator`): |L_dot| <= its rate limit, and at the end of every
+    interval |F_leg| <= its force limit (the ground force along each massless leg,
+    :func:`bipedlab.continuous.actuator.casadi_support_forces`). With ``no_flight`` the predicted normal
+    forces sum to at least FOOT_DOWN_FRACTION (5 %) of the weight at the end of every interval (walking: no
+    flight phase). The predictor uses the plant's contact law, Coulomb cone included, with softer constants
+    (``predictor``) and |.| smoothed by ``smooth_eps``. The plant: ``params``, by default
+    :data:`~bipedlab.continuous.params.COULOMB_PARAMS` (the report's ground with a Coulomb limit, mu = 0.8).
+
+    ``delay`` (default True): the computation delay is modelled. The input decided from the plant state at
+    t_k is applied over [t_{k+1}, t_{k+2}): the NLP's first interval holds the input committed at t_{k-1}
+    (so the controller predicts the state at t_{k+1} with its own model and optimises from there), and the
+    input it returns is its second. A solve therefore has a whole interval dt before its input is due.
     Default start (:meth:`default_x0`): standing at rest in double support, legs at +-step_angle.
     ``solver``: "ipopt" (default) or "fatrop"; ``compiled``: run the NLP as compiled C (cached on disk; a
     warning and the virtual machine when there is no C compiler).
@@ -422,16 +472,19 @@ class WalkingNMPC(CollocationNMPC):
                  retraction: float = 0.08, torso_lean: float = 0.05, ramp_time: float = 0.5,
                  w_q: float = 500.0, w_l: float = 2000.0, w_v: float = 50.0, w_t: float = 50.0,
                  w_u: float = 1e-3, w_r: float = 50.0,
-                 dt: float = 0.025, horizon: int = 16, degree: int = 1, leg_rate: float = 1.0, r_red: float = 0.8,
+                 dt: float = 0.025, horizon: int = 16, degree: int = 1, r_red: float = 0.8,
                  max_iter: int = 15, params: ContinuousParams | None = None,
                  predictor: ContinuousParams | None = None, smooth_eps: float = 1e-2, solver: str = "ipopt",
-                 compiled: bool = True):
-        p = continuous_params(params)
+                 compiled: bool = True, actuator: LegActuator = LEG_ACTUATOR, no_flight: bool = True,
+                 delay: bool = True):
+        p = COULOMB_PARAMS if params is None else continuous_params(params)
         if predictor is None:
             predictor = p.replace(**PREDICTOR_CONTACT)
+        self.actuator = instance(actuator, "actuator", LegActuator)
+        self.no_flight = boolean(no_flight, "no_flight")
         super().__init__(dt=dt, horizon=horizon, degree=degree, predictor=predictor, smooth_eps=smooth_eps,
-                         variable_legs=True, leg_rate=leg_rate, r_red=r_red, max_iter=max_iter, plant_params=p,
-                         solver=solver, compiled=compiled)
+                         variable_legs=True, leg_rate=actuator.rate_limit, r_red=r_red, max_iter=max_iter,
+                         plant_params=p, solver=solver, compiled=compiled, delay=delay)
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.weights = {name: real_number(value, name, low=0.0, high=MAX_WEIGHT)
                         for name, value in dict(w_q=w_q, w_l=w_l, w_v=w_v, w_t=w_t, w_u=w_u, w_r=w_r).items()}
@@ -492,6 +545,14 @@ class WalkingNMPC(CollocationNMPC):
     def _state_bounds(self):
         return super()._state_bounds() + [(i, -1.2, 1.2) for i in (2, 3, 4)]
 
+    def _path_constraints(self, x_next, w):
+        normal, leg = casadi_support_forces(self.predictor, self.smooth_eps)(x_next, w)
+        limit = self.actuator.force_limit
+        rows = [(leg[0], -limit, limit), (leg[1], -limit, limit)]
+        if self.no_flight:
+            rows.append((normal[0] + normal[1], FOOT_DOWN_FRACTION * self.predictor.weight, math.inf))
+        return rows
+
     def observe(self, t, x_samples, forces):
         """Reset the clock and swap the labels when the swing foot touches down ahead of the stance foot."""
         weight = self.plant_params.weight
@@ -512,6 +573,47 @@ class WalkingNMPC(CollocationNMPC):
 
 
 @dataclass(frozen=True)
+class DeadlineStats:
+    """The solve times of a run against its deadline ``deadline`` = dt [s]: ``median``, ``p90``, ``p99`` [s],
+    ``misses`` (solves that took longer than dt: with the delay modelled, their input would be late),
+    ``unconverged_applied`` (solves whose input the plant received although the solver had not converged),
+    ``solves``."""
+
+    deadline: float
+    median: float
+    p90: float
+    p99: float
+    misses: int
+    unconverged_applied: int
+    solves: int
+
+    @classmethod
+    def of(cls, solve_times, converged_applied, deadline: float) -> "DeadlineStats":
+        times = np.asarray(solve_times, dtype=float)
+        if len(times) == 0:
+            return cls(deadline, float("nan"), float("nan"), float("nan"), 0, 0, 0)
+        return cls(deadline, float(np.median(times)), float(np.percentile(times, 90)),
+                   float(np.percentile(times, 99)), int(np.sum(times > deadline)),
+                   int(np.sum(~np.asarray(converged_applied, dtype=bool))), len(times))
+
+
+@dataclass(frozen=True)
+class CostOfTransport:
+    """Energy per weight and distance of a run, E / (m g d), dimensionless; E = integral of |P| (the
+    convention of :mod:`bipedlab.analysis.energetics`). ``hip``: the two hip motors, P_i = u_i (B^T q_dot)_i;
+    ``leg``: the two leg actuators, P_i = F_leg,i L_dot_i (:mod:`bipedlab.continuous.actuator`); ``total``
+    their sum; ``distance`` d [m] the hip's advance (inf CoTs when it did not advance)."""
+
+    hip: float
+    leg: float
+    distance: float
+
+    @property
+    def total(self) -> float:
+        return self.hip + self.leg
+
+
+@dataclass(frozen=True)
 class ClosedLoopResult:
     """A closed-loop run of an NMPC on the plant (continuous model, report contact law, CVODES).
 
@@ -526,7 +628,14 @@ class ClosedLoopResult:
     advance / duration; ``saturation``: fraction of solves with a torque at its limit. ``status`` (one of
     :data:`CLOSED_LOOP_STATUSES`) says how the run ended and ``message`` in words: "completed", "fell",
     "integrator failed" (CVODES's reason and the state; the samples stop before the failed interval) or
-    "wall budget".
+    "wall budget"; "slipped" when the run completed but a foot slipped (the slip rule,
+    :func:`bipedlab.continuous.plant.slip_time`; a slip does not end the run).
+
+    ``slipped`` / ``slip_time`` [s]: the slip rule fired (and when); ``leg_forces`` (n, 2) [N] the leg
+    actuators' forces (:func:`bipedlab.continuous.actuator.leg_forces`); ``peak_leg_force`` [N] the largest
+    |F_leg|; ``peak_friction_ratio`` the largest |f_x| / f_z over the samples where the foot is loaded (at
+    least 5 % of the weight); ``deadline`` (:class:`DeadlineStats`); ``cost_of_transport``
+    (:class:`CostOfTransport`); ``delay``: the computation delay was modelled.
     """
 
     t: np.ndarray
@@ -547,6 +656,14 @@ class ClosedLoopResult:
     params: ContinuousParams = field(repr=False)
     status: str = "completed"
     message: str = "completed"
+    slipped: bool = False
+    slip_time: float | None = None
+    leg_forces: np.ndarray | None = field(default=None, repr=False)
+    peak_leg_force: float = float("nan")
+    peak_friction_ratio: float = float("nan")
+    deadline: DeadlineStats | None = None
+    cost_of_transport: CostOfTransport | None = None
+    delay: bool = False
 
     @property
     def convergence_rate(self) -> float:
@@ -613,6 +730,8 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
 
         bar = tqdm(total=n, desc="closed loop")
     pushed = push is None
+    applied_converged = []  # per solve whose input reached the plant: did it converge
+    rate_limit = controller.leg_rate if controller.variable_legs else 0.0
     for i in range(n):
         t0 = i * controller.dt
         if time.perf_counter() - start > wall_budget:
@@ -622,12 +741,21 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
         if not pushed and t0 >= push[0] - 1e-12:
             x = hip_push(x, push[1], p)
             pushed = True
+        if controller.delay:  # the input decided at t_{i-1} is due now; the solve decides the next one
+            w = controller.committed_input
+            if converged:
+                applied_converged.append(converged[-1])
         sol = controller.solve(t0, x)
         solve_times.append(sol.seconds)
         iterations.append(sol.iterations)
         converged.append(sol.converged)
         saturated += bool(np.any(np.abs(sol.w[:2]) >= p.biped.torque_limit - 1e-6))
-        w = sol.w.copy()
+        if not controller.delay:
+            w = sol.w.copy()
+            applied_converged.append(sol.converged)
+        w = w.copy()
+        w[:2] = np.clip(w[:2], -p.biped.torque_limit, p.biped.torque_limit)
+        w[2:] = np.clip(w[2:], -rate_limit, rate_limit)  # the actuator's rate limit
         if controller.variable_legs:  # keep the plant's leg lengths inside their bounds
             b = p.biped
             lo = controller.r_red * np.array([b.l1, b.l2])
@@ -658,9 +786,23 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     t = np.array(ts)
     X = np.array(xs)
     F = np.array(fs)
+    Wa = np.array(ws)
     footfalls = detect_touchdowns(t, X, F, p)
     hip0 = forward_kinematics(X[0, :5], p).hip[0]
     hip1 = forward_kinematics(X[-1, :5], p).hip[0]
+    slipped_at = slip_time(t, X, Wa, F, p)
+    if slipped_at is not None and status == "completed":
+        status, message = "slipped", f"a foot slipped at t = {slipped_at:.4g} s"
+    legs = np.array([leg_forces(xk, p, wk[2:4]) for xk, wk in zip(X, Wa)])
+    loaded = loaded_feet(F, p)
+    ratio = np.abs(F[..., 0]) / np.where(loaded, F[..., 1], np.inf)
+    sample = np.diff(t, prepend=t[0])  # each sample's input is held over the interval ending at it
+    hip_power = np.abs(Wa[:, :2] * (X[:, 5:10] @ INPUT_MATRIX)).sum(axis=1)
+    leg_energy = float(np.sum(leg_power(legs, Wa[:, 2:4]).sum(axis=1) * sample))
+    advance = hip1 - hip0
+    mgd = p.weight * advance
+    cot = CostOfTransport(hip=float(np.sum(hip_power * sample) / mgd) if advance > 0 else float("inf"),
+                          leg=leg_energy / mgd if advance > 0 else float("inf"), distance=float(advance))
     return ClosedLoopResult(
         t=t, x=X, w=np.array(ws), forces=F, touchdowns=footfalls.touchdowns, steps=footfalls.steps, fell=fell,
         fall_time=fall_time,
@@ -668,7 +810,12 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
         real_time_factor=float(t[-1] / wall) if wall > 0 else float("inf"),
         flight_fraction=footfalls.flight_fraction,
         mean_speed=float((hip1 - hip0) / t[-1]) if t[-1] > 0 else 0.0,
-        saturation=saturated / max(len(solve_times), 1), params=p, status=status, message=message)
+        saturation=saturated / max(len(solve_times), 1), params=p, status=status, message=message,
+        slipped=slipped_at is not None, slip_time=slipped_at, leg_forces=legs,
+        peak_leg_force=float(np.max(np.abs(legs))) if len(legs) else float("nan"),
+        peak_friction_ratio=float(np.max(ratio)) if loaded.any() else float("nan"),
+        deadline=DeadlineStats.of(solve_times, applied_converged, controller.dt),
+        cost_of_transport=cot, delay=controller.delay)
 
 
 def velocity_sweep(v_targets, duration: float, **controller_options) -> dict[float, ClosedLoopResult]:

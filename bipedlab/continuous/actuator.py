@@ -1,0 +1,122 @@
+"""The leg actuators of section 3.3 as real machines: a prismatic force along each leg, with a force limit and
+a rate limit, and the one formula for that force.
+
+The legs are massless (section 3.3), so each leg transmits the ground force: the actuator's force is the
+component of the foot's ground force along the leg, F_leg,i = f_i . e(q_i) (e(q) = (sin q, cos q), from the
+foot to the hip), positive when the leg is compressed (it pushes the robot up). It is written once here in
+sympy from the contact law (:func:`bipedlab.continuous.contact.symbolic_contact`) and evaluated with numpy
+(:func:`leg_forces`: the plant's samples, the closed loop's check and its cost of transport) and with CasADi
+(:func:`casadi_support_forces`: the NMPC predictor's constraints), the same expression.
+
+The actuator's power is P_leg,i = F_leg,i L_dot_i (extending under compression is positive work). Its cost
+counts |P_leg| (:func:`leg_power`), the convention of the hip motors' E = integral |P1| + |P2| dt in
+:mod:`bipedlab.analysis.energetics` (a leg that yields under load spends energy too; nothing is recovered).
+
+:data:`LEG_ACTUATOR`: a Festo EPCO-40 electric cylinder (stepper motor on a ball screw of 12.7 mm lead). Its
+data sheet gives a maximum feed force of 650 N and a maximum speed of 1.2 m/s. On this robot (31 kg, a weight
+m g = 304 N, :mod:`bipedlab.params`) 650 N is 2.1 body weights, so one leg can carry the robot and the peak
+loads of walking; we take the force limit at the data sheet's 650 N and the rate limit at 1.0 m/s (below
+the 1.2 m/s, since a screw drive slows under load). Nothing is scaled: the robot's mass is the report's, and
+a cylinder of this size is what a robot of that mass would carry per leg.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+import numpy as np
+import sympy as sp
+
+from bipedlab.continuous.contact import symbolic_contact
+from bipedlab.continuous.params import ContinuousParams, continuous_params
+from bipedlab.continuous.state import NW, NX, full_state
+from bipedlab.continuous.symbolic import direction, lambdified, symbols
+from bipedlab.validation import as_vector, real_number
+
+LEG_FORCE_RANGE = (1.0, 1e5)
+"""[N] Accepted leg force limits."""
+LEG_RATE_RANGE = (1e-3, 100.0)
+"""[m/s] Accepted leg rate limits."""
+
+
+@dataclass(frozen=True)
+class LegActuator:
+    """A prismatic leg actuator: |F_leg| <= ``force_limit`` [N] and |L_dot| <= ``rate_limit`` [m/s];
+    ``name``: the machine the figures come from."""
+
+    force_limit: float = 650.0
+    rate_limit: float = 1.0
+    name: str = "Festo EPCO-40, ball screw 12.7 mm lead (data sheet: 650 N, 1.2 m/s)"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "force_limit", real_number(self.force_limit, "LegActuator.force_limit",
+                                                            low=LEG_FORCE_RANGE[0], high=LEG_FORCE_RANGE[1],
+                                                            unit="N"))
+        object.__setattr__(self, "rate_limit", real_number(self.rate_limit, "LegActuator.rate_limit",
+                                                           low=LEG_RATE_RANGE[0], high=LEG_RATE_RANGE[1],
+                                                           unit="m/s"))
+        if not isinstance(self.name, str):
+            raise TypeError(f"LegActuator.name must be a str, got {type(self.name).__name__}")
+
+
+LEG_ACTUATOR = LegActuator()
+"""The walking NMPC's leg actuator (module docstring)."""
+
+
+@cache
+def symbolic_leg_forces(smooth_eps: float | None = None) -> sp.Matrix:
+    """(F_leg,1, F_leg,2): the ground force of each foot along its leg, f_i . e(q_i) [N] (compression > 0)."""
+    s = symbols()
+    feet = symbolic_contact(smooth_eps).feet
+    return sp.Matrix([(feet[i, :] * direction(s.q[2 + i]))[0, 0] for i in range(2)])
+
+
+@cache
+def _numpy_leg_forces():
+    def build():
+        s = symbols()
+        return (s.q, s.dq, s.model, s.legs, s.dlegs, s.contact), list(symbolic_leg_forces())
+
+    return lambdified("continuous_leg_forces", build)
+
+
+def leg_forces(x, params: ContinuousParams | None = None, leg_rates=None) -> np.ndarray:
+    """(2,) the leg actuators' forces [N] at state ``x`` (12, or 10 with the rest lengths) with ``leg_rates``
+    (L1_dot, L2_dot) [m/s] (default zero): the ground force along each leg (module docstring)."""
+    p = continuous_params(params)
+    x = full_state(x, p)
+    dl = np.zeros(2) if leg_rates is None else as_vector(leg_rates, 2, "leg_rates")
+    with np.errstate(over="ignore"):
+        out = _numpy_leg_forces()(x[:5], x[5:10], p.model_args(), x[10:12], dl, p.contact_args())
+    return np.asarray(out, dtype=float).reshape(2)
+
+
+def leg_power(leg_force, leg_rate) -> np.ndarray:
+    """|P_leg| = |F_leg L_dot| [W] elementwise (the cost convention of the module docstring)."""
+    return np.abs(np.asarray(leg_force, dtype=float) * np.asarray(leg_rate, dtype=float))
+
+
+@cache
+def casadi_support_forces(params: ContinuousParams | None = None, smooth_eps: float | None = None):
+    """CasADi Function ``(x[12], w[4]) -> (normal[2], leg[2])``: each foot's normal force f_z [N] and its leg
+    force F_leg [N], from the same sympy expressions (for the predictor's constraints)."""
+    import casadi as ca
+
+    p = continuous_params(params)
+    modules = [{"sin": ca.sin, "cos": ca.cos, "exp": ca.exp, "tanh": ca.tanh, "sqrt": ca.sqrt, "Abs": ca.fabs},
+               "math"]
+
+    def build():
+        s = symbols()
+        feet = symbolic_contact(smooth_eps).feet
+        return ((s.q, s.dq, s.model, s.legs, s.dlegs, s.contact),
+                [feet[0, 1], feet[1, 1], *list(symbolic_leg_forces(smooth_eps))])
+
+    name = "casadi_support" if smooth_eps is None else f"casadi_support_smooth_{float(smooth_eps)!r}"
+    f = lambdified(name, build, modules)
+    x = ca.SX.sym("x", NX)
+    w = ca.SX.sym("w", NW)
+    out = f([x[i] for i in range(5)], [x[5 + i] for i in range(5)], p.model_args(), [x[10], x[11]],
+            [w[2], w[3]], p.contact_args())
+    return ca.Function("support_forces", [x, w], [ca.vertcat(out[0], out[1]), ca.vertcat(out[2], out[3])],
+                       ["x", "w"], ["normal", "leg"])

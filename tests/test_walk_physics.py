@@ -1,0 +1,161 @@
+"""The physics that makes the NMPC walk real (issue 17): the Coulomb cone of the contact law, the slip and
+flight rules, the leg actuator's force, the step regularity and the deadline statistics."""
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from bipedlab import continuous as cm
+from bipedlab.continuous import actuator, contact, plant, touchdown
+from bipedlab.continuous.params import COULOMB_PARAMS, DEFAULT_CONTINUOUS_PARAMS, ContinuousParams
+from bipedlab.controllers import nmpc
+
+REPORT = DEFAULT_CONTINUOUS_PARAMS
+
+
+def point_force(z, xd, zd, p):
+    return np.asarray(contact._point_force()(z, xd, zd, p.contact_args()), dtype=float).ravel()
+
+
+def report_law(z, xd, zd, p):
+    """Eq. 49 as the report prints it (with our saturation), written here independently of the package."""
+    fx = -p.d_x / (1 + math.exp(min(p.alpha * z, 700))) * xd
+    fz = -p.k * math.exp(min(-p.beta * z, 40)) * z - p.d_z / (1 + math.exp(min(p.gamma * z, 700))) * min(zd, 0)
+    return np.clip([fx, fz], -p.force_limit, p.force_limit)
+
+
+@settings(max_examples=300, deadline=None)
+@given(z=st.floats(-0.02, 0.02), xd=st.floats(-5.0, 5.0), zd=st.floats(-2.0, 2.0),
+       mu=st.floats(0.05, 2.0))
+def test_coulomb_force_never_leaves_the_cone(z, xd, zd, mu):
+    p = COULOMB_PARAMS.replace(friction_coefficient=mu)
+    fx, fz = point_force(z, xd, zd, p)
+    assert abs(fx) <= mu * max(fz, 0.0) * (1 + 1e-12) + 1e-12
+
+
+@settings(max_examples=200, deadline=None)
+@given(z=st.floats(-0.01, 0.005), xd=st.floats(-1.0, 1.0), zd=st.floats(-1.0, 1.0))
+def test_report_law_is_unchanged_when_selected(z, xd, zd):
+    np.testing.assert_allclose(point_force(z, xd, zd, REPORT), report_law(z, xd, zd, REPORT), rtol=1e-9, atol=1e-9)
+
+
+def test_coulomb_law_is_the_report_law_well_inside_the_cone():
+    """Where the damper asks for at most half the cone, the Coulomb law is the report's to 1e-4."""
+    rng = np.random.default_rng(3)
+    checked = 0
+    for _ in range(400):
+        z, zd = rng.uniform(-0.004, 0.0), rng.uniform(-0.05, 0.0)
+        ref = report_law(z, 0.0, zd, REPORT)
+        cone = COULOMB_PARAMS.friction_coefficient * max(ref[1], 0.0)
+        if cone < 50.0:  # the guarantee needs mu N - |f_v| well above delta
+            continue
+        sigmoid = 1 / (1 + math.exp(REPORT.alpha * z))
+        xd = rng.uniform(-0.5, 0.5) * cone / (REPORT.d_x * sigmoid)  # |f_v| <= cone / 2
+        ours = point_force(z, xd, zd, COULOMB_PARAMS)
+        ref = report_law(z, xd, zd, REPORT)
+        assert ours[1] == pytest.approx(ref[1], rel=1e-12)
+        assert ours[0] == pytest.approx(ref[0], rel=1e-4, abs=1e-6)
+        checked += 1
+    assert checked > 100
+
+
+def test_a_sliding_foot_is_held_at_the_cone():
+    """Far outside the cone the Coulomb law gives mu N (to delta), opposing the motion; the report's damper
+    gives whatever d_x x_dot asks."""
+    z, zd = -0.002, -0.01
+    fx, fz = point_force(z, 0.5, zd, COULOMB_PARAMS)
+    assert fx == pytest.approx(-0.8 * fz, abs=COULOMB_PARAMS.friction_smoothing)
+    assert abs(point_force(z, 0.5, zd, REPORT)[0]) > 2 * abs(fx)
+
+
+def test_friction_parameters_are_checked():
+    with pytest.raises(ValueError, match="friction"):
+        ContinuousParams(friction="sticky")
+    with pytest.raises(ValueError, match="friction_coefficient"):
+        ContinuousParams(friction_coefficient=-0.1)
+    with pytest.raises(TypeError, match="friction_smoothing"):
+        ContinuousParams(friction_smoothing="0.5")
+
+
+def test_leg_forces_carry_the_weight_of_a_robot_standing_on_vertical_legs():
+    """Standing at rest on vertical legs, the legs carry the ground's vertical force: together the weight
+    once the feet have settled (the ground holds m g), each its foot's normal force."""
+    p = COULOMB_PARAMS
+    x = cm.standing_state(p, q_legs=0.0)
+    legs = actuator.leg_forces(x, p)
+    feet = cm.ground_forces(x, p)
+    np.testing.assert_allclose(legs, feet[:, 1], rtol=1e-12)
+    assert legs.sum() == pytest.approx(p.weight, rel=1e-6)
+
+
+def test_leg_force_is_the_ground_force_along_the_leg():
+    p = COULOMB_PARAMS
+    x = cm.standing_state(p, q_legs=0.25)
+    x[5] = 0.003  # sliding a little: a horizontal force too
+    rates = np.array([0.02, -0.01])
+    f = cm.ground_forces(x, p, rates)
+    expected = [f[i] @ [math.sin(x[2 + i]), math.cos(x[2 + i])] for i in range(2)]
+    np.testing.assert_allclose(actuator.leg_forces(x, p, rates), expected, rtol=1e-12)
+    assert actuator.leg_power([100.0, -50.0], [0.1, 0.2]).tolist() == [10.0, 10.0]
+
+
+def test_actuator_limits_are_checked():
+    with pytest.raises(ValueError, match="force_limit"):
+        actuator.LegActuator(force_limit=0.0)
+    with pytest.raises(ValueError, match="rate_limit"):
+        actuator.LegActuator(rate_limit=-1.0)
+    assert actuator.LEG_ACTUATOR.force_limit > 2 * COULOMB_PARAMS.weight  # one leg carries the robot
+
+
+def samples_sliding(speed, duration, load_fraction, n=40, dt=0.005):
+    """n samples of a standing robot whose centre of mass (so both feet) slides at ``speed`` for
+    ``duration`` from t = 0.05 s, each foot loaded with ``load_fraction`` of the weight."""
+    p = COULOMB_PARAMS
+    t = np.arange(n) * dt
+    x = np.tile(cm.standing_state(p, q_legs=0.0), (n, 1))
+    x[(t >= 0.05) & (t < 0.05 + duration - 1e-12), 5] = speed
+    forces = np.zeros((n, 2, 2))
+    forces[:, :, 1] = load_fraction * p.weight
+    return t, x, np.zeros((n, 4)), forces
+
+
+def test_slip_rule_needs_a_loaded_foot_sliding_fast_for_long():
+    p = COULOMB_PARAMS
+    fast = 2 * plant.SLIP_SPEED
+    long = 2 * plant.SLIP_DURATION
+    assert plant.slip_time(*samples_sliding(fast, long, 0.5), p) == pytest.approx(0.05 + 0.055)
+    assert plant.slip_time(*samples_sliding(fast, 0.6 * plant.SLIP_DURATION, 0.5), p) is None  # too short
+    assert plant.slip_time(*samples_sliding(0.5 * plant.SLIP_SPEED, long, 0.5), p) is None  # creeping
+    assert plant.slip_time(*samples_sliding(fast, long, 0.01), p) is None  # a light foot may slide
+
+
+def test_flight_is_a_sample_where_no_foot_carries_five_percent_of_the_weight():
+    p = COULOMB_PARAMS
+    w = p.weight
+    forces = np.zeros((3, 2, 2))
+    forces[0, :, 1] = (0.04 * w, 0.04 * w)  # 8 % of the weight in all, but no foot carries 5 %
+    forces[1, :, 1] = (0.05 * w, 0.0)
+    forces[2, :, 1] = (0.0, 0.9 * w)
+    assert touchdown.flight_samples(forces, p).tolist() == [True, False, False]
+
+
+def test_gait_regularity_measures_the_change_from_step_to_step():
+    Td = touchdown.Touchdown
+    steady = [Td(0.4 * k, k % 2, 0.2 * k) for k in range(8)]
+    r = touchdown.gait_regularity(steady, skip=3)
+    assert r.period_one and len(r.lengths) == 4 and r.length_change == pytest.approx(0.0, abs=1e-12)
+    limp = [Td(0.4 * k, k % 2, 0.2 * k + (0.012 if k == 6 else 0.0)) for k in range(8)]
+    r = touchdown.gait_regularity(limp, skip=3)
+    assert not r.period_one and r.length_change == pytest.approx((0.212 - 0.188) / 0.212, rel=1e-9)  # 6 -> 7
+    backwards = steady[:5] + [Td(2.0, 1, 0.7), Td(2.4, 0, 1.0), Td(2.8, 1, 1.2)]
+    assert not touchdown.gait_regularity(backwards, skip=3).period_one
+    assert not touchdown.gait_regularity(steady[:4], skip=3).period_one  # too few steps to judge
+
+
+def test_deadline_statistics():
+    stats = nmpc.DeadlineStats.of([0.01] * 98 + [0.03, 0.05], [True] * 99 + [False], deadline=0.025)
+    assert (stats.misses, stats.unconverged_applied, stats.solves) == (2, 1, 100)
+    assert stats.median == pytest.approx(0.01) and stats.p90 == pytest.approx(0.01)
+    assert 0.03 < stats.p99 < 0.05
