@@ -61,6 +61,8 @@ class LegActuator:
 
 LEG_ACTUATOR = LegActuator()
 """The walking NMPC's leg actuator (module docstring)."""
+MIN_FORCE_SLOPE = 1.0
+"""[N s/m] Smallest dF_leg / dL_dot the yield law divides by (a foot in the air has none: it never yields)."""
 
 
 @cache
@@ -120,3 +122,28 @@ def casadi_support_forces(params: ContinuousParams | None = None, smooth_eps: fl
             [w[2], w[3]], p.contact_args())
     return ca.Function("support_forces", [x, w], [ca.vertcat(out[0], out[1]), ca.vertcat(out[2], out[3])],
                        ["x", "w"], ["normal", "leg"])
+
+
+@cache
+def casadi_yielding_rates(params: ContinuousParams | None = None, actuator: LegActuator = LEG_ACTUATOR):
+    """CasADi Function ``(x[12], w[4]) -> L_dot[2]``: the leg rates the plant integrates when the actuator
+    cannot hold its force. A leg whose force F_leg(x, L_dot) at the commanded rate exceeds ``force_limit``
+    gives way (the screw is back-driven) at the rate where the force is the limit:
+    L_dot = L_dot_cmd - (F_leg - limit) / (dF_leg / dL_dot), one Newton step, exact where the ground force is
+    linear in the foot velocity (the damper of eq. 49, and on the friction cone), and the same in tension.
+    Below the limit the commanded rate is applied. The slope is positive: extending a loaded leg pushes the
+    foot into the damper."""
+    import casadi as ca
+
+    p = continuous_params(params)
+    limit = actuator.force_limit
+    forces = casadi_support_forces(p, None)
+    x = ca.SX.sym("x", NX)
+    w = ca.SX.sym("w", NW)
+    leg = forces(x, w)[1]
+    rates = []
+    for i in range(2):
+        slope = ca.fmax(ca.jacobian(leg[i], w[2 + i]), MIN_FORCE_SLOPE)
+        excess = ca.fmax(leg[i] - limit, 0) - ca.fmax(-leg[i] - limit, 0)
+        rates.append(w[2 + i] - excess / slope)
+    return ca.Function("yielding_leg_rates", [x, w], [ca.vertcat(*rates)], ["x", "w"], ["leg_rates"])

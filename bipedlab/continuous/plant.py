@@ -10,6 +10,7 @@ from typing import Callable
 
 import numpy as np
 
+from bipedlab.continuous.actuator import LegActuator, casadi_yielding_rates
 from bipedlab.continuous.casadi_model import casadi_dynamics
 from bipedlab.continuous.contact import ground_forces, static_depth
 from bipedlab.continuous.numeric import forward_kinematics, numpy_model, point_jacobian, total_energy
@@ -87,10 +88,14 @@ def check_start(x, params: ContinuousParams, name: str = "x0") -> None:
 class Plant:
     """The continuous model integrated with CasADi's CVODES (implicit BDF, adaptive, exact Jacobian by
     algorithmic differentiation) over one interval of length ``interval`` [s] with the input held,
-    returning ``samples`` equally spaced states (the last at the end of the interval)."""
+    returning ``samples`` equally spaced states (the last at the end of the interval).
+
+    With an ``actuator`` (:class:`bipedlab.continuous.actuator.LegActuator`) the legs are real: a leg whose
+    force would exceed the actuator's limit gives way (:func:`~bipedlab.continuous.actuator.casadi_yielding_rates`),
+    so the plant never exceeds it; :meth:`applied_leg_rates` gives the rates it integrated."""
 
     def __init__(self, params: ContinuousParams | None = None, interval: float = 0.02, samples: int = 20,
-                 rtol: float = 1e-6, atol: float = 1e-8):
+                 rtol: float = 1e-6, atol: float = 1e-8, actuator: LegActuator | None = None):
         import casadi as ca
 
         interval = real_number(interval, "interval", above=0.0, unit="s")
@@ -100,11 +105,20 @@ class Plant:
         self.params = continuous_params(params)
         self.interval = float(interval)
         self.samples = samples
+        if actuator is not None:
+            instance(actuator, "actuator (a LegActuator, or None)", LegActuator)
+        self.actuator = actuator
         f = casadi_dynamics(self.params)
         x = ca.SX.sym("x", NX)
         w = ca.SX.sym("w", NW)
+        if actuator is not None:  # the legs give way where their actuators cannot hold the force
+            self.leg_rates = casadi_yielding_rates(self.params, actuator)
+            applied = ca.vertcat(w[0:2], self.leg_rates(x, w))
+        else:
+            self.leg_rates = None
+            applied = w
         grid = np.linspace(0.0, self.interval, samples + 1)[1:]
-        self._integrator = ca.integrator("plant", "cvodes", {"x": x, "p": w, "ode": f(x, w)}, 0.0, grid,
+        self._integrator = ca.integrator("plant", "cvodes", {"x": x, "p": w, "ode": f(x, applied)}, 0.0, grid,
                                          {"abstol": atol, "reltol": rtol, "max_num_steps": MAX_CVODES_STEPS})
 
     def step(self, x, w) -> np.ndarray:
@@ -121,6 +135,14 @@ class Plant:
         if not np.all(np.isfinite(states)):
             raise IntegratorFailed("the state became non-finite", x)
         return states
+
+    def applied_leg_rates(self, states, w) -> np.ndarray:
+        """(n, 2) the leg rates [m/s] the plant integrated at ``states`` (n, 12) under the input ``w``: the
+        commanded rates, or where a leg gave way, the yielding rates."""
+        w = full_input(w)
+        if self.leg_rates is None:
+            return np.tile(w[2:4], (len(states), 1))
+        return np.array([np.asarray(self.leg_rates(xk, w), dtype=float).ravel() for xk in states])
 
 
 @dataclass(frozen=True)

@@ -56,10 +56,12 @@ from bipedlab.continuous.touchdown import FOOT_DOWN_FRACTION, detect_touchdowns,
 from bipedlab.validation import (
     boolean, choice, instance, integer, memory_budget, positive_int, real_number, real_sequence)
 
-PREDICTOR_CONTACT = dict(k=2000.0, d_x=2000.0, d_z=2.0e4, alpha=200.0, beta=200.0, gamma=200.0)
+PREDICTOR_CONTACT = dict(k=2000.0, d_x=2000.0, d_z=2.0e4, alpha=200.0, beta=200.0, gamma=200.0,
+                         friction_smoothing=10.0)
 """The softer contact constants of the WalkingNMPC predictor (the plant keeps the report's): a shallower
 exponential (beta = 200 1/m, so a foot at rest under half the weight sinks about 1 cm instead of 5.6 mm), smoother sigmoids and
-ten times less damping than the report's d_x, five times less than its d_z."""
+five times less damping than the report's d_x and d_z, and the corner of the friction cone rounded over 10 N
+instead of 0.5 N (the optimiser needs smooth derivatives; the smooth clip stays inside the cone)."""
 SOLVERS = ("ipopt", "fatrop")
 """The NLP solvers the controllers accept (both ship with CasADi)."""
 MAX_HORIZON = 100
@@ -78,6 +80,12 @@ MAX_SWEEP = 20
 MAX_SAMPLES_PER_INTERVAL = 1000
 MAX_IMPULSE = 1e4
 """[N s] Largest |impulse| of a closed-loop push."""
+FIRST_LEG_RATE = 1.0
+"""[m/s] The leg rate bound of the first walking formulation (the report's "maximal extension rate")."""
+REAL_ROBOT = dict(params=COULOMB_PARAMS, actuator=LEG_ACTUATOR, no_flight=True, delay=True)
+"""The WalkingNMPC options of a robot that could be built (issue 17): a floor with Coulomb friction, the leg
+actuator :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, no flight phase in the plan, and the computation
+delay modelled. ``closed_loop(WalkingNMPC(**REAL_ROBOT, v_target=0.4), 15.0, plan_first=True)``."""
 CLOSED_LOOP_STATUSES = ("completed", "fell", "slipped", "integrator failed", "wall budget")
 """How a :func:`closed_loop` run ends (:attr:`ClosedLoopResult.status`)."""
 
@@ -335,11 +343,26 @@ class CollocationNMPC:
         shifted[-1, : NX] = z[N * s:]
         return np.r_[shifted.ravel(), z[N * s:]]
 
-    def solve(self, t: float, x) -> SolveResult:
-        """One NMPC solve from the plant state ``x`` (length 12) at time ``t``; returns the first input."""
+    def plan_before_start(self, t: float, x, rounds: int = 40) -> int:
+        """Solve the first plan to convergence before the run starts, while the robot stands at ``x``: up to
+        ``rounds`` solves of ``max_iter`` iterations, each warm-started from the last, without moving the
+        horizon (a robot waits for its first plan; no deadline applies). The first :meth:`solve` then starts
+        from it. Returns the iterations spent (a negative count if it never converged)."""
+        rounds = positive_int(rounds, "rounds", high=1000)
+        x = np.asarray(x, dtype=float)
+        total = 0
+        for _ in range(rounds):
+            z, converged, iterations, _ = self._solve_nlp(t, x)
+            self._guess = z
+            total += max(iterations, 0)
+            if converged:
+                return total
+        return -total
+
+    def _solve_nlp(self, t, x):
+        """(z, converged, iterations, seconds) of one solve from ``x`` at ``t``, warm-started from the guess."""
         if not self._built:
             self._build()
-        x = np.asarray(x, dtype=float)
         z0 = self._guess.copy() if self._guess is not None else self._initial_guess(x)
         z0[: NX] = x
         p = np.r_[x, self._parameters(t, x).ravel(order="F")]
@@ -368,6 +391,13 @@ class CollocationNMPC:
         if not np.all(np.isfinite(z)):
             z = self._initial_guess(x)
             converged = False
+        return z, converged, iterations, seconds
+
+    def solve(self, t: float, x) -> SolveResult:
+        """One NMPC solve from the plant state ``x`` (length 12) at time ``t``; returns the input it decides
+        (the first of the horizon, or with :attr:`delay` the second)."""
+        x = np.asarray(x, dtype=float)
+        z, converged, iterations, seconds = self._solve_nlp(t, x)
         self._guess = self._shift(z)
         W = self._split(z)[1]
         w = W[:, 1 if self.delay and self.horizon > 1 else 0].copy()
@@ -450,16 +480,21 @@ class WalkingNMPC(CollocationNMPC):
 
     Stage cost: w_q |q_legs - ref|^2 + w_l |L - L_ref|^2 + w_v (x_hip_dot - v_ref)^2 (the report's
     unimplemented velocity term) + w_t (q3 - torso_lean)^2 + w_u |u|^2 + w_r |L_dot|^2.
-    Leg lengths in [r_red l, l], |u| <= 30 N m, and the leg ``actuator``
-    (:class:`bipedlab.continuous.actuator.LegActuator`): |L_dot| <= its rate limit, and at the end of every
-    interval |F_leg| <= its force limit (the ground force along each massless leg,
-    :func:`bipedlab.continuous.actuator.casadi_support_forces`). With ``no_flight`` the predicted normal
-    forces sum to at least FOOT_DOWN_FRACTION (5 %) of the weight at the end of every interval (walking: no
-    flight phase). The predictor uses the plant's contact law, Coulomb cone included, with softer constants
-    (``predictor``) and |.| smoothed by ``smooth_eps``. The plant: ``params``, by default
-    :data:`~bipedlab.continuous.params.COULOMB_PARAMS` (the report's ground with a Coulomb limit, mu = 0.8).
+    Leg lengths in [r_red l, l], |u| <= 30 N m. The predictor uses the plant's contact law (the Coulomb cone
+    too, when the plant has one) with softer constants (``predictor``) and |.| smoothed by ``smooth_eps``.
 
-    ``delay`` (default True): the computation delay is modelled. The input decided from the plant state at
+    The defaults are the first walking formulation (notebook 07, section 6): the report's ground (no Coulomb
+    limit), free massless legs (|L_dot| <= FIRST_LEG_RATE, any force), no computation delay. The real robot
+    (issue 17) is :data:`REAL_ROBOT` (``WalkingNMPC(**REAL_ROBOT)``): the plant ``params`` with a Coulomb
+    limit (:data:`~bipedlab.continuous.params.COULOMB_PARAMS`, mu = 0.8); a leg ``actuator``
+    (:class:`bipedlab.continuous.actuator.LegActuator`): |L_dot| <= its rate limit, and at the end of every
+    interval |F_leg| <= its force limit in the predictor (the ground force along each massless leg,
+    :func:`bipedlab.continuous.actuator.casadi_support_forces`), while the plant's legs give way at that
+    force (:class:`~bipedlab.continuous.plant.Plant`); ``no_flight``: the predicted normal forces sum to at
+    least FOOT_DOWN_FRACTION (5 %) of the weight at the end of every interval (walking has no flight phase);
+    and ``delay``.
+
+    ``delay``: the computation delay is modelled. The input decided from the plant state at
     t_k is applied over [t_{k+1}, t_{k+2}): the NLP's first interval holds the input committed at t_{k-1}
     (so the controller predicts the state at t_{k+1} with its own model and optimises from there), and the
     input it returns is its second. A solve therefore has a whole interval dt before its input is due.
@@ -475,15 +510,18 @@ class WalkingNMPC(CollocationNMPC):
                  dt: float = 0.025, horizon: int = 16, degree: int = 1, r_red: float = 0.8,
                  max_iter: int = 15, params: ContinuousParams | None = None,
                  predictor: ContinuousParams | None = None, smooth_eps: float = 1e-2, solver: str = "ipopt",
-                 compiled: bool = True, actuator: LegActuator = LEG_ACTUATOR, no_flight: bool = True,
-                 delay: bool = True):
-        p = COULOMB_PARAMS if params is None else continuous_params(params)
+                 compiled: bool = True, actuator: LegActuator | None = None, no_flight: bool = False,
+                 delay: bool = False):
+        p = continuous_params(params)
         if predictor is None:
             predictor = p.replace(**PREDICTOR_CONTACT)
-        self.actuator = instance(actuator, "actuator", LegActuator)
+        if actuator is not None:
+            instance(actuator, "actuator (a LegActuator, or None)", LegActuator)
+        self.actuator = actuator
         self.no_flight = boolean(no_flight, "no_flight")
+        leg_rate = FIRST_LEG_RATE if actuator is None else actuator.rate_limit
         super().__init__(dt=dt, horizon=horizon, degree=degree, predictor=predictor, smooth_eps=smooth_eps,
-                         variable_legs=True, leg_rate=actuator.rate_limit, r_red=r_red, max_iter=max_iter,
+                         variable_legs=True, leg_rate=leg_rate, r_red=r_red, max_iter=max_iter,
                          plant_params=p, solver=solver, compiled=compiled, delay=delay)
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.weights = {name: real_number(value, name, low=0.0, high=MAX_WEIGHT)
@@ -547,8 +585,10 @@ class WalkingNMPC(CollocationNMPC):
 
     def _path_constraints(self, x_next, w):
         normal, leg = casadi_support_forces(self.predictor, self.smooth_eps)(x_next, w)
-        limit = self.actuator.force_limit
-        rows = [(leg[0], -limit, limit), (leg[1], -limit, limit)]
+        rows = []
+        if self.actuator is not None:
+            limit = self.actuator.force_limit
+            rows += [(leg[0], -limit, limit), (leg[1], -limit, limit)]
         if self.no_flight:
             rows.append((normal[0] + normal[1], FOOT_DOWN_FRACTION * self.predictor.weight, math.inf))
         return rows
@@ -685,7 +725,7 @@ def hip_push(x, impulse: float, params: ContinuousParams | None = None) -> np.nd
 
 def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: int = 10,
                 progress: bool = False, push: tuple[float, float] | None = None,
-                wall_budget: float = DEFAULT_WALL_BUDGET) -> ClosedLoopResult:
+                wall_budget: float = DEFAULT_WALL_BUDGET, plan_first: bool = False) -> ClosedLoopResult:
     """Run ``controller`` (a :class:`ReportNMPC` or :class:`WalkingNMPC`) on the plant for ``duration`` [s].
 
     The plant is the continuous model with the report's contact law (``controller.plant_params``), integrated
@@ -694,10 +734,14 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     ``push = (time [s], impulse [N s])`` applies a horizontal impulse at the hip (:func:`hip_push`) at the
     first interval boundary at or after ``time``.
 
+    ``plan_first`` (default False: the controllers start cold, as the report's did): before t = 0 the controller solves its first plan to convergence while the robot stands
+    (:meth:`CollocationNMPC.plan_before_start`); that time is not in the solve statistics.
+
     Budgets: the samples must fit in memory, and the loop stops after ``wall_budget`` seconds of wall time
     (status "wall budget"); a CVODES failure of the plant ends it with status "integrator failed".
     """
     instance(controller, "controller", (ReportNMPC, WalkingNMPC))
+    plan_first = boolean(plan_first, "plan_first")
     duration = real_number(duration, "duration", above=0.0, unit="s")
     samples = positive_int(samples, "samples (plant samples per interval)", high=MAX_SAMPLES_PER_INTERVAL)
     progress = boolean(progress, "progress")
@@ -717,8 +761,10 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     check_start(x, p)
     controller.reset()
     controller.build()  # one-time set-up, not counted in the real-time factor: the solver, the plant
-    plant = Plant(p, interval=controller.dt, samples=samples)
-    ts, xs, ws, fs = [0.0], [x.copy()], [np.zeros(NW)], [ground_forces(x, p)]
+    if plan_first:  # the robot stands at rest until its first plan has converged (no deadline before t = 0)
+        controller.plan_before_start(0.0, x)
+    plant = Plant(p, interval=controller.dt, samples=samples, actuator=getattr(controller, "actuator", None))
+    ts, xs, ws, fs, rs = [0.0], [x.copy()], [np.zeros(NW)], [ground_forces(x, p)], [np.zeros(2)]
     solve_times, iterations, converged = [], [], []
     fell, fall_time = False, None
     status, message = "completed", "completed"
@@ -766,12 +812,14 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
         except IntegratorFailed as exc:
             status, message = "integrator failed", f"at t = {t0:.4g} s, {exc}"
             break
-        seg_f = np.array([ground_forces(xk, p, w[2:4]) for xk in seg])
+        seg_rates = plant.applied_leg_rates(seg, w)  # the commanded rates, or a yielding leg's
+        seg_f = np.array([ground_forces(xk, p, r) for xk, r in zip(seg, seg_rates)])
         seg_t = t0 + controller.dt * np.arange(1, samples + 1) / samples
         controller.observe(t0 + controller.dt, seg, seg_f)
         ts.extend(seg_t)
         xs.extend(seg)
         ws.extend([w] * samples)
+        rs.extend(seg_rates)
         fs.extend(seg_f)
         x = seg[-1].copy()
         if bar is not None:
@@ -790,6 +838,8 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     footfalls = detect_touchdowns(t, X, F, p)
     hip0 = forward_kinematics(X[0, :5], p).hip[0]
     hip1 = forward_kinematics(X[-1, :5], p).hip[0]
+    rates = np.array(rs)  # the leg rates the plant integrated (a yielding leg's below its command)
+    Wa = np.hstack((Wa[:, :2], rates))  # the inputs as the plant applied them
     slipped_at = slip_time(t, X, Wa, F, p)
     if slipped_at is not None and status == "completed":
         status, message = "slipped", f"a foot slipped at t = {slipped_at:.4g} s"
