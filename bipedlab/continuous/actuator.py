@@ -124,6 +124,17 @@ def casadi_support_forces(params: ContinuousParams | None = None, smooth_eps: fl
                        ["x", "w"], ["normal", "leg"])
 
 
+YIELD_SMOOTHING = 5.0
+"""[N] The onset of yielding is rounded over about this force (CVODES integrates it without a kink); the leg
+force exceeds the limit by at most YIELD_SMOOTHING / 2 where the ground law is linear."""
+
+
+def _smooth_relu(a):
+    import casadi as ca
+
+    return (a + ca.sqrt(a * a + YIELD_SMOOTHING**2)) / 2
+
+
 @cache
 def casadi_yielding_rates(params: ContinuousParams | None = None, actuator: LegActuator = LEG_ACTUATOR):
     """CasADi Function ``(x[12], w[4]) -> L_dot[2]``: the leg rates the plant integrates when the actuator
@@ -144,6 +155,6 @@ def casadi_yielding_rates(params: ContinuousParams | None = None, actuator: LegA
     rates = []
     for i in range(2):
         slope = ca.fmax(ca.jacobian(leg[i], w[2 + i]), MIN_FORCE_SLOPE)
-        excess = ca.fmax(leg[i] - limit, 0) - ca.fmax(-leg[i] - limit, 0)
+        excess = _smooth_relu(leg[i] - limit) - _smooth_relu(-leg[i] - limit)
         rates.append(w[2 + i] - excess / slope)
     return ca.Function("yielding_leg_rates", [x, w], [ca.vertcat(*rates)], ["x", "w"], ["leg_rates"])
