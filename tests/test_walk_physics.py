@@ -159,3 +159,27 @@ def test_deadline_statistics():
     assert (stats.misses, stats.unconverged_applied, stats.solves) == (2, 1, 100)
     assert stats.median == pytest.approx(0.01) and stats.p90 == pytest.approx(0.01)
     assert 0.03 < stats.p99 < 0.05
+
+
+@pytest.mark.slow
+def test_the_real_robot_plant_keeps_its_actuator_friction_and_delay():
+    """Eight solves of WalkingNMPC(**REAL_ROBOT) (the virtual machine: no compile in CI): the delay holds the
+    robot at rest over the first interval; in the plant every foot force is inside the friction cone, every
+    leg force within 2 % of the actuator's limit (the legs give way), every leg rate within the rate limit.
+    (Whether it walks is not asserted: it does not yet, see notebook 07 and issue 17.)"""
+    c = nmpc.WalkingNMPC(**nmpc.REAL_ROBOT, v_target=0.4, compiled=False)
+    samples = 5
+    r = nmpc.closed_loop(c, 8 * c.dt, samples=samples)
+    assert r.delay and r.deadline.solves == len(r.solve_times) > 0
+    assert np.all(r.w[1:samples + 1] == 0.0)  # the first interval: nothing committed yet
+    mu = r.params.friction_coefficient
+    fx, fz = r.forces[..., 0], r.forces[..., 1]
+    assert np.all(np.abs(fx) <= mu * np.maximum(fz, 0.0) + 1e-9)
+    e = np.stack((np.sin(r.x[:, 2:4]), np.cos(r.x[:, 2:4])), axis=-1)  # each leg's direction, foot to hip
+    along = np.sum(r.forces * e, axis=-1)
+    assert np.max(np.abs(along)) <= 1.02 * c.actuator.force_limit
+    assert r.peak_leg_force == pytest.approx(np.max(np.abs(along)), rel=1e-9)
+    step = c.dt / samples
+    assert np.all(np.abs(r.w[:, 2:4]) <= c.actuator.rate_limit)  # commanded
+    # integrated: a leg commanded at its rate limit that also gives way moves a little faster (0.04 % here)
+    assert np.all(np.abs(np.diff(r.x[:, 10:12], axis=0)) <= 1.01 * c.actuator.rate_limit * step)
