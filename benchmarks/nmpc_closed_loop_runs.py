@@ -6,7 +6,13 @@ at t = 4 s in runs of 7 s, and the velocity sweep 0.35-0.55 m/s over 12 s each) 
 writes their figures with the date, the machine and the command to ``docs/results/nmpc_runs.json``
 (:mod:`bipedlab.course.results`), which the notebook loads and shows.
 
-    python benchmarks/nmpc_closed_loop_runs.py [--store]
+    python benchmarks/nmpc_closed_loop_runs.py [--store] [--real-robot]
+
+``--real-robot`` adds the runs of issue 17's robot, ``WalkingNMPC(**REAL_ROBOT, v_target=v)`` for 15 s from
+standing at 0.3, 0.4 and 0.5 m/s (Coulomb floor, leg actuator, no-flight constraint, computation delay, the
+first plan solved before the start): steps, flight fraction, slip, peak |f_x| / f_z, peak |F_leg|, cost of
+transport (hip and leg), solve-time p50 / p90 / p99, deadline misses, unconverged solves applied, and the
+step regularity (:func:`bipedlab.continuous.touchdown.gait_regularity`).
 
 About 2-4 minutes on one free core (the walking loop runs near real time; the report's NMPC at about 1/20).
 """
@@ -16,6 +22,7 @@ import argparse
 
 import numpy as np
 
+from bipedlab.continuous.touchdown import gait_regularity
 from bipedlab.controllers import nmpc
 from bipedlab.course.results import write_result
 
@@ -24,11 +31,13 @@ WALK_DURATION = 12.0
 PUSH_DURATION, PUSH_AT, PUSH_IMPULSES = 7.0, 4.0, (5.0, 10.0, 20.0, 30.0)
 SWEEP_TARGETS = (0.35, 0.4, 0.45, 0.5, 0.55)
 SETTLED_AFTER = 1.0   # [s] the start-up hop is over by then
+REAL_ROBOT_DURATION, REAL_ROBOT_TARGETS = 15.0, (0.3, 0.4, 0.5)
 
 
 def summary(r: nmpc.ClosedLoopResult) -> dict:
     """The figures of one closed-loop run that the notebook states (JSON-ready)."""
     points = r.points()
+    regularity = gait_regularity(r.touchdowns, skip=3)
     settled = r.t > SETTLED_AFTER
     feet = [points["foot1"][:, 1], points["foot2"][:, 1]]
     return {
@@ -43,12 +52,20 @@ def summary(r: nmpc.ClosedLoopResult) -> dict:
         "highest_foot_mm": 1000 * float(max(f.max() for f in feet)),
         "highest_foot_after_1s_mm": [1000 * float(f[settled].max()) if settled.any() else None for f in feet],
         "touchdowns": [[round(t, 3), int(foot), round(x, 4)] for t, foot, x in r.touchdowns],
+        "status": r.status, "slipped": bool(r.slipped), "slip_time_s": r.slip_time, "delay": bool(r.delay),
+        "peak_friction_ratio": r.peak_friction_ratio, "peak_leg_force_N": r.peak_leg_force,
+        "cost_of_transport_hip": r.cost_of_transport.hip, "cost_of_transport_leg": r.cost_of_transport.leg,
+        "p99_solve_ms": 1000 * r.deadline.p99, "deadline_misses": r.deadline.misses,
+        "unconverged_applied": r.deadline.unconverged_applied,
+        "step_length_change": regularity.length_change, "step_duration_change": regularity.duration_change,
+        "period_one": regularity.period_one,
     }
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--store", action="store_true", help="write docs/results/nmpc_runs.json")
+    parser.add_argument("--real-robot", action="store_true", help="also run issue 17's robot (REAL_ROBOT)")
     args = parser.parse_args()
     results = {
         "report_fixed_legs": summary(nmpc.closed_loop(nmpc.ReportNMPC(variable_legs=False), REPORT_DURATION)),
@@ -59,6 +76,17 @@ def main() -> None:
                        for p in PUSH_IMPULSES},
         "sweep": {str(v): summary(r) for v, r in nmpc.velocity_sweep(SWEEP_TARGETS, WALK_DURATION).items()},
     }
+    if args.real_robot:
+        results["real_robot"] = {
+            str(v): summary(nmpc.closed_loop(nmpc.WalkingNMPC(**nmpc.REAL_ROBOT, v_target=v), REAL_ROBOT_DURATION,
+                                             plan_first=True)) for v in REAL_ROBOT_TARGETS}
+        for key, s in results["real_robot"].items():
+            print(f"real robot {key} m/s: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, flight "
+                  f"{s['flight_fraction']:.3f}, |fx|/fz {s['peak_friction_ratio']:.2f}, |F_leg| "
+                  f"{s['peak_leg_force_N']:.0f} N, CoT hip {s['cost_of_transport_hip']:.2f} leg "
+                  f"{s['cost_of_transport_leg']:.2f}, solves p50/p90/p99 {s['median_solve_ms']:.0f}/"
+                  f"{s['p90_solve_ms']:.0f}/{s['p99_solve_ms']:.0f} ms, misses {s['deadline_misses']}/{s['solves']}, "
+                  f"converged {s['converged_percent']:.0f} %", flush=True)
     for name in ("report_fixed_legs", "report_variable_legs", "walk"):
         s = results[name]
         print(f"{name}: {s['steps']} steps, fell {s['fell']} at {s['fall_time_s']}, {s['mean_speed_m_s']:.2f} m/s, "
