@@ -124,6 +124,8 @@ def casadi_support_forces(params: ContinuousParams | None = None, smooth_eps: fl
                        ["x", "w"], ["normal", "leg"])
 
 
+UNSATURATED_FORCE = 1e7
+"""[N] The ground's saturation level in the yield law's Newton step (the largest accepted, in effect none)."""
 YIELD_SMOOTHING = 5.0
 """[N] The onset of yielding is rounded over about this force (CVODES integrates it without a kink); the leg
 force exceeds the limit by at most YIELD_SMOOTHING / 2 where the ground law is linear."""
@@ -140,15 +142,19 @@ def casadi_yielding_rates(params: ContinuousParams | None = None, actuator: LegA
     """CasADi Function ``(x[12], w[4]) -> L_dot[2]``: the leg rates the plant integrates when the actuator
     cannot hold its force. A leg whose force F_leg(x, L_dot) at the commanded rate exceeds ``force_limit``
     gives way (the screw is back-driven) at the rate where the force is the limit:
-    L_dot = L_dot_cmd - (F_leg - limit) / (dF_leg / dL_dot), one Newton step, exact where the ground force is
-    linear in the foot velocity (the damper of eq. 49, and on the friction cone), and the same in tension.
+    L_dot = L_dot_cmd - (F_leg - limit) / (dF_leg / dL_dot), one Newton step on the law without its
+    saturation, exact where the ground force is linear in the foot velocity (the damper of eq. 49, and on the
+    friction cone), and the same in tension.
     Below the limit the commanded rate is applied. The slope is positive: extending a loaded leg pushes the
     foot into the damper."""
     import casadi as ca
 
     p = continuous_params(params)
     limit = actuator.force_limit
-    forces = casadi_support_forces(p, None)
+    # the Newton step runs on the law without its saturation (force_limit, 5000 N by default, far above any
+    # actuator's limit): in the saturation the slope is zero and the step would be unbounded
+    unsaturated = p.replace(force_limit=UNSATURATED_FORCE)
+    forces = casadi_support_forces(unsaturated, None)
     x = ca.SX.sym("x", NX)
     w = ca.SX.sym("w", NW)
     leg = forces(x, w)[1]
