@@ -12,7 +12,9 @@ writes their figures with the date, the machine and the command to ``docs/result
 standing at 0.3, 0.4 and 0.5 m/s (Coulomb floor, leg actuator, no-flight constraint, computation delay, the
 first plan solved before the start): steps, flight fraction, slip, peak |f_x| / f_z, peak |F_leg|, cost of
 transport (hip and leg), solve-time p50 / p90 / p99, deadline misses, unconverged solves applied, and the
-step regularity (:func:`bipedlab.continuous.touchdown.gait_regularity`).
+step regularity (:func:`bipedlab.continuous.touchdown.gait_regularity`). ``--levers`` runs the first walking
+formulation at 0.4 m/s for 15 s with each of the robot's constraints alone, and actuator + delay together
+(which of them stops the walk), with the same figures.
 
 About 2-4 minutes on one free core (the walking loop runs near real time; the report's NMPC at about 1/20).
 """
@@ -32,6 +34,15 @@ PUSH_DURATION, PUSH_AT, PUSH_IMPULSES = 7.0, 4.0, (5.0, 10.0, 20.0, 30.0)
 SWEEP_TARGETS = (0.35, 0.4, 0.45, 0.5, 0.55)
 SETTLED_AFTER = 1.0   # [s] the start-up hop is over by then
 REAL_ROBOT_DURATION, REAL_ROBOT_TARGETS = 15.0, (0.3, 0.4, 0.5)
+LEVER_TARGET = 0.4
+
+
+def lever_options() -> dict:
+    """The first walking formulation with each of REAL_ROBOT's constraints alone, and actuator + delay."""
+    robot = nmpc.REAL_ROBOT
+    return {"first": {}, "delay": {"delay": True}, "coulomb": {"params": robot["params"]},
+            "actuator": {"actuator": robot["actuator"]}, "no_flight": {"no_flight": True},
+            "actuator_delay": {"actuator": robot["actuator"], "delay": True}}
 
 
 def summary(r: nmpc.ClosedLoopResult) -> dict:
@@ -66,6 +77,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--store", action="store_true", help="write docs/results/nmpc_runs.json")
     parser.add_argument("--real-robot", action="store_true", help="also run issue 17's robot (REAL_ROBOT)")
+    parser.add_argument("--levers", action="store_true", help="also run each of REAL_ROBOT's constraints alone")
     args = parser.parse_args()
     results = {
         "report_fixed_legs": summary(nmpc.closed_loop(nmpc.ReportNMPC(variable_legs=False), REPORT_DURATION)),
@@ -87,6 +99,15 @@ def main() -> None:
                   f"{s['cost_of_transport_leg']:.2f}, solves p50/p90/p99 {s['median_solve_ms']:.0f}/"
                   f"{s['p90_solve_ms']:.0f}/{s['p99_solve_ms']:.0f} ms, misses {s['deadline_misses']}/{s['solves']}, "
                   f"converged {s['converged_percent']:.0f} %", flush=True)
+    if args.levers:
+        results["levers_at_m_s"] = LEVER_TARGET
+        results["levers"] = {name: summary(nmpc.closed_loop(nmpc.WalkingNMPC(v_target=LEVER_TARGET, **options),
+                                                            REAL_ROBOT_DURATION))
+                             for name, options in lever_options().items()}
+        for key, s in results["levers"].items():
+            print(f"lever {key}: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, flight "
+                  f"{s['flight_fraction']:.3f}, |fx|/fz {s['peak_friction_ratio']:.2f}, |F_leg| "
+                  f"{s['peak_leg_force_N']:.0f} N, converged {s['converged_percent']:.0f} %", flush=True)
     for name in ("report_fixed_legs", "report_variable_legs", "walk"):
         s = results[name]
         print(f"{name}: {s['steps']} steps, fell {s['fell']} at {s['fall_time_s']}, {s['mean_speed_m_s']:.2f} m/s, "
