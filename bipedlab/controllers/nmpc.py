@@ -85,7 +85,11 @@ FIRST_LEG_RATE = 1.0
 REAL_ROBOT = dict(params=COULOMB_PARAMS, actuator=LEG_ACTUATOR, no_flight=True, delay=True)
 """The WalkingNMPC options of a robot that could be built (issue 17): a floor with Coulomb friction, the leg
 actuator :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, no flight phase in the plan, and the computation
-delay modelled. ``closed_loop(WalkingNMPC(**REAL_ROBOT, v_target=0.4), 15.0, plan_first=True)``."""
+delay modelled. ``closed_loop(WalkingNMPC(**REAL_ROBOT, v_target=0.4), 15.0, plan_first=True)``.
+It does not walk yet: IPOPT rarely converges within max_iter on the predictor with the friction cone, and the
+robot falls within seconds (``benchmarks/nmpc_closed_loop_runs.py --real-robot`` measures it). A predictor
+without the cone (``predictor=COULOMB_PARAMS.replace(**PREDICTOR_CONTACT, friction="report")``) converges
+far more often and walks much longer on the Coulomb floor, but it neither respects the cone nor keeps up."""
 CLOSED_LOOP_STATUSES = ("completed", "fell", "slipped", "integrator failed", "wall budget")
 """How a :func:`closed_loop` run ends (:attr:`ClosedLoopResult.status`)."""
 
