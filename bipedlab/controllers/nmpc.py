@@ -89,7 +89,8 @@ delay modelled. ``closed_loop(WalkingNMPC(**REAL_ROBOT, v_target=0.4), 15.0, pla
 It does not walk yet: IPOPT rarely converges within max_iter on the predictor with the friction cone, and the
 robot falls within seconds (``benchmarks/nmpc_closed_loop_runs.py --real-robot`` measures it). A predictor
 without the cone (``predictor=COULOMB_PARAMS.replace(**PREDICTOR_CONTACT, friction="report")``) converges
-far more often and walks much longer on the Coulomb floor, but it neither respects the cone nor keeps up."""
+more often and, at 0.4 m/s, walked far longer on the Coulomb floor (not at 0.3 or 0.5), but it does not
+respect the cone."""
 CLOSED_LOOP_STATUSES = ("completed", "fell", "slipped", "integrator failed", "wall budget")
 """How a :func:`closed_loop` run ends (:attr:`ClosedLoopResult.status`)."""
 
