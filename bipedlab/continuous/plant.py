@@ -10,12 +10,14 @@ from typing import Callable
 
 import numpy as np
 
+from bipedlab.continuous.actuator import LegActuator, casadi_yielding_rates
 from bipedlab.continuous.casadi_model import casadi_dynamics
 from bipedlab.continuous.contact import ground_forces, static_depth
-from bipedlab.continuous.numeric import forward_kinematics, numpy_model, total_energy
+from bipedlab.continuous.numeric import forward_kinematics, numpy_model, point_jacobian, total_energy
 from bipedlab.continuous.params import ContinuousParams, continuous_params
 from bipedlab.continuous.state import NW, NX, full_input, full_state
 from bipedlab.continuous.symbolic import POINT_NAMES
+from bipedlab.continuous.touchdown import loaded_feet
 from bipedlab.three_link.rules import COURSE_RULES, HybridRules, torso_fall_margin
 from bipedlab.validation import boolean, instance, memory_budget, positive_int, real_number
 
@@ -86,10 +88,14 @@ def check_start(x, params: ContinuousParams, name: str = "x0") -> None:
 class Plant:
     """The continuous model integrated with CasADi's CVODES (implicit BDF, adaptive, exact Jacobian by
     algorithmic differentiation) over one interval of length ``interval`` [s] with the input held,
-    returning ``samples`` equally spaced states (the last at the end of the interval)."""
+    returning ``samples`` equally spaced states (the last at the end of the interval).
+
+    With an ``actuator`` (:class:`bipedlab.continuous.actuator.LegActuator`) the legs are real: a leg whose
+    force would exceed the actuator's limit gives way (:func:`~bipedlab.continuous.actuator.casadi_yielding_rates`),
+    so the plant never exceeds it; :meth:`applied_leg_rates` gives the rates it integrated."""
 
     def __init__(self, params: ContinuousParams | None = None, interval: float = 0.02, samples: int = 20,
-                 rtol: float = 1e-6, atol: float = 1e-8):
+                 rtol: float = 1e-6, atol: float = 1e-8, actuator: LegActuator | None = None):
         import casadi as ca
 
         interval = real_number(interval, "interval", above=0.0, unit="s")
@@ -99,11 +105,20 @@ class Plant:
         self.params = continuous_params(params)
         self.interval = float(interval)
         self.samples = samples
+        if actuator is not None:
+            instance(actuator, "actuator (a LegActuator, or None)", LegActuator)
+        self.actuator = actuator
         f = casadi_dynamics(self.params)
         x = ca.SX.sym("x", NX)
         w = ca.SX.sym("w", NW)
+        if actuator is not None:  # the legs give way where their actuators cannot hold the force
+            self.leg_rates = casadi_yielding_rates(self.params, actuator)
+            applied = ca.vertcat(w[0:2], self.leg_rates(x, w))
+        else:
+            self.leg_rates = None
+            applied = w
         grid = np.linspace(0.0, self.interval, samples + 1)[1:]
-        self._integrator = ca.integrator("plant", "cvodes", {"x": x, "p": w, "ode": f(x, w)}, 0.0, grid,
+        self._integrator = ca.integrator("plant", "cvodes", {"x": x, "p": w, "ode": f(x, applied)}, 0.0, grid,
                                          {"abstol": atol, "reltol": rtol, "max_num_steps": MAX_CVODES_STEPS})
 
     def step(self, x, w) -> np.ndarray:
@@ -120,6 +135,14 @@ class Plant:
         if not np.all(np.isfinite(states)):
             raise IntegratorFailed("the state became non-finite", x)
         return states
+
+    def applied_leg_rates(self, states, w) -> np.ndarray:
+        """(n, 2) the leg rates [m/s] the plant integrated at ``states`` (n, 12) under the input ``w``: the
+        commanded rates, or where a leg gave way, the yielding rates."""
+        w = full_input(w)
+        if self.leg_rates is None:
+            return np.tile(w[2:4], (len(states), 1))
+        return np.array([np.asarray(self.leg_rates(xk, w), dtype=float).ravel() for xk in states])
 
 
 @dataclass(frozen=True)
@@ -160,6 +183,49 @@ def has_fallen(x, params: ContinuousParams | None = None, rules: HybridRules = C
     x = full_state(x, p)
     hip = forward_kinematics(x[:5], p).hip
     return bool(hip[1] < rules.fall_hip_fraction * p.biped.l1 or torso_fall_margin(x[4], rules.torso_fall_angle) <= 0)
+
+
+SLIP_SPEED = 0.05
+"""[m/s] A loaded foot sliding faster than this is slipping (at the report's d_x = 1e4 N s/m the damper alone
+would give 500 N at this speed, more than the cone mu m g = 243 N of a foot under the whole weight: a foot
+this fast is on the cone, not creeping in the viscous ground)."""
+SLIP_DURATION = 0.05
+"""[s] A slip lasts longer than this (so the foot slid at least SLIP_SPEED x SLIP_DURATION = 2.5 mm)."""
+
+
+def foot_speeds(x, w, params: ContinuousParams | None = None) -> np.ndarray:
+    """(n, 2) horizontal speed [m/s] of each foot at samples ``x`` (n, 12) with inputs ``w`` (n, 4):
+    J q_dot - L_dot e(q), the foot velocity of the contact law."""
+    p = continuous_params(params)
+    x, w = np.atleast_2d(x), np.atleast_2d(w)
+    speeds = np.empty((len(x), 2))
+    for k, (xk, wk) in enumerate(zip(x, w)):
+        for i, name in enumerate(("foot1", "foot2")):
+            J = point_jacobian(name, xk[:5], p, xk[10:12])
+            speeds[k, i] = abs(J[0] @ xk[5:10] - wk[2 + i] * math.sin(xk[2 + i]))
+    return speeds
+
+
+def slip_time(t, x, w, forces, params: ContinuousParams | None = None) -> float | None:
+    """The slip rule: the first time [s] a foot has been loaded (at least 5 % of the weight,
+    :func:`bipedlab.continuous.touchdown.loaded_feet`) and sliding faster than :data:`SLIP_SPEED` at every
+    sample for longer than :data:`SLIP_DURATION`; None when no foot slipped. ``t`` (n,), ``x`` (n, 12),
+    ``w`` (n, 4) the inputs held over the interval ending at each sample, ``forces`` (n, 2, 2)."""
+    p = continuous_params(params)
+    t = np.asarray(t, dtype=float)
+    sliding = loaded_feet(forces, p) & (foot_speeds(x, w, p) > SLIP_SPEED)
+    first = []
+    for i in range(2):
+        since = None
+        for k in range(len(t)):
+            if not sliding[k, i]:
+                since = None
+                continue
+            since = t[k] if since is None else since
+            if t[k] - since > SLIP_DURATION:
+                first.append(float(t[k]))
+                break
+    return min(first) if first else None
 
 
 def simulate_continuous(x0, controller: Callable | None = None, duration: float = 1.0,
