@@ -8,6 +8,7 @@ import pytest
 
 from bipedlab.optimization.pd_objective import GaitParameters
 from bipedlab.widgets.gains import SLIDERS, GainView, gain_panel, gain_view
+from tests.pictures import picture_error
 
 STEPS = 3
 PNG = b"\x89PNG"
@@ -24,15 +25,15 @@ def test_gain_view_is_pure_and_shows_the_metrics():
     assert again.metrics.distance == view.metrics.distance  # deterministic
 
 
-def test_sliders_drive_the_interactive_and_update_the_outputs():
+def test_sliders_drive_the_update_and_the_outputs():
     panel = gain_panel(num_steps=STEPS, target_velocity=0.4)
     assert set(panel.sliders) == set(SLIDERS)
-    assert all(not s.continuous_update for s in panel.sliders.values())  # one update per release
-    assert panel.updates == 1 and panel.interactive.result is panel.view  # drawn once at start
+    assert all(s.continuous_update for s in panel.sliders.values())  # the picture follows a dragged handle
+    assert panel.updates == 1 and panel.view is not None  # drawn once at start
     first_image, first_text = bytes(panel.image.value), panel.readout.value
     assert bytes(first_image).startswith(PNG)
     panel.sliders["dq3_0"].value = 5.0
-    assert panel.updates == 2 and panel.interactive.result is panel.view
+    assert panel.updates == 2  # one update per value
     assert panel.view.gait.dq0[2] == 5.0
     assert bytes(panel.image.value) != first_image and panel.readout.value != first_text
     panel.sliders["kp1"].value = 300.0
@@ -105,24 +106,23 @@ def test_readout_gives_units_and_the_dimensionless_cost_of_transport():
     assert view.cost_of_transport == c and f"E/(m g d) {c:.3g}" in view.text
 
 
-def _pixels(png: bytes):
-    from PIL import Image
-
-    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
-
-
-def test_fast_redraw_shows_the_same_picture_as_a_full_redraw():
-    from bipedlab.widgets.rendering import png_bytes
-
+def test_fast_redraw_shows_the_picture_of_a_full_redraw():
     panel = gain_panel(target_velocity=0.4)
-    panel.sliders["kp1"].value = 450.0
-    full_draws = panel.figure.blitter.full_draws
-    panel.sliders["kp1"].value = 445.0
-    assert panel.figure.blitter.full_draws == full_draws  # this picture was blitted
-    fast = _pixels(bytes(panel.image.value))
-    full = _pixels(png_bytes(panel.figure.figure))  # everything drawn from scratch
-    differ = np.any(fast != full, axis=2)
-    assert differ.mean() < 0.002, f"{differ.sum()} pixels differ"
+    moves = [450.0, 445.0, 0.0]  # two nearby gaits, then one that falls at once (new axes, a new palette)
+    errors = []
+    for kp1 in moves:
+        full_draws = panel.figure.blitter.full_draws
+        panel.sliders["kp1"].value = kp1
+        if kp1 == 445.0:
+            assert panel.figure.blitter.full_draws == full_draws  # this picture was blitted
+        errors.append(picture_error(bytes(panel.image.value), panel.figure.figure))
+    for kp1, error in zip(moves, errors):
+        # the palette rounds about 1 of 255 on average and at most about 30 (antialiased edges); beyond
+        # that only the pixels where a blitted picture always differed from a full redraw (legend borders:
+        # 44 of 404 271 here; the 0.2 % this test allowed before the palette). A wrong or missing artist
+        # differs on far more.
+        assert error.mean() < 2.5, (kp1, error.mean())
+        assert (error > 48).mean() < 0.002, (kp1, int((error > 48).sum()))
 
 
 def test_a_nearby_gait_redraws_no_axes():

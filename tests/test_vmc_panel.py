@@ -4,6 +4,7 @@ import pytest
 
 from bipedlab.controllers.vmc import VMCOscillators
 from bipedlab.widgets.vmc_panel import SLIDERS, vmc_panel, vmc_view
+from tests.pictures import picture_error
 
 DEFAULTS = {name: getattr(VMCOscillators(), name) for name in VMCOscillators.parameter_names()}
 
@@ -36,26 +37,20 @@ def test_panel_sliders_drive_the_update():
     assert panel.view.controller.q_target_1 == 0.25 and panel.image.value != first
 
 
-def _pixels(png: bytes):
-    import io
-
-    from PIL import Image
-
-    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
-
-
-def test_fast_redraw_shows_the_same_picture_as_a_full_redraw():
-    from bipedlab.widgets.rendering import png_bytes
-
+def test_fast_redraw_shows_the_picture_of_a_full_redraw():
     panel = vmc_panel()
-    panel.sliders["push_force"].value = 50.0
-    full_draws = panel.figure.blitter.full_draws
-    panel.sliders["push_force"].value = 55.0
-    assert panel.figure.blitter.full_draws == full_draws  # this picture was blitted
-    fast = _pixels(bytes(panel.image.value))
-    full = _pixels(png_bytes(panel.figure.figure))  # everything drawn from scratch
-    differ = np.any(fast != full, axis=2)
-    assert differ.mean() < 0.002, f"{differ.sum()} pixels differ"
+    moves = [("push_force", 50.0), ("push_force", 55.0), ("b_h", 110.0)]
+    errors = []
+    for name, value in moves:  # pushed (the push window's colour appears), nearby, a fall before the push
+        full_draws = panel.figure.blitter.full_draws
+        panel.sliders[name].value = value
+        if (name, value) == ("push_force", 55.0):
+            assert panel.figure.blitter.full_draws == full_draws  # this picture was blitted
+        errors.append(picture_error(bytes(panel.image.value), panel.figure.figure))
+    for move, error in zip(moves, errors):
+        # the palette's rounding (see tests/test_gain_widgets.py); a wrong or missing artist differs more
+        assert error.mean() < 2.5, (move, error.mean())
+        assert (error > 48).mean() < 0.002, (move, int((error > 48).sum()))
 
 
 def test_torques_show_the_limits_the_saturated_stretches_and_the_push_window():

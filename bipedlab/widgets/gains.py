@@ -1,8 +1,8 @@
 """A live panel for the virtual-constraint controller (report eq. 13): gains, torso lean and start speed.
 
 :func:`gain_panel` returns a :class:`GainPanel`: sliders for kP1, kD1, kP2, kD2, alpha and the initial
-torso velocity dq3_0 (``continuous_update=False``: one re-simulation per release), wired with
-``ipywidgets.interactive`` to :meth:`GainPanel.update`. Each update re-simulates the walk and redraws
+torso velocity dq3_0, each observed by :meth:`GainPanel.update` (``continuous_update``: the picture follows
+a dragged handle; see "Speed" below for why no frames pile up). Each update re-simulates the walk and redraws
 
 * a stick-figure strip of the walk in the world frame (each step shifted by its stance-foot position r0),
   the two legs coloured by identity (leg 1 starts as the stance leg), each foothold marked in the colour
@@ -13,11 +13,17 @@ torso velocity dq3_0 (``continuous_update=False``: one re-simulation per release
 
 Speed: the figure and its artists are made once (:class:`GainFigure`); an update only moves them
 (``set_segments`` / ``set_data``) and redraws the one Agg canvas, which is what makes an update take tens
-of milliseconds instead of hundreds (``benchmarks/bench_widgets.py``). The picture is shown as a PNG
-``Image`` widget: no interactive matplotlib backend is needed, and nothing is displayed twice.
+of milliseconds instead of hundreds (``benchmarks/bench_widgets.py``). The picture is shown as an indexed
+PNG in an ``Image`` widget (:class:`.rendering.IndexedPNG`: a third of the bytes of an RGBA PNG, a
+quarter to decode): no interactive matplotlib backend is needed, and nothing is displayed twice. The
+sliders are observed directly, not through ``ipywidgets.interactive``, whose output capture cost every
+update four flushes of stdout and stderr (each a round trip to the kernel's IOPub thread), a
+``clear_output`` and two more widget messages. While a handle is dragged, ipywidgets keeps at most one
+value of a slider in flight to the kernel and replaces any waiting one by the newest, so a drag never
+builds a backlog of stale frames: the kernel draws the newest position next.
 
 Everything shown comes from :func:`gain_view` (slider values -> :class:`GainView`, the figure and the
-text), so tests drive it, and the ``interactive`` wiring, without a Jupyter kernel. A gait that falls is
+text), so tests drive it, and the panel's wiring, without a Jupyter kernel. A gait that falls is
 drawn and reported, never raised. ``rules`` (default the course's) are the hybrid rules of every walk and
 of the reward, e.g. ``LEVEL_GROUND_RULES``.
 """
@@ -41,7 +47,7 @@ from bipedlab.simulation.hybrid import Solution
 from bipedlab.simulation.hybrid import simulate
 from bipedlab.three_link.rules import COURSE_RULES, HybridRules
 from bipedlab.viz import COLORS, LEG_COLORS, LEG_LINESTYLES, LEG_NAMES, plural
-from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter, grid_limits,
+from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter, IndexedPNG, grid_limits,
                                        panel_image, png_bytes, readout_html, two_row_figure)
 
 SLIDERS = {
@@ -286,7 +292,8 @@ class GainFigure:
         self.strip = StripArtists(self.ax_strip, sticky=True)
         self.velocity = VelocityArtists(self.ax_velocity, sticky=True)
         self.single = None  # the one pose drawn when a start cannot be simulated
-        self.blitter = Blitter(self.figure, self.strip.artists + self.velocity.artists + (self.ax_strip.title,))
+        self.blitter = Blitter(self.figure, self.strip.artists + self.velocity.artists + (self.ax_strip.title,),
+                               encoder=IndexedPNG())
 
     def show(self, solution: Solution, metrics: GaitMetrics, target: float | None = None) -> None:
         if self.single is not None:
@@ -314,7 +321,8 @@ class GainFigure:
         self.velocity.clear(error)
 
     def png(self) -> bytes:
-        """The figure as PNG: the moving artists redrawn over the cached axes (:class:`.rendering.Blitter`)."""
+        """The figure as an indexed PNG: the moving artists redrawn over the cached axes
+        (:class:`.rendering.Blitter`, :class:`.rendering.IndexedPNG`)."""
         return self.blitter.png()
 
 
@@ -431,7 +439,7 @@ def gain_view(
 
 
 class GainPanel(widgets.VBox):
-    """Sliders + picture + metrics; ``sliders[name]``, ``image``, ``readout``, ``interactive``, ``view``."""
+    """Sliders + picture + metrics; ``sliders[name]``, ``image``, ``readout``, ``view``, ``updates``."""
 
     def __init__(self, start: GaitParameters | None = None, *, num_steps: int = 10,
                  target_velocity: float | None = None, params=None, rules: HybridRules = COURSE_RULES):
@@ -443,7 +451,7 @@ class GainPanel(widgets.VBox):
         self.sliders = {
             name: widgets.FloatSlider(
                 value=float(np.clip(values[name], lo, hi)), min=lo, max=hi, step=step, description=label,
-                continuous_update=False, readout_format=".3g", style=style,
+                continuous_update=True, readout_format=".3g", style=style,
                 layout=widgets.Layout(width="420px"),
             )
             for name, (lo, hi, step, label) in SLIDERS.items()
@@ -453,10 +461,18 @@ class GainPanel(widgets.VBox):
         self.readout = widgets.HTML()
         self.view: GainView | None = None
         self.updates = 0
-        # interactive calls update once now and once per released slider
-        self.interactive = widgets.interactive(self.update, **self.sliders)
+        for slider in self.sliders.values():
+            slider.observe(self._on_slider, names="value")
+        self.update(**self.values())  # the first picture
         controls = widgets.VBox(list(self.sliders.values()) + [self.readout])
         super().__init__([widgets.HBox([controls]), self.image])
+
+    def values(self) -> dict[str, float]:
+        """The sliders' values by name (the keyword arguments of :meth:`update`)."""
+        return {name: slider.value for name, slider in self.sliders.items()}
+
+    def _on_slider(self, _change) -> None:
+        self.update(**self.values())
 
     def update(self, kp1, kd1, kp2, kd2, alpha, dq3_0) -> GainView:
         """Re-simulate and redraw from slider values; returns (and keeps) the :class:`GainView`."""

@@ -25,8 +25,9 @@ class Blitter:
     a legend or the figure size change.
     """
 
-    def __init__(self, figure, dynamic=(), cache_size: int = 8):
+    def __init__(self, figure, dynamic=(), cache_size: int = 8, encoder: IndexedPNG | None = None):
         self.figure = figure
+        self.encoder = encoder  # None: an exact RGBA PNG (encode_png); a panel that sends many passes IndexedPNG
         self.dynamic: list = []
         self._key = None
         self._background = None
@@ -85,35 +86,114 @@ class Blitter:
             canvas.restore_region(region)
 
     def png(self) -> bytes:
-        """Redraw and encode the figure as PNG."""
+        """Redraw and encode the figure as PNG (with the ``encoder``, its palette kept per background)."""
         self.draw()
-        return encode_png(self.figure)
+        if self.encoder is None:
+            return encode_png(self.figure)
+        return self.encoder.encode(self.figure, key=self._key)
 
 
-def encode_png(figure, level: int = 1) -> bytes:
-    """The figure's current Agg buffer as an RGBA PNG.
-
-    Written directly: each row stored as its difference from the row above (PNG filter "Up", one numpy
-    subtraction over the whole contiguous buffer), then zlib ``level``. On these mostly white pictures the
-    differences are mostly zero and compress fast; this takes about 9 ms for an 837 x 483 panel, against
-    14 ms for unfiltered RGB rows (the copy out of the RGBA buffer cost as much as the compression) and
-    twice that for Pillow's encoder, whose adaptive row filtering dominates its cost.
-    """
-    rgba = np.asarray(figure.canvas.buffer_rgba())
-    height, width, _ = rgba.shape
-    rows = rgba.reshape(height, -1)
-    raw = np.empty((height, 4 * width + 1), dtype=np.uint8)
-    raw[:, 0] = 2  # filter type "Up" for every row but the first ...
-    raw[0, 0] = 0  # ... which has no row above: "None"
+def _up_filtered(rows: np.ndarray) -> bytes:
+    """PNG scanlines from (height, bytes per row) ``rows``: each row stored as its difference from the row
+    above (filter "Up", one numpy subtraction over the whole buffer; the first row has no row above: "None").
+    On these mostly white pictures the differences are mostly zero and compress fast."""
+    height = rows.shape[0]
+    raw = np.empty((height, rows.shape[1] + 1), dtype=np.uint8)
+    raw[:, 0] = 2
+    raw[0, 0] = 0
     raw[0, 1:] = rows[0]
     np.subtract(rows[1:], rows[:-1], out=raw[1:, 1:])  # modulo 256, as PNG defines it
+    return raw.tobytes()
 
+
+def _png(width: int, height: int, color_type: int, scanlines: bytes, compressed: bytes | None = None,
+         palette: bytes = b"") -> bytes:
     def chunk(kind: bytes, data: bytes) -> bytes:
         return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
 
-    header = struct.pack(">IIBBBBB", width, height, 8, 6, 0, 0, 0)  # 8-bit RGBA, no interlace
-    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(raw.tobytes(), level))
-            + chunk(b"IEND", b""))
+    header = struct.pack(">IIBBBBB", width, height, 8, color_type, 0, 0, 0)  # 8 bits a sample, no interlace
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + (chunk(b"PLTE", palette) if palette else b"")
+            + chunk(b"IDAT", compressed if compressed is not None else scanlines) + chunk(b"IEND", b""))
+
+
+def encode_png(figure, level: int = 1) -> bytes:
+    """The figure's current Agg buffer as an RGBA PNG, exactly (every pixel as drawn).
+
+    Written directly: rows "Up"-filtered (:func:`_up_filtered`), then zlib ``level``; this takes about 9 ms
+    for an 837 x 483 panel, against 14 ms for unfiltered RGB rows (the copy out of the RGBA buffer cost as
+    much as the compression) and twice that for Pillow's encoder, whose adaptive row filtering dominates
+    its cost. The live gain and VMC panels send an indexed PNG instead (:class:`IndexedPNG`).
+    """
+    rgba = np.asarray(figure.canvas.buffer_rgba())
+    height, width, _ = rgba.shape
+    scanlines = _up_filtered(rgba.reshape(height, -1))
+    return _png(width, height, 6, scanlines, zlib.compress(scanlines, level))
+
+
+class IndexedPNG:
+    """Encode an opaque figure as an 8-bit indexed (palette) PNG, keeping the palette between updates.
+
+    A live panel sends one picture per slider move, and the browser inflates and unfilters every byte of
+    it before painting. Indexed, a pixel is one byte instead of four: the gain panel's picture is about
+    35 kB instead of 87 kB, the browser decodes a quarter of the bytes, and encoding costs about half
+    (the index rows compress in a quarter of the time; ``benchmarks/bench_widgets.py --breakdown``).
+
+    The palette (at most ``colors`` entries) is Pillow's fast octree of one frame, made again when the
+    caller's ``key`` changes (a panel passes its :class:`Blitter`'s background: new axes, new colours)
+    and whenever a frame strays from it: every ``check_stride``-th pixel of each frame is compared with
+    its palette colour, and a difference above ``tolerance`` (of 255, in any channel) makes a new palette
+    from that frame. Each pixel is mapped to the nearest palette colour, without dithering (dither noise
+    would compress badly): lossy, but only in the antialiased edges. On the gain and VMC panels over
+    gaits that walk, fall and get pushed, the mean difference from the exact picture is about 1 of 255 and
+    the largest about 30 on a handful of pixels (``tests/test_gain_widgets.py`` and
+    ``tests/test_vmc_panel.py`` check the panels' pictures against a full matplotlib redraw).
+    The figure must be opaque (its alpha channel is dropped), as the panels' white figures are.
+    """
+
+    def __init__(self, colors: int = 256, tolerance: int = 48, check_stride: int = 6, level: int = 1):
+        self.colors, self.tolerance, self.check_stride, self.level = int(colors), int(tolerance), int(check_stride), int(level)
+        self._palette = None  # a Pillow "P" image whose palette the frames are mapped to
+        self._palette_rgb: np.ndarray | None = None  # (entries, 3) uint8
+        self._key = None
+        self.palettes_made = 0  # how often a palette was made (for tests and benchmarks)
+
+    def _make_palette(self, rgb_image) -> None:
+        from PIL import Image
+
+        self._palette = rgb_image.quantize(self.colors, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
+        entries = np.frombuffer(bytes(self._palette.getpalette("RGB")), dtype=np.uint8).reshape(-1, 3)
+        self._palette_rgb = np.ascontiguousarray(entries)
+        self.palettes_made += 1
+
+    def _map(self, rgb_image) -> np.ndarray:
+        from PIL import Image
+
+        return np.asarray(rgb_image.quantize(palette=self._palette, dither=Image.Dither.NONE))
+
+    def encode(self, figure, key=None) -> bytes:
+        """The figure's current Agg buffer as an indexed PNG; ``key`` identifies what the palette was made
+        for (a new key makes a new palette)."""
+        from PIL import Image
+
+        buffer = figure.canvas.buffer_rgba()
+        rgba = np.asarray(buffer)
+        height, width, _ = rgba.shape
+        # the RGB image unpacked from the RGBA buffer (a quarter of the time of Image.convert)
+        rgb_image = Image.frombytes("RGB", (width, height), buffer, "raw", "RGBX")
+        if self._palette is None or key != self._key:
+            self._make_palette(rgb_image)
+            self._key = key
+        indices = self._map(rgb_image)
+        step = self.check_stride
+        sample = rgba[::step, ::step, :3]
+        mapped = self._palette_rgb[indices[::step, ::step]]
+        if np.max(np.abs(sample.astype(np.int16) - mapped)) > self.tolerance:  # a colour the palette lacks
+            self._make_palette(rgb_image)
+            indices = self._map(rgb_image)
+        scanlines = _up_filtered(indices)
+        compressor = zlib.compressobj(self.level, zlib.DEFLATED, 15, 9, zlib.Z_RLE)  # runs of zeros: RLE is enough
+        return _png(width, height, 3, scanlines, compressor.compress(scanlines) + compressor.flush(),
+                    self._palette_rgb.tobytes())
 
 
 def png_bytes(figure) -> bytes:

@@ -2,7 +2,9 @@
 
 :func:`vmc_panel` returns a :class:`VMCPanel`: sliders for the three dampings, the three targets, sigma_swf,
 f_lift, the lift trigger and a horizontal push on the hip (0.2 s from the midpoint of step 5 of the
-unpushed walk), ``continuous_update=False``. Each release re-simulates the walk on the compiled path and
+unpushed walk), each observed by :meth:`VMCPanel.update` with ``continuous_update`` (the picture follows a
+dragged handle; ipywidgets keeps at most one value in flight and only the newest waiting, so a drag builds
+no backlog: :mod:`bipedlab.widgets.gains`). Each move re-simulates the walk on the compiled path and
 redraws a stick-figure strip, the hip torques with the ±limit lines, their saturated stretches shaded and
 the push window, and the VMC metrics (strides beside impacts: :attr:`GaitMetrics.strides`). ``rules``
 (default the course's) are the hybrid rules of every walk, e.g. ``LEVEL_GROUND_RULES``.
@@ -12,7 +14,8 @@ kernel. A gait that falls is drawn and reported, never raised.
 Speed: as in the gains panel (:mod:`bipedlab.widgets.gains`), the figure (:class:`VMCFigure`) is made once
 with the gains panel's strip (:class:`~bipedlab.widgets.gains.StripArtists`) and a :class:`TorqueArtists`;
 an update moves their artists and blits them over the cached axes (:class:`.rendering.Blitter`), with the
-axis limits held on a coarse grid, so it costs tens of milliseconds (``benchmarks/bench_widgets.py``).
+axis limits held on a coarse grid, so it costs tens of milliseconds (``benchmarks/bench_widgets.py``), and
+sent as an indexed PNG (:class:`.rendering.IndexedPNG`).
 """
 from __future__ import annotations
 
@@ -34,7 +37,7 @@ from bipedlab.simulation.results import Solution
 from bipedlab.three_link.rules import COURSE_RULES, HybridRules
 from bipedlab.viz import COLORS, plural
 from bipedlab.widgets.gains import StripArtists
-from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter, grid_limits,
+from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter, IndexedPNG, grid_limits,
                                        panel_image, png_bytes, readout_html, two_row_figure)
 
 SLIDERS = {
@@ -169,7 +172,8 @@ class VMCFigure:
         self.figure, self.ax_strip, self.ax_torque = two_row_figure(figsize, dpi)
         self.strip = StripArtists(self.ax_strip, max_poses=STRIP_POSES, sticky=True)
         self.torques = TorqueArtists(self.ax_torque, sticky=True)
-        self.blitter = Blitter(self.figure, self.strip.artists + self.torques.artists + (self.ax_strip.title,))
+        self.blitter = Blitter(self.figure, self.strip.artists + self.torques.artists + (self.ax_strip.title,),
+                               encoder=IndexedPNG())
 
     def show(self, solution: Solution, metrics: GaitMetrics, push: Push | None) -> None:
         self.strip.update(solution)
@@ -247,7 +251,7 @@ def vmc_view(b_h, b_s, b_t, q_target_1, q_target_2, q_target_3, sigma_swf, f_lif
 
 
 class VMCPanel(widgets.VBox):
-    """Sliders + picture + metrics; ``sliders[name]``, ``image``, ``readout``, ``interactive``, ``view``."""
+    """Sliders + picture + metrics; ``sliders[name]``, ``image``, ``readout``, ``view``, ``updates``."""
 
     def __init__(self, start: VMCOscillators | None = None, *, num_steps: int = 20, params=None,
                  rules: HybridRules = COURSE_RULES):
@@ -258,7 +262,7 @@ class VMCPanel(widgets.VBox):
         style = {"description_width": "110px"}
         self.sliders = {
             name: widgets.FloatSlider(value=float(np.clip(values[name], lo, hi)), min=lo, max=hi, step=step,
-                                      description=label, continuous_update=False, readout_format=form,
+                                      description=label, continuous_update=True, readout_format=form,
                                       style=style, layout=widgets.Layout(width="100%"))
             for name, (lo, hi, step, label, form) in SLIDERS.items()
         }
@@ -267,7 +271,9 @@ class VMCPanel(widgets.VBox):
         self.readout = widgets.HTML()
         self.view: VMCView | None = None
         self.updates = 0
-        self.interactive = widgets.interactive(self.update, **self.sliders)
+        for slider in self.sliders.values():  # observed directly (why not ``interactive``: gains.py)
+            slider.observe(self._on_slider, names="value")
+        self.update(**self.values())  # the first picture
         # two columns of sliders (one when the notebook is narrower than two), the read-out below them:
         # beside them it squeezed the sliders' read-outs and wrapped inside its numbers (JupyterLab at
         # 1280 px with the file browser open)
@@ -276,6 +282,13 @@ class VMCPanel(widgets.VBox):
         grid = widgets.GridBox(columns, layout=widgets.Layout(
             grid_template_columns="repeat(auto-fit, minmax(380px, 1fr))", grid_gap="0px 12px", width="100%"))
         super().__init__([grid, self.readout, self.image])
+
+    def values(self) -> dict[str, float]:
+        """The sliders' values by name (the keyword arguments of :meth:`update`)."""
+        return {name: slider.value for name, slider in self.sliders.items()}
+
+    def _on_slider(self, _change) -> None:
+        self.update(**self.values())
 
     def update(self, **values) -> VMCView:
         view = vmc_view(**values, num_steps=self.num_steps, params=self.params, figure=self.figure,
