@@ -48,7 +48,7 @@ from bipedlab.simulation.hybrid import simulate
 from bipedlab.three_link.rules import COURSE_RULES, HybridRules
 from bipedlab.viz import COLORS, LEG_COLORS, LEG_LINESTYLES, LEG_NAMES, plural
 from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter, IndexedPNG, grid_limits,
-                                       panel_image, png_bytes, readout_html, two_row_figure)
+                                       panel_image, png_bytes, readout_html, set_limits, two_row_figure)
 
 SLIDERS = {
     # name: (low, high, step, description); defaults come from the start GaitParameters
@@ -185,8 +185,7 @@ class StripArtists:
         lo = min(-0.5, float(np.min(solution.hip_x)) - 0.6)
         self._xlim = x_min, x_max = grid_limits(self._xlim, lo, float(np.max(solution.hip_x)) + 0.6, 0.5, self.sticky)
         self.ground.set_data([x_min, x_max], [0.0, 0.0])
-        self.ax.set_xlim(x_min, x_max)
-        self.ax.set_ylim(-0.05, p.l1 + p.l3 + 0.25)  # room above the head for the legend
+        set_limits(self.ax, (x_min, x_max), (-0.05, p.l1 + p.l3 + 0.25))  # room above the head for the legend
 
     @property
     def artists(self) -> tuple:
@@ -253,8 +252,7 @@ class VelocityArtists:
         # limits on a 0.5 s / 0.25 m/s grid (sticky in a panel): nearby gaits share them, no ticks redrawn
         self._xlim = grid_limits(self._xlim, t0, t1, 0.5, self.sticky)
         self._ylim = grid_limits(self._ylim, lo - 0.05, hi + 0.3, 0.25, self.sticky)  # room for the legend
-        self.ax.set_xlim(*self._xlim)
-        self.ax.set_ylim(*self._ylim)
+        set_limits(self.ax, self._xlim, self._ylim)
         self.message.set_text("")
         if self._legend and target != self._legend_target:  # a new legend only when its entries change
             handles = [self.velocity, self.means, self.impacts] + ([self.target] if target is not None else [])

@@ -233,6 +233,15 @@ def grid_limits(current, lo: float, hi: float, step: float, sticky: bool, shrink
     return _floor_to_grid(lo, step), max(_ceil_to_grid(hi, step), _floor_to_grid(lo, step) + step)
 
 
+def set_limits(ax, xlim, ylim) -> None:
+    """Set ``ax``'s limits, only those that change: ``set_xlim`` / ``set_ylim`` cost about as much with the
+    same values (callbacks, units, stale flags), and a panel's sticky limits rarely change."""
+    if tuple(ax.get_xlim()) != tuple(xlim):
+        ax.set_xlim(*xlim)
+    if tuple(ax.get_ylim()) != tuple(ylim):
+        ax.set_ylim(*ylim)
+
+
 PANEL_FIGSIZE = (9.0, 5.2)
 """[in] of a panel's figure."""
 PANEL_DPI = 93

@@ -38,7 +38,7 @@ from bipedlab.three_link.rules import COURSE_RULES, HybridRules
 from bipedlab.viz import COLORS, plural
 from bipedlab.widgets.gains import StripArtists
 from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter, IndexedPNG, grid_limits,
-                                       panel_image, png_bytes, readout_html, two_row_figure)
+                                       panel_image, png_bytes, readout_html, set_limits, two_row_figure)
 
 SLIDERS = {
     # name: (low, high, step, description, read-out format). The steps are fine because the optimised gait
@@ -144,8 +144,7 @@ class TorqueArtists:
         self.push.set_visible(push is not None)
         self.message.set_text("")
         self._xlim = grid_limits(self._xlim, float(solution.t[0]), float(solution.t[-1]), 0.5, self.sticky)
-        self.ax.set_xlim(*self._xlim)
-        self.ax.set_ylim(-1.15 * limit, 1.6 * limit)  # room above the limit for the legend
+        set_limits(self.ax, self._xlim, (-1.15 * limit, 1.6 * limit))  # room above the limit for the legend
         key = (push is not None, push_reached, limit)
         if key != self._legend_key:  # a new legend (and a redrawn background) only when its entries change
             self.limits[0].set_label(f"±{limit:g} N m (saturation)")

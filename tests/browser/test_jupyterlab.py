@@ -4,7 +4,10 @@ Each test opens a notebook in JupyterLab, runs its first cells (to its imports) 
 fast path (the server, and so the kernel, has ``BIPEDLAB_FAST=1``; conftest.py executes every notebook whole
 anyway), moves a slider of the panel with the keyboard, as a student would with the
 arrow keys on the focused handle, and checks that the kernel answered: the panel's read-out text and the
-bytes of its figure changed.
+bytes of its figure changed. Each key press is timed in the page (:data:`LATENCY_PROBE_JS`): from the
+``keydown`` event to the rendered frame that shows the new picture, decoded, and the new read-out; the
+test prints the median and p90 of that, of the same press timed from Python (playwright's round trips
+included) and of the kernel side the read-out states. Measured and printed, never asserted.
 
 * Browser: Debian's ``chromium`` (``apt-get install chromium``) driven by ``playwright`` from pip, pointed
   at the system binary (``executable_path``); playwright's own browser download is never used.
@@ -33,6 +36,7 @@ import sys
 import time
 import urllib.error
 import urllib.request
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -151,6 +155,39 @@ class Lab:
         self._log.close()
 
 
+LATENCY_PROBE_JS = """(() => {
+  // In every page: when a key goes down, when a panel's picture is on screen, when its read-out changed, on
+  // the page's clock (performance.now, the clock of event.timeStamp). Only inside the element marked
+  // data-latency-probe (the panel's cell, marked by press_and_time_update).
+  const probe = window.__bipedlabLatency = {keydown: [], painted: [], readout: []};
+  probe.reset = () => { probe.keydown = []; probe.painted = []; probe.readout = []; };
+  document.addEventListener('keydown', (event) => {
+    if (event.target.closest && event.target.closest('[data-latency-probe]')) probe.keydown.push(event.timeStamp);
+  }, true);
+  // after the next frame is rendered: a message posted from an animation frame callback runs once the
+  // frame's rendering steps are done (the callback itself runs before them)
+  const afterNextFrame = (mark) => requestAnimationFrame(() => {
+    const channel = new MessageChannel();
+    channel.port1.onmessage = () => mark(performance.now());
+    channel.port2.postMessage(null);
+  });
+  const watch = () => new MutationObserver((records) => {
+    for (const record of records) {
+      const node = record.target.nodeType === 1 ? record.target : record.target.parentElement;
+      if (!node || !node.closest('[data-latency-probe]')) continue;
+      if (node.tagName === 'IMG' && record.attributeName === 'src') {
+        // the image widget swaps the src to a new blob; decode() resolves when its pixels are ready
+        node.decode().then(() => afterNextFrame((t) => probe.painted.push(t)), () => {});
+      } else if (record.type !== 'attributes' && node.closest('.widget-html')) {
+        probe.readout.push(performance.now());
+      }
+    }
+  }).observe(document.documentElement, {subtree: true, childList: true, characterData: true,
+                                        attributes: true, attributeFilter: ['src']});
+  if (document.documentElement) watch(); else document.addEventListener('DOMContentLoaded', watch);
+})()"""
+
+
 @pytest.fixture(scope="module")
 def chromium():
     return require_browser()
@@ -188,6 +225,7 @@ def browser(chromium, tmp_path_factory):
             viewport={"width": 1400, "height": 1000}, device_scale_factor=1,
         )
         context.set_default_timeout(60_000)
+        context.add_init_script(LATENCY_PROBE_JS)
         try:
             yield context
         finally:
@@ -246,11 +284,11 @@ def _wait(page, predicate, timeout: float, what: str, poll: float = 0.5):
     raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what} (last: {last!r})")
 
 
-def _wait_kernel_idle(page, timeout: float = 120.0):
+def _wait_kernel_idle(page, timeout: float = 120.0, poll: float = 0.5):
     def idle():
         s = _state(page)
         return s if s and s["kernel"] == "idle" and s["busyPrompts"] == 0 else None
-    return _wait(page, idle, timeout, "an idle kernel")
+    return _wait(page, idle, timeout, "an idle kernel", poll=poll)
 
 
 def open_notebook(page, lab: Lab, name: str):
@@ -368,18 +406,52 @@ def check_layout(cell) -> dict:
     return layout
 
 
-def press_and_time_update(page, cell, handle, key: str) -> tuple[float, float | None]:
-    """Press ``key`` on the focused slider handle: the time [s] until the panel shows a new picture and a
-    new read-out (checked every animation frame), and the kernel-side update time the read-out states [s]
-    (None when it states none). Measured and reported, never asserted."""
+PROBE_DONE_JS = """() => { const p = window.__bipedlabLatency; return p.keydown.length > 0 && p.painted.length > 0
+  && p.readout.length > 0; }"""
+
+
+@dataclass(frozen=True)
+class KeyPressTiming:
+    """One key press on a panel's slider [s]: ``in_page`` from the keydown event to the first rendered frame
+    showing the new picture, decoded, with the new read-out (the page's own clock); ``from_python`` the same
+    press timed around playwright's calls (its round trips to the browser included); ``kernel`` the update
+    time the read-out states (None when it states none)."""
+
+    in_page: float
+    from_python: float
+    kernel: float | None
+
+
+def press_and_time_update(page, cell, handle, key: str) -> KeyPressTiming:
+    """Press ``key`` on the focused slider handle once the kernel is idle (an isolated press, as a student's
+    at a human pace), and time it until the panel shows a new picture and a new read-out. Measured and
+    reported, never asserted."""
     element = cell.element_handle()
+    _wait_kernel_idle(page, timeout=UPDATE_TIMEOUT, poll=0.05)
+    element.evaluate("(cell) => cell.setAttribute('data-latency-probe', '')")
     old = page.evaluate(PANEL_SIGNATURE_JS, element)
+    page.evaluate("() => window.__bipedlabLatency.reset()")
     start = time.perf_counter()
     handle.press(key)
     page.wait_for_function(UPDATED_JS, arg=[element, old], polling="raf", timeout=UPDATE_TIMEOUT * 1000)
-    elapsed = time.perf_counter() - start
+    from_python = time.perf_counter() - start
+    page.wait_for_function(PROBE_DONE_JS, polling="raf", timeout=UPDATE_TIMEOUT * 1000)
+    probe = page.evaluate("() => window.__bipedlabLatency")
+    in_page = (max(probe["painted"][0], probe["readout"][0]) - probe["keydown"][0]) / 1000
     kernel = re.search(r"update took\s+(\d+(?:\.\d+)?)\s*ms", page.evaluate(PANEL_SIGNATURE_JS, element)[1])
-    return elapsed, (float(kernel.group(1)) / 1000 if kernel else None)
+    return KeyPressTiming(in_page, from_python, float(kernel.group(1)) / 1000 if kernel else None)
+
+
+def median_p90(values) -> tuple[float, float]:
+    """Median and 90th percentile (linear interpolation between order statistics) of ``values``."""
+    import numpy as np
+
+    return float(np.median(values)), float(np.percentile(values, 90))
+
+
+def latency_line(name: str, values) -> str:
+    median, p90 = median_p90(values)
+    return f"{name} median {1000 * median:.0f} ms, p90 {1000 * p90:.0f} ms ({', '.join(f'{1000 * v:.0f}' for v in values)})"
 
 
 def readout_text(cell) -> str:
@@ -446,8 +518,6 @@ def move_slider_and_check(page, lab, artifacts, *, notebook: str, panel_cell: st
         handle = handle_row.locator(".noUi-handle").first
         handle.focus()
         timings = [press_and_time_update(page, cell, handle, key) for key in keys]  # one key at a time
-        latencies = [browser for browser, _ in timings]
-        kernel_side = [kernel for _, kernel in timings]
         _wait(page, lambda: handle_row.locator(".widget-readout").inner_text() != value_before, 30.0,
               "the slider's value to move")
         value_after = handle_row.locator(".widget-readout").inner_text()
@@ -474,14 +544,20 @@ def move_slider_and_check(page, lab, artifacts, *, notebook: str, panel_cell: st
         fraction = max(changed_pixels(a, b) for a, b in zip(figure_before, figure_after))
         assert fraction >= min_changed_pixels, f"only {fraction:.2%} of the figure's pixels changed"
         lab.shutdown_kernels()
-        report = {"notebook": notebook, "slider": label, "keys": keys, "latency_s": latencies,
-                  "kernel_update_s": kernel_side,
-                  "median_latency_s": sorted(latencies)[len(latencies) // 2], "changed_pixels": fraction}
+        in_page = [t.in_page for t in timings]
+        from_python = [t.from_python for t in timings]
+        kernel_side = [t.kernel for t in timings]
+        report = {"notebook": notebook, "slider": label, "keys": keys, "load_average": os.getloadavg(),
+                  "in_page_s": in_page, "from_python_s": from_python, "kernel_update_s": kernel_side,
+                  "in_page_median_p90_s": median_p90(in_page),
+                  "from_python_median_p90_s": median_p90(from_python), "changed_pixels": fraction}
         (artifacts / f"{page_name}-latency.json").write_text(json.dumps(report, indent=1))
-        print(f"{notebook}: {label} {value_before} -> {value_after}; browser-side update latency "
-              f"(key press -> new picture and read-out) {', '.join(f'{1000 * t:.0f}' for t in latencies)} ms"
-              + ("" if None in kernel_side else
-                 f"; kernel side (read-out) {', '.join(f'{1000 * t:.0f}' for t in kernel_side)} ms"))
+        lines = [latency_line("key press -> new picture and read-out, in the page:", in_page),
+                 latency_line("the same timed from Python (playwright's round trips included):", from_python)]
+        if None not in kernel_side:
+            lines.append(latency_line("kernel side (the read-out's update time):", kernel_side))
+        print(f"\n{notebook}: {label} {value_before} -> {value_after} in {len(keys)} key presses, load average "
+              f"{os.getloadavg()[0]:.2f}\n  " + "\n  ".join(lines))
         return {"value": (value_before, value_after), "text": (text_before, text_after), "changed": fraction}
 
 
@@ -490,7 +566,7 @@ def test_gain_panel_of_05_follows_a_gain_slider(lab, browser, artifacts):
     try:
         result = move_slider_and_check(
             page, lab, artifacts, notebook="05_virtual_constraints.ipynb", panel_cell="gain_panel(", label="kP2",
-            keys=["PageUp", "PageUp", "PageUp", "PageUp"], min_changed_pixels=0.002,
+            keys=["PageUp"] * 4 + ["ArrowUp", "ArrowDown"] * 4, min_changed_pixels=0.002,  # 12 presses: a p90
         )
     finally:
         page.close()
@@ -503,13 +579,14 @@ def test_vmc_panel_of_06_fits_a_1280_px_lab_and_says_when_a_push_never_happened(
     page.set_viewport_size({"width": 1280, "height": 900})  # a laptop, with the file browser open
     try:
         result = move_slider_and_check(
-            page, lab, artifacts, notebook="06_vmc_oscillators.ipynb", panel_cell="vmc_panel()", label="b_h", keys=["PageUp"],
-            min_changed_pixels=0.002, file_browser=True,
+            page, lab, artifacts, notebook="06_vmc_oscillators.ipynb", panel_cell="vmc_panel()", label="b_h",
+            keys=["PageUp"] + ["ArrowDown", "ArrowUp"] * 5, min_changed_pixels=0.002, file_browser=True,
         )
     finally:
         page.close()
     before, after = (_number(v) for v in result["value"])
-    assert after == pytest.approx(before + 0.5)  # PageUp is five fine steps: the gait is fragile in b_h
+    assert after == pytest.approx(before + 0.5)  # PageUp is five fine steps (the gait is fragile in b_h), the
+    # arrow keys one step down and up again
 
 
 def test_pose_panel_of_01_follows_the_stance_angle_slider(lab, browser, artifacts):
