@@ -24,7 +24,11 @@ the wall-clock time and of the process's CPU time (on a shared machine the wall 
 a core; on a quiet one the two agree, as drawing is single-threaded), the ratio baseline / new of the
 medians, and how many of the new updates had to redraw the axes (new limits) instead of blitting.
 
-Run:  python benchmarks/bench_widgets.py [--repeats N]
+``--breakdown`` instead times the parts of one update of the gain and VMC panels (the walk, moving the
+artists, the blitted draw and the title's share of it, the PNG) and compares the indexed PNG the panels
+send with the exact RGBA one (size, encoding time) on the same frames.
+
+Run:  python benchmarks/bench_widgets.py [--repeats N] [--breakdown]
 """
 from __future__ import annotations
 
@@ -340,11 +344,87 @@ def bench_vmc(repeats: int):
     return old, new, panel.figure.blitter.full_draws - full
 
 
+# ------------------------------------------------------------------ where one update's time goes
+
+class _Parts:
+    """Wall-clock and CPU time of named parts of an update, collected by wrapping the functions."""
+
+    def __init__(self):
+        self.times: dict[str, _Clock] = {}
+
+    def wrap(self, owner, name: str, label: str) -> None:
+        inner = getattr(owner, name)
+        clock = self.times.setdefault(label, _Clock())
+
+        def timed(*args, **kwargs):
+            with clock:
+                return inner(*args, **kwargs)
+
+        setattr(owner, name, timed)
+
+
+def breakdown(repeats: int) -> None:
+    import bipedlab.widgets.gains as gains
+    import bipedlab.widgets.vmc_panel as vmc
+    from bipedlab.widgets.rendering import Blitter, IndexedPNG, encode_png
+    from bipedlab.widgets.vmc_panel import vmc_panel
+
+    panels = {
+        "gains panel (kP2 161 ... 167)": (lambda: gain_panel(target_velocity=0.4), "kp2",
+                                          [161.0 + i % 7 for i in range(repeats)], gains, gains.GainFigure),
+        "VMC panel (b_h 100.0 ... 100.4)": (vmc_panel, "b_h", [100.0 + 0.1 * (i % 5) for i in range(repeats)],
+                                           vmc, vmc.VMCFigure),
+    }
+    for title, (make, name, values, module, figure_class) in panels.items():
+        parts = _Parts()
+        panel = make()
+        originals = [(module, "simulate"), (module, "analyse"), (figure_class, "show"), (Blitter, "draw"),
+                     (panel.figure.ax_strip.title, "draw"), (IndexedPNG, "encode")]
+        saved = [(owner, attr, getattr(owner, attr)) for owner, attr in originals]
+        slider = panel.sliders[name]
+        for value in values[:3]:
+            slider.value = value + 0.5  # warm: caches, fonts, the background
+        for owner, attr, label in zip([o for o, _ in originals], [a for _, a in originals],
+                                      ["walk (simulate)", "metrics (analyse)", "move the artists", "blitted draw",
+                                       "  of it: text (the title)", "indexed PNG"]):
+            parts.wrap(owner, attr, label)
+        whole, sizes, exact_sizes, exact = _Clock(), [], [], _Clock()
+        full = panel.figure.blitter.full_draws
+        try:
+            for value in values:
+                with whole:
+                    slider.value = value
+                sizes.append(len(bytes(panel.image.value)))
+                with exact:
+                    exact_sizes.append(len(encode_png(panel.figure.figure)))
+        finally:
+            for owner, attr, inner in saved:
+                setattr(owner, attr, inner)
+            del panel.figure.ax_strip.title.draw  # the instance's wrapper: back to the class's method
+        print(f"{title}: {repeats} updates, {panel.figure.blitter.full_draws - full} redrew the axes")
+        print(f"  {'part':<34} {'wall median':>11} {'p90':>7}   {'CPU median':>10}")
+        for label, clock in list(parts.times.items()) + [("whole update (slider -> widgets)", whole),
+                                                        ("(exact RGBA PNG, for comparison)", exact)]:
+            (wm, wp), (cm, _) = _stats(clock.wall), _stats(clock.cpu)
+            calls = len(clock.wall) / repeats
+            note = f"  ({calls:.0f} calls an update)" if calls != 1 else ""
+            print(f"  {label:<34} {wm:11.1f} {wp:7.1f}   {cm:10.1f}{note}")
+        print(f"  PNG sent: median {np.median(sizes) / 1000:.1f} kB indexed, against {np.median(exact_sizes) / 1000:.1f} kB"
+              f" exact RGBA\n")
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=30, help="updates per panel (default 30)")
+    parser.add_argument("--breakdown", action="store_true", help="the parts of one update of the gain and VMC panels")
     args = parser.parse_args(argv)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    if args.breakdown:
+        print(f"bipedlab {bipedlab.__file__}; matplotlib {matplotlib.__version__}, nproc {os.cpu_count()}, "
+              f"load average {load:.2f} at the start\n")
+        breakdown(args.repeats)
+        print(f"load average {os.getloadavg()[0]:.2f} at the end")
+        return
     print(f"bipedlab {bipedlab.__file__}; Python {platform.python_version()}, matplotlib {matplotlib.__version__}, "
           f"nproc {os.cpu_count()}, load average {load:.2f} at the start")
     print(f"{args.repeats} updates each, baseline and new alternating; times per update [ms]\n")

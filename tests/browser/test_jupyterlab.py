@@ -159,11 +159,12 @@ LATENCY_PROBE_JS = """(() => {
   // In every page: when a key goes down, when a panel's picture is on screen, when its read-out changed, on
   // the page's clock (performance.now, the clock of event.timeStamp). Only inside the element marked
   // data-latency-probe (the panel's cell, marked by press_and_time_update).
-  const probe = window.__bipedlabLatency = {keydown: [], painted: [], readout: []};
-  probe.reset = () => { probe.keydown = []; probe.painted = []; probe.readout = []; };
-  document.addEventListener('keydown', (event) => {
-    if (event.target.closest && event.target.closest('[data-latency-probe]')) probe.keydown.push(event.timeStamp);
-  }, true);
+  const probe = window.__bipedlabLatency = {};
+  probe.reset = () => { for (const k of ['keydown', 'pointerup', 'pictures', 'painted', 'readout']) probe[k] = []; };
+  probe.reset();
+  const inPanel = (event) => event.target.closest && event.target.closest('[data-latency-probe]');
+  document.addEventListener('keydown', (event) => { if (inPanel(event)) probe.keydown.push(event.timeStamp); }, true);
+  document.addEventListener('pointerup', (event) => probe.pointerup.push(event.timeStamp), true);
   // after the next frame is rendered: a message posted from an animation frame callback runs once the
   // frame's rendering steps are done (the callback itself runs before them)
   const afterNextFrame = (mark) => requestAnimationFrame(() => {
@@ -177,6 +178,7 @@ LATENCY_PROBE_JS = """(() => {
       if (!node || !node.closest('[data-latency-probe]')) continue;
       if (node.tagName === 'IMG' && record.attributeName === 'src') {
         // the image widget swaps the src to a new blob; decode() resolves when its pixels are ready
+        probe.pictures.push(performance.now());
         node.decode().then(() => afterNextFrame((t) => probe.painted.push(t)), () => {});
       } else if (record.type !== 'attributes' && node.closest('.widget-html')) {
         probe.readout.push(performance.now());
@@ -454,6 +456,38 @@ def latency_line(name: str, values) -> str:
     return f"{name} median {1000 * median:.0f} ms, p90 {1000 * p90:.0f} ms ({', '.join(f'{1000 * v:.0f}' for v in values)})"
 
 
+@dataclass(frozen=True)
+class Drag:
+    """A handle dragged with the mouse: how many new pictures arrived while the button was down, and after
+    it was released (at most the one update under way and the newest position: no backlog)."""
+
+    pictures_while_dragging: int
+    pictures_after_release: int
+    moves: int
+
+
+def drag_handle(page, cell, handle, dx: float, moves: int = 15, pause_ms: int = 40) -> Drag:
+    """Drag ``handle`` by ``dx`` px in ``moves`` mouse moves ``pause_ms`` apart, as a hand would, then wait
+    until the kernel has answered everything."""
+    element = cell.element_handle()
+    _wait_kernel_idle(page, timeout=UPDATE_TIMEOUT, poll=0.05)
+    element.evaluate("(cell) => cell.setAttribute('data-latency-probe', '')")
+    box = handle.bounding_box()
+    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    page.evaluate("() => window.__bipedlabLatency.reset()")
+    page.mouse.move(x, y)
+    page.mouse.down()
+    for i in range(1, moves + 1):
+        page.mouse.move(x + dx * i / moves, y)
+        page.wait_for_timeout(pause_ms)
+    page.mouse.up()
+    page.wait_for_timeout(300)
+    _wait_kernel_idle(page, timeout=UPDATE_TIMEOUT, poll=0.05)
+    probe = page.evaluate("() => window.__bipedlabLatency")
+    released = probe["pointerup"][-1]
+    return Drag(sum(t < released for t in probe["pictures"]), sum(t >= released for t in probe["pictures"]), moves)
+
+
 def readout_text(cell) -> str:
     """The panel's text read-out (the HTML widgets), without the latency line that changes every update."""
     text = "\n".join(cell.locator(".widget-html").all_inner_texts())
@@ -490,10 +524,11 @@ def evidence(page, artifacts: Path, name: str, lab: Lab):
 
 
 def move_slider_and_check(page, lab, artifacts, *, notebook: str, panel_cell: str, label: str, keys: list[str],
-                          min_changed_pixels: float, file_browser: bool = False):
+                          min_changed_pixels: float, file_browser: bool = False, drag_px: float | None = None):
     """Open ``notebook``, run its imports and its panel (the code cell containing ``panel_cell``), press ``keys`` on the slider ``label`` and check that the panel followed, with the
     layout checks of :func:`check_layout` before and after; ``file_browser``: with JupyterLab's file browser
-    open beside the notebook (the narrowest usual layout)."""
+    open beside the notebook (the narrowest usual layout); ``drag_px``: then drag the handle that far with the
+    mouse (:func:`drag_handle`)."""
     page_name = Path(notebook).stem
     with evidence(page, artifacts, page_name, lab):
         open_notebook(page, lab, notebook)
@@ -543,6 +578,7 @@ def move_slider_and_check(page, lab, artifacts, *, notebook: str, panel_cell: st
         assert len(figure_after) == len(figure_before)
         fraction = max(changed_pixels(a, b) for a, b in zip(figure_before, figure_after))
         assert fraction >= min_changed_pixels, f"only {fraction:.2%} of the figure's pixels changed"
+        drag = drag_handle(page, cell, handle, drag_px) if drag_px is not None else None
         lab.shutdown_kernels()
         in_page = [t.in_page for t in timings]
         from_python = [t.from_python for t in timings]
@@ -550,15 +586,20 @@ def move_slider_and_check(page, lab, artifacts, *, notebook: str, panel_cell: st
         report = {"notebook": notebook, "slider": label, "keys": keys, "load_average": os.getloadavg(),
                   "in_page_s": in_page, "from_python_s": from_python, "kernel_update_s": kernel_side,
                   "in_page_median_p90_s": median_p90(in_page),
-                  "from_python_median_p90_s": median_p90(from_python), "changed_pixels": fraction}
+                  "from_python_median_p90_s": median_p90(from_python), "changed_pixels": fraction,
+                  "drag": None if drag is None else vars(drag)}
         (artifacts / f"{page_name}-latency.json").write_text(json.dumps(report, indent=1))
         lines = [latency_line("key press -> new picture and read-out, in the page:", in_page),
                  latency_line("the same timed from Python (playwright's round trips included):", from_python)]
         if None not in kernel_side:
             lines.append(latency_line("kernel side (the read-out's update time):", kernel_side))
+        if drag is not None:
+            lines.append(f"a drag of {drag_px:g} px in {drag.moves} moves: {drag.pictures_while_dragging} new pictures "
+                         f"while the button was down, {drag.pictures_after_release} after its release")
         print(f"\n{notebook}: {label} {value_before} -> {value_after} in {len(keys)} key presses, load average "
               f"{os.getloadavg()[0]:.2f}\n  " + "\n  ".join(lines))
-        return {"value": (value_before, value_after), "text": (text_before, text_after), "changed": fraction}
+        return {"value": (value_before, value_after), "text": (text_before, text_after), "changed": fraction,
+                "drag": drag}
 
 
 def test_gain_panel_of_05_follows_a_gain_slider(lab, browser, artifacts):
@@ -567,11 +608,16 @@ def test_gain_panel_of_05_follows_a_gain_slider(lab, browser, artifacts):
         result = move_slider_and_check(
             page, lab, artifacts, notebook="05_virtual_constraints.ipynb", panel_cell="gain_panel(", label="kP2",
             keys=["PageUp"] * 4 + ["ArrowUp", "ArrowDown"] * 4, min_changed_pixels=0.002,  # 12 presses: a p90
+            drag_px=60.0,
         )
     finally:
         page.close()
     before, after = (_number(v) for v in result["value"])
     assert after > before  # PageUp moves the handle up: kP2 grew
+    drag = result["drag"]
+    assert drag.pictures_while_dragging >= 1  # continuous_update: the picture follows the hand
+    # ipywidgets keeps one value in flight and only the newest waiting: no backlog of stale frames
+    assert drag.pictures_after_release <= 2
 
 
 def test_vmc_panel_of_06_fits_a_1280_px_lab_and_says_when_a_push_never_happened(lab, browser, artifacts):
