@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 
 import numpy as np
+import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from PIL import Image
@@ -74,3 +75,11 @@ def test_a_new_key_makes_a_new_palette():
     encoder.encode(figure, key="axes")
     encoder.encode(figure, key="other axes")
     assert encoder.palettes_made == 2
+
+
+@pytest.mark.parametrize("kwargs, error", [({"colors": 1}, ValueError), ({"colors": 300}, ValueError),
+                                           ({"colors": 2.5}, TypeError), ({"tolerance": -1}, ValueError),
+                                           ({"level": 10}, ValueError), ({"check_stride": 0}, ValueError)])
+def test_bad_settings_are_refused_by_name(kwargs, error):
+    with pytest.raises(error, match=next(iter(kwargs))):
+        IndexedPNG(**kwargs)

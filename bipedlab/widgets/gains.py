@@ -15,7 +15,7 @@ Speed: the figure and its artists are made once (:class:`GainFigure`); an update
 (``set_segments`` / ``set_data``) and redraws the one Agg canvas, which is what makes an update take tens
 of milliseconds instead of hundreds (``benchmarks/bench_widgets.py``). The picture is shown as an indexed
 PNG in an ``Image`` widget (:class:`.rendering.IndexedPNG`: a third of the bytes of an RGBA PNG, a
-quarter to decode): no interactive matplotlib backend is needed, and nothing is displayed twice. The
+quarter of them to inflate): no interactive matplotlib backend is needed, and nothing is displayed twice. The
 sliders are observed directly, not through ``ipywidgets.interactive``, whose output capture cost every
 update four flushes of stdout and stderr (each a round trip to the kernel's IOPub thread), a
 ``clear_output`` and two more widget messages. While a handle is dragged, ipywidgets keeps at most one

@@ -15,6 +15,8 @@ import zlib
 
 import numpy as np
 
+from bipedlab.validation import integer
+
 
 class Blitter:
     """Redraw ``figure`` with its ``dynamic`` artists over a cached static background.
@@ -106,14 +108,15 @@ def _up_filtered(rows: np.ndarray) -> bytes:
     return raw.tobytes()
 
 
-def _png(width: int, height: int, color_type: int, scanlines: bytes, compressed: bytes | None = None,
-         palette: bytes = b"") -> bytes:
+def _png(width: int, height: int, color_type: int, compressed: bytes, palette: bytes = b"") -> bytes:
+    """A PNG file: 8 bits a sample, ``compressed`` the zlib stream of the filtered scanlines, ``palette``
+    the PLTE chunk's RGB triples (colour type 3)."""
     def chunk(kind: bytes, data: bytes) -> bytes:
         return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
 
     header = struct.pack(">IIBBBBB", width, height, 8, color_type, 0, 0, 0)  # 8 bits a sample, no interlace
     return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + (chunk(b"PLTE", palette) if palette else b"")
-            + chunk(b"IDAT", compressed if compressed is not None else scanlines) + chunk(b"IEND", b""))
+            + chunk(b"IDAT", compressed) + chunk(b"IEND", b""))
 
 
 def encode_png(figure, level: int = 1) -> bytes:
@@ -127,7 +130,7 @@ def encode_png(figure, level: int = 1) -> bytes:
     rgba = np.asarray(figure.canvas.buffer_rgba())
     height, width, _ = rgba.shape
     scanlines = _up_filtered(rgba.reshape(height, -1))
-    return _png(width, height, 6, scanlines, zlib.compress(scanlines, level))
+    return _png(width, height, 6, zlib.compress(scanlines, level))
 
 
 class IndexedPNG:
@@ -135,14 +138,16 @@ class IndexedPNG:
 
     A live panel sends one picture per slider move, and the browser inflates and unfilters every byte of
     it before painting. Indexed, a pixel is one byte instead of four: the gain panel's picture is about
-    35 kB instead of 87 kB, the browser decodes a quarter of the bytes, and encoding costs about half
-    (the index rows compress in a quarter of the time; ``benchmarks/bench_widgets.py --breakdown``).
+    35 kB instead of 87 kB, the browser inflates a quarter of the bytes (in JupyterLab its decode took
+    half as long: README, "Sliders"), and encoding costs about three quarters of the exact RGBA PNG's (mapping to the
+    palette costs most of what the smaller compression saves; ``benchmarks/bench_widgets.py --breakdown``).
 
     The palette (at most ``colors`` entries) is Pillow's fast octree of one frame, made again when the
     caller's ``key`` changes (a panel passes its :class:`Blitter`'s background: new axes, new colours)
     and whenever a frame strays from it: every ``check_stride``-th pixel of each frame is compared with
     its palette colour, and a difference above ``tolerance`` (of 255, in any channel) makes a new palette
-    from that frame. Each pixel is mapped to the nearest palette colour, without dithering (dither noise
+    from that frame. Each pixel is mapped to (about) the nearest palette colour, Pillow's mapping, without
+    dithering (dither noise
     would compress badly): lossy, but only in the antialiased edges. On the gain and VMC panels over
     gaits that walk, fall and get pushed, the mean difference from the exact picture is about 1 of 255 and
     the largest about 30 on a handful of pixels (``tests/test_gain_widgets.py`` and
@@ -151,7 +156,10 @@ class IndexedPNG:
     """
 
     def __init__(self, colors: int = 256, tolerance: int = 48, check_stride: int = 6, level: int = 1):
-        self.colors, self.tolerance, self.check_stride, self.level = int(colors), int(tolerance), int(check_stride), int(level)
+        self.colors = integer(colors, "colors", low=2, high=256)
+        self.tolerance = integer(tolerance, "tolerance", low=0, high=255)
+        self.check_stride = integer(check_stride, "check_stride", low=1)
+        self.level = integer(level, "level", low=0, high=9)  # zlib's compression levels
         self._palette = None  # a Pillow "P" image whose palette the frames are mapped to
         self._palette_rgb: np.ndarray | None = None  # (entries, 3) uint8
         self._key = None
@@ -192,8 +200,7 @@ class IndexedPNG:
             indices = self._map(rgb_image)
         scanlines = _up_filtered(indices)
         compressor = zlib.compressobj(self.level, zlib.DEFLATED, 15, 9, zlib.Z_RLE)  # runs of zeros: RLE is enough
-        return _png(width, height, 3, scanlines, compressor.compress(scanlines) + compressor.flush(),
-                    self._palette_rgb.tobytes())
+        return _png(width, height, 3, compressor.compress(scanlines) + compressor.flush(), self._palette_rgb.tobytes())
 
 
 def png_bytes(figure) -> bytes:
