@@ -1,15 +1,21 @@
-"""Run-time switches read from the environment.
+"""Run-time switches read from the environment, and where the on-disk caches live.
 
 ``BIPEDLAB_FAST=1`` selects the *fast path* used by CI: notebooks and optimisers run the same code with
 smaller budgets (fewer optimiser evaluations, fewer sweep points). Students get the full runs by default.
-:func:`cache_root` is where the on-disk caches live (compiled NMPCs, generated model code).
+:func:`cache_root` is where the on-disk caches live (compiled NMPCs, serialised CasADi model functions,
+generated model code); :func:`cache_dir` is the one rule by which each cache picks its directory (or is
+switched off) and :func:`write_atomically` the one way an entry is written, so no reader ever sees half a file.
 """
 from __future__ import annotations
 
 import os
+import tempfile
 from pathlib import Path
+from typing import Callable
 
 FAST_ENV_VAR = "BIPEDLAB_FAST"
+CASADI_CACHE_ENV_VAR = "BIPEDLAB_CASADI_CACHE"
+"""Directory of the compiled NLPs and the serialised CasADi model functions (``off``: no disk cache)."""
 
 
 def fast_mode() -> bool:
@@ -27,3 +33,31 @@ def cache_root() -> Path:
     inside the package, which may be read-only)."""
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return Path(base) / "bipedlab"
+
+
+def cache_dir(env_var: str, name: str) -> Path | None:
+    """The directory of one cache: ``$<env_var>`` if set, else ``<cache root>/<name>``; None when ``$<env_var>``
+    is ``off`` (the cache is switched off: everything is built in the process)."""
+    chosen = os.environ.get(env_var, "").strip()
+    if chosen.lower() == "off":
+        return None
+    return Path(chosen).expanduser() if chosen else cache_root() / name
+
+
+def write_atomically(path: Path, write: Callable[[Path], None]) -> None:
+    """Create ``path`` by ``write(temporary path)`` in the same directory, then rename it into place: a reader
+    sees the old entry, no entry or the whole new one, never a half-written file, and two processes writing
+    the same key write the same content. Raises OSError when the directory cannot be written."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=path.suffix)
+    os.close(handle)
+    try:
+        write(Path(temporary))
+        os.replace(temporary, path)
+    except BaseException:
+        try:
+            os.unlink(temporary)
+        except OSError:
+            pass
+        raise

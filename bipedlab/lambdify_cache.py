@@ -17,23 +17,18 @@ from __future__ import annotations
 
 import hashlib
 import inspect
-import os
-import tempfile
 from functools import cache
 from pathlib import Path
 from typing import Callable
 
-from bipedlab.config import cache_root
+from bipedlab import config
 
 CACHE_ENV_VAR = "BIPEDLAB_LAMBDIFY_CACHE"
 
 
 def cache_dir() -> Path | None:
     """The directory of the cached generated code (see the module docstring); None when switched off."""
-    chosen = os.environ.get(CACHE_ENV_VAR, "").strip()
-    if chosen.lower() == "off":
-        return None
-    return Path(chosen).expanduser() if chosen else cache_root() / "lambdify"
+    return config.cache_dir(CACHE_ENV_VAR, "lambdify")
 
 
 @cache
@@ -45,11 +40,17 @@ def source_digest(package_dir: str) -> str:
     return digest.hexdigest()
 
 
-def _namespace(modules) -> dict:
+_NAMESPACES: dict[str, dict] = {}
+"""The namespace of each modules spec, built once per process (a dozen functions share two specs)."""
+
+
+def _namespace(spec: str, modules) -> dict:
     import sympy as sp
 
-    # the globals lambdify builds for these modules (a trivial function: no derivation, milliseconds)
-    return dict(sp.lambdify((), 0, modules).__globals__)
+    # the globals lambdify builds for these modules (a trivial function: no derivation, but tens of ms)
+    if spec not in _NAMESPACES:
+        _NAMESPACES[spec] = dict(sp.lambdify((), 0, modules).__globals__)
+    return dict(_NAMESPACES[spec])
 
 
 def cached_lambdify(name: str, build: Callable[[], tuple], modules, *, derived_in: str, cse: bool = True):
@@ -78,7 +79,7 @@ def cached_lambdify(name: str, build: Callable[[], tuple], modules, *, derived_i
         except OSError:
             text = None
         if text is not None:
-            namespace = _namespace(modules)
+            namespace = _namespace(spec, modules)
             try:
                 exec(compile(text, str(path), "exec"), namespace)
                 return namespace["_lambdifygenerated"]
@@ -87,12 +88,9 @@ def cached_lambdify(name: str, build: Callable[[], tuple], modules, *, derived_i
     args, expr = build()
     function = sp.lambdify(args, expr, modules, cse=cse)
     if path is not None:
+        text = inspect.getsource(function)
         try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            with tempfile.NamedTemporaryFile("w", dir=path.parent, prefix=".tmp-", suffix=".py",
-                                             delete=False) as handle:
-                handle.write(inspect.getsource(function))
-            os.replace(handle.name, path)  # atomic: two processes writing the same key write the same text
+            config.write_atomically(path, lambda temporary: temporary.write_text(text))
         except OSError:
             pass
     return function

@@ -58,7 +58,7 @@ def test_walking_nmpc_short_run_stays_up_and_moves_forward():
     assert not result.fell
     # the first solves from the cold start hit the iteration cap (convergence is checked in the slow test)
     assert np.all((result.iterations > 0) & (result.iterations <= controller.max_iter + 1))  # fatrop: +1
-    assert result.real_time_factor > 0
+    assert result.loop_factor > 0 and 0 < result.wall_clock_factor <= result.loop_factor
     b = result.params.biped
     assert np.all(result.x[:, 10] <= b.l1 + 1e-9) and np.all(result.x[:, 10] >= 0.8 * b.l1 - 1e-9)
     # the velocity term drives the centre of mass forward after the start (a small hop back first)
@@ -108,9 +108,10 @@ def test_walking_nmpc_walks_from_standing():
     assert result.flight_fraction < 0.25
 
 
-def test_compiled_nlp_is_cached_under_the_hash_of_its_source(tmp_path, monkeypatch):
+def test_compiled_nlp_is_cached_under_the_hash_of_its_nlp(tmp_path, monkeypatch):
     """A small NLP: the first call compiles into the cache directory (through a temporary directory that
-    is removed), a second call with the same NLP loads the same library, a different NLP gets another."""
+    is removed), a second call with the same NLP loads the same library without generating any code, a
+    different NLP gets another."""
     import casadi as ca
 
     from bipedlab.controllers import casadi_compile
@@ -122,15 +123,16 @@ def test_compiled_nlp_is_cached_under_the_hash_of_its_source(tmp_path, monkeypat
     opts = {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes"}}
 
     def rosenbrock(a):
-        nlp = {"x": x, "p": p, "f": (a - x[0]) ** 2 + p * (x[1] - x[0] ** 2) ** 2}
-        return ca.nlpsol("plain", "ipopt", nlp, opts)
+        return {"x": x, "p": p, "f": (a - x[0]) ** 2 + p * (x[1] - x[0] ** 2) ** 2}
 
     solver, info = casadi_compile.compiled_nlpsol("test", "ipopt", rosenbrock(1.0), opts, tag="test")
     assert not info.cached and info.library.parent == tmp_path and info.library.exists()
-    assert not list(tmp_path.glob(".gen-*"))
+    assert not list(tmp_path.glob(".gen-*")) and not list(tmp_path.glob(".tmp-*"))
     assert np.allclose(np.asarray(solver(x0=[0.0, 0.0], p=100.0)["x"]).ravel(), [1.0, 1.0], atol=1e-6)
-    again = casadi_compile.compiled_nlpsol("test", "ipopt", rosenbrock(1.0), opts, tag="test")[1]
-    assert again.cached and again.library == info.library
+    with monkeypatch.context() as patch:
+        patch.setattr(casadi_compile, "_generate_and_compile", lambda *a: pytest.fail("generated on a hit"))
+        again = casadi_compile.compiled_nlpsol("test", "ipopt", rosenbrock(1.0), opts, tag="test")[1]
+    assert again.cached and again.library == info.library and again.generate_seconds == 0.0
     other = casadi_compile.compiled_nlpsol("test", "ipopt", rosenbrock(2.0), opts, tag="test")[1]
     assert not other.cached and other.library != info.library
 

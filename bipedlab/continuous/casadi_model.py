@@ -1,24 +1,43 @@
 """The continuous model as CasADi functions (for CVODES and the NMPC), lambdified from the same sympy
 expressions as the numpy back-end (:mod:`bipedlab.continuous.symbolic`, :mod:`bipedlab.continuous.contact`).
+
+Converting the sympy expressions into CasADi expressions costs seconds of CPU in every process, so the
+converted functions are kept on disk, next to the compiled NLPs (``$BIPEDLAB_CASADI_CACHE``, else
+``<cache root>/casadi``, :func:`bipedlab.config.cache_dir`), as CasADi's own serialisation
+(``Function.save`` / ``Function.load``). The model parameters (masses, lengths, inertias, the contact
+constants) are symbolic inputs of the stored functions, so one file serves every ContinuousParams and the
+key holds only what changes the expressions: the kind of function, the smoothing of the contact law, the
+CasADi version and a hash of the sources that derive the model (:func:`bipedlab.lambdify_cache.source_digest`
+of this folder). A warm process loads them in milliseconds and imports no sympy for them; a damaged entry is
+rebuilt, and a switched-off (``off``) or unwritable cache only costs the time.
 """
 from __future__ import annotations
 
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 
-from bipedlab.continuous.contact import symbolic_contact
-from bipedlab.continuous.params import ContinuousParams, continuous_params
+from bipedlab import config
+from bipedlab.continuous.params import DEFAULT_CONTINUOUS_PARAMS, ContinuousParams, continuous_params
 from bipedlab.continuous.state import NX, NW, full_input, full_state
-from bipedlab.continuous.symbolic import INPUT_MATRIX, POINT_NAMES, lambdified, symbolic_model, symbolic_points, symbols
+
+MODEL_FUNCTIONS = ("dynamics", "points")
+"""The CasADi model functions kept on disk: ``dynamics(x, w, model_args, contact_args) -> x_dot`` and
+``points(x, model_args) -> (8 x 2)`` positions of :data:`bipedlab.continuous.symbolic.POINT_NAMES`."""
+N_MODEL_ARGS = len(DEFAULT_CONTINUOUS_PARAMS.model_args())
+N_CONTACT_ARGS = len(DEFAULT_CONTINUOUS_PARAMS.contact_args())
 
 
-@cache
-def _casadi_functions(smooth_eps: float | None):
+def _lambdified_model(smooth_eps: float | None):
+    """The sympy model lambdified for CasADi symbols (its generated code cached by the lambdify cache)."""
     import casadi as ca
 
+    from bipedlab.continuous.contact import symbolic_contact
+    from bipedlab.continuous.symbolic import POINT_NAMES, lambdified, symbolic_model, symbolic_points, symbols
+
     # Abs named explicitly: the builtin abs() that lambdify prints fails on an SX in CasADi 3.6.0 (no __abs__)
-    # each expression is derived inside its build function: only when the on-disk cache has no entry
+    # each expression is derived inside its build function: only when the lambdify cache has no entry
     modules = [{"sin": ca.sin, "cos": ca.cos, "exp": ca.exp, "tanh": ca.tanh, "sqrt": ca.sqrt, "Abs": ca.fabs},
                "math"]
 
@@ -51,32 +70,93 @@ def _casadi_functions(smooth_eps: float | None):
     }
 
 
+def build_model_function(kind: str, smooth_eps: float | None):
+    """Convert the sympy model into the CasADi function ``kind`` (one of :data:`MODEL_FUNCTIONS`), its
+    parameters symbolic. What a warm disk cache saves (:func:`model_function`)."""
+    import casadi as ca
+
+    from bipedlab.continuous.symbolic import INPUT_MATRIX
+
+    lam = _lambdified_model(smooth_eps if kind == "dynamics" else None)
+    x = ca.SX.sym("x", NX)
+    margs_sym = ca.SX.sym("model_args", N_MODEL_ARGS)
+    q = [x[i] for i in range(5)]
+    margs = [margs_sym[i] for i in range(N_MODEL_ARGS)]
+    if kind == "points":
+        rows = lam["points"](q, margs, [x[10], x[11]])
+        return ca.Function("continuous_points", [x, margs_sym], [ca.blockcat(rows)], ["x", "model_args"],
+                           ["points"])
+    w = ca.SX.sym("w", NW)
+    cargs_sym = ca.SX.sym("contact_args", N_CONTACT_ARGS)
+    dq = [x[5 + i] for i in range(5)]
+    M = ca.blockcat(lam["M"](q, margs))
+    bias = ca.vertcat(*lam["bias"](q, dq, margs))
+    Qc = ca.vertcat(*lam["contact"](q, dq, margs, [x[10], x[11]], [w[2], w[3]],
+                                    [cargs_sym[i] for i in range(N_CONTACT_ARGS)]))
+    tau = ca.mtimes(ca.DM(INPUT_MATRIX), w[0:2]) + Qc - bias
+    # M = blockdiag(m I2, M_qq) in centre-of-mass coordinates: invert the 3x3 block only.
+    total_mass = margs[0] + margs[1] + margs[2]
+    ddq_base = tau[0:2] / total_mass
+    ddq_angles = ca.solve(M[2:5, 2:5], tau[2:5])
+    xdot = ca.vertcat(*dq, ddq_base, ddq_angles, w[2], w[3])
+    return ca.Function("continuous_dynamics_of_params", [x, w, margs_sym, cargs_sym], [xdot],
+                       ["x", "w", "model_args", "contact_args"], ["xdot"])
+
+
+def model_function_path(kind: str, smooth_eps: float | None) -> Path | None:
+    """The file of the stored function ``kind`` (None when the cache is switched off)."""
+    import hashlib
+
+    import casadi as ca
+
+    from bipedlab.lambdify_cache import source_digest
+
+    directory = config.cache_dir(config.CASADI_CACHE_ENV_VAR, "casadi")
+    if directory is None:
+        return None
+    eps = "exact" if smooth_eps is None or kind != "dynamics" else repr(float(smooth_eps))
+    key = hashlib.sha256("\0".join((kind, eps, ca.__version__, source_digest(str(Path(__file__).parent))))
+                         .encode()).hexdigest()[:20]
+    return directory / f"model_{kind}_{key}.casadi"
+
+
+@cache
+def model_function(kind: str, smooth_eps: float | None = None):
+    """The CasADi model function ``kind`` (:data:`MODEL_FUNCTIONS`), from the disk cache when it holds it,
+    else converted from sympy (:func:`build_model_function`) and stored."""
+    import casadi as ca
+
+    if kind not in MODEL_FUNCTIONS:
+        raise ValueError(f"kind must be one of {MODEL_FUNCTIONS}, got {kind!r}")
+    path = model_function_path(kind, smooth_eps)
+    if path is not None and path.is_file():
+        try:
+            return ca.Function.load(str(path))
+        except RuntimeError:  # a damaged or truncated entry is rebuilt below
+            pass
+    function = build_model_function(kind, smooth_eps)
+    if path is not None:
+        try:
+            config.write_atomically(path, lambda temporary: function.save(str(temporary)))
+        except (OSError, RuntimeError):  # an unwritable cache only costs the time
+            pass
+    return function
+
+
 @cache
 def casadi_dynamics(params: ContinuousParams | None = None, smooth_eps: float | None = None):
     """CasADi Function ``f(x[12], w[4]) -> x_dot[12]`` of the same model (SX, for integrators and NMPC).
 
     ``smooth_eps`` replaces every |a| of the contact law by sqrt(a^2 + eps^2) (a smooth predictor); the
-    plant uses ``None`` (the report's law).
+    plant uses ``None`` (the report's law). The parameters of ``params`` are substituted into the stored
+    function of :func:`model_function` (CasADi folds the constants).
     """
     import casadi as ca
 
     p = continuous_params(params)
-    lam = _casadi_functions(smooth_eps)
     x = ca.SX.sym("x", NX)
     w = ca.SX.sym("w", NW)
-    q = [x[i] for i in range(5)]
-    dq = [x[5 + i] for i in range(5)]
-    legs = [x[10], x[11]]
-    dl = [w[2], w[3]]
-    margs = p.model_args()
-    M = ca.blockcat(lam["M"](q, margs))
-    bias = ca.vertcat(*lam["bias"](q, dq, margs))
-    Qc = ca.vertcat(*lam["contact"](q, dq, margs, legs, dl, p.contact_args()))
-    tau = ca.mtimes(ca.DM(INPUT_MATRIX), w[0:2]) + Qc - bias
-    # M = blockdiag(m I2, M_qq) in centre-of-mass coordinates: invert the 3x3 block only.
-    ddq_base = tau[0:2] / p.total_mass
-    ddq_angles = ca.solve(M[2:5, 2:5], tau[2:5])
-    xdot = ca.vertcat(dq[0], dq[1], dq[2], dq[3], dq[4], ddq_base, ddq_angles, w[2], w[3])
+    xdot = model_function("dynamics", smooth_eps)(x, w, ca.DM(p.model_args()), ca.DM(p.contact_args()))
     return ca.Function("continuous_dynamics", [x, w], [xdot], ["x", "w"], ["xdot"])
 
 
@@ -86,8 +166,8 @@ def casadi_points(params: ContinuousParams | None = None):
 
     p = continuous_params(params)
     x = ca.SX.sym("x", NX)
-    rows = _casadi_functions(None)["points"]([x[i] for i in range(5)], p.model_args(), [x[10], x[11]])
-    return ca.Function("continuous_points", [x], [ca.blockcat(rows)], ["x"], ["points"])
+    points = model_function("points")(x, ca.DM(p.model_args()))
+    return ca.Function("continuous_points", [x], [points], ["x"], ["points"])
 
 
 def dynamics_jacobian(x, w=None, params: ContinuousParams | None = None) -> np.ndarray:

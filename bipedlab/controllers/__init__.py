@@ -2,30 +2,34 @@
 
 Any Python callable ``controller(q, dq) -> u`` (two hip torques [N m]) also works; it runs on the scipy
 engine. See :mod:`bipedlab.controllers.base` for how to add a compiled controller.
+
+The names are imported on first use (PEP 562): the compiled laws import numba, which the NMPC
+(:mod:`bipedlab.controllers.nmpc`, on the continuous model) never needs, and a script that walks the PD
+gait never needs the VMC.
 """
-from bipedlab.controllers.base import Controller, LAW_SIGNATURE, compiled_law, compiled_law_of, is_compiled_law, passive_law
-from bipedlab.controllers.virtual_constraints import COURSE_ALPHA, VirtualConstraintPD, virtual_constraint_law
+import importlib
+
+_EXPORTS = {
+    "base": ["Controller", "LAW_SIGNATURE", "compiled_law", "compiled_law_of", "is_compiled_law", "passive_law"],
+    "virtual_constraints": ["COURSE_ALPHA", "VirtualConstraintPD", "virtual_constraint_law"],
+    "vmc": ["VMCOscillators", "vmc_law"],
+}
+"""module (relative to bipedlab.controllers) -> the public names it provides."""
+
+_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 
 
 def __getattr__(name: str):
-    # the VMC controller is imported on first use (a script that walks the PD gait never needs it)
-    if name in ("VMCOscillators", "vmc_law"):
-        from bipedlab.controllers import vmc
-
-        return getattr(vmc, name)
+    module = _MODULE_OF.get(name)
+    if module is not None:
+        value = getattr(importlib.import_module(f".{module}", __name__), name)
+        globals()[name] = value
+        return value
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-__all__ = [
-    "COURSE_ALPHA",
-    "Controller",
-    "LAW_SIGNATURE",
-    "VMCOscillators",
-    "VirtualConstraintPD",
-    "compiled_law",
-    "compiled_law_of",
-    "is_compiled_law",
-    "passive_law",
-    "virtual_constraint_law",
-    "vmc_law",
-]
+def __dir__():
+    return sorted(set(globals()) | set(_MODULE_OF))
+
+
+__all__ = sorted(_MODULE_OF)

@@ -273,9 +273,8 @@ class CollocationNMPC:
         if self.compiled:
             from bipedlab.controllers.casadi_compile import compiled_nlpsol
 
-            plain = ca.nlpsol("nmpc_codegen", self.solver, nlp, dict(opts))
             tag = f"nmpc_{type(self).__name__.lower()}_{self.solver}"
-            self._solver, self.compile_info = compiled_nlpsol("nmpc", self.solver, plain, opts, tag=tag)
+            self._solver, self.compile_info = compiled_nlpsol("nmpc", self.solver, nlp, opts, tag=tag)
         if self._solver is None:
             self._solver = ca.nlpsol("nmpc", self.solver, nlp, dict(opts, expand=True))
         self._nz, self._nu = z.shape[0], nu
@@ -520,10 +519,12 @@ class ClosedLoopResult:
     ``touchdowns``: :class:`bipedlab.continuous.touchdown.Touchdown` (time [s], foot index 0/1, foot x [m])
     in order; ``steps``: the touchdowns of the other
     foot ahead of the previous touchdown (forward steps); ``fell``: the fall rule fired; ``solve_times`` [s],
-    ``iterations``, ``converged``: per solve; ``real_time_factor``: simulated time / wall time of the whole
-    loop (solves, plant, bookkeeping; the one-time building of the solver and the plant integrator
-    excluded); ``flight_fraction``: fraction of samples with both feet up; ``mean_speed`` [m/s]: hip
-    advance / duration; ``saturation``: fraction of solves with a torque at its limit. ``status`` (one of
+    ``iterations``, ``converged``: per solve. Two real-time figures: ``wall_clock_factor``, simulated time /
+    wall time of the whole :func:`closed_loop` call from entry to return (building the solver and the plant
+    integrator included: what a student waits for), and ``loop_factor``, simulated time / wall time of the
+    control loop alone (solves, plant, bookkeeping; the one-time set-up excluded); ``setup_seconds`` is that
+    set-up (the controller's build and the plant's integrator) [s]. ``flight_fraction``: fraction of
+    samples with both feet up; ``mean_speed`` [m/s]: hip advance / duration; ``saturation``: fraction of solves with a torque at its limit. ``status`` (one of
     :data:`CLOSED_LOOP_STATUSES`) says how the run ended and ``message`` in words: "completed", "fell",
     "integrator failed" (CVODES's reason and the state; the samples stop before the failed interval) or
     "wall budget".
@@ -540,7 +541,9 @@ class ClosedLoopResult:
     solve_times: np.ndarray
     iterations: np.ndarray
     converged: np.ndarray
-    real_time_factor: float
+    wall_clock_factor: float
+    loop_factor: float
+    setup_seconds: float
     flight_fraction: float
     mean_speed: float
     saturation: float
@@ -580,6 +583,7 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     Budgets: the samples must fit in memory, and the loop stops after ``wall_budget`` seconds of wall time
     (status "wall budget"); a CVODES failure of the plant ends it with status "integrator failed".
     """
+    entered = time.perf_counter()  # the wall-clock factor counts everything from here to the return
     instance(controller, "controller", (ReportNMPC, WalkingNMPC))
     duration = real_number(duration, "duration", above=0.0, unit="s")
     samples = positive_int(samples, "samples (plant samples per interval)", high=MAX_SAMPLES_PER_INTERVAL)
@@ -599,8 +603,10 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     x = controller.default_x0() if x0 is None else full_state(x0, p, "x0")
     check_start(x, p)
     controller.reset()
-    controller.build()  # one-time set-up, not counted in the real-time factor: the solver, the plant
+    set_up = time.perf_counter()
+    controller.build()  # one-time set-up, not counted in the loop factor: the solver, the plant
     plant = Plant(p, interval=controller.dt, samples=samples)
+    setup_seconds = time.perf_counter() - set_up
     ts, xs, ws, fs = [0.0], [x.copy()], [np.zeros(NW)], [ground_forces(x, p)]
     solve_times, iterations, converged = [], [], []
     fell, fall_time = False, None
@@ -661,11 +667,13 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     footfalls = detect_touchdowns(t, X, F, p)
     hip0 = forward_kinematics(X[0, :5], p).hip[0]
     hip1 = forward_kinematics(X[-1, :5], p).hip[0]
+    whole = time.perf_counter() - entered
     return ClosedLoopResult(
         t=t, x=X, w=np.array(ws), forces=F, touchdowns=footfalls.touchdowns, steps=footfalls.steps, fell=fell,
         fall_time=fall_time,
         solve_times=np.array(solve_times), iterations=np.array(iterations), converged=np.array(converged),
-        real_time_factor=float(t[-1] / wall) if wall > 0 else float("inf"),
+        wall_clock_factor=float(t[-1] / whole), loop_factor=float(t[-1] / wall) if wall > 0 else float("inf"),
+        setup_seconds=setup_seconds,
         flight_fraction=footfalls.flight_fraction,
         mean_speed=float((hip1 - hip0) / t[-1]) if t[-1] > 0 else 0.0,
         saturation=saturated / max(len(solve_times), 1), params=p, status=status, message=message)

@@ -420,7 +420,7 @@ def run_summary(result) -> str:
             f"{result.flight_fraction:.2f}; torque saturated in {100 * result.saturation:.0f} % of the solves\n"
             f"solves: {len(result.solve_times)}, converged {100 * result.convergence_rate:.0f} %, median "
             f"{1000 * np.median(result.solve_times):.0f} ms (p90 {1000 * np.percentile(result.solve_times, 90):.0f}"
-            f" ms), real-time factor {result.real_time_factor:.2f}")
+            f" ms), loop {result.loop_factor:.2f}x real time, whole call {result.wall_clock_factor:.2f}x")
 
 
 def gallery_view(result, *, figure: GalleryFigure | None = None) -> GalleryView:
