@@ -1,25 +1,34 @@
-"""Speed of the NMPC controllers in closed loop on the continuous plant.
+"""Real time of the walking NMPC as a student meets it, against the old implementation in the same run.
 
-Reports, per run: median and p90 solve time, median solver iterations, convergence rate, the real-time
-factor (simulated time / wall time of the whole loop, solves plus plant), forward steps and falls. The
-baseline in the same run is the plant alone (CVODES over the same simulated time with the input held at
-zero), so "RTF plant / RTF loop" says how much of the time the optimiser takes. Each controller is built
-(and, when compiled, its NLP loaded from the cache or compiled) before the clock starts; the build time is
-printed separately, with the cold compile time when the cache missed.
+Two modes.
 
-Runs (the levers of the speed-up, each against the others in the same run):
+**Real time** (the default). Every measurement runs in a fresh Python process, as a notebook kernel or a
+script starts, with a warm cache (an untimed first process per implementation fills it):
 
-* ``walking, VM``: the walking NMPC with CasADi's virtual machine (``compiled=False``, SX expanded), IPOPT;
-* ``walking, compiled``: the default, its NLP compiled to C once and loaded from the cache
-  (:mod:`bipedlab.controllers.casadi_compile`), IPOPT;
-* ``walking, compiled, fatrop``: the same with the structure-exploiting solver fatrop;
-* ``walking, fatrop, VM``: fatrop uncompiled;
-* ``report, ...``: the report's formulations (``--report``; about 1 s per solve uncompiled).
+* *ready*: ``import bipedlab`` (timed on its own), then ``WalkingNMPC()`` and ``build()``: the seconds until
+  the controller is ready to solve (importing the NMPC module included);
+* *call*: ``closed_loop(WalkingNMPC(v_target=v), duration)`` for v = 0.3, 0.4, 0.5 m/s, timed from before
+  the constructor to the return. Per run: the **wall-clock factor** (simulated time / that wall time: what a
+  student waits, the set-up included) and the **loop factor** (simulated time / wall time of the control
+  loop alone, as the result reports it); the solve time median, p90 and p99; the **deadline misses**
+  (solves longer than the control interval dt) and the **unconverged solves applied** (every solve's
+  input is applied); forward steps and falls.
 
-    python benchmarks/bench_nmpc.py [--duration 3.0] [--report] [--only compiled,fatrop] [--store]
+``--old DIR`` is a checkout of the previous implementation (e.g. a detached worktree of main,
+``git worktree add --detach DIR main``); its processes run interleaved with the new ones (new, old, new,
+old, ...), so both see the same machine state. The machine (cores, Python, CasADi) and the load average
+before each process are printed. ``--store`` writes the table to ``docs/results/nmpc_benchmark.json``
+(:mod:`bipedlab.course.results`: date, machine, command, load), which notebook 07 loads.
 
-``--store`` writes the table, with the date, the machine and the command, to ``docs/results/nmpc_speed.json``
-(:mod:`bipedlab.course.results`), which notebook 07 loads.
+**Levers** (``--levers``): the solve time against dt for the levers of the speed-up, in this process, each
+run from standing for ``--duration`` seconds: CasADi's virtual machine against the compiled NLP, IPOPT
+with its warm-start options tuned, one SQP iteration per interval (``sqpmethod`` with ``qrqp``: a
+real-time iteration), fatrop, a horizon of 12 instead of 16, collocation degree 2 and 3 instead of 1.
+A lever's first build compiles its NLP (minutes, once per machine; printed). ``--report`` adds the
+report's formulations. ``--store`` writes ``docs/results/nmpc_speed.json``.
+
+    python benchmarks/bench_nmpc.py [--duration 12] [--targets 0.3,0.4,0.5] [--old DIR] [--repeats 1] [--store]
+    python benchmarks/bench_nmpc.py --levers [--duration 3] [--only ...] [--report] [--store]
 
 The cache directory is ``$BIPEDLAB_CASADI_CACHE`` (default ``~/.cache/bipedlab/casadi``); point it at an
 empty directory to measure the cold compile.
@@ -27,71 +36,227 @@ empty directory to measure the cold compile.
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
+ROOT = Path(__file__).resolve().parents[1]
+TARGETS = (0.3, 0.4, 0.5)
+"""[m/s] The velocity targets of the real-time runs."""
+
+CHILD = r"""
+import json, sys, time
+started = time.perf_counter()
+import bipedlab
+imported = time.perf_counter()
+mode, root, v, duration = sys.argv[1], sys.argv[2], float(sys.argv[3]), float(sys.argv[4])
+assert bipedlab.__file__.startswith(root), (bipedlab.__file__, root)
 from bipedlab.controllers import nmpc
-from bipedlab import continuous as cm
-from bipedlab.course.results import write_result
+nmpc_imported = time.perf_counter()
+out = {"import_bipedlab_s": imported - started, "import_nmpc_s": nmpc_imported - imported}
+if mode == "ready":
+    controller = nmpc.WalkingNMPC(v_target=v)
+    controller.build()
+    out["ready_s"] = time.perf_counter() - imported
+    out["compiled_cached"] = None if controller.compile_info is None else controller.compile_info.cached
+else:
+    controller = nmpc.WalkingNMPC(v_target=v)
+    r = nmpc.closed_loop(controller, duration)
+    call = time.perf_counter() - nmpc_imported
+    st = 1000 * r.solve_times
+    out.update(
+        simulated_s=float(r.t[-1]), call_s=call, wall_clock_factor=float(r.t[-1]) / call,
+        loop_factor=float(getattr(r, "loop_factor", None) or r.real_time_factor),
+        reported_wall_clock_factor=getattr(r, "wall_clock_factor", None), dt_ms=1000 * controller.dt,
+        solves=len(st), median_solve_ms=float(np.median(st)), p90_solve_ms=float(np.percentile(st, 90)),
+        p99_solve_ms=float(np.percentile(st, 99)), max_solve_ms=float(st.max()),
+        deadline_misses=int(np.sum(st > 1000 * controller.dt)),
+        unconverged_applied=int(np.sum(~np.asarray(r.converged, dtype=bool))), steps=int(r.steps),
+        fell=bool(r.fell), status=r.status)
+print("RESULT " + json.dumps(out))
+""".replace("import json, sys, time", "import json, sys, time\nimport numpy as np", 1)
 
-RUNS = {
-    "walking, VM": lambda: nmpc.WalkingNMPC(compiled=False),
-    "walking, compiled": lambda: nmpc.WalkingNMPC(),
-    "walking, compiled, fatrop": lambda: nmpc.WalkingNMPC(solver="fatrop"),
-    "walking, fatrop, VM": lambda: nmpc.WalkingNMPC(solver="fatrop", compiled=False),
+
+def machine_line() -> str:
+    import casadi
+
+    return (f"machine: {os.cpu_count()} cores (nproc), Python {platform.python_version()}, CasADi "
+            f"{casadi.__version__}, {platform.platform()}")
+
+
+def load_now() -> list[float]:
+    return [round(x, 2) for x in os.getloadavg()]
+
+
+def child(root: Path, mode: str, v: float, duration: float) -> dict:
+    """One fresh process on the implementation at ``root``; its figures, with the load before it started."""
+    env = dict(os.environ, PYTHONPATH=str(root))
+    load = load_now()
+    run = subprocess.run([sys.executable, "-c", CHILD, mode, str(root), str(v), str(duration)], cwd=str(root),
+                         env=env, capture_output=True, text=True)
+    lines = [line for line in run.stdout.splitlines() if line.startswith("RESULT ")]
+    if run.returncode != 0 or not lines:
+        raise RuntimeError(f"the {mode} process on {root} failed:\n{run.stderr[-3000:]}")
+    return dict(json.loads(lines[-1][len("RESULT "):]), load_before=load)
+
+
+def real_time(args) -> dict:
+    implementations = {"new": ROOT}
+    if args.old:
+        implementations["old"] = Path(args.old).resolve()
+    targets = [float(v) for v in args.targets.split(",")]
+    print(machine_line())
+    print(f"load average before: {load_now()}; simulated {args.duration:g} s per call, {args.repeats} repeat(s)")
+    for name, root in implementations.items():  # untimed: fills the caches (compiles the NLP when cold)
+        warm = child(root, "ready", targets[0], args.duration)
+        print(f"warm-up {name} ({root}): ready in {warm['ready_s']:.2f} s, library was cached: "
+              f"{warm['compiled_cached']}", flush=True)
+    table = {"duration_s": args.duration, "targets_m_s": targets, "repeats": args.repeats,
+             "implementations": {k: str(v) for k, v in implementations.items()}, "ready": {}, "calls": {}}
+    print(f"{'impl':4s} {'v':>4s} {'load 1m':>7s} {'call s':>7s} {'wall x':>6s} {'loop x':>6s} {'med ms':>6s} "
+          f"{'p90 ms':>6s} {'p99 ms':>6s} {'miss':>5s} {'unconv':>6s} {'steps':>5s} {'fell':>5s}")
+    for repeat in range(args.repeats):
+        for name, root in implementations.items():
+            r = child(root, "ready", targets[0], args.duration)
+            table["ready"].setdefault(name, []).append(r)
+            print(f"{name:4s} ready: import bipedlab {r['import_bipedlab_s']:.3f} s, then import nmpc + WalkingNMPC() "
+                  f"+ build() {r['ready_s']:.2f} s (nmpc import {r['import_nmpc_s']:.2f} s), load {r['load_before']}",
+                  flush=True)
+        for v in targets:
+            for name, root in implementations.items():
+                r = child(root, "call", v, args.duration)
+                table["calls"].setdefault(name, {}).setdefault(str(v), []).append(r)
+                print(f"{name:4s} {v:4.2f} {r['load_before'][0]:7.2f} {r['call_s']:7.1f} {r['wall_clock_factor']:6.3f} "
+                      f"{r['loop_factor']:6.3f} {r['median_solve_ms']:6.1f} {r['p90_solve_ms']:6.1f} "
+                      f"{r['p99_solve_ms']:6.1f} {r['deadline_misses']:5d} {r['unconverged_applied']:6d} "
+                      f"{r['steps']:5d} {str(r['fell']):>5s}", flush=True)
+    if "old" in implementations:
+        print("new / old, same run (ratios of medians over the calls; > 1: the new one is faster):")
+        for key in ("wall_clock_factor", "loop_factor"):
+            new = np.median([r[key] for runs in table["calls"]["new"].values() for r in runs])
+            old = np.median([r[key] for runs in table["calls"]["old"].values() for r in runs])
+            table.setdefault("ratios_new_over_old", {})[key] = float(new / old)
+            print(f"  {key}: {new:.3f} / {old:.3f} = {new / old:.2f}")
+        new = np.median([r["ready_s"] for r in table["ready"]["new"]])
+        old = np.median([r["ready_s"] for r in table["ready"]["old"]])
+        table["ratios_new_over_old"]["ready_s_old_over_new"] = float(old / new)
+        print(f"  ready: old {old:.2f} s / new {new:.2f} s = {old / new:.1f}x sooner")
+    print(f"load average after: {load_now()}")
+    return table
+
+
+LEVERS = {
+    "walking, VM": dict(compiled=False),
+    "walking, compiled (IPOPT, default)": dict(),
+    "walking, IPOPT warm start tuned": "warm",
+    "walking, sqpmethod + qrqp (RTI)": dict(solver="sqpmethod", max_iter=1),
+    "walking, compiled, fatrop": dict(solver="fatrop"),
+    "walking, horizon 12": dict(horizon=12),
+    "walking, degree 2": dict(degree=2),
+    "walking, degree 3": dict(degree=3),
 }
-REPORT_RUNS = {
-    "report, fixed legs": lambda: nmpc.ReportNMPC(),
-    "report, variable legs": lambda: nmpc.ReportNMPC(variable_legs=True),
-}
 
 
-def plant_rtf(duration: float) -> float:
+def _tuned_warm_start():
+    """WalkingNMPC with IPOPT told that the start is close: small bound pushes and a small initial barrier."""
+    from bipedlab.controllers import nmpc
+
+    class TunedWarmStart(nmpc.WalkingNMPC):
+        def solver_options(self):
+            opts = super().solver_options()
+            opts["ipopt"].update(warm_start_bound_push=1e-6, warm_start_slack_bound_push=1e-6,
+                                 warm_start_mult_bound_push=1e-6, mu_init=1e-4, mu_strategy="monotone")
+            return opts
+
+    return TunedWarmStart()
+
+
+def levers(args) -> dict:
+    from bipedlab import continuous as cm
+    from bipedlab.controllers import nmpc
+
+    print(machine_line())
+    print(f"load average before: {load_now()}; simulated {args.duration:g} s per run")
+    runs = dict(LEVERS)
+    if args.report:
+        runs.update({"report, fixed legs": "report", "report, variable legs": "report_variable"})
+    if args.only:
+        keys = [s.strip() for s in args.only.split(",")]
+        runs = {k: v for k, v in runs.items() if any(s in k for s in keys)}
     plant = cm.Plant(cm.DEFAULT_CONTINUOUS_PARAMS, interval=0.025, samples=10)
     x = cm.standing_state()
     plant.step(x, np.zeros(cm.NW))  # warm-up
     start = time.perf_counter()
-    for _ in range(int(round(duration / 0.025))):
+    for _ in range(int(round(args.duration / 0.025))):
         x = plant.step(x, np.zeros(cm.NW))[-1]
-    return duration / (time.perf_counter() - start)
+    plant_factor = args.duration / (time.perf_counter() - start)
+    table = {"duration": args.duration, "plant_loop_factor": plant_factor, "runs": {}}
+    print(f"baseline: plant alone (CVODES, passive, 25 ms intervals): {plant_factor:.1f}x real time")
+    print(f"{'run':36s} {'build s':>7s} {'compile':>7s} {'med ms':>6s} {'p90 ms':>6s} {'p99 ms':>6s} {'miss':>4s} "
+          f"{'unconv':>6s} {'iters':>5s} {'loop x':>6s} {'steps':>5s} {'fell':>5s} {'load':>5s}")
+    for name, options in runs.items():
+        if options == "report":
+            controller = nmpc.ReportNMPC()
+        elif options == "report_variable":
+            controller = nmpc.ReportNMPC(variable_legs=True)
+        elif options == "warm":
+            controller = _tuned_warm_start()
+        else:
+            controller = nmpc.WalkingNMPC(**options)
+        start = time.perf_counter()
+        controller.build()
+        build = time.perf_counter() - start
+        info = controller.compile_info
+        compile_s = "-" if info is None else ("cached" if info.cached else f"{info.seconds:.0f}")
+        r = nmpc.closed_loop(controller, args.duration)
+        st = 1000 * r.solve_times
+        row = {
+            "build_s": build, "compile_s": None if info is None or info.cached else info.seconds,
+            "solves": len(st), "median_solve_ms": float(np.median(st)), "p90_solve_ms": float(np.percentile(st, 90)),
+            "p99_solve_ms": float(np.percentile(st, 99)), "deadline_misses": int(np.sum(st > 1000 * controller.dt)),
+            "unconverged_applied": int(np.sum(~r.converged)), "median_iterations": float(np.median(r.iterations)),
+            "converged_percent": 100 * r.convergence_rate, "loop_factor": r.loop_factor,
+            "wall_clock_factor": r.wall_clock_factor, "steps": r.steps, "fell": r.fell, "fall_time": r.fall_time,
+            "load_after": load_now()}
+        table["runs"][name] = row
+        print(f"{name:36s} {build:7.1f} {compile_s:>7s} {row['median_solve_ms']:6.1f} {row['p90_solve_ms']:6.1f} "
+              f"{row['p99_solve_ms']:6.1f} {row['deadline_misses']:4d} {row['unconverged_applied']:6d} "
+              f"{row['median_iterations']:5.0f} {r.loop_factor:6.3f} {r.steps:5d} {str(r.fell):>5s} "
+              f"{row['load_after'][0]:5.2f}", flush=True)
+    print(f"load average after: {load_now()}")
+    return table
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=3.0, help="simulated seconds per run")
-    parser.add_argument("--report", action="store_true", help="also run the (slow) report formulations")
-    parser.add_argument("--only", default="", help="comma-separated substrings: run only the matching runs")
-    parser.add_argument("--store", action="store_true", help="write the table to docs/results/nmpc_speed.json")
+    parser.add_argument("--levers", action="store_true", help="the solve-time levers, in this process")
+    parser.add_argument("--duration", type=float, default=None, help="simulated seconds per run (12; levers: 3)")
+    parser.add_argument("--targets", default=",".join(map(str, TARGETS)), help="velocity targets [m/s]")
+    parser.add_argument("--old", default="", help="a checkout of the old implementation, run interleaved")
+    parser.add_argument("--repeats", type=int, default=1, help="calls per target and implementation")
+    parser.add_argument("--report", action="store_true", help="levers: also the (slow) report formulations")
+    parser.add_argument("--only", default="", help="levers: comma-separated substrings of the runs to run")
+    parser.add_argument("--store", action="store_true", help="write docs/results/nmpc_benchmark.json "
+                                                             "(levers: nmpc_speed.json)")
     args = parser.parse_args()
-    runs = dict(RUNS, **(REPORT_RUNS if args.report else {}))
-    if args.only:
-        keys = [s.strip() for s in args.only.split(",")]
-        runs = {k: v for k, v in runs.items() if any(s in k for s in keys)}
-    rtf0 = plant_rtf(args.duration)
-    table = {"duration": args.duration, "plant_real_time_factor": rtf0, "runs": {}}
-    print(f"baseline: plant alone (CVODES, passive, 25 ms intervals): real-time factor {rtf0:.1f}")
-    print(f"{'run':27s} {'build s':>8s} {'compile s':>9s} {'solves':>6s} {'median ms':>9s} {'p90 ms':>7s} "
-          f"{'iters':>5s} {'conv %':>6s} {'RTF':>6s} {'steps':>5s} {'fell':>5s}")
-    for name, make in runs.items():
-        start = time.perf_counter()
-        controller = make()
-        controller.build()
-        build = time.perf_counter() - start
-        info = controller.compile_info
-        compile_s = "-" if info is None else ("cached" if info.cached else f"{info.seconds:.1f}")
-        r = nmpc.closed_loop(controller, args.duration)
-        print(f"{name:27s} {build:8.1f} {compile_s:>9s} {len(r.solve_times):6d} {1000 * np.median(r.solve_times):9.1f} "
-              f"{1000 * np.percentile(r.solve_times, 90):7.1f} {np.median(r.iterations):5.0f} "
-              f"{100 * r.convergence_rate:6.0f} {r.real_time_factor:6.3f} {r.steps:5d} {str(r.fell):>5s}", flush=True)
-        table["runs"][name] = {
-            "build_s": build, "compile_s": None if info is None or info.cached else info.seconds,
-            "solves": len(r.solve_times), "median_solve_ms": 1000 * float(np.median(r.solve_times)),
-            "p90_solve_ms": 1000 * float(np.percentile(r.solve_times, 90)),
-            "median_iterations": float(np.median(r.iterations)), "converged_percent": 100 * r.convergence_rate,
-            "real_time_factor": r.real_time_factor, "steps": r.steps, "fell": r.fell, "fall_time": r.fall_time}
-    if args.store:
-        print("stored:", write_result("nmpc_speed", table))
+    from bipedlab.course.results import write_result
+
+    if args.levers:
+        args.duration = 3.0 if args.duration is None else args.duration
+        table = levers(args)
+        if args.store:
+            print("stored:", write_result("nmpc_speed", table))
+    else:
+        args.duration = 12.0 if args.duration is None else args.duration
+        table = real_time(args)
+        if args.store:
+            print("stored:", write_result("nmpc_benchmark", table))
 
 
 if __name__ == "__main__":

@@ -39,7 +39,7 @@ def summary(r: nmpc.ClosedLoopResult) -> dict:
         "median_iterations": float(np.median(r.iterations)),
         "median_solve_ms": 1000 * float(np.median(r.solve_times)),
         "p90_solve_ms": 1000 * float(np.percentile(r.solve_times, 90)),
-        "real_time_factor": r.real_time_factor,
+        "loop_factor": r.loop_factor, "wall_clock_factor": r.wall_clock_factor,
         "highest_foot_mm": 1000 * float(max(f.max() for f in feet)),
         "highest_foot_after_1s_mm": [1000 * float(f[settled].max()) if settled.any() else None for f in feet],
         "touchdowns": [[round(t, 3), int(foot), round(x, 4)] for t, foot, x in r.touchdowns],
@@ -62,7 +62,7 @@ def main() -> None:
     for name in ("report_fixed_legs", "report_variable_legs", "walk"):
         s = results[name]
         print(f"{name}: {s['steps']} steps, fell {s['fell']} at {s['fall_time_s']}, {s['mean_speed_m_s']:.2f} m/s, "
-              f"RTF {s['real_time_factor']:.3f}", flush=True)
+              f"loop {s['loop_factor']:.3f}x real time", flush=True)
     for key, s in results["pushes_N_s"].items():
         print(f"push {key} N s: fell {s['fell']} at {s['fall_time_s']}, {s['steps']} steps")
     for key, s in results["sweep"].items():

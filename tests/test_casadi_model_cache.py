@@ -113,3 +113,15 @@ def test_an_unwritable_cache_still_gives_the_function(monkeypatch, tmp_path):
         assert casadi_model.casadi_points()(cm.standing_state()).shape == (8, 2)
     finally:
         _forget()
+
+
+def test_the_casadi_ground_forces_are_the_numpy_ones_also_mapped_over_samples():
+    """The closed loop takes an interval's forces from one mapped CasADi call: the same numbers, sample by
+    sample and in the same layout, as the numpy back-end's ground_forces."""
+    p = cm.DEFAULT_CONTINUOUS_PARAMS
+    x, w = _inputs(6, seed=2)
+    w[2:] *= 0.3  # leg rates of a walking controller
+    mapped = np.asarray(casadi_model.casadi_ground_forces(p).map(6)(x, w)).reshape(2, 6, 2).transpose(1, 0, 2)
+    expected = np.array([cm.ground_forces(x[:, k], p, w[2:, k]) for k in range(6)])
+    assert expected[:, :, 1].max() > 0.2 * p.weight  # loaded feet: the law is exercised
+    assert np.allclose(mapped, expected, rtol=1e-10, atol=1e-9)

@@ -22,9 +22,11 @@ from bipedlab import config
 from bipedlab.continuous.params import DEFAULT_CONTINUOUS_PARAMS, ContinuousParams, continuous_params
 from bipedlab.continuous.state import NX, NW, full_input, full_state
 
-MODEL_FUNCTIONS = ("dynamics", "points")
-"""The CasADi model functions kept on disk: ``dynamics(x, w, model_args, contact_args) -> x_dot`` and
-``points(x, model_args) -> (8 x 2)`` positions of :data:`bipedlab.continuous.symbolic.POINT_NAMES`."""
+MODEL_FUNCTIONS = ("dynamics", "points", "forces")
+"""The CasADi model functions kept on disk: ``dynamics(x, w, model_args, contact_args) -> x_dot``,
+``points(x, model_args) -> (8 x 2)`` positions of :data:`bipedlab.continuous.symbolic.POINT_NAMES` and
+``forces(x, w, model_args, contact_args) -> (2 x 2)`` the ground force on each foot (rows foot 1, foot 2;
+the report's law, as :func:`bipedlab.continuous.contact.ground_forces`)."""
 N_MODEL_ARGS = len(DEFAULT_CONTINUOUS_PARAMS.model_args())
 N_CONTACT_ARGS = len(DEFAULT_CONTINUOUS_PARAMS.contact_args())
 
@@ -57,6 +59,10 @@ def _lambdified_model(smooth_eps: float | None):
         s, q, dq, model, legs, dlegs, contact_args = model_terms()
         return (q, dq, model, legs, dlegs, contact_args), list(symbolic_contact(smooth_eps).generalized)
 
+    def feet():
+        s, q, dq, model, legs, dlegs, contact_args = model_terms()
+        return (q, dq, model, legs, dlegs, contact_args), symbolic_contact(None).feet.tolist()
+
     def points():
         s, q, dq, model, legs, *_ = model_terms()
         return (q, model, legs), [list(symbolic_points("com")[n]) for n in POINT_NAMES]
@@ -67,6 +73,7 @@ def _lambdified_model(smooth_eps: float | None):
         "bias": lambdified("casadi_bias", bias, modules),
         "contact": lambdified(contact_name, contact, modules),
         "points": lambdified("casadi_points", points, modules),
+        "feet": lambdified("casadi_feet", feet, modules),
     }
 
 
@@ -89,6 +96,10 @@ def build_model_function(kind: str, smooth_eps: float | None):
     w = ca.SX.sym("w", NW)
     cargs_sym = ca.SX.sym("contact_args", N_CONTACT_ARGS)
     dq = [x[5 + i] for i in range(5)]
+    if kind == "forces":
+        rows = lam["feet"](q, dq, margs, [x[10], x[11]], [w[2], w[3]], [cargs_sym[i] for i in range(N_CONTACT_ARGS)])
+        return ca.Function("ground_forces_of_params", [x, w, margs_sym, cargs_sym], [ca.blockcat(rows)],
+                           ["x", "w", "model_args", "contact_args"], ["forces"])
     M = ca.blockcat(lam["M"](q, margs))
     bias = ca.vertcat(*lam["bias"](q, dq, margs))
     Qc = ca.vertcat(*lam["contact"](q, dq, margs, [x[10], x[11]], [w[2], w[3]],
@@ -168,6 +179,20 @@ def casadi_points(params: ContinuousParams | None = None):
     x = ca.SX.sym("x", NX)
     points = model_function("points")(x, ca.DM(p.model_args()))
     return ca.Function("continuous_points", [x], [points], ["x"], ["points"])
+
+
+@cache
+def casadi_ground_forces(params: ContinuousParams | None = None):
+    """CasADi Function ``forces(x[12], w[4]) -> (2 x 2)``: the ground force [N] on each foot, rows foot 1 and
+    foot 2, columns f_x, f_z (the report's law with the leg rates w[2:4]; the numbers of
+    :func:`bipedlab.continuous.contact.ground_forces`, evaluated without Python per sample: ``.map(n)``)."""
+    import casadi as ca
+
+    p = continuous_params(params)
+    x = ca.SX.sym("x", NX)
+    w = ca.SX.sym("w", NW)
+    forces = model_function("forces")(x, w, ca.DM(p.model_args()), ca.DM(p.contact_args()))
+    return ca.Function("ground_forces", [x, w], [forces], ["x", "w"], ["forces"])
 
 
 def dynamics_jacobian(x, w=None, params: ContinuousParams | None = None) -> np.ndarray:

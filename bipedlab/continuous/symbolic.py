@@ -41,8 +41,6 @@ import numpy as np
 import sympy as sp
 
 from bipedlab.lambdify_cache import cached_lambdify
-
-from bipedlab.three_link.dynamics import christoffel_coriolis
 from bipedlab.validation import choice
 
 POINT_NAMES = ("hip", "foot1", "foot2", "torso_tip", "mass1", "mass2", "mass3", "com")
@@ -150,6 +148,9 @@ def _lagrangian_terms(base: str):
 @cache
 def symbolic_model() -> SymbolicContinuousModel:
     """Derive T, V, M, C, G, B (eq. 37-43) in the centre-of-mass coordinates of eq. 30; cached (runs once)."""
+    # imported here: the hybrid model's module imports numba, which a process with a warm cache never needs
+    from bipedlab.three_link.dynamics import christoffel_coriolis
+
     s = symbols()
     q, dq = s.q, s.dq
     T, V = _lagrangian_terms("com")

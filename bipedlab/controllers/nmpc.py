@@ -42,7 +42,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from bipedlab.continuous.casadi_model import casadi_dynamics, casadi_points
+from bipedlab.continuous.casadi_model import casadi_dynamics, casadi_ground_forces, casadi_points
 from bipedlab.continuous.contact import ground_forces
 from bipedlab.continuous.numeric import forward_kinematics, mass_matrix, point_jacobian
 from bipedlab.continuous.params import ContinuousParams, continuous_params
@@ -58,8 +58,9 @@ PREDICTOR_CONTACT = dict(k=2000.0, d_x=2000.0, d_z=2.0e4, alpha=200.0, beta=200.
 """The softer contact constants of the WalkingNMPC predictor (the plant keeps the report's): a shallower
 exponential (beta = 200 1/m, so a foot at rest under half the weight sinks about 1 cm instead of 5.6 mm), smoother sigmoids and
 ten times less damping than the report's d_x, five times less than its d_z."""
-SOLVERS = ("ipopt", "fatrop")
-"""The NLP solvers the controllers accept (both ship with CasADi)."""
+SOLVERS = ("ipopt", "fatrop", "sqpmethod")
+"""The NLP solvers the controllers accept (all ship with CasADi); "sqpmethod" solves a QP (qrqp) per SQP
+iteration, and with ``max_iter=1`` is a real-time iteration (one QP per control interval)."""
 MAX_HORIZON = 100
 """Most intervals of the NMPC horizon (the NLP grows linearly with it; 16 walks)."""
 MAX_DEGREE = 4
@@ -213,8 +214,8 @@ class CollocationNMPC:
         rate = self.leg_rate if self.variable_legs else 0.0
         ubounds = [(0, -lim, lim), (1, -lim, lim), (2, -rate, rate), (3, -rate, rate)]
         xbounds = self._state_bounds()
-        # IPOPT takes the bounds as bounds on the variables; fatrop as stage-wise constraints
-        simple = self.solver == "ipopt"
+        # IPOPT and sqpmethod take the bounds as bounds on the variables; fatrop as stage-wise constraints
+        simple = self.solver != "fatrop"
         lbz, ubz = np.full(N * (nx + nu) + nx, -np.inf), np.full(N * (nx + nu) + nx, np.inf)
         if simple:
             for k in range(N):
@@ -258,10 +259,8 @@ class CollocationNMPC:
         self._lbg = np.concatenate([np.ravel(a) for a in lbg]).astype(float)
         self._ubg = np.concatenate([np.ravel(a) for a in ubg]).astype(float)
         nlp = {"x": z, "p": P, "f": J, "g": ca.vertcat(*g)}
-        if self.solver == "ipopt":
-            opts = {"ipopt": {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "acceptable_tol": 1e-2,
-                              "acceptable_iter": 3, "sb": "yes", "mu_strategy": "adaptive",
-                              "warm_start_init_point": "yes", "linear_solver": "mumps"}}
+        if self.solver != "fatrop":
+            opts = self.solver_options()
         else:
             npath = nx * d + len(ubounds)
             opts = {"structure_detection": "manual", "N": N, "nx": [nx] * (N + 1), "nu": [nu] * N + [0],
@@ -279,6 +278,16 @@ class CollocationNMPC:
             self._solver = ca.nlpsol("nmpc", self.solver, nlp, dict(opts, expand=True))
         self._nz, self._nu = z.shape[0], nu
         self._built = True
+
+    def solver_options(self) -> dict:
+        """The options of IPOPT or sqpmethod (not part of the compiled code: a subclass may change them)."""
+        if self.solver == "sqpmethod":
+            quiet = {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False}
+            return {"qpsol": "qrqp", "qpsol_options": quiet, "max_iter": self.max_iter, "print_header": False,
+                    "print_iteration": False, "print_status": False, "convexify_strategy": "regularize"}
+        return {"ipopt": {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "acceptable_tol": 1e-2,
+                          "acceptable_iter": 3, "sb": "yes", "mu_strategy": "adaptive",
+                          "warm_start_init_point": "yes", "linear_solver": "mumps"}}
 
     def build(self):
         """Build the NLP and its solver now (otherwise the first :meth:`solve` does); returns ``self``."""
@@ -606,6 +615,8 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     set_up = time.perf_counter()
     controller.build()  # one-time set-up, not counted in the loop factor: the solver, the plant
     plant = Plant(p, interval=controller.dt, samples=samples)
+    # the ground forces of an interval's samples in one call (a Python call per sample cost ~10 % of the loop)
+    interval_forces = casadi_ground_forces(p).map(samples)
     setup_seconds = time.perf_counter() - set_up
     ts, xs, ws, fs = [0.0], [x.copy()], [np.zeros(NW)], [ground_forces(x, p)]
     solve_times, iterations, converged = [], [], []
@@ -644,7 +655,8 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
         except IntegratorFailed as exc:
             status, message = "integrator failed", f"at t = {t0:.4g} s, {exc}"
             break
-        seg_f = np.array([ground_forces(xk, p, w[2:4]) for xk in seg])
+        seg_f = np.asarray(interval_forces(seg.T, np.tile(w[:, None], (1, samples)))).reshape(2, samples, 2)
+        seg_f = seg_f.transpose(1, 0, 2)  # (samples, foot, [f_x, f_z]), as ground_forces gives one sample
         seg_t = t0 + controller.dt * np.arange(1, samples + 1) / samples
         controller.observe(t0 + controller.dt, seg, seg_f)
         ts.extend(seg_t)
