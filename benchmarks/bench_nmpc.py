@@ -113,8 +113,9 @@ def real_time(args) -> dict:
     targets = [float(v) for v in args.targets.split(",")]
     print(machine_line())
     print(f"load average before: {load_now()}; simulated {args.duration:g} s per call, {args.repeats} repeat(s)")
-    for name, root in implementations.items():  # untimed: fills the caches (compiles the NLP when cold)
-        warm = child(root, "ready", targets[0], args.duration)
+    for name, root in implementations.items():  # untimed: fills the caches (compiles the NLP when cold,
+        warm = child(root, "ready", targets[0], args.duration)  # derives the numpy functions of the loop)
+        child(root, "call", targets[0], 0.05)
         print(f"warm-up {name} ({root}): ready in {warm['ready_s']:.2f} s, library was cached: "
               f"{warm['compiled_cached']}", flush=True)
     table = {"duration_s": args.duration, "targets_m_s": targets, "repeats": args.repeats,
@@ -153,7 +154,7 @@ def real_time(args) -> dict:
 
 LEVERS = {
     "walking, VM": dict(compiled=False),
-    "walking, compiled (IPOPT, default)": dict(),
+    "walking, compiled": dict(),  # the default: IPOPT, compiled
     "walking, IPOPT warm start tuned": "warm",
     "walking, sqpmethod + qrqp (RTI)": dict(solver="sqpmethod", max_iter=1),
     "walking, compiled, fatrop": dict(solver="fatrop"),
@@ -167,14 +168,15 @@ def _tuned_warm_start():
     """WalkingNMPC with IPOPT told that the start is close: small bound pushes and a small initial barrier."""
     from bipedlab.controllers import nmpc
 
-    class TunedWarmStart(nmpc.WalkingNMPC):
-        def solver_options(self):
-            opts = super().solver_options()
-            opts["ipopt"].update(warm_start_bound_push=1e-6, warm_start_slack_bound_push=1e-6,
-                                 warm_start_mult_bound_push=1e-6, mu_init=1e-4, mu_strategy="monotone")
-            return opts
+    def solver_options(self):
+        opts = nmpc.WalkingNMPC.solver_options(self)
+        opts["ipopt"].update(warm_start_bound_push=1e-6, warm_start_slack_bound_push=1e-6,
+                             warm_start_mult_bound_push=1e-6, mu_init=1e-4, mu_strategy="monotone")
+        return opts
 
-    return TunedWarmStart()
+    # named as the default's class: the options are not part of the compiled code, so it loads the same library
+    tuned = type("WalkingNMPC", (nmpc.WalkingNMPC,), {"solver_options": solver_options})
+    return tuned()
 
 
 def levers(args) -> dict:
@@ -196,9 +198,9 @@ def levers(args) -> dict:
     for _ in range(int(round(args.duration / 0.025))):
         x = plant.step(x, np.zeros(cm.NW))[-1]
     plant_factor = args.duration / (time.perf_counter() - start)
-    table = {"duration": args.duration, "plant_loop_factor": plant_factor, "runs": {}}
+    table = {"duration": args.duration, "plant_real_time_factor": plant_factor, "runs": {}}
     print(f"baseline: plant alone (CVODES, passive, 25 ms intervals): {plant_factor:.1f}x real time")
-    print(f"{'run':36s} {'build s':>7s} {'compile':>7s} {'med ms':>6s} {'p90 ms':>6s} {'p99 ms':>6s} {'miss':>4s} "
+    print(f"{'run':32s} {'build s':>7s} {'compile':>7s} {'med ms':>6s} {'p90 ms':>6s} {'p99 ms':>6s} {'miss':>4s} "
           f"{'unconv':>6s} {'iters':>5s} {'loop x':>6s} {'steps':>5s} {'fell':>5s} {'load':>5s}")
     for name, options in runs.items():
         if options == "report":
@@ -225,7 +227,7 @@ def levers(args) -> dict:
             "wall_clock_factor": r.wall_clock_factor, "steps": r.steps, "fell": r.fell, "fall_time": r.fall_time,
             "load_after": load_now()}
         table["runs"][name] = row
-        print(f"{name:36s} {build:7.1f} {compile_s:>7s} {row['median_solve_ms']:6.1f} {row['p90_solve_ms']:6.1f} "
+        print(f"{name:32s} {build:7.1f} {compile_s:>7s} {row['median_solve_ms']:6.1f} {row['p90_solve_ms']:6.1f} "
               f"{row['p99_solve_ms']:6.1f} {row['deadline_misses']:4d} {row['unconverged_applied']:6d} "
               f"{row['median_iterations']:5.0f} {r.loop_factor:6.3f} {r.steps:5d} {str(r.fell):>5s} "
               f"{row['load_after'][0]:5.2f}", flush=True)
