@@ -49,7 +49,7 @@ def test_gallery_slider_shows_each_precomputed_run(short_runs):
     first = panel.image.value
     panel.slider.value = 0.35
     assert panel.view.result is short_runs[0.35] and panel.image.value != first
-    assert "forward steps" in panel.view.text and "real-time factor" in panel.view.text
+    assert "forward steps" in panel.view.text and "whole call" in panel.view.text
     with pytest.raises(ValueError, match="runs"):
         npn.gallery_panel({})
 
