@@ -10,7 +10,8 @@ script starts, with a warm cache (an untimed first process per implementation fi
 * *call*: ``closed_loop(WalkingNMPC(v_target=v), duration)`` for v = 0.3, 0.4, 0.5 m/s, timed from before
   the constructor to the return. Per run: the **wall-clock factor** (simulated time / that wall time: what a
   student waits, the set-up included) and the **loop factor** (simulated time / wall time of the control
-  loop alone, as the result reports it); the solve time median, p90 and p99; the **deadline misses**
+  loop alone, as the result reports it), and the CPU seconds of the call (less sensitive to the load of a
+  shared machine than its wall time); the solve time median, p90 and p99; the **deadline misses**
   (solves longer than the control interval dt) and the **unconverged solves applied** (every solve's
   input is applied); forward steps and falls.
 
@@ -58,20 +59,21 @@ imported = time.perf_counter()
 mode, root, v, duration = sys.argv[1], sys.argv[2], float(sys.argv[3]), float(sys.argv[4])
 assert bipedlab.__file__.startswith(root), (bipedlab.__file__, root)
 from bipedlab.controllers import nmpc
-nmpc_imported = time.perf_counter()
+nmpc_imported, cpu_imported = time.perf_counter(), time.process_time()
 out = {"import_bipedlab_s": imported - started, "import_nmpc_s": nmpc_imported - imported}
 if mode == "ready":
     controller = nmpc.WalkingNMPC(v_target=v)
     controller.build()
     out["ready_s"] = time.perf_counter() - imported
+    out["ready_after_nmpc_import_cpu_s"] = time.process_time() - cpu_imported
     out["compiled_cached"] = None if controller.compile_info is None else controller.compile_info.cached
 else:
     controller = nmpc.WalkingNMPC(v_target=v)
     r = nmpc.closed_loop(controller, duration)
-    call = time.perf_counter() - nmpc_imported
+    call, call_cpu = time.perf_counter() - nmpc_imported, time.process_time() - cpu_imported
     st = 1000 * r.solve_times
     out.update(
-        simulated_s=float(r.t[-1]), call_s=call, wall_clock_factor=float(r.t[-1]) / call,
+        simulated_s=float(r.t[-1]), call_s=call, call_cpu_s=call_cpu, wall_clock_factor=float(r.t[-1]) / call,
         loop_factor=float(getattr(r, "loop_factor", None) or r.real_time_factor),
         reported_wall_clock_factor=getattr(r, "wall_clock_factor", None), dt_ms=1000 * controller.dt,
         solves=len(st), median_solve_ms=float(np.median(st)), p90_solve_ms=float(np.percentile(st, 90)),
@@ -120,7 +122,8 @@ def real_time(args) -> dict:
               f"{warm['compiled_cached']}", flush=True)
     table = {"duration_s": args.duration, "targets_m_s": targets, "repeats": args.repeats,
              "implementations": {k: str(v) for k, v in implementations.items()}, "ready": {}, "calls": {}}
-    print(f"{'impl':4s} {'v':>4s} {'load 1m':>7s} {'call s':>7s} {'wall x':>6s} {'loop x':>6s} {'med ms':>6s} "
+    # "outside s": the call's seconds outside the control loop (set-up and wrap-up): call s - simulated / loop x
+    print(f"{'impl':4s} {'v':>4s} {'load 1m':>7s} {'call s':>7s} {'cpu s':>6s} {'outside s':>9s} {'wall x':>6s} {'loop x':>6s} {'med ms':>6s} "
           f"{'p90 ms':>6s} {'p99 ms':>6s} {'miss':>5s} {'unconv':>6s} {'steps':>5s} {'fell':>5s}")
     for repeat in range(args.repeats):
         for name, root in implementations.items():
@@ -133,7 +136,8 @@ def real_time(args) -> dict:
             for name, root in implementations.items():
                 r = child(root, "call", v, args.duration)
                 table["calls"].setdefault(name, {}).setdefault(str(v), []).append(r)
-                print(f"{name:4s} {v:4.2f} {r['load_before'][0]:7.2f} {r['call_s']:7.1f} {r['wall_clock_factor']:6.3f} "
+                outside = r["call_s"] - r["simulated_s"] / r["loop_factor"]
+                print(f"{name:4s} {v:4.2f} {r['load_before'][0]:7.2f} {r['call_s']:7.1f} {r['call_cpu_s']:6.1f} {outside:9.1f} {r['wall_clock_factor']:6.3f} "
                       f"{r['loop_factor']:6.3f} {r['median_solve_ms']:6.1f} {r['p90_solve_ms']:6.1f} "
                       f"{r['p99_solve_ms']:6.1f} {r['deadline_misses']:5d} {r['unconverged_applied']:6d} "
                       f"{r['steps']:5d} {str(r['fell']):>5s}", flush=True)
