@@ -124,7 +124,8 @@ def real_time(args) -> dict:
              "implementations": {k: str(v) for k, v in implementations.items()}, "ready": {}, "calls": {}}
     # "outside s": the call's seconds outside the control loop (set-up and wrap-up): call s - simulated / loop x
     print(f"{'impl':4s} {'v':>4s} {'load 1m':>7s} {'call s':>7s} {'cpu s':>6s} {'outside s':>9s} {'wall x':>6s} "
-          f"{'loop x':>6s} {'med ms':>6s} {'p90 ms':>6s} {'p99 ms':>6s} {'miss':>5s} {'unconv':>6s} {'steps':>5s} {'fell':>5s}")
+          f"{'loop x':>6s} {'med ms':>6s} {'p90 ms':>6s} {'p99 ms':>6s} {'miss':>5s} {'unconv':>6s} {'steps':>5s} "
+          f"{'fell':>5s}")
     for repeat in range(args.repeats):
         for name, root in implementations.items():
             r = child(root, "ready", targets[0], args.duration)
@@ -139,8 +140,8 @@ def real_time(args) -> dict:
                 outside = r["call_s"] - r["simulated_s"] / r["loop_factor"]
                 print(f"{name:4s} {v:4.2f} {r['load_before'][0]:7.2f} {r['call_s']:7.1f} {r['call_cpu_s']:6.1f} "
                       f"{outside:9.1f} {r['wall_clock_factor']:6.3f} {r['loop_factor']:6.3f} "
-                      f"{r['median_solve_ms']:6.1f} {r['p90_solve_ms']:6.1f} {r['p99_solve_ms']:6.1f} {r['deadline_misses']:5d} {r['unconverged_applied']:6d} "
-                      f"{r['steps']:5d} {str(r['fell']):>5s}", flush=True)
+                      f"{r['median_solve_ms']:6.1f} {r['p90_solve_ms']:6.1f} {r['p99_solve_ms']:6.1f} "
+                      f"{r['deadline_misses']:5d} {r['unconverged_applied']:6d} {r['steps']:5d} {str(r['fell']):>5s}", flush=True)
     if "old" in implementations:
         print("new / old, same run (ratios of medians over the calls; > 1: the new one is faster):")
         for key in ("wall_clock_factor", "loop_factor"):

@@ -534,9 +534,9 @@ class ClosedLoopResult:
     control loop alone (solves, plant, bookkeeping; the one-time set-up excluded); ``setup_seconds`` is that
     set-up (the controller's build and the plant's integrator) [s]. ``flight_fraction``: fraction of
     samples with both feet up; ``mean_speed`` [m/s]: hip advance / duration; ``saturation``: fraction of
-    solves with a torque at its limit. ``status`` (one of :data:`CLOSED_LOOP_STATUSES`) says how the run ended and ``message`` in words: "completed", "fell",
-    "integrator failed" (CVODES's reason and the state; the samples stop before the failed interval) or
-    "wall budget".
+    solves with a torque at its limit. ``status`` (one of :data:`CLOSED_LOOP_STATUSES`) says how the run
+    ended and ``message`` in words: "completed", "fell", "integrator failed" (CVODES's reason and the state;
+    the samples stop before the failed interval) or "wall budget".
     """
 
     t: np.ndarray
