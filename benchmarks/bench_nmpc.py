@@ -141,7 +141,8 @@ def real_time(args) -> dict:
                 print(f"{name:4s} {v:4.2f} {r['load_before'][0]:7.2f} {r['call_s']:7.1f} {r['call_cpu_s']:6.1f} "
                       f"{outside:9.1f} {r['wall_clock_factor']:6.3f} {r['loop_factor']:6.3f} "
                       f"{r['median_solve_ms']:6.1f} {r['p90_solve_ms']:6.1f} {r['p99_solve_ms']:6.1f} "
-                      f"{r['deadline_misses']:5d} {r['unconverged_applied']:6d} {r['steps']:5d} {str(r['fell']):>5s}", flush=True)
+                      f"{r['deadline_misses']:5d} {r['unconverged_applied']:6d} {r['steps']:5d} {str(r['fell']):>5s}",
+                      flush=True)
     if "old" in implementations:
         print("new / old, same run (ratios of medians over the calls; > 1: the new one is faster):")
         for key in ("wall_clock_factor", "loop_factor"):
