@@ -43,7 +43,7 @@ from typing import NamedTuple
 import numpy as np
 
 from bipedlab.continuous.actuator import LEG_ACTUATOR, LegActuator, casadi_support_forces, leg_forces, leg_power
-from bipedlab.continuous.casadi_model import casadi_dynamics, casadi_points
+from bipedlab.continuous.casadi_model import casadi_dynamics, casadi_ground_forces, casadi_points
 from bipedlab.continuous.contact import ground_forces
 from bipedlab.continuous.numeric import forward_kinematics, mass_matrix, point_jacobian
 from bipedlab.continuous.params import COULOMB_PARAMS, ContinuousParams, continuous_params
@@ -62,8 +62,9 @@ PREDICTOR_CONTACT = dict(k=2000.0, d_x=2000.0, d_z=2.0e4, alpha=200.0, beta=200.
 exponential (beta = 200 1/m, so a foot at rest under half the weight sinks about 1 cm instead of 5.6 mm), smoother sigmoids and
 five times less damping than the report's d_x and d_z, and the corner of the friction cone rounded over 10 N
 instead of 0.5 N (the optimiser needs smooth derivatives; the smooth clip stays inside the cone)."""
-SOLVERS = ("ipopt", "fatrop")
-"""The NLP solvers the controllers accept (both ship with CasADi)."""
+SOLVERS = ("ipopt", "fatrop", "sqpmethod")
+"""The NLP solvers the controllers accept (all ship with CasADi); "sqpmethod" solves a QP (qrqp) per SQP
+iteration, and with ``max_iter=1`` is a real-time iteration (one QP per control interval)."""
 MAX_HORIZON = 100
 """Most intervals of the NMPC horizon (the NLP grows linearly with it; 16 walks)."""
 MAX_DEGREE = 4
@@ -241,8 +242,8 @@ class CollocationNMPC:
         extra = self._path_constraints(xk1, wk)
         extra_lo = [lo for _, lo, _ in extra]
         extra_hi = [hi for _, _, hi in extra]
-        # IPOPT takes the bounds as bounds on the variables; fatrop as stage-wise constraints
-        simple = self.solver == "ipopt"
+        # IPOPT and sqpmethod take the bounds as bounds on the variables; fatrop as stage-wise constraints
+        simple = self.solver != "fatrop"
         lbz, ubz = np.full(N * (nx + nu) + nx, -np.inf), np.full(N * (nx + nu) + nx, np.inf)
         if simple:
             for k in range(N):
@@ -288,10 +289,8 @@ class CollocationNMPC:
         self._lbg = np.concatenate([np.ravel(a) for a in lbg]).astype(float)
         self._ubg = np.concatenate([np.ravel(a) for a in ubg]).astype(float)
         nlp = {"x": z, "p": P, "f": J, "g": ca.vertcat(*g)}
-        if self.solver == "ipopt":
-            opts = {"ipopt": {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "acceptable_tol": 1e-2,
-                              "acceptable_iter": 3, "sb": "yes", "mu_strategy": "adaptive",
-                              "warm_start_init_point": "yes", "linear_solver": "mumps"}}
+        if self.solver != "fatrop":
+            opts = self.solver_options()
         else:
             npath = nx * d + len(ubounds) + len(extra)
             opts = {"structure_detection": "manual", "N": N, "nx": [nx] * (N + 1), "nu": [nu] * N + [0],
@@ -303,13 +302,22 @@ class CollocationNMPC:
         if self.compiled:
             from bipedlab.controllers.casadi_compile import compiled_nlpsol
 
-            plain = ca.nlpsol("nmpc_codegen", self.solver, nlp, dict(opts))
             tag = f"nmpc_{type(self).__name__.lower()}_{self.solver}"
-            self._solver, self.compile_info = compiled_nlpsol("nmpc", self.solver, plain, opts, tag=tag)
+            self._solver, self.compile_info = compiled_nlpsol("nmpc", self.solver, nlp, opts, tag=tag)
         if self._solver is None:
             self._solver = ca.nlpsol("nmpc", self.solver, nlp, dict(opts, expand=True))
         self._nz, self._nu = z.shape[0], nu
         self._built = True
+
+    def solver_options(self) -> dict:
+        """The options of IPOPT or sqpmethod (not part of the compiled code: a subclass may change them)."""
+        if self.solver == "sqpmethod":
+            quiet = {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False}
+            return {"qpsol": "qrqp", "qpsol_options": quiet, "max_iter": self.max_iter, "print_header": False,
+                    "print_iteration": False, "print_status": False, "convexify_strategy": "regularize"}
+        return {"ipopt": {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "acceptable_tol": 1e-2,
+                          "acceptable_iter": 3, "sb": "yes", "mu_strategy": "adaptive",
+                          "warm_start_init_point": "yes", "linear_solver": "mumps"}}
 
     def build(self):
         """Build the NLP and its solver now (otherwise the first :meth:`solve` does); returns ``self``."""
@@ -667,12 +675,15 @@ class ClosedLoopResult:
     ``touchdowns``: :class:`bipedlab.continuous.touchdown.Touchdown` (time [s], foot index 0/1, foot x [m])
     in order; ``steps``: the touchdowns of the other
     foot ahead of the previous touchdown (forward steps); ``fell``: the fall rule fired; ``solve_times`` [s],
-    ``iterations``, ``converged``: per solve; ``real_time_factor``: simulated time / wall time of the whole
-    loop (solves, plant, bookkeeping; the one-time building of the solver and the plant integrator
-    excluded); ``flight_fraction``: fraction of samples with both feet up; ``mean_speed`` [m/s]: hip
-    advance / duration; ``saturation``: fraction of solves with a torque at its limit. ``status`` (one of
-    :data:`CLOSED_LOOP_STATUSES`) says how the run ended and ``message`` in words: "completed", "fell",
-    "integrator failed" (CVODES's reason and the state; the samples stop before the failed interval) or
+    ``iterations``, ``converged``: per solve. Two real-time figures: ``wall_clock_factor``, simulated time /
+    wall time of the whole :func:`closed_loop` call from entry to return (building the solver and the plant
+    integrator included: what a student waits for), and ``loop_factor``, simulated time / wall time of the
+    control loop alone (solves, plant, bookkeeping; the one-time set-up excluded); ``setup_seconds`` is that
+    set-up (the controller's build and the plant's integrator) [s]. ``flight_fraction``: fraction of
+    samples where no foot carries 5 % of the weight (:func:`bipedlab.continuous.touchdown.flight_samples`); ``mean_speed`` [m/s]: hip advance / duration; ``saturation``: fraction of
+    solves with a torque at its limit. ``status`` (one of :data:`CLOSED_LOOP_STATUSES`) says how the run
+    ended and ``message`` in words: "completed", "fell", "integrator failed" (CVODES's reason and the state;
+    the samples stop before the failed interval) or
     "wall budget"; "slipped" when the run completed but a foot slipped (the slip rule,
     :func:`bipedlab.continuous.plant.slip_time`; a slip does not end the run).
 
@@ -694,7 +705,9 @@ class ClosedLoopResult:
     solve_times: np.ndarray
     iterations: np.ndarray
     converged: np.ndarray
-    real_time_factor: float
+    wall_clock_factor: float
+    loop_factor: float
+    setup_seconds: float
     flight_fraction: float
     mean_speed: float
     saturation: float
@@ -745,6 +758,7 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     Budgets: the samples must fit in memory, and the loop stops after ``wall_budget`` seconds of wall time
     (status "wall budget"); a CVODES failure of the plant ends it with status "integrator failed".
     """
+    entered = time.perf_counter()  # the wall-clock factor counts everything from here to the return
     instance(controller, "controller", (ReportNMPC, WalkingNMPC))
     plan_first = boolean(plan_first, "plan_first")
     duration = real_number(duration, "duration", above=0.0, unit="s")
@@ -765,10 +779,14 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     x = controller.default_x0() if x0 is None else full_state(x0, p, "x0")
     check_start(x, p)
     controller.reset()
-    controller.build()  # one-time set-up, not counted in the real-time factor: the solver, the plant
+    set_up = time.perf_counter()
+    controller.build()  # one-time set-up, not counted in the loop factor: the solver, the plant
     if plan_first:  # the robot stands at rest until its first plan has converged (no deadline before t = 0)
         controller.plan_before_start(0.0, x)
     plant = Plant(p, interval=controller.dt, samples=samples, actuator=getattr(controller, "actuator", None))
+    # the ground forces of an interval's samples in one call (a Python call per sample cost ~10 % of the loop)
+    interval_forces = casadi_ground_forces(p).map(samples)
+    setup_seconds = time.perf_counter() - set_up
     ts, xs, ws, fs, rs = [0.0], [x.copy()], [np.zeros(NW)], [ground_forces(x, p)], [np.zeros(2)]
     solve_times, iterations, converged = [], [], []
     fell, fall_time = False, None
@@ -818,7 +836,9 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
             status, message = "integrator failed", f"at t = {t0:.4g} s, {exc}"
             break
         seg_rates = plant.applied_leg_rates(seg, w)  # the commanded rates, or a yielding leg's
-        seg_f = np.array([ground_forces(xk, p, r) for xk, r in zip(seg, seg_rates)])
+        seg_inputs = np.vstack((np.tile(w[:2, None], (1, samples)), np.asarray(seg_rates, dtype=float).T))
+        seg_f = np.asarray(interval_forces(seg.T, seg_inputs)).reshape(2, samples, 2)
+        seg_f = seg_f.transpose(1, 0, 2)  # (samples, foot, [f_x, f_z]), as ground_forces gives one sample
         seg_t = t0 + controller.dt * np.arange(1, samples + 1) / samples
         controller.observe(t0 + controller.dt, seg, seg_f)
         ts.extend(seg_t)
@@ -858,11 +878,13 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     mgd = p.weight * advance
     cot = CostOfTransport(hip=float(np.sum(hip_power * sample) / mgd) if advance > 0 else float("inf"),
                           leg=leg_energy / mgd if advance > 0 else float("inf"), distance=float(advance))
+    whole = time.perf_counter() - entered
     return ClosedLoopResult(
         t=t, x=X, w=np.array(ws), forces=F, touchdowns=footfalls.touchdowns, steps=footfalls.steps, fell=fell,
         fall_time=fall_time,
         solve_times=np.array(solve_times), iterations=np.array(iterations), converged=np.array(converged),
-        real_time_factor=float(t[-1] / wall) if wall > 0 else float("inf"),
+        wall_clock_factor=float(t[-1] / whole), loop_factor=float(t[-1] / wall) if wall > 0 else float("inf"),
+        setup_seconds=setup_seconds,
         flight_fraction=footfalls.flight_fraction,
         mean_speed=float((hip1 - hip0) / t[-1]) if t[-1] > 0 else 0.0,
         saturation=saturated / max(len(solve_times), 1), params=p, status=status, message=message,
