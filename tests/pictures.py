@@ -6,17 +6,12 @@ import io
 
 import numpy as np
 
+from bipedlab.widgets.rendering import full_draw
+
 
 def full_redraw_pixels(figure) -> np.ndarray:
     """The figure drawn from scratch by matplotlib, every artist included: its Agg buffer as RGB."""
-    animated = [a for a in figure.findobj() if a.get_animated()]
-    for artist in animated:
-        artist.set_animated(False)
-    try:
-        figure.canvas.draw()
-    finally:
-        for artist in animated:
-            artist.set_animated(True)
+    full_draw(figure)
     return np.asarray(figure.canvas.buffer_rgba())[..., :3].astype(int)
 
 

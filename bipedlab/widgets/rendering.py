@@ -203,8 +203,8 @@ class IndexedPNG:
         return _png(width, height, 3, compressor.compress(scanlines) + compressor.flush(), self._palette_rgb.tobytes())
 
 
-def png_bytes(figure) -> bytes:
-    """Fully draw ``figure`` on its Agg canvas, its animated (blitted) artists included, and encode it as PNG."""
+def full_draw(figure) -> None:
+    """Draw ``figure`` from scratch on its Agg canvas, its animated (blitted) artists included."""
     animated = [a for a in figure.findobj() if a.get_animated()]
     for artist in animated:
         artist.set_animated(False)
@@ -213,6 +213,11 @@ def png_bytes(figure) -> bytes:
     finally:
         for artist in animated:
             artist.set_animated(True)
+
+
+def png_bytes(figure) -> bytes:
+    """Fully draw ``figure`` (:func:`full_draw`) and encode it as PNG."""
+    full_draw(figure)
     return encode_png(figure)
 
 
