@@ -45,13 +45,22 @@ def lever_options() -> dict:
             "actuator_delay": {"actuator": robot["actuator"], "delay": True}}
 
 
+def finite_or_none(value):
+    """A figure as JSON can hold it: a non-finite float (the CoT of a run that did not advance is inf, the
+    friction ratio of a run without a loaded foot nan) becomes None, which the stored file's strict JSON
+    (:func:`bipedlab.course.results.write_result`, allow_nan=False) accepts."""
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
+
+
 def summary(r: nmpc.ClosedLoopResult) -> dict:
     """The figures of one closed-loop run that the notebook states (JSON-ready)."""
     points = r.points()
     regularity = gait_regularity(r.touchdowns, skip=3)
     settled = r.t > SETTLED_AFTER
     feet = [points["foot1"][:, 1], points["foot2"][:, 1]]
-    return {
+    figures = {
         "duration_s": float(r.t[-1]), "steps": int(r.steps), "fell": bool(r.fell), "fall_time_s": r.fall_time,
         "mean_speed_m_s": r.mean_speed, "hip_advance_m": r.mean_speed * float(r.t[-1]),
         "flight_fraction": r.flight_fraction, "saturated_percent": 100 * r.saturation,
@@ -71,6 +80,7 @@ def summary(r: nmpc.ClosedLoopResult) -> dict:
         "step_length_change": regularity.length_change, "step_duration_change": regularity.duration_change,
         "period_one": regularity.period_one,
     }
+    return {name: finite_or_none(value) for name, value in figures.items()}
 
 
 def main() -> None:
