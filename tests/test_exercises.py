@@ -101,6 +101,7 @@ PREDICTIONS = {
     "06.sample_period": "delays the feedback",
     "06.push_friction": "the foot would slip",
     "07.ground_step_limit_factors": "dying out on the damper",
+    "07.first_gait_on_coulomb_floor": "however light the load",
 }
 """The exercises that ask for a prediction, judged by a simulation (or the model) at check time, and the
 words of the physics their feedback explains."""
@@ -124,6 +125,7 @@ def test_predictions_name_the_typical_mistake():
     assert "slip" in evaluate("06.push_friction", "no").message
     assert "spring" in evaluate("07.ground_step_limit_factors", [2**-0.5, 2**-0.5]).message
     assert "swapped" in evaluate("07.ground_step_limit_factors", [0.53, 1.0]).message
+    assert "times what mu = 0.8 allows" in evaluate("07.first_gait_on_coulomb_floor", "walks").message
 
 
 def test_choice_predictions_ignore_case_and_spaces_but_not_other_words():

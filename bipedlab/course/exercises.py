@@ -1076,4 +1076,73 @@ def _ground_step_limit_factors(answer):
     return f"correct: {measured}. {why}"
 
 
+FLOOR_OUTCOMES = ("walks", "falls")
+"""The answers of "07.first_gait_on_coulomb_floor": it walks on for the whole run, or it falls within it."""
+
+
+class GaitOnFloor(NamedTuple):
+    """The first walking formulation (``WalkingNMPC(v_target=...)``) on the report's floor and on a Coulomb floor,
+    from the stored lever runs of ``benchmarks/nmpc_closed_loop_runs.py --levers`` (docs/results/nmpc_runs.json)."""
+
+    need: float  # the largest |f_x| / f_z a loaded foot drew from the report's floor [-]
+    mu: float  # the Coulomb floor's friction coefficient, from the package's COULOMB_PARAMS [-]
+    speed: float  # the target speed of the runs [m/s]
+    first_steps: int  # forward steps on the report's floor
+    duration: float  # how long the run on the report's floor lasted (the duration asked; it completed) [s]
+    outcome: str  # what the run on the Coulomb floor did: one of FLOOR_OUTCOMES
+    end: float  # when the run on the Coulomb floor ended [s]
+    steps: int  # its forward steps
+    slip_time: float | None  # when the slip rule fired on the Coulomb floor [s], None if it did not
+    flight_fraction: float  # its fraction of samples with no foot loaded [-]
+    first_flight_fraction: float  # the same on the report's floor [-]
+    converged: float  # its percentage of converged solves [%]
+
+
+@functools.cache
+def _first_gait_on_coulomb_floor() -> GaitOnFloor:
+    """The two stored lever runs "first" (the report's floor) and "coulomb" (the same controller, the plant on
+    COULOMB_PARAMS), read at check time; mu from the package. The outcome: "falls" when the fall rule or the
+    slip rule fired on the Coulomb floor."""
+    from bipedlab.continuous.params import COULOMB_PARAMS
+    from bipedlab.course.results import load_result
+
+    stored = load_result("nmpc_runs").results
+    first, coulomb = stored["levers"]["first"], stored["levers"]["coulomb"]
+    return GaitOnFloor(need=first["peak_friction_ratio"], mu=COULOMB_PARAMS.friction_coefficient,
+                       speed=stored["levers_at_m_s"], first_steps=first["steps"], duration=first["duration_s"],
+                       outcome="falls" if coulomb["fell"] or coulomb["slipped"] else "walks",
+                       end=coulomb["duration_s"], steps=coulomb["steps"], slip_time=coulomb["slip_time_s"],
+                       flight_fraction=coulomb["flight_fraction"], first_flight_fraction=first["flight_fraction"],
+                       converged=coulomb["converged_percent"])
+
+
+@_exercise(
+    "07.first_gait_on_coulomb_floor",
+    "Predict before you look at the lever table: the first walking NMPC (WalkingNMPC(v_target=0.4), 15 s from "
+    "standing) walks on the report's floor. Put its plant on a floor with Coulomb friction, mu = 0.8, the "
+    "controller unchanged (its predictor still assumes the report's floor). Does the robot walk on for the "
+    "15 s, or fall (or slip) within them? \"walks\" or \"falls\".",
+    "Compare the peak |f_x| / f_z its stance feet drew from the report's floor with mu: can a floor with mu = 0.8 "
+    "give that? And can the controller know, when its model of the floor has no cone?",
+)
+def _first_gait_on_coulomb_floor_judge(answer):
+    got = _choice(answer, FLOOR_OUTCOMES)
+    g = _first_gait_on_coulomb_floor()
+    slip = f"the slip rule fired at {g.slip_time:.2f} s" if g.slip_time is not None else \
+        "the slip rule, which watches loaded feet only, never fired"
+    measured = (f"on the report's floor its loaded feet drew |f_x| / f_z up to {g.need:.2f}, {g.need / g.mu:.1f} "
+                f"times what mu = {g.mu} allows, in {g.first_steps} forward steps over {g.duration:.0f} s; on the "
+                f"Coulomb floor (stored run, {g.speed} m/s) it made {g.steps} forward steps and the run ended at "
+                f"{g.end:.2f} s ({'a fall' if g.outcome == 'falls' else 'completed'}; {slip}); no foot was loaded in "
+                f"{100 * g.flight_fraction:.0f} % of the samples (on the report's floor "
+                f"{100 * g.first_flight_fraction:.0f} %) and {g.converged:.0f} % of its solves converged")
+    why = ("The report's floor is a horizontal damper: it gives any horizontal force, however light the load on the "
+           "foot, so the gait was planned and walked with forces no real floor can give. On the Coulomb floor the "
+           "force is capped at mu f_z, and the controller's predictor, which has no cone, keeps planning with forces "
+           "the floor refuses: its predictions are wrong at every touchdown and push-off.")
+    if got != g.outcome:
+        raise _Wrong(f"{got!r} is not what the stored runs show: {measured}. {why}")
+    return f"correct: it {g.outcome}: {measured}. {why}"
+
+
 __all__ = ["Exercise", "Feedback", "check", "evaluate", "exercises"]

@@ -228,6 +228,7 @@ REFERENCE = {
     "07.contact_force": contact_force,
     "07.rk4_step_limit": rk4_step_limit,
     "07.ground_step_limit_factors": [1.0, 0.5],  # the damper sets the fastest rate, lambda ~ -d_z / m
+    "07.first_gait_on_coulomb_floor": "falls",  # it drew |f_x| / f_z = 3.2 from the report's floor, mu = 0.8
 }
 """The right answer per exercise; a zero-argument function stands for the value it computes."""
 
@@ -256,5 +257,6 @@ WRONG = {
     "07.contact_force": [contact_force_unsaturated, contact_force_two_sided],
     "07.ground_step_limit_factors": [[1 / math.sqrt(2), 1 / math.sqrt(2)], [0.5, 1.0], [1.0, 1.0], [0.5, 0.25]],
     "07.rk4_step_limit": [euler_step_limit, 1.0 / 7696.0],
+    "07.first_gait_on_coulomb_floor": ["walks", "slips", 0.8],
 }
 """Typical wrong answers per exercise (each must be judged wrong)."""
