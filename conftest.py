@@ -29,6 +29,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.browser import support
+
 os.environ.setdefault("BIPEDLAB_FAST", "1")
 os.environ.setdefault("MPLBACKEND", "Agg")
 
@@ -204,6 +206,10 @@ def pytest_collection_modifyitems(session, config, items):
 
 
 def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    if support.PANEL_REPORTS:
+        terminalreporter.section("panels in the browser (tests/browser/test_jupyterlab.py)")
+        for report in support.PANEL_REPORTS:
+            terminalreporter.write_line(report)
     runs = config.stash[RUNNER].runs
     if not runs:
         return

@@ -40,3 +40,8 @@ def require_browser() -> str:
             pytest.fail(reason + " -- CI=true, so this is an error (.ci/run installs both)")
         pytest.skip(reason)
     return chromium
+
+
+PANEL_REPORTS: list[str] = []
+"""What each panel test measured (latencies, drag counts), one block per panel: conftest.py prints them in
+pytest's terminal summary, so CI's log shows the figures even when every test passes."""

@@ -596,8 +596,10 @@ def move_slider_and_check(page, lab, artifacts, *, notebook: str, panel_cell: st
         if drag is not None:
             lines.append(f"a drag of {drag_px:g} px in {drag.moves} moves: {drag.pictures_while_dragging} new pictures "
                          f"while the button was down, {drag.pictures_after_release} after its release")
-        print(f"\n{notebook}: {label} {value_before} -> {value_after} in {len(keys)} key presses, load average "
-              f"{os.getloadavg()[0]:.2f}\n  " + "\n  ".join(lines))
+        report = (f"{notebook}: {label} {value_before} -> {value_after} in {len(keys)} key presses, load average "
+                  f"{os.getloadavg()[0]:.2f}\n  " + "\n  ".join(lines))
+        print("\n" + report)
+        support.PANEL_REPORTS.append(report)
         return {"value": (value_before, value_after), "text": (text_before, text_after), "changed": fraction,
                 "drag": drag}
 
