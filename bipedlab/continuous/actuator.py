@@ -105,8 +105,9 @@ def casadi_support_forces(params: ContinuousParams | None = None, smooth_eps: fl
     import casadi as ca
 
     p = continuous_params(params)
-    modules = [{"sin": ca.sin, "cos": ca.cos, "exp": ca.exp, "tanh": ca.tanh, "sqrt": ca.sqrt, "Abs": ca.fabs},
-               "math"]
+    from bipedlab.continuous.casadi_model import casadi_modules
+
+    modules = casadi_modules()
 
     def build():
         s = symbols()

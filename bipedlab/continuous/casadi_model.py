@@ -31,17 +31,21 @@ N_MODEL_ARGS = len(DEFAULT_CONTINUOUS_PARAMS.model_args())
 N_CONTACT_ARGS = len(DEFAULT_CONTINUOUS_PARAMS.contact_args())
 
 
-def _lambdified_model(smooth_eps: float | None):
-    """The sympy model lambdified for CasADi symbols (its generated code cached by the lambdify cache)."""
+def casadi_modules() -> list:
+    """The namespace lambdify prints the sympy model against for CasADi symbols (every CasADi back-end uses it).
+    Abs is named explicitly: the builtin abs() that lambdify prints fails on an SX in CasADi 3.6.0 (no __abs__)."""
     import casadi as ca
 
+    return [{"sin": ca.sin, "cos": ca.cos, "exp": ca.exp, "tanh": ca.tanh, "sqrt": ca.sqrt, "Abs": ca.fabs}, "math"]
+
+
+def _lambdified_model(smooth_eps: float | None):
+    """The sympy model lambdified for CasADi symbols (its generated code cached by the lambdify cache)."""
     from bipedlab.continuous.contact import symbolic_contact
     from bipedlab.continuous.symbolic import POINT_NAMES, lambdified, symbolic_model, symbolic_points, symbols
 
-    # Abs named explicitly: the builtin abs() that lambdify prints fails on an SX in CasADi 3.6.0 (no __abs__)
     # each expression is derived inside its build function: only when the lambdify cache has no entry
-    modules = [{"sin": ca.sin, "cos": ca.cos, "exp": ca.exp, "tanh": ca.tanh, "sqrt": ca.sqrt, "Abs": ca.fabs},
-               "math"]
+    modules = casadi_modules()
 
     def model_terms():
         sym = symbols()
