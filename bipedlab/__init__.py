@@ -3,7 +3,7 @@ make it walk. See the notebooks in ``notebooks/``; the public API is listed in `
 
 # The public names are imported on first use (PEP 562), so a script that only walks never imports the
 # optimisers, the NMPC, sympy or matplotlib.
-import importlib
+from bipedlab.lazy_exports import lazy_exports
 
 _EXPORTS = {
     "params": ["BipedParams"],
@@ -34,26 +34,6 @@ _EXPORTS = {
 }
 """module (relative to bipedlab) -> the public names it provides."""
 
-_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
-
 __version__ = "0.1.0"
 
-__all__ = sorted(_MODULE_OF)
-
-
-def __getattr__(name: str):
-    module = _MODULE_OF.get(name)
-    if module is not None:
-        value = getattr(importlib.import_module(f".{module}", __name__), name)
-        globals()[name] = value
-        return value
-    try:  # a subpackage, e.g. bipedlab.three_link, reached as an attribute
-        return importlib.import_module(f".{name}", __name__)
-    except ModuleNotFoundError as error:
-        if error.name != f"{__name__}.{name}":
-            raise
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_MODULE_OF))
+__getattr__, __dir__, __all__ = lazy_exports(__name__, _EXPORTS, globals(), subpackages=True)

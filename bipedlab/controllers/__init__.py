@@ -7,7 +7,7 @@ The names are imported on first use (PEP 562): the compiled laws import numba, w
 (:mod:`bipedlab.controllers.nmpc`, on the continuous model) never needs, and a script that walks the PD
 gait never needs the VMC.
 """
-import importlib
+from bipedlab.lazy_exports import lazy_exports
 
 _EXPORTS = {
     "base": ["Controller", "LAW_SIGNATURE", "compiled_law", "compiled_law_of", "is_compiled_law", "passive_law"],
@@ -16,20 +16,4 @@ _EXPORTS = {
 }
 """module (relative to bipedlab.controllers) -> the public names it provides."""
 
-_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
-
-
-def __getattr__(name: str):
-    module = _MODULE_OF.get(name)
-    if module is not None:
-        value = getattr(importlib.import_module(f".{module}", __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_MODULE_OF))
-
-
-__all__ = sorted(_MODULE_OF)
+__getattr__, __dir__, __all__ = lazy_exports(__name__, _EXPORTS, globals())
