@@ -13,9 +13,10 @@ counts |P_leg| (:func:`leg_power`), the convention of the hip motors' E = integr
 :mod:`bipedlab.analysis.energetics` (a leg that yields under load spends energy too; nothing is recovered).
 
 :data:`LEG_ACTUATOR`: a Festo EPCO-40 electric cylinder (stepper motor on a ball screw of 12.7 mm lead). Its
-data sheet gives a maximum feed force of 650 N and a maximum speed of 1.2 m/s. On this robot (31 kg, a weight
+catalogue figures, as recalled (not checked against the data sheet here: verify before relying on them), are
+a maximum feed force of 650 N and a maximum speed of 1.2 m/s. On this robot (31 kg, a weight
 m g = 304 N, :mod:`bipedlab.params`) 650 N is 2.1 body weights, so one leg can carry the robot and the peak
-loads of walking; we take the force limit at the data sheet's 650 N and the rate limit at 1.0 m/s (below
+loads of walking; we take the force limit at those 650 N and the rate limit at 1.0 m/s (below
 the 1.2 m/s, since a screw drive slows under load). Nothing is scaled: the robot's mass is the report's, and
 a cylinder of this size is what a robot of that mass would carry per leg.
 """
@@ -46,7 +47,7 @@ class LegActuator:
 
     force_limit: float = 650.0
     rate_limit: float = 1.0
-    name: str = "Festo EPCO-40, ball screw 12.7 mm lead (data sheet: 650 N, 1.2 m/s)"
+    name: str = "Festo EPCO-40, ball screw 12.7 mm lead (catalogue, as recalled: 650 N, 1.2 m/s)"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "force_limit", real_number(self.force_limit, "LegActuator.force_limit",
