@@ -100,6 +100,12 @@ class ContinuousParams:
         """m g [N], the load the feet carry at rest."""
         return self.total_mass * self.biped.g
 
+    @property
+    def coulomb_limit(self) -> float | None:
+        """mu of the floor's friction cone |f_x| <= mu f_z, or None when the floor has no Coulomb limit (the
+        report's damper, ``friction="report"``)."""
+        return self.friction_coefficient if self.friction == "coulomb" else None
+
     def model_args(self) -> tuple[float, ...]:
         """(m1, m2, m3, l1, l2, l3, g, I1, I2, I3): the argument order of the generated functions."""
         return self.biped.as_tuple() + self.inertias

@@ -7,6 +7,7 @@ force exceeds FOOT_DOWN_FRACTION of the weight; it is *lifted* once it has been 
 a lifted foot that becomes loaded, at or below that height, *touches down* (and is no longer lifted).
 A sample is *flight* when no foot is loaded (walking has none: some foot carries at least 5 % of the weight
 at every sample). :func:`gait_regularity` measures how alike the steps of a run are (period-1 or not).
+:func:`friction_cone_use` says where each loaded foot's force lies against the floor's friction cone.
 """
 from __future__ import annotations
 
@@ -33,6 +34,66 @@ def loaded_feet(forces: np.ndarray, params: ContinuousParams) -> np.ndarray:
 def flight_samples(forces: np.ndarray, params: ContinuousParams) -> np.ndarray:
     """(...,) bool from ground forces (..., 2, 2): no foot is loaded (:func:`loaded_feet`), a flight phase."""
     return ~np.any(loaded_feet(forces, params), axis=-1)
+
+
+CONE_EDGE_FRACTION = 0.01
+"""A loaded foot's force is *at the edge* of the friction cone when |f_x| / f_z is within this fraction of mu
+below mu: the foot slides, or is about to (the Coulomb plant's smooth clip reaches mu N only asymptotically)."""
+CONE_ROUND_OFF = 1e-9
+"""Relative round-off allowed above mu before a force counts as *outside* the cone (the Coulomb plant's clip
+never leaves the cone in exact arithmetic; its floating-point value may exceed mu f_z by a few ulps)."""
+
+
+class FrictionConeUse(NamedTuple):
+    """Where each loaded foot's ground force lies relative to the friction cone |f_x| <= mu f_z, per sample
+    and foot (arrays of shape (..., 2)): ``loaded`` (:func:`loaded_feet`), ``ratio`` |f_x| / f_z (NaN where
+    not loaded), and the three exclusive classes of a loaded foot, ``inside``, ``at_edge`` (within
+    CONE_EDGE_FRACTION of mu) and ``outside`` (above mu: a *slip demand*, more than the floor can give).
+    ``friction_coefficient``: the mu compared with; None when there is no cone (then all three are False)."""
+
+    friction_coefficient: float | None
+    loaded: np.ndarray
+    ratio: np.ndarray
+    inside: np.ndarray
+    at_edge: np.ndarray
+    outside: np.ndarray
+
+    @property
+    def outside_samples(self) -> int:
+        """Samples where some foot's force lies outside the cone."""
+        return int(np.count_nonzero(np.any(self.outside, axis=-1)))
+
+    @property
+    def edge_samples(self) -> int:
+        """Samples where some foot's force is at the cone's edge (and none outside it)."""
+        return int(np.count_nonzero(np.any(self.at_edge, axis=-1) & ~np.any(self.outside, axis=-1)))
+
+    @property
+    def loaded_samples(self) -> int:
+        """Samples where some foot is loaded (the samples the cone is compared on)."""
+        return int(np.count_nonzero(np.any(self.loaded, axis=-1)))
+
+
+def friction_cone_use(forces, params: ContinuousParams, friction_coefficient: float | None = None
+                      ) -> FrictionConeUse:
+    """:class:`FrictionConeUse` of ground forces (..., 2, 2) [N]. The cone is the floor's
+    (``params.coulomb_limit``) unless ``friction_coefficient`` gives one to compare with (for example a real
+    floor's mu = 0.8 against a run on the report's floor, which has none)."""
+    forces = np.asarray(forces, dtype=float)
+    if forces.ndim < 2 or forces.shape[-2:] != (2, 2):
+        raise ValueError(f"forces must have shape (..., 2, 2) (foot, [f_x, f_z]), got {forces.shape}")
+    mu = params.coulomb_limit if friction_coefficient is None else real_number(
+        friction_coefficient, "friction_coefficient", above=0.0, high=10.0)
+    loaded = loaded_feet(forces, params)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(loaded, np.abs(forces[..., 0]) / forces[..., 1], np.nan)
+    if mu is None:
+        none = np.zeros(loaded.shape, dtype=bool)
+        return FrictionConeUse(None, loaded, ratio, none, none.copy(), none.copy())
+    outside = loaded & (ratio > mu * (1.0 + CONE_ROUND_OFF))
+    at_edge = loaded & ~outside & (ratio >= mu * (1.0 - CONE_EDGE_FRACTION))
+    inside = loaded & ~outside & ~at_edge
+    return FrictionConeUse(float(mu), loaded, ratio, inside, at_edge, outside)
 
 
 class FootEvent(NamedTuple):

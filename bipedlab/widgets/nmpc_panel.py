@@ -9,6 +9,9 @@
 * :func:`animate_run`: a matplotlib animation of a run (an NMPC closed loop or a simulation of the
   continuous model) that follows the hip, with the legs coloured by identity (leg 1 / leg 2, as in
   :mod:`bipedlab.viz`) and a marker on every loaded (stance) foot; ``to_jshtml()`` plays it in a notebook.
+  With ``contact_forces=True`` (:func:`animate_contact` for a run) it draws the ground forces as arrows and
+  the friction cone (:class:`bipedlab.continuous.drawing.ContactArtists`; the static strip of the same
+  picture is :func:`bipedlab.continuous.drawing.contact_strip`).
 
 As in the other panels (:mod:`bipedlab.widgets.rendering`), each figure is made once on an Agg canvas; an
 update moves its artists and blits them over the cached axes, and the picture is sent as a PNG.
@@ -22,11 +25,13 @@ from dataclasses import dataclass
 import ipywidgets as widgets
 import numpy as np
 
+from bipedlab.continuous.drawing import FORCE_SCALE, ContactArtists, run_samples
 from bipedlab.continuous.numeric import forward_kinematics
 from bipedlab.continuous.params import DEFAULT_CONTINUOUS_PARAMS, ContinuousParams, continuous_params
 from bipedlab.continuous.plant import ContinuousSolution, simulate_continuous, standing_state
 from bipedlab.continuous.state import NX
 from bipedlab.continuous.touchdown import loaded_feet
+from bipedlab.validation import boolean
 from bipedlab.viz import COLORS, LEG_COLORS, LEG_LINESTYLES, LEG_NAMES, animation_player_html, plural
 from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter,
                                        panel_image, readout_html, two_row_figure)
@@ -85,6 +90,8 @@ class RunAnimation:
     frame_indices: np.ndarray
     interval_ms: float
     simulated_time: float
+    contact: ContactArtists | None = None
+    """The force arrows and cones (with ``contact_forces=True``), else None."""
 
     @property
     def num_frames(self) -> int:
@@ -94,6 +101,12 @@ class RunAnimation:
         """HTML + JavaScript player (what JupyterLab shows inline), with alt text."""
         alt = (f"Animation of the continuous-model robot walking, {self.simulated_time:.2f} s in {self.num_frames} "
                f"frames: {LEG_NAMES[0]} solid blue, {LEG_NAMES[1]} dashed vermillion, the torso grey.")
+        if self.contact is not None:
+            c = self.contact
+            cone = ("no friction cone (the floor has no Coulomb limit)" if c.friction_coefficient is None else
+                    f"the friction cone of mu = {c.friction_coefficient:g} as two dotted rays from each loaded foot")
+            alt += (f" The ground force on each loaded foot is an arrow, {1000 * c.force_scale:g} mm per N: solid "
+                    f"green inside the cone, dash-dotted black at its edge, dashed purple outside it; {cone}.")
         return animation_player_html(self.animation, 1000.0 / self.interval_ms, alt)
 
     def _repr_html_(self) -> str:
@@ -102,14 +115,21 @@ class RunAnimation:
 
 def animate_run(t, x, forces, params: ContinuousParams | None = None, *, fps: float = 20.0,
                 speed: float = 1.0, duration: float | None = None, window: float | None = None, touchdowns=(),
-                title: str = "", figsize=(7.0, 2.9), dpi: int = 72) -> RunAnimation:
+                title: str = "", figsize=None, dpi: int = 72, contact_forces: bool = False,
+                force_scale: float = FORCE_SCALE, friction_coefficient: float | None = None) -> RunAnimation:
     """Animate samples ``t`` [s], ``x`` (n, 12) and ground ``forces`` (n, 2, 2) [N] of the continuous model.
 
     ``fps`` frames per second of playback, ``speed`` simulated seconds per second of playback (1: real
     time), ``duration`` [s] the simulated time shown (default all), ``window`` [m] the width of the view,
     which follows the hip (default: what the axes show at equal scales). ``touchdowns`` ((time, foot, x),
     as in ``ClosedLoopResult``) are drawn as footprints once they have happened. A foot's triangle shows
-    while it is loaded (:func:`bipedlab.continuous.touchdown.loaded_feet`: the stance feet).
+    while it is loaded (:func:`bipedlab.continuous.touchdown.loaded_feet`: the stance feet). ``figsize``
+    defaults to (7, 2.9) inches, (7, 3.5) with the contact forces (room for their legend).
+
+    ``contact_forces``: also draw each loaded foot's ground force as an arrow of ``force_scale`` [m per N],
+    with a scale bar, and the floor's friction cone (:class:`bipedlab.continuous.drawing.ContactArtists`: mu
+    from ``params.coulomb_limit``, or ``friction_coefficient`` to compare with; the arrow's style says whether
+    the force is inside the cone, at its edge or outside it). :func:`animate_contact` does this for a run.
     """
     from matplotlib.animation import FuncAnimation
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -123,6 +143,9 @@ def animate_run(t, x, forces, params: ContinuousParams | None = None, *, fps: fl
     for name, value in (("fps", fps), ("speed", speed), ("window", 1.0 if window is None else window)):
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise ValueError(f"{name} must be a positive number, got {value!r}")
+    contact_forces = boolean(contact_forces, "contact_forces")
+    if figsize is None:
+        figsize = (7.0, 3.5) if contact_forces else (7.0, 2.9)
     end = t[-1] if duration is None else min(t[-1], t[0] + float(duration))
     frame_times = np.arange(t[0], end + 1e-9, speed / fps)
     idx = np.clip(np.searchsorted(t, frame_times), 0, len(t) - 1)
@@ -131,15 +154,20 @@ def animate_run(t, x, forces, params: ContinuousParams | None = None, *, fps: fl
 
     figure = Figure(figsize=figsize, dpi=dpi)
     FigureCanvasAgg(figure)
-    ax = figure.add_axes((0.08, 0.17, 0.9, 0.72))
+    box = (0.08, 0.3, 0.9, 0.62) if contact_forces else (0.08, 0.17, 0.9, 0.72)
+    ax = figure.add_axes(box)
     if window is None:
-        window = 1.05 * (0.9 * figsize[0]) / (0.72 * figsize[1])
+        window = 1.05 * (box[2] * figsize[0]) / (box[3] * figsize[1])
     ax.axhline(0.0, color=COLORS["ground"], lw=1.5, zorder=1)
     ax.set(xlabel="x [m]", ylabel="z [m]", ylim=(-0.05, 1.0), aspect="equal")
     robot = RobotArtists(ax, p)
     prints = [ax.plot([], [], "|", color=c, ms=10, mew=2, zorder=2)[0] for c in LEG_COLORS]
     clock = ax.text(0.01, 0.95, "", transform=ax.transAxes, va="top", fontsize=9)
     ax.legend(handles=robot.legs + [robot.torso], loc="upper right", fontsize=7, ncol=3, framealpha=1.0)
+    contact = None
+    if contact_forces:
+        contact = ContactArtists(ax, p, force_scale=force_scale, friction_coefficient=friction_coefficient)
+        figure.legend(handles=contact.legend_handles(), loc="lower center", ncol=2, fontsize=7, frameon=False)
     if title:
         ax.set_title(title, fontsize=10)
     td = np.array([(a, f, xf) for a, f, xf in touchdowns], dtype=float).reshape(-1, 3)
@@ -147,17 +175,29 @@ def animate_run(t, x, forces, params: ContinuousParams | None = None, *, fps: fl
     def update(i):
         k = idx[i]
         robot.update(x[k], loaded[k])
+        if contact is not None:
+            contact.update(x[k], forces[k])
         for foot, line in enumerate(prints):
             seen = td[(td[:, 0] <= t[k]) & (td[:, 1] == foot)]
             line.set_data(seen[:, 2], np.zeros(len(seen)))
         ax.set_xlim(hip[i] - 0.45 * window, hip[i] + 0.55 * window)
         clock.set_text(f"t = {t[k]:.2f} s")
-        return (*robot.artists, *prints, clock)
+        return (*robot.artists, *prints, clock, *(contact.artists if contact is not None else ()))
 
     update(0)
     interval = 1000.0 / fps
     animation = FuncAnimation(figure, update, frames=len(idx), interval=interval, blit=False)
-    return RunAnimation(animation, figure, idx, interval, float(t[idx[-1]] - t[0]))
+    return RunAnimation(animation, figure, idx, interval, float(t[idx[-1]] - t[0]), contact)
+
+
+def animate_contact(run, **options) -> RunAnimation:
+    """:func:`animate_run` of a closed-loop run (a ``ClosedLoopResult``) or a ``ContinuousSolution`` with
+    its contact forces and the friction cone (``contact_forces=True``) and its touchdowns; ``options`` go to
+    :func:`animate_run` (``force_scale``, ``friction_coefficient``, ``duration``, ``title``, ...)."""
+    samples = run_samples(run)
+    options.setdefault("touchdowns", samples.touchdowns)
+    options.setdefault("contact_forces", True)
+    return animate_run(samples.t, samples.x, samples.forces, samples.params, **options)
 
 
 # ---------------------------------------------------------------------------------------- drop panel
@@ -465,5 +505,5 @@ def gallery_panel(runs: dict, description: str = "v_target [m/s]") -> GalleryPan
 
 
 __all__ = ["DROP_SLIDERS", "DropFigure", "DropMetrics", "DropPanel", "DropView", "GalleryFigure",
-           "GalleryPanel", "GalleryView", "RobotArtists", "RunAnimation", "animate_run", "drop_metrics",
-           "drop_panel", "drop_view", "gallery_panel", "gallery_view", "run_summary"]
+           "GalleryPanel", "GalleryView", "RobotArtists", "RunAnimation", "animate_contact", "animate_run",
+           "drop_metrics", "drop_panel", "drop_view", "gallery_panel", "gallery_view", "run_summary"]
