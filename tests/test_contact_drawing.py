@@ -174,11 +174,14 @@ def test_the_static_strip_shows_one_panel_per_time_with_its_forces():
     try:
         assert len(strip.axes) == 2 and strip.sample_indices.tolist() == [0, 2]
         assert [c.classes for c in strip.contacts] == [["inside", "inside"], ["outside", None]]
-        assert [ax.get_title() for ax in strip.axes] == ["t = 0.00 s", "t = 0.10 s"]
+        assert [ax.get_title() for ax in strip.axes] == ["t = 0.000 s", "t = 0.100 s"]
         legend = [t.get_text() for t in strip.figure.legends[0].get_texts()]
         assert "outside the cone: a slip demand" in legend and "friction cone, mu = 0.8" in legend
         assert len(drawing.contact_strip(run, frames=3).axes) == 3
         with pytest.raises(ValueError, match="within the run"):
             drawing.contact_strip(run, [1.0])
+        # the most demanding sample of each half of the run: |f_x| / f_z = 1/15 of t = 0 vs 1/15 of t = 0.05,
+        # then 1 (t = 0.10) vs none loaded but foot 2 (0, t = 0.15)
+        assert drawing.demanding_times(run, 2).tolist() == [0.0, 0.1]
     finally:
         plt.close("all")

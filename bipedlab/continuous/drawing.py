@@ -234,6 +234,20 @@ class ContactArtists:
                        label=f"friction cone, mu = {self.friction_coefficient:g}")]
 
 
+def demanding_times(run, count: int = 4, friction_coefficient: float | None = None) -> np.ndarray:
+    """Instants [s] for a strip that asks most of the floor: the run split into ``count`` equal spans of
+    time, in each the sample whose loaded foot has the largest |f_x| / f_z (a span without a loaded foot
+    gives none). ``run`` as in :func:`run_samples`; ``friction_coefficient`` only checks its value (the ratio
+    does not depend on mu)."""
+    samples = run_samples(run)
+    count = positive_int(count, "count", high=50)
+    use = friction_cone_use(samples.forces, samples.params, friction_coefficient)
+    ratio = np.where(use.loaded, use.ratio, -np.inf).max(axis=-1)
+    spans = np.array_split(np.arange(len(samples.t)), count)
+    picks = [span[np.argmax(ratio[span])] for span in spans if len(span) and np.isfinite(ratio[span]).any()]
+    return samples.t[np.array(picks, dtype=int)]
+
+
 class ContactStrip(NamedTuple):
     """:func:`contact_strip`'s figure, its axes (one per frame), the sample index of each frame and the
     :class:`ContactArtists` of each panel."""
@@ -254,6 +268,7 @@ def contact_strip(run, times=None, *, frames: int = 4, force_scale: float = FORC
     ClosedLoopResult or a ContinuousSolution (:func:`run_samples`). ``axes``: the panels to draw into (else a
     new pyplot figure)."""
     from matplotlib.lines import Line2D
+    from matplotlib.ticker import MultipleLocator
 
     from bipedlab.viz import COLORS, LEG_COLORS, LEG_NAMES
 
@@ -290,7 +305,8 @@ def contact_strip(run, times=None, *, frames: int = 4, force_scale: float = FORC
         hip = forward_kinematics(samples.x[k, :5], p).hip[0]
         ax.axhline(0.0, color=COLORS["ground"], lw=1.2, zorder=1)
         ax.set(xlim=(hip - width / 2, hip + width / 2), ylim=(-0.05, 1.05), aspect="equal")
-        ax.set_title(f"t = {t[k]:.2f} s", fontsize=9)
+        ax.set_title(f"t = {t[k]:.3f} s", fontsize=9)
+        ax.xaxis.set_major_locator(MultipleLocator(0.5))  # few ticks: neighbouring panels' labels would touch
         ax.set_xlabel("x [m]", fontsize=8)
         ax.tick_params(labelsize=7)
         if n == 0:
