@@ -175,6 +175,8 @@ def test_the_static_strip_shows_one_panel_per_time_with_its_forces():
         assert len(strip.axes) == 2 and strip.sample_indices.tolist() == [0, 2]
         assert [c.classes for c in strip.contacts] == [["inside", "inside"], ["outside", None]]
         assert [ax.get_title() for ax in strip.axes] == ["t = 0.000 s", "t = 0.100 s"]
+        # each arrow of the strip says its force and ratio: 300 N and 300 N -> 424 N, ratio 1.00
+        assert strip.contacts[1].labels[0].get_text() == "424 N\n|f_x|/f_z 1.00"
         legend = [t.get_text() for t in strip.figure.legends[0].get_texts()]
         assert "outside the cone: a slip demand" in legend and "friction cone, mu = 0.8" in legend
         assert len(drawing.contact_strip(run, frames=3).axes) == 3

@@ -25,7 +25,7 @@ from bipedlab.continuous.numeric import forward_kinematics
 from bipedlab.continuous.params import ContinuousParams, continuous_params
 from bipedlab.continuous.state import NX, full_state
 from bipedlab.continuous.touchdown import friction_cone_use
-from bipedlab.validation import positive_int, real_number
+from bipedlab.validation import boolean, positive_int, real_number
 from bipedlab.viz import LEG_LINESTYLES
 
 FORCE_SCALE = 1e-3
@@ -126,8 +126,9 @@ class ContactArtists:
     """The ground reaction forces and the friction cone on ``ax`` (see the module docstring): made once,
     moved by :meth:`update` (one sample). ``force_scale`` [m per N]; ``friction_coefficient``: a mu to draw
     and compare with instead of the floor's own (``params.coulomb_limit``, None: no cone); ``max_length`` [m]
-    the longest arrow drawn (longer ones are cut and labelled with their force); ``scale_bar``: a bar of a
-    round force in the axes' lower left corner.
+    the longest arrow drawn (longer ones are cut and labelled with their force); ``scale_bar``: where a bar of a
+    round force goes (a matplotlib legend location; None: no bar); ``annotate``: label every arrow with its force and
+    |f_x| / f_z (the static strip does: the largest ratios come with light loads, whose arrows are short).
 
     After :meth:`update`: ``arrows[i]`` (an annotation: ``xyann`` the tail at the foot, ``xy`` the tip) and
     ``rays[i]`` (two lines from the foot) of foot i are visible only while it is loaded; ``classes[i]`` is
@@ -135,13 +136,14 @@ class ContactArtists:
 
     def __init__(self, ax, params: ContinuousParams, *, force_scale: float = FORCE_SCALE,
                  friction_coefficient: float | None = None, max_length: float = MAX_ARROW_LENGTH,
-                 scale_bar: bool = True):
+                 scale_bar: str | None = "lower left", annotate: bool = False):
         from matplotlib import patheffects
         from matplotlib.patches import Polygon
 
         self.ax, self.params = ax, continuous_params(params)
         self.force_scale = real_number(force_scale, "force_scale", above=0.0, high=1.0, unit="m/N")
         self.max_length = real_number(max_length, "max_length", above=0.0, high=100.0, unit="m")
+        self.annotate = boolean(annotate, "annotate")
         self.friction_coefficient = (self.params.coulomb_limit if friction_coefficient is None else
                                      real_number(friction_coefficient, "friction_coefficient", above=0.0, high=10.0))
         self.arrows, self.rays, self.wedges, self.labels = [], [], [], []
@@ -166,12 +168,12 @@ class ContactArtists:
                                                                alpha=0.8)))
         self.classes: list[str | None] = [None, None]
         self.scale_bar = None
-        if scale_bar:
+        if scale_bar is not None:
             from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
 
             force = _nice_force(0.2 / self.force_scale)
             self.scale_bar_force = force
-            self.scale_bar = AnchoredSizeBar(ax.transData, force * self.force_scale, f"{force:g} N", "lower left",
+            self.scale_bar = AnchoredSizeBar(ax.transData, force * self.force_scale, f"{force:g} N", scale_bar,
                                              pad=0.3, borderpad=0.3, sep=2, frameon=True, size_vertical=0.01,
                                              color="k", fontproperties={"size": 7})
             self.scale_bar.patch.set_alpha(0.85)
@@ -207,9 +209,16 @@ class ContactArtists:
             arrow.set_position(tuple(foot))  # the tail (xyann): the contact point
             arrow.arrow_patch.set_color(color)
             arrow.arrow_patch.set_linestyle(style)
-            if length > self.max_length:
-                label.set_position(tuple(tip + np.array([0.02, 0.0])))
-                label.set_text(f"{np.hypot(*force):.0f} N (cut)")
+            if length > self.max_length or self.annotate:
+                low = tip[1] < 0.5  # the label above a low tip (near the ground), below a high one
+                rear = foot[0] < (pts.foot2 if i == 0 else pts.foot1)[0]  # the rear foot's label to its left
+                label.set_position(tuple(tip + np.array([-0.03 if rear else 0.03, 0.02 if low else -0.02])))
+                label.set_verticalalignment("bottom" if low else "top")
+                label.set_horizontalalignment("right" if rear else "left")
+                text = f"{np.hypot(*force):.0f} N" + (" (cut)" if length > self.max_length else "")
+                if self.annotate:
+                    text += f"\n|f_x|/f_z {use.ratio[i]:.2f}"
+                label.set_text(text)
                 label.set_visible(True)
             if self.friction_coefficient is not None:
                 spread = math.atan(self.friction_coefficient)
@@ -234,14 +243,13 @@ class ContactArtists:
                        label=f"friction cone, mu = {self.friction_coefficient:g}")]
 
 
-def demanding_times(run, count: int = 4, friction_coefficient: float | None = None) -> np.ndarray:
-    """Instants [s] for a strip that asks most of the floor: the run split into ``count`` equal spans of
-    time, in each the sample whose loaded foot has the largest |f_x| / f_z (a span without a loaded foot
-    gives none). ``run`` as in :func:`run_samples`; ``friction_coefficient`` only checks its value (the ratio
-    does not depend on mu)."""
+def demanding_times(run, count: int = 4) -> np.ndarray:
+    """Instants [s] for a strip that asks most of the floor: the run split into ``count`` spans of equally
+    many samples, in each the sample whose loaded foot has the largest |f_x| / f_z (a span without a loaded
+    foot gives none). ``run`` as in :func:`run_samples`."""
     samples = run_samples(run)
     count = positive_int(count, "count", high=50)
-    use = friction_cone_use(samples.forces, samples.params, friction_coefficient)
+    use = friction_cone_use(samples.forces, samples.params)
     ratio = np.where(use.loaded, use.ratio, -np.inf).max(axis=-1)
     spans = np.array_split(np.arange(len(samples.t)), count)
     picks = [span[np.argmax(ratio[span])] for span in spans if len(span) and np.isfinite(ratio[span]).any()]
@@ -264,7 +272,8 @@ def contact_strip(run, times=None, *, frames: int = 4, force_scale: float = FORC
     """A static strip of a run's frames with the ground forces and the friction cone (a picture for the
     course site and for MPLBACKEND=Agg, where an animation does not play): one panel per time in ``times``
     [s] (default ``frames`` times evenly over the run), each ``width`` [m] wide around the hip, with the
-    robot (:func:`draw`), the forces (:class:`ContactArtists`), and a shared legend. ``run``: a
+    robot (:func:`draw`), the forces (:class:`ContactArtists`, each arrow labelled with its force and
+    |f_x| / f_z), and a shared legend. ``run``: a
     ClosedLoopResult or a ContinuousSolution (:func:`run_samples`). ``axes``: the panels to draw into (else a
     new pyplot figure)."""
     from matplotlib.lines import Line2D
@@ -299,7 +308,7 @@ def contact_strip(run, times=None, *, frames: int = 4, force_scale: float = FORC
     for n, (ax, k) in enumerate(zip(axes, idx)):
         draw(ax, samples.x[k], p, color=COLORS["torso"], leg_colors=LEG_COLORS)
         contact = ContactArtists(ax, p, force_scale=force_scale, friction_coefficient=friction_coefficient,
-                                 scale_bar=n == 0)
+                                 scale_bar="upper left" if n == 0 else None, annotate=True)
         contact.update(samples.x[k], samples.forces[k])
         contacts.append(contact)
         hip = forward_kinematics(samples.x[k, :5], p).hip[0]
