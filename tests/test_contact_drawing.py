@@ -1,6 +1,7 @@
 """The contact picture of notebook 07 (issue 17): ground forces as arrows and the friction cone, in the
 animation and in the static strip. Synthetic forces on a standing pose, so the expected geometry is
 written from first principles (no simulation, no NMPC: a few tenths of a second)."""
+import gc
 import math
 from types import SimpleNamespace
 
@@ -159,13 +160,15 @@ def test_the_animation_draws_the_arrows_of_each_frame_and_keeps_its_old_options(
                      ([True, False], ["outside", None]), ([False, True], [None, "inside"])]
     texts = [t.get_text() for t in anim.figure.findobj(matplotlib.text.Text)]
     assert "200 N" in texts  # the scale bar: 0.2 m of arrow is 200 N at 1 mm per N
-    assert "1 mm per N" in anim.to_jshtml()  # the alt text says the scale
+    assert "1 mm per N" in anim.alt_text and "mu = 0.8" in anim.alt_text  # the player's alt text
     plain = npn.animate_run(run.t, run.x, run.forces, run.params, fps=20.0)  # the old call, unchanged
     assert plain.contact is None and plain.figure.get_size_inches().tolist() == [7.0, 2.9]
     with pytest.raises(TypeError, match="contact_forces"):
         npn.animate_run(run.t, run.x, run.forces, run.params, contact_forces="yes")
     with pytest.raises(TypeError, match="ClosedLoopResult"):
         npn.animate_contact(object())
+    del anim, plain  # never rendered: matplotlib warns when it collects them, so collect them here (filtered)
+    gc.collect()
 
 
 def test_the_static_strip_shows_one_panel_per_time_with_its_forces():

@@ -36,11 +36,12 @@ with their force, so that they stay in the picture (the view is 1.05 m high)."""
 CONE_RAY_LENGTH = 0.3
 """[m] the length of the friction cone's rays."""
 FORCE_STYLES = {
-    # class: (colour, line style, legend label); Okabe-Ito colours, told apart without their hue too
-    "inside": ("#009E73", "-", "ground force, inside the cone"),
-    "at_edge": ("#000000", "-.", "at the cone's edge (the foot slides)"),
-    "outside": ("#CC79A7", "--", "outside the cone: a slip demand"),
-    "no_cone": ("#009E73", "-", "ground force"),
+    # class: (colour, line style, legend label, the style in words); Okabe-Ito colours, told apart without
+    # their hue too
+    "inside": ("#009E73", "-", "ground force, inside the cone", "solid green"),
+    "at_edge": ("#000000", "-.", "at the cone's edge (the foot slides)", "dash-dotted black"),
+    "outside": ("#CC79A7", "--", "outside the cone: a slip demand", "dashed purple"),
+    "no_cone": ("#009E73", "-", "ground force", "solid green"),
 }
 """How an arrow is drawn, by where its force lies against the friction cone (``"no_cone"``: the floor has none)."""
 CONE_COLOR = "0.35"
@@ -204,7 +205,7 @@ class ContactArtists:
             kind = ("no_cone" if self.friction_coefficient is None else
                     "outside" if use.outside[i] else "at_edge" if use.at_edge[i] else "inside")
             self.classes[i] = kind
-            color, style, _ = FORCE_STYLES[kind]
+            color, style, _, _ = FORCE_STYLES[kind]
             arrow.xy = tuple(tip)
             arrow.set_position(tuple(foot))  # the tail (xyann): the contact point
             arrow.arrow_patch.set_color(color)
@@ -233,7 +234,7 @@ class ContactArtists:
         from matplotlib.lines import Line2D
 
         def entry(kind):
-            color, style, label = FORCE_STYLES[kind]
+            color, style, label, _ = FORCE_STYLES[kind]
             return Line2D([], [], color=color, ls=style, lw=2.0, label=label)
 
         if self.friction_coefficient is None:

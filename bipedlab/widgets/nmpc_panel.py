@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import ipywidgets as widgets
 import numpy as np
 
-from bipedlab.continuous.drawing import FORCE_SCALE, ContactArtists, run_samples
+from bipedlab.continuous.drawing import FORCE_SCALE, FORCE_STYLES, ContactArtists, run_samples
 from bipedlab.continuous.numeric import forward_kinematics
 from bipedlab.continuous.params import DEFAULT_CONTINUOUS_PARAMS, ContinuousParams, continuous_params
 from bipedlab.continuous.plant import ContinuousSolution, simulate_continuous, standing_state
@@ -98,16 +98,23 @@ class RunAnimation:
         return len(self.frame_indices)
 
     def to_jshtml(self) -> str:
-        """HTML + JavaScript player (what JupyterLab shows inline), with alt text."""
+        """HTML + JavaScript player (what JupyterLab shows inline), with alt text (:attr:`alt_text`)."""
+        return animation_player_html(self.animation, 1000.0 / self.interval_ms, self.alt_text)
+
+    @property
+    def alt_text(self) -> str:
+        """What the animation shows, in words (the player's alt text, for readers who do not see it)."""
         alt = (f"Animation of the continuous-model robot walking, {self.simulated_time:.2f} s in {self.num_frames} "
                f"frames: {LEG_NAMES[0]} solid blue, {LEG_NAMES[1]} dashed vermillion, the torso grey.")
         if self.contact is not None:
             c = self.contact
             cone = ("no friction cone (the floor has no Coulomb limit)" if c.friction_coefficient is None else
                     f"the friction cone of mu = {c.friction_coefficient:g} as two dotted rays from each loaded foot")
-            alt += (f" The ground force on each loaded foot is an arrow, {1000 * c.force_scale:g} mm per N: solid "
-                    f"green inside the cone, dash-dotted black at its edge, dashed purple outside it; {cone}.")
-        return animation_player_html(self.animation, 1000.0 / self.interval_ms, alt)
+            kinds = ("no_cone",) if c.friction_coefficient is None else ("inside", "at_edge", "outside")
+            styles = "; ".join(f"{FORCE_STYLES[kind][3]}: {FORCE_STYLES[kind][2]}" for kind in kinds)
+            alt += (f" The ground force on each loaded foot is an arrow, {1000 * c.force_scale:g} mm per N "
+                    f"({styles}); {cone}.")
+        return alt
 
     def _repr_html_(self) -> str:
         return self.to_jshtml()
