@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from functools import cache
 
 import ipywidgets as widgets
 import numpy as np
@@ -120,6 +121,21 @@ class RunAnimation:
         return self.to_jshtml()
 
 
+@cache
+def _frame_canvas():
+    """An Agg canvas whose ``draw_idle`` does nothing. matplotlib's animation writers call ``draw_idle`` after
+    each frame's update and then ``savefig``, and on a plain Agg canvas ``draw_idle`` draws at once: every
+    frame was drawn twice (measured: half of ``to_jshtml``'s time). The animation's figure is never shown
+    on screen, only saved frame by frame, so the idle draw has nothing to do."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    class FrameCanvas(FigureCanvasAgg):
+        def draw_idle(self, *args, **kwargs):
+            pass
+
+    return FrameCanvas
+
+
 def animate_run(t, x, forces, params: ContinuousParams | None = None, *, fps: float = 20.0,
                 speed: float = 1.0, duration: float | None = None, window: float | None = None, touchdowns=(),
                 title: str = "", figsize=None, dpi: int = 72, contact_forces: bool = False,
@@ -139,7 +155,6 @@ def animate_run(t, x, forces, params: ContinuousParams | None = None, *, fps: fl
     the force is inside the cone, at its edge or outside it). :func:`animate_contact` does this for a run.
     """
     from matplotlib.animation import FuncAnimation
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     p = continuous_params(params)
@@ -160,7 +175,7 @@ def animate_run(t, x, forces, params: ContinuousParams | None = None, *, fps: fl
     hip = np.array([forward_kinematics(xk[:5], p).hip[0] for xk in x[idx]])
 
     figure = Figure(figsize=figsize, dpi=dpi)
-    FigureCanvasAgg(figure)
+    _frame_canvas()(figure)
     box = (0.08, 0.3, 0.9, 0.62) if contact_forces else (0.08, 0.17, 0.9, 0.72)
     ax = figure.add_axes(box)
     if window is None:
