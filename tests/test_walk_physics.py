@@ -183,3 +183,50 @@ def test_the_real_robot_plant_keeps_its_actuator_friction_and_delay():
     assert np.all(np.abs(r.w[:, 2:4]) <= c.actuator.rate_limit)  # commanded
     # integrated: a leg commanded at its rate limit that also gives way moves a little faster (0.04 % here)
     assert np.all(np.abs(np.diff(r.x[:, 10:12], axis=0)) <= 1.01 * c.actuator.rate_limit * step)
+
+
+def test_friction_cone_rows_bind_on_the_cone_and_never_in_the_air():
+    """The plan's cone rows (f_x - mu N, -f_x - mu N), N the smooth positive part of f_z: by hand."""
+    mu, delta = 0.7, 10.0
+    normal = 300.0
+    positive = (normal + math.sqrt(normal**2 + delta**2)) / 2  # 300.083 N
+    on_cone = contact.friction_cone_rows(mu * positive, normal, mu, delta)
+    assert on_cone[0] == pytest.approx(0.0, abs=1e-12) and on_cone[1] == pytest.approx(-2 * mu * positive)
+    inside = contact.friction_cone_rows(0.5 * mu * normal, normal, mu, delta)
+    assert max(inside) < 0
+    outside = contact.friction_cone_rows(-1.1 * mu * normal, normal, mu, delta)
+    assert outside[1] > 0 > outside[0]
+    # a foot in the air: no force, or the soft spring's pull just above the ground (f_z < 0)
+    for pull in (0.0, -3.0):
+        rows = contact.friction_cone_rows(0.0, pull, mu, delta)
+        assert rows[0] == rows[1] < 0
+        assert rows[0] == pytest.approx(-mu * (pull + math.sqrt(pull**2 + delta**2)) / 2)
+
+
+def hand_yield_target(force, limit, eps):
+    """F - relu(F - limit) + relu(-F - limit), relu(a) = (a + sqrt(a^2 + eps^2)) / 2 (the actuator docstring)."""
+    def relu(a):
+        return (a + math.sqrt(a * a + eps * eps)) / 2
+    return force - relu(force - limit) + relu(-force - limit)
+
+
+@pytest.mark.parametrize("floor", [REPORT, COULOMB_PARAMS], ids=["report", "coulomb"])
+def test_a_yielding_leg_holds_the_actuators_limit(floor):
+    """A standing robot whose legs are commanded to extend at 0.5 m/s (its feet sliding forward at 0.2 m/s on
+    the Coulomb floor, where the law bends at the cone): the commanded rate asks far more than 650 N of
+    each leg; the plant's yielding rates give the smooth limit of the hand formula, to YIELD_TOLERANCE, and
+    a leg commanded gently keeps its rate."""
+    act = actuator.LEG_ACTUATOR
+    x = cm.standing_state(floor, q_legs=0.2)
+    x[5] = 0.2
+    w = np.array([0.0, 0.0, 0.5, -0.01])  # leg 2 shortens slowly: its foot unloads onto the spring alone
+    commanded = actuator.leg_forces(x, floor, w[2:4])
+    assert commanded[0] > 2 * act.force_limit and commanded[1] < act.force_limit - 100  # leg 2 below
+    rates = np.asarray(actuator.casadi_yielding_rates(floor, act)(x, w), dtype=float).ravel()
+    held = actuator.leg_forces(x, floor, rates)
+    expected = hand_yield_target(commanded[0], act.force_limit, actuator.YIELD_SMOOTHING)
+    assert expected < act.force_limit
+    assert held[0] == pytest.approx(expected, abs=actuator.YIELD_TOLERANCE)
+    assert held[0] <= act.force_limit + actuator.YIELD_TOLERANCE
+    assert rates[1] == pytest.approx(w[3], abs=1e-3)  # below the limit the command is applied (to 1 mm/s)
+    assert held[1] == pytest.approx(commanded[1], abs=0.1)

@@ -62,8 +62,12 @@ class LegActuator:
 
 LEG_ACTUATOR = LegActuator()
 """The walking NMPC's leg actuator (module docstring)."""
-MIN_FORCE_SLOPE = 1.0
-"""[N s/m] Smallest dF_leg / dL_dot the yield law divides by (a foot in the air has none: it never yields)."""
+MIN_FORCE_SLOPE = 1000.0
+"""[N s/m] Smallest dF_leg / dL_dot the yield law divides by. A loaded foot's slope is the vertical damper's,
+about d_z cos q = 1e5 N s/m on the report's floor; a foot whose damper is idle (moving up) or in the air has
+almost none, and a leg far below its limit still gets a correction of its smoothing, about
+YIELD_SMOOTHING^2 / (4 (limit - F)) [N] (0.01 N at 500 N below): divided by this slope, it changes the rate
+by 1e-5 m/s, not by 1 cm/s as with a slope of 1 N s/m."""
 
 
 @cache
@@ -101,8 +105,9 @@ def leg_power(leg_force, leg_rate) -> np.ndarray:
 
 @cache
 def casadi_support_forces(params: ContinuousParams | None = None, smooth_eps: float | None = None):
-    """CasADi Function ``(x[12], w[4]) -> (normal[2], leg[2])``: each foot's normal force f_z [N] and its leg
-    force F_leg [N], from the same sympy expressions (for the predictor's constraints)."""
+    """CasADi Function ``(x[12], w[4]) -> (normal[2], leg[2], tangential[2])``: each foot's normal force f_z
+    [N], its leg force F_leg [N] and its tangential force f_x [N], from the same sympy expressions (for the
+    predictor's constraints: the leg force limit, the no-flight rule, the friction cone of the plan)."""
     import casadi as ca
 
     p = continuous_params(params)
@@ -114,23 +119,33 @@ def casadi_support_forces(params: ContinuousParams | None = None, smooth_eps: fl
         s = symbols()
         feet = symbolic_contact(smooth_eps).feet
         return ((s.q, s.dq, s.model, s.legs, s.dlegs, s.contact),
-                [feet[0, 1], feet[1, 1], *list(symbolic_leg_forces(smooth_eps))])
+                [feet[0, 1], feet[1, 1], *list(symbolic_leg_forces(smooth_eps)), feet[0, 0], feet[1, 0]])
 
-    name = "casadi_support" if smooth_eps is None else f"casadi_support_smooth_{float(smooth_eps)!r}"
+    name = "casadi_support3" if smooth_eps is None else f"casadi_support3_smooth_{float(smooth_eps)!r}"
     f = lambdified(name, build, modules)
     x = ca.SX.sym("x", NX)
     w = ca.SX.sym("w", NW)
     out = f([x[i] for i in range(5)], [x[5 + i] for i in range(5)], p.model_args(), [x[10], x[11]],
             [w[2], w[3]], p.contact_args())
-    return ca.Function("support_forces", [x, w], [ca.vertcat(out[0], out[1]), ca.vertcat(out[2], out[3])],
-                       ["x", "w"], ["normal", "leg"])
+    return ca.Function("support_forces", [x, w], [ca.vertcat(out[0], out[1]), ca.vertcat(out[2], out[3]),
+                                                  ca.vertcat(out[4], out[5])],
+                       ["x", "w"], ["normal", "leg", "tangential"])
 
 
 UNSATURATED_FORCE = 1e7
 """[N] The ground's saturation level in the yield law's Newton step (the largest accepted, in effect none)."""
 YIELD_SMOOTHING = 5.0
-"""[N] The onset of yielding is rounded over about this force (CVODES integrates it without a kink); the leg
-force exceeds the limit by at most YIELD_SMOOTHING / 2 where the ground law is linear."""
+"""[N] The onset of yielding is rounded over about this force (CVODES integrates it without a kink): the leg
+force the yielding law aims at, F - relu(F - limit) with relu(a) = (a + sqrt(a^2 + YIELD_SMOOTHING^2)) / 2,
+is increasing in the commanded force F and below the limit for every F (it tends to the limit from below);
+at F = limit it is limit - YIELD_SMOOTHING / 2."""
+YIELD_NEWTON_STEPS = 4
+"""Newton steps of the yielding law on F_leg(L_dot) = target (the first is the one-step law; the ground law is
+piecewise linear in L_dot, the damper's min(z_dot, 0), and bends on the friction cone, so one step can
+overshoot: at 0.3 m/s the plant's leg reached 686 N against 650 N with one)."""
+YIELD_TOLERANCE = 1.0
+"""[N] How far above the limit the plant's leg force may be after :data:`YIELD_NEWTON_STEPS` (the Newton
+residual; the target itself is below the limit, :data:`YIELD_SMOOTHING`)."""
 
 
 def _smooth_relu(a):
@@ -139,30 +154,42 @@ def _smooth_relu(a):
     return (a + ca.sqrt(a * a + YIELD_SMOOTHING**2)) / 2
 
 
+def yield_target(leg_force, limit: float):
+    """The leg force a yielding leg holds when the commanded rate would give ``leg_force`` [N] (CasADi or
+    float): F - relu(F - limit) + relu(-F - limit), the force clipped smoothly into (-limit, limit)
+    (:data:`YIELD_SMOOTHING`); the same in tension."""
+    return leg_force - _smooth_relu(leg_force - limit) + _smooth_relu(-leg_force - limit)
+
+
 @cache
 def casadi_yielding_rates(params: ContinuousParams | None = None, actuator: LegActuator = LEG_ACTUATOR):
     """CasADi Function ``(x[12], w[4]) -> L_dot[2]``: the leg rates the plant integrates when the actuator
-    cannot hold its force. A leg whose force F_leg(x, L_dot) at the commanded rate exceeds ``force_limit``
-    gives way (the screw is back-driven) at the rate where the force is the limit:
-    L_dot = L_dot_cmd - (F_leg - limit) / (dF_leg / dL_dot), one Newton step on the law without its
-    saturation, exact where the ground force is linear in the foot velocity (the damper of eq. 49, and on the
-    friction cone), and the same in tension.
-    Below the limit the commanded rate is applied. The slope is positive: extending a loaded leg pushes the
-    foot into the damper."""
+    cannot hold its force. A leg whose force F_leg(x, L_dot_cmd) at the commanded rate exceeds ``force_limit``
+    gives way (the screw is back-driven) at the rate where its force is :func:`yield_target` (the limit,
+    smoothly): :data:`YIELD_NEWTON_STEPS` Newton steps on F_leg(x, L_dot) = target from L_dot_cmd,
+    L_dot <- L_dot - (F_leg(L_dot) - target) / (dF_leg / dL_dot), unrolled in the expression (smooth for
+    CVODES wherever the contact law is). Below the limit the target is the commanded force (to within
+    YIELD_SMOOTHING^2 / (4 (limit - F))), so the commanded rate is applied. Each leg's force depends on its
+    own rate only (the foot velocity J q_dot - L_dot e(q)). The slope is positive: extending a loaded leg
+    pushes the foot into the damper."""
     import casadi as ca
 
     p = continuous_params(params)
     limit = actuator.force_limit
-    # the Newton step runs on the law without its saturation (force_limit, 5000 N by default, far above any
+    # the Newton steps run on the law without its saturation (force_limit, 5000 N by default, far above any
     # actuator's limit): in the saturation the slope is zero and the step would be unbounded
     unsaturated = p.replace(force_limit=UNSATURATED_FORCE)
     forces = casadi_support_forces(unsaturated, None)
     x = ca.SX.sym("x", NX)
     w = ca.SX.sym("w", NW)
-    leg = forces(x, w)[1]
-    rates = []
-    for i in range(2):
-        slope = ca.fmax(ca.jacobian(leg[i], w[2 + i]), MIN_FORCE_SLOPE)
-        excess = _smooth_relu(leg[i] - limit) - _smooth_relu(-leg[i] - limit)
-        rates.append(w[2 + i] - excess / slope)
-    return ca.Function("yielding_leg_rates", [x, w], [ca.vertcat(*rates)], ["x", "w"], ["leg_rates"])
+    r = ca.SX.sym("r", 2)
+    leg = forces(x, ca.vertcat(w[0:2], r))[1]
+    slope = ca.vertcat(*[ca.fmax(ca.jacobian(leg[i], r[i]), MIN_FORCE_SLOPE) for i in range(2)])
+    newton = ca.Function("yield_newton_step", [x, w, r], [leg, slope])
+    commanded = w[2:4]
+    target = yield_target(newton(x, w, commanded)[0], limit)
+    rates = commanded
+    for _ in range(YIELD_NEWTON_STEPS):
+        force, dforce = newton(x, w, rates)
+        rates = rates - (force - target) / dforce
+    return ca.Function("yielding_leg_rates", [x, w], [rates], ["x", "w"], ["leg_rates"])

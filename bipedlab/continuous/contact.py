@@ -132,6 +132,17 @@ def numpy_contact():
     return contact
 
 
+def friction_cone_rows(tangential, normal, mu, smoothing):
+    """The two rows of the friction cone |f_x| <= mu N as constraints g <= 0: (f_x - mu N, -f_x - mu N), with
+    N = (f_z + sqrt(f_z^2 + smoothing^2)) / 2 the smooth positive part of the normal force (the ground cannot
+    pull: a soft law's spring attracts a foot just above z = 0, f_z < 0, and the rows would then ask for
+    |f_x| < 0); for numbers, arrays or CasADi expressions (the plan's cone, ``plan_mu`` of
+    :class:`bipedlab.controllers.nmpc.WalkingNMPC`). Both rows are <= 0 inside the cone; a foot in the air
+    (f_x = 0, f_z <= 0) has both below zero, by mu N >= 0, so they never bind there."""
+    positive = (normal + (normal * normal + smoothing * smoothing) ** 0.5) / 2
+    return (tangential - mu * positive, -tangential - mu * positive)
+
+
 def ground_forces(x, params: ContinuousParams | None = None, leg_rates=None) -> np.ndarray:
     """Ground force [N] on each foot, shape (2, 2) = [[fx1, fz1], [fx2, fz2]] (eq. 49 or 46, saturated).
 

@@ -44,7 +44,7 @@ import numpy as np
 
 from bipedlab.continuous.actuator import LEG_ACTUATOR, LegActuator, casadi_support_forces, leg_forces, leg_power
 from bipedlab.continuous.casadi_model import casadi_dynamics, casadi_ground_forces, casadi_points
-from bipedlab.continuous.contact import ground_forces
+from bipedlab.continuous.contact import friction_cone_rows, ground_forces
 from bipedlab.continuous.numeric import forward_kinematics, mass_matrix, point_jacobian
 from bipedlab.continuous.params import COULOMB_PARAMS, ContinuousParams, continuous_params
 from bipedlab.continuous.plant import (
@@ -81,6 +81,8 @@ MAX_SWEEP = 20
 MAX_SAMPLES_PER_INTERVAL = 1000
 MAX_IMPULSE = 1e4
 """[N s] Largest |impulse| of a closed-loop push."""
+MAX_PLAN_MU = 2.0
+"""Largest friction coefficient of the plan's cone (``plan_mu``)."""
 FIRST_LEG_RATE = 1.0
 """[m/s] The leg rate bound of the first walking formulation (the report's "maximal extension rate")."""
 REAL_ROBOT = dict(params=COULOMB_PARAMS, actuator=LEG_ACTUATOR, no_flight=True, delay=True)
@@ -280,8 +282,13 @@ class CollocationNMPC:
                 g.append(XB[:, k - 1])
                 lbg.append([lo for _, lo, _ in xbounds]), ubg.append([hi for _, _, hi in xbounds])
             g.append(path[:, k])
-            lbg.append(np.r_[np.zeros(nx * d), [lo for _, lo, _ in ubounds], extra_lo])
-            ubg.append(np.r_[np.zeros(nx * d), [hi for _, _, hi in ubounds], extra_hi])
+            # with the delay, stage 0's input is the committed one: the state at its end is decided already,
+            # so its path constraints could only make the NLP infeasible (they start at stage 1)
+            free = k == 0 and self.delay
+            lbg.append(np.r_[np.zeros(nx * d), [lo for _, lo, _ in ubounds],
+                             np.full(len(extra), -np.inf) if free else extra_lo])
+            ubg.append(np.r_[np.zeros(nx * d), [hi for _, _, hi in ubounds],
+                             np.full(len(extra), np.inf) if free else extra_hi])
         if xbounds:
             g.append(XB[:, N - 1])
             lbg.append([lo for _, lo, _ in xbounds]), ubg.append([hi for _, _, hi in xbounds])
@@ -524,10 +531,12 @@ class WalkingNMPC(CollocationNMPC):
                  max_iter: int = 15, params: ContinuousParams | None = None,
                  predictor: ContinuousParams | None = None, smooth_eps: float = 1e-2, solver: str = "ipopt",
                  compiled: bool = True, actuator: LegActuator | None = None, no_flight: bool = False,
-                 delay: bool = False):
+                 delay: bool = False, plan_mu: float | None = None):
         p = continuous_params(params)
-        if predictor is None:
-            predictor = p.replace(**PREDICTOR_CONTACT)
+        self.plan_mu = (None if plan_mu is None else
+                        real_number(plan_mu, "plan_mu (or None)", above=0.0, high=MAX_PLAN_MU))
+        if predictor is None:  # with the cone as a constraint, the predictor's floor is the smooth damper
+            predictor = p.replace(**PREDICTOR_CONTACT, **({} if plan_mu is None else {"friction": "report"}))
         if actuator is not None:
             instance(actuator, "actuator (a LegActuator, or None)", LegActuator)
         self.actuator = actuator
@@ -597,8 +606,12 @@ class WalkingNMPC(CollocationNMPC):
         return super()._state_bounds() + [(i, -1.2, 1.2) for i in (2, 3, 4)]
 
     def _path_constraints(self, x_next, w):
-        normal, leg = casadi_support_forces(self.predictor, self.smooth_eps)(x_next, w)
+        normal, leg, tangential = casadi_support_forces(self.predictor, self.smooth_eps)(x_next, w)
         rows = []
+        if self.plan_mu is not None:  # the plan's forces inside the cone |f_x| <= plan_mu f_z, per foot
+            for i in range(2):
+                rows += [(row, -math.inf, 0.0) for row in friction_cone_rows(tangential[i], normal[i], self.plan_mu,
+                                                                        self.predictor.friction_smoothing)]
         if self.actuator is not None:
             limit = self.actuator.force_limit
             rows += [(leg[0], -limit, limit), (leg[1], -limit, limit)]
