@@ -8,13 +8,17 @@ writes their figures with the date, the machine and the command to ``docs/result
 
     python benchmarks/nmpc_closed_loop_runs.py [--store] [--real-robot]
 
-``--real-robot`` adds the runs of issue 17's robot, ``WalkingNMPC(**REAL_ROBOT, v_target=v)`` for 15 s from
-standing at 0.3, 0.4 and 0.5 m/s (Coulomb floor, leg actuator, no-flight constraint, computation delay, the
-first plan solved before the start): steps, flight fraction, slip, peak |f_x| / f_z, peak |F_leg|, cost of
-transport (hip and leg), solve-time p50 / p90 / p99, deadline misses, unconverged solves applied, and the
-step regularity (:func:`bipedlab.continuous.touchdown.gait_regularity`). ``--levers`` runs the first walking
-formulation at 0.4 m/s for 15 s with each of the robot's constraints alone, and actuator + delay together
-(which of them stops the walk), with the same figures.
+``--real-robot`` runs only issue 17's robot and, with ``--store``, writes it to its own file,
+``docs/results/nmpc_real_robot.json`` (so the runs above keep their own provenance): ``real_robot``,
+``WalkingNMPC(**REAL_ROBOT, v_target=v)`` for 15 s from standing at 0.3, 0.4 and 0.5 m/s (Coulomb floor, leg
+actuator, no-flight constraint, computation delay, the plan's friction cone; the first plan solved before the
+start): steps, flight fraction, slip, peak |f_x| / f_z, peak |F_leg|, cost of transport (hip and leg),
+solve-time p50 / p90 / p99, deadline misses, unconverged solves applied, and the step regularity
+(:func:`bipedlab.continuous.touchdown.gait_regularity`, period-1 or not); and ``robot_levers``, the lever
+table: REAL_ROBOT at 0.4 m/s for 6 s with one of the levers tried on it undone or changed
+(:func:`robot_lever_options`), with the same figures. ``--levers`` runs the first walking formulation at
+0.4 m/s for 15 s with each of the robot's constraints alone, and actuator + delay together (which of them
+stops the walk), with the same figures (stored in ``nmpc_runs.json``).
 
 About 2-4 minutes on one free core (the walking loop runs near real time; the report's NMPC at about 1/20).
 """
@@ -35,6 +39,18 @@ SWEEP_TARGETS = (0.35, 0.4, 0.45, 0.5, 0.55)
 SETTLED_AFTER = 1.0   # [s] the start-up hop is over by then
 REAL_ROBOT_DURATION, REAL_ROBOT_TARGETS = 15.0, (0.3, 0.4, 0.5)
 LEVER_TARGET = 0.4
+ROBOT_LEVER_DURATION = 6.0
+
+
+def robot_lever_options() -> dict:
+    """REAL_ROBOT with each lever tried on it undone or changed (the keys name the change): the friction cone
+    in the predictor's law instead of as constraint rows (the robot before issue 17's first lever), the
+    first formulation's longer steps, fewer and more IPOPT iterations, a shorter horizon."""
+    robot = nmpc.REAL_ROBOT
+    cone_in_model = {"plan_mu": None, "predictor": robot["params"].replace(**nmpc.PREDICTOR_CONTACT)}
+    return {"real_robot": {}, "cone_in_predictor_law": cone_in_model,
+            "first_step_angle_0.2": {"step_angle": 0.2},
+            "max_iter_15": {"max_iter": 15}, "max_iter_60": {"max_iter": 60}, "horizon_12": {"horizon": 12}}
 
 
 def lever_options() -> dict:
@@ -86,9 +102,32 @@ def summary(r: nmpc.ClosedLoopResult) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--store", action="store_true", help="write docs/results/nmpc_runs.json")
-    parser.add_argument("--real-robot", action="store_true", help="also run issue 17's robot (REAL_ROBOT)")
+    parser.add_argument("--real-robot", action="store_true",
+                        help="run only issue 17's robot (REAL_ROBOT) and its lever table (stored in nmpc_real_robot.json)")
     parser.add_argument("--levers", action="store_true", help="also run each of REAL_ROBOT's constraints alone")
     args = parser.parse_args()
+    if args.real_robot:  # the robot alone, into its own stored file
+        robot = {"real_robot": {}, "robot_levers_at_m_s": LEVER_TARGET, "robot_levers": {}}
+        for v in REAL_ROBOT_TARGETS:
+            s = robot["real_robot"][str(v)] = summary(nmpc.closed_loop(
+                nmpc.WalkingNMPC(**nmpc.REAL_ROBOT, v_target=v), REAL_ROBOT_DURATION, plan_first=True))
+            print(f"real robot {v} m/s: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, flight "
+                  f"{s['flight_fraction']:.3f}, |fx|/fz {s['peak_friction_ratio']:.2f}, |F_leg| "
+                  f"{s['peak_leg_force_N']:.1f} N, CoT hip {s['cost_of_transport_hip']} leg "
+                  f"{s['cost_of_transport_leg']}, solves p50/p90/p99 {s['median_solve_ms']:.0f}/"
+                  f"{s['p90_solve_ms']:.0f}/{s['p99_solve_ms']:.0f} ms, misses {s['deadline_misses']}/{s['solves']}, "
+                  f"converged {s['converged_percent']:.0f} %, period-1 {s['period_one']}", flush=True)
+        for name, options in robot_lever_options().items():
+            s = robot["robot_levers"][name] = summary(nmpc.closed_loop(
+                nmpc.WalkingNMPC(**{**nmpc.REAL_ROBOT, **options}, v_target=LEVER_TARGET), ROBOT_LEVER_DURATION,
+                plan_first=True))
+            print(f"robot lever {name}: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, flight "
+                  f"{s['flight_fraction']:.3f}, |F_leg| {s['peak_leg_force_N']:.1f} N, p50/p99 "
+                  f"{s['median_solve_ms']:.0f}/{s['p99_solve_ms']:.0f} ms, converged {s['converged_percent']:.0f} %",
+                  flush=True)
+        if args.store:
+            print("stored:", write_result("nmpc_real_robot", robot))
+        return
     results = {
         "report_fixed_legs": summary(nmpc.closed_loop(nmpc.ReportNMPC(variable_legs=False), REPORT_DURATION)),
         "report_variable_legs": summary(nmpc.closed_loop(nmpc.ReportNMPC(variable_legs=True), REPORT_DURATION)),
@@ -98,17 +137,6 @@ def main() -> None:
                        for p in PUSH_IMPULSES},
         "sweep": {str(v): summary(r) for v, r in nmpc.velocity_sweep(SWEEP_TARGETS, WALK_DURATION).items()},
     }
-    if args.real_robot:
-        results["real_robot"] = {
-            str(v): summary(nmpc.closed_loop(nmpc.WalkingNMPC(**nmpc.REAL_ROBOT, v_target=v), REAL_ROBOT_DURATION,
-                                             plan_first=True)) for v in REAL_ROBOT_TARGETS}
-        for key, s in results["real_robot"].items():
-            print(f"real robot {key} m/s: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, flight "
-                  f"{s['flight_fraction']:.3f}, |fx|/fz {s['peak_friction_ratio']:.2f}, |F_leg| "
-                  f"{s['peak_leg_force_N']:.0f} N, CoT hip {s['cost_of_transport_hip']:.2f} leg "
-                  f"{s['cost_of_transport_leg']:.2f}, solves p50/p90/p99 {s['median_solve_ms']:.0f}/"
-                  f"{s['p90_solve_ms']:.0f}/{s['p99_solve_ms']:.0f} ms, misses {s['deadline_misses']}/{s['solves']}, "
-                  f"converged {s['converged_percent']:.0f} %", flush=True)
     if args.levers:
         results["levers_at_m_s"] = LEVER_TARGET
         results["levers"] = {name: summary(nmpc.closed_loop(nmpc.WalkingNMPC(v_target=LEVER_TARGET, **options),

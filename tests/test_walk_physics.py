@@ -164,25 +164,38 @@ def test_deadline_statistics():
 @pytest.mark.slow
 def test_the_real_robot_plant_keeps_its_actuator_friction_and_delay():
     """Eight solves of WalkingNMPC(**REAL_ROBOT) (the virtual machine: no compile in CI): the delay holds the
-    robot at rest over the first interval; in the plant every foot force is inside the friction cone, every
-    leg force within 2 % of the actuator's limit (the legs give way), every leg rate within the rate limit.
-    (Whether it walks is not asserted: it does not yet, see notebook 07 and issue 17.)"""
+    robot at rest over the first interval; in the plant no sample is flight, every foot force is inside the
+    friction cone, every leg force at most YIELD_TOLERANCE above the actuator's limit (the legs give way),
+    every leg rate within the rate limit; the deadline statistics count every solve.
+    (Whether it walks for 15 s is not asserted here: see notebook 07 and benchmarks/nmpc_closed_loop_runs.py.)"""
     c = nmpc.WalkingNMPC(**nmpc.REAL_ROBOT, v_target=0.4, compiled=False)
+    assert c.plan_mu is not None and c.predictor.friction == "report"  # the cone is a constraint of the plan
     samples = 5
-    r = nmpc.closed_loop(c, 8 * c.dt, samples=samples)
-    assert r.delay and r.deadline.solves == len(r.solve_times) > 0
+    r = nmpc.closed_loop(c, 8 * c.dt, samples=samples, plan_first=True)
+    assert r.delay and r.deadline.solves == len(r.solve_times) == 8
+    assert 0 < r.deadline.median <= r.deadline.p90 <= r.deadline.p99 and 0 <= r.deadline.misses <= 8
+    assert 0 <= r.deadline.unconverged_applied <= 8
     assert np.all(r.w[1:samples + 1] == 0.0)  # the first interval: nothing committed yet
+    assert r.flight_fraction == 0.0 and not r.fell
     mu = r.params.friction_coefficient
     fx, fz = r.forces[..., 0], r.forces[..., 1]
     assert np.all(np.abs(fx) <= mu * np.maximum(fz, 0.0) + 1e-9)
+    assert r.peak_friction_ratio <= mu + 1e-9
     e = np.stack((np.sin(r.x[:, 2:4]), np.cos(r.x[:, 2:4])), axis=-1)  # each leg's direction, foot to hip
     along = np.sum(r.forces * e, axis=-1)
-    assert np.max(np.abs(along)) <= 1.02 * c.actuator.force_limit
+    assert np.max(np.abs(along)) <= c.actuator.force_limit + actuator.YIELD_TOLERANCE
     assert r.peak_leg_force == pytest.approx(np.max(np.abs(along)), rel=1e-9)
     step = c.dt / samples
     assert np.all(np.abs(r.w[:, 2:4]) <= c.actuator.rate_limit)  # commanded
-    # integrated: a leg commanded at its rate limit that also gives way moves a little faster (0.04 % here)
+    # integrated: a leg commanded at its rate limit that also gives way moves a little faster
     assert np.all(np.abs(np.diff(r.x[:, 10:12], axis=0)) <= 1.01 * c.actuator.rate_limit * step)
+
+
+def test_plan_mu_is_checked():
+    with pytest.raises(ValueError, match="plan_mu"):
+        nmpc.WalkingNMPC(plan_mu=0.0)
+    with pytest.raises(TypeError, match="plan_mu"):
+        nmpc.WalkingNMPC(plan_mu="0.7")
 
 
 def test_friction_cone_rows_bind_on_the_cone_and_never_in_the_air():

@@ -62,12 +62,8 @@ class LegActuator:
 
 LEG_ACTUATOR = LegActuator()
 """The walking NMPC's leg actuator (module docstring)."""
-MIN_FORCE_SLOPE = 1000.0
-"""[N s/m] Smallest dF_leg / dL_dot the yield law divides by. A loaded foot's slope is the vertical damper's,
-about d_z cos q = 1e5 N s/m on the report's floor; a foot whose damper is idle (moving up) or in the air has
-almost none, and a leg far below its limit still gets a correction of its smoothing, about
-YIELD_SMOOTHING^2 / (4 (limit - F)) [N] (0.01 N at 500 N below): divided by this slope, it changes the rate
-by 1e-5 m/s, not by 1 cm/s as with a slope of 1 N s/m."""
+MIN_FORCE_SLOPE = 1.0
+"""[N s/m] Smallest dF_leg / dL_dot the yield law divides by (a foot in the air has none: it never yields)."""
 
 
 @cache
@@ -171,7 +167,8 @@ def casadi_yielding_rates(params: ContinuousParams | None = None, actuator: LegA
     CVODES wherever the contact law is). Below the limit the target is the commanded force (to within
     YIELD_SMOOTHING^2 / (4 (limit - F))), so the commanded rate is applied. Each leg's force depends on its
     own rate only (the foot velocity J q_dot - L_dot e(q)). The slope is positive: extending a loaded leg
-    pushes the foot into the damper."""
+    pushes the foot into the damper. The steps are scaled by how far the leg is into yielding (1 above the
+    limit, see the code), so a leg below its limit keeps its rate."""
     import casadi as ca
 
     p = continuous_params(params)
@@ -187,9 +184,17 @@ def casadi_yielding_rates(params: ContinuousParams | None = None, actuator: LegA
     slope = ca.vertcat(*[ca.fmax(ca.jacobian(leg[i], r[i]), MIN_FORCE_SLOPE) for i in range(2)])
     newton = ca.Function("yield_newton_step", [x, w, r], [leg, slope])
     commanded = w[2:4]
-    target = yield_target(newton(x, w, commanded)[0], limit)
+    force = newton(x, w, commanded)[0]
+    target = yield_target(force, limit)
+    # how far the leg is into yielding, smoothly: 1 well above the limit, 1/2 at it, ~0 well below (the
+    # derivative of the smooth relu). It scales the steps so that a leg far below its limit, whose target is
+    # its commanded force minus a smoothing residue of YIELD_SMOOTHING^2 / (4 (limit - F)), keeps its
+    # commanded rate even where its force hardly depends on the rate (that residue over a slope of
+    # MIN_FORCE_SLOPE would otherwise move it by cm/s); a yielding leg takes full Newton steps.
+    engaged = (1 + (force - limit) / ca.sqrt((force - limit) ** 2 + YIELD_SMOOTHING**2)) / 2 \
+        + (1 + (-force - limit) / ca.sqrt((force + limit) ** 2 + YIELD_SMOOTHING**2)) / 2
     rates = commanded
     for _ in range(YIELD_NEWTON_STEPS):
         force, dforce = newton(x, w, rates)
-        rates = rates - (force - target) / dforce
+        rates = rates - engaged * (force - target) / dforce
     return ca.Function("yielding_leg_rates", [x, w], [rates], ["x", "w"], ["leg_rates"])

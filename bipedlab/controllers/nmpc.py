@@ -85,15 +85,21 @@ MAX_PLAN_MU = 2.0
 """Largest friction coefficient of the plan's cone (``plan_mu``)."""
 FIRST_LEG_RATE = 1.0
 """[m/s] The leg rate bound of the first walking formulation (the report's "maximal extension rate")."""
-REAL_ROBOT = dict(params=COULOMB_PARAMS, actuator=LEG_ACTUATOR, no_flight=True, delay=True)
+PLAN_MU = 0.7
+"""The friction coefficient of the real robot's plan (``plan_mu``): below the floor's mu = 0.8, a margin for
+what the predictor gets wrong (its softer contact law, the plant's state a step ahead under the delay)."""
+REAL_ROBOT = dict(params=COULOMB_PARAMS, actuator=LEG_ACTUATOR, no_flight=True, delay=True, plan_mu=PLAN_MU,
+                  step_angle=0.15, max_iter=30)
 """The WalkingNMPC options of a robot that could be built (issue 17): a floor with Coulomb friction, the leg
-actuator :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, no flight phase in the plan, and the computation
-delay modelled. ``closed_loop(WalkingNMPC(**REAL_ROBOT, v_target=0.4), 15.0, plan_first=True)``.
-It does not walk yet: IPOPT rarely converges within max_iter on the predictor with the friction cone, and the
-robot falls within seconds (``benchmarks/nmpc_closed_loop_runs.py --real-robot`` measures it). A predictor
-without the cone (``predictor=COULOMB_PARAMS.replace(**PREDICTOR_CONTACT, friction="report")``) converges
-more often and, at 0.4 m/s, walked far longer on the Coulomb floor (not at 0.3 or 0.5), but it does not
-respect the cone."""
+actuator :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, no flight phase in the plan, the computation
+delay modelled, and the friction cone as a constraint of the plan (``plan_mu`` = :data:`PLAN_MU`: the
+predictor keeps the smooth damper law, and the predicted forces of each foot satisfy |f_x| <= plan_mu N at
+the end of every interval), shorter steps (step_angle 0.15 rad instead of 0.2) and 30 IPOPT iterations
+instead of 15 (the levers measured in notebook 07, ``benchmarks/nmpc_closed_loop_runs.py --real-robot``).
+``closed_loop(WalkingNMPC(**REAL_ROBOT, v_target=0.4), 15.0, plan_first=True)``.
+It does not walk as issue 17 asks yet: at 0.4 m/s it stays up for 15 s in our runs, but it skips (flight in
+about a sixth of the samples), slides and is not period-1; at 0.3 and 0.5 m/s it falls within 2 s; and its
+solves take several times the 25 ms deadline. The stored runs: ``docs/results/nmpc_real_robot.json``."""
 CLOSED_LOOP_STATUSES = ("completed", "fell", "slipped", "integrator failed", "wall budget")
 """How a :func:`closed_loop` run ends (:attr:`ClosedLoopResult.status`)."""
 
@@ -501,7 +507,8 @@ class WalkingNMPC(CollocationNMPC):
     Stage cost: w_q |q_legs - ref|^2 + w_l |L - L_ref|^2 + w_v (x_hip_dot - v_ref)^2 (the report's
     unimplemented velocity term) + w_t (q3 - torso_lean)^2 + w_u |u|^2 + w_r |L_dot|^2.
     Leg lengths in [r_red l, l], |u| <= 30 N m. The predictor uses the plant's contact law (the Coulomb cone
-    too, when the plant has one) with softer constants (``predictor``) and |.| smoothed by ``smooth_eps``.
+    too, when the plant has one, unless ``plan_mu`` is given) with softer constants (``predictor``) and |.|
+    smoothed by ``smooth_eps``.
 
     The defaults are the first walking formulation (notebook 07, section 6): the report's ground (no Coulomb
     limit), free massless legs (|L_dot| <= FIRST_LEG_RATE, any force), no computation delay. The real robot
@@ -512,7 +519,15 @@ class WalkingNMPC(CollocationNMPC):
     :func:`bipedlab.continuous.actuator.casadi_support_forces`), while the plant's legs give way at that
     force (:class:`~bipedlab.continuous.plant.Plant`); ``no_flight``: the predicted normal forces sum to at
     least FOOT_DOWN_FRACTION (5 %) of the weight at the end of every interval (walking has no flight phase);
-    and ``delay``.
+    ``delay``; and ``plan_mu``.
+
+    ``plan_mu`` (None: off): the friction cone as a constraint of the plan rather than as a law of the
+    predictor. The default predictor then keeps the report's smooth damper (friction="report"), and the
+    predicted forces of each foot at the end of every interval satisfy f_x - plan_mu N <= 0 and
+    -f_x - plan_mu N <= 0 (:func:`bipedlab.continuous.contact.friction_cone_rows`, N the smooth positive
+    part of f_z, so the rows never bind on a foot in the air): the controller's predictor respects the cone.
+    With ``delay`` none of the path constraints (cone, leg force, no flight) is put on the first interval,
+    whose input is already committed (its end state is decided; a row there could only be infeasible).
 
     ``delay``: the computation delay is modelled. The input decided from the plant state at
     t_k is applied over [t_{k+1}, t_{k+2}): the NLP's first interval holds the input committed at t_{k-1}
