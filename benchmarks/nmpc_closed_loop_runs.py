@@ -44,13 +44,12 @@ ROBOT_LEVER_DURATION = 6.0
 
 def robot_lever_options() -> dict:
     """REAL_ROBOT with each lever tried on it undone or changed (the keys name the change): the friction cone
-    in the predictor's law instead of as constraint rows (the robot before issue 17's first lever), the
-    first formulation's longer steps, fewer and more IPOPT iterations, a shorter horizon."""
+    in the predictor's law instead of as constraint rows (the robot before issue 17's first lever), 15 and 30
+    IPOPT iterations instead of 60, shorter steps, a shorter horizon."""
     robot = nmpc.REAL_ROBOT
     cone_in_model = {"plan_mu": None, "predictor": robot["params"].replace(**nmpc.PREDICTOR_CONTACT)}
-    return {"real_robot": {}, "cone_in_predictor_law": cone_in_model,
-            "first_step_angle_0.2": {"step_angle": 0.2},
-            "max_iter_15": {"max_iter": 15}, "max_iter_60": {"max_iter": 60}, "horizon_12": {"horizon": 12}}
+    return {"real_robot": {}, "cone_in_predictor_law": cone_in_model, "max_iter_15": {"max_iter": 15},
+            "max_iter_30": {"max_iter": 30}, "step_angle_0.15": {"step_angle": 0.15}, "horizon_12": {"horizon": 12}}
 
 
 def lever_options() -> dict:

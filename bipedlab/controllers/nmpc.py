@@ -89,17 +89,18 @@ PLAN_MU = 0.7
 """The friction coefficient of the real robot's plan (``plan_mu``): below the floor's mu = 0.8, a margin for
 what the predictor gets wrong (its softer contact law, the plant's state a step ahead under the delay)."""
 REAL_ROBOT = dict(params=COULOMB_PARAMS, actuator=LEG_ACTUATOR, no_flight=True, delay=True, plan_mu=PLAN_MU,
-                  step_angle=0.15, max_iter=30)
+                  max_iter=60)
 """The WalkingNMPC options of a robot that could be built (issue 17): a floor with Coulomb friction, the leg
 actuator :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, no flight phase in the plan, the computation
 delay modelled, and the friction cone as a constraint of the plan (``plan_mu`` = :data:`PLAN_MU`: the
 predictor keeps the smooth damper law, and the predicted forces of each foot satisfy |f_x| <= plan_mu N at
-the end of every interval), shorter steps (step_angle 0.15 rad instead of 0.2) and 30 IPOPT iterations
-instead of 15 (the levers measured in notebook 07, ``benchmarks/nmpc_closed_loop_runs.py --real-robot``).
-``closed_loop(WalkingNMPC(**REAL_ROBOT, v_target=0.4), 15.0, plan_first=True)``.
-It does not walk as issue 17 asks yet: at 0.4 m/s it stays up for 15 s in our runs, but it skips (flight in
-about a sixth of the samples), slides and is not period-1; at 0.3 and 0.5 m/s it falls within 2 s; and its
-solves take several times the 25 ms deadline. The stored runs: ``docs/results/nmpc_real_robot.json``."""
+the end of every interval; with the delay, no path constraint on the first interval, whose input is
+committed). Shorter steps (step_angle 0.15 rad) and 30 IPOPT iterations were tried and not kept: in the stored
+lever table they did not keep the robot up longer (``benchmarks/nmpc_closed_loop_runs.py --real-robot``,
+notebook 07). ``closed_loop(WalkingNMPC(**REAL_ROBOT, v_target=0.4), 15.0, plan_first=True)``.
+It does not walk as issue 17 asks yet: it falls within the 15 s at 0.3, 0.4 and 0.5 m/s, with flight samples,
+and its solves take several times the 25 ms deadline; the cone as a constraint makes IPOPT converge far more
+often than the cone inside the predictor's law. The stored runs: ``docs/results/nmpc_real_robot.json``."""
 CLOSED_LOOP_STATUSES = ("completed", "fell", "slipped", "integrator failed", "wall budget")
 """How a :func:`closed_loop` run ends (:attr:`ClosedLoopResult.status`)."""
 
