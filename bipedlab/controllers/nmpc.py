@@ -92,15 +92,17 @@ REAL_ROBOT = dict(params=COULOMB_PARAMS, actuator=LEG_ACTUATOR, no_flight=True, 
                   max_iter=60)
 """The WalkingNMPC options of a robot that could be built (issue 17): a floor with Coulomb friction, the leg
 actuator :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, no flight phase in the plan, the computation
-delay modelled, and the friction cone as a constraint of the plan (``plan_mu`` = :data:`PLAN_MU`: the
-predictor keeps the smooth damper law, and the predicted forces of each foot satisfy |f_x| <= plan_mu N at
-the end of every interval; with the delay, no path constraint on the first interval, whose input is
-committed). Shorter steps (step_angle 0.15 rad) and 30 IPOPT iterations were tried and not kept: in the stored
-lever table they did not keep the robot up longer (``benchmarks/nmpc_closed_loop_runs.py --real-robot``,
-notebook 07). ``closed_loop(WalkingNMPC(**REAL_ROBOT, v_target=0.4), 15.0, plan_first=True)``.
-It does not walk as issue 17 asks yet: it falls within the 15 s at 0.3, 0.4 and 0.5 m/s, with flight samples,
-and its solves take several times the 25 ms deadline; the cone as a constraint makes IPOPT converge far more
-often than the cone inside the predictor's law. The stored runs: ``docs/results/nmpc_real_robot.json``."""
+delay modelled, the friction cone as a constraint of the plan (``plan_mu`` = :data:`PLAN_MU`: the predictor
+keeps the smooth damper law, and the predicted forces of each foot satisfy |f_x| <= plan_mu N at the end of
+every interval; with the delay, no path constraint on the first interval, whose input is committed), and 60
+IPOPT iterations per solve instead of 15 (nearly every solve converges). Shorter steps (step_angle 0.15 rad)
+and a shorter horizon (12) were tried and not kept: they fell sooner in the stored lever table
+(``benchmarks/nmpc_closed_loop_runs.py --real-robot``, ``docs/results/nmpc_real_robot.json``, notebook 07).
+``closed_loop(WalkingNMPC(**REAL_ROBOT, v_target=0.4), 15.0, plan_first=True)``.
+It does not walk as issue 17 asks yet: in the stored runs it stays up for the 15 s at 0.4 m/s only, and
+there it slips, skips (flight samples) and makes fewer than 30 forward steps, not period-1; it falls within
+5 s at 0.3 and 0.5 m/s; and its solves take several times the 25 ms deadline. The leg force stays at its
+limit and the friction ratio inside the cone."""
 CLOSED_LOOP_STATUSES = ("completed", "fell", "slipped", "integrator failed", "wall budget")
 """How a :func:`closed_loop` run ends (:attr:`ClosedLoopResult.status`)."""
 
