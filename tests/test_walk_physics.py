@@ -243,3 +243,20 @@ def test_a_yielding_leg_holds_the_actuators_limit(floor):
     assert held[0] <= act.force_limit + actuator.YIELD_TOLERANCE
     assert rates[1] == pytest.approx(w[3], abs=1e-3)  # below the limit the command is applied (to 1 mm/s)
     assert held[1] == pytest.approx(commanded[1], abs=0.1)
+
+
+def test_the_plants_legs_never_push_above_the_limit_on_a_run_that_saturates():
+    """The standing robot on the Coulomb floor, both legs commanded to extend at the rate limit for 0.1 s (the
+    commanded rate alone would ask several kN of each leg): every plant sample's leg force is at most
+    YIELD_TOLERANCE above the limit, and the legs do saturate (within YIELD_SMOOTHING below it)."""
+    act = actuator.LEG_ACTUATOR
+    p = COULOMB_PARAMS
+    x = cm.standing_state(p, q_legs=0.2)
+    w = np.array([0.0, 0.0, act.rate_limit, act.rate_limit])
+    assert np.all(actuator.leg_forces(x, p, w[2:4]) > 3 * act.force_limit)
+    run = plant.Plant(p, interval=0.1, samples=50, actuator=act)
+    states = run.step(x, w)
+    rates = run.applied_leg_rates(states, w)
+    legs = np.array([actuator.leg_forces(xk, p, rk) for xk, rk in zip(states, rates)])
+    assert np.max(np.abs(legs)) <= act.force_limit + actuator.YIELD_TOLERANCE
+    assert np.max(legs) >= act.force_limit - actuator.YIELD_SMOOTHING
