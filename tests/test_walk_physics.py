@@ -164,22 +164,99 @@ def test_deadline_statistics():
 @pytest.mark.slow
 def test_the_real_robot_plant_keeps_its_actuator_friction_and_delay():
     """Eight solves of WalkingNMPC(**REAL_ROBOT) (the virtual machine: no compile in CI): the delay holds the
-    robot at rest over the first interval; in the plant every foot force is inside the friction cone, every
-    leg force within 2 % of the actuator's limit (the legs give way), every leg rate within the rate limit.
-    (Whether it walks is not asserted: it does not yet, see notebook 07 and issue 17.)"""
+    robot at rest over the first interval; in the plant no sample is flight, every foot force is inside the
+    friction cone, every leg force at most YIELD_TOLERANCE above the actuator's limit (the legs give way),
+    every leg rate within the rate limit; the deadline statistics count every solve.
+    (Whether it walks for 15 s is not asserted here: see notebook 07 and benchmarks/nmpc_closed_loop_runs.py.)"""
     c = nmpc.WalkingNMPC(**nmpc.REAL_ROBOT, v_target=0.4, compiled=False)
+    assert c.plan_mu is not None and c.predictor.friction == "report"  # the cone is a constraint of the plan
     samples = 5
-    r = nmpc.closed_loop(c, 8 * c.dt, samples=samples)
-    assert r.delay and r.deadline.solves == len(r.solve_times) > 0
+    r = nmpc.closed_loop(c, 8 * c.dt, samples=samples, plan_first=True)
+    assert r.delay and r.deadline.solves == len(r.solve_times) == 8
+    assert 0 < r.deadline.median <= r.deadline.p90 <= r.deadline.p99 and 0 <= r.deadline.misses <= 8
+    assert 0 <= r.deadline.unconverged_applied <= 8
     assert np.all(r.w[1:samples + 1] == 0.0)  # the first interval: nothing committed yet
+    assert r.flight_fraction == 0.0 and not r.fell
     mu = r.params.friction_coefficient
     fx, fz = r.forces[..., 0], r.forces[..., 1]
     assert np.all(np.abs(fx) <= mu * np.maximum(fz, 0.0) + 1e-9)
+    assert r.peak_friction_ratio <= mu + 1e-9
     e = np.stack((np.sin(r.x[:, 2:4]), np.cos(r.x[:, 2:4])), axis=-1)  # each leg's direction, foot to hip
     along = np.sum(r.forces * e, axis=-1)
-    assert np.max(np.abs(along)) <= 1.02 * c.actuator.force_limit
+    assert np.max(np.abs(along)) <= c.actuator.force_limit + actuator.YIELD_TOLERANCE
     assert r.peak_leg_force == pytest.approx(np.max(np.abs(along)), rel=1e-9)
     step = c.dt / samples
     assert np.all(np.abs(r.w[:, 2:4]) <= c.actuator.rate_limit)  # commanded
-    # integrated: a leg commanded at its rate limit that also gives way moves a little faster (0.04 % here)
+    # integrated: a leg commanded at its rate limit that also gives way moves a little faster
     assert np.all(np.abs(np.diff(r.x[:, 10:12], axis=0)) <= 1.01 * c.actuator.rate_limit * step)
+
+
+def test_plan_mu_is_checked():
+    with pytest.raises(ValueError, match="plan_mu"):
+        nmpc.WalkingNMPC(plan_mu=0.0)
+    with pytest.raises(TypeError, match="plan_mu"):
+        nmpc.WalkingNMPC(plan_mu="0.7")
+
+
+def test_friction_cone_rows_bind_on_the_cone_and_never_in_the_air():
+    """The plan's cone rows (f_x - mu N, -f_x - mu N), N the smooth positive part of f_z: by hand."""
+    mu, delta = 0.7, 10.0
+    normal = 300.0
+    positive = (normal + math.sqrt(normal**2 + delta**2)) / 2  # 300.083 N
+    on_cone = contact.friction_cone_rows(mu * positive, normal, mu, delta)
+    assert on_cone[0] == pytest.approx(0.0, abs=1e-12) and on_cone[1] == pytest.approx(-2 * mu * positive)
+    inside = contact.friction_cone_rows(0.5 * mu * normal, normal, mu, delta)
+    assert max(inside) < 0
+    outside = contact.friction_cone_rows(-1.1 * mu * normal, normal, mu, delta)
+    assert outside[1] > 0 > outside[0]
+    # a foot in the air: no force, or the soft spring's pull just above the ground (f_z < 0)
+    for pull in (0.0, -3.0):
+        rows = contact.friction_cone_rows(0.0, pull, mu, delta)
+        assert rows[0] == rows[1] < 0
+        assert rows[0] == pytest.approx(-mu * (pull + math.sqrt(pull**2 + delta**2)) / 2)
+
+
+def hand_yield_target(force, limit, eps):
+    """F - relu(F - limit) + relu(-F - limit), relu(a) = (a + sqrt(a^2 + eps^2)) / 2 (the actuator docstring)."""
+    def relu(a):
+        return (a + math.sqrt(a * a + eps * eps)) / 2
+    return force - relu(force - limit) + relu(-force - limit)
+
+
+@pytest.mark.parametrize("floor", [REPORT, COULOMB_PARAMS], ids=["report", "coulomb"])
+def test_a_yielding_leg_holds_the_actuators_limit(floor):
+    """A standing robot whose legs are commanded to extend at 0.5 m/s (its feet sliding forward at 0.2 m/s on
+    the Coulomb floor, where the law bends at the cone): the commanded rate asks far more than 650 N of
+    each leg; the plant's yielding rates give the smooth limit of the hand formula, to YIELD_TOLERANCE, and
+    a leg commanded gently keeps its rate."""
+    act = actuator.LEG_ACTUATOR
+    x = cm.standing_state(floor, q_legs=0.2)
+    x[5] = 0.2
+    w = np.array([0.0, 0.0, 0.5, -0.01])  # leg 2 shortens slowly: its foot unloads onto the spring alone
+    commanded = actuator.leg_forces(x, floor, w[2:4])
+    assert commanded[0] > 2 * act.force_limit and commanded[1] < act.force_limit - 100  # leg 2 below
+    rates = np.asarray(actuator.casadi_yielding_rates(floor, act)(x, w), dtype=float).ravel()
+    held = actuator.leg_forces(x, floor, rates)
+    expected = hand_yield_target(commanded[0], act.force_limit, actuator.YIELD_SMOOTHING)
+    assert expected < act.force_limit
+    assert held[0] == pytest.approx(expected, abs=actuator.YIELD_TOLERANCE)
+    assert held[0] <= act.force_limit + actuator.YIELD_TOLERANCE
+    assert rates[1] == pytest.approx(w[3], abs=1e-3)  # below the limit the command is applied (to 1 mm/s)
+    assert held[1] == pytest.approx(commanded[1], abs=0.1)
+
+
+def test_the_plants_legs_never_push_above_the_limit_on_a_run_that_saturates():
+    """The standing robot on the Coulomb floor, both legs commanded to extend at the rate limit for 0.1 s (the
+    commanded rate alone would ask several kN of each leg): every plant sample's leg force is at most
+    YIELD_TOLERANCE above the limit, and the legs do saturate (within YIELD_SMOOTHING below it)."""
+    act = actuator.LEG_ACTUATOR
+    p = COULOMB_PARAMS
+    x = cm.standing_state(p, q_legs=0.2)
+    w = np.array([0.0, 0.0, act.rate_limit, act.rate_limit])
+    assert np.all(actuator.leg_forces(x, p, w[2:4]) > 3 * act.force_limit)
+    run = plant.Plant(p, interval=0.1, samples=50, actuator=act)
+    states = run.step(x, w)
+    rates = run.applied_leg_rates(states, w)
+    legs = np.array([actuator.leg_forces(xk, p, rk) for xk, rk in zip(states, rates)])
+    assert np.max(np.abs(legs)) <= act.force_limit + actuator.YIELD_TOLERANCE
+    assert np.max(legs) >= act.force_limit - actuator.YIELD_SMOOTHING

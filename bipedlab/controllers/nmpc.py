@@ -44,7 +44,7 @@ import numpy as np
 
 from bipedlab.continuous.actuator import LEG_ACTUATOR, LegActuator, casadi_support_forces, leg_forces, leg_power
 from bipedlab.continuous.casadi_model import casadi_dynamics, casadi_ground_forces, casadi_points
-from bipedlab.continuous.contact import ground_forces
+from bipedlab.continuous.contact import friction_cone_rows, ground_forces
 from bipedlab.continuous.numeric import forward_kinematics, mass_matrix, point_jacobian
 from bipedlab.continuous.params import COULOMB_PARAMS, ContinuousParams, continuous_params
 from bipedlab.continuous.plant import (
@@ -81,17 +81,28 @@ MAX_SWEEP = 20
 MAX_SAMPLES_PER_INTERVAL = 1000
 MAX_IMPULSE = 1e4
 """[N s] Largest |impulse| of a closed-loop push."""
+MAX_PLAN_MU = 2.0
+"""Largest friction coefficient of the plan's cone (``plan_mu``)."""
 FIRST_LEG_RATE = 1.0
 """[m/s] The leg rate bound of the first walking formulation (the report's "maximal extension rate")."""
-REAL_ROBOT = dict(params=COULOMB_PARAMS, actuator=LEG_ACTUATOR, no_flight=True, delay=True)
+PLAN_MU = 0.7
+"""The friction coefficient of the real robot's plan (``plan_mu``): below the floor's mu = 0.8, a margin for
+what the predictor gets wrong (its softer contact law, the plant's state a step ahead under the delay)."""
+REAL_ROBOT = dict(params=COULOMB_PARAMS, actuator=LEG_ACTUATOR, no_flight=True, delay=True, plan_mu=PLAN_MU,
+                  max_iter=60)
 """The WalkingNMPC options of a robot that could be built (issue 17): a floor with Coulomb friction, the leg
-actuator :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, no flight phase in the plan, and the computation
-delay modelled. ``closed_loop(WalkingNMPC(**REAL_ROBOT, v_target=0.4), 15.0, plan_first=True)``.
-It does not walk yet: IPOPT rarely converges within max_iter on the predictor with the friction cone, and the
-robot falls within seconds (``benchmarks/nmpc_closed_loop_runs.py --real-robot`` measures it). A predictor
-without the cone (``predictor=COULOMB_PARAMS.replace(**PREDICTOR_CONTACT, friction="report")``) converges
-more often and, at 0.4 m/s, walked far longer on the Coulomb floor (not at 0.3 or 0.5), but it does not
-respect the cone."""
+actuator :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, no flight phase in the plan, the computation
+delay modelled, the friction cone as a constraint of the plan (``plan_mu`` = :data:`PLAN_MU`: the predictor
+keeps the smooth damper law, and the predicted forces of each foot satisfy |f_x| <= plan_mu N at the end of
+every interval; with the delay, no path constraint on the first interval, whose input is committed), and 60
+IPOPT iterations per solve instead of 15 (nearly every solve converges). Shorter steps (step_angle 0.15 rad)
+and a shorter horizon (12) were tried and not kept: they fell sooner in the stored lever table
+(``benchmarks/nmpc_closed_loop_runs.py --real-robot``, ``docs/results/nmpc_real_robot.json``, notebook 07).
+``closed_loop(WalkingNMPC(**REAL_ROBOT, v_target=0.4), 15.0, plan_first=True)``.
+It does not walk as issue 17 asks yet: in the stored runs it stays up for the 15 s at 0.4 m/s only, and
+there it slips, skips (flight samples) and makes fewer than 30 forward steps, not period-1; it falls within
+5 s at 0.3 and 0.5 m/s; and its solves take several times the 25 ms deadline. The leg force stays at its
+limit and the friction ratio inside the cone."""
 CLOSED_LOOP_STATUSES = ("completed", "fell", "slipped", "integrator failed", "wall budget")
 """How a :func:`closed_loop` run ends (:attr:`ClosedLoopResult.status`)."""
 
@@ -280,8 +291,13 @@ class CollocationNMPC:
                 g.append(XB[:, k - 1])
                 lbg.append([lo for _, lo, _ in xbounds]), ubg.append([hi for _, _, hi in xbounds])
             g.append(path[:, k])
-            lbg.append(np.r_[np.zeros(nx * d), [lo for _, lo, _ in ubounds], extra_lo])
-            ubg.append(np.r_[np.zeros(nx * d), [hi for _, _, hi in ubounds], extra_hi])
+            # with the delay, stage 0's input is the committed one: the state at its end is decided already,
+            # so its path constraints could only make the NLP infeasible (they start at stage 1)
+            free = k == 0 and self.delay
+            lbg.append(np.r_[np.zeros(nx * d), [lo for _, lo, _ in ubounds],
+                             np.full(len(extra), -np.inf) if free else extra_lo])
+            ubg.append(np.r_[np.zeros(nx * d), [hi for _, _, hi in ubounds],
+                             np.full(len(extra), np.inf) if free else extra_hi])
         if xbounds:
             g.append(XB[:, N - 1])
             lbg.append([lo for _, lo, _ in xbounds]), ubg.append([hi for _, _, hi in xbounds])
@@ -494,7 +510,8 @@ class WalkingNMPC(CollocationNMPC):
     Stage cost: w_q |q_legs - ref|^2 + w_l |L - L_ref|^2 + w_v (x_hip_dot - v_ref)^2 (the report's
     unimplemented velocity term) + w_t (q3 - torso_lean)^2 + w_u |u|^2 + w_r |L_dot|^2.
     Leg lengths in [r_red l, l], |u| <= 30 N m. The predictor uses the plant's contact law (the Coulomb cone
-    too, when the plant has one) with softer constants (``predictor``) and |.| smoothed by ``smooth_eps``.
+    too, when the plant has one, unless ``plan_mu`` is given) with softer constants (``predictor``) and |.|
+    smoothed by ``smooth_eps``.
 
     The defaults are the first walking formulation (notebook 07, section 6): the report's ground (no Coulomb
     limit), free massless legs (|L_dot| <= FIRST_LEG_RATE, any force), no computation delay. The real robot
@@ -505,7 +522,15 @@ class WalkingNMPC(CollocationNMPC):
     :func:`bipedlab.continuous.actuator.casadi_support_forces`), while the plant's legs give way at that
     force (:class:`~bipedlab.continuous.plant.Plant`); ``no_flight``: the predicted normal forces sum to at
     least FOOT_DOWN_FRACTION (5 %) of the weight at the end of every interval (walking has no flight phase);
-    and ``delay``.
+    ``delay``; and ``plan_mu``.
+
+    ``plan_mu`` (None: off): the friction cone as a constraint of the plan rather than as a law of the
+    predictor. The default predictor then keeps the report's smooth damper (friction="report"), and the
+    predicted forces of each foot at the end of every interval satisfy f_x - plan_mu N <= 0 and
+    -f_x - plan_mu N <= 0 (:func:`bipedlab.continuous.contact.friction_cone_rows`, N the smooth positive
+    part of f_z, so the rows never bind on a foot in the air): the controller's predictor respects the cone.
+    With ``delay`` none of the path constraints (cone, leg force, no flight) is put on the first interval,
+    whose input is already committed (its end state is decided; a row there could only be infeasible).
 
     ``delay``: the computation delay is modelled. The input decided from the plant state at
     t_k is applied over [t_{k+1}, t_{k+2}): the NLP's first interval holds the input committed at t_{k-1}
@@ -524,10 +549,12 @@ class WalkingNMPC(CollocationNMPC):
                  max_iter: int = 15, params: ContinuousParams | None = None,
                  predictor: ContinuousParams | None = None, smooth_eps: float = 1e-2, solver: str = "ipopt",
                  compiled: bool = True, actuator: LegActuator | None = None, no_flight: bool = False,
-                 delay: bool = False):
+                 delay: bool = False, plan_mu: float | None = None):
         p = continuous_params(params)
-        if predictor is None:
-            predictor = p.replace(**PREDICTOR_CONTACT)
+        self.plan_mu = (None if plan_mu is None else
+                        real_number(plan_mu, "plan_mu (or None)", above=0.0, high=MAX_PLAN_MU))
+        if predictor is None:  # with the cone as a constraint, the predictor's floor is the smooth damper
+            predictor = p.replace(**PREDICTOR_CONTACT, **({} if plan_mu is None else {"friction": "report"}))
         if actuator is not None:
             instance(actuator, "actuator (a LegActuator, or None)", LegActuator)
         self.actuator = actuator
@@ -597,8 +624,12 @@ class WalkingNMPC(CollocationNMPC):
         return super()._state_bounds() + [(i, -1.2, 1.2) for i in (2, 3, 4)]
 
     def _path_constraints(self, x_next, w):
-        normal, leg = casadi_support_forces(self.predictor, self.smooth_eps)(x_next, w)
+        normal, leg, tangential = casadi_support_forces(self.predictor, self.smooth_eps)(x_next, w)
         rows = []
+        if self.plan_mu is not None:  # the plan's forces inside the cone |f_x| <= plan_mu f_z, per foot
+            for i in range(2):
+                rows += [(row, -math.inf, 0.0) for row in friction_cone_rows(tangential[i], normal[i], self.plan_mu,
+                                                                        self.predictor.friction_smoothing)]
         if self.actuator is not None:
             limit = self.actuator.force_limit
             rows += [(leg[0], -limit, limit), (leg[1], -limit, limit)]
