@@ -82,15 +82,8 @@ def detect_touchdowns(t, x, forces, params: ContinuousParams | None = None) -> F
             lifted[i] = event.lifted
             if event.touchdown:
                 touchdowns.append(Touchdown(float(t[k]), i, float(foot[0])))
-    steps = 0
-    last = None
-    for td in touchdowns:
-        if last is not None and td.foot != last.foot and td.x > last.x:
-            steps += 1
-        if last is None or td.foot != last.foot:
-            last = td
     flight = float(np.mean(flight_samples(forces, p))) if len(t) else 0.0
-    return Footfalls(touchdowns, steps, flight)
+    return Footfalls(touchdowns, forward_steps(touchdowns), flight)
 
 
 def alternating_touchdowns(touchdowns) -> list:
@@ -101,6 +94,14 @@ def alternating_touchdowns(touchdowns) -> list:
         if not chain or td.foot != chain[-1].foot:
             chain.append(td)
     return chain
+
+
+def forward_steps(touchdowns) -> int:
+    """The forward steps among ``touchdowns`` (in time order): a touchdown of the other foot than the previous
+    one of :func:`alternating_touchdowns`, ahead of it. Prepend the last touchdown before a stretch of a run
+    to count the steps of that stretch from its first touchdown on."""
+    chain = alternating_touchdowns(touchdowns)
+    return sum(1 for a, b in zip(chain, chain[1:]) if b.x > a.x)
 
 
 class GaitRegularity(NamedTuple):

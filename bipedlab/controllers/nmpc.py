@@ -35,6 +35,7 @@ continuous plant; the hybrid model's simulation (:mod:`bipedlab.simulation`) sha
 """
 from __future__ import annotations
 
+import copy
 import math
 import time
 from dataclasses import dataclass, field
@@ -53,6 +54,7 @@ from bipedlab.continuous.plant import (
 from bipedlab.continuous.state import NW, NX, full_state
 from bipedlab.continuous.symbolic import INPUT_MATRIX
 from bipedlab.continuous.touchdown import FOOT_DOWN_FRACTION, detect_touchdowns, foot_event, loaded_feet
+from bipedlab.controllers.loop_options import ClosedLoopStart, ControllerState, SensorNoise
 from bipedlab.validation import (
     boolean, choice, instance, integer, memory_budget, positive_int, real_number, real_sequence)
 
@@ -92,6 +94,8 @@ robot falls within seconds (``benchmarks/nmpc_closed_loop_runs.py --real-robot``
 without the cone (``predictor=COULOMB_PARAMS.replace(**PREDICTOR_CONTACT, friction="report")``) converges
 more often and, at 0.4 m/s, walked far longer on the Coulomb floor (not at 0.3 or 0.5), but it does not
 respect the cone."""
+MAX_SNAPSHOTS = 10_000
+"""Most snapshots one :func:`closed_loop` run takes (``snapshot_times``)."""
 CLOSED_LOOP_STATUSES = ("completed", "fell", "slipped", "integrator failed", "wall budget")
 """How a :func:`closed_loop` run ends (:attr:`ClosedLoopResult.status`)."""
 
@@ -330,6 +334,29 @@ class CollocationNMPC:
         self._guess = None
         self._committed = np.zeros(NW)
 
+    STATE_ATTRIBUTES = ("_guess", "_committed")
+    """What the controller carries from one interval to the next (:meth:`state`); a subclass adds its own."""
+
+    def state(self) -> ControllerState:
+        """A copy of what the controller carries between intervals (the warm start, the committed input, and
+        a subclass's :attr:`STATE_ATTRIBUTES`), for :meth:`restore` (a run resumed from a snapshot)."""
+        return ControllerState.of(self, self.STATE_ATTRIBUTES)
+
+    def restore(self, state: ControllerState):
+        """Put back a :meth:`state` of a controller of the same class and NLP size; returns ``self``."""
+        instance(state, "state (a ControllerState from controller.state())", ControllerState)
+        if state.controller != type(self).__name__ or set(state.values) != set(self.STATE_ATTRIBUTES):
+            raise ValueError(f"state must come from a {type(self).__name__}, got one of a {state.controller} "
+                             f"with {sorted(state.values)}")
+        guess = state.values["_guess"]
+        size = self.horizon * self.stage_size + NX
+        if guess is not None and np.shape(guess) != (size,):
+            raise ValueError(f"state's warm start has {np.size(guess)} entries, this controller's NLP {size} "
+                             "(another horizon or degree)")
+        for name, value in state.values.items():
+            setattr(self, name, copy.deepcopy(value))
+        return self
+
     @property
     def committed_input(self) -> np.ndarray:
         """With :attr:`delay`: the input decided by the previous solve, applied over the current interval
@@ -557,6 +584,8 @@ class WalkingNMPC(CollocationNMPC):
         self._t_touchdown = 0.0
         self._lifted = [False, False]
 
+    STATE_ATTRIBUTES = CollocationNMPC.STATE_ATTRIBUTES + ("stance", "_t_touchdown", "_lifted")  # the gait clock
+
     def reference(self, t: float) -> np.ndarray:
         """The reference per stage of the horizon starting at ``t``: rows q1, q2, L1, L2, v (shape (5, N))."""
         b = self.plant_params.biped
@@ -692,6 +721,11 @@ class ClosedLoopResult:
     |F_leg|; ``peak_friction_ratio`` the largest |f_x| / f_z over the samples where the foot is loaded (at
     least 5 % of the weight); ``deadline`` (:class:`DeadlineStats`); ``cost_of_transport``
     (:class:`CostOfTransport`); ``delay``: the computation delay was modelled.
+
+    ``snapshots``: the :class:`~bipedlab.controllers.loop_options.ClosedLoopStart` taken at the requested
+    ``snapshot_times`` that the run reached, in time order; ``sensor_noise``: the noise the controller saw
+    (None: the true state). A run resumed from a start has ``t[0]`` = its start time; its speed and real-time
+    factors are over its own duration ``t[-1] - t[0]``.
     """
 
     t: np.ndarray
@@ -722,6 +756,8 @@ class ClosedLoopResult:
     deadline: DeadlineStats | None = None
     cost_of_transport: CostOfTransport | None = None
     delay: bool = False
+    snapshots: tuple = field(default=(), repr=False)
+    sensor_noise: SensorNoise | None = None
 
     @property
     def convergence_rate(self) -> float:
@@ -743,7 +779,9 @@ def hip_push(x, impulse: float, params: ContinuousParams | None = None) -> np.nd
 
 def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: int = 10,
                 progress: bool = False, push: tuple[float, float] | None = None,
-                wall_budget: float = DEFAULT_WALL_BUDGET, plan_first: bool = False) -> ClosedLoopResult:
+                wall_budget: float = DEFAULT_WALL_BUDGET, plan_first: bool = False,
+                sensor_noise: SensorNoise | None = None, start: ClosedLoopStart | None = None,
+                snapshot_times=None) -> ClosedLoopResult:
     """Run ``controller`` (a :class:`ReportNMPC` or :class:`WalkingNMPC`) on the plant for ``duration`` [s].
 
     The plant is the continuous model with the report's contact law (``controller.plant_params``), integrated
@@ -757,6 +795,13 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
 
     Budgets: the samples must fit in memory, and the loop stops after ``wall_budget`` seconds of wall time
     (status "wall budget"); a CVODES failure of the plant ends it with status "integrator failed".
+
+    ``sensor_noise`` (:class:`~bipedlab.controllers.loop_options.SensorNoise`): every solve sees the plant
+    state plus a seeded Gaussian draw (the plant, the touchdowns the gait clock hears and the result's samples
+    are the true state). ``start`` (:class:`~bipedlab.controllers.loop_options.ClosedLoopStart`, instead of
+    ``x0``): resume at its time, plant state and controller state (no reset), for ``duration`` more seconds;
+    a push at ``start.t`` acts at once. ``snapshot_times`` [s]: take a ClosedLoopStart at the first interval
+    boundary at or after each time (before that boundary's push and solve): ``result.snapshots``.
     """
     entered = time.perf_counter()  # the wall-clock factor counts everything from here to the return
     instance(controller, "controller", (ReportNMPC, WalkingNMPC))
@@ -770,15 +815,33 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
             raise TypeError(f"push must be None or a pair (time [s], impulse [N s]), got {push!r}")
         push = (real_number(push[0], "push[0] (time)", low=0.0, unit="s"),
                 real_number(push[1], "push[1] (impulse)", low=-MAX_IMPULSE, high=MAX_IMPULSE, unit="N s"))
+    if sensor_noise is not None:
+        instance(sensor_noise, "sensor_noise (a SensorNoise, or None)", SensorNoise)
+    first_interval = 0
+    if start is not None:
+        instance(start, "start (a ClosedLoopStart, or None)", ClosedLoopStart)
+        if x0 is not None or plan_first:
+            raise ValueError("start resumes a run from its own state: give start or x0 / plan_first, not both")
+        first_interval = int(round(start.t / controller.dt))
+        if abs(first_interval * controller.dt - start.t) > 1e-9:
+            raise ValueError(f"start.t must be an interval boundary, a multiple of controller.dt = {controller.dt} s, "
+                             f"got {start.t}")
+    t_first = first_interval * controller.dt  # every boundary is (first_interval + i) dt: the grid of the run resumed
+    snapshot_times = [] if snapshot_times is None else sorted(real_sequence(
+        snapshot_times, "snapshot_times", min_size=0, max_size=MAX_SNAPSHOTS, low=t_first, unit="s"))
     p = controller.plant_params
     n = int(round(duration / controller.dt))
     if n < 1:
         raise ValueError(f"duration must be at least one controller.dt ({controller.dt} s), got {duration}")
     memory_budget(n * samples, SAMPLE_BYTES + 4 * 8, f"closed_loop of duration {duration:g} s with {samples} "
                                                       f"samples per interval ({n * samples} samples)")
-    x = controller.default_x0() if x0 is None else full_state(x0, p, "x0")
-    check_start(x, p)
-    controller.reset()
+    if start is not None:
+        x = start.x.copy()
+        controller.restore(start.controller_state)
+    else:
+        x = controller.default_x0() if x0 is None else full_state(x0, p, "x0")
+        check_start(x, p)
+        controller.reset()
     set_up = time.perf_counter()
     controller.build()  # one-time set-up, not counted in the loop factor: the solver, the plant
     if plan_first:  # the robot stands at rest until its first plan has converged (no deadline before t = 0)
@@ -787,7 +850,7 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     # the ground forces of an interval's samples in one call (a Python call per sample cost ~10 % of the loop)
     interval_forces = casadi_ground_forces(p).map(samples)
     setup_seconds = time.perf_counter() - set_up
-    ts, xs, ws, fs, rs = [0.0], [x.copy()], [np.zeros(NW)], [ground_forces(x, p)], [np.zeros(2)]
+    ts, xs, ws, fs, rs = [t_first], [x.copy()], [np.zeros(NW)], [ground_forces(x, p)], [np.zeros(2)]
     solve_times, iterations, converged = [], [], []
     fell, fall_time = False, None
     status, message = "completed", "completed"
@@ -801,8 +864,14 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     pushed = push is None
     applied_converged = []  # per solve whose input reached the plant: did it converge
     rate_limit = controller.leg_rate if controller.variable_legs else 0.0
+    noise_rng = None if sensor_noise is None else sensor_noise.rng()
+    noise_std = None if sensor_noise is None else sensor_noise.std()
+    snapshots, pending = [], 0
     for i in range(n):
-        t0 = i * controller.dt
+        t0 = (first_interval + i) * controller.dt
+        while pending < len(snapshot_times) and t0 >= snapshot_times[pending] - 1e-12:
+            snapshots.append(ClosedLoopStart(t0, x.copy(), controller.state()))
+            pending += 1
         if time.perf_counter() - start > wall_budget:
             status, message = "wall budget", (f"stopped at t = {t0:.4g} s of {duration:g} s: the wall budget of "
                                               f"{wall_budget:g} s ran out")
@@ -814,7 +883,8 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
             w = controller.committed_input
             if converged:
                 applied_converged.append(converged[-1])
-        sol = controller.solve(t0, x)
+        seen = x if noise_rng is None else x + noise_rng.normal(0.0, noise_std)
+        sol = controller.solve(t0, seen)
         solve_times.append(sol.seconds)
         iterations.append(sol.iterations)
         converged.append(sol.converged)
@@ -875,6 +945,7 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     hip_power = np.abs(Wa[:, :2] * (X[:, 5:10] @ INPUT_MATRIX)).sum(axis=1)
     leg_energy = float(np.sum(leg_power(legs, Wa[:, 2:4]).sum(axis=1) * sample))
     advance = hip1 - hip0
+    elapsed = float(t[-1] - t[0])
     mgd = p.weight * advance
     cot = CostOfTransport(hip=float(np.sum(hip_power * sample) / mgd) if advance > 0 else float("inf"),
                           leg=leg_energy / mgd if advance > 0 else float("inf"), distance=float(advance))
@@ -883,16 +954,16 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
         t=t, x=X, w=np.array(ws), forces=F, touchdowns=footfalls.touchdowns, steps=footfalls.steps, fell=fell,
         fall_time=fall_time,
         solve_times=np.array(solve_times), iterations=np.array(iterations), converged=np.array(converged),
-        wall_clock_factor=float(t[-1] / whole), loop_factor=float(t[-1] / wall) if wall > 0 else float("inf"),
+        wall_clock_factor=elapsed / whole, loop_factor=elapsed / wall if wall > 0 else float("inf"),
         setup_seconds=setup_seconds,
         flight_fraction=footfalls.flight_fraction,
-        mean_speed=float((hip1 - hip0) / t[-1]) if t[-1] > 0 else 0.0,
+        mean_speed=float(advance / elapsed) if elapsed > 0 else 0.0,
         saturation=saturated / max(len(solve_times), 1), params=p, status=status, message=message,
         slipped=slipped_at is not None, slip_time=slipped_at, leg_forces=legs,
         peak_leg_force=float(np.max(np.abs(legs))) if len(legs) else float("nan"),
         peak_friction_ratio=float(np.max(ratio)) if loaded.any() else float("nan"),
         deadline=DeadlineStats.of(solve_times, applied_converged, controller.dt),
-        cost_of_transport=cot, delay=controller.delay)
+        cost_of_transport=cot, delay=controller.delay, snapshots=tuple(snapshots), sensor_noise=sensor_noise)
 
 
 def velocity_sweep(v_targets, duration: float, **controller_options) -> dict[float, ClosedLoopResult]:

@@ -17,24 +17,23 @@ Every run has bounds, a seed, a hard evaluation budget, a progress bar, and retu
 the budget runs out or the user interrupts (Ctrl-C, the notebook's stop button). Evaluations go through a
 map-like ``workers`` argument (scipy's convention): ``1`` serial, an int ``n > 1`` n threads of the
 compiled batch engine (or a local process pool for an objective that cannot batch), or any
-``map(func, iterable)`` callable, e.g. :func:`dask_map` for a Dask distributed cluster. The bookkeeping
+``map(func, iterable)`` callable, e.g. :func:`dask_map` for a Dask distributed cluster (the convention of
+:mod:`bipedlab.workers`, shared with the NMPC push study). The bookkeeping
 stays in the calling process, so every map gives the same result for the same seed.
 """
 from __future__ import annotations
 
-import concurrent.futures
 import math
 import sys
 import time
 import warnings
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable, NamedTuple, Sequence
+from typing import Any, Callable, NamedTuple, Sequence
 
 import numpy as np
 from scipy import optimize as scipy_optimize
 from scipy.stats import qmc
 
-from bipedlab.config import default_workers
 from bipedlab.analysis.metrics import GaitMetrics
 from bipedlab.controllers.vmc import VMCOscillators
 from bipedlab.optimization.pd_objective import PARAMETER_NAMES, GaitParameters, default_bounds
@@ -44,6 +43,7 @@ from bipedlab.params import BipedParams
 from bipedlab.simulation.hybrid import Solution
 from bipedlab.three_link.rules import COURSE_RULES, HybridRules
 from bipedlab.validation import as_vector, positive_int, real_number
+from bipedlab.workers import WorkerPool, dask_map  # noqa: F401 - dask_map is part of this module's API
 
 METHODS = ("nelder-mead", "differential-evolution", "multi-start")
 """The driver's methods, by their canonical names."""
@@ -66,65 +66,6 @@ def canonical_method(method: str) -> str:
     if key not in METHODS:
         raise ValueError(f"method must be one of {accepted} (or an alias: {sorted(METHOD_ALIASES)}), got {method!r}")
     return key
-
-
-# ---------------------------------------------------------------------------------------------------------
-# maps (scipy's ``workers`` convention)
-
-
-def dask_map(client) -> Callable[[Callable, Iterable], list]:
-    """A map-like callable over a ``dask.distributed.Client``: ``client.map`` then ``client.gather``.
-
-    Results come back in input order, so an optimiser gives the same answer as with a serial map.
-    ``pure=False`` stops Dask from de-duplicating identical candidates by hash (harmless but surprising).
-    """
-
-    def _map(func, iterable):
-        items = list(iterable)
-        if not items:
-            return []
-        futures = client.map(func, items, pure=False)
-        return client.gather(futures)
-
-    return _map
-
-
-class _Pool:
-    """An int ``workers`` as a map: 1 is the builtin serial map, n > 1 a process pool (closed on exit)."""
-
-    def __init__(self, workers):
-        self.executor = None
-        self.threads = None  # the int, for objectives that batch through simulate_many
-        self.serial = False
-        if callable(workers):
-            self.map = workers
-        elif isinstance(workers, (int, np.integer)) and not isinstance(workers, bool):
-            if workers == -1:
-                workers = default_workers()
-            if workers < 1:
-                raise ValueError(f"workers must be >= 1 or -1 (all cores), got {workers}")
-            self.threads = int(workers)
-            if workers == 1:
-                self.serial = True
-                self.map = lambda func, iterable: list(map(func, iterable))
-            else:
-                self._start_executor = lambda: concurrent.futures.ProcessPoolExecutor(max_workers=int(workers))
-
-                def _map(func, iterable):
-                    if self.executor is None:  # started lazily: unused when simulate_many batches
-                        self.executor = self._start_executor()
-                    items = list(iterable)
-                    chunk = max(1, len(items) // (4 * int(workers)))
-                    return list(self.executor.map(func, items, chunksize=chunk))
-
-                self.map = _map
-        else:
-            raise TypeError(f"workers must be an int or a map-like callable, got {type(workers).__name__}")
-
-    def close(self, cancel: bool = False) -> None:
-        if self.executor is not None:
-            self.executor.shutdown(wait=not cancel, cancel_futures=cancel)
-            self.executor = None
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -275,7 +216,7 @@ class _Reduced:
         return float(self.objective(self.full(z)))
 
 
-def _evaluate_batch(tracker: _Tracker, reduced: _Reduced, pool: _Pool, zs) -> list[float]:
+def _evaluate_batch(tracker: _Tracker, reduced: _Reduced, pool: WorkerPool, zs) -> list[float]:
     """Evaluate candidates through the map, at most up to the budget, then record them."""
     zs = [np.asarray(z, dtype=float) for z in zs]
     if tracker.remaining() <= 0:
@@ -419,7 +360,7 @@ def minimize(
         if infinite:
             raise ValueError(f"{method_key} samples inside the bounds, so they must be finite: "
                              f"{', '.join(infinite)} is not")
-    pool = _Pool(workers)  # checked before the progress bar opens
+    pool = WorkerPool(workers)  # checked before the progress bar opens
     template = np.clip(np.asarray(start, dtype=float), lower, upper)
     reduced = _Reduced(objective, template, free_idx)
     z0, zl, zu = template[free_idx], lower[free_idx], upper[free_idx]
@@ -442,7 +383,7 @@ def minimize(
                 return simplex_values.pop(key)
             if tracker.count >= limit:
                 raise _LocalBudget
-            return _evaluate_batch(tracker, reduced, _Pool(1), [z])[0]
+            return _evaluate_batch(tracker, reduced, WorkerPool(1), [z])[0]
 
         # the driver enforces the budget; scipy's own limit sits above it and never ends a run
         opts = {"maxfev": 10 * budget, "xatol": tol, "fatol": tol, "initial_simplex": simplex,
