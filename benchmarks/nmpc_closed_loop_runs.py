@@ -1,8 +1,8 @@
 """The full-length closed-loop runs of notebook 07, stored for its fast path.
 
 Notebook 07 runs its NMPCs for a fraction of a second in CI. This script runs them as the full path does
-(the report's two formulations for 1 s, the walking NMPC for 12 s from standing, hip pushes of 5-30 N s
-at t = 4 s in runs of 7 s, and the velocity sweep 0.35-0.55 m/s over 12 s each) and, with ``--store``,
+(the report's two formulations for 1 s, the walking NMPC for 12 s from standing, and the velocity sweep
+0.35-0.55 m/s over 12 s each; the push study is ``benchmarks/nmpc_push_study.py``) and, with ``--store``,
 writes their figures with the date, the machine and the command to ``docs/results/nmpc_runs.json``
 (:mod:`bipedlab.course.results`), which the notebook loads and shows.
 
@@ -30,7 +30,6 @@ from bipedlab.course.results import write_result
 
 REPORT_DURATION = 1.0
 WALK_DURATION = 12.0
-PUSH_DURATION, PUSH_AT, PUSH_IMPULSES = 7.0, 4.0, (5.0, 10.0, 20.0, 30.0)
 SWEEP_TARGETS = (0.35, 0.4, 0.45, 0.5, 0.55)
 SETTLED_AFTER = 1.0   # [s] the start-up hop is over by then
 REAL_ROBOT_DURATION, REAL_ROBOT_TARGETS = 15.0, (0.3, 0.4, 0.5)
@@ -93,9 +92,6 @@ def main() -> None:
         "report_fixed_legs": summary(nmpc.closed_loop(nmpc.ReportNMPC(variable_legs=False), REPORT_DURATION)),
         "report_variable_legs": summary(nmpc.closed_loop(nmpc.ReportNMPC(variable_legs=True), REPORT_DURATION)),
         "walk": summary(nmpc.closed_loop(nmpc.WalkingNMPC(), WALK_DURATION)),
-        "push_at_s": PUSH_AT,
-        "pushes_N_s": {str(p): summary(nmpc.closed_loop(nmpc.WalkingNMPC(), PUSH_DURATION, push=(PUSH_AT, p)))
-                       for p in PUSH_IMPULSES},
         "sweep": {str(v): summary(r) for v, r in nmpc.velocity_sweep(SWEEP_TARGETS, WALK_DURATION).items()},
     }
     if args.real_robot:
@@ -122,8 +118,6 @@ def main() -> None:
         s = results[name]
         print(f"{name}: {s['steps']} steps, fell {s['fell']} at {s['fall_time_s']}, {s['mean_speed_m_s']:.2f} m/s, "
               f"loop {s['loop_factor']:.3f}x real time", flush=True)
-    for key, s in results["pushes_N_s"].items():
-        print(f"push {key} N s: fell {s['fell']} at {s['fall_time_s']}, {s['steps']} steps")
     for key, s in results["sweep"].items():
         print(f"target {key} m/s: {s['steps']} steps, {s['mean_speed_m_s']:.2f} m/s, fell {s['fell']}")
     if args.store:

@@ -105,7 +105,7 @@ def main() -> None:
               f"({time.perf_counter() - began:.0f} s)", flush=True)
     ref = study.push_reference(options, plan_first=args.gait == "real-robot")
     print(f"reference: {ref.steps} steps in {ref.duration:.1f} s, stride {ref.stride[0]:.3f}-{ref.stride[1]:.3f} s, "
-          f"phases {[round(p, 3) for p in ref.phases]}, v {ref.mean_speed:.3f} m/s, m v {ref.body_momentum:.1f} N s "
+          f"phases {[round(float(p), 3) for p in ref.phases]}, v {ref.mean_speed:.3f} m/s, m v {ref.body_momentum:.1f} N s "
           f"({time.perf_counter() - began:.0f} s)", flush=True)
     noise = SensorNoise()
     outcomes = []
@@ -117,7 +117,7 @@ def main() -> None:
         outcomes.extend(part.outcomes)
         result = study.PushDistribution.from_outcomes(outcomes, ref, args.horizon, study.STEPS_AFTER_PUSH, noise)
         print(f"level {level:g} N s: {part.survived[0]}/{part.runs[0]} survived, falls at phases "
-              f"{sorted({round(o.phase, 2) for o in part.outcomes if not o.survived})} "
+              f"{sorted({round(float(o.phase), 2) for o in part.outcomes if not o.survived})} "
               f"({time.perf_counter() - t0:.0f} s, load {os.getloadavg()[0]:.2f})", flush=True)
         if args.store:
             path = write_result("nmpc_push", stored(result, vmc, args, k == len(levels) - 1,

@@ -77,7 +77,8 @@ MAX_LEVELS = 50
 class PushSnapshot:
     """One phase of the reference: ``phase`` (fraction of the stride, after snapping to the interval
     boundary), ``start`` (the :class:`ClosedLoopStart` there), the reference samples of the ``PREROLL``
-    before it (``preroll_t`` (n,), ``preroll_x`` (n, 12), ``preroll_forces`` (n, 2, 2)) for the step count."""
+    before it, its own sample included (``preroll_t`` (n,), ``preroll_x`` (n, 12), ``preroll_forces``
+    (n, 2, 2)), for the step count."""
 
     phase: float
     start: ClosedLoopStart = field(repr=False)
@@ -155,7 +156,7 @@ def push_reference(controller_options: dict | None = None, *, phases: int = PHAS
     for j in range(phases):
         target = a + (b - a) * j / phases
         start = by_time[int(np.ceil(target / dt - 1e-9))]  # the first boundary at or after the phase
-        keep = (run.t >= start.t - PREROLL) & (run.t < start.t - 1e-12)
+        keep = (run.t >= start.t - PREROLL) & (run.t <= start.t + 1e-12)  # up to the snapshot's own sample
         snapshots.append(PushSnapshot(phase=float((start.t - a) / (b - a)), start=start, preroll_t=run.t[keep],
                                       preroll_x=run.x[keep], preroll_forces=run.forces[keep]))
     p = run.params
@@ -232,9 +233,10 @@ class PushRunner:
         noise = None if self.sensor_noise is None else self.sensor_noise.with_seed(case.seed)
         run = closed_loop(_controller(self.reference.controller_options), self.horizon, start=snap.start,
                           push=(snap.t, case.impulse), sensor_noise=noise)
-        # the step count over the pre-roll and the run, so the touchdown rule knows which foot was lifted
-        footfalls = detect_touchdowns(np.r_[snap.preroll_t, run.t], np.vstack((snap.preroll_x, run.x)),
-                                      np.concatenate((snap.preroll_forces, run.forces)), run.params)
+        # the step count over the pre-roll and the run, so the touchdown rule knows which foot was lifted; the
+        # sample at the push time is the reference's (the run's first sample has its forces with w = 0)
+        footfalls = detect_touchdowns(np.r_[snap.preroll_t, run.t[1:]], np.vstack((snap.preroll_x, run.x[1:])),
+                                      np.concatenate((snap.preroll_forces, run.forces[1:])), run.params)
         before = [td for td in footfalls.touchdowns if td.time <= snap.t]
         after = [td for td in footfalls.touchdowns if td.time > snap.t]
         steps = forward_steps(before[-1:] + after)
