@@ -855,7 +855,7 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     fell, fall_time = False, None
     status, message = "completed", "completed"
     saturated = 0
-    start = time.perf_counter()
+    loop_started = time.perf_counter()  # (not `start`: that is the argument, a ClosedLoopStart)
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -872,7 +872,7 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
         while pending < len(snapshot_times) and t0 >= snapshot_times[pending] - 1e-12:
             snapshots.append(ClosedLoopStart(t0, x.copy(), controller.state()))
             pending += 1
-        if time.perf_counter() - start > wall_budget:
+        if time.perf_counter() - loop_started > wall_budget:
             status, message = "wall budget", (f"stopped at t = {t0:.4g} s of {duration:g} s: the wall budget of "
                                               f"{wall_budget:g} s ran out")
             break
@@ -923,7 +923,7 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
             fell, fall_time = True, float(seg_t[-1])
             status, message = "fell", f"fell at t = {fall_time:.4g} s"
             break
-    wall = time.perf_counter() - start
+    wall = time.perf_counter() - loop_started
     if bar is not None:
         bar.close()
     t = np.array(ts)
