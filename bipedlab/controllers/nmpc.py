@@ -53,7 +53,8 @@ from bipedlab.continuous.plant import (
     slip_time, standing_state)
 from bipedlab.continuous.state import NW, NX, full_state
 from bipedlab.continuous.symbolic import INPUT_MATRIX
-from bipedlab.continuous.touchdown import FOOT_DOWN_FRACTION, detect_touchdowns, foot_event, loaded_feet
+from bipedlab.continuous.touchdown import (
+    FOOT_DOWN_FRACTION, detect_touchdowns, foot_event, friction_cone_use)
 from bipedlab.controllers.loop_options import ClosedLoopStart, ControllerState, SensorNoise
 from bipedlab.validation import (
     boolean, choice, instance, integer, memory_budget, positive_int, real_number, real_sequence)
@@ -970,8 +971,7 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     if slipped_at is not None and status == "completed":
         status, message = "slipped", f"a foot slipped at t = {slipped_at:.4g} s"
     legs = np.array([leg_forces(xk, p, wk[2:4]) for xk, wk in zip(X, Wa)])
-    loaded = loaded_feet(F, p)
-    ratio = np.abs(F[..., 0]) / np.where(loaded, F[..., 1], np.inf)
+    cone = friction_cone_use(F, p)  # |f_x| / f_z where a foot is loaded (the 5 % rule), NaN elsewhere
     sample = np.diff(t, prepend=t[0])  # each sample's input is held over the interval ending at it
     hip_power = np.abs(Wa[:, :2] * (X[:, 5:10] @ INPUT_MATRIX)).sum(axis=1)
     leg_energy = float(np.sum(leg_power(legs, Wa[:, 2:4]).sum(axis=1) * sample))
@@ -992,7 +992,7 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
         saturation=saturated / max(len(solve_times), 1), params=p, status=status, message=message,
         slipped=slipped_at is not None, slip_time=slipped_at, leg_forces=legs,
         peak_leg_force=float(np.max(np.abs(legs))) if len(legs) else float("nan"),
-        peak_friction_ratio=float(np.max(ratio)) if loaded.any() else float("nan"),
+        peak_friction_ratio=float(np.nanmax(cone.ratio)) if cone.loaded.any() else float("nan"),
         deadline=DeadlineStats.of(solve_times, applied_converged, controller.dt),
         cost_of_transport=cot, delay=controller.delay, snapshots=tuple(snapshots), sensor_noise=sensor_noise)
 
