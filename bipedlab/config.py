@@ -15,6 +15,9 @@ from pathlib import Path
 from typing import Callable
 
 FAST_ENV_VAR = "BIPEDLAB_FAST"
+PANEL_VIEW_ENV_VAR = "BIPEDLAB_PANEL_VIEW"
+"""How the live panels of 05 and 06 show their figure: ``canvas`` (drawn in the front end), ``png``, or unset
+(:func:`panel_view` chooses)."""
 CASADI_CACHE_ENV_VAR = "BIPEDLAB_CASADI_CACHE"
 """Directory of the compiled NLPs and the serialised CasADi model functions (``off``: no disk cache)."""
 
@@ -22,6 +25,20 @@ CASADI_CACHE_ENV_VAR = "BIPEDLAB_CASADI_CACHE"
 def fast_mode() -> bool:
     """True when the ``BIPEDLAB_FAST`` environment variable is set to a true value (1, true, yes, on)."""
     return os.environ.get(FAST_ENV_VAR, "").strip().lower() in {"1", "true", "yes", "on"}
+
+
+def panel_view() -> str:
+    """How a live panel shows its figure: "canvas" (the moving parts drawn in the front end,
+    :mod:`bipedlab.widgets.canvas_view`) or "png" (an ``Image`` of the Agg picture). ``BIPEDLAB_PANEL_VIEW``
+    chooses; unset, it is "png" where nothing will look at the panel live (``MPLBACKEND=Agg``: headless
+    runs and tests) and "canvas" otherwise (a kernel sets MPLBACKEND to its inline backend). The course
+    site's build sets "png": the site shows the panels' static figures."""
+    chosen = os.environ.get(PANEL_VIEW_ENV_VAR, "").strip().lower()
+    if chosen in {"canvas", "png"}:
+        return chosen
+    if chosen:
+        raise ValueError(f"{PANEL_VIEW_ENV_VAR} must be 'canvas', 'png' or unset, got {chosen!r}")
+    return "png" if os.environ.get("MPLBACKEND", "").strip().lower() == "agg" else "canvas"
 
 
 def budget(full: int, fast: int) -> int:

@@ -47,8 +47,9 @@ from bipedlab.simulation.hybrid import Solution
 from bipedlab.simulation.hybrid import simulate
 from bipedlab.three_link.rules import COURSE_RULES, HybridRules
 from bipedlab.viz import COLORS, LEG_COLORS, LEG_LINESTYLES, LEG_NAMES, plural
+from bipedlab.widgets.canvas_view import PanelPicture
 from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter, IndexedPNG, grid_limits,
-                                       panel_image, png_bytes, readout_html, set_limits, two_row_figure)
+                                       png_bytes, readout_html, set_limits, two_row_figure)
 
 SLIDERS = {
     # name: (low, high, step, description); defaults come from the start GaitParameters
@@ -398,13 +399,16 @@ def gain_view(
     params=None,
     figure: GainFigure | None = None,
     rules: HybridRules = COURSE_RULES,
+    picture: PanelPicture | None = None,
 ) -> GainView:
     """Slider values -> re-simulated walk, figure and metrics text (the panel's pure update function).
 
     The rest of the initial state comes from ``start`` (default: the course start). ``objective``
     (default: tracking ``target_velocity`` with w = (1, 0, 0), or the velocity itself) gives the shown
     reward. ``figure``: the :class:`GainFigure` to redraw (the panel passes its own; default a new one).
-    ``rules``: the hybrid rules of the walk (and of the default objective).
+    ``rules``: the hybrid rules of the walk (and of the default objective). ``picture``: the panel's
+    :class:`.canvas_view.PanelPicture` of ``figure``, which rasterises it for the view in use (the PNG, or
+    the canvas view's scene, when ``png_bytes`` stays empty); default the PNG.
     Never raises for a bad gait: a fall is drawn, an impossible start is reported in the text.
     """
     t0 = time.perf_counter()
@@ -430,7 +434,7 @@ def gain_view(
         figure.show(solution, metrics, target_velocity)
     else:
         figure.show_error(np.asarray(gait.q0, dtype=float), error, params)
-    png = figure.png()  # rasterise now, so the measured latency includes the drawing
+    png = figure.png() if picture is None else picture.render()  # now: the latency includes the drawing
     elapsed = time.perf_counter() - t0
     text = metrics_text(metrics, reward, solution, elapsed, error, cot, reason, objective.penalty)
     return GainView(figure.figure, text, gait, solution, metrics, reward, elapsed, error, png, cot, reason)
@@ -455,7 +459,8 @@ class GainPanel(widgets.VBox):
             for name, (lo, hi, step, label) in SLIDERS.items()
         }
         self.figure = GainFigure()
-        self.image = panel_image(self.figure.figure)
+        self.picture = PanelPicture(self.figure.blitter)  # the PNG, and the canvas view where it can be shown
+        self.image = self.picture.image
         self.readout = widgets.HTML()
         self.view: GainView | None = None
         self.updates = 0
@@ -463,7 +468,7 @@ class GainPanel(widgets.VBox):
             slider.observe(self._on_slider, names="value")
         self.update(**self.values())  # the first picture
         controls = widgets.VBox(list(self.sliders.values()) + [self.readout])
-        super().__init__([widgets.HBox([controls]), self.image])
+        super().__init__([widgets.HBox([controls]), *self.picture.widgets])
 
     def values(self) -> dict[str, float]:
         """The sliders' values by name (the keyword arguments of :meth:`update`)."""
@@ -476,8 +481,8 @@ class GainPanel(widgets.VBox):
         """Re-simulate and redraw from slider values; returns (and keeps) the :class:`GainView`."""
         view = gain_view(kp1, kd1, kp2, kd2, alpha, dq3_0, start=self.start, num_steps=self.num_steps,
                          target_velocity=self.target_velocity, params=self.params, figure=self.figure,
-                         rules=self.rules)
-        self.image.value = view.png()
+                         rules=self.rules, picture=self.picture)
+        self.picture.send()
         self.readout.value = readout_html(view.text)
         self.view = view
         self.updates += 1

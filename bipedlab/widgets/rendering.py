@@ -34,7 +34,9 @@ class Blitter:
         self._key = None
         self._background = None
         self._overlay_regions: list = []
-        self._cache: dict = {}  # state -> (background, legend regions): going back to earlier limits is free
+        self._overlay_boxes: list = []
+        self._cache: dict = {}  # state -> (background, legend regions, their boxes): earlier limits are free
+        self._background_pngs: dict = {}  # state -> the background as PNG (for a front end that draws the rest)
         self.cache_size = int(cache_size)
         self.full_draws = 0  # how often the background had to be redrawn (for tests and benchmarks)
         self.add(*dynamic)
@@ -55,30 +57,64 @@ class Blitter:
         """Force a full redraw of the background next time (after changing a static artist)."""
         self._key = None
         self._cache.clear()
+        self._background_pngs.clear()
 
     def _state(self):
         axes = tuple((ax.get_xlim(), ax.get_ylim(), ax.get_position().bounds, id(ax.get_legend()))
                      for ax in self.figure.axes)
         return axes, self.figure.bbox.bounds
 
-    def draw(self) -> None:
+    def background(self):
+        """Make sure the static background of the current axis limits is cached (drawn when they are new) and
+        return its key; the Agg buffer then holds the background (after a new draw) or anything."""
         canvas = self.figure.canvas
         key = self._state()
         if key != self._key and key in self._cache:
-            self._background, self._overlay_regions = self._cache[key]
+            self._background, self._overlay_regions, self._overlay_boxes = self._cache[key]
             self._key = key
         if key != self._key:
             canvas.draw()  # the static part only: the dynamic artists are animated
             self._background = canvas.copy_from_bbox(self.figure.bbox)
             legends = [ax.get_legend() for ax in self.figure.axes]
-            self._overlay_regions = [canvas.copy_from_bbox(legend.get_window_extent().padded(1))
-                                     for legend in legends if legend is not None and legend.get_visible()]
+            boxes = [legend.get_window_extent().padded(1) for legend in legends
+                     if legend is not None and legend.get_visible()]
+            self._overlay_regions = [canvas.copy_from_bbox(box) for box in boxes]
+            self._overlay_boxes = [self._pixel_box(region) for region in self._overlay_regions]
             self._key = self._state()  # a draw can settle limits (aspect ratios): key on the settled ones
             if len(self._cache) >= self.cache_size:
                 self._cache.pop(next(iter(self._cache)))
-            self._cache[self._key] = (self._background, self._overlay_regions)
+            self._cache[self._key] = (self._background, self._overlay_regions, self._overlay_boxes)
             self.full_draws += 1
-        else:
+        return self._key
+
+    @staticmethod
+    def _pixel_box(region) -> tuple[int, int, int, int]:
+        """(x, y, width, height) of a saved region in the buffer's pixels (y from the top)."""
+        x0, y0, x1, y1 = region.get_extents()
+        return int(x0), int(y0), int(x1 - x0), int(y1 - y0)
+
+    @property
+    def overlay_boxes(self) -> list[tuple[int, int, int, int]]:
+        """The legends' rectangles (x, y, width, height in pixels, y from the top) pasted back over the
+        dynamic artists: a front end that draws the dynamic artists itself pastes the same ones."""
+        return list(self._overlay_boxes)
+
+    def background_png(self) -> bytes:
+        """The current background (axes, ticks, labels, legends; no dynamic artist) as an exact PNG, encoded
+        once per set of limits."""
+        key = self.background()
+        if key not in self._background_pngs:
+            self.figure.canvas.restore_region(self._background)
+            if len(self._background_pngs) >= self.cache_size:
+                self._background_pngs.pop(next(iter(self._background_pngs)))
+            self._background_pngs[key] = encode_png(self.figure)
+        return self._background_pngs[key]
+
+    def draw(self) -> None:
+        canvas = self.figure.canvas
+        draws = self.full_draws
+        self.background()
+        if self.full_draws == draws:  # a cached background: put it back (a new one is in the buffer already)
             canvas.restore_region(self._background)
         renderer = canvas.get_renderer()
         for artist in self.dynamic:

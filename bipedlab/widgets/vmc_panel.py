@@ -37,8 +37,9 @@ from bipedlab.simulation.results import Solution
 from bipedlab.three_link.rules import COURSE_RULES, HybridRules
 from bipedlab.viz import COLORS, plural
 from bipedlab.widgets.gains import StripArtists
+from bipedlab.widgets.canvas_view import PanelPicture
 from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter, IndexedPNG, grid_limits,
-                                       panel_image, png_bytes, readout_html, set_limits, two_row_figure)
+                                       png_bytes, readout_html, set_limits, two_row_figure)
 
 SLIDERS = {
     # name: (low, high, step, description, read-out format). The steps are fine because the optimised gait
@@ -220,10 +221,12 @@ def _text(solution: Solution, metrics: GaitMetrics, push: Push | None) -> str:
 
 def vmc_view(b_h, b_s, b_t, q_target_1, q_target_2, q_target_3, sigma_swf, f_lift, q1_lift_trigger,
              push_force=0.0, *, num_steps: int = 20, push_onset: float = PUSH_ONSET, params=None,
-             figure: VMCFigure | None = None, rules: HybridRules = COURSE_RULES) -> VMCView:
+             figure: VMCFigure | None = None, rules: HybridRules = COURSE_RULES,
+             picture: PanelPicture | None = None) -> VMCView:
     """Slider values -> re-simulated walk from the course start under ``rules``, figure and metrics text.
 
-    ``figure``: the :class:`VMCFigure` to redraw (the panel passes its own; default a new one).
+    ``figure``: the :class:`VMCFigure` to redraw (the panel passes its own; default a new one); ``picture``
+    its :class:`.canvas_view.PanelPicture` (the panel's: it rasterises for the view in use; default the PNG).
     """
     t0 = time.perf_counter()
     figure = figure if figure is not None else VMCFigure()
@@ -243,7 +246,7 @@ def vmc_view(b_h, b_s, b_t, q_target_1, q_target_2, q_target_3, sigma_swf, f_lif
     else:
         figure.show_error(error)
         text = f"could not simulate: {error}"
-    png = figure.png()  # rasterise now, so the measured latency includes the drawing
+    png = figure.png() if picture is None else picture.render()  # now: the latency includes the drawing
     elapsed = time.perf_counter() - t0
     text += f"\nupdate took {1000 * elapsed:.0f} ms"
     return VMCView(figure.figure, text, controller, solution, metrics, elapsed, error, png)
@@ -266,7 +269,8 @@ class VMCPanel(widgets.VBox):
             for name, (lo, hi, step, label, form) in SLIDERS.items()
         }
         self.figure = VMCFigure()
-        self.image = panel_image(self.figure.figure)
+        self.picture = PanelPicture(self.figure.blitter)  # the PNG, and the canvas view where it can be shown
+        self.image = self.picture.image
         self.readout = widgets.HTML()
         self.view: VMCView | None = None
         self.updates = 0
@@ -280,7 +284,7 @@ class VMCPanel(widgets.VBox):
                    for column in SLIDER_COLUMNS]
         grid = widgets.GridBox(columns, layout=widgets.Layout(
             grid_template_columns="repeat(auto-fit, minmax(380px, 1fr))", grid_gap="0px 12px", width="100%"))
-        super().__init__([grid, self.readout, self.image])
+        super().__init__([grid, self.readout, *self.picture.widgets])
 
     def values(self) -> dict[str, float]:
         """The sliders' values by name (the keyword arguments of :meth:`update`)."""
@@ -291,8 +295,8 @@ class VMCPanel(widgets.VBox):
 
     def update(self, **values) -> VMCView:
         view = vmc_view(**values, num_steps=self.num_steps, params=self.params, figure=self.figure,
-                        rules=self.rules)
-        self.image.value = view.png()
+                        rules=self.rules, picture=self.picture)
+        self.picture.send()
         self.readout.value = readout_html(view.text)
         self.view = view
         self.updates += 1

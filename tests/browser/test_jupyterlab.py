@@ -180,12 +180,16 @@ LATENCY_PROBE_JS = """(() => {
         // the image widget swaps the src to a new blob; decode() resolves when its pixels are ready
         probe.pictures.push(performance.now());
         node.decode().then(() => afterNextFrame((t) => probe.painted.push(t)), () => {});
+      } else if (node.tagName === 'CANVAS' && record.attributeName === 'data-frame') {
+        // the canvas view (bipedlab/widgets/canvas_view.js) numbers a frame once it has drawn all of it
+        probe.pictures.push(performance.now());
+        afterNextFrame((t) => probe.painted.push(t));
       } else if (record.type !== 'attributes' && node.closest('.widget-html')) {
         probe.readout.push(performance.now());
       }
     }
   }).observe(document.documentElement, {subtree: true, childList: true, characterData: true,
-                                        attributes: true, attributeFilter: ['src']});
+                                        attributes: true, attributeFilter: ['src', 'data-frame']});
   if (document.documentElement) watch(); else document.addEventListener('DOMContentLoaded', watch);
 })()"""
 
@@ -258,15 +262,15 @@ NOTEBOOK_STATE_JS = """() => {
 }"""
 
 FIGURE_BYTES_JS = """async (cell) => {
-  const out = [];
-  for (const img of cell.querySelectorAll('.jp-OutputArea img')) {
+  const out = [];  // the pictures shown: a panel's PNG is hidden once its canvas view has taken over
+  for (const img of Array.from(cell.querySelectorAll('.jp-OutputArea img')).filter(i => i.offsetParent)) {
     const response = await fetch(img.src);
     const bytes = new Uint8Array(await response.arrayBuffer());
     let s = '';
     for (let i = 0; i < bytes.length; i += 8192) s += String.fromCharCode.apply(null, bytes.subarray(i, i + 8192));
     out.push(btoa(s));
   }
-  for (const canvas of cell.querySelectorAll('.jp-OutputArea canvas')) out.push(canvas.toDataURL('image/png').split(',')[1]);
+  for (const canvas of Array.from(cell.querySelectorAll('.jp-OutputArea canvas')).filter(c => c.offsetParent)) out.push(canvas.toDataURL('image/png').split(',')[1]);
   return out;
 }"""
 
@@ -375,14 +379,25 @@ def figure_bytes(cell) -> list[bytes]:
     return []
 
 
+PICTURES_JS = """Array.from(cell.querySelectorAll('.jp-OutputArea img, .jp-OutputArea canvas.bipedlab-canvas'))
+    .map(p => p.tagName === 'IMG' ? p.src : 'frame ' + p.dataset.frame).join(' ')"""
 PANEL_SIGNATURE_JS = """(cell) => [
-  Array.from(cell.querySelectorAll('.jp-OutputArea img')).map(i => i.src).join(' '),
+  """ + PICTURES_JS + """,
   Array.from(cell.querySelectorAll('.widget-html')).map(h => h.innerText).join(' '),
 ]"""
 UPDATED_JS = """([cell, old]) => {
-  const imgs = Array.from(cell.querySelectorAll('.jp-OutputArea img')).map(i => i.src).join(' ');
+  const imgs = """ + PICTURES_JS + """;
   const text = Array.from(cell.querySelectorAll('.widget-html')).map(h => h.innerText).join(' ');
   return (imgs === '' || imgs !== old[0]) && text !== old[1];
+}"""
+
+
+VIEW_JS = """(cell) => {
+  // "canvas" once a panel's canvas view has drawn and is shown, "png" for a panel without one (its PNG is the
+  // picture), null while the canvas view has not taken over yet
+  const canvas = cell.querySelector('.jp-OutputArea canvas.bipedlab-canvas');
+  if (!canvas) return 'png';
+  return canvas.offsetParent && canvas.dataset.frame ? 'canvas' : null;
 }"""
 
 
@@ -390,7 +405,9 @@ LAYOUT_JS = """(cell) => ({
   readouts: Array.from(cell.querySelectorAll('.widget-readout')).filter(r => r.offsetParent)
     .map(r => [r.innerText, r.scrollWidth, r.clientWidth]),
   texts: Array.from(cell.querySelectorAll('.widget-html pre')).map(p => [p.scrollWidth, p.clientWidth]),
-  images: Array.from(cell.querySelectorAll('.jp-OutputArea img')).map(i => [i.naturalWidth, i.clientWidth]),
+  images: Array.from(cell.querySelectorAll('.jp-OutputArea img')).filter(i => i.offsetParent)
+    .map(i => [i.naturalWidth, i.clientWidth]).concat(Array.from(cell.querySelectorAll('.jp-OutputArea canvas'))
+    .filter(c => c.offsetParent).map(c => [c.width, c.clientWidth])),
 })"""
 
 
@@ -543,6 +560,7 @@ def move_slider_and_check(page, lab, artifacts, *, notebook: str, panel_cell: st
         handle_row.scroll_into_view_if_needed()
         value_before = handle_row.locator(".widget-readout").inner_text()
         _wait(page, lambda: readout_text(cell) and figure_bytes(cell), 60.0, "the panel's read-out and figure")
+        view = _wait(page, lambda: cell.evaluate(VIEW_JS), 60.0, "the canvas view to take over from the PNG")
         text_before = readout_text(cell)
         figure_before = figure_bytes(cell)
         assert text_before, "the panel shows no read-out"
@@ -583,7 +601,7 @@ def move_slider_and_check(page, lab, artifacts, *, notebook: str, panel_cell: st
         in_page = [t.in_page for t in timings]
         from_python = [t.from_python for t in timings]
         kernel_side = [t.kernel for t in timings]
-        report = {"notebook": notebook, "slider": label, "keys": keys, "load_average": os.getloadavg(),
+        report = {"notebook": notebook, "slider": label, "view": view, "keys": keys, "load_average": os.getloadavg(),
                   "in_page_s": in_page, "from_python_s": from_python, "kernel_update_s": kernel_side,
                   "in_page_median_p90_s": median_p90(in_page),
                   "from_python_median_p90_s": median_p90(from_python), "changed_pixels": fraction,
@@ -596,7 +614,7 @@ def move_slider_and_check(page, lab, artifacts, *, notebook: str, panel_cell: st
         if drag is not None:
             lines.append(f"a drag of {drag_px:g} px in {drag.moves} moves: {drag.pictures_while_dragging} new pictures "
                          f"while the button was down, {drag.pictures_after_release} after its release")
-        report = (f"{notebook}: {label} {value_before} -> {value_after} in {len(keys)} key presses, load average "
+        report = (f"{notebook} ({view} view): {label} {value_before} -> {value_after} in {len(keys)} key presses, load average "
                   f"{os.getloadavg()[0]:.2f}\n  " + "\n  ".join(lines))
         print("\n" + report)
         support.PANEL_REPORTS.append(report)

@@ -1,0 +1,140 @@
+// The front end of bipedlab.widgets.canvas_view.FigureCanvasView (an anywidget ES module).
+//
+// A rasteriser of what matplotlib laid out, nothing more: the kernel sends the figure's static part as a
+// PNG (only when the axis limits change), the legend rectangles to paste back over the moving artists,
+// and the moving artists as draw operations whose coordinates are canvas pixels computed by matplotlib's
+// own transforms (float32, one binary buffer). This file strokes, fills and writes them; it computes no
+// plotting law of its own. The kernel switches to this view when render() says "ready"; until then, and
+// in a front end without anywidget, the panel shows the PNG picture.
+
+const backgrounds = new WeakMap();  // model -> {id, bitmap}: decoded once per background
+
+function floats(view) {
+  // a DataView over the message's buffer (maybe unaligned for float32): copy its bytes out
+  if (!view || view.byteLength === 0) return new Float32Array(0);
+  const bytes = new Uint8Array(view.buffer, view.byteOffset, view.byteLength).slice();
+  return new Float32Array(bytes.buffer);
+}
+
+async function background(model) {
+  const id = model.get("background_id");
+  const cached = backgrounds.get(model);
+  if (cached && cached.id === id) return cached.bitmap;
+  const view = model.get("background");
+  if (!view || view.byteLength === 0) return null;
+  const blob = new Blob([new Uint8Array(view.buffer, view.byteOffset, view.byteLength)], {type: "image/png"});
+  const bitmap = await createImageBitmap(blob);
+  backgrounds.set(model, {id, bitmap});
+  return bitmap;
+}
+
+function style(ctx, op) {
+  ctx.lineWidth = op.width;
+  ctx.lineCap = op.cap;
+  ctx.lineJoin = op.join;
+  ctx.setLineDash(op.dash || []);
+  ctx.lineDashOffset = op.dash_offset || 0;
+}
+
+function clip(ctx, op) {
+  if (op.clip) {
+    ctx.beginPath();
+    ctx.rect(op.clip[0], op.clip[1], op.clip[2], op.clip[3]);
+    ctx.clip();
+  }
+}
+
+// one polyline of n points from xy[start]: NaN breaks it (as matplotlib's paths do)
+function polyline(ctx, xy, start, n) {
+  let pen = false;
+  for (let i = 0; i < n; i++) {
+    const x = xy[start + 2 * i], y = xy[start + 2 * i + 1];
+    if (Number.isNaN(x) || Number.isNaN(y)) { pen = false; continue; }
+    if (pen) ctx.lineTo(x, y); else { ctx.moveTo(x, y); pen = true; }
+  }
+}
+
+function draw(ctx, op, xy) {
+  ctx.save();
+  clip(ctx, op);
+  if (op.kind === "paths") {
+    // op.lengths[i] points from op.start on; stroke and/or fill colours per path (the last one repeats)
+    style(ctx, op);
+    let start = op.start;
+    op.lengths.forEach((n, i) => {
+      ctx.beginPath();
+      polyline(ctx, xy, start, n);
+      if (op.closed) ctx.closePath();
+      if (op.fill && op.fill.length) { ctx.fillStyle = op.fill[Math.min(i, op.fill.length - 1)]; ctx.fill(); }
+      if (op.stroke && op.stroke.length && op.width > 0) {
+        ctx.strokeStyle = op.stroke[Math.min(i, op.stroke.length - 1)];
+        ctx.stroke();
+      }
+      start += 2 * n;
+    });
+  } else if (op.kind === "markers") {
+    // the marker's outline (pixel offsets from its centre, matplotlib's path of the marker) at each point
+    ctx.lineWidth = op.width;
+    ctx.lineJoin = op.join;
+    ctx.setLineDash([]);
+    for (let i = 0; i < op.count; i++) {
+      const x = xy[op.start + 2 * i], y = xy[op.start + 2 * i + 1];
+      if (Number.isNaN(x) || Number.isNaN(y)) continue;
+      ctx.beginPath();
+      for (const polygon of op.outline) {
+        polygon.forEach(([dx, dy], k) => (k ? ctx.lineTo(x + dx, y + dy) : ctx.moveTo(x + dx, y + dy)));
+        ctx.closePath();
+      }
+      if (op.fill) { ctx.fillStyle = op.fill; ctx.fill(); }
+      if (op.stroke && op.width > 0) { ctx.strokeStyle = op.stroke; ctx.stroke(); }
+    }
+  } else if (op.kind === "text") {
+    ctx.fillStyle = op.color;
+    ctx.font = op.font;
+    ctx.textAlign = op.align;
+    ctx.textBaseline = op.baseline;
+    ctx.translate(op.x, op.y);
+    ctx.rotate(op.rotation);
+    op.lines.forEach(([text, dy]) => ctx.fillText(text, 0, dy));
+  }
+  ctx.restore();
+}
+
+function render({model, el}) {
+  const canvas = document.createElement("canvas");
+  canvas.className = "bipedlab-canvas";
+  el.appendChild(canvas);
+  const ctx = canvas.getContext("2d");
+  let frame = 0, drawing = Promise.resolve();
+
+  const size = () => {
+    const [w, h] = [model.get("width"), model.get("height")];
+    if (canvas.width !== w || canvas.height !== h) { canvas.width = w; canvas.height = h; }
+    // at its own pixel size, shrunk (never stretched) when the notebook is narrower, as the PNG is shown
+    canvas.style.width = `${w}px`;
+    canvas.style.maxWidth = "100%";
+    canvas.style.height = "auto";
+  };
+
+  const paint = async () => {
+    size();
+    const bitmap = await background(model);
+    const xy = floats(model.get("coords"));
+    ctx.clearRect(0, 0, canvas.width, canvas.height);
+    if (bitmap) ctx.drawImage(bitmap, 0, 0);
+    for (const op of model.get("scene")) draw(ctx, op, xy);
+    if (bitmap) {  // the legends stay on top of the moving artists: pasted back from the background
+      for (const [x, y, w, h] of model.get("overlays")) ctx.drawImage(bitmap, x, y, w, h, x, y, w, h);
+    }
+    frame += 1;
+    canvas.dataset.frame = String(model.get("frame"));  // for the browser test's probe: a new picture
+  };
+  // one paint at a time, in order (a background decode is asynchronous)
+  const schedule = () => { drawing = drawing.then(paint, paint); };
+  model.on("change:frame", schedule);
+  schedule();
+  model.send({event: "ready"});
+  return () => model.off("change:frame", schedule);
+}
+
+export default { render };
