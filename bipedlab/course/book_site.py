@@ -15,8 +15,11 @@ figures one with the cell metadata ``{"mystnb": {"image": {"alt": "..."}}}``.
 """
 from __future__ import annotations
 
+import os
 import shutil
 from pathlib import Path
+
+from bipedlab.config import PANEL_VIEW_ENV_VAR
 
 VENDOR_DIR = "npm"
 """The assets' folder inside the site's ``_static``; they keep their paths inside ``node_modules``."""
@@ -107,6 +110,10 @@ def _copy_assets_into_the_site(app, exception) -> None:
 
 
 def setup(app):
+    # The site shows each live panel as its static figure (the PNG view): the canvas view's front end is a
+    # JupyterLab extension, which the site's widget manager would fetch from a content delivery network.
+    # The kernels that execute the notebooks for the site inherit this process's environment.
+    os.environ[PANEL_VIEW_ENV_VAR] = "png"
     app.connect("config-inited", _point_at_the_assets)
     app.connect("doctree-resolved", _warn_about_figures_without_alt)
     app.connect("build-finished", _copy_assets_into_the_site)

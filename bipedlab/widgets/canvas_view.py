@@ -117,17 +117,23 @@ class _SceneBuilder:
     def line(self, line) -> None:
         from matplotlib.colors import to_rgba
 
-        xy = np.column_stack((line.get_xdata(orig=False), line.get_ydata(orig=False))).astype(float)
-        if len(xy) == 0:
+        from matplotlib.path import Path
+
+        path = line.get_transform().transform_path(line.get_path())  # display coordinates
+        if len(path.vertices) == 0:
             return
-        display = line.get_transform().transform(xy)
-        start = self.points(display)
         alpha = line.get_alpha()
         if line.get_linestyle() not in ("None", " ", "", "none") and line.get_linewidth() > 0:
+            vertices = path.vertices
+            if path.should_simplify:  # a long line: simplified as Agg draws it (rcParams path.simplify_threshold)
+                cleaned = path.cleaned(simplify=True, remove_nans=True)
+                pieces = cleaned.codes[:-1] == Path.MOVETO  # the last code is STOP; each MOVETO starts a piece
+                vertices = np.insert(cleaned.vertices[:-1], np.flatnonzero(pieces)[1:], np.nan, axis=0)
+            start = self.points(vertices)
             solid = line.get_linestyle() in ("-", "solid")
             dash, offset = self.dashes(None if solid else line._dash_pattern)  # matplotlib's scaled pattern
             self.ops.append({
-                "kind": "paths", "start": start, "lengths": [len(xy)], "closed": False,
+                "kind": "paths", "start": start, "lengths": [len(vertices)], "closed": False,
                 "stroke": [_css(to_rgba(line.get_color(), alpha))], "fill": [],
                 "width": line.get_linewidth() * self.px_per_point, "dash": dash, "dash_offset": offset,
                 "cap": _CAPS[line.get_solid_capstyle() if solid else line.get_dash_capstyle()],
@@ -142,7 +148,7 @@ class _SceneBuilder:
             polygons = marker.get_path().to_polygons(outline_transform, closed_only=False)
             face, edge = line.get_markerfacecolor(), line.get_markeredgecolor()
             self.ops.append({
-                "kind": "markers", "start": start, "count": len(xy),
+                "kind": "markers", "start": self.points(path.vertices), "count": len(path.vertices),
                 "outline": [[[float(x), float(y)] for x, y in polygon] for polygon in polygons],
                 "fill": None if marker.get_fillstyle() == "none" or face in ("none", "None") else
                 _css(to_rgba(face, alpha)),

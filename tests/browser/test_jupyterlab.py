@@ -160,8 +160,20 @@ LATENCY_PROBE_JS = """(() => {
   // the page's clock (performance.now, the clock of event.timeStamp). Only inside the element marked
   // data-latency-probe (the panel's cell, marked by press_and_time_update).
   const probe = window.__bipedlabLatency = {};
-  probe.reset = () => { for (const k of ['keydown', 'pointerup', 'pictures', 'painted', 'readout']) probe[k] = []; };
+  probe.reset = () => { for (const k of ['keydown', 'pointerup', 'pictures', 'painted', 'readout', 'sent', 'received'])
+    probe[k] = []; };
   probe.reset();
+  // the kernel's WebSocket: when each message leaves and arrives [ms, bytes] (the listener is added before
+  // JupyterLab's own handler, so it stamps a message before JupyterLab handles it)
+  const size = (data) => data.byteLength ?? data.size ?? data.length ?? 0;
+  const NativeWebSocket = window.WebSocket;
+  window.WebSocket = class extends NativeWebSocket {
+    constructor(...args) {
+      super(...args);
+      this.addEventListener('message', (event) => probe.received.push([performance.now(), size(event.data)]));
+    }
+    send(data) { probe.sent.push([performance.now(), size(data)]); return super.send(data); }
+  };
   const inPanel = (event) => event.target.closest && event.target.closest('[data-latency-probe]');
   document.addEventListener('keydown', (event) => { if (inPanel(event)) probe.keydown.push(event.timeStamp); }, true);
   document.addEventListener('pointerup', (event) => probe.pointerup.push(event.timeStamp), true);
@@ -439,6 +451,7 @@ class KeyPressTiming:
     in_page: float
     from_python: float
     kernel: float | None
+    parts: dict[str, float] | None = None  # where the press went (press_and_time_update), None if unknown
 
 
 def press_and_time_update(page, cell, handle, key: str) -> KeyPressTiming:
@@ -458,7 +471,30 @@ def press_and_time_update(page, cell, handle, key: str) -> KeyPressTiming:
     probe = page.evaluate("() => window.__bipedlabLatency")
     in_page = (max(probe["painted"][0], probe["readout"][0]) - probe["keydown"][0]) / 1000
     kernel = re.search(r"update took\s+(\d+(?:\.\d+)?)\s*ms", page.evaluate(PANEL_SIGNATURE_JS, element)[1])
-    return KeyPressTiming(in_page, from_python, float(kernel.group(1)) / 1000 if kernel else None)
+    kernel = float(kernel.group(1)) / 1000 if kernel else None
+    return KeyPressTiming(in_page, from_python, kernel, press_parts(probe, kernel))
+
+
+PART_NAMES = ("key to WebSocket", "to the picture's message, less the kernel's update", "the kernel's update",
+              "the picture's message to its frame drawn", "to the frame on screen")
+
+
+def press_parts(probe: dict, kernel: float | None) -> dict[str, float] | None:
+    """Where one key press went, on the page's clock [s]: key -> the first WebSocket message out, -> the
+    largest message in before the picture was drawn (the picture's: PNG or canvas scene) less the kernel's
+    update (the read-out's figure), the update itself, -> the picture drawn (decoded, or the canvas view's
+    frame drawn), -> that frame rendered on screen."""
+    key = probe["keydown"][0]
+    sent = [t for t, _ in probe["sent"] if t >= key]
+    if not sent or kernel is None or not probe["pictures"]:
+        return None
+    drawn = probe["pictures"][0]
+    incoming = [(n, t) for t, n in probe["received"] if sent[0] <= t <= drawn]
+    if not incoming:
+        return None
+    _, message = max(incoming)
+    times = (sent[0] - key, message - sent[0] - 1000 * kernel, 1000 * kernel, drawn - message, probe["painted"][0] - drawn)
+    return {name: value / 1000 for name, value in zip(PART_NAMES, times)}
 
 
 def median_p90(values) -> tuple[float, float]:
@@ -603,6 +639,7 @@ def move_slider_and_check(page, lab, artifacts, *, notebook: str, panel_cell: st
         kernel_side = [t.kernel for t in timings]
         report = {"notebook": notebook, "slider": label, "view": view, "keys": keys, "load_average": os.getloadavg(),
                   "in_page_s": in_page, "from_python_s": from_python, "kernel_update_s": kernel_side,
+                  "parts_s": [t.parts for t in timings],
                   "in_page_median_p90_s": median_p90(in_page),
                   "from_python_median_p90_s": median_p90(from_python), "changed_pixels": fraction,
                   "drag": None if drag is None else vars(drag)}
@@ -611,6 +648,10 @@ def move_slider_and_check(page, lab, artifacts, *, notebook: str, panel_cell: st
                  latency_line("the same timed from Python (playwright's round trips included):", from_python)]
         if None not in kernel_side:
             lines.append(latency_line("kernel side (the read-out's update time):", kernel_side))
+        parts = [t.parts for t in timings if t.parts is not None]
+        if parts:
+            lines.append(f"where a press goes (medians of {len(parts)}): " + ", ".join(
+                f"{name} {1000 * median_p90([p[name] for p in parts])[0]:.0f} ms" for name in PART_NAMES))
         if drag is not None:
             lines.append(f"a drag of {drag_px:g} px in {drag.moves} moves: {drag.pictures_while_dragging} new pictures "
                          f"while the button was down, {drag.pictures_after_release} after its release")
