@@ -153,13 +153,14 @@ def test_the_scene_replayed_by_agg_over_the_background_is_the_full_redraw(panel)
     replayed = _replay(figure, scene)
     expected = full_redraw_pixels(figure.figure)
     error = np.abs(replayed - expected).max(axis=2)
-    # the same geometry, colours, widths, dashes, markers and text: differences only where antialiased
-    # edges are summed in another order (overlapping faint segments), on few pixels. A wrong position,
-    # colour or width differs on thousands.
-    # (the gain panel's: mean 0.04, 166 pixels above 48 of 404 271; its coordinates shifted by 1.5 px: mean
-    # 6.2, 17 535 pixels; its line widths 1.5 times: 2.4 and 7 578)
+    # the same geometry, colours, widths, dashes, markers and text: differences only on few pixels, at
+    # antialiased edges (Agg snaps a marker's centre to a pixel, a polygon's edges to the pixel grid; faint
+    # overlapping segments are summed in another order). A wrong position, colour or width differs on
+    # thousands: the gain panel's scene gives mean 0.04 and 166 pixels above 48 (of 404 271), the VMC
+    # panel's 0.10 and 438; the gain panel's coordinates shifted by 1.5 px give 6.2 and 17 535, its line
+    # widths 1.5 times 2.4 and 7 578.
     assert error.mean() < 0.5, error.mean()
-    assert (error > 48).mean() < 0.001, int((error > 48).sum())
+    assert (error > 48).mean() < 0.002, int((error > 48).sum())
 
 
 def test_the_canvas_view_takes_over_when_its_front_end_is_ready_and_sends_a_background_only_for_new_limits(
