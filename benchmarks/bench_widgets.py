@@ -26,7 +26,10 @@ medians, and how many of the new updates had to redraw the axes (new limits) ins
 
 ``--breakdown`` instead times the parts of one update of the gain and VMC panels (the walk, moving the
 artists, the blitted draw and the title's share of it, the PNG) and compares the indexed PNG the panels
-send with the exact RGBA one (size, encoding time) on the same frames.
+send with the exact RGBA one (size, encoding time) on the same frames; then the same panels in their
+canvas view (:mod:`bipedlab.widgets.canvas_view`: the scene of the moving artists instead of the blitted
+draw and the PNG), with the bytes an update sends. The panels are made in their PNG view
+(``BIPEDLAB_PANEL_VIEW=png``, unless set) except in that last part.
 
 Run:  python benchmarks/bench_widgets.py [--repeats N] [--breakdown]
 """
@@ -41,6 +44,7 @@ import time
 import matplotlib
 
 matplotlib.use("Agg")
+os.environ.setdefault("BIPEDLAB_PANEL_VIEW", "png")  # the panels' PNG view (a kernel with a front end: canvas)
 
 import numpy as np  # noqa: E402
 
@@ -413,6 +417,57 @@ def breakdown(repeats: int) -> None:
               f" exact RGBA\n")
 
 
+def canvas_breakdown(repeats: int) -> None:
+    """The parts of one update of the gain and VMC panels in their canvas view, and what it sends."""
+    import json
+
+    import bipedlab.widgets.canvas_view as canvas_view
+    import bipedlab.widgets.gains as gains
+    import bipedlab.widgets.vmc_panel as vmc
+    from bipedlab.widgets.vmc_panel import vmc_panel
+
+    panels = {
+        "gains panel, canvas view (kP2 161 ... 167)": (lambda: gain_panel(target_velocity=0.4), "kp2",
+                                                       [161.0 + i % 7 for i in range(repeats)], gains,
+                                                       gains.GainFigure),
+        "VMC panel, canvas view (b_h 100.0 ... 100.4)": (vmc_panel, "b_h", [100.0 + 0.1 * (i % 5) for i in range(repeats)],
+                                                        vmc, vmc.VMCFigure),
+    }
+    for title, (make, name, values, module, figure_class) in panels.items():
+        parts = _Parts()
+        panel = make()
+        panel.picture = canvas_view.PanelPicture(panel.figure.blitter, view="canvas")
+        panel.picture.ready()  # as when the front end has rendered the view
+        originals = [(module, "simulate"), (module, "analyse"), (figure_class, "show"), (canvas_view, "scene_of"),
+                     (canvas_view.PanelPicture, "send")]
+        saved = [(owner, attr, getattr(owner, attr)) for owner, attr in originals]
+        slider = panel.sliders[name]
+        for value in values[:3]:
+            slider.value = value + 0.5  # warm: caches, fonts, the background
+        for (owner, attr), label in zip(originals, ["walk (simulate)", "metrics (analyse)", "move the artists",
+                                                     "the scene (canvas_view.scene_of)", "to the widgets (send)"]):
+            parts.wrap(owner, attr, label)
+        whole, coords, ops = _Clock(), [], []
+        full = panel.figure.blitter.full_draws
+        try:
+            for value in values:
+                with whole:
+                    slider.value = value
+                coords.append(len(panel.picture.canvas.coords))
+                ops.append(len(json.dumps(panel.picture.canvas.scene)))
+        finally:
+            for owner, attr, inner in saved:
+                setattr(owner, attr, inner)
+        print(f"{title}: {repeats} updates, {panel.figure.blitter.full_draws - full} redrew the axes")
+        print(f"  {'part':<34} {'wall median':>11} {'p90':>7}   {'CPU median':>10}")
+        for label, clock in list(parts.times.items()) + [("whole update (slider -> widgets)", whole)]:
+            (wm, wp), (cm, _) = _stats(clock.wall), _stats(clock.cpu)
+            print(f"  {label:<34} {wm:11.1f} {wp:7.1f}   {cm:10.1f}")
+        print(f"  sent: median {np.median(coords) / 1000:.1f} kB of float32 coordinates and {np.median(ops) / 1000:.1f} kB"
+              f" of JSON draw operations (the background PNG, {len(panel.picture.canvas.background) / 1000:.1f} kB, "
+              f"only with new limits)\n")
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=30, help="updates per panel (default 30)")
@@ -423,6 +478,7 @@ def main(argv=None):
         print(f"bipedlab {bipedlab.__file__}; matplotlib {matplotlib.__version__}, nproc {os.cpu_count()}, "
               f"load average {load:.2f} at the start\n")
         breakdown(args.repeats)
+        canvas_breakdown(args.repeats)
         print(f"load average {os.getloadavg()[0]:.2f} at the end")
         return
     print(f"bipedlab {bipedlab.__file__}; Python {platform.python_version()}, matplotlib {matplotlib.__version__}, "

@@ -159,16 +159,15 @@ class _SceneBuilder:
         paths = collection.get_paths()
         if not paths:
             return
-        transform = collection.get_transform()
-        polygons = [transform.transform(path.vertices) for path in paths]
-        start = self.points(np.concatenate(polygons))
+        vertices = [path.vertices for path in paths]
+        start = self.points(collection.get_transform().transform(np.concatenate(vertices)))  # one call: ~20 paths
         widths = collection.get_linewidths()
         dash, offset = self.dashes(collection.get_linestyle()[0])
         strokes = [_css(c) for c in collection.get_edgecolor()] if len(widths) and widths[0] > 0 else []
         fills = [_css(c) for c in collection.get_facecolor()] if closed else []
         capstyle = collection.get_capstyle() or "butt"  # a graphics context's defaults, as Agg draws them
         self.ops.append({
-            "kind": "paths", "start": start, "lengths": [len(p) for p in polygons], "closed": closed,
+            "kind": "paths", "start": start, "lengths": [len(v) for v in vertices], "closed": closed,
             "stroke": strokes, "fill": fills, "width": float(widths[0]) * self.px_per_point if len(widths) else 0.0,
             "dash": dash, "dash_offset": offset, "cap": _CAPS[capstyle],
             "join": collection.get_joinstyle() or "round", "clip": self.clip(collection)})
