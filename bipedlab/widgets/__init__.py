@@ -11,7 +11,10 @@ kernel) from the widget wiring.
 The pictures are drawn on Agg canvases and sent as PNG ``Image`` widgets (no interactive matplotlib backend
 needed). The figures are made once; an update moves their artists and redraws only those over a cached
 picture of the axes (:mod:`bipedlab.widgets.rendering`), so an update costs tens of milliseconds
-(``benchmarks/bench_widgets.py``).
+(``benchmarks/bench_widgets.py``). The gain and VMC panels have a second view of the same figure
+(:mod:`bipedlab.widgets.canvas_view`): the kernel sends the moving artists as pixel coordinates laid out
+by matplotlib and the browser draws them over the cached axes; the PNG stays the fallback and the static
+figure.
 """
 from bipedlab.widgets.gains import GainPanel, gain_panel, gain_view
 from bipedlab.widgets.integrators import integrator_explorer, plot_methods

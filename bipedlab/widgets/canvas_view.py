@@ -26,6 +26,7 @@ front end has rendered and said so ("ready"); from then on the kernel sends scen
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -50,7 +51,13 @@ class Scene:
 
 
 def _css(rgba) -> str:
-    r, g, b, a = (float(v) for v in rgba)
+    """A CSS colour of an RGBA colour (components 0..1)."""
+    return _css_of(tuple(float(v) for v in rgba))
+
+
+@functools.lru_cache(maxsize=4096)  # a panel's colours repeat from update to update (the strip's fading too)
+def _css_of(rgba: tuple) -> str:
+    r, g, b, a = rgba
     return f"rgba({round(255 * r)},{round(255 * g)},{round(255 * b)},{a:.4g})"
 
 

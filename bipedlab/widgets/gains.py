@@ -13,8 +13,11 @@ a dragged handle; see "Speed" below for why no frames pile up). Each update re-s
 
 Speed: the figure and its artists are made once (:class:`GainFigure`); an update only moves them
 (``set_segments`` / ``set_data``) and redraws the one Agg canvas, which is what makes an update take tens
-of milliseconds instead of hundreds (``benchmarks/bench_widgets.py``). The picture is shown as an indexed
-PNG in an ``Image`` widget (:class:`.rendering.IndexedPNG`: a third of the bytes of an RGBA PNG, a
+of milliseconds instead of hundreds (``benchmarks/bench_widgets.py``). In a live front end the picture
+is the canvas view (:mod:`.canvas_view`: the moving artists sent as pixel coordinates laid out by
+matplotlib, drawn by the browser over the cached axes; no Agg drawing, PNG or text layout per update).
+Until that view has rendered, and wherever it cannot (the course site, headless runs), the picture is an
+indexed PNG in an ``Image`` widget (:class:`.rendering.IndexedPNG`: a third of the bytes of an RGBA PNG, a
 quarter of them to inflate): no interactive matplotlib backend is needed, and nothing is displayed twice. The
 sliders are observed directly, not through ``ipywidgets.interactive``, whose output capture cost every
 update four flushes of stdout and stderr (each a round trip to the kernel's IOPub thread), a

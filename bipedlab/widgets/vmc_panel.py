@@ -15,7 +15,8 @@ Speed: as in the gains panel (:mod:`bipedlab.widgets.gains`), the figure (:class
 with the gains panel's strip (:class:`~bipedlab.widgets.gains.StripArtists`) and a :class:`TorqueArtists`;
 an update moves their artists and blits them over the cached axes (:class:`.rendering.Blitter`), with the
 axis limits held on a coarse grid, so it costs tens of milliseconds (``benchmarks/bench_widgets.py``), and
-sent as an indexed PNG (:class:`.rendering.IndexedPNG`).
+sent to the canvas view (:mod:`.canvas_view`) or, where that cannot show, as an indexed PNG
+(:class:`.rendering.IndexedPNG`).
 """
 from __future__ import annotations
 
