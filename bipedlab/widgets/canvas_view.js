@@ -105,7 +105,7 @@ function render({model, el}) {
   canvas.className = "bipedlab-canvas";
   el.appendChild(canvas);
   const ctx = canvas.getContext("2d");
-  let frame = 0, drawing = Promise.resolve();
+  let drawing = Promise.resolve();
 
   const size = () => {
     const [w, h] = [model.get("width"), model.get("height")];
@@ -126,7 +126,6 @@ function render({model, el}) {
     if (bitmap) {  // the legends stay on top of the moving artists: pasted back from the background
       for (const [x, y, w, h] of model.get("overlays")) ctx.drawImage(bitmap, x, y, w, h, x, y, w, h);
     }
-    frame += 1;
     canvas.dataset.frame = String(model.get("frame"));  // for the browser test's probe: a new picture
   };
   // one paint at a time, in order (a background decode is asynchronous)

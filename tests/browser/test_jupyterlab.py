@@ -5,9 +5,13 @@ fast path (the server, and so the kernel, has ``BIPEDLAB_FAST=1``; conftest.py e
 anyway), moves a slider of the panel with the keyboard, as a student would with the
 arrow keys on the focused handle, and checks that the kernel answered: the panel's read-out text and the
 bytes of its figure changed. Each key press is timed in the page (:data:`LATENCY_PROBE_JS`): from the
-``keydown`` event to the rendered frame that shows the new picture, decoded, and the new read-out; the
-test prints the median and p90 of that, of the same press timed from Python (playwright's round trips
-included) and of the kernel side the read-out states. Measured and printed, never asserted.
+``keydown`` event to the rendered frame that shows the new picture (a PNG decoded, or the canvas view's
+frame drawn: the gain and VMC panels switch to their canvas view, ``bipedlab/widgets/canvas_view.py``, once
+it has rendered, and the test waits for that) and the new read-out; the test prints the median and p90 of
+that, of the same press timed from Python (playwright's round trips included) and of the kernel side the
+read-out states, and where a press goes by the page's clocks (:func:`press_parts`: the kernel's WebSocket
+messages stamped as they leave and arrive). Measured and printed, never asserted. The server passes its
+environment to the kernel: ``BIPEDLAB_PANEL_VIEW=png pytest tests/browser`` measures the PNG view.
 
 * Browser: Debian's ``chromium`` (``apt-get install chromium``) driven by ``playwright`` from pip, pointed
   at the system binary (``executable_path``); playwright's own browser download is never used.
