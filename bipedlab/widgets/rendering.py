@@ -24,7 +24,9 @@ class Blitter:
     The axes' legends are static artists that must stay on top of the dynamic ones: their pixels are
     saved with the background and pasted back after the dynamic artists are drawn (give them an opaque
     frame). Call :meth:`draw` after moving the artists; the background is redrawn when the axis limits,
-    a legend or the figure size change.
+    a legend or the figure size change. A front end that draws the dynamic artists itself (the canvas
+    view, :mod:`bipedlab.widgets.canvas_view`) takes :meth:`background_png` and :attr:`overlay_boxes`
+    instead, after :meth:`background`.
     """
 
     def __init__(self, figure, dynamic=(), cache_size: int = 8, encoder: IndexedPNG | None = None):
