@@ -164,7 +164,8 @@ LATENCY_PROBE_JS = """(() => {
   // the page's clock (performance.now, the clock of event.timeStamp). Only inside the element marked
   // data-latency-probe (the panel's cell, marked by press_and_time_update).
   const probe = window.__bipedlabLatency = {};
-  probe.reset = () => { for (const k of ['keydown', 'pointerup', 'pictures', 'painted', 'readout', 'sent', 'received'])
+  probe.reset = () => { for (const k of ['keydown', 'pointerup', 'pictures', 'frames', 'painted', 'readout', 'sent',
+    'received']) 
     probe[k] = []; };
   probe.reset();
   // the kernel's WebSocket: when each message leaves and arrives [ms, bytes] (the listener is added before
@@ -183,7 +184,8 @@ LATENCY_PROBE_JS = """(() => {
   document.addEventListener('pointerup', (event) => probe.pointerup.push(event.timeStamp), true);
   // after the next frame is rendered: a message posted from an animation frame callback runs once the
   // frame's rendering steps are done (the callback itself runs before them)
-  const afterNextFrame = (mark) => requestAnimationFrame(() => {
+  const afterNextFrame = (mark) => requestAnimationFrame((frameStart) => {
+    probe.frames.push(frameStart);  // when that frame began (its animation callbacks' time stamp)
     const channel = new MessageChannel();
     channel.port1.onmessage = () => mark(performance.now());
     channel.port2.postMessage(null);
@@ -481,6 +483,8 @@ def press_and_time_update(page, cell, handle, key: str) -> KeyPressTiming:
 
 PART_NAMES = ("key to WebSocket", "to the picture's message, less the kernel's update", "the kernel's update",
               "the picture's message to its frame drawn", "to the frame on screen")
+AFTER_DRAWN = "(the read-out's change after the picture drawn)"
+FRAME_BEGAN = "(the next frame began after the picture drawn)"
 
 
 def press_parts(probe: dict, kernel: float | None) -> dict[str, float] | None:
@@ -498,7 +502,12 @@ def press_parts(probe: dict, kernel: float | None) -> dict[str, float] | None:
         return None
     _, message = max(incoming)
     times = (sent[0] - key, message - sent[0] - 1000 * kernel, 1000 * kernel, drawn - message, probe["painted"][0] - drawn)
-    return {name: value / 1000 for name, value in zip(PART_NAMES, times)}
+    parts = {name: value / 1000 for name, value in zip(PART_NAMES, times)}
+    if probe["readout"]:
+        parts[AFTER_DRAWN] = (probe["readout"][0] - drawn) / 1000
+    if probe["frames"]:
+        parts[FRAME_BEGAN] = (probe["frames"][0] - drawn) / 1000
+    return parts
 
 
 def median_p90(values) -> tuple[float, float]:
@@ -655,7 +664,10 @@ def move_slider_and_check(page, lab, artifacts, *, notebook: str, panel_cell: st
         parts = [t.parts for t in timings if t.parts is not None]
         if parts:
             lines.append(f"where a press goes (medians of {len(parts)}): " + ", ".join(
-                f"{name} {1000 * median_p90([p[name] for p in parts])[0]:.0f} ms" for name in PART_NAMES))
+                f"{name} {1000 * median_p90([p[name] for p in parts])[0]:.0f} ms" for name in PART_NAMES
+                if all(name in p for p in parts)) + "".join(
+                f" {extra[:-1]}: {1000 * median_p90([p[extra] for p in parts])[0]:.0f} ms)"
+                for extra in (AFTER_DRAWN, FRAME_BEGAN) if all(extra in p for p in parts)))
         if drag is not None:
             lines.append(f"a drag of {drag_px:g} px in {drag.moves} moves: {drag.pictures_while_dragging} new pictures "
                          f"while the button was down, {drag.pictures_after_release} after its release")
