@@ -5,9 +5,13 @@ fast path (the server, and so the kernel, has ``BIPEDLAB_FAST=1``; conftest.py e
 anyway), moves a slider of the panel with the keyboard, as a student would with the
 arrow keys on the focused handle, and checks that the kernel answered: the panel's read-out text and the
 bytes of its figure changed. Each key press is timed in the page (:data:`LATENCY_PROBE_JS`): from the
-``keydown`` event to the rendered frame that shows the new picture, decoded, and the new read-out; the
-test prints the median and p90 of that, of the same press timed from Python (playwright's round trips
-included) and of the kernel side the read-out states. Measured and printed, never asserted.
+``keydown`` event to the rendered frame that shows the new picture (a PNG decoded, or the canvas view's
+frame drawn: the gain and VMC panels switch to their canvas view, ``bipedlab/widgets/canvas_view.py``, once
+it has rendered, and the test waits for that) and the new read-out; the test prints the median and p90 of
+that, of the same press timed from Python (playwright's round trips included) and of the kernel side the
+read-out states, and where a press goes by the page's clocks (:func:`press_parts`: the kernel's WebSocket
+messages stamped as they leave and arrive). Measured and printed, never asserted. The server passes its
+environment to the kernel: ``BIPEDLAB_PANEL_VIEW=png pytest tests/browser`` measures the PNG view.
 
 * Browser: Debian's ``chromium`` (``apt-get install chromium``) driven by ``playwright`` from pip, pointed
   at the system binary (``executable_path``); playwright's own browser download is never used.
@@ -160,14 +164,28 @@ LATENCY_PROBE_JS = """(() => {
   // the page's clock (performance.now, the clock of event.timeStamp). Only inside the element marked
   // data-latency-probe (the panel's cell, marked by press_and_time_update).
   const probe = window.__bipedlabLatency = {};
-  probe.reset = () => { for (const k of ['keydown', 'pointerup', 'pictures', 'painted', 'readout']) probe[k] = []; };
+  probe.reset = () => { for (const k of ['keydown', 'pointerup', 'pictures', 'frames', 'painted', 'readout', 'sent',
+    'received']) 
+    probe[k] = []; };
   probe.reset();
+  // the kernel's WebSocket: when each message leaves and arrives [ms, bytes] (the listener is added before
+  // JupyterLab's own handler, so it stamps a message before JupyterLab handles it)
+  const size = (data) => data.byteLength ?? data.size ?? data.length ?? 0;
+  const NativeWebSocket = window.WebSocket;
+  window.WebSocket = class extends NativeWebSocket {
+    constructor(...args) {
+      super(...args);
+      this.addEventListener('message', (event) => probe.received.push([performance.now(), size(event.data)]));
+    }
+    send(data) { probe.sent.push([performance.now(), size(data)]); return super.send(data); }
+  };
   const inPanel = (event) => event.target.closest && event.target.closest('[data-latency-probe]');
   document.addEventListener('keydown', (event) => { if (inPanel(event)) probe.keydown.push(event.timeStamp); }, true);
   document.addEventListener('pointerup', (event) => probe.pointerup.push(event.timeStamp), true);
   // after the next frame is rendered: a message posted from an animation frame callback runs once the
   // frame's rendering steps are done (the callback itself runs before them)
-  const afterNextFrame = (mark) => requestAnimationFrame(() => {
+  const afterNextFrame = (mark) => requestAnimationFrame((frameStart) => {
+    probe.frames.push(frameStart);  // when that frame began (its animation callbacks' time stamp)
     const channel = new MessageChannel();
     channel.port1.onmessage = () => mark(performance.now());
     channel.port2.postMessage(null);
@@ -180,12 +198,16 @@ LATENCY_PROBE_JS = """(() => {
         // the image widget swaps the src to a new blob; decode() resolves when its pixels are ready
         probe.pictures.push(performance.now());
         node.decode().then(() => afterNextFrame((t) => probe.painted.push(t)), () => {});
+      } else if (node.tagName === 'CANVAS' && record.attributeName === 'data-frame') {
+        // the canvas view (bipedlab/widgets/canvas_view.js) numbers a frame once it has drawn all of it
+        probe.pictures.push(performance.now());
+        afterNextFrame((t) => probe.painted.push(t));
       } else if (record.type !== 'attributes' && node.closest('.widget-html')) {
         probe.readout.push(performance.now());
       }
     }
   }).observe(document.documentElement, {subtree: true, childList: true, characterData: true,
-                                        attributes: true, attributeFilter: ['src']});
+                                        attributes: true, attributeFilter: ['src', 'data-frame']});
   if (document.documentElement) watch(); else document.addEventListener('DOMContentLoaded', watch);
 })()"""
 
@@ -258,15 +280,15 @@ NOTEBOOK_STATE_JS = """() => {
 }"""
 
 FIGURE_BYTES_JS = """async (cell) => {
-  const out = [];
-  for (const img of cell.querySelectorAll('.jp-OutputArea img')) {
+  const out = [];  // the pictures shown: a panel's PNG is hidden once its canvas view has taken over
+  for (const img of Array.from(cell.querySelectorAll('.jp-OutputArea img')).filter(i => i.offsetParent)) {
     const response = await fetch(img.src);
     const bytes = new Uint8Array(await response.arrayBuffer());
     let s = '';
     for (let i = 0; i < bytes.length; i += 8192) s += String.fromCharCode.apply(null, bytes.subarray(i, i + 8192));
     out.push(btoa(s));
   }
-  for (const canvas of cell.querySelectorAll('.jp-OutputArea canvas')) out.push(canvas.toDataURL('image/png').split(',')[1]);
+  for (const canvas of Array.from(cell.querySelectorAll('.jp-OutputArea canvas')).filter(c => c.offsetParent)) out.push(canvas.toDataURL('image/png').split(',')[1]);
   return out;
 }"""
 
@@ -375,14 +397,25 @@ def figure_bytes(cell) -> list[bytes]:
     return []
 
 
+PICTURES_JS = """Array.from(cell.querySelectorAll('.jp-OutputArea img, .jp-OutputArea canvas.bipedlab-canvas'))
+    .map(p => p.tagName === 'IMG' ? p.src : 'frame ' + p.dataset.frame).join(' ')"""
 PANEL_SIGNATURE_JS = """(cell) => [
-  Array.from(cell.querySelectorAll('.jp-OutputArea img')).map(i => i.src).join(' '),
+  """ + PICTURES_JS + """,
   Array.from(cell.querySelectorAll('.widget-html')).map(h => h.innerText).join(' '),
 ]"""
 UPDATED_JS = """([cell, old]) => {
-  const imgs = Array.from(cell.querySelectorAll('.jp-OutputArea img')).map(i => i.src).join(' ');
+  const imgs = """ + PICTURES_JS + """;
   const text = Array.from(cell.querySelectorAll('.widget-html')).map(h => h.innerText).join(' ');
   return (imgs === '' || imgs !== old[0]) && text !== old[1];
+}"""
+
+
+VIEW_JS = """(cell) => {
+  // "canvas" once a panel's canvas view has drawn and is shown, "png" for a panel without one (its PNG is the
+  // picture), null while the canvas view has not taken over yet
+  const canvas = cell.querySelector('.jp-OutputArea canvas.bipedlab-canvas');
+  if (!canvas) return 'png';
+  return canvas.offsetParent && canvas.dataset.frame ? 'canvas' : null;
 }"""
 
 
@@ -390,7 +423,9 @@ LAYOUT_JS = """(cell) => ({
   readouts: Array.from(cell.querySelectorAll('.widget-readout')).filter(r => r.offsetParent)
     .map(r => [r.innerText, r.scrollWidth, r.clientWidth]),
   texts: Array.from(cell.querySelectorAll('.widget-html pre')).map(p => [p.scrollWidth, p.clientWidth]),
-  images: Array.from(cell.querySelectorAll('.jp-OutputArea img')).map(i => [i.naturalWidth, i.clientWidth]),
+  images: Array.from(cell.querySelectorAll('.jp-OutputArea img')).filter(i => i.offsetParent)
+    .map(i => [i.naturalWidth, i.clientWidth]).concat(Array.from(cell.querySelectorAll('.jp-OutputArea canvas'))
+    .filter(c => c.offsetParent).map(c => [c.width, c.clientWidth])),
 })"""
 
 
@@ -422,6 +457,7 @@ class KeyPressTiming:
     in_page: float
     from_python: float
     kernel: float | None
+    parts: dict[str, float] | None = None  # where the press went (press_and_time_update), None if unknown
 
 
 def press_and_time_update(page, cell, handle, key: str) -> KeyPressTiming:
@@ -441,7 +477,37 @@ def press_and_time_update(page, cell, handle, key: str) -> KeyPressTiming:
     probe = page.evaluate("() => window.__bipedlabLatency")
     in_page = (max(probe["painted"][0], probe["readout"][0]) - probe["keydown"][0]) / 1000
     kernel = re.search(r"update took\s+(\d+(?:\.\d+)?)\s*ms", page.evaluate(PANEL_SIGNATURE_JS, element)[1])
-    return KeyPressTiming(in_page, from_python, float(kernel.group(1)) / 1000 if kernel else None)
+    kernel = float(kernel.group(1)) / 1000 if kernel else None
+    return KeyPressTiming(in_page, from_python, kernel, press_parts(probe, kernel))
+
+
+PART_NAMES = ("key to WebSocket", "to the picture's message, less the kernel's update", "the kernel's update",
+              "the picture's message to its frame drawn", "to the frame on screen")
+AFTER_DRAWN = "(the read-out's change after the picture drawn)"
+FRAME_BEGAN = "(the next frame began after the picture drawn)"
+
+
+def press_parts(probe: dict, kernel: float | None) -> dict[str, float] | None:
+    """Where one key press went, on the page's clock [s]: key -> the first WebSocket message out, -> the
+    largest message in before the picture was drawn (the picture's: PNG or canvas scene) less the kernel's
+    update (the read-out's figure), the update itself, -> the picture drawn (decoded, or the canvas view's
+    frame drawn), -> that frame rendered on screen."""
+    key = probe["keydown"][0]
+    sent = [t for t, _ in probe["sent"] if t >= key]
+    if not sent or kernel is None or not probe["pictures"]:
+        return None
+    drawn = probe["pictures"][0]
+    incoming = [(n, t) for t, n in probe["received"] if sent[0] <= t <= drawn]
+    if not incoming:
+        return None
+    _, message = max(incoming)
+    times = (sent[0] - key, message - sent[0] - 1000 * kernel, 1000 * kernel, drawn - message, probe["painted"][0] - drawn)
+    parts = {name: value / 1000 for name, value in zip(PART_NAMES, times)}
+    if probe["readout"]:
+        parts[AFTER_DRAWN] = (probe["readout"][0] - drawn) / 1000
+    if probe["frames"]:
+        parts[FRAME_BEGAN] = (probe["frames"][0] - drawn) / 1000
+    return parts
 
 
 def median_p90(values) -> tuple[float, float]:
@@ -543,6 +609,7 @@ def move_slider_and_check(page, lab, artifacts, *, notebook: str, panel_cell: st
         handle_row.scroll_into_view_if_needed()
         value_before = handle_row.locator(".widget-readout").inner_text()
         _wait(page, lambda: readout_text(cell) and figure_bytes(cell), 60.0, "the panel's read-out and figure")
+        view = _wait(page, lambda: cell.evaluate(VIEW_JS), 60.0, "the canvas view to take over from the PNG")
         text_before = readout_text(cell)
         figure_before = figure_bytes(cell)
         assert text_before, "the panel shows no read-out"
@@ -583,8 +650,9 @@ def move_slider_and_check(page, lab, artifacts, *, notebook: str, panel_cell: st
         in_page = [t.in_page for t in timings]
         from_python = [t.from_python for t in timings]
         kernel_side = [t.kernel for t in timings]
-        report = {"notebook": notebook, "slider": label, "keys": keys, "load_average": os.getloadavg(),
+        report = {"notebook": notebook, "slider": label, "view": view, "keys": keys, "load_average": os.getloadavg(),
                   "in_page_s": in_page, "from_python_s": from_python, "kernel_update_s": kernel_side,
+                  "parts_s": [t.parts for t in timings],
                   "in_page_median_p90_s": median_p90(in_page),
                   "from_python_median_p90_s": median_p90(from_python), "changed_pixels": fraction,
                   "drag": None if drag is None else vars(drag)}
@@ -593,10 +661,17 @@ def move_slider_and_check(page, lab, artifacts, *, notebook: str, panel_cell: st
                  latency_line("the same timed from Python (playwright's round trips included):", from_python)]
         if None not in kernel_side:
             lines.append(latency_line("kernel side (the read-out's update time):", kernel_side))
+        parts = [t.parts for t in timings if t.parts is not None]
+        if parts:
+            lines.append(f"where a press goes (medians of {len(parts)}): " + ", ".join(
+                f"{name} {1000 * median_p90([p[name] for p in parts])[0]:.0f} ms" for name in PART_NAMES
+                if all(name in p for p in parts)) + "".join(
+                f" {extra[:-1]}: {1000 * median_p90([p[extra] for p in parts])[0]:.0f} ms)"
+                for extra in (AFTER_DRAWN, FRAME_BEGAN) if all(extra in p for p in parts)))
         if drag is not None:
             lines.append(f"a drag of {drag_px:g} px in {drag.moves} moves: {drag.pictures_while_dragging} new pictures "
                          f"while the button was down, {drag.pictures_after_release} after its release")
-        report = (f"{notebook}: {label} {value_before} -> {value_after} in {len(keys)} key presses, load average "
+        report = (f"{notebook} ({view} view): {label} {value_before} -> {value_after} in {len(keys)} key presses, load average "
                   f"{os.getloadavg()[0]:.2f}\n  " + "\n  ".join(lines))
         print("\n" + report)
         support.PANEL_REPORTS.append(report)
