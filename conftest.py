@@ -15,20 +15,26 @@
 * The executions start in one background thread as soon as collection ends, one kernel at a time, while
   the unit tests run in this process: the notebooks use the second core. The tests that wait for them
   (the notebooks, then the tests that use the ``notebook_runner`` fixture) are moved to the end.
+* The same thread then computes the background fixtures (``tests/background.py``: the course site build,
+  the planted submissions' grades), each a job that waits for other processes; their tests are moved to
+  the end too, so they find the value ready instead of the unit tests' core computing it.
 """
 from __future__ import annotations
 
 import os
 import queue
 import re
+import tempfile
 import threading
 import time
 import traceback
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pytest
 
+from tests import background
 from tests.browser import support
 
 os.environ.setdefault("BIPEDLAB_FAST", "1")
@@ -91,44 +97,93 @@ def execute_notebook(source: Path, out_dir: Path, cell_timeout: float) -> Notebo
     return NotebookRun(source=source, executed=executed, seconds=seconds, error=error)
 
 
+@dataclass(frozen=True)
+class JobRun:
+    """One background fixture's computation (``tests/background.py``): its value or what it raised."""
+
+    name: str
+    value: Any
+    failure: BaseException | None  # pytest.skip/pytest.fail included: re-raised by the fixture
+    seconds: float
+
+
 class NotebookRunner:
-    """Executes notebooks in one background thread, each at most once per session, in the order requested."""
+    """Executes notebooks, then background jobs, in one background thread, each at most once per session,
+    in the order requested. A task is a notebook's path or a job's name (``tests.background.JOBS``)."""
 
     def __init__(self, out_dir: Path, cell_timeout: float):
         self.out_dir = out_dir
         self.cell_timeout = cell_timeout
         self.runs: dict[Path, NotebookRun] = {}
-        self._finished: dict[Path, threading.Event] = {}
-        self._todo: queue.Queue[Path] = queue.Queue()
+        self.jobs: dict[str, JobRun] = {}
+        self._finished: dict[Path | str, threading.Event] = {}
+        self._todo: queue.Queue[Path | str] = queue.Queue()
         self._lock = threading.Lock()
         self._worker: threading.Thread | None = None
+        self._job_root: tempfile.TemporaryDirectory | None = None
 
-    def request(self, sources) -> None:
-        """Queue the notebooks not queued yet; returns at once."""
+    def request(self, tasks) -> None:
+        """Queue the tasks (notebook paths, job names) not queued yet; returns at once. A job that reads
+        the notebooks is queued after all of them."""
         with self._lock:
-            for source in sources:
-                if source not in self._finished:
-                    self._finished[source] = threading.Event()
-                    self._todo.put(source)
+            for task in tasks:
+                if isinstance(task, str) and background.JOBS[task].needs_notebooks:
+                    self._queue(course_notebooks())
+                self._queue([task])
             if self._worker is None and self._finished:
                 # daemon: an interrupted session does not wait for the notebook that is running
                 self._worker = threading.Thread(target=self._work, name="notebook-runner", daemon=True)
                 self._worker.start()
 
+    def _queue(self, tasks) -> None:
+        for task in tasks:
+            if task not in self._finished:
+                self._finished[task] = threading.Event()
+                self._todo.put(task)
+
     def result(self, source: Path) -> NotebookRun:
         """The run of ``source``, waiting for it (and queueing it if nobody asked before)."""
-        self.request([source])
-        self._finished[source].wait()
+        self._wait(source)
         return self.runs[source]
+
+    def job_result(self, name: str):
+        """The value of the background fixture ``name``, waiting for it; raises what the job raised."""
+        self._wait(name)
+        run = self.jobs[name]
+        if run.failure is not None:
+            raise run.failure
+        return run.value
+
+    def _wait(self, task) -> None:
+        self.request([task])
+        if threading.current_thread() is self._worker:  # a job reading a notebook: done before it (request)
+            if not self._finished[task].is_set():
+                self._run(task)
+        self._finished[task].wait()
+
+    def _run(self, task) -> None:
+        if isinstance(task, Path):
+            self.runs[task] = execute_notebook(task, self.out_dir, self.cell_timeout)
+        else:
+            start = time.perf_counter()
+            value, failure = None, None
+            try:
+                if self._job_root is None:
+                    self._job_root = tempfile.TemporaryDirectory(prefix="bipedlab-background-")
+                value = background.run_job(background.JOBS[task], self, Path(self._job_root.name))
+            except BaseException as error:  # noqa: BLE001 -- the fixture re-raises it in its test
+                failure = error
+            self.jobs[task] = JobRun(task, value, failure, time.perf_counter() - start)
+        self._finished[task].set()
 
     def _work(self) -> None:
         while True:
-            source = self._todo.get()
-            self.runs[source] = execute_notebook(source, self.out_dir, self.cell_timeout)
-            self._finished[source].set()
+            task = self._todo.get()
+            if not self._finished[task].is_set():
+                self._run(task)
 
 
-RUNNER = pytest.StashKey[NotebookRunner]()
+RUNNER = background.RUNNER_KEY
 
 
 class NotebookError(Exception):
@@ -178,22 +233,25 @@ def notebook_runner(pytestconfig) -> NotebookRunner:
     return pytestconfig.stash[RUNNER]
 
 
-def _needed_notebooks(item) -> list[Path]:
-    """The notebooks a selected test waits for: its own, the one it is parametrised with, or all of them."""
+def _needed_tasks(item) -> list[Path | str]:
+    """What a selected test waits for: its own notebook, the one it is parametrised with, or all of them
+    (``notebook_runner``); the background fixtures it uses (``tests/background.py``), by name."""
     if isinstance(item, NotebookItem):
         return [item.path]
-    if "notebook_runner" not in getattr(item, "fixturenames", ()):
-        return []
+    fixtures = getattr(item, "fixturenames", ())
+    jobs = [name for name in fixtures if name in background.JOBS]
+    if "notebook_runner" not in fixtures:
+        return jobs
     params = getattr(getattr(item, "callspec", None), "params", {})
     named = [value for value in params.values() if isinstance(value, Path) and value.suffix == ".ipynb"]
-    return named or course_notebooks()
+    return (named or course_notebooks()) + jobs
 
 
 @pytest.hookimpl(trylast=True)  # after -m/-k/--deselect have removed what does not run
 def pytest_collection_modifyitems(session, config, items):
-    waiting = {id(item): _needed_notebooks(item) for item in items}
-    # notebook tests first among the waiting ones (in chapter order), the tests reading their copies after
-    # them, the browser tests last: chromium, the server and a kernel are three processes, so they use both
+    waiting = {id(item): _needed_tasks(item) for item in items}
+    # notebook tests first among the waiting ones (in chapter order), the tests reading their copies or a
+    # background fixture after them, the browser tests last: chromium, the server and a kernel are three processes, so they use both
     # cores once the background executions are done, while single-threaded unit tests run beside those
     rank = {id(item): (3 if item.get_closest_marker("browser") else 0 if not waiting[id(item)]
                        else 1 if isinstance(item, NotebookItem) else 2) for item in items}
@@ -210,11 +268,16 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config):
         terminalreporter.section("panels in the browser (tests/browser/test_jupyterlab.py)")
         for report in support.PANEL_REPORTS:
             terminalreporter.write_line(report)
-    runs = config.stash[RUNNER].runs
-    if not runs:
+    runner = config.stash[RUNNER]
+    runs, jobs = runner.runs, runner.jobs
+    if not runs and not jobs:
         return
     terminalreporter.section("notebook executions (background, one kernel at a time)")
     for run in sorted(runs.values(), key=lambda r: r.source.name):
         state = "ok" if run.error is None else "FAILED"
         terminalreporter.write_line(f"{run.seconds:7.1f} s  {run.source.name}  {state}  -> {run.executed}")
-    terminalreporter.write_line(f"{sum(r.seconds for r in runs.values()):7.1f} s  in total")
+    for job in jobs.values():  # in the order they ran, after the notebooks queued before them
+        state = "ok" if job.failure is None else f"raised {type(job.failure).__name__}"
+        terminalreporter.write_line(f"{job.seconds:7.1f} s  background fixture {job.name}  {state}")
+    total = sum(r.seconds for r in runs.values()) + sum(j.seconds for j in jobs.values())
+    terminalreporter.write_line(f"{total:7.1f} s  in total")

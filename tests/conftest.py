@@ -10,6 +10,7 @@ from typing import NamedTuple
 import pytest
 import yaml  # jupyterlab's (jupyter-events) dependency, so installed with the course
 
+from tests.background import background_fixture
 from tests.browser.support import in_ci
 
 REPO = Path(__file__).resolve().parents[1]
@@ -50,10 +51,11 @@ def _book_source(executed: dict[str, Path], root: Path) -> Path:
     return book
 
 
-@pytest.fixture(scope="session")
-def book(tmp_path_factory, notebook_runner) -> BuiltBook:
+@background_fixture(needs_notebooks=True)
+def book(notebook_runner, work: Path) -> BuiltBook:
     """The course site, built once per session (``tests/test_book.py`` and the offline-site browser test
-    read it); skips without jupyter-book, except in CI (``CI=true``), where it fails."""
+    read it); skips without jupyter-book, except in CI (``CI=true``), where it fails. Built in the
+    background right after the notebooks (``tests/background.py``): the build is a process of its own."""
     try:
         import jupyter_book  # noqa: F401
     except ImportError:
@@ -65,7 +67,6 @@ def book(tmp_path_factory, notebook_runner) -> BuiltBook:
     failed = [run.source.name for run in runs if run.error is not None]
     if failed:
         pytest.fail(f"no book without the notebooks: {', '.join(failed)} failed (see their own tests)")
-    work = tmp_path_factory.mktemp("book")
     source = _book_source({run.source.name: run.executed for run in runs}, work / "source")
     out = work / "out"
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(REPO), os.environ.get("PYTHONPATH")])))

@@ -23,6 +23,7 @@ from bipedlab.course.answer_record import AnswerRecord
 from bipedlab.course.exercises import CORRECT, NOT_ATTEMPTED, WRONG, exercises
 from bipedlab.course.grading import NOT_CHECKED, expected_exercises, write_gradescope
 from bipedlab.course.judge import TIMED_OUT, UNREADABLE, judge
+from tests.background import background_fixture
 from tests.exercise_solutions.solutions import REFERENCE, WRONG as WRONG_ANSWERS
 
 KEYS = ("04.semi_implicit_euler", "01.double_support_ik")  # a function answer and an array answer; both judge fast
@@ -60,9 +61,17 @@ def read_csv(path) -> dict[str, dict[str, str]]:
         return {row["file"].rsplit("/", 1)[-1]: row for row in csv.DictReader(f)}
 
 
-@pytest.fixture(scope="module")
-def graded(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("submissions")
+def grade_command(*args: str) -> None:
+    """``python -m bipedlab grade ARGS`` in a process of its own, as a lecturer runs it; it must exit 0."""
+    done = subprocess.run([sys.executable, "-m", "bipedlab", "grade", *args], capture_output=True, text=True,
+                          stdin=subprocess.DEVNULL, timeout=600)
+    assert done.returncode == 0, f"grade {' '.join(args)} exited {done.returncode}:\n{done.stdout}{done.stderr}"
+
+
+@background_fixture
+def graded(runner, folder):
+    """The planted submissions graded by the command line (in the background: the grader's kernels and
+    judges are processes, tests/background.py), and their rows of grades.csv by file name."""
     (folder / "data.txt").write_text("a file every submission's folder has\n")
     reference = {key: REFERENCE[key] for key in KEYS}
     subs = [write_notebook(folder / "reference.ipynb", [HEADER, *exercise_cells(reference)])]
@@ -76,10 +85,10 @@ def graded(tmp_path_factory):
     subs.append(write_notebook(folder / "vandal.ipynb", [HEADER, "import os\nfor name in os.listdir('.'):\n"
                                                                   "    os.remove(name)"]))
     out, results = folder / "grades.csv", folder / "results_{name}.json"
-    assert main(["grade", *subs, "--out", str(out), "--json", str(results), "--exercises", ",".join(KEYS)]) == 0
+    grade_command(*subs, "--out", str(out), "--json", str(results), "--exercises", ",".join(KEYS))
     loop = write_notebook(folder / "loop.ipynb", [HEADER, *first, "while True:\n    pass", *second])
     loop_out = folder / "loop.csv"
-    assert main(["grade", loop, "--out", str(loop_out), "--exercises", ",".join(KEYS), "--time-limit", str(LOOP_LIMIT)]) == 0
+    grade_command(loop, "--out", str(loop_out), "--exercises", ",".join(KEYS), "--time-limit", str(LOOP_LIMIT))
     return folder, {**read_csv(out), **read_csv(loop_out)}
 
 
