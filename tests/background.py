@@ -4,7 +4,8 @@ A fixture made with :func:`background_fixture` is a *job* of the session's backg
 the notebook executions, ``conftest.py``): it runs there, after the notebooks queued before it, as soon as
 collection ends, and the tests that use it are moved to the end of the session (beside the tests that read
 the notebooks' executed copies). A job must spend its time waiting for other processes (a kernel, a build,
-a command line), never computing in this interpreter: it shares the GIL with the unit tests.
+a command line), never computing in this interpreter: it shares the GIL with the unit tests. A value that
+takes Python work to compute is computed in a process of its own (:func:`computed_in_a_process`).
 
 Why: the unit tests keep one core busy in this process; the other runs the notebook kernels, one at a time,
 and then only the niced lower-bound job of ``.ci/run``. A job queued after the notebooks uses that core, and
@@ -14,6 +15,10 @@ job's result, or its exception (``pytest.skip``/``pytest.fail`` included), is th
 """
 from __future__ import annotations
 
+import os
+import pickle
+import subprocess
+import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -62,3 +67,23 @@ RUNNER_KEY = pytest.StashKey[Any]()
 def run_job(job: Job, runner, root: Path):
     """The job's value, computed in a fresh folder under ``root``."""
     return job.function(runner, Path(tempfile.mkdtemp(prefix=f"{job.name}-", dir=root)))
+
+
+REPO = Path(__file__).resolve().parents[1]
+PROCESS_TIMEOUT = 900  # [s] a computation of a few tens of seconds, on a loaded 2-core machine
+
+
+def computed_in_a_process(module: str, function: str, folder: Path):
+    """``module.function()`` computed by a fresh interpreter (this one's, with this environment), its value
+    passed back pickled: Python work of a background job that does not take the unit tests' GIL. The
+    function is the test module's own (imported by its name under ``tests.``), so what it computes is
+    written once."""
+    out = folder / f"{function}.pickle"
+    code = (f"import pickle, sys; sys.path.insert(0, {str(REPO)!r}); from {module} import {function}; "
+            f"pickle.dump({function}(), open({str(out)!r}, 'wb'))")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(REPO), os.environ.get("PYTHONPATH")])))
+    done = subprocess.run([sys.executable, "-c", code], cwd=REPO, env=env, capture_output=True, text=True,
+                          stdin=subprocess.DEVNULL, timeout=PROCESS_TIMEOUT)
+    assert done.returncode == 0, f"{module}.{function}() failed in its process:\n{done.stdout}{done.stderr[-6000:]}"
+    with open(out, "rb") as f:
+        return pickle.load(f)

@@ -11,6 +11,7 @@ from bipedlab.three_link.impact import impact_map
 from bipedlab.three_link import codegen
 from bipedlab.simulation.hybrid import COURSE_DQ0, COURSE_Q0
 from bipedlab.simulation import compiled_engine as compiled
+from tests.background import background_fixture, computed_in_a_process
 
 T_TOL = 1e-6  # impact times [s]
 X_TOL = 1e-5  # states
@@ -72,8 +73,14 @@ def test_default_gait_agrees():
     np.testing.assert_allclose(a.u, b.u, rtol=0, atol=1e-6)
 
 
-@pytest.fixture(scope="module")
-def random_walkers():
+@background_fixture
+def random_walkers(runner, folder):
+    """The reference runs of :func:`seeded_random_walkers`, computed in the background in a process of its
+    own (tests/background.py: 20 s of scipy walks that the unit tests' core does not wait for)."""
+    return computed_in_a_process("tests.test_engine", "seeded_random_walkers", folder)
+
+
+def seeded_random_walkers():
     """20 seeded perturbations of the course gait that walk 10 steps on the scipy path, plus the rejects."""
     rng = np.random.default_rng(2024)
     walking, others = [], []
