@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import warnings
 from concurrent.futures import ProcessPoolExecutor
 
@@ -14,6 +15,7 @@ from bipedlab.optimization.driver import canonical_method, dask_map, optimize_ga
 from bipedlab.optimization.pd_objective import PARAMETER_NAMES, GaitObjective, GaitParameters, default_bounds
 from bipedlab.optimization.scoring import PENALTY
 from bipedlab.simulation.hybrid import StopReason
+from tests.background import background_fixture, computed_in_a_process
 
 STEPS = 3  # short runs keep the suite fast on the scipy engine too
 
@@ -154,9 +156,10 @@ def _de_run(workers):
                          workers=workers, progress=False)
 
 
-@pytest.mark.slow
-def test_serial_pool_and_dask_give_the_same_result():
-    distributed = pytest.importorskip("dask.distributed")
+def serial_pool_and_dask_runs():
+    """One differential-evolution run serial, then on workers=2, a process pool and a dask cluster."""
+    from dask import distributed
+
     serial = _de_run(1)
     runs = {"workers=2": _de_run(2)}
     with ProcessPoolExecutor(max_workers=2) as executor:
@@ -164,6 +167,21 @@ def test_serial_pool_and_dask_give_the_same_result():
     with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
                                   dashboard_address=None) as cluster, distributed.Client(cluster) as client:
         runs["dask"] = _de_run(dask_map(client))
+    return serial, runs
+
+
+@background_fixture
+def pool_runs(runner, folder):
+    """:func:`serial_pool_and_dask_runs` in the background, in a process of its own (tests/background.py:
+    its pools and its cluster start processes for about 10 s, which the unit tests' core does not wait for)."""
+    if importlib.util.find_spec("dask") is None or importlib.util.find_spec("dask.distributed") is None:
+        pytest.skip("dask.distributed is not installed (the [distributed] extra)")
+    return computed_in_a_process("tests.test_optimize", "serial_pool_and_dask_runs", folder)
+
+
+@pytest.mark.slow
+def test_serial_pool_and_dask_give_the_same_result(pool_runs):
+    serial, runs = pool_runs
     for name, run in runs.items():
         assert run.evaluations == serial.evaluations, name
         np.testing.assert_array_equal(run.history, serial.history, err_msg=name)
