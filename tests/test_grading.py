@@ -160,19 +160,25 @@ def test_the_judge_labels_unreadable_and_hanging_answers():
     assert judge(_record("99.no_such_exercise", 1.0), 30).status == UNREADABLE
 
 
-@pytest.mark.slow
-def test_the_judging_process_stops_an_answer_that_hangs_and_judges_the_next(tmp_path):
+@background_fixture
+def hang_verdicts(runner, folder):
+    """The judging process's verdicts on an answer that hangs, then a correct one (in the background: the
+    judge is a process that spends its 5 s time limit on the hanging answer, tests/background.py)."""
     def hangs(f, t, x, dt):
         while True:
             pass
 
     records = [_record("04.semi_implicit_euler", hangs), _record("01.double_support_ik", REFERENCE["01.double_support_ik"])]
-    (tmp_path / "records.json").write_text(json.dumps([r.to_json() for r in records]))
+    (folder / "records.json").write_text(json.dumps([r.to_json() for r in records]))
     subprocess.run([sys.executable, "-m", "bipedlab.course.judge", "records.json", "verdicts.jsonl",
-                    "--answer-seconds", "5"], cwd=tmp_path, check=True, timeout=60)
-    verdicts = [json.loads(line) for line in (tmp_path / "verdicts.jsonl").read_text().splitlines()]
-    assert [(v["key"], v["status"]) for v in verdicts] == [("04.semi_implicit_euler", TIMED_OUT),
-                                                           ("01.double_support_ik", CORRECT)]
+                    "--answer-seconds", "5"], cwd=folder, check=True, timeout=60)
+    return [json.loads(line) for line in (folder / "verdicts.jsonl").read_text().splitlines()]
+
+
+@pytest.mark.slow
+def test_the_judging_process_stops_an_answer_that_hangs_and_judges_the_next(hang_verdicts):
+    assert [(v["key"], v["status"]) for v in hang_verdicts] == [("04.semi_implicit_euler", TIMED_OUT),
+                                                                ("01.double_support_ik", CORRECT)]
 
 
 def test_answer_records_from_the_kernel_are_checked_not_trusted():
