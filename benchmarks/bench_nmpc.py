@@ -241,9 +241,118 @@ def levers(args) -> dict:
     return table
 
 
+SOLVER_RUNS = {
+    "IPOPT": {},  # REAL_ROBOT as it is
+    "fatrop": {"solver": "fatrop"},
+}
+"""The solvers compared on the same states (``--solvers``): REAL_ROBOT with these options changed."""
+SOLVER_EXTRA_RUNS = {
+    "sqpmethod RTI, 1 iteration": {"solver": "sqpmethod", "max_iter": 1},
+    "sqpmethod, 3 iterations": {"solver": "sqpmethod", "max_iter": 3},
+    "fatrop, horizon 12": {"solver": "fatrop", "horizon": 12},
+}
+"""Further runs of ``--solvers --extra`` (each compiles its NLP once)."""
+
+
+def _percentiles(seconds) -> dict:
+    ms = 1000 * np.asarray(seconds, dtype=float)
+    return {"median_solve_ms": float(np.median(ms)), "p90_solve_ms": float(np.percentile(ms, 90)),
+            "p99_solve_ms": float(np.percentile(ms, 99)), "max_solve_ms": float(ms.max())}
+
+
+def _solver_row(times, iterations, converged, dt) -> dict:
+    times = np.asarray(times, dtype=float)
+    return {**_percentiles(times), "solves": len(times), "deadline_misses": int(np.sum(times > dt)),
+            "converged_percent": 100 * float(np.mean(converged)), "median_iterations": float(np.median(iterations)),
+            "max_iterations": int(np.max(iterations))}
+
+
+def solvers(args) -> dict:
+    """REAL_ROBOT's solvers on the same states: a closed loop driven by the first of ``runs`` (IPOPT), in
+    which every other one solves the NLP of the same state at each interval (the same gait clock and
+    committed input, its own warm start: as it would run on that robot); then a closed loop driven by each
+    non-IPOPT run alone. One process, compiled NLPs (compiled before the timing)."""
+    from bipedlab.controllers import nmpc
+
+    runs = dict(SOLVER_RUNS, **(SOLVER_EXTRA_RUNS if args.extra else {}))
+    v, duration = args.target, args.duration
+    print(machine_line())
+    print(f"load average before: {load_now()}; REAL_ROBOT at {v} m/s, {duration:g} s from standing (plan_first)")
+    controllers = {}
+    for name, options in runs.items():
+        start = time.perf_counter()
+        c = nmpc.WalkingNMPC(**{**nmpc.REAL_ROBOT, **options}, v_target=v).build()
+        info = c.compile_info
+        print(f"  {name}: built in {time.perf_counter() - start:.1f} s "
+              f"({'uncompiled' if info is None else 'cached' if info.cached else f'compiled in {info.seconds:.0f} s'})",
+              flush=True)
+        controllers[name] = c
+    driver_name, *shadow_names = runs
+    records = {name: ([], [], []) for name in shadow_names}
+
+    class Shadowed(type(controllers[driver_name])):
+        """The driver; before each of its solves, every shadow solves the same state."""
+
+        def solve(self, t, x):
+            for name in shadow_names:
+                s = controllers[name]
+                s.stance, s._t_touchdown, s._lifted = self.stance, self._t_touchdown, list(self._lifted)
+                s._committed = self.committed_input
+                r = s.solve(t, x)
+                for store, value in zip(records[name], (r.seconds, r.iterations, r.converged)):
+                    store.append(value)
+            return super().solve(t, x)
+
+    driver = controllers[driver_name]
+    driver.__class__ = Shadowed
+    for name in shadow_names:
+        controllers[name].reset()
+        controllers[name].plan_before_start(0.0, driver.default_x0())
+    loop = nmpc.closed_loop(driver, duration, plan_first=True)
+    dt = driver.dt
+    same = {driver_name: _solver_row(loop.solve_times, loop.iterations, loop.converged, dt)}
+    for name in shadow_names:
+        same[name] = _solver_row(*records[name], dt)
+    table = {"v_target_m_s": v, "duration_s": duration, "dt_ms": 1000 * dt, "driver": driver_name,
+             "driver_run": {"status": loop.status, "duration_s": float(loop.t[-1]), "steps": int(loop.steps)},
+             "same_states": same, "closed_loops": {}, "load_after_same_states": load_now()}
+    ratio = {name: float(np.median(np.asarray(records[name][0]) / loop.solve_times)) for name in shadow_names}
+    table["median_ratio_to_driver"] = ratio
+    print(f"\nthe same {len(loop.solve_times)} states ({driver_name} drives: {loop.status} at {loop.t[-1]:.2f} s, "
+          f"{loop.steps} steps), load after {table['load_after_same_states']}:")
+    header = (f"{'solver':30s} {'p50 ms':>6s} {'p90 ms':>6s} {'p99 ms':>6s} {'max ms':>6s} {'miss':>9s} "
+              f"{'conv %':>6s} {'iters':>5s} {'x IPOPT':>7s}")
+    print(header)
+    for name, r in same.items():
+        print(f"{name:30s} {r['median_solve_ms']:6.1f} {r['p90_solve_ms']:6.1f} {r['p99_solve_ms']:6.1f} "
+              f"{r['max_solve_ms']:6.1f} {r['deadline_misses']:4d}/{r['solves']:<4d} {r['converged_percent']:6.1f} "
+              f"{r['median_iterations']:5.0f} {ratio.get(name, 1.0):7.3f}", flush=True)
+    print(f"\neach alone in the closed loop ({duration:g} s at {v} m/s):")
+    for name in shadow_names:
+        c = controllers[name]
+        r = nmpc.closed_loop(c, duration, plan_first=True)
+        row = {**_solver_row(r.solve_times, r.iterations, r.converged, dt), "status": r.status,
+               "duration_s": float(r.t[-1]), "steps": int(r.steps), "fell": bool(r.fell),
+               "slipped": bool(r.slipped), "flight_fraction": r.flight_fraction,
+               "peak_leg_force_N": r.peak_leg_force, "peak_friction_ratio": r.peak_friction_ratio,
+               "unconverged_applied": r.deadline.unconverged_applied, "load_after": load_now()}
+        table["closed_loops"][name] = row
+        print(f"{name:30s} {r.status} at {r.t[-1]:.2f} s, {r.steps} steps, flight {r.flight_fraction:.3f}, "
+              f"p50/p90/p99 {row['median_solve_ms']:.1f}/{row['p90_solve_ms']:.1f}/{row['p99_solve_ms']:.1f} ms, "
+              f"misses {row['deadline_misses']}/{row['solves']}, converged {row['converged_percent']:.0f} %, "
+              f"load {row['load_after']}", flush=True)
+    print(f"load average after: {load_now()}")
+    return table
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--levers", action="store_true", help="the solve-time levers, in this process")
+    parser.add_argument("--solvers", action="store_true", help="REAL_ROBOT: fatrop against IPOPT on the same "
+                                                               "states, then fatrop's closed loop")
+    parser.add_argument("--extra", action="store_true", help="solvers: also sqpmethod (RTI) and a 12-interval "
+                                                             "horizon with fatrop")
+    parser.add_argument("--target", type=float, default=0.4, help="solvers: the velocity target [m/s]")
     parser.add_argument("--duration", type=float, default=None, help="simulated seconds per run (12; levers: 3)")
     parser.add_argument("--targets", default=",".join(map(str, TARGETS)), help="velocity targets [m/s]")
     parser.add_argument("--old", default="", help="a checkout of the old implementation, run interleaved")
@@ -255,6 +364,12 @@ def main() -> None:
     args = parser.parse_args()
     from bipedlab.course.results import write_result
 
+    if args.solvers:
+        args.duration = 6.0 if args.duration is None else args.duration
+        table = solvers(args)
+        if args.store:
+            print("stored:", write_result("nmpc_solvers", table))
+        return
     if args.levers:
         args.duration = 3.0 if args.duration is None else args.duration
         table = levers(args)

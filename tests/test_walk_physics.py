@@ -260,3 +260,46 @@ def test_the_plants_legs_never_push_above_the_limit_on_a_run_that_saturates():
     legs = np.array([actuator.leg_forces(xk, p, rk) for xk, rk in zip(states, rates)])
     assert np.max(np.abs(legs)) <= act.force_limit + actuator.YIELD_TOLERANCE
     assert np.max(legs) >= act.force_limit - actuator.YIELD_SMOOTHING
+
+
+class _Tight(nmpc.WalkingNMPC):
+    """WalkingNMPC solved to a tight tolerance (the default 1e-4 leaves a flat direction, the torques' small
+    weight, loose by more than the comparison below needs)."""
+
+    def solver_options(self):
+        options = super().solver_options()
+        if self.solver == "fatrop":
+            options["fatrop"].update(tol=1e-9)
+        else:
+            options["ipopt"].update(tol=1e-9, acceptable_tol=1e-9, acceptable_iter=0)
+        return options
+
+
+class _RowsOnNextState(_Tight):
+    """The formulation before fatrop could take it: each stage's path rows written on x_{k+1}."""
+
+    def _path_state(self, end, x_next):
+        return x_next
+
+
+def test_path_rows_on_the_stage_own_variables_give_the_same_solution_and_fatrop_takes_them():
+    """REAL_ROBOT's rows (cone, leg force, no flight, delay) on a 4-interval horizon, with a 150 N leg limit
+    and plan_mu 0.2 so that rows bind: one solve from standing by IPOPT with the rows on x_{k+1} (before),
+    by IPOPT with the rows on the end point of the stage's own interval (now), and by fatrop (which refuses
+    the first): the same solution. The virtual machine, a few tens of milliseconds per solve."""
+    options = {**nmpc.REAL_ROBOT, "max_iter": 300, "plan_mu": 0.2, "actuator": actuator.LegActuator(force_limit=150.0),
+               "v_target": 0.4, "compiled": False, "horizon": 4}
+    solutions = {}
+    for name, cls, solver in (("before", _RowsOnNextState, "ipopt"), ("ipopt", _Tight, "ipopt"),
+                              ("fatrop", _Tight, "fatrop")):
+        c = cls(**options, solver=solver)
+        z, converged, _, _ = c._solve_nlp(0.0, c.default_x0())
+        assert converged, name
+        solutions[name] = c._split(z)
+    X, W = solutions["before"]
+    support = actuator.casadi_support_forces(c.predictor, c.smooth_eps)
+    legs = np.array([np.asarray(support(X[:, k + 1], W[:, k])[1]).ravel() for k in range(1, c.horizon)])
+    assert np.max(np.abs(legs)) == pytest.approx(150.0, abs=1e-4)  # a leg-force row binds: the test can tell
+    for name in ("ipopt", "fatrop"):
+        for before, now in zip(solutions["before"], solutions[name]):
+            assert np.max(np.abs(now - before)) < 1e-4, name  # states [m, rad, /s], inputs [N m, m/s]

@@ -217,6 +217,12 @@ class CollocationNMPC:
         upper) triples (none here)."""
         return []
 
+    def _path_state(self, end, x_next):
+        """The state the path rows of a stage are written on: ``end``, the end point of its interval from the
+        stage's own variables, equal to ``x_next`` (x_{k+1}) on the feasible set. (A test overrides it with
+        ``x_next``, the formulation before fatrop could take it, to check both give the same solution.)"""
+        return end
+
     def _state_bounds(self) -> list:
         """Bounds on each predicted state x_1..x_N: a list of (index into x, lower, upper)."""
         b = self.predictor.biped
@@ -245,12 +251,18 @@ class CollocationNMPC:
         pts = [xk] + [uk[nw + nx * j: nw + nx * (j + 1)] for j in range(d)]
         coll = ca.vertcat(*[h * f(pts[j], wk) - sum(C[r, j] * pts[r] for r in range(d + 1))
                             for j in range(1, d + 1)])
-        gap = xk1 - sum(D[r] * pts[r] for r in range(d + 1))
+        # the state at the end of interval k as stage k's own variables give it (for Radau, the last
+        # collocation state); the continuity row makes x_{k+1} equal to it
+        end = sum(D[r] * pts[r] for r in range(d + 1))
+        gap = xk1 - end
         lim = b.torque_limit
         rate = self.leg_rate if self.variable_legs else 0.0
         ubounds = [(0, -lim, lim), (1, -lim, lim), (2, -rate, rate), (3, -rate, rate)]
         xbounds = self._state_bounds()
-        extra = self._path_constraints(xk1, wk)
+        # the path rows of stage k are on the state at the end of its interval, written with that end point
+        # rather than with x_{k+1}: the same rows on the feasible set, but each depends on stage k's own
+        # variables only, the stage structure fatrop needs (a row on x_{k+1} couples two stages)
+        extra = self._path_constraints(self._path_state(end, xk1), wk)
         extra_lo = [lo for _, lo, _ in extra]
         extra_hi = [hi for _, _, hi in extra]
         # IPOPT and sqpmethod take the bounds as bounds on the variables; fatrop as stage-wise constraints
@@ -305,14 +317,12 @@ class CollocationNMPC:
         self._lbg = np.concatenate([np.ravel(a) for a in lbg]).astype(float)
         self._ubg = np.concatenate([np.ravel(a) for a in ubg]).astype(float)
         nlp = {"x": z, "p": P, "f": J, "g": ca.vertcat(*g)}
-        if self.solver != "fatrop":
-            opts = self.solver_options()
-        else:
+        opts = self.solver_options()
+        if self.solver == "fatrop":  # the stage structure: per stage the continuity rows, then its path rows
             npath = nx * d + len(ubounds) + len(extra)
-            opts = {"structure_detection": "manual", "N": N, "nx": [nx] * (N + 1), "nu": [nu] * N + [0],
-                    "ng": [nx + npath] + [len(xbounds) + npath] * (N - 1) + [len(xbounds)],
-                    "equality": [bool(e) for e in self._lbg == self._ubg],
-                    "fatrop": {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "mu_init": 1e-3}}
+            opts.update({"structure_detection": "manual", "N": N, "nx": [nx] * (N + 1), "nu": [nu] * N + [0],
+                         "ng": [nx + npath] + [len(xbounds) + npath] * (N - 1) + [len(xbounds)],
+                         "equality": [bool(e) for e in self._lbg == self._ubg]})
         opts.update({"print_time": False, "error_on_fail": False})
         self._solver = None
         if self.compiled:
@@ -326,7 +336,10 @@ class CollocationNMPC:
         self._built = True
 
     def solver_options(self) -> dict:
-        """The options of IPOPT or sqpmethod (not part of the compiled code: a subclass may change them)."""
+        """The options of IPOPT, fatrop or sqpmethod (not part of the compiled code: a subclass may change
+        them; fatrop's stage structure is added by the build)."""
+        if self.solver == "fatrop":
+            return {"fatrop": {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "mu_init": 1e-3}}
         if self.solver == "sqpmethod":
             quiet = {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False}
             return {"qpsol": "qrqp", "qpsol_options": quiet, "max_iter": self.max_iter, "print_header": False,
@@ -399,7 +412,7 @@ class CollocationNMPC:
         if self.delay:  # the first interval's input is the one already committed: the NLP predicts through it
             w0 = self._committed
             z0[NX: NX + NW] = w0
-            if self.solver == "ipopt":
+            if self.solver != "fatrop":  # IPOPT and sqpmethod take the input bounds as bounds on z
                 lbz, ubz = lbz.copy(), ubz.copy()
                 lbz[NX: NX + NW] = ubz[NX: NX + NW] = w0
             else:  # fatrop: the input bounds of stage 0 are rows of g after its gaps, x_0 and collocation
