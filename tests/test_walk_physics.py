@@ -286,7 +286,7 @@ def test_path_rows_on_the_stage_own_variables_give_the_same_solution_and_fatrop_
     """REAL_ROBOT's rows (cone, leg force, no flight, delay) on a 4-interval horizon, with a 150 N leg limit
     and plan_mu 0.2 so that rows bind: one solve from standing by IPOPT with the rows on x_{k+1} (before),
     by IPOPT with the rows on the end point of the stage's own interval (now), and by fatrop (which refuses
-    the first): the same solution. The virtual machine, a few tens of milliseconds per solve."""
+    the first, asserted): the same solution. The virtual machine, a few tens of milliseconds per solve."""
     options = {**nmpc.REAL_ROBOT, "max_iter": 300, "plan_mu": 0.2, "actuator": actuator.LegActuator(force_limit=150.0),
                "v_target": 0.4, "compiled": False, "horizon": 4}
     solutions = {}
@@ -296,6 +296,8 @@ def test_path_rows_on_the_stage_own_variables_give_the_same_solution_and_fatrop_
         z, converged, _, _ = c._solve_nlp(0.0, c.default_x0())
         assert converged, name
         solutions[name] = c._split(z)
+    with pytest.raises(RuntimeError, match="structure"):  # fatrop's stages cannot hold a row on x_{k+1}
+        _RowsOnNextState(**options, solver="fatrop").build()
     X, W = solutions["before"]
     support = actuator.casadi_support_forces(c.predictor, c.smooth_eps)
     legs = np.array([np.asarray(support(X[:, k + 1], W[:, k])[1]).ravel() for k in range(1, c.horizon)])

@@ -158,7 +158,11 @@ class CollocationNMPC:
     z = [x_0, u_0, x_1, u_1, ..., x_{N-1}, u_{N-1}, x_N] with u_k = [w_k (4), the collocation states of
     interval k (12 degree)]. Constraints, stage by stage: the continuity x_{k+1} = end point of interval k,
     then the path constraints of stage k (x_0 = the plant state for k = 0, else the state bounds on x_k;
-    the collocation equations of interval k; the input bounds on w_k); last, the state bounds on x_N.
+    the collocation equations of interval k; the input bounds on w_k; the subclass's rows on the state at
+    the end of interval k, :meth:`_path_constraints`); last, the state bounds on x_N. Those rows are written
+    on the end point of interval k from stage k's own variables (for Radau, its last collocation state),
+    which the continuity row makes equal to x_{k+1}: the same rows, but every row of stage k depends on
+    x_k and u_k only, the stage structure fatrop takes (it refuses a row on x_{k+1}).
     The cost is separable: sum_k dt [L_x(x_{k+1}, p_k) + L_u(w_k, p_k)] with per-stage parameters p_k
     (references and weights are parameters, so one compiled NLP serves every choice of them).
     """
@@ -213,8 +217,8 @@ class CollocationNMPC:
         return np.zeros((1, self.horizon))
 
     def _path_constraints(self, x_next, w) -> list:
-        """Extra constraints of each stage on the state at its end and its input: (CasADi expression, lower,
-        upper) triples (none here)."""
+        """Extra constraints of each stage on the state at the end of its interval (``x_next``: the end point
+        of :meth:`_path_state`) and its input: (CasADi expression, lower, upper) triples (none here)."""
         return []
 
     def _path_state(self, end, x_next):
@@ -332,6 +336,11 @@ class CollocationNMPC:
             self._solver, self.compile_info = compiled_nlpsol("nmpc", self.solver, nlp, opts, tag=tag)
         if self._solver is None:
             self._solver = ca.nlpsol("nmpc", self.solver, nlp, dict(opts, expand=True))
+        self._planner = None
+        if self.solver == "fatrop":  # the first plan, from the cold start (plan_before_start), is IPOPT's
+            planner = {"ipopt": dict(self._ipopt_options(), warm_start_init_point="no")}
+            self._planner = ca.nlpsol("plan", "ipopt", nlp, dict(planner, print_time=False, error_on_fail=False,
+                                                                  expand=True))
         self._nz, self._nu = z.shape[0], nu
         self._built = True
 
@@ -344,9 +353,12 @@ class CollocationNMPC:
             quiet = {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False}
             return {"qpsol": "qrqp", "qpsol_options": quiet, "max_iter": self.max_iter, "print_header": False,
                     "print_iteration": False, "print_status": False, "convexify_strategy": "regularize"}
-        return {"ipopt": {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "acceptable_tol": 1e-2,
-                          "acceptable_iter": 3, "sb": "yes", "mu_strategy": "adaptive",
-                          "warm_start_init_point": "yes", "linear_solver": "mumps"}}
+        return {"ipopt": self._ipopt_options()}
+
+    def _ipopt_options(self) -> dict:
+        return {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "acceptable_tol": 1e-2,
+                "acceptable_iter": 3, "sb": "yes", "mu_strategy": "adaptive", "warm_start_init_point": "yes",
+                "linear_solver": "mumps"}
 
     def build(self):
         """Build the NLP and its solver now (otherwise the first :meth:`solve` does); returns ``self``."""
@@ -389,22 +401,27 @@ class CollocationNMPC:
         """Solve the first plan to convergence before the run starts, while the robot stands at ``x``: up to
         ``rounds`` solves of ``max_iter`` iterations, each warm-started from the last, without moving the
         horizon (a robot waits for its first plan; no deadline applies). The first :meth:`solve` then starts
-        from it. Returns the iterations spent (a negative count if it never converged)."""
+        from it. Returns the iterations spent (a negative count if it never converged). With fatrop the first
+        plan is IPOPT's, on the same NLP (CasADi's virtual machine): from the cold start (every state the
+        standing one) fatrop entered its restoration phase on REAL_ROBOT's NLP and did not return within
+        5 minutes, while warm-started from a plan it converges in tens of milliseconds."""
         rounds = positive_int(rounds, "rounds", high=1000)
         x = np.asarray(x, dtype=float)
         total = 0
         for _ in range(rounds):
-            z, converged, iterations, _ = self._solve_nlp(t, x)
+            z, converged, iterations, _ = self._solve_nlp(t, x, self._planner)
             self._guess = z
             total += max(iterations, 0)
             if converged:
                 return total
         return -total
 
-    def _solve_nlp(self, t, x):
-        """(z, converged, iterations, seconds) of one solve from ``x`` at ``t``, warm-started from the guess."""
+    def _solve_nlp(self, t, x, solver=None):
+        """(z, converged, iterations, seconds) of one solve from ``x`` at ``t``, warm-started from the guess
+        (by ``solver``, default the controller's)."""
         if not self._built:
             self._build()
+        solver = self._solver if solver is None else solver
         z0 = self._guess.copy() if self._guess is not None else self._initial_guess(x)
         z0[: NX] = x
         p = np.r_[x, self._parameters(t, x).ravel(order="F")]
@@ -422,9 +439,9 @@ class CollocationNMPC:
                     lbg[row + j] = ubg[row + j] = w0[i]
         start = time.perf_counter()
         try:
-            out = self._solver(x0=z0, p=p, lbg=lbg, ubg=ubg, lbx=lbz, ubx=ubz)
+            out = solver(x0=z0, p=p, lbg=lbg, ubg=ubg, lbx=lbz, ubx=ubz)
             z = np.asarray(out["x"], dtype=float).ravel()
-            stats = self._solver.stats()
+            stats = solver.stats()
         except RuntimeError:  # the solver did not even start (e.g. NaN at the initial point)
             z, stats = self._initial_guess(x), {"success": False, "iter_count": 0}
         seconds = time.perf_counter() - start
