@@ -28,6 +28,14 @@ real-time iteration), fatrop, a horizon of 12 instead of 16, collocation degree 
 A lever's first build compiles its NLP (minutes, once per machine; printed). ``--report`` adds the
 report's formulations. ``--store`` writes ``docs/results/nmpc_speed.json``.
 
+**Solvers** (``--solvers``): REAL_ROBOT's NLP solved by IPOPT and by fatrop on the same states, in one
+process: a closed loop driven by IPOPT in which fatrop solves each state too (the same gait clock and
+committed input, its own warm start), then fatrop's own closed loop (``--extra``: sqpmethod as a real-time
+iteration and fatrop with a 12-interval horizon too). ``--store`` writes ``docs/results/nmpc_solvers.json``
+after every state, so a solver that never returns leaves the states before it stored (``complete`` False,
+``last_state_s`` the last state both solved).
+
+    python benchmarks/bench_nmpc.py --solvers [--duration 6] [--target 0.4] [--extra] [--store]
     python benchmarks/bench_nmpc.py [--duration 12] [--targets 0.3,0.4,0.5] [--old DIR] [--repeats 1] [--store]
     python benchmarks/bench_nmpc.py --levers [--duration 3] [--only ...] [--report] [--store]
 
@@ -46,6 +54,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from bipedlab.course.results import write_result
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGETS = (0.3, 0.4, 0.5)
@@ -288,7 +298,23 @@ def solvers(args) -> dict:
               flush=True)
         controllers[name] = c
     driver_name, *shadow_names = runs
-    records = {name: ([], [], []) for name in shadow_names}
+    records = {name: ([], [], []) for name in runs}
+    dt = controllers[driver_name].dt
+    table = {"v_target_m_s": v, "duration_s": duration, "dt_ms": 1000 * dt, "driver": driver_name,
+             "complete": False, "last_state_s": None, "same_states": {}, "median_ratio_to_driver": {},
+             "closed_loops": {}}
+
+    def snapshot(t):
+        """The same-state table so far (stored after every state: a solver that never returns leaves the
+        states before it in the file, and ``complete`` False)."""
+        n = len(records[driver_name][0])
+        table["last_state_s"], table["load_now"] = t, load_now()
+        table["same_states"] = {name: _solver_row(*[r[:n] for r in records[name]], dt) for name in runs}
+        table["median_ratio_to_driver"] = {
+            name: float(np.median(np.asarray(records[name][0][:n]) / np.asarray(records[driver_name][0])))
+            for name in shadow_names}
+        if args.store:
+            write_result("nmpc_solvers", table)
 
     class Shadowed(type(controllers[driver_name])):
         """The driver; before each of its solves, every shadow solves the same state."""
@@ -301,7 +327,15 @@ def solvers(args) -> dict:
                 r = s.solve(t, x)
                 for store, value in zip(records[name], (r.seconds, r.iterations, r.converged)):
                     store.append(value)
-            return super().solve(t, x)
+                print(f"  t = {t:.3f} s, {name}: {1000 * r.seconds:.1f} ms, {r.iterations} iterations, converged "
+                      f"{r.converged}", file=sys.stderr, flush=True)  # a solver that never returns: up to here
+            own = super().solve(t, x)
+            for store, value in zip(records[driver_name], (own.seconds, own.iterations, own.converged)):
+                store.append(value)
+            print(f"  t = {t:.3f} s, {driver_name}: {1000 * own.seconds:.1f} ms, {own.iterations} iterations, "
+                  f"converged {own.converged}", file=sys.stderr, flush=True)
+            snapshot(t)
+            return own
 
     driver = controllers[driver_name]
     driver.__class__ = Shadowed
@@ -309,15 +343,10 @@ def solvers(args) -> dict:
         controllers[name].reset()
         controllers[name].plan_before_start(0.0, driver.default_x0())
     loop = nmpc.closed_loop(driver, duration, plan_first=True)
-    dt = driver.dt
-    same = {driver_name: _solver_row(loop.solve_times, loop.iterations, loop.converged, dt)}
-    for name in shadow_names:
-        same[name] = _solver_row(*records[name], dt)
-    table = {"v_target_m_s": v, "duration_s": duration, "dt_ms": 1000 * dt, "driver": driver_name,
-             "driver_run": {"status": loop.status, "duration_s": float(loop.t[-1]), "steps": int(loop.steps)},
-             "same_states": same, "closed_loops": {}, "load_after_same_states": load_now()}
-    ratio = {name: float(np.median(np.asarray(records[name][0]) / loop.solve_times)) for name in shadow_names}
-    table["median_ratio_to_driver"] = ratio
+    table["driver_run"] = {"status": loop.status, "duration_s": float(loop.t[-1]), "steps": int(loop.steps)}
+    snapshot(float(loop.t[-1]))
+    same, ratio = table["same_states"], table["median_ratio_to_driver"]
+    table["load_after_same_states"] = load_now()
     print(f"\nthe same {len(loop.solve_times)} states ({driver_name} drives: {loop.status} at {loop.t[-1]:.2f} s, "
           f"{loop.steps} steps), load after {table['load_after_same_states']}:")
     header = (f"{'solver':30s} {'p50 ms':>6s} {'p90 ms':>6s} {'p99 ms':>6s} {'max ms':>6s} {'miss':>9s} "
@@ -341,6 +370,7 @@ def solvers(args) -> dict:
               f"p50/p90/p99 {row['median_solve_ms']:.1f}/{row['p90_solve_ms']:.1f}/{row['p99_solve_ms']:.1f} ms, "
               f"misses {row['deadline_misses']}/{row['solves']}, converged {row['converged_percent']:.0f} %, "
               f"load {row['load_after']}", flush=True)
+    table["complete"] = True
     print(f"load average after: {load_now()}")
     return table
 

@@ -282,6 +282,7 @@ class _RowsOnNextState(_Tight):
         return x_next
 
 
+@pytest.mark.slow
 def test_path_rows_on_the_stage_own_variables_give_the_same_solution_and_fatrop_takes_them():
     """REAL_ROBOT's rows (cone, leg force, no flight, delay) on a 4-interval horizon, with a 150 N leg limit
     and plan_mu 0.2 so that rows bind: one solve from standing by IPOPT with the rows on x_{k+1} (before),

@@ -64,7 +64,9 @@ five times less damping than the report's d_x and d_z, and the corner of the fri
 instead of 0.5 N (the optimiser needs smooth derivatives; the smooth clip stays inside the cone)."""
 SOLVERS = ("ipopt", "fatrop", "sqpmethod")
 """The NLP solvers the controllers accept (all ship with CasADi); "sqpmethod" solves a QP (qrqp) per SQP
-iteration, and with ``max_iter=1`` is a real-time iteration (one QP per control interval)."""
+iteration, and with ``max_iter=1`` is a real-time iteration (one QP per control interval). fatrop (1.1.8 in
+CasADi 3.8) takes the stage-wise NLP but is not safe in a closed loop here: on REAL_ROBOT's NLP it entered
+its restoration phase and did not return (``benchmarks/bench_nmpc.py --solvers``, ``nmpc_solvers.json``)."""
 MAX_HORIZON = 100
 """Most intervals of the NMPC horizon (the NLP grows linearly with it; 16 walks)."""
 MAX_DEGREE = 4
@@ -102,7 +104,11 @@ and a shorter horizon (12) were tried and not kept: they fell sooner in the stor
 It does not walk as issue 17 asks yet: in the stored runs it stays up for the 15 s at 0.4 m/s only, and
 there it slips, skips (flight samples) and makes fewer than 30 forward steps, not period-1; it falls within
 5 s at 0.3 and 0.5 m/s; and its solves take several times the 25 ms deadline. The leg force stays at its
-limit and the friction ratio inside the cone."""
+limit and the friction ratio inside the cone. fatrop (``solver="fatrop"``) takes this NLP since its path rows
+are written stage-wise, but it is not kept: on the same states its iterations cost about half of IPOPT's and
+it needs about twice as many, so its solves were not faster, and it entered its restoration phase and never
+returned within the first second of the walk (``benchmarks/bench_nmpc.py --solvers``, stored in
+``docs/results/nmpc_solvers.json``)."""
 CLOSED_LOOP_STATUSES = ("completed", "fell", "slipped", "integrator failed", "wall budget")
 """How a :func:`closed_loop` run ends (:attr:`ClosedLoopResult.status`)."""
 
