@@ -30,12 +30,11 @@ report's formulations. ``--store`` writes ``docs/results/nmpc_speed.json``.
 
 **Solvers** (``--solvers``): REAL_ROBOT's NLP solved by IPOPT and by fatrop on the same states, in one
 process: a closed loop driven by IPOPT in which fatrop solves each state too (the same gait clock and
-committed input, its own warm start), then fatrop's own closed loop (``--extra``: sqpmethod as a real-time
-iteration and fatrop with a 12-interval horizon too). ``--store`` writes ``docs/results/nmpc_solvers.json``
+committed input, its own warm start), then fatrop's own closed loop. ``--store`` writes ``docs/results/nmpc_solvers.json``
 after every state, so a solver that never returns leaves the states before it stored (``complete`` False,
 ``last_state_s`` the last state both solved).
 
-    python benchmarks/bench_nmpc.py --solvers [--duration 6] [--target 0.4] [--extra] [--store]
+    python benchmarks/bench_nmpc.py --solvers [--duration 6] [--target 0.4] [--store]
     python benchmarks/bench_nmpc.py [--duration 12] [--targets 0.3,0.4,0.5] [--old DIR] [--repeats 1] [--store]
     python benchmarks/bench_nmpc.py --levers [--duration 3] [--only ...] [--report] [--store]
 
@@ -256,14 +255,6 @@ SOLVER_RUNS = {
     "fatrop": {"solver": "fatrop"},
 }
 """The solvers compared on the same states (``--solvers``): REAL_ROBOT with these options changed."""
-SOLVER_EXTRA_RUNS = {
-    "sqpmethod RTI, 1 iteration": {"solver": "sqpmethod", "max_iter": 1},
-    "sqpmethod, 3 iterations": {"solver": "sqpmethod", "max_iter": 3},
-    "fatrop, horizon 12": {"solver": "fatrop", "horizon": 12},
-}
-"""Further runs of ``--solvers --extra`` (each compiles its NLP once)."""
-
-
 def _percentiles(seconds) -> dict:
     ms = 1000 * np.asarray(seconds, dtype=float)
     return {"median_solve_ms": float(np.median(ms)), "p90_solve_ms": float(np.percentile(ms, 90)),
@@ -284,7 +275,7 @@ def solvers(args) -> dict:
     non-IPOPT run alone. One process, compiled NLPs (compiled before the timing)."""
     from bipedlab.controllers import nmpc
 
-    runs = dict(SOLVER_RUNS, **(SOLVER_EXTRA_RUNS if args.extra else {}))
+    runs = dict(SOLVER_RUNS)
     v, duration = args.target, args.duration
     print(machine_line())
     print(f"load average before: {load_now()}; REAL_ROBOT at {v} m/s, {duration:g} s from standing (plan_first)")
@@ -380,8 +371,6 @@ def main() -> None:
     parser.add_argument("--levers", action="store_true", help="the solve-time levers, in this process")
     parser.add_argument("--solvers", action="store_true", help="REAL_ROBOT: fatrop against IPOPT on the same "
                                                                "states, then fatrop's closed loop")
-    parser.add_argument("--extra", action="store_true", help="solvers: also sqpmethod (RTI) and a 12-interval "
-                                                             "horizon with fatrop")
     parser.add_argument("--target", type=float, default=0.4, help="solvers: the velocity target [m/s]")
     parser.add_argument("--duration", type=float, default=None, help="simulated seconds per run (12; levers: 3)")
     parser.add_argument("--targets", default=",".join(map(str, TARGETS)), help="velocity targets [m/s]")
