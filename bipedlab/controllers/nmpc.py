@@ -107,7 +107,7 @@ there it slips, skips (flight samples) and makes fewer than 30 forward steps, no
 limit and the friction ratio inside the cone. fatrop (``solver="fatrop"``) takes this NLP since its path rows
 are written stage-wise, but it is not kept: on the same states its iterations cost about half of IPOPT's and
 it needs about twice as many, so its solves were not faster, and it entered its restoration phase and never
-returned within the first second of the walk (``benchmarks/bench_nmpc.py --solvers``, stored in
+returned within the first second of the walk (driving the loop alone, within its first 0.35 s) (``benchmarks/bench_nmpc.py --solvers``, stored in
 ``docs/results/nmpc_solvers.json``)."""
 CLOSED_LOOP_STATUSES = ("completed", "fell", "slipped", "integrator failed", "wall budget")
 """How a :func:`closed_loop` run ends (:attr:`ClosedLoopResult.status`)."""
