@@ -67,7 +67,9 @@ five times less damping than the report's d_x and d_z, and the corner of the fri
 instead of 0.5 N (the optimiser needs smooth derivatives; the smooth clip stays inside the cone)."""
 SOLVERS = ("ipopt", "fatrop", "sqpmethod")
 """The NLP solvers the controllers accept (all ship with CasADi); "sqpmethod" solves a QP (qrqp) per SQP
-iteration, and with ``max_iter=1`` is a real-time iteration (one QP per control interval)."""
+iteration, and with ``max_iter=1`` is a real-time iteration (one QP per control interval). fatrop (1.1.8 in
+CasADi 3.8) takes the stage-wise NLP but is not safe in a closed loop here: on REAL_ROBOT's NLP it entered
+its restoration phase and did not return (``benchmarks/bench_nmpc.py --solvers``, ``nmpc_solvers.json``)."""
 MAX_HORIZON = 100
 """Most intervals of the NMPC horizon (the NLP grows linearly with it; 16 walks)."""
 MAX_DEGREE = 4
@@ -105,7 +107,11 @@ and a shorter horizon (12) were tried and not kept: they fell sooner in the stor
 It does not walk as issue 17 asks yet: in the stored runs it stays up for the 15 s at 0.4 m/s only, and
 there it slips, skips (flight samples) and makes fewer than 30 forward steps, not period-1; it falls within
 5 s at 0.3 and 0.5 m/s; and its solves take several times the 25 ms deadline. The leg force stays at its
-limit and the friction ratio inside the cone."""
+limit and the friction ratio inside the cone. fatrop (``solver="fatrop"``) takes this NLP since its path rows
+are written stage-wise, but it is not kept: on the same states its iterations cost about half of IPOPT's and
+it needs about twice as many, so its solves were not faster, and it entered its restoration phase and never
+returned within the first second of the walk (driving the loop alone, within its first 0.35 s) (``benchmarks/bench_nmpc.py --solvers``, stored in
+``docs/results/nmpc_solvers.json``)."""
 MAX_SNAPSHOTS = 10_000
 """Most snapshots one :func:`closed_loop` run takes (``snapshot_times``)."""
 CLOSED_LOOP_STATUSES = ("completed", "fell", "slipped", "integrator failed", "wall budget")
@@ -163,7 +169,11 @@ class CollocationNMPC:
     z = [x_0, u_0, x_1, u_1, ..., x_{N-1}, u_{N-1}, x_N] with u_k = [w_k (4), the collocation states of
     interval k (12 degree)]. Constraints, stage by stage: the continuity x_{k+1} = end point of interval k,
     then the path constraints of stage k (x_0 = the plant state for k = 0, else the state bounds on x_k;
-    the collocation equations of interval k; the input bounds on w_k); last, the state bounds on x_N.
+    the collocation equations of interval k; the input bounds on w_k; the subclass's rows on the state at
+    the end of interval k, :meth:`_path_constraints`); last, the state bounds on x_N. Those rows are written
+    on the end point of interval k from stage k's own variables (for Radau, its last collocation state),
+    which the continuity row makes equal to x_{k+1}: the same rows, but every row of stage k depends on
+    x_k and u_k only, the stage structure fatrop takes (it refuses a row on x_{k+1}).
     The cost is separable: sum_k dt [L_x(x_{k+1}, p_k) + L_u(w_k, p_k)] with per-stage parameters p_k
     (references and weights are parameters, so one compiled NLP serves every choice of them).
     """
@@ -218,9 +228,15 @@ class CollocationNMPC:
         return np.zeros((1, self.horizon))
 
     def _path_constraints(self, x_next, w) -> list:
-        """Extra constraints of each stage on the state at its end and its input: (CasADi expression, lower,
-        upper) triples (none here)."""
+        """Extra constraints of each stage on the state at the end of its interval (``x_next``: the end point
+        of :meth:`_path_state`) and its input: (CasADi expression, lower, upper) triples (none here)."""
         return []
+
+    def _path_state(self, end, x_next):
+        """The state the path rows of a stage are written on: ``end``, the end point of its interval from the
+        stage's own variables, equal to ``x_next`` (x_{k+1}) on the feasible set. (A test overrides it with
+        ``x_next``, the formulation before fatrop could take it, to check both give the same solution.)"""
+        return end
 
     def _state_bounds(self) -> list:
         """Bounds on each predicted state x_1..x_N: a list of (index into x, lower, upper)."""
@@ -250,12 +266,18 @@ class CollocationNMPC:
         pts = [xk] + [uk[nw + nx * j: nw + nx * (j + 1)] for j in range(d)]
         coll = ca.vertcat(*[h * f(pts[j], wk) - sum(C[r, j] * pts[r] for r in range(d + 1))
                             for j in range(1, d + 1)])
-        gap = xk1 - sum(D[r] * pts[r] for r in range(d + 1))
+        # the state at the end of interval k as stage k's own variables give it (for Radau, the last
+        # collocation state); the continuity row makes x_{k+1} equal to it
+        end = sum(D[r] * pts[r] for r in range(d + 1))
+        gap = xk1 - end
         lim = b.torque_limit
         rate = self.leg_rate if self.variable_legs else 0.0
         ubounds = [(0, -lim, lim), (1, -lim, lim), (2, -rate, rate), (3, -rate, rate)]
         xbounds = self._state_bounds()
-        extra = self._path_constraints(xk1, wk)
+        # the path rows of stage k are on the state at the end of its interval, written with that end point
+        # rather than with x_{k+1}: the same rows on the feasible set, but each depends on stage k's own
+        # variables only, the stage structure fatrop needs (a row on x_{k+1} couples two stages)
+        extra = self._path_constraints(self._path_state(end, xk1), wk)
         extra_lo = [lo for _, lo, _ in extra]
         extra_hi = [hi for _, _, hi in extra]
         # IPOPT and sqpmethod take the bounds as bounds on the variables; fatrop as stage-wise constraints
@@ -310,14 +332,12 @@ class CollocationNMPC:
         self._lbg = np.concatenate([np.ravel(a) for a in lbg]).astype(float)
         self._ubg = np.concatenate([np.ravel(a) for a in ubg]).astype(float)
         nlp = {"x": z, "p": P, "f": J, "g": ca.vertcat(*g)}
-        if self.solver != "fatrop":
-            opts = self.solver_options()
-        else:
+        opts = self.solver_options()
+        if self.solver == "fatrop":  # the stage structure: per stage the continuity rows, then its path rows
             npath = nx * d + len(ubounds) + len(extra)
-            opts = {"structure_detection": "manual", "N": N, "nx": [nx] * (N + 1), "nu": [nu] * N + [0],
-                    "ng": [nx + npath] + [len(xbounds) + npath] * (N - 1) + [len(xbounds)],
-                    "equality": [bool(e) for e in self._lbg == self._ubg],
-                    "fatrop": {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "mu_init": 1e-3}}
+            opts.update({"structure_detection": "manual", "N": N, "nx": [nx] * (N + 1), "nu": [nu] * N + [0],
+                         "ng": [nx + npath] + [len(xbounds) + npath] * (N - 1) + [len(xbounds)],
+                         "equality": [bool(e) for e in self._lbg == self._ubg]})
         opts.update({"print_time": False, "error_on_fail": False})
         self._solver = None
         if self.compiled:
@@ -327,18 +347,29 @@ class CollocationNMPC:
             self._solver, self.compile_info = compiled_nlpsol("nmpc", self.solver, nlp, opts, tag=tag)
         if self._solver is None:
             self._solver = ca.nlpsol("nmpc", self.solver, nlp, dict(opts, expand=True))
+        self._planner = None
+        if self.solver == "fatrop":  # the first plan, from the cold start (plan_before_start), is IPOPT's
+            planner = {"ipopt": dict(self._ipopt_options(), warm_start_init_point="no")}
+            self._planner = ca.nlpsol("plan", "ipopt", nlp, dict(planner, print_time=False, error_on_fail=False,
+                                                                  expand=True))
         self._nz, self._nu = z.shape[0], nu
         self._built = True
 
     def solver_options(self) -> dict:
-        """The options of IPOPT or sqpmethod (not part of the compiled code: a subclass may change them)."""
+        """The options of IPOPT, fatrop or sqpmethod (not part of the compiled code: a subclass may change
+        them; fatrop's stage structure is added by the build)."""
+        if self.solver == "fatrop":
+            return {"fatrop": {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "mu_init": 1e-3}}
         if self.solver == "sqpmethod":
             quiet = {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False}
             return {"qpsol": "qrqp", "qpsol_options": quiet, "max_iter": self.max_iter, "print_header": False,
                     "print_iteration": False, "print_status": False, "convexify_strategy": "regularize"}
-        return {"ipopt": {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "acceptable_tol": 1e-2,
-                          "acceptable_iter": 3, "sb": "yes", "mu_strategy": "adaptive",
-                          "warm_start_init_point": "yes", "linear_solver": "mumps"}}
+        return {"ipopt": self._ipopt_options()}
+
+    def _ipopt_options(self) -> dict:
+        return {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "acceptable_tol": 1e-2,
+                "acceptable_iter": 3, "sb": "yes", "mu_strategy": "adaptive", "warm_start_init_point": "yes",
+                "linear_solver": "mumps"}
 
     def build(self):
         """Build the NLP and its solver now (otherwise the first :meth:`solve` does); returns ``self``."""
@@ -404,22 +435,27 @@ class CollocationNMPC:
         """Solve the first plan to convergence before the run starts, while the robot stands at ``x``: up to
         ``rounds`` solves of ``max_iter`` iterations, each warm-started from the last, without moving the
         horizon (a robot waits for its first plan; no deadline applies). The first :meth:`solve` then starts
-        from it. Returns the iterations spent (a negative count if it never converged)."""
+        from it. Returns the iterations spent (a negative count if it never converged). With fatrop the first
+        plan is IPOPT's, on the same NLP (CasADi's virtual machine): from the cold start (every state the
+        standing one) fatrop entered its restoration phase on REAL_ROBOT's NLP and did not return within
+        5 minutes, while warm-started from a plan it converges in tens of milliseconds."""
         rounds = positive_int(rounds, "rounds", high=1000)
         x = np.asarray(x, dtype=float)
         total = 0
         for _ in range(rounds):
-            z, converged, iterations, _ = self._solve_nlp(t, x)
+            z, converged, iterations, _ = self._solve_nlp(t, x, self._planner)
             self._guess = z
             total += max(iterations, 0)
             if converged:
                 return total
         return -total
 
-    def _solve_nlp(self, t, x):
-        """(z, converged, iterations, seconds) of one solve from ``x`` at ``t``, warm-started from the guess."""
+    def _solve_nlp(self, t, x, solver=None):
+        """(z, converged, iterations, seconds) of one solve from ``x`` at ``t``, warm-started from the guess
+        (by ``solver``, default the controller's)."""
         if not self._built:
             self._build()
+        solver = self._solver if solver is None else solver
         z0 = self._guess.copy() if self._guess is not None else self._initial_guess(x)
         z0[: NX] = x
         p = np.r_[x, self._parameters(t, x).ravel(order="F")]
@@ -427,7 +463,7 @@ class CollocationNMPC:
         if self.delay:  # the first interval's input is the one already committed: the NLP predicts through it
             w0 = self._committed
             z0[NX: NX + NW] = w0
-            if self.solver == "ipopt":
+            if self.solver != "fatrop":  # IPOPT and sqpmethod take the input bounds as bounds on z
                 lbz, ubz = lbz.copy(), ubz.copy()
                 lbz[NX: NX + NW] = ubz[NX: NX + NW] = w0
             else:  # fatrop: the input bounds of stage 0 are rows of g after its gaps, x_0 and collocation
@@ -437,9 +473,9 @@ class CollocationNMPC:
                     lbg[row + j] = ubg[row + j] = w0[i]
         start = time.perf_counter()
         try:
-            out = self._solver(x0=z0, p=p, lbg=lbg, ubg=ubg, lbx=lbz, ubx=ubz)
+            out = solver(x0=z0, p=p, lbg=lbg, ubg=ubg, lbx=lbz, ubx=ubz)
             z = np.asarray(out["x"], dtype=float).ravel()
-            stats = self._solver.stats()
+            stats = solver.stats()
         except RuntimeError:  # the solver did not even start (e.g. NaN at the initial point)
             z, stats = self._initial_guess(x), {"success": False, "iter_count": 0}
         seconds = time.perf_counter() - start
