@@ -1,6 +1,7 @@
 """The physics that makes the NMPC walk real (issue 17): the Coulomb cone of the contact law, the slip and
 flight rules, the leg actuator's force, the step regularity and the deadline statistics."""
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -152,6 +153,13 @@ def test_gait_regularity_measures_the_change_from_step_to_step():
     backwards = steady[:5] + [Td(2.0, 1, 0.7), Td(2.4, 0, 1.0), Td(2.8, 1, 1.2)]
     assert not touchdown.gait_regularity(backwards, skip=3).period_one
     assert not touchdown.gait_regularity(steady[:4], skip=3).period_one  # too few steps to judge
+    # two touchdowns in one sample: a step of zero duration, then an infinite change (no NaN, no warning)
+    doubled = steady[:6] + [Td(2.0, 0, 1.2), Td(2.4, 1, 1.4)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        r = touchdown.gait_regularity(doubled, skip=3)
+    assert r.durations.tolist()[-2] == pytest.approx(0.0, abs=1e-12)
+    assert r.duration_change == math.inf and not r.period_one
 
 
 def test_deadline_statistics():

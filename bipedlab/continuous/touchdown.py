@@ -179,11 +179,20 @@ class GaitRegularity(NamedTuple):
     tolerance: float
 
 
+def _largest_relative_change(values: np.ndarray) -> float:
+    """max_j |v_j - v_{j-1}| / |v_{j-1}|, with inf where v_{j-1} = 0 (no NaN, no division warning)."""
+    previous = np.abs(values[:-1])
+    change = np.abs(np.diff(values))
+    safe = np.where(previous > 0, previous, 1.0)
+    return float(np.max(np.where(previous > 0, change / safe, np.inf)))
+
+
 def gait_regularity(touchdowns, skip: int = 3, tolerance: float = 0.05) -> GaitRegularity:
     """How alike the steps are after the first ``skip`` forward steps: a step is the foot's advance and the
     time from one touchdown to the next of :func:`alternating_touchdowns`; the change of step j is
     |s_j - s_{j-1}| / s_{j-1}. Period-1: every change of length and of duration within ``tolerance``.
-    Fewer than two steps after the skipped ones: NaN changes and ``period_one`` False."""
+    Fewer than two steps after the skipped ones: NaN changes and ``period_one`` False. A step of zero length
+    or duration (two touchdowns in one sample) makes the next change infinite: such a gait is not period-1."""
     skip = integer(skip, "skip", low=0, high=10_000)
     tolerance = real_number(tolerance, "tolerance", above=0.0, high=1.0)
     chain = alternating_touchdowns(touchdowns)
@@ -192,7 +201,7 @@ def gait_regularity(touchdowns, skip: int = 3, tolerance: float = 0.05) -> GaitR
     durations = np.array([b.time - a.time for a, b in zip(chain, chain[1:])])[skip:]
     if len(lengths) < 2:
         return GaitRegularity(lengths, durations, float("nan"), float("nan"), False, skip, tolerance)
-    length_change = float(np.max(np.abs(np.diff(lengths)) / np.abs(lengths[:-1])))
-    duration_change = float(np.max(np.abs(np.diff(durations)) / durations[:-1]))
+    length_change = _largest_relative_change(lengths)
+    duration_change = _largest_relative_change(durations)
     period_one = bool(all(forward[skip:]) and length_change <= tolerance and duration_change <= tolerance)
     return GaitRegularity(lengths, durations, length_change, duration_change, period_one, skip, tolerance)
