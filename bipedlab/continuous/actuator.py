@@ -66,12 +66,37 @@ MIN_FORCE_SLOPE = 1.0
 """[N s/m] Smallest dF_leg / dL_dot the yield law divides by (a foot in the air has none: it never yields)."""
 
 
+def leg_force_of(foot_force: sp.Matrix, angle) -> sp.Expr:
+    """F_leg = f . e(angle) [N]: the ground force ``foot_force`` (a 1 x 2 row f_x, f_z) on the foot of a massless
+    leg at ``angle`` along the leg, positive in compression (the one formula of the leg force)."""
+    return (foot_force * direction(angle))[0, 0]
+
+
 @cache
 def symbolic_leg_forces(smooth_eps: float | None = None) -> sp.Matrix:
     """(F_leg,1, F_leg,2): the ground force of each foot along its leg, f_i . e(q_i) [N] (compression > 0)."""
     s = symbols()
     feet = symbolic_contact(smooth_eps).feet
-    return sp.Matrix([(feet[i, :] * direction(s.q[2 + i]))[0, 0] for i in range(2)])
+    return sp.Matrix([leg_force_of(feet[i, :], s.q[2 + i]) for i in range(2)])
+
+
+@cache
+def casadi_leg_force_law():
+    """CasADi Function ``(f[2], angle) -> F_leg``: :func:`leg_force_of` for a given foot force (f_x, f_z)
+    [N] (a predictor whose contact forces are unknowns of its dynamics rather than a law of the state)."""
+    import casadi as ca
+
+    from bipedlab.continuous.casadi_model import casadi_modules
+
+    def build():
+        force = sp.symbols("f_x f_z", real=True)
+        angle = sp.Symbol("angle", real=True)
+        return (force, angle), leg_force_of(sp.Matrix([list(force)]), angle)
+
+    law = lambdified("casadi_leg_force_law", build, casadi_modules())
+    f = ca.SX.sym("f", 2)
+    angle = ca.SX.sym("angle")
+    return ca.Function("leg_force_law", [f, angle], [law((f[0], f[1]), angle)], ["f", "angle"], ["leg_force"])
 
 
 @cache

@@ -22,8 +22,10 @@ from bipedlab import config
 from bipedlab.continuous.params import DEFAULT_CONTINUOUS_PARAMS, ContinuousParams, continuous_params
 from bipedlab.continuous.state import NX, NW, full_input, full_state
 
-MODEL_FUNCTIONS = ("dynamics", "points", "forces")
+MODEL_FUNCTIONS = ("dynamics", "points", "forces", "inertia")
 """The CasADi model functions kept on disk: ``dynamics(x, w, model_args, contact_args) -> x_dot``,
+``inertia(x, model_args) -> (M (5 x 5), bias (5))`` the mass matrix and C(q, q_dot) q_dot + G(q) of eq. 42
+without the contact (for a predictor that holds a foot instead of a soft contact law),
 ``points(x, model_args) -> (8 x 2)`` positions of :data:`bipedlab.continuous.symbolic.POINT_NAMES` and
 ``forces(x, w, model_args, contact_args) -> (2 x 2)`` the ground force on each foot (rows foot 1, foot 2;
 the report's law, as :func:`bipedlab.continuous.contact.ground_forces`)."""
@@ -97,9 +99,13 @@ def build_model_function(kind: str, smooth_eps: float | None):
         rows = lam["points"](q, margs, [x[10], x[11]])
         return ca.Function("continuous_points", [x, margs_sym], [ca.blockcat(rows)], ["x", "model_args"],
                            ["points"])
+    dq = [x[5 + i] for i in range(5)]
+    if kind == "inertia":
+        return ca.Function("continuous_inertia", [x, margs_sym], [ca.blockcat(lam["M"](q, margs)),
+                                                                  ca.vertcat(*lam["bias"](q, dq, margs))],
+                           ["x", "model_args"], ["M", "bias"])
     w = ca.SX.sym("w", NW)
     cargs_sym = ca.SX.sym("contact_args", N_CONTACT_ARGS)
-    dq = [x[5 + i] for i in range(5)]
     if kind == "forces":
         rows = lam["feet"](q, dq, margs, [x[10], x[11]], [w[2], w[3]], [cargs_sym[i] for i in range(N_CONTACT_ARGS)])
         return ca.Function("ground_forces_of_params", [x, w, margs_sym, cargs_sym], [ca.blockcat(rows)],
@@ -173,6 +179,18 @@ def casadi_dynamics(params: ContinuousParams | None = None, smooth_eps: float | 
     w = ca.SX.sym("w", NW)
     xdot = model_function("dynamics", smooth_eps)(x, w, ca.DM(p.model_args()), ca.DM(p.contact_args()))
     return ca.Function("continuous_dynamics", [x, w], [xdot], ["x", "w"], ["xdot"])
+
+
+@cache
+def casadi_inertia(params: ContinuousParams | None = None):
+    """CasADi Function ``inertia(x[12]) -> (M (5 x 5), bias (5))``: the mass matrix M(q) and
+    C(q, q_dot) q_dot + G(q) of eq. 42 (the contact-free part of the dynamics, M q_ddot + bias = B u + Q)."""
+    import casadi as ca
+
+    p = continuous_params(params)
+    x = ca.SX.sym("x", NX)
+    M, bias = model_function("inertia")(x, ca.DM(p.model_args()))
+    return ca.Function("continuous_inertia", [x], [M, bias], ["x"], ["M", "bias"])
 
 
 def casadi_points(params: ContinuousParams | None = None):

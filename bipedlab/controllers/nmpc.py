@@ -56,6 +56,8 @@ from bipedlab.continuous.symbolic import INPUT_MATRIX
 from bipedlab.continuous.touchdown import (
     FOOT_DOWN_FRACTION, detect_touchdowns, foot_event, friction_cone_use)
 from bipedlab.controllers.loop_options import ClosedLoopStart, ControllerState, SensorNoise
+from bipedlab.controllers.scheduled_contact import (
+    BAUMGARTE_RANGE, BAUMGARTE_RATE, CONTACT_MODES, HELD_CONE_SMOOTHING, scheduled_dynamics)
 from bipedlab.validation import (
     boolean, choice, instance, integer, memory_budget, positive_int, real_number, real_sequence)
 
@@ -112,6 +114,23 @@ are written stage-wise, but it is not kept: on the same states its iterations co
 it needs about twice as many, so its solves were not faster, and it entered its restoration phase and never
 returned within the first second of the walk (driving the loop alone, within its first 0.35 s) (``benchmarks/bench_nmpc.py --solvers``, stored in
 ``docs/results/nmpc_solvers.json``)."""
+DOUBLE_SUPPORT = 0.0
+"""[s] The scheduled predictor's double support after a touchdown: both feet are held over the intervals
+that end within this time after a touchdown (or a predicted swap)."""
+START_SUPPORT = 0.15
+"""[s] The scheduled predictor's double support in the first step, from standing at rest: the rear foot
+pushes the body over the stance foot (with a point foot and the body behind it, a single stance from rest
+only tips the robot back)."""
+SWING_CLEARANCE = 0.02
+"""[m] The scheduled predictor's least mid-swing height of the swing foot (the profile
+swing_clearance sin(pi phase)): above the 5 mm the touchdown rule needs to call the next contact a touchdown
+(:data:`~bipedlab.continuous.touchdown.FOOT_UP_HEIGHT`), with a margin for the plant's sunken stance foot."""
+LIFT_SPEED = 0.01
+"""[m/s] The fastest a new input may lift a held foot (the scheduled predictor's start rows)."""
+LANDING_SPEED = 0.05
+"""[m/s] The swing foot of the scheduled predictor ends its landing interval at most this fast (each axis)."""
+LANDING_HEIGHT = 0.002
+"""[m] The swing foot of the scheduled predictor ends its landing interval at most this high."""
 MAX_SNAPSHOTS = 10_000
 """Most snapshots one :func:`closed_loop` run takes (``snapshot_times``)."""
 CLOSED_LOOP_STATUSES = ("completed", "fell", "slipped", "integrator failed", "wall budget")
@@ -227,9 +246,24 @@ class CollocationNMPC:
         """Per-stage parameters of the cost, shape (m, horizon) (references, weights)."""
         return np.zeros((1, self.horizon))
 
-    def _path_constraints(self, x_next, w) -> list:
+    STAGE_PARAMETERS_IN_INTERVAL = False
+    """Whether :meth:`_stage_dynamics` or :meth:`_path_constraints` use the stage's parameters (a subclass
+    that does sets it; without, the parameters enter the cost only)."""
+
+    def _stage_dynamics(self, x, w, par):
+        """x_dot of the predictor at a collocation point (``par``: the stage's parameters): the continuous
+        model with the predictor's contact law (:func:`bipedlab.continuous.casadi_model.casadi_dynamics`)."""
+        return casadi_dynamics(self.predictor, self.smooth_eps)(x, w)
+
+    def _path_constraints(self, x_next, w, par) -> list:
         """Extra constraints of each stage on the state at the end of its interval (``x_next``: the end point
-        of :meth:`_path_state`) and its input: (CasADi expression, lower, upper) triples (none here)."""
+        of :meth:`_path_state`), its input and its parameters ``par``: (CasADi expression, lower, upper)
+        triples (none here)."""
+        return []
+
+    def _start_constraints(self, x, w, par) -> list:
+        """Extra constraints of each stage on the state at the start of its interval and its input (none
+        here; the same triples as :meth:`_path_constraints`)."""
         return []
 
     def _path_state(self, end, x_next):
@@ -257,14 +291,13 @@ class CollocationNMPC:
         N, d, h, nx, nw = self.horizon, self.degree, self.dt, NX, NW
         nu = nw + nx * d
         C, D = radau_collocation(d)
-        f = casadi_dynamics(self.predictor, self.smooth_eps)
         npar = self._parameters(0.0, np.zeros(nx)).shape[0]
         # one interval: collocation equations, input bounds, continuity (SX, mapped over the horizon)
         xk, uk, xk1 = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("x_next", nx)
         pk = ca.SX.sym("p", npar)
         wk = uk[0:nw]
         pts = [xk] + [uk[nw + nx * j: nw + nx * (j + 1)] for j in range(d)]
-        coll = ca.vertcat(*[h * f(pts[j], wk) - sum(C[r, j] * pts[r] for r in range(d + 1))
+        coll = ca.vertcat(*[h * self._stage_dynamics(pts[j], wk, pk) - sum(C[r, j] * pts[r] for r in range(d + 1))
                             for j in range(1, d + 1)])
         # the state at the end of interval k as stage k's own variables give it (for Radau, the last
         # collocation state); the continuity row makes x_{k+1} equal to it
@@ -277,7 +310,7 @@ class CollocationNMPC:
         # the path rows of stage k are on the state at the end of its interval, written with that end point
         # rather than with x_{k+1}: the same rows on the feasible set, but each depends on stage k's own
         # variables only, the stage structure fatrop needs (a row on x_{k+1} couples two stages)
-        extra = self._path_constraints(self._path_state(end, xk1), wk)
+        extra = self._path_constraints(self._path_state(end, xk1), wk, pk) + self._start_constraints(xk, wk, pk)
         extra_lo = [lo for _, lo, _ in extra]
         extra_hi = [hi for _, _, hi in extra]
         # IPOPT and sqpmethod take the bounds as bounds on the variables; fatrop as stage-wise constraints
@@ -292,8 +325,11 @@ class CollocationNMPC:
             ubounds, xbounds = [], []
         self._lbz, self._ubz = lbz, ubz
         self._fixed_input_rows = [i for i, _, _ in ubounds]  # fatrop: where stage 0's input rows sit in g
-        interval = ca.Function("interval", [xk, uk, xk1], [ca.vertcat(coll, *[wk[i] for i, _, _ in ubounds],
-                                                                     *[e for e, _, _ in extra]), gap])
+        # the stage's parameters enter an interval only where its dynamics or rows use them (a formulation
+        # without keeps the NLP, and so the compiled library, it had before they could)
+        staged = [pk] if self.STAGE_PARAMETERS_IN_INTERVAL else []
+        interval = ca.Function("interval", [xk, uk, xk1, *staged],
+                               [ca.vertcat(coll, *[wk[i] for i, _, _ in ubounds], *[e for e, _, _ in extra]), gap])
         xs = ca.SX.sym("x", nx)
         state_bounds = ca.Function("state_bounds", [xs], [ca.vertcat(*[xs[i] for i, _, _ in xbounds])])
         cost = ca.Function("cost", [xk1, uk, pk], [h * (self._state_cost(xk1, pk) + self._input_cost(wk, pk))])
@@ -304,7 +340,7 @@ class CollocationNMPC:
         U = [z[k * (nx + nu) + nx: (k + 1) * (nx + nu)] for k in range(N)]
         Xk, Uk, Xk1 = ca.horzcat(*X[:N]), ca.horzcat(*U), ca.horzcat(*X[1:])
         Pk = ca.reshape(P[nx:], npar, N)
-        path, gaps = interval.map(N)(Xk, Uk, Xk1)
+        path, gaps = interval.map(N)(Xk, Uk, Xk1, *([Pk] if staged else []))
         XB = state_bounds.map(N)(Xk1) if xbounds else None
         g, lbg, ubg = [], [], []
         zero = np.zeros(nx)
@@ -613,8 +649,12 @@ class WalkingNMPC(CollocationNMPC):
                  max_iter: int = 15, params: ContinuousParams | None = None,
                  predictor: ContinuousParams | None = None, smooth_eps: float = 1e-2, solver: str = "ipopt",
                  compiled: bool = True, actuator: LegActuator | None = None, no_flight: bool = False,
-                 delay: bool = False, plan_mu: float | None = None):
+                 delay: bool = False, plan_mu: float | None = None, contact: str = "soft",
+                 double_support: float = DOUBLE_SUPPORT, start_support: float = START_SUPPORT,
+                 swing_clearance: float = SWING_CLEARANCE,
+                 baumgarte_rate: float = BAUMGARTE_RATE, lift_speed: float = LIFT_SPEED):
         p = continuous_params(params)
+        self.contact = choice(contact, "contact", CONTACT_MODES)
         self.plan_mu = (None if plan_mu is None else
                         real_number(plan_mu, "plan_mu (or None)", above=0.0, high=MAX_PLAN_MU))
         if predictor is None:  # with the cone as a constraint, the predictor's floor is the smooth damper
@@ -640,25 +680,69 @@ class WalkingNMPC(CollocationNMPC):
                                       unit="m")
         self.torso_lean = real_number(torso_lean, "torso_lean", low=-1.2, high=1.2, unit="rad")
         self.ramp_time = real_number(ramp_time, "ramp_time", low=0.0, high=100.0, unit="s")
+        self.double_support = real_number(double_support, "double_support", low=0.0, below=self.step_time,
+                                          unit="s")
+        self.start_support = real_number(start_support, "start_support", low=0.0, below=self.step_time, unit="s")
+        self.swing_clearance = real_number(swing_clearance, "swing_clearance", low=0.0, high=0.2, unit="m")
+        self.lift_speed = real_number(lift_speed, "lift_speed", low=0.0, high=10.0, unit="m/s")
+        self.baumgarte_rate = real_number(baumgarte_rate, "baumgarte_rate", low=BAUMGARTE_RANGE[0],
+                                          high=BAUMGARTE_RANGE[1], unit="1/s")
         self.reset()
+
+    @property
+    def STAGE_PARAMETERS_IN_INTERVAL(self) -> bool:  # the contact schedule is a parameter of each stage
+        return self.contact == "scheduled"
 
     def reset(self):
         super().reset()
         self.stance = 1  # leg 2 is ahead in the default start
         self._t_touchdown = 0.0
+        self._first_step = True  # no touchdown yet: the robot starts from standing in double support
         self._lifted = [False, False]
 
-    STATE_ATTRIBUTES = CollocationNMPC.STATE_ATTRIBUTES + ("stance", "_t_touchdown", "_lifted")  # the gait clock
+    STATE_ATTRIBUTES = CollocationNMPC.STATE_ATTRIBUTES + ("stance", "_t_touchdown", "_lifted", "_first_step")  # the gait clock
+
+    def gait_clock(self, t: float, stages: int | None = None) -> list:
+        """The gait clock at the end of each stage of the horizon starting at ``t`` (``stages``, default the
+        horizon): (stance leg index, phase in [0, 1), the step's index, 0 for the step under way) per stage, the phase of the step that began at the last
+        touchdown, running on at the nominal step period, with a predicted swap of the labels at each
+        nominal step end (a late touchdown holds the clock at the end of the step). The one clock of the
+        reference (:meth:`reference`) and of the contact schedule (:meth:`contact_schedule`)."""
+        elapsed = min(t - self._t_touchdown, self.step_time)
+        clock = []
+        for k in range(self.horizon if stages is None else stages):
+            swaps, phase = divmod((elapsed + (k + 1) * self.dt) / self.step_time, 1.0)
+            clock.append((self.stance if int(swaps) % 2 == 0 else 1 - self.stance, phase, int(swaps)))
+        return clock
+
+    def contact_schedule(self, t: float) -> np.ndarray:
+        """The scheduled predictor's per-stage parameters from :meth:`gait_clock`, shape (6, N): rows the
+        contact flags of foot 1 and foot 2 over each interval (1: held, 0: in the air), their landing flags
+        (1 on the interval before the foot is held again: it ends with the foot at the ground), and the
+        least height [m] of each foot at the end of the interval (``swing_clearance`` sin(pi s) for the
+        swing foot, s in [0, 1] its phase over the swing, after the double support; 0 for a held one). An interval is labelled by the clock at its end: its stance foot is
+        held, and in the first ``double_support`` seconds of a step (after a touchdown, or a predicted swap)
+        the other foot is held too (``start_support`` seconds in the first step, from standing)."""
+        schedule = np.zeros((6, self.horizon))
+        held = np.zeros((2, self.horizon + 1))
+        for k, (stance, phase, step) in enumerate(self.gait_clock(t, self.horizon + 1)):
+            held[stance, k] = 1.0
+            support = self.start_support if self._first_step and step == 0 else self.double_support
+            if phase * self.step_time < support - 1e-9:
+                held[1 - stance, k] = 1.0
+            elif k < self.horizon:  # the swing part of the step, after the double support
+                swing = (phase * self.step_time - support) / (self.step_time - support)
+                schedule[4 + 1 - stance, k] = self.swing_clearance * math.sin(math.pi * swing)
+        schedule[0:2] = held[:, :-1]
+        schedule[2:4] = held[:, 1:] > held[:, :-1]  # in the air over this interval, held over the next
+        schedule[4:6] *= 1 - schedule[2:4]  # a landing foot ends its interval at the ground
+        return schedule
 
     def reference(self, t: float) -> np.ndarray:
         """The reference per stage of the horizon starting at ``t``: rows q1, q2, L1, L2, v (shape (5, N))."""
         b = self.plant_params.biped
-        elapsed = min(t - self._t_touchdown, self.step_time)
         ref = np.empty((5, self.horizon))
-        for k in range(self.horizon):
-            tk = elapsed + (k + 1) * self.dt
-            swaps, phase = divmod(tk / self.step_time, 1.0)
-            stance = self.stance if int(swaps) % 2 == 0 else 1 - self.stance
+        for k, (stance, phase, _) in enumerate(self.gait_clock(t)):
             q_s = -self.step_angle + 2 * self.step_angle * phase
             L_w = b.l1 - self.retraction * math.sin(math.pi * phase) ** 2
             q = [0.0, 0.0]
@@ -672,9 +756,22 @@ class WalkingNMPC(CollocationNMPC):
     WEIGHT_NAMES = ("w_q", "w_l", "w_v", "w_t", "w_u", "w_r")
 
     def _parameters(self, t, x):
-        """The reference (rows 0-4), then the weights and the torso lean (the same in every stage)."""
+        """The reference (rows 0-4), then the weights and the torso lean (the same in every stage: rows
+        5-11); with the scheduled contact, :meth:`contact_schedule` (rows 12-17)."""
         extra = [self.weights[n] for n in self.WEIGHT_NAMES] + [self.torso_lean]
-        return np.vstack((self.reference(t), np.tile(np.array(extra)[:, None], (1, self.horizon))))
+        rows = [self.reference(t), np.tile(np.array(extra)[:, None], (1, self.horizon))]
+        if self.contact == "scheduled":
+            rows.append(self.contact_schedule(t))
+        return np.vstack(rows)
+
+    SCHEDULE_ROWS = slice(12, 14)
+    LANDING_ROWS = slice(14, 16)
+    CLEARANCE_ROWS = slice(16, 18)
+
+    def _stage_dynamics(self, x, w, par):
+        if self.contact == "soft":
+            return super()._stage_dynamics(x, w, par)
+        return scheduled_dynamics(self.predictor, self.baumgarte_rate)(x, w, par[self.SCHEDULE_ROWS])[0]
 
     def _state_cost(self, x, par):
         w_q, w_l, w_v, w_t = par[5], par[6], par[7], par[8]
@@ -689,7 +786,9 @@ class WalkingNMPC(CollocationNMPC):
     def _state_bounds(self):
         return super()._state_bounds() + [(i, -1.2, 1.2) for i in (2, 3, 4)]
 
-    def _path_constraints(self, x_next, w):
+    def _path_constraints(self, x_next, w, par):
+        if self.contact == "scheduled":
+            return self._scheduled_rows(x_next, w, par)
         normal, leg, tangential = casadi_support_forces(self.predictor, self.smooth_eps)(x_next, w)
         rows = []
         if self.plan_mu is not None:  # the plan's forces inside the cone |f_x| <= plan_mu f_z, per foot
@@ -702,6 +801,48 @@ class WalkingNMPC(CollocationNMPC):
         if self.no_flight:
             rows.append((normal[0] + normal[1], FOOT_DOWN_FRACTION * self.predictor.weight, math.inf))
         return rows
+
+    def _scheduled_rows(self, x_next, w, par):
+        """The rows of the scheduled predictor (:mod:`bipedlab.controllers.scheduled_contact`) at the end of
+        a stage. A held foot: the ground pushes (f_z >= 0), inside the plan's cone |f_x| <= plan_mu f_z
+        (:func:`~bipedlab.continuous.contact.friction_cone_rows`); a foot in the air: its height at least
+        ``swing_clearance`` above the ground in mid-swing (the sin(pi phase) profile of the reference's
+        retraction, 0 at its ends) and at the ground (within LANDING_HEIGHT) on its landing interval; every
+        foot: its leg force within the actuator's limit; and the no-flight rule: the normal forces sum to at
+        least FOOT_DOWN_FRACTION of the weight. Each row of a foot is selected by its flags: where it does
+        not apply it is a constant that satisfies its bounds strictly (a row identically at its bound would
+        be degenerate for an interior-point solver)."""
+        _, forces, leg, heights, velocities = scheduled_dynamics(self.predictor, self.baumgarte_rate)(
+            x_next, w, par[self.SCHEDULE_ROWS])
+        held, landing = par[self.SCHEDULE_ROWS], par[self.LANDING_ROWS]
+        down = FOOT_DOWN_FRACTION * self.predictor.weight
+        clearance = par[self.CLEARANCE_ROWS]
+        rows = []
+        for i in range(2):
+            f_x, f_z = forces[i, 0], forces[i, 1]
+            rows.append((held[i] * (f_z - down) + (1 - held[i]), 0.0, math.inf))
+            if self.plan_mu is not None:
+                for row in friction_cone_rows(f_x, f_z, self.plan_mu, HELD_CONE_SMOOTHING):
+                    rows.append((held[i] * row - (1 - held[i]), -math.inf, 0.0))
+            rows.append(((1 - held[i]) * (heights[i] - clearance[i]) + held[i], 0.0, math.inf))
+            rows.append((landing[i] * (heights[i] - LANDING_HEIGHT) - (1 - landing[i]), -math.inf, 0.0))
+            for axis in range(2):  # a soft touchdown: the plant's floor stops a foot within a millisecond
+                rows.append((landing[i] * velocities[i, axis], -LANDING_SPEED, LANDING_SPEED))
+            if self.actuator is not None:
+                rows.append((leg[i], -self.actuator.force_limit, self.actuator.force_limit))
+        return rows
+
+    def _start_constraints(self, x, w, par):
+        """The scheduled predictor's row at the start of a stage: a held foot is not lifted by the stage's
+        input, v_z(x_k, w_k) <= 0 (the leg rate is an input, so a new leg rate moves the foot at once). On the
+        plant's floor a foot that moves up is unloaded at once (its damper is one-sided, eq. 49, its spring
+        carries nothing near z = 0): a plan that lifted a held foot and let the Baumgarte term bring it back
+        would put a flight phase into the plant however large the force it predicts."""
+        if self.contact != "scheduled":
+            return []
+        velocities = scheduled_dynamics(self.predictor, self.baumgarte_rate)(x, w, par[self.SCHEDULE_ROWS])[4]
+        held = par[self.SCHEDULE_ROWS]
+        return [(held[i] * velocities[i, 1] - (1 - held[i]), -math.inf, self.lift_speed) for i in range(2)]
 
     def observe(self, t, x_samples, forces):
         """Reset the clock and swap the labels when the swing foot touches down ahead of the stance foot."""
@@ -717,6 +858,7 @@ class WalkingNMPC(CollocationNMPC):
                 self.stance = swing
                 self._lifted = [False, False]
                 self._t_touchdown = t - self.dt + self.dt * (j + 1) / n
+                self._first_step = False
 
     def default_x0(self) -> np.ndarray:
         return standing_state(self.plant_params, q_legs=self.step_angle)
