@@ -125,10 +125,10 @@ SWING_CLEARANCE = 0.02
 """[m] The scheduled predictor's least mid-swing height of the swing foot (the profile
 swing_clearance sin(pi phase)): above the 5 mm the touchdown rule needs to call the next contact a touchdown
 (:data:`~bipedlab.continuous.touchdown.FOOT_UP_HEIGHT`), with a margin for the plant's sunken stance foot."""
-LIFT_SPEED = 0.01
-"""[m/s] The fastest a new input may lift a held foot (the scheduled predictor's start rows)."""
-LANDING_SPEED = 0.05
-"""[m/s] The swing foot of the scheduled predictor ends its landing interval at most this fast (each axis)."""
+LATE_LANDING_INTERVALS = 2.5
+"""How many control intervals before the nominal step end the scheduled predictor's gait clock waits when
+the touchdown is late: the swing foot's landing interval is then the second (the first input is committed
+under the delay) and it is held from the third on."""
 LANDING_HEIGHT = 0.002
 """[m] The swing foot of the scheduled predictor ends its landing interval at most this high."""
 MAX_SNAPSHOTS = 10_000
@@ -261,11 +261,6 @@ class CollocationNMPC:
         triples (none here)."""
         return []
 
-    def _start_constraints(self, x, w, par) -> list:
-        """Extra constraints of each stage on the state at the start of its interval and its input (none
-        here; the same triples as :meth:`_path_constraints`)."""
-        return []
-
     def _path_state(self, end, x_next):
         """The state the path rows of a stage are written on: ``end``, the end point of its interval from the
         stage's own variables, equal to ``x_next`` (x_{k+1}) on the feasible set. (A test overrides it with
@@ -310,7 +305,7 @@ class CollocationNMPC:
         # the path rows of stage k are on the state at the end of its interval, written with that end point
         # rather than with x_{k+1}: the same rows on the feasible set, but each depends on stage k's own
         # variables only, the stage structure fatrop needs (a row on x_{k+1} couples two stages)
-        extra = self._path_constraints(self._path_state(end, xk1), wk, pk) + self._start_constraints(xk, wk, pk)
+        extra = self._path_constraints(self._path_state(end, xk1), wk, pk)
         extra_lo = [lo for _, lo, _ in extra]
         extra_hi = [hi for _, _, hi in extra]
         # IPOPT and sqpmethod take the bounds as bounds on the variables; fatrop as stage-wise constraints
@@ -328,8 +323,10 @@ class CollocationNMPC:
         # the stage's parameters enter an interval only where its dynamics or rows use them (a formulation
         # without keeps the NLP, and so the compiled library, it had before they could)
         staged = [pk] if self.STAGE_PARAMETERS_IN_INTERVAL else []
-        interval = ca.Function("interval", [xk, uk, xk1, *staged],
-                               [ca.vertcat(coll, *[wk[i] for i, _, _ in ubounds], *[e for e, _, _ in extra]), gap])
+        rows = ca.vertcat(coll, *[wk[i] for i, _, _ in ubounds], *[e for e, _, _ in extra])
+        if staged:  # the path rows evaluate the predictor again at the end point (Radau: a collocation point)
+            rows = ca.cse(rows)
+        interval = ca.Function("interval", [xk, uk, xk1, *staged], [rows, gap])
         xs = ca.SX.sym("x", nx)
         state_bounds = ca.Function("state_bounds", [xs], [ca.vertcat(*[xs[i] for i, _, _ in xbounds])])
         cost = ca.Function("cost", [xk1, uk, pk], [h * (self._state_cost(xk1, pk) + self._input_cost(wk, pk))])
@@ -652,7 +649,7 @@ class WalkingNMPC(CollocationNMPC):
                  delay: bool = False, plan_mu: float | None = None, contact: str = "soft",
                  double_support: float = DOUBLE_SUPPORT, start_support: float = START_SUPPORT,
                  swing_clearance: float = SWING_CLEARANCE,
-                 baumgarte_rate: float = BAUMGARTE_RATE, lift_speed: float = LIFT_SPEED):
+                 baumgarte_rate: float = BAUMGARTE_RATE):
         p = continuous_params(params)
         self.contact = choice(contact, "contact", CONTACT_MODES)
         self.plan_mu = (None if plan_mu is None else
@@ -684,7 +681,6 @@ class WalkingNMPC(CollocationNMPC):
                                           unit="s")
         self.start_support = real_number(start_support, "start_support", low=0.0, below=self.step_time, unit="s")
         self.swing_clearance = real_number(swing_clearance, "swing_clearance", low=0.0, high=0.2, unit="m")
-        self.lift_speed = real_number(lift_speed, "lift_speed", low=0.0, high=10.0, unit="m/s")
         self.baumgarte_rate = real_number(baumgarte_rate, "baumgarte_rate", low=BAUMGARTE_RANGE[0],
                                           high=BAUMGARTE_RANGE[1], unit="1/s")
         self.reset()
@@ -707,8 +703,12 @@ class WalkingNMPC(CollocationNMPC):
         horizon): (stance leg index, phase in [0, 1), the step's index, 0 for the step under way) per stage, the phase of the step that began at the last
         touchdown, running on at the nominal step period, with a predicted swap of the labels at each
         nominal step end (a late touchdown holds the clock at the end of the step). The one clock of the
-        reference (:meth:`reference`) and of the contact schedule (:meth:`contact_schedule`)."""
-        elapsed = min(t - self._t_touchdown, self.step_time)
+        reference (:meth:`reference`) and of the contact schedule (:meth:`contact_schedule`). With the
+        scheduled contact a late touchdown holds the clock LATE_LANDING_INTERVALS before the step's end
+        instead: the predicted swap stays where a plan can still land the swing foot (with the delay, the
+        first interval's input is committed), and a foot that is still in the air is never held."""
+        latest = self.step_time - (LATE_LANDING_INTERVALS * self.dt if self.contact == "scheduled" else 0.0)
+        elapsed = min(t - self._t_touchdown, max(latest, 0.0))
         clock = []
         for k in range(self.horizon if stages is None else stages):
             swaps, phase = divmod((elapsed + (k + 1) * self.dt) / self.step_time, 1.0)
@@ -812,7 +812,7 @@ class WalkingNMPC(CollocationNMPC):
         least FOOT_DOWN_FRACTION of the weight. Each row of a foot is selected by its flags: where it does
         not apply it is a constant that satisfies its bounds strictly (a row identically at its bound would
         be degenerate for an interior-point solver)."""
-        _, forces, leg, heights, velocities = scheduled_dynamics(self.predictor, self.baumgarte_rate)(
+        _, forces, leg, heights, _ = scheduled_dynamics(self.predictor, self.baumgarte_rate)(
             x_next, w, par[self.SCHEDULE_ROWS])
         held, landing = par[self.SCHEDULE_ROWS], par[self.LANDING_ROWS]
         down = FOOT_DOWN_FRACTION * self.predictor.weight
@@ -826,23 +826,9 @@ class WalkingNMPC(CollocationNMPC):
                     rows.append((held[i] * row - (1 - held[i]), -math.inf, 0.0))
             rows.append(((1 - held[i]) * (heights[i] - clearance[i]) + held[i], 0.0, math.inf))
             rows.append((landing[i] * (heights[i] - LANDING_HEIGHT) - (1 - landing[i]), -math.inf, 0.0))
-            for axis in range(2):  # a soft touchdown: the plant's floor stops a foot within a millisecond
-                rows.append((landing[i] * velocities[i, axis], -LANDING_SPEED, LANDING_SPEED))
             if self.actuator is not None:
                 rows.append((leg[i], -self.actuator.force_limit, self.actuator.force_limit))
         return rows
-
-    def _start_constraints(self, x, w, par):
-        """The scheduled predictor's row at the start of a stage: a held foot is not lifted by the stage's
-        input, v_z(x_k, w_k) <= 0 (the leg rate is an input, so a new leg rate moves the foot at once). On the
-        plant's floor a foot that moves up is unloaded at once (its damper is one-sided, eq. 49, its spring
-        carries nothing near z = 0): a plan that lifted a held foot and let the Baumgarte term bring it back
-        would put a flight phase into the plant however large the force it predicts."""
-        if self.contact != "scheduled":
-            return []
-        velocities = scheduled_dynamics(self.predictor, self.baumgarte_rate)(x, w, par[self.SCHEDULE_ROWS])[4]
-        held = par[self.SCHEDULE_ROWS]
-        return [(held[i] * velocities[i, 1] - (1 - held[i]), -math.inf, self.lift_speed) for i in range(2)]
 
     def observe(self, t, x_samples, forces):
         """Reset the clock and swap the labels when the swing foot touches down ahead of the stance foot."""

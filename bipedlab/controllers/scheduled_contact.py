@@ -17,8 +17,9 @@ with the constraint rows c_i (J_i q_ddot + a0_i + BAUMGARTE_RATE v_i) = 0 and (1
 velocity v_i = J_i q_dot - L_dot_i e(q_i) includes the rate of the massless telescoping leg (section 3.3),
 and a0_i is its acceleration at q_ddot = 0 (the leg rate is held over an interval, L_ddot = 0). Eliminating
 q_ddot (a Schur complement, M^-1 from the block structure of M in centre-of-mass coordinates) leaves a 4 x 4
-system for f: (diag(c) J M^-1 J^T + diag(1 - c)) f = -diag(c) (J M^-1 tau + a0 + BAUMGARTE_RATE v), which
-CasADi solves symbolically inside the collocation interval. M, C q_dot + G, the feet and their Jacobians
+system for f: (diag(c) J M^-1 J^T + diag(1 - c)) f = -diag(c) (J M^-1 tau + a0 + BAUMGARTE_RATE v), solved
+symbolically inside the collocation interval by 2 x 2 blocks in closed form (a symbolic QR of the 4 x 4,
+``casadi.solve``, made the NLP's Hessian six times as costly as the soft predictor's). M, C q_dot + G, the feet and their Jacobians
 come from the same sympy derivation as the plant (:func:`bipedlab.continuous.casadi_model.casadi_inertia`,
 :func:`~bipedlab.continuous.casadi_model.casadi_points`, CasADi's differentiation of the foot positions); the
 leg force is :func:`bipedlab.continuous.actuator.leg_force_of`.
@@ -69,6 +70,31 @@ class HeldFootForces(NamedTuple):
     velocities: np.ndarray
 
 
+def _inverse_2x2(a):
+    """The inverse of a 2 x 2 CasADi matrix by its adjugate (a closed form: its derivatives, which the NLP's
+    Hessian needs, are far cheaper than those of a symbolic QR factorisation)."""
+    import casadi as ca
+
+    det = a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]
+    return ca.vertcat(ca.horzcat(a[1, 1], -a[0, 1]), ca.horzcat(-a[1, 0], a[0, 0])) / det
+
+
+def _block_solve(a, b):
+    """Solve the 4 x 4 system a f = b of the contact forces by 2 x 2 blocks (the feet): the Schur complement
+    of the first foot's block, each 2 x 2 inverse in closed form. Every block to invert is invertible for any
+    contact flags: a foot in the air has the identity block and no coupling, a held foot its block of
+    J M^-1 J^T (positive definite), and both held the Schur complement of that (positive definite while the
+    legs are not parallel)."""
+    import casadi as ca
+
+    a11, a12, a21, a22 = a[0:2, 0:2], a[0:2, 2:4], a[2:4, 0:2], a[2:4, 2:4]
+    inv11 = _inverse_2x2(a11)
+    f2 = ca.mtimes(_inverse_2x2(a22 - ca.mtimes(a21, ca.mtimes(inv11, a12))),
+                   b[2:4] - ca.mtimes(a21, ca.mtimes(inv11, b[0:2])))
+    f1 = ca.mtimes(inv11, b[0:2] - ca.mtimes(a12, f2))
+    return ca.vertcat(f1, f2)
+
+
 @cache
 def scheduled_dynamics(params: ContinuousParams | None = None, baumgarte_rate: float = BAUMGARTE_RATE):
     """CasADi Function ``(x[12], w[4], contact[2]) -> (x_dot[12], forces (2 x 2), leg[2], heights[2],
@@ -107,7 +133,7 @@ def scheduled_dynamics(params: ContinuousParams | None = None, baumgarte_rate: f
     held = ca.vertcat(contact[0], contact[0], contact[1], contact[1])
     schur = ca.diag(held) @ ca.mtimes(J, inverse_mass_jt) + ca.diag(1 - held)
     rhs = -held * (ca.mtimes(J, free_acceleration) + ca.vertcat(*drifts) + rate * ca.vertcat(*velocities))
-    f = ca.solve(schur, rhs)  # (f_x1, f_z1, f_x2, f_z2)
+    f = _block_solve(schur, rhs)  # (f_x1, f_z1, f_x2, f_z2)
     ddq = free_acceleration + ca.mtimes(inverse_mass_jt, f)
     x_dot = ca.vertcat(x[5:10], ddq, w[2:4])
     forces = ca.horzcat(f[0:2], f[2:4]).T
