@@ -6,7 +6,7 @@ Notebook 07 runs its NMPCs for a fraction of a second in CI. This script runs th
 writes their figures with the date, the machine and the command to ``docs/results/nmpc_runs.json``
 (:mod:`bipedlab.course.results`), which the notebook loads and shows.
 
-    python benchmarks/nmpc_closed_loop_runs.py [--store] [--real-robot]
+    python benchmarks/nmpc_closed_loop_runs.py [--store] [--real-robot] [--scheduled]
 
 ``--real-robot`` runs only issue 17's robot and, with ``--store``, writes it to its own file,
 ``docs/results/nmpc_real_robot.json`` (so the runs above keep their own provenance): ``real_robot``,
@@ -19,6 +19,13 @@ table: REAL_ROBOT at 0.4 m/s for 6 s with one of the levers tried on it undone o
 (:func:`robot_lever_options`), with the same figures. ``--levers`` runs the first walking formulation at
 0.4 m/s for 15 s with each of the robot's constraints alone, and actuator + delay together (which of them
 stops the walk), with the same figures (stored in ``nmpc_runs.json``).
+
+``--scheduled`` runs the contact-scheduled predictor (issue 17's next lever): ``scheduled_robot``,
+``WalkingNMPC(**SCHEDULED_ROBOT, v_target=v)`` for 15 s from standing at 0.3, 0.4 and 0.5 m/s, and in the same
+run (the same load) ``real_robot`` at the same speeds, so that their solve times compare as ratios
+(``solve_time_ratios``: REAL_ROBOT's p50 / p99 over the scheduled one's); and ``scheduled_levers``:
+SCHEDULED_ROBOT at 0.4 m/s for 6 s with fewer IPOPT iterations or a shorter horizon
+(:func:`scheduled_lever_options`). With ``--store`` into ``docs/results/nmpc_scheduled_contact.json``.
 
 About 2-4 minutes on one free core (the walking loop runs near real time; the report's NMPC at about 1/20).
 """
@@ -49,6 +56,13 @@ def robot_lever_options() -> dict:
     cone_in_model = {"plan_mu": None, "predictor": robot["params"].replace(**nmpc.PREDICTOR_CONTACT)}
     return {"real_robot": {}, "cone_in_predictor_law": cone_in_model, "max_iter_15": {"max_iter": 15},
             "max_iter_30": {"max_iter": 30}, "step_angle_0.15": {"step_angle": 0.15}, "horizon_12": {"horizon": 12}}
+
+
+def scheduled_lever_options() -> dict:
+    """SCHEDULED_ROBOT with the cheaper-solve levers of issue 17: 8 and 5 IPOPT iterations instead of 60,
+    horizons of 14 and 12 intervals instead of 16 (collocation degree 1 already)."""
+    return {"scheduled_robot": {}, "max_iter_8": {"max_iter": 8}, "max_iter_5": {"max_iter": 5},
+            "horizon_14": {"horizon": 14}, "horizon_12": {"horizon": 12}}
 
 
 def lever_options() -> dict:
@@ -103,7 +117,35 @@ def main() -> None:
     parser.add_argument("--real-robot", action="store_true",
                         help="run only issue 17's robot (REAL_ROBOT) and its lever table (stored in nmpc_real_robot.json)")
     parser.add_argument("--levers", action="store_true", help="also run each of REAL_ROBOT's constraints alone")
+    parser.add_argument("--scheduled", action="store_true",
+                        help="run the contact-scheduled predictor against REAL_ROBOT (nmpc_scheduled_contact.json)")
     args = parser.parse_args()
+    if args.scheduled:
+        stored = {"scheduled_robot": {}, "real_robot": {}, "solve_time_ratios": {}, "levers_at_m_s": LEVER_TARGET,
+                  "scheduled_levers": {}}
+        for v in REAL_ROBOT_TARGETS:
+            for name, options in (("scheduled_robot", nmpc.SCHEDULED_ROBOT), ("real_robot", nmpc.REAL_ROBOT)):
+                s = stored[name][str(v)] = summary(nmpc.closed_loop(
+                    nmpc.WalkingNMPC(**options, v_target=v), REAL_ROBOT_DURATION, plan_first=True))
+                print(f"{name} {v} m/s: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, flight "
+                      f"{s['flight_fraction']:.3f}, slip {s['slip_time_s']}, |F_leg| {s['peak_leg_force_N']:.1f} N, "
+                      f"p50/p90/p99 {s['median_solve_ms']:.0f}/{s['p90_solve_ms']:.0f}/{s['p99_solve_ms']:.0f} ms, "
+                      f"misses {s['deadline_misses']}/{s['solves']}, converged {s['converged_percent']:.0f} %, "
+                      f"step changes {s['step_length_change']} / {s['step_duration_change']}", flush=True)
+            fast, slow = stored["scheduled_robot"][str(v)], stored["real_robot"][str(v)]
+            stored["solve_time_ratios"][str(v)] = {
+                "p50": slow["median_solve_ms"] / fast["median_solve_ms"], "p99": slow["p99_solve_ms"] / fast["p99_solve_ms"]}
+            print(f"REAL_ROBOT / scheduled at {v} m/s: {stored['solve_time_ratios'][str(v)]}", flush=True)
+        for name, options in scheduled_lever_options().items():
+            s = stored["scheduled_levers"][name] = summary(nmpc.closed_loop(
+                nmpc.WalkingNMPC(**{**nmpc.SCHEDULED_ROBOT, **options}, v_target=LEVER_TARGET), ROBOT_LEVER_DURATION,
+                plan_first=True))
+            print(f"scheduled lever {name}: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, flight "
+                  f"{s['flight_fraction']:.3f}, p50/p99 {s['median_solve_ms']:.0f}/{s['p99_solve_ms']:.0f} ms, "
+                  f"converged {s['converged_percent']:.0f} %", flush=True)
+        if args.store:
+            print("stored:", write_result("nmpc_scheduled_contact", stored))
+        return
     if args.real_robot:  # the robot alone, into its own stored file
         robot = {"real_robot": {}, "robot_levers_at_m_s": LEVER_TARGET, "robot_levers": {}}
         for v in REAL_ROBOT_TARGETS:

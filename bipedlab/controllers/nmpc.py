@@ -131,6 +131,12 @@ the touchdown is late: the swing foot's landing interval is then the second (the
 under the delay) and it is held from the third on."""
 LANDING_HEIGHT = 0.002
 """[m] The swing foot of the scheduled predictor ends its landing interval at most this high."""
+SCHEDULED_ROBOT = dict(REAL_ROBOT, contact="scheduled", w_v=200.0)
+"""The real robot of :data:`REAL_ROBOT` with the contact-scheduled predictor (``contact="scheduled"``,
+:mod:`bipedlab.controllers.scheduled_contact`) and a four times heavier velocity term (w_v = 200: with 50 its
+steps shortened from one to the next and it stopped within 3 s at 0.4 m/s). Not REAL_ROBOT: it does not yet
+walk as issue 17 asks either (``benchmarks/nmpc_closed_loop_runs.py --scheduled``,
+``docs/results/nmpc_scheduled_contact.json``)."""
 MAX_SNAPSHOTS = 10_000
 """Most snapshots one :func:`closed_loop` run takes (``snapshot_times``)."""
 CLOSED_LOOP_STATUSES = ("completed", "fell", "slipped", "integrator failed", "wall budget")

@@ -1,0 +1,118 @@
+"""The contact-scheduled predictor of WalkingNMPC: held feet, checked against first principles (the weight, a
+symmetric stance, finite differences of the foot's velocity along the predicted motion)."""
+import math
+
+import numpy as np
+import pytest
+
+from bipedlab.continuous import params as cp
+from bipedlab.continuous.numeric import forward_kinematics, point_jacobian
+from bipedlab.continuous.plant import standing_state
+from bipedlab.controllers import nmpc
+from bipedlab.controllers.scheduled_contact import BAUMGARTE_RATE, held_foot_forces
+
+P = cp.COULOMB_PARAMS
+
+
+def foot_velocity(x, w, foot, p=P):
+    """The foot's velocity from the numpy back-end: J(q, L) q_dot - L_dot e(q) (the leg rate moves the foot)."""
+    J = point_jacobian(f"foot{foot + 1}", x[:5], p, x[10:12])
+    angle = x[2 + foot]
+    return J @ x[5:10] - w[2 + foot] * np.array([math.sin(angle), math.cos(angle)])
+
+
+def test_standing_still_on_one_leg_the_stance_foot_carries_the_weight_and_the_swing_foot_nothing():
+    """A vertical leg under the centre of mass, at rest, motors off: f = (0, m g) on the held foot, the leg
+    force m g, and no force at all on the foot in the air; the body does not accelerate."""
+    x = standing_state(P, q_legs=0.0)
+    for stance in (0, 1):
+        contact = np.eye(2)[stance]
+        r = held_foot_forces(x, np.zeros(4), contact, P)
+        assert r.forces[stance] == pytest.approx([0.0, P.weight], abs=1e-9)
+        assert r.forces[1 - stance] == pytest.approx([0.0, 0.0], abs=1e-12)
+        assert r.leg_forces == pytest.approx(np.eye(2)[stance] * P.weight, abs=1e-9)
+        assert r.x_dot[5:10] == pytest.approx(np.zeros(5), abs=1e-9)
+
+
+def test_double_support_at_rest_shares_the_weight_symmetrically():
+    """Legs at +-0.2 rad, torso upright, at rest: each foot carries half the weight, with equal and opposite
+    horizontal forces (the two legs' thrusts f . e cancel sideways), and the body stays at rest."""
+    x = standing_state(P, q_legs=0.2)
+    r = held_foot_forces(x, np.zeros(4), [1, 1], P)
+    assert r.forces[:, 1] == pytest.approx([P.weight / 2, P.weight / 2], rel=1e-9)
+    assert r.forces[0, 0] == pytest.approx(-r.forces[1, 0], abs=1e-9)
+    assert r.x_dot[5:10] == pytest.approx(np.zeros(5), abs=1e-9)
+
+
+def test_a_held_foot_decelerates_at_the_baumgarte_rate():
+    """A moving robot with an input: the stance foot's acceleration, by central differences of its velocity
+    (numpy back-end) along the predicted motion x + s x_dot, is -BAUMGARTE_RATE times its velocity (the leg
+    rate held over the interval); the foot in the air is free (no force)."""
+    x = standing_state(P, q_legs=0.15)
+    x[5:10] = [0.3, -0.05, 0.4, -0.6, 0.2]
+    x[10:12] = [0.48, 0.49]
+    w = np.array([5.0, -3.0, 0.2, -0.1])
+    r = held_foot_forces(x, w, [0, 1], P)
+    step = 1e-6
+    acceleration = (foot_velocity(x + step * r.x_dot, w, 1) - foot_velocity(x - step * r.x_dot, w, 1)) / (2 * step)
+    velocity = foot_velocity(x, w, 1)
+    assert np.linalg.norm(velocity) > 0.1  # the check is not trivial
+    assert acceleration == pytest.approx(-BAUMGARTE_RATE * velocity, abs=1e-5)
+    assert r.velocities[1] == pytest.approx(velocity, abs=1e-12)
+    assert r.forces[0] == pytest.approx([0.0, 0.0], abs=1e-12)
+    assert r.heights == pytest.approx([forward_kinematics(x[:5], P, x[10:12]).foot1[1],
+                                       forward_kinematics(x[:5], P, x[10:12]).foot2[1]], abs=1e-12)
+
+
+def test_held_foot_forces_and_the_option_reject_bad_input():
+    x = standing_state(P, q_legs=0.2)
+    with pytest.raises(ValueError, match="contact must be two flags"):
+        held_foot_forces(x, np.zeros(4), [0, 0], P)
+    with pytest.raises(ValueError, match="contact must be two flags"):
+        held_foot_forces(x, np.zeros(4), [0.5, 1], P)
+    with pytest.raises(ValueError, match="contact"):
+        nmpc.WalkingNMPC(contact="rigid")
+    with pytest.raises(ValueError, match="double_support"):
+        nmpc.WalkingNMPC(contact="scheduled", double_support=-0.1)
+    with pytest.raises(ValueError, match="start_support"):
+        nmpc.WalkingNMPC(contact="scheduled", start_support=10.0)
+    with pytest.raises(ValueError, match="baumgarte_rate"):
+        nmpc.WalkingNMPC(contact="scheduled", baumgarte_rate=-1.0)
+
+
+def test_contact_schedule_follows_the_gait_clock():
+    """From standing: both feet held for start_support, then the stance foot (leg 2) alone; the swing foot
+    lands on the interval before the nominal step end (step_time = 2 l sin(step_angle) / v) and is held from
+    the next, without a double support after a touchdown, and leg 2 swings; a swing foot's least height is
+    swing_clearance sin(pi s), s its phase over the swing, and 0 on its landing interval."""
+    c = nmpc.WalkingNMPC(contact="scheduled", v_target=0.4, horizon=24, start_support=0.1, dt=0.025)
+    step_time = 2 * 0.5 * math.sin(0.2) / 0.4
+    assert c.step_time == pytest.approx(step_time)
+    s = c.contact_schedule(0.0)
+    ends = 0.025 * np.arange(1, 25)  # each interval is labelled by the clock at its end
+    first = ends < step_time
+    double = ends < 0.1 - 1e-9
+    held = np.vstack((np.where(first, double, True), np.where(first, True, False))).astype(float)
+    assert np.array_equal(s[0:2], held)
+    landing = np.zeros((2, 24))
+    landing[0, np.flatnonzero(~first)[0] - 1] = 1.0
+    assert np.array_equal(s[2:4], landing)
+    clearance = np.zeros((2, 24))
+    swing1 = first & ~double
+    clearance[0, swing1] = c.swing_clearance * np.sin(np.pi * (ends[swing1] - 0.1) / (step_time - 0.1))
+    clearance[1, ~first] = c.swing_clearance * np.sin(np.pi * (ends[~first] - step_time) / step_time)
+    clearance[landing == 1.0] = 0.0
+    assert s[4:6] == pytest.approx(clearance)
+
+
+@pytest.mark.slow
+def test_scheduled_walking_nmpc_short_run_converges_and_stays_up():
+    """A quarter second of SCHEDULED_ROBOT from standing on the virtual machine (no compilation): every
+    solve converges, the robot stays up, the leg force stays within the actuator's limit (the plant's legs
+    yield), and no foot's ground force leaves the floor's cone."""
+    controller = nmpc.WalkingNMPC(**{**nmpc.SCHEDULED_ROBOT, "compiled": False}, v_target=0.4)
+    result = nmpc.closed_loop(controller, 10 * controller.dt, plan_first=True)
+    assert not result.fell
+    assert result.converged.all()
+    assert result.peak_leg_force <= controller.actuator.force_limit + 1.0  # YIELD_TOLERANCE
+    assert result.peak_friction_ratio <= P.coulomb_limit * (1 + 1e-9)
