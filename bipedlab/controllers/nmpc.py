@@ -16,7 +16,8 @@ continuous model with the report's contact law (eq. 49) integrated by CVODES wit
   unimplemented velocity term w_v (x_hip_dot - v_target)^2; the clock restarts and the stance/swing labels
   swap at each touchdown of the swing foot in the plant (an event-driven schedule; the touchdown rule is
   :func:`bipedlab.continuous.touchdown.foot_event`, the one that also counts the steps of a run). The
-  predictor uses a softened, C-infinity version of the contact law; the plant keeps the report's law. From
+  predictor uses a softened, C-infinity version of the contact law (or, with ``contact="scheduled"``, held
+  feet on a contact schedule, :mod:`bipedlab.controllers.scheduled_contact`); the plant keeps the report's law. From
   standing at rest it made 26 forward steps in 12 s without a fall in our runs, at about real time
   (notebook 07).
 
@@ -639,6 +640,21 @@ class WalkingNMPC(CollocationNMPC):
     t_k is applied over [t_{k+1}, t_{k+2}): the NLP's first interval holds the input committed at t_{k-1}
     (so the controller predicts the state at t_{k+1} with its own model and optimises from there), and the
     input it returns is its second. A solve therefore has a whole interval dt before its input is due.
+    ``contact`` (default "soft": the predictor above): "scheduled" replaces the predictor's contact law by a
+    contact schedule (:mod:`bipedlab.controllers.scheduled_contact`, the standard walking-MPC formulation):
+    each stage's contact flags come from the gait clock (:meth:`contact_schedule`, per-stage parameters of
+    the one compiled NLP), a held foot is a constraint of the dynamics (eq. 42 with the contact forces of
+    eq. 44 as unknowns, its velocity brought to zero at ``baumgarte_rate``), a foot in the air carries no
+    force. Its rows (:meth:`_scheduled_rows`) replace the soft predictor's: a held foot carries at least
+    FOOT_DOWN_FRACTION of the weight (the no-flight rule, by construction) inside the cone of ``plan_mu``;
+    a swing foot keeps the clearance profile and lands on its interval; every leg force within the
+    actuator's limit. The swap is a single support to single support: the new stance foot is brought to rest
+    by the Baumgarte term (``double_support`` = 0 s). A double support after each touchdown (0.15 s, tried)
+    held the old stance foot in the plan while the plant's had already unloaded (the plan could then only
+    keep it by pulling: infeasible plans, every solve at the iteration cap); the robot starts from standing
+    in a double support of ``start_support`` seconds (the rear foot pushes the body over the stance foot). A
+    late touchdown holds the scheduled clock LATE_LANDING_INTERVALS before the step's end (the swing foot is
+    never held in the air). ``swing_clearance``: the swing foot's least mid-swing height.
     Default start (:meth:`default_x0`): standing at rest in double support, legs at +-step_angle.
     ``solver``: "ipopt" (default) or "fatrop"; ``compiled``: run the NLP as compiled C (cached on disk; a
     warning and the virtual machine when there is no C compiler).

@@ -18,8 +18,11 @@ velocity v_i = J_i q_dot - L_dot_i e(q_i) includes the rate of the massless tele
 and a0_i is its acceleration at q_ddot = 0 (the leg rate is held over an interval, L_ddot = 0). Eliminating
 q_ddot (a Schur complement, M^-1 from the block structure of M in centre-of-mass coordinates) leaves a 4 x 4
 system for f: (diag(c) J M^-1 J^T + diag(1 - c)) f = -diag(c) (J M^-1 tau + a0 + BAUMGARTE_RATE v), solved
-symbolically inside the collocation interval by 2 x 2 blocks in closed form (a symbolic QR of the 4 x 4,
-``casadi.solve``, made the NLP's Hessian six times as costly as the soft predictor's). M, C q_dot + G, the feet and their Jacobians
+symbolically inside the collocation interval by 2 x 2 blocks in closed form. (What made the NLP's Hessian
+about six times as costly per iteration as the soft predictor's was not that solve: a closed-form solve
+instead of ``casadi.solve``'s symbolic QR changed nothing measurable; the path rows evaluating the predictor
+a second time at the end point did, and the NLP's interval takes the common subexpressions out,
+``casadi.cse``: 2.5 times cheaper.) M, C q_dot + G, the feet and their Jacobians
 come from the same sympy derivation as the plant (:func:`bipedlab.continuous.casadi_model.casadi_inertia`,
 :func:`~bipedlab.continuous.casadi_model.casadi_points`, CasADi's differentiation of the foot positions); the
 leg force is :func:`bipedlab.continuous.actuator.leg_force_of`.
