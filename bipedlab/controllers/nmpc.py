@@ -135,7 +135,7 @@ LANDING_HEIGHT = 0.002
 SCHEDULED_ROBOT = dict(REAL_ROBOT, contact="scheduled", w_v=200.0)
 """The real robot of :data:`REAL_ROBOT` with the contact-scheduled predictor (``contact="scheduled"``,
 :mod:`bipedlab.controllers.scheduled_contact`) and a four times heavier velocity term (w_v = 200: with 50 its
-steps shortened from one to the next and it stopped within 3 s at 0.4 m/s). Not REAL_ROBOT: it does not yet
+steps shortened from one to the next and it fell at 3.35 s at 0.4 m/s). Not REAL_ROBOT: it does not yet
 walk as issue 17 asks either (``benchmarks/nmpc_closed_loop_runs.py --scheduled``,
 ``docs/results/nmpc_scheduled_contact.json``)."""
 MAX_SNAPSHOTS = 10_000
@@ -649,9 +649,9 @@ class WalkingNMPC(CollocationNMPC):
     FOOT_DOWN_FRACTION of the weight (the no-flight rule, by construction) inside the cone of ``plan_mu``;
     a swing foot keeps the clearance profile and lands on its interval; every leg force within the
     actuator's limit. The swap is a single support to single support: the new stance foot is brought to rest
-    by the Baumgarte term (``double_support`` = 0 s). A double support after each touchdown (0.15 s, tried)
-    held the old stance foot in the plan while the plant's had already unloaded (the plan could then only
-    keep it by pulling: infeasible plans, every solve at the iteration cap); the robot starts from standing
+    by the Baumgarte term (``double_support`` = 0 s). A double support of 0.15 s after each touchdown was
+    tried: the plan holds the old stance foot while the plant's has already unloaded, and in 2 s at 0.4 m/s
+    30 % of the samples were flight and 15 of 80 solves did not converge (5 % and none without it); the robot starts from standing
     in a double support of ``start_support`` seconds (the rear foot pushes the body over the stance foot). A
     late touchdown holds the scheduled clock LATE_LANDING_INTERVALS before the step's end (the swing foot is
     never held in the air). ``swing_clearance``: the swing foot's least mid-swing height.
