@@ -128,6 +128,25 @@ def as_vector(value, size: int, name: str) -> np.ndarray:
     return array
 
 
+def as_rows(value, width: int, name: str) -> np.ndarray:
+    """``value`` as a finite float array of shape (n, width), n >= 0 (samples of a run, one per row).
+
+    TypeError for entries that are not real numbers (a bool or a string array); ValueError for a wrong shape
+    or a non-finite entry.
+    """
+    wanted = f"{name} must be an array of shape (n, {width}) of real numbers"
+    array = np.asarray(value)
+    if array.dtype.kind not in "iuf":
+        raise TypeError(f"{wanted}, got {array.dtype.name} entries")
+    array = np.asarray(array, dtype=float)
+    if array.ndim != 2 or array.shape[1] != width:
+        raise ValueError(f"{wanted}, got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{wanted} (all finite), got a non-finite entry in row "
+                         f"{int(np.argwhere(~np.isfinite(array))[0, 0])}")
+    return array
+
+
 def _holds_bool_or_text(value) -> bool:
     """True for a bool or a string anywhere in a (nested) list or tuple."""
     if isinstance(value, (list, tuple)):

@@ -32,7 +32,7 @@ from bipedlab.continuous.contact import symbolic_contact
 from bipedlab.continuous.params import ContinuousParams, continuous_params
 from bipedlab.continuous.state import NW, NX, full_state
 from bipedlab.continuous.symbolic import direction, lambdified, symbols
-from bipedlab.validation import as_vector, real_number
+from bipedlab.validation import as_rows, as_vector, real_number
 
 LEG_FORCE_RANGE = (1.0, 1e5)
 """[N] Accepted leg force limits."""
@@ -92,6 +92,22 @@ def leg_forces(x, params: ContinuousParams | None = None, leg_rates=None) -> np.
     with np.errstate(over="ignore"):
         out = _numpy_leg_forces()(x[:5], x[5:10], p.model_args(), x[10:12], dl, p.contact_args())
     return np.asarray(out, dtype=float).reshape(2)
+
+
+def leg_forces_of_samples(x, leg_rates, params: ContinuousParams | None = None) -> np.ndarray:
+    """(n, 2) the leg actuators' forces [N] at the states ``x`` (n, 12) with the leg rates ``leg_rates``
+    (n, 2) [m/s]: :func:`leg_forces`' function called once on the columns instead of once per sample (it is
+    element-wise: the same numbers, held equal to the last bit by a test), for the samples of a run."""
+    p = continuous_params(params)
+    x = as_rows(x, NX, "x (the samples, rows [q, q_dot, L1, L2])")
+    rates = as_rows(leg_rates, 2, "leg_rates (one row [L1_dot, L2_dot] per sample)")
+    if len(rates) != len(x):
+        raise ValueError(f"leg_rates must have one row per state of x ({len(x)}), got {len(rates)}")
+    columns, rate_columns = np.ascontiguousarray(x.T), np.ascontiguousarray(rates.T)
+    with np.errstate(over="ignore"):
+        out = _numpy_leg_forces()(columns[:5], columns[5:10], p.model_args(), columns[10:12], rate_columns,
+                                  p.contact_args())
+    return np.asarray(out, dtype=float).reshape(2, len(x)).T
 
 
 def leg_power(leg_force, leg_rate) -> np.ndarray:

@@ -11,11 +11,11 @@ import sympy as sp
 
 from bipedlab.continuous.contact import numpy_contact
 from bipedlab.continuous.params import ContinuousParams, continuous_params
-from bipedlab.continuous.state import NQ, full_input, full_state
+from bipedlab.continuous.state import NQ, NX, full_input, full_state
 from bipedlab.continuous.symbolic import (
     INPUT_MATRIX, JACOBIAN_POINTS, POINT_NAMES, HipBaseMatrices, lambdified, symbolic_hip_base_matrices,
     symbolic_model, symbolic_points, symbols)
-from bipedlab.validation import as_vector, choice
+from bipedlab.validation import as_rows, as_vector, choice
 
 
 @dataclass(frozen=True)
@@ -165,6 +165,18 @@ def forward_kinematics(q, params: ContinuousParams | None = None, legs=None) -> 
     p = continuous_params(params)
     arr = np.asarray(numpy_model().points(_q(q), p.model_args(), _legs(legs, p)), dtype=float)
     return ContinuousPoints(**{name: arr[i] for i, name in enumerate(POINT_NAMES)})
+
+
+def points_of_samples(x, params: ContinuousParams | None = None) -> np.ndarray:
+    """(n, 8, 2) the positions [m] of POINT_NAMES at the states ``x`` (n, 12), the leg lengths from each
+    state: the function of :func:`forward_kinematics` called once on the columns of ``x`` instead of once
+    per sample (it is element-wise, so numpy gives the same numbers; a test holds them equal to the last bit),
+    for the samples of a run (the gait clock, the step count)."""
+    p = continuous_params(params)
+    x = as_rows(x, NX, "x (the samples, rows [q, q_dot, L1, L2])")
+    columns = np.ascontiguousarray(x.T)
+    arr = np.asarray(numpy_model().points(columns[:5], p.model_args(), columns[10:12]), dtype=float)
+    return np.moveaxis(arr.reshape(len(POINT_NAMES), 2, len(x)), -1, 0)
 
 
 def point_jacobian(point: str, q, params: ContinuousParams | None = None, legs=None) -> np.ndarray:

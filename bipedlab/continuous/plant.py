@@ -13,13 +13,13 @@ import numpy as np
 from bipedlab.continuous.actuator import LegActuator, casadi_yielding_rates
 from bipedlab.continuous.casadi_model import casadi_dynamics
 from bipedlab.continuous.contact import ground_forces, static_depth
-from bipedlab.continuous.numeric import forward_kinematics, numpy_model, point_jacobian, total_energy
+from bipedlab.continuous.numeric import forward_kinematics, numpy_model, total_energy
 from bipedlab.continuous.params import ContinuousParams, continuous_params
 from bipedlab.continuous.state import NW, NX, full_input, full_state
-from bipedlab.continuous.symbolic import POINT_NAMES
+from bipedlab.continuous.symbolic import JACOBIAN_POINTS, POINT_NAMES
 from bipedlab.continuous.touchdown import loaded_feet
 from bipedlab.three_link.rules import COURSE_RULES, HybridRules, torso_fall_margin
-from bipedlab.validation import boolean, instance, memory_budget, positive_int, real_number
+from bipedlab.validation import as_rows, boolean, instance, memory_budget, positive_int, real_number
 
 CONTROL_PERIOD_RANGE = (1e-5, 1.0)
 """[s] Accepted control periods of :func:`simulate_continuous`."""
@@ -197,11 +197,19 @@ def foot_speeds(x, w, params: ContinuousParams | None = None) -> np.ndarray:
     """(n, 2) horizontal speed [m/s] of each foot at samples ``x`` (n, 12) with inputs ``w`` (n, 4):
     J q_dot - L_dot e(q), the foot velocity of the contact law."""
     p = continuous_params(params)
-    x, w = np.atleast_2d(x), np.atleast_2d(w)
+    x = as_rows(np.atleast_2d(x), NX, "x (the samples, rows [q, q_dot, L1, L2])")
+    w = as_rows(np.atleast_2d(w), NW, "w (the inputs, rows [u1, u2, L1_dot, L2_dot])")
+    if len(w) != len(x):
+        raise ValueError(f"w must have one row per state of x ({len(x)}), got {len(w)}")
     speeds = np.empty((len(x), 2))
+    # point_jacobian's function, called once per sample for both feet (its checks, once per foot and
+    # sample, took most of the time of a run's slip rule)
+    jacobians, margs = numpy_model().jacobians, p.model_args()
+    feet = [JACOBIAN_POINTS.index(name) for name in ("foot1", "foot2")]
     for k, (xk, wk) in enumerate(zip(x, w)):
-        for i, name in enumerate(("foot1", "foot2")):
-            J = point_jacobian(name, xk[:5], p, xk[10:12])
+        jac = jacobians(xk[:5], margs, xk[10:12])
+        for i, j in enumerate(feet):
+            J = np.asarray(jac[j], dtype=float)
             speeds[k, i] = abs(J[0] @ xk[5:10] - wk[2 + i] * math.sin(xk[2 + i]))
     return speeds
 

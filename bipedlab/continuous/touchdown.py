@@ -15,8 +15,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from bipedlab.continuous.numeric import forward_kinematics
+from bipedlab.continuous.numeric import points_of_samples
 from bipedlab.continuous.params import ContinuousParams, continuous_params
+from bipedlab.continuous.symbolic import POINT_NAMES
 from bipedlab.validation import integer, real_number
 
 FOOT_DOWN_FRACTION = 0.05
@@ -115,6 +116,15 @@ def foot_event(lifted: bool, height: float, normal_force: float, weight: float) 
     return FootEvent(lifted=lifted, touchdown=False)
 
 
+FEET = (POINT_NAMES.index("foot1"), POINT_NAMES.index("foot2"))
+"""Where the two feet are among the points of :func:`bipedlab.continuous.numeric.points_of_samples`."""
+
+
+def feet_of_samples(x, params: ContinuousParams) -> np.ndarray:
+    """(n, 2, 2) the two feet's positions (foot, [x, z]) [m] at the states ``x`` (n, 12), in one call."""
+    return points_of_samples(x, params)[:, FEET, :]
+
+
 class Touchdown(NamedTuple):
     time: float  # [s]
     foot: int  # 0: foot 1, 1: foot 2
@@ -136,13 +146,15 @@ def detect_touchdowns(t, x, forces, params: ContinuousParams | None = None) -> F
     p = continuous_params(params)
     lifted = [False, False]
     touchdowns = []
+    feet = feet_of_samples(x, p).tolist()  # (n, foot, [x, z]); plain floats: the rule runs per sample
+    normal = np.asarray(forces, dtype=float)[:, :, 1].tolist()
+    weight = p.weight
     for k in range(len(t)):
-        pts = forward_kinematics(x[k, :5], p, x[k, 10:12])
-        for i, foot in enumerate((pts.foot1, pts.foot2)):
-            event = foot_event(lifted[i], foot[1], forces[k, i, 1], p.weight)
+        for i in range(2):
+            event = foot_event(lifted[i], feet[k][i][1], normal[k][i], weight)
             lifted[i] = event.lifted
             if event.touchdown:
-                touchdowns.append(Touchdown(float(t[k]), i, float(foot[0])))
+                touchdowns.append(Touchdown(float(t[k]), i, feet[k][i][0]))
     flight = float(np.mean(flight_samples(forces, p))) if len(t) else 0.0
     return Footfalls(touchdowns, forward_steps(touchdowns), flight)
 

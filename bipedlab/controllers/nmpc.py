@@ -43,7 +43,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from bipedlab.continuous.actuator import LEG_ACTUATOR, LegActuator, casadi_support_forces, leg_forces, leg_power
+from bipedlab.continuous.actuator import (
+    LEG_ACTUATOR, LegActuator, casadi_support_forces, leg_forces_of_samples, leg_power)
 from bipedlab.continuous.casadi_model import casadi_dynamics, casadi_ground_forces, casadi_points
 from bipedlab.continuous.contact import friction_cone_rows, ground_forces
 from bipedlab.continuous.numeric import forward_kinematics, mass_matrix, point_jacobian
@@ -54,7 +55,7 @@ from bipedlab.continuous.plant import (
 from bipedlab.continuous.state import NW, NX, full_state
 from bipedlab.continuous.symbolic import INPUT_MATRIX
 from bipedlab.continuous.touchdown import (
-    FOOT_DOWN_FRACTION, detect_touchdowns, foot_event, friction_cone_use)
+    FOOT_DOWN_FRACTION, detect_touchdowns, feet_of_samples, foot_event, friction_cone_use)
 from bipedlab.controllers.loop_options import ClosedLoopStart, ControllerState, SensorNoise
 from bipedlab.validation import (
     boolean, choice, instance, integer, memory_budget, positive_int, real_number, real_sequence)
@@ -707,11 +708,13 @@ class WalkingNMPC(CollocationNMPC):
         """Reset the clock and swap the labels when the swing foot touches down ahead of the stance foot."""
         weight = self.plant_params.weight
         n = len(x_samples)
-        for j, (xk, fk) in enumerate(zip(x_samples, forces)):
+        # the feet of all the interval's samples in one call (a call per sample was most of observe's time)
+        feet_now = feet_of_samples(x_samples, self.plant_params).tolist()
+        normal = np.asarray(forces, dtype=float)[:, :, 1].tolist()
+        for j in range(n):
             swing = 1 - self.stance
-            pts = forward_kinematics(xk[:5], self.plant_params, xk[10:12])
-            feet = (pts.foot1, pts.foot2)
-            event = foot_event(self._lifted[swing], feet[swing][1], fk[swing, 1], weight)
+            feet = feet_now[j]
+            event = foot_event(self._lifted[swing], feet[swing][1], normal[j][swing], weight)
             self._lifted[swing] = event.lifted
             if event.touchdown and feet[swing][0] > feet[self.stance][0]:
                 self.stance = swing
@@ -1006,7 +1009,7 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     slipped_at = slip_time(t, X, Wa, F, p)
     if slipped_at is not None and status == "completed":
         status, message = "slipped", f"a foot slipped at t = {slipped_at:.4g} s"
-    legs = np.array([leg_forces(xk, p, wk[2:4]) for xk, wk in zip(X, Wa)])
+    legs = leg_forces_of_samples(X, Wa[:, 2:4], p)
     cone = friction_cone_use(F, p)  # |f_x| / f_z where a foot is loaded (the 5 % rule), NaN elsewhere
     sample = np.diff(t, prepend=t[0])  # each sample's input is held over the interval ending at it
     hip_power = np.abs(Wa[:, :2] * (X[:, 5:10] @ INPUT_MATRIX)).sum(axis=1)
