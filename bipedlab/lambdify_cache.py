@@ -96,4 +96,30 @@ def cached_lambdify(name: str, build: Callable[[], tuple], modules, *, derived_i
     return function
 
 
-__all__ = ["CACHE_ENV_VAR", "cache_dir", "cached_lambdify", "source_digest"]
+def cached_number(name: str, inputs, compute: Callable[[], float], *, derived_in: str, versions: str = "") -> float:
+    """``compute()``, a float that depends only on the numbers ``inputs``, the sources of the package folder
+    ``derived_in`` and ``versions`` (the libraries it calls), kept on disk beside the generated code under a
+    key made of them: for a number whose computation imports a slow module (the standing robot's foot depth,
+    a root by scipy.optimize, whose import costs 0.5-1 s of a process). The entry is ``repr`` of the float,
+    which reads back to the same float; an unreadable or unwritable entry only costs the computation."""
+    directory = cache_dir()
+    path = None
+    if directory is not None:
+        folder = Path(derived_in)
+        folder = folder.parent if folder.is_file() else folder
+        text = "\0".join((name, repr(tuple(float(v) for v in inputs)), versions, source_digest(str(folder))))
+        path = directory / f"{name}-{hashlib.sha256(text.encode()).hexdigest()[:20]}.txt"
+        try:
+            return float(path.read_text())
+        except (OSError, ValueError):
+            pass
+    value = float(compute())
+    if path is not None:
+        try:
+            config.write_atomically(path, lambda temporary: temporary.write_text(repr(value)))
+        except OSError:
+            pass
+    return value
+
+
+__all__ = ["CACHE_ENV_VAR", "cache_dir", "cached_lambdify", "cached_number", "source_digest"]

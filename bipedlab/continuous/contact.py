@@ -35,6 +35,7 @@ import sympy as sp
 from bipedlab.continuous.params import ContinuousParams, continuous_params
 from bipedlab.continuous.state import NQ, full_state
 from bipedlab.continuous.symbolic import direction, lambdified, symbolic_points, symbols
+from bipedlab.lambdify_cache import cached_number
 from bipedlab.validation import as_vector, real_number
 
 SPRING_EXPONENT_CAP = 40
@@ -165,23 +166,35 @@ def _point_force():
 
 def static_depth(load: float, params: ContinuousParams | None = None) -> float:
     """The depth d > 0 [m] at which a foot at rest carries ``load`` [N]: f_z(z = -d, 0, 0) = load, i.e.
-    k e^{beta d} d = load (eq. 49)."""
-    from scipy.optimize import brentq
+    k e^{beta d} d = load (eq. 49).
+
+    The root (scipy's brentq) is kept on disk beside the generated model code, keyed by the load, the contact
+    constants, the model's sources and scipy's version (:func:`bipedlab.lambdify_cache.cached_number`): a
+    process with a warm cache gets the same float without importing scipy.optimize, which took 0.5-1.3 s of
+    every closed loop from standing (the start's depth is the first thing it computes)."""
+    import scipy
 
     p = continuous_params(params)
     load = real_number(load, "load", above=0.0, unit="N")
     if load >= p.force_limit:
         raise ValueError(f"load {load} N exceeds the force_limit {p.force_limit} N")
-    force = _point_force()
     contact_args = p.contact_args()
 
-    def residual(depth):
-        return float(force(-depth, 0.0, 0.0, contact_args)[1, 0]) - load
+    def root() -> float:
+        from scipy.optimize import brentq
 
-    # bracket the root from a shallow depth down: past a few 1/beta the saturated spring k e^40 z can be so
-    # much larger than force_limit that the clip (|f + F| - |f - F|) / 2 rounds to 0 in floating point
-    deepest = 50.0 / p.beta
-    high = 1.0 / p.beta
-    while residual(high) <= 0.0 and high < deepest:
-        high = min(2.0 * high, deepest)
-    return brentq(residual, 0.0, high, xtol=1e-12)
+        force = _point_force()
+
+        def residual(depth):
+            return float(force(-depth, 0.0, 0.0, contact_args)[1, 0]) - load
+
+        # bracket the root from a shallow depth down: past a few 1/beta the saturated spring k e^40 z can be
+        # so much larger than force_limit that the clip (|f + F| - |f - F|) / 2 rounds to 0 in floating point
+        deepest = 50.0 / p.beta
+        high = 1.0 / p.beta
+        while residual(high) <= 0.0 and high < deepest:
+            high = min(2.0 * high, deepest)
+        return brentq(residual, 0.0, high, xtol=1e-12)
+
+    return cached_number("static_depth", (load, *contact_args), root, derived_in=__file__,
+                         versions=f"scipy {scipy.__version__}")
