@@ -113,6 +113,18 @@ are written stage-wise, but it is not kept: on the same states its iterations co
 it needs about twice as many, so its solves were not faster, and it entered its restoration phase and never
 returned within the first second of the walk (driving the loop alone, within its first 0.35 s) (``benchmarks/bench_nmpc.py --solvers``, stored in
 ``docs/results/nmpc_solvers.json``)."""
+IPOPT_WARM_START = dict(mu_strategy="monotone", mu_init=1e-5, warm_start_bound_push=1e-6,
+                        warm_start_slack_bound_push=1e-6, warm_start_mult_bound_push=1e-6)
+"""IPOPT told that its start, the shifted previous solution, is close: a monotone barrier from mu = 1e-5 instead
+of the adaptive one (whose quality-function search solves the linear system several more times per
+iteration) and the variables pushed 1e-6 instead of 1e-2 from their bounds. Measured on the recorded NLPs of
+a 12 s walk and in closed loops at 0.3, 0.4 and 0.5 m/s (``benchmarks/bench_nmpc.py``, README): 17-37 % fewer
+iterations and a cheaper iteration, the walk's outcome within the spread that round-off alone gives."""
+IPOPT_LINEAR_ALGEBRA = dict(mumps_permuting_scaling=0, mumps_scaling=0, fast_step_computation="yes",
+                            min_refinement_steps=0)
+"""The KKT system's solves, cheaper: MUMPS without its permutation and scaling passes (alone, the solutions
+differ at round-off: 1e-8 in the inputs), the search direction taken without computing its residual
+(``fast_step_computation``) and no compulsory iterative refinement step."""
 MAX_SNAPSHOTS = 10_000
 """Most snapshots one :func:`closed_loop` run takes (``snapshot_times``)."""
 CLOSED_LOOP_STATUSES = ("completed", "fell", "slipped", "integrator failed", "wall budget")
@@ -350,7 +362,7 @@ class CollocationNMPC:
             self._solver = ca.nlpsol("nmpc", self.solver, nlp, dict(opts, expand=True))
         self._planner = None
         if self.solver == "fatrop":  # the first plan, from the cold start (plan_before_start), is IPOPT's
-            planner = {"ipopt": dict(self._ipopt_options(), warm_start_init_point="no")}
+            planner = {"ipopt": dict(self._ipopt_options(warm=False), warm_start_init_point="no")}
             self._planner = ca.nlpsol("plan", "ipopt", nlp, dict(planner, print_time=False, error_on_fail=False,
                                                                   expand=True))
         self._nz, self._nu = z.shape[0], nu
@@ -367,10 +379,18 @@ class CollocationNMPC:
                     "print_iteration": False, "print_status": False, "convexify_strategy": "regularize"}
         return {"ipopt": self._ipopt_options()}
 
-    def _ipopt_options(self) -> dict:
-        return {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "acceptable_tol": 1e-2,
-                "acceptable_iter": 3, "sb": "yes", "mu_strategy": "adaptive", "warm_start_init_point": "yes",
-                "linear_solver": "mumps"}
+    TUNED_IPOPT = True
+    """Solve with :data:`IPOPT_WARM_START` and :data:`IPOPT_LINEAR_ALGEBRA` (ReportNMPC keeps the options its
+    stored runs were made with)."""
+
+    def _ipopt_options(self, warm: bool = True) -> dict:
+        """IPOPT's options; ``warm`` False: for a plan from the cold start (the adaptive barrier, no pushes)."""
+        options = {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "acceptable_tol": 1e-2,
+                   "acceptable_iter": 3, "sb": "yes", "mu_strategy": "adaptive", "warm_start_init_point": "yes",
+                   "linear_solver": "mumps"}
+        if self.TUNED_IPOPT:
+            options.update(IPOPT_LINEAR_ALGEBRA, **(IPOPT_WARM_START if warm else {}))
+        return options
 
     def build(self):
         """Build the NLP and its solver now (otherwise the first :meth:`solve` does); returns ``self``."""
@@ -527,6 +547,8 @@ class ReportNMPC(CollocationNMPC):
     rate"); otherwise they are fixed at l. Constraints: |u| <= 30 N m, |q_i| <= q_max [rad], z_g >= z_min [m].
     Default start: standing with the legs at +-0.15 rad (:meth:`default_x0`).
     """
+
+    TUNED_IPOPT = False  # the options of its stored runs (notebook 07 reproduces the report's failures with them)
 
     def __init__(self, *, variable_legs: bool = False, w_g: float = 10.0, w_l: float = 10.0, w_q: float = 10.0,
                  w_u: float = 1e-3, dt: float = 0.02, horizon: int = 15, degree: int = 2, leg_rate: float = 1.0,
