@@ -13,7 +13,8 @@ script starts, with a warm cache (an untimed first process per implementation fi
   loop alone, as the result reports it), and the CPU seconds of the call (less sensitive to the load of a
   shared machine than its wall time); the solve time median, p90 and p99; the **deadline misses**
   (solves longer than the control interval dt) and the **unconverged solves applied** (every solve's
-  input is applied); forward steps and falls.
+  input is applied); the IPOPT iterations of the call (``iters``: the same on a loaded machine, so a
+  comparison of two implementations that a busy machine blurs still shows in them); forward steps and falls.
 
 ``--old DIR`` is a checkout of the previous implementation (e.g. a detached worktree of main,
 ``git worktree add --detach DIR main``); its processes run interleaved with the new ones (new, old, new,
@@ -23,8 +24,8 @@ before each process are printed. ``--store`` writes the table to ``docs/results/
 
 **Levers** (``--levers``): the solve time against dt for the levers of the speed-up, in this process, each
 run from standing for ``--duration`` seconds: CasADi's virtual machine against the compiled NLP, IPOPT
-with its warm-start options tuned, one SQP iteration per interval (``sqpmethod`` with ``qrqp``: a
-real-time iteration), fatrop, a horizon of 12 instead of 16, collocation degree 2 and 3 instead of 1.
+with the options before it was tuned for the warm start (``TUNED_IPOPT`` off), one SQP iteration per
+interval (``sqpmethod`` with ``qrqp``: a real-time iteration), fatrop, a horizon of 12 instead of 16, collocation degree 2 and 3 instead of 1.
 A lever's first build compiles its NLP (minutes, once per machine; printed). ``--report`` adds the
 report's formulations. ``--store`` writes ``docs/results/nmpc_speed.json``.
 
@@ -89,7 +90,7 @@ else:
         p99_solve_ms=float(np.percentile(st, 99)), max_solve_ms=float(st.max()),
         deadline_misses=int(np.sum(st > 1000 * controller.dt)),
         unconverged_applied=int(np.sum(~np.asarray(r.converged, dtype=bool))), steps=int(r.steps),
-        fell=bool(r.fell), status=r.status)
+        fell=bool(r.fell), status=r.status, iterations=int(np.sum(r.iterations)))
 print("RESULT " + json.dumps(out))
 """.replace("import json, sys, time", "import json, sys, time\nimport numpy as np", 1)
 
@@ -133,8 +134,8 @@ def real_time(args) -> dict:
              "implementations": {k: str(v) for k, v in implementations.items()}, "ready": {}, "calls": {}}
     # "outside s": the call's seconds outside the control loop (set-up and wrap-up): call s - simulated / loop x
     print(f"{'impl':4s} {'v':>4s} {'load 1m':>7s} {'call s':>7s} {'cpu s':>6s} {'outside s':>9s} {'wall x':>6s} "
-          f"{'loop x':>6s} {'med ms':>6s} {'p90 ms':>6s} {'p99 ms':>6s} {'miss':>5s} {'unconv':>6s} {'steps':>5s} "
-          f"{'fell':>5s}")
+          f"{'loop x':>6s} {'med ms':>6s} {'p90 ms':>6s} {'p99 ms':>6s} {'miss':>5s} {'unconv':>6s} {'iters':>5s} "
+          f"{'steps':>5s} {'fell':>5s}")
     for repeat in range(args.repeats):
         for name, root in implementations.items():
             r = child(root, "ready", targets[0], args.duration)
@@ -150,7 +151,8 @@ def real_time(args) -> dict:
                 print(f"{name:4s} {v:4.2f} {r['load_before'][0]:7.2f} {r['call_s']:7.1f} {r['call_cpu_s']:6.1f} "
                       f"{outside:9.1f} {r['wall_clock_factor']:6.3f} {r['loop_factor']:6.3f} "
                       f"{r['median_solve_ms']:6.1f} {r['p90_solve_ms']:6.1f} {r['p99_solve_ms']:6.1f} "
-                      f"{r['deadline_misses']:5d} {r['unconverged_applied']:6d} {r['steps']:5d} {str(r['fell']):>5s}",
+                      f"{r['deadline_misses']:5d} {r['unconverged_applied']:6d} {r.get('iterations', -1):5d} "
+                      f"{r['steps']:5d} {str(r['fell']):>5s}",
                       flush=True)
     if "old" in implementations:
         print("new / old, same run (ratios of medians over the calls; > 1: the new one is faster):")
@@ -170,7 +172,7 @@ def real_time(args) -> dict:
 LEVERS = {
     "walking, VM": dict(compiled=False),
     "walking, compiled": dict(),  # the default: IPOPT, compiled
-    "walking, IPOPT warm start tuned": "warm",
+    "walking, IPOPT options before (TUNED_IPOPT off)": "untuned",
     "walking, sqpmethod + qrqp (RTI)": dict(solver="sqpmethod", max_iter=1),
     "walking, compiled, fatrop": dict(solver="fatrop"),
     "walking, horizon 12": dict(horizon=12),
@@ -179,19 +181,13 @@ LEVERS = {
 }
 
 
-def _tuned_warm_start():
-    """WalkingNMPC with IPOPT told that the start is close: small bound pushes and a small initial barrier."""
+def _untuned():
+    """WalkingNMPC with the IPOPT options before IPOPT_WARM_START and IPOPT_LINEAR_ALGEBRA (the adaptive
+    barrier, the default bound pushes, MUMPS' scaling passes, the residual check and refinement step)."""
     from bipedlab.controllers import nmpc
 
-    def solver_options(self):
-        opts = nmpc.WalkingNMPC.solver_options(self)
-        opts["ipopt"].update(warm_start_bound_push=1e-6, warm_start_slack_bound_push=1e-6,
-                             warm_start_mult_bound_push=1e-6, mu_init=1e-4, mu_strategy="monotone")
-        return opts
-
     # named as the default's class: the options are not part of the compiled code, so it loads the same library
-    tuned = type("WalkingNMPC", (nmpc.WalkingNMPC,), {"solver_options": solver_options})
-    return tuned()
+    return type("WalkingNMPC", (nmpc.WalkingNMPC,), {"TUNED_IPOPT": False})()
 
 
 def levers(args) -> dict:
@@ -222,8 +218,8 @@ def levers(args) -> dict:
             controller = nmpc.ReportNMPC()
         elif options == "report_variable":
             controller = nmpc.ReportNMPC(variable_legs=True)
-        elif options == "warm":
-            controller = _tuned_warm_start()
+        elif options == "untuned":
+            controller = _untuned()
         else:
             controller = nmpc.WalkingNMPC(**options)
         start = time.perf_counter()
