@@ -117,9 +117,13 @@ IPOPT_WARM_START = dict(mu_strategy="monotone", mu_init=1e-5, warm_start_bound_p
                         warm_start_slack_bound_push=1e-6, warm_start_mult_bound_push=1e-6)
 """IPOPT told that its start, the shifted previous solution, is close: a monotone barrier from mu = 1e-5 instead
 of the adaptive one (whose quality-function search solves the linear system several more times per
-iteration) and the variables pushed 1e-6 instead of 1e-2 from their bounds. Measured on the recorded NLPs of
-a 12 s walk and in closed loops at 0.3, 0.4 and 0.5 m/s (``benchmarks/bench_nmpc.py``, README): 17-37 % fewer
-iterations and a cheaper iteration, the walk's outcome within the spread that round-off alone gives."""
+iteration) and the variables pushed 1e-6 instead of 1e-2 from their bounds. With :data:`IPOPT_LINEAR_ALGEBRA`,
+``closed_loop(WalkingNMPC(v_target=v), 12.0)`` from standing takes 2309, 2946 and 2796 IPOPT iterations at
+v = 0.3, 0.4 and 0.5 m/s instead of 3690, 3546 and 3801, each iteration cheaper (the recorded NLPs of a walk,
+replayed: 0.64-0.71 of the time), and about 0.56 of the call's CPU time (``benchmarks/bench_nmpc.py``). The
+walks change, as any change of the numbers changes them: no fall, 19, 24 and 29 forward steps instead of 17,
+24 and 31 (round-off alone, another MUMPS ordering, gave 18, 24 and 30); 21, 27, 32 instead of 21, 26, 30 at
+0.35, 0.45 and 0.55 m/s."""
 IPOPT_LINEAR_ALGEBRA = dict(mumps_permuting_scaling=0, mumps_scaling=0, fast_step_computation="yes",
                             min_refinement_steps=0)
 """The KKT system's solves, cheaper: MUMPS without its permutation and scaling passes (alone, the solutions
