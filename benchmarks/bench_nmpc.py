@@ -13,7 +13,8 @@ script starts, with a warm cache (an untimed first process per implementation fi
   loop alone, as the result reports it), and the CPU seconds of the call (less sensitive to the load of a
   shared machine than its wall time); the solve time median, p90 and p99; the **deadline misses**
   (solves longer than the control interval dt) and the **unconverged solves applied** (every solve's
-  input is applied); forward steps and falls.
+  input is applied); the IPOPT iterations of the call (``iters``: the same on a loaded machine, so a
+  comparison of two implementations that a busy machine blurs still shows in them); forward steps and falls.
 
 ``--old DIR`` is a checkout of the previous implementation (e.g. a detached worktree of main,
 ``git worktree add --detach DIR main``); its processes run interleaved with the new ones (new, old, new,
@@ -23,8 +24,8 @@ before each process are printed. ``--store`` writes the table to ``docs/results/
 
 **Levers** (``--levers``): the solve time against dt for the levers of the speed-up, in this process, each
 run from standing for ``--duration`` seconds: CasADi's virtual machine against the compiled NLP, IPOPT
-with its warm-start options tuned, one SQP iteration per interval (``sqpmethod`` with ``qrqp``: a
-real-time iteration), fatrop, a horizon of 12 instead of 16, collocation degree 2 and 3 instead of 1.
+with the options tuned for the warm start (``tuned_ipopt=True``), one SQP iteration per
+interval (``sqpmethod`` with ``qrqp``: a real-time iteration), fatrop, a horizon of 12 instead of 16, collocation degree 2 and 3 instead of 1.
 A lever's first build compiles its NLP (minutes, once per machine; printed). ``--report`` adds the
 report's formulations. ``--store`` writes ``docs/results/nmpc_speed.json``.
 
@@ -66,18 +67,19 @@ started = time.perf_counter()
 import bipedlab
 imported = time.perf_counter()
 mode, root, v, duration = sys.argv[1], sys.argv[2], float(sys.argv[3]), float(sys.argv[4])
+options = json.loads(sys.argv[5]) if len(sys.argv) > 5 else {}   # WalkingNMPC's options (the new code only)
 assert bipedlab.__file__.startswith(root), (bipedlab.__file__, root)
 from bipedlab.controllers import nmpc
 nmpc_imported, cpu_imported = time.perf_counter(), time.process_time()
 out = {"import_bipedlab_s": imported - started, "import_nmpc_s": nmpc_imported - imported}
 if mode == "ready":
-    controller = nmpc.WalkingNMPC(v_target=v)
+    controller = nmpc.WalkingNMPC(v_target=v, **options)
     controller.build()
     out["ready_s"] = time.perf_counter() - imported
     out["ready_after_nmpc_import_cpu_s"] = time.process_time() - cpu_imported
     out["compiled_cached"] = None if controller.compile_info is None else controller.compile_info.cached
 else:
-    controller = nmpc.WalkingNMPC(v_target=v)
+    controller = nmpc.WalkingNMPC(v_target=v, **options)
     r = nmpc.closed_loop(controller, duration)
     call, call_cpu = time.perf_counter() - nmpc_imported, time.process_time() - cpu_imported
     st = 1000 * r.solve_times
@@ -89,7 +91,7 @@ else:
         p99_solve_ms=float(np.percentile(st, 99)), max_solve_ms=float(st.max()),
         deadline_misses=int(np.sum(st > 1000 * controller.dt)),
         unconverged_applied=int(np.sum(~np.asarray(r.converged, dtype=bool))), steps=int(r.steps),
-        fell=bool(r.fell), status=r.status)
+        fell=bool(r.fell), status=r.status, iterations=int(np.sum(r.iterations)))
 print("RESULT " + json.dumps(out))
 """.replace("import json, sys, time", "import json, sys, time\nimport numpy as np", 1)
 
@@ -105,11 +107,13 @@ def load_now() -> list[float]:
     return [round(x, 2) for x in os.getloadavg()]
 
 
-def child(root: Path, mode: str, v: float, duration: float) -> dict:
-    """One fresh process on the implementation at ``root``; its figures, with the load before it started."""
+def child(root: Path, mode: str, v: float, duration: float, options: dict | None = None) -> dict:
+    """One fresh process on the implementation at ``root`` (WalkingNMPC with ``options``); its figures, with
+    the load before it started."""
     env = dict(os.environ, PYTHONPATH=str(root))
     load = load_now()
-    run = subprocess.run([sys.executable, "-c", CHILD, mode, str(root), str(v), str(duration)], cwd=str(root),
+    run = subprocess.run([sys.executable, "-c", CHILD, mode, str(root), str(v), str(duration),
+                          json.dumps(options or {})], cwd=str(root),
                          env=env, capture_output=True, text=True)
     lines = [line for line in run.stdout.splitlines() if line.startswith("RESULT ")]
     if run.returncode != 0 or not lines:
@@ -118,51 +122,56 @@ def child(root: Path, mode: str, v: float, duration: float) -> dict:
 
 
 def real_time(args) -> dict:
-    implementations = {"new": ROOT}
+    implementations = {"new": (ROOT, {})}   # name: (checkout, WalkingNMPC's options)
+    if args.tuned:  # the same code with IPOPT's options for the warm start
+        implementations["tune"] = (ROOT, {"tuned_ipopt": True})
     if args.old:
-        implementations["old"] = Path(args.old).resolve()
+        implementations["old"] = (Path(args.old).resolve(), {})
     targets = [float(v) for v in args.targets.split(",")]
     print(machine_line())
     print(f"load average before: {load_now()}; simulated {args.duration:g} s per call, {args.repeats} repeat(s)")
-    for name, root in implementations.items():  # untimed: fills the caches (compiles the NLP when cold,
-        warm = child(root, "ready", targets[0], args.duration)  # derives the numpy functions of the loop)
-        child(root, "call", targets[0], 0.05)
+    for name, (root, options) in implementations.items():  # untimed: fills the caches (compiles the NLP when
+        warm = child(root, "ready", targets[0], args.duration, options)  # cold, derives the loop's functions)
+        child(root, "call", targets[0], 0.05, options)
         print(f"warm-up {name} ({root}): ready in {warm['ready_s']:.2f} s, library was cached: "
               f"{warm['compiled_cached']}", flush=True)
     table = {"duration_s": args.duration, "targets_m_s": targets, "repeats": args.repeats,
-             "implementations": {k: str(v) for k, v in implementations.items()}, "ready": {}, "calls": {}}
+             "implementations": {k: str(root) + (f" {options}" if options else "")
+                                 for k, (root, options) in implementations.items()}, "ready": {}, "calls": {}}
     # "outside s": the call's seconds outside the control loop (set-up and wrap-up): call s - simulated / loop x
     print(f"{'impl':4s} {'v':>4s} {'load 1m':>7s} {'call s':>7s} {'cpu s':>6s} {'outside s':>9s} {'wall x':>6s} "
-          f"{'loop x':>6s} {'med ms':>6s} {'p90 ms':>6s} {'p99 ms':>6s} {'miss':>5s} {'unconv':>6s} {'steps':>5s} "
-          f"{'fell':>5s}")
+          f"{'loop x':>6s} {'med ms':>6s} {'p90 ms':>6s} {'p99 ms':>6s} {'miss':>5s} {'unconv':>6s} {'iters':>5s} "
+          f"{'steps':>5s} {'fell':>5s}")
     for repeat in range(args.repeats):
-        for name, root in implementations.items():
-            r = child(root, "ready", targets[0], args.duration)
+        for name, (root, options) in implementations.items():
+            r = child(root, "ready", targets[0], args.duration, options)
             table["ready"].setdefault(name, []).append(r)
             print(f"{name:4s} ready: import bipedlab {r['import_bipedlab_s']:.3f} s, then import nmpc + WalkingNMPC() "
                   f"+ build() {r['ready_s']:.2f} s (nmpc import {r['import_nmpc_s']:.2f} s), load {r['load_before']}",
                   flush=True)
         for v in targets:
-            for name, root in implementations.items():
-                r = child(root, "call", v, args.duration)
+            for name, (root, options) in implementations.items():
+                r = child(root, "call", v, args.duration, options)
                 table["calls"].setdefault(name, {}).setdefault(str(v), []).append(r)
                 outside = r["call_s"] - r["simulated_s"] / r["loop_factor"]
                 print(f"{name:4s} {v:4.2f} {r['load_before'][0]:7.2f} {r['call_s']:7.1f} {r['call_cpu_s']:6.1f} "
                       f"{outside:9.1f} {r['wall_clock_factor']:6.3f} {r['loop_factor']:6.3f} "
                       f"{r['median_solve_ms']:6.1f} {r['p90_solve_ms']:6.1f} {r['p99_solve_ms']:6.1f} "
-                      f"{r['deadline_misses']:5d} {r['unconverged_applied']:6d} {r['steps']:5d} {str(r['fell']):>5s}",
+                      f"{r['deadline_misses']:5d} {r['unconverged_applied']:6d} {r.get('iterations', -1):5d} "
+                      f"{r['steps']:5d} {str(r['fell']):>5s}",
                       flush=True)
-    if "old" in implementations:
-        print("new / old, same run (ratios of medians over the calls; > 1: the new one is faster):")
+    for name in [n for n in ("new", "tune") if n in implementations and "old" in implementations]:
+        print(f"{name} / old, same run (ratios of medians over the calls; > 1: {name} is faster):")
+        ratios = table.setdefault(f"ratios_{name}_over_old", {})
         for key in ("wall_clock_factor", "loop_factor"):
-            new = np.median([r[key] for runs in table["calls"]["new"].values() for r in runs])
+            this = np.median([r[key] for runs in table["calls"][name].values() for r in runs])
             old = np.median([r[key] for runs in table["calls"]["old"].values() for r in runs])
-            table.setdefault("ratios_new_over_old", {})[key] = float(new / old)
-            print(f"  {key}: {new:.3f} / {old:.3f} = {new / old:.2f}")
-        new = np.median([r["ready_s"] for r in table["ready"]["new"]])
+            ratios[key] = float(this / old)
+            print(f"  {key}: {this:.3f} / {old:.3f} = {this / old:.2f}")
+        this = np.median([r["ready_s"] for r in table["ready"][name]])
         old = np.median([r["ready_s"] for r in table["ready"]["old"]])
-        table["ratios_new_over_old"]["ready_s_old_over_new"] = float(old / new)
-        print(f"  ready: old {old:.2f} s / new {new:.2f} s = {old / new:.1f}x sooner")
+        ratios["ready_s_old_over_new"] = float(old / this)
+        print(f"  ready: old {old:.2f} s / {name} {this:.2f} s = {old / this:.1f}x sooner")
     print(f"load average after: {load_now()}")
     return table
 
@@ -170,28 +179,13 @@ def real_time(args) -> dict:
 LEVERS = {
     "walking, VM": dict(compiled=False),
     "walking, compiled": dict(),  # the default: IPOPT, compiled
-    "walking, IPOPT warm start tuned": "warm",
+    "walking, tuned IPOPT (IPOPT_WARM_START, IPOPT_LINEAR_ALGEBRA)": dict(tuned_ipopt=True),
     "walking, sqpmethod + qrqp (RTI)": dict(solver="sqpmethod", max_iter=1),
     "walking, compiled, fatrop": dict(solver="fatrop"),
     "walking, horizon 12": dict(horizon=12),
     "walking, degree 2": dict(degree=2),
     "walking, degree 3": dict(degree=3),
 }
-
-
-def _tuned_warm_start():
-    """WalkingNMPC with IPOPT told that the start is close: small bound pushes and a small initial barrier."""
-    from bipedlab.controllers import nmpc
-
-    def solver_options(self):
-        opts = nmpc.WalkingNMPC.solver_options(self)
-        opts["ipopt"].update(warm_start_bound_push=1e-6, warm_start_slack_bound_push=1e-6,
-                             warm_start_mult_bound_push=1e-6, mu_init=1e-4, mu_strategy="monotone")
-        return opts
-
-    # named as the default's class: the options are not part of the compiled code, so it loads the same library
-    tuned = type("WalkingNMPC", (nmpc.WalkingNMPC,), {"solver_options": solver_options})
-    return tuned()
 
 
 def levers(args) -> dict:
@@ -222,8 +216,6 @@ def levers(args) -> dict:
             controller = nmpc.ReportNMPC()
         elif options == "report_variable":
             controller = nmpc.ReportNMPC(variable_legs=True)
-        elif options == "warm":
-            controller = _tuned_warm_start()
         else:
             controller = nmpc.WalkingNMPC(**options)
         start = time.perf_counter()
@@ -378,6 +370,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=1, help="calls per target and implementation")
     parser.add_argument("--report", action="store_true", help="levers: also the (slow) report formulations")
     parser.add_argument("--only", default="", help="levers: comma-separated substrings of the runs to run")
+    parser.add_argument("--tuned", action="store_true", help="also the new code with tuned_ipopt=True")
     parser.add_argument("--store", action="store_true", help="write docs/results/nmpc_benchmark.json "
                                                              "(levers: nmpc_speed.json)")
     args = parser.parse_args()

@@ -44,7 +44,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from bipedlab.continuous.actuator import LEG_ACTUATOR, LegActuator, casadi_support_forces, leg_forces, leg_power
+from bipedlab.continuous.actuator import (
+    LEG_ACTUATOR, LegActuator, casadi_support_forces, leg_forces_of_samples, leg_power)
 from bipedlab.continuous.casadi_model import casadi_dynamics, casadi_ground_forces, casadi_points
 from bipedlab.continuous.contact import friction_cone_rows, ground_forces
 from bipedlab.continuous.numeric import forward_kinematics, mass_matrix, point_jacobian
@@ -55,7 +56,7 @@ from bipedlab.continuous.plant import (
 from bipedlab.continuous.state import NW, NX, full_state
 from bipedlab.continuous.symbolic import INPUT_MATRIX
 from bipedlab.continuous.touchdown import (
-    FOOT_DOWN_FRACTION, detect_touchdowns, foot_event, friction_cone_use)
+    FOOT_DOWN_FRACTION, detect_touchdowns, feet_of_samples, foot_event, friction_cone_use)
 from bipedlab.controllers.loop_options import ClosedLoopStart, ControllerState, SensorNoise
 from bipedlab.controllers.scheduled_contact import (
     BAUMGARTE_RANGE, BAUMGARTE_RATE, CONTACT_MODES, HELD_CONE_SMOOTHING, scheduled_dynamics)
@@ -138,6 +139,23 @@ SCHEDULED_ROBOT = dict(REAL_ROBOT, contact="scheduled", w_v=200.0)
 steps shortened from one to the next and it fell at 3.35 s at 0.4 m/s). Not REAL_ROBOT: it does not yet
 walk as issue 17 asks either (``benchmarks/nmpc_closed_loop_runs.py --scheduled``,
 ``docs/results/nmpc_scheduled_contact.json``)."""
+IPOPT_WARM_START = dict(mu_strategy="monotone", mu_init=1e-5, warm_start_bound_push=1e-6,
+                        warm_start_slack_bound_push=1e-6, warm_start_mult_bound_push=1e-6)
+"""IPOPT told that its start, the shifted previous solution, is close: a monotone barrier from mu = 1e-5 instead
+of the adaptive one (whose quality-function search solves the linear system several more times per
+iteration) and the variables pushed 1e-6 instead of 1e-2 from their bounds. With :data:`IPOPT_LINEAR_ALGEBRA`,
+``closed_loop(WalkingNMPC(v_target=v, tuned_ipopt=True), 12.0)`` from standing takes 2309, 2946 and 2796 IPOPT iterations at
+v = 0.3, 0.4 and 0.5 m/s instead of 3690, 3546 and 3801, each iteration cheaper (the recorded NLPs of a walk,
+replayed: 0.64-0.71 of the time), and about 0.56 of the call's CPU time (``benchmarks/bench_nmpc.py``). The
+walks change, as any change of the numbers changes them: no fall, 19, 24 and 29 forward steps instead of 17,
+24 and 31 (round-off alone, another MUMPS ordering, gave 18, 24 and 30); 21, 27, 32 instead of 21, 26, 30 at
+0.35, 0.45 and 0.55 m/s. Not the default (``tuned_ipopt=False``) while the stored runs of notebook 07 and the
+push study were made without them: with them, their numbers would no longer be reproduced."""
+IPOPT_LINEAR_ALGEBRA = dict(mumps_permuting_scaling=0, mumps_scaling=0, fast_step_computation="yes",
+                            min_refinement_steps=0)
+"""The KKT system's solves, cheaper: MUMPS without its permutation and scaling passes (alone, the solutions
+differ at round-off: 1e-8 in the inputs), the search direction taken without computing its residual
+(``fast_step_computation``) and no compulsory iterative refinement step."""
 MAX_SNAPSHOTS = 10_000
 """Most snapshots one :func:`closed_loop` run takes (``snapshot_times``)."""
 CLOSED_LOOP_STATUSES = ("completed", "fell", "slipped", "integrator failed", "wall budget")
@@ -207,7 +225,7 @@ class CollocationNMPC:
     def __init__(self, *, dt: float, horizon: int, degree: int, predictor: ContinuousParams,
                  smooth_eps: float | None, variable_legs: bool, leg_rate: float, r_red: float,
                  max_iter: int, plant_params: ContinuousParams, solver: str = "ipopt",
-                 compiled: bool = False, delay: bool = False):
+                 compiled: bool = False, delay: bool = False, tuned_ipopt: bool = False):
         dt = real_number(dt, "dt", low=DT_RANGE[0], high=DT_RANGE[1], unit="s")
         leg_rate = real_number(leg_rate, "leg_rate", above=0.0, high=100.0, unit="m/s")
         r_red = real_number(r_red, "r_red", above=0.0, high=1.0)
@@ -220,6 +238,9 @@ class CollocationNMPC:
             smooth_eps = real_number(smooth_eps, "smooth_eps (or None)", above=0.0, high=1.0)
         variable_legs = boolean(variable_legs, "variable_legs")
         compiled = boolean(compiled, "compiled")
+        self.tuned_ipopt = boolean(tuned_ipopt, "tuned_ipopt")
+        """IPOPT solves with :data:`IPOPT_WARM_START` and :data:`IPOPT_LINEAR_ALGEBRA` (the stored runs were made
+        without)."""
         self.delay = boolean(delay, "delay")
         """The computation delay is modelled: the input decided from the state at t_k is applied over
         [t_{k+1}, t_{k+2}); the NLP's first input is fixed to the one committed at t_{k-1} (:meth:`solve`)."""
@@ -389,7 +410,7 @@ class CollocationNMPC:
             self._solver = ca.nlpsol("nmpc", self.solver, nlp, dict(opts, expand=True))
         self._planner = None
         if self.solver == "fatrop":  # the first plan, from the cold start (plan_before_start), is IPOPT's
-            planner = {"ipopt": dict(self._ipopt_options(), warm_start_init_point="no")}
+            planner = {"ipopt": dict(self._ipopt_options(warm=False), warm_start_init_point="no")}
             self._planner = ca.nlpsol("plan", "ipopt", nlp, dict(planner, print_time=False, error_on_fail=False,
                                                                   expand=True))
         self._nz, self._nu = z.shape[0], nu
@@ -406,10 +427,14 @@ class CollocationNMPC:
                     "print_iteration": False, "print_status": False, "convexify_strategy": "regularize"}
         return {"ipopt": self._ipopt_options()}
 
-    def _ipopt_options(self) -> dict:
-        return {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "acceptable_tol": 1e-2,
-                "acceptable_iter": 3, "sb": "yes", "mu_strategy": "adaptive", "warm_start_init_point": "yes",
-                "linear_solver": "mumps"}
+    def _ipopt_options(self, warm: bool = True) -> dict:
+        """IPOPT's options; ``warm`` False: for a plan from the cold start (the adaptive barrier, no pushes)."""
+        options = {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "acceptable_tol": 1e-2,
+                   "acceptable_iter": 3, "sb": "yes", "mu_strategy": "adaptive", "warm_start_init_point": "yes",
+                   "linear_solver": "mumps"}
+        if self.tuned_ipopt:
+            options.update(IPOPT_LINEAR_ALGEBRA, **(IPOPT_WARM_START if warm else {}))
+        return options
 
     def build(self):
         """Build the NLP and its solver now (otherwise the first :meth:`solve` does); returns ``self``."""
@@ -657,7 +682,9 @@ class WalkingNMPC(CollocationNMPC):
     never held in the air). ``swing_clearance``: the swing foot's least mid-swing height.
     Default start (:meth:`default_x0`): standing at rest in double support, legs at +-step_angle.
     ``solver``: "ipopt" (default) or "fatrop"; ``compiled``: run the NLP as compiled C (cached on disk; a
-    warning and the virtual machine when there is no C compiler).
+    warning and the virtual machine when there is no C compiler); ``tuned_ipopt``: IPOPT with
+    :data:`IPOPT_WARM_START` and :data:`IPOPT_LINEAR_ALGEBRA` (fewer, cheaper iterations from the shifted
+    plan; the walk's numbers change a little).
     """
 
     def __init__(self, *, v_target: float = 0.45, step_angle: float = 0.2, step_time: float | None = None,
@@ -668,7 +695,7 @@ class WalkingNMPC(CollocationNMPC):
                  max_iter: int = 15, params: ContinuousParams | None = None,
                  predictor: ContinuousParams | None = None, smooth_eps: float = 1e-2, solver: str = "ipopt",
                  compiled: bool = True, actuator: LegActuator | None = None, no_flight: bool = False,
-                 delay: bool = False, plan_mu: float | None = None, contact: str = "soft",
+                 delay: bool = False, plan_mu: float | None = None, contact: str = "soft", tuned_ipopt: bool = False,
                  double_support: float = DOUBLE_SUPPORT, start_support: float = START_SUPPORT,
                  swing_clearance: float = SWING_CLEARANCE,
                  baumgarte_rate: float = BAUMGARTE_RATE):
@@ -685,7 +712,7 @@ class WalkingNMPC(CollocationNMPC):
         leg_rate = FIRST_LEG_RATE if actuator is None else actuator.rate_limit
         super().__init__(dt=dt, horizon=horizon, degree=degree, predictor=predictor, smooth_eps=smooth_eps,
                          variable_legs=True, leg_rate=leg_rate, r_red=r_red, max_iter=max_iter,
-                         plant_params=p, solver=solver, compiled=compiled, delay=delay)
+                         plant_params=p, solver=solver, compiled=compiled, delay=delay, tuned_ipopt=tuned_ipopt)
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.weights = {name: real_number(value, name, low=0.0, high=MAX_WEIGHT)
                         for name, value in dict(w_q=w_q, w_l=w_l, w_v=w_v, w_t=w_t, w_u=w_u, w_r=w_r).items()}
@@ -856,11 +883,13 @@ class WalkingNMPC(CollocationNMPC):
         """Reset the clock and swap the labels when the swing foot touches down ahead of the stance foot."""
         weight = self.plant_params.weight
         n = len(x_samples)
-        for j, (xk, fk) in enumerate(zip(x_samples, forces)):
+        # the feet of all the interval's samples in one call (a call per sample was most of observe's time)
+        feet_now = feet_of_samples(x_samples, self.plant_params).tolist()
+        normal = np.asarray(forces, dtype=float)[:, :, 1].tolist()
+        for j in range(n):
             swing = 1 - self.stance
-            pts = forward_kinematics(xk[:5], self.plant_params, xk[10:12])
-            feet = (pts.foot1, pts.foot2)
-            event = foot_event(self._lifted[swing], feet[swing][1], fk[swing, 1], weight)
+            feet = feet_now[j]
+            event = foot_event(self._lifted[swing], feet[swing][1], normal[j][swing], weight)
             self._lifted[swing] = event.lifted
             if event.touchdown and feet[swing][0] > feet[self.stance][0]:
                 self.stance = swing
@@ -1156,7 +1185,7 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     slipped_at = slip_time(t, X, Wa, F, p)
     if slipped_at is not None and status == "completed":
         status, message = "slipped", f"a foot slipped at t = {slipped_at:.4g} s"
-    legs = np.array([leg_forces(xk, p, wk[2:4]) for xk, wk in zip(X, Wa)])
+    legs = leg_forces_of_samples(X, Wa[:, 2:4], p)
     cone = friction_cone_use(F, p)  # |f_x| / f_z where a foot is loaded (the 5 % rule), NaN elsewhere
     sample = np.diff(t, prepend=t[0])  # each sample's input is held over the interval ending at it
     hip_power = np.abs(Wa[:, :2] * (X[:, 5:10] @ INPUT_MATRIX)).sum(axis=1)
