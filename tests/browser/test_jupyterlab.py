@@ -166,8 +166,18 @@ LATENCY_PROBE_JS = """(() => {
   const probe = window.__bipedlabLatency = {};
   probe.reset = () => { for (const k of ['keydown', 'pointerup', 'pictures', 'frames', 'painted', 'readout', 'sent',
     'received']) 
-    probe[k] = []; };
+    probe[k] = []; probe.waiting = []; };
   probe.reset();
+  // a press is done when the new picture is on screen and the read-out has changed: the observers below say
+  // so as it happens, and the test waits on that promise instead of polling the page (a poll every frame runs
+  // on the page's main thread, the one that draws the picture, and slows down what it measures)
+  const done = () => probe.keydown.length > 0 && probe.painted.length > 0 && probe.readout.length > 0;
+  const settle = () => { if (done()) for (const resolve of probe.waiting.splice(0)) resolve(true); };
+  probe.whenDone = (timeout) => new Promise((resolve) => {
+    if (done()) return resolve(true);
+    probe.waiting.push(resolve);
+    setTimeout(() => resolve(false), timeout);
+  });
   // the kernel's WebSocket: when each message leaves and arrives [ms, bytes] (the listener is added before
   // JupyterLab's own handler, so it stamps a message before JupyterLab handles it)
   const size = (data) => data.byteLength ?? data.size ?? data.length ?? 0;
@@ -197,13 +207,14 @@ LATENCY_PROBE_JS = """(() => {
       if (node.tagName === 'IMG' && record.attributeName === 'src') {
         // the image widget swaps the src to a new blob; decode() resolves when its pixels are ready
         probe.pictures.push(performance.now());
-        node.decode().then(() => afterNextFrame((t) => probe.painted.push(t)), () => {});
+        node.decode().then(() => afterNextFrame((t) => { probe.painted.push(t); settle(); }), () => {});
       } else if (node.tagName === 'CANVAS' && record.attributeName === 'data-frame') {
         // the canvas view (bipedlab/widgets/canvas_view.js) numbers a frame once it has drawn all of it
         probe.pictures.push(performance.now());
-        afterNextFrame((t) => probe.painted.push(t));
+        afterNextFrame((t) => { probe.painted.push(t); settle(); });
       } else if (record.type !== 'attributes' && node.closest('.widget-html')) {
         probe.readout.push(performance.now());
+        settle();
       }
     }
   }).observe(document.documentElement, {subtree: true, childList: true, characterData: true,
@@ -443,10 +454,6 @@ def check_layout(cell) -> dict:
     return layout
 
 
-PROBE_DONE_JS = """() => { const p = window.__bipedlabLatency; return p.keydown.length > 0 && p.painted.length > 0
-  && p.readout.length > 0; }"""
-
-
 @dataclass(frozen=True)
 class KeyPressTiming:
     """One key press on a panel's slider [s]: ``in_page`` from the keydown event to the first rendered frame
@@ -471,9 +478,10 @@ def press_and_time_update(page, cell, handle, key: str) -> KeyPressTiming:
     page.evaluate("() => window.__bipedlabLatency.reset()")
     start = time.perf_counter()
     handle.press(key)
-    page.wait_for_function(UPDATED_JS, arg=[element, old], polling="raf", timeout=UPDATE_TIMEOUT * 1000)
+    finished = page.evaluate("(ms) => window.__bipedlabLatency.whenDone(ms)", UPDATE_TIMEOUT * 1000)
     from_python = time.perf_counter() - start
-    page.wait_for_function(PROBE_DONE_JS, polling="raf", timeout=UPDATE_TIMEOUT * 1000)
+    assert finished, f"no new picture and read-out within {UPDATE_TIMEOUT:.0f} s of pressing {key}"
+    assert page.evaluate(UPDATED_JS, [element, old]), "the probe saw a change, but the panel shows the old picture"
     probe = page.evaluate("() => window.__bipedlabLatency")
     in_page = (max(probe["painted"][0], probe["readout"][0]) - probe["keydown"][0]) / 1000
     kernel = re.search(r"update took\s+(\d+(?:\.\d+)?)\s*ms", page.evaluate(PANEL_SIGNATURE_JS, element)[1])
