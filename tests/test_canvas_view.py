@@ -19,7 +19,7 @@ from bipedlab.config import PANEL_VIEW_ENV_VAR, panel_view
 from bipedlab.viz import LEG_COLORS
 from bipedlab.widgets.canvas_view import PanelPicture, scene_of
 from bipedlab.widgets.gains import VELOCITY_COLOR, GainFigure, gain_panel, gain_view
-from bipedlab.widgets.rendering import full_draw
+from bipedlab.widgets.rendering import full_draw, readout_html
 from bipedlab.widgets.vmc_panel import VMCFigure, vmc_view
 from tests.pictures import full_redraw_pixels
 
@@ -174,6 +174,12 @@ def test_the_canvas_view_takes_over_when_its_front_end_is_ready_and_sends_a_back
     picture.ready()  # what canvas_view.js sends when it has rendered
     assert picture.view == "canvas" and panel.image.layout.display == "none" and canvas.layout.display is None
     assert canvas.frame == 1 and canvas.scene and len(canvas.coords) % 8 == 0
+    # the read-out goes with the picture, in the canvas widget's message; the HTML widget is hidden and empty
+    assert "kP1" not in panel.readout.value and panel.readout.layout.display == "none"
+    assert canvas.readout == readout_html(panel.view.text) == picture.readout_html
+    messages = []
+    panel.readout.observe(lambda change: messages.append(change), names="value")
+    canvas.observe(lambda change: messages.append(change), names="readout")
     backgrounds = []
     canvas.observe(lambda change: backgrounds.append(change["new"]), names="background")
     image, full_draws = bytes(panel.image.value), panel.figure.blitter.full_draws
@@ -181,6 +187,8 @@ def test_the_canvas_view_takes_over_when_its_front_end_is_ready_and_sends_a_back
     assert canvas.frame == 2 and backgrounds == [] and panel.figure.blitter.full_draws == full_draws
     assert bytes(panel.image.value) == image  # no PNG encoded or sent any more
     assert panel.view.png_bytes == b""
+    assert [change["name"] for change in messages] == ["readout"]  # no second widget message for the text
+    assert canvas.readout == readout_html(panel.view.text)
     panel.sliders["kp1"].value = 0.0  # falls at once: new limits
     assert canvas.frame == 3 and len(backgrounds) == 1 and panel.figure.blitter.full_draws == full_draws + 1
     background = Image.open(io.BytesIO(backgrounds[0]))
@@ -210,3 +218,26 @@ def test_an_artist_the_canvas_view_cannot_draw_is_refused_by_name():
     full_draw(figure.figure)
     with pytest.raises(TypeError, match="AxesImage"):
         scene_of(figure.figure, [image])
+
+
+def _front_end_move(slider, value: float) -> list:
+    """Move ``slider`` as its front end does (an "update" comm message) and return what the kernel sends back."""
+    sent = []
+    slider._send = lambda msg, buffers=None: sent.append(msg)
+    slider._handle_msg({"content": {"data": {"method": "update", "state": {"value": value}, "buffer_paths": []}},
+                        "buffers": []})
+    return sent
+
+
+def test_the_panels_sliders_are_not_echoed_to_the_front_end_but_still_drive_the_panel():
+    import ipywidgets as widgets
+
+    plain = widgets.FloatSlider(value=1.0, min=0.0, max=10.0)
+    assert [m["method"] for m in _front_end_move(plain, 2.0)] == ["echo_update"]  # ipywidgets' default
+    panel = gain_panel(target_velocity=0.4, num_steps=STEPS)
+    slider = panel.sliders["kp2"]
+    updates = panel.updates
+    assert _front_end_move(slider, 150.0) == [] and slider.value == 150.0 and panel.updates == updates + 1
+    # still bounded: a value the kernel changes goes back to the front end as an update
+    assert _front_end_move(slider, 5000.0) == [{"method": "update", "state": {"value": slider.max},
+                                                "buffer_paths": []}] and slider.value == slider.max

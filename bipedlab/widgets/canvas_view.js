@@ -101,11 +101,17 @@ function draw(ctx, op, xy) {
 }
 
 function render({model, el}) {
+  // the panel's text read-out (HTML made by the kernel: bipedlab.widgets.rendering.readout_html), then the
+  // picture: both change in the same task, so the browser lays out and renders them in one frame
+  const readout = document.createElement("div");
+  readout.className = "bipedlab-readout widget-html-content";
+  el.appendChild(readout);
   const canvas = document.createElement("canvas");
   canvas.className = "bipedlab-canvas";
   el.appendChild(canvas);
   const ctx = canvas.getContext("2d");
   let drawing = Promise.resolve();
+  let shownReadout = null;
 
   const size = () => {
     const [w, h] = [model.get("width"), model.get("height")];
@@ -119,6 +125,8 @@ function render({model, el}) {
   const paint = async () => {
     size();
     const bitmap = await background(model);
+    const html = model.get("readout");
+    if (html !== shownReadout) { readout.innerHTML = html; shownReadout = html; }
     const xy = floats(model.get("coords"));
     ctx.clearRect(0, 0, canvas.width, canvas.height);
     if (bitmap) ctx.drawImage(bitmap, 0, 0);

@@ -244,6 +244,7 @@ def _widget_class():
         overlays = traitlets.List([]).tag(sync=True)
         scene = traitlets.List([]).tag(sync=True)
         coords = traitlets.Bytes(b"").tag(sync=True)
+        readout = traitlets.Unicode("").tag(sync=True)  # the panel's read-out (HTML), drawn above the canvas
         frame = traitlets.Int(0).tag(sync=True)
 
         def __init__(self, on_ready=None, **kwargs):
@@ -270,21 +271,30 @@ def canvas_widget(**kwargs):
 
 
 class PanelPicture:
-    """A panel's figure in its two views: the PNG ``image`` and (``view`` "canvas") the canvas view.
+    """A panel's figure and text read-out in their two views: the PNG ``image`` with the ``readout`` HTML
+    widget, and (``view`` "canvas") the canvas view, which shows the read-out above its canvas.
 
     :meth:`render` rasterises the figure's current state for the view in use (the PNG, or the scene of
     the Blitter's dynamic artists over its background) and returns the PNG bytes (empty in the canvas
-    view); :meth:`send` hands the result to the widgets. The canvas view takes over from the PNG when its
-    front end says it has rendered (:meth:`ready`); until then the PNG is sent, so a front end that cannot
-    show the canvas view (no anywidget) still shows every update.
+    view); :meth:`send` hands the result and the read-out to the widgets. In the canvas view the read-out
+    travels in the picture's own message: one message and one change of the page per update, where two
+    widgets took two (in the browser each message is handled, and the page laid out, on the main thread that
+    also draws the picture). The canvas view takes over from the PNG when its front end says it has
+    rendered (:meth:`ready`); until then the PNG and the HTML read-out are sent, so a front end that cannot
+    show the canvas view (no anywidget) still shows every update. ``readout_html`` is the last read-out
+    sent, in either view.
     """
 
     def __init__(self, blitter, view: str | None = None):
         from bipedlab.config import panel_view
         from bipedlab.widgets.rendering import panel_image
 
+        import ipywidgets as widgets
+
         self.blitter = blitter
         self.image = panel_image(blitter.figure)
+        self.readout = widgets.HTML()
+        self.readout_html = ""
         self.requested = panel_view() if view is None else view
         self.canvas = None
         self.canvas_active = False  # True once the canvas view's front end said "ready"
@@ -317,14 +327,18 @@ class PanelPicture:
             self._png = self.blitter.png()
         return self._png
 
-    def send(self) -> None:
-        """Show the last :meth:`render` in its view."""
+    def send(self, readout_html: str | None = None) -> None:
+        """Show the last :meth:`render` in its view, with ``readout_html`` (None: the read-out unchanged)."""
+        if readout_html is not None:
+            self.readout_html = readout_html
         if not self.canvas_active:
             self.image.value = self._png
+            if readout_html is not None:
+                self.readout.value = readout_html
             return
         key = self.blitter.background()
         canvas = self.canvas
-        with canvas.hold_sync():  # one message: background (when new), scene, coordinates, frame number
+        with canvas.hold_sync():  # one message: background (when new), scene, coordinates, read-out, frame
             if key not in self._background_ids:
                 if len(self._background_ids) >= self.blitter.cache_size:
                     self._background_ids.pop(next(iter(self._background_ids)))
@@ -337,6 +351,7 @@ class PanelPicture:
                 canvas.overlays = [list(box) for box in self.blitter.overlay_boxes]
             canvas.scene = self._scene.ops
             canvas.coords = self._scene.coords.tobytes()
+            canvas.readout = self.readout_html
             canvas.frame = canvas.frame + 1
 
     def ready(self) -> None:
@@ -348,6 +363,8 @@ class PanelPicture:
         self.send()
         self.canvas.layout.display = None
         self.image.layout.display = "none"
+        self.readout.layout.display = "none"  # the canvas view shows the read-out from now on
+        self.readout.value = ""
 
 
 __all__ = ["CANVAS_JS", "PanelPicture", "Scene", "canvas_widget", "scene_of"]

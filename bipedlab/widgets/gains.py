@@ -52,7 +52,8 @@ from bipedlab.three_link.rules import COURSE_RULES, HybridRules
 from bipedlab.viz import COLORS, LEG_COLORS, LEG_LINESTYLES, LEG_NAMES, plural
 from bipedlab.widgets.canvas_view import PanelPicture
 from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter, IndexedPNG, grid_limits,
-                                       png_bytes, readout_html, set_limits, two_row_figure)
+                                       live_slider, png_bytes, readout_html, set_limits,
+                                       two_row_figure)
 
 SLIDERS = {
     # name: (low, high, step, description); defaults come from the start GaitParameters
@@ -454,7 +455,7 @@ class GainPanel(widgets.VBox):
                   "alpha": self.start.alpha, "dq3_0": self.start.dq0[2]}
         style = {"description_width": "110px"}
         self.sliders = {
-            name: widgets.FloatSlider(
+            name: live_slider(
                 value=float(np.clip(values[name], lo, hi)), min=lo, max=hi, step=step, description=label,
                 continuous_update=True, readout_format=".3g", style=style,
                 layout=widgets.Layout(width="420px"),
@@ -464,7 +465,7 @@ class GainPanel(widgets.VBox):
         self.figure = GainFigure()
         self.picture = PanelPicture(self.figure.blitter)  # the PNG, and the canvas view where it can be shown
         self.image = self.picture.image
-        self.readout = widgets.HTML()
+        self.readout = self.picture.readout  # shown in the PNG view; the canvas view shows its own
         self.view: GainView | None = None
         self.updates = 0
         for slider in self.sliders.values():
@@ -485,8 +486,7 @@ class GainPanel(widgets.VBox):
         view = gain_view(kp1, kd1, kp2, kd2, alpha, dq3_0, start=self.start, num_steps=self.num_steps,
                          target_velocity=self.target_velocity, params=self.params, figure=self.figure,
                          rules=self.rules, picture=self.picture)
-        self.picture.send()
-        self.readout.value = readout_html(view.text)
+        self.picture.send(readout_html(view.text))
         self.view = view
         self.updates += 1
         return view

@@ -8,6 +8,7 @@ The pixels are those of a full redraw (the tests compare the two).
 """
 from __future__ import annotations
 
+import functools
 import html
 import math
 import struct
@@ -299,6 +300,27 @@ PANEL_DPI = 93
 JupyterLab at 1280 px with the file browser open (844 px, measured in Chromium). :func:`panel_image` shows it
 at that size, so the browser never stretches it (at 80 dpi, 720 px stretched to 844, the text was soft).
 Drawing at 2x instead would sharpen it on high-density screens, but costs about 1.7x per update."""
+
+
+@functools.cache
+def _live_slider_class():
+    import ipywidgets as widgets
+    import traitlets
+
+    class LiveSlider(widgets.FloatSlider):
+        """A FloatSlider whose moves in the front end the kernel does not echo back (``echo_update=False``)."""
+
+        value = traitlets.CFloat(0.0, help="Float value").tag(sync=True, echo_update=False)
+
+    return LiveSlider
+
+
+def live_slider(**options) -> "widgets.FloatSlider":
+    """A panel's ``FloatSlider`` (``options`` as for ipywidgets') that the kernel does not echo: ipywidgets 8
+    answers every move with an "echo_update" message of the new value, for other front ends showing the same
+    widget. A panel's browser would only handle it (on the main thread that then draws the picture) and drop
+    it, so the panels' sliders leave it out; a second browser tab on the same kernel does not follow their moves."""
+    return _live_slider_class()(**options)
 
 
 def panel_image(figure) -> "widgets.Image":

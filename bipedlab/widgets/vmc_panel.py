@@ -40,7 +40,8 @@ from bipedlab.viz import COLORS, plural
 from bipedlab.widgets.gains import StripArtists
 from bipedlab.widgets.canvas_view import PanelPicture
 from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter, IndexedPNG, grid_limits,
-                                       png_bytes, readout_html, set_limits, two_row_figure)
+                                       live_slider, png_bytes, readout_html, set_limits,
+                                       two_row_figure)
 
 SLIDERS = {
     # name: (low, high, step, description, read-out format). The steps are fine because the optimised gait
@@ -264,7 +265,7 @@ class VMCPanel(widgets.VBox):
         values["push_force"] = 0.0
         style = {"description_width": "110px"}
         self.sliders = {
-            name: widgets.FloatSlider(value=float(np.clip(values[name], lo, hi)), min=lo, max=hi, step=step,
+            name: live_slider(value=float(np.clip(values[name], lo, hi)), min=lo, max=hi, step=step,
                                       description=label, continuous_update=True, readout_format=form,
                                       style=style, layout=widgets.Layout(width="100%"))
             for name, (lo, hi, step, label, form) in SLIDERS.items()
@@ -272,7 +273,7 @@ class VMCPanel(widgets.VBox):
         self.figure = VMCFigure()
         self.picture = PanelPicture(self.figure.blitter)  # the PNG, and the canvas view where it can be shown
         self.image = self.picture.image
-        self.readout = widgets.HTML()
+        self.readout = self.picture.readout  # shown in the PNG view; the canvas view shows its own
         self.view: VMCView | None = None
         self.updates = 0
         for slider in self.sliders.values():  # observed directly (why not ``interactive``: gains.py)
@@ -297,8 +298,7 @@ class VMCPanel(widgets.VBox):
     def update(self, **values) -> VMCView:
         view = vmc_view(**values, num_steps=self.num_steps, params=self.params, figure=self.figure,
                         rules=self.rules, picture=self.picture)
-        self.picture.send()
-        self.readout.value = readout_html(view.text)
+        self.picture.send(readout_html(view.text))
         self.view = view
         self.updates += 1
         return view

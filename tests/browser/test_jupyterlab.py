@@ -212,7 +212,7 @@ LATENCY_PROBE_JS = """(() => {
         // the canvas view (bipedlab/widgets/canvas_view.js) numbers a frame once it has drawn all of it
         probe.pictures.push(performance.now());
         afterNextFrame((t) => { probe.painted.push(t); settle(); });
-      } else if (record.type !== 'attributes' && node.closest('.widget-html')) {
+      } else if (record.type !== 'attributes' && node.closest('.widget-html, .bipedlab-readout')) {
         probe.readout.push(performance.now());
         settle();
       }
@@ -412,11 +412,11 @@ PICTURES_JS = """Array.from(cell.querySelectorAll('.jp-OutputArea img, .jp-Outpu
     .map(p => p.tagName === 'IMG' ? p.src : 'frame ' + p.dataset.frame).join(' ')"""
 PANEL_SIGNATURE_JS = """(cell) => [
   """ + PICTURES_JS + """,
-  Array.from(cell.querySelectorAll('.widget-html')).map(h => h.innerText).join(' '),
+  Array.from(cell.querySelectorAll('.widget-html, .bipedlab-readout')).map(h => h.innerText).join(' '),
 ]"""
 UPDATED_JS = """([cell, old]) => {
   const imgs = """ + PICTURES_JS + """;
-  const text = Array.from(cell.querySelectorAll('.widget-html')).map(h => h.innerText).join(' ');
+  const text = Array.from(cell.querySelectorAll('.widget-html, .bipedlab-readout')).map(h => h.innerText).join(' ');
   return (imgs === '' || imgs !== old[0]) && text !== old[1];
 }"""
 
@@ -433,7 +433,7 @@ VIEW_JS = """(cell) => {
 LAYOUT_JS = """(cell) => ({
   readouts: Array.from(cell.querySelectorAll('.widget-readout')).filter(r => r.offsetParent)
     .map(r => [r.innerText, r.scrollWidth, r.clientWidth]),
-  texts: Array.from(cell.querySelectorAll('.widget-html pre')).map(p => [p.scrollWidth, p.clientWidth]),
+  texts: Array.from(cell.querySelectorAll('.widget-html pre, .bipedlab-readout pre')).map(p => [p.scrollWidth, p.clientWidth]),
   images: Array.from(cell.querySelectorAll('.jp-OutputArea img')).filter(i => i.offsetParent)
     .map(i => [i.naturalWidth, i.clientWidth]).concat(Array.from(cell.querySelectorAll('.jp-OutputArea canvas'))
     .filter(c => c.offsetParent).map(c => [c.width, c.clientWidth])),
@@ -564,7 +564,7 @@ def drag_handle(page, cell, handle, dx: float, moves: int = 15, pause_ms: int = 
 
 def readout_text(cell) -> str:
     """The panel's text read-out (the HTML widgets), without the latency line that changes every update."""
-    text = "\n".join(cell.locator(".widget-html").all_inner_texts())
+    text = "\n".join(cell.locator(".widget-html, .bipedlab-readout").all_inner_texts())
     return re.sub(r"[^\n]*\btook\b[^\n]*|\d+(\.\d+)?\s*ms\b", "", text).strip()
 
 
