@@ -67,12 +67,20 @@ def _tree_digest(folder: Path) -> dict[str, str]:
     return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(folder.glob("*.ipynb"))}
 
 
+STUDENT_WINDOWING = "contentVisibility"
+"""How the lab renders a notebook: JupyterLab's default, what a student's lab does (every cell in the DOM; the
+browser skips laying out and painting the cells out of view). The tests ran with "none" (every cell laid
+out and painted) until 2026-12-17: a frame of 05's page cost 16 ms of the browser's main thread there
+against 9-12 ms here (traces of 8 key presses each, same load), and the main thread is what a key press
+waits for."""
+
+
 def _write_settings(settings_dir: Path) -> None:
-    """User settings of the throw-away JupyterLab: no autosave, every cell rendered (no windowing, so the
-    whole notebook is in the DOM), no news or update checks."""
+    """User settings of the throw-away JupyterLab: no autosave, the student's windowing
+    (:data:`STUDENT_WINDOWING`), no news or update checks."""
     settings = {
         "@jupyterlab/docmanager-extension/plugin": {"autosave": False},
-        "@jupyterlab/notebook-extension/tracker": {"windowingMode": "none"},
+        "@jupyterlab/notebook-extension/tracker": {"windowingMode": STUDENT_WINDOWING},
         "@jupyterlab/apputils-extension/notification": {"checkForUpdates": False, "fetchNews": "false"},
     }
     for plugin, values in settings.items():
@@ -736,7 +744,14 @@ def test_pose_panel_of_01_follows_the_stance_angle_slider(lab, browser, artifact
     assert hip_before != hip_after
 
 
-# --- the skip / fail rule itself (no browser needed) ---------------------------------------------------------
+# --- what needs no browser ----------------------------------------------------------------------------------
+
+def test_the_lab_renders_a_notebook_as_jupyterlabs_default_does():
+    from jupyterlab.commands import get_app_dir
+
+    schema = Path(get_app_dir()) / "schemas" / "@jupyterlab" / "notebook-extension" / "tracker.json"
+    assert json.loads(schema.read_text())["properties"]["windowingMode"]["default"] == STUDENT_WINDOWING
+
 
 @pytest.mark.parametrize("ci, outcome", [("", pytest.skip.Exception), ("true", pytest.fail.Exception)])
 def test_a_missing_browser_skips_locally_and_fails_in_ci(monkeypatch, ci, outcome):
