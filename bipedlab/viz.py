@@ -29,6 +29,7 @@ import math
 import re
 import time
 from dataclasses import dataclass, field
+from functools import cache
 
 import numpy as np
 
@@ -99,13 +100,30 @@ def _new_axes(ax, figsize):
     return ax
 
 
-def _agg_axes(figsize, dpi):
-    """A figure on its own Agg canvas (not registered with pyplot): safe head-less and in notebooks."""
+@cache
+def _frame_canvas():
+    """An Agg canvas whose ``draw_idle`` does nothing, for the figure of an animation. matplotlib's animation
+    writers call ``draw_idle`` after each frame's update and then ``savefig``, and on a plain Agg canvas
+    ``draw_idle`` draws at once: every frame was drawn twice (measured: half of ``to_jshtml``'s time). An
+    animation's figure is never shown on screen, only saved frame by frame, so the idle draw has nothing
+    to do."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    class FrameCanvas(FigureCanvasAgg):
+        def draw_idle(self, *args, **kwargs):
+            pass
+
+    return FrameCanvas
+
+
+def _agg_axes(figsize, dpi, canvas=None):
+    """A figure on its own Agg canvas (not registered with pyplot): safe head-less and in notebooks;
+    ``canvas``: the canvas class (default FigureCanvasAgg; an animation's :func:`_frame_canvas`)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=figsize, dpi=dpi)
-    FigureCanvasAgg(fig)
+    (canvas or FigureCanvasAgg)(fig)
     return fig.add_subplot(1, 1, 1)
 
 
@@ -412,7 +430,7 @@ def animate(
         figsize = (box_w + pad["left"] + pad["right"], box_h + pad["bottom"] + pad["top"])
     margins = dict(left=pad["left"] / figsize[0], right=1 - pad["right"] / figsize[0],
                    bottom=pad["bottom"] / figsize[1], top=1 - pad["top"] / figsize[1])
-    ax = _agg_axes(figsize, dpi)
+    ax = _agg_axes(figsize, dpi, canvas=_frame_canvas())
     fig = ax.figure
     fig.subplots_adjust(**margins)
     ground = (float(hip_x.min()) - max(window, 0.8), float(hip_x.max()) + max(window, 0.8))

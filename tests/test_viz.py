@@ -285,3 +285,24 @@ def test_the_animation_player_describes_its_picture():
     images = re.findall(r"<img[^>]*>", player)
     assert len(images) == 1 and 'alt="two &quot;frames&quot; of a line"' in images[0]
     assert "https://" not in player  # matplotlib's Font Awesome link: the player works offline
+
+
+def test_the_animation_draws_each_frame_once_and_the_same_frames(walk, monkeypatch):
+    """The animation's canvas skips the idle draw the writer asks for before it saves each frame (every frame
+    was drawn twice): the frames must be the very ones a plain Agg canvas gives."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    skip = len(walk.t) // 4  # 5 frames
+    anim = viz.animate(walk, skip=skip)
+    draws = []
+    original = FigureCanvasAgg.draw
+    monkeypatch.setattr(FigureCanvasAgg, "draw", lambda self, *a, **k: (draws.append(1), original(self, *a, **k))[1])
+    fast_html = anim.to_jshtml()
+    assert len(draws) <= anim.num_frames + 1  # once per frame (and at most one initial draw)
+    draws.clear()
+    monkeypatch.setattr(viz, "_frame_canvas", lambda: FigureCanvasAgg)
+    plain = viz.animate(walk, skip=skip)
+    plain_html = plain.to_jshtml()
+    assert len(draws) >= 2 * plain.num_frames  # what the plain canvas did: the test can fail
+    frames = [re.findall(r"data:image/png;base64,([A-Za-z0-9+/=\\n]+)", html) for html in (fast_html, plain_html)]
+    assert len(frames[0]) == anim.num_frames and frames[0] == frames[1]

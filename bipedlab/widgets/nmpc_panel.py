@@ -21,7 +21,6 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from functools import cache
 
 import ipywidgets as widgets
 import numpy as np
@@ -33,7 +32,7 @@ from bipedlab.continuous.plant import ContinuousSolution, simulate_continuous, s
 from bipedlab.continuous.state import NX
 from bipedlab.continuous.touchdown import loaded_feet
 from bipedlab.validation import boolean
-from bipedlab.viz import COLORS, LEG_COLORS, LEG_LINESTYLES, LEG_NAMES, animation_player_html, plural
+from bipedlab.viz import COLORS, LEG_COLORS, LEG_LINESTYLES, LEG_NAMES, _frame_canvas, animation_player_html, plural
 from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter,
                                        panel_image, readout_html, two_row_figure)
 
@@ -119,21 +118,6 @@ class RunAnimation:
 
     def _repr_html_(self) -> str:
         return self.to_jshtml()
-
-
-@cache
-def _frame_canvas():
-    """An Agg canvas whose ``draw_idle`` does nothing. matplotlib's animation writers call ``draw_idle`` after
-    each frame's update and then ``savefig``, and on a plain Agg canvas ``draw_idle`` draws at once: every
-    frame was drawn twice (measured: half of ``to_jshtml``'s time). The animation's figure is never shown
-    on screen, only saved frame by frame, so the idle draw has nothing to do."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    class FrameCanvas(FigureCanvasAgg):
-        def draw_idle(self, *args, **kwargs):
-            pass
-
-    return FrameCanvas
 
 
 def animate_run(t, x, forces, params: ContinuousParams | None = None, *, fps: float = 20.0,
