@@ -300,6 +300,7 @@ class PanelPicture:
         self.canvas_active = False  # True once the canvas view's front end said "ready"
         self._png = b""
         self._scene: Scene | None = None
+        self._background_key = None
         self._next_background_id = 1
         self._background_ids: dict = {}  # Blitter key -> the id the front end caches its decoded background by
         if self.requested == "canvas":
@@ -320,7 +321,7 @@ class PanelPicture:
     def render(self) -> bytes:
         """Rasterise the figure for the view in use; the PNG bytes (b"" in the canvas view)."""
         if self.canvas_active:
-            self.blitter.background()  # new limits: a new background (and the title placed)
+            self._background_key = self.blitter.background()  # new limits: a new background (the title placed)
             self._scene = scene_of(self.blitter.figure, self.blitter.dynamic)
             self._png = b""
         else:
@@ -336,7 +337,7 @@ class PanelPicture:
             if readout_html is not None:
                 self.readout.value = readout_html
             return
-        key = self.blitter.background()
+        key = self._background_key  # render()'s: the limits have not changed since
         canvas = self.canvas
         with canvas.hold_sync():  # one message: background (when new), scene, coordinates, read-out, frame
             if key not in self._background_ids:
