@@ -101,7 +101,7 @@ def _new_axes(ax, figsize):
 
 
 @cache
-def _frame_canvas():
+def animation_canvas():
     """An Agg canvas whose ``draw_idle`` does nothing, for the figure of an animation. matplotlib's animation
     writers call ``draw_idle`` after each frame's update and then ``savefig``, and on a plain Agg canvas
     ``draw_idle`` draws at once: every frame was drawn twice (measured: half of ``to_jshtml``'s time). An
@@ -118,7 +118,7 @@ def _frame_canvas():
 
 def _agg_axes(figsize, dpi, canvas=None):
     """A figure on its own Agg canvas (not registered with pyplot): safe head-less and in notebooks;
-    ``canvas``: the canvas class (default FigureCanvasAgg; an animation's :func:`_frame_canvas`)."""
+    ``canvas``: the canvas class (default FigureCanvasAgg; an animation's :func:`animation_canvas`)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -430,7 +430,7 @@ def animate(
         figsize = (box_w + pad["left"] + pad["right"], box_h + pad["bottom"] + pad["top"])
     margins = dict(left=pad["left"] / figsize[0], right=1 - pad["right"] / figsize[0],
                    bottom=pad["bottom"] / figsize[1], top=1 - pad["top"] / figsize[1])
-    ax = _agg_axes(figsize, dpi, canvas=_frame_canvas())
+    ax = _agg_axes(figsize, dpi, canvas=animation_canvas())
     fig = ax.figure
     fig.subplots_adjust(**margins)
     ground = (float(hip_x.min()) - max(window, 0.8), float(hip_x.max()) + max(window, 0.8))

@@ -193,7 +193,7 @@ def test_the_static_strip_shows_one_panel_per_time_with_its_forces():
         plt.close("all")
 
 
-def test_the_frame_canvas_draws_each_frame_once_and_the_same_frames(monkeypatch):
+def test_the_animation_canvas_draws_each_frame_once_and_the_same_frames(monkeypatch):
     """animate_run's canvas skips the idle draw the animation writer asks for before it saves each frame
     (every frame was drawn twice): the frames must be the very ones a plain Agg canvas gives."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -206,7 +206,7 @@ def test_the_frame_canvas_draws_each_frame_once_and_the_same_frames(monkeypatch)
     monkeypatch.setattr(FigureCanvasAgg, "draw", lambda self, *a, **k: (draws.append(1), original(self, *a, **k))[1])
     fast_html = fast.to_jshtml()
     assert len(draws) <= fast.num_frames + 1  # once per frame (and at most one initial draw)
-    monkeypatch.setattr(npn, "_frame_canvas", lambda: FigureCanvasAgg)
+    monkeypatch.setattr(npn, "animation_canvas", lambda: FigureCanvasAgg)
     plain_html = npn.animate_contact(run, fps=20.0).to_jshtml()
     frames = [re.findall(r"data:image/png;base64,([A-Za-z0-9+/=\\n]+)", html) for html in (fast_html, plain_html)]
     assert len(frames[0]) == fast.num_frames and frames[0] == frames[1]  # the player's ids are random; the frames not

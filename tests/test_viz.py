@@ -300,7 +300,7 @@ def test_the_animation_draws_each_frame_once_and_the_same_frames(walk, monkeypat
     fast_html = anim.to_jshtml()
     assert len(draws) <= anim.num_frames + 1  # once per frame (and at most one initial draw)
     draws.clear()
-    monkeypatch.setattr(viz, "_frame_canvas", lambda: FigureCanvasAgg)
+    monkeypatch.setattr(viz, "animation_canvas", lambda: FigureCanvasAgg)
     plain = viz.animate(walk, skip=skip)
     plain_html = plain.to_jshtml()
     assert len(draws) >= 2 * plain.num_frames  # what the plain canvas did: the test can fail

@@ -32,7 +32,8 @@ from bipedlab.continuous.plant import ContinuousSolution, simulate_continuous, s
 from bipedlab.continuous.state import NX
 from bipedlab.continuous.touchdown import loaded_feet
 from bipedlab.validation import boolean
-from bipedlab.viz import COLORS, LEG_COLORS, LEG_LINESTYLES, LEG_NAMES, _frame_canvas, animation_player_html, plural
+from bipedlab.viz import (COLORS, LEG_COLORS, LEG_LINESTYLES, LEG_NAMES, animation_canvas, animation_player_html,
+                          plural)
 from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter,
                                        panel_image, readout_html, two_row_figure)
 
@@ -159,7 +160,7 @@ def animate_run(t, x, forces, params: ContinuousParams | None = None, *, fps: fl
     hip = np.array([forward_kinematics(xk[:5], p).hip[0] for xk in x[idx]])
 
     figure = Figure(figsize=figsize, dpi=dpi)
-    _frame_canvas()(figure)
+    animation_canvas()(figure)
     box = (0.08, 0.3, 0.9, 0.62) if contact_forces else (0.08, 0.17, 0.9, 0.72)
     ax = figure.add_axes(box)
     if window is None:
