@@ -111,7 +111,7 @@ function render({model, el}) {
   el.appendChild(canvas);
   const ctx = canvas.getContext("2d");
   let drawing = Promise.resolve();
-  let shownReadout = null;
+  let shownReadout = null, readoutLines = -1;
 
   const size = () => {
     const [w, h] = [model.get("width"), model.get("height")];
@@ -126,7 +126,20 @@ function render({model, el}) {
     size();
     const bitmap = await background(model);
     const html = model.get("readout");
-    if (html !== shownReadout) { readout.innerHTML = html; shownReadout = html; }
+    if (html !== shownReadout) {
+      readout.innerHTML = html;
+      // a new text only re-lays out the read-out itself: at a fixed height (measured again when its number of
+      // lines changes) it is a layout boundary, so the page around it, the whole notebook, is not laid out again
+      const lines = html.split("\n").length;
+      if (lines !== readoutLines) {
+        readout.style.contain = "";
+        readout.style.height = "";
+        readout.style.height = `${readout.getBoundingClientRect().height}px`;
+        readout.style.contain = "strict";
+        readoutLines = lines;
+      }
+      shownReadout = html;
+    }
     const xy = floats(model.get("coords"));
     ctx.clearRect(0, 0, canvas.width, canvas.height);
     if (bitmap) ctx.drawImage(bitmap, 0, 0);

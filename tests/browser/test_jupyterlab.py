@@ -200,10 +200,17 @@ LATENCY_PROBE_JS = """(() => {
   const inPanel = (event) => event.target.closest && event.target.closest('[data-latency-probe]');
   document.addEventListener('keydown', (event) => { if (inPanel(event)) probe.keydown.push(event.timeStamp); }, true);
   document.addEventListener('pointerup', (event) => probe.pointerup.push(event.timeStamp), true);
-  // after the next frame is rendered: a message posted from an animation frame callback runs once the
-  // frame's rendering steps are done (the callback itself runs before them)
+  // after the next frame is rendered: a task posted from an animation frame callback runs once the frame's
+  // rendering steps are done (the callback itself runs before them). Posted at user-blocking priority
+  // (scheduler.postTask), it runs before the page's other waiting tasks, e.g. the handler of the kernel's
+  // next WebSocket message, so its time is the frame's end and not the end of whatever else was queued;
+  // a MessageChannel message (the fallback) waits behind them
   const afterNextFrame = (mark) => requestAnimationFrame((frameStart) => {
     probe.frames.push(frameStart);  // when that frame began (its animation callbacks' time stamp)
+    if (window.scheduler && window.scheduler.postTask) {
+      window.scheduler.postTask(() => mark(performance.now()), {priority: 'user-blocking'});
+      return;
+    }
     const channel = new MessageChannel();
     channel.port1.onmessage = () => mark(performance.now());
     channel.port2.postMessage(null);
