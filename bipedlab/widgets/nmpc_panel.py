@@ -21,7 +21,6 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from functools import cache
 
 import ipywidgets as widgets
 import numpy as np
@@ -33,7 +32,8 @@ from bipedlab.continuous.plant import ContinuousSolution, simulate_continuous, s
 from bipedlab.continuous.state import NX
 from bipedlab.continuous.touchdown import loaded_feet
 from bipedlab.validation import boolean
-from bipedlab.viz import COLORS, LEG_COLORS, LEG_LINESTYLES, LEG_NAMES, animation_player_html, plural
+from bipedlab.viz import (COLORS, LEG_COLORS, LEG_LINESTYLES, LEG_NAMES, animation_canvas, animation_player_html,
+                          plural)
 from bipedlab.widgets.rendering import (PANEL_DPI, PANEL_FIGSIZE, Blitter,
                                        panel_image, readout_html, two_row_figure)
 
@@ -121,21 +121,6 @@ class RunAnimation:
         return self.to_jshtml()
 
 
-@cache
-def _frame_canvas():
-    """An Agg canvas whose ``draw_idle`` does nothing. matplotlib's animation writers call ``draw_idle`` after
-    each frame's update and then ``savefig``, and on a plain Agg canvas ``draw_idle`` draws at once: every
-    frame was drawn twice (measured: half of ``to_jshtml``'s time). The animation's figure is never shown
-    on screen, only saved frame by frame, so the idle draw has nothing to do."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    class FrameCanvas(FigureCanvasAgg):
-        def draw_idle(self, *args, **kwargs):
-            pass
-
-    return FrameCanvas
-
-
 def animate_run(t, x, forces, params: ContinuousParams | None = None, *, fps: float = 20.0,
                 speed: float = 1.0, duration: float | None = None, window: float | None = None, touchdowns=(),
                 title: str = "", figsize=None, dpi: int = 72, contact_forces: bool = False,
@@ -175,7 +160,7 @@ def animate_run(t, x, forces, params: ContinuousParams | None = None, *, fps: fl
     hip = np.array([forward_kinematics(xk[:5], p).hip[0] for xk in x[idx]])
 
     figure = Figure(figsize=figsize, dpi=dpi)
-    _frame_canvas()(figure)
+    animation_canvas()(figure)
     box = (0.08, 0.3, 0.9, 0.62) if contact_forces else (0.08, 0.17, 0.9, 0.72)
     ax = figure.add_axes(box)
     if window is None:

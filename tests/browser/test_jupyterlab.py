@@ -67,12 +67,20 @@ def _tree_digest(folder: Path) -> dict[str, str]:
     return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(folder.glob("*.ipynb"))}
 
 
+STUDENT_WINDOWING = "contentVisibility"
+"""How the lab renders a notebook: JupyterLab's default, what a student's lab does (every cell in the DOM; the
+browser skips laying out and painting the cells out of view). The tests ran with "none" (every cell laid
+out and painted) until 2026-12-17: a frame of 05's page cost 16 ms of the browser's main thread there
+against 9-12 ms here (traces of 8 key presses each, same load), and the main thread is what a key press
+waits for."""
+
+
 def _write_settings(settings_dir: Path) -> None:
-    """User settings of the throw-away JupyterLab: no autosave, every cell rendered (no windowing, so the
-    whole notebook is in the DOM), no news or update checks."""
+    """User settings of the throw-away JupyterLab: no autosave, the student's windowing
+    (:data:`STUDENT_WINDOWING`), no news or update checks."""
     settings = {
         "@jupyterlab/docmanager-extension/plugin": {"autosave": False},
-        "@jupyterlab/notebook-extension/tracker": {"windowingMode": "none"},
+        "@jupyterlab/notebook-extension/tracker": {"windowingMode": STUDENT_WINDOWING},
         "@jupyterlab/apputils-extension/notification": {"checkForUpdates": False, "fetchNews": "false"},
     }
     for plugin, values in settings.items():
@@ -166,8 +174,18 @@ LATENCY_PROBE_JS = """(() => {
   const probe = window.__bipedlabLatency = {};
   probe.reset = () => { for (const k of ['keydown', 'pointerup', 'pictures', 'frames', 'painted', 'readout', 'sent',
     'received']) 
-    probe[k] = []; };
+    probe[k] = []; probe.waiting = []; };
   probe.reset();
+  // a press is done when the new picture is on screen and the read-out has changed: the observers below say
+  // so as it happens, and the test waits on that promise instead of polling the page (a poll every frame runs
+  // on the page's main thread, the one that draws the picture, and slows down what it measures)
+  const done = () => probe.keydown.length > 0 && probe.painted.length > 0 && probe.readout.length > 0;
+  const settle = () => { if (done()) for (const resolve of probe.waiting.splice(0)) resolve(true); };
+  probe.whenDone = (timeout) => new Promise((resolve) => {
+    if (done()) return resolve(true);
+    probe.waiting.push(resolve);
+    setTimeout(() => resolve(false), timeout);
+  });
   // the kernel's WebSocket: when each message leaves and arrives [ms, bytes] (the listener is added before
   // JupyterLab's own handler, so it stamps a message before JupyterLab handles it)
   const size = (data) => data.byteLength ?? data.size ?? data.length ?? 0;
@@ -182,10 +200,17 @@ LATENCY_PROBE_JS = """(() => {
   const inPanel = (event) => event.target.closest && event.target.closest('[data-latency-probe]');
   document.addEventListener('keydown', (event) => { if (inPanel(event)) probe.keydown.push(event.timeStamp); }, true);
   document.addEventListener('pointerup', (event) => probe.pointerup.push(event.timeStamp), true);
-  // after the next frame is rendered: a message posted from an animation frame callback runs once the
-  // frame's rendering steps are done (the callback itself runs before them)
+  // after the next frame is rendered: a task posted from an animation frame callback runs once the frame's
+  // rendering steps are done (the callback itself runs before them). Posted at user-blocking priority
+  // (scheduler.postTask), it runs before the page's other waiting tasks, e.g. the handler of the kernel's
+  // next WebSocket message, so its time is the frame's end and not the end of whatever else was queued;
+  // a MessageChannel message (the fallback) waits behind them
   const afterNextFrame = (mark) => requestAnimationFrame((frameStart) => {
     probe.frames.push(frameStart);  // when that frame began (its animation callbacks' time stamp)
+    if (window.scheduler && window.scheduler.postTask) {
+      window.scheduler.postTask(() => mark(performance.now()), {priority: 'user-blocking'});
+      return;
+    }
     const channel = new MessageChannel();
     channel.port1.onmessage = () => mark(performance.now());
     channel.port2.postMessage(null);
@@ -197,13 +222,14 @@ LATENCY_PROBE_JS = """(() => {
       if (node.tagName === 'IMG' && record.attributeName === 'src') {
         // the image widget swaps the src to a new blob; decode() resolves when its pixels are ready
         probe.pictures.push(performance.now());
-        node.decode().then(() => afterNextFrame((t) => probe.painted.push(t)), () => {});
+        node.decode().then(() => afterNextFrame((t) => { probe.painted.push(t); settle(); }), () => {});
       } else if (node.tagName === 'CANVAS' && record.attributeName === 'data-frame') {
         // the canvas view (bipedlab/widgets/canvas_view.js) numbers a frame once it has drawn all of it
         probe.pictures.push(performance.now());
-        afterNextFrame((t) => probe.painted.push(t));
-      } else if (record.type !== 'attributes' && node.closest('.widget-html')) {
+        afterNextFrame((t) => { probe.painted.push(t); settle(); });
+      } else if (record.type !== 'attributes' && node.closest('.widget-html, .bipedlab-readout')) {
         probe.readout.push(performance.now());
+        settle();
       }
     }
   }).observe(document.documentElement, {subtree: true, childList: true, characterData: true,
@@ -401,11 +427,11 @@ PICTURES_JS = """Array.from(cell.querySelectorAll('.jp-OutputArea img, .jp-Outpu
     .map(p => p.tagName === 'IMG' ? p.src : 'frame ' + p.dataset.frame).join(' ')"""
 PANEL_SIGNATURE_JS = """(cell) => [
   """ + PICTURES_JS + """,
-  Array.from(cell.querySelectorAll('.widget-html')).map(h => h.innerText).join(' '),
+  Array.from(cell.querySelectorAll('.widget-html, .bipedlab-readout')).map(h => h.innerText).join(' '),
 ]"""
 UPDATED_JS = """([cell, old]) => {
   const imgs = """ + PICTURES_JS + """;
-  const text = Array.from(cell.querySelectorAll('.widget-html')).map(h => h.innerText).join(' ');
+  const text = Array.from(cell.querySelectorAll('.widget-html, .bipedlab-readout')).map(h => h.innerText).join(' ');
   return (imgs === '' || imgs !== old[0]) && text !== old[1];
 }"""
 
@@ -422,7 +448,7 @@ VIEW_JS = """(cell) => {
 LAYOUT_JS = """(cell) => ({
   readouts: Array.from(cell.querySelectorAll('.widget-readout')).filter(r => r.offsetParent)
     .map(r => [r.innerText, r.scrollWidth, r.clientWidth]),
-  texts: Array.from(cell.querySelectorAll('.widget-html pre')).map(p => [p.scrollWidth, p.clientWidth]),
+  texts: Array.from(cell.querySelectorAll('.widget-html pre, .bipedlab-readout pre')).map(p => [p.scrollWidth, p.clientWidth]),
   images: Array.from(cell.querySelectorAll('.jp-OutputArea img')).filter(i => i.offsetParent)
     .map(i => [i.naturalWidth, i.clientWidth]).concat(Array.from(cell.querySelectorAll('.jp-OutputArea canvas'))
     .filter(c => c.offsetParent).map(c => [c.width, c.clientWidth])),
@@ -441,10 +467,6 @@ def check_layout(cell) -> dict:
     stretched = [(natural, shown) for natural, shown in layout["images"] if shown > 1.02 * natural]
     assert not stretched, f"figures stretched beyond their pixels (natural, shown): {stretched}"
     return layout
-
-
-PROBE_DONE_JS = """() => { const p = window.__bipedlabLatency; return p.keydown.length > 0 && p.painted.length > 0
-  && p.readout.length > 0; }"""
 
 
 @dataclass(frozen=True)
@@ -471,9 +493,10 @@ def press_and_time_update(page, cell, handle, key: str) -> KeyPressTiming:
     page.evaluate("() => window.__bipedlabLatency.reset()")
     start = time.perf_counter()
     handle.press(key)
-    page.wait_for_function(UPDATED_JS, arg=[element, old], polling="raf", timeout=UPDATE_TIMEOUT * 1000)
+    finished = page.evaluate("(ms) => window.__bipedlabLatency.whenDone(ms)", UPDATE_TIMEOUT * 1000)
     from_python = time.perf_counter() - start
-    page.wait_for_function(PROBE_DONE_JS, polling="raf", timeout=UPDATE_TIMEOUT * 1000)
+    assert finished, f"no new picture and read-out within {UPDATE_TIMEOUT:.0f} s of pressing {key}"
+    assert page.evaluate(UPDATED_JS, [element, old]), "the probe saw a change, but the panel shows the old picture"
     probe = page.evaluate("() => window.__bipedlabLatency")
     in_page = (max(probe["painted"][0], probe["readout"][0]) - probe["keydown"][0]) / 1000
     kernel = re.search(r"update took\s+(\d+(?:\.\d+)?)\s*ms", page.evaluate(PANEL_SIGNATURE_JS, element)[1])
@@ -556,7 +579,7 @@ def drag_handle(page, cell, handle, dx: float, moves: int = 15, pause_ms: int = 
 
 def readout_text(cell) -> str:
     """The panel's text read-out (the HTML widgets), without the latency line that changes every update."""
-    text = "\n".join(cell.locator(".widget-html").all_inner_texts())
+    text = "\n".join(cell.locator(".widget-html, .bipedlab-readout").all_inner_texts())
     return re.sub(r"[^\n]*\btook\b[^\n]*|\d+(\.\d+)?\s*ms\b", "", text).strip()
 
 
@@ -728,7 +751,14 @@ def test_pose_panel_of_01_follows_the_stance_angle_slider(lab, browser, artifact
     assert hip_before != hip_after
 
 
-# --- the skip / fail rule itself (no browser needed) ---------------------------------------------------------
+# --- what needs no browser ----------------------------------------------------------------------------------
+
+def test_the_lab_renders_a_notebook_as_jupyterlabs_default_does():
+    from jupyterlab.commands import get_app_dir
+
+    schema = Path(get_app_dir()) / "schemas" / "@jupyterlab" / "notebook-extension" / "tracker.json"
+    assert json.loads(schema.read_text())["properties"]["windowingMode"]["default"] == STUDENT_WINDOWING
+
 
 @pytest.mark.parametrize("ci, outcome", [("", pytest.skip.Exception), ("true", pytest.fail.Exception)])
 def test_a_missing_browser_skips_locally_and_fails_in_ci(monkeypatch, ci, outcome):
