@@ -726,9 +726,12 @@ class WalkingNMPC(CollocationNMPC):
                                       unit="m")
         self.torso_lean = real_number(torso_lean, "torso_lean", low=-1.2, high=1.2, unit="rad")
         self.ramp_time = real_number(ramp_time, "ramp_time", low=0.0, high=100.0, unit="s")
-        self.double_support = real_number(double_support, "double_support", low=0.0, below=self.step_time,
-                                          unit="s")
-        self.start_support = real_number(start_support, "start_support", low=0.0, below=self.step_time, unit="s")
+        self.double_support = real_number(double_support, "double_support", low=0.0, high=10.0, unit="s")
+        self.start_support = real_number(start_support, "start_support", low=0.0, high=10.0, unit="s")
+        for name in ("double_support", "start_support") if self.contact == "scheduled" else ():
+            if getattr(self, name) >= self.step_time:  # a support as long as the step leaves no swing
+                raise ValueError(f"{name} ({getattr(self, name):g} s) must be shorter than the step time, "
+                                 f"{self.step_time:g} s (step_time, or 2 l sin(step_angle) / v_target)")
         self.swing_clearance = real_number(swing_clearance, "swing_clearance", low=0.0, high=0.2, unit="m")
         self.baumgarte_rate = real_number(baumgarte_rate, "baumgarte_rate", low=BAUMGARTE_RANGE[0],
                                           high=BAUMGARTE_RANGE[1], unit="1/s")
