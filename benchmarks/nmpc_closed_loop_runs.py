@@ -111,6 +111,20 @@ def summary(r: nmpc.ClosedLoopResult) -> dict:
     return {name: finite_or_none(value) for name, value in figures.items()}
 
 
+def lever_runs(base: dict, levers: dict, label: str) -> dict:
+    """The lever table of a formulation: ``base`` (options of WalkingNMPC) with each of ``levers`` on top, run
+    at LEVER_TARGET for ROBOT_LEVER_DURATION from standing (the first plan solved before the start)."""
+    table = {}
+    for name, options in levers.items():
+        s = table[name] = summary(nmpc.closed_loop(
+            nmpc.WalkingNMPC(**{**base, **options}, v_target=LEVER_TARGET), ROBOT_LEVER_DURATION, plan_first=True))
+        print(f"{label} {name}: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, flight "
+              f"{s['flight_fraction']:.3f}, |F_leg| {s['peak_leg_force_N']:.1f} N, p50/p99 "
+              f"{s['median_solve_ms']:.0f}/{s['p99_solve_ms']:.0f} ms, converged {s['converged_percent']:.0f} %",
+              flush=True)
+    return table
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--store", action="store_true", help="write docs/results/nmpc_runs.json")
@@ -136,13 +150,7 @@ def main() -> None:
             stored["solve_time_ratios"][str(v)] = {
                 "p50": slow["median_solve_ms"] / fast["median_solve_ms"], "p99": slow["p99_solve_ms"] / fast["p99_solve_ms"]}
             print(f"REAL_ROBOT / scheduled at {v} m/s: {stored['solve_time_ratios'][str(v)]}", flush=True)
-        for name, options in scheduled_lever_options().items():
-            s = stored["scheduled_levers"][name] = summary(nmpc.closed_loop(
-                nmpc.WalkingNMPC(**{**nmpc.SCHEDULED_ROBOT, **options}, v_target=LEVER_TARGET), ROBOT_LEVER_DURATION,
-                plan_first=True))
-            print(f"scheduled lever {name}: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, flight "
-                  f"{s['flight_fraction']:.3f}, p50/p99 {s['median_solve_ms']:.0f}/{s['p99_solve_ms']:.0f} ms, "
-                  f"converged {s['converged_percent']:.0f} %", flush=True)
+        stored["scheduled_levers"] = lever_runs(nmpc.SCHEDULED_ROBOT, scheduled_lever_options(), "scheduled lever")
         if args.store:
             print("stored:", write_result("nmpc_scheduled_contact", stored))
         return
@@ -157,14 +165,7 @@ def main() -> None:
                   f"{s['cost_of_transport_leg']}, solves p50/p90/p99 {s['median_solve_ms']:.0f}/"
                   f"{s['p90_solve_ms']:.0f}/{s['p99_solve_ms']:.0f} ms, misses {s['deadline_misses']}/{s['solves']}, "
                   f"converged {s['converged_percent']:.0f} %, period-1 {s['period_one']}", flush=True)
-        for name, options in robot_lever_options().items():
-            s = robot["robot_levers"][name] = summary(nmpc.closed_loop(
-                nmpc.WalkingNMPC(**{**nmpc.REAL_ROBOT, **options}, v_target=LEVER_TARGET), ROBOT_LEVER_DURATION,
-                plan_first=True))
-            print(f"robot lever {name}: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, flight "
-                  f"{s['flight_fraction']:.3f}, |F_leg| {s['peak_leg_force_N']:.1f} N, p50/p99 "
-                  f"{s['median_solve_ms']:.0f}/{s['p99_solve_ms']:.0f} ms, converged {s['converged_percent']:.0f} %",
-                  flush=True)
+        robot["robot_levers"] = lever_runs(nmpc.REAL_ROBOT, robot_lever_options(), "robot lever")
         if args.store:
             print("stored:", write_result("nmpc_real_robot", robot))
         return
