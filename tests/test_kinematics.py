@@ -9,6 +9,7 @@ from bipedlab.three_link.kinematics import (
     hip_velocity,
     point_jacobian,
     point_velocities,
+    positions_of_samples,
     step_length,
     swing_foot_height,
     task_space_jacobian,
@@ -181,3 +182,17 @@ def test_motor_power_is_the_power_of_b_u():
         assert p2 == pytest.approx(u[1] * (dq[1] - dq[2]), abs=1e-12)
         assert p1 + p2 == pytest.approx(dq @ B @ u, abs=1e-12)
         assert rules.motor_powers_kernel(u[0], u[1], *dq) == pytest.approx((p1, p2), abs=1e-15)
+
+
+def test_positions_of_samples_are_forward_kinematics_of_each_configuration():
+    rng = np.random.default_rng(7)
+    q = rng.uniform(-1.2, 1.2, size=(9, 3))
+    many = positions_of_samples(q)
+    assert many.shape == (9, 6, 2)
+    for i in range(len(q)):
+        np.testing.assert_array_equal(many[i], forward_kinematics(q[i]).as_array())  # the same function
+    assert positions_of_samples(np.zeros((0, 3))).shape == (0, 6, 2)
+    with pytest.raises(ValueError, match="q"):
+        positions_of_samples([[0.0, np.nan, 0.0]])
+    with pytest.raises(ValueError, match="q"):
+        positions_of_samples([0.1, 0.2, 0.3])  # one configuration: forward_kinematics' job

@@ -26,7 +26,7 @@ import sympy as sp
 
 from bipedlab.lambdify_cache import cached_lambdify
 from bipedlab.three_link import rules as three_link
-from bipedlab.validation import as_vector, real_number
+from bipedlab.validation import as_rows, as_vector, real_number
 from bipedlab.params import params_or_default
 from bipedlab.params import BipedParams
 
@@ -133,6 +133,15 @@ def forward_kinematics(q, params: BipedParams | None = None) -> BipedPoints:
     p = params_or_default(params)
     q = as_vector(q, 3, "q")
     return _as_points(_numeric()["positions"](q, p.as_tuple()))
+
+
+def positions_of_samples(q, params: BipedParams | None = None) -> np.ndarray:
+    """The points of :func:`forward_kinematics` for many configurations at once: ``q`` of shape (n, 3) [rad]
+    -> (n, 6, 2) [m], the points in the order of :data:`POINT_NAMES` (the same generated function, called
+    once on the columns instead of once per configuration)."""
+    p = params_or_default(params)
+    q = as_rows(q, 3, "q")
+    return np.moveaxis(np.asarray(_numeric()["positions"](q.T, p.as_tuple()), dtype=float).reshape(6, 2, -1), -1, 0)
 
 
 def point_velocities(q, dq, params: BipedParams | None = None) -> BipedPoints:

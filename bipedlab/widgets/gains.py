@@ -43,7 +43,7 @@ from bipedlab.analysis.metrics import GaitMetrics
 
 from bipedlab.analysis.metrics import analyse
 from bipedlab.analysis.strides import MIN_STRIDE_INTERVAL, MIN_STRIDE_LENGTH
-from bipedlab.three_link.kinematics import forward_kinematics
+from bipedlab.three_link.kinematics import POINT_NAMES, positions_of_samples
 from bipedlab.optimization.pd_objective import GaitObjective, GaitParameters
 from bipedlab.optimization.scoring import PENALTY
 from bipedlab.simulation.hybrid import Solution
@@ -115,16 +115,12 @@ def _step_of_sample(solution: Solution) -> np.ndarray:
 
 def pose_segments(q: np.ndarray, r0: np.ndarray, params) -> dict[str, np.ndarray]:
     """World-frame segments of many poses: ``stance``, ``swing``, ``torso`` as (k, 2, 2) arrays."""
-    k = len(q)
-    stance, swing, torso = (np.empty((k, 2, 2)) for _ in range(3))
-    for i in range(k):
-        pts = forward_kinematics(q[i], params)
-        foot = np.array([r0[i], 0.0])
-        hip = pts.hip + foot
-        stance[i] = (foot, hip)
-        swing[i] = (hip, pts.swing_foot + foot)
-        torso[i] = (hip, pts.torso_tip + foot)
-    return {"stance": stance, "swing": swing, "torso": torso}
+    points = positions_of_samples(q, params)  # (k, 6, 2), one call for all the poses
+    foot = np.column_stack((np.asarray(r0, dtype=float), np.zeros(len(points))))
+    hip, swing_foot, torso_tip = (points[:, POINT_NAMES.index(name)] + foot
+                                  for name in ("hip", "swing_foot", "torso_tip"))
+    return {"stance": np.stack((foot, hip), axis=1), "swing": np.stack((hip, swing_foot), axis=1),
+            "torso": np.stack((hip, torso_tip), axis=1)}
 
 
 def _rgba(color: str, alphas: np.ndarray) -> np.ndarray:
