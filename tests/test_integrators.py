@@ -136,8 +136,8 @@ def test_driver_rejects_bad_rhs():
         integrate("explicit_euler", lambda t, x: np.zeros(3), [1.0, 2.0], 0.1, 1.0)
     with pytest.raises(ValueError, match="non-finite"):
         integrate("rk4", lambda t, x: np.array([math.nan, 0.0]), [1.0, 2.0], 0.1, 1.0)
-    # Overflow of a diverging run is reported, not returned as inf/NaN.
-    with pytest.raises(ValueError, match="non-finite"):
+    # Overflow of a diverging run is reported, not returned as inf/NaN (after the stability warning)
+    with pytest.raises(ValueError, match="non-finite"), pytest.warns(RuntimeWarning, match="stability limit"):
         integrate("explicit_euler", lambda t, x: 1e200 * x, [1.0], 1.0, 5.0)
     # Semi-implicit Euler needs f(t, [y, u])[:n] == u.
     with pytest.raises(ValueError, match="second-order form"):
