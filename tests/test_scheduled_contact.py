@@ -116,3 +116,46 @@ def test_scheduled_walking_nmpc_short_run_converges_and_stays_up():
     assert result.converged.all()
     assert result.peak_leg_force <= controller.actuator.force_limit + 1.0  # YIELD_TOLERANCE
     assert result.peak_friction_ratio <= P.coulomb_limit * (1 + 1e-9)
+
+
+def test_leg_acceleration_is_the_rate_change_over_the_interval():
+    """Leg rates 0.1 and -0.2 m/s, then 0.3 and -0.2 m/s, over 25 ms intervals: 8 and 0 m/s^2 (the torques do
+    not enter)."""
+    a = nmpc.leg_acceleration(np.array([5.0, 1.0, 0.1, -0.2]), np.array([-3.0, 0.0, 0.3, -0.2]), 0.025)
+    assert a == pytest.approx([8.0, 0.0])
+
+
+def test_the_leg_acceleration_term_adds_dt_w_a_a_squared_for_the_held_legs_between_consecutive_intervals():
+    """The NLP's objective with w_a = 2 minus the same objective with w_a = 0, at one decision vector, is
+    sum_k dt w_a sum_i c_ik |(L_dot_ik - L_dot_i,k-1) / dt|^2 over the pairs of consecutive intervals of the
+    horizon (the first pair: the committed input and the first free one), c_ik = 1 where leg i is held over
+    interval k, written out by hand; a horizon of 3 intervals (uncompiled). At t = 0 both feet stand (the
+    start's double support of 0.15 s), at t = 0.2 s only leg 2 (leg 1 swings: its rate changes are free)."""
+    options = dict(nmpc.SCHEDULED_ROBOT, compiled=False, horizon=3, v_target=0.4)
+    with_term = nmpc.WalkingNMPC(**options, w_a=2.0).build()
+    without = nmpc.WalkingNMPC(**options).build()
+    x = with_term.default_x0()
+    z = with_term._initial_guess(x)
+    rates = np.array([[0.1, -0.2], [0.3, -0.2], [0.3, 0.1]])  # L1_dot, L2_dot of intervals 0, 1, 2
+    for k in range(3):
+        z[k * with_term.stage_size + 12 + 2: k * with_term.stage_size + 12 + 4] = rates[k]
+    both_held = 0.025 * 2.0 * (((0.3 - 0.1) / 0.025) ** 2 + ((0.1 + 0.2) / 0.025) ** 2)
+    leg_2_held = 0.025 * 2.0 * ((0.1 + 0.2) / 0.025) ** 2
+    for t, by_hand in ((0.0, both_held), (0.2, leg_2_held)):
+        p_with = np.r_[x, with_term._parameters(t, x).ravel(order="F")]
+        p_without = np.r_[x, without._parameters(t, x).ravel(order="F")]
+        difference = float(with_term._objective(z, p_with)) - float(without._objective(z, p_without))
+        assert difference == pytest.approx(by_hand, rel=1e-9)
+
+
+def test_the_leg_acceleration_and_landing_speed_options_reject_bad_input():
+    with pytest.raises(ValueError, match="w_a"):
+        nmpc.WalkingNMPC(contact="scheduled", w_a=-1.0)
+    with pytest.raises(ValueError, match="fatrop"):
+        nmpc.WalkingNMPC(contact="scheduled", w_a=1.0, solver="fatrop")
+    with pytest.raises(ValueError, match="landing_speed"):
+        nmpc.WalkingNMPC(contact="scheduled", landing_speed=0.0)
+    with pytest.raises(ValueError, match="landing_speed"):
+        nmpc.WalkingNMPC(contact="soft", landing_speed=0.1)
+    with pytest.raises(TypeError, match="w_a"):
+        nmpc.WalkingNMPC(contact="scheduled", w_a="1")

@@ -156,6 +156,18 @@ IPOPT_LINEAR_ALGEBRA = dict(mumps_permuting_scaling=0, mumps_scaling=0, fast_ste
 """The KKT system's solves, cheaper: MUMPS without its permutation and scaling passes (alone, the solutions
 differ at round-off: 1e-8 in the inputs), the search direction taken without computing its residual
 (``fast_step_computation``) and no compulsory iterative refinement step."""
+MAX_LANDING_SPEED = 5.0
+"""[m/s] Largest ``landing_speed`` cap of the scheduled predictor's landing row."""
+
+
+def leg_acceleration(w_previous, w, dt):
+    """[m/s^2] The mean acceleration of the two telescoping legs between two intervals of length ``dt`` [s]
+    whose inputs are ``w_previous`` and ``w`` (w = [u1, u2, L1_dot, L2_dot]): (L_dot_k - L_dot_{k-1}) / dt.
+    The leg rate is an input held over each interval, so its jump at a boundary is this times dt; the one
+    formula of WalkingNMPC's ``w_a`` term (numpy arrays or CasADi expressions)."""
+    return (w[2:4] - w_previous[2:4]) / dt
+
+
 MAX_SNAPSHOTS = 10_000
 """Most snapshots one :func:`closed_loop` run takes (``snapshot_times``)."""
 CLOSED_LOOP_STATUSES = ("completed", "fell", "slipped", "integrator failed", "wall budget")
@@ -274,6 +286,14 @@ class CollocationNMPC:
         """Per-stage parameters of the cost, shape (m, horizon) (references, weights)."""
         return np.zeros((1, self.horizon))
 
+    def _input_change_cost(self, w_previous, w, par):
+        """The cost rate of the change of the input from one interval to the next (``w_previous`` the input of
+        interval k-1, ``w`` that of interval k, ``par`` stage k's parameters), added as
+        dt * this for k = 1..N-1; None (the default): no such term, and the cost stays separable by stages.
+        With the delay, interval 0's input is the committed one, so the pair (0, 1) is the change from the
+        committed input to the first free one."""
+        return None
+
     STAGE_PARAMETERS_IN_INTERVAL = False
     """Whether :meth:`_stage_dynamics` or :meth:`_path_constraints` use the stage's parameters (a subclass
     that does sets it; without, the parameters enter the cost only)."""
@@ -390,6 +410,12 @@ class CollocationNMPC:
             g.append(XB[:, N - 1])
             lbg.append([lo for _, lo, _ in xbounds]), ubg.append([hi for _, _, hi in xbounds])
         J = ca.sum2(cost.map(N)(Xk1, Uk, Pk))
+        wp = ca.SX.sym("w_previous", nw)
+        change_rate = self._input_change_cost(wp, wk, pk)
+        if change_rate is not None and N > 1:  # couples consecutive stages (not fatrop's stage structure)
+            change = ca.Function("input_change", [wp, uk, pk], [h * change_rate])
+            J = J + ca.sum2(change.map(N - 1)(Uk[0:nw, 0:N - 1], Uk[:, 1:N], Pk[:, 1:N]))
+        self._objective = ca.Function("objective", [z, P], [J])
         self._lbg = np.concatenate([np.ravel(a) for a in lbg]).astype(float)
         self._ubg = np.concatenate([np.ravel(a) for a in ubg]).astype(float)
         nlp = {"x": z, "p": P, "f": J, "g": ca.vertcat(*g)}
@@ -679,7 +705,12 @@ class WalkingNMPC(CollocationNMPC):
     30 % of the samples were flight and 15 of 80 solves did not converge (5 % and none without it); the robot starts from standing
     in a double support of ``start_support`` seconds (the rear foot pushes the body over the stance foot). A
     late touchdown holds the scheduled clock LATE_LANDING_INTERVALS before the step's end (the swing foot is
-    never held in the air). ``swing_clearance``: the swing foot's least mid-swing height.
+    never held in the air). ``swing_clearance``: the swing foot's least mid-swing height. ``w_a`` (default 0:
+    off): a cost on the held legs' acceleration between consecutive intervals, dt w_a sum_i c_i
+    |(L_dot_i,k - L_dot_i,k-1) / dt|^2 (:func:`leg_acceleration`; with the delay the first pair is the
+    committed input and the first free one; not with fatrop, whose stages it couples). ``landing_speed``
+    (scheduled contact; default None: off): the swing foot's downward speed at the end of its landing
+    interval at most this [m/s].
     Default start (:meth:`default_x0`): standing at rest in double support, legs at +-step_angle.
     ``solver``: "ipopt" (default) or "fatrop"; ``compiled``: run the NLP as compiled C (cached on disk; a
     warning and the virtual machine when there is no C compiler); ``tuned_ipopt``: IPOPT with
@@ -698,7 +729,7 @@ class WalkingNMPC(CollocationNMPC):
                  delay: bool = False, plan_mu: float | None = None, contact: str = "soft", tuned_ipopt: bool = False,
                  double_support: float = DOUBLE_SUPPORT, start_support: float = START_SUPPORT,
                  swing_clearance: float = SWING_CLEARANCE,
-                 baumgarte_rate: float = BAUMGARTE_RATE):
+                 baumgarte_rate: float = BAUMGARTE_RATE, w_a: float = 0.0, landing_speed: float | None = None):
         p = continuous_params(params)
         self.contact = choice(contact, "contact", CONTACT_MODES)
         self.plan_mu = (None if plan_mu is None else
@@ -735,6 +766,17 @@ class WalkingNMPC(CollocationNMPC):
         self.swing_clearance = real_number(swing_clearance, "swing_clearance", low=0.0, high=0.2, unit="m")
         self.baumgarte_rate = real_number(baumgarte_rate, "baumgarte_rate", low=BAUMGARTE_RANGE[0],
                                           high=BAUMGARTE_RANGE[1], unit="1/s")
+        self.w_a = real_number(w_a, "w_a", low=0.0, high=MAX_WEIGHT)
+        """The weight of the leg-acceleration term (:func:`leg_acceleration`); 0: no term (the NLP of before)."""
+        if self.w_a > 0.0 and self.solver == "fatrop":
+            raise ValueError("w_a > 0 couples consecutive stages in the cost, which fatrop's stage structure does "
+                             "not take: use solver='ipopt' or 'sqpmethod', or w_a = 0")
+        self.landing_speed = (None if landing_speed is None else real_number(
+            landing_speed, "landing_speed (or None)", above=0.0, high=MAX_LANDING_SPEED, unit="m/s"))
+        """[m/s] The cap on the swing foot's downward speed at the end of its landing interval (scheduled
+        contact only; None: no cap)."""
+        if self.landing_speed is not None and self.contact != "scheduled":
+            raise ValueError("landing_speed is a row of the scheduled predictor: give it with contact='scheduled'")
         self.reset()
 
     @property
@@ -809,12 +851,32 @@ class WalkingNMPC(CollocationNMPC):
 
     def _parameters(self, t, x):
         """The reference (rows 0-4), then the weights and the torso lean (the same in every stage: rows
-        5-11); with the scheduled contact, :meth:`contact_schedule` (rows 12-17)."""
+        5-11); with the scheduled contact, :meth:`contact_schedule` (rows 12-17); last, with ``w_a`` > 0, w_a
+        (row :attr:`_leg_acceleration_row`)."""
         extra = [self.weights[n] for n in self.WEIGHT_NAMES] + [self.torso_lean]
         rows = [self.reference(t), np.tile(np.array(extra)[:, None], (1, self.horizon))]
         if self.contact == "scheduled":
             rows.append(self.contact_schedule(t))
+        if self.w_a > 0.0:
+            rows.append(np.full((1, self.horizon), self.w_a))
         return np.vstack(rows)
+
+    @property
+    def _leg_acceleration_row(self) -> int:
+        return 18 if self.contact == "scheduled" else 12
+
+    def _input_change_cost(self, w_previous, w, par):
+        """w_a sum_i c_i |leg_acceleration_i|^2 (the weight a parameter of the NLP, so every w_a > 0 shares one
+        compiled NLP), c_i the contact flag of foot i over interval k with the scheduled contact (1 for both
+        legs with the soft one); None with w_a = 0. The plant's contact damper turns a jump of a loaded leg's
+        rate at an interval boundary into a jump of its foot's force (a held foot in the plan, unloaded at
+        once in the plant): this term makes a stance leg's rate change smoothly. The swing leg is left free:
+        with both legs in the term (w_a >= 0.01), SCHEDULED_ROBOT fell at 0.7 s at 0.4 m/s, in its first step."""
+        if self.w_a == 0.0:
+            return None
+        a = leg_acceleration(w_previous, w, self.dt)
+        held = par[self.SCHEDULE_ROWS] if self.contact == "scheduled" else (1.0, 1.0)
+        return par[self._leg_acceleration_row] * (held[0] * a[0] ** 2 + held[1] * a[1] ** 2)
 
     SCHEDULE_ROWS = slice(12, 14)
     LANDING_ROWS = slice(14, 16)
@@ -864,7 +926,7 @@ class WalkingNMPC(CollocationNMPC):
         least FOOT_DOWN_FRACTION of the weight. Each row of a foot is selected by its flags: where it does
         not apply it is a constant that satisfies its bounds strictly (a row identically at its bound would
         be degenerate for an interior-point solver)."""
-        _, forces, leg, heights, _ = scheduled_dynamics(self.predictor, self.baumgarte_rate)(
+        _, forces, leg, heights, velocities = scheduled_dynamics(self.predictor, self.baumgarte_rate)(
             x_next, w, par[self.SCHEDULE_ROWS])
         held, landing = par[self.SCHEDULE_ROWS], par[self.LANDING_ROWS]
         down = FOOT_DOWN_FRACTION * self.predictor.weight
@@ -878,6 +940,8 @@ class WalkingNMPC(CollocationNMPC):
                     rows.append((held[i] * row - (1 - held[i]), -math.inf, 0.0))
             rows.append(((1 - held[i]) * (heights[i] - clearance[i]) + held[i], 0.0, math.inf))
             rows.append((landing[i] * (heights[i] - LANDING_HEIGHT) - (1 - landing[i]), -math.inf, 0.0))
+            if self.landing_speed is not None:  # the landing foot's downward speed at most landing_speed
+                rows.append((landing[i] * (velocities[i, 1] + self.landing_speed) + (1 - landing[i]), 0.0, math.inf))
             if self.actuator is not None:
                 rows.append((leg[i], -self.actuator.force_limit, self.actuator.force_limit))
         return rows
