@@ -129,19 +129,23 @@ def test_the_leg_acceleration_term_adds_dt_w_a_a_squared_for_the_held_legs_betwe
     """The NLP's objective with w_a = 2 minus the same objective with w_a = 0, at one decision vector, is
     sum_k dt w_a sum_i c_ik |(L_dot_ik - L_dot_i,k-1) / dt|^2 over the pairs of consecutive intervals of the
     horizon (the first pair: the committed input and the first free one), c_ik = 1 where leg i is held over
-    interval k, written out by hand; a horizon of 3 intervals (uncompiled). At t = 0 both feet stand (the
-    start's double support of 0.15 s), at t = 0.2 s only leg 2 (leg 1 swings: its rate changes are free)."""
+    interval k, written out by hand; a horizon of 3 intervals (uncompiled). After a touchdown of leg 2 at
+    t = 0 (its stance, a single support: only leg 2 held, leg 1 swings: its rate changes are free); before the
+    first touchdown (the start from rest, both feet held) the term is off."""
     options = dict(nmpc.SCHEDULED_ROBOT, compiled=False, horizon=3, v_target=0.4)
-    with_term = nmpc.WalkingNMPC(**options, w_a=2.0).build()
-    without = nmpc.WalkingNMPC(**options).build()
+    with_term = nmpc.WalkingNMPC(**{**options, "w_a": 2.0}).build()
+    without = nmpc.WalkingNMPC(**{**options, "w_a": 0.0}).build()
     x = with_term.default_x0()
     z = with_term._initial_guess(x)
     rates = np.array([[0.1, -0.2], [0.3, -0.2], [0.3, 0.1]])  # L1_dot, L2_dot of intervals 0, 1, 2
     for k in range(3):
         z[k * with_term.stage_size + 12 + 2: k * with_term.stage_size + 12 + 4] = rates[k]
-    both_held = 0.025 * 2.0 * (((0.3 - 0.1) / 0.025) ** 2 + ((0.1 + 0.2) / 0.025) ** 2)
     leg_2_held = 0.025 * 2.0 * ((0.1 + 0.2) / 0.025) ** 2
-    for t, by_hand in ((0.0, both_held), (0.2, leg_2_held)):
+    for first_step, by_hand in ((True, 0.0), (False, leg_2_held)):
+        with_term._first_step = without._first_step = first_step
+        t = 0.0
+        assert with_term.contact_schedule(t)[0:2].tolist() == ([[1.0] * 3, [1.0] * 3] if first_step else
+                                                             [[0.0] * 3, [1.0] * 3])
         p_with = np.r_[x, with_term._parameters(t, x).ravel(order="F")]
         p_without = np.r_[x, without._parameters(t, x).ravel(order="F")]
         difference = float(with_term._objective(z, p_with)) - float(without._objective(z, p_without))
@@ -159,3 +163,34 @@ def test_the_leg_acceleration_and_landing_speed_options_reject_bad_input():
         nmpc.WalkingNMPC(contact="soft", landing_speed=0.1)
     with pytest.raises(TypeError, match="w_a"):
         nmpc.WalkingNMPC(contact="scheduled", w_a="1")
+    with pytest.raises(ValueError, match="landing_slide"):
+        nmpc.WalkingNMPC(contact="scheduled", landing_slide=-0.1)
+    with pytest.raises(ValueError, match="landing_slide"):
+        nmpc.WalkingNMPC(contact="soft", landing_slide=0.1)
+
+
+def test_the_landing_rows_cap_the_landing_foot_velocity_from_the_numpy_kinematics():
+    """Foot 1 in the air on its landing interval, foot 2 held, the robot moving: the landing rows of
+    landing_speed = 0.3 and landing_slide = 0.2 are v_z + 0.3 (>= 0) and v_x - 0.2, -v_x - 0.2 (<= 0), v the
+    foot's velocity J q_dot - L_dot e from the numpy back-end; on a foot that is not landing they are the
+    constant 1 and -1, strictly inside their bounds."""
+    c = nmpc.WalkingNMPC(**{**nmpc.SCHEDULED_ROBOT, "compiled": False, "landing_speed": 0.3,
+                            "landing_slide": 0.2}, v_target=0.4)
+    x = standing_state(P, q_legs=0.15)
+    x[5:10] = [0.3, -0.05, 0.4, -0.6, 0.2]
+    x[10:12] = [0.48, 0.49]
+    w = np.array([5.0, -3.0, 0.2, -0.1])
+    par = np.zeros(18)
+    par[12:14] = [0.0, 1.0]  # held: foot 2
+    par[14:16] = [1.0, 0.0]  # landing: foot 1
+    rows = c._scheduled_rows(x, w, par)
+    per_foot = len(rows) // 2  # f_z, the cone's two, clearance, landing height, speed, slide's two, leg force
+    assert per_foot == 9
+    v = foot_velocity(x, w, 0)
+    speed, slide_ahead, slide_back = (float(rows[i][0]) for i in (5, 6, 7))
+    assert speed == pytest.approx(v[1] + 0.3, abs=1e-9)
+    assert (rows[5][1], rows[5][2]) == (0.0, math.inf)
+    assert slide_ahead == pytest.approx(v[0] - 0.2, abs=1e-9)
+    assert slide_back == pytest.approx(-v[0] - 0.2, abs=1e-9)
+    assert rows[6][1:] == rows[7][1:] == (-math.inf, 0.0)
+    assert [float(rows[per_foot + i][0]) for i in (5, 6, 7)] == [1.0, -1.0, -1.0]

@@ -133,12 +133,20 @@ the touchdown is late: the swing foot's landing interval is then the second (the
 under the delay) and it is held from the third on."""
 LANDING_HEIGHT = 0.002
 """[m] The swing foot of the scheduled predictor ends its landing interval at most this high."""
-SCHEDULED_ROBOT = dict(REAL_ROBOT, contact="scheduled", w_v=200.0)
+SCHEDULED_ROBOT = dict(REAL_ROBOT, contact="scheduled", w_v=200.0, tuned_ipopt=True, landing_slide=0.2, w_a=0.03)
 """The real robot of :data:`REAL_ROBOT` with the contact-scheduled predictor (``contact="scheduled"``,
-:mod:`bipedlab.controllers.scheduled_contact`) and a four times heavier velocity term (w_v = 200: with 50 its
-steps shortened from one to the next and it fell at 3.35 s at 0.4 m/s). Not REAL_ROBOT: it does not yet
-walk as issue 17 asks either (``benchmarks/nmpc_closed_loop_runs.py --scheduled``,
-``docs/results/nmpc_scheduled_contact.json``)."""
+:mod:`bipedlab.controllers.scheduled_contact`), a four times heavier velocity term (w_v = 200: with 50 its
+steps shortened from one to the next and it fell at 3.35 s at 0.4 m/s), and three levers of issue 17, each
+measured alone at 0.4 m/s over 6 s from standing (``benchmarks/nmpc_closed_loop_runs.py --scheduled``, the
+lever rows): IPOPT told its start is close (``tuned_ipopt``: the same walk with solves about 0.6 times as
+long); the landing foot's horizontal speed at most 0.2 m/s at the end of its landing interval
+(``landing_slide``: the foot had landed moving forward at 0.5-0.6 m/s, and slid under the floor's cone);
+and a cost on the held legs' rate change between intervals from the first touchdown on (``w_a`` = 0.03,
+:func:`leg_acceleration`: the flight samples sat at the interval boundaries after each touchdown, where a
+jump of a loaded leg's rate unloads its foot through the plant's one-sided damper). A cap on the landing
+foot's downward speed (``landing_speed``) was tried and not kept (it fell at 1.3 s at 0.4 m/s), nor the
+leg-rate cost from the start or on both legs (it fell in the first step). It does not yet walk as issue 17
+asks at every speed (it falls at 0.3 m/s; flight samples remain): ``docs/results/nmpc_scheduled_contact.json``."""
 IPOPT_WARM_START = dict(mu_strategy="monotone", mu_init=1e-5, warm_start_bound_push=1e-6,
                         warm_start_slack_bound_push=1e-6, warm_start_mult_bound_push=1e-6)
 """IPOPT told that its start, the shifted previous solution, is close: a monotone barrier from mu = 1e-5 instead
@@ -706,11 +714,11 @@ class WalkingNMPC(CollocationNMPC):
     in a double support of ``start_support`` seconds (the rear foot pushes the body over the stance foot). A
     late touchdown holds the scheduled clock LATE_LANDING_INTERVALS before the step's end (the swing foot is
     never held in the air). ``swing_clearance``: the swing foot's least mid-swing height. ``w_a`` (default 0:
-    off): a cost on the held legs' acceleration between consecutive intervals, dt w_a sum_i c_i
+    off): from the first touchdown on, a cost on the held legs' acceleration between consecutive intervals, dt w_a sum_i c_i
     |(L_dot_i,k - L_dot_i,k-1) / dt|^2 (:func:`leg_acceleration`; with the delay the first pair is the
     committed input and the first free one; not with fatrop, whose stages it couples). ``landing_speed``
     (scheduled contact; default None: off): the swing foot's downward speed at the end of its landing
-    interval at most this [m/s].
+    interval at most this [m/s]; ``landing_slide`` (likewise): its horizontal speed |v_x| there at most this.
     Default start (:meth:`default_x0`): standing at rest in double support, legs at +-step_angle.
     ``solver``: "ipopt" (default) or "fatrop"; ``compiled``: run the NLP as compiled C (cached on disk; a
     warning and the virtual machine when there is no C compiler); ``tuned_ipopt``: IPOPT with
@@ -729,7 +737,8 @@ class WalkingNMPC(CollocationNMPC):
                  delay: bool = False, plan_mu: float | None = None, contact: str = "soft", tuned_ipopt: bool = False,
                  double_support: float = DOUBLE_SUPPORT, start_support: float = START_SUPPORT,
                  swing_clearance: float = SWING_CLEARANCE,
-                 baumgarte_rate: float = BAUMGARTE_RATE, w_a: float = 0.0, landing_speed: float | None = None):
+                 baumgarte_rate: float = BAUMGARTE_RATE, w_a: float = 0.0, landing_speed: float | None = None,
+                 landing_slide: float | None = None):
         p = continuous_params(params)
         self.contact = choice(contact, "contact", CONTACT_MODES)
         self.plan_mu = (None if plan_mu is None else
@@ -775,8 +784,13 @@ class WalkingNMPC(CollocationNMPC):
             landing_speed, "landing_speed (or None)", above=0.0, high=MAX_LANDING_SPEED, unit="m/s"))
         """[m/s] The cap on the swing foot's downward speed at the end of its landing interval (scheduled
         contact only; None: no cap)."""
-        if self.landing_speed is not None and self.contact != "scheduled":
-            raise ValueError("landing_speed is a row of the scheduled predictor: give it with contact='scheduled'")
+        self.landing_slide = (None if landing_slide is None else real_number(
+            landing_slide, "landing_slide (or None)", above=0.0, high=MAX_LANDING_SPEED, unit="m/s"))
+        """[m/s] The cap on the swing foot's horizontal speed |v_x| at the end of its landing interval (scheduled
+        contact only; None: no cap)."""
+        for name in ("landing_speed", "landing_slide"):
+            if getattr(self, name) is not None and self.contact != "scheduled":
+                raise ValueError(f"{name} is a row of the scheduled predictor: give it with contact='scheduled'")
         self.reset()
 
     @property
@@ -852,13 +866,14 @@ class WalkingNMPC(CollocationNMPC):
     def _parameters(self, t, x):
         """The reference (rows 0-4), then the weights and the torso lean (the same in every stage: rows
         5-11); with the scheduled contact, :meth:`contact_schedule` (rows 12-17); last, with ``w_a`` > 0, w_a
-        (row :attr:`_leg_acceleration_row`)."""
+        (row :attr:`_leg_acceleration_row`; 0 until the first touchdown: with the term from the start, w_a >=
+        0.01 made SCHEDULED_ROBOT fall in its first step at 0.4 m/s)."""
         extra = [self.weights[n] for n in self.WEIGHT_NAMES] + [self.torso_lean]
         rows = [self.reference(t), np.tile(np.array(extra)[:, None], (1, self.horizon))]
         if self.contact == "scheduled":
             rows.append(self.contact_schedule(t))
-        if self.w_a > 0.0:
-            rows.append(np.full((1, self.horizon), self.w_a))
+        if self.w_a > 0.0:  # off in the first step: from rest, the legs' rates must change fast to start
+            rows.append(np.full((1, self.horizon), 0.0 if self._first_step else self.w_a))
         return np.vstack(rows)
 
     @property
@@ -870,8 +885,9 @@ class WalkingNMPC(CollocationNMPC):
         compiled NLP), c_i the contact flag of foot i over interval k with the scheduled contact (1 for both
         legs with the soft one); None with w_a = 0. The plant's contact damper turns a jump of a loaded leg's
         rate at an interval boundary into a jump of its foot's force (a held foot in the plan, unloaded at
-        once in the plant): this term makes a stance leg's rate change smoothly. The swing leg is left free:
-        with both legs in the term (w_a >= 0.01), SCHEDULED_ROBOT fell at 0.7 s at 0.4 m/s, in its first step."""
+        once in the plant): this term makes a stance leg's rate change smoothly. The swing leg is left free.
+        (With both legs in the term, or with the held legs from the start, w_a >= 0.01 made SCHEDULED_ROBOT
+        fall in its first step at 0.4 m/s; it acts from the first touchdown on, :meth:`_parameters`.)"""
         if self.w_a == 0.0:
             return None
         a = leg_acceleration(w_previous, w, self.dt)
@@ -942,6 +958,9 @@ class WalkingNMPC(CollocationNMPC):
             rows.append((landing[i] * (heights[i] - LANDING_HEIGHT) - (1 - landing[i]), -math.inf, 0.0))
             if self.landing_speed is not None:  # the landing foot's downward speed at most landing_speed
                 rows.append((landing[i] * (velocities[i, 1] + self.landing_speed) + (1 - landing[i]), 0.0, math.inf))
+            if self.landing_slide is not None:  # |v_x| <= landing_slide: a foot that lands sliding slips
+                rows.append((landing[i] * (velocities[i, 0] - self.landing_slide) - (1 - landing[i]), -math.inf, 0.0))
+                rows.append((landing[i] * (-velocities[i, 0] - self.landing_slide) - (1 - landing[i]), -math.inf, 0.0))
             if self.actuator is not None:
                 rows.append((leg[i], -self.actuator.force_limit, self.actuator.force_limit))
         return rows
