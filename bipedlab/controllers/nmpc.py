@@ -138,15 +138,17 @@ SCHEDULED_ROBOT = dict(REAL_ROBOT, contact="scheduled", w_v=200.0, tuned_ipopt=T
 :mod:`bipedlab.controllers.scheduled_contact`), a four times heavier velocity term (w_v = 200: with 50 its
 steps shortened from one to the next and it fell at 3.35 s at 0.4 m/s), and three levers of issue 17, each
 measured alone at 0.4 m/s over 6 s from standing (``benchmarks/nmpc_closed_loop_runs.py --scheduled``, the
-lever rows): IPOPT told its start is close (``tuned_ipopt``: the same walk with solves about 0.6 times as
-long); the landing foot's horizontal speed at most 0.2 m/s at the end of its landing interval
-(``landing_slide``: the foot had landed moving forward at 0.5-0.6 m/s, and slid under the floor's cone);
-and a cost on the held legs' rate change between intervals from the first touchdown on (``w_a`` = 0.03,
-:func:`leg_acceleration`: the flight samples sat at the interval boundaries after each touchdown, where a
-jump of a loaded leg's rate unloads its foot through the plant's one-sided damper). A cap on the landing
-foot's downward speed (``landing_speed``) was tried and not kept (it fell at 1.3 s at 0.4 m/s), nor the
-leg-rate cost from the start or on both legs (it fell in the first step). It does not yet walk as issue 17
-asks at every speed (it falls at 0.3 m/s; flight samples remain): ``docs/results/nmpc_scheduled_contact.json``."""
+lever rows): IPOPT told its start is close (``tuned_ipopt``: the same walk, a median solve of 0.7 times
+as long, 15 ms instead of 21); the landing foot's horizontal speed at most 0.2 m/s at the end of its landing
+interval (``landing_slide``: the foot had landed moving forward at 0.5-0.6 m/s and slid under the floor's
+cone; without the cap it slips at 1.9 s); and a cost on the held legs' rate change between intervals from
+the first touchdown on (``w_a`` = 0.03, :func:`leg_acceleration`: the flight samples sat at the interval
+boundaries after each touchdown, where a jump of a loaded leg's rate unloads its foot through the plant's
+one-sided damper; without it the flight fraction is 4.3 % instead of 2.1 % and the gait not period-1, but its
+p99 solve is 25 ms instead of 54). A cap of 0.1 m/s on the landing foot's downward speed (``landing_speed``)
+was tried and not kept (it fell at 1.18 s), nor the leg-rate cost from the start or on both legs (it fell in
+the first step). It does not yet walk as issue 17 asks at every speed (it falls at 0.3 m/s; flight samples
+remain; p99 above the deadline): ``docs/results/nmpc_scheduled_contact.json``."""
 IPOPT_WARM_START = dict(mu_strategy="monotone", mu_init=1e-5, warm_start_bound_push=1e-6,
                         warm_start_slack_bound_push=1e-6, warm_start_mult_bound_push=1e-6)
 """IPOPT told that its start, the shifted previous solution, is close: a monotone barrier from mu = 1e-5 instead
