@@ -133,12 +133,22 @@ the touchdown is late: the swing foot's landing interval is then the second (the
 under the delay) and it is held from the third on."""
 LANDING_HEIGHT = 0.002
 """[m] The swing foot of the scheduled predictor ends its landing interval at most this high."""
-SCHEDULED_ROBOT = dict(REAL_ROBOT, contact="scheduled", w_v=200.0)
+SCHEDULED_ROBOT = dict(REAL_ROBOT, contact="scheduled", w_v=200.0, tuned_ipopt=True, landing_slide=0.2, w_a=0.03)
 """The real robot of :data:`REAL_ROBOT` with the contact-scheduled predictor (``contact="scheduled"``,
-:mod:`bipedlab.controllers.scheduled_contact`) and a four times heavier velocity term (w_v = 200: with 50 its
-steps shortened from one to the next and it fell at 3.35 s at 0.4 m/s). Not REAL_ROBOT: it does not yet
-walk as issue 17 asks either (``benchmarks/nmpc_closed_loop_runs.py --scheduled``,
-``docs/results/nmpc_scheduled_contact.json``)."""
+:mod:`bipedlab.controllers.scheduled_contact`), a four times heavier velocity term (w_v = 200: with 50 its
+steps shortened from one to the next and it fell at 3.35 s at 0.4 m/s), and three levers of issue 17, each
+measured alone at 0.4 m/s over 6 s from standing (``benchmarks/nmpc_closed_loop_runs.py --scheduled``, the
+lever rows): IPOPT told its start is close (``tuned_ipopt``: the same walk, a median solve of 0.7 times
+as long, 15 ms instead of 21); the landing foot's horizontal speed at most 0.2 m/s at the end of its landing
+interval (``landing_slide``: the foot had landed moving forward at 0.5-0.6 m/s and slid under the floor's
+cone; without the cap it slips at 1.9 s); and a cost on the held legs' rate change between intervals from
+the first touchdown on (``w_a`` = 0.03, :func:`leg_acceleration`: the flight samples sat at the interval
+boundaries after each touchdown, where a jump of a loaded leg's rate unloads its foot through the plant's
+one-sided damper; without it the flight fraction is 4.3 % instead of 2.1 % and the gait not period-1, but its
+p99 solve is 25 ms instead of 54). A cap of 0.1 m/s on the landing foot's downward speed (``landing_speed``)
+was tried and not kept (it fell at 1.18 s), nor the leg-rate cost from the start or on both legs (it fell in
+the first step). It does not yet walk as issue 17 asks at every speed (it falls at 0.3 m/s; flight samples
+remain; p99 above the deadline): ``docs/results/nmpc_scheduled_contact.json``."""
 IPOPT_WARM_START = dict(mu_strategy="monotone", mu_init=1e-5, warm_start_bound_push=1e-6,
                         warm_start_slack_bound_push=1e-6, warm_start_mult_bound_push=1e-6)
 """IPOPT told that its start, the shifted previous solution, is close: a monotone barrier from mu = 1e-5 instead
@@ -156,6 +166,18 @@ IPOPT_LINEAR_ALGEBRA = dict(mumps_permuting_scaling=0, mumps_scaling=0, fast_ste
 """The KKT system's solves, cheaper: MUMPS without its permutation and scaling passes (alone, the solutions
 differ at round-off: 1e-8 in the inputs), the search direction taken without computing its residual
 (``fast_step_computation``) and no compulsory iterative refinement step."""
+MAX_LANDING_SPEED = 5.0
+"""[m/s] Largest ``landing_speed`` cap of the scheduled predictor's landing row."""
+
+
+def leg_acceleration(w_previous, w, dt):
+    """[m/s^2] The mean acceleration of the two telescoping legs between two intervals of length ``dt`` [s]
+    whose inputs are ``w_previous`` and ``w`` (w = [u1, u2, L1_dot, L2_dot]): (L_dot_k - L_dot_{k-1}) / dt.
+    The leg rate is an input held over each interval, so its jump at a boundary is this times dt; the one
+    formula of WalkingNMPC's ``w_a`` term (numpy arrays or CasADi expressions)."""
+    return (w[2:4] - w_previous[2:4]) / dt
+
+
 MAX_SNAPSHOTS = 10_000
 """Most snapshots one :func:`closed_loop` run takes (``snapshot_times``)."""
 CLOSED_LOOP_STATUSES = ("completed", "fell", "slipped", "integrator failed", "wall budget")
@@ -274,6 +296,14 @@ class CollocationNMPC:
         """Per-stage parameters of the cost, shape (m, horizon) (references, weights)."""
         return np.zeros((1, self.horizon))
 
+    def _input_change_cost(self, w_previous, w, par):
+        """The cost rate of the change of the input from one interval to the next (``w_previous`` the input of
+        interval k-1, ``w`` that of interval k, ``par`` stage k's parameters), added as
+        dt * this for k = 1..N-1; None (the default): no such term, and the cost stays separable by stages.
+        With the delay, interval 0's input is the committed one, so the pair (0, 1) is the change from the
+        committed input to the first free one."""
+        return None
+
     STAGE_PARAMETERS_IN_INTERVAL = False
     """Whether :meth:`_stage_dynamics` or :meth:`_path_constraints` use the stage's parameters (a subclass
     that does sets it; without, the parameters enter the cost only)."""
@@ -390,6 +420,12 @@ class CollocationNMPC:
             g.append(XB[:, N - 1])
             lbg.append([lo for _, lo, _ in xbounds]), ubg.append([hi for _, _, hi in xbounds])
         J = ca.sum2(cost.map(N)(Xk1, Uk, Pk))
+        wp = ca.SX.sym("w_previous", nw)
+        change_rate = self._input_change_cost(wp, wk, pk)
+        if change_rate is not None and N > 1:  # couples consecutive stages (not fatrop's stage structure)
+            change = ca.Function("input_change", [wp, uk, pk], [h * change_rate])
+            J = J + ca.sum2(change.map(N - 1)(Uk[0:nw, 0:N - 1], Uk[:, 1:N], Pk[:, 1:N]))
+        self._objective = ca.Function("objective", [z, P], [J])
         self._lbg = np.concatenate([np.ravel(a) for a in lbg]).astype(float)
         self._ubg = np.concatenate([np.ravel(a) for a in ubg]).astype(float)
         nlp = {"x": z, "p": P, "f": J, "g": ca.vertcat(*g)}
@@ -679,7 +715,12 @@ class WalkingNMPC(CollocationNMPC):
     30 % of the samples were flight and 15 of 80 solves did not converge (5 % and none without it); the robot starts from standing
     in a double support of ``start_support`` seconds (the rear foot pushes the body over the stance foot). A
     late touchdown holds the scheduled clock LATE_LANDING_INTERVALS before the step's end (the swing foot is
-    never held in the air). ``swing_clearance``: the swing foot's least mid-swing height.
+    never held in the air). ``swing_clearance``: the swing foot's least mid-swing height. ``w_a`` (default 0:
+    off): from the first touchdown on, a cost on the held legs' acceleration between consecutive intervals, dt w_a sum_i c_i
+    |(L_dot_i,k - L_dot_i,k-1) / dt|^2 (:func:`leg_acceleration`; with the delay the first pair is the
+    committed input and the first free one; not with fatrop, whose stages it couples). ``landing_speed``
+    (scheduled contact; default None: off): the swing foot's downward speed at the end of its landing
+    interval at most this [m/s]; ``landing_slide`` (likewise): its horizontal speed |v_x| there at most this.
     Default start (:meth:`default_x0`): standing at rest in double support, legs at +-step_angle.
     ``solver``: "ipopt" (default) or "fatrop"; ``compiled``: run the NLP as compiled C (cached on disk; a
     warning and the virtual machine when there is no C compiler); ``tuned_ipopt``: IPOPT with
@@ -698,7 +739,8 @@ class WalkingNMPC(CollocationNMPC):
                  delay: bool = False, plan_mu: float | None = None, contact: str = "soft", tuned_ipopt: bool = False,
                  double_support: float = DOUBLE_SUPPORT, start_support: float = START_SUPPORT,
                  swing_clearance: float = SWING_CLEARANCE,
-                 baumgarte_rate: float = BAUMGARTE_RATE):
+                 baumgarte_rate: float = BAUMGARTE_RATE, w_a: float = 0.0, landing_speed: float | None = None,
+                 landing_slide: float | None = None):
         p = continuous_params(params)
         self.contact = choice(contact, "contact", CONTACT_MODES)
         self.plan_mu = (None if plan_mu is None else
@@ -735,6 +777,22 @@ class WalkingNMPC(CollocationNMPC):
         self.swing_clearance = real_number(swing_clearance, "swing_clearance", low=0.0, high=0.2, unit="m")
         self.baumgarte_rate = real_number(baumgarte_rate, "baumgarte_rate", low=BAUMGARTE_RANGE[0],
                                           high=BAUMGARTE_RANGE[1], unit="1/s")
+        self.w_a = real_number(w_a, "w_a", low=0.0, high=MAX_WEIGHT)
+        """The weight of the leg-acceleration term (:func:`leg_acceleration`); 0: no term (the NLP of before)."""
+        if self.w_a > 0.0 and self.solver == "fatrop":
+            raise ValueError("w_a > 0 couples consecutive stages in the cost, which fatrop's stage structure does "
+                             "not take: use solver='ipopt' or 'sqpmethod', or w_a = 0")
+        self.landing_speed = (None if landing_speed is None else real_number(
+            landing_speed, "landing_speed (or None)", above=0.0, high=MAX_LANDING_SPEED, unit="m/s"))
+        """[m/s] The cap on the swing foot's downward speed at the end of its landing interval (scheduled
+        contact only; None: no cap)."""
+        self.landing_slide = (None if landing_slide is None else real_number(
+            landing_slide, "landing_slide (or None)", above=0.0, high=MAX_LANDING_SPEED, unit="m/s"))
+        """[m/s] The cap on the swing foot's horizontal speed |v_x| at the end of its landing interval (scheduled
+        contact only; None: no cap)."""
+        for name in ("landing_speed", "landing_slide"):
+            if getattr(self, name) is not None and self.contact != "scheduled":
+                raise ValueError(f"{name} is a row of the scheduled predictor: give it with contact='scheduled'")
         self.reset()
 
     @property
@@ -809,12 +867,34 @@ class WalkingNMPC(CollocationNMPC):
 
     def _parameters(self, t, x):
         """The reference (rows 0-4), then the weights and the torso lean (the same in every stage: rows
-        5-11); with the scheduled contact, :meth:`contact_schedule` (rows 12-17)."""
+        5-11); with the scheduled contact, :meth:`contact_schedule` (rows 12-17); last, with ``w_a`` > 0, w_a
+        (row :attr:`_leg_acceleration_row`; 0 until the first touchdown: with the term from the start, w_a >=
+        0.01 made SCHEDULED_ROBOT fall in its first step at 0.4 m/s)."""
         extra = [self.weights[n] for n in self.WEIGHT_NAMES] + [self.torso_lean]
         rows = [self.reference(t), np.tile(np.array(extra)[:, None], (1, self.horizon))]
         if self.contact == "scheduled":
             rows.append(self.contact_schedule(t))
+        if self.w_a > 0.0:  # off in the first step: from rest, the legs' rates must change fast to start
+            rows.append(np.full((1, self.horizon), 0.0 if self._first_step else self.w_a))
         return np.vstack(rows)
+
+    @property
+    def _leg_acceleration_row(self) -> int:
+        return 18 if self.contact == "scheduled" else 12
+
+    def _input_change_cost(self, w_previous, w, par):
+        """w_a sum_i c_i |leg_acceleration_i|^2 (the weight a parameter of the NLP, so every w_a > 0 shares one
+        compiled NLP), c_i the contact flag of foot i over interval k with the scheduled contact (1 for both
+        legs with the soft one); None with w_a = 0. The plant's contact damper turns a jump of a loaded leg's
+        rate at an interval boundary into a jump of its foot's force (a held foot in the plan, unloaded at
+        once in the plant): this term makes a stance leg's rate change smoothly. The swing leg is left free.
+        (With both legs in the term, or with the held legs from the start, w_a >= 0.01 made SCHEDULED_ROBOT
+        fall in its first step at 0.4 m/s; it acts from the first touchdown on, :meth:`_parameters`.)"""
+        if self.w_a == 0.0:
+            return None
+        a = leg_acceleration(w_previous, w, self.dt)
+        held = par[self.SCHEDULE_ROWS] if self.contact == "scheduled" else (1.0, 1.0)
+        return par[self._leg_acceleration_row] * (held[0] * a[0] ** 2 + held[1] * a[1] ** 2)
 
     SCHEDULE_ROWS = slice(12, 14)
     LANDING_ROWS = slice(14, 16)
@@ -864,7 +944,7 @@ class WalkingNMPC(CollocationNMPC):
         least FOOT_DOWN_FRACTION of the weight. Each row of a foot is selected by its flags: where it does
         not apply it is a constant that satisfies its bounds strictly (a row identically at its bound would
         be degenerate for an interior-point solver)."""
-        _, forces, leg, heights, _ = scheduled_dynamics(self.predictor, self.baumgarte_rate)(
+        _, forces, leg, heights, velocities = scheduled_dynamics(self.predictor, self.baumgarte_rate)(
             x_next, w, par[self.SCHEDULE_ROWS])
         held, landing = par[self.SCHEDULE_ROWS], par[self.LANDING_ROWS]
         down = FOOT_DOWN_FRACTION * self.predictor.weight
@@ -878,6 +958,11 @@ class WalkingNMPC(CollocationNMPC):
                     rows.append((held[i] * row - (1 - held[i]), -math.inf, 0.0))
             rows.append(((1 - held[i]) * (heights[i] - clearance[i]) + held[i], 0.0, math.inf))
             rows.append((landing[i] * (heights[i] - LANDING_HEIGHT) - (1 - landing[i]), -math.inf, 0.0))
+            if self.landing_speed is not None:  # the landing foot's downward speed at most landing_speed
+                rows.append((landing[i] * (velocities[i, 1] + self.landing_speed) + (1 - landing[i]), 0.0, math.inf))
+            if self.landing_slide is not None:  # |v_x| <= landing_slide: a foot that lands sliding slips
+                rows.append((landing[i] * (velocities[i, 0] - self.landing_slide) - (1 - landing[i]), -math.inf, 0.0))
+                rows.append((landing[i] * (-velocities[i, 0] - self.landing_slide) - (1 - landing[i]), -math.inf, 0.0))
             if self.actuator is not None:
                 rows.append((leg[i], -self.actuator.force_limit, self.actuator.force_limit))
         return rows
