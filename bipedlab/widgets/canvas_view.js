@@ -111,7 +111,22 @@ function render({model, el}) {
   el.appendChild(canvas);
   const ctx = canvas.getContext("2d");
   let drawing = Promise.resolve();
-  let shownReadout = null, readoutLines = -1;
+  let shownReadout = null, readoutLines = -1, readoutWidth = -1;
+  // a new text only re-lays out the read-out itself: at a fixed height it is a layout boundary (contain:
+  // strict), so the page around it, the whole notebook, is not laid out again. The height is measured again
+  // when the number of lines changes, and when the width does (a narrower notebook may add a scroll bar)
+  const fitReadout = () => {
+    readout.style.height = "";
+    readout.style.contain = "layout paint style";  // measured as it will be laid out: margins kept inside
+    const box = readout.getBoundingClientRect();
+    readout.style.height = `${box.height}px`;
+    readout.style.contain = "strict";
+    readoutWidth = box.width;
+  };
+  const resized = new ResizeObserver(() => {  // (its own height change comes back here too: same width)
+    if (shownReadout !== null && Math.abs(readout.getBoundingClientRect().width - readoutWidth) > 0.5) fitReadout();
+  });
+  resized.observe(readout);
 
   const size = () => {
     const [w, h] = [model.get("width"), model.get("height")];
@@ -128,16 +143,8 @@ function render({model, el}) {
     const html = model.get("readout");
     if (html !== shownReadout) {
       readout.innerHTML = html;
-      // a new text only re-lays out the read-out itself: at a fixed height (measured again when its number of
-      // lines changes) it is a layout boundary, so the page around it, the whole notebook, is not laid out again
       const lines = html.split("\n").length;
-      if (lines !== readoutLines) {
-        readout.style.contain = "";
-        readout.style.height = "";
-        readout.style.height = `${readout.getBoundingClientRect().height}px`;
-        readout.style.contain = "strict";
-        readoutLines = lines;
-      }
+      if (lines !== readoutLines) { fitReadout(); readoutLines = lines; }
       shownReadout = html;
     }
     const xy = floats(model.get("coords"));
@@ -154,7 +161,7 @@ function render({model, el}) {
   model.on("change:frame", schedule);
   schedule();
   model.send({event: "ready"});
-  return () => model.off("change:frame", schedule);
+  return () => { model.off("change:frame", schedule); resized.disconnect(); };
 }
 
 export default { render };

@@ -436,6 +436,8 @@ UPDATED_JS = """([cell, old]) => {
 }"""
 
 
+READOUT_CLIPPED_JS = """() => Array.from(document.querySelectorAll('.bipedlab-readout')).filter(r => r.offsetParent)
+  .map(r => r.scrollHeight - r.clientHeight)"""
 VIEW_JS = """(cell) => {
   // "canvas" once a panel's canvas view has drawn and is shown, "png" for a panel without one (its PNG is the
   // picture), null while the canvas view has not taken over yet
@@ -710,6 +712,12 @@ def test_gain_panel_of_05_follows_a_gain_slider(lab, browser, artifacts):
             keys=["PageUp"] * 4 + ["ArrowUp", "ArrowDown"] * 4, min_changed_pixels=0.002,  # 12 presses: a p90
             drag_px=60.0,
         )
+        # the canvas view's read-out is a box of fixed height (a layout boundary): its content fits it, in this
+        # lab and in a narrower one (the box is measured again when its width changes)
+        page.set_viewport_size({"width": 520, "height": 1000})
+        page.wait_for_timeout(500)
+        clipped = page.evaluate(READOUT_CLIPPED_JS)
+        assert clipped and max(clipped) <= 1, f"the read-out's box is {max(clipped)} px shorter than its content"
     finally:
         page.close()
     before, after = (_number(v) for v in result["value"])
