@@ -314,3 +314,41 @@ def test_path_rows_on_the_stage_own_variables_give_the_same_solution_and_fatrop_
     for name in ("ipopt", "fatrop"):
         for before, now in zip(solutions["before"], solutions[name]):
             assert np.max(np.abs(now - before)) < 1e-4, name  # states [m, rad, /s], inputs [N m, m/s]
+
+
+def test_solve_deadline_is_checked():
+    for bad in (0.0, -0.01, nmpc.DEADLINE_MARGIN, nmpc.MAX_SOLVE_DEADLINE * 2, float("nan")):
+        with pytest.raises(ValueError, match="solve_deadline"):
+            nmpc.WalkingNMPC(solve_deadline=bad)
+    with pytest.raises(TypeError, match="solve_deadline"):
+        nmpc.WalkingNMPC(solve_deadline="0.025")
+    with pytest.raises(ValueError, match="solve_deadline.*ipopt"):
+        nmpc.WalkingNMPC(solve_deadline=0.025, solver="fatrop")
+    assert "max_wall_time" not in nmpc.WalkingNMPC(compiled=False).solver_options()["ipopt"]  # off by default
+    c = nmpc.WalkingNMPC(solve_deadline=0.025, compiled=False)
+    assert c.solver_options()["ipopt"]["max_wall_time"] == pytest.approx(0.025 - nmpc.DEADLINE_MARGIN)
+
+
+@pytest.mark.slow
+def test_a_solve_stopped_at_its_deadline_is_unconverged_and_the_first_plan_has_none():
+    """REAL_ROBOT's NLP on a 4-interval horizon (the virtual machine) from standing needs tens of IPOPT
+    iterations (7, about 10 ms); with a deadline of DEADLINE_MARGIN + 1 ms (IPOPT's max_wall_time 1 ms) the solve
+    is stopped: reported not converged and stopped, with IPOPT's status, after fewer iterations (1, about 3 ms),
+    returning within the deadline plus DEADLINE_MARGIN (IPOPT looks at its clock after each iteration). The
+    first plan, without a deadline, still converges."""
+    options = {**nmpc.REAL_ROBOT, "max_iter": 300, "v_target": 0.4, "compiled": False, "horizon": 4}
+    free = nmpc.WalkingNMPC(**options)
+    full = free.solve(0.0, free.default_x0())
+    assert full.converged and not full.stopped and free.last_return_status != "Maximum_WallTime_Exceeded"
+    deadline = nmpc.DEADLINE_MARGIN + 0.001
+    c = nmpc.WalkingNMPC(**options, solve_deadline=deadline)
+    c.build()
+    c.solve(0.0, c.default_x0())  # a first call: CasADi's one-time work, outside the deadline's check below
+    c.reset()
+    r = c.solve(0.0, c.default_x0())
+    assert c.last_return_status == "Maximum_WallTime_Exceeded"
+    assert r.stopped and not r.converged and np.all(np.isfinite(r.w))
+    assert 0 <= r.iterations < full.iterations
+    assert r.seconds <= deadline + nmpc.DEADLINE_MARGIN
+    c.reset()
+    assert c.plan_before_start(0.0, c.default_x0()) > 0  # converged: the plan has no deadline

@@ -168,6 +168,15 @@ differ at round-off: 1e-8 in the inputs), the search direction taken without com
 (``fast_step_computation``) and no compulsory iterative refinement step."""
 MAX_LANDING_SPEED = 5.0
 """[m/s] Largest ``landing_speed`` cap of the scheduled predictor's landing row."""
+DEADLINE_MARGIN = 0.004
+"""[s] How much earlier than ``solve_deadline`` IPOPT is told to stop (its ``max_wall_time`` is the deadline
+minus this): IPOPT checks its clock once per iteration, after the iteration, and CasADi spends time outside
+IPOPT's clock around the call, so a stopped solve overruns ``max_wall_time`` by up to about one iteration
+(measured in ``benchmarks/bench_solve_deadline.py``)."""
+MAX_SOLVE_DEADLINE = 10.0
+"""[s] Largest ``solve_deadline``."""
+DEADLINE_STATUSES = ("Maximum_WallTime_Exceeded", "Maximum_CpuTime_Exceeded")
+"""IPOPT's return statuses of a solve stopped by its clock (:attr:`SolveResult.stopped`): never converged."""
 
 
 def leg_acceleration(w_previous, w, dt):
@@ -220,12 +229,14 @@ def radau_collocation(degree: int) -> Collocation:
 class SolveResult:
     """One NMPC solve: the input ``w`` (4) it decided (the first of the horizon; with a modelled computation
     delay the second, the first being the input already committed), the solver's ``iterations``, whether it
-    ``converged``, and the wall time ``seconds`` of the solve."""
+    ``converged``, the wall time ``seconds`` of the solve, and whether IPOPT was ``stopped`` at the
+    controller's ``solve_deadline`` (then not converged: its input is the last iterate's)."""
 
     w: np.ndarray
     iterations: int
     converged: bool
     seconds: float
+    stopped: bool = False
 
 
 class CollocationNMPC:
@@ -247,7 +258,8 @@ class CollocationNMPC:
     def __init__(self, *, dt: float, horizon: int, degree: int, predictor: ContinuousParams,
                  smooth_eps: float | None, variable_legs: bool, leg_rate: float, r_red: float,
                  max_iter: int, plant_params: ContinuousParams, solver: str = "ipopt",
-                 compiled: bool = False, delay: bool = False, tuned_ipopt: bool = False):
+                 compiled: bool = False, delay: bool = False, tuned_ipopt: bool = False,
+                 solve_deadline: float | None = None):
         dt = real_number(dt, "dt", low=DT_RANGE[0], high=DT_RANGE[1], unit="s")
         leg_rate = real_number(leg_rate, "leg_rate", above=0.0, high=100.0, unit="m/s")
         r_red = real_number(r_red, "r_red", above=0.0, high=1.0)
@@ -263,6 +275,13 @@ class CollocationNMPC:
         self.tuned_ipopt = boolean(tuned_ipopt, "tuned_ipopt")
         """IPOPT solves with :data:`IPOPT_WARM_START` and :data:`IPOPT_LINEAR_ALGEBRA` (the stored runs were made
         without)."""
+        self.solve_deadline = (None if solve_deadline is None else real_number(
+            solve_deadline, "solve_deadline (or None)", above=DEADLINE_MARGIN, high=MAX_SOLVE_DEADLINE, unit="s"))
+        """[s] The solve's deadline (None: none): IPOPT stops at ``max_wall_time`` = this - DEADLINE_MARGIN and
+        the controller applies its last iterate, counted as not converged (:attr:`SolveResult.stopped`). The
+        first plan (:meth:`plan_before_start`) has no deadline: the robot waits for it."""
+        if self.solve_deadline is not None and solver != "ipopt":
+            raise ValueError(f"solve_deadline is IPOPT's max_wall_time: give it with solver='ipopt', not {solver!r}")
         self.delay = boolean(delay, "delay")
         """The computation delay is modelled: the input decided from the state at t_k is applied over
         [t_{k+1}, t_{k+2}); the NLP's first input is fixed to the one committed at t_{k-1} (:meth:`solve`)."""
@@ -281,6 +300,8 @@ class CollocationNMPC:
         self.compile_info = None
         """How the compiled NLP was obtained (:class:`bipedlab.controllers.casadi_compile.CompileInfo`), after the
         first solve; None when it runs uncompiled."""
+        self.last_return_status = None
+        """The return status of the last solve (IPOPT's, e.g. "Solve_Succeeded", "Maximum_WallTime_Exceeded")."""
         self._built = False
         self._guess = None
         self._committed = np.zeros(NW)
@@ -445,8 +466,13 @@ class CollocationNMPC:
         if self._solver is None:
             self._solver = ca.nlpsol("nmpc", self.solver, nlp, dict(opts, expand=True))
         self._planner = None
+        if self.solve_deadline is not None:  # the first plan has no deadline: the same solver without the clock
+            plain = dict(opts, ipopt=self._ipopt_options(deadline=False))
+            source = nlp if self.compile_info is None else str(self.compile_info.library)
+            self._planner = ca.nlpsol("plan", "ipopt", source,
+                                      plain if self.compile_info is not None else dict(plain, expand=True))
         if self.solver == "fatrop":  # the first plan, from the cold start (plan_before_start), is IPOPT's
-            planner = {"ipopt": dict(self._ipopt_options(warm=False), warm_start_init_point="no")}
+            planner = {"ipopt": dict(self._ipopt_options(warm=False, deadline=False), warm_start_init_point="no")}
             self._planner = ca.nlpsol("plan", "ipopt", nlp, dict(planner, print_time=False, error_on_fail=False,
                                                                   expand=True))
         self._nz, self._nu = z.shape[0], nu
@@ -463,13 +489,16 @@ class CollocationNMPC:
                     "print_iteration": False, "print_status": False, "convexify_strategy": "regularize"}
         return {"ipopt": self._ipopt_options()}
 
-    def _ipopt_options(self, warm: bool = True) -> dict:
-        """IPOPT's options; ``warm`` False: for a plan from the cold start (the adaptive barrier, no pushes)."""
+    def _ipopt_options(self, warm: bool = True, deadline: bool = True) -> dict:
+        """IPOPT's options; ``warm`` False: for a plan from the cold start (the adaptive barrier, no pushes);
+        ``deadline`` False: without the ``solve_deadline`` clock (the first plan's)."""
         options = {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "acceptable_tol": 1e-2,
                    "acceptable_iter": 3, "sb": "yes", "mu_strategy": "adaptive", "warm_start_init_point": "yes",
                    "linear_solver": "mumps"}
         if self.tuned_ipopt:
             options.update(IPOPT_LINEAR_ALGEBRA, **(IPOPT_WARM_START if warm else {}))
+        if deadline and self.solve_deadline is not None:
+            options["max_wall_time"] = self.solve_deadline - DEADLINE_MARGIN
         return options
 
     def build(self):
@@ -553,7 +582,8 @@ class CollocationNMPC:
 
     def _solve_nlp(self, t, x, solver=None):
         """(z, converged, iterations, seconds) of one solve from ``x`` at ``t``, warm-started from the guess
-        (by ``solver``, default the controller's)."""
+        (by ``solver``, default the controller's); the solver's return status is left in
+        :attr:`last_return_status`."""
         if not self._built:
             self._build()
         solver = self._solver if solver is None else solver
@@ -580,7 +610,9 @@ class CollocationNMPC:
         except RuntimeError:  # the solver did not even start (e.g. NaN at the initial point)
             z, stats = self._initial_guess(x), {"success": False, "iter_count": 0}
         seconds = time.perf_counter() - start
-        converged = bool(stats.get("success", False))
+        self.last_return_status = str(stats.get("return_status", "not started"))
+        # a solve stopped by its clock is not converged, whatever CasADi's success flag says
+        converged = bool(stats.get("success", False)) and self.last_return_status not in DEADLINE_STATUSES
         iterations = int(stats.get("iter_count", -1))
         if not np.all(np.isfinite(z)):
             z = self._initial_guess(x)
@@ -600,7 +632,8 @@ class CollocationNMPC:
         w[2:] = np.clip(w[2:], -rate, rate)
         if self.delay:
             self._committed = w.copy()
-        return SolveResult(w=w, iterations=iterations, converged=converged, seconds=seconds)
+        return SolveResult(w=w, iterations=iterations, converged=converged, seconds=seconds,
+                           stopped=self.last_return_status in DEADLINE_STATUSES)
 
     def observe(self, t: float, x_samples: np.ndarray, forces: np.ndarray) -> None:
         """Called by :func:`closed_loop` after each plant interval (event-driven controllers use it)."""
@@ -725,7 +758,10 @@ class WalkingNMPC(CollocationNMPC):
     ``solver``: "ipopt" (default) or "fatrop"; ``compiled``: run the NLP as compiled C (cached on disk; a
     warning and the virtual machine when there is no C compiler); ``tuned_ipopt``: IPOPT with
     :data:`IPOPT_WARM_START` and :data:`IPOPT_LINEAR_ALGEBRA` (fewer, cheaper iterations from the shifted
-    plan; the walk's numbers change a little).
+    plan; the walk's numbers change a little). ``solve_deadline`` (IPOPT only; default None: off) [s]: a
+    real-time controller does not wait for its solver: IPOPT is stopped at ``max_wall_time`` = solve_deadline
+    - :data:`DEADLINE_MARGIN` and its last iterate applied, counted as not converged (with the delay
+    modelled a solve has one dt).
     """
 
     def __init__(self, *, v_target: float = 0.45, step_angle: float = 0.2, step_time: float | None = None,
@@ -740,7 +776,7 @@ class WalkingNMPC(CollocationNMPC):
                  double_support: float = DOUBLE_SUPPORT, start_support: float = START_SUPPORT,
                  swing_clearance: float = SWING_CLEARANCE,
                  baumgarte_rate: float = BAUMGARTE_RATE, w_a: float = 0.0, landing_speed: float | None = None,
-                 landing_slide: float | None = None):
+                 landing_slide: float | None = None, solve_deadline: float | None = None):
         p = continuous_params(params)
         self.contact = choice(contact, "contact", CONTACT_MODES)
         self.plan_mu = (None if plan_mu is None else
@@ -754,7 +790,8 @@ class WalkingNMPC(CollocationNMPC):
         leg_rate = FIRST_LEG_RATE if actuator is None else actuator.rate_limit
         super().__init__(dt=dt, horizon=horizon, degree=degree, predictor=predictor, smooth_eps=smooth_eps,
                          variable_legs=True, leg_rate=leg_rate, r_red=r_red, max_iter=max_iter,
-                         plant_params=p, solver=solver, compiled=compiled, delay=delay, tuned_ipopt=tuned_ipopt)
+                         plant_params=p, solver=solver, compiled=compiled, delay=delay, tuned_ipopt=tuned_ipopt,
+                         solve_deadline=solve_deadline)
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.weights = {name: real_number(value, name, low=0.0, high=MAX_WEIGHT)
                         for name, value in dict(w_q=w_q, w_l=w_l, w_v=w_v, w_t=w_t, w_u=w_u, w_r=w_r).items()}
@@ -994,7 +1031,8 @@ class DeadlineStats:
     """The solve times of a run against its deadline ``deadline`` = dt [s]: ``median``, ``p90``, ``p99`` [s],
     ``misses`` (solves that took longer than dt: with the delay modelled, their input would be late),
     ``unconverged_applied`` (solves whose input the plant received although the solver had not converged),
-    ``solves``."""
+    ``solves``, and ``stopped``: solves the controller's ``solve_deadline`` stopped (:attr:`SolveResult.stopped`;
+    they count as unconverged)."""
 
     deadline: float
     median: float
@@ -1003,15 +1041,17 @@ class DeadlineStats:
     misses: int
     unconverged_applied: int
     solves: int
+    stopped: int = 0
 
     @classmethod
-    def of(cls, solve_times, converged_applied, deadline: float) -> "DeadlineStats":
+    def of(cls, solve_times, converged_applied, deadline: float, stopped=()) -> "DeadlineStats":
         times = np.asarray(solve_times, dtype=float)
         if len(times) == 0:
             return cls(deadline, float("nan"), float("nan"), float("nan"), 0, 0, 0)
         return cls(deadline, float(np.median(times)), float(np.percentile(times, 90)),
                    float(np.percentile(times, 99)), int(np.sum(times > deadline)),
-                   int(np.sum(~np.asarray(converged_applied, dtype=bool))), len(times))
+                   int(np.sum(~np.asarray(converged_applied, dtype=bool))), len(times),
+                   int(np.sum(np.asarray(stopped, dtype=bool))))
 
 
 @dataclass(frozen=True)
@@ -1186,7 +1226,7 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     interval_forces = casadi_ground_forces(p).map(samples)
     setup_seconds = time.perf_counter() - set_up
     ts, xs, ws, fs, rs = [t_first], [x.copy()], [np.zeros(NW)], [ground_forces(x, p)], [np.zeros(2)]
-    solve_times, iterations, converged = [], [], []
+    solve_times, iterations, converged, stopped = [], [], [], []
     fell, fall_time = False, None
     status, message = "completed", "completed"
     saturated = 0
@@ -1223,6 +1263,7 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
         solve_times.append(sol.seconds)
         iterations.append(sol.iterations)
         converged.append(sol.converged)
+        stopped.append(sol.stopped)
         saturated += bool(np.any(np.abs(sol.w[:2]) >= p.biped.torque_limit - 1e-6))
         if not controller.delay:
             w = sol.w.copy()
@@ -1296,7 +1337,7 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
         slipped=slipped_at is not None, slip_time=slipped_at, leg_forces=legs,
         peak_leg_force=float(np.max(np.abs(legs))) if len(legs) else float("nan"),
         peak_friction_ratio=float(np.nanmax(cone.ratio)) if cone.loaded.any() else float("nan"),
-        deadline=DeadlineStats.of(solve_times, applied_converged, controller.dt),
+        deadline=DeadlineStats.of(solve_times, applied_converged, controller.dt, stopped),
         cost_of_transport=cot, delay=controller.delay, snapshots=tuple(snapshots), sensor_noise=sensor_noise)
 
 
