@@ -171,8 +171,10 @@ MAX_LANDING_SPEED = 5.0
 DEADLINE_MARGIN = 0.004
 """[s] How much earlier than ``solve_deadline`` IPOPT is told to stop (its ``max_wall_time`` is the deadline
 minus this): IPOPT checks its clock once per iteration, after the iteration, and CasADi spends time outside
-IPOPT's clock around the call, so a stopped solve overruns ``max_wall_time`` by up to about one iteration
-(measured in ``benchmarks/bench_solve_deadline.py``)."""
+IPOPT's clock around the call, so a stopped solve overruns ``max_wall_time`` by up to about one iteration.
+Measured (``benchmarks/bench_solve_deadline.py``, SCHEDULED_ROBOT at 0.4 m/s for 2 s, load 3.7 on 2 cores): an
+overrun of median 3.1-3.7 ms, p99 8-12 ms, max 8.5-13 ms. The margin covers the median, not the tail: with a
+deadline the solve's p99 is near dt, not below it by construction (and on a loaded machine above it)."""
 MAX_SOLVE_DEADLINE = 10.0
 """[s] Largest ``solve_deadline``."""
 DEADLINE_STATUSES = ("Maximum_WallTime_Exceeded", "Maximum_CpuTime_Exceeded")
@@ -761,7 +763,11 @@ class WalkingNMPC(CollocationNMPC):
     plan; the walk's numbers change a little). ``solve_deadline`` (IPOPT only; default None: off) [s]: a
     real-time controller does not wait for its solver: IPOPT is stopped at ``max_wall_time`` = solve_deadline
     - :data:`DEADLINE_MARGIN` and its last iterate applied, counted as not converged (with the delay
-    modelled a solve has one dt).
+    modelled a solve has one dt). Not in SCHEDULED_ROBOT: with ``solve_deadline`` = dt = 25 ms, 15 s from
+    standing, it fell at 0.4 m/s (at 1.98 s, load 3.9 on 2 cores; at 12.2 s in a run at load 1.5), and at 0.5 m/s
+    it walked 40 steps without a fall or slip but not period-1, with 1.8 % flight samples (slipping in a run at
+    load 2.9); its p99 solve 28-30 ms, near dt but not below it (``benchmarks/bench_solve_deadline.py --walk``,
+    ``docs/results/nmpc_solve_deadline.json``). With a deadline the walk depends on the machine's load.
     """
 
     def __init__(self, *, v_target: float = 0.45, step_angle: float = 0.2, step_time: float | None = None,
