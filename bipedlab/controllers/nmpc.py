@@ -764,10 +764,11 @@ class WalkingNMPC(CollocationNMPC):
     real-time controller does not wait for its solver: IPOPT is stopped at ``max_wall_time`` = solve_deadline
     - :data:`DEADLINE_MARGIN` and its last iterate applied, counted as not converged (with the delay
     modelled a solve has one dt). Not in SCHEDULED_ROBOT: with ``solve_deadline`` = dt = 25 ms, 15 s from
-    standing, it fell at 0.4 m/s (at 1.98 s, load 3.9 on 2 cores; at 12.2 s in a run at load 1.5), and at 0.5 m/s
-    it walked 40 steps without a fall or slip but not period-1, with 1.8 % flight samples (slipping in a run at
-    load 2.9); its p99 solve 28-30 ms, near dt but not below it (``benchmarks/bench_solve_deadline.py --walk``,
-    ``docs/results/nmpc_solve_deadline.json``). With a deadline the walk depends on the machine's load.
+    standing, it fell at 0.4 m/s (at 1.98 s, load 3.9 on 2 cores), and at 0.5 m/s it walked 40 steps without a
+    fall or slip but not period-1, with 1.8 % flight samples; its p99 solve 28 and 30 ms, near dt but not below
+    it (``benchmarks/bench_solve_deadline.py --walk``, ``docs/results/nmpc_solve_deadline.json``). With a
+    deadline the walk depends on the machine's load (unstored runs at other loads fell later at 0.4 m/s, or
+    slipped at 0.5 m/s); without one it does not (the delay is modelled in simulated time).
     """
 
     def __init__(self, *, v_target: float = 0.45, step_angle: float = 0.2, step_time: float | None = None,
