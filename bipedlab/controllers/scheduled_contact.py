@@ -41,7 +41,8 @@ from bipedlab.continuous.actuator import casadi_leg_force_law
 from bipedlab.continuous.casadi_model import casadi_inertia, casadi_points
 from bipedlab.continuous.params import ContinuousParams, continuous_params
 from bipedlab.continuous.state import NW, NX, full_input, full_state
-from bipedlab.continuous.symbolic import INPUT_MATRIX, POINT_NAMES
+from bipedlab.continuous.symbolic import INPUT_MATRIX
+from bipedlab.continuous.touchdown import FEET
 from bipedlab.validation import as_vector, real_number
 
 CONTACT_MODES = ("soft", "scheduled")
@@ -58,7 +59,6 @@ HELD_CONE_SMOOTHING = 1.0
 :func:`bipedlab.continuous.contact.friction_cone_rows`): its f_z >= 0 is a row of its own, so the cone only
 needs to be smooth where f_z = 0, and no wider (the soft predictor's 10 N let an unloaded held foot pull
 sideways by 3.5 N)."""
-FOOT_ROWS = (POINT_NAMES.index("foot1"), POINT_NAMES.index("foot2"))
 
 
 class HeldFootForces(NamedTuple):
@@ -116,7 +116,7 @@ def scheduled_dynamics(params: ContinuousParams | None = None, baumgarte_rate: f
     # d/dt of the position-level states with q_ddot = 0: (q_dot, 0, L_dot); L_dot is the held input
     position_rates = ca.vertcat(x[5:10], ca.DM.zeros(5), w[2:4])
     jacobians, velocities, drifts, heights = [], [], [], []
-    for row in FOOT_ROWS:
+    for row in FEET:  # the feet among the points (the touchdown rule's rows)
         foot = points[row, :].T
         jac = ca.jacobian(foot, x)  # (2 x 12): columns q and the leg lengths
         velocity = ca.mtimes(jac, position_rates)  # J q_dot - L_dot e(q): the leg rate moves the foot
