@@ -7,7 +7,8 @@ script starts, with a warm cache (an untimed first process per implementation fi
 
 * *ready*: ``import bipedlab`` (timed on its own), then ``WalkingNMPC()`` and ``build()``: the seconds until
   the controller is ready to solve (importing the NMPC module included);
-* *call*: ``closed_loop(WalkingNMPC(v_target=v), duration)`` for v = 0.3, 0.4, 0.5 m/s, timed from before
+* *call*: ``closed_loop(WalkingNMPC(v_target=v), duration)`` (the defaults: the robot of issue 17) for
+  v = 0.3, 0.4, 0.5 m/s, timed from before
   the constructor to the return. Per run: the **wall-clock factor** (simulated time / that wall time: what a
   student waits, the set-up included) and the **loop factor** (simulated time / wall time of the control
   loop alone, as the result reports it), and the CPU seconds of the call (less sensitive to the load of a
@@ -17,13 +18,15 @@ script starts, with a warm cache (an untimed first process per implementation fi
   comparison of two implementations that a busy machine blurs still shows in them); forward steps and falls.
 
 ``--old DIR`` is a checkout of the previous implementation (e.g. a detached worktree of main,
-``git worktree add --detach DIR main``); its processes run interleaved with the new ones (new, old, new,
-old, ...), so both see the same machine state. The machine (cores, Python, CasADi) and the load average
+``git worktree add --detach DIR main``) whose defaults were the first walking formulation; the first
+formulation in this code (``first``, :data:`~bipedlab.controllers.nmpc.FIRST_WALKING`) then runs too, so
+``first / old`` compares like with like; the processes run interleaved (robot, first, old, robot, ...), so all
+see the same machine state. The machine (cores, Python, CasADi) and the load average
 before each process are printed. ``--store`` writes the table to ``docs/results/nmpc_benchmark.json``
 (:mod:`bipedlab.course.results`: date, machine, command, load), which notebook 07 loads.
 
 **Levers** (``--levers``): the solve time against dt for the levers of the speed-up, in this process, each
-run from standing for ``--duration`` seconds: CasADi's virtual machine against the compiled NLP, IPOPT
+run from standing for ``--duration`` seconds, on the first walking formulation (FIRST_WALKING): CasADi's virtual machine against the compiled NLP, IPOPT
 with the options tuned for the warm start (``tuned_ipopt=True``), one SQP iteration per
 interval (``sqpmethod`` with ``qrqp``: a real-time iteration), fatrop, a horizon of 12 instead of 16, collocation degree 2 and 3 instead of 1.
 A lever's first build compiles its NLP (minutes, once per machine; printed). ``--report`` adds the
@@ -122,9 +125,14 @@ def child(root: Path, mode: str, v: float, duration: float, options: dict | None
 
 
 def real_time(args) -> dict:
-    implementations = {"new": (ROOT, {})}   # name: (checkout, WalkingNMPC's options)
-    if args.tuned:  # the same code with IPOPT's options for the warm start
-        implementations["tune"] = (ROOT, {"tuned_ipopt": True})
+    from bipedlab.controllers.nmpc import FIRST_WALKING
+
+    # name: (checkout, WalkingNMPC's options); "robot": the defaults, WalkingNMPC(v_target=v), issue 17's figure
+    implementations = {"robot": (ROOT, {})}
+    if args.old:  # the first formulation in this code and in the old checkout (whose defaults it was): like with like
+        implementations["first"] = (ROOT, dict(FIRST_WALKING))
+    if args.tuned:  # the first formulation with IPOPT's options for the warm start
+        implementations["tune"] = (ROOT, dict(FIRST_WALKING, tuned_ipopt=True))
     if args.old:
         implementations["old"] = (Path(args.old).resolve(), {})
     targets = [float(v) for v in args.targets.split(",")]
@@ -160,7 +168,7 @@ def real_time(args) -> dict:
                       f"{r['deadline_misses']:5d} {r['unconverged_applied']:6d} {r.get('iterations', -1):5d} "
                       f"{r['steps']:5d} {str(r['fell']):>5s}",
                       flush=True)
-    for name in [n for n in ("new", "tune") if n in implementations and "old" in implementations]:
+    for name in [n for n in ("first", "tune") if n in implementations and "old" in implementations]:
         print(f"{name} / old, same run (ratios of medians over the calls; > 1: {name} is faster):")
         ratios = table.setdefault(f"ratios_{name}_over_old", {})
         for key in ("wall_clock_factor", "loop_factor"):
@@ -178,7 +186,7 @@ def real_time(args) -> dict:
 
 LEVERS = {
     "walking, VM": dict(compiled=False),
-    "walking, compiled": dict(),  # the default: IPOPT, compiled
+    "walking, compiled": dict(),  # the first formulation as it is: IPOPT, compiled
     "walking, tuned IPOPT (IPOPT_WARM_START, IPOPT_LINEAR_ALGEBRA)": dict(tuned_ipopt=True),
     "walking, sqpmethod + qrqp (RTI)": dict(solver="sqpmethod", max_iter=1),
     "walking, compiled, fatrop": dict(solver="fatrop"),
@@ -217,7 +225,7 @@ def levers(args) -> dict:
         elif options == "report_variable":
             controller = nmpc.ReportNMPC(variable_legs=True)
         else:
-            controller = nmpc.WalkingNMPC(**options)
+            controller = nmpc.WalkingNMPC(**{**nmpc.FIRST_WALKING, **options})
         start = time.perf_counter()
         controller.build()
         build = time.perf_counter() - start
@@ -370,7 +378,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=1, help="calls per target and implementation")
     parser.add_argument("--report", action="store_true", help="levers: also the (slow) report formulations")
     parser.add_argument("--only", default="", help="levers: comma-separated substrings of the runs to run")
-    parser.add_argument("--tuned", action="store_true", help="also the new code with tuned_ipopt=True")
+    parser.add_argument("--tuned", action="store_true", help="also the first formulation with tuned_ipopt=True")
     parser.add_argument("--store", action="store_true", help="write docs/results/nmpc_benchmark.json "
                                                              "(levers: nmpc_speed.json)")
     args = parser.parse_args()

@@ -3,13 +3,13 @@
     nice -n 19 python benchmarks/bench_solve_deadline.py [--deadline 0.010 0.025] [--duration 2]
     nice -n 19 python benchmarks/bench_solve_deadline.py --walk [--deadline 0.025] [--store]
 
-Default: the margin (DEADLINE_MARGIN). ``WalkingNMPC(**SCHEDULED_ROBOT, v_target=0.4, solve_deadline=d)`` from
+Default: the margin (DEADLINE_MARGIN). ``WalkingNMPC(v_target=0.4, solve_deadline=d)`` (the robot) from
 standing for ``--duration`` s per deadline d, and over the solves IPOPT stopped (``SolveResult.stopped``) the
 overrun of the measured solve time (CasADi's call, as :func:`~bipedlab.controllers.nmpc.closed_loop` times it)
 past ``max_wall_time`` = d - DEADLINE_MARGIN: IPOPT looks at its clock once per iteration, after the iteration,
 so the overrun is up to about one iteration, plus CasADi's own time around the call.
 
-``--walk``: SCHEDULED_ROBOT without a deadline and with each deadline for 15 s from standing at 0.4 and 0.5 m/s,
+``--walk``: the robot (the defaults) without a deadline and with each deadline for 15 s from standing at 0.4 and 0.5 m/s,
 one after the other in this process (the run without gives the solve times at the same load), with the
 figures of ``benchmarks/nmpc_closed_loop_runs.py`` (steps, fall, slip, flight, period-1, solve p50/p99,
 misses, unconverged applied), the count of stopped solves and the load after each run; with ``--store`` into
@@ -36,7 +36,7 @@ def walk(deadlines, store: bool) -> None:
     stored = {"duration_s": REAL_ROBOT_DURATION, "deadline_margin_s": nmpc.DEADLINE_MARGIN, "runs": {}}
     for v in WALK_TARGETS:
         for deadline in (None, *deadlines):  # without one first: its solve times at the same load
-            r = nmpc.closed_loop(nmpc.WalkingNMPC(**nmpc.SCHEDULED_ROBOT, v_target=v, solve_deadline=deadline),
+            r = nmpc.closed_loop(nmpc.WalkingNMPC(v_target=v, solve_deadline=deadline),
                                  REAL_ROBOT_DURATION, plan_first=True)
             s = summary(r)
             s.update(solve_deadline_s=deadline, stopped=r.deadline.stopped,
@@ -65,7 +65,7 @@ def margin(deadlines, duration: float, v: float) -> None:
                     stopped_seconds.append(r.seconds)
                 return r
 
-        r = nmpc.closed_loop(Recorded(**nmpc.SCHEDULED_ROBOT, v_target=v, solve_deadline=deadline), duration,
+        r = nmpc.closed_loop(Recorded(v_target=v, solve_deadline=deadline), duration,
                              plan_first=True)
         limit = deadline - nmpc.DEADLINE_MARGIN
         over = 1000 * (np.asarray(stopped_seconds) - limit)

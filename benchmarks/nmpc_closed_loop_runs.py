@@ -1,8 +1,8 @@
 """The full-length closed-loop runs of notebook 07, stored for its fast path.
 
 Notebook 07 runs its NMPCs for a fraction of a second in CI. This script runs them as the full path does
-(the report's two formulations for 1 s, the walking NMPC for 12 s from standing, and the velocity sweep
-0.35-0.55 m/s over 12 s each; the push study is ``benchmarks/nmpc_push_study.py``) and, with ``--store``,
+(the report's two formulations for 1 s, the first walking formulation (``FIRST_WALKING``) for 12 s from standing, and its velocity
+sweep 0.35-0.55 m/s over 12 s each; the push study is ``benchmarks/nmpc_push_study.py``) and, with ``--store``,
 writes their figures with the date, the machine and the command to ``docs/results/nmpc_runs.json``
 (:mod:`bipedlab.course.results`), which the notebook loads and shows.
 
@@ -21,10 +21,10 @@ table: REAL_ROBOT at 0.4 m/s for 6 s with one of the levers tried on it undone o
 stops the walk), with the same figures (stored in ``nmpc_runs.json``).
 
 ``--scheduled`` runs the contact-scheduled predictor (issue 17's next lever): ``scheduled_robot``,
-``WalkingNMPC(**SCHEDULED_ROBOT, v_target=v)`` for 15 s from standing at 0.3, 0.4 and 0.5 m/s, and in the same
+``WalkingNMPC(v_target=v)`` (the defaults: the robot) for 15 s from standing at 0.3, 0.4 and 0.5 m/s, and in the same
 run (the same load) ``real_robot`` at the same speeds, so that their solve times compare as ratios
 (``solve_time_ratios``: REAL_ROBOT's p50 / p99 over the scheduled one's); and ``scheduled_levers``:
-SCHEDULED_ROBOT at 0.4 m/s for 6 s with fewer IPOPT iterations or a shorter horizon
+the robot at 0.4 m/s for 6 s with fewer IPOPT iterations or a shorter horizon
 (:func:`scheduled_lever_options`). With ``--store`` into ``docs/results/nmpc_scheduled_contact.json``.
 
 About 2-4 minutes on one free core (the walking loop runs near real time; the report's NMPC at about 1/20).
@@ -59,7 +59,7 @@ def robot_lever_options() -> dict:
 
 
 def scheduled_lever_options() -> dict:
-    """SCHEDULED_ROBOT with the cheaper-solve levers of issue 17: 8 and 5 IPOPT iterations instead of 60,
+    """The robot (WalkingNMPC's defaults) with the cheaper-solve levers of issue 17: 8 and 5 IPOPT iterations instead of 60,
     horizons of 14 and 12 intervals instead of 16 (collocation degree 1 already); and each of the levers it
     keeps undone (IPOPT untuned, no cap on the landing foot's horizontal speed, no leg-rate change cost), and
     the one not kept, a cap of 0.1 m/s on the landing foot's downward speed."""
@@ -142,7 +142,7 @@ def main() -> None:
         stored = {"scheduled_robot": {}, "real_robot": {}, "solve_time_ratios": {}, "levers_at_m_s": LEVER_TARGET,
                   "scheduled_levers": {}}
         for v in REAL_ROBOT_TARGETS:
-            for name, options in (("scheduled_robot", nmpc.SCHEDULED_ROBOT), ("real_robot", nmpc.REAL_ROBOT)):
+            for name, options in (("scheduled_robot", {}), ("real_robot", nmpc.REAL_ROBOT)):  # {}: the defaults
                 s = stored[name][str(v)] = summary(nmpc.closed_loop(
                     nmpc.WalkingNMPC(**options, v_target=v), REAL_ROBOT_DURATION, plan_first=True))
                 print(f"{name} {v} m/s: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, flight "
@@ -154,7 +154,7 @@ def main() -> None:
             stored["solve_time_ratios"][str(v)] = {
                 "p50": slow["median_solve_ms"] / fast["median_solve_ms"], "p99": slow["p99_solve_ms"] / fast["p99_solve_ms"]}
             print(f"REAL_ROBOT / scheduled at {v} m/s: {stored['solve_time_ratios'][str(v)]}", flush=True)
-        stored["scheduled_levers"] = lever_runs(nmpc.SCHEDULED_ROBOT, scheduled_lever_options(), "scheduled lever")
+        stored["scheduled_levers"] = lever_runs({}, scheduled_lever_options(), "scheduled lever")
         if args.store:
             print("stored:", write_result("nmpc_scheduled_contact", stored))
         return
@@ -176,12 +176,13 @@ def main() -> None:
     results = {
         "report_fixed_legs": summary(nmpc.closed_loop(nmpc.ReportNMPC(variable_legs=False), REPORT_DURATION)),
         "report_variable_legs": summary(nmpc.closed_loop(nmpc.ReportNMPC(variable_legs=True), REPORT_DURATION)),
-        "walk": summary(nmpc.closed_loop(nmpc.WalkingNMPC(), WALK_DURATION)),
-        "sweep": {str(v): summary(r) for v, r in nmpc.velocity_sweep(SWEEP_TARGETS, WALK_DURATION).items()},
+        "walk": summary(nmpc.closed_loop(nmpc.WalkingNMPC(**nmpc.FIRST_WALKING), WALK_DURATION)),
+        "sweep": {str(v): summary(r) for v, r in
+                  nmpc.velocity_sweep(SWEEP_TARGETS, WALK_DURATION, **nmpc.FIRST_WALKING).items()},
     }
     if args.levers:
         results["levers_at_m_s"] = LEVER_TARGET
-        results["levers"] = {name: summary(nmpc.closed_loop(nmpc.WalkingNMPC(v_target=LEVER_TARGET, **options),
+        results["levers"] = {name: summary(nmpc.closed_loop(nmpc.WalkingNMPC(**{**nmpc.FIRST_WALKING, **options}, v_target=LEVER_TARGET),
                                                             REAL_ROBOT_DURATION))
                              for name, options in lever_options().items()}
         for key, s in results["levers"].items():

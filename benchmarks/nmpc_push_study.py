@@ -12,8 +12,9 @@ so a run stopped early leaves the levels it finished (``"complete": false`` unti
     python benchmarks/nmpc_push_study.py --coarse                      # 1 seed per phase: where to put the levels
     nice -n 10 python benchmarks/nmpc_push_study.py --store --levels 0 10 20 25 30 35 40 50 --workers 2
 
-``--gait`` names the configuration (``first``: the default ``WalkingNMPC()``, the first walking formulation;
-``real-robot``: ``WalkingNMPC(**REAL_ROBOT)``, whose reference also plans before it starts), ``--v-target``
+``--gait`` names the configuration (``first``: ``WalkingNMPC(**FIRST_WALKING)``, the first walking formulation;
+``real-robot``: ``WalkingNMPC(**REAL_ROBOT)``, whose reference also plans before it starts; ``robot``: the
+defaults, ``WalkingNMPC()``, the robot with the scheduled contact), ``--v-target``
 sets its velocity target. A push run costs about its simulated time / the loop's real-time factor (3 s of
 closed loop, about 4-5 s on one free core): 24 runs per level, about a minute per level on two free cores.
 """
@@ -28,7 +29,7 @@ from bipedlab.controllers import nmpc
 from bipedlab.controllers.loop_options import SensorNoise
 from bipedlab.course.results import write_result
 
-GAITS = {"first": {}, "real-robot": nmpc.REAL_ROBOT}
+GAITS = {"first": nmpc.FIRST_WALKING, "real-robot": nmpc.REAL_ROBOT, "robot": {}}
 """The configurations this script can push: name -> WalkingNMPC keyword arguments."""
 COARSE_LEVELS = (0.0, 10.0, 20.0, 30.0, 40.0, 60.0)
 """[N s] The coarse scan's levels (one seed per phase)."""

@@ -1,6 +1,6 @@
 """The walking NMPC's first inputs from standing, stored as the reference of ``tests/test_closed_loop_shortcuts.py``.
 
-``closed_loop(WalkingNMPC(v_target=0.4), 0.6)`` (24 solves, three touchdowns heard by the gait clock) with
+``closed_loop(WalkingNMPC(**FIRST_WALKING, v_target=0.4), 0.6)`` (24 solves, three touchdowns heard by the gait clock) with
 the default IPOPT options (``tuned_ipopt=False``; on code older than that option, its only options). Run it on the code whose numbers the test must keep and store the result:
 
     PYTHONPATH=<checkout of that code> python benchmarks/nmpc_reference_inputs.py --label <commit> --store
@@ -26,7 +26,7 @@ DURATION = 0.6
 def reference_run() -> dict:
     from bipedlab.controllers import nmpc
 
-    controller = nmpc.WalkingNMPC(v_target=V_TARGET)
+    controller = nmpc.WalkingNMPC(**nmpc.FIRST_WALKING, v_target=V_TARGET)
     run = nmpc.closed_loop(controller, DURATION)
     samples = int(round(len(run.t[1:]) / len(run.solve_times)))
     return {"v_target_m_s": V_TARGET, "duration_s": DURATION, "dt_s": controller.dt,

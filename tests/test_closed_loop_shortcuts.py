@@ -120,7 +120,7 @@ def test_a_short_walk_from_standing_gives_the_stored_inputs_of_the_code_before_t
     benchmarks/nmpc_reference_inputs.py). On the machine that stored them they are equal to the last bit;
     the tolerance allows another machine's BLAS kernels. 24 solves, 1-2 s."""
     stored = load_result("nmpc_reference_inputs").results
-    controller = nmpc.WalkingNMPC(v_target=stored["v_target_m_s"])
+    controller = nmpc.WalkingNMPC(**nmpc.FIRST_WALKING, v_target=stored["v_target_m_s"])
     run = nmpc.closed_loop(controller, stored["duration_s"])
     samples = len(run.t[1:]) // len(run.solve_times)
     np.testing.assert_allclose(run.w[1::samples], stored["inputs"], rtol=0, atol=1e-7)

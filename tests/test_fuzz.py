@@ -978,7 +978,7 @@ def test_nmpc_options(option, value, report):
        x0=st.sampled_from([None, "5", "underground"]), v_targets=st.sampled_from([0.4, ["a"], [], [0.4] * 1000]))
 @example(duration=1e9, samples=4, push=None, x0=None, v_targets=[])
 def test_closed_loop_and_velocity_sweep(continuous_model, duration, samples, push, x0, v_targets):
-    walker = nmpc.WalkingNMPC()
+    walker = nmpc.WalkingNMPC(**nmpc.FIRST_WALKING)
     start = {None: None, "5": [0.0] * 5, "underground": walker.default_x0() - np.r_[0.0, 0.1, np.zeros(10)]}[x0]
 
     def call():

@@ -53,7 +53,7 @@ def test_report_nmpc_fixed_legs_runs_and_takes_no_step():
 
 @pytest.mark.slow
 def test_walking_nmpc_short_run_stays_up_and_moves_forward():
-    controller = nmpc.WalkingNMPC()
+    controller = nmpc.WalkingNMPC(**nmpc.FIRST_WALKING)
     result = nmpc.closed_loop(controller, 12 * controller.dt)
     assert not result.fell
     # the first solves from the cold start hit the iteration cap (convergence is checked in the slow test)
@@ -88,7 +88,7 @@ def test_hip_push_changes_linear_momentum_by_the_impulse():
 
 def test_walking_reference_is_event_driven():
     """The phase clock restarts at a touchdown and the reference swaps the legs at the nominal step end."""
-    c = nmpc.WalkingNMPC()
+    c = nmpc.WalkingNMPC(**nmpc.FIRST_WALKING)
     ref = c.reference(0.0)
     assert ref[1, 0] < 0 < ref[0, 0]  # leg 2 (stance) ahead, leg 1 behind at the start
     late = c.reference(10.0)  # no touchdown for 10 s: the clock waits at the end of the step
@@ -101,7 +101,7 @@ def test_walking_reference_is_event_driven():
 @pytest.mark.slow
 def test_walking_nmpc_walks_from_standing():
     """From standing at rest: at least 3 forward steps in 1.7 s without a fall (the full run: 22 in 12 s)."""
-    result = nmpc.closed_loop(nmpc.WalkingNMPC(), 1.7)
+    result = nmpc.closed_loop(nmpc.WalkingNMPC(**nmpc.FIRST_WALKING), 1.7)
     assert not result.fell
     assert result.steps >= 3
     assert result.convergence_rate >= 0.8
@@ -142,11 +142,11 @@ def test_compiled_walking_nmpc_matches_the_virtual_machine():
     """The default (compiled, cached) controller and CasADi's virtual machine solve the same NLP: solved to
     convergence from the standing start, the same first input; weights are NLP parameters, so a controller
     with other weights loads the same library."""
-    compiled = nmpc.WalkingNMPC(max_iter=300).build()  # solver options are not part of the compiled code
+    compiled = nmpc.WalkingNMPC(**{**nmpc.FIRST_WALKING, "max_iter": 300}).build()  # solver options are not part of the compiled code
     if compiled.compile_info is None:
         pytest.skip("no C compiler")
-    assert nmpc.WalkingNMPC(w_v=80.0).build().compile_info.library == compiled.compile_info.library
-    vm = nmpc.WalkingNMPC(compiled=False, max_iter=300)
+    assert nmpc.WalkingNMPC(**{**nmpc.FIRST_WALKING, "w_v": 80.0}).build().compile_info.library == compiled.compile_info.library
+    vm = nmpc.WalkingNMPC(**{**nmpc.FIRST_WALKING, "compiled": False, "max_iter": 300})
     x = vm.default_x0()
     a, b = compiled.solve(0.0, x), vm.solve(0.0, x)
     assert vm.compile_info is None

@@ -43,7 +43,7 @@ def test_the_controller_sees_the_true_state_plus_seeded_draws():
     """Each solve sees the plant state plus the next draw of default_rng(seed).normal(0, std); the plant is
     not noisy; the same seed gives the same run; zero noise is the run without noise, to the bit."""
     noise = SensorNoise(seed=11)
-    controller = nmpc.WalkingNMPC()
+    controller = nmpc.WalkingNMPC(**nmpc.FIRST_WALKING)
     seen, solve = [], controller.solve
 
     def recording_solve(t, x):  # on the instance: a subclass would compile an NLP of its own
@@ -58,10 +58,10 @@ def test_the_controller_sees_the_true_state_plus_seeded_draws():
     for state, true in zip(seen, boundaries):
         assert np.array_equal(state, true + rng.normal(0.0, noise.std()))
     assert run.x[0].tolist() == controller.default_x0().tolist()  # the plant starts where it stood
-    again = nmpc.closed_loop(nmpc.WalkingNMPC(), 3 * controller.dt, sensor_noise=SensorNoise(seed=11))
+    again = nmpc.closed_loop(nmpc.WalkingNMPC(**nmpc.FIRST_WALKING), 3 * controller.dt, sensor_noise=SensorNoise(seed=11))
     assert np.array_equal(again.x, run.x)
-    clean = nmpc.closed_loop(nmpc.WalkingNMPC(), 3 * controller.dt)
-    silent = nmpc.closed_loop(nmpc.WalkingNMPC(), 3 * controller.dt,
+    clean = nmpc.closed_loop(nmpc.WalkingNMPC(**nmpc.FIRST_WALKING), 3 * controller.dt)
+    silent = nmpc.closed_loop(nmpc.WalkingNMPC(**nmpc.FIRST_WALKING), 3 * controller.dt,
                               sensor_noise=SensorNoise(0.0, 0.0, 0.0, 0.0, 0.0, seed=11))
     assert np.array_equal(silent.x, clean.x) and np.array_equal(silent.w, clean.w)
     assert not np.array_equal(run.w, clean.w)  # the noise reached the controller
@@ -71,15 +71,16 @@ def test_the_controller_sees_the_true_state_plus_seeded_draws():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("delay", [False, True])
-def test_a_run_resumed_from_its_snapshot_is_the_rest_of_the_run(delay):
+@pytest.mark.parametrize("options", [dict(nmpc.FIRST_WALKING), dict(nmpc.FIRST_WALKING, delay=True), {}],
+                         ids=["first", "first with the delay", "the robot (the defaults)"])
+def test_a_run_resumed_from_its_snapshot_is_the_rest_of_the_run(options):
     """Determinism: the plant, the solver and the bookkeeping depend only on (t, x, controller state), so the
     run resumed from the snapshot at 0.1 s repeats the uninterrupted run's samples exactly (with the delay
-    modelled the committed input is part of that state)."""
-    whole = nmpc.closed_loop(nmpc.WalkingNMPC(delay=delay), 0.2, snapshot_times=[0.1])
+    modelled the committed input is part of that state; with the scheduled contact, the gait clock's)."""
+    whole = nmpc.closed_loop(nmpc.WalkingNMPC(**options), 0.2, snapshot_times=[0.1])
     (snap,) = whole.snapshots
     assert snap.t == pytest.approx(0.1, abs=1e-12)
-    rest = nmpc.closed_loop(nmpc.WalkingNMPC(delay=delay), 0.1, start=snap)
+    rest = nmpc.closed_loop(nmpc.WalkingNMPC(**options), 0.1, start=snap)
     k = int(np.argmin(np.abs(whole.t - snap.t)))
     assert np.array_equal(rest.t, whole.t[k:])
     assert np.array_equal(rest.x, whole.x[k:])

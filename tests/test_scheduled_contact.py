@@ -107,10 +107,10 @@ def test_contact_schedule_follows_the_gait_clock():
 
 @pytest.mark.slow
 def test_scheduled_walking_nmpc_short_run_converges_and_stays_up():
-    """A quarter second of SCHEDULED_ROBOT from standing on the virtual machine (no compilation): every
+    """A quarter second of the robot (WalkingNMPC's defaults) from standing on the virtual machine (no compilation): every
     solve converges, the robot stays up, the leg force stays within the actuator's limit (the plant's legs
     yield), and no foot's ground force leaves the floor's cone."""
-    controller = nmpc.WalkingNMPC(**{**nmpc.SCHEDULED_ROBOT, "compiled": False}, v_target=0.4)
+    controller = nmpc.WalkingNMPC(compiled=False, v_target=0.4)
     result = nmpc.closed_loop(controller, 10 * controller.dt, plan_first=True)
     assert not result.fell
     assert result.converged.all()
@@ -132,7 +132,7 @@ def test_the_leg_acceleration_term_adds_dt_w_a_a_squared_for_the_held_legs_betwe
     interval k, written out by hand; a horizon of 3 intervals (uncompiled). After a touchdown of leg 2 at
     t = 0 (its stance, a single support: only leg 2 held, leg 1 swings: its rate changes are free); before the
     first touchdown (the start from rest, both feet held) the term is off."""
-    options = dict(nmpc.SCHEDULED_ROBOT, compiled=False, horizon=3, v_target=0.4)
+    options = dict(compiled=False, horizon=3, v_target=0.4)
     with_term = nmpc.WalkingNMPC(**{**options, "w_a": 2.0}).build()
     without = nmpc.WalkingNMPC(**{**options, "w_a": 0.0}).build()
     x = with_term.default_x0()
@@ -174,8 +174,7 @@ def test_the_landing_rows_cap_the_landing_foot_velocity_from_the_numpy_kinematic
     landing_speed = 0.3 and landing_slide = 0.2 are v_z + 0.3 (>= 0) and v_x - 0.2, -v_x - 0.2 (<= 0), v the
     foot's velocity J q_dot - L_dot e from the numpy back-end; on a foot that is not landing they are the
     constant 1 and -1, strictly inside their bounds."""
-    c = nmpc.WalkingNMPC(**{**nmpc.SCHEDULED_ROBOT, "compiled": False, "landing_speed": 0.3,
-                            "landing_slide": 0.2}, v_target=0.4)
+    c = nmpc.WalkingNMPC(compiled=False, landing_speed=0.3, landing_slide=0.2, v_target=0.4)
     x = standing_state(P, q_legs=0.15)
     x[5:10] = [0.3, -0.05, 0.4, -0.6, 0.2]
     x[10:12] = [0.48, 0.49]

@@ -17,9 +17,10 @@ continuous model with the report's contact law (eq. 49) integrated by CVODES wit
   swap at each touchdown of the swing foot in the plant (an event-driven schedule; the touchdown rule is
   :func:`bipedlab.continuous.touchdown.foot_event`, the one that also counts the steps of a run). The
   predictor uses a softened, C-infinity version of the contact law (or, with ``contact="scheduled"``, held
-  feet on a contact schedule, :mod:`bipedlab.controllers.scheduled_contact`); the plant keeps the report's law. From
-  standing at rest it made 26 forward steps in 12 s without a fall in our runs, at about real time
-  (notebook 07).
+  feet on a contact schedule, :mod:`bipedlab.controllers.scheduled_contact`); the plant keeps the report's law. Its
+  first formulation (:data:`FIRST_WALKING`) made 26 forward steps in 12 s from standing at rest without a fall
+  in our runs, skipping; its defaults are the robot of issue 17 (a Coulomb floor, a leg actuator, the
+  computation delay, held feet in the plan): notebook 07.
 
 The NLP is built stage by stage (:class:`CollocationNMPC`): one collocation interval as a CasADi function,
 mapped over the horizon, so its generated C code is compact. ``compiled=True`` (WalkingNMPC's default)
@@ -97,9 +98,17 @@ FIRST_LEG_RATE = 1.0
 PLAN_MU = 0.7
 """The friction coefficient of the real robot's plan (``plan_mu``): below the floor's mu = 0.8, a margin for
 what the predictor gets wrong (its softer contact law, the plant's state a step ahead under the delay)."""
+FIRST_WALKING = dict(params=None, actuator=None, no_flight=False, delay=False, plan_mu=None, max_iter=15,
+                     contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None)
+"""The WalkingNMPC options of the first walking formulation (notebook 07, section 6; WalkingNMPC's defaults
+before issue 17): the report's ground (no Coulomb limit), free massless legs (|L_dot| <= FIRST_LEG_RATE, any
+force), no computation delay, the soft predictor (a softened copy of the plant's contact law), 15 IPOPT
+iterations per solve and w_v = 50. ``closed_loop(WalkingNMPC(**FIRST_WALKING, v_target=0.4), 12.0)`` walks,
+but it skips (both feet off the ground for several % of the samples), its legs are free energy and its floor
+has no friction limit: notebook 07 tells why."""
 REAL_ROBOT = dict(params=COULOMB_PARAMS, actuator=LEG_ACTUATOR, no_flight=True, delay=True, plan_mu=PLAN_MU,
-                  max_iter=60)
-"""The WalkingNMPC options of a robot that could be built (issue 17): a floor with Coulomb friction, the leg
+                  max_iter=60, contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None)
+"""The WalkingNMPC options of a robot that could be built (issue 17) with the first, soft predictor: a floor with Coulomb friction, the leg
 actuator :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, no flight phase in the plan, the computation
 delay modelled, the friction cone as a constraint of the plan (``plan_mu`` = :data:`PLAN_MU`: the predictor
 keeps the smooth damper law, and the predicted forces of each foot satisfy |f_x| <= plan_mu N at the end of
@@ -133,34 +142,18 @@ the touchdown is late: the swing foot's landing interval is then the second (the
 under the delay) and it is held from the third on."""
 LANDING_HEIGHT = 0.002
 """[m] The swing foot of the scheduled predictor ends its landing interval at most this high."""
-SCHEDULED_ROBOT = dict(REAL_ROBOT, contact="scheduled", w_v=200.0, tuned_ipopt=True, landing_slide=0.2, w_a=0.03)
-"""The real robot of :data:`REAL_ROBOT` with the contact-scheduled predictor (``contact="scheduled"``,
-:mod:`bipedlab.controllers.scheduled_contact`), a four times heavier velocity term (w_v = 200: with 50 its
-steps shortened from one to the next and it fell at 3.35 s at 0.4 m/s), and three levers of issue 17, each
-measured alone at 0.4 m/s over 6 s from standing (``benchmarks/nmpc_closed_loop_runs.py --scheduled``, the
-lever rows): IPOPT told its start is close (``tuned_ipopt``: the same walk, a median solve of 0.7 times
-as long, 15 ms instead of 21); the landing foot's horizontal speed at most 0.2 m/s at the end of its landing
-interval (``landing_slide``: the foot had landed moving forward at 0.5-0.6 m/s and slid under the floor's
-cone; without the cap it slips at 1.9 s); and a cost on the held legs' rate change between intervals from
-the first touchdown on (``w_a`` = 0.03, :func:`leg_acceleration`: the flight samples sat at the interval
-boundaries after each touchdown, where a jump of a loaded leg's rate unloads its foot through the plant's
-one-sided damper; without it the flight fraction is 4.3 % instead of 2.1 % and the gait not period-1, but its
-p99 solve is 25 ms instead of 54). A cap of 0.1 m/s on the landing foot's downward speed (``landing_speed``)
-was tried and not kept (it fell at 1.18 s), nor the leg-rate cost from the start or on both legs (it fell in
-the first step). It does not yet walk as issue 17 asks at every speed (it falls at 0.3 m/s; flight samples
-remain; p99 above the deadline): ``docs/results/nmpc_scheduled_contact.json``."""
 IPOPT_WARM_START = dict(mu_strategy="monotone", mu_init=1e-5, warm_start_bound_push=1e-6,
                         warm_start_slack_bound_push=1e-6, warm_start_mult_bound_push=1e-6)
 """IPOPT told that its start, the shifted previous solution, is close: a monotone barrier from mu = 1e-5 instead
 of the adaptive one (whose quality-function search solves the linear system several more times per
 iteration) and the variables pushed 1e-6 instead of 1e-2 from their bounds. With :data:`IPOPT_LINEAR_ALGEBRA`,
-``closed_loop(WalkingNMPC(v_target=v, tuned_ipopt=True), 12.0)`` from standing takes 2309, 2946 and 2796 IPOPT iterations at
+``closed_loop(WalkingNMPC(**FIRST_WALKING, v_target=v, tuned_ipopt=True), 12.0)`` from standing takes 2309, 2946 and 2796 IPOPT iterations at
 v = 0.3, 0.4 and 0.5 m/s instead of 3690, 3546 and 3801, each iteration cheaper (the recorded NLPs of a walk,
 replayed: 0.64-0.71 of the time), and about 0.56 of the call's CPU time (``benchmarks/bench_nmpc.py``). The
 walks change, as any change of the numbers changes them: no fall, 19, 24 and 29 forward steps instead of 17,
 24 and 31 (round-off alone, another MUMPS ordering, gave 18, 24 and 30); 21, 27, 32 instead of 21, 26, 30 at
-0.35, 0.45 and 0.55 m/s. Not the default (``tuned_ipopt=False``) while the stored runs of notebook 07 and the
-push study were made without them: with them, their numbers would no longer be reproduced."""
+0.35, 0.45 and 0.55 m/s. On in WalkingNMPC's defaults (the robot); off in FIRST_WALKING and REAL_ROBOT, whose
+stored runs (notebook 07, the push study) were made without them."""
 IPOPT_LINEAR_ALGEBRA = dict(mumps_permuting_scaling=0, mumps_scaling=0, fast_step_computation="yes",
                             min_refinement_steps=0)
 """The KKT system's solves, cheaper: MUMPS without its permutation and scaling passes (alone, the solutions
@@ -172,7 +165,7 @@ DEADLINE_MARGIN = 0.004
 """[s] How much earlier than ``solve_deadline`` IPOPT is told to stop (its ``max_wall_time`` is the deadline
 minus this): IPOPT checks its clock once per iteration, after the iteration, and CasADi spends time outside
 IPOPT's clock around the call, so a stopped solve overruns ``max_wall_time`` by up to about one iteration.
-Measured (``benchmarks/bench_solve_deadline.py``, SCHEDULED_ROBOT at 0.4 m/s for 2 s, load 3.7 on 2 cores): an
+Measured (``benchmarks/bench_solve_deadline.py``, the robot (WalkingNMPC's defaults) at 0.4 m/s for 2 s, load 3.7 on 2 cores): an
 overrun of median 3.1-3.7 ms, p99 8-12 ms, max 8.5-13 ms. The margin covers the median, not the tail: with a
 deadline the solve's p99 is near dt, not below it by construction (and on a loaded machine above it)."""
 MAX_SOLVE_DEADLINE = 10.0
@@ -713,10 +706,31 @@ class WalkingNMPC(CollocationNMPC):
     too, when the plant has one, unless ``plan_mu`` is given) with softer constants (``predictor``) and |.|
     smoothed by ``smooth_eps``.
 
-    The defaults are the first walking formulation (notebook 07, section 6): the report's ground (no Coulomb
-    limit), free massless legs (|L_dot| <= FIRST_LEG_RATE, any force), no computation delay. The real robot
-    (issue 17) is :data:`REAL_ROBOT` (``WalkingNMPC(**REAL_ROBOT)``): the plant ``params`` with a Coulomb
-    limit (:data:`~bipedlab.continuous.params.COULOMB_PARAMS`, mu = 0.8); a leg ``actuator``
+    **The defaults are the robot of issue 17**, a robot that could be built, with the contact-scheduled
+    predictor. The options that make it, against the first walking formulation (:data:`FIRST_WALKING`, notebook
+    07 section 6: the report's ground, free massless legs, no delay, the soft predictor) and the real robot with
+    that soft predictor (:data:`REAL_ROBOT`):
+
+    - the plant ``params`` with a Coulomb limit (:data:`~bipedlab.continuous.params.COULOMB_PARAMS`, mu = 0.8),
+      the leg ``actuator`` :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, ``no_flight``, ``delay``,
+      ``plan_mu`` = :data:`PLAN_MU` and 60 IPOPT iterations per solve (``max_iter``), as in REAL_ROBOT;
+    - ``contact="scheduled"`` (:mod:`bipedlab.controllers.scheduled_contact`) and a four times heavier
+      velocity term (``w_v`` = 200: with 50 its steps shortened from one to the next and it fell at 3.35 s at
+      0.4 m/s);
+    - three levers, each measured alone at 0.4 m/s over 6 s from standing
+      (``benchmarks/nmpc_closed_loop_runs.py --scheduled``, the lever rows of
+      ``docs/results/nmpc_scheduled_contact.json``): IPOPT told its start is close (``tuned_ipopt``: the same
+      walk, a median solve of 0.7 times as long, 15 ms instead of 21); the landing foot's horizontal speed at
+      most 0.2 m/s at the end of its landing interval (``landing_slide``: the foot had landed moving forward
+      at 0.5-0.6 m/s and slid under the floor's cone; without the cap it slips at 1.9 s); and a cost on the
+      held legs' rate change between intervals from the first touchdown on (``w_a`` = 0.03,
+      :func:`leg_acceleration`: the flight samples sat at the interval boundaries after each touchdown, where a
+      jump of a loaded leg's rate unloads its foot through the plant's one-sided damper; without it the flight
+      fraction is 4.3 % instead of 2.1 % and the gait not period-1, but its p99 solve is 25 ms instead of 54).
+      A cap of 0.1 m/s on the landing foot's downward speed (``landing_speed``) was tried and not kept (it fell
+      at 1.18 s), nor the leg-rate cost from the start or on both legs (it fell in the first step).
+
+    The options in detail. ``params``: the plant (None: the report's floor, no Coulomb limit); a leg ``actuator``
     (:class:`bipedlab.continuous.actuator.LegActuator`): |L_dot| <= its rate limit, and at the end of every
     interval |F_leg| <= its force limit in the predictor (the ground force along each massless leg,
     :func:`bipedlab.continuous.actuator.casadi_support_forces`), while the plant's legs give way at that
@@ -724,7 +738,7 @@ class WalkingNMPC(CollocationNMPC):
     least FOOT_DOWN_FRACTION (5 %) of the weight at the end of every interval (walking has no flight phase);
     ``delay``; and ``plan_mu``.
 
-    ``plan_mu`` (None: off): the friction cone as a constraint of the plan rather than as a law of the
+    ``plan_mu`` (None: off; the soft predictor): the friction cone as a constraint of the plan rather than as a law of the
     predictor. The default predictor then keeps the report's smooth damper (friction="report"), and the
     predicted forces of each foot at the end of every interval satisfy f_x - plan_mu N <= 0 and
     -f_x - plan_mu N <= 0 (:func:`bipedlab.continuous.contact.friction_cone_rows`, N the smooth positive
@@ -736,7 +750,7 @@ class WalkingNMPC(CollocationNMPC):
     t_k is applied over [t_{k+1}, t_{k+2}): the NLP's first interval holds the input committed at t_{k-1}
     (so the controller predicts the state at t_{k+1} with its own model and optimises from there), and the
     input it returns is its second. A solve therefore has a whole interval dt before its input is due.
-    ``contact`` (default "soft": the predictor above): "scheduled" replaces the predictor's contact law by a
+    ``contact`` "soft" (the predictor above, FIRST_WALKING's and REAL_ROBOT's) or "scheduled" (the default), which replaces the predictor's contact law by a
     contact schedule (:mod:`bipedlab.controllers.scheduled_contact`, the standard walking-MPC formulation):
     each stage's contact flags come from the gait clock (:meth:`contact_schedule`, per-stage parameters of
     the one compiled NLP), a held foot is a constraint of the dynamics (eq. 42 with the contact forces of
@@ -763,7 +777,7 @@ class WalkingNMPC(CollocationNMPC):
     plan; the walk's numbers change a little). ``solve_deadline`` (IPOPT only; default None: off) [s]: a
     real-time controller does not wait for its solver: IPOPT is stopped at ``max_wall_time`` = solve_deadline
     - :data:`DEADLINE_MARGIN` and its last iterate applied, counted as not converged (with the delay
-    modelled a solve has one dt). Not in SCHEDULED_ROBOT: with ``solve_deadline`` = dt = 25 ms, 15 s from
+    modelled a solve has one dt). Not in the defaults: with ``solve_deadline`` = dt = 25 ms, 15 s from
     standing, it fell at 0.4 m/s (at 1.98 s, load 3.9 on 2 cores), and at 0.5 m/s it walked 40 steps without a
     fall or slip but not period-1, with 1.8 % flight samples; its p99 solve 28 and 30 ms, near dt but not below
     it (``benchmarks/bench_solve_deadline.py --walk``, ``docs/results/nmpc_solve_deadline.json``). With a
@@ -773,17 +787,18 @@ class WalkingNMPC(CollocationNMPC):
 
     def __init__(self, *, v_target: float = 0.45, step_angle: float = 0.2, step_time: float | None = None,
                  retraction: float = 0.08, torso_lean: float = 0.05, ramp_time: float = 0.5,
-                 w_q: float = 500.0, w_l: float = 2000.0, w_v: float = 50.0, w_t: float = 50.0,
+                 w_q: float = 500.0, w_l: float = 2000.0, w_v: float = 200.0, w_t: float = 50.0,
                  w_u: float = 1e-3, w_r: float = 50.0,
                  dt: float = 0.025, horizon: int = 16, degree: int = 1, r_red: float = 0.8,
-                 max_iter: int = 15, params: ContinuousParams | None = None,
+                 max_iter: int = 60, params: ContinuousParams | None = COULOMB_PARAMS,
                  predictor: ContinuousParams | None = None, smooth_eps: float = 1e-2, solver: str = "ipopt",
-                 compiled: bool = True, actuator: LegActuator | None = None, no_flight: bool = False,
-                 delay: bool = False, plan_mu: float | None = None, contact: str = "soft", tuned_ipopt: bool = False,
+                 compiled: bool = True, actuator: LegActuator | None = LEG_ACTUATOR, no_flight: bool = True,
+                 delay: bool = True, plan_mu: float | None = PLAN_MU, contact: str = "scheduled",
+                 tuned_ipopt: bool = True,
                  double_support: float = DOUBLE_SUPPORT, start_support: float = START_SUPPORT,
                  swing_clearance: float = SWING_CLEARANCE,
-                 baumgarte_rate: float = BAUMGARTE_RATE, w_a: float = 0.0, landing_speed: float | None = None,
-                 landing_slide: float | None = None, solve_deadline: float | None = None):
+                 baumgarte_rate: float = BAUMGARTE_RATE, w_a: float = 0.03, landing_speed: float | None = None,
+                 landing_slide: float | None = 0.2, solve_deadline: float | None = None):
         p = continuous_params(params)
         self.contact = choice(contact, "contact", CONTACT_MODES)
         self.plan_mu = (None if plan_mu is None else
@@ -836,7 +851,8 @@ class WalkingNMPC(CollocationNMPC):
         contact only; None: no cap)."""
         for name in ("landing_speed", "landing_slide"):
             if getattr(self, name) is not None and self.contact != "scheduled":
-                raise ValueError(f"{name} is a row of the scheduled predictor: give it with contact='scheduled'")
+                raise ValueError(f"{name} is a row of the scheduled predictor: give it with contact='scheduled', or "
+                                 f"{name}=None with contact='soft' (as FIRST_WALKING and REAL_ROBOT do)")
         self.reset()
 
     @property
@@ -913,7 +929,7 @@ class WalkingNMPC(CollocationNMPC):
         """The reference (rows 0-4), then the weights and the torso lean (the same in every stage: rows
         5-11); with the scheduled contact, :meth:`contact_schedule` (rows 12-17); last, with ``w_a`` > 0, w_a
         (row :attr:`_leg_acceleration_row`; 0 until the first touchdown: with the term from the start, w_a >=
-        0.01 made SCHEDULED_ROBOT fall in its first step at 0.4 m/s)."""
+        0.01 made the robot fall in its first step at 0.4 m/s)."""
         extra = [self.weights[n] for n in self.WEIGHT_NAMES] + [self.torso_lean]
         rows = [self.reference(t), np.tile(np.array(extra)[:, None], (1, self.horizon))]
         if self.contact == "scheduled":
@@ -932,7 +948,7 @@ class WalkingNMPC(CollocationNMPC):
         legs with the soft one); None with w_a = 0. The plant's contact damper turns a jump of a loaded leg's
         rate at an interval boundary into a jump of its foot's force (a held foot in the plan, unloaded at
         once in the plant): this term makes a stance leg's rate change smoothly. The swing leg is left free.
-        (With both legs in the term, or with the held legs from the start, w_a >= 0.01 made SCHEDULED_ROBOT
+        (With both legs in the term, or with the held legs from the start, w_a >= 0.01 made the robot
         fall in its first step at 0.4 m/s; it acts from the first touchdown on, :meth:`_parameters`.)"""
         if self.w_a == 0.0:
             return None
@@ -1346,6 +1362,23 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
         peak_friction_ratio=float(np.nanmax(cone.ratio)) if cone.loaded.any() else float("nan"),
         deadline=DeadlineStats.of(solve_times, applied_converged, controller.dt, stopped),
         cost_of_transport=cot, delay=controller.delay, snapshots=tuple(snapshots), sensor_noise=sensor_noise)
+
+
+def walking_defaults() -> dict:
+    """WalkingNMPC's keyword defaults, read from its signature (the one place they are written): the robot."""
+    import inspect
+
+    return {name: par.default for name, par in inspect.signature(WalkingNMPC).parameters.items()}
+
+
+def defaults_against(options: dict) -> dict:
+    """The WalkingNMPC defaults that differ from ``options`` (an option set such as :data:`REAL_ROBOT`), among
+    its keys: what the robot changes in it."""
+    defaults = walking_defaults()
+    unknown = sorted(set(options) - set(defaults))
+    if unknown:
+        raise ValueError(f"options holds names that are no WalkingNMPC option: {unknown}")
+    return {k: defaults[k] for k, v in options.items() if defaults[k] != v}
 
 
 def velocity_sweep(v_targets, duration: float, **controller_options) -> dict[float, ClosedLoopResult]:

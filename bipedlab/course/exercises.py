@@ -1081,7 +1081,7 @@ FLOOR_OUTCOMES = ("walks", "falls")
 
 
 class GaitOnFloor(NamedTuple):
-    """The first walking formulation (``WalkingNMPC(v_target=...)``) on the report's floor and on a Coulomb floor,
+    """The first walking formulation (``WalkingNMPC(**FIRST_WALKING, v_target=...)``) on the report's floor and on a Coulomb floor,
     from the stored lever runs of ``benchmarks/nmpc_closed_loop_runs.py --levers`` (docs/results/nmpc_runs.json)."""
 
     need: float  # the largest |f_x| / f_z a loaded foot drew from the report's floor [-]
@@ -1118,7 +1118,7 @@ def _first_gait_on_coulomb_floor() -> GaitOnFloor:
 
 @_exercise(
     "07.first_gait_on_coulomb_floor",
-    "Predict before you look at the lever table: the first walking NMPC (WalkingNMPC(v_target=0.4), 15 s from "
+    "Predict before you look at the lever table: the first walking NMPC (WalkingNMPC(**FIRST_WALKING, v_target=0.4), 15 s from "
     "standing) walks on the report's floor. Put its plant on a floor with Coulomb friction, mu = 0.8, the "
     "controller unchanged (its predictor still assumes the report's floor). Does the robot walk on for the "
     "15 s, or fall (or slip) within them? \"walks\" or \"falls\".",
