@@ -15,7 +15,7 @@ so a run stopped early leaves the levels it finished (``"complete": false`` unti
 ``--gait`` names the configuration (``first``: ``WalkingNMPC(**FIRST_WALKING)``, the first walking formulation;
 ``real-robot``: ``WalkingNMPC(**REAL_ROBOT)``, whose reference also plans before it starts; ``robot``: the
 defaults, ``WalkingNMPC()``, the robot with the scheduled contact), ``--v-target``
-sets its velocity target. A push run costs about its simulated time / the loop's real-time factor (3 s of
+sets its velocity target, ``--output`` the stored file's name (``nmpc_push_robot`` for the robot's study). A push run costs about its simulated time / the loop's real-time factor (3 s of
 closed loop, about 4-5 s on one free core): 24 runs per level, about a minute per level on two free cores.
 """
 from __future__ import annotations
@@ -89,6 +89,8 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--horizon", type=float, default=study.PUSH_HORIZON)
     parser.add_argument("--no-vmc", action="store_true", help="skip the VMC comparison")
+    parser.add_argument("--output", default="nmpc_push",
+                        help="the stored result's name in docs/results (default nmpc_push: the first formulation's)")
     args = parser.parse_args()
     if args.coarse:
         args.seeds, args.store = 1, False
@@ -121,7 +123,7 @@ def main() -> None:
               f"{sorted({round(float(o.phase), 2) for o in part.outcomes if not o.survived})} "
               f"({time.perf_counter() - t0:.0f} s, load {os.getloadavg()[0]:.2f})", flush=True)
         if args.store:
-            path = write_result("nmpc_push", stored(result, vmc, args, k == len(levels) - 1,
+            path = write_result(args.output, stored(result, vmc, args, k == len(levels) - 1,
                                                     time.perf_counter() - began))
     print(table(result))
     if vmc is not None:
