@@ -166,6 +166,15 @@ IPOPT_LINEAR_ALGEBRA = dict(mumps_permuting_scaling=0, mumps_scaling=0, fast_ste
 """The KKT system's solves, cheaper: MUMPS without its permutation and scaling passes (alone, the solutions
 differ at round-off: 1e-8 in the inputs), the search direction taken without computing its residual
 (``fast_step_computation``) and no compulsory iterative refinement step."""
+IPOPT_LINE_SEARCH = dict(watchdog_shortened_iter_trigger=1, max_soc=0)
+"""IPOPT's line search for a warm-started replan whose first step the filter keeps cutting: the watchdog after
+one shortened step (default 10) and no second-order correction (default 4 trial points). At a touchdown the
+plan's contact schedule changes (the new stance foot held from the first free interval), the shifted plan
+starts about 1 N s of collocation residual away, and IPOPT took 13 iterations of steps cut to 1-9 % with 4-8
+trial points each (81 function evaluations) before its watchdog accepted the full step; the solve after each
+touchdown was the tail of the solve times (replayed NLPs of SCHEDULED_ROBOT at 0.4 m/s over 6 s:
+``benchmarks/bench_rti.py --replay``). Per the replay: 6 iterations instead of 13 there, the same solutions
+elsewhere to 1e-1 in the applied input."""
 MAX_LANDING_SPEED = 5.0
 """[m/s] Largest ``landing_speed`` cap of the scheduled predictor's landing row."""
 DEADLINE_MARGIN = 0.004
@@ -261,7 +270,8 @@ class CollocationNMPC:
                  smooth_eps: float | None, variable_legs: bool, leg_rate: float, r_red: float,
                  max_iter: int, plant_params: ContinuousParams, solver: str = "ipopt",
                  compiled: bool = False, delay: bool = False, tuned_ipopt: bool = False,
-                 solve_deadline: float | None = None):
+                 solve_deadline: float | None = None, tuned_line_search: bool = False,
+                 warm_multipliers: bool = False):
         dt = real_number(dt, "dt", low=DT_RANGE[0], high=DT_RANGE[1], unit="s")
         leg_rate = real_number(leg_rate, "leg_rate", above=0.0, high=100.0, unit="m/s")
         r_red = real_number(r_red, "r_red", above=0.0, high=1.0)
@@ -282,6 +292,14 @@ class CollocationNMPC:
         """[s] The solve's deadline (None: none): IPOPT stops at ``max_wall_time`` = this - DEADLINE_MARGIN and
         the controller applies its last iterate, counted as not converged (:attr:`SolveResult.stopped`). The
         first plan (:meth:`plan_before_start`) has no deadline: the robot waits for it."""
+        self.tuned_line_search = boolean(tuned_line_search, "tuned_line_search")
+        """IPOPT with :data:`IPOPT_LINE_SEARCH` (off: the stored runs were made without)."""
+        self.warm_multipliers = boolean(warm_multipliers, "warm_multipliers")
+        """The solver starts from the previous solve's multipliers, shifted by one interval as the plan is
+        (:meth:`_shift_multipliers`; off: from zero multipliers, as the stored runs did)."""
+        for name in ("tuned_line_search", "warm_multipliers"):
+            if getattr(self, name) and solver != "ipopt":
+                raise ValueError(f"{name} is an option of IPOPT's warm start: give it with solver='ipopt', not {solver!r}")
         if self.solve_deadline is not None and solver != "ipopt":
             raise ValueError(f"solve_deadline is IPOPT's max_wall_time: give it with solver='ipopt', not {solver!r}")
         self.delay = boolean(delay, "delay")
@@ -307,6 +325,9 @@ class CollocationNMPC:
         self._built = False
         self._guess = None
         self._committed = np.zeros(NW)
+        self._multipliers = None
+        """With :attr:`warm_multipliers`: (lam_x, lam_g) of the next solve's start, else None."""
+        self._last_multipliers = None
 
     # -- problem (the subclasses' part) -------------------------------------------------------------------
     def _state_cost(self, x, par):  # pragma: no cover - abstract
@@ -422,7 +443,9 @@ class CollocationNMPC:
         XB = state_bounds.map(N)(Xk1) if xbounds else None
         g, lbg, ubg = [], [], []
         zero = np.zeros(nx)
+        stage_rows = []  # per stage, the number of its rows of g (for the shift of their multipliers)
         for k in range(N):
+            rows_before = len(g)
             g.append(gaps[:, k])
             lbg.append(zero), ubg.append(zero)
             if k == 0:
@@ -439,6 +462,7 @@ class CollocationNMPC:
                              np.full(len(extra), -np.inf) if free else extra_lo])
             ubg.append(np.r_[np.zeros(nx * d), [hi for _, _, hi in ubounds],
                              np.full(len(extra), np.inf) if free else extra_hi])
+            stage_rows.append(sum(np.size(b) for b in lbg[rows_before:]))
         if xbounds:
             g.append(XB[:, N - 1])
             lbg.append([lo for _, lo, _ in xbounds]), ubg.append([hi for _, _, hi in xbounds])
@@ -449,6 +473,7 @@ class CollocationNMPC:
             change = ca.Function("input_change", [wp, uk, pk], [h * change_rate])
             J = J + ca.sum2(change.map(N - 1)(Uk[0:nw, 0:N - 1], Uk[:, 1:N], Pk[:, 1:N]))
         self._objective = ca.Function("objective", [z, P], [J])
+        self._g_stages = np.cumsum([0, *stage_rows])  # stage k's rows: [_g_stages[k], _g_stages[k + 1])
         self._lbg = np.concatenate([np.ravel(a) for a in lbg]).astype(float)
         self._ubg = np.concatenate([np.ravel(a) for a in ubg]).astype(float)
         nlp = {"x": z, "p": P, "f": J, "g": ca.vertcat(*g)}
@@ -499,6 +524,8 @@ class CollocationNMPC:
                    "linear_solver": "mumps"}
         if self.tuned_ipopt:
             options.update(IPOPT_LINEAR_ALGEBRA, **(IPOPT_WARM_START if warm else {}))
+        if self.tuned_line_search:
+            options.update(IPOPT_LINE_SEARCH)
         if deadline and self.solve_deadline is not None:
             options["max_wall_time"] = self.solve_deadline - DEADLINE_MARGIN
         return options
@@ -513,8 +540,9 @@ class CollocationNMPC:
         """Forget the warm start and the committed input (and any controller state)."""
         self._guess = None
         self._committed = np.zeros(NW)
+        self._multipliers = None
 
-    STATE_ATTRIBUTES = ("_guess", "_committed")
+    STATE_ATTRIBUTES = ("_guess", "_committed", "_multipliers")
     """What the controller carries from one interval to the next (:meth:`state`); a subclass adds its own."""
 
     def state(self) -> ControllerState:
@@ -563,6 +591,30 @@ class CollocationNMPC:
         shifted[-1, : NX] = z[N * s:]
         return np.r_[shifted.ravel(), z[N * s:]]
 
+    def _shift_multipliers(self, lam_x, lam_g):
+        """The multipliers of a solution shifted by one interval, as :meth:`_shift` shifts its variables: the
+        bounds' (lam_x) stage by stage, the last stage repeated; the constraints' (lam_g) stage by stage, each
+        stage's continuity and path rows from the next stage's (the last repeated), and stage 0's rows x_0 =
+        the plant state from the old stage 0's continuity rows (both multipliers are the costate of the state
+        that becomes x_0: the row x_{k+1} - end_k = 0 and the row x_0 - x = 0 enter the stationarity of
+        x_{k+1} and x_0 alike). Rows after the last stage (fatrop's bounds on x_N) are kept."""
+        N, s, nx = self.horizon, self.stage_size, NX
+        bounds = lam_x[: N * s].reshape(N, s)
+        lam_x = np.r_[np.vstack((bounds[1:], bounds[-1:])).ravel(), lam_x[N * s:]]
+        rows, shifted = self._g_stages, lam_g.copy()
+        if N == 1:  # one interval: no next stage to shift from
+            return lam_x, shifted
+        for k in range(N):
+            source = min(k + 1, N - 1)
+            block = lam_g[rows[source]: rows[source + 1]]
+            if k == 0:  # stage 0 has the rows x_0 = x after its continuity rows
+                shifted[rows[0]: rows[0] + nx] = block[:nx]
+                shifted[rows[0] + nx: rows[0] + 2 * nx] = lam_g[rows[0]: rows[0] + nx]
+                shifted[rows[0] + 2 * nx: rows[1]] = block[nx:]
+            else:
+                shifted[rows[k]: rows[k + 1]] = block
+        return lam_x, shifted
+
     def plan_before_start(self, t: float, x, rounds: int = 40) -> int:
         """Solve the first plan to convergence before the run starts, while the robot stands at ``x``: up to
         ``rounds`` solves of ``max_iter`` iterations, each warm-started from the last, without moving the
@@ -577,6 +629,7 @@ class CollocationNMPC:
         for _ in range(rounds):
             z, converged, iterations, _ = self._solve_nlp(t, x, self._planner)
             self._guess = z
+            self._multipliers = self._last_multipliers  # the same horizon: not shifted
             total += max(iterations, 0)
             if converged:
                 return total
@@ -604,11 +657,18 @@ class CollocationNMPC:
                 row = 2 * NX + NX * self.degree
                 for j, i in enumerate(self._fixed_input_rows):
                     lbg[row + j] = ubg[row + j] = w0[i]
+        start_multipliers = {}
+        if self.warm_multipliers and self._multipliers is not None:
+            start_multipliers = {"lam_x0": self._multipliers[0], "lam_g0": self._multipliers[1]}
+        self._last_multipliers = None
         start = time.perf_counter()
         try:
-            out = solver(x0=z0, p=p, lbg=lbg, ubg=ubg, lbx=lbz, ubx=ubz)
+            out = solver(x0=z0, p=p, lbg=lbg, ubg=ubg, lbx=lbz, ubx=ubz, **start_multipliers)
             z = np.asarray(out["x"], dtype=float).ravel()
             stats = solver.stats()
+            if self.warm_multipliers:
+                self._last_multipliers = (np.asarray(out["lam_x"], dtype=float).ravel(),
+                                          np.asarray(out["lam_g"], dtype=float).ravel())
         except RuntimeError:  # the solver did not even start (e.g. NaN at the initial point)
             z, stats = self._initial_guess(x), {"success": False, "iter_count": 0}
         seconds = time.perf_counter() - start
@@ -619,6 +679,9 @@ class CollocationNMPC:
         if not np.all(np.isfinite(z)):
             z = self._initial_guess(x)
             converged = False
+            self._last_multipliers = None
+        if self._last_multipliers is not None and not all(np.all(np.isfinite(m)) for m in self._last_multipliers):
+            self._last_multipliers = None
         return z, converged, iterations, seconds
 
     def solve(self, t: float, x) -> SolveResult:
@@ -627,6 +690,8 @@ class CollocationNMPC:
         x = np.asarray(x, dtype=float)
         z, converged, iterations, seconds = self._solve_nlp(t, x)
         self._guess = self._shift(z)
+        self._multipliers = (None if self._last_multipliers is None
+                             else self._shift_multipliers(*self._last_multipliers))
         W = self._split(z)[1]
         w = W[:, 1 if self.delay and self.horizon > 1 else 0].copy()
         w[:2] = np.clip(w[:2], -self.plant_params.biped.torque_limit, self.plant_params.biped.torque_limit)
@@ -783,7 +848,8 @@ class WalkingNMPC(CollocationNMPC):
                  double_support: float = DOUBLE_SUPPORT, start_support: float = START_SUPPORT,
                  swing_clearance: float = SWING_CLEARANCE,
                  baumgarte_rate: float = BAUMGARTE_RATE, w_a: float = 0.0, landing_speed: float | None = None,
-                 landing_slide: float | None = None, solve_deadline: float | None = None):
+                 landing_slide: float | None = None, solve_deadline: float | None = None,
+                 tuned_line_search: bool = False, warm_multipliers: bool = False):
         p = continuous_params(params)
         self.contact = choice(contact, "contact", CONTACT_MODES)
         self.plan_mu = (None if plan_mu is None else
@@ -798,7 +864,8 @@ class WalkingNMPC(CollocationNMPC):
         super().__init__(dt=dt, horizon=horizon, degree=degree, predictor=predictor, smooth_eps=smooth_eps,
                          variable_legs=True, leg_rate=leg_rate, r_red=r_red, max_iter=max_iter,
                          plant_params=p, solver=solver, compiled=compiled, delay=delay, tuned_ipopt=tuned_ipopt,
-                         solve_deadline=solve_deadline)
+                         solve_deadline=solve_deadline, tuned_line_search=tuned_line_search,
+                         warm_multipliers=warm_multipliers)
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.weights = {name: real_number(value, name, low=0.0, high=MAX_WEIGHT)
                         for name, value in dict(w_q=w_q, w_l=w_l, w_v=w_v, w_t=w_t, w_u=w_u, w_r=w_r).items()}
