@@ -682,6 +682,7 @@ class CollocationNMPC:
             self._last_multipliers = None
         if self._last_multipliers is not None and not all(np.all(np.isfinite(m)) for m in self._last_multipliers):
             self._last_multipliers = None
+        self._last_solution = z
         return z, converged, iterations, seconds
 
     def solve(self, t: float, x) -> SolveResult:
@@ -849,7 +850,8 @@ class WalkingNMPC(CollocationNMPC):
                  swing_clearance: float = SWING_CLEARANCE,
                  baumgarte_rate: float = BAUMGARTE_RATE, w_a: float = 0.0, landing_speed: float | None = None,
                  landing_slide: float | None = None, solve_deadline: float | None = None,
-                 tuned_line_search: bool = False, warm_multipliers: bool = False):
+                 tuned_line_search: bool = False, warm_multipliers: bool = False,
+                 clock_warm_start: bool = False):
         p = continuous_params(params)
         self.contact = choice(contact, "contact", CONTACT_MODES)
         self.plan_mu = (None if plan_mu is None else
@@ -901,6 +903,10 @@ class WalkingNMPC(CollocationNMPC):
             landing_slide, "landing_slide (or None)", above=0.0, high=MAX_LANDING_SPEED, unit="m/s"))
         """[m/s] The cap on the swing foot's horizontal speed |v_x| at the end of its landing interval (scheduled
         contact only; None: no cap)."""
+        self.clock_warm_start = boolean(clock_warm_start, "clock_warm_start")
+        """The warm start moves with the gait clock: while the clock is held (a touchdown later than the
+        clock's hold, ``LATE_LANDING_INTERVALS`` before the step's end) the next solve starts from the last
+        plan as it was, not shifted by an interval (:meth:`solve`; off: always shifted, as the stored runs)."""
         for name in ("landing_speed", "landing_slide"):
             if getattr(self, name) is not None and self.contact != "scheduled":
                 raise ValueError(f"{name} is a row of the scheduled predictor: give it with contact='scheduled'")
@@ -916,8 +922,33 @@ class WalkingNMPC(CollocationNMPC):
         self._t_touchdown = 0.0
         self._first_step = True  # no touchdown yet: the robot starts from standing in double support
         self._lifted = [False, False]
+        self._held_plan = None  # (clock of the last solve, its plan and multipliers unshifted): clock_warm_start
 
-    STATE_ATTRIBUTES = CollocationNMPC.STATE_ATTRIBUTES + ("stance", "_t_touchdown", "_lifted", "_first_step")  # the gait clock
+    STATE_ATTRIBUTES = CollocationNMPC.STATE_ATTRIBUTES + ("stance", "_t_touchdown", "_lifted", "_first_step",
+                                                           "_held_plan")  # the gait clock
+
+    def _clock_elapsed(self, t: float) -> float:
+        """[s] The gait clock's time into the step under way at ``t``: the time since the last touchdown,
+        held LATE_LANDING_INTERVALS before the step's end with the scheduled contact (at its end with the
+        soft one) while the touchdown is late."""
+        latest = self.step_time - (LATE_LANDING_INTERVALS * self.dt if self.contact == "scheduled" else 0.0)
+        return min(t - self._t_touchdown, max(latest, 0.0))
+
+    def solve(self, t: float, x) -> SolveResult:
+        """:meth:`CollocationNMPC.solve`; with ``clock_warm_start``, from the last plan unshifted when the gait
+        clock has not moved by an interval since the last solve (the same step, the clock held): the plan's
+        contact schedule has not moved either, and the plan shifted by an interval would put the swap an
+        interval early (its held feet where the new schedule has them in the air). Replayed on SCHEDULED_ROBOT's
+        NLPs at 0.4 m/s, that solve took 11 IPOPT iterations from the shifted plan (``benchmarks/bench_rti.py``)."""
+        if self.clock_warm_start and self._held_plan is not None:
+            (touchdown, elapsed), plan, multipliers = self._held_plan
+            if touchdown == self._t_touchdown and self._clock_elapsed(t) - elapsed < 0.5 * self.dt:
+                self._guess, self._multipliers = plan.copy(), multipliers
+        result = super().solve(t, x)
+        if self.clock_warm_start:
+            self._held_plan = ((self._t_touchdown, self._clock_elapsed(t)), self._last_solution.copy(),
+                               self._last_multipliers)
+        return result
 
     def gait_clock(self, t: float, stages: int | None = None) -> list:
         """The gait clock at the end of each stage of the horizon starting at ``t`` (``stages``, default the
@@ -928,8 +959,7 @@ class WalkingNMPC(CollocationNMPC):
         scheduled contact a late touchdown holds the clock LATE_LANDING_INTERVALS before the step's end
         instead: the predicted swap stays where a plan can still land the swing foot (with the delay, the
         first interval's input is committed), and a foot that is still in the air is never held."""
-        latest = self.step_time - (LATE_LANDING_INTERVALS * self.dt if self.contact == "scheduled" else 0.0)
-        elapsed = min(t - self._t_touchdown, max(latest, 0.0))
+        elapsed = self._clock_elapsed(t)
         clock = []
         for k in range(self.horizon if stages is None else stages):
             swaps, phase = divmod((elapsed + (k + 1) * self.dt) / self.step_time, 1.0)
