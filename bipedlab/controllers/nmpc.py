@@ -904,9 +904,10 @@ class WalkingNMPC(CollocationNMPC):
         """[m/s] The cap on the swing foot's horizontal speed |v_x| at the end of its landing interval (scheduled
         contact only; None: no cap)."""
         self.clock_warm_start = boolean(clock_warm_start, "clock_warm_start")
-        """The warm start moves with the gait clock: while the clock is held (a touchdown later than the
-        clock's hold, ``LATE_LANDING_INTERVALS`` before the step's end) the next solve starts from the last
-        plan as it was, not shifted by an interval (:meth:`solve`; off: always shifted, as the stored runs)."""
+        """The warm start moves with the contact schedule: the last plan shifted by as many intervals as its
+        schedule moved (:meth:`solve`; off: always by one, as the stored runs)."""
+        if self.clock_warm_start and self.contact != "scheduled":
+            raise ValueError("clock_warm_start follows the contact schedule: give it with contact='scheduled'")
         for name in ("landing_speed", "landing_slide"):
             if getattr(self, name) is not None and self.contact != "scheduled":
                 raise ValueError(f"{name} is a row of the scheduled predictor: give it with contact='scheduled'")
@@ -922,10 +923,10 @@ class WalkingNMPC(CollocationNMPC):
         self._t_touchdown = 0.0
         self._first_step = True  # no touchdown yet: the robot starts from standing in double support
         self._lifted = [False, False]
-        self._held_plan = None  # (clock of the last solve, its plan and multipliers unshifted): clock_warm_start
+        self._last_plan = None  # clock_warm_start: (contact flags, solution, multipliers) of the last solve
 
     STATE_ATTRIBUTES = CollocationNMPC.STATE_ATTRIBUTES + ("stance", "_t_touchdown", "_lifted", "_first_step",
-                                                           "_held_plan")  # the gait clock
+                                                           "_last_plan")  # the gait clock
 
     def _clock_elapsed(self, t: float) -> float:
         """[s] The gait clock's time into the step under way at ``t``: the time since the last touchdown,
@@ -934,20 +935,42 @@ class WalkingNMPC(CollocationNMPC):
         latest = self.step_time - (LATE_LANDING_INTERVALS * self.dt if self.contact == "scheduled" else 0.0)
         return min(t - self._t_touchdown, max(latest, 0.0))
 
+    PLAN_SHIFTS = (1, 0)
+    """The shifts of the last plan (in intervals) that ``clock_warm_start`` chooses from, in order of preference
+    on a tie: one interval (the clock ran on), none (the clock was held). (Two as well, after a touchdown an
+    interval before the plan's swap, made the solve after each touchdown at 0.5 m/s take 13 IPOPT iterations
+    instead of 8.)"""
+
+    def _plan_shift(self, schedule) -> int:
+        """The shift of the last plan whose feet (held and landing flags of its stages, rows 0-3 of
+        :meth:`contact_schedule`) agree with ``schedule`` on the most stages (the first of PLAN_SHIFTS on a
+        tie; 1 without a last plan)."""
+        if self._last_plan is None:
+            return 1
+        previous, n = self._last_plan[0], self.horizon
+
+        def mismatches(shift):
+            return int(np.sum(np.any(previous[:, shift:] != schedule[:, : n - shift], axis=0)))
+
+        return min(self.PLAN_SHIFTS, key=lambda shift: (mismatches(shift), self.PLAN_SHIFTS.index(shift)))
+
     def solve(self, t: float, x) -> SolveResult:
-        """:meth:`CollocationNMPC.solve`; with ``clock_warm_start``, from the last plan unshifted when the gait
-        clock has not moved by an interval since the last solve (the same step, the clock held): the plan's
-        contact schedule has not moved either, and the plan shifted by an interval would put the swap an
-        interval early (its held feet where the new schedule has them in the air). Replayed on SCHEDULED_ROBOT's
-        NLPs at 0.4 m/s, that solve took 11 IPOPT iterations from the shifted plan (``benchmarks/bench_rti.py``)."""
-        if self.clock_warm_start and self._held_plan is not None:
-            (touchdown, elapsed), plan, multipliers = self._held_plan
-            if touchdown == self._t_touchdown and self._clock_elapsed(t) - elapsed < 0.5 * self.dt:
-                self._guess, self._multipliers = plan.copy(), multipliers
+        """:meth:`CollocationNMPC.solve`; with ``clock_warm_start``, from the last plan shifted by as many intervals
+        as its contact schedule moved (:meth:`_plan_shift`): none while the gait clock is held (the schedule did
+        not move; shifted by one it puts the swap an interval early, its held feet where the new schedule has
+        them in the air: 11 IPOPT iterations per step at 0.4 m/s), else one (``benchmarks/bench_rti.py``)."""
+        schedule = self.contact_schedule(t)[0:4] if self.clock_warm_start else None
+        if self.clock_warm_start and self._last_plan is not None:
+            shift = self._plan_shift(schedule)
+            _, plan, multipliers = self._last_plan
+            guess = plan.copy()
+            for _ in range(shift):
+                guess = self._shift(guess)
+                multipliers = None if multipliers is None else self._shift_multipliers(*multipliers)
+            self._guess, self._multipliers = guess, multipliers
         result = super().solve(t, x)
         if self.clock_warm_start:
-            self._held_plan = ((self._t_touchdown, self._clock_elapsed(t)), self._last_solution.copy(),
-                               self._last_multipliers)
+            self._last_plan = (schedule, self._last_solution.copy(), self._last_multipliers)
         return result
 
     def gait_clock(self, t: float, stages: int | None = None) -> list:
