@@ -241,13 +241,17 @@ class SolveResult:
     """One NMPC solve: the input ``w`` (4) it decided (the first of the horizon; with a modelled computation
     delay the second, the first being the input already committed), the solver's ``iterations``, whether it
     ``converged``, the wall time ``seconds`` of the solve, and whether IPOPT was ``stopped`` at the
-    controller's ``solve_deadline`` (then not converged: its input is the last iterate's)."""
+    controller's ``solve_deadline`` (then not converged: its input is the last iterate's); ``cpu_seconds``: the
+    CPU time of the solving thread over the solve (``time.thread_time``: the solver's work, which a busy machine
+    inflates less than the wall time, as long as the linear algebra runs in this thread, e.g.
+    OMP_NUM_THREADS=1)."""
 
     w: np.ndarray
     iterations: int
     converged: bool
     seconds: float
     stopped: bool = False
+    cpu_seconds: float = float("nan")
 
 
 class CollocationNMPC:
@@ -320,6 +324,8 @@ class CollocationNMPC:
         self.compile_info = None
         """How the compiled NLP was obtained (:class:`bipedlab.controllers.casadi_compile.CompileInfo`), after the
         first solve; None when it runs uncompiled."""
+        self.last_cpu_seconds = float("nan")
+        """[s] The CPU time of the solving thread over the last solve (:attr:`SolveResult.cpu_seconds`)."""
         self.last_return_status = None
         """The return status of the last solve (IPOPT's, e.g. "Solve_Succeeded", "Maximum_WallTime_Exceeded")."""
         self._built = False
@@ -661,7 +667,7 @@ class CollocationNMPC:
         if self.warm_multipliers and self._multipliers is not None:
             start_multipliers = {"lam_x0": self._multipliers[0], "lam_g0": self._multipliers[1]}
         self._last_multipliers = None
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), time.thread_time()
         try:
             out = solver(x0=z0, p=p, lbg=lbg, ubg=ubg, lbx=lbz, ubx=ubz, **start_multipliers)
             z = np.asarray(out["x"], dtype=float).ravel()
@@ -672,6 +678,7 @@ class CollocationNMPC:
         except RuntimeError:  # the solver did not even start (e.g. NaN at the initial point)
             z, stats = self._initial_guess(x), {"success": False, "iter_count": 0}
         seconds = time.perf_counter() - start
+        self.last_cpu_seconds = time.thread_time() - cpu_start
         self.last_return_status = str(stats.get("return_status", "not started"))
         # a solve stopped by its clock is not converged, whatever CasADi's success flag says
         converged = bool(stats.get("success", False)) and self.last_return_status not in DEADLINE_STATUSES
@@ -701,7 +708,7 @@ class CollocationNMPC:
         if self.delay:
             self._committed = w.copy()
         return SolveResult(w=w, iterations=iterations, converged=converged, seconds=seconds,
-                           stopped=self.last_return_status in DEADLINE_STATUSES)
+                           stopped=self.last_return_status in DEADLINE_STATUSES, cpu_seconds=self.last_cpu_seconds)
 
     def observe(self, t: float, x_samples: np.ndarray, forces: np.ndarray) -> None:
         """Called by :func:`closed_loop` after each plant interval (event-driven controllers use it)."""
@@ -1227,7 +1234,8 @@ class ClosedLoopResult:
     ``snapshots``: the :class:`~bipedlab.controllers.loop_options.ClosedLoopStart` taken at the requested
     ``snapshot_times`` that the run reached, in time order; ``sensor_noise``: the noise the controller saw
     (None: the true state). A run resumed from a start has ``t[0]`` = its start time; its speed and real-time
-    factors are over its own duration ``t[-1] - t[0]``.
+    factors are over its own duration ``t[-1] - t[0]``. ``solve_cpu_times`` [s]: per solve, the CPU time of
+    the solving thread (:attr:`SolveResult.cpu_seconds`), beside the wall times ``solve_times``.
     """
 
     t: np.ndarray
@@ -1260,6 +1268,7 @@ class ClosedLoopResult:
     delay: bool = False
     snapshots: tuple = field(default=(), repr=False)
     sensor_noise: SensorNoise | None = None
+    solve_cpu_times: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def convergence_rate(self) -> float:
@@ -1353,7 +1362,7 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     interval_forces = casadi_ground_forces(p).map(samples)
     setup_seconds = time.perf_counter() - set_up
     ts, xs, ws, fs, rs = [t_first], [x.copy()], [np.zeros(NW)], [ground_forces(x, p)], [np.zeros(2)]
-    solve_times, iterations, converged, stopped = [], [], [], []
+    solve_times, solve_cpu_times, iterations, converged, stopped = [], [], [], [], []
     fell, fall_time = False, None
     status, message = "completed", "completed"
     saturated = 0
@@ -1388,6 +1397,7 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
         seen = x if noise_rng is None else x + noise_rng.normal(0.0, noise_std)
         sol = controller.solve(t0, seen)
         solve_times.append(sol.seconds)
+        solve_cpu_times.append(sol.cpu_seconds)
         iterations.append(sol.iterations)
         converged.append(sol.converged)
         stopped.append(sol.stopped)
@@ -1465,7 +1475,8 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
         peak_leg_force=float(np.max(np.abs(legs))) if len(legs) else float("nan"),
         peak_friction_ratio=float(np.nanmax(cone.ratio)) if cone.loaded.any() else float("nan"),
         deadline=DeadlineStats.of(solve_times, applied_converged, controller.dt, stopped),
-        cost_of_transport=cot, delay=controller.delay, snapshots=tuple(snapshots), sensor_noise=sensor_noise)
+        cost_of_transport=cot, delay=controller.delay, snapshots=tuple(snapshots), sensor_noise=sensor_noise,
+        solve_cpu_times=np.array(solve_cpu_times))
 
 
 def velocity_sweep(v_targets, duration: float, **controller_options) -> dict[float, ClosedLoopResult]:

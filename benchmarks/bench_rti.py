@@ -1,0 +1,197 @@
+"""Where SCHEDULED_ROBOT's solve-time tail is, and the levers that cut it (issue 17: p99 solve time <= dt).
+
+    nice -n 19 python benchmarks/bench_rti.py --replay [--v 0.4] [--duration 6]
+    nice -n 19 python benchmarks/bench_rti.py --walk [--targets 0.4 0.5] [--duration 15] [--store]
+
+Solve times are measured twice per solve: the wall time and the CPU time of the solving thread
+(``time.thread_time``, :attr:`~bipedlab.controllers.nmpc.SolveResult.cpu_seconds`). This script sets
+OMP_NUM_THREADS=1 (unless set) so that MUMPS's BLAS runs in that thread and the thread's CPU time is the
+solver's work; on a shared machine the wall time is inflated by the other processes, the CPU time much less
+(the load average is printed with every figure; compare levers by ratios in one run).
+
+``--replay``: one closed loop of ``WalkingNMPC(**SCHEDULED_ROBOT_AS_STORED, v_target=v)`` from standing (the
+robot before this script's levers) records every solve's NLP (start, parameters, bounds) and its solution;
+then each solve is solved again, in the same process, from the same start, with IPOPT's options of each
+variant (:data:`REPLAY_VARIANTS`): the CPU time p50/p90/p99 and iterations of each, split into the solves
+after a touchdown (the first solve after the clock restarts), the solves while the clock is held (the
+touchdown later than the clock's hold) and the others, with the largest solves listed by time, time since
+the touchdown, iterations and CPU ms; and the largest change of the applied input against the recorded
+solve. The variants with the shifted multipliers take them from the recorded previous solve, and the one
+with the clock's warm start takes the previous recorded solution unshifted where
+:meth:`~bipedlab.controllers.nmpc.WalkingNMPC._plan_shift` says so (a replay on the same states, not a
+closed loop: each variant's own plans would differ a little).
+
+``--walk``: for each target speed, closed loops for ``--duration`` s from standing (the first plan solved
+before the start) of SCHEDULED_ROBOT as stored and with the levers of :data:`WALK_LEVERS` added one after
+the other, in this process; per run the figures of ``benchmarks/nmpc_closed_loop_runs.py`` (steps, fall,
+slip, flight, period-1, wall p50/p90/p99 and misses) and the CPU p50/p90/p99/max, the misses by CPU time
+(CPU > dt), the median IPOPT iterations and the load after the run. ``--store`` writes
+``docs/results/nmpc_rti.json`` (date, machine, command, load: :mod:`bipedlab.course.results`).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")  # MUMPS's BLAS in the solving thread: its CPU time is the work
+
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from bipedlab.continuous.state import NW, NX  # noqa: E402
+from bipedlab.controllers import nmpc  # noqa: E402
+from bipedlab.course.results import write_result  # noqa: E402
+
+RTI_OPTIONS = ("tuned_line_search", "warm_multipliers", "clock_warm_start")
+"""The options of this script's levers (all off in the stored SCHEDULED_ROBOT runs)."""
+SCHEDULED_ROBOT_AS_STORED = {**nmpc.SCHEDULED_ROBOT, **{name: False for name in RTI_OPTIONS}}
+"""SCHEDULED_ROBOT as ``docs/results/nmpc_scheduled_contact.json`` was made: without the levers."""
+WALK_LEVERS = {"as_stored": {}, "line_search": {"tuned_line_search": True},
+               "line_search_multipliers": {"tuned_line_search": True, "warm_multipliers": True},
+               "line_search_multipliers_clock": {"tuned_line_search": True, "warm_multipliers": True,
+                                                 "clock_warm_start": True}}
+"""The levers added one after the other (``--walk``)."""
+REPLAY_VARIANTS = {"as_stored": dict(), "line_search": dict(ipopt=nmpc.IPOPT_LINE_SEARCH),
+                   "line_search_multipliers": dict(ipopt=nmpc.IPOPT_LINE_SEARCH, multipliers=True),
+                   "line_search_multipliers_clock": dict(ipopt=nmpc.IPOPT_LINE_SEARCH, multipliers=True, clock=True)}
+"""IPOPT's extra options, shifted multipliers, the clock's warm start (``--replay``)."""
+
+
+def percentiles_ms(seconds) -> str:
+    a = 1000 * np.asarray(seconds, dtype=float)
+    return "/".join(f"{np.percentile(a, q):.1f}" for q in (50, 90, 99)) + f" max {a.max():.1f}"
+
+
+class RecordingSolver:
+    """Wraps a controller's solver: records each call's arguments and results (the replay's NLPs)."""
+
+    def __init__(self, solver, controller, calls):
+        self.solver, self.controller, self.calls = solver, controller, calls
+
+    def __call__(self, **arguments):
+        out = self.solver(**arguments)
+        c = self.controller
+        self.calls.append(dict(arguments={k: np.asarray(v, dtype=float).ravel().copy() for k, v in arguments.items()},
+                               out={k: np.asarray(out[k], dtype=float).ravel().copy() for k in ("x", "lam_x", "lam_g")},
+                               iterations=int(self.solver.stats().get("iter_count", -1)), t=c._t_now,
+                               since_touchdown=c._t_now - c._t_touchdown, first_step=c._first_step))
+        return out
+
+    def stats(self):
+        return self.solver.stats()
+
+
+def replay(v: float, duration: float) -> None:
+    calls = []
+
+    class Recorded(nmpc.WalkingNMPC):
+        _t_now = 0.0
+
+        def _build(self):
+            super()._build()
+            self._solver = RecordingSolver(self._solver, self, calls)
+
+        def _solve_nlp(self, t, x, solver=None):
+            self._t_now = t
+            return super()._solve_nlp(t, x, solver)
+
+    controller = Recorded(**SCHEDULED_ROBOT_AS_STORED, v_target=v)
+    r = nmpc.closed_loop(controller, duration, plan_first=True)
+    print(f"recorded: {r.status} at {r.t[-1]:.2f} s, {r.steps} steps, {len(calls)} solves (the first plan's "
+          f"included), load {os.getloadavg()}", flush=True)
+    import casadi as ca
+
+    library = str(controller.compile_info.library)
+    npar = controller._parameters(0.0, np.zeros(NX)).shape[0]
+    stage = controller.stage_size
+    solves = calls[1:]  # after the first plan
+    held_rows = slice(12, 16)  # the contact flags among a stage's parameters
+    schedules = [c["arguments"]["p"][NX:].reshape(controller.horizon, npar).T[held_rows] for c in calls]
+    latest = controller.step_time - nmpc.LATE_LANDING_INTERVALS * controller.dt
+    kinds = np.array(["touchdown" if c["since_touchdown"] < controller.dt - 1e-9 and not c["first_step"] else
+                      "held" if c["since_touchdown"] > latest + 1e-9 else "other" for c in solves])
+    print(f"solves: {np.sum(kinds == 'touchdown')} after a touchdown, {np.sum(kinds == 'held')} with the clock held, "
+          f"{np.sum(kinds == 'other')} others", flush=True)
+    for name, variant in REPLAY_VARIANTS.items():
+        options = dict(controller.solver_options()["ipopt"], **variant.get("ipopt", {}))
+        solver = ca.nlpsol("replay", "ipopt", library, {"ipopt": options, "print_time": False,
+                                                          "error_on_fail": False})
+        cpu, iterations, change = [], [], []
+        for i, call in enumerate(solves):
+            previous = calls[i]
+            arguments = dict(call["arguments"])
+            plan = None
+            if variant.get("clock"):
+                controller._last_plan = (schedules[i], None, None)
+                if controller._plan_shift(schedules[i + 1]) == 0:
+                    plan = previous["out"]
+                    z = plan["x"].copy()
+                    z[:NX] = arguments["p"][:NX]
+                    z[NX: NX + NW] = arguments["lbx"][NX: NX + NW]  # the committed input
+                    arguments["x0"] = z
+            if variant.get("multipliers"):
+                lam = ((previous["out"]["lam_x"], previous["out"]["lam_g"]) if plan is not None else
+                       controller._shift_multipliers(previous["out"]["lam_x"], previous["out"]["lam_g"]))
+                arguments["lam_x0"], arguments["lam_g0"] = lam
+            start = time.thread_time()
+            out = solver(**arguments)
+            cpu.append(time.thread_time() - start)
+            iterations.append(int(solver.stats().get("iter_count", -1)))
+            applied = slice(NX + stage, NX + stage + NW)  # the second interval's input: the one applied
+            change.append(float(np.max(np.abs(np.asarray(out["x"]).ravel()[applied] - call["out"]["x"][applied]))))
+        cpu, iterations = np.array(cpu), np.array(iterations)
+        parts = " | ".join(f"{kind} CPU {percentiles_ms(cpu[kinds == kind])} ms, iters median "
+                           f"{np.median(iterations[kinds == kind]):.0f} max {iterations[kinds == kind].max()}"
+                           for kind in ("touchdown", "held", "other") if np.any(kinds == kind))
+        top = np.argsort(cpu)[::-1][:6]
+        largest = ", ".join(f"t {solves[j]['t']:.3f} s "
+                            f"({1000 * solves[j]['since_touchdown']:.0f} ms after the touchdown) "
+                            f"{iterations[j]} it {1000 * cpu[j]:.1f} ms" for j in top)
+        print(f"{name}: CPU {percentiles_ms(cpu)} ms, > dt {int(np.sum(cpu > controller.dt))}, iterations "
+              f"{iterations.sum()} (median {np.median(iterations):.0f}); {parts}; largest change of the applied "
+              f"input {max(change):.2g}; load {os.getloadavg()}\n    largest: {largest}", flush=True)
+
+
+def walk(targets, duration: float, store: bool) -> None:
+    from nmpc_closed_loop_runs import summary
+
+    stored = {"duration_s": duration, "omp_num_threads": os.environ.get("OMP_NUM_THREADS"), "runs": {}}
+    for v in targets:
+        for name, options in WALK_LEVERS.items():
+            controller = nmpc.WalkingNMPC(**{**SCHEDULED_ROBOT_AS_STORED, **options}, v_target=v)
+            r = nmpc.closed_loop(controller, duration, plan_first=True)
+            s = summary(r)
+            cpu = r.solve_cpu_times
+            s.update(options=options, cpu_median_ms=1000 * float(np.median(cpu)),
+                     cpu_p90_ms=1000 * float(np.percentile(cpu, 90)), cpu_p99_ms=1000 * float(np.percentile(cpu, 99)),
+                     cpu_max_ms=1000 * float(cpu.max()), cpu_misses=int(np.sum(cpu > controller.dt)),
+                     max_solve_ms=1000 * float(r.solve_times.max()), load_after=list(os.getloadavg()))
+            stored["runs"].setdefault(str(v), {})[name] = s
+            print(f"{v} m/s {name}: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, slipped "
+                  f"{s['slipped']}, flight {s['flight_fraction']:.4f}, period-1 {s['period_one']}, iterations median "
+                  f"{s['median_iterations']:.0f}; CPU p50/p90/p99 {s['cpu_median_ms']:.1f}/{s['cpu_p90_ms']:.1f}/"
+                  f"{s['cpu_p99_ms']:.1f} max {s['cpu_max_ms']:.1f} ms, CPU > dt {s['cpu_misses']}/{s['solves']}; wall "
+                  f"p50/p90/p99 {s['median_solve_ms']:.1f}/{s['p90_solve_ms']:.1f}/{s['p99_solve_ms']:.1f} ms, misses "
+                  f"{s['deadline_misses']}; load {s['load_after']}", flush=True)
+    if store:
+        print("stored:", write_result("nmpc_rti", stored))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--replay", action="store_true", help="record one closed loop, replay its NLPs per variant")
+    parser.add_argument("--walk", action="store_true", help="closed loops with the levers added one after the other")
+    parser.add_argument("--v", type=float, default=0.4, help="[m/s] the replay's target speed")
+    parser.add_argument("--targets", type=float, nargs="+", default=[0.4, 0.5], help="[m/s] the walks' targets")
+    parser.add_argument("--duration", type=float, default=None, help="[s] each run (replay 6, walk 15)")
+    parser.add_argument("--store", action="store_true", help="with --walk: write docs/results/nmpc_rti.json")
+    args = parser.parse_args()
+    if args.walk:
+        walk(args.targets, args.duration or 15.0, args.store)
+    else:
+        replay(args.v, args.duration or 6.0)
+
+
+if __name__ == "__main__":
+    main()
