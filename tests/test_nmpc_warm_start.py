@@ -1,0 +1,66 @@
+"""The real-time levers of WalkingNMPC's warm start (issue 17): the shifted multipliers, the plan's shift with
+the gait clock, IPOPT's line search; their input checks, and the solve's CPU time."""
+import numpy as np
+import pytest
+
+from bipedlab.controllers import nmpc
+
+LEVERS = dict(tuned_line_search=True, warm_multipliers=True, clock_warm_start=True)
+
+
+def test_the_multipliers_shift_stage_by_stage_and_x0_takes_the_old_continuity_rows():
+    """A horizon of 3 (uncompiled): rows of g per stage, stage 0 = continuity (12), x_0 = x (12), path (28),
+    stages 1 and 2 = continuity (12), path (28); variables per stage 28 (state, input, collocation state), then
+    x_N (12). With each multiplier equal to its index, the shift written out by hand: stage k takes stage
+    k + 1's (the last its own again), stage 0's x_0 rows the old stage 0's continuity rows; x_N's are kept."""
+    c = nmpc.WalkingNMPC(**{**nmpc.SCHEDULED_ROBOT, "compiled": False, "horizon": 3, **LEVERS}, v_target=0.4).build()
+    assert c._g_stages.tolist() == [0, 52, 92, 132]
+    lam_x, lam_g = c._shift_multipliers(np.arange(96.0), np.arange(132.0))
+    r = np.arange
+    assert lam_g.tolist() == np.r_[r(52, 64), r(0, 12), r(64, 92), r(92, 132), r(92, 132)].tolist()
+    assert lam_x.tolist() == np.r_[r(28, 56), r(56, 84), r(56, 84), r(84, 96)].tolist()
+    # a solve leaves the next start's multipliers, shaped as the NLP's, and its thread's CPU time
+    result = c.solve(0.0, c.default_x0())
+    assert result.converged
+    assert [m.shape for m in c._multipliers] == [(96,), (132,)]
+    assert 0.0 < result.cpu_seconds <= result.seconds + 1e-3  # one thread's CPU time never exceeds the wall time
+
+
+def test_the_plan_shifts_by_none_while_the_gait_clock_is_held_and_by_one_while_it_runs():
+    """SCHEDULED_ROBOT at 0.4 m/s, a touchdown at t = 0 (no NLP built): the clock holds
+    LATE_LANDING_INTERVALS dt before the step's end, so two solves an interval apart after that see the same
+    contact schedule (shift 0); two solves mid-step, or just before the hold, see it move by an interval
+    (shift 1, also the tie-break when no flag changes); without a last plan, 1."""
+    c = nmpc.WalkingNMPC(**{**nmpc.SCHEDULED_ROBOT, "compiled": False, **LEVERS}, v_target=0.4)
+    c._first_step, c._t_touchdown = False, 0.0
+    assert c._plan_shift(c.contact_schedule(0.0)[0:4]) == 1
+    hold = c.step_time - nmpc.LATE_LANDING_INTERVALS * c.dt
+    for t, shift in ((hold + 0.3 * c.dt, 0), (0.1, 1), (hold - 1.2 * c.dt, 1)):
+        c._last_plan = (c.contact_schedule(t)[0:4], None, None)
+        later = c.contact_schedule(t + c.dt)[0:4]
+        assert c._plan_shift(later) == shift, t
+        moved = not np.array_equal(later, c._last_plan[0])
+        assert moved == (shift == 1), t  # a swap within the horizon: the schedule moved, except while held
+
+
+def test_the_warm_start_levers_reject_bad_input():
+    with pytest.raises(ValueError, match="tuned_line_search"):
+        nmpc.WalkingNMPC(tuned_line_search=True, solver="sqpmethod")
+    with pytest.raises(ValueError, match="warm_multipliers"):
+        nmpc.WalkingNMPC(warm_multipliers=True, solver="fatrop")
+    with pytest.raises(TypeError, match="warm_multipliers"):
+        nmpc.WalkingNMPC(warm_multipliers=1)
+    with pytest.raises(TypeError, match="tuned_line_search"):
+        nmpc.WalkingNMPC(tuned_line_search="yes")
+    with pytest.raises(ValueError, match="clock_warm_start"):
+        nmpc.WalkingNMPC(contact="soft", clock_warm_start=True)
+    with pytest.raises(TypeError, match="clock_warm_start"):
+        nmpc.WalkingNMPC(contact="scheduled", clock_warm_start=None)
+
+
+def test_the_line_search_options_reach_ipopt_only_when_asked():
+    """IPOPT_LINE_SEARCH is in IPOPT's options with tuned_line_search, and not without (the stored runs)."""
+    on = nmpc.WalkingNMPC(tuned_line_search=True).solver_options()["ipopt"]
+    off = nmpc.WalkingNMPC().solver_options()["ipopt"]
+    assert all(on[k] == v for k, v in nmpc.IPOPT_LINE_SEARCH.items())
+    assert not any(k in off for k in nmpc.IPOPT_LINE_SEARCH)
