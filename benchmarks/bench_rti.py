@@ -43,19 +43,23 @@ from bipedlab.continuous.state import NW, NX  # noqa: E402
 from bipedlab.controllers import nmpc  # noqa: E402
 from bipedlab.course.results import write_result  # noqa: E402
 
-RTI_OPTIONS = ("tuned_line_search", "warm_multipliers", "clock_warm_start")
+RTI_OPTIONS = ("tuned_line_search", "warm_multipliers", "clock_warm_start", "optimised_code")
 """The options of this script's levers (all off in the stored SCHEDULED_ROBOT runs)."""
 SCHEDULED_ROBOT_AS_STORED = {**nmpc.SCHEDULED_ROBOT, **{name: False for name in RTI_OPTIONS}}
 """SCHEDULED_ROBOT as ``docs/results/nmpc_scheduled_contact.json`` was made: without the levers."""
 WALK_LEVERS = {"as_stored": {}, "line_search": {"tuned_line_search": True},
                "line_search_multipliers": {"tuned_line_search": True, "warm_multipliers": True},
                "line_search_multipliers_clock": {"tuned_line_search": True, "warm_multipliers": True,
-                                                 "clock_warm_start": True}}
+                                                 "clock_warm_start": True},
+               "all_optimised_code": {"tuned_line_search": True, "warm_multipliers": True, "clock_warm_start": True,
+                                      "optimised_code": True}}
 """The levers added one after the other (``--walk``)."""
 REPLAY_VARIANTS = {"as_stored": dict(), "line_search": dict(ipopt=nmpc.IPOPT_LINE_SEARCH),
                    "line_search_multipliers": dict(ipopt=nmpc.IPOPT_LINE_SEARCH, multipliers=True),
-                   "line_search_multipliers_clock": dict(ipopt=nmpc.IPOPT_LINE_SEARCH, multipliers=True, clock=True)}
-"""IPOPT's extra options, shifted multipliers, the clock's warm start (``--replay``)."""
+                   "line_search_multipliers_clock": dict(ipopt=nmpc.IPOPT_LINE_SEARCH, multipliers=True, clock=True),
+                   "all_optimised_code": dict(ipopt=nmpc.IPOPT_LINE_SEARCH, multipliers=True, clock=True,
+                                              optimised_code=True)}
+"""IPOPT's extra options, shifted multipliers, the clock's warm start, the -O3 library (``--replay``)."""
 
 
 def percentiles_ms(seconds) -> str:
@@ -113,44 +117,58 @@ def replay(v: float, duration: float) -> None:
                       "held" if c["since_touchdown"] > latest + 1e-9 else "other" for c in solves])
     print(f"solves: {np.sum(kinds == 'touchdown')} after a touchdown, {np.sum(kinds == 'held')} with the clock held, "
           f"{np.sum(kinds == 'other')} others", flush=True)
-    for name, variant in REPLAY_VARIANTS.items():
-        options = dict(controller.solver_options()["ipopt"], **variant.get("ipopt", {}))
-        solver = ca.nlpsol("replay", "ipopt", library, {"ipopt": options, "print_time": False,
-                                                          "error_on_fail": False})
-        cpu, iterations, change = [], [], []
-        for i, call in enumerate(solves):
-            previous = calls[i]
+    libraries = {False: library}
+    if any(variant.get("optimised_code") for variant in REPLAY_VARIANTS.values()):
+        optimised = nmpc.WalkingNMPC(**{**SCHEDULED_ROBOT_AS_STORED, "optimised_code": True}, v_target=v).build()
+        libraries[True] = str(optimised.compile_info.library)
+        print(f"the -O3 library: {optimised.compile_info}", flush=True)
+    solvers = {name: ca.nlpsol(name, "ipopt", libraries[bool(variant.get("optimised_code"))],
+                               {"ipopt": dict(controller.solver_options()["ipopt"], **variant.get("ipopt", {})),
+                                "print_time": False, "error_on_fail": False})
+               for name, variant in REPLAY_VARIANTS.items()}
+    cpu = {name: [] for name in REPLAY_VARIANTS}
+    evaluations = {name: [] for name in REPLAY_VARIANTS}
+    iterations = {name: [] for name in REPLAY_VARIANTS}
+    change = {name: [] for name in REPLAY_VARIANTS}
+    applied = slice(NX + stage, NX + stage + NW)  # the second interval's input: the one applied
+    for i, call in enumerate(solves):  # every variant on each solve in turn: they see the same load
+        previous = calls[i]
+        controller._last_plan = (schedules[i], None, None)
+        held = controller._plan_shift(schedules[i + 1]) == 0
+        for name, variant in REPLAY_VARIANTS.items():
             arguments = dict(call["arguments"])
-            plan = None
-            if variant.get("clock"):
-                controller._last_plan = (schedules[i], None, None)
-                if controller._plan_shift(schedules[i + 1]) == 0:
-                    plan = previous["out"]
-                    z = plan["x"].copy()
-                    z[:NX] = arguments["p"][:NX]
-                    z[NX: NX + NW] = arguments["lbx"][NX: NX + NW]  # the committed input
-                    arguments["x0"] = z
+            unshifted = variant.get("clock") and held
+            if unshifted:  # the previous solution as it was, from the plant state and the committed input
+                z = previous["out"]["x"].copy()
+                z[:NX] = arguments["p"][:NX]
+                z[NX: NX + NW] = arguments["lbx"][NX: NX + NW]
+                arguments["x0"] = z
             if variant.get("multipliers"):
-                lam = ((previous["out"]["lam_x"], previous["out"]["lam_g"]) if plan is not None else
+                lam = ((previous["out"]["lam_x"], previous["out"]["lam_g"]) if unshifted else
                        controller._shift_multipliers(previous["out"]["lam_x"], previous["out"]["lam_g"]))
                 arguments["lam_x0"], arguments["lam_g0"] = lam
+            solver = solvers[name]
             start = time.thread_time()
             out = solver(**arguments)
-            cpu.append(time.thread_time() - start)
-            iterations.append(int(solver.stats().get("iter_count", -1)))
-            applied = slice(NX + stage, NX + stage + NW)  # the second interval's input: the one applied
-            change.append(float(np.max(np.abs(np.asarray(out["x"]).ravel()[applied] - call["out"]["x"][applied]))))
-        cpu, iterations = np.array(cpu), np.array(iterations)
-        parts = " | ".join(f"{kind} CPU {percentiles_ms(cpu[kinds == kind])} ms, iters median "
-                           f"{np.median(iterations[kinds == kind]):.0f} max {iterations[kinds == kind].max()}"
+            cpu[name].append(time.thread_time() - start)
+            stats = solver.stats()
+            iterations[name].append(int(stats.get("iter_count", -1)))
+            evaluations[name].append(stats.get("t_proc_nlp_hess_l", 0.0) + stats.get("t_proc_nlp_jac_g", 0.0))
+            change[name].append(float(np.max(np.abs(np.asarray(out["x"]).ravel()[applied] - call["out"]["x"][applied]))))
+    base = np.sum(cpu["as_stored"])
+    for name in REPLAY_VARIANTS:
+        c, it = np.array(cpu[name]), np.array(iterations[name])
+        parts = " | ".join(f"{kind} CPU {percentiles_ms(c[kinds == kind])} ms, iters median "
+                           f"{np.median(it[kinds == kind]):.0f} max {it[kinds == kind].max()}"
                            for kind in ("touchdown", "held", "other") if np.any(kinds == kind))
-        top = np.argsort(cpu)[::-1][:6]
-        largest = ", ".join(f"t {solves[j]['t']:.3f} s "
-                            f"({1000 * solves[j]['since_touchdown']:.0f} ms after the touchdown) "
-                            f"{iterations[j]} it {1000 * cpu[j]:.1f} ms" for j in top)
-        print(f"{name}: CPU {percentiles_ms(cpu)} ms, > dt {int(np.sum(cpu > controller.dt))}, iterations "
-              f"{iterations.sum()} (median {np.median(iterations):.0f}); {parts}; largest change of the applied "
-              f"input {max(change):.2g}; load {os.getloadavg()}\n    largest: {largest}", flush=True)
+        top = np.argsort(c)[::-1][:6]
+        largest = ", ".join(f"t {solves[j]['t']:.3f} s ({1000 * solves[j]['since_touchdown']:.0f} ms after the "
+                            f"touchdown) {it[j]} it {1000 * c[j]:.1f} ms" for j in top)
+        print(f"{name}: CPU {percentiles_ms(c)} ms, > dt {int(np.sum(c > controller.dt))}, total {c.sum() / base:.2f} "
+              f"of as_stored's, Hessian + Jacobian {np.sum(evaluations[name]):.2f} s, iterations {it.sum()} (median "
+              f"{np.median(it):.0f}); {parts}; largest change of the applied input {max(change[name]):.2g}\n"
+              f"    largest: {largest}", flush=True)
+    print(f"load {os.getloadavg()}")
 
 
 def walk(targets, duration: float, store: bool) -> None:

@@ -35,6 +35,30 @@ from bipedlab import config
 CACHE_ENV_VAR = config.CASADI_CACHE_ENV_VAR
 COMPILE_FLAGS = ("-O1", "-fPIC", "-shared")
 """gcc flags: -O1 compiles the generated code about twice as fast as -O2 and runs as fast here."""
+OPTIMISED_COMPILE_FLAGS = ("-O3", "-march=native", "-fPIC", "-shared")
+"""gcc flags of an NLP whose solves must be as fast as they can (``compiled_nlpsol(..., flags=...)``, the
+NMPC's ``optimised_code``): -O3 and the instructions of this machine's CPU (vectorised), so the key of such a
+library includes the CPU's identity (:func:`cpu_identity`: a cache restored on another machine, as CI's is,
+builds its own instead of running instructions its CPU may lack). Replayed on the NLPs of SCHEDULED_ROBOT at
+0.5 m/s (the same iterations): 0.89 of the CPU time of the -O1 library, its Hessian and Jacobian evaluations
+0.72 (-O3 alone: 0.97 and 0.92); it compiles in about 105 s (2 cores, loaded; ``benchmarks/bench_rti.py --replay``)."""
+NATIVE_FLAG = "-march=native"
+
+
+def cpu_identity() -> str:
+    """The CPU's model and instruction-set flags (the first processor of /proc/cpuinfo; the machine type where
+    there is none): what code compiled with ``-march=native`` depends on."""
+    import platform
+
+    try:
+        with open("/proc/cpuinfo") as info:
+            lines = [line.strip() for line in info.read().split("\n\n")[0].splitlines()]
+        fields = [line for line in lines if line.startswith(("model name", "flags", "Features", "CPU part"))]
+        if fields:
+            return "\n".join(fields)
+    except OSError:
+        pass
+    return platform.machine() + platform.processor()
 
 
 def cache_dir() -> Path | None:
@@ -63,23 +87,29 @@ class CompileInfo:
     key_seconds: float
 
 
-def nlp_key(nlp: dict, solver: str) -> str:
+def nlp_key(nlp: dict, solver: str, flags: tuple = COMPILE_FLAGS) -> str:
     """The cache key of an NLP ``{"x", "p", "f", "g"}`` for the plugin ``solver``: a hash of CasADi's
-    serialisation of z, p -> (f, g), the plugin, the CasADi version and the compiler flags."""
+    serialisation of z, p -> (f, g), the plugin, the CasADi version and the compiler ``flags`` (with
+    ``-march=native``, the CPU's identity too)."""
     import casadi as ca
 
     empty = type(nlp["x"])(0, 1)
     function = ca.Function("nlp", [nlp["x"], nlp.get("p", empty)], [nlp["f"], nlp.get("g", empty)])
-    text = "\0".join((function.serialize(), solver, ca.__version__, " ".join(COMPILE_FLAGS)))
+    parts = [function.serialize(), solver, ca.__version__, " ".join(flags)]
+    if NATIVE_FLAG in flags:  # the code depends on the CPU it was compiled for
+        parts.append(cpu_identity())
+    text = "\0".join(parts)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def compiled_nlpsol(name: str, solver: str, nlp: dict, options: dict, *, tag: str = "nlp"):
+def compiled_nlpsol(name: str, solver: str, nlp: dict, options: dict, *, tag: str = "nlp",
+                    flags: tuple = COMPILE_FLAGS):
     """A solver of ``nlp`` (a dict ``{"x", "p", "f", "g"}`` of CasADi expressions, as for ``nlpsol``) whose
     NLP functions run as compiled C.
 
     ``solver`` and ``options`` are the plugin name and options of the returned solver (without
-    ``expand``/``jit``; the options are not part of the compiled code). Returns ``(solver, CompileInfo)``,
+    ``expand``/``jit``; the options are not part of the compiled code); ``flags`` the C compiler's
+    (:data:`COMPILE_FLAGS`, or :data:`OPTIMISED_COMPILE_FLAGS`; part of the key). Returns ``(solver, CompileInfo)``,
     or ``(None, None)`` with a warning when no C compiler is available, the cache is switched off or its
     directory cannot be written, or compiling fails.
     """
@@ -95,18 +125,18 @@ def compiled_nlpsol(name: str, solver: str, nlp: dict, options: dict, *, tag: st
         return None, None
     try:
         directory.mkdir(parents=True, exist_ok=True)
-        return _compiled(name, solver, nlp, options, tag, compiler, directory)
+        return _compiled(name, solver, nlp, options, tag, compiler, directory, tuple(flags))
     except OSError as exc:  # e.g. a read-only cache directory
         warnings.warn(f"cannot use the cache directory {directory} ({exc}; set {CACHE_ENV_VAR}): the NMPC runs "
                       "uncompiled", RuntimeWarning, stacklevel=3)
         return None, None
 
 
-def _compiled(name, solver, nlp, options, tag, compiler, directory):
+def _compiled(name, solver, nlp, options, tag, compiler, directory, flags):
     import casadi as ca
 
     start = time.perf_counter()
-    key = nlp_key(nlp, solver)
+    key = nlp_key(nlp, solver, flags)
     key_seconds = time.perf_counter() - start
     library = directory / f"{tag}_{key}.so"
     seconds = generate_seconds = 0.0
@@ -118,14 +148,15 @@ def _compiled(name, solver, nlp, options, tag, compiler, directory):
             fcntl.flock(lock, fcntl.LOCK_EX)
             cached = library.exists()
             if not cached:
-                generate_seconds, seconds = _generate_and_compile(solver, nlp, options, tag, compiler, library)
+                generate_seconds, seconds = _generate_and_compile(solver, nlp, options, tag, compiler, library,
+                                                                  flags)
                 if seconds is None:
                     return None, None
     return (ca.nlpsol(name, solver, str(library), options),
             CompileInfo(library, cached, seconds, generate_seconds, key_seconds))
 
 
-def _generate_and_compile(solver, nlp, options, tag, compiler, library):
+def _generate_and_compile(solver, nlp, options, tag, compiler, library, flags):
     """Generate the C code of the solver's NLP functions and compile it into ``library`` (atomically).
     Returns (generate seconds, compile seconds), compile seconds None when the compiler failed."""
     import casadi as ca
@@ -145,7 +176,7 @@ def _generate_and_compile(solver, nlp, options, tag, compiler, library):
         failure = []
 
         def compile_into(partial):
-            run = subprocess.run([compiler, *COMPILE_FLAGS, str(source), "-o", str(partial), "-lm"],
+            run = subprocess.run([compiler, *flags, str(source), "-o", str(partial), "-lm"],
                                  capture_output=True, text=True)
             if run.returncode != 0:
                 failure.append(run.stderr[-500:])

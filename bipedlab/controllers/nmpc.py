@@ -275,7 +275,7 @@ class CollocationNMPC:
                  max_iter: int, plant_params: ContinuousParams, solver: str = "ipopt",
                  compiled: bool = False, delay: bool = False, tuned_ipopt: bool = False,
                  solve_deadline: float | None = None, tuned_line_search: bool = False,
-                 warm_multipliers: bool = False):
+                 warm_multipliers: bool = False, optimised_code: bool = False):
         dt = real_number(dt, "dt", low=DT_RANGE[0], high=DT_RANGE[1], unit="s")
         leg_rate = real_number(leg_rate, "leg_rate", above=0.0, high=100.0, unit="m/s")
         r_red = real_number(r_red, "r_red", above=0.0, high=1.0)
@@ -301,6 +301,11 @@ class CollocationNMPC:
         self.warm_multipliers = boolean(warm_multipliers, "warm_multipliers")
         """The solver starts from the previous solve's multipliers, shifted by one interval as the plan is
         (:meth:`_shift_multipliers`; off: from zero multipliers, as the stored runs did)."""
+        self.optimised_code = boolean(optimised_code, "optimised_code")
+        """The compiled NLP built with :data:`~bipedlab.controllers.casadi_compile.OPTIMISED_COMPILE_FLAGS`
+        (-O3; off: -O1, the stored runs' library)."""
+        if self.optimised_code and not compiled:
+            raise ValueError("optimised_code is a flag of the C compiler: give it with compiled=True")
         for name in ("tuned_line_search", "warm_multipliers"):
             if getattr(self, name) and solver != "ipopt":
                 raise ValueError(f"{name} is an option of IPOPT's warm start: give it with solver='ipopt', not {solver!r}")
@@ -492,10 +497,11 @@ class CollocationNMPC:
         opts.update({"print_time": False, "error_on_fail": False})
         self._solver = None
         if self.compiled:
-            from bipedlab.controllers.casadi_compile import compiled_nlpsol
+            from bipedlab.controllers.casadi_compile import COMPILE_FLAGS, OPTIMISED_COMPILE_FLAGS, compiled_nlpsol
 
             tag = f"nmpc_{type(self).__name__.lower()}_{self.solver}"
-            self._solver, self.compile_info = compiled_nlpsol("nmpc", self.solver, nlp, opts, tag=tag)
+            flags = OPTIMISED_COMPILE_FLAGS if self.optimised_code else COMPILE_FLAGS
+            self._solver, self.compile_info = compiled_nlpsol("nmpc", self.solver, nlp, opts, tag=tag, flags=flags)
         if self._solver is None:
             self._solver = ca.nlpsol("nmpc", self.solver, nlp, dict(opts, expand=True))
         self._planner = None
@@ -858,7 +864,7 @@ class WalkingNMPC(CollocationNMPC):
                  baumgarte_rate: float = BAUMGARTE_RATE, w_a: float = 0.0, landing_speed: float | None = None,
                  landing_slide: float | None = None, solve_deadline: float | None = None,
                  tuned_line_search: bool = False, warm_multipliers: bool = False,
-                 clock_warm_start: bool = False):
+                 clock_warm_start: bool = False, optimised_code: bool = False):
         p = continuous_params(params)
         self.contact = choice(contact, "contact", CONTACT_MODES)
         self.plan_mu = (None if plan_mu is None else
@@ -874,7 +880,7 @@ class WalkingNMPC(CollocationNMPC):
                          variable_legs=True, leg_rate=leg_rate, r_red=r_red, max_iter=max_iter,
                          plant_params=p, solver=solver, compiled=compiled, delay=delay, tuned_ipopt=tuned_ipopt,
                          solve_deadline=solve_deadline, tuned_line_search=tuned_line_search,
-                         warm_multipliers=warm_multipliers)
+                         warm_multipliers=warm_multipliers, optimised_code=optimised_code)
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.weights = {name: real_number(value, name, low=0.0, high=MAX_WEIGHT)
                         for name, value in dict(w_q=w_q, w_l=w_l, w_v=w_v, w_t=w_t, w_u=w_u, w_r=w_r).items()}
