@@ -168,13 +168,14 @@ differ at round-off: 1e-8 in the inputs), the search direction taken without com
 (``fast_step_computation``) and no compulsory iterative refinement step."""
 IPOPT_LINE_SEARCH = dict(watchdog_shortened_iter_trigger=1, max_soc=0)
 """IPOPT's line search for a warm-started replan whose first step the filter keeps cutting: the watchdog after
-one shortened step (default 10) and no second-order correction (default 4 trial points). At a touchdown the
-plan's contact schedule changes (the new stance foot held from the first free interval), the shifted plan
-starts about 1 N s of collocation residual away, and IPOPT took 13 iterations of steps cut to 1-9 % with 4-8
-trial points each (81 function evaluations) before its watchdog accepted the full step; the solve after each
-touchdown was the tail of the solve times (replayed NLPs of SCHEDULED_ROBOT at 0.4 m/s over 6 s:
-``benchmarks/bench_rti.py --replay``). Per the replay: 6 iterations instead of 13 there, the same solutions
-elsewhere to 1e-1 in the applied input."""
+one shortened step (default 10) and no second-order correction (default up to 4 trial points). At a touchdown
+the plan's contact schedule changes (the new stance foot held from the first free interval) and the shifted
+plan starts with a collocation residual of about 1; IPOPT took 13 iterations of steps cut to 1-9 % with 4-8
+trial points each (81 function evaluations) before its watchdog accepted the full step: the solve after each
+touchdown was the tail of SCHEDULED_ROBOT's solve times. The NLPs of SCHEDULED_ROBOT at 0.4 m/s over 6 s
+from standing, replayed (``benchmarks/bench_rti.py --replay``, 240 solves, load 2.2-2.5 on 2 cores): the 12
+solves after a touchdown took median 13 iterations and 40 ms of CPU, with these options 6 and 16 ms; all
+solves 0.94 of the CPU time; the applied input changed by at most 0.12 (N m or m/s)."""
 MAX_LANDING_SPEED = 5.0
 """[m/s] Largest ``landing_speed`` cap of the scheduled predictor's landing row."""
 DEADLINE_MARGIN = 0.004
@@ -848,6 +849,17 @@ class WalkingNMPC(CollocationNMPC):
     it (``benchmarks/bench_solve_deadline.py --walk``, ``docs/results/nmpc_solve_deadline.json``). With a
     deadline the walk depends on the machine's load (unstored runs at other loads fell later at 0.4 m/s, or
     slipped at 0.5 m/s); without one it does not (the delay is modelled in simulated time).
+
+    The real-time levers of issue 17 (``benchmarks/bench_rti.py``; each off by default, as the stored runs
+    were made): ``tuned_line_search`` (IPOPT with :data:`IPOPT_LINE_SEARCH`: the solve after a touchdown in 6
+    iterations instead of 13), ``warm_multipliers`` (IPOPT starts from the last solve's multipliers shifted as
+    the plan is, :meth:`~CollocationNMPC._shift_multipliers`, instead of zero: 0.85 of the CPU time with the
+    line search, against 0.94 without), ``clock_warm_start`` (scheduled contact: the plan shifted by as many
+    intervals as its contact schedule moved, :meth:`solve`: the solve while the clock is held, once per step,
+    in 5 iterations instead of 9-11) and ``optimised_code`` (the NLP compiled with
+    :data:`~bipedlab.controllers.casadi_compile.OPTIMISED_COMPILE_FLAGS`: 0.89 of the CPU time, the same
+    iterations). Replayed at 0.4 m/s over 6 s (load 2.2-2.5 on 2 cores), the first three together: CPU p99 24
+    ms instead of 42, the largest solves those of the first step from standing (11 iterations).
     """
 
     def __init__(self, *, v_target: float = 0.45, step_angle: float = 0.2, step_time: float | None = None,
