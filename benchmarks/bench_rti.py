@@ -184,11 +184,14 @@ def walk(targets, duration: float, store: bool) -> None:
             s.update(options=options, cpu_median_ms=1000 * float(np.median(cpu)),
                      cpu_p90_ms=1000 * float(np.percentile(cpu, 90)), cpu_p99_ms=1000 * float(np.percentile(cpu, 99)),
                      cpu_max_ms=1000 * float(cpu.max()), cpu_misses=int(np.sum(cpu > controller.dt)),
-                     max_solve_ms=1000 * float(r.solve_times.max()), load_after=list(os.getloadavg()))
+                     max_solve_ms=1000 * float(r.solve_times.max()), load_after=list(os.getloadavg()),
+                     iterations_p99=float(np.percentile(r.iterations, 99)), iterations_max=int(r.iterations.max()),
+                     cpu_ms_per_iteration=1000 * float(np.sum(cpu) / max(np.sum(r.iterations), 1)))
             stored["runs"].setdefault(str(v), {})[name] = s
             print(f"{v} m/s {name}: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, slipped "
                   f"{s['slipped']}, flight {s['flight_fraction']:.4f}, period-1 {s['period_one']}, iterations median "
-                  f"{s['median_iterations']:.0f}; CPU p50/p90/p99 {s['cpu_median_ms']:.1f}/{s['cpu_p90_ms']:.1f}/"
+                  f"{s['median_iterations']:.0f} p99 {s['iterations_p99']:.0f} max {s['iterations_max']}, CPU per "
+                  f"iteration {s['cpu_ms_per_iteration']:.2f} ms; CPU p50/p90/p99 {s['cpu_median_ms']:.1f}/{s['cpu_p90_ms']:.1f}/"
                   f"{s['cpu_p99_ms']:.1f} max {s['cpu_max_ms']:.1f} ms, CPU > dt {s['cpu_misses']}/{s['solves']}; wall "
                   f"p50/p90/p99 {s['median_solve_ms']:.1f}/{s['p90_solve_ms']:.1f}/{s['p99_solve_ms']:.1f} ms, misses "
                   f"{s['deadline_misses']}; load {s['load_after']}", flush=True)

@@ -63,15 +63,16 @@ def scheduled_lever_options() -> dict:
     horizons of 14 and 12 intervals instead of 16 (collocation degree 1 already); and each of the levers it
     keeps undone (IPOPT untuned, no cap on the landing foot's horizontal speed, no leg-rate change cost; the
     real-time levers of ``benchmarks/bench_rti.py``: IPOPT's line search, the shifted multipliers, the plan's
-    shift with the gait clock, and all three), and the one not kept, a cap of 0.1 m/s on the landing foot's
-    downward speed."""
+    shift with the gait clock, the -O3 -march=native library, and all four), and the one not kept, a cap of
+    0.1 m/s on the landing foot's downward speed."""
     return {"scheduled_robot": {}, "max_iter_8": {"max_iter": 8}, "max_iter_5": {"max_iter": 5},
             "horizon_14": {"horizon": 14}, "horizon_12": {"horizon": 12},
             "untuned_ipopt": {"tuned_ipopt": False}, "no_landing_slide": {"landing_slide": None},
             "no_leg_rate_cost": {"w_a": 0.0}, "landing_speed_0.1": {"landing_speed": 0.1},
             "no_line_search": {"tuned_line_search": False}, "no_warm_multipliers": {"warm_multipliers": False},
-            "no_clock_warm_start": {"clock_warm_start": False},
-            "no_rti_levers": {"tuned_line_search": False, "warm_multipliers": False, "clock_warm_start": False}}
+            "no_clock_warm_start": {"clock_warm_start": False}, "no_optimised_code": {"optimised_code": False},
+            "no_rti_levers": {"tuned_line_search": False, "warm_multipliers": False, "clock_warm_start": False,
+                              "optimised_code": False}}
 
 
 def lever_options() -> dict:

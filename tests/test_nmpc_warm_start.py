@@ -69,7 +69,7 @@ def test_the_line_search_options_reach_ipopt_only_when_asked():
 def test_the_optimised_code_has_its_own_key_which_names_the_cpu(monkeypatch):
     """The -O3 -march=native library of an NLP is cached under another key than the -O1 one (the flags are
     in the key), and that key changes with the CPU's identity (machine code for one CPU is never loaded on
-    another); the -O1 key does not depend on the CPU. optimised_code needs the compiled NLP."""
+    another); the -O1 key does not depend on the CPU."""
     import casadi as ca
 
     from bipedlab.controllers import casadi_compile
@@ -82,7 +82,5 @@ def test_the_optimised_code_has_its_own_key_which_names_the_cpu(monkeypatch):
     monkeypatch.setattr(casadi_compile, "cpu_identity", lambda: "another CPU")
     assert casadi_compile.nlp_key(nlp, "ipopt", casadi_compile.OPTIMISED_COMPILE_FLAGS) != native
     assert casadi_compile.nlp_key(nlp, "ipopt") == plain
-    with pytest.raises(ValueError, match="optimised_code"):
-        nmpc.WalkingNMPC(compiled=False, optimised_code=True)
     with pytest.raises(TypeError, match="optimised_code"):
         nmpc.WalkingNMPC(optimised_code="-O3")

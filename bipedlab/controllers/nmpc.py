@@ -133,7 +133,8 @@ the touchdown is late: the swing foot's landing interval is then the second (the
 under the delay) and it is held from the third on."""
 LANDING_HEIGHT = 0.002
 """[m] The swing foot of the scheduled predictor ends its landing interval at most this high."""
-SCHEDULED_ROBOT = dict(REAL_ROBOT, contact="scheduled", w_v=200.0, tuned_ipopt=True, landing_slide=0.2, w_a=0.03)
+SCHEDULED_ROBOT = dict(REAL_ROBOT, contact="scheduled", w_v=200.0, tuned_ipopt=True, landing_slide=0.2, w_a=0.03,
+                       tuned_line_search=True, warm_multipliers=True, clock_warm_start=True, optimised_code=True)
 """The real robot of :data:`REAL_ROBOT` with the contact-scheduled predictor (``contact="scheduled"``,
 :mod:`bipedlab.controllers.scheduled_contact`), a four times heavier velocity term (w_v = 200: with 50 its
 steps shortened from one to the next and it fell at 3.35 s at 0.4 m/s), and three levers of issue 17, each
@@ -148,7 +149,18 @@ one-sided damper; without it the flight fraction is 4.3 % instead of 2.1 % and t
 p99 solve is 25 ms instead of 54). A cap of 0.1 m/s on the landing foot's downward speed (``landing_speed``)
 was tried and not kept (it fell at 1.18 s), nor the leg-rate cost from the start or on both legs (it fell in
 the first step). It does not yet walk as issue 17 asks at every speed (it falls at 0.3 m/s; flight samples
-remain; p99 above the deadline): ``docs/results/nmpc_scheduled_contact.json``."""
+remain; p99 above the deadline): ``docs/results/nmpc_scheduled_contact.json`` (stored without the four
+real-time levers below).
+
+The real-time levers of ``benchmarks/bench_rti.py`` (:class:`WalkingNMPC`'s ``tuned_line_search``,
+``warm_multipliers``, ``clock_warm_start``, ``optimised_code``): the solve-time tail was the solve after each
+touchdown (13 IPOPT iterations, the filter cutting its steps) and the solve while the gait clock is held
+(9-11 iterations, the plan shifted past its own contact schedule); with the four, 15 s from standing at 0.4
+and 0.5 m/s in one run (``bench_rti.py --walk``, load 3.1-3.4 on 2 cores, other processes running): the same
+walks (31 and 40 forward steps, no fall or slip, period-1, flight fraction 0.0115 and 0.0072), the
+solving thread's CPU time p99 28 and 26 ms instead of 59 and 44 (median 12 instead of 15 and 17 ms), 12 and
+9 solves of 600 over dt by CPU time instead of 76 and 104; the wall-clock p99 at that load 52 and 49 ms.
+At that load the CPU p99 is still above dt = 25 ms; on a quiet machine it is to be measured."""
 IPOPT_WARM_START = dict(mu_strategy="monotone", mu_init=1e-5, warm_start_bound_push=1e-6,
                         warm_start_slack_bound_push=1e-6, warm_start_mult_bound_push=1e-6)
 """IPOPT told that its start, the shifted previous solution, is close: a monotone barrier from mu = 1e-5 instead
@@ -303,10 +315,9 @@ class CollocationNMPC:
         """The solver starts from the previous solve's multipliers, shifted by one interval as the plan is
         (:meth:`_shift_multipliers`; off: from zero multipliers, as the stored runs did)."""
         self.optimised_code = boolean(optimised_code, "optimised_code")
-        """The compiled NLP built with :data:`~bipedlab.controllers.casadi_compile.OPTIMISED_COMPILE_FLAGS`
-        (-O3; off: -O1, the stored runs' library)."""
-        if self.optimised_code and not compiled:
-            raise ValueError("optimised_code is a flag of the C compiler: give it with compiled=True")
+        """With ``compiled``: the NLP compiled with :data:`~bipedlab.controllers.casadi_compile.OPTIMISED_COMPILE_FLAGS`
+        (-O3 -march=native; off: -O1, the stored runs' library). Without ``compiled`` there is no C code to
+        optimise: it has no effect (so ``{**SCHEDULED_ROBOT, "compiled": False}`` runs on the virtual machine)."""
         for name in ("tuned_line_search", "warm_multipliers"):
             if getattr(self, name) and solver != "ipopt":
                 raise ValueError(f"{name} is an option of IPOPT's warm start: give it with solver='ipopt', not {solver!r}")
