@@ -23,7 +23,7 @@ closed loop: each variant's own plans would differ a little).
 
 ``--walk``: for each target speed, closed loops for ``--duration`` s from standing (the first plan solved
 before the start) of SCHEDULED_ROBOT as stored and with the levers of :data:`WALK_LEVERS` added one after
-the other, in this process; per run the figures of ``benchmarks/nmpc_closed_loop_runs.py`` (steps, fall,
+the other, in this process (``--only``: some of them); per run the figures of ``benchmarks/nmpc_closed_loop_runs.py`` (steps, fall,
 slip, flight, period-1, wall p50/p90/p99 and misses) and the CPU p50/p90/p99/max, the misses by CPU time
 (CPU > dt), the median IPOPT iterations and the load after the run. ``--store`` writes
 ``docs/results/nmpc_rti.json`` (date, machine, command, load: :mod:`bipedlab.course.results`).
@@ -51,14 +51,13 @@ WALK_LEVERS = {"as_stored": {}, "line_search": {"tuned_line_search": True},
                "line_search_multipliers": {"tuned_line_search": True, "warm_multipliers": True},
                "line_search_multipliers_clock": {"tuned_line_search": True, "warm_multipliers": True,
                                                  "clock_warm_start": True},
-               "all_optimised_code": {"tuned_line_search": True, "warm_multipliers": True, "clock_warm_start": True,
-                                      "optimised_code": True}}
-"""The levers added one after the other (``--walk``)."""
+               "scheduled_robot": {name: True for name in RTI_OPTIONS}}
+"""The levers added one after the other (``--walk``); the last is SCHEDULED_ROBOT (all four)."""
+WARM = {**nmpc.IPOPT_LINE_SEARCH, **nmpc.IPOPT_WARM_MULTIPLIERS}  # IPOPT's options with both levers
 REPLAY_VARIANTS = {"as_stored": dict(), "line_search": dict(ipopt=nmpc.IPOPT_LINE_SEARCH),
-                   "line_search_multipliers": dict(ipopt=nmpc.IPOPT_LINE_SEARCH, multipliers=True),
-                   "line_search_multipliers_clock": dict(ipopt=nmpc.IPOPT_LINE_SEARCH, multipliers=True, clock=True),
-                   "all_optimised_code": dict(ipopt=nmpc.IPOPT_LINE_SEARCH, multipliers=True, clock=True,
-                                              optimised_code=True)}
+                   "line_search_multipliers": dict(ipopt=WARM, multipliers=True),
+                   "line_search_multipliers_clock": dict(ipopt=WARM, multipliers=True, clock=True),
+                   "scheduled_robot": dict(ipopt=WARM, multipliers=True, clock=True, optimised_code=True)}
 """IPOPT's extra options, shifted multipliers, the clock's warm start, the -O3 library (``--replay``)."""
 
 
@@ -171,12 +170,14 @@ def replay(v: float, duration: float) -> None:
     print(f"load {os.getloadavg()}")
 
 
-def walk(targets, duration: float, store: bool) -> None:
+def walk(targets, duration: float, store: bool, only=None) -> None:
     from nmpc_closed_loop_runs import summary
 
     stored = {"duration_s": duration, "omp_num_threads": os.environ.get("OMP_NUM_THREADS"), "runs": {}}
     for v in targets:
         for name, options in WALK_LEVERS.items():
+            if only and name not in only:
+                continue
             controller = nmpc.WalkingNMPC(**{**SCHEDULED_ROBOT_AS_STORED, **options}, v_target=v)
             r = nmpc.closed_loop(controller, duration, plan_first=True)
             s = summary(r)
@@ -207,9 +208,10 @@ def main() -> None:
     parser.add_argument("--targets", type=float, nargs="+", default=[0.4, 0.5], help="[m/s] the walks' targets")
     parser.add_argument("--duration", type=float, default=None, help="[s] each run (replay 6, walk 15)")
     parser.add_argument("--store", action="store_true", help="with --walk: write docs/results/nmpc_rti.json")
+    parser.add_argument("--only", nargs="+", choices=list(WALK_LEVERS), help="with --walk: only these levers")
     args = parser.parse_args()
     if args.walk:
-        walk(args.targets, args.duration or 15.0, args.store)
+        walk(args.targets, args.duration or 15.0, args.store, args.only)
     else:
         replay(args.v, args.duration or 6.0)
 

@@ -188,6 +188,14 @@ touchdown was the tail of SCHEDULED_ROBOT's solve times. The NLPs of SCHEDULED_R
 from standing, replayed (``benchmarks/bench_rti.py --replay``, 240 solves, load 2.2-2.5 on 2 cores): the 12
 solves after a touchdown took median 13 iterations and 40 ms of CPU, with these options 6 and 16 ms; all
 solves 0.94 of the CPU time; the applied input changed by at most 0.12 (N m or m/s)."""
+IPOPT_WARM_MULTIPLIERS = dict(warm_start_mult_bound_push=1e-3)
+"""IPOPT's option with ``warm_multipliers``: the bounds' multipliers it is given pushed at least 1e-3 from zero
+(IPOPT's default; :data:`IPOPT_WARM_START` has 1e-6 for the zero multipliers of a start without them). After a
+touchdown the bounds that become active had multipliers near zero in the shifted plan; pushed to 1e-6 their
+steps were cut by the fraction to the boundary. The NLPs of SCHEDULED_ROBOT (with the other levers) at 0.5
+m/s over 6 s, replayed: 3 of 240 solves took 8 or more iterations instead of 28 (those after a touchdown 6
+instead of 8); at 0.4 m/s 8 instead of 7, the solves of the first step from standing
+(``benchmarks/bench_rti.py --replay``)."""
 MAX_LANDING_SPEED = 5.0
 """[m/s] Largest ``landing_speed`` cap of the scheduled predictor's landing row."""
 DEADLINE_MARGIN = 0.004
@@ -550,6 +558,8 @@ class CollocationNMPC:
             options.update(IPOPT_LINEAR_ALGEBRA, **(IPOPT_WARM_START if warm else {}))
         if self.tuned_line_search:
             options.update(IPOPT_LINE_SEARCH)
+        if self.warm_multipliers:
+            options.update(IPOPT_WARM_MULTIPLIERS)
         if deadline and self.solve_deadline is not None:
             options["max_wall_time"] = self.solve_deadline - DEADLINE_MARGIN
         return options
