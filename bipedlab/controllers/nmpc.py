@@ -73,7 +73,10 @@ SOLVERS = ("ipopt", "fatrop", "sqpmethod")
 """The NLP solvers the controllers accept (all ship with CasADi); "sqpmethod" solves a QP (qrqp) per SQP
 iteration, and with ``max_iter=1`` is a real-time iteration (one QP per control interval). fatrop (1.1.8 in
 CasADi 3.8) takes the stage-wise NLP but is not safe in a closed loop here: on REAL_ROBOT's NLP it entered
-its restoration phase and did not return (``benchmarks/bench_nmpc.py --solvers``, ``nmpc_solvers.json``)."""
+its restoration phase and did not return (``benchmarks/bench_nmpc.py --solvers``, ``nmpc_solvers.json``).
+The real-time iteration is not kept either: ``WalkingNMPC(**SCHEDULED_ROBOT, solver="sqpmethod", max_iter=1)``
+(without the IPOPT-only levers) fell at 2.0 s at 0.4 m/s after one step, and its QPs took median 30 ms and
+p90 2.2 s of CPU (qrqp's active set on the plan's inequality rows; load 3.6 on 2 cores, unstored)."""
 MAX_HORIZON = 100
 """Most intervals of the NMPC horizon (the NLP grows linearly with it; 16 walks)."""
 MAX_DEGREE = 4
@@ -154,13 +157,16 @@ real-time levers below).
 
 The real-time levers of ``benchmarks/bench_rti.py`` (:class:`WalkingNMPC`'s ``tuned_line_search``,
 ``warm_multipliers``, ``clock_warm_start``, ``optimised_code``): the solve-time tail was the solve after each
-touchdown (13 IPOPT iterations, the filter cutting its steps) and the solve while the gait clock is held
-(9-11 iterations, the plan shifted past its own contact schedule); with the four, 15 s from standing at 0.4
-and 0.5 m/s in one run (``bench_rti.py --walk``, load 3.1-3.4 on 2 cores, other processes running): the same
-walks (31 and 40 forward steps, no fall or slip, period-1, flight fraction 0.0115 and 0.0072), the
-solving thread's CPU time p99 28 and 26 ms instead of 59 and 44 (median 12 instead of 15 and 17 ms), 12 and
-9 solves of 600 over dt by CPU time instead of 76 and 104; the wall-clock p99 at that load 52 and 49 ms.
-At that load the CPU p99 is still above dt = 25 ms; on a quiet machine it is to be measured."""
+touchdown (11-13 IPOPT iterations, the filter cutting its steps) and the solve while the gait clock is held
+(8-11 iterations, the plan shifted past its own contact schedule). 15 s from standing, SCHEDULED_ROBOT without
+and with the four, one after the other in one process (``bench_rti.py --walk --only as_stored
+scheduled_robot``, load 3.6-4.0 on 2 cores, other processes running): the same walks (31 and 40 forward steps
+at 0.4 and 0.5 m/s, no fall or slip, period-1, flight fraction 0.0115 and 0.0068); IPOPT iterations per solve
+p99 6 instead of 13 and 11 (max 9 and 10 instead of 15 and 12); the solving thread's CPU time p99 29 and 28
+ms instead of 80 and 64 (0.37 and 0.43 of it), median 15 instead of 18 and 20 ms, 14 and 20 solves of 600
+over dt by CPU time instead of 133 and 152. At that load an IPOPT iteration cost 3.7-4.0 ms of CPU (3.1 ms
+at load 1.7 on the same machine, the -O1 code): the CPU p99 is above dt = 25 ms there; on a quiet machine it
+is to be measured (and the wall-clock p99)."""
 IPOPT_WARM_START = dict(mu_strategy="monotone", mu_init=1e-5, warm_start_bound_push=1e-6,
                         warm_start_slack_bound_push=1e-6, warm_start_mult_bound_push=1e-6)
 """IPOPT told that its start, the shifted previous solution, is close: a monotone barrier from mu = 1e-5 instead
@@ -184,18 +190,20 @@ one shortened step (default 10) and no second-order correction (default up to 4 
 the plan's contact schedule changes (the new stance foot held from the first free interval) and the shifted
 plan starts with a collocation residual of about 1; IPOPT took 13 iterations of steps cut to 1-9 % with 4-8
 trial points each (81 function evaluations) before its watchdog accepted the full step: the solve after each
-touchdown was the tail of SCHEDULED_ROBOT's solve times. The NLPs of SCHEDULED_ROBOT at 0.4 m/s over 6 s
-from standing, replayed (``benchmarks/bench_rti.py --replay``, 240 solves, load 2.2-2.5 on 2 cores): the 12
-solves after a touchdown took median 13 iterations and 40 ms of CPU, with these options 6 and 16 ms; all
-solves 0.94 of the CPU time; the applied input changed by at most 0.12 (N m or m/s)."""
+touchdown was the tail of SCHEDULED_ROBOT's solve times. The NLPs of SCHEDULED_ROBOT without the real-time
+levers, 6 s from standing, replayed with and without (``benchmarks/bench_rti.py --replay``, every variant on
+each NLP in turn, load 3.9-4.0 on 2 cores): at 0.4 m/s the 12 solves after a touchdown took median 13
+iterations, 6 with these options, and all 240 solves 0.94 of the CPU time; at 0.5 m/s 11 and 9 (the
+multipliers do the rest there, :data:`IPOPT_WARM_MULTIPLIERS`), 0.98 of the CPU time; the applied input
+changed by at most 0.12 (N m or m/s)."""
 IPOPT_WARM_MULTIPLIERS = dict(warm_start_mult_bound_push=1e-3)
 """IPOPT's option with ``warm_multipliers``: the bounds' multipliers it is given pushed at least 1e-3 from zero
-(IPOPT's default; :data:`IPOPT_WARM_START` has 1e-6 for the zero multipliers of a start without them). After a
-touchdown the bounds that become active had multipliers near zero in the shifted plan; pushed to 1e-6 their
-steps were cut by the fraction to the boundary. The NLPs of SCHEDULED_ROBOT (with the other levers) at 0.5
-m/s over 6 s, replayed: 3 of 240 solves took 8 or more iterations instead of 28 (those after a touchdown 6
-instead of 8); at 0.4 m/s 8 instead of 7, the solves of the first step from standing
-(``benchmarks/bench_rti.py --replay``)."""
+(IPOPT's default; :data:`IPOPT_WARM_START` has 1e-6, for the zero multipliers of a start without them). After
+a touchdown the bounds that become active had multipliers near zero in the shifted plan; pushed to 1e-6 their
+steps were cut by the fraction to the boundary. The NLPs of SCHEDULED_ROBOT at 0.5 m/s over 6 s with the
+other levers, replayed (an unstored replay like ``benchmarks/bench_rti.py --replay``, load 3.7): 3 of 240
+solves took 8 iterations or more instead of 28 (those after a touchdown 6 instead of 8); at 0.4 m/s 8
+instead of 7 (the solves of the first step from standing)."""
 MAX_LANDING_SPEED = 5.0
 """[m/s] Largest ``landing_speed`` cap of the scheduled predictor's landing row."""
 DEADLINE_MARGIN = 0.004
@@ -872,15 +880,18 @@ class WalkingNMPC(CollocationNMPC):
     slipped at 0.5 m/s); without one it does not (the delay is modelled in simulated time).
 
     The real-time levers of issue 17 (``benchmarks/bench_rti.py``; each off by default, as the stored runs
-    were made): ``tuned_line_search`` (IPOPT with :data:`IPOPT_LINE_SEARCH`: the solve after a touchdown in 6
-    iterations instead of 13), ``warm_multipliers`` (IPOPT starts from the last solve's multipliers shifted as
-    the plan is, :meth:`~CollocationNMPC._shift_multipliers`, instead of zero: 0.85 of the CPU time with the
-    line search, against 0.94 without), ``clock_warm_start`` (scheduled contact: the plan shifted by as many
-    intervals as its contact schedule moved, :meth:`solve`: the solve while the clock is held, once per step,
-    in 5 iterations instead of 9-11) and ``optimised_code`` (the NLP compiled with
-    :data:`~bipedlab.controllers.casadi_compile.OPTIMISED_COMPILE_FLAGS`: 0.89 of the CPU time, the same
-    iterations). Replayed at 0.4 m/s over 6 s (load 2.2-2.5 on 2 cores), the first three together: CPU p99 24
-    ms instead of 42, the largest solves those of the first step from standing (11 iterations).
+    were made; all four in :data:`SCHEDULED_ROBOT`): ``tuned_line_search`` (IPOPT with
+    :data:`IPOPT_LINE_SEARCH`: the solve after a touchdown at 0.4 m/s in 6 iterations instead of 13),
+    ``warm_multipliers`` (IPOPT starts from the last solve's multipliers shifted as the plan is,
+    :meth:`~CollocationNMPC._shift_multipliers`, instead of zero, with :data:`IPOPT_WARM_MULTIPLIERS`),
+    ``clock_warm_start`` (scheduled contact: the plan shifted by as many intervals as its contact schedule
+    moved, :meth:`solve`: the solve while the clock is held, once per step, in 4-5 iterations instead of 8-9)
+    and ``optimised_code`` (the NLP compiled with
+    :data:`~bipedlab.controllers.casadi_compile.OPTIMISED_COMPILE_FLAGS`: the same iterations, cheaper). The NLPs
+    of 6 s from standing without them, replayed with each added in turn (load 3.9-4.0 on 2 cores): the CPU
+    time 0.94, 0.88, 0.85 and 0.76 of that without at 0.4 m/s, 0.98, 0.88, 0.82 and 0.74 at 0.5 m/s; the CPU
+    p99 27 ms instead of 69 at 0.4 m/s and 32 instead of 49 at 0.5 m/s, the largest solves those of the first
+    step from standing and after a touchdown (up to 10 iterations). The walks: :data:`SCHEDULED_ROBOT`.
     """
 
     def __init__(self, *, v_target: float = 0.45, step_angle: float = 0.2, step_time: float | None = None,
