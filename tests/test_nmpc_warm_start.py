@@ -84,3 +84,29 @@ def test_the_optimised_code_has_its_own_key_which_names_the_cpu(monkeypatch):
     assert casadi_compile.nlp_key(nlp, "ipopt") == plain
     with pytest.raises(TypeError, match="optimised_code"):
         nmpc.WalkingNMPC(optimised_code="-O3")
+
+
+def test_a_held_clock_starts_the_next_solve_from_the_last_plan_unshifted():
+    """A horizon of 3 (uncompiled), a touchdown at t = 0: two solves an interval apart while the clock is held
+    start the second from the first's solution as it was; two solves mid-step, from it shifted by one
+    interval (the start each solve is given, read where the solver is called)."""
+    c = nmpc.WalkingNMPC(**{**nmpc.SCHEDULED_ROBOT, "compiled": False, "horizon": 3, **LEVERS}, v_target=0.4)
+    starts = []
+    solve_nlp = c._solve_nlp
+
+    def recording(t, x, solver=None):
+        starts.append(c._guess.copy())
+        return solve_nlp(t, x, solver)
+
+    c._solve_nlp = recording
+    hold = c.step_time - nmpc.LATE_LANDING_INTERVALS * c.dt
+    x = c.default_x0()
+    for t, expected in ((hold + 0.3 * c.dt, "unshifted"), (0.1, "shifted")):
+        c.reset()
+        c._first_step, c._t_touchdown = False, 0.0
+        c._guess = c._initial_guess(x)
+        c.solve(t, x)
+        first = c._last_solution.copy()
+        c.solve(t + c.dt, x)
+        assert np.array_equal(starts[-1], first if expected == "unshifted" else c._shift(first)), t
+        assert not np.array_equal(first, c._shift(first))  # the two starts differ
