@@ -6,14 +6,17 @@
 Solve times are measured twice per solve: the wall time and the CPU time of the solving thread
 (``time.thread_time``, :attr:`~bipedlab.controllers.nmpc.SolveResult.cpu_seconds`). This script sets
 OMP_NUM_THREADS=1 (unless set) so that MUMPS's BLAS runs in that thread and the thread's CPU time is the
-solver's work; on a shared machine the wall time is inflated by the other processes, the CPU time much less
-(the load average is printed with every figure; compare levers by ratios in one run).
+solver's work (without it the solves were single-threaded too here: the process's CPU time over 20 solves
+equalled the thread's); on a shared machine the wall time is inflated by the other processes, the CPU time
+less but still (an IPOPT iteration of SCHEDULED_ROBOT cost 3.1 ms of CPU at load 1.7, 3.7-4.6 ms at load
+3.6-4.0, on 2 cores): the load average is printed with every figure; compare levers by ratios in one run.
 
 ``--replay``: one closed loop of ``WalkingNMPC(**SCHEDULED_ROBOT_AS_STORED, v_target=v)`` from standing (the
 robot before this script's levers) records every solve's NLP (start, parameters, bounds) and its solution;
-then each solve is solved again, in the same process, from the same start, with IPOPT's options of each
-variant (:data:`REPLAY_VARIANTS`): the CPU time p50/p90/p99 and iterations of each, split into the solves
-after a touchdown (the first solve after the clock restarts), the solves while the clock is held (the
+then each solve is solved again, in the same process, from the same start, by each variant in turn (so all
+see the same load; :data:`REPLAY_VARIANTS`: IPOPT's options, the multipliers, the clock's warm start, the
+-O3 -march=native library of ``optimised_code``): the CPU time p50/p90/p99 and iterations of each, split
+into the solves after a touchdown (the first solve after the clock restarts), the solves while the clock is held (the
 touchdown later than the clock's hold) and the others, with the largest solves listed by time, time since
 the touchdown, iterations and CPU ms; and the largest change of the applied input against the recorded
 solve. The variants with the shifted multipliers take them from the recorded previous solve, and the one
@@ -23,10 +26,11 @@ closed loop: each variant's own plans would differ a little).
 
 ``--walk``: for each target speed, closed loops for ``--duration`` s from standing (the first plan solved
 before the start) of SCHEDULED_ROBOT as stored and with the levers of :data:`WALK_LEVERS` added one after
-the other, in this process (``--only``: some of them); per run the figures of ``benchmarks/nmpc_closed_loop_runs.py`` (steps, fall,
-slip, flight, period-1, wall p50/p90/p99 and misses) and the CPU p50/p90/p99/max, the misses by CPU time
-(CPU > dt), the median IPOPT iterations and the load after the run. ``--store`` writes
-``docs/results/nmpc_rti.json`` (date, machine, command, load: :mod:`bipedlab.course.results`).
+the other, in this process (``--only``: some of them); per run the figures of
+``benchmarks/nmpc_closed_loop_runs.py`` (steps, fall, slip, flight, period-1, wall p50/p90/p99 and misses),
+the CPU p50/p90/p99/max, the misses by CPU time (CPU > dt), the IPOPT iterations' median, p99 and max, the
+CPU time per iteration and the load after the run. ``--store`` writes ``docs/results/nmpc_rti.json`` (date,
+machine, command, load: :mod:`bipedlab.course.results`).
 """
 from __future__ import annotations
 
@@ -120,7 +124,7 @@ def replay(v: float, duration: float) -> None:
     if any(variant.get("optimised_code") for variant in REPLAY_VARIANTS.values()):
         optimised = nmpc.WalkingNMPC(**{**SCHEDULED_ROBOT_AS_STORED, "optimised_code": True}, v_target=v).build()
         libraries[True] = str(optimised.compile_info.library)
-        print(f"the -O3 library: {optimised.compile_info}", flush=True)
+        print(f"the optimised_code library: {optimised.compile_info}", flush=True)
     solvers = {name: ca.nlpsol(name, "ipopt", libraries[bool(variant.get("optimised_code"))],
                                {"ipopt": dict(controller.solver_options()["ipopt"], **variant.get("ipopt", {})),
                                 "print_time": False, "error_on_fail": False})
@@ -153,7 +157,8 @@ def replay(v: float, duration: float) -> None:
             stats = solver.stats()
             iterations[name].append(int(stats.get("iter_count", -1)))
             evaluations[name].append(stats.get("t_proc_nlp_hess_l", 0.0) + stats.get("t_proc_nlp_jac_g", 0.0))
-            change[name].append(float(np.max(np.abs(np.asarray(out["x"]).ravel()[applied] - call["out"]["x"][applied]))))
+            solution = np.asarray(out["x"]).ravel()
+            change[name].append(float(np.max(np.abs(solution[applied] - call["out"]["x"][applied]))))
     base = np.sum(cpu["as_stored"])
     for name in REPLAY_VARIANTS:
         c, it = np.array(cpu[name]), np.array(iterations[name])
@@ -192,7 +197,8 @@ def walk(targets, duration: float, store: bool, only=None) -> None:
             print(f"{v} m/s {name}: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, slipped "
                   f"{s['slipped']}, flight {s['flight_fraction']:.4f}, period-1 {s['period_one']}, iterations median "
                   f"{s['median_iterations']:.0f} p99 {s['iterations_p99']:.0f} max {s['iterations_max']}, CPU per "
-                  f"iteration {s['cpu_ms_per_iteration']:.2f} ms; CPU p50/p90/p99 {s['cpu_median_ms']:.1f}/{s['cpu_p90_ms']:.1f}/"
+                  f"iteration {s['cpu_ms_per_iteration']:.2f} ms; CPU p50/p90/p99 {s['cpu_median_ms']:.1f}/"
+                  f"{s['cpu_p90_ms']:.1f}/"
                   f"{s['cpu_p99_ms']:.1f} max {s['cpu_max_ms']:.1f} ms, CPU > dt {s['cpu_misses']}/{s['solves']}; wall "
                   f"p50/p90/p99 {s['median_solve_ms']:.1f}/{s['p90_solve_ms']:.1f}/{s['p99_solve_ms']:.1f} ms, misses "
                   f"{s['deadline_misses']}; load {s['load_after']}", flush=True)

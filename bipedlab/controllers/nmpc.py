@@ -336,7 +336,8 @@ class CollocationNMPC:
         optimise: it has no effect (so ``{**SCHEDULED_ROBOT, "compiled": False}`` runs on the virtual machine)."""
         for name in ("tuned_line_search", "warm_multipliers"):
             if getattr(self, name) and solver != "ipopt":
-                raise ValueError(f"{name} is an option of IPOPT's warm start: give it with solver='ipopt', not {solver!r}")
+                raise ValueError(f"{name} is an option of IPOPT's warm start: give it with solver='ipopt', "
+                                 f"not {solver!r}")
         if self.solve_deadline is not None and solver != "ipopt":
             raise ValueError(f"solve_deadline is IPOPT's max_wall_time: give it with solver='ipopt', not {solver!r}")
         self.delay = boolean(delay, "delay")
