@@ -367,7 +367,8 @@ class CollocationNMPC:
         self._committed = np.zeros(NW)
         self._multipliers = None
         """With :attr:`warm_multipliers`: (lam_x, lam_g) of the next solve's start, else None."""
-        self._last_multipliers = None
+        self._last_multipliers = None  # the last solve's (lam_x, lam_g), not shifted (warm_multipliers)
+        self._last_solution = None  # the last solve's z, not shifted (:attr:`_guess` is it shifted)
 
     # -- problem (the subclasses' part) -------------------------------------------------------------------
     def _state_cost(self, x, par):  # pragma: no cover - abstract
