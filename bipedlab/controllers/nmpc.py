@@ -164,9 +164,11 @@ scheduled_robot``, load 3.6-4.0 on 2 cores, other processes running): the same w
 at 0.4 and 0.5 m/s, no fall or slip, period-1, flight fraction 0.0115 and 0.0068); IPOPT iterations per solve
 p99 6 instead of 13 and 11 (max 9 and 10 instead of 15 and 12); the solving thread's CPU time p99 29 and 28
 ms instead of 80 and 64 (0.37 and 0.43 of it), median 15 instead of 18 and 20 ms, 14 and 20 solves of 600
-over dt by CPU time instead of 133 and 152. At that load an IPOPT iteration cost 3.7-4.0 ms of CPU (3.1 ms
-at load 1.7 on the same machine, the -O1 code): the CPU p99 is above dt = 25 ms there; on a quiet machine it
-is to be measured (and the wall-clock p99)."""
+over dt by CPU time instead of 133 and 152. At that load an IPOPT iteration cost 3.7-4.0 ms of CPU and the
+CPU p99 stayed above dt = 25 ms. The same pair of runs again at load 2.6-2.8: the same walks; CPU p99 22.5 and
+23.9 ms instead of 49.0 and 47.8 (0.46 and 0.50), 2 and 5 solves of 600 over dt by CPU time instead of 65
+and 114; the wall-clock p99 at that load 42.5 and 47.8 ms instead of 64 and 80. Below dt by CPU time at a
+moderate load, then; the wall-clock p99 on a quiet machine is to be measured."""
 IPOPT_WARM_START = dict(mu_strategy="monotone", mu_init=1e-5, warm_start_bound_push=1e-6,
                         warm_start_slack_bound_push=1e-6, warm_start_mult_bound_push=1e-6)
 """IPOPT told that its start, the shifted previous solution, is close: a monotone barrier from mu = 1e-5 instead
