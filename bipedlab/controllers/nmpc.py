@@ -74,7 +74,10 @@ SOLVERS = ("ipopt", "fatrop", "sqpmethod")
 """The NLP solvers the controllers accept (all ship with CasADi); "sqpmethod" solves a QP (qrqp) per SQP
 iteration, and with ``max_iter=1`` is a real-time iteration (one QP per control interval). fatrop (1.1.8 in
 CasADi 3.8) takes the stage-wise NLP but is not safe in a closed loop here: on REAL_ROBOT's NLP it entered
-its restoration phase and did not return (``benchmarks/bench_nmpc.py --solvers``, ``nmpc_solvers.json``)."""
+its restoration phase and did not return (``benchmarks/bench_nmpc.py --solvers``, ``nmpc_solvers.json``).
+The real-time iteration is not kept either: ``WalkingNMPC(solver="sqpmethod", max_iter=1)`` (the robot)
+(without the IPOPT-only levers) fell at 2.0 s at 0.4 m/s after one step, and its QPs took median 30 ms and
+p90 2.2 s of CPU (qrqp's active set on the plan's inequality rows; load 3.6 on 2 cores, unstored)."""
 MAX_HORIZON = 100
 """Most intervals of the NMPC horizon (the NLP grows linearly with it; 16 walks)."""
 MAX_DEGREE = 4
@@ -99,7 +102,8 @@ PLAN_MU = 0.7
 """The friction coefficient of the real robot's plan (``plan_mu``): below the floor's mu = 0.8, a margin for
 what the predictor gets wrong (its softer contact law, the plant's state a step ahead under the delay)."""
 FIRST_WALKING = dict(params=None, actuator=None, no_flight=False, delay=False, plan_mu=None, max_iter=15,
-                     contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None)
+                     contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None,
+                     tuned_line_search=False, warm_multipliers=False, clock_warm_start=False)
 """The WalkingNMPC options of the first walking formulation (notebook 07, section 6; WalkingNMPC's defaults
 before issue 17): the report's ground (no Coulomb limit), free massless legs (|L_dot| <= FIRST_LEG_RATE, any
 force), no computation delay, the soft predictor (a softened copy of the plant's contact law), 15 IPOPT
@@ -107,7 +111,8 @@ iterations per solve and w_v = 50. ``closed_loop(WalkingNMPC(**FIRST_WALKING, v_
 but it skips (both feet off the ground for several % of the samples), its legs are free energy and its floor
 has no friction limit: notebook 07 tells why."""
 REAL_ROBOT = dict(params=COULOMB_PARAMS, actuator=LEG_ACTUATOR, no_flight=True, delay=True, plan_mu=PLAN_MU,
-                  max_iter=60, contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None)
+                  max_iter=60, contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None,
+                  tuned_line_search=False, warm_multipliers=False, clock_warm_start=False)
 """The WalkingNMPC options of a robot that could be built (issue 17) with the first, soft predictor: a floor with Coulomb friction, the leg
 actuator :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, no flight phase in the plan, the computation
 delay modelled, the friction cone as a constraint of the plan (``plan_mu`` = :data:`PLAN_MU`: the predictor
@@ -159,6 +164,26 @@ IPOPT_LINEAR_ALGEBRA = dict(mumps_permuting_scaling=0, mumps_scaling=0, fast_ste
 """The KKT system's solves, cheaper: MUMPS without its permutation and scaling passes (alone, the solutions
 differ at round-off: 1e-8 in the inputs), the search direction taken without computing its residual
 (``fast_step_computation``) and no compulsory iterative refinement step."""
+IPOPT_LINE_SEARCH = dict(watchdog_shortened_iter_trigger=1, max_soc=0)
+"""IPOPT's line search for a warm-started replan whose first step the filter keeps cutting: the watchdog after
+one shortened step (default 10) and no second-order correction (default up to 4 trial points). At a touchdown
+the plan's contact schedule changes (the new stance foot held from the first free interval) and the shifted
+plan starts with a collocation residual of about 1; IPOPT took 13 iterations of steps cut to 1-9 % with 4-8
+trial points each (81 function evaluations) before its watchdog accepted the full step: the solve after each
+touchdown was the tail of the robot's solve times. The NLPs of the robot without the real-time
+levers, 6 s from standing, replayed with and without (``benchmarks/bench_rti.py --replay``, every variant on
+each NLP in turn, load 3.9-4.0 on 2 cores): at 0.4 m/s the 12 solves after a touchdown took median 13
+iterations, 6 with these options, and all 240 solves 0.94 of the CPU time; at 0.5 m/s 11 and 9 (the
+multipliers do the rest there, :data:`IPOPT_WARM_MULTIPLIERS`), 0.98 of the CPU time; the applied input
+changed by at most 0.12 (N m or m/s)."""
+IPOPT_WARM_MULTIPLIERS = dict(warm_start_mult_bound_push=1e-3)
+"""IPOPT's option with ``warm_multipliers``: the bounds' multipliers it is given pushed at least 1e-3 from zero
+(IPOPT's default; :data:`IPOPT_WARM_START` has 1e-6, for the zero multipliers of a start without them). After
+a touchdown the bounds that become active had multipliers near zero in the shifted plan; pushed to 1e-6 their
+steps were cut by the fraction to the boundary. The NLPs of the robot at 0.5 m/s over 6 s with the
+other levers, replayed (an unstored replay like ``benchmarks/bench_rti.py --replay``, load 3.7): 3 of 240
+solves took 8 iterations or more instead of 28 (those after a touchdown 6 instead of 8); at 0.4 m/s 8
+instead of 7 (the solves of the first step from standing)."""
 MAX_LANDING_SPEED = 5.0
 """[m/s] Largest ``landing_speed`` cap of the scheduled predictor's landing row."""
 DEADLINE_MARGIN = 0.004
@@ -225,13 +250,17 @@ class SolveResult:
     """One NMPC solve: the input ``w`` (4) it decided (the first of the horizon; with a modelled computation
     delay the second, the first being the input already committed), the solver's ``iterations``, whether it
     ``converged``, the wall time ``seconds`` of the solve, and whether IPOPT was ``stopped`` at the
-    controller's ``solve_deadline`` (then not converged: its input is the last iterate's)."""
+    controller's ``solve_deadline`` (then not converged: its input is the last iterate's); ``cpu_seconds``: the
+    CPU time of the solving thread over the solve (``time.thread_time``: the solver's work, which a busy machine
+    inflates less than the wall time, as long as the linear algebra runs in this thread, e.g.
+    OMP_NUM_THREADS=1)."""
 
     w: np.ndarray
     iterations: int
     converged: bool
     seconds: float
     stopped: bool = False
+    cpu_seconds: float = float("nan")
 
 
 class CollocationNMPC:
@@ -254,7 +283,8 @@ class CollocationNMPC:
                  smooth_eps: float | None, variable_legs: bool, leg_rate: float, r_red: float,
                  max_iter: int, plant_params: ContinuousParams, solver: str = "ipopt",
                  compiled: bool = False, delay: bool = False, tuned_ipopt: bool = False,
-                 solve_deadline: float | None = None):
+                 solve_deadline: float | None = None, tuned_line_search: bool = False,
+                 warm_multipliers: bool = False, optimised_code: bool = False):
         dt = real_number(dt, "dt", low=DT_RANGE[0], high=DT_RANGE[1], unit="s")
         leg_rate = real_number(leg_rate, "leg_rate", above=0.0, high=100.0, unit="m/s")
         r_red = real_number(r_red, "r_red", above=0.0, high=1.0)
@@ -275,6 +305,19 @@ class CollocationNMPC:
         """[s] The solve's deadline (None: none): IPOPT stops at ``max_wall_time`` = this - DEADLINE_MARGIN and
         the controller applies its last iterate, counted as not converged (:attr:`SolveResult.stopped`). The
         first plan (:meth:`plan_before_start`) has no deadline: the robot waits for it."""
+        self.tuned_line_search = boolean(tuned_line_search, "tuned_line_search")
+        """IPOPT with :data:`IPOPT_LINE_SEARCH` (off: the stored runs were made without)."""
+        self.warm_multipliers = boolean(warm_multipliers, "warm_multipliers")
+        """The solver starts from the previous solve's multipliers, shifted by one interval as the plan is
+        (:meth:`_shift_multipliers`; off: from zero multipliers, as the stored runs did)."""
+        self.optimised_code = boolean(optimised_code, "optimised_code")
+        """With ``compiled``: the NLP compiled with :data:`~bipedlab.controllers.casadi_compile.OPTIMISED_COMPILE_FLAGS`
+        (-O3 -march=native; off: -O1, the stored runs' library). Without ``compiled`` there is no C code to
+        optimise: it has no effect (so ``WalkingNMPC(compiled=False, optimised_code=True)`` runs on the virtual machine)."""
+        for name in ("tuned_line_search", "warm_multipliers"):
+            if getattr(self, name) and solver != "ipopt":
+                raise ValueError(f"{name} is an option of IPOPT's warm start: give it with solver='ipopt', "
+                                 f"not {solver!r}")
         if self.solve_deadline is not None and solver != "ipopt":
             raise ValueError(f"solve_deadline is IPOPT's max_wall_time: give it with solver='ipopt', not {solver!r}")
         self.delay = boolean(delay, "delay")
@@ -295,11 +338,17 @@ class CollocationNMPC:
         self.compile_info = None
         """How the compiled NLP was obtained (:class:`bipedlab.controllers.casadi_compile.CompileInfo`), after the
         first solve; None when it runs uncompiled."""
+        self.last_cpu_seconds = float("nan")
+        """[s] The CPU time of the solving thread over the last solve (:attr:`SolveResult.cpu_seconds`)."""
         self.last_return_status = None
         """The return status of the last solve (IPOPT's, e.g. "Solve_Succeeded", "Maximum_WallTime_Exceeded")."""
         self._built = False
         self._guess = None
         self._committed = np.zeros(NW)
+        self._multipliers = None
+        """With :attr:`warm_multipliers`: (lam_x, lam_g) of the next solve's start, else None."""
+        self._last_multipliers = None  # the last solve's (lam_x, lam_g), not shifted (warm_multipliers)
+        self._last_solution = None  # the last solve's z, not shifted (:attr:`_guess` is it shifted)
 
     # -- problem (the subclasses' part) -------------------------------------------------------------------
     def _state_cost(self, x, par):  # pragma: no cover - abstract
@@ -415,7 +464,9 @@ class CollocationNMPC:
         XB = state_bounds.map(N)(Xk1) if xbounds else None
         g, lbg, ubg = [], [], []
         zero = np.zeros(nx)
+        stage_rows = []  # per stage, the number of its rows of g (for the shift of their multipliers)
         for k in range(N):
+            rows_before = len(g)
             g.append(gaps[:, k])
             lbg.append(zero), ubg.append(zero)
             if k == 0:
@@ -432,6 +483,7 @@ class CollocationNMPC:
                              np.full(len(extra), -np.inf) if free else extra_lo])
             ubg.append(np.r_[np.zeros(nx * d), [hi for _, _, hi in ubounds],
                              np.full(len(extra), np.inf) if free else extra_hi])
+            stage_rows.append(sum(np.size(b) for b in lbg[rows_before:]))
         if xbounds:
             g.append(XB[:, N - 1])
             lbg.append([lo for _, lo, _ in xbounds]), ubg.append([hi for _, _, hi in xbounds])
@@ -442,6 +494,7 @@ class CollocationNMPC:
             change = ca.Function("input_change", [wp, uk, pk], [h * change_rate])
             J = J + ca.sum2(change.map(N - 1)(Uk[0:nw, 0:N - 1], Uk[:, 1:N], Pk[:, 1:N]))
         self._objective = ca.Function("objective", [z, P], [J])
+        self._g_stages = np.cumsum([0, *stage_rows])  # stage k's rows: [_g_stages[k], _g_stages[k + 1])
         self._lbg = np.concatenate([np.ravel(a) for a in lbg]).astype(float)
         self._ubg = np.concatenate([np.ravel(a) for a in ubg]).astype(float)
         nlp = {"x": z, "p": P, "f": J, "g": ca.vertcat(*g)}
@@ -454,10 +507,11 @@ class CollocationNMPC:
         opts.update({"print_time": False, "error_on_fail": False})
         self._solver = None
         if self.compiled:
-            from bipedlab.controllers.casadi_compile import compiled_nlpsol
+            from bipedlab.controllers.casadi_compile import COMPILE_FLAGS, OPTIMISED_COMPILE_FLAGS, compiled_nlpsol
 
             tag = f"nmpc_{type(self).__name__.lower()}_{self.solver}"
-            self._solver, self.compile_info = compiled_nlpsol("nmpc", self.solver, nlp, opts, tag=tag)
+            flags = OPTIMISED_COMPILE_FLAGS if self.optimised_code else COMPILE_FLAGS
+            self._solver, self.compile_info = compiled_nlpsol("nmpc", self.solver, nlp, opts, tag=tag, flags=flags)
         if self._solver is None:
             self._solver = ca.nlpsol("nmpc", self.solver, nlp, dict(opts, expand=True))
         self._planner = None
@@ -492,6 +546,10 @@ class CollocationNMPC:
                    "linear_solver": "mumps"}
         if self.tuned_ipopt:
             options.update(IPOPT_LINEAR_ALGEBRA, **(IPOPT_WARM_START if warm else {}))
+        if self.tuned_line_search:
+            options.update(IPOPT_LINE_SEARCH)
+        if self.warm_multipliers:
+            options.update(IPOPT_WARM_MULTIPLIERS)
         if deadline and self.solve_deadline is not None:
             options["max_wall_time"] = self.solve_deadline - DEADLINE_MARGIN
         return options
@@ -506,8 +564,9 @@ class CollocationNMPC:
         """Forget the warm start and the committed input (and any controller state)."""
         self._guess = None
         self._committed = np.zeros(NW)
+        self._multipliers = None
 
-    STATE_ATTRIBUTES = ("_guess", "_committed")
+    STATE_ATTRIBUTES = ("_guess", "_committed", "_multipliers")
     """What the controller carries from one interval to the next (:meth:`state`); a subclass adds its own."""
 
     def state(self) -> ControllerState:
@@ -556,6 +615,30 @@ class CollocationNMPC:
         shifted[-1, : NX] = z[N * s:]
         return np.r_[shifted.ravel(), z[N * s:]]
 
+    def _shift_multipliers(self, lam_x, lam_g):
+        """The multipliers of a solution shifted by one interval, as :meth:`_shift` shifts its variables: the
+        bounds' (lam_x) stage by stage, the last stage repeated; the constraints' (lam_g) stage by stage, each
+        stage's continuity and path rows from the next stage's (the last repeated), and stage 0's rows x_0 =
+        the plant state from the old stage 0's continuity rows (both multipliers are the costate of the state
+        that becomes x_0: the row x_{k+1} - end_k = 0 and the row x_0 - x = 0 enter the stationarity of
+        x_{k+1} and x_0 alike). Rows after the last stage (fatrop's bounds on x_N) are kept."""
+        N, s, nx = self.horizon, self.stage_size, NX
+        bounds = lam_x[: N * s].reshape(N, s)
+        lam_x = np.r_[np.vstack((bounds[1:], bounds[-1:])).ravel(), lam_x[N * s:]]
+        rows, shifted = self._g_stages, lam_g.copy()
+        if N == 1:  # one interval: no next stage to shift from
+            return lam_x, shifted
+        for k in range(N):
+            source = min(k + 1, N - 1)
+            block = lam_g[rows[source]: rows[source + 1]]
+            if k == 0:  # stage 0 has the rows x_0 = x after its continuity rows
+                shifted[rows[0]: rows[0] + nx] = block[:nx]
+                shifted[rows[0] + nx: rows[0] + 2 * nx] = lam_g[rows[0]: rows[0] + nx]
+                shifted[rows[0] + 2 * nx: rows[1]] = block[nx:]
+            else:
+                shifted[rows[k]: rows[k + 1]] = block
+        return lam_x, shifted
+
     def plan_before_start(self, t: float, x, rounds: int = 40) -> int:
         """Solve the first plan to convergence before the run starts, while the robot stands at ``x``: up to
         ``rounds`` solves of ``max_iter`` iterations, each warm-started from the last, without moving the
@@ -570,6 +653,7 @@ class CollocationNMPC:
         for _ in range(rounds):
             z, converged, iterations, _ = self._solve_nlp(t, x, self._planner)
             self._guess = z
+            self._multipliers = self._last_multipliers  # the same horizon: not shifted
             total += max(iterations, 0)
             if converged:
                 return total
@@ -597,14 +681,22 @@ class CollocationNMPC:
                 row = 2 * NX + NX * self.degree
                 for j, i in enumerate(self._fixed_input_rows):
                     lbg[row + j] = ubg[row + j] = w0[i]
-        start = time.perf_counter()
+        start_multipliers = {}
+        if self.warm_multipliers and self._multipliers is not None:
+            start_multipliers = {"lam_x0": self._multipliers[0], "lam_g0": self._multipliers[1]}
+        self._last_multipliers = None
+        start, cpu_start = time.perf_counter(), time.thread_time()
         try:
-            out = solver(x0=z0, p=p, lbg=lbg, ubg=ubg, lbx=lbz, ubx=ubz)
+            out = solver(x0=z0, p=p, lbg=lbg, ubg=ubg, lbx=lbz, ubx=ubz, **start_multipliers)
             z = np.asarray(out["x"], dtype=float).ravel()
             stats = solver.stats()
+            if self.warm_multipliers:
+                self._last_multipliers = (np.asarray(out["lam_x"], dtype=float).ravel(),
+                                          np.asarray(out["lam_g"], dtype=float).ravel())
         except RuntimeError:  # the solver did not even start (e.g. NaN at the initial point)
             z, stats = self._initial_guess(x), {"success": False, "iter_count": 0}
         seconds = time.perf_counter() - start
+        self.last_cpu_seconds = time.thread_time() - cpu_start
         self.last_return_status = str(stats.get("return_status", "not started"))
         # a solve stopped by its clock is not converged, whatever CasADi's success flag says
         converged = bool(stats.get("success", False)) and self.last_return_status not in DEADLINE_STATUSES
@@ -612,6 +704,10 @@ class CollocationNMPC:
         if not np.all(np.isfinite(z)):
             z = self._initial_guess(x)
             converged = False
+            self._last_multipliers = None
+        if self._last_multipliers is not None and not all(np.all(np.isfinite(m)) for m in self._last_multipliers):
+            self._last_multipliers = None
+        self._last_solution = z
         return z, converged, iterations, seconds
 
     def solve(self, t: float, x) -> SolveResult:
@@ -620,6 +716,8 @@ class CollocationNMPC:
         x = np.asarray(x, dtype=float)
         z, converged, iterations, seconds = self._solve_nlp(t, x)
         self._guess = self._shift(z)
+        self._multipliers = (None if self._last_multipliers is None
+                             else self._shift_multipliers(*self._last_multipliers))
         W = self._split(z)[1]
         w = W[:, 1 if self.delay and self.horizon > 1 else 0].copy()
         w[:2] = np.clip(w[:2], -self.plant_params.biped.torque_limit, self.plant_params.biped.torque_limit)
@@ -628,7 +726,7 @@ class CollocationNMPC:
         if self.delay:
             self._committed = w.copy()
         return SolveResult(w=w, iterations=iterations, converged=converged, seconds=seconds,
-                           stopped=self.last_return_status in DEADLINE_STATUSES)
+                           stopped=self.last_return_status in DEADLINE_STATUSES, cpu_seconds=self.last_cpu_seconds)
 
     def observe(self, t: float, x_samples: np.ndarray, forces: np.ndarray) -> None:
         """Called by :func:`closed_loop` after each plant interval (event-driven controllers use it)."""
@@ -729,6 +827,22 @@ class WalkingNMPC(CollocationNMPC):
       fraction is 4.3 % instead of 2.1 % and the gait not period-1, but its p99 solve is 25 ms instead of 54).
       A cap of 0.1 m/s on the landing foot's downward speed (``landing_speed``) was tried and not kept (it fell
       at 1.18 s), nor the leg-rate cost from the start or on both legs (it fell in the first step).
+    - The real-time levers of ``benchmarks/bench_rti.py`` (:class:`WalkingNMPC`'s ``tuned_line_search``,
+      ``warm_multipliers``, ``clock_warm_start``, ``optimised_code``): the solve-time tail was the solve after
+      each touchdown (11-13 IPOPT iterations, the filter cutting its steps) and the solve while the gait clock
+      is held (8-11 iterations, the plan shifted past its own contact schedule). 15 s from standing, the robot
+      without and with the four, one after the other in one process (``bench_rti.py --walk --only as_stored
+      scheduled_robot``, load 3.6-4.0 on 2 cores, other processes running): the same walks (31 and 40 forward
+      steps at 0.4 and 0.5 m/s, no fall or slip, period-1, flight fraction 0.0115 and 0.0068); IPOPT iterations
+      per solve p99 6 instead of 13 and 11 (max 9 and 10 instead of 15 and 12); the solving thread's CPU time
+      p99 29 and 28 ms instead of 80 and 64 (0.37 and 0.43 of it), median 15 instead of 18 and 20 ms, 14 and 20
+      solves of 600 over dt by CPU time instead of 133 and 152. At that load an IPOPT iteration cost 3.7-4.0 ms
+      of CPU and the CPU p99 stayed above dt = 25 ms. The same pair of runs again at load 2.6-2.8: the same
+      walks; CPU p99 22.5 and 23.9 ms instead of 49.0 and 47.8 (0.46 and 0.50), 2 and 5 solves of 600 over dt by
+      CPU time instead of 65 and 114; the wall-clock p99 at that load 42.5 and 47.8 ms instead of 64 and 80.
+      Below dt by CPU time at a moderate load, then; the wall-clock p99 on a quiet machine is to be measured.
+      ``optimised_code`` (-O3 -march=native, 0.89 of the solves' CPU time) is not in the defaults: its first
+      compile takes about 170 s on 2 busy cores, against about 34 s, and a student waits for that.
 
     The options in detail. ``params``: the plant (None: the report's floor, no Coulomb limit); a leg ``actuator``
     (:class:`bipedlab.continuous.actuator.LegActuator`): |L_dot| <= its rate limit, and at the end of every
@@ -783,6 +897,20 @@ class WalkingNMPC(CollocationNMPC):
     it (``benchmarks/bench_solve_deadline.py --walk``, ``docs/results/nmpc_solve_deadline.json``). With a
     deadline the walk depends on the machine's load (unstored runs at other loads fell later at 0.4 m/s, or
     slipped at 0.5 m/s); without one it does not (the delay is modelled in simulated time).
+
+    The real-time levers of issue 17 (``benchmarks/bench_rti.py``; the first three on in the defaults, off in
+    FIRST_WALKING and REAL_ROBOT, as their stored runs were made; ``optimised_code`` off): ``tuned_line_search`` (IPOPT with
+    :data:`IPOPT_LINE_SEARCH`: the solve after a touchdown at 0.4 m/s in 6 iterations instead of 13),
+    ``warm_multipliers`` (IPOPT starts from the last solve's multipliers shifted as the plan is,
+    :meth:`~CollocationNMPC._shift_multipliers`, instead of zero, with :data:`IPOPT_WARM_MULTIPLIERS`),
+    ``clock_warm_start`` (scheduled contact: the plan shifted by as many intervals as its contact schedule
+    moved, :meth:`solve`: the solve while the clock is held, once per step, in 4-5 iterations instead of 8-9)
+    and ``optimised_code`` (the NLP compiled with
+    :data:`~bipedlab.controllers.casadi_compile.OPTIMISED_COMPILE_FLAGS`: the same iterations, cheaper). The NLPs
+    of 6 s from standing without them, replayed with each added in turn (load 3.9-4.0 on 2 cores): the CPU
+    time 0.94, 0.88, 0.85 and 0.76 of that without at 0.4 m/s, 0.98, 0.88, 0.82 and 0.74 at 0.5 m/s; the CPU
+    p99 27 ms instead of 69 at 0.4 m/s and 32 instead of 49 at 0.5 m/s, the largest solves those of the first
+    step from standing and after a touchdown (up to 10 iterations). The walks: the defaults (the list above).
     """
 
     def __init__(self, *, v_target: float = 0.45, step_angle: float = 0.2, step_time: float | None = None,
@@ -798,7 +926,9 @@ class WalkingNMPC(CollocationNMPC):
                  double_support: float = DOUBLE_SUPPORT, start_support: float = START_SUPPORT,
                  swing_clearance: float = SWING_CLEARANCE,
                  baumgarte_rate: float = BAUMGARTE_RATE, w_a: float = 0.03, landing_speed: float | None = None,
-                 landing_slide: float | None = 0.2, solve_deadline: float | None = None):
+                 landing_slide: float | None = 0.2, solve_deadline: float | None = None,
+                 tuned_line_search: bool = True, warm_multipliers: bool = True,
+                 clock_warm_start: bool = True, optimised_code: bool = False):
         p = continuous_params(params)
         self.contact = choice(contact, "contact", CONTACT_MODES)
         self.plan_mu = (None if plan_mu is None else
@@ -813,7 +943,8 @@ class WalkingNMPC(CollocationNMPC):
         super().__init__(dt=dt, horizon=horizon, degree=degree, predictor=predictor, smooth_eps=smooth_eps,
                          variable_legs=True, leg_rate=leg_rate, r_red=r_red, max_iter=max_iter,
                          plant_params=p, solver=solver, compiled=compiled, delay=delay, tuned_ipopt=tuned_ipopt,
-                         solve_deadline=solve_deadline)
+                         solve_deadline=solve_deadline, tuned_line_search=tuned_line_search,
+                         warm_multipliers=warm_multipliers, optimised_code=optimised_code)
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.weights = {name: real_number(value, name, low=0.0, high=MAX_WEIGHT)
                         for name, value in dict(w_q=w_q, w_l=w_l, w_v=w_v, w_t=w_t, w_u=w_u, w_r=w_r).items()}
@@ -849,6 +980,11 @@ class WalkingNMPC(CollocationNMPC):
             landing_slide, "landing_slide (or None)", above=0.0, high=MAX_LANDING_SPEED, unit="m/s"))
         """[m/s] The cap on the swing foot's horizontal speed |v_x| at the end of its landing interval (scheduled
         contact only; None: no cap)."""
+        self.clock_warm_start = boolean(clock_warm_start, "clock_warm_start")
+        """The warm start moves with the contact schedule: the last plan shifted by as many intervals as its
+        schedule moved (:meth:`solve`; off: always by one, as the stored runs)."""
+        if self.clock_warm_start and self.contact != "scheduled":
+            raise ValueError("clock_warm_start follows the contact schedule: give it with contact='scheduled'")
         for name in ("landing_speed", "landing_slide"):
             if getattr(self, name) is not None and self.contact != "scheduled":
                 raise ValueError(f"{name} is a row of the scheduled predictor: give it with contact='scheduled', or "
@@ -865,8 +1001,55 @@ class WalkingNMPC(CollocationNMPC):
         self._t_touchdown = 0.0
         self._first_step = True  # no touchdown yet: the robot starts from standing in double support
         self._lifted = [False, False]
+        self._last_plan = None  # clock_warm_start: (contact flags, solution, multipliers) of the last solve
 
-    STATE_ATTRIBUTES = CollocationNMPC.STATE_ATTRIBUTES + ("stance", "_t_touchdown", "_lifted", "_first_step")  # the gait clock
+    STATE_ATTRIBUTES = CollocationNMPC.STATE_ATTRIBUTES + ("stance", "_t_touchdown", "_lifted", "_first_step",
+                                                           "_last_plan")  # the gait clock
+
+    def _clock_elapsed(self, t: float) -> float:
+        """[s] The gait clock's time into the step under way at ``t``: the time since the last touchdown,
+        held LATE_LANDING_INTERVALS before the step's end with the scheduled contact (at its end with the
+        soft one) while the touchdown is late."""
+        latest = self.step_time - (LATE_LANDING_INTERVALS * self.dt if self.contact == "scheduled" else 0.0)
+        return min(t - self._t_touchdown, max(latest, 0.0))
+
+    PLAN_SHIFTS = (1, 0)
+    """The shifts of the last plan (in intervals) that ``clock_warm_start`` chooses from, in order of preference
+    on a tie: one interval (the clock ran on), none (the clock was held). (Two as well, after a touchdown an
+    interval before the plan's swap, made the solve after each touchdown at 0.5 m/s take 13 IPOPT iterations
+    instead of 8.)"""
+
+    def _plan_shift(self, schedule) -> int:
+        """The shift of the last plan whose feet (held and landing flags of its stages, rows 0-3 of
+        :meth:`contact_schedule`) agree with ``schedule`` on the most stages (the first of PLAN_SHIFTS on a
+        tie; 1 without a last plan)."""
+        if self._last_plan is None:
+            return 1
+        previous, n = self._last_plan[0], self.horizon
+
+        def mismatches(shift):
+            return int(np.sum(np.any(previous[:, shift:] != schedule[:, : n - shift], axis=0)))
+
+        return min(self.PLAN_SHIFTS, key=lambda shift: (mismatches(shift), self.PLAN_SHIFTS.index(shift)))
+
+    def solve(self, t: float, x) -> SolveResult:
+        """:meth:`CollocationNMPC.solve`; with ``clock_warm_start``, from the last plan shifted by as many intervals
+        as its contact schedule moved (:meth:`_plan_shift`): none while the gait clock is held (the schedule did
+        not move; shifted by one it puts the swap an interval early, its held feet where the new schedule has
+        them in the air: 11 IPOPT iterations per step at 0.4 m/s), else one (``benchmarks/bench_rti.py``)."""
+        schedule = self.contact_schedule(t)[0:4] if self.clock_warm_start else None
+        if self.clock_warm_start and self._last_plan is not None:
+            shift = self._plan_shift(schedule)
+            _, plan, multipliers = self._last_plan
+            guess = plan.copy()
+            for _ in range(shift):
+                guess = self._shift(guess)
+                multipliers = None if multipliers is None else self._shift_multipliers(*multipliers)
+            self._guess, self._multipliers = guess, multipliers
+        result = super().solve(t, x)
+        if self.clock_warm_start:
+            self._last_plan = (schedule, self._last_solution.copy(), self._last_multipliers)
+        return result
 
     def gait_clock(self, t: float, stages: int | None = None) -> list:
         """The gait clock at the end of each stage of the horizon starting at ``t`` (``stages``, default the
@@ -877,8 +1060,7 @@ class WalkingNMPC(CollocationNMPC):
         scheduled contact a late touchdown holds the clock LATE_LANDING_INTERVALS before the step's end
         instead: the predicted swap stays where a plan can still land the swing foot (with the delay, the
         first interval's input is committed), and a foot that is still in the air is never held."""
-        latest = self.step_time - (LATE_LANDING_INTERVALS * self.dt if self.contact == "scheduled" else 0.0)
-        elapsed = min(t - self._t_touchdown, max(latest, 0.0))
+        elapsed = self._clock_elapsed(t)
         clock = []
         for k in range(self.horizon if stages is None else stages):
             swaps, phase = divmod((elapsed + (k + 1) * self.dt) / self.step_time, 1.0)
@@ -1123,7 +1305,8 @@ class ClosedLoopResult:
     ``snapshots``: the :class:`~bipedlab.controllers.loop_options.ClosedLoopStart` taken at the requested
     ``snapshot_times`` that the run reached, in time order; ``sensor_noise``: the noise the controller saw
     (None: the true state). A run resumed from a start has ``t[0]`` = its start time; its speed and real-time
-    factors are over its own duration ``t[-1] - t[0]``.
+    factors are over its own duration ``t[-1] - t[0]``. ``solve_cpu_times`` [s]: per solve, the CPU time of
+    the solving thread (:attr:`SolveResult.cpu_seconds`), beside the wall times ``solve_times``.
     """
 
     t: np.ndarray
@@ -1156,6 +1339,7 @@ class ClosedLoopResult:
     delay: bool = False
     snapshots: tuple = field(default=(), repr=False)
     sensor_noise: SensorNoise | None = None
+    solve_cpu_times: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def convergence_rate(self) -> float:
@@ -1249,7 +1433,7 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     interval_forces = casadi_ground_forces(p).map(samples)
     setup_seconds = time.perf_counter() - set_up
     ts, xs, ws, fs, rs = [t_first], [x.copy()], [np.zeros(NW)], [ground_forces(x, p)], [np.zeros(2)]
-    solve_times, iterations, converged, stopped = [], [], [], []
+    solve_times, solve_cpu_times, iterations, converged, stopped = [], [], [], [], []
     fell, fall_time = False, None
     status, message = "completed", "completed"
     saturated = 0
@@ -1284,6 +1468,7 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
         seen = x if noise_rng is None else x + noise_rng.normal(0.0, noise_std)
         sol = controller.solve(t0, seen)
         solve_times.append(sol.seconds)
+        solve_cpu_times.append(sol.cpu_seconds)
         iterations.append(sol.iterations)
         converged.append(sol.converged)
         stopped.append(sol.stopped)
@@ -1361,7 +1546,8 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
         peak_leg_force=float(np.max(np.abs(legs))) if len(legs) else float("nan"),
         peak_friction_ratio=float(np.nanmax(cone.ratio)) if cone.loaded.any() else float("nan"),
         deadline=DeadlineStats.of(solve_times, applied_converged, controller.dt, stopped),
-        cost_of_transport=cot, delay=controller.delay, snapshots=tuple(snapshots), sensor_noise=sensor_noise)
+        cost_of_transport=cot, delay=controller.delay, snapshots=tuple(snapshots), sensor_noise=sensor_noise,
+        solve_cpu_times=np.array(solve_cpu_times))
 
 
 def walking_defaults() -> dict:
