@@ -194,3 +194,68 @@ def test_the_landing_rows_cap_the_landing_foot_velocity_from_the_numpy_kinematic
     assert slide_back == pytest.approx(-v[0] - 0.2, abs=1e-9)
     assert rows[6][1:] == rows[7][1:] == (-math.inf, 0.0)
     assert [float(rows[per_foot + i][0]) for i in (5, 6, 7)] == [1.0, -1.0, -1.0]
+
+
+def test_step_for_speed_keeps_the_step_while_it_is_short_enough_and_shortens_it_below():
+    """max_step_time 0.4 s on 0.5 m legs with step_angle 0.2 rad (a step of 2 l sin 0.2 = 0.199 m): at 0.5 m/s
+    the step takes 0.397 s, the angle is kept; at 0.3 m/s the step is 0.3 * 0.4 = 0.12 m long, 2 l sin(angle)
+    = 0.12, and WalkingNMPC's step time is 0.4 s; without the cap the step time is 0.199 / 0.3 = 0.662 s."""
+    assert nmpc.step_for_speed(0.2, 0.5, 0.4, 0.5) == 0.2
+    assert nmpc.step_for_speed(0.2, 0.3, 0.4, 0.5) == pytest.approx(math.asin(0.12))
+    slow = nmpc.WalkingNMPC(contact="scheduled", v_target=0.3, max_step_time=0.4)
+    assert slow.step_angle == pytest.approx(math.asin(0.12))
+    assert slow.step_time == pytest.approx(0.4)
+    assert nmpc.WalkingNMPC(contact="scheduled", v_target=0.3).step_time == pytest.approx(math.sin(0.2) / 0.3)
+    assert nmpc.WalkingNMPC(contact="scheduled", v_target=0.5, max_step_time=0.4).step_angle == 0.2
+
+
+def test_the_ramped_clock_runs_at_the_pace_of_the_speed_ramp():
+    """Ramp 0.5 s: at t = 0.25 s the clock shows 0.25^2 / (2 * 0.5) = 0.0625 s, at the ramp's end 0.25 s, and
+    after it runs at full pace, 1.0 - 0.25 = 0.75 s at t = 1 s; without a ramp it is t."""
+    assert nmpc.ramped_clock_time(0.25, 0.5) == pytest.approx(0.0625)
+    assert nmpc.ramped_clock_time(0.5, 0.5) == pytest.approx(0.25)
+    assert nmpc.ramped_clock_time(1.0, 0.5) == pytest.approx(0.75)
+    assert nmpc.ramped_clock_time(0.3, 0.0) == 0.3
+
+
+def test_clock_ramp_and_late_retraction_shape_the_first_step_from_standing():
+    """clock_ramp: before the first touchdown, the phase at the end of interval k is the ramped clock's time at
+    (k + 1) dt over the step time, and both feet are held while the clock's time is below its time at
+    start_support; after a touchdown the clock is the nominal one again. late_retraction: the swing leg's length
+    reference is l during that double support and l - retraction sin^2(pi s) after it, s its phase over the
+    swing (by hand from the clock)."""
+    c = nmpc.WalkingNMPC(contact="scheduled", v_target=0.4, horizon=24, clock_ramp=True, late_retraction=True,
+                         start_support=0.4, ramp_time=0.5)
+    ends = 0.025 * np.arange(1, 25)
+    clock = np.array([nmpc.ramped_clock_time(e, 0.5) for e in ends])
+    assert [phase for _, phase, _ in c.gait_clock(0.0, 24)] == pytest.approx(clock / c.step_time)
+    support = nmpc.ramped_clock_time(0.4, 0.5)
+    held = c.contact_schedule(0.0)[0:2]
+    assert np.array_equal(held[0], (clock < support - 1e-9).astype(float))  # leg 1 swings after the support
+    assert np.array_equal(held[1], np.ones(24))
+    swing = np.clip((clock - support) / (c.step_time - support), 0.0, None)
+    assert c.reference(0.0)[2] == pytest.approx(0.5 - c.retraction * np.sin(np.pi * swing) ** 2)
+    c._first_step, c._t_touchdown = False, 1.0  # a touchdown at t = 1 s: the nominal clock
+    assert [phase for _, phase, _ in c.gait_clock(1.0, 3)] == pytest.approx(0.025 * np.arange(1, 4) / c.step_time)
+    plain = nmpc.WalkingNMPC(contact="scheduled", v_target=0.4)
+    assert [plain.clock_time(t) for t in (0.1, 0.7)] == [0.1, 0.7]
+
+
+def test_the_first_step_options_reject_bad_input():
+    with pytest.raises(ValueError, match="max_step_time"):
+        nmpc.WalkingNMPC(contact="scheduled", max_step_time=0.0)
+    with pytest.raises(ValueError, match="step_time or max_step_time"):
+        nmpc.WalkingNMPC(contact="scheduled", max_step_time=0.4, step_time=0.4)
+    with pytest.raises(TypeError, match="max_step_time"):
+        nmpc.WalkingNMPC(contact="scheduled", max_step_time="0.4")
+    for name in ("clock_ramp", "late_retraction"):
+        with pytest.raises(ValueError, match=name):
+            nmpc.WalkingNMPC(contact="soft", **{name: True})
+        with pytest.raises(TypeError, match=name):
+            nmpc.WalkingNMPC(contact="scheduled", **{name: 1})
+    with pytest.raises(ValueError, match="ramped clock"):  # 0.6 s of support is 0.35 s by the ramped clock
+        nmpc.WalkingNMPC(contact="scheduled", v_target=1.0, clock_ramp=True, start_support=0.6)
+    with pytest.raises(ValueError, match="start_support"):  # 0.5 s, longer than the 0.497 s step
+        nmpc.WalkingNMPC(contact="scheduled", v_target=0.4, start_support=0.5)
+    ramped = nmpc.WalkingNMPC(contact="scheduled", v_target=0.4, clock_ramp=True, start_support=0.5)
+    assert ramped.support_end(True) == pytest.approx(0.25)  # by the ramped clock: a swing of 0.247 s is left

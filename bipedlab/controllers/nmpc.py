@@ -181,6 +181,29 @@ DEADLINE_STATUSES = ("Maximum_WallTime_Exceeded", "Maximum_CpuTime_Exceeded")
 """IPOPT's return statuses of a solve stopped by its clock (:attr:`SolveResult.stopped`): never converged."""
 
 
+def step_for_speed(step_angle: float, v_target: float, max_step_time: float, leg_length: float) -> float:
+    """[rad] The step angle of WalkingNMPC at ``v_target`` [m/s] with ``max_step_time`` [s]: ``step_angle`` while
+    its step, 2 l sin(step_angle) (l = ``leg_length`` [m]), takes at most max_step_time at v_target; below that
+    speed the step length v_target max_step_time (shorter steps at lower speed, as people take them: at least
+    1 / max_step_time steps per second, where the step time 2 l sin(step_angle) / v_target would grow as
+    1 / v_target). The one rule of ``max_step_time``."""
+    longest = v_target * max_step_time
+    if longest >= 2 * leg_length * math.sin(step_angle):
+        return float(step_angle)
+    return float(math.asin(longest / (2 * leg_length)))
+
+
+def ramped_clock_time(t: float, ramp_time: float) -> float:
+    """[s] The time a clock shows at ``t`` [s] when it runs at the pace min(1, t / ``ramp_time``) from t = 0 (the
+    pace of WalkingNMPC's ramped speed reference): t^2 / (2 ramp_time) during the ramp, t - ramp_time / 2 after
+    it; t with ramp_time = 0. The one formula of ``clock_ramp``."""
+    if ramp_time <= 0.0:
+        return t
+    if t < ramp_time:
+        return t * t / (2.0 * ramp_time)
+    return t - ramp_time / 2.0
+
+
 def leg_acceleration(w_previous, w, dt):
     """[m/s^2] The mean acceleration of the two telescoping legs between two intervals of length ``dt`` [s]
     whose inputs are ``w_previous`` and ``w`` (w = [u1, u2, L1_dot, L2_dot]): (L_dot_k - L_dot_{k-1}) / dt.
@@ -783,8 +806,11 @@ class WalkingNMPC(CollocationNMPC):
                  double_support: float = DOUBLE_SUPPORT, start_support: float = START_SUPPORT,
                  swing_clearance: float = SWING_CLEARANCE,
                  baumgarte_rate: float = BAUMGARTE_RATE, w_a: float = 0.0, landing_speed: float | None = None,
-                 landing_slide: float | None = None, solve_deadline: float | None = None):
+                 landing_slide: float | None = None, solve_deadline: float | None = None,
+                 max_step_time: float | None = None, clock_ramp: bool = False, late_retraction: bool = False):
         p = continuous_params(params)
+        v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
+        self.v_target = float(v_target)
         self.contact = choice(contact, "contact", CONTACT_MODES)
         self.plan_mu = (None if plan_mu is None else
                         real_number(plan_mu, "plan_mu (or None)", above=0.0, high=MAX_PLAN_MU))
@@ -799,12 +825,18 @@ class WalkingNMPC(CollocationNMPC):
                          variable_legs=True, leg_rate=leg_rate, r_red=r_red, max_iter=max_iter,
                          plant_params=p, solver=solver, compiled=compiled, delay=delay, tuned_ipopt=tuned_ipopt,
                          solve_deadline=solve_deadline)
-        v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.weights = {name: real_number(value, name, low=0.0, high=MAX_WEIGHT)
                         for name, value in dict(w_q=w_q, w_l=w_l, w_v=w_v, w_t=w_t, w_u=w_u, w_r=w_r).items()}
-        self.v_target = float(v_target)
         # the reference stays inside the predictor's state bounds |q| <= 1.2 rad
         self.step_angle = real_number(step_angle, "step_angle", above=0.0, high=1.2, unit="rad")
+        self.max_step_time = (None if max_step_time is None else real_number(
+            max_step_time, "max_step_time (or None)", above=0.0, high=10.0, unit="s"))
+        """[s] The longest nominal step (None: no cap); with it, ``step_angle`` is :func:`step_for_speed`'s."""
+        if self.max_step_time is not None:
+            if step_time is not None:
+                raise ValueError("max_step_time sets the step time from v_target: give step_time or max_step_time, "
+                                 "not both")
+            self.step_angle = step_for_speed(self.step_angle, self.v_target, self.max_step_time, p.biped.l1)
         step_length = 2 * p.biped.l1 * math.sin(self.step_angle)
         self.step_time = (real_number(step_time, "step_time (or None)", above=0.0, high=10.0, unit="s")
                           if step_time is not None else step_length / self.v_target)
@@ -814,10 +846,25 @@ class WalkingNMPC(CollocationNMPC):
         self.ramp_time = real_number(ramp_time, "ramp_time", low=0.0, high=100.0, unit="s")
         self.double_support = real_number(double_support, "double_support", low=0.0, high=10.0, unit="s")
         self.start_support = real_number(start_support, "start_support", low=0.0, high=10.0, unit="s")
+        self.clock_ramp = boolean(clock_ramp, "clock_ramp")
+        """The first step's gait clock runs at the ramped speed's pace (:meth:`clock_time`); False: at the nominal
+        pace from the start."""
+        self.late_retraction = boolean(late_retraction, "late_retraction")
+        """The swing leg's retraction reference runs over the swing part of a step, after its double support
+        (:meth:`reference`); False: over the whole step, the double support included."""
+        for name in ("clock_ramp", "late_retraction"):
+            if getattr(self, name) and self.contact != "scheduled":
+                raise ValueError(f"{name} is a lever of the scheduled predictor's first step: give it with "
+                                 "contact='scheduled'")
         for name in ("double_support", "start_support") if self.contact == "scheduled" else ():
-            if getattr(self, name) >= self.step_time:  # a support as long as the step leaves no swing
+            support = getattr(self, name)
+            if name == "start_support" and self.clock_ramp:  # the support as the first step's clock counts it
+                support = ramped_clock_time(support, self.ramp_time)
+            if support >= self.step_time:  # a support as long as the step leaves no swing
                 raise ValueError(f"{name} ({getattr(self, name):g} s) must be shorter than the step time, "
-                                 f"{self.step_time:g} s (step_time, or 2 l sin(step_angle) / v_target)")
+                                 f"{self.step_time:g} s (step_time, or 2 l sin(step_angle) / v_target)"
+                                 + (", by the first step's ramped clock (clock_ramp): "
+                                    f"{support:g} s" if support != getattr(self, name) else ""))
         self.swing_clearance = real_number(swing_clearance, "swing_clearance", low=0.0, high=0.2, unit="m")
         self.baumgarte_rate = real_number(baumgarte_rate, "baumgarte_rate", low=BAUMGARTE_RANGE[0],
                                           high=BAUMGARTE_RANGE[1], unit="1/s")
@@ -862,12 +909,30 @@ class WalkingNMPC(CollocationNMPC):
         instead: the predicted swap stays where a plan can still land the swing foot (with the delay, the
         first interval's input is committed), and a foot that is still in the air is never held."""
         latest = self.step_time - (LATE_LANDING_INTERVALS * self.dt if self.contact == "scheduled" else 0.0)
-        elapsed = min(t - self._t_touchdown, max(latest, 0.0))
+        now = self.clock_time(t)
+        elapsed = min(now - self._t_touchdown, max(latest, 0.0))
+        ramped = self.clock_ramp and self._first_step
         clock = []
         for k in range(self.horizon if stages is None else stages):
-            swaps, phase = divmod((elapsed + (k + 1) * self.dt) / self.step_time, 1.0)
+            ahead = self.clock_time(t + (k + 1) * self.dt) - now if ramped else (k + 1) * self.dt
+            swaps, phase = divmod((elapsed + ahead) / self.step_time, 1.0)
             clock.append((self.stance if int(swaps) % 2 == 0 else 1 - self.stance, phase, int(swaps)))
         return clock
+
+    def clock_time(self, t: float) -> float:
+        """[s] The gait clock's time at ``t`` [s]: ``t``; with ``clock_ramp``, before the first touchdown,
+        :func:`ramped_clock_time` (the clock runs at the pace of the ramped speed reference, min(1, t /
+        ramp_time), :meth:`reference`). Why: from rest, a clock at the full walking pace rotates the
+        reference's legs as if the hip already moved at v_target; the ramped clock's legs follow the hip that
+        the ramped speed reference moves (one step length 2 l sin(step_angle) per step_time of the clock)."""
+        if not (self.clock_ramp and self._first_step):
+            return t
+        return ramped_clock_time(t, self.ramp_time)
+
+    def support_end(self, first: bool) -> float:
+        """[s] How far into a step, by the gait clock, its double support ends: ``double_support``, or in the
+        first step (``first``), from standing, the clock's time at ``start_support`` (:meth:`clock_time`)."""
+        return self.clock_time(self.start_support) if first else self.double_support
 
     def contact_schedule(self, t: float) -> np.ndarray:
         """The scheduled predictor's per-stage parameters from :meth:`gait_clock`, shape (6, N): rows the
@@ -881,7 +946,7 @@ class WalkingNMPC(CollocationNMPC):
         held = np.zeros((2, self.horizon + 1))
         for k, (stance, phase, step) in enumerate(self.gait_clock(t, self.horizon + 1)):
             held[stance, k] = 1.0
-            support = self.start_support if self._first_step and step == 0 else self.double_support
+            support = self.support_end(self._first_step and step == 0)
             if phase * self.step_time < support - 1e-9:
                 held[1 - stance, k] = 1.0
             elif k < self.horizon:  # the swing part of the step, after the double support
@@ -896,9 +961,13 @@ class WalkingNMPC(CollocationNMPC):
         """The reference per stage of the horizon starting at ``t``: rows q1, q2, L1, L2, v (shape (5, N))."""
         b = self.plant_params.biped
         ref = np.empty((5, self.horizon))
-        for k, (stance, phase, _) in enumerate(self.gait_clock(t)):
+        for k, (stance, phase, step) in enumerate(self.gait_clock(t)):
             q_s = -self.step_angle + 2 * self.step_angle * phase
-            L_w = b.l1 - self.retraction * math.sin(math.pi * phase) ** 2
+            swing = phase
+            if self.late_retraction:  # the swing leg retracts over the swing, after the double support
+                end = self.support_end(self._first_step and step == 0)
+                swing = max(0.0, (phase * self.step_time - end) / (self.step_time - end))
+            L_w = b.l1 - self.retraction * math.sin(math.pi * swing) ** 2
             q = [0.0, 0.0]
             L = [b.l1, b.l2]
             q[stance], q[1 - stance] = q_s, -q_s
