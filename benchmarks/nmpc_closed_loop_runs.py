@@ -23,8 +23,10 @@ stops the walk), with the same figures (stored in ``nmpc_runs.json``).
 ``--scheduled`` runs the contact-scheduled predictor (issue 17's next lever): ``scheduled_robot``,
 ``WalkingNMPC(**SCHEDULED_ROBOT, v_target=v)`` for 15 s from standing at 0.3, 0.4 and 0.5 m/s, and in the same
 run (the same load) ``real_robot`` at the same speeds, so that their solve times compare as ratios
-(``solve_time_ratios``: REAL_ROBOT's p50 / p99 over the scheduled one's); and ``scheduled_levers``:
-SCHEDULED_ROBOT at 0.4 m/s for 6 s with fewer IPOPT iterations or a shorter horizon
+(``solve_time_ratios``: REAL_ROBOT's p50 / p99 over the scheduled one's); ``slow_scheduled_robot``,
+``WalkingNMPC(**SLOW_SCHEDULED_ROBOT, v_target=v)`` at the same speeds (the slow walk's weighting, made for
+0.3 m/s); and ``scheduled_levers``:
+SCHEDULED_ROBOT at 0.4 m/s for 6 s with fewer IPOPT iterations, a shorter horizon, or one of its levers undone
 (:func:`scheduled_lever_options`). With ``--store`` into ``docs/results/nmpc_scheduled_contact.json``.
 
 About 2-4 minutes on one free core (the walking loop runs near real time; the report's NMPC at about 1/20).
@@ -62,11 +64,19 @@ def scheduled_lever_options() -> dict:
     """SCHEDULED_ROBOT with the cheaper-solve levers of issue 17: 8 and 5 IPOPT iterations instead of 60,
     horizons of 14 and 12 intervals instead of 16 (collocation degree 1 already); and each of the levers it
     keeps undone (IPOPT untuned, no cap on the landing foot's horizontal speed, no leg-rate change cost), and
-    the one not kept, a cap of 0.1 m/s on the landing foot's downward speed."""
+    the one not kept, a cap of 0.1 m/s on the landing foot's downward speed; the first-step levers undone (the
+    first step's clock at the nominal pace, the swing leg retracting over the whole step, the 0.15 s double
+    support from standing with the ramped clock, and the start of before: all three undone); and the slow
+    walk's weights and steps (SLOW_SCHEDULED_ROBOT) at the lever speed."""
+    first_start = {"clock_ramp": False, "late_retraction": False, "start_support": nmpc.START_SUPPORT}
+    slow = {k: v for k, v in nmpc.SLOW_SCHEDULED_ROBOT.items() if nmpc.SCHEDULED_ROBOT.get(k) != v}
     return {"scheduled_robot": {}, "max_iter_8": {"max_iter": 8}, "max_iter_5": {"max_iter": 5},
             "horizon_14": {"horizon": 14}, "horizon_12": {"horizon": 12},
             "untuned_ipopt": {"tuned_ipopt": False}, "no_landing_slide": {"landing_slide": None},
-            "no_leg_rate_cost": {"w_a": 0.0}, "landing_speed_0.1": {"landing_speed": 0.1}}
+            "no_leg_rate_cost": {"w_a": 0.0}, "landing_speed_0.1": {"landing_speed": 0.1},
+            "nominal_first_clock": {"clock_ramp": False}, "no_late_retraction": {"late_retraction": False},
+            "short_start_support": {"start_support": nmpc.START_SUPPORT}, "start_of_before": first_start,
+            "slow_walk": slow}
 
 
 def lever_options() -> dict:
@@ -139,10 +149,11 @@ def main() -> None:
                         help="run the contact-scheduled predictor against REAL_ROBOT (nmpc_scheduled_contact.json)")
     args = parser.parse_args()
     if args.scheduled:
-        stored = {"scheduled_robot": {}, "real_robot": {}, "solve_time_ratios": {}, "levers_at_m_s": LEVER_TARGET,
-                  "scheduled_levers": {}}
+        stored = {"scheduled_robot": {}, "real_robot": {}, "slow_scheduled_robot": {}, "solve_time_ratios": {},
+                  "levers_at_m_s": LEVER_TARGET, "scheduled_levers": {}}
         for v in REAL_ROBOT_TARGETS:
-            for name, options in (("scheduled_robot", nmpc.SCHEDULED_ROBOT), ("real_robot", nmpc.REAL_ROBOT)):
+            for name, options in (("scheduled_robot", nmpc.SCHEDULED_ROBOT), ("real_robot", nmpc.REAL_ROBOT),
+                                  ("slow_scheduled_robot", nmpc.SLOW_SCHEDULED_ROBOT)):
                 s = stored[name][str(v)] = summary(nmpc.closed_loop(
                     nmpc.WalkingNMPC(**options, v_target=v), REAL_ROBOT_DURATION, plan_first=True))
                 print(f"{name} {v} m/s: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, flight "

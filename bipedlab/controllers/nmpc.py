@@ -133,7 +133,10 @@ the touchdown is late: the swing foot's landing interval is then the second (the
 under the delay) and it is held from the third on."""
 LANDING_HEIGHT = 0.002
 """[m] The swing foot of the scheduled predictor ends its landing interval at most this high."""
-SCHEDULED_ROBOT = dict(REAL_ROBOT, contact="scheduled", w_v=200.0, tuned_ipopt=True, landing_slide=0.2, w_a=0.03)
+SCHEDULED_START_SUPPORT = 0.4
+"""[s] SCHEDULED_ROBOT's double support from standing (``start_support``), with the first step's ramped clock."""
+SCHEDULED_ROBOT = dict(REAL_ROBOT, contact="scheduled", w_v=200.0, tuned_ipopt=True, landing_slide=0.2, w_a=0.03,
+                       clock_ramp=True, late_retraction=True, start_support=SCHEDULED_START_SUPPORT)
 """The real robot of :data:`REAL_ROBOT` with the contact-scheduled predictor (``contact="scheduled"``,
 :mod:`bipedlab.controllers.scheduled_contact`), a four times heavier velocity term (w_v = 200: with 50 its
 steps shortened from one to the next and it fell at 3.35 s at 0.4 m/s), and three levers of issue 17, each
@@ -148,7 +151,50 @@ one-sided damper; without it the flight fraction is 4.3 % instead of 2.1 % and t
 p99 solve is 25 ms instead of 54). A cap of 0.1 m/s on the landing foot's downward speed (``landing_speed``)
 was tried and not kept (it fell at 1.18 s), nor the leg-rate cost from the start or on both legs (it fell in
 the first step). It does not yet walk as issue 17 asks at every speed (it falls at 0.3 m/s; flight samples
-remain; p99 above the deadline): ``docs/results/nmpc_scheduled_contact.json``."""
+remain; p99 above the deadline): ``docs/results/nmpc_scheduled_contact.json``. (Those figures were measured
+with the start of before, below.)
+
+The first steps from standing (issue 17's first-step hop, and the fall at 0.3 m/s in the first step): the
+first step's clock runs at the pace of the ramped speed reference (``clock_ramp``, :func:`ramped_clock_time`),
+the double support from standing lasts ``start_support`` = 0.4 s of it (SCHEDULED_START_SUPPORT, 0.08 s by
+the ramped clock of the 0.5 s ramp), and the swing leg retracts over the swing only (``late_retraction``).
+Why: with the clock at the full walking pace from rest and 0.15 s of double support, the rear foot lifted
+while the body's centre of mass was about 0.1 m behind the front foot and moving at about 0.1 m/s, too slow
+to vault over it; the plan pushed with both legs at once (leg rates of +0.3 m/s on both), which launched the
+plant's body (a 55 ms hop at 0.4 m/s, both feet at the actuators' 650 N), or the robot stalled on its front
+foot and fell back (0.3 m/s, 1.15 s). With the ramped clock the double support carries the hip forward to
+about 0.3 m/s before the rear foot lifts (the reference's legs follow the hip that the ramped speed moves).
+Measured, 15 s from standing (``closed_loop(..., plan_first=True)``, 2-core machine at load 3.5-4, unstored
+runs of the helper's worktree): at 0.4 m/s completed, 30 forward steps (31 before), period-1 (step length and
+duration changes 2.6 % and 0.5 %), no slip, flight samples 1.0 % (12 before the third touchdown instead of
+31; the rest one-sample dips at touchdowns of the steady gait); at 0.5 m/s completed, 38 steps (40 before),
+period-1 (1.6 %, 0 %), no slip, flight 0.5 % (27 before the third touchdown instead of 34, 4 after); median
+4 and 5 IPOPT iterations per solve, p99 13 and 11, all converged. At 0.3 m/s it still falls, at 2.05 s after
+one forward step (before: at 1.15 s), its 0.66 s steps too long for 30 in 15 s anyway: see
+:data:`SLOW_SCHEDULED_ROBOT`. Each
+lever alone, 6 s at 0.4 m/s: the clock at the nominal pace with the 0.4 s support fell at 1.75 s (111 flight
+samples); the old 0.15 s support with the ramped clock fell at 0.95 s; without ``late_retraction`` it walked
+(8 flight samples before the third touchdown, period-1) as with it, but at 0.3 m/s (SLOW_SCHEDULED_ROBOT) it
+was not period-1 in 6 s (5.9 %). Not kept (6 s, at 0.4 m/s unless said, each fell): a start with the feet
+closer together, the first step begun part-way through (start phase 0.1-0.4, at 0.3 and 0.4 m/s, 0.05-0.15 s
+support); a cap on the rear foot's load at the end of the double support (10-50 % of the weight; at 0.1 the
+hop remained, 48 flight samples, and with the ramped clock it fell); the leg-rate cost w_a in the first step
+(0.001-0.03); ramp times of 0, 0.25 and 1 s, start supports of 0.05-0.25 s, w_v 100 or 400, torso lean 0 or
+0.1 rad, each on the start of before."""
+SLOW_SCHEDULED_ROBOT = dict(SCHEDULED_ROBOT, max_step_time=0.4, w_t=200.0, torso_lean=0.1, w_v=400.0)
+"""SCHEDULED_ROBOT for the slow walk of issue 17 (0.3 m/s): steps of at most 0.4 s (``max_step_time``,
+:func:`step_for_speed`: at 0.3 m/s 0.12 m long, 0.120 rad, instead of 0.199 m in 0.66 s, which makes fewer
+than 30 steps in 15 s), and the torso held harder, leaning further forward (w_t = 200 instead of 50, torso
+lean 0.1 rad instead of 0.05) with a heavier velocity term (w_v = 400): with SCHEDULED_ROBOT's weights the
+torso pitched back by 0.2-0.3 rad over the first 2 s at 0.3 m/s, the hip's speed fell to zero after a
+touchdown and the robot fell back (at 2.2-2.4 s with 0.35-0.45 s steps). Measured, 15 s from standing at 0.3
+m/s: completed, 38 forward steps, period-1 (0.1 %, 0 %), no slip, 4 flight samples (0.07 %, all before the
+third touchdown), |F_leg| at most the 650 N limit; but it walks at 0.23 m/s, not 0.3 (steps of 0.086 m in
+0.375 s: the swing foot lands early and short). Not the robot of every speed: at 0.4 and 0.5 m/s it completes
+15 s (38 and 36 steps, no slip) but is not period-1 (step length changes of 22 % and 29 %), and at 0.5 m/s
+1.9 % of the samples are flight; with SCHEDULED_ROBOT's w_t = 50, the 0.3 m/s walk was not period-1 (6 s, w_v
+400, torso lean 0.1 and 0.15 rad) or fell (w_v 200). So issue 17's three speeds are met by two weightings,
+not one (a speed schedule of the weights is not written)."""
 IPOPT_WARM_START = dict(mu_strategy="monotone", mu_init=1e-5, warm_start_bound_push=1e-6,
                         warm_start_slack_bound_push=1e-6, warm_start_mult_bound_push=1e-6)
 """IPOPT told that its start, the shifted previous solution, is close: a monotone barrier from mu = 1e-5 instead
