@@ -193,8 +193,10 @@ third touchdown), |F_leg| at most the 650 N limit; but it walks at 0.23 m/s, not
 0.375 s: the swing foot lands early and short). Not the robot of every speed: at 0.4 and 0.5 m/s it completes
 15 s (38 and 36 steps, no slip) but is not period-1 (step length changes of 22 % and 29 %), and at 0.5 m/s
 1.9 % of the samples are flight; with SCHEDULED_ROBOT's w_t = 50, the 0.3 m/s walk was not period-1 (6 s, w_v
-400, torso lean 0.1 and 0.15 rad) or fell (w_v 200). So issue 17's three speeds are met by two weightings,
-not one (a speed schedule of the weights is not written)."""
+400, torso lean 0.1 and 0.15 rad) or fell (w_v 200), and with w_t = 100 or 150 it was not period-1 in 6 s;
+the other way, SCHEDULED_ROBOT with w_v = 400 or a torso lean of 0.1 rad alone lost period-1 at 0.4 m/s and
+slipped at 0.5 m/s (6 s). So issue 17's three speeds are met by two weightings, not one (a speed schedule of
+the weights is not written)."""
 IPOPT_WARM_START = dict(mu_strategy="monotone", mu_init=1e-5, warm_start_bound_push=1e-6,
                         warm_start_slack_bound_push=1e-6, warm_start_mult_bound_push=1e-6)
 """IPOPT told that its start, the shifted previous solution, is close: a monotone barrier from mu = 1e-5 instead
