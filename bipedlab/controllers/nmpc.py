@@ -156,16 +156,16 @@ with the start of before, below.)
 
 The first steps from standing (issue 17's first-step hop, and the fall at 0.3 m/s in the first step): the
 first step's clock runs at the pace of the ramped speed reference (``clock_ramp``, :func:`ramped_clock_time`),
-the double support from standing lasts ``start_support`` = 0.4 s of it (SCHEDULED_START_SUPPORT, 0.08 s by
-the ramped clock of the 0.5 s ramp), and the swing leg retracts over the swing only (``late_retraction``).
+the double support from standing lasts ``start_support`` = 0.4 s (SCHEDULED_START_SUPPORT; 0.16 s by the
+ramped clock of the 0.5 s ramp), and the swing leg retracts over the swing only (``late_retraction``).
 Why: with the clock at the full walking pace from rest and 0.15 s of double support, the rear foot lifted
-while the body's centre of mass was about 0.1 m behind the front foot and moving at about 0.1 m/s, too slow
+while the hip was about 0.1 m behind the front foot and moving at about 0.1 m/s, too slow
 to vault over it; the plan pushed with both legs at once (leg rates of +0.3 m/s on both), which launched the
 plant's body (a 55 ms hop at 0.4 m/s, both feet at the actuators' 650 N), or the robot stalled on its front
 foot and fell back (0.3 m/s, 1.15 s). With the ramped clock the double support carries the hip forward to
-about 0.3 m/s before the rear foot lifts (the reference's legs follow the hip that the ramped speed moves).
+about 0.35 m/s before the rear foot lifts (at 0.38 s, 0.07 m behind the front foot, at 0.4 m/s) (the reference's legs follow the hip that the ramped speed moves).
 Measured, 15 s from standing (``closed_loop(..., plan_first=True)``, 2-core machine at load 3.5-4, unstored
-runs of the helper's worktree): at 0.4 m/s completed, 30 forward steps (31 before), period-1 (step length and
+runs): at 0.4 m/s completed, 30 forward steps (31 before), period-1 (step length and
 duration changes 2.6 % and 0.5 %), no slip, flight samples 1.0 % (12 before the third touchdown instead of
 31; the rest one-sample dips at touchdowns of the steady gait); at 0.5 m/s completed, 38 steps (40 before),
 period-1 (1.6 %, 0 %), no slip, flight 0.5 % (27 before the third touchdown instead of 34, 4 after); median
@@ -828,6 +828,13 @@ class WalkingNMPC(CollocationNMPC):
     (scheduled contact; default None: off): the swing foot's downward speed at the end of its landing
     interval at most this [m/s]; ``landing_slide`` (likewise): its horizontal speed |v_x| there at most this.
     Default start (:meth:`default_x0`): standing at rest in double support, legs at +-step_angle.
+    The first steps from standing (scheduled contact; defaults off): ``clock_ramp``, the first step's gait
+    clock runs at the pace of the ramped speed reference (:func:`ramped_clock_time`), so that the reference's
+    legs follow the hip the ramp moves and ``start_support`` is counted on that clock; ``late_retraction``, the
+    swing leg's retraction reference runs over the swing only, after the double support (the rear leg stays
+    long while it pushes). ``max_step_time`` [s] (default None: off): shorter steps at low speed, the step
+    length at most v_target max_step_time (:func:`step_for_speed`, the one rule; with it ``step_angle`` is
+    the rule's). Measured: :data:`SCHEDULED_ROBOT` and :data:`SLOW_SCHEDULED_ROBOT`.
     ``solver``: "ipopt" (default) or "fatrop"; ``compiled``: run the NLP as compiled C (cached on disk; a
     warning and the virtual machine when there is no C compiler); ``tuned_ipopt``: IPOPT with
     :data:`IPOPT_WARM_START` and :data:`IPOPT_LINEAR_ALGEBRA` (fewer, cheaper iterations from the shifted
