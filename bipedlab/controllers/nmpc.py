@@ -163,9 +163,10 @@ while the hip was about 0.1 m behind the front foot and moving at about 0.1 m/s,
 to vault over it; the plan pushed with both legs at once (leg rates of +0.3 m/s on both), which launched the
 plant's body (a 55 ms hop at 0.4 m/s, both feet at the actuators' 650 N), or the robot stalled on its front
 foot and fell back (0.3 m/s, 1.15 s). With the ramped clock the double support carries the hip forward to
-about 0.35 m/s before the rear foot lifts (at 0.38 s, 0.07 m behind the front foot, at 0.4 m/s) (the reference's legs follow the hip that the ramped speed moves).
-Measured, 15 s from standing (``closed_loop(..., plan_first=True)``, 2-core machine at load 3.5-4, unstored
-runs): at 0.4 m/s completed, 30 forward steps (31 before), period-1 (step length and
+about 0.35 m/s before the rear foot lifts (at 0.38 s at 0.4 m/s, the hip 0.07 m behind the front foot):
+the reference's legs follow the hip that the ramped speed moves. Measured, 15 s from standing
+(``closed_loop(..., plan_first=True)``, 2-core machine at load 3.5-4, unstored runs): at 0.4 m/s completed,
+30 forward steps (31 before), period-1 (step length and
 duration changes 2.6 % and 0.5 %), no slip, flight samples 1.0 % (12 before the third touchdown instead of
 31; the rest one-sample dips at touchdowns of the steady gait); at 0.5 m/s completed, 38 steps (40 before),
 period-1 (1.6 %, 0 %), no slip, flight 0.5 % (27 before the third touchdown instead of 34, 4 after); median
@@ -175,12 +176,14 @@ one forward step (before: at 1.15 s), its 0.66 s steps too long for 30 in 15 s a
 lever alone, 6 s at 0.4 m/s: the clock at the nominal pace with the 0.4 s support fell at 1.75 s (111 flight
 samples); the old 0.15 s support with the ramped clock fell at 0.95 s; without ``late_retraction`` it walked
 (8 flight samples before the third touchdown, period-1) as with it, but at 0.3 m/s (SLOW_SCHEDULED_ROBOT) it
-was not period-1 in 6 s (5.9 %). Not kept (6 s, at 0.4 m/s unless said, each fell): a start with the feet
-closer together, the first step begun part-way through (start phase 0.1-0.4, at 0.3 and 0.4 m/s, 0.05-0.15 s
-support); a cap on the rear foot's load at the end of the double support (10-50 % of the weight; at 0.1 the
-hop remained, 48 flight samples, and with the ramped clock it fell); the leg-rate cost w_a in the first step
-(0.001-0.03); ramp times of 0, 0.25 and 1 s, start supports of 0.05-0.25 s, w_v 100 or 400, torso lean 0 or
-0.1 rad, each on the start of before."""
+was not period-1 in 6 s (5.9 %). Tried and not kept (6 s at 0.4 m/s unless said; options not kept in the
+code): a start with the feet closer together, the first step begun part-way through its phase (0.1-0.4, at
+0.3 and 0.4 m/s, 0.05-0.15 s of support): each fell within 1.6 s; a cap on the rear foot's load at the end
+of the double support (0.1, 0.25, 0.5 of the weight): with 0.1 the hop remained (48 flight samples before
+the third touchdown), with 0.25 6.5 % flight and not period-1, with 0.5 it fell, and with the ramped clock
+(0.25) it fell; the leg-rate cost w_a in the first step (0.001-0.03): each fell; on the start of before,
+ramp times of 0 (the integrator failed), 0.25 and 1 s, start supports of 0.05, 0.2 and 0.25 s, w_v 100 and
+a torso lean of 0 or 0.1 rad fell, and a start support of 0.1 s or w_v 400 slipped."""
 SLOW_SCHEDULED_ROBOT = dict(SCHEDULED_ROBOT, max_step_time=0.4, w_t=200.0, torso_lean=0.1, w_v=400.0)
 """SCHEDULED_ROBOT for the slow walk of issue 17 (0.3 m/s): steps of at most 0.4 s (``max_step_time``,
 :func:`step_for_speed`: at 0.3 m/s 0.12 m long, 0.120 rad, instead of 0.199 m in 0.66 s, which makes fewer
