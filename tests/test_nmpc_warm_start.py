@@ -13,7 +13,7 @@ def test_the_multipliers_shift_stage_by_stage_and_x0_takes_the_old_continuity_ro
     stages 1 and 2 = continuity (12), path (28); variables per stage 28 (state, input, collocation state), then
     x_N (12). With each multiplier equal to its index, the shift written out by hand: stage k takes stage
     k + 1's (the last its own again), stage 0's x_0 rows the old stage 0's continuity rows; x_N's are kept."""
-    c = nmpc.WalkingNMPC(**{**nmpc.SCHEDULED_ROBOT, "compiled": False, "horizon": 3, **LEVERS}, v_target=0.4).build()
+    c = nmpc.WalkingNMPC(**{"compiled": False, "horizon": 3, **LEVERS}, v_target=0.4).build()
     assert c._g_stages.tolist() == [0, 52, 92, 132]
     lam_x, lam_g = c._shift_multipliers(np.arange(96.0), np.arange(132.0))
     r = np.arange
@@ -27,11 +27,11 @@ def test_the_multipliers_shift_stage_by_stage_and_x0_takes_the_old_continuity_ro
 
 
 def test_the_plan_shifts_by_none_while_the_gait_clock_is_held_and_by_one_while_it_runs():
-    """SCHEDULED_ROBOT at 0.4 m/s, a touchdown at t = 0 (no NLP built): the clock holds
+    """The robot (the defaults) at 0.4 m/s, a touchdown at t = 0 (no NLP built): the clock holds
     LATE_LANDING_INTERVALS dt before the step's end, so two solves an interval apart after that see the same
     contact schedule (shift 0); two solves mid-step, or just before the hold, see it move by an interval
     (shift 1, also the tie-break when no flag changes); without a last plan, 1."""
-    c = nmpc.WalkingNMPC(**{**nmpc.SCHEDULED_ROBOT, "compiled": False, **LEVERS}, v_target=0.4)
+    c = nmpc.WalkingNMPC(**{"compiled": False, **LEVERS}, v_target=0.4)
     c._first_step, c._t_touchdown = False, 0.0
     assert c._plan_shift(c.contact_schedule(0.0)[0:4]) == 1
     hold = c.step_time - nmpc.LATE_LANDING_INTERVALS * c.dt
@@ -90,7 +90,7 @@ def test_a_held_clock_starts_the_next_solve_from_the_last_plan_unshifted():
     """A horizon of 3 (uncompiled), a touchdown at t = 0: two solves an interval apart while the clock is held
     start the second from the first's solution as it was; two solves mid-step, from it shifted by one
     interval (the start each solve is given, read where the solver is called)."""
-    c = nmpc.WalkingNMPC(**{**nmpc.SCHEDULED_ROBOT, "compiled": False, "horizon": 3, **LEVERS}, v_target=0.4)
+    c = nmpc.WalkingNMPC(**{"compiled": False, "horizon": 3, **LEVERS}, v_target=0.4)
     starts = []
     solve_nlp = c._solve_nlp
 

@@ -103,7 +103,8 @@ PLAN_MU = 0.7
 what the predictor gets wrong (its softer contact law, the plant's state a step ahead under the delay)."""
 FIRST_WALKING = dict(params=None, actuator=None, no_flight=False, delay=False, plan_mu=None, max_iter=15,
                      contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None,
-                     tuned_line_search=False, warm_multipliers=False, clock_warm_start=False)
+                     tuned_line_search=False, warm_multipliers=False, clock_warm_start=False,
+                     clock_ramp=False, late_retraction=False)
 """The WalkingNMPC options of the first walking formulation (notebook 07, section 6; WalkingNMPC's defaults
 before issue 17): the report's ground (no Coulomb limit), free massless legs (|L_dot| <= FIRST_LEG_RATE, any
 force), no computation delay, the soft predictor (a softened copy of the plant's contact law), 15 IPOPT
@@ -112,7 +113,8 @@ but it skips (both feet off the ground for several % of the samples), its legs a
 has no friction limit: notebook 07 tells why."""
 REAL_ROBOT = dict(params=COULOMB_PARAMS, actuator=LEG_ACTUATOR, no_flight=True, delay=True, plan_mu=PLAN_MU,
                   max_iter=60, contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None,
-                  tuned_line_search=False, warm_multipliers=False, clock_warm_start=False)
+                  tuned_line_search=False, warm_multipliers=False, clock_warm_start=False,
+                  clock_ramp=False, late_retraction=False)
 """The WalkingNMPC options of a robot that could be built (issue 17) with the first, soft predictor: a floor with Coulomb friction, the leg
 actuator :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, no flight phase in the plan, the computation
 delay modelled, the friction cone as a constraint of the plan (``plan_mu`` = :data:`PLAN_MU`: the predictor
@@ -133,10 +135,11 @@ returned within the first second of the walk (driving the loop alone, within its
 DOUBLE_SUPPORT = 0.0
 """[s] The scheduled predictor's double support after a touchdown: both feet are held over the intervals
 that end within this time after a touchdown (or a predicted swap)."""
-START_SUPPORT = 0.15
+START_SUPPORT = 0.4
 """[s] The scheduled predictor's double support in the first step, from standing at rest: the rear foot
 pushes the body over the stance foot (with a point foot and the body behind it, a single stance from rest
-only tips the robot back)."""
+only tips the robot back). 0.4 s with the first step's ramped clock (``clock_ramp``: 0.16 s by that clock with
+the 0.5 s ramp); 0.15 s before it (the stored runs before issue 17's first-step levers)."""
 SWING_CLEARANCE = 0.02
 """[m] The scheduled predictor's least mid-swing height of the swing foot (the profile
 swing_clearance sin(pi phase)): above the 5 mm the touchdown rule needs to call the next contact a touchdown
@@ -147,6 +150,22 @@ the touchdown is late: the swing foot's landing interval is then the second (the
 under the delay) and it is held from the third on."""
 LANDING_HEIGHT = 0.002
 """[m] The swing foot of the scheduled predictor ends its landing interval at most this high."""
+SLOW_WALK = dict(max_step_time=0.4, w_t=200.0, torso_lean=0.1, w_v=400.0)
+"""The options of the slow walk of issue 17 (0.3 m/s), on top of the defaults (``WalkingNMPC(**SLOW_WALK, v_target=0.3)``): steps of at most 0.4 s (``max_step_time``,
+:func:`step_for_speed`: at 0.3 m/s 0.12 m long, 0.120 rad, instead of 0.199 m in 0.66 s, which makes fewer
+than 30 steps in 15 s), and the torso held harder, leaning further forward (w_t = 200 instead of 50, torso
+lean 0.1 rad instead of 0.05) with a heavier velocity term (w_v = 400): with the defaults' weights the
+torso pitched back by 0.2-0.3 rad over the first 2 s at 0.3 m/s, the hip's speed fell to zero after a
+touchdown and the robot fell back (at 2.2-2.4 s with 0.35-0.45 s steps). Measured, 15 s from standing at 0.3
+m/s: completed, 38 forward steps, period-1 (0.1 %, 0 %), no slip, 4 flight samples (0.07 %, all before the
+third touchdown), |F_leg| at most the 650 N limit; but it walks at 0.23 m/s, not 0.3 (steps of 0.086 m in
+0.375 s: the swing foot lands early and short). Not the robot of every speed: at 0.4 and 0.5 m/s it completes
+15 s (38 and 36 steps, no slip) but is not period-1 (step length changes of 22 % and 29 %), and at 0.5 m/s
+1.9 % of the samples are flight; with the defaults' w_t = 50, the 0.3 m/s walk was not period-1 (6 s, w_v
+400, torso lean 0.1 and 0.15 rad) or fell (w_v 200), and with w_t = 100 or 150 it was not period-1 in 6 s;
+the other way, the defaults with w_v = 400 or a torso lean of 0.1 rad alone lost period-1 at 0.4 m/s and
+slipped at 0.5 m/s (6 s). So issue 17's three speeds are met by two weightings, not one (a speed schedule of
+the weights is not written)."""
 IPOPT_WARM_START = dict(mu_strategy="monotone", mu_init=1e-5, warm_start_bound_push=1e-6,
                         warm_start_slack_bound_push=1e-6, warm_start_mult_bound_push=1e-6)
 """IPOPT told that its start, the shifted previous solution, is close: a monotone barrier from mu = 1e-5 instead
@@ -197,6 +216,29 @@ MAX_SOLVE_DEADLINE = 10.0
 """[s] Largest ``solve_deadline``."""
 DEADLINE_STATUSES = ("Maximum_WallTime_Exceeded", "Maximum_CpuTime_Exceeded")
 """IPOPT's return statuses of a solve stopped by its clock (:attr:`SolveResult.stopped`): never converged."""
+
+
+def step_for_speed(step_angle: float, v_target: float, max_step_time: float, leg_length: float) -> float:
+    """[rad] The step angle of WalkingNMPC at ``v_target`` [m/s] with ``max_step_time`` [s]: ``step_angle`` while
+    its step, 2 l sin(step_angle) (l = ``leg_length`` [m]), takes at most max_step_time at v_target; below that
+    speed the step length v_target max_step_time (shorter steps at lower speed, as people take them: at least
+    1 / max_step_time steps per second, where the step time 2 l sin(step_angle) / v_target would grow as
+    1 / v_target). The one rule of ``max_step_time``."""
+    longest = v_target * max_step_time
+    if longest >= 2 * leg_length * math.sin(step_angle):
+        return float(step_angle)
+    return float(math.asin(longest / (2 * leg_length)))
+
+
+def ramped_clock_time(t: float, ramp_time: float) -> float:
+    """[s] The time a clock shows at ``t`` [s] when it runs at the pace min(1, t / ``ramp_time``) from t = 0 (the
+    pace of WalkingNMPC's ramped speed reference): t^2 / (2 ramp_time) during the ramp, t - ramp_time / 2 after
+    it; t with ramp_time = 0. The one formula of ``clock_ramp``."""
+    if ramp_time <= 0.0:
+        return t
+    if t < ramp_time:
+        return t * t / (2.0 * ramp_time)
+    return t - ramp_time / 2.0
 
 
 def leg_acceleration(w_previous, w, dt):
@@ -843,6 +885,35 @@ class WalkingNMPC(CollocationNMPC):
       Below dt by CPU time at a moderate load, then; the wall-clock p99 on a quiet machine is to be measured.
       ``optimised_code`` (-O3 -march=native, 0.89 of the solves' CPU time) is not in the defaults: its first
       compile takes about 170 s on 2 busy cores, against about 34 s, and a student waits for that.
+    - The first steps from standing (issue 17's first-step hop, and the fall at 0.3 m/s in the first step): the
+      first step's clock runs at the pace of the ramped speed reference (``clock_ramp``,
+      :func:`ramped_clock_time`), the double support from standing lasts ``start_support`` = 0.4 s
+      (START_SUPPORT; 0.16 s by the ramped clock of the 0.5 s ramp), and the swing leg retracts over the swing
+      only (``late_retraction``). Why: with the clock at the full walking pace from rest and 0.15 s of double
+      support, the rear foot lifted while the hip was about 0.1 m behind the front foot and moving at about 0.1
+      m/s, too slow to vault over it; the plan pushed with both legs at once (leg rates of +0.3 m/s on both),
+      which launched the plant's body (a 55 ms hop at 0.4 m/s, both feet at the actuators' 650 N), or the robot
+      stalled on its front foot and fell back (0.3 m/s, 1.15 s). With the ramped clock the double support
+      carries the hip forward to about 0.35 m/s before the rear foot lifts (at 0.38 s at 0.4 m/s, the hip 0.07 m
+      behind the front foot): the reference's legs follow the hip that the ramped speed moves. Measured, 15 s
+      from standing (``closed_loop(..., plan_first=True)``, 2-core machine at load 3.5-4, unstored runs): at 0.4
+      m/s completed, 30 forward steps (31 before), period-1 (step length and duration changes 2.6 % and 0.5 %),
+      no slip, flight samples 1.0 % (12 before the third touchdown instead of 31; the rest one-sample dips at
+      touchdowns of the steady gait); at 0.5 m/s completed, 38 steps (40 before), period-1 (1.6 %, 0 %), no
+      slip, flight 0.5 % (27 before the third touchdown instead of 34, 4 after); median 4 and 5 IPOPT iterations
+      per solve, p99 13 and 11, all converged. At 0.3 m/s it still falls, at 2.05 s after one forward step
+      (before: at 1.15 s), its 0.66 s steps too long for 30 in 15 s anyway: see :data:`SLOW_WALK`. Each lever
+      alone, 6 s at 0.4 m/s: the clock at the nominal pace with the 0.4 s support fell at 1.75 s (111 flight
+      samples); the old 0.15 s support with the ramped clock fell at 0.95 s; without ``late_retraction`` it
+      walked (8 flight samples before the third touchdown, period-1) as with it, but at 0.3 m/s (SLOW_WALK) it
+      was not period-1 in 6 s (5.9 %). Tried and not kept (6 s at 0.4 m/s unless said; options not kept in the
+      code): a start with the feet closer together, the first step begun part-way through its phase (0.1-0.4, at
+      0.3 and 0.4 m/s, 0.05-0.15 s of support): each fell within 1.6 s; a cap on the rear foot's load at the end
+      of the double support (0.1, 0.25, 0.5 of the weight): with 0.1 the hop remained (48 flight samples before
+      the third touchdown), with 0.25 6.5 % flight and not period-1, with 0.5 it fell, and with the ramped clock
+      (0.25) it fell; the leg-rate cost w_a in the first step (0.001-0.03): each fell; on the start of before,
+      ramp times of 0 (the integrator failed), 0.25 and 1 s, start supports of 0.05, 0.2 and 0.25 s, w_v 100 and
+      a torso lean of 0 or 0.1 rad fell, and a start support of 0.1 s or w_v 400 slipped.
 
     The options in detail. ``params``: the plant (None: the report's floor, no Coulomb limit); a leg ``actuator``
     (:class:`bipedlab.continuous.actuator.LegActuator`): |L_dot| <= its rate limit, and at the end of every
@@ -885,6 +956,13 @@ class WalkingNMPC(CollocationNMPC):
     (scheduled contact; default None: off): the swing foot's downward speed at the end of its landing
     interval at most this [m/s]; ``landing_slide`` (likewise): its horizontal speed |v_x| there at most this.
     Default start (:meth:`default_x0`): standing at rest in double support, legs at +-step_angle.
+    The first steps from standing (scheduled contact; defaults off): ``clock_ramp``, the first step's gait
+    clock runs at the pace of the ramped speed reference (:func:`ramped_clock_time`), so that the reference's
+    legs follow the hip the ramp moves and ``start_support`` is counted on that clock; ``late_retraction``, the
+    swing leg's retraction reference runs over the swing only, after the double support (the rear leg stays
+    long while it pushes). ``max_step_time`` [s] (default None: off): shorter steps at low speed, the step
+    length at most v_target max_step_time (:func:`step_for_speed`, the one rule; with it ``step_angle`` is
+    the rule's). Measured: the defaults and :data:`SLOW_WALK`.
     ``solver``: "ipopt" (default) or "fatrop"; ``compiled``: run the NLP as compiled C (cached on disk; a
     warning and the virtual machine when there is no C compiler); ``tuned_ipopt``: IPOPT with
     :data:`IPOPT_WARM_START` and :data:`IPOPT_LINEAR_ALGEBRA` (fewer, cheaper iterations from the shifted
@@ -928,8 +1006,11 @@ class WalkingNMPC(CollocationNMPC):
                  baumgarte_rate: float = BAUMGARTE_RATE, w_a: float = 0.03, landing_speed: float | None = None,
                  landing_slide: float | None = 0.2, solve_deadline: float | None = None,
                  tuned_line_search: bool = True, warm_multipliers: bool = True,
-                 clock_warm_start: bool = True, optimised_code: bool = False):
+                 clock_warm_start: bool = True, optimised_code: bool = False,
+                 max_step_time: float | None = None, clock_ramp: bool = True, late_retraction: bool = True):
         p = continuous_params(params)
+        v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
+        self.v_target = float(v_target)
         self.contact = choice(contact, "contact", CONTACT_MODES)
         self.plan_mu = (None if plan_mu is None else
                         real_number(plan_mu, "plan_mu (or None)", above=0.0, high=MAX_PLAN_MU))
@@ -945,12 +1026,18 @@ class WalkingNMPC(CollocationNMPC):
                          plant_params=p, solver=solver, compiled=compiled, delay=delay, tuned_ipopt=tuned_ipopt,
                          solve_deadline=solve_deadline, tuned_line_search=tuned_line_search,
                          warm_multipliers=warm_multipliers, optimised_code=optimised_code)
-        v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.weights = {name: real_number(value, name, low=0.0, high=MAX_WEIGHT)
                         for name, value in dict(w_q=w_q, w_l=w_l, w_v=w_v, w_t=w_t, w_u=w_u, w_r=w_r).items()}
-        self.v_target = float(v_target)
         # the reference stays inside the predictor's state bounds |q| <= 1.2 rad
         self.step_angle = real_number(step_angle, "step_angle", above=0.0, high=1.2, unit="rad")
+        self.max_step_time = (None if max_step_time is None else real_number(
+            max_step_time, "max_step_time (or None)", above=0.0, high=10.0, unit="s"))
+        """[s] The longest nominal step (None: no cap); with it, ``step_angle`` is :func:`step_for_speed`'s."""
+        if self.max_step_time is not None:
+            if step_time is not None:
+                raise ValueError("max_step_time sets the step time from v_target: give step_time or max_step_time, "
+                                 "not both")
+            self.step_angle = step_for_speed(self.step_angle, self.v_target, self.max_step_time, p.biped.l1)
         step_length = 2 * p.biped.l1 * math.sin(self.step_angle)
         self.step_time = (real_number(step_time, "step_time (or None)", above=0.0, high=10.0, unit="s")
                           if step_time is not None else step_length / self.v_target)
@@ -960,10 +1047,25 @@ class WalkingNMPC(CollocationNMPC):
         self.ramp_time = real_number(ramp_time, "ramp_time", low=0.0, high=100.0, unit="s")
         self.double_support = real_number(double_support, "double_support", low=0.0, high=10.0, unit="s")
         self.start_support = real_number(start_support, "start_support", low=0.0, high=10.0, unit="s")
+        self.clock_ramp = boolean(clock_ramp, "clock_ramp")
+        """The first step's gait clock runs at the ramped speed's pace (:meth:`clock_time`); False: at the nominal
+        pace from the start."""
+        self.late_retraction = boolean(late_retraction, "late_retraction")
+        """The swing leg's retraction reference runs over the swing part of a step, after its double support
+        (:meth:`reference`); False: over the whole step, the double support included."""
+        for name in ("clock_ramp", "late_retraction"):
+            if getattr(self, name) and self.contact != "scheduled":
+                raise ValueError(f"{name} is a lever of the scheduled predictor's first step: give it with "
+                                 "contact='scheduled'")
         for name in ("double_support", "start_support") if self.contact == "scheduled" else ():
-            if getattr(self, name) >= self.step_time:  # a support as long as the step leaves no swing
+            support = getattr(self, name)
+            if name == "start_support" and self.clock_ramp:  # the support as the first step's clock counts it
+                support = ramped_clock_time(support, self.ramp_time)
+            if support >= self.step_time:  # a support as long as the step leaves no swing
                 raise ValueError(f"{name} ({getattr(self, name):g} s) must be shorter than the step time, "
-                                 f"{self.step_time:g} s (step_time, or 2 l sin(step_angle) / v_target)")
+                                 f"{self.step_time:g} s (step_time, or 2 l sin(step_angle) / v_target)"
+                                 + (", by the first step's ramped clock (clock_ramp): "
+                                    f"{support:g} s" if support != getattr(self, name) else ""))
         self.swing_clearance = real_number(swing_clearance, "swing_clearance", low=0.0, high=0.2, unit="m")
         self.baumgarte_rate = real_number(baumgarte_rate, "baumgarte_rate", low=BAUMGARTE_RANGE[0],
                                           high=BAUMGARTE_RANGE[1], unit="1/s")
@@ -1007,11 +1109,12 @@ class WalkingNMPC(CollocationNMPC):
                                                            "_last_plan")  # the gait clock
 
     def _clock_elapsed(self, t: float) -> float:
-        """[s] The gait clock's time into the step under way at ``t``: the time since the last touchdown,
+        """[s] The gait clock's time into the step under way at ``t``: the time since the last touchdown (by
+        :meth:`clock_time`),
         held LATE_LANDING_INTERVALS before the step's end with the scheduled contact (at its end with the
         soft one) while the touchdown is late."""
         latest = self.step_time - (LATE_LANDING_INTERVALS * self.dt if self.contact == "scheduled" else 0.0)
-        return min(t - self._t_touchdown, max(latest, 0.0))
+        return min(self.clock_time(t) - self._t_touchdown, max(latest, 0.0))
 
     PLAN_SHIFTS = (1, 0)
     """The shifts of the last plan (in intervals) that ``clock_warm_start`` chooses from, in order of preference
@@ -1060,12 +1163,30 @@ class WalkingNMPC(CollocationNMPC):
         scheduled contact a late touchdown holds the clock LATE_LANDING_INTERVALS before the step's end
         instead: the predicted swap stays where a plan can still land the swing foot (with the delay, the
         first interval's input is committed), and a foot that is still in the air is never held."""
+        now = self.clock_time(t)
         elapsed = self._clock_elapsed(t)
+        ramped = self.clock_ramp and self._first_step
         clock = []
         for k in range(self.horizon if stages is None else stages):
-            swaps, phase = divmod((elapsed + (k + 1) * self.dt) / self.step_time, 1.0)
+            ahead = self.clock_time(t + (k + 1) * self.dt) - now if ramped else (k + 1) * self.dt
+            swaps, phase = divmod((elapsed + ahead) / self.step_time, 1.0)
             clock.append((self.stance if int(swaps) % 2 == 0 else 1 - self.stance, phase, int(swaps)))
         return clock
+
+    def clock_time(self, t: float) -> float:
+        """[s] The gait clock's time at ``t`` [s]: ``t``; with ``clock_ramp``, before the first touchdown,
+        :func:`ramped_clock_time` (the clock runs at the pace of the ramped speed reference, min(1, t /
+        ramp_time), :meth:`reference`). Why: from rest, a clock at the full walking pace rotates the
+        reference's legs as if the hip already moved at v_target; the ramped clock's legs follow the hip that
+        the ramped speed reference moves (one step length 2 l sin(step_angle) per step_time of the clock)."""
+        if not (self.clock_ramp and self._first_step):
+            return t
+        return ramped_clock_time(t, self.ramp_time)
+
+    def support_end(self, first: bool) -> float:
+        """[s] How far into a step, by the gait clock, its double support ends: ``double_support``, or in the
+        first step (``first``), from standing, the clock's time at ``start_support`` (:meth:`clock_time`)."""
+        return self.clock_time(self.start_support) if first else self.double_support
 
     def contact_schedule(self, t: float) -> np.ndarray:
         """The scheduled predictor's per-stage parameters from :meth:`gait_clock`, shape (6, N): rows the
@@ -1079,7 +1200,7 @@ class WalkingNMPC(CollocationNMPC):
         held = np.zeros((2, self.horizon + 1))
         for k, (stance, phase, step) in enumerate(self.gait_clock(t, self.horizon + 1)):
             held[stance, k] = 1.0
-            support = self.start_support if self._first_step and step == 0 else self.double_support
+            support = self.support_end(self._first_step and step == 0)
             if phase * self.step_time < support - 1e-9:
                 held[1 - stance, k] = 1.0
             elif k < self.horizon:  # the swing part of the step, after the double support
@@ -1094,9 +1215,13 @@ class WalkingNMPC(CollocationNMPC):
         """The reference per stage of the horizon starting at ``t``: rows q1, q2, L1, L2, v (shape (5, N))."""
         b = self.plant_params.biped
         ref = np.empty((5, self.horizon))
-        for k, (stance, phase, _) in enumerate(self.gait_clock(t)):
+        for k, (stance, phase, step) in enumerate(self.gait_clock(t)):
             q_s = -self.step_angle + 2 * self.step_angle * phase
-            L_w = b.l1 - self.retraction * math.sin(math.pi * phase) ** 2
+            swing = phase
+            if self.late_retraction:  # the swing leg retracts over the swing, after the double support
+                end = self.support_end(self._first_step and step == 0)
+                swing = max(0.0, (phase * self.step_time - end) / (self.step_time - end))
+            L_w = b.l1 - self.retraction * math.sin(math.pi * swing) ** 2
             q = [0.0, 0.0]
             L = [b.l1, b.l2]
             q[stance], q[1 - stance] = q_s, -q_s
