@@ -59,9 +59,9 @@ def test_the_warm_start_levers_reject_bad_input():
 
 
 def test_the_line_search_options_reach_ipopt_only_when_asked():
-    """IPOPT_LINE_SEARCH is in IPOPT's options with tuned_line_search, and not without (the stored runs)."""
+    """IPOPT_LINE_SEARCH is in IPOPT's options with tuned_line_search (the default), and not without."""
     on = nmpc.WalkingNMPC(tuned_line_search=True).solver_options()["ipopt"]
-    off = nmpc.WalkingNMPC().solver_options()["ipopt"]
+    off = nmpc.WalkingNMPC(tuned_line_search=False).solver_options()["ipopt"]
     assert all(on[k] == v for k, v in nmpc.IPOPT_LINE_SEARCH.items())
     assert not any(k in off for k in nmpc.IPOPT_LINE_SEARCH)
 

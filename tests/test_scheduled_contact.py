@@ -85,7 +85,8 @@ def test_contact_schedule_follows_the_gait_clock():
     lands on the interval before the nominal step end (step_time = 2 l sin(step_angle) / v) and is held from
     the next, without a double support after a touchdown, and leg 2 swings; a swing foot's least height is
     swing_clearance sin(pi s), s its phase over the swing, and 0 on its landing interval."""
-    c = nmpc.WalkingNMPC(contact="scheduled", v_target=0.4, horizon=24, start_support=0.1, dt=0.025)
+    c = nmpc.WalkingNMPC(contact="scheduled", v_target=0.4, horizon=24, start_support=0.1, dt=0.025,
+                         clock_ramp=False, late_retraction=False)  # the nominal clock (the ramped one: below)
     step_time = 2 * 0.5 * math.sin(0.2) / 0.4
     assert c.step_time == pytest.approx(step_time)
     s = c.contact_schedule(0.0)
@@ -236,7 +237,7 @@ def test_clock_ramp_and_late_retraction_shape_the_first_step_from_standing():
     assert c.reference(0.0)[2] == pytest.approx(0.5 - c.retraction * np.sin(np.pi * swing) ** 2)
     c._first_step, c._t_touchdown = False, 1.0  # a touchdown at t = 1 s: the nominal clock
     assert [phase for _, phase, _ in c.gait_clock(1.0, 3)] == pytest.approx(0.025 * np.arange(1, 4) / c.step_time)
-    plain = nmpc.WalkingNMPC(contact="scheduled", v_target=0.4)
+    plain = nmpc.WalkingNMPC(contact="scheduled", v_target=0.4, clock_ramp=False)
     assert [plain.clock_time(t) for t in (0.1, 0.7)] == [0.1, 0.7]
 
 
@@ -255,6 +256,35 @@ def test_the_first_step_options_reject_bad_input():
     with pytest.raises(ValueError, match="ramped clock"):  # 0.6 s of support is 0.35 s by the ramped clock
         nmpc.WalkingNMPC(contact="scheduled", v_target=1.0, clock_ramp=True, start_support=0.6)
     with pytest.raises(ValueError, match="start_support"):  # 0.5 s, longer than the 0.497 s step
-        nmpc.WalkingNMPC(contact="scheduled", v_target=0.4, start_support=0.5)
+        nmpc.WalkingNMPC(contact="scheduled", v_target=0.4, start_support=0.5, clock_ramp=False)
     ramped = nmpc.WalkingNMPC(contact="scheduled", v_target=0.4, clock_ramp=True, start_support=0.5)
     assert ramped.support_end(True) == pytest.approx(0.25)  # by the ramped clock: a swing of 0.247 s is left
+
+
+def test_the_robot_options_that_do_not_apply_are_named_together_with_their_off_values():
+    """The defaults (the robot) hold options of the scheduled predictor and of IPOPT only: another predictor
+    or solver is refused with one message naming each and the value that turns it off; FIRST_WALKING and
+    REAL_ROBOT turn them off, so they take the soft predictor, and REAL_ROBOT also fatrop."""
+    with pytest.raises(ValueError) as soft:
+        nmpc.WalkingNMPC(contact="soft")
+    assert ("clock_ramp, late_retraction, clock_warm_start, landing_slide are options of contact='scheduled' only: "
+            "with contact='soft' give clock_ramp=False, late_retraction=False, clock_warm_start=False, "
+            "landing_slide=None") in str(soft.value)
+    with pytest.raises(ValueError, match=r"tuned_line_search, warm_multipliers are options of solver='ipopt' only: "
+                                         r"with solver='sqpmethod' give tuned_line_search=False, warm_multipliers=False"):
+        nmpc.WalkingNMPC(solver="sqpmethod")
+    assert nmpc.WalkingNMPC(**nmpc.FIRST_WALKING).contact == "soft"
+    assert nmpc.WalkingNMPC(**{**nmpc.REAL_ROBOT, "solver": "fatrop"}).solver == "fatrop"
+
+
+def test_the_defaults_are_the_real_robot_with_the_scheduled_predictor_and_its_levers():
+    """WalkingNMPC's defaults against REAL_ROBOT: the scheduled contact, w_v 200 and the levers of issue 17,
+    written out by hand (the signature is their one source; REAL_ROBOT and FIRST_WALKING switch them off)."""
+    assert nmpc.defaults_against(nmpc.REAL_ROBOT) == dict(
+        contact="scheduled", w_v=200.0, tuned_ipopt=True, w_a=0.03, landing_slide=0.2, tuned_line_search=True,
+        warm_multipliers=True, clock_warm_start=True, clock_ramp=True, late_retraction=True)
+    robot = nmpc.WalkingNMPC()
+    assert (robot.plant_params, robot.actuator, robot.delay, robot.plan_mu, robot.max_iter) == (
+        nmpc.COULOMB_PARAMS, nmpc.LEG_ACTUATOR, True, nmpc.PLAN_MU, 60)
+    with pytest.raises(ValueError, match="no WalkingNMPC option"):
+        nmpc.defaults_against({"mu": 0.8})

@@ -828,6 +828,30 @@ class ReportNMPC(CollocationNMPC):
         return standing_state(self.plant_params, q_legs=0.15)
 
 
+SCHEDULED_ONLY = dict(clock_ramp=False, late_retraction=False, clock_warm_start=False, landing_speed=None,
+                      landing_slide=None)
+"""The WalkingNMPC options of the scheduled predictor only, with the value that turns each off (the defaults
+have most of them on: ``contact="soft"`` takes them off, as FIRST_WALKING and REAL_ROBOT do)."""
+IPOPT_ONLY = dict(tuned_line_search=False, warm_multipliers=False, solve_deadline=None)
+"""The WalkingNMPC options of IPOPT only, with the value that turns each off (another ``solver`` takes them off)."""
+
+
+def _check_robot_options(given: dict, contact: str, solver: str) -> None:
+    """A clear error for the options that do not apply to ``contact`` or ``solver``, naming all of them and
+    the values that turn them off (one message, not one option at a time)."""
+    for only, applies, what in ((SCHEDULED_ONLY, contact == "scheduled", f"contact={contact!r}"),
+                                (IPOPT_ONLY, solver == "ipopt", f"solver={solver!r}")):
+        if applies:
+            continue
+        wrong = [name for name, off in only.items() if not (given[name] is off or given[name] == off)]
+        if wrong:
+            where = "contact='scheduled'" if only is SCHEDULED_ONLY else "solver='ipopt'"
+            raise ValueError(f"{', '.join(wrong)} {'is an option' if len(wrong) == 1 else 'are options'} of "
+                             f"{where} only: with {what} give "
+                             + ", ".join(f"{name}={only[name]!r}" for name in wrong)
+                             + " (FIRST_WALKING and REAL_ROBOT do)")
+
+
 class WalkingNMPC(CollocationNMPC):
     """An NMPC that tracks an event-driven gait reference (our formulation; see notebook 07).
 
@@ -1012,6 +1036,10 @@ class WalkingNMPC(CollocationNMPC):
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.v_target = float(v_target)
         self.contact = choice(contact, "contact", CONTACT_MODES)
+        given = dict(clock_ramp=clock_ramp, late_retraction=late_retraction, clock_warm_start=clock_warm_start,
+                     landing_speed=landing_speed, landing_slide=landing_slide, tuned_line_search=tuned_line_search,
+                     warm_multipliers=warm_multipliers, solve_deadline=solve_deadline)
+        _check_robot_options(given, self.contact, choice(solver, "solver", SOLVERS))
         self.plan_mu = (None if plan_mu is None else
                         real_number(plan_mu, "plan_mu (or None)", above=0.0, high=MAX_PLAN_MU))
         if predictor is None:  # with the cone as a constraint, the predictor's floor is the smooth damper
