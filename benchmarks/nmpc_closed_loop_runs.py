@@ -23,9 +23,10 @@ stops the walk), with the same figures (stored in ``nmpc_runs.json``).
 ``--scheduled`` runs the contact-scheduled predictor (issue 17's next lever): ``scheduled_robot``,
 ``WalkingNMPC(v_target=v)`` (the defaults: the robot) for 15 s from standing at 0.3, 0.4 and 0.5 m/s, and in the same
 run (the same load) ``real_robot`` at the same speeds, so that their solve times compare as ratios
-(``solve_time_ratios``: REAL_ROBOT's p50 / p99 over the scheduled one's); ``slow_scheduled_robot``,
+(``solve_time_ratios``: REAL_ROBOT's p50 / p99 over the scheduled one's); ``slow_gait``,
 ``WalkingNMPC(**SLOW_WALK, v_target=v)`` at the same speeds (the slow walk's weighting, made for
-0.3 m/s); and ``scheduled_levers``:
+0.3 m/s: the defaults' gait there); ``fast_gait_at_0.3``, the defaults without the gait schedule
+(``gait="fast"``) at 0.3 m/s; and ``scheduled_levers``:
 the robot at 0.4 m/s for 6 s with fewer IPOPT iterations, a shorter horizon, or one of its levers undone
 (:func:`scheduled_lever_options`). With ``--store`` into ``docs/results/nmpc_scheduled_contact.json``.
 
@@ -153,11 +154,11 @@ def main() -> None:
                         help="run the contact-scheduled predictor against REAL_ROBOT (nmpc_scheduled_contact.json)")
     args = parser.parse_args()
     if args.scheduled:
-        stored = {"scheduled_robot": {}, "real_robot": {}, "slow_scheduled_robot": {}, "solve_time_ratios": {},
+        stored = {"scheduled_robot": {}, "real_robot": {}, "slow_gait": {}, "solve_time_ratios": {},
                   "levers_at_m_s": LEVER_TARGET, "scheduled_levers": {}}
         for v in REAL_ROBOT_TARGETS:
             for name, options in (("scheduled_robot", {}), ("real_robot", nmpc.REAL_ROBOT),  # {}: the defaults
-                                  ("slow_scheduled_robot", nmpc.SLOW_WALK)):
+                                  ("slow_gait", nmpc.SLOW_WALK)):
                 s = stored[name][str(v)] = summary(nmpc.closed_loop(
                     nmpc.WalkingNMPC(**options, v_target=v), REAL_ROBOT_DURATION, plan_first=True))
                 print(f"{name} {v} m/s: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, flight "
@@ -169,6 +170,9 @@ def main() -> None:
             stored["solve_time_ratios"][str(v)] = {
                 "p50": slow["median_solve_ms"] / fast["median_solve_ms"], "p99": slow["p99_solve_ms"] / fast["p99_solve_ms"]}
             print(f"REAL_ROBOT / scheduled at {v} m/s: {stored['solve_time_ratios'][str(v)]}", flush=True)
+        s = stored["fast_gait_at_0.3"] = summary(nmpc.closed_loop(  # the defaults without the gait schedule
+            nmpc.WalkingNMPC(gait="fast", v_target=0.3), REAL_ROBOT_DURATION, plan_first=True))
+        print(f"fast gait at 0.3 m/s: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps", flush=True)
         stored["scheduled_levers"] = lever_runs({}, scheduled_lever_options(), "scheduled lever")
         if args.store:
             print("stored:", write_result("nmpc_scheduled_contact", stored))

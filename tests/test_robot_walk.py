@@ -10,14 +10,14 @@ from bipedlab.continuous.params import COULOMB_PARAMS
 from bipedlab.continuous.touchdown import alternating_touchdowns, gait_regularity
 from bipedlab.controllers import nmpc
 
-SPEED = 0.5
-"""[m/s] The speed of the test (of issue 17's 0.3, 0.4 and 0.5 m/s)."""
+SPEEDS = (0.3, 0.5)
+"""[m/s] The speeds of the test (of issue 17's 0.3, 0.4 and 0.5 m/s): the slow gait and the fast one."""
 DURATION = 15.0
 
 
-@pytest.fixture(scope="module")
-def robot_walk():
-    return nmpc.closed_loop(nmpc.WalkingNMPC(v_target=SPEED), DURATION)
+@pytest.fixture(scope="module", params=SPEEDS, ids=lambda v: f"{v} m/s")
+def robot_walk(request):
+    return nmpc.closed_loop(nmpc.WalkingNMPC(v_target=request.param), DURATION)
 
 
 @pytest.mark.slow

@@ -281,10 +281,27 @@ def test_the_defaults_are_the_real_robot_with_the_scheduled_predictor_and_its_le
     """WalkingNMPC's defaults against REAL_ROBOT: the scheduled contact, w_v 200 and the levers of issue 17,
     written out by hand (the signature is their one source; REAL_ROBOT and FIRST_WALKING switch them off)."""
     assert nmpc.defaults_against(nmpc.REAL_ROBOT) == dict(
-        contact="scheduled", w_v=200.0, tuned_ipopt=True, w_a=0.03, landing_slide=0.2, tuned_line_search=True,
-        warm_multipliers=True, clock_warm_start=True, clock_ramp=True, late_retraction=True)
+        contact="scheduled", w_v=None, tuned_ipopt=True, w_a=0.03, landing_slide=0.2, tuned_line_search=True,
+        warm_multipliers=True, clock_warm_start=True, clock_ramp=True, late_retraction=True, gait="by speed")
     robot = nmpc.WalkingNMPC()
     assert (robot.plant_params, robot.actuator, robot.delay, robot.plan_mu, robot.max_iter) == (
         nmpc.COULOMB_PARAMS, nmpc.LEG_ACTUATOR, True, nmpc.PLAN_MU, 60)
+
+
+def test_the_gait_schedule_walks_slow_below_0_35_m_s_and_a_given_value_wins():
+    """gait="by speed": at 0.3 m/s steps of at most 0.4 s (0.12 m: asin(0.12 / 1.0) = 0.1203 rad, l = 0.5 m),
+    w_v 400, w_t 200, torso lean 0.1 rad; at 0.35 and 0.5 m/s the 0.2 rad steps, w_v 200, w_t 50, lean 0.05; a
+    value given wins over the gait's; gait="fast" at 0.3 m/s has no step cap (0.2 rad, a 0.662 s step)."""
+    slow, fast = nmpc.WalkingNMPC(v_target=0.3), nmpc.WalkingNMPC(v_target=0.35)
+    assert (slow.weights["w_v"], slow.weights["w_t"], slow.torso_lean, slow.max_step_time) == (400.0, 200.0, 0.1, 0.4)
+    assert slow.step_angle == pytest.approx(math.asin(0.12), rel=1e-12) and slow.step_time == pytest.approx(0.4)
+    for c in (fast, nmpc.WalkingNMPC(v_target=0.5)):
+        assert (c.weights["w_v"], c.weights["w_t"], c.torso_lean, c.max_step_time, c.step_angle) == (
+            200.0, 50.0, 0.05, None, 0.2)
+    assert nmpc.WalkingNMPC(v_target=0.3, w_v=250.0).weights["w_v"] == 250.0
+    plain = nmpc.WalkingNMPC(v_target=0.3, gait="fast")
+    assert plain.step_angle == 0.2 and plain.step_time == pytest.approx(2 * 0.5 * math.sin(0.2) / 0.3)
+    with pytest.raises(ValueError, match="gait"):
+        nmpc.WalkingNMPC(gait="run")
     with pytest.raises(ValueError, match="no WalkingNMPC option"):
         nmpc.defaults_against({"mu": 0.8})

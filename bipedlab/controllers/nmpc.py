@@ -104,7 +104,7 @@ what the predictor gets wrong (its softer contact law, the plant's state a step 
 FIRST_WALKING = dict(params=None, actuator=None, no_flight=False, delay=False, plan_mu=None, max_iter=15,
                      contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None,
                      tuned_line_search=False, warm_multipliers=False, clock_warm_start=False,
-                     clock_ramp=False, late_retraction=False)
+                     clock_ramp=False, late_retraction=False, gait="fast")
 """The WalkingNMPC options of the first walking formulation (notebook 07, section 6; WalkingNMPC's defaults
 before issue 17): the report's ground (no Coulomb limit), free massless legs (|L_dot| <= FIRST_LEG_RATE, any
 force), no computation delay, the soft predictor (a softened copy of the plant's contact law), 15 IPOPT
@@ -114,7 +114,7 @@ has no friction limit: notebook 07 tells why."""
 REAL_ROBOT = dict(params=COULOMB_PARAMS, actuator=LEG_ACTUATOR, no_flight=True, delay=True, plan_mu=PLAN_MU,
                   max_iter=60, contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None,
                   tuned_line_search=False, warm_multipliers=False, clock_warm_start=False,
-                  clock_ramp=False, late_retraction=False)
+                  clock_ramp=False, late_retraction=False, gait="fast")
 """The WalkingNMPC options of a robot that could be built (issue 17) with the first, soft predictor: a floor with Coulomb friction, the leg
 actuator :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, no flight phase in the plan, the computation
 delay modelled, the friction cone as a constraint of the plan (``plan_mu`` = :data:`PLAN_MU`: the predictor
@@ -164,8 +164,25 @@ third touchdown), |F_leg| at most the 650 N limit; but it walks at 0.23 m/s, not
 1.9 % of the samples are flight; with the defaults' w_t = 50, the 0.3 m/s walk was not period-1 (6 s, w_v
 400, torso lean 0.1 and 0.15 rad) or fell (w_v 200), and with w_t = 100 or 150 it was not period-1 in 6 s;
 the other way, the defaults with w_v = 400 or a torso lean of 0.1 rad alone lost period-1 at 0.4 m/s and
-slipped at 0.5 m/s (6 s). So issue 17's three speeds are met by two weightings, not one (a speed schedule of
-the weights is not written)."""
+slipped at 0.5 m/s (6 s). So issue 17's three speeds are met by two weightings, not one: the defaults
+schedule them by speed (``gait="by speed"``, :func:`gait_for_speed`)."""
+FAST_WALK = dict(max_step_time=None, w_t=50.0, torso_lean=0.05, w_v=200.0)
+"""The options of the walk at 0.4 m/s and faster (the steps of ``step_angle``, the torso at 0.05 rad held with
+w_t = 50, w_v = 200): the defaults there. The first formulation's w_t and torso lean too."""
+GAITS = {"fast": FAST_WALK, "slow": SLOW_WALK}
+"""WalkingNMPC's ``gait``: the steps and weights of each walk (``max_step_time``, ``w_t``, ``torso_lean``,
+``w_v``); ``gait="by speed"`` (the default) takes the slow one below :data:`SLOW_SPEED`."""
+SLOW_SPEED = 0.35
+"""[m/s] Below this ``v_target`` the defaults walk the slow gait (:data:`SLOW_WALK`), from it on the fast one
+(:data:`FAST_WALK`): a gait schedule by speed, as people shorten their steps when they walk slowly. Measured
+at 0.3 m/s (slow) and at 0.4 and 0.5 m/s (fast), neither weighting holding period-1 at the other's speeds;
+the switch lies between and is not tuned there (0.35 m/s was not measured)."""
+GAIT_CHOICES = ("by speed", "fast", "slow")
+
+
+def gait_for_speed(v_target: float) -> str:
+    """The gait of ``gait="by speed"`` at ``v_target`` [m/s]: "slow" below :data:`SLOW_SPEED`, else "fast"."""
+    return "slow" if v_target < SLOW_SPEED else "fast"
 IPOPT_WARM_START = dict(mu_strategy="monotone", mu_init=1e-5, warm_start_bound_push=1e-6,
                         warm_start_slack_bound_push=1e-6, warm_start_mult_bound_push=1e-6)
 """IPOPT told that its start, the shifted previous solution, is close: a monotone barrier from mu = 1e-5 instead
@@ -879,8 +896,10 @@ class WalkingNMPC(CollocationNMPC):
       the leg ``actuator`` :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, ``no_flight``, ``delay``,
       ``plan_mu`` = :data:`PLAN_MU` and 60 IPOPT iterations per solve (``max_iter``), as in REAL_ROBOT;
     - ``contact="scheduled"`` (:mod:`bipedlab.controllers.scheduled_contact`) and a four times heavier
-      velocity term (``w_v`` = 200: with 50 its steps shortened from one to the next and it fell at 3.35 s at
-      0.4 m/s);
+      velocity term (``w_v`` = 200 in the fast gait: with 50 its steps shortened from one to the next and it
+      fell at 3.35 s at 0.4 m/s);
+    - a gait schedule by speed (``gait="by speed"``): below 0.35 m/s the slow walk of :data:`SLOW_WALK`
+      (steps of at most 0.4 s, the torso held harder and leaning further), from it on :data:`FAST_WALK`;
     - three levers, each measured alone at 0.4 m/s over 6 s from standing
       (``benchmarks/nmpc_closed_loop_runs.py --scheduled``, the lever rows of
       ``docs/results/nmpc_scheduled_contact.json``): IPOPT told its start is close (``tuned_ipopt``: the same
@@ -984,7 +1003,11 @@ class WalkingNMPC(CollocationNMPC):
     clock runs at the pace of the ramped speed reference (:func:`ramped_clock_time`), so that the reference's
     legs follow the hip the ramp moves and ``start_support`` is counted on that clock; ``late_retraction``, the
     swing leg's retraction reference runs over the swing only, after the double support (the rear leg stays
-    long while it pushes). ``max_step_time`` [s] (default None: off): shorter steps at low speed, the step
+    long while it pushes). ``gait`` (default "by speed"): the steps and weights walked, :data:`GAITS`; with
+    "by speed" the slow walk below :data:`SLOW_SPEED` (0.35 m/s) and the fast one from it on
+    (:func:`gait_for_speed`). ``w_v``, ``w_t``, ``torso_lean`` and ``max_step_time`` default to None: the
+    gait's; a value given wins (so ``max_step_time`` is off with the fast gait, or with ``gait="fast"``).
+    ``max_step_time`` [s] (None in the fast gait: off): shorter steps at low speed, the step
     length at most v_target max_step_time (:func:`step_for_speed`, the one rule; with it ``step_angle`` is
     the rule's). Measured: the defaults and :data:`SLOW_WALK`.
     ``solver``: "ipopt" (default) or "fatrop"; ``compiled``: run the NLP as compiled C (cached on disk; a
@@ -1016,8 +1039,8 @@ class WalkingNMPC(CollocationNMPC):
     """
 
     def __init__(self, *, v_target: float = 0.45, step_angle: float = 0.2, step_time: float | None = None,
-                 retraction: float = 0.08, torso_lean: float = 0.05, ramp_time: float = 0.5,
-                 w_q: float = 500.0, w_l: float = 2000.0, w_v: float = 200.0, w_t: float = 50.0,
+                 retraction: float = 0.08, torso_lean: float | None = None, ramp_time: float = 0.5,
+                 w_q: float = 500.0, w_l: float = 2000.0, w_v: float | None = None, w_t: float | None = None,
                  w_u: float = 1e-3, w_r: float = 50.0,
                  dt: float = 0.025, horizon: int = 16, degree: int = 1, r_red: float = 0.8,
                  max_iter: int = 60, params: ContinuousParams | None = COULOMB_PARAMS,
@@ -1031,7 +1054,8 @@ class WalkingNMPC(CollocationNMPC):
                  landing_slide: float | None = 0.2, solve_deadline: float | None = None,
                  tuned_line_search: bool = True, warm_multipliers: bool = True,
                  clock_warm_start: bool = True, optimised_code: bool = False,
-                 max_step_time: float | None = None, clock_ramp: bool = True, late_retraction: bool = True):
+                 max_step_time: float | None = None, clock_ramp: bool = True, late_retraction: bool = True,
+                 gait: str = "by speed"):
         p = continuous_params(params)
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.v_target = float(v_target)
@@ -1054,6 +1078,11 @@ class WalkingNMPC(CollocationNMPC):
                          plant_params=p, solver=solver, compiled=compiled, delay=delay, tuned_ipopt=tuned_ipopt,
                          solve_deadline=solve_deadline, tuned_line_search=tuned_line_search,
                          warm_multipliers=warm_multipliers, optimised_code=optimised_code)
+        self.gait = choice(gait, "gait", GAIT_CHOICES)
+        """The steps and weights walked (:data:`GAITS`): "fast", "slow", or "by speed" (:func:`gait_for_speed`)."""
+        walk = GAITS[gait_for_speed(self.v_target) if self.gait == "by speed" else self.gait]
+        given = dict(w_v=w_v, w_t=w_t, torso_lean=torso_lean, max_step_time=max_step_time)
+        w_v, w_t, torso_lean, max_step_time = (walk[name] if value is None else value for name, value in given.items())
         self.weights = {name: real_number(value, name, low=0.0, high=MAX_WEIGHT)
                         for name, value in dict(w_q=w_q, w_l=w_l, w_v=w_v, w_t=w_t, w_u=w_u, w_r=w_r).items()}
         # the reference stays inside the predictor's state bounds |q| <= 1.2 rad
