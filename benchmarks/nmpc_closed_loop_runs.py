@@ -69,8 +69,7 @@ def scheduled_lever_options() -> dict:
     shift with the gait clock, and the three; the -O3 library is measured by ``bench_rti.py``), and the one
     not kept, a cap of 0.1 m/s on the landing foot's downward speed; the first-step levers undone (the first
     step's clock at the nominal pace, the swing leg retracting over the whole step, the 0.15 s double support
-    from standing of before with the ramped clock, and the start of before: all three undone); and the slow
-    walk's weights and steps (SLOW_WALK) at the lever speed."""
+    from standing of before with the ramped clock, and the start of before: all three undone)."""
     first_start = {"clock_ramp": False, "late_retraction": False, "start_support": 0.15}
     return {"scheduled_robot": {}, "max_iter_8": {"max_iter": 8}, "max_iter_5": {"max_iter": 5},
             "horizon_14": {"horizon": 14}, "horizon_12": {"horizon": 12},
@@ -80,8 +79,7 @@ def scheduled_lever_options() -> dict:
             "no_clock_warm_start": {"clock_warm_start": False},
             "no_rti_levers": {"tuned_line_search": False, "warm_multipliers": False, "clock_warm_start": False},
             "nominal_first_clock": {"clock_ramp": False}, "no_late_retraction": {"late_retraction": False},
-            "short_start_support": {"start_support": 0.15}, "start_of_before": first_start,
-            "slow_walk": dict(nmpc.SLOW_WALK)}
+            "short_start_support": {"start_support": 0.15}, "start_of_before": first_start}
 
 
 def lever_options() -> dict:
