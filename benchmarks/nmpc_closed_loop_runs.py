@@ -26,7 +26,8 @@ run (the same load) ``real_robot`` at the same speeds, so that their solve times
 (``solve_time_ratios``: REAL_ROBOT's p50 / p99 over the scheduled one's); ``slow_gait``,
 ``WalkingNMPC(**SLOW_WALK, v_target=v)`` at the same speeds (the slow walk's weighting, made for
 0.3 m/s: the defaults' gait there); ``fast_gait_at_0.3``, the defaults without the gait schedule
-(``gait="fast"``) at 0.3 m/s; and ``scheduled_levers``:
+(``gait="fast"``) at 0.3 m/s; ``sensor_noise``, the robot with the push study's sensor noise
+(``SensorNoise(seed=s)``, seeds 0-2) at 0.4 and 0.5 m/s; and ``scheduled_levers``:
 the robot at 0.4 m/s for 6 s with fewer IPOPT iterations, a shorter horizon, or one of its levers undone
 (:func:`scheduled_lever_options`). With ``--store`` into ``docs/results/nmpc_scheduled_contact.json``.
 
@@ -40,6 +41,7 @@ import numpy as np
 
 from bipedlab.continuous.touchdown import gait_regularity
 from bipedlab.controllers import nmpc
+from bipedlab.controllers.loop_options import SensorNoise
 from bipedlab.course.results import write_result
 
 REPORT_DURATION = 1.0
@@ -48,6 +50,8 @@ SWEEP_TARGETS = (0.35, 0.4, 0.45, 0.5, 0.55)
 SETTLED_AFTER = 1.0   # [s] the start-up hop is over by then
 REAL_ROBOT_DURATION, REAL_ROBOT_TARGETS = 15.0, (0.3, 0.4, 0.5)
 LEVER_TARGET = 0.4
+NOISE_TARGETS, NOISE_SEEDS = (0.4, 0.5), (0, 1, 2)
+"""The robot under the push study's sensor noise (``--scheduled``): these speeds [m/s] and seeds, 15 s each."""
 ROBOT_LEVER_DURATION = 6.0
 
 
@@ -171,6 +175,14 @@ def main() -> None:
         s = stored["fast_gait_at_0.3"] = summary(nmpc.closed_loop(  # the defaults without the gait schedule
             nmpc.WalkingNMPC(gait="fast", v_target=0.3), REAL_ROBOT_DURATION, plan_first=True))
         print(f"fast gait at 0.3 m/s: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps", flush=True)
+        stored["sensor_noise"] = {}  # the robot with the push study's sensor noise (SensorNoise), 3 seeds
+        for v in NOISE_TARGETS:
+            for seed in NOISE_SEEDS:
+                s = stored["sensor_noise"].setdefault(str(v), {})[str(seed)] = summary(nmpc.closed_loop(
+                    nmpc.WalkingNMPC(v_target=v), REAL_ROBOT_DURATION, plan_first=True,
+                    sensor_noise=SensorNoise(seed=seed)))
+                print(f"sensor noise, seed {seed}, {v} m/s: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} "
+                      f"steps, flight {s['flight_fraction']:.3f}, slip {s['slip_time_s']}", flush=True)
         stored["scheduled_levers"] = lever_runs({}, scheduled_lever_options(), "scheduled lever")
         if args.store:
             print("stored:", write_result("nmpc_scheduled_contact", stored))
