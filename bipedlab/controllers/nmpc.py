@@ -131,6 +131,9 @@ LATE_LANDING_INTERVALS = 2.5
 """How many control intervals before the nominal step end the scheduled predictor's gait clock waits when
 the touchdown is late: the swing foot's landing interval is then the second (the first input is committed
 under the delay) and it is held from the third on."""
+TOUCHDOWN_WINDOW = 0.05
+"""[s] The default ``touchdown_window`` of WalkingNMPC: the boundaries within two 25 ms intervals after a
+touchdown (with the delay, the first free input after an observed touchdown starts 1-2 intervals after it)."""
 LANDING_HEIGHT = 0.002
 """[m] The swing foot of the scheduled predictor ends its landing interval at most this high."""
 SCHEDULED_ROBOT = dict(REAL_ROBOT, contact="scheduled", w_v=200.0, tuned_ipopt=True, landing_slide=0.2, w_a=0.03)
@@ -782,7 +785,9 @@ class WalkingNMPC(CollocationNMPC):
                  delay: bool = False, plan_mu: float | None = None, contact: str = "soft", tuned_ipopt: bool = False,
                  double_support: float = DOUBLE_SUPPORT, start_support: float = START_SUPPORT,
                  swing_clearance: float = SWING_CLEARANCE,
-                 baumgarte_rate: float = BAUMGARTE_RATE, w_a: float = 0.0, landing_speed: float | None = None,
+                 baumgarte_rate: float = BAUMGARTE_RATE, w_a: float = 0.0, w_touchdown: float = 0.0,
+                 touchdown_window: float = TOUCHDOWN_WINDOW, floor_give: bool = False,
+                 landing_speed: float | None = None,
                  landing_slide: float | None = None, solve_deadline: float | None = None):
         p = continuous_params(params)
         self.contact = choice(contact, "contact", CONTACT_MODES)
@@ -823,9 +828,24 @@ class WalkingNMPC(CollocationNMPC):
                                           high=BAUMGARTE_RANGE[1], unit="1/s")
         self.w_a = real_number(w_a, "w_a", low=0.0, high=MAX_WEIGHT)
         """The weight of the leg-acceleration term (:func:`leg_acceleration`); 0: no term (the NLP of before)."""
-        if self.w_a > 0.0 and self.solver == "fatrop":
-            raise ValueError("w_a > 0 couples consecutive stages in the cost, which fatrop's stage structure does "
-                             "not take: use solver='ipopt' or 'sqpmethod', or w_a = 0")
+        self.floor_give = boolean(floor_give, "floor_give")
+        """A held foot of the scheduled predictor gives as the plant's floor does (it sinks and slides at the
+        velocity at which the floor's dampers carry its force,
+        :func:`~bipedlab.controllers.scheduled_contact.scheduled_dynamics`' ``floor``); False: it is brought to
+        rest."""
+        if self.floor_give and self.contact != "scheduled":
+            raise ValueError("floor_give is a law of the scheduled predictor's held feet: give it with contact='scheduled'")
+        self.w_touchdown = real_number(w_touchdown, "w_touchdown", low=0.0, high=MAX_WEIGHT)
+        """The weight of the leg-acceleration term on the new stance leg just after its touchdown
+        (:meth:`touchdown_weights`); 0: no such term (the NLP of before)."""
+        self.touchdown_window = real_number(touchdown_window, "touchdown_window", low=0.0, high=10.0, unit="s")
+        """[s] The boundaries this soon after a touchdown are the touchdown pairs of ``w_touchdown``."""
+        if self.w_touchdown > 0.0 and self.contact != "scheduled":
+            raise ValueError("w_touchdown weighs the pairs of the contact schedule: give it with contact='scheduled'")
+        for name in ("w_a", "w_touchdown"):
+            if getattr(self, name) > 0.0 and self.solver == "fatrop":
+                raise ValueError(f"{name} > 0 couples consecutive stages in the cost, which fatrop's stage structure "
+                                 f"does not take: use solver='ipopt' or 'sqpmethod', or {name} = 0")
         self.landing_speed = (None if landing_speed is None else real_number(
             landing_speed, "landing_speed (or None)", above=0.0, high=MAX_LANDING_SPEED, unit="m/s"))
         """[m/s] The cap on the swing foot's downward speed at the end of its landing interval (scheduled
@@ -918,9 +938,27 @@ class WalkingNMPC(CollocationNMPC):
         rows = [self.reference(t), np.tile(np.array(extra)[:, None], (1, self.horizon))]
         if self.contact == "scheduled":
             rows.append(self.contact_schedule(t))
-        if self.w_a > 0.0:  # off in the first step: from rest, the legs' rates must change fast to start
+        if self.w_a > 0.0 or self.w_touchdown > 0.0:  # off in the first step: from rest, the legs' rates must change fast
             rows.append(np.full((1, self.horizon), 0.0 if self._first_step else self.w_a))
+        if self.w_touchdown > 0.0:
+            rows.append(self.touchdown_weights(t))
         return np.vstack(rows)
+
+    def touchdown_weights(self, t: float) -> np.ndarray:
+        """(2, N): the weight of each leg's rate change over the pair of intervals (k-1, k) (column k; column
+        0 unused), ``w_touchdown`` for the new stance leg where the boundary between them, t + k dt, lies
+        within ``touchdown_window`` after its touchdown (observed, or predicted by :meth:`gait_clock`), 0
+        elsewhere and in the first step. Why: the plant's foot lands in the floor's damper a few millimetres
+        above z = 0, carried by its descent speed alone (the spring carries ~0.3 N at 1 mm); the plan holds it
+        at rest where it is (the Baumgarte term), so it cuts the leg's extension rate, and at the boundary the
+        plant's foot stops sinking and unloads at once, while the old stance foot is released."""
+        weights = np.zeros((2, self.horizon))
+        if self._first_step:
+            return weights
+        for k, (stance, phase, _) in enumerate(self.gait_clock(t, self.horizon)):  # clock at boundary k + 1
+            if k + 1 < self.horizon and phase * self.step_time <= self.touchdown_window + 1e-9:
+                weights[stance, k + 1] = self.w_touchdown
+        return weights
 
     @property
     def _leg_acceleration_row(self) -> int:
@@ -934,11 +972,15 @@ class WalkingNMPC(CollocationNMPC):
         once in the plant): this term makes a stance leg's rate change smoothly. The swing leg is left free.
         (With both legs in the term, or with the held legs from the start, w_a >= 0.01 made SCHEDULED_ROBOT
         fall in its first step at 0.4 m/s; it acts from the first touchdown on, :meth:`_parameters`.)"""
-        if self.w_a == 0.0:
+        if self.w_a == 0.0 and self.w_touchdown == 0.0:
             return None
         a = leg_acceleration(w_previous, w, self.dt)
         held = par[self.SCHEDULE_ROWS] if self.contact == "scheduled" else (1.0, 1.0)
-        return par[self._leg_acceleration_row] * (held[0] * a[0] ** 2 + held[1] * a[1] ** 2)
+        row = self._leg_acceleration_row
+        weights = [par[row] * held[i] for i in range(2)]
+        if self.w_touchdown > 0.0:  # the touchdown pairs (touchdown_weights), rows after w_a's
+            weights = [weights[i] + par[row + 1 + i] for i in range(2)]
+        return weights[0] * a[0] ** 2 + weights[1] * a[1] ** 2
 
     SCHEDULE_ROWS = slice(12, 14)
     LANDING_ROWS = slice(14, 16)
@@ -947,7 +989,12 @@ class WalkingNMPC(CollocationNMPC):
     def _stage_dynamics(self, x, w, par):
         if self.contact == "soft":
             return super()._stage_dynamics(x, w, par)
-        return scheduled_dynamics(self.predictor, self.baumgarte_rate)(x, w, par[self.SCHEDULE_ROWS])[0]
+        return self._held_dynamics()(x, w, par[self.SCHEDULE_ROWS])[0]
+
+    def _held_dynamics(self):
+        """The scheduled predictor's CasADi function (:func:`~bipedlab.controllers.scheduled_contact.scheduled_dynamics`),
+        on the plant's floor with ``floor_give``."""
+        return scheduled_dynamics(self.predictor, self.baumgarte_rate, self.plant_params if self.floor_give else None)
 
     def _state_cost(self, x, par):
         w_q, w_l, w_v, w_t = par[5], par[6], par[7], par[8]
@@ -988,8 +1035,7 @@ class WalkingNMPC(CollocationNMPC):
         least FOOT_DOWN_FRACTION of the weight. Each row of a foot is selected by its flags: where it does
         not apply it is a constant that satisfies its bounds strictly (a row identically at its bound would
         be degenerate for an interior-point solver)."""
-        _, forces, leg, heights, velocities = scheduled_dynamics(self.predictor, self.baumgarte_rate)(
-            x_next, w, par[self.SCHEDULE_ROWS])
+        _, forces, leg, heights, velocities = self._held_dynamics()(x_next, w, par[self.SCHEDULE_ROWS])
         held, landing = par[self.SCHEDULE_ROWS], par[self.LANDING_ROWS]
         down = FOOT_DOWN_FRACTION * self.predictor.weight
         clearance = par[self.CLEARANCE_ROWS]

@@ -38,12 +38,13 @@ from typing import NamedTuple
 import numpy as np
 
 from bipedlab.continuous.actuator import casadi_leg_force_law
-from bipedlab.continuous.casadi_model import casadi_inertia, casadi_points
+from bipedlab.continuous.casadi_model import casadi_inertia, casadi_modules, casadi_points
+from bipedlab.continuous.contact import symbolic_ground_force
 from bipedlab.continuous.params import ContinuousParams, continuous_params
 from bipedlab.continuous.state import NW, NX, full_input, full_state
-from bipedlab.continuous.symbolic import INPUT_MATRIX
+from bipedlab.continuous.symbolic import INPUT_MATRIX, lambdified, symbols
 from bipedlab.continuous.touchdown import FEET
-from bipedlab.validation import as_vector, real_number
+from bipedlab.validation import as_vector, instance, real_number
 
 CONTACT_MODES = ("soft", "scheduled")
 """The predictors of :class:`bipedlab.controllers.nmpc.WalkingNMPC` (``contact``): "soft", a softened copy of
@@ -59,6 +60,46 @@ HELD_CONE_SMOOTHING = 1.0
 :func:`bipedlab.continuous.contact.friction_cone_rows`): its f_z >= 0 is a row of its own, so the cone only
 needs to be smooth where f_z = 0, and no wider (the soft predictor's 10 N let an unloaded held foot pull
 sideways by 3.5 N)."""
+
+
+SLOPE_STEP = 1e-3
+"""[m/s] The foot speed over which :func:`floor_give` takes the floor law's slope as a secant: the law is
+affine in the foot's velocity below its saturation (its dampers, eq. 49), so the secant is the slope (a
+damper of d_z = 1e5 N s/m gives 100 N over it, far below the 5000 N saturation)."""
+
+
+LEAST_FLOOR_DAMPING = 100.0
+"""[N s/m] Added to the floor's damping where a held foot gives (:func:`scheduled_dynamics`' ``floor``): the
+plant's dampers fade above z = 0 as 1 / (1 + e^(1000 z)) (670 N s/m at 5 mm, 5 N s/m at 10 mm), and the
+give 1 / damping of a foot far above the floor would be unbounded (infinite for a swing foot, and the
+held flags select by multiplying). 100 N s/m is 0.2 % of the floor's vertical damping at z = 0, and a held
+foot above ~7 mm (where the plant's foot carries no load) gives as if on a 100 N s/m damper."""
+
+
+@cache
+def _casadi_point_force():
+    """The plant's ground force law on one point (eq. 46/49, :func:`~bipedlab.continuous.contact.symbolic_ground_force`)
+    lambdified for CasADi: ``(z, x_dot, z_dot, contact_args) -> (f_x, f_z)``."""
+    def build():
+        force, variables = symbolic_ground_force()
+        return (*variables, symbols().contact), list(force)
+
+    return lambdified("casadi_point_force", build, casadi_modules())
+
+
+def floor_give(height, floor: ContinuousParams):
+    """(rest (2), slope (2)) of the ``floor``'s law (eq. 49, its Coulomb clip left out: the plan's cone is a
+    row of its own) at a foot's ``height`` [m] (a CasADi expression): the force (f_x, f_z) on a foot at
+    rest there (the spring), and d f_x / d x_dot, d f_z / d z_dot of a foot moving down (the dampers,
+    -d_x / (1 + e^(alpha z)) and -d_z / (1 + e^(gamma z)); negative). A foot carrying f sinks and slides at
+    v = (f - rest) / slope: the velocity at which the floor's law gives it f."""
+    import casadi as ca
+
+    args = floor.replace(friction="report").contact_args()
+    law = _casadi_point_force()
+    rest = ca.vertcat(*law(height, 0.0, 0.0, args))
+    moved = ca.vertcat(law(height, SLOPE_STEP, 0.0, args)[0], law(height, 0.0, -SLOPE_STEP, args)[1])
+    return rest, (moved - rest) / ca.vertcat(SLOPE_STEP, -SLOPE_STEP)
 
 
 class HeldFootForces(NamedTuple):
@@ -99,11 +140,20 @@ def _block_solve(a, b):
 
 
 @cache
-def scheduled_dynamics(params: ContinuousParams | None = None, baumgarte_rate: float = BAUMGARTE_RATE):
+def scheduled_dynamics(params: ContinuousParams | None = None, baumgarte_rate: float = BAUMGARTE_RATE,
+                       floor: ContinuousParams | None = None):
     """CasADi Function ``(x[12], w[4], contact[2]) -> (x_dot[12], forces (2 x 2), leg[2], heights[2],
     velocities (2 x 2))``: the
     held-foot dynamics of the module docstring, ``contact`` the flags of foot 1 and foot 2 (1: held, 0: in
-    the air; at least one 1, and a 0/1 value: the flags select, they do not blend)."""
+    the air; at least one 1, and a 0/1 value: the flags select, they do not blend).
+
+    ``floor`` (None: a rigid floor, the held foot brought to rest): a held foot gives as that floor's law
+    does (:func:`floor_give`): its velocity is brought to v* = (f - rest) / slope instead of zero,
+    a_i = -baumgarte_rate (v_i - v*_i), the velocity at which the floor's dampers carry its force f (the
+    plant's floor is mostly a damper: 1e5 N s/m, its spring 0.3 N at 1 mm depth, so a loaded foot in the
+    plant keeps sinking, a few mm/s at z = 0 and tens of mm/s in the damper's reach above it). v* is linear
+    in f, so the force system stays linear: diag(c) (J M^-1 J^T - rate diag(1 / slope)) f + diag(1 - c) f =
+    -diag(c) (J M^-1 tau + a0 + rate (v + rest / slope))."""
     import casadi as ca
 
     p = continuous_params(params)
@@ -134,8 +184,15 @@ def scheduled_dynamics(params: ContinuousParams | None = None, baumgarte_rate: f
     inverse_mass_jt = inverse_mass_times(J.T)
     free_acceleration = inverse_mass_times(tau)
     held = ca.vertcat(contact[0], contact[0], contact[1], contact[1])
-    schur = ca.diag(held) @ ca.mtimes(J, inverse_mass_jt) + ca.diag(1 - held)
-    rhs = -held * (ca.mtimes(J, free_acceleration) + ca.vertcat(*drifts) + rate * ca.vertcat(*velocities))
+    delassus = ca.mtimes(J, inverse_mass_jt)
+    target = rate * ca.vertcat(*velocities)
+    if floor is not None:  # the held foot sinks and slides at the floor's v* = (f - rest) / slope
+        gives = [floor_give(h, continuous_params(floor)) for h in heights]
+        compliance = ca.vertcat(*[1 / (LEAST_FLOOR_DAMPING - slope) for _, slope in gives])  # > 0, bounded
+        delassus = delassus + rate * ca.diag(compliance)
+        target = target - rate * compliance * ca.vertcat(*[rest for rest, _ in gives])
+    schur = ca.diag(held) @ delassus + ca.diag(1 - held)
+    rhs = -held * (ca.mtimes(J, free_acceleration) + ca.vertcat(*drifts) + target)
     f = _block_solve(schur, rhs)  # (f_x1, f_z1, f_x2, f_z2)
     ddq = free_acceleration + ca.mtimes(inverse_mass_jt, f)
     x_dot = ca.vertcat(x[5:10], ddq, w[2:4])
@@ -148,12 +205,15 @@ def scheduled_dynamics(params: ContinuousParams | None = None, baumgarte_rate: f
 
 
 def held_foot_forces(x, w, contact, params: ContinuousParams | None = None,
-                     baumgarte_rate: float = BAUMGARTE_RATE) -> HeldFootForces:
+                     baumgarte_rate: float = BAUMGARTE_RATE, floor: ContinuousParams | None = None) -> HeldFootForces:
     """:class:`HeldFootForces` of the scheduled predictor at state ``x`` (12, or 10 with the rest lengths),
-    input ``w`` (4, or the two torques) and ``contact`` flags (2: 1 held, 0 in the air, not both 0)."""
+    input ``w`` (4, or the two torques) and ``contact`` flags (2: 1 held, 0 in the air, not both 0); ``floor``:
+    the floor a held foot gives on (:func:`scheduled_dynamics`; None: rigid)."""
     p = continuous_params(params)
     flags = as_vector(contact, 2, "contact")
     if not np.all((flags == 0.0) | (flags == 1.0)) or not flags.any():
         raise ValueError(f"contact must be two flags in {{0, 1}} with at least one foot held, got {flags}")
-    out = scheduled_dynamics(p, float(baumgarte_rate))(full_state(x, p), full_input(w), flags)
+    if floor is not None:
+        instance(floor, "floor (a ContinuousParams, or None)", ContinuousParams)
+    out = scheduled_dynamics(p, float(baumgarte_rate), floor)(full_state(x, p), full_input(w), flags)
     return HeldFootForces(*(np.asarray(v, dtype=float).squeeze() for v in out))
