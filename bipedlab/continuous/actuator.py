@@ -62,6 +62,27 @@ class LegActuator:
 
 LEG_ACTUATOR = LegActuator()
 """The walking NMPC's leg actuator (module docstring)."""
+LEG_RATE_HOLDS = ("zero", "ramp")
+"""How a leg drive applies its rate set-point over a control interval: "zero", held from the interval's
+start (a zero-order hold: the rate jumps at the boundary, the model of the stored runs); "ramp", interpolated
+linearly from the previous set-point to the new one over the interval (:func:`ramped_leg_rate`)."""
+
+
+def ramped_leg_rate(previous, commanded, fraction):
+    """[m/s] The leg rate of a drive that interpolates its rate set-points linearly over each control interval
+    (a first-order hold): ``previous`` at the interval's start (the set-point of the interval before),
+    ``commanded`` at its end, at ``fraction`` in [0, 1] of the interval (numbers, arrays or CasADi
+    expressions). A real drive cannot jump its speed (the screw, the rotor and the load have inertia); a
+    drive fed set-points at a fixed cycle interpolates between them (the interpolated velocity mode of
+    servo drives), and its acceleration is then |commanded - previous| / dt. The one formula of the ramp:
+    the plant applies it, the NMPC's predictor models it (:func:`ramp_mean_rate`, its integral)."""
+    return previous + (commanded - previous) * fraction
+
+
+def ramp_mean_rate(previous, commanded):
+    """[m/s] The mean over the interval of :func:`ramped_leg_rate` (the integral of the ramp over [0, 1]):
+    a leg's length changes by dt times this over an interval."""
+    return (previous + commanded) / 2
 MIN_FORCE_SLOPE = 1.0
 """[N s/m] Smallest dF_leg / dL_dot the yield law divides by (a foot in the air has none: it never yields)."""
 

@@ -10,7 +10,7 @@ from typing import Callable
 
 import numpy as np
 
-from bipedlab.continuous.actuator import LegActuator, casadi_yielding_rates
+from bipedlab.continuous.actuator import LEG_RATE_HOLDS, LegActuator, casadi_yielding_rates, ramped_leg_rate
 from bipedlab.continuous.casadi_model import casadi_dynamics
 from bipedlab.continuous.contact import ground_forces, static_depth
 from bipedlab.continuous.numeric import forward_kinematics, numpy_model, total_energy
@@ -19,7 +19,7 @@ from bipedlab.continuous.state import NW, NX, full_input, full_state
 from bipedlab.continuous.symbolic import JACOBIAN_POINTS, POINT_NAMES
 from bipedlab.continuous.touchdown import loaded_feet
 from bipedlab.three_link.rules import COURSE_RULES, HybridRules, torso_fall_margin
-from bipedlab.validation import as_rows, boolean, instance, memory_budget, positive_int, real_number
+from bipedlab.validation import as_rows, as_vector, boolean, choice, instance, memory_budget, positive_int, real_number
 
 CONTROL_PERIOD_RANGE = (1e-5, 1.0)
 """[s] Accepted control periods of :func:`simulate_continuous`."""
@@ -92,10 +92,16 @@ class Plant:
 
     With an ``actuator`` (:class:`bipedlab.continuous.actuator.LegActuator`) the legs are real: a leg whose
     force would exceed the actuator's limit gives way (:func:`~bipedlab.continuous.actuator.casadi_yielding_rates`),
-    so the plant never exceeds it; :meth:`applied_leg_rates` gives the rates it integrated."""
+    so the plant never exceeds it; :meth:`applied_leg_rates` gives the rates it integrated.
+
+    ``leg_rate_hold`` (:data:`~bipedlab.continuous.actuator.LEG_RATE_HOLDS`): "zero" (default), the leg
+    rates of the input are held over the interval; "ramp", the drives interpolate from the previous
+    interval's rate set-points (``previous_rates`` of :meth:`step`) to the input's over the interval
+    (:func:`~bipedlab.continuous.actuator.ramped_leg_rate`), so the rates are continuous in time."""
 
     def __init__(self, params: ContinuousParams | None = None, interval: float = 0.02, samples: int = 20,
-                 rtol: float = 1e-6, atol: float = 1e-8, actuator: LegActuator | None = None):
+                 rtol: float = 1e-6, atol: float = 1e-8, actuator: LegActuator | None = None,
+                 leg_rate_hold: str = "zero"):
         import casadi as ca
 
         interval = real_number(interval, "interval", above=0.0, unit="s")
@@ -108,27 +114,54 @@ class Plant:
         if actuator is not None:
             instance(actuator, "actuator (a LegActuator, or None)", LegActuator)
         self.actuator = actuator
+        self.leg_rate_hold = choice(leg_rate_hold, "leg_rate_hold", LEG_RATE_HOLDS)
         f = casadi_dynamics(self.params)
         x = ca.SX.sym("x", NX)
         w = ca.SX.sym("w", NW)
+        previous = ca.SX.sym("previous_rates", 2)
+        time_in = ca.SX.sym("t")
+        commanded = w
+        if self.leg_rate_hold == "ramp":  # the set-point interpolated from the previous one over the interval
+            commanded = ca.vertcat(w[0:2], ramped_leg_rate(previous, w[2:4], time_in / self.interval))
         if actuator is not None:  # the legs give way where their actuators cannot hold the force
             self.leg_rates = casadi_yielding_rates(self.params, actuator)
-            applied = ca.vertcat(w[0:2], self.leg_rates(x, w))
+            applied = ca.vertcat(w[0:2], self.leg_rates(x, commanded))
         else:
             self.leg_rates = None
-            applied = w
+            applied = commanded
         grid = np.linspace(0.0, self.interval, samples + 1)[1:]
-        self._integrator = ca.integrator("plant", "cvodes", {"x": x, "p": w, "ode": f(x, applied)}, 0.0, grid,
+        self._fractions = grid / self.interval
+        dae = {"x": x, "p": ca.vertcat(w, previous), "ode": f(x, applied)}
+        if self.leg_rate_hold == "ramp":
+            dae["t"] = time_in
+        self._integrator = ca.integrator("plant", "cvodes", dae, 0.0, grid,
                                          {"abstol": atol, "reltol": rtol, "max_num_steps": MAX_CVODES_STEPS})
 
-    def step(self, x, w) -> np.ndarray:
-        """States at the ``samples`` grid points of the next interval, shape (samples, 12).
+    def _previous(self, w, previous_rates) -> np.ndarray:
+        """The rate set-points at the interval's start: ``previous_rates``, or (None, and with the zero hold)
+        the input's own (no ramp)."""
+        if previous_rates is None:
+            return full_input(w)[2:4]
+        return as_vector(previous_rates, 2, "previous_rates")
+
+    def commanded_leg_rates(self, w, previous_rates=None) -> np.ndarray:
+        """(samples, 2) the leg rates [m/s] the drives are asked for at the interval's samples: the input's,
+        or with the ramp the interpolation from ``previous_rates`` to them (before any yielding)."""
+        w = full_input(w)
+        if self.leg_rate_hold == "zero":
+            return np.tile(w[2:4], (self.samples, 1))
+        return ramped_leg_rate(self._previous(w, previous_rates)[None, :], w[None, 2:4], self._fractions[:, None])
+
+    def step(self, x, w, previous_rates=None) -> np.ndarray:
+        """States at the ``samples`` grid points of the next interval, shape (samples, 12); ``previous_rates``
+        (with the ramp): the leg rate set-points of the interval before (None: the input's, no ramp).
 
         :class:`IntegratorFailed` when CVODES gives up (with its reason and the interval's start state), or
         when it returns a state that is not finite."""
         x = full_state(x, self.params)
+        w = full_input(w)
         try:
-            out = self._integrator(x0=x, p=full_input(w))
+            out = self._integrator(x0=x, p=np.r_[w, self._previous(w, previous_rates)])
         except RuntimeError as exc:
             raise IntegratorFailed(cvodes_reason(str(exc)), x) from None
         states = np.asarray(out["xf"], dtype=float).T
@@ -136,13 +169,23 @@ class Plant:
             raise IntegratorFailed("the state became non-finite", x)
         return states
 
-    def applied_leg_rates(self, states, w) -> np.ndarray:
+    def applied_leg_rates(self, states, w, previous_rates=None) -> np.ndarray:
         """(n, 2) the leg rates [m/s] the plant integrated at ``states`` (n, 12) under the input ``w``: the
-        commanded rates, or where a leg gave way, the yielding rates."""
+        commanded rates (:meth:`commanded_leg_rates`), or where a leg gave way, the yielding rates. With the
+        ramp, ``states`` are the interval's samples as :meth:`step` returned them, and ``previous_rates`` the
+        set-points of the interval before."""
         w = full_input(w)
+        if self.leg_rate_hold == "zero":
+            commanded = np.tile(w[2:4], (len(states), 1))
+        else:
+            commanded = self.commanded_leg_rates(w, previous_rates)
+            if len(states) != len(commanded):
+                raise ValueError(f"states must be the {self.samples} samples of one interval (the ramp's times), "
+                                 f"got {len(states)}")
         if self.leg_rates is None:
-            return np.tile(w[2:4], (len(states), 1))
-        return np.array([np.asarray(self.leg_rates(xk, w), dtype=float).ravel() for xk in states])
+            return commanded
+        return np.array([np.asarray(self.leg_rates(xk, np.r_[w[:2], ck]), dtype=float).ravel()
+                         for xk, ck in zip(states, commanded)])
 
 
 @dataclass(frozen=True)

@@ -45,7 +45,8 @@ from typing import NamedTuple
 import numpy as np
 
 from bipedlab.continuous.actuator import (
-    LEG_ACTUATOR, LegActuator, casadi_support_forces, leg_forces_of_samples, leg_power)
+    LEG_ACTUATOR, LEG_RATE_HOLDS, LegActuator, casadi_support_forces, leg_forces_of_samples, leg_power, ramp_mean_rate,
+    ramped_leg_rate)
 from bipedlab.continuous.casadi_model import casadi_dynamics, casadi_ground_forces, casadi_points
 from bipedlab.continuous.contact import friction_cone_rows, ground_forces
 from bipedlab.continuous.numeric import forward_kinematics, mass_matrix, point_jacobian
@@ -192,6 +193,11 @@ def leg_acceleration(w_previous, w, dt):
     return (w[2:4] - w_previous[2:4]) / dt
 
 
+def _rate_change(leg_acceleration):
+    """The scheduled predictor's leg acceleration argument: the ramp's, or 0 for a rate held over the interval."""
+    return np.zeros(2) if leg_acceleration is None else leg_acceleration
+
+
 MAX_SNAPSHOTS = 10_000
 """Most snapshots one :func:`closed_loop` run takes (``snapshot_times``)."""
 CLOSED_LOOP_STATUSES = ("completed", "fell", "slipped", "integrator failed", "wall budget")
@@ -264,7 +270,7 @@ class CollocationNMPC:
                  smooth_eps: float | None, variable_legs: bool, leg_rate: float, r_red: float,
                  max_iter: int, plant_params: ContinuousParams, solver: str = "ipopt",
                  compiled: bool = False, delay: bool = False, tuned_ipopt: bool = False,
-                 solve_deadline: float | None = None):
+                 solve_deadline: float | None = None, leg_rate_hold: str = "zero"):
         dt = real_number(dt, "dt", low=DT_RANGE[0], high=DT_RANGE[1], unit="s")
         leg_rate = real_number(leg_rate, "leg_rate", above=0.0, high=100.0, unit="m/s")
         r_red = real_number(r_red, "r_red", above=0.0, high=1.0)
@@ -287,6 +293,16 @@ class CollocationNMPC:
         first plan (:meth:`plan_before_start`) has no deadline: the robot waits for it."""
         if self.solve_deadline is not None and solver != "ipopt":
             raise ValueError(f"solve_deadline is IPOPT's max_wall_time: give it with solver='ipopt', not {solver!r}")
+        self.leg_rate_hold = choice(leg_rate_hold, "leg_rate_hold", LEG_RATE_HOLDS)
+        """How the plant's leg drives apply a rate set-point over an interval, and the predictor models it
+        (:data:`~bipedlab.continuous.actuator.LEG_RATE_HOLDS`): "zero", held; "ramp", interpolated from the
+        previous interval's (:func:`~bipedlab.continuous.actuator.ramped_leg_rate`): in the NLP each interval's
+        leg rates at its collocation points are the ramp from the interval before's (the first interval's from
+        :attr:`ramp_start`, a parameter), the leg lengths change by dt times the ramp's mean (exact), and the
+        held feet of the scheduled predictor see the ramp's acceleration."""
+        if self.leg_rate_hold == "ramp" and solver == "fatrop":
+            raise ValueError("leg_rate_hold='ramp' couples consecutive stages (each interval's ramp starts from the "
+                             "one before), which fatrop's stage structure does not take: use solver='ipopt'")
         self.delay = boolean(delay, "delay")
         """The computation delay is modelled: the input decided from the state at t_k is applied over
         [t_{k+1}, t_{k+2}); the NLP's first input is fixed to the one committed at t_{k-1} (:meth:`solve`)."""
@@ -310,6 +326,7 @@ class CollocationNMPC:
         self._built = False
         self._guess = None
         self._committed = np.zeros(NW)
+        self._ramp_start = np.zeros(NW)
 
     # -- problem (the subclasses' part) -------------------------------------------------------------------
     def _state_cost(self, x, par):  # pragma: no cover - abstract
@@ -334,15 +351,17 @@ class CollocationNMPC:
     """Whether :meth:`_stage_dynamics` or :meth:`_path_constraints` use the stage's parameters (a subclass
     that does sets it; without, the parameters enter the cost only)."""
 
-    def _stage_dynamics(self, x, w, par):
-        """x_dot of the predictor at a collocation point (``par``: the stage's parameters): the continuous
-        model with the predictor's contact law (:func:`bipedlab.continuous.casadi_model.casadi_dynamics`)."""
+    def _stage_dynamics(self, x, w, par, leg_acceleration=None):
+        """x_dot of the predictor at a collocation point (``par``: the stage's parameters; ``leg_acceleration``:
+        the legs' rate change over the interval with the ramp, None with the zero hold): the continuous
+        model with the predictor's contact law (:func:`bipedlab.continuous.casadi_model.casadi_dynamics`,
+        whose contact forces depend on the leg rates, not on their change)."""
         return casadi_dynamics(self.predictor, self.smooth_eps)(x, w)
 
-    def _path_constraints(self, x_next, w, par) -> list:
+    def _path_constraints(self, x_next, w, par, leg_acceleration=None) -> list:
         """Extra constraints of each stage on the state at the end of its interval (``x_next``: the end point
-        of :meth:`_path_state`), its input and its parameters ``par``: (CasADi expression, lower, upper)
-        triples (none here)."""
+        of :meth:`_path_state`), its input and its parameters ``par`` (and ``leg_acceleration``, as for
+        :meth:`_stage_dynamics`): (CasADi expression, lower, upper) triples (none here)."""
         return []
 
     def _path_state(self, end, x_next):
@@ -376,8 +395,21 @@ class CollocationNMPC:
         pk = ca.SX.sym("p", npar)
         wk = uk[0:nw]
         pts = [xk] + [uk[nw + nx * j: nw + nx * (j + 1)] for j in range(d)]
-        coll = ca.vertcat(*[h * self._stage_dynamics(pts[j], wk, pk) - sum(C[r, j] * pts[r] for r in range(d + 1))
-                            for j in range(1, d + 1)])
+        ramp = self.leg_rate_hold == "ramp"
+        # with the ramp, the input of the interval before (its leg rates are where this interval's ramp starts)
+        wb = ca.SX.sym("w_before", nw)
+        tau = np.append(0.0, ca.collocation_points(d, "radau"))
+        rate_change = leg_acceleration(wb, wk, h) if ramp else None
+
+        def rates_at(j):  # the input at collocation point j: the ramp's rates there (its end point for Radau d = 1)
+            return ca.vertcat(wk[0:2], ramped_leg_rate(wb[2:4], wk[2:4], tau[j])) if ramp else wk
+
+        def derivative(j):
+            x_dot = self._stage_dynamics(pts[j], rates_at(j), pk, rate_change)
+            # the leg lengths grow by dt times the ramp's mean over the interval (exact for any degree at its end)
+            return ca.vertcat(x_dot[0:10], ramp_mean_rate(wb[2:4], wk[2:4])) if ramp else x_dot
+
+        coll = ca.vertcat(*[h * derivative(j) - sum(C[r, j] * pts[r] for r in range(d + 1)) for j in range(1, d + 1)])
         # the state at the end of interval k as stage k's own variables give it (for Radau, the last
         # collocation state); the continuity row makes x_{k+1} equal to it
         end = sum(D[r] * pts[r] for r in range(d + 1))
@@ -389,7 +421,7 @@ class CollocationNMPC:
         # the path rows of stage k are on the state at the end of its interval, written with that end point
         # rather than with x_{k+1}: the same rows on the feasible set, but each depends on stage k's own
         # variables only, the stage structure fatrop needs (a row on x_{k+1} couples two stages)
-        extra = self._path_constraints(self._path_state(end, xk1), wk, pk)
+        extra = self._path_constraints(self._path_state(end, xk1), wk, pk, rate_change)
         extra_lo = [lo for _, lo, _ in extra]
         extra_hi = [hi for _, _, hi in extra]
         # IPOPT and sqpmethod take the bounds as bounds on the variables; fatrop as stage-wise constraints
@@ -406,7 +438,7 @@ class CollocationNMPC:
         self._fixed_input_rows = [i for i, _, _ in ubounds]  # fatrop: where stage 0's input rows sit in g
         # the stage's parameters enter an interval only where its dynamics or rows use them (a formulation
         # without keeps the NLP, and so the compiled library, it had before they could)
-        staged = [pk] if self.STAGE_PARAMETERS_IN_INTERVAL else []
+        staged = ([pk] if self.STAGE_PARAMETERS_IN_INTERVAL else []) + ([wb] if ramp else [])
         rows = ca.vertcat(coll, *[wk[i] for i, _, _ in ubounds], *[e for e, _, _ in extra])
         if staged:  # the path rows evaluate the predictor again at the end point (Radau: a collocation point)
             rows = ca.cse(rows)
@@ -416,12 +448,16 @@ class CollocationNMPC:
         cost = ca.Function("cost", [xk1, uk, pk], [h * (self._state_cost(xk1, pk) + self._input_cost(wk, pk))])
         # the whole horizon (MX over mapped SX functions: compact generated code)
         z = ca.MX.sym("z", N * (nx + nu) + nx)
-        P = ca.MX.sym("p", nx + npar * N)
+        # the plant state, the stages' parameters, and with the ramp the leg rates the first interval ramps from
+        P = ca.MX.sym("p", nx + npar * N + (2 if ramp else 0))
         X = [z[k * (nx + nu): k * (nx + nu) + nx] for k in range(N + 1)]
         U = [z[k * (nx + nu) + nx: (k + 1) * (nx + nu)] for k in range(N)]
         Xk, Uk, Xk1 = ca.horzcat(*X[:N]), ca.horzcat(*U), ca.horzcat(*X[1:])
-        Pk = ca.reshape(P[nx:], npar, N)
-        path, gaps = interval.map(N)(Xk, Uk, Xk1, *([Pk] if staged else []))
+        Pk = ca.reshape(P[nx: nx + npar * N], npar, N)
+        before = []
+        if ramp:  # interval k ramps from interval k-1's rates; interval 0 from the parameter (torques unused)
+            before = [ca.horzcat(ca.vertcat(ca.MX.zeros(2), P[nx + npar * N:]), Uk[0:nw, 0:N - 1])]
+        path, gaps = interval.map(N)(Xk, Uk, Xk1, *([Pk] if self.STAGE_PARAMETERS_IN_INTERVAL else []), *before)
         XB = state_bounds.map(N)(Xk1) if xbounds else None
         g, lbg, ubg = [], [], []
         zero = np.zeros(nx)
@@ -516,8 +552,15 @@ class CollocationNMPC:
         """Forget the warm start and the committed input (and any controller state)."""
         self._guess = None
         self._committed = np.zeros(NW)
+        self._ramp_start = np.zeros(NW)
 
-    STATE_ATTRIBUTES = ("_guess", "_committed")
+    @property
+    def ramp_start(self) -> np.ndarray:
+        """The input applied over the interval that ends at the next solve's time (zero before the first): with
+        ``leg_rate_hold="ramp"`` the leg rates the NLP's first interval ramps from, and the plant's."""
+        return self._ramp_start.copy()
+
+    STATE_ATTRIBUTES = ("_guess", "_committed", "_ramp_start")
     """What the controller carries from one interval to the next (:meth:`state`); a subclass adds its own."""
 
     def state(self) -> ControllerState:
@@ -594,7 +637,8 @@ class CollocationNMPC:
         solver = self._solver if solver is None else solver
         z0 = self._guess.copy() if self._guess is not None else self._initial_guess(x)
         z0[: NX] = x
-        p = np.r_[x, self._parameters(t, x).ravel(order="F")]
+        p = np.r_[x, self._parameters(t, x).ravel(order="F"),
+                  self._ramp_start[2:4] if self.leg_rate_hold == "ramp" else []]
         lbz, ubz, lbg, ubg = self._lbz, self._ubz, self._lbg, self._ubg
         if self.delay:  # the first interval's input is the one already committed: the NLP predicts through it
             w0 = self._committed
@@ -635,6 +679,8 @@ class CollocationNMPC:
         w[:2] = np.clip(w[:2], -self.plant_params.biped.torque_limit, self.plant_params.biped.torque_limit)
         rate = self.leg_rate if self.variable_legs else 0.0
         w[2:] = np.clip(w[2:], -rate, rate)
+        # the input applied over the interval starting now: the next solve's first interval ramps from it
+        self._ramp_start = (self._committed if self.delay else w).copy()
         if self.delay:
             self._committed = w.copy()
         return SolveResult(w=w, iterations=iterations, converged=converged, seconds=seconds,
@@ -786,7 +832,8 @@ class WalkingNMPC(CollocationNMPC):
                  double_support: float = DOUBLE_SUPPORT, start_support: float = START_SUPPORT,
                  swing_clearance: float = SWING_CLEARANCE,
                  baumgarte_rate: float = BAUMGARTE_RATE, w_a: float = 0.0, w_touchdown: float = 0.0,
-                 touchdown_window: float = TOUCHDOWN_WINDOW, floor_give: bool = False,
+                 touchdown_window: float = TOUCHDOWN_WINDOW, floor_give: bool = False, leg_rate_hold: str = "zero",
+                 w_ramp: float = 0.0, height_gain: float = 0.0, held_lift: float | None = None, touchdown_legs: str = "new", release_time: float = 0.0,
                  landing_speed: float | None = None,
                  landing_slide: float | None = None, solve_deadline: float | None = None):
         p = continuous_params(params)
@@ -803,7 +850,7 @@ class WalkingNMPC(CollocationNMPC):
         super().__init__(dt=dt, horizon=horizon, degree=degree, predictor=predictor, smooth_eps=smooth_eps,
                          variable_legs=True, leg_rate=leg_rate, r_red=r_red, max_iter=max_iter,
                          plant_params=p, solver=solver, compiled=compiled, delay=delay, tuned_ipopt=tuned_ipopt,
-                         solve_deadline=solve_deadline)
+                         solve_deadline=solve_deadline, leg_rate_hold=leg_rate_hold)
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.weights = {name: real_number(value, name, low=0.0, high=MAX_WEIGHT)
                         for name, value in dict(w_q=w_q, w_l=w_l, w_v=w_v, w_t=w_t, w_u=w_u, w_r=w_r).items()}
@@ -835,6 +882,12 @@ class WalkingNMPC(CollocationNMPC):
         rest."""
         if self.floor_give and self.contact != "scheduled":
             raise ValueError("floor_give is a law of the scheduled predictor's held feet: give it with contact='scheduled'")
+        self.w_ramp = real_number(w_ramp, "w_ramp", low=0.0, high=MAX_WEIGHT)
+        self.held_lift = (None if held_lift is None else real_number(
+            held_lift, "held_lift (or None)", low=-MAX_LANDING_SPEED, high=MAX_LANDING_SPEED, unit="m/s"))
+        self.touchdown_legs = choice(touchdown_legs, "touchdown_legs", ("new", "old", "both"))
+        self.release_time = real_number(release_time, "release_time", low=0.0, high=10.0, unit="s")
+        self.height_gain = real_number(height_gain, "height_gain", low=0.0, high=1e7, unit="1/s^2")
         self.w_touchdown = real_number(w_touchdown, "w_touchdown", low=0.0, high=MAX_WEIGHT)
         """The weight of the leg-acceleration term on the new stance leg just after its touchdown
         (:meth:`touchdown_weights`); 0: no such term (the NLP of before)."""
@@ -904,8 +957,9 @@ class WalkingNMPC(CollocationNMPC):
             support = self.start_support if self._first_step and step == 0 else self.double_support
             if phase * self.step_time < support - 1e-9:
                 held[1 - stance, k] = 1.0
-            elif k < self.horizon:  # the swing part of the step, after the double support
-                swing = (phase * self.step_time - support) / (self.step_time - support)
+            elif k < self.horizon:  # the swing part of the step, after the double support (and the release)
+                lift = support if self._first_step and step == 0 else max(support, self.release_time)
+                swing = max(phase * self.step_time - lift, 0.0) / (self.step_time - lift)
                 schedule[4 + 1 - stance, k] = self.swing_clearance * math.sin(math.pi * swing)
         schedule[0:2] = held[:, :-1]
         schedule[2:4] = held[:, 1:] > held[:, :-1]  # in the air over this interval, held over the next
@@ -955,9 +1009,10 @@ class WalkingNMPC(CollocationNMPC):
         weights = np.zeros((2, self.horizon))
         if self._first_step:
             return weights
-        for k, (stance, phase, _) in enumerate(self.gait_clock(t, self.horizon)):  # clock at boundary k + 1
-            if k + 1 < self.horizon and phase * self.step_time <= self.touchdown_window + 1e-9:
-                weights[stance, k + 1] = self.w_touchdown
+        for k, (stance, phase, step) in enumerate(self.gait_clock(t, self.horizon)):  # clock at boundary k + 1
+            if step == 0 and k + 1 < self.horizon and phase * self.step_time <= self.touchdown_window + 1e-9:
+                for leg in {"new": (stance,), "old": (1 - stance,), "both": (0, 1)}[self.touchdown_legs]:
+                    weights[leg, k + 1] = self.w_touchdown
         return weights
 
     @property
@@ -972,29 +1027,32 @@ class WalkingNMPC(CollocationNMPC):
         once in the plant): this term makes a stance leg's rate change smoothly. The swing leg is left free.
         (With both legs in the term, or with the held legs from the start, w_a >= 0.01 made SCHEDULED_ROBOT
         fall in its first step at 0.4 m/s; it acts from the first touchdown on, :meth:`_parameters`.)"""
-        if self.w_a == 0.0 and self.w_touchdown == 0.0:
+        if self.w_a == 0.0 and self.w_touchdown == 0.0 and self.w_ramp == 0.0:
             return None
         a = leg_acceleration(w_previous, w, self.dt)
+        if self.w_a == 0.0 and self.w_touchdown == 0.0:
+            return self.w_ramp * (a[0] ** 2 + a[1] ** 2)
         held = par[self.SCHEDULE_ROWS] if self.contact == "scheduled" else (1.0, 1.0)
         row = self._leg_acceleration_row
         weights = [par[row] * held[i] for i in range(2)]
         if self.w_touchdown > 0.0:  # the touchdown pairs (touchdown_weights), rows after w_a's
             weights = [weights[i] + par[row + 1 + i] for i in range(2)]
-        return weights[0] * a[0] ** 2 + weights[1] * a[1] ** 2
+        return (weights[0] + self.w_ramp) * a[0] ** 2 + (weights[1] + self.w_ramp) * a[1] ** 2
 
     SCHEDULE_ROWS = slice(12, 14)
     LANDING_ROWS = slice(14, 16)
     CLEARANCE_ROWS = slice(16, 18)
 
-    def _stage_dynamics(self, x, w, par):
+    def _stage_dynamics(self, x, w, par, leg_acceleration=None):
         if self.contact == "soft":
-            return super()._stage_dynamics(x, w, par)
-        return self._held_dynamics()(x, w, par[self.SCHEDULE_ROWS])[0]
+            return super()._stage_dynamics(x, w, par, leg_acceleration)
+        return self._held_dynamics()(x, w, par[self.SCHEDULE_ROWS], _rate_change(leg_acceleration))[0]
 
     def _held_dynamics(self):
         """The scheduled predictor's CasADi function (:func:`~bipedlab.controllers.scheduled_contact.scheduled_dynamics`),
         on the plant's floor with ``floor_give``."""
-        return scheduled_dynamics(self.predictor, self.baumgarte_rate, self.plant_params if self.floor_give else None)
+        return scheduled_dynamics(self.predictor, self.baumgarte_rate, self.plant_params if self.floor_give else None,
+                                  self.height_gain)
 
     def _state_cost(self, x, par):
         w_q, w_l, w_v, w_t = par[5], par[6], par[7], par[8]
@@ -1009,9 +1067,9 @@ class WalkingNMPC(CollocationNMPC):
     def _state_bounds(self):
         return super()._state_bounds() + [(i, -1.2, 1.2) for i in (2, 3, 4)]
 
-    def _path_constraints(self, x_next, w, par):
+    def _path_constraints(self, x_next, w, par, leg_acceleration=None):
         if self.contact == "scheduled":
-            return self._scheduled_rows(x_next, w, par)
+            return self._scheduled_rows(x_next, w, par, leg_acceleration)
         normal, leg, tangential = casadi_support_forces(self.predictor, self.smooth_eps)(x_next, w)
         rows = []
         if self.plan_mu is not None:  # the plan's forces inside the cone |f_x| <= plan_mu f_z, per foot
@@ -1025,7 +1083,7 @@ class WalkingNMPC(CollocationNMPC):
             rows.append((normal[0] + normal[1], FOOT_DOWN_FRACTION * self.predictor.weight, math.inf))
         return rows
 
-    def _scheduled_rows(self, x_next, w, par):
+    def _scheduled_rows(self, x_next, w, par, leg_acceleration=None):
         """The rows of the scheduled predictor (:mod:`bipedlab.controllers.scheduled_contact`) at the end of
         a stage. A held foot: the ground pushes (f_z >= 0), inside the plan's cone |f_x| <= plan_mu f_z
         (:func:`~bipedlab.continuous.contact.friction_cone_rows`); a foot in the air: its height at least
@@ -1035,7 +1093,8 @@ class WalkingNMPC(CollocationNMPC):
         least FOOT_DOWN_FRACTION of the weight. Each row of a foot is selected by its flags: where it does
         not apply it is a constant that satisfies its bounds strictly (a row identically at its bound would
         be degenerate for an interior-point solver)."""
-        _, forces, leg, heights, velocities = self._held_dynamics()(x_next, w, par[self.SCHEDULE_ROWS])
+        _, forces, leg, heights, velocities = self._held_dynamics()(x_next, w, par[self.SCHEDULE_ROWS],
+                                                                     _rate_change(leg_acceleration))
         held, landing = par[self.SCHEDULE_ROWS], par[self.LANDING_ROWS]
         down = FOOT_DOWN_FRACTION * self.predictor.weight
         clearance = par[self.CLEARANCE_ROWS]
@@ -1053,6 +1112,8 @@ class WalkingNMPC(CollocationNMPC):
             if self.landing_slide is not None:  # |v_x| <= landing_slide: a foot that lands sliding slips
                 rows.append((landing[i] * (velocities[i, 0] - self.landing_slide) - (1 - landing[i]), -math.inf, 0.0))
                 rows.append((landing[i] * (-velocities[i, 0] - self.landing_slide) - (1 - landing[i]), -math.inf, 0.0))
+            if self.held_lift is not None:  # a held foot pushes on the ground: it does not rise off it
+                rows.append((held[i] * (velocities[i, 1] - self.held_lift) - (1 - held[i]), -math.inf, 0.0))
             if self.actuator is not None:
                 rows.append((leg[i], -self.actuator.force_limit, self.actuator.force_limit))
         return rows
@@ -1274,7 +1335,11 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     controller.build()  # one-time set-up, not counted in the loop factor: the solver, the plant
     if plan_first:  # the robot stands at rest until its first plan has converged (no deadline before t = 0)
         controller.plan_before_start(0.0, x)
-    plant = Plant(p, interval=controller.dt, samples=samples, actuator=getattr(controller, "actuator", None))
+    plant = Plant(p, interval=controller.dt, samples=samples, actuator=getattr(controller, "actuator", None),
+                  leg_rate_hold=controller.leg_rate_hold)
+    ramped = controller.leg_rate_hold == "ramp"
+    # the leg rate set-points of the interval before (the ramp starts there): at rest, or the resumed run's
+    previous_rates = controller.ramp_start[2:4] if start is not None else np.zeros(2)
     # the ground forces of an interval's samples in one call (a Python call per sample cost ~10 % of the loop)
     interval_forces = casadi_ground_forces(p).map(samples)
     setup_seconds = time.perf_counter() - set_up
@@ -1324,17 +1389,21 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
         w = w.copy()
         w[:2] = np.clip(w[:2], -p.biped.torque_limit, p.biped.torque_limit)
         w[2:] = np.clip(w[2:], -rate_limit, rate_limit)  # the actuator's rate limit
-        if controller.variable_legs:  # keep the plant's leg lengths inside their bounds
+        if controller.variable_legs:  # keep the plant's leg lengths inside their bounds at the interval's end
             b = p.biped
-            lo = controller.r_red * np.array([b.l1, b.l2])
-            hi = np.array([b.l1, b.l2])
-            w[2:] = np.clip(w[2:], (lo - x[10:12]) / controller.dt, (hi - x[10:12]) / controller.dt)
+            lo = (controller.r_red * np.array([b.l1, b.l2]) - x[10:12]) / controller.dt
+            hi = (np.array([b.l1, b.l2]) - x[10:12]) / controller.dt
+            if ramped:  # the length changes by dt times the ramp's mean, (previous + w) / 2: bound w by inverting it
+                lo, hi = 2 * lo - previous_rates, 2 * hi - previous_rates
+            w[2:] = np.clip(w[2:], lo, np.maximum(hi, lo))
+            w[2:] = np.clip(w[2:], -rate_limit, rate_limit)
         try:
-            seg = plant.step(x, w)
+            seg = plant.step(x, w, previous_rates)
         except IntegratorFailed as exc:
             status, message = "integrator failed", f"at t = {t0:.4g} s, {exc}"
             break
-        seg_rates = plant.applied_leg_rates(seg, w)  # the commanded rates, or a yielding leg's
+        seg_rates = plant.applied_leg_rates(seg, w, previous_rates)  # the commanded rates, or a yielding leg's
+        previous_rates = w[2:4].copy()
         seg_inputs = np.vstack((np.tile(w[:2, None], (1, samples)), np.asarray(seg_rates, dtype=float).T))
         seg_f = np.asarray(interval_forces(seg.T, seg_inputs)).reshape(2, samples, 2)
         seg_f = seg_f.transpose(1, 0, 2)  # (samples, foot, [f_x, f_z]), as ground_forces gives one sample

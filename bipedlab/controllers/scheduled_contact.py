@@ -54,6 +54,8 @@ BAUMGARTE_RATE = 50.0
 lands moving stops within about 1 / 50 s = 20 ms, one control interval (the implicit collocation of a
 25 ms interval divides its velocity by 1 + 50 * 0.025 = 2.25 per interval)."""
 BAUMGARTE_RANGE = (0.0, 1e4)
+HEIGHT_GAIN_HIGH = 1e7
+"""[1/s^2] Largest ``height_gain`` of :func:`scheduled_dynamics`."""
 """[1/s] Accepted Baumgarte rates."""
 HELD_CONE_SMOOTHING = 1.0
 """[N] The rounding of the plan's friction cone on a held foot (``smoothing`` of
@@ -141,11 +143,14 @@ def _block_solve(a, b):
 
 @cache
 def scheduled_dynamics(params: ContinuousParams | None = None, baumgarte_rate: float = BAUMGARTE_RATE,
-                       floor: ContinuousParams | None = None):
-    """CasADi Function ``(x[12], w[4], contact[2]) -> (x_dot[12], forces (2 x 2), leg[2], heights[2],
-    velocities (2 x 2))``: the
+                       floor: ContinuousParams | None = None, height_gain: float = 0.0):
+    """CasADi Function ``(x[12], w[4], contact[2], leg_acceleration[2]) -> (x_dot[12], forces (2 x 2), leg[2],
+    heights[2], velocities (2 x 2))``: the
     held-foot dynamics of the module docstring, ``contact`` the flags of foot 1 and foot 2 (1: held, 0: in
-    the air; at least one 1, and a 0/1 value: the flags select, they do not blend).
+    the air; at least one 1, and a 0/1 value: the flags select, they do not blend); ``leg_acceleration``
+    [m/s^2] the rate of change of the leg rates (0 for a rate held over the interval; a ramped rate,
+    :func:`bipedlab.continuous.actuator.ramped_leg_rate`, changes at (L_dot_k - L_dot_k-1) / dt), which moves
+    a held foot too (its -L_ddot e(q) term of the foot's acceleration).
 
     ``floor`` (None: a rigid floor, the held foot brought to rest): a held foot gives as that floor's law
     does (:func:`floor_give`): its velocity is brought to v* = (f - rest) / slope instead of zero,
@@ -153,13 +158,19 @@ def scheduled_dynamics(params: ContinuousParams | None = None, baumgarte_rate: f
     plant's floor is mostly a damper: 1e5 N s/m, its spring 0.3 N at 1 mm depth, so a loaded foot in the
     plant keeps sinking, a few mm/s at z = 0 and tens of mm/s in the damper's reach above it). v* is linear
     in f, so the force system stays linear: diag(c) (J M^-1 J^T - rate diag(1 / slope)) f + diag(1 - c) f =
-    -diag(c) (J M^-1 tau + a0 + rate (v + rest / slope))."""
+    -diag(c) (J M^-1 tau + a0 + rate (v + rest / slope)).
+
+    ``height_gain`` [1/s^2] (0: off): a held foot is also pulled to the ground, a_z,i = -rate v_z,i -
+    height_gain z_i (a position-level Baumgarte term on its height; rate^2 / 4 damps it critically): a foot
+    that is held while it is still above z = 0 is planned to go on down to the ground instead of being
+    stopped where it is."""
     import casadi as ca
 
     p = continuous_params(params)
     rate = real_number(baumgarte_rate, "baumgarte_rate", low=BAUMGARTE_RANGE[0], high=BAUMGARTE_RANGE[1],
                        unit="1/s")
     x, w, contact = ca.SX.sym("x", NX), ca.SX.sym("w", NW), ca.SX.sym("contact", 2)
+    leg_acceleration = ca.SX.sym("leg_acceleration", 2)
     M, bias = casadi_inertia(p)(x)
     points = casadi_points(p)(x)
     tau = ca.mtimes(ca.DM(INPUT_MATRIX), w[0:2]) - bias
@@ -172,7 +183,8 @@ def scheduled_dynamics(params: ContinuousParams | None = None, baumgarte_rate: f
         velocity = ca.mtimes(jac, position_rates)  # J q_dot - L_dot e(q): the leg rate moves the foot
         jacobians.append(jac[:, 0:5])
         velocities.append(velocity)
-        drifts.append(ca.mtimes(ca.jacobian(velocity, x), position_rates))  # the acceleration at q_ddot = 0
+        # the acceleration at q_ddot = 0, with the legs' rates changing at leg_acceleration (a ramped rate)
+        drifts.append(ca.mtimes(ca.jacobian(velocity, x), position_rates) + ca.mtimes(jac[:, 10:12], leg_acceleration))
         heights.append(foot[1])
     J = ca.vertcat(*jacobians)
     # M = blockdiag(m I2, M_qq) in the centre-of-mass coordinates of eq. 30 (symbolic.py): invert the 3 x 3
@@ -186,6 +198,9 @@ def scheduled_dynamics(params: ContinuousParams | None = None, baumgarte_rate: f
     held = ca.vertcat(contact[0], contact[0], contact[1], contact[1])
     delassus = ca.mtimes(J, inverse_mass_jt)
     target = rate * ca.vertcat(*velocities)
+    gain = real_number(height_gain, "height_gain", low=0.0, high=HEIGHT_GAIN_HIGH, unit="1/s^2")
+    if gain > 0.0:  # pulled down to z = 0 (the vertical rows only)
+        target = target + gain * ca.vertcat(0.0, heights[0], 0.0, heights[1])
     if floor is not None:  # the held foot sinks and slides at the floor's v* = (f - rest) / slope
         gives = [floor_give(h, continuous_params(floor)) for h in heights]
         compliance = ca.vertcat(*[1 / (LEAST_FLOOR_DAMPING - slope) for _, slope in gives])  # > 0, bounded
@@ -199,21 +214,25 @@ def scheduled_dynamics(params: ContinuousParams | None = None, baumgarte_rate: f
     forces = ca.horzcat(f[0:2], f[2:4]).T
     law = casadi_leg_force_law()
     legs = ca.vertcat(law(f[0:2], x[2]), law(f[2:4], x[3]))
-    return ca.Function("scheduled_dynamics", [x, w, contact],
+    return ca.Function("scheduled_dynamics", [x, w, contact, leg_acceleration],
                        [x_dot, forces, legs, ca.vertcat(*heights), ca.horzcat(*velocities).T],
-                       ["x", "w", "contact"], ["x_dot", "forces", "leg_forces", "heights", "velocities"])
+                       ["x", "w", "contact", "leg_acceleration"],
+                       ["x_dot", "forces", "leg_forces", "heights", "velocities"])
 
 
 def held_foot_forces(x, w, contact, params: ContinuousParams | None = None,
-                     baumgarte_rate: float = BAUMGARTE_RATE, floor: ContinuousParams | None = None) -> HeldFootForces:
+                     baumgarte_rate: float = BAUMGARTE_RATE, floor: ContinuousParams | None = None,
+                     leg_acceleration=None) -> HeldFootForces:
     """:class:`HeldFootForces` of the scheduled predictor at state ``x`` (12, or 10 with the rest lengths),
     input ``w`` (4, or the two torques) and ``contact`` flags (2: 1 held, 0 in the air, not both 0); ``floor``:
-    the floor a held foot gives on (:func:`scheduled_dynamics`; None: rigid)."""
+    the floor a held foot gives on (:func:`scheduled_dynamics`; None: rigid); ``leg_acceleration`` (2)
+    [m/s^2]: the legs' rate change (default 0)."""
     p = continuous_params(params)
     flags = as_vector(contact, 2, "contact")
     if not np.all((flags == 0.0) | (flags == 1.0)) or not flags.any():
         raise ValueError(f"contact must be two flags in {{0, 1}} with at least one foot held, got {flags}")
     if floor is not None:
         instance(floor, "floor (a ContinuousParams, or None)", ContinuousParams)
-    out = scheduled_dynamics(p, float(baumgarte_rate), floor)(full_state(x, p), full_input(w), flags)
+    acceleration = np.zeros(2) if leg_acceleration is None else as_vector(leg_acceleration, 2, "leg_acceleration")
+    out = scheduled_dynamics(p, float(baumgarte_rate), floor)(full_state(x, p), full_input(w), flags, acceleration)
     return HeldFootForces(*(np.asarray(v, dtype=float).squeeze() for v in out))
