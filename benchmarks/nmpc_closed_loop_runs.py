@@ -24,8 +24,10 @@ stops the walk), with the same figures (stored in ``nmpc_runs.json``).
 ``WalkingNMPC(**SCHEDULED_ROBOT, v_target=v)`` for 15 s from standing at 0.3, 0.4 and 0.5 m/s, and in the same
 run (the same load) ``real_robot`` at the same speeds, so that their solve times compare as ratios
 (``solve_time_ratios``: REAL_ROBOT's p50 / p99 over the scheduled one's); and ``scheduled_levers``:
-SCHEDULED_ROBOT at 0.4 m/s for 6 s with fewer IPOPT iterations or a shorter horizon
-(:func:`scheduled_lever_options`). With ``--store`` into ``docs/results/nmpc_scheduled_contact.json``.
+SCHEDULED_ROBOT at 0.4 m/s for 6 s with fewer IPOPT iterations or a shorter horizon, and the levers of the
+flight sample at the touchdowns (:func:`scheduled_lever_options`); and ``steady_levers``: those touchdown
+levers on the steady gait, resumed from SCHEDULED_ROBOT's walk at STEADY_FROM to 15 s at 0.4 and 0.5 m/s
+(:func:`steady_lever_runs`). With ``--store`` into ``docs/results/nmpc_scheduled_contact.json``.
 
 About 2-4 minutes on one free core (the walking loop runs near real time; the report's NMPC at about 1/20).
 """
@@ -35,6 +37,7 @@ import argparse
 
 import numpy as np
 
+from bipedlab.continuous.actuator import LegActuator
 from bipedlab.continuous.touchdown import gait_regularity
 from bipedlab.controllers import nmpc
 from bipedlab.course.results import write_result
@@ -62,11 +65,47 @@ def scheduled_lever_options() -> dict:
     """SCHEDULED_ROBOT with the cheaper-solve levers of issue 17: 8 and 5 IPOPT iterations instead of 60,
     horizons of 14 and 12 intervals instead of 16 (collocation degree 1 already); and each of the levers it
     keeps undone (IPOPT untuned, no cap on the landing foot's horizontal speed, no leg-rate change cost), and
-    the one not kept, a cap of 0.1 m/s on the landing foot's downward speed."""
+    the one not kept, a cap of 0.1 m/s on the landing foot's downward speed. The levers of the flight sample
+    at each touchdown (a jump of the new stance leg's rate unloads its foot, :data:`TOUCHDOWN_LEVERS`): a
+    larger leg-rate change cost, and the leg drives' rate response (a ramp over each interval, or the
+    velocity loop's lag of 2 ms, the actuator's default, and of 5 ms)."""
     return {"scheduled_robot": {}, "max_iter_8": {"max_iter": 8}, "max_iter_5": {"max_iter": 5},
             "horizon_14": {"horizon": 14}, "horizon_12": {"horizon": 12},
             "untuned_ipopt": {"tuned_ipopt": False}, "no_landing_slide": {"landing_slide": None},
-            "no_leg_rate_cost": {"w_a": 0.0}, "landing_speed_0.1": {"landing_speed": 0.1}}
+            "no_leg_rate_cost": {"w_a": 0.0}, "landing_speed_0.1": {"landing_speed": 0.1}, **TOUCHDOWN_LEVERS}
+
+
+TOUCHDOWN_LEVERS = {"w_a_0.1": {"w_a": 0.1}, "w_a_1": {"w_a": 1.0}, "leg_rate_ramp": {"leg_rate_hold": "ramp"},
+                    "leg_rate_lag_2ms": {"leg_rate_hold": "lag"},
+                    "leg_rate_lag_5ms": {"leg_rate_hold": "lag", "actuator": LegActuator(time_constant=0.005)}}
+"""The levers of issue 17's flight sample at the touchdowns, on SCHEDULED_ROBOT (:func:`scheduled_lever_options`,
+and from the steady gait, :func:`steady_lever_runs`)."""
+STEADY_FROM = 2.0
+"""[s] The steady lever table resumes from SCHEDULED_ROBOT's walk at this time (after its first steps from
+standing: the start is another lever's business, and a lever on the touchdowns is measured on the gait)."""
+
+
+def steady_lever_runs(levers: dict, targets=REAL_ROBOT_TARGETS[1:], duration: float = REAL_ROBOT_DURATION) -> dict:
+    """The levers measured on the steady gait: SCHEDULED_ROBOT from standing to STEADY_FROM (its own walk,
+    its state and its controller's taken there, :class:`~bipedlab.controllers.loop_options.ClosedLoopStart`),
+    then each lever's controller from that start to ``duration``, at each target speed. The figures are the
+    resumed run's (its steps, flight, slip, leg force, period-1 over its own touchdowns)."""
+    table = {}
+    for v in targets:
+        walk = nmpc.closed_loop(nmpc.WalkingNMPC(**nmpc.SCHEDULED_ROBOT, v_target=v), STEADY_FROM, plan_first=True,
+                                snapshot_times=[STEADY_FROM - 1e-9])
+        if not walk.snapshots:  # it fell before
+            table[str(v)] = {"status": walk.status, "message": walk.message}
+            continue
+        start = walk.snapshots[-1]
+        table[str(v)] = {}
+        for name, options in levers.items():
+            s = table[str(v)][name] = summary(nmpc.closed_loop(
+                nmpc.WalkingNMPC(**{**nmpc.SCHEDULED_ROBOT, **options}, v_target=v), duration - start.t, start=start))
+            print(f"steady lever {name} at {v} m/s from {start.t:.3f} s: {s['status']}, {s['steps']} steps, flight "
+                  f"{s['flight_fraction']:.4f}, slip {s['slip_time_s']}, |F_leg| {s['peak_leg_force_N']:.1f} N, "
+                  f"period-1 {s['period_one']}, iterations median {s['median_iterations']}", flush=True)
+    return table
 
 
 def lever_options() -> dict:
@@ -155,6 +194,8 @@ def main() -> None:
                 "p50": slow["median_solve_ms"] / fast["median_solve_ms"], "p99": slow["p99_solve_ms"] / fast["p99_solve_ms"]}
             print(f"REAL_ROBOT / scheduled at {v} m/s: {stored['solve_time_ratios'][str(v)]}", flush=True)
         stored["scheduled_levers"] = lever_runs(nmpc.SCHEDULED_ROBOT, scheduled_lever_options(), "scheduled lever")
+        stored["steady_from_s"] = STEADY_FROM
+        stored["steady_levers"] = steady_lever_runs({"scheduled_robot": {}, **TOUCHDOWN_LEVERS})
         if args.store:
             print("stored:", write_result("nmpc_scheduled_contact", stored))
         return

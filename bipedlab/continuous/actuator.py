@@ -22,6 +22,7 @@ a cylinder of this size is what a robot of that mass would carry per leg.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cache
 
@@ -38,16 +39,25 @@ LEG_FORCE_RANGE = (1.0, 1e5)
 """[N] Accepted leg force limits."""
 LEG_RATE_RANGE = (1e-3, 100.0)
 """[m/s] Accepted leg rate limits."""
+TIME_CONSTANT_RANGE = (1e-4, 1.0)
+"""[s] Accepted time constants of a leg drive's velocity loop."""
 
 
 @dataclass(frozen=True)
 class LegActuator:
     """A prismatic leg actuator: |F_leg| <= ``force_limit`` [N] and |L_dot| <= ``rate_limit`` [m/s];
-    ``name``: the machine the figures come from."""
+    ``name``: the machine the figures come from; ``time_constant`` [s]: its velocity loop as a first-order
+    lag (the rate follows a step of its set-point as 1 - e^(-t / time_constant); used with
+    ``leg_rate_hold="lag"``, :func:`leg_rate_response`). 2 ms is a velocity-loop bandwidth of
+    1 / (2 pi 2 ms) = 80 Hz, the class of a small servo drive's velocity loop on a ball screw (our
+    assumption, not a datasheet figure of the EPCO's motor controller: check it before relying on it; a
+    slower loop, 5 ms or 32 Hz, left flight samples at the touchdowns, ``benchmarks/nmpc_closed_loop_runs.py
+    --scheduled``)."""
 
     force_limit: float = 650.0
     rate_limit: float = 1.0
     name: str = "Festo EPCO-40, ball screw 12.7 mm lead (catalogue, as recalled: 650 N, 1.2 m/s)"
+    time_constant: float = 0.002
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "force_limit", real_number(self.force_limit, "LegActuator.force_limit",
@@ -56,33 +66,65 @@ class LegActuator:
         object.__setattr__(self, "rate_limit", real_number(self.rate_limit, "LegActuator.rate_limit",
                                                            low=LEG_RATE_RANGE[0], high=LEG_RATE_RANGE[1],
                                                            unit="m/s"))
+        object.__setattr__(self, "time_constant", real_number(self.time_constant, "LegActuator.time_constant",
+                                                              low=TIME_CONSTANT_RANGE[0], high=TIME_CONSTANT_RANGE[1],
+                                                              unit="s"))
         if not isinstance(self.name, str):
             raise TypeError(f"LegActuator.name must be a str, got {type(self.name).__name__}")
 
 
 LEG_ACTUATOR = LegActuator()
 """The walking NMPC's leg actuator (module docstring)."""
-LEG_RATE_HOLDS = ("zero", "ramp")
-"""How a leg drive applies its rate set-point over a control interval: "zero", held from the interval's
-start (a zero-order hold: the rate jumps at the boundary, the model of the stored runs); "ramp", interpolated
-linearly from the previous set-point to the new one over the interval (:func:`ramped_leg_rate`)."""
+LEG_RATE_HOLDS = ("zero", "ramp", "lag")
+"""How a leg drive follows its rate set-point over a control interval (:func:`leg_rate_response`): "zero",
+the set-point from the interval's start (a zero-order hold: the rate jumps at the boundary, the model of
+the stored runs); "ramp", interpolated linearly from the previous set-point to the new one over the
+interval; "lag", the drive's velocity loop, a first-order lag of ``time_constant`` from the rate it had at
+the interval's start (a real drive cannot jump its speed: the rotor, the screw and the load have inertia)."""
 
 
-def ramped_leg_rate(previous, commanded, fraction):
-    """[m/s] The leg rate of a drive that interpolates its rate set-points linearly over each control interval
-    (a first-order hold): ``previous`` at the interval's start (the set-point of the interval before),
-    ``commanded`` at its end, at ``fraction`` in [0, 1] of the interval (numbers, arrays or CasADi
-    expressions). A real drive cannot jump its speed (the screw, the rotor and the load have inertia); a
-    drive fed set-points at a fixed cycle interpolates between them (the interpolated velocity mode of
-    servo drives), and its acceleration is then |commanded - previous| / dt. The one formula of the ramp:
-    the plant applies it, the NMPC's predictor models it (:func:`ramp_mean_rate`, its integral)."""
-    return previous + (commanded - previous) * fraction
+def leg_rate_response(hold: str, start, commanded, fraction, interval: float, time_constant: float):
+    """[m/s] A leg drive's rate at ``fraction`` in [0, 1] of a control interval of ``interval`` [s] (numbers,
+    arrays or CasADi expressions), ``start`` its rate at the interval's start, ``commanded`` the set-point:
+    "zero": commanded; "ramp": start + (commanded - start) fraction; "lag": commanded + (start - commanded)
+    e^(-fraction interval / time_constant). The one law of the drive: the plant applies it, the NMPC's
+    predictor models it (with :func:`mean_leg_rate`, its mean, and :func:`leg_rate_change`, its slope)."""
+    if hold == "zero":
+        return commanded + 0 * start
+    if hold == "ramp":
+        return start + (commanded - start) * fraction
+    return commanded + (start - commanded) * _exp(-fraction * interval / time_constant)
 
 
-def ramp_mean_rate(previous, commanded):
-    """[m/s] The mean over the interval of :func:`ramped_leg_rate` (the integral of the ramp over [0, 1]):
-    a leg's length changes by dt times this over an interval."""
-    return (previous + commanded) / 2
+def mean_leg_rate(hold: str, start, commanded, interval: float, time_constant: float):
+    """[m/s] The mean of :func:`leg_rate_response` over the interval (its integral over [0, 1], in closed
+    form): a leg's length changes by ``interval`` times this."""
+    if hold == "zero":
+        return commanded + 0 * start
+    if hold == "ramp":
+        return (start + commanded) / 2
+    ratio = time_constant / interval
+    return commanded + (start - commanded) * ratio * (1 - math.exp(-1 / ratio))
+
+
+def leg_rate_change(hold: str, start, commanded, fraction, interval: float, time_constant: float):
+    """[m/s^2] The time derivative of :func:`leg_rate_response` at ``fraction`` of the interval."""
+    if hold == "zero":
+        return 0 * (commanded - start)
+    if hold == "ramp":
+        return (commanded - start) / interval
+    return (commanded - start) / time_constant * _exp(-fraction * interval / time_constant)
+
+
+def _exp(value):
+    """e^value for a number, an array or a CasADi expression."""
+    if hasattr(value, "is_symbolic") or type(value).__module__.startswith("casadi"):
+        import casadi as ca
+
+        return ca.exp(value)
+    return np.exp(value)
+
+
 MIN_FORCE_SLOPE = 1.0
 """[N s/m] Smallest dF_leg / dL_dot the yield law divides by (a foot in the air has none: it never yields)."""
 

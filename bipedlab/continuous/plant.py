@@ -10,7 +10,7 @@ from typing import Callable
 
 import numpy as np
 
-from bipedlab.continuous.actuator import LEG_RATE_HOLDS, LegActuator, casadi_yielding_rates, ramped_leg_rate
+from bipedlab.continuous.actuator import LEG_RATE_HOLDS, LegActuator, casadi_yielding_rates, leg_rate_response
 from bipedlab.continuous.casadi_model import casadi_dynamics
 from bipedlab.continuous.contact import ground_forces, static_depth
 from bipedlab.continuous.numeric import forward_kinematics, numpy_model, total_energy
@@ -95,9 +95,10 @@ class Plant:
     so the plant never exceeds it; :meth:`applied_leg_rates` gives the rates it integrated.
 
     ``leg_rate_hold`` (:data:`~bipedlab.continuous.actuator.LEG_RATE_HOLDS`): "zero" (default), the leg
-    rates of the input are held over the interval; "ramp", the drives interpolate from the previous
-    interval's rate set-points (``previous_rates`` of :meth:`step`) to the input's over the interval
-    (:func:`~bipedlab.continuous.actuator.ramped_leg_rate`), so the rates are continuous in time."""
+    rates of the input are held over the interval; "ramp" or "lag" (with an ``actuator``: its
+    ``time_constant``), the drives go from their rates at the interval's start (``start_rates`` of
+    :meth:`step`; :meth:`end_rates` gives the next interval's) towards the input's
+    (:func:`~bipedlab.continuous.actuator.leg_rate_response`), so the rates are continuous in time."""
 
     def __init__(self, params: ContinuousParams | None = None, interval: float = 0.02, samples: int = 20,
                  rtol: float = 1e-6, atol: float = 1e-8, actuator: LegActuator | None = None,
@@ -115,14 +116,17 @@ class Plant:
             instance(actuator, "actuator (a LegActuator, or None)", LegActuator)
         self.actuator = actuator
         self.leg_rate_hold = choice(leg_rate_hold, "leg_rate_hold", LEG_RATE_HOLDS)
+        if self.leg_rate_hold == "lag" and actuator is None:
+            raise ValueError("leg_rate_hold='lag' is the actuator's velocity loop: give an actuator (its time_constant)")
+        self._time_constant = 1.0 if actuator is None else actuator.time_constant
         f = casadi_dynamics(self.params)
         x = ca.SX.sym("x", NX)
         w = ca.SX.sym("w", NW)
         previous = ca.SX.sym("previous_rates", 2)
         time_in = ca.SX.sym("t")
         commanded = w
-        if self.leg_rate_hold == "ramp":  # the set-point interpolated from the previous one over the interval
-            commanded = ca.vertcat(w[0:2], ramped_leg_rate(previous, w[2:4], time_in / self.interval))
+        if self.leg_rate_hold != "zero":  # the drive's rate from its start towards the set-point
+            commanded = ca.vertcat(w[0:2], self._response(previous, w[2:4], time_in / self.interval))
         if actuator is not None:  # the legs give way where their actuators cannot hold the force
             self.leg_rates = casadi_yielding_rates(self.params, actuator)
             applied = ca.vertcat(w[0:2], self.leg_rates(x, commanded))
@@ -132,25 +136,32 @@ class Plant:
         grid = np.linspace(0.0, self.interval, samples + 1)[1:]
         self._fractions = grid / self.interval
         dae = {"x": x, "p": ca.vertcat(w, previous), "ode": f(x, applied)}
-        if self.leg_rate_hold == "ramp":
+        if self.leg_rate_hold != "zero":
             dae["t"] = time_in
         self._integrator = ca.integrator("plant", "cvodes", dae, 0.0, grid,
                                          {"abstol": atol, "reltol": rtol, "max_num_steps": MAX_CVODES_STEPS})
 
+    def _response(self, start, commanded, fraction):
+        return leg_rate_response(self.leg_rate_hold, start, commanded, fraction, self.interval, self._time_constant)
+
     def _previous(self, w, previous_rates) -> np.ndarray:
-        """The rate set-points at the interval's start: ``previous_rates``, or (None, and with the zero hold)
-        the input's own (no ramp)."""
+        """The drives' rates at the interval's start: ``previous_rates``, or (None) the input's own."""
         if previous_rates is None:
             return full_input(w)[2:4]
         return as_vector(previous_rates, 2, "previous_rates")
 
+    def end_rates(self, w, start_rates=None) -> np.ndarray:
+        """(2,) the drives' rates [m/s] at the end of an interval under the input ``w`` from ``start_rates``
+        (before any yielding): where the next interval starts."""
+        return np.asarray(self._response(self._previous(w, start_rates), full_input(w)[2:4], 1.0), dtype=float)
+
     def commanded_leg_rates(self, w, previous_rates=None) -> np.ndarray:
-        """(samples, 2) the leg rates [m/s] the drives are asked for at the interval's samples: the input's,
-        or with the ramp the interpolation from ``previous_rates`` to them (before any yielding)."""
+        """(samples, 2) the leg rates [m/s] the drives run at the interval's samples (before any yielding):
+        the input's, or with the ramp or the lag their response from ``previous_rates`` (the start)."""
         w = full_input(w)
         if self.leg_rate_hold == "zero":
             return np.tile(w[2:4], (self.samples, 1))
-        return ramped_leg_rate(self._previous(w, previous_rates)[None, :], w[None, 2:4], self._fractions[:, None])
+        return self._response(self._previous(w, previous_rates)[None, :], w[None, 2:4], self._fractions[:, None])
 
     def step(self, x, w, previous_rates=None) -> np.ndarray:
         """States at the ``samples`` grid points of the next interval, shape (samples, 12); ``previous_rates``

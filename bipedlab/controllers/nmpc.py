@@ -45,8 +45,8 @@ from typing import NamedTuple
 import numpy as np
 
 from bipedlab.continuous.actuator import (
-    LEG_ACTUATOR, LEG_RATE_HOLDS, LegActuator, casadi_support_forces, leg_forces_of_samples, leg_power, ramp_mean_rate,
-    ramped_leg_rate)
+    LEG_ACTUATOR, LEG_RATE_HOLDS, LegActuator, casadi_support_forces, leg_forces_of_samples, leg_power,
+    leg_rate_change, leg_rate_response, mean_leg_rate)
 from bipedlab.continuous.casadi_model import casadi_dynamics, casadi_ground_forces, casadi_points
 from bipedlab.continuous.contact import friction_cone_rows, ground_forces
 from bipedlab.continuous.numeric import forward_kinematics, mass_matrix, point_jacobian
@@ -132,9 +132,6 @@ LATE_LANDING_INTERVALS = 2.5
 """How many control intervals before the nominal step end the scheduled predictor's gait clock waits when
 the touchdown is late: the swing foot's landing interval is then the second (the first input is committed
 under the delay) and it is held from the third on."""
-TOUCHDOWN_WINDOW = 0.05
-"""[s] The default ``touchdown_window`` of WalkingNMPC: the boundaries within two 25 ms intervals after a
-touchdown (with the delay, the first free input after an observed touchdown starts 1-2 intervals after it)."""
 LANDING_HEIGHT = 0.002
 """[m] The swing foot of the scheduled predictor ends its landing interval at most this high."""
 SCHEDULED_ROBOT = dict(REAL_ROBOT, contact="scheduled", w_v=200.0, tuned_ipopt=True, landing_slide=0.2, w_a=0.03)
@@ -153,6 +150,18 @@ p99 solve is 25 ms instead of 54). A cap of 0.1 m/s on the landing foot's downwa
 was tried and not kept (it fell at 1.18 s), nor the leg-rate cost from the start or on both legs (it fell in
 the first step). It does not yet walk as issue 17 asks at every speed (it falls at 0.3 m/s; flight samples
 remain; p99 above the deadline): ``docs/results/nmpc_scheduled_contact.json``."""
+SCHEDULED_LAG = dict(SCHEDULED_ROBOT, leg_rate_hold="lag")
+"""SCHEDULED_ROBOT with leg drives that cannot jump their rate (``leg_rate_hold="lag"``: the actuator's velocity
+loop, a first-order lag of :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`'s 2 ms, in the plant and in the
+predictor). It removes the flight sample SCHEDULED_ROBOT has at every touchdown (a jump of the new stance
+leg's rate, with the old stance foot lifted at the same boundary, unloads both feet for one 2.5 ms sample):
+resumed from SCHEDULED_ROBOT's own walk at 2.0 s (its state and its controller's, after 6 touchdowns from
+standing), to 15 s, it makes 26 forward steps at 0.4 m/s and 34 at 0.5 m/s, no flight sample, no slip,
+period-1, the leg force at its limit (the plant's legs yield), all solves converged (median 4 and 5 IPOPT
+iterations, max 13) (``benchmarks/nmpc_closed_loop_runs.py --scheduled``, ``steady_levers``; unstored runs
+of 2026-12-17, load 2.2-3.5 on 2 cores). Not in SCHEDULED_ROBOT: from standing it falls in its second step
+(at 1.8 s at 0.4 m/s: the second push-off launches the robot), so it is a lever on the steady gait that
+waits for a first step which survives it. A lag of 5 ms left 31 flight samples in those 13 s at 0.4 m/s."""
 IPOPT_WARM_START = dict(mu_strategy="monotone", mu_init=1e-5, warm_start_bound_push=1e-6,
                         warm_start_slack_bound_push=1e-6, warm_start_mult_bound_push=1e-6)
 """IPOPT told that its start, the shifted previous solution, is close: a monotone barrier from mu = 1e-5 instead
@@ -194,7 +203,7 @@ def leg_acceleration(w_previous, w, dt):
 
 
 def _rate_change(leg_acceleration):
-    """The scheduled predictor's leg acceleration argument: the ramp's, or 0 for a rate held over the interval."""
+    """The scheduled predictor's leg acceleration argument: the drives' response's slope, or 0 (held rates)."""
     return np.zeros(2) if leg_acceleration is None else leg_acceleration
 
 
@@ -270,7 +279,7 @@ class CollocationNMPC:
                  smooth_eps: float | None, variable_legs: bool, leg_rate: float, r_red: float,
                  max_iter: int, plant_params: ContinuousParams, solver: str = "ipopt",
                  compiled: bool = False, delay: bool = False, tuned_ipopt: bool = False,
-                 solve_deadline: float | None = None, leg_rate_hold: str = "zero"):
+                 solve_deadline: float | None = None, leg_rate_hold: str = "zero", rate_time_constant: float = 1.0):
         dt = real_number(dt, "dt", low=DT_RANGE[0], high=DT_RANGE[1], unit="s")
         leg_rate = real_number(leg_rate, "leg_rate", above=0.0, high=100.0, unit="m/s")
         r_red = real_number(r_red, "r_red", above=0.0, high=1.0)
@@ -294,15 +303,19 @@ class CollocationNMPC:
         if self.solve_deadline is not None and solver != "ipopt":
             raise ValueError(f"solve_deadline is IPOPT's max_wall_time: give it with solver='ipopt', not {solver!r}")
         self.leg_rate_hold = choice(leg_rate_hold, "leg_rate_hold", LEG_RATE_HOLDS)
-        """How the plant's leg drives apply a rate set-point over an interval, and the predictor models it
-        (:data:`~bipedlab.continuous.actuator.LEG_RATE_HOLDS`): "zero", held; "ramp", interpolated from the
-        previous interval's (:func:`~bipedlab.continuous.actuator.ramped_leg_rate`): in the NLP each interval's
-        leg rates at its collocation points are the ramp from the interval before's (the first interval's from
-        :attr:`ramp_start`, a parameter), the leg lengths change by dt times the ramp's mean (exact), and the
-        held feet of the scheduled predictor see the ramp's acceleration."""
-        if self.leg_rate_hold == "ramp" and solver == "fatrop":
-            raise ValueError("leg_rate_hold='ramp' couples consecutive stages (each interval's ramp starts from the "
-                             "one before), which fatrop's stage structure does not take: use solver='ipopt'")
+        """How the plant's leg drives follow a rate set-point over an interval, and the predictor models it
+        (:data:`~bipedlab.continuous.actuator.LEG_RATE_HOLDS`, :func:`~bipedlab.continuous.actuator.leg_rate_response`):
+        "zero", held; "ramp", or "lag" (``rate_time_constant`` [s]): in the NLP each interval's leg rates at
+        its collocation points are the drive's response from its rates at the interval's start (the first
+        interval's from :attr:`ramp_start`, a parameter; the next one's from where the response before ends),
+        the leg lengths change by dt times the response's mean (exact at the interval's end), and the held
+        feet of the scheduled predictor see its slope (the foot's -L_ddot e(q))."""
+        self.rate_time_constant = real_number(rate_time_constant, "rate_time_constant", above=0.0, high=10.0, unit="s")
+        """[s] The time constant of the leg drives' lag (``leg_rate_hold="lag"``)."""
+        if self.leg_rate_hold != "zero" and solver == "fatrop":
+            raise ValueError(f"leg_rate_hold={self.leg_rate_hold!r} couples consecutive stages (each interval starts "
+                             "where the one before ends), which fatrop's stage structure does not take: use "
+                             "solver='ipopt'")
         self.delay = boolean(delay, "delay")
         """The computation delay is modelled: the input decided from the state at t_k is applied over
         [t_{k+1}, t_{k+2}); the NLP's first input is fixed to the one committed at t_{k-1} (:meth:`solve`)."""
@@ -353,15 +366,15 @@ class CollocationNMPC:
 
     def _stage_dynamics(self, x, w, par, leg_acceleration=None):
         """x_dot of the predictor at a collocation point (``par``: the stage's parameters; ``leg_acceleration``:
-        the legs' rate change over the interval with the ramp, None with the zero hold): the continuous
-        model with the predictor's contact law (:func:`bipedlab.continuous.casadi_model.casadi_dynamics`,
-        whose contact forces depend on the leg rates, not on their change)."""
+        the leg rates' change there, None when they are held): the continuous model with the predictor's
+        contact law (:func:`bipedlab.continuous.casadi_model.casadi_dynamics`, whose forces depend on the leg
+        rates, not on their change)."""
         return casadi_dynamics(self.predictor, self.smooth_eps)(x, w)
 
     def _path_constraints(self, x_next, w, par, leg_acceleration=None) -> list:
         """Extra constraints of each stage on the state at the end of its interval (``x_next``: the end point
-        of :meth:`_path_state`), its input and its parameters ``par`` (and ``leg_acceleration``, as for
-        :meth:`_stage_dynamics`): (CasADi expression, lower, upper) triples (none here)."""
+        of :meth:`_path_state`), its input and its parameters ``par`` (``leg_acceleration`` as for
+        :meth:`_stage_dynamics`, at the end point): (CasADi expression, lower, upper) triples (none here)."""
         return []
 
     def _path_state(self, end, x_next):
@@ -395,19 +408,22 @@ class CollocationNMPC:
         pk = ca.SX.sym("p", npar)
         wk = uk[0:nw]
         pts = [xk] + [uk[nw + nx * j: nw + nx * (j + 1)] for j in range(d)]
-        ramp = self.leg_rate_hold == "ramp"
-        # with the ramp, the input of the interval before (its leg rates are where this interval's ramp starts)
-        wb = ca.SX.sym("w_before", nw)
+        hold, constant = self.leg_rate_hold, self.rate_time_constant
+        responds = hold != "zero"
+        # with the ramp or the lag: the drives' rates at the interval's start, where their response starts
+        start = ca.SX.sym("rate_start", 2)
         tau = np.append(0.0, ca.collocation_points(d, "radau"))
-        rate_change = leg_acceleration(wb, wk, h) if ramp else None
 
-        def rates_at(j):  # the input at collocation point j: the ramp's rates there (its end point for Radau d = 1)
-            return ca.vertcat(wk[0:2], ramped_leg_rate(wb[2:4], wk[2:4], tau[j])) if ramp else wk
+        def input_at(j):  # the input at collocation point j: the drives' rates there
+            return ca.vertcat(wk[0:2], leg_rate_response(hold, start, wk[2:4], tau[j], h, constant)) if responds else wk
+
+        def rate_change(j):  # the rates' slope there (None: held)
+            return leg_rate_change(hold, start, wk[2:4], tau[j], h, constant) if responds else None
 
         def derivative(j):
-            x_dot = self._stage_dynamics(pts[j], rates_at(j), pk, rate_change)
-            # the leg lengths grow by dt times the ramp's mean over the interval (exact for any degree at its end)
-            return ca.vertcat(x_dot[0:10], ramp_mean_rate(wb[2:4], wk[2:4])) if ramp else x_dot
+            x_dot = self._stage_dynamics(pts[j], input_at(j), pk, rate_change(j))
+            # the leg lengths grow by dt times the response's mean over the interval (exact at its end)
+            return ca.vertcat(x_dot[0:10], mean_leg_rate(hold, start, wk[2:4], h, constant)) if responds else x_dot
 
         coll = ca.vertcat(*[h * derivative(j) - sum(C[r, j] * pts[r] for r in range(d + 1)) for j in range(1, d + 1)])
         # the state at the end of interval k as stage k's own variables give it (for Radau, the last
@@ -421,7 +437,7 @@ class CollocationNMPC:
         # the path rows of stage k are on the state at the end of its interval, written with that end point
         # rather than with x_{k+1}: the same rows on the feasible set, but each depends on stage k's own
         # variables only, the stage structure fatrop needs (a row on x_{k+1} couples two stages)
-        extra = self._path_constraints(self._path_state(end, xk1), wk, pk, rate_change)
+        extra = self._path_constraints(self._path_state(end, xk1), wk, pk, rate_change(d))  # Radau: tau_d = 1
         extra_lo = [lo for _, lo, _ in extra]
         extra_hi = [hi for _, _, hi in extra]
         # IPOPT and sqpmethod take the bounds as bounds on the variables; fatrop as stage-wise constraints
@@ -438,7 +454,7 @@ class CollocationNMPC:
         self._fixed_input_rows = [i for i, _, _ in ubounds]  # fatrop: where stage 0's input rows sit in g
         # the stage's parameters enter an interval only where its dynamics or rows use them (a formulation
         # without keeps the NLP, and so the compiled library, it had before they could)
-        staged = ([pk] if self.STAGE_PARAMETERS_IN_INTERVAL else []) + ([wb] if ramp else [])
+        staged = ([pk] if self.STAGE_PARAMETERS_IN_INTERVAL else []) + ([start] if responds else [])
         rows = ca.vertcat(coll, *[wk[i] for i, _, _ in ubounds], *[e for e, _, _ in extra])
         if staged:  # the path rows evaluate the predictor again at the end point (Radau: a collocation point)
             rows = ca.cse(rows)
@@ -448,16 +464,19 @@ class CollocationNMPC:
         cost = ca.Function("cost", [xk1, uk, pk], [h * (self._state_cost(xk1, pk) + self._input_cost(wk, pk))])
         # the whole horizon (MX over mapped SX functions: compact generated code)
         z = ca.MX.sym("z", N * (nx + nu) + nx)
-        # the plant state, the stages' parameters, and with the ramp the leg rates the first interval ramps from
-        P = ca.MX.sym("p", nx + npar * N + (2 if ramp else 0))
+        # the plant state, the stages' parameters, and with a rate response the drives' rates at the start
+        P = ca.MX.sym("p", nx + npar * N + (2 if responds else 0))
         X = [z[k * (nx + nu): k * (nx + nu) + nx] for k in range(N + 1)]
         U = [z[k * (nx + nu) + nx: (k + 1) * (nx + nu)] for k in range(N)]
         Xk, Uk, Xk1 = ca.horzcat(*X[:N]), ca.horzcat(*U), ca.horzcat(*X[1:])
         Pk = ca.reshape(P[nx: nx + npar * N], npar, N)
-        before = []
-        if ramp:  # interval k ramps from interval k-1's rates; interval 0 from the parameter (torques unused)
-            before = [ca.horzcat(ca.vertcat(ca.MX.zeros(2), P[nx + npar * N:]), Uk[0:nw, 0:N - 1])]
-        path, gaps = interval.map(N)(Xk, Uk, Xk1, *([Pk] if self.STAGE_PARAMETERS_IN_INTERVAL else []), *before)
+        starts = []
+        if responds:  # interval 0 starts from the parameter, interval k where interval k-1's response ends
+            starts = [P[nx + npar * N:]]
+            for k in range(N - 1):
+                starts.append(leg_rate_response(hold, starts[-1], U[k][2:4], 1.0, h, constant))
+            starts = [ca.horzcat(*starts)]
+        path, gaps = interval.map(N)(Xk, Uk, Xk1, *([Pk] if self.STAGE_PARAMETERS_IN_INTERVAL else []), *starts)
         XB = state_bounds.map(N)(Xk1) if xbounds else None
         g, lbg, ubg = [], [], []
         zero = np.zeros(nx)
@@ -556,8 +575,9 @@ class CollocationNMPC:
 
     @property
     def ramp_start(self) -> np.ndarray:
-        """The input applied over the interval that ends at the next solve's time (zero before the first): with
-        ``leg_rate_hold="ramp"`` the leg rates the NLP's first interval ramps from, and the plant's."""
+        """(4,) entries 2-3: the leg drives' rates [m/s] at the next solve's time, where its first interval
+        starts with ``leg_rate_hold`` "ramp" or "lag" (zero before the first solve: the robot starts at
+        rest); entries 0-1 the torques of the input applied before (unused)."""
         return self._ramp_start.copy()
 
     STATE_ATTRIBUTES = ("_guess", "_committed", "_ramp_start")
@@ -637,8 +657,7 @@ class CollocationNMPC:
         solver = self._solver if solver is None else solver
         z0 = self._guess.copy() if self._guess is not None else self._initial_guess(x)
         z0[: NX] = x
-        p = np.r_[x, self._parameters(t, x).ravel(order="F"),
-                  self._ramp_start[2:4] if self.leg_rate_hold == "ramp" else []]
+        p = np.r_[x, self._parameters(t, x).ravel(order="F"), self._ramp_start[2:4] if self.leg_rate_hold != "zero" else []]
         lbz, ubz, lbg, ubg = self._lbz, self._ubz, self._lbg, self._ubg
         if self.delay:  # the first interval's input is the one already committed: the NLP predicts through it
             w0 = self._committed
@@ -679,8 +698,11 @@ class CollocationNMPC:
         w[:2] = np.clip(w[:2], -self.plant_params.biped.torque_limit, self.plant_params.biped.torque_limit)
         rate = self.leg_rate if self.variable_legs else 0.0
         w[2:] = np.clip(w[2:], -rate, rate)
-        # the input applied over the interval starting now: the next solve's first interval ramps from it
-        self._ramp_start = (self._committed if self.delay else w).copy()
+        # the drives' rates at the end of the interval starting now, under the input applied over it: where
+        # the next solve's first interval starts
+        applied, start = (self._committed if self.delay else w).copy(), self._ramp_start[2:4]
+        applied[2:4] = leg_rate_response(self.leg_rate_hold, start, applied[2:4], 1.0, self.dt, self.rate_time_constant)
+        self._ramp_start = applied
         if self.delay:
             self._committed = w.copy()
         return SolveResult(w=w, iterations=iterations, converged=converged, seconds=seconds,
@@ -818,6 +840,14 @@ class WalkingNMPC(CollocationNMPC):
     it (``benchmarks/bench_solve_deadline.py --walk``, ``docs/results/nmpc_solve_deadline.json``). With a
     deadline the walk depends on the machine's load (unstored runs at other loads fell later at 0.4 m/s, or
     slipped at 0.5 m/s); without one it does not (the delay is modelled in simulated time).
+    ``leg_rate_hold`` (:data:`~bipedlab.continuous.actuator.LEG_RATE_HOLDS`; default "zero", the rate held
+    over each interval and jumping at its boundary): how the plant's leg drives follow the rate set-points,
+    and the predictor with them (:attr:`CollocationNMPC.leg_rate_hold`): "lag", the actuator's velocity loop
+    (a first-order lag of its ``time_constant``), or "ramp". A loaded foot in the plant is carried by the
+    floor's damper alone (1e5 N s/m; its spring gives 0.3 N at 1 mm depth), so a jump of its leg's rate
+    unloads it at once: with the rate held, at each touchdown the first input computed after it cuts the new
+    stance leg's rate as the old stance foot is lifted, and both feet drop below 5 % of the weight for one
+    plant sample. The lag makes the rates continuous (``SCHEDULED_LAG``).
     """
 
     def __init__(self, *, v_target: float = 0.45, step_angle: float = 0.2, step_time: float | None = None,
@@ -831,11 +861,9 @@ class WalkingNMPC(CollocationNMPC):
                  delay: bool = False, plan_mu: float | None = None, contact: str = "soft", tuned_ipopt: bool = False,
                  double_support: float = DOUBLE_SUPPORT, start_support: float = START_SUPPORT,
                  swing_clearance: float = SWING_CLEARANCE,
-                 baumgarte_rate: float = BAUMGARTE_RATE, w_a: float = 0.0, w_touchdown: float = 0.0,
-                 touchdown_window: float = TOUCHDOWN_WINDOW, floor_give: bool = False, leg_rate_hold: str = "zero",
-                 w_ramp: float = 0.0, height_gain: float = 0.0, held_lift: float | None = None, touchdown_legs: str = "new", release_time: float = 0.0,
-                 landing_speed: float | None = None,
-                 landing_slide: float | None = None, solve_deadline: float | None = None):
+                 baumgarte_rate: float = BAUMGARTE_RATE, w_a: float = 0.0, landing_speed: float | None = None,
+                 landing_slide: float | None = None, solve_deadline: float | None = None,
+                 leg_rate_hold: str = "zero"):
         p = continuous_params(params)
         self.contact = choice(contact, "contact", CONTACT_MODES)
         self.plan_mu = (None if plan_mu is None else
@@ -850,7 +878,11 @@ class WalkingNMPC(CollocationNMPC):
         super().__init__(dt=dt, horizon=horizon, degree=degree, predictor=predictor, smooth_eps=smooth_eps,
                          variable_legs=True, leg_rate=leg_rate, r_red=r_red, max_iter=max_iter,
                          plant_params=p, solver=solver, compiled=compiled, delay=delay, tuned_ipopt=tuned_ipopt,
-                         solve_deadline=solve_deadline, leg_rate_hold=leg_rate_hold)
+                         solve_deadline=solve_deadline, leg_rate_hold=leg_rate_hold,
+                         rate_time_constant=1.0 if actuator is None else actuator.time_constant)
+        if self.leg_rate_hold == "lag" and actuator is None:
+            raise ValueError("leg_rate_hold='lag' is the leg actuator's velocity loop: give an actuator (its "
+                             "time_constant)")
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.weights = {name: real_number(value, name, low=0.0, high=MAX_WEIGHT)
                         for name, value in dict(w_q=w_q, w_l=w_l, w_v=w_v, w_t=w_t, w_u=w_u, w_r=w_r).items()}
@@ -875,30 +907,9 @@ class WalkingNMPC(CollocationNMPC):
                                           high=BAUMGARTE_RANGE[1], unit="1/s")
         self.w_a = real_number(w_a, "w_a", low=0.0, high=MAX_WEIGHT)
         """The weight of the leg-acceleration term (:func:`leg_acceleration`); 0: no term (the NLP of before)."""
-        self.floor_give = boolean(floor_give, "floor_give")
-        """A held foot of the scheduled predictor gives as the plant's floor does (it sinks and slides at the
-        velocity at which the floor's dampers carry its force,
-        :func:`~bipedlab.controllers.scheduled_contact.scheduled_dynamics`' ``floor``); False: it is brought to
-        rest."""
-        if self.floor_give and self.contact != "scheduled":
-            raise ValueError("floor_give is a law of the scheduled predictor's held feet: give it with contact='scheduled'")
-        self.w_ramp = real_number(w_ramp, "w_ramp", low=0.0, high=MAX_WEIGHT)
-        self.held_lift = (None if held_lift is None else real_number(
-            held_lift, "held_lift (or None)", low=-MAX_LANDING_SPEED, high=MAX_LANDING_SPEED, unit="m/s"))
-        self.touchdown_legs = choice(touchdown_legs, "touchdown_legs", ("new", "old", "both"))
-        self.release_time = real_number(release_time, "release_time", low=0.0, high=10.0, unit="s")
-        self.height_gain = real_number(height_gain, "height_gain", low=0.0, high=1e7, unit="1/s^2")
-        self.w_touchdown = real_number(w_touchdown, "w_touchdown", low=0.0, high=MAX_WEIGHT)
-        """The weight of the leg-acceleration term on the new stance leg just after its touchdown
-        (:meth:`touchdown_weights`); 0: no such term (the NLP of before)."""
-        self.touchdown_window = real_number(touchdown_window, "touchdown_window", low=0.0, high=10.0, unit="s")
-        """[s] The boundaries this soon after a touchdown are the touchdown pairs of ``w_touchdown``."""
-        if self.w_touchdown > 0.0 and self.contact != "scheduled":
-            raise ValueError("w_touchdown weighs the pairs of the contact schedule: give it with contact='scheduled'")
-        for name in ("w_a", "w_touchdown"):
-            if getattr(self, name) > 0.0 and self.solver == "fatrop":
-                raise ValueError(f"{name} > 0 couples consecutive stages in the cost, which fatrop's stage structure "
-                                 f"does not take: use solver='ipopt' or 'sqpmethod', or {name} = 0")
+        if self.w_a > 0.0 and self.solver == "fatrop":
+            raise ValueError("w_a > 0 couples consecutive stages in the cost, which fatrop's stage structure does "
+                             "not take: use solver='ipopt' or 'sqpmethod', or w_a = 0")
         self.landing_speed = (None if landing_speed is None else real_number(
             landing_speed, "landing_speed (or None)", above=0.0, high=MAX_LANDING_SPEED, unit="m/s"))
         """[m/s] The cap on the swing foot's downward speed at the end of its landing interval (scheduled
@@ -957,9 +968,8 @@ class WalkingNMPC(CollocationNMPC):
             support = self.start_support if self._first_step and step == 0 else self.double_support
             if phase * self.step_time < support - 1e-9:
                 held[1 - stance, k] = 1.0
-            elif k < self.horizon:  # the swing part of the step, after the double support (and the release)
-                lift = support if self._first_step and step == 0 else max(support, self.release_time)
-                swing = max(phase * self.step_time - lift, 0.0) / (self.step_time - lift)
+            elif k < self.horizon:  # the swing part of the step, after the double support
+                swing = (phase * self.step_time - support) / (self.step_time - support)
                 schedule[4 + 1 - stance, k] = self.swing_clearance * math.sin(math.pi * swing)
         schedule[0:2] = held[:, :-1]
         schedule[2:4] = held[:, 1:] > held[:, :-1]  # in the air over this interval, held over the next
@@ -992,28 +1002,9 @@ class WalkingNMPC(CollocationNMPC):
         rows = [self.reference(t), np.tile(np.array(extra)[:, None], (1, self.horizon))]
         if self.contact == "scheduled":
             rows.append(self.contact_schedule(t))
-        if self.w_a > 0.0 or self.w_touchdown > 0.0:  # off in the first step: from rest, the legs' rates must change fast
+        if self.w_a > 0.0:  # off in the first step: from rest, the legs' rates must change fast to start
             rows.append(np.full((1, self.horizon), 0.0 if self._first_step else self.w_a))
-        if self.w_touchdown > 0.0:
-            rows.append(self.touchdown_weights(t))
         return np.vstack(rows)
-
-    def touchdown_weights(self, t: float) -> np.ndarray:
-        """(2, N): the weight of each leg's rate change over the pair of intervals (k-1, k) (column k; column
-        0 unused), ``w_touchdown`` for the new stance leg where the boundary between them, t + k dt, lies
-        within ``touchdown_window`` after its touchdown (observed, or predicted by :meth:`gait_clock`), 0
-        elsewhere and in the first step. Why: the plant's foot lands in the floor's damper a few millimetres
-        above z = 0, carried by its descent speed alone (the spring carries ~0.3 N at 1 mm); the plan holds it
-        at rest where it is (the Baumgarte term), so it cuts the leg's extension rate, and at the boundary the
-        plant's foot stops sinking and unloads at once, while the old stance foot is released."""
-        weights = np.zeros((2, self.horizon))
-        if self._first_step:
-            return weights
-        for k, (stance, phase, step) in enumerate(self.gait_clock(t, self.horizon)):  # clock at boundary k + 1
-            if step == 0 and k + 1 < self.horizon and phase * self.step_time <= self.touchdown_window + 1e-9:
-                for leg in {"new": (stance,), "old": (1 - stance,), "both": (0, 1)}[self.touchdown_legs]:
-                    weights[leg, k + 1] = self.w_touchdown
-        return weights
 
     @property
     def _leg_acceleration_row(self) -> int:
@@ -1027,17 +1018,11 @@ class WalkingNMPC(CollocationNMPC):
         once in the plant): this term makes a stance leg's rate change smoothly. The swing leg is left free.
         (With both legs in the term, or with the held legs from the start, w_a >= 0.01 made SCHEDULED_ROBOT
         fall in its first step at 0.4 m/s; it acts from the first touchdown on, :meth:`_parameters`.)"""
-        if self.w_a == 0.0 and self.w_touchdown == 0.0 and self.w_ramp == 0.0:
+        if self.w_a == 0.0:
             return None
         a = leg_acceleration(w_previous, w, self.dt)
-        if self.w_a == 0.0 and self.w_touchdown == 0.0:
-            return self.w_ramp * (a[0] ** 2 + a[1] ** 2)
         held = par[self.SCHEDULE_ROWS] if self.contact == "scheduled" else (1.0, 1.0)
-        row = self._leg_acceleration_row
-        weights = [par[row] * held[i] for i in range(2)]
-        if self.w_touchdown > 0.0:  # the touchdown pairs (touchdown_weights), rows after w_a's
-            weights = [weights[i] + par[row + 1 + i] for i in range(2)]
-        return (weights[0] + self.w_ramp) * a[0] ** 2 + (weights[1] + self.w_ramp) * a[1] ** 2
+        return par[self._leg_acceleration_row] * (held[0] * a[0] ** 2 + held[1] * a[1] ** 2)
 
     SCHEDULE_ROWS = slice(12, 14)
     LANDING_ROWS = slice(14, 16)
@@ -1046,13 +1031,8 @@ class WalkingNMPC(CollocationNMPC):
     def _stage_dynamics(self, x, w, par, leg_acceleration=None):
         if self.contact == "soft":
             return super()._stage_dynamics(x, w, par, leg_acceleration)
-        return self._held_dynamics()(x, w, par[self.SCHEDULE_ROWS], _rate_change(leg_acceleration))[0]
-
-    def _held_dynamics(self):
-        """The scheduled predictor's CasADi function (:func:`~bipedlab.controllers.scheduled_contact.scheduled_dynamics`),
-        on the plant's floor with ``floor_give``."""
-        return scheduled_dynamics(self.predictor, self.baumgarte_rate, self.plant_params if self.floor_give else None,
-                                  self.height_gain)
+        return scheduled_dynamics(self.predictor, self.baumgarte_rate)(x, w, par[self.SCHEDULE_ROWS],
+                                                                       _rate_change(leg_acceleration))[0]
 
     def _state_cost(self, x, par):
         w_q, w_l, w_v, w_t = par[5], par[6], par[7], par[8]
@@ -1093,8 +1073,8 @@ class WalkingNMPC(CollocationNMPC):
         least FOOT_DOWN_FRACTION of the weight. Each row of a foot is selected by its flags: where it does
         not apply it is a constant that satisfies its bounds strictly (a row identically at its bound would
         be degenerate for an interior-point solver)."""
-        _, forces, leg, heights, velocities = self._held_dynamics()(x_next, w, par[self.SCHEDULE_ROWS],
-                                                                     _rate_change(leg_acceleration))
+        _, forces, leg, heights, velocities = scheduled_dynamics(self.predictor, self.baumgarte_rate)(
+            x_next, w, par[self.SCHEDULE_ROWS], _rate_change(leg_acceleration))
         held, landing = par[self.SCHEDULE_ROWS], par[self.LANDING_ROWS]
         down = FOOT_DOWN_FRACTION * self.predictor.weight
         clearance = par[self.CLEARANCE_ROWS]
@@ -1112,8 +1092,6 @@ class WalkingNMPC(CollocationNMPC):
             if self.landing_slide is not None:  # |v_x| <= landing_slide: a foot that lands sliding slips
                 rows.append((landing[i] * (velocities[i, 0] - self.landing_slide) - (1 - landing[i]), -math.inf, 0.0))
                 rows.append((landing[i] * (-velocities[i, 0] - self.landing_slide) - (1 - landing[i]), -math.inf, 0.0))
-            if self.held_lift is not None:  # a held foot pushes on the ground: it does not rise off it
-                rows.append((held[i] * (velocities[i, 1] - self.held_lift) - (1 - held[i]), -math.inf, 0.0))
             if self.actuator is not None:
                 rows.append((leg[i], -self.actuator.force_limit, self.actuator.force_limit))
         return rows
@@ -1337,9 +1315,9 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
         controller.plan_before_start(0.0, x)
     plant = Plant(p, interval=controller.dt, samples=samples, actuator=getattr(controller, "actuator", None),
                   leg_rate_hold=controller.leg_rate_hold)
-    ramped = controller.leg_rate_hold == "ramp"
-    # the leg rate set-points of the interval before (the ramp starts there): at rest, or the resumed run's
-    previous_rates = controller.ramp_start[2:4] if start is not None else np.zeros(2)
+    responds = plant.leg_rate_hold != "zero"
+    # the leg drives' rates at the start of the next interval: at rest, or the resumed run's
+    start_rates = controller.ramp_start[2:4] if start is not None else np.zeros(2)
     # the ground forces of an interval's samples in one call (a Python call per sample cost ~10 % of the loop)
     interval_forces = casadi_ground_forces(p).map(samples)
     setup_seconds = time.perf_counter() - set_up
@@ -1389,21 +1367,20 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
         w = w.copy()
         w[:2] = np.clip(w[:2], -p.biped.torque_limit, p.biped.torque_limit)
         w[2:] = np.clip(w[2:], -rate_limit, rate_limit)  # the actuator's rate limit
-        if controller.variable_legs:  # keep the plant's leg lengths inside their bounds at the interval's end
+        if controller.variable_legs:  # keep the plant's leg lengths inside their bounds
             b = p.biped
-            lo = (controller.r_red * np.array([b.l1, b.l2]) - x[10:12]) / controller.dt
-            hi = (np.array([b.l1, b.l2]) - x[10:12]) / controller.dt
-            if ramped:  # the length changes by dt times the ramp's mean, (previous + w) / 2: bound w by inverting it
-                lo, hi = 2 * lo - previous_rates, 2 * hi - previous_rates
-            w[2:] = np.clip(w[2:], lo, np.maximum(hi, lo))
-            w[2:] = np.clip(w[2:], -rate_limit, rate_limit)
+            lo = controller.r_red * np.array([b.l1, b.l2])
+            hi = np.array([b.l1, b.l2])
+            w[2:] = np.clip(w[2:], (lo - x[10:12]) / controller.dt, (hi - x[10:12]) / controller.dt)
+            if responds:  # (the set-point's bound; the drive's response reaches it within the interval)
+                w[2:] = np.clip(w[2:], -rate_limit, rate_limit)
         try:
-            seg = plant.step(x, w, previous_rates)
+            seg = plant.step(x, w, start_rates)
         except IntegratorFailed as exc:
             status, message = "integrator failed", f"at t = {t0:.4g} s, {exc}"
             break
-        seg_rates = plant.applied_leg_rates(seg, w, previous_rates)  # the commanded rates, or a yielding leg's
-        previous_rates = w[2:4].copy()
+        seg_rates = plant.applied_leg_rates(seg, w, start_rates)  # the drives' rates, or a yielding leg's
+        start_rates = plant.end_rates(w, start_rates) if responds else w[2:4].copy()
         seg_inputs = np.vstack((np.tile(w[:2, None], (1, samples)), np.asarray(seg_rates, dtype=float).T))
         seg_f = np.asarray(interval_forces(seg.T, seg_inputs)).reshape(2, samples, 2)
         seg_f = seg_f.transpose(1, 0, 2)  # (samples, foot, [f_x, f_z]), as ground_forces gives one sample

@@ -15,7 +15,8 @@ The dynamics are eq. 42 with the contact force of eq. 44 written with unknown fo
 M(q) q_ddot = B u - (C(q, q_dot) q_dot + G(q)) + J^T f (J = [J_1; J_2], the foot Jacobians of eq. 47), solved
 with the constraint rows c_i (J_i q_ddot + a0_i + BAUMGARTE_RATE v_i) = 0 and (1 - c_i) f_i = 0. The foot's
 velocity v_i = J_i q_dot - L_dot_i e(q_i) includes the rate of the massless telescoping leg (section 3.3),
-and a0_i is its acceleration at q_ddot = 0 (the leg rate is held over an interval, L_ddot = 0). Eliminating
+and a0_i is its acceleration at q_ddot = 0 (with the leg rates' change L_ddot: 0 when the rate is held over
+an interval, the drive's response otherwise, ``leg_rate_hold`` of WalkingNMPC). Eliminating
 q_ddot (a Schur complement, M^-1 from the block structure of M in centre-of-mass coordinates) leaves a 4 x 4
 system for f: (diag(c) J M^-1 J^T + diag(1 - c)) f = -diag(c) (J M^-1 tau + a0 + BAUMGARTE_RATE v), solved
 symbolically inside the collocation interval by 2 x 2 blocks in closed form. (What made the NLP's Hessian
@@ -38,13 +39,12 @@ from typing import NamedTuple
 import numpy as np
 
 from bipedlab.continuous.actuator import casadi_leg_force_law
-from bipedlab.continuous.casadi_model import casadi_inertia, casadi_modules, casadi_points
-from bipedlab.continuous.contact import symbolic_ground_force
+from bipedlab.continuous.casadi_model import casadi_inertia, casadi_points
 from bipedlab.continuous.params import ContinuousParams, continuous_params
 from bipedlab.continuous.state import NW, NX, full_input, full_state
-from bipedlab.continuous.symbolic import INPUT_MATRIX, lambdified, symbols
+from bipedlab.continuous.symbolic import INPUT_MATRIX
 from bipedlab.continuous.touchdown import FEET
-from bipedlab.validation import as_vector, instance, real_number
+from bipedlab.validation import as_vector, real_number
 
 CONTACT_MODES = ("soft", "scheduled")
 """The predictors of :class:`bipedlab.controllers.nmpc.WalkingNMPC` (``contact``): "soft", a softened copy of
@@ -54,54 +54,12 @@ BAUMGARTE_RATE = 50.0
 lands moving stops within about 1 / 50 s = 20 ms, one control interval (the implicit collocation of a
 25 ms interval divides its velocity by 1 + 50 * 0.025 = 2.25 per interval)."""
 BAUMGARTE_RANGE = (0.0, 1e4)
-HEIGHT_GAIN_HIGH = 1e7
-"""[1/s^2] Largest ``height_gain`` of :func:`scheduled_dynamics`."""
 """[1/s] Accepted Baumgarte rates."""
 HELD_CONE_SMOOTHING = 1.0
 """[N] The rounding of the plan's friction cone on a held foot (``smoothing`` of
 :func:`bipedlab.continuous.contact.friction_cone_rows`): its f_z >= 0 is a row of its own, so the cone only
 needs to be smooth where f_z = 0, and no wider (the soft predictor's 10 N let an unloaded held foot pull
 sideways by 3.5 N)."""
-
-
-SLOPE_STEP = 1e-3
-"""[m/s] The foot speed over which :func:`floor_give` takes the floor law's slope as a secant: the law is
-affine in the foot's velocity below its saturation (its dampers, eq. 49), so the secant is the slope (a
-damper of d_z = 1e5 N s/m gives 100 N over it, far below the 5000 N saturation)."""
-
-
-LEAST_FLOOR_DAMPING = 100.0
-"""[N s/m] Added to the floor's damping where a held foot gives (:func:`scheduled_dynamics`' ``floor``): the
-plant's dampers fade above z = 0 as 1 / (1 + e^(1000 z)) (670 N s/m at 5 mm, 5 N s/m at 10 mm), and the
-give 1 / damping of a foot far above the floor would be unbounded (infinite for a swing foot, and the
-held flags select by multiplying). 100 N s/m is 0.2 % of the floor's vertical damping at z = 0, and a held
-foot above ~7 mm (where the plant's foot carries no load) gives as if on a 100 N s/m damper."""
-
-
-@cache
-def _casadi_point_force():
-    """The plant's ground force law on one point (eq. 46/49, :func:`~bipedlab.continuous.contact.symbolic_ground_force`)
-    lambdified for CasADi: ``(z, x_dot, z_dot, contact_args) -> (f_x, f_z)``."""
-    def build():
-        force, variables = symbolic_ground_force()
-        return (*variables, symbols().contact), list(force)
-
-    return lambdified("casadi_point_force", build, casadi_modules())
-
-
-def floor_give(height, floor: ContinuousParams):
-    """(rest (2), slope (2)) of the ``floor``'s law (eq. 49, its Coulomb clip left out: the plan's cone is a
-    row of its own) at a foot's ``height`` [m] (a CasADi expression): the force (f_x, f_z) on a foot at
-    rest there (the spring), and d f_x / d x_dot, d f_z / d z_dot of a foot moving down (the dampers,
-    -d_x / (1 + e^(alpha z)) and -d_z / (1 + e^(gamma z)); negative). A foot carrying f sinks and slides at
-    v = (f - rest) / slope: the velocity at which the floor's law gives it f."""
-    import casadi as ca
-
-    args = floor.replace(friction="report").contact_args()
-    law = _casadi_point_force()
-    rest = ca.vertcat(*law(height, 0.0, 0.0, args))
-    moved = ca.vertcat(law(height, SLOPE_STEP, 0.0, args)[0], law(height, 0.0, -SLOPE_STEP, args)[1])
-    return rest, (moved - rest) / ca.vertcat(SLOPE_STEP, -SLOPE_STEP)
 
 
 class HeldFootForces(NamedTuple):
@@ -142,28 +100,14 @@ def _block_solve(a, b):
 
 
 @cache
-def scheduled_dynamics(params: ContinuousParams | None = None, baumgarte_rate: float = BAUMGARTE_RATE,
-                       floor: ContinuousParams | None = None, height_gain: float = 0.0):
+def scheduled_dynamics(params: ContinuousParams | None = None, baumgarte_rate: float = BAUMGARTE_RATE):
     """CasADi Function ``(x[12], w[4], contact[2], leg_acceleration[2]) -> (x_dot[12], forces (2 x 2), leg[2],
     heights[2], velocities (2 x 2))``: the
     held-foot dynamics of the module docstring, ``contact`` the flags of foot 1 and foot 2 (1: held, 0: in
     the air; at least one 1, and a 0/1 value: the flags select, they do not blend); ``leg_acceleration``
-    [m/s^2] the rate of change of the leg rates (0 for a rate held over the interval; a ramped rate,
-    :func:`bipedlab.continuous.actuator.ramped_leg_rate`, changes at (L_dot_k - L_dot_k-1) / dt), which moves
-    a held foot too (its -L_ddot e(q) term of the foot's acceleration).
-
-    ``floor`` (None: a rigid floor, the held foot brought to rest): a held foot gives as that floor's law
-    does (:func:`floor_give`): its velocity is brought to v* = (f - rest) / slope instead of zero,
-    a_i = -baumgarte_rate (v_i - v*_i), the velocity at which the floor's dampers carry its force f (the
-    plant's floor is mostly a damper: 1e5 N s/m, its spring 0.3 N at 1 mm depth, so a loaded foot in the
-    plant keeps sinking, a few mm/s at z = 0 and tens of mm/s in the damper's reach above it). v* is linear
-    in f, so the force system stays linear: diag(c) (J M^-1 J^T - rate diag(1 / slope)) f + diag(1 - c) f =
-    -diag(c) (J M^-1 tau + a0 + rate (v + rest / slope)).
-
-    ``height_gain`` [1/s^2] (0: off): a held foot is also pulled to the ground, a_z,i = -rate v_z,i -
-    height_gain z_i (a position-level Baumgarte term on its height; rate^2 / 4 damps it critically): a foot
-    that is held while it is still above z = 0 is planned to go on down to the ground instead of being
-    stopped where it is."""
+    [m/s^2] the rate of change of the leg rates, L_ddot (0 for a rate held over the interval; a leg drive's
+    lag or ramp, :func:`bipedlab.continuous.actuator.leg_rate_change`, changes it), which moves a held foot
+    too: its acceleration has the term -L_ddot e(q), so the drift a0 includes it."""
     import casadi as ca
 
     p = continuous_params(params)
@@ -183,7 +127,7 @@ def scheduled_dynamics(params: ContinuousParams | None = None, baumgarte_rate: f
         velocity = ca.mtimes(jac, position_rates)  # J q_dot - L_dot e(q): the leg rate moves the foot
         jacobians.append(jac[:, 0:5])
         velocities.append(velocity)
-        # the acceleration at q_ddot = 0, with the legs' rates changing at leg_acceleration (a ramped rate)
+        # the acceleration at q_ddot = 0, with the leg rates changing at leg_acceleration (-L_ddot e(q))
         drifts.append(ca.mtimes(ca.jacobian(velocity, x), position_rates) + ca.mtimes(jac[:, 10:12], leg_acceleration))
         heights.append(foot[1])
     J = ca.vertcat(*jacobians)
@@ -196,18 +140,8 @@ def scheduled_dynamics(params: ContinuousParams | None = None, baumgarte_rate: f
     inverse_mass_jt = inverse_mass_times(J.T)
     free_acceleration = inverse_mass_times(tau)
     held = ca.vertcat(contact[0], contact[0], contact[1], contact[1])
-    delassus = ca.mtimes(J, inverse_mass_jt)
-    target = rate * ca.vertcat(*velocities)
-    gain = real_number(height_gain, "height_gain", low=0.0, high=HEIGHT_GAIN_HIGH, unit="1/s^2")
-    if gain > 0.0:  # pulled down to z = 0 (the vertical rows only)
-        target = target + gain * ca.vertcat(0.0, heights[0], 0.0, heights[1])
-    if floor is not None:  # the held foot sinks and slides at the floor's v* = (f - rest) / slope
-        gives = [floor_give(h, continuous_params(floor)) for h in heights]
-        compliance = ca.vertcat(*[1 / (LEAST_FLOOR_DAMPING - slope) for _, slope in gives])  # > 0, bounded
-        delassus = delassus + rate * ca.diag(compliance)
-        target = target - rate * compliance * ca.vertcat(*[rest for rest, _ in gives])
-    schur = ca.diag(held) @ delassus + ca.diag(1 - held)
-    rhs = -held * (ca.mtimes(J, free_acceleration) + ca.vertcat(*drifts) + target)
+    schur = ca.diag(held) @ ca.mtimes(J, inverse_mass_jt) + ca.diag(1 - held)
+    rhs = -held * (ca.mtimes(J, free_acceleration) + ca.vertcat(*drifts) + rate * ca.vertcat(*velocities))
     f = _block_solve(schur, rhs)  # (f_x1, f_z1, f_x2, f_z2)
     ddq = free_acceleration + ca.mtimes(inverse_mass_jt, f)
     x_dot = ca.vertcat(x[5:10], ddq, w[2:4])
@@ -221,18 +155,14 @@ def scheduled_dynamics(params: ContinuousParams | None = None, baumgarte_rate: f
 
 
 def held_foot_forces(x, w, contact, params: ContinuousParams | None = None,
-                     baumgarte_rate: float = BAUMGARTE_RATE, floor: ContinuousParams | None = None,
-                     leg_acceleration=None) -> HeldFootForces:
+                     baumgarte_rate: float = BAUMGARTE_RATE, leg_acceleration=None) -> HeldFootForces:
     """:class:`HeldFootForces` of the scheduled predictor at state ``x`` (12, or 10 with the rest lengths),
-    input ``w`` (4, or the two torques) and ``contact`` flags (2: 1 held, 0 in the air, not both 0); ``floor``:
-    the floor a held foot gives on (:func:`scheduled_dynamics`; None: rigid); ``leg_acceleration`` (2)
-    [m/s^2]: the legs' rate change (default 0)."""
+    input ``w`` (4, or the two torques), ``contact`` flags (2: 1 held, 0 in the air, not both 0) and
+    ``leg_acceleration`` (2) [m/s^2], the leg rates' change (default 0: held rates)."""
     p = continuous_params(params)
     flags = as_vector(contact, 2, "contact")
     if not np.all((flags == 0.0) | (flags == 1.0)) or not flags.any():
         raise ValueError(f"contact must be two flags in {{0, 1}} with at least one foot held, got {flags}")
-    if floor is not None:
-        instance(floor, "floor (a ContinuousParams, or None)", ContinuousParams)
-    acceleration = np.zeros(2) if leg_acceleration is None else as_vector(leg_acceleration, 2, "leg_acceleration")
-    out = scheduled_dynamics(p, float(baumgarte_rate), floor)(full_state(x, p), full_input(w), flags, acceleration)
+    change = np.zeros(2) if leg_acceleration is None else as_vector(leg_acceleration, 2, "leg_acceleration")
+    out = scheduled_dynamics(p, float(baumgarte_rate))(full_state(x, p), full_input(w), flags, change)
     return HeldFootForces(*(np.asarray(v, dtype=float).squeeze() for v in out))
