@@ -92,8 +92,9 @@ def steady_lever_runs(levers: dict, targets=REAL_ROBOT_TARGETS[1:], duration: fl
     resumed run's (its steps, flight, slip, leg force, period-1 over its own touchdowns)."""
     table = {}
     for v in targets:
-        walk = nmpc.closed_loop(nmpc.WalkingNMPC(**nmpc.SCHEDULED_ROBOT, v_target=v), STEADY_FROM, plan_first=True,
-                                snapshot_times=[STEADY_FROM - 1e-9])
+        controller = nmpc.WalkingNMPC(**nmpc.SCHEDULED_ROBOT, v_target=v)
+        # one interval past STEADY_FROM: a snapshot is taken at a boundary the loop reaches, before its solve
+        walk = nmpc.closed_loop(controller, STEADY_FROM + controller.dt, plan_first=True, snapshot_times=[STEADY_FROM])
         if not walk.snapshots:  # it fell before
             table[str(v)] = {"status": walk.status, "message": walk.message}
             continue

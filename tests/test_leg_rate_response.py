@@ -82,7 +82,9 @@ def test_a_held_foot_with_a_changing_leg_rate_still_decelerates_at_the_baumgarte
 
     r = held_foot_forces(x, w, [0, 1], p, leg_acceleration=change)
     h = 1e-6
-    derivative = (velocity(x + h * r.x_dot, w[2:4] + h * change) - velocity(x - h * r.x_dot, w[2:4] - h * change)) / (2 * h)
+    ahead = velocity(x + h * r.x_dot, w[2:4] + h * change)
+    behind = velocity(x - h * r.x_dot, w[2:4] - h * change)
+    derivative = (ahead - behind) / (2 * h)
     assert derivative == pytest.approx(-BAUMGARTE_RATE * velocity(x, w[2:4]), abs=1e-5)
     still = held_foot_forces(x, w, [0, 1], p)
     assert np.linalg.norm(r.forces[1] - still.forces[1]) > 1.0  # the change needs another force
@@ -90,8 +92,9 @@ def test_a_held_foot_with_a_changing_leg_rate_still_decelerates_at_the_baumgarte
 
 def test_the_plan_s_leg_lengths_follow_the_drive_s_lag():
     """SCHEDULED_ROBOT with the lag on a 3-interval horizon (uncompiled), one solve from standing with the
-    drives shortening the legs at (0.05, 0.1) m/s (the legs at full length cannot extend): the plan's leg lengths at the end of each interval are those of the
-    interval before plus dt times the lag's mean from where the interval before's response ended."""
+    drives shortening the legs at (0.05, 0.1) m/s (legs at full length cannot extend): the plan's leg
+    lengths at the end of each interval are those of the interval before plus dt times the lag's mean from
+    where the interval before's response ended."""
     c = nmpc.WalkingNMPC(**{**nmpc.SCHEDULED_ROBOT, "compiled": False, "horizon": 3, "leg_rate_hold": "lag"},
                          v_target=0.4)
     x = c.default_x0()

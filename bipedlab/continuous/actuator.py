@@ -19,6 +19,10 @@ m g = 304 N, :mod:`bipedlab.params`) 650 N is 2.1 body weights, so one leg can c
 loads of walking; we take the force limit at those 650 N and the rate limit at 1.0 m/s (below
 the 1.2 m/s, since a screw drive slows under load). Nothing is scaled: the robot's mass is the report's, and
 a cylinder of this size is what a robot of that mass would carry per leg.
+
+How a drive follows its rate set-point over a control interval is :func:`leg_rate_response` (the one law,
+:data:`LEG_RATE_HOLDS`): held (the rate jumps at each boundary), ramped, or the velocity loop's first-order
+lag of ``LegActuator.time_constant``; the plant applies it and the NMPC's predictor models it.
 """
 from __future__ import annotations
 

@@ -117,12 +117,13 @@ class Plant:
         self.actuator = actuator
         self.leg_rate_hold = choice(leg_rate_hold, "leg_rate_hold", LEG_RATE_HOLDS)
         if self.leg_rate_hold == "lag" and actuator is None:
-            raise ValueError("leg_rate_hold='lag' is the actuator's velocity loop: give an actuator (its time_constant)")
+            raise ValueError("leg_rate_hold='lag' is the actuator's velocity loop: give an actuator (its "
+                             "time_constant)")
         self._time_constant = 1.0 if actuator is None else actuator.time_constant
         f = casadi_dynamics(self.params)
         x = ca.SX.sym("x", NX)
         w = ca.SX.sym("w", NW)
-        previous = ca.SX.sym("previous_rates", 2)
+        previous = ca.SX.sym("start_rates", 2)
         time_in = ca.SX.sym("t")
         commanded = w
         if self.leg_rate_hold != "zero":  # the drive's rate from its start towards the set-point
@@ -144,35 +145,35 @@ class Plant:
     def _response(self, start, commanded, fraction):
         return leg_rate_response(self.leg_rate_hold, start, commanded, fraction, self.interval, self._time_constant)
 
-    def _previous(self, w, previous_rates) -> np.ndarray:
-        """The drives' rates at the interval's start: ``previous_rates``, or (None) the input's own."""
-        if previous_rates is None:
+    def _previous(self, w, start_rates) -> np.ndarray:
+        """The drives' rates at the interval's start: ``start_rates``, or (None) the input's own."""
+        if start_rates is None:
             return full_input(w)[2:4]
-        return as_vector(previous_rates, 2, "previous_rates")
+        return as_vector(start_rates, 2, "start_rates")
 
     def end_rates(self, w, start_rates=None) -> np.ndarray:
         """(2,) the drives' rates [m/s] at the end of an interval under the input ``w`` from ``start_rates``
         (before any yielding): where the next interval starts."""
         return np.asarray(self._response(self._previous(w, start_rates), full_input(w)[2:4], 1.0), dtype=float)
 
-    def commanded_leg_rates(self, w, previous_rates=None) -> np.ndarray:
+    def commanded_leg_rates(self, w, start_rates=None) -> np.ndarray:
         """(samples, 2) the leg rates [m/s] the drives run at the interval's samples (before any yielding):
-        the input's, or with the ramp or the lag their response from ``previous_rates`` (the start)."""
+        the input's, or with the ramp or the lag their response from ``start_rates``."""
         w = full_input(w)
         if self.leg_rate_hold == "zero":
             return np.tile(w[2:4], (self.samples, 1))
-        return self._response(self._previous(w, previous_rates)[None, :], w[None, 2:4], self._fractions[:, None])
+        return self._response(self._previous(w, start_rates)[None, :], w[None, 2:4], self._fractions[:, None])
 
-    def step(self, x, w, previous_rates=None) -> np.ndarray:
-        """States at the ``samples`` grid points of the next interval, shape (samples, 12); ``previous_rates``
-        (with the ramp): the leg rate set-points of the interval before (None: the input's, no ramp).
+    def step(self, x, w, start_rates=None) -> np.ndarray:
+        """States at the ``samples`` grid points of the next interval, shape (samples, 12); ``start_rates``
+        (with the ramp or the lag): the drives' rates at the interval's start (None: the input's).
 
         :class:`IntegratorFailed` when CVODES gives up (with its reason and the interval's start state), or
         when it returns a state that is not finite."""
         x = full_state(x, self.params)
         w = full_input(w)
         try:
-            out = self._integrator(x0=x, p=np.r_[w, self._previous(w, previous_rates)])
+            out = self._integrator(x0=x, p=np.r_[w, self._previous(w, start_rates)])
         except RuntimeError as exc:
             raise IntegratorFailed(cvodes_reason(str(exc)), x) from None
         states = np.asarray(out["xf"], dtype=float).T
@@ -180,18 +181,18 @@ class Plant:
             raise IntegratorFailed("the state became non-finite", x)
         return states
 
-    def applied_leg_rates(self, states, w, previous_rates=None) -> np.ndarray:
+    def applied_leg_rates(self, states, w, start_rates=None) -> np.ndarray:
         """(n, 2) the leg rates [m/s] the plant integrated at ``states`` (n, 12) under the input ``w``: the
         commanded rates (:meth:`commanded_leg_rates`), or where a leg gave way, the yielding rates. With the
-        ramp, ``states`` are the interval's samples as :meth:`step` returned them, and ``previous_rates`` the
-        set-points of the interval before."""
+        ramp or the lag, ``states`` are the interval's samples as :meth:`step` returned them, and
+        ``start_rates`` the drives' rates at the interval's start."""
         w = full_input(w)
         if self.leg_rate_hold == "zero":
             commanded = np.tile(w[2:4], (len(states), 1))
         else:
-            commanded = self.commanded_leg_rates(w, previous_rates)
+            commanded = self.commanded_leg_rates(w, start_rates)
             if len(states) != len(commanded):
-                raise ValueError(f"states must be the {self.samples} samples of one interval (the ramp's times), "
+                raise ValueError(f"states must be the {self.samples} samples of one interval (the response's times), "
                                  f"got {len(states)}")
         if self.leg_rates is None:
             return commanded

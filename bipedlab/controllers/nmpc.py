@@ -149,7 +149,18 @@ one-sided damper; without it the flight fraction is 4.3 % instead of 2.1 % and t
 p99 solve is 25 ms instead of 54). A cap of 0.1 m/s on the landing foot's downward speed (``landing_speed``)
 was tried and not kept (it fell at 1.18 s), nor the leg-rate cost from the start or on both legs (it fell in
 the first step). It does not yet walk as issue 17 asks at every speed (it falls at 0.3 m/s; flight samples
-remain; p99 above the deadline): ``docs/results/nmpc_scheduled_contact.json``."""
+remain; p99 above the deadline): ``docs/results/nmpc_scheduled_contact.json``. Its steady gait has one flight
+sample (2.5 ms) per step, at the first plant sample of the first input computed after each touchdown: that
+input cuts the new stance leg's rate (the plan holds the landing foot at rest, and a cut is its cheapest
+way to stop it; in the plant the foot is still sinking into the floor's damper, which alone carries it) as
+the old stance foot is lifted, and both feet unload at once. Levers measured on it at 0.4 m/s (unstored
+runs of 2026-12-17; 6 s from standing unless said): w_a = 0.1, 0.3, 1, 3 on the held legs fell (at 3.0,
+2.3, 2.1, 2.1 s; rows ``w_a_0.1``, ``w_a_1`` of the lever table); the options below are not kept in the
+code: a separate weight on the new stance leg's rate change at its touchdown fell (0.1-3, at 2.4-3.0 s: the
+cut moves to the next interval); a held foot that sinks as the floor's dampers let it walked with 5.5 %
+flight; one pulled down to z = 0 fell (2.5 s); one that may not rise fell (from its state at 2 s, at 4.7
+s). Leg rates ramped over each interval (``leg_rate_hold="ramp"``) fell (at 1.35 s; from the state at 2 s,
+at 3.6 s). What works on the steady gait is leg drives that cannot jump their rate: :data:`SCHEDULED_LAG`."""
 SCHEDULED_LAG = dict(SCHEDULED_ROBOT, leg_rate_hold="lag")
 """SCHEDULED_ROBOT with leg drives that cannot jump their rate (``leg_rate_hold="lag"``: the actuator's velocity
 loop, a first-order lag of :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`'s 2 ms, in the plant and in the
@@ -657,7 +668,8 @@ class CollocationNMPC:
         solver = self._solver if solver is None else solver
         z0 = self._guess.copy() if self._guess is not None else self._initial_guess(x)
         z0[: NX] = x
-        p = np.r_[x, self._parameters(t, x).ravel(order="F"), self._ramp_start[2:4] if self.leg_rate_hold != "zero" else []]
+        p = np.r_[x, self._parameters(t, x).ravel(order="F"),
+                  self._ramp_start[2:4] if self.leg_rate_hold != "zero" else []]
         lbz, ubz, lbg, ubg = self._lbz, self._ubz, self._lbg, self._ubg
         if self.delay:  # the first interval's input is the one already committed: the NLP predicts through it
             w0 = self._committed
