@@ -68,7 +68,7 @@ def scheduled_lever_options() -> dict:
     the one not kept, a cap of 0.1 m/s on the landing foot's downward speed. The levers of the flight sample
     at each touchdown (a jump of the new stance leg's rate unloads its foot, :data:`TOUCHDOWN_LEVERS`): a
     larger leg-rate change cost, and the leg drives' rate response (a ramp over each interval, or the
-    velocity loop's lag of 2 ms, the actuator's default, and of 5 ms)."""
+    velocity loop's lag of 1 ms, of 2 ms, the actuator's default, and of 5 ms)."""
     return {"scheduled_robot": {}, "max_iter_8": {"max_iter": 8}, "max_iter_5": {"max_iter": 5},
             "horizon_14": {"horizon": 14}, "horizon_12": {"horizon": 12},
             "untuned_ipopt": {"tuned_ipopt": False}, "no_landing_slide": {"landing_slide": None},
@@ -76,6 +76,7 @@ def scheduled_lever_options() -> dict:
 
 
 TOUCHDOWN_LEVERS = {"w_a_0.1": {"w_a": 0.1}, "w_a_1": {"w_a": 1.0}, "leg_rate_ramp": {"leg_rate_hold": "ramp"},
+                    "leg_rate_lag_1ms": {"leg_rate_hold": "lag", "actuator": LegActuator(time_constant=0.001)},
                     "leg_rate_lag_2ms": {"leg_rate_hold": "lag"},
                     "leg_rate_lag_5ms": {"leg_rate_hold": "lag", "actuator": LegActuator(time_constant=0.005)}}
 """The levers of issue 17's flight sample at the touchdowns, on SCHEDULED_ROBOT (:func:`scheduled_lever_options`,

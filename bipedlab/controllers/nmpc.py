@@ -172,7 +172,10 @@ period-1, the leg force at its limit (the plant's legs yield), all solves conver
 iterations, max 13) (``benchmarks/nmpc_closed_loop_runs.py --scheduled``, ``steady_levers``; unstored runs
 of 2026-12-17, load 2.2-3.5 on 2 cores). Not in SCHEDULED_ROBOT: from standing it falls in its second step
 (at 1.8 s at 0.4 m/s: the second push-off launches the robot), so it is a lever on the steady gait that
-waits for a first step which survives it. A lag of 5 ms left 31 flight samples in those 13 s at 0.4 m/s."""
+waits for a first step which survives it (at 0.5 m/s from standing it walks the 15 s, 40 steps, no slip,
+with 136 flight samples, none after 3.40 s). A lag of 5 ms left 31 flight samples in 4 s of the steady gait
+at 0.4 m/s; one of 1 ms walked from standing (31 steps in 15 s at 0.4 m/s, no slip) but kept a flight
+sample at nearly every touchdown (1.3 %), as the held rate does."""
 IPOPT_WARM_START = dict(mu_strategy="monotone", mu_init=1e-5, warm_start_bound_push=1e-6,
                         warm_start_slack_bound_push=1e-6, warm_start_mult_bound_push=1e-6)
 """IPOPT told that its start, the shifted previous solution, is close: a monotone barrier from mu = 1e-5 instead
