@@ -73,7 +73,8 @@ def scheduled_lever_options() -> dict:
     shift with the gait clock, and the three; the -O3 library is measured by ``bench_rti.py``), and the one
     not kept, a cap of 0.1 m/s on the landing foot's downward speed; the first-step levers undone (the first
     step's clock at the nominal pace, the swing leg retracting over the whole step, the 0.15 s double support
-    from standing of before with the ramped clock, and the start of before: all three undone)."""
+    from standing of before with the ramped clock, and the start of before: all three undone); and the leg
+    drives' 2 ms lag (:data:`TOUCHDOWN_LEVERS`)."""
     first_start = {"clock_ramp": False, "late_retraction": False, "start_support": 0.15}
     return {"scheduled_robot": {}, "max_iter_8": {"max_iter": 8}, "max_iter_5": {"max_iter": 5},
             "horizon_14": {"horizon": 14}, "horizon_12": {"horizon": 12},
@@ -83,7 +84,12 @@ def scheduled_lever_options() -> dict:
             "no_clock_warm_start": {"clock_warm_start": False},
             "no_rti_levers": {"tuned_line_search": False, "warm_multipliers": False, "clock_warm_start": False},
             "nominal_first_clock": {"clock_ramp": False}, "no_late_retraction": {"late_retraction": False},
-            "short_start_support": {"start_support": 0.15}, "start_of_before": first_start}
+            "short_start_support": {"start_support": 0.15}, "start_of_before": first_start, **TOUCHDOWN_LEVERS}
+
+
+TOUCHDOWN_LEVERS = {"leg_rate_lag_2ms": {"leg_rate_hold": "lag"}}
+"""The lever of issue 17's flight sample at the touchdowns, on the robot (:func:`scheduled_lever_options`): the leg
+drives' velocity loop, a lag of 2 ms (LAGGED_DRIVES; its 1 and 5 ms and the ramp: unstored runs, in its docstring)."""
 
 
 def lever_options() -> dict:

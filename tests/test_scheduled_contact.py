@@ -205,7 +205,7 @@ def test_step_for_speed_keeps_the_step_while_it_is_short_enough_and_shortens_it_
     slow = nmpc.WalkingNMPC(contact="scheduled", v_target=0.3, max_step_time=0.4)
     assert slow.step_angle == pytest.approx(math.asin(0.12))
     assert slow.step_time == pytest.approx(0.4)
-    assert nmpc.WalkingNMPC(contact="scheduled", v_target=0.3).step_time == pytest.approx(math.sin(0.2) / 0.3)
+    assert nmpc.WalkingNMPC(contact="scheduled", v_target=0.3, gait="fast").step_time == pytest.approx(math.sin(0.2) / 0.3)
     assert nmpc.WalkingNMPC(contact="scheduled", v_target=0.5, max_step_time=0.4).step_angle == 0.2
 
 

@@ -46,7 +46,8 @@ from typing import NamedTuple
 import numpy as np
 
 from bipedlab.continuous.actuator import (
-    LEG_ACTUATOR, LegActuator, casadi_support_forces, leg_forces_of_samples, leg_power)
+    LEG_ACTUATOR, LEG_RATE_HOLDS, LegActuator, casadi_support_forces, leg_forces_of_samples, leg_power,
+    leg_rate_change, leg_rate_response, mean_leg_rate)
 from bipedlab.continuous.casadi_model import casadi_dynamics, casadi_ground_forces, casadi_points
 from bipedlab.continuous.contact import friction_cone_rows, ground_forces
 from bipedlab.continuous.numeric import forward_kinematics, mass_matrix, point_jacobian
@@ -183,6 +184,34 @@ GAIT_CHOICES = ("by speed", "fast", "slow")
 def gait_for_speed(v_target: float) -> str:
     """The gait of ``gait="by speed"`` at ``v_target`` [m/s]: "slow" below :data:`SLOW_SPEED`, else "fast"."""
     return "slow" if v_target < SLOW_SPEED else "fast"
+LAGGED_DRIVES = dict(leg_rate_hold="lag")
+"""The option of leg drives that cannot jump their rate (``leg_rate_hold="lag"``: the actuator's velocity
+loop, a first-order lag of :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`'s 2 ms, in the plant and in the
+predictor). It removes the flight sample the robot has at every touchdown (a jump of the new stance
+leg's rate, with the old stance foot lifted at the same boundary, unloads both feet for one 2.5 ms sample):
+resumed from the robot's own walk at 2.0 s (its state and its controller's, after 6 touchdowns from
+standing), to 15 s, it makes 26 forward steps at 0.4 m/s and 34 at 0.5 m/s, no flight sample, no slip,
+period-1, the leg force at its limit (the plant's legs yield), all solves converged (median 4 and 5 IPOPT
+iterations, max 13) (``benchmarks/nmpc_closed_loop_runs.py --scheduled``, ``steady_levers``; unstored runs
+of 2026-12-17, the robot before the first-step levers, load 2.2-3.5 on 2 cores). Not in the defaults: from standing it falls in its second step
+(at 1.8 s at 0.4 m/s: the second push-off launches the robot), so it is a lever on the steady gait that
+waits for a first step which survives it (at 0.5 m/s from standing it walks the 15 s, 40 steps, no slip,
+with 136 flight samples, none after 3.40 s). A lag of 5 ms left 31 flight samples in 4 s of the steady gait
+at 0.4 m/s; one of 1 ms walked from standing (31 steps in 15 s at 0.4 m/s, no slip) but kept a flight
+sample at nearly every touchdown (1.3 %), as the held rate does.
+
+Why the flight sample at each touchdown (the robot before the first-step levers):the steady gait has one flight
+sample (2.5 ms) per step, at the first plant sample of the first input computed after each touchdown: that
+input cuts the new stance leg's rate (the plan holds the landing foot at rest, and a cut is its cheapest
+way to stop it; in the plant the foot is still sinking into the floor's damper, which alone carries it) as
+the old stance foot is lifted, and both feet unload at once. Levers measured on it at 0.4 m/s (unstored
+runs of 2026-12-17; 6 s from standing unless said): w_a = 0.1, 0.3, 1, 3 on the held legs fell (at 3.0,
+2.3, 2.1, 2.1 s; rows ``w_a_0.1``, ``w_a_1`` of the lever table); the options below are not kept in the
+code: a separate weight on the new stance leg's rate change at its touchdown fell (0.1-3, at 2.4-3.0 s: the
+cut moves to the next interval); a held foot that sinks as the floor's dampers let it walked with 5.5 %
+flight; one pulled down to z = 0 fell (2.5 s); one that may not rise fell (from its state at 2 s, at 4.7
+s). Leg rates ramped over each interval (``leg_rate_hold="ramp"``) fell (at 1.35 s; from the state at 2 s,
+at 3.6 s). What works on the steady gait is leg drives that cannot jump their rate: the lag."""
 IPOPT_WARM_START = dict(mu_strategy="monotone", mu_init=1e-5, warm_start_bound_push=1e-6,
                         warm_start_slack_bound_push=1e-6, warm_start_mult_bound_push=1e-6)
 """IPOPT told that its start, the shifted previous solution, is close: a monotone barrier from mu = 1e-5 instead
@@ -266,6 +295,11 @@ def leg_acceleration(w_previous, w, dt):
     return (w[2:4] - w_previous[2:4]) / dt
 
 
+def _rate_change(leg_acceleration):
+    """The scheduled predictor's leg acceleration argument: the drives' response's slope, or 0 (held rates)."""
+    return np.zeros(2) if leg_acceleration is None else leg_acceleration
+
+
 MAX_SNAPSHOTS = 10_000
 """Most snapshots one :func:`closed_loop` run takes (``snapshot_times``)."""
 CLOSED_LOOP_STATUSES = ("completed", "fell", "slipped", "integrator failed", "wall budget")
@@ -343,7 +377,8 @@ class CollocationNMPC:
                  max_iter: int, plant_params: ContinuousParams, solver: str = "ipopt",
                  compiled: bool = False, delay: bool = False, tuned_ipopt: bool = False,
                  solve_deadline: float | None = None, tuned_line_search: bool = False,
-                 warm_multipliers: bool = False, optimised_code: bool = False):
+                 warm_multipliers: bool = False, optimised_code: bool = False, leg_rate_hold: str = "zero",
+                 rate_time_constant: float = 1.0):
         dt = real_number(dt, "dt", low=DT_RANGE[0], high=DT_RANGE[1], unit="s")
         leg_rate = real_number(leg_rate, "leg_rate", above=0.0, high=100.0, unit="m/s")
         r_red = real_number(r_red, "r_red", above=0.0, high=1.0)
@@ -379,6 +414,20 @@ class CollocationNMPC:
                                  f"not {solver!r}")
         if self.solve_deadline is not None and solver != "ipopt":
             raise ValueError(f"solve_deadline is IPOPT's max_wall_time: give it with solver='ipopt', not {solver!r}")
+        self.leg_rate_hold = choice(leg_rate_hold, "leg_rate_hold", LEG_RATE_HOLDS)
+        """How the plant's leg drives follow a rate set-point over an interval, and the predictor models it
+        (:data:`~bipedlab.continuous.actuator.LEG_RATE_HOLDS`, :func:`~bipedlab.continuous.actuator.leg_rate_response`):
+        "zero", held; "ramp", or "lag" (``rate_time_constant`` [s]): in the NLP each interval's leg rates at
+        its collocation points are the drive's response from its rates at the interval's start (the first
+        interval's from :attr:`ramp_start`, a parameter; the next one's from where the response before ends),
+        the leg lengths change by dt times the response's mean (exact at the interval's end), and the held
+        feet of the scheduled predictor see its slope (the foot's -L_ddot e(q))."""
+        self.rate_time_constant = real_number(rate_time_constant, "rate_time_constant", above=0.0, high=10.0, unit="s")
+        """[s] The time constant of the leg drives' lag (``leg_rate_hold="lag"``)."""
+        if self.leg_rate_hold != "zero" and solver == "fatrop":
+            raise ValueError(f"leg_rate_hold={self.leg_rate_hold!r} couples consecutive stages (each interval starts "
+                             "where the one before ends), which fatrop's stage structure does not take: use "
+                             "solver='ipopt'")
         self.delay = boolean(delay, "delay")
         """The computation delay is modelled: the input decided from the state at t_k is applied over
         [t_{k+1}, t_{k+2}); the NLP's first input is fixed to the one committed at t_{k-1} (:meth:`solve`)."""
@@ -408,6 +457,7 @@ class CollocationNMPC:
         """With :attr:`warm_multipliers`: (lam_x, lam_g) of the next solve's start, else None."""
         self._last_multipliers = None  # the last solve's (lam_x, lam_g), not shifted (warm_multipliers)
         self._last_solution = None  # the last solve's z, not shifted (:attr:`_guess` is it shifted)
+        self._ramp_start = np.zeros(NW)
 
     # -- problem (the subclasses' part) -------------------------------------------------------------------
     def _state_cost(self, x, par):  # pragma: no cover - abstract
@@ -432,15 +482,17 @@ class CollocationNMPC:
     """Whether :meth:`_stage_dynamics` or :meth:`_path_constraints` use the stage's parameters (a subclass
     that does sets it; without, the parameters enter the cost only)."""
 
-    def _stage_dynamics(self, x, w, par):
-        """x_dot of the predictor at a collocation point (``par``: the stage's parameters): the continuous
-        model with the predictor's contact law (:func:`bipedlab.continuous.casadi_model.casadi_dynamics`)."""
+    def _stage_dynamics(self, x, w, par, leg_acceleration=None):
+        """x_dot of the predictor at a collocation point (``par``: the stage's parameters; ``leg_acceleration``:
+        the leg rates' change there, None when they are held): the continuous model with the predictor's
+        contact law (:func:`bipedlab.continuous.casadi_model.casadi_dynamics`, whose forces depend on the leg
+        rates, not on their change)."""
         return casadi_dynamics(self.predictor, self.smooth_eps)(x, w)
 
-    def _path_constraints(self, x_next, w, par) -> list:
+    def _path_constraints(self, x_next, w, par, leg_acceleration=None) -> list:
         """Extra constraints of each stage on the state at the end of its interval (``x_next``: the end point
-        of :meth:`_path_state`), its input and its parameters ``par``: (CasADi expression, lower, upper)
-        triples (none here)."""
+        of :meth:`_path_state`), its input and its parameters ``par`` (``leg_acceleration`` as for
+        :meth:`_stage_dynamics`, at the end point): (CasADi expression, lower, upper) triples (none here)."""
         return []
 
     def _path_state(self, end, x_next):
@@ -474,8 +526,24 @@ class CollocationNMPC:
         pk = ca.SX.sym("p", npar)
         wk = uk[0:nw]
         pts = [xk] + [uk[nw + nx * j: nw + nx * (j + 1)] for j in range(d)]
-        coll = ca.vertcat(*[h * self._stage_dynamics(pts[j], wk, pk) - sum(C[r, j] * pts[r] for r in range(d + 1))
-                            for j in range(1, d + 1)])
+        hold, constant = self.leg_rate_hold, self.rate_time_constant
+        responds = hold != "zero"
+        # with the ramp or the lag: the drives' rates at the interval's start, where their response starts
+        start = ca.SX.sym("rate_start", 2)
+        tau = np.append(0.0, ca.collocation_points(d, "radau"))
+
+        def input_at(j):  # the input at collocation point j: the drives' rates there
+            return ca.vertcat(wk[0:2], leg_rate_response(hold, start, wk[2:4], tau[j], h, constant)) if responds else wk
+
+        def rate_change(j):  # the rates' slope there (None: held)
+            return leg_rate_change(hold, start, wk[2:4], tau[j], h, constant) if responds else None
+
+        def derivative(j):
+            x_dot = self._stage_dynamics(pts[j], input_at(j), pk, rate_change(j))
+            # the leg lengths grow by dt times the response's mean over the interval (exact at its end)
+            return ca.vertcat(x_dot[0:10], mean_leg_rate(hold, start, wk[2:4], h, constant)) if responds else x_dot
+
+        coll = ca.vertcat(*[h * derivative(j) - sum(C[r, j] * pts[r] for r in range(d + 1)) for j in range(1, d + 1)])
         # the state at the end of interval k as stage k's own variables give it (for Radau, the last
         # collocation state); the continuity row makes x_{k+1} equal to it
         end = sum(D[r] * pts[r] for r in range(d + 1))
@@ -487,7 +555,7 @@ class CollocationNMPC:
         # the path rows of stage k are on the state at the end of its interval, written with that end point
         # rather than with x_{k+1}: the same rows on the feasible set, but each depends on stage k's own
         # variables only, the stage structure fatrop needs (a row on x_{k+1} couples two stages)
-        extra = self._path_constraints(self._path_state(end, xk1), wk, pk)
+        extra = self._path_constraints(self._path_state(end, xk1), wk, pk, rate_change(d))  # Radau: tau_d = 1
         extra_lo = [lo for _, lo, _ in extra]
         extra_hi = [hi for _, _, hi in extra]
         # IPOPT and sqpmethod take the bounds as bounds on the variables; fatrop as stage-wise constraints
@@ -504,7 +572,7 @@ class CollocationNMPC:
         self._fixed_input_rows = [i for i, _, _ in ubounds]  # fatrop: where stage 0's input rows sit in g
         # the stage's parameters enter an interval only where its dynamics or rows use them (a formulation
         # without keeps the NLP, and so the compiled library, it had before they could)
-        staged = [pk] if self.STAGE_PARAMETERS_IN_INTERVAL else []
+        staged = ([pk] if self.STAGE_PARAMETERS_IN_INTERVAL else []) + ([start] if responds else [])
         rows = ca.vertcat(coll, *[wk[i] for i, _, _ in ubounds], *[e for e, _, _ in extra])
         if staged:  # the path rows evaluate the predictor again at the end point (Radau: a collocation point)
             rows = ca.cse(rows)
@@ -514,12 +582,19 @@ class CollocationNMPC:
         cost = ca.Function("cost", [xk1, uk, pk], [h * (self._state_cost(xk1, pk) + self._input_cost(wk, pk))])
         # the whole horizon (MX over mapped SX functions: compact generated code)
         z = ca.MX.sym("z", N * (nx + nu) + nx)
-        P = ca.MX.sym("p", nx + npar * N)
+        # the plant state, the stages' parameters, and with a rate response the drives' rates at the start
+        P = ca.MX.sym("p", nx + npar * N + (2 if responds else 0))
         X = [z[k * (nx + nu): k * (nx + nu) + nx] for k in range(N + 1)]
         U = [z[k * (nx + nu) + nx: (k + 1) * (nx + nu)] for k in range(N)]
         Xk, Uk, Xk1 = ca.horzcat(*X[:N]), ca.horzcat(*U), ca.horzcat(*X[1:])
-        Pk = ca.reshape(P[nx:], npar, N)
-        path, gaps = interval.map(N)(Xk, Uk, Xk1, *([Pk] if staged else []))
+        Pk = ca.reshape(P[nx: nx + npar * N], npar, N)
+        starts = []
+        if responds:  # interval 0 starts from the parameter, interval k where interval k-1's response ends
+            starts = [P[nx + npar * N:]]
+            for k in range(N - 1):
+                starts.append(leg_rate_response(hold, starts[-1], U[k][2:4], 1.0, h, constant))
+            starts = [ca.horzcat(*starts)]
+        path, gaps = interval.map(N)(Xk, Uk, Xk1, *([Pk] if self.STAGE_PARAMETERS_IN_INTERVAL else []), *starts)
         XB = state_bounds.map(N)(Xk1) if xbounds else None
         g, lbg, ubg = [], [], []
         zero = np.zeros(nx)
@@ -624,8 +699,16 @@ class CollocationNMPC:
         self._guess = None
         self._committed = np.zeros(NW)
         self._multipliers = None
+        self._ramp_start = np.zeros(NW)
 
-    STATE_ATTRIBUTES = ("_guess", "_committed", "_multipliers")
+    @property
+    def ramp_start(self) -> np.ndarray:
+        """(4,) entries 2-3: the leg drives' rates [m/s] at the next solve's time, where its first interval
+        starts with ``leg_rate_hold`` "ramp" or "lag" (zero before the first solve: the robot starts at
+        rest); entries 0-1 the torques of the input applied before (unused)."""
+        return self._ramp_start.copy()
+
+    STATE_ATTRIBUTES = ("_guess", "_committed", "_multipliers", "_ramp_start")
     """What the controller carries from one interval to the next (:meth:`state`); a subclass adds its own."""
 
     def state(self) -> ControllerState:
@@ -727,7 +810,8 @@ class CollocationNMPC:
         solver = self._solver if solver is None else solver
         z0 = self._guess.copy() if self._guess is not None else self._initial_guess(x)
         z0[: NX] = x
-        p = np.r_[x, self._parameters(t, x).ravel(order="F")]
+        p = np.r_[x, self._parameters(t, x).ravel(order="F"),
+                  self._ramp_start[2:4] if self.leg_rate_hold != "zero" else []]
         lbz, ubz, lbg, ubg = self._lbz, self._ubz, self._lbg, self._ubg
         if self.delay:  # the first interval's input is the one already committed: the NLP predicts through it
             w0 = self._committed
@@ -782,6 +866,11 @@ class CollocationNMPC:
         w[:2] = np.clip(w[:2], -self.plant_params.biped.torque_limit, self.plant_params.biped.torque_limit)
         rate = self.leg_rate if self.variable_legs else 0.0
         w[2:] = np.clip(w[2:], -rate, rate)
+        # the drives' rates at the end of the interval starting now, under the input applied over it: where
+        # the next solve's first interval starts
+        applied, start = (self._committed if self.delay else w).copy(), self._ramp_start[2:4]
+        applied[2:4] = leg_rate_response(self.leg_rate_hold, start, applied[2:4], 1.0, self.dt, self.rate_time_constant)
+        self._ramp_start = applied
         if self.delay:
             self._committed = w.copy()
         return SolveResult(w=w, iterations=iterations, converged=converged, seconds=seconds,
@@ -1036,6 +1125,15 @@ class WalkingNMPC(CollocationNMPC):
     time 0.94, 0.88, 0.85 and 0.76 of that without at 0.4 m/s, 0.98, 0.88, 0.82 and 0.74 at 0.5 m/s; the CPU
     p99 27 ms instead of 69 at 0.4 m/s and 32 instead of 49 at 0.5 m/s, the largest solves those of the first
     step from standing and after a touchdown (up to 10 iterations). The walks: the defaults (the list above).
+
+    ``leg_rate_hold`` (:data:`~bipedlab.continuous.actuator.LEG_RATE_HOLDS`; default "zero", the rate held
+    over each interval and jumping at its boundary): how the plant's leg drives follow the rate set-points,
+    and the predictor with them (:attr:`CollocationNMPC.leg_rate_hold`): "lag", the actuator's velocity loop
+    (a first-order lag of its ``time_constant``), or "ramp". A loaded foot in the plant is carried by the
+    floor's damper alone (1e5 N s/m; its spring gives 0.3 N at 1 mm depth), so a jump of its leg's rate
+    unloads it at once: with the rate held, at each touchdown the first input computed after it cuts the new
+    stance leg's rate as the old stance foot is lifted, and both feet drop below 5 % of the weight for one
+    plant sample. The lag makes the rates continuous (:data:`LAGGED_DRIVES`).
     """
 
     def __init__(self, *, v_target: float = 0.45, step_angle: float = 0.2, step_time: float | None = None,
@@ -1055,7 +1153,8 @@ class WalkingNMPC(CollocationNMPC):
                  tuned_line_search: bool = True, warm_multipliers: bool = True,
                  clock_warm_start: bool = True, optimised_code: bool = False,
                  max_step_time: float | None = None, clock_ramp: bool = True, late_retraction: bool = True,
-                 gait: str = "by speed"):
+                 gait: str = "by speed",
+                 leg_rate_hold: str = "zero"):
         p = continuous_params(params)
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.v_target = float(v_target)
@@ -1077,7 +1176,11 @@ class WalkingNMPC(CollocationNMPC):
                          variable_legs=True, leg_rate=leg_rate, r_red=r_red, max_iter=max_iter,
                          plant_params=p, solver=solver, compiled=compiled, delay=delay, tuned_ipopt=tuned_ipopt,
                          solve_deadline=solve_deadline, tuned_line_search=tuned_line_search,
-                         warm_multipliers=warm_multipliers, optimised_code=optimised_code)
+                         warm_multipliers=warm_multipliers, optimised_code=optimised_code, leg_rate_hold=leg_rate_hold,
+                         rate_time_constant=1.0 if actuator is None else actuator.time_constant)
+        if self.leg_rate_hold == "lag" and actuator is None:
+            raise ValueError("leg_rate_hold='lag' is the leg actuator's velocity loop: give an actuator (its "
+                             "time_constant)")
         self.gait = choice(gait, "gait", GAIT_CHOICES)
         """The steps and weights walked (:data:`GAITS`): "fast", "slow", or "by speed" (:func:`gait_for_speed`)."""
         walk = GAITS[gait_for_speed(self.v_target) if self.gait == "by speed" else self.gait]
@@ -1324,10 +1427,11 @@ class WalkingNMPC(CollocationNMPC):
     LANDING_ROWS = slice(14, 16)
     CLEARANCE_ROWS = slice(16, 18)
 
-    def _stage_dynamics(self, x, w, par):
+    def _stage_dynamics(self, x, w, par, leg_acceleration=None):
         if self.contact == "soft":
-            return super()._stage_dynamics(x, w, par)
-        return scheduled_dynamics(self.predictor, self.baumgarte_rate)(x, w, par[self.SCHEDULE_ROWS])[0]
+            return super()._stage_dynamics(x, w, par, leg_acceleration)
+        return scheduled_dynamics(self.predictor, self.baumgarte_rate)(x, w, par[self.SCHEDULE_ROWS],
+                                                                       _rate_change(leg_acceleration))[0]
 
     def _state_cost(self, x, par):
         w_q, w_l, w_v, w_t = par[5], par[6], par[7], par[8]
@@ -1342,9 +1446,9 @@ class WalkingNMPC(CollocationNMPC):
     def _state_bounds(self):
         return super()._state_bounds() + [(i, -1.2, 1.2) for i in (2, 3, 4)]
 
-    def _path_constraints(self, x_next, w, par):
+    def _path_constraints(self, x_next, w, par, leg_acceleration=None):
         if self.contact == "scheduled":
-            return self._scheduled_rows(x_next, w, par)
+            return self._scheduled_rows(x_next, w, par, leg_acceleration)
         normal, leg, tangential = casadi_support_forces(self.predictor, self.smooth_eps)(x_next, w)
         rows = []
         if self.plan_mu is not None:  # the plan's forces inside the cone |f_x| <= plan_mu f_z, per foot
@@ -1358,7 +1462,7 @@ class WalkingNMPC(CollocationNMPC):
             rows.append((normal[0] + normal[1], FOOT_DOWN_FRACTION * self.predictor.weight, math.inf))
         return rows
 
-    def _scheduled_rows(self, x_next, w, par):
+    def _scheduled_rows(self, x_next, w, par, leg_acceleration=None):
         """The rows of the scheduled predictor (:mod:`bipedlab.controllers.scheduled_contact`) at the end of
         a stage. A held foot: the ground pushes (f_z >= 0), inside the plan's cone |f_x| <= plan_mu f_z
         (:func:`~bipedlab.continuous.contact.friction_cone_rows`); a foot in the air: its height at least
@@ -1369,7 +1473,7 @@ class WalkingNMPC(CollocationNMPC):
         not apply it is a constant that satisfies its bounds strictly (a row identically at its bound would
         be degenerate for an interior-point solver)."""
         _, forces, leg, heights, velocities = scheduled_dynamics(self.predictor, self.baumgarte_rate)(
-            x_next, w, par[self.SCHEDULE_ROWS])
+            x_next, w, par[self.SCHEDULE_ROWS], _rate_change(leg_acceleration))
         held, landing = par[self.SCHEDULE_ROWS], par[self.LANDING_ROWS]
         down = FOOT_DOWN_FRACTION * self.predictor.weight
         clearance = par[self.CLEARANCE_ROWS]
@@ -1610,7 +1714,11 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     controller.build()  # one-time set-up, not counted in the loop factor: the solver, the plant
     if plan_first:  # the robot stands at rest until its first plan has converged (no deadline before t = 0)
         controller.plan_before_start(0.0, x)
-    plant = Plant(p, interval=controller.dt, samples=samples, actuator=getattr(controller, "actuator", None))
+    plant = Plant(p, interval=controller.dt, samples=samples, actuator=getattr(controller, "actuator", None),
+                  leg_rate_hold=controller.leg_rate_hold)
+    responds = plant.leg_rate_hold != "zero"
+    # the leg drives' rates at the start of the next interval: at rest, or the resumed run's
+    start_rates = controller.ramp_start[2:4] if start is not None else np.zeros(2)
     # the ground forces of an interval's samples in one call (a Python call per sample cost ~10 % of the loop)
     interval_forces = casadi_ground_forces(p).map(samples)
     setup_seconds = time.perf_counter() - set_up
@@ -1666,12 +1774,15 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
             lo = controller.r_red * np.array([b.l1, b.l2])
             hi = np.array([b.l1, b.l2])
             w[2:] = np.clip(w[2:], (lo - x[10:12]) / controller.dt, (hi - x[10:12]) / controller.dt)
+            if responds:  # (the set-point's bound; the drive's response reaches it within the interval)
+                w[2:] = np.clip(w[2:], -rate_limit, rate_limit)
         try:
-            seg = plant.step(x, w)
+            seg = plant.step(x, w, start_rates)
         except IntegratorFailed as exc:
             status, message = "integrator failed", f"at t = {t0:.4g} s, {exc}"
             break
-        seg_rates = plant.applied_leg_rates(seg, w)  # the commanded rates, or a yielding leg's
+        seg_rates = plant.applied_leg_rates(seg, w, start_rates)  # the drives' rates, or a yielding leg's
+        start_rates = plant.end_rates(w, start_rates) if responds else w[2:4].copy()
         seg_inputs = np.vstack((np.tile(w[:2, None], (1, samples)), np.asarray(seg_rates, dtype=float).T))
         seg_f = np.asarray(interval_forces(seg.T, seg_inputs)).reshape(2, samples, 2)
         seg_f = seg_f.transpose(1, 0, 2)  # (samples, foot, [f_x, f_z]), as ground_forces gives one sample

@@ -15,7 +15,8 @@ The dynamics are eq. 42 with the contact force of eq. 44 written with unknown fo
 M(q) q_ddot = B u - (C(q, q_dot) q_dot + G(q)) + J^T f (J = [J_1; J_2], the foot Jacobians of eq. 47), solved
 with the constraint rows c_i (J_i q_ddot + a0_i + BAUMGARTE_RATE v_i) = 0 and (1 - c_i) f_i = 0. The foot's
 velocity v_i = J_i q_dot - L_dot_i e(q_i) includes the rate of the massless telescoping leg (section 3.3),
-and a0_i is its acceleration at q_ddot = 0 (the leg rate is held over an interval, L_ddot = 0). Eliminating
+and a0_i is its acceleration at q_ddot = 0 (with the leg rates' change L_ddot: 0 when the rate is held over
+an interval, the drive's response otherwise, ``leg_rate_hold`` of WalkingNMPC). Eliminating
 q_ddot (a Schur complement, M^-1 from the block structure of M in centre-of-mass coordinates) leaves a 4 x 4
 system for f: (diag(c) J M^-1 J^T + diag(1 - c)) f = -diag(c) (J M^-1 tau + a0 + BAUMGARTE_RATE v), solved
 symbolically inside the collocation interval by 2 x 2 blocks in closed form. (What made the NLP's Hessian
@@ -100,16 +101,20 @@ def _block_solve(a, b):
 
 @cache
 def scheduled_dynamics(params: ContinuousParams | None = None, baumgarte_rate: float = BAUMGARTE_RATE):
-    """CasADi Function ``(x[12], w[4], contact[2]) -> (x_dot[12], forces (2 x 2), leg[2], heights[2],
-    velocities (2 x 2))``: the
+    """CasADi Function ``(x[12], w[4], contact[2], leg_acceleration[2]) -> (x_dot[12], forces (2 x 2), leg[2],
+    heights[2], velocities (2 x 2))``: the
     held-foot dynamics of the module docstring, ``contact`` the flags of foot 1 and foot 2 (1: held, 0: in
-    the air; at least one 1, and a 0/1 value: the flags select, they do not blend)."""
+    the air; at least one 1, and a 0/1 value: the flags select, they do not blend); ``leg_acceleration``
+    [m/s^2] the rate of change of the leg rates, L_ddot (0 for a rate held over the interval; a leg drive's
+    lag or ramp, :func:`bipedlab.continuous.actuator.leg_rate_change`, changes it), which moves a held foot
+    too: its acceleration has the term -L_ddot e(q), so the drift a0 includes it."""
     import casadi as ca
 
     p = continuous_params(params)
     rate = real_number(baumgarte_rate, "baumgarte_rate", low=BAUMGARTE_RANGE[0], high=BAUMGARTE_RANGE[1],
                        unit="1/s")
     x, w, contact = ca.SX.sym("x", NX), ca.SX.sym("w", NW), ca.SX.sym("contact", 2)
+    leg_acceleration = ca.SX.sym("leg_acceleration", 2)
     M, bias = casadi_inertia(p)(x)
     points = casadi_points(p)(x)
     tau = ca.mtimes(ca.DM(INPUT_MATRIX), w[0:2]) - bias
@@ -122,7 +127,8 @@ def scheduled_dynamics(params: ContinuousParams | None = None, baumgarte_rate: f
         velocity = ca.mtimes(jac, position_rates)  # J q_dot - L_dot e(q): the leg rate moves the foot
         jacobians.append(jac[:, 0:5])
         velocities.append(velocity)
-        drifts.append(ca.mtimes(ca.jacobian(velocity, x), position_rates))  # the acceleration at q_ddot = 0
+        # the acceleration at q_ddot = 0, with the leg rates changing at leg_acceleration (-L_ddot e(q))
+        drifts.append(ca.mtimes(ca.jacobian(velocity, x), position_rates) + ca.mtimes(jac[:, 10:12], leg_acceleration))
         heights.append(foot[1])
     J = ca.vertcat(*jacobians)
     # M = blockdiag(m I2, M_qq) in the centre-of-mass coordinates of eq. 30 (symbolic.py): invert the 3 x 3
@@ -142,18 +148,21 @@ def scheduled_dynamics(params: ContinuousParams | None = None, baumgarte_rate: f
     forces = ca.horzcat(f[0:2], f[2:4]).T
     law = casadi_leg_force_law()
     legs = ca.vertcat(law(f[0:2], x[2]), law(f[2:4], x[3]))
-    return ca.Function("scheduled_dynamics", [x, w, contact],
+    return ca.Function("scheduled_dynamics", [x, w, contact, leg_acceleration],
                        [x_dot, forces, legs, ca.vertcat(*heights), ca.horzcat(*velocities).T],
-                       ["x", "w", "contact"], ["x_dot", "forces", "leg_forces", "heights", "velocities"])
+                       ["x", "w", "contact", "leg_acceleration"],
+                       ["x_dot", "forces", "leg_forces", "heights", "velocities"])
 
 
 def held_foot_forces(x, w, contact, params: ContinuousParams | None = None,
-                     baumgarte_rate: float = BAUMGARTE_RATE) -> HeldFootForces:
+                     baumgarte_rate: float = BAUMGARTE_RATE, leg_acceleration=None) -> HeldFootForces:
     """:class:`HeldFootForces` of the scheduled predictor at state ``x`` (12, or 10 with the rest lengths),
-    input ``w`` (4, or the two torques) and ``contact`` flags (2: 1 held, 0 in the air, not both 0)."""
+    input ``w`` (4, or the two torques), ``contact`` flags (2: 1 held, 0 in the air, not both 0) and
+    ``leg_acceleration`` (2) [m/s^2], the leg rates' change (default 0: held rates)."""
     p = continuous_params(params)
     flags = as_vector(contact, 2, "contact")
     if not np.all((flags == 0.0) | (flags == 1.0)) or not flags.any():
         raise ValueError(f"contact must be two flags in {{0, 1}} with at least one foot held, got {flags}")
-    out = scheduled_dynamics(p, float(baumgarte_rate))(full_state(x, p), full_input(w), flags)
+    change = np.zeros(2) if leg_acceleration is None else as_vector(leg_acceleration, 2, "leg_acceleration")
+    out = scheduled_dynamics(p, float(baumgarte_rate))(full_state(x, p), full_input(w), flags, change)
     return HeldFootForces(*(np.asarray(v, dtype=float).squeeze() for v in out))
