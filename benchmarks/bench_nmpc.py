@@ -39,7 +39,8 @@ after every state, so a solver that never returns leaves the states before it st
 ``last_state_s`` the last state both solved).
 
     python benchmarks/bench_nmpc.py --solvers [--duration 6] [--target 0.4] [--store]
-    python benchmarks/bench_nmpc.py [--duration 12] [--targets 0.3,0.4,0.5] [--old DIR] [--repeats 1] [--store]
+    python benchmarks/bench_nmpc.py [--duration 12] [--targets 0.3,0.4,0.5] [--old DIR] [--optimised] [--tuned]
+                                    [--repeats 1] [--store]
     python benchmarks/bench_nmpc.py --levers [--duration 3] [--only ...] [--report] [--store]
 
 The cache directory is ``$BIPEDLAB_CASADI_CACHE`` (default ``~/.cache/bipedlab/casadi``); point it at an
@@ -131,6 +132,8 @@ def real_time(args) -> dict:
     implementations = {"robot": (ROOT, {})}
     if args.old:  # the first formulation in this code and in the old checkout (whose defaults it was): like with like
         implementations["first"] = (ROOT, dict(FIRST_WALKING))
+    if args.optimised:  # the robot's NLP compiled with -O3 -march=native (its first compile: minutes)
+        implementations["robot -O3"] = (ROOT, {"optimised_code": True})
     if args.tuned:  # the first formulation with IPOPT's options for the warm start
         implementations["tune"] = (ROOT, dict(FIRST_WALKING, tuned_ipopt=True))
     if args.old:
@@ -147,14 +150,14 @@ def real_time(args) -> dict:
              "implementations": {k: str(root) + (f" {options}" if options else "")
                                  for k, (root, options) in implementations.items()}, "ready": {}, "calls": {}}
     # "outside s": the call's seconds outside the control loop (set-up and wrap-up): call s - simulated / loop x
-    print(f"{'impl':4s} {'v':>4s} {'load 1m':>7s} {'call s':>7s} {'cpu s':>6s} {'outside s':>9s} {'wall x':>6s} "
+    print(f"{'impl':9s} {'v':>4s} {'load 1m':>7s} {'call s':>7s} {'cpu s':>6s} {'outside s':>9s} {'wall x':>6s} "
           f"{'loop x':>6s} {'med ms':>6s} {'p90 ms':>6s} {'p99 ms':>6s} {'miss':>5s} {'unconv':>6s} {'iters':>5s} "
           f"{'steps':>5s} {'fell':>5s}")
     for repeat in range(args.repeats):
         for name, (root, options) in implementations.items():
             r = child(root, "ready", targets[0], args.duration, options)
             table["ready"].setdefault(name, []).append(r)
-            print(f"{name:4s} ready: import bipedlab {r['import_bipedlab_s']:.3f} s, then import nmpc + WalkingNMPC() "
+            print(f"{name:9s} ready: import bipedlab {r['import_bipedlab_s']:.3f} s, then import nmpc + WalkingNMPC() "
                   f"+ build() {r['ready_s']:.2f} s (nmpc import {r['import_nmpc_s']:.2f} s), load {r['load_before']}",
                   flush=True)
         for v in targets:
@@ -162,7 +165,7 @@ def real_time(args) -> dict:
                 r = child(root, "call", v, args.duration, options)
                 table["calls"].setdefault(name, {}).setdefault(str(v), []).append(r)
                 outside = r["call_s"] - r["simulated_s"] / r["loop_factor"]
-                print(f"{name:4s} {v:4.2f} {r['load_before'][0]:7.2f} {r['call_s']:7.1f} {r['call_cpu_s']:6.1f} "
+                print(f"{name:9s} {v:4.2f} {r['load_before'][0]:7.2f} {r['call_s']:7.1f} {r['call_cpu_s']:6.1f} "
                       f"{outside:9.1f} {r['wall_clock_factor']:6.3f} {r['loop_factor']:6.3f} "
                       f"{r['median_solve_ms']:6.1f} {r['p90_solve_ms']:6.1f} {r['p99_solve_ms']:6.1f} "
                       f"{r['deadline_misses']:5d} {r['unconverged_applied']:6d} {r.get('iterations', -1):5d} "
@@ -379,6 +382,8 @@ def main() -> None:
     parser.add_argument("--report", action="store_true", help="levers: also the (slow) report formulations")
     parser.add_argument("--only", default="", help="levers: comma-separated substrings of the runs to run")
     parser.add_argument("--tuned", action="store_true", help="also the first formulation with tuned_ipopt=True")
+    parser.add_argument("--optimised", action="store_true",
+                        help="also the robot with optimised_code=True (-O3 -march=native)")
     parser.add_argument("--store", action="store_true", help="write docs/results/nmpc_benchmark.json "
                                                              "(levers: nmpc_speed.json)")
     args = parser.parse_args()
