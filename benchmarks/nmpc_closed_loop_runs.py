@@ -75,7 +75,8 @@ def scheduled_lever_options() -> dict:
     step's clock at the nominal pace, the swing leg retracting over the whole step, the 0.15 s double support
     from standing of before with the ramped clock, and the start of before: all three undone); and the leg
     drives' 2 ms lag (:data:`TOUCHDOWN_LEVERS`)."""
-    first_start = {"clock_ramp": False, "late_retraction": False, "start_support": 0.15}
+    short_support = {"start_support": 0.15}  # [s] the double support from standing before the first-step levers
+    first_start = {"clock_ramp": False, "late_retraction": False, **short_support}
     return {"scheduled_robot": {}, "max_iter_8": {"max_iter": 8}, "max_iter_5": {"max_iter": 5},
             "horizon_14": {"horizon": 14}, "horizon_12": {"horizon": 12},
             "untuned_ipopt": {"tuned_ipopt": False}, "no_landing_slide": {"landing_slide": None},
@@ -84,7 +85,7 @@ def scheduled_lever_options() -> dict:
             "no_clock_warm_start": {"clock_warm_start": False},
             "no_rti_levers": {"tuned_line_search": False, "warm_multipliers": False, "clock_warm_start": False},
             "nominal_first_clock": {"clock_ramp": False}, "no_late_retraction": {"late_retraction": False},
-            "short_start_support": {"start_support": 0.15}, "start_of_before": first_start, **TOUCHDOWN_LEVERS}
+            "short_start_support": short_support, "start_of_before": first_start, **TOUCHDOWN_LEVERS}
 
 
 TOUCHDOWN_LEVERS = {"leg_rate_lag_2ms": {"leg_rate_hold": "lag"}}
