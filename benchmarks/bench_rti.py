@@ -11,7 +11,7 @@ equalled the thread's); on a shared machine the wall time is inflated by the oth
 less but still (an IPOPT iteration of the robot cost 3.1 ms of CPU at load 1.7, 3.7-4.6 ms at load
 3.6-4.0, on 2 cores): the load average is printed with every figure; compare levers by ratios in one run.
 
-``--replay``: one closed loop of ``WalkingNMPC(**SCHEDULED_ROBOT_AS_STORED, v_target=v)`` from standing (the
+``--replay``: one closed loop of ``WalkingNMPC(**WITHOUT_TAIL_LEVERS, v_target=v)`` from standing (the
 robot before this script's levers) records every solve's NLP (start, parameters, bounds) and its solution;
 then each solve is solved again, in the same process, from the same start, by each variant in turn (so all
 see the same load; :data:`REPLAY_VARIANTS`: IPOPT's options, the multipliers, the clock's warm start, the
@@ -49,7 +49,7 @@ from bipedlab.course.results import write_result  # noqa: E402
 
 RTI_OPTIONS = ("tuned_line_search", "warm_multipliers", "clock_warm_start", "optimised_code")
 """The options of this script's levers (the first three on in WalkingNMPC's defaults, the robot)."""
-SCHEDULED_ROBOT_AS_STORED = {name: False for name in RTI_OPTIONS}
+WITHOUT_TAIL_LEVERS = {name: False for name in RTI_OPTIONS}
 """The robot (WalkingNMPC's defaults) without the levers, as it was before them."""
 WALK_LEVERS = {"as_stored": {}, "line_search": {"tuned_line_search": True},
                "line_search_multipliers": {"tuned_line_search": True, "warm_multipliers": True},
@@ -103,7 +103,7 @@ def replay(v: float, duration: float) -> None:
             self._t_now = t
             return super()._solve_nlp(t, x, solver)
 
-    controller = Recorded(**SCHEDULED_ROBOT_AS_STORED, v_target=v)
+    controller = Recorded(**WITHOUT_TAIL_LEVERS, v_target=v)
     r = nmpc.closed_loop(controller, duration, plan_first=True)
     print(f"recorded: {r.status} at {r.t[-1]:.2f} s, {r.steps} steps, {len(calls)} solves (the first plan's "
           f"included), load {os.getloadavg()}", flush=True)
@@ -122,7 +122,7 @@ def replay(v: float, duration: float) -> None:
           f"{np.sum(kinds == 'other')} others", flush=True)
     libraries = {False: library}
     if any(variant.get("optimised_code") for variant in REPLAY_VARIANTS.values()):
-        optimised = nmpc.WalkingNMPC(**{**SCHEDULED_ROBOT_AS_STORED, "optimised_code": True}, v_target=v).build()
+        optimised = nmpc.WalkingNMPC(**{**WITHOUT_TAIL_LEVERS, "optimised_code": True}, v_target=v).build()
         libraries[True] = str(optimised.compile_info.library)
         print(f"the optimised_code library: {optimised.compile_info}", flush=True)
     solvers = {name: ca.nlpsol(name, "ipopt", libraries[bool(variant.get("optimised_code"))],
@@ -183,7 +183,7 @@ def walk(targets, duration: float, store: bool, only=None) -> None:
         for name, options in WALK_LEVERS.items():
             if only and name not in only:
                 continue
-            controller = nmpc.WalkingNMPC(**{**SCHEDULED_ROBOT_AS_STORED, **options}, v_target=v)
+            controller = nmpc.WalkingNMPC(**{**WITHOUT_TAIL_LEVERS, **options}, v_target=v)
             r = nmpc.closed_loop(controller, duration, plan_first=True)
             s = summary(r)
             cpu = r.solve_cpu_times

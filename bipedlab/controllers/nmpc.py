@@ -1081,14 +1081,15 @@ class WalkingNMPC(CollocationNMPC):
     30 % of the samples were flight and 15 of 80 solves did not converge (5 % and none without it); the robot starts from standing
     in a double support of ``start_support`` seconds (the rear foot pushes the body over the stance foot). A
     late touchdown holds the scheduled clock LATE_LANDING_INTERVALS before the step's end (the swing foot is
-    never held in the air). ``swing_clearance``: the swing foot's least mid-swing height. ``w_a`` (default 0:
-    off): from the first touchdown on, a cost on the held legs' acceleration between consecutive intervals, dt w_a sum_i c_i
+    never held in the air). ``swing_clearance``: the swing foot's least mid-swing height. ``w_a`` (default 0.03;
+    0: off): from the first touchdown on, a cost on the held legs' acceleration between consecutive intervals, dt w_a sum_i c_i
     |(L_dot_i,k - L_dot_i,k-1) / dt|^2 (:func:`leg_acceleration`; with the delay the first pair is the
     committed input and the first free one; not with fatrop, whose stages it couples). ``landing_speed``
     (scheduled contact; default None: off): the swing foot's downward speed at the end of its landing
-    interval at most this [m/s]; ``landing_slide`` (likewise): its horizontal speed |v_x| there at most this.
+    interval at most this [m/s]; ``landing_slide`` (default 0.2 m/s; None: off): its horizontal speed |v_x|
+    there at most this.
     Default start (:meth:`default_x0`): standing at rest in double support, legs at +-step_angle.
-    The first steps from standing (scheduled contact; defaults off): ``clock_ramp``, the first step's gait
+    The first steps from standing (scheduled contact; both on in the defaults): ``clock_ramp``, the first step's gait
     clock runs at the pace of the ramped speed reference (:func:`ramped_clock_time`), so that the reference's
     legs follow the hip the ramp moves and ``start_support`` is counted on that clock; ``late_retraction``, the
     swing leg's retraction reference runs over the swing only, after the double support (the rear leg stays
@@ -1105,10 +1106,11 @@ class WalkingNMPC(CollocationNMPC):
     plan; the walk's numbers change a little). ``solve_deadline`` (IPOPT only; default None: off) [s]: a
     real-time controller does not wait for its solver: IPOPT is stopped at ``max_wall_time`` = solve_deadline
     - :data:`DEADLINE_MARGIN` and its last iterate applied, counted as not converged (with the delay
-    modelled a solve has one dt). Not in the defaults: with ``solve_deadline`` = dt = 25 ms, 15 s from
-    standing, it fell at 0.4 m/s (at 1.98 s, load 3.9 on 2 cores), and at 0.5 m/s it walked 40 steps without a
-    fall or slip but not period-1, with 1.8 % flight samples; its p99 solve 28 and 30 ms, near dt but not below
-    it (``benchmarks/bench_solve_deadline.py --walk``, ``docs/results/nmpc_solve_deadline.json``). With a
+    modelled a solve has one dt). Not in the defaults. With ``solve_deadline`` = dt = 25 ms, 15 s from
+    standing, the robot of the defaults keeps its walk at 0.4 and 0.5 m/s (the same steps, period-1; 18 and
+    12 of 600 solves stopped), its p99 solve 27.9 and 26.7 ms, still above dt (load about 1,
+    ``benchmarks/bench_solve_deadline.py --walk``, ``docs/results/nmpc_solve_deadline.json``); the robot
+    before the first-step and tail levers fell with it at 0.4 m/s (at 1.98 s, load 3.9). With a
     deadline the walk depends on the machine's load (unstored runs at other loads fell later at 0.4 m/s, or
     slipped at 0.5 m/s); without one it does not (the delay is modelled in simulated time).
 
