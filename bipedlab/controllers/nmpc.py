@@ -356,6 +356,28 @@ class SolveResult:
     cpu_seconds: float = float("nan")
 
 
+IPOPT_ONLY = dict(tuned_line_search=False, warm_multipliers=False, solve_deadline=None)
+"""The controllers' options of IPOPT only, with the value that turns each off (another ``solver`` takes them
+off: WalkingNMPC's defaults have the first two on)."""
+SCHEDULED_ONLY = dict(clock_ramp=False, late_retraction=False, clock_warm_start=False, landing_speed=None,
+                      landing_slide=None)
+"""The WalkingNMPC options of the scheduled predictor only, with the value that turns each off (the defaults
+have most of them on: ``contact="soft"`` takes them off, as FIRST_WALKING and REAL_ROBOT do)."""
+
+
+def refuse_options_that_do_not_apply(given: dict, only: dict, applies: bool, where: str, what: str) -> None:
+    """A clear error for the options among ``given`` (name: value) that belong to ``only`` (name: the value
+    that turns it off) when they do not apply (``applies`` False), naming all of them and their off values in
+    one message: "<names> are options of <where> only: with <what> give <name>=<off>, ..."."""
+    if applies:
+        return
+    wrong = [name for name, off in only.items() if given[name] != off]
+    if wrong:
+        raise ValueError(f"{', '.join(wrong)} {'is an option' if len(wrong) == 1 else 'are options'} of {where} "
+                         f"only: with {what} give " + ", ".join(f"{name}={only[name]!r}" for name in wrong)
+                         + " (FIRST_WALKING and REAL_ROBOT do)")
+
+
 class CollocationNMPC:
     """The shared machinery: the collocation NLP (stage-wise), its solver (compiled or not), warm start.
 
@@ -408,12 +430,10 @@ class CollocationNMPC:
         """With ``compiled``: the NLP compiled with :data:`~bipedlab.controllers.casadi_compile.OPTIMISED_COMPILE_FLAGS`
         (-O3 -march=native; off: -O1, the stored runs' library). Without ``compiled`` there is no C code to
         optimise: it has no effect (so ``WalkingNMPC(compiled=False, optimised_code=True)`` runs on the virtual machine)."""
-        for name in ("tuned_line_search", "warm_multipliers"):
-            if getattr(self, name) and solver != "ipopt":
-                raise ValueError(f"{name} is an option of IPOPT's warm start: give it with solver='ipopt', "
-                                 f"not {solver!r}")
-        if self.solve_deadline is not None and solver != "ipopt":
-            raise ValueError(f"solve_deadline is IPOPT's max_wall_time: give it with solver='ipopt', not {solver!r}")
+        refuse_options_that_do_not_apply(
+            dict(tuned_line_search=self.tuned_line_search, warm_multipliers=self.warm_multipliers,
+                 solve_deadline=self.solve_deadline), IPOPT_ONLY, solver == "ipopt", "solver='ipopt'",
+            f"solver={solver!r}")
         self.leg_rate_hold = choice(leg_rate_hold, "leg_rate_hold", LEG_RATE_HOLDS)
         """How the plant's leg drives follow a rate set-point over an interval, and the predictor models it
         (:data:`~bipedlab.continuous.actuator.LEG_RATE_HOLDS`, :func:`~bipedlab.continuous.actuator.leg_rate_response`):
@@ -934,30 +954,6 @@ class ReportNMPC(CollocationNMPC):
         return standing_state(self.plant_params, q_legs=0.15)
 
 
-SCHEDULED_ONLY = dict(clock_ramp=False, late_retraction=False, clock_warm_start=False, landing_speed=None,
-                      landing_slide=None)
-"""The WalkingNMPC options of the scheduled predictor only, with the value that turns each off (the defaults
-have most of them on: ``contact="soft"`` takes them off, as FIRST_WALKING and REAL_ROBOT do)."""
-IPOPT_ONLY = dict(tuned_line_search=False, warm_multipliers=False, solve_deadline=None)
-"""The WalkingNMPC options of IPOPT only, with the value that turns each off (another ``solver`` takes them off)."""
-
-
-def _check_robot_options(given: dict, contact: str, solver: str) -> None:
-    """A clear error for the options that do not apply to ``contact`` or ``solver``, naming all of them and
-    the values that turn them off (one message, not one option at a time)."""
-    for only, applies, what in ((SCHEDULED_ONLY, contact == "scheduled", f"contact={contact!r}"),
-                                (IPOPT_ONLY, solver == "ipopt", f"solver={solver!r}")):
-        if applies:
-            continue
-        wrong = [name for name, off in only.items() if not (given[name] is off or given[name] == off)]
-        if wrong:
-            where = "contact='scheduled'" if only is SCHEDULED_ONLY else "solver='ipopt'"
-            raise ValueError(f"{', '.join(wrong)} {'is an option' if len(wrong) == 1 else 'are options'} of "
-                             f"{where} only: with {what} give "
-                             + ", ".join(f"{name}={only[name]!r}" for name in wrong)
-                             + " (FIRST_WALKING and REAL_ROBOT do)")
-
-
 class WalkingNMPC(CollocationNMPC):
     """An NMPC that tracks an event-driven gait reference (our formulation; see notebook 07).
 
@@ -1161,10 +1157,10 @@ class WalkingNMPC(CollocationNMPC):
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.v_target = float(v_target)
         self.contact = choice(contact, "contact", CONTACT_MODES)
-        given = dict(clock_ramp=clock_ramp, late_retraction=late_retraction, clock_warm_start=clock_warm_start,
-                     landing_speed=landing_speed, landing_slide=landing_slide, tuned_line_search=tuned_line_search,
-                     warm_multipliers=warm_multipliers, solve_deadline=solve_deadline)
-        _check_robot_options(given, self.contact, choice(solver, "solver", SOLVERS))
+        refuse_options_that_do_not_apply(
+            dict(clock_ramp=clock_ramp, late_retraction=late_retraction, clock_warm_start=clock_warm_start,
+                 landing_speed=landing_speed, landing_slide=landing_slide), SCHEDULED_ONLY,
+            self.contact == "scheduled", "contact='scheduled'", f"contact={self.contact!r}")
         self.plan_mu = (None if plan_mu is None else
                         real_number(plan_mu, "plan_mu (or None)", above=0.0, high=MAX_PLAN_MU))
         if predictor is None:  # with the cone as a constraint, the predictor's floor is the smooth damper
@@ -1215,10 +1211,6 @@ class WalkingNMPC(CollocationNMPC):
         self.late_retraction = boolean(late_retraction, "late_retraction")
         """The swing leg's retraction reference runs over the swing part of a step, after its double support
         (:meth:`reference`); False: over the whole step, the double support included."""
-        for name in ("clock_ramp", "late_retraction"):
-            if getattr(self, name) and self.contact != "scheduled":
-                raise ValueError(f"{name} is a lever of the scheduled predictor's first step: give it with "
-                                 "contact='scheduled'")
         for name in ("double_support", "start_support") if self.contact == "scheduled" else ():
             support = getattr(self, name)
             if name == "start_support" and self.clock_ramp:  # the support as the first step's clock counts it
@@ -1247,12 +1239,6 @@ class WalkingNMPC(CollocationNMPC):
         self.clock_warm_start = boolean(clock_warm_start, "clock_warm_start")
         """The warm start moves with the contact schedule: the last plan shifted by as many intervals as its
         schedule moved (:meth:`solve`; off: always by one, as the stored runs)."""
-        if self.clock_warm_start and self.contact != "scheduled":
-            raise ValueError("clock_warm_start follows the contact schedule: give it with contact='scheduled'")
-        for name in ("landing_speed", "landing_slide"):
-            if getattr(self, name) is not None and self.contact != "scheduled":
-                raise ValueError(f"{name} is a row of the scheduled predictor: give it with contact='scheduled', or "
-                                 f"{name}=None with contact='soft' (as FIRST_WALKING and REAL_ROBOT do)")
         self.reset()
 
     @property
