@@ -273,6 +273,26 @@ def test_poses_coloured_by_time_get_a_colour_bar_and_the_dashed_leg_a_key():
     assert key["leg 1"] == "-" and key["leg 2"] == "--" and "torso" in key
 
 
+def test_a_short_run_widens_its_frames_instead_of_shrinking_the_axes():
+    """A run that travels a few centimetres in a wide axes: equal aspect by widening the x range (the axes keep
+    their box), with every drawn pose inside the limits and the floor line from 5 cm below z = 0."""
+    from bipedlab import continuous as cm
+
+    p = cm.DEFAULT_CONTINUOUS_PARAMS
+    x = np.tile(cm.standing_state(p, settle=False), (5, 1))
+    x[:, 0] += np.linspace(0.0, 0.04, 5)
+    fig, ax = plt.subplots(figsize=(13, 3.5))
+    cm.draw_frames(ax, np.linspace(0.0, 0.25, 5), x, p, every=0.05)
+    fig.canvas.draw()
+    kept, drawn = ax.get_position(original=True), ax.get_position(original=False)
+    assert drawn.width == pytest.approx(kept.width) and drawn.height == pytest.approx(kept.height)
+    (x_lo, x_hi), (z_lo, z_hi) = ax.get_xlim(), ax.get_ylim()
+    box = ax.get_window_extent()
+    assert (x_hi - x_lo) / (z_hi - z_lo) == pytest.approx(box.width / box.height, rel=1e-3)
+    assert x_hi - x_lo > 2.0 and z_lo == pytest.approx(-0.05) and z_hi == pytest.approx(1.0)
+    plt.close(fig)
+
+
 def test_the_animation_player_describes_its_picture():
     """The course site shows the player's frame image: it carries alt text for readers who do not see it."""
     from matplotlib.animation import FuncAnimation

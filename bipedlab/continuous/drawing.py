@@ -87,9 +87,11 @@ def draw_frames(ax, t, x, params: ContinuousParams | None = None, every: float =
     pts = [forward_kinematics(full_state(x[i], p)[:5], p) for i in (idx[0], idx[-1])]
     lo = min(pt.hip[0] for pt in pts) - 0.6
     hi = max(pt.hip[0] for pt in pts) + 0.6
-    ax.set_xlim(lo, hi)
-    ax.set_ylim(-0.05, 1.0)
-    ax.set_aspect("equal")
+    # limits that the aspect may widen ("datalim", auto=True): a short run widens its x range to fill the
+    # axes, instead of shrinking them into a corner
+    ax.set_xlim(lo, hi, auto=True)
+    ax.set_ylim(-0.05, 1.0, auto=True)
+    ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("z [m]")
     time_colorbar(ax, t[idx[0]], t[idx[-1]], cmap)
