@@ -1653,8 +1653,10 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     (status "wall budget"); a CVODES failure of the plant ends it with status "integrator failed".
 
     ``sensor_noise`` (:class:`~bipedlab.controllers.loop_options.SensorNoise`): every solve sees the plant
-    state plus a seeded Gaussian draw (the plant, the touchdowns the gait clock hears and the result's samples
-    are the true state). ``start`` (:class:`~bipedlab.controllers.loop_options.ClosedLoopStart`, instead of
+    state plus a seeded Gaussian draw, or with ``model="stance kinematics"`` the angles, rates and lengths so
+    drawn and the body's position and velocity derived from them through the loaded foot
+    (:meth:`~bipedlab.controllers.loop_options.SensorNoise.seen_state`; the plant, the touchdowns the gait
+    clock hears and the result's samples are the true state). ``start`` (:class:`~bipedlab.controllers.loop_options.ClosedLoopStart`, instead of
     ``x0``): resume at its time, plant state and controller state (no reset), for ``duration`` more seconds;
     a push at ``start.t`` acts at once. ``snapshot_times`` [s]: take a ClosedLoopStart at the first interval
     boundary at or after each time (before that boundary's push and solve): ``result.snapshots``.
@@ -1725,7 +1727,6 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     applied_converged = []  # per solve whose input reached the plant: did it converge
     rate_limit = controller.leg_rate if controller.variable_legs else 0.0
     noise_rng = None if sensor_noise is None else sensor_noise.rng()
-    noise_std = None if sensor_noise is None else sensor_noise.std()
     snapshots, pending = [], 0
     for i in range(n):
         t0 = (first_interval + i) * controller.dt
@@ -1743,7 +1744,8 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
             w = controller.committed_input
             if converged:
                 applied_converged.append(converged[-1])
-        seen = x if noise_rng is None else x + noise_rng.normal(0.0, noise_std)
+        # the foot switch (the true forces at x, the last sample's) tells a leg odometry its anchor
+        seen = x if noise_rng is None else sensor_noise.seen_state(x, noise_rng, fs[-1], start_rates, p)
         sol = controller.solve(t0, seen)
         solve_times.append(sol.seconds)
         solve_cpu_times.append(sol.cpu_seconds)

@@ -1,0 +1,72 @@
+"""The robot (``WalkingNMPC()``, the defaults) under sensor noise (issue 17, ``closed_loop(..., sensor_noise=...)``).
+
+    nice -n 19 python benchmarks/bench_sensor_noise.py [--model "stance kinematics"] [--options robot ...]
+        [--seeds 0 1 2] [--duration 6] [--targets 0.4] [--scale 1.0] [--groups angles rates ...]
+
+``closed_loop(WalkingNMPC(**option, v_target=v), duration, sensor_noise=SensorNoise(seed=s, model=m))`` for
+each option row of :func:`noise_options`, target and seed, one after the other in this process, printing
+status, end time, forward steps, flight fraction, slip time and the share of converged solves, with the load
+after each run (solve times are meaningless on a shared machine and are not printed). ``--model`` the noise
+model (:data:`~bipedlab.controllers.loop_options.NOISE_MODELS`); ``--scale`` multiplies every drawn standard
+deviation; ``--groups`` keeps only those groups of the drawn noise (the others zero): which noise makes the
+robot fall. ``--seeds`` with ``-1``: the noise-free run. (From helper noise's unmerged diagnosis script.)
+"""
+from __future__ import annotations
+
+import argparse
+import os
+
+from bipedlab.controllers import nmpc
+from bipedlab.controllers.loop_options import DERIVED_GROUPS, GROUP_INDICES, NOISE_MODELS, SensorNoise
+
+
+def noise_options() -> dict:
+    """The robot, and the robot with each lever against the sensor noise (WalkingNMPC options)."""
+    return {"robot": {}, "landing_speed_0.1": {"landing_speed": 0.1}, "landing_speed_0.2": {"landing_speed": 0.2},
+            "plan_mu_0.6": {"plan_mu": 0.6}, "plan_mu_0.5": {"plan_mu": 0.5}, "landing_slide_0.1": {"landing_slide": 0.1},
+            "landing_slide_0.05": {"landing_slide": 0.05}}
+
+
+def noise_of(seed: int, scale: float, groups, model: str) -> SensorNoise | None:
+    """The default SensorNoise of ``model`` and ``seed``, its drawn deviations times ``scale``, only the
+    ``groups`` kept (None: all); None for seed -1."""
+    if seed < 0:
+        return None
+    base = SensorNoise(seed=seed, model=model)
+    kept = GROUP_INDICES if groups is None else groups
+    drawn = [g for g in GROUP_INDICES if not (model == "stance kinematics" and g in DERIVED_GROUPS)]
+    return SensorNoise(**{g: getattr(base, g) * scale if g in kept else 0.0 for g in drawn}, seed=seed, model=model)
+
+
+def summary(r) -> str:
+    slip = "-" if r.slip_time is None else f"{r.slip_time:.2f} s"
+    return (f"{r.status:17s} t {r.t[-1]:5.2f} s, {r.steps:2d} steps, flight {100 * r.flight_fraction:5.2f} %, "
+            f"slip {slip}, converged {100 * r.convergence_rate:5.1f} %")
+
+
+def run_rows(names, targets, seeds, duration, scale, groups, model):
+    options = noise_options()
+    for name in names:
+        for v in targets:
+            for seed in seeds:
+                controller = nmpc.WalkingNMPC(**options[name], v_target=v)
+                r = nmpc.closed_loop(controller, duration, sensor_noise=noise_of(seed, scale, groups, model))
+                print(f"{name:22s} {model:17s} v {v:.2f} seed {seed:2d}: {summary(r)}  "
+                      f"(load {os.getloadavg()[0]:.2f})", flush=True)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--options", nargs="+", default=["robot"], choices=list(noise_options()))
+    parser.add_argument("--model", default="stance kinematics", choices=NOISE_MODELS)
+    parser.add_argument("--targets", nargs="+", type=float, default=[0.4])
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    parser.add_argument("--duration", type=float, default=6.0)
+    parser.add_argument("--scale", type=float, default=1.0)
+    parser.add_argument("--groups", nargs="+", choices=list(GROUP_INDICES), default=None)
+    args = parser.parse_args()
+    run_rows(args.options, args.targets, args.seeds, args.duration, args.scale, args.groups, args.model)
+
+
+if __name__ == "__main__":
+    main()
