@@ -24,7 +24,17 @@ def noise_options() -> dict:
     """The robot, and the robot with each lever against the sensor noise (WalkingNMPC options)."""
     return {"robot": {}, "landing_speed_0.1": {"landing_speed": 0.1}, "landing_speed_0.2": {"landing_speed": 0.2},
             "plan_mu_0.6": {"plan_mu": 0.6}, "plan_mu_0.5": {"plan_mu": 0.5}, "landing_slide_0.1": {"landing_slide": 0.1},
-            "landing_slide_0.05": {"landing_slide": 0.05}}
+            "landing_slide_0.05": {"landing_slide": 0.05}, "w_u_0.01": {"w_u": 0.01}, "w_u_0.1": {"w_u": 0.1},
+            "w_r_200": {"w_r": 200.0}, "w_a_0.3": {"w_a": 0.3}, "w_v_100": {"w_v": 100.0},
+            "soft_landing_1e5": {"w_land": 1e5, "landing_height": 0.006},
+            "soft_landing_1e4": {"w_land": 1e4, "landing_height": 0.006},
+            "landing_height_6mm": {"landing_height": 0.006},
+            "landing_height_6mm_speed_0.1": {"landing_height": 0.006, "landing_speed": 0.1},
+            "landing_height_10mm": {"landing_height": 0.01},
+            "descent_6mm_0.1_0.03": {"landing_height": 0.006, "landing_speed": 0.1, "landing_descent": 0.03},
+            "descent_10mm_0.1_0.03": {"landing_height": 0.01, "landing_speed": 0.1, "landing_descent": 0.03},
+            "descent_6mm_0.08_0.04": {"landing_height": 0.006, "landing_speed": 0.08, "landing_descent": 0.04},
+            "landing_height_10mm_speed_0.1": {"landing_height": 0.01, "landing_speed": 0.1}}
 
 
 def noise_of(seed: int, scale: float, groups, model: str) -> SensorNoise | None:

@@ -15,7 +15,9 @@ so a run stopped early leaves the levels it finished (``"complete": false`` unti
 ``--gait`` names the configuration (``first``: ``WalkingNMPC(**FIRST_WALKING)``, the first walking formulation;
 ``real-robot``: ``WalkingNMPC(**REAL_ROBOT)``, whose reference also plans before it starts; ``robot``: the
 defaults, ``WalkingNMPC()``, the robot with the scheduled contact), ``--v-target``
-sets its velocity target, ``--output`` the stored file's name (``nmpc_push_robot`` for the robot's study). A push run costs about its simulated time / the loop's real-time factor (3 s of
+sets its velocity target, ``--noise-model`` the :class:`~bipedlab.controllers.loop_options.SensorNoise` model
+(default "independent", as the stored first formulation's study; "stance kinematics" derives the body's
+position and velocity from the noisy joints through the loaded foot; stored with the noise), ``--output`` the stored file's name (``nmpc_push_robot`` for the robot's study). A push run costs about its simulated time / the loop's real-time factor (3 s of
 closed loop, about 4-5 s on one free core): 24 runs per level, about a minute per level on two free cores.
 """
 from __future__ import annotations
@@ -26,7 +28,7 @@ import time
 
 from bipedlab.analysis import push_distribution as study
 from bipedlab.controllers import nmpc
-from bipedlab.controllers.loop_options import SensorNoise
+from bipedlab.controllers.loop_options import NOISE_MODELS, SensorNoise
 from bipedlab.course.results import write_result
 
 GAITS = {"first": nmpc.FIRST_WALKING, "real-robot": nmpc.REAL_ROBOT, "robot": {}}
@@ -61,7 +63,7 @@ def stored(result: study.PushDistribution, vmc: study.VMCPushReference | None, a
         "horizon_s": result.horizon, "steps_after": result.steps_after, "phases": len(ref.snapshots),
         "seeds": args.seeds, "seed": args.seed,
         "sensor_noise": None if noise is None else {k: getattr(noise, k) for k in
-                                                    ("angles", "rates", "lengths", "position", "velocity")},
+                                                    ("angles", "rates", "lengths", "position", "velocity", "model")},
         "reference": {"duration_s": ref.duration, "settle_s": ref.settle, "stride_s": list(ref.stride),
                       "phases": ref.phases.tolist(), "push_times_s": [s.t for s in ref.snapshots],
                       "mean_speed_m_s": ref.mean_speed, "mass_kg": ref.mass, "steps": ref.steps,
@@ -89,6 +91,9 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--horizon", type=float, default=study.PUSH_HORIZON)
     parser.add_argument("--no-vmc", action="store_true", help="skip the VMC comparison")
+    parser.add_argument("--noise-model", choices=NOISE_MODELS, default="independent",
+                        help="the SensorNoise model (default independent, the stored first formulation's study; "
+                             "'stance kinematics': position and velocity derived through the loaded foot)")
     parser.add_argument("--output", default="nmpc_push",
                         help="the stored result's name in docs/results (default nmpc_push: the first formulation's)")
     args = parser.parse_args()
@@ -110,7 +115,7 @@ def main() -> None:
     print(f"reference: {ref.steps} steps in {ref.duration:.1f} s, stride {ref.stride[0]:.3f}-{ref.stride[1]:.3f} s, "
           f"phases {[round(float(p), 3) for p in ref.phases]}, v {ref.mean_speed:.3f} m/s, m v {ref.body_momentum:.1f} N s "
           f"({time.perf_counter() - began:.0f} s)", flush=True)
-    noise = SensorNoise()
+    noise = SensorNoise(model=args.noise_model)
     outcomes = []
     result = None
     for k, level in enumerate(levels):

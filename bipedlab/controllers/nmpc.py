@@ -58,7 +58,7 @@ from bipedlab.continuous.plant import (
 from bipedlab.continuous.state import NW, NX, full_state
 from bipedlab.continuous.symbolic import INPUT_MATRIX
 from bipedlab.continuous.touchdown import (
-    FOOT_DOWN_FRACTION, detect_touchdowns, feet_of_samples, foot_event, friction_cone_use)
+    FEET, FOOT_DOWN_FRACTION, detect_touchdowns, feet_of_samples, foot_event, friction_cone_use)
 from bipedlab.controllers.loop_options import ClosedLoopStart, ControllerState, SensorNoise
 from bipedlab.controllers.scheduled_contact import (
     BAUMGARTE_RANGE, BAUMGARTE_RATE, CONTACT_MODES, HELD_CONE_SMOOTHING, scheduled_dynamics)
@@ -151,6 +151,8 @@ the touchdown is late: the swing foot's landing interval is then the second (the
 under the delay) and it is held from the third on."""
 LANDING_HEIGHT = 0.002
 """[m] The swing foot of the scheduled predictor ends its landing interval at most this high."""
+MAX_LANDING_HEIGHT = 0.05
+"""[m] Largest ``landing_height``."""
 SLOW_WALK = dict(max_step_time=0.4, w_t=200.0, torso_lean=0.1, w_v=400.0)
 """The options of the slow walk of issue 17 (0.3 m/s), on top of the defaults (``WalkingNMPC(**SLOW_WALK, v_target=0.3)``): steps of at most 0.4 s (``max_step_time``,
 :func:`step_for_speed`: at 0.3 m/s 0.12 m long, 0.120 rad, instead of 0.199 m in 0.66 s, which makes fewer
@@ -360,7 +362,7 @@ IPOPT_ONLY = dict(tuned_line_search=False, warm_multipliers=False, solve_deadlin
 """The controllers' options of IPOPT only, with the value that turns each off (another ``solver`` takes them
 off: WalkingNMPC's defaults have the first two on)."""
 SCHEDULED_ONLY = dict(clock_ramp=False, late_retraction=False, clock_warm_start=False, landing_speed=None,
-                      landing_slide=None)
+                      landing_slide=None, w_land=0.0, landing_height=None, landing_descent=None)
 """The WalkingNMPC options of the scheduled predictor only, with the value that turns each off (the defaults
 have most of them on: ``contact="soft"`` takes them off, as FIRST_WALKING and REAL_ROBOT do)."""
 
@@ -1152,14 +1154,16 @@ class WalkingNMPC(CollocationNMPC):
                  clock_warm_start: bool = True, optimised_code: bool = False,
                  max_step_time: float | None = None, clock_ramp: bool = True, late_retraction: bool = True,
                  gait: str = "by speed",
-                 leg_rate_hold: str = "zero"):
+                 leg_rate_hold: str = "zero", w_land: float = 0.0, landing_height: float | None = None,
+                 landing_descent: float | None = None):
         p = continuous_params(params)
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.v_target = float(v_target)
         self.contact = choice(contact, "contact", CONTACT_MODES)
         refuse_options_that_do_not_apply(
             dict(clock_ramp=clock_ramp, late_retraction=late_retraction, clock_warm_start=clock_warm_start,
-                 landing_speed=landing_speed, landing_slide=landing_slide), SCHEDULED_ONLY,
+                 landing_speed=landing_speed, landing_slide=landing_slide, w_land=w_land,
+                 landing_height=landing_height, landing_descent=landing_descent), SCHEDULED_ONLY,
             self.contact == "scheduled", "contact='scheduled'", f"contact={self.contact!r}")
         self.plan_mu = (None if plan_mu is None else
                         real_number(plan_mu, "plan_mu (or None)", above=0.0, high=MAX_PLAN_MU))
@@ -1236,6 +1240,23 @@ class WalkingNMPC(CollocationNMPC):
             landing_slide, "landing_slide (or None)", above=0.0, high=MAX_LANDING_SPEED, unit="m/s"))
         """[m/s] The cap on the swing foot's horizontal speed |v_x| at the end of its landing interval (scheduled
         contact only; None: no cap)."""
+        self.w_land = real_number(w_land, "w_land", low=0.0, high=MAX_WEIGHT)
+        """[1/m^2 per s] The soft landing's weight (scheduled contact; 0: off): w_land h^2 on the landing foot's
+        height h at the end of its landing interval, a cost rather than the hard row alone, so that a seen
+        height a millimetre off moves the plan by a cost, not by a constraint it must meet at any price."""
+        self.landing_height = (LANDING_HEIGHT if landing_height is None else real_number(
+            landing_height, "landing_height (or None)", above=0.0, high=MAX_LANDING_HEIGHT, unit="m"))
+        """[m] The hard row's bound on the landing foot's height at the end of its landing interval (None:
+        LANDING_HEIGHT)."""
+        self.landing_descent = (None if landing_descent is None else real_number(
+            landing_descent, "landing_descent (or None)", above=0.0, high=MAX_LANDING_SPEED, unit="m/s"))
+        """[m/s] The landing foot's least downward speed at the end of its landing interval (scheduled contact
+        only; None: none): a foot that is still in the air keeps descending until the plant's touchdown (the
+        foot switch) swaps the labels, rather than waiting at a height that the plan saw."""
+        if (self.landing_descent is not None and self.landing_speed is not None
+                and self.landing_descent >= self.landing_speed):
+            raise ValueError(f"landing_descent ({self.landing_descent:g} m/s) must be below landing_speed "
+                             f"({self.landing_speed:g} m/s), the cap on the same downward speed")
         self.clock_warm_start = boolean(clock_warm_start, "clock_warm_start")
         """The warm start moves with the contact schedule: the last plan shifted by as many intervals as its
         schedule moved (:meth:`solve`; off: always by one, as the stored runs)."""
@@ -1424,9 +1445,14 @@ class WalkingNMPC(CollocationNMPC):
     def _state_cost(self, x, par):
         w_q, w_l, w_v, w_t = par[5], par[6], par[7], par[8]
         v_hip = self._hip_velocity(x)
-        return (w_q * ((x[2] - par[0]) ** 2 + (x[3] - par[1]) ** 2)
+        cost = (w_q * ((x[2] - par[0]) ** 2 + (x[3] - par[1]) ** 2)
                 + w_l * ((x[10] - par[2]) ** 2 + (x[11] - par[3]) ** 2)
                 + w_v * (v_hip[0] - par[4]) ** 2 + w_t * (x[4] - par[11]) ** 2)
+        if self.contact == "scheduled" and self.w_land > 0.0:  # the soft landing: the landing foot's height^2
+            points = casadi_points(self.predictor)(x)
+            landing = par[self.LANDING_ROWS]
+            cost = cost + self.w_land * sum(landing[i] * points[row, 1] ** 2 for i, row in enumerate(FEET))
+        return cost
 
     def _input_cost(self, w, par):
         return par[9] * (w[0] ** 2 + w[1] ** 2) + par[10] * (w[2] ** 2 + w[3] ** 2)
@@ -1473,9 +1499,11 @@ class WalkingNMPC(CollocationNMPC):
                 for row in friction_cone_rows(f_x, f_z, self.plan_mu, HELD_CONE_SMOOTHING):
                     rows.append((held[i] * row - (1 - held[i]), -math.inf, 0.0))
             rows.append(((1 - held[i]) * (heights[i] - clearance[i]) + held[i], 0.0, math.inf))
-            rows.append((landing[i] * (heights[i] - LANDING_HEIGHT) - (1 - landing[i]), -math.inf, 0.0))
+            rows.append((landing[i] * (heights[i] - self.landing_height) - (1 - landing[i]), -math.inf, 0.0))
             if self.landing_speed is not None:  # the landing foot's downward speed at most landing_speed
                 rows.append((landing[i] * (velocities[i, 1] + self.landing_speed) + (1 - landing[i]), 0.0, math.inf))
+            if self.landing_descent is not None:  # still descending: -v_z >= landing_descent
+                rows.append((landing[i] * (velocities[i, 1] + self.landing_descent) - (1 - landing[i]), -math.inf, 0.0))
             if self.landing_slide is not None:  # |v_x| <= landing_slide: a foot that lands sliding slips
                 rows.append((landing[i] * (velocities[i, 0] - self.landing_slide) - (1 - landing[i]), -math.inf, 0.0))
                 rows.append((landing[i] * (-velocities[i, 0] - self.landing_slide) - (1 - landing[i]), -math.inf, 0.0))
