@@ -22,7 +22,7 @@ from bipedlab.controllers.loop_options import DERIVED_GROUPS, GROUP_INDICES, NOI
 
 def noise_options() -> dict:
     """The robot, and the robot with each lever against the sensor noise (WalkingNMPC options)."""
-    return {"robot": {}, "landing_speed_0.1": {"landing_speed": 0.1}, "landing_speed_0.2": {"landing_speed": 0.2},
+    return {"robot": {}, "descent_landing": dict(nmpc.DESCENT_LANDING), "landing_speed_0.1": {"landing_speed": 0.1}, "landing_speed_0.2": {"landing_speed": 0.2},
             "plan_mu_0.6": {"plan_mu": 0.6}, "plan_mu_0.5": {"plan_mu": 0.5}, "landing_slide_0.1": {"landing_slide": 0.1},
             "landing_slide_0.05": {"landing_slide": 0.05}, "w_u_0.01": {"w_u": 0.01}, "w_u_0.1": {"w_u": 0.1},
             "w_r_200": {"w_r": 200.0}, "w_a_0.3": {"w_a": 0.3}, "w_v_100": {"w_v": 100.0},
@@ -34,7 +34,16 @@ def noise_options() -> dict:
             "descent_6mm_0.1_0.03": {"landing_height": 0.006, "landing_speed": 0.1, "landing_descent": 0.03},
             "descent_10mm_0.1_0.03": {"landing_height": 0.01, "landing_speed": 0.1, "landing_descent": 0.03},
             "descent_6mm_0.08_0.04": {"landing_height": 0.006, "landing_speed": 0.08, "landing_descent": 0.04},
-            "landing_height_10mm_speed_0.1": {"landing_height": 0.01, "landing_speed": 0.1}}
+            "landing_height_10mm_speed_0.1": {"landing_height": 0.01, "landing_speed": 0.1},
+            "descent_10mm_slide_0.1": {"landing_height": 0.01, "landing_speed": 0.1, "landing_descent": 0.03,
+                                       "landing_slide": 0.1},
+            "descent_10mm_slide_0.05": {"landing_height": 0.01, "landing_speed": 0.1, "landing_descent": 0.03,
+                                        "landing_slide": 0.05},
+            "descent_10mm_0.08_0.03": {"landing_height": 0.01, "landing_speed": 0.08, "landing_descent": 0.03},
+            "descent_8mm_0.1_0.03": {"landing_height": 0.008, "landing_speed": 0.1, "landing_descent": 0.03},
+            "descent_10mm_0.1_0.05": {"landing_height": 0.01, "landing_speed": 0.1, "landing_descent": 0.05},
+            "descent_15mm_0.1_0.03": {"landing_height": 0.015, "landing_speed": 0.1, "landing_descent": 0.03},
+            "descent_10mm_0.15_0.05": {"landing_height": 0.01, "landing_speed": 0.15, "landing_descent": 0.05}}
 
 
 def noise_of(seed: int, scale: float, groups, model: str) -> SensorNoise | None:

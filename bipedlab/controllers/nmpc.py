@@ -214,6 +214,17 @@ cut moves to the next interval); a held foot that sinks as the floor's dampers l
 flight; one pulled down to z = 0 fell (2.5 s); one that may not rise fell (from its state at 2 s, at 4.7
 s). Leg rates ramped over each interval (``leg_rate_hold="ramp"``) fell (at 1.35 s; from the state at 2 s,
 at 3.6 s). What works on the steady gait is leg drives that cannot jump their rate: the lag."""
+DESCENT_LANDING = dict(landing_height=0.01, landing_speed=0.1, landing_descent=0.03)
+"""The landing levers against sensor noise (scheduled contact; opt-in, not in the defaults): the landing foot
+ends its landing interval at most 10 mm high (``landing_height``, instead of LANDING_HEIGHT = 2 mm), still
+descending, at 0.03-0.1 m/s (``landing_descent``, ``landing_speed``), so that a foot still in the air keeps
+descending until the plant's touchdown (the foot switch, which sees the true state) swaps the labels, rather
+than meeting a height the plan saw a millimetre off at any price. Why: under the stance-kinematics sensor noise
+(:class:`~bipedlab.controllers.loop_options.SensorNoise` ``model="stance kinematics"``) the robot (the
+defaults) fell at 0.4 m/s at 2.3-2.8 s at seeds 1 and 2: the plan, told to put the swing foot at 0-2 mm at the
+end of a given interval, extended both legs at 0.46-0.49 m/s at the landing (0.16-0.18 m/s without the noise),
+the foot bounced off the plant's floor and the next push-off launched the body. Measured: see
+``benchmarks/bench_sensor_noise.py`` (the report of branch est)."""
 IPOPT_WARM_START = dict(mu_strategy="monotone", mu_init=1e-5, warm_start_bound_push=1e-6,
                         warm_start_slack_bound_push=1e-6, warm_start_mult_bound_push=1e-6)
 """IPOPT told that its start, the shifted previous solution, is close: a monotone barrier from mu = 1e-5 instead
