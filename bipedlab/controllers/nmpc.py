@@ -223,8 +223,18 @@ than meeting a height the plan saw a millimetre off at any price. Why: under the
 (:class:`~bipedlab.controllers.loop_options.SensorNoise` ``model="stance kinematics"``) the robot (the
 defaults) fell at 0.4 m/s at 2.3-2.8 s at seeds 1 and 2: the plan, told to put the swing foot at 0-2 mm at the
 end of a given interval, extended both legs at 0.46-0.49 m/s at the landing (0.16-0.18 m/s without the noise),
-the foot bounced off the plant's floor and the next push-off launched the body. Measured: see
-``benchmarks/bench_sensor_noise.py`` (the report of branch est)."""
+the foot bounced off the plant's floor and the next push-off launched the body. Measured
+(``benchmarks/bench_sensor_noise.py --options descent_landing``, stance-kinematics noise, seeds 0-2, unstored
+runs of 2026-12-17, load 1.5-3.2 on 2 cores), 6 s from standing: at 0.4 m/s completed at every seed and without
+noise (8-10 forward steps, flight 2.8-3.1 %, no slip), where the robot fell at seeds 1 and 2; at 0.5 m/s
+completed at seed 1 and without noise, slipped at seeds 0 and 2 (3.31, 2.85 s); at 0.3 m/s it slipped at every
+seed and without noise (1.10-5.09 s). 15 s at 0.4 m/s: no fall (26-27 steps), but a slip at seeds 1 and 2 and
+without noise (6.5-10.7 s). The slips are the landing foot's: it enters the plant's floor (whose one-sided
+damper loads a descending foot from about 7 mm above z = 0) moving forward at up to the 0.2 m/s of
+``landing_slide``, and a slow descent keeps it there, lightly loaded and sliding, for over the slip rule's 50
+ms. So it trades the falls for slips, and is not in the defaults. Tried with it and not kept: landing_slide
+0.1 or 0.05, landing heights of 6, 8 and 15 mm, speed bands of 0.03-0.08, 0.05-0.1 and 0.05-0.15 m/s (each
+fell or slipped at some speed and seed)."""
 IPOPT_WARM_START = dict(mu_strategy="monotone", mu_init=1e-5, warm_start_bound_push=1e-6,
                         warm_start_slack_bound_push=1e-6, warm_start_mult_bound_push=1e-6)
 """IPOPT told that its start, the shifted previous solution, is close: a monotone barrier from mu = 1e-5 instead
@@ -1097,6 +1107,10 @@ class WalkingNMPC(CollocationNMPC):
     (scheduled contact; default None: off): the swing foot's downward speed at the end of its landing
     interval at most this [m/s]; ``landing_slide`` (default 0.2 m/s; None: off): its horizontal speed |v_x|
     there at most this.
+    Against sensor noise (scheduled contact, all off by default; :data:`DESCENT_LANDING`): ``landing_height``
+    [m] (None: LANDING_HEIGHT) the landing row's bound on the foot's height there, ``landing_descent`` [m/s]
+    (None: off) its least downward speed there (below ``landing_speed``), ``w_land`` (0: off) a cost
+    w_land z^2 on its height there (not kept: with 1e5 it fell without noise).
     Default start (:meth:`default_x0`): standing at rest in double support, legs at +-step_angle.
     The first steps from standing (scheduled contact; both on in the defaults): ``clock_ramp``, the first step's gait
     clock runs at the pace of the ramped speed reference (:func:`ramped_clock_time`), so that the reference's
