@@ -21,29 +21,29 @@ from bipedlab.controllers.loop_options import DERIVED_GROUPS, GROUP_INDICES, NOI
 
 
 def noise_options() -> dict:
-    """The robot, and the robot with each lever against the sensor noise (WalkingNMPC options)."""
-    return {"robot": {}, "descent_landing": dict(nmpc.DESCENT_LANDING), "landing_speed_0.1": {"landing_speed": 0.1}, "landing_speed_0.2": {"landing_speed": 0.2},
-            "plan_mu_0.6": {"plan_mu": 0.6}, "plan_mu_0.5": {"plan_mu": 0.5}, "landing_slide_0.1": {"landing_slide": 0.1},
-            "landing_slide_0.05": {"landing_slide": 0.05}, "w_u_0.01": {"w_u": 0.01}, "w_u_0.1": {"w_u": 0.1},
-            "w_r_200": {"w_r": 200.0}, "w_a_0.3": {"w_a": 0.3}, "w_v_100": {"w_v": 100.0},
-            "soft_landing_1e5": {"w_land": 1e5, "landing_height": 0.006},
-            "soft_landing_1e4": {"w_land": 1e4, "landing_height": 0.006},
-            "landing_height_6mm": {"landing_height": 0.006},
-            "landing_height_6mm_speed_0.1": {"landing_height": 0.006, "landing_speed": 0.1},
-            "landing_height_10mm": {"landing_height": 0.01},
-            "descent_6mm_0.1_0.03": {"landing_height": 0.006, "landing_speed": 0.1, "landing_descent": 0.03},
-            "descent_10mm_0.1_0.03": {"landing_height": 0.01, "landing_speed": 0.1, "landing_descent": 0.03},
-            "descent_6mm_0.08_0.04": {"landing_height": 0.006, "landing_speed": 0.08, "landing_descent": 0.04},
-            "landing_height_10mm_speed_0.1": {"landing_height": 0.01, "landing_speed": 0.1},
-            "descent_10mm_slide_0.1": {"landing_height": 0.01, "landing_speed": 0.1, "landing_descent": 0.03,
-                                       "landing_slide": 0.1},
-            "descent_10mm_slide_0.05": {"landing_height": 0.01, "landing_speed": 0.1, "landing_descent": 0.03,
-                                        "landing_slide": 0.05},
-            "descent_10mm_0.08_0.03": {"landing_height": 0.01, "landing_speed": 0.08, "landing_descent": 0.03},
-            "descent_8mm_0.1_0.03": {"landing_height": 0.008, "landing_speed": 0.1, "landing_descent": 0.03},
-            "descent_10mm_0.1_0.05": {"landing_height": 0.01, "landing_speed": 0.1, "landing_descent": 0.05},
-            "descent_15mm_0.1_0.03": {"landing_height": 0.015, "landing_speed": 0.1, "landing_descent": 0.03},
-            "descent_10mm_0.15_0.05": {"landing_height": 0.01, "landing_speed": 0.15, "landing_descent": 0.05}}
+    """The robot, the robot with :data:`~bipedlab.controllers.nmpc.DESCENT_LANDING`, and the levers tried against
+    the stance-kinematics noise and not kept (WalkingNMPC options; their rows in the report of branch est)."""
+    def descent(height, cap, least, **more):
+        return dict(landing_height=height, landing_speed=cap, landing_descent=least, **more)
+
+    return {
+        "robot": {}, "descent_landing": dict(nmpc.DESCENT_LANDING),
+        "landing_speed_0.1": {"landing_speed": 0.1}, "landing_speed_0.2": {"landing_speed": 0.2},
+        "plan_mu_0.6": {"plan_mu": 0.6}, "plan_mu_0.5": {"plan_mu": 0.5},
+        "landing_slide_0.1": {"landing_slide": 0.1}, "landing_slide_0.05": {"landing_slide": 0.05},
+        "w_u_0.01": {"w_u": 0.01}, "w_u_0.1": {"w_u": 0.1}, "w_r_200": {"w_r": 200.0}, "w_a_0.3": {"w_a": 0.3},
+        "w_v_100": {"w_v": 100.0},
+        "soft_landing_1e5": {"w_land": 1e5, "landing_height": 0.006},
+        "soft_landing_1e4": {"w_land": 1e4, "landing_height": 0.006},
+        "landing_height_6mm": {"landing_height": 0.006}, "landing_height_10mm": {"landing_height": 0.01},
+        "landing_height_6mm_speed_0.1": {"landing_height": 0.006, "landing_speed": 0.1},
+        "landing_height_10mm_speed_0.1": {"landing_height": 0.01, "landing_speed": 0.1},
+        "descent_6mm_0.1_0.03": descent(0.006, 0.1, 0.03), "descent_8mm_0.1_0.03": descent(0.008, 0.1, 0.03),
+        "descent_15mm_0.1_0.03": descent(0.015, 0.1, 0.03), "descent_10mm_0.08_0.03": descent(0.01, 0.08, 0.03),
+        "descent_10mm_0.1_0.05": descent(0.01, 0.1, 0.05), "descent_10mm_0.15_0.05": descent(0.01, 0.15, 0.05),
+        "descent_10mm_slide_0.1": descent(0.01, 0.1, 0.03, landing_slide=0.1),
+        "descent_10mm_slide_0.05": descent(0.01, 0.1, 0.03, landing_slide=0.05),
+    }
 
 
 def noise_of(seed: int, scale: float, groups, model: str) -> SensorNoise | None:

@@ -48,7 +48,8 @@ def test_the_seen_stance_foot_is_where_the_true_one_is_and_moves_as_it_moves(anc
     draws = np.random.default_rng(4).normal(0.0, SensorNoise(seed=4).std())
     drawn = [2, 3, 4, 7, 8, 9, 10, 11]
     assert np.array_equal(seen[drawn], (x + draws)[drawn])
-    (true_point, true_velocity), (seen_point, seen_velocity) = foot_state(x, anchor, rates), foot_state(seen, anchor, rates)
+    true_point, true_velocity = foot_state(x, anchor, rates)
+    seen_point, seen_velocity = foot_state(seen, anchor, rates)
     assert seen_point == pytest.approx(true_point, abs=1e-12)
     assert seen_velocity == pytest.approx(true_velocity, abs=1e-12)
     other_point, _ = foot_state(seen, 1 - anchor, rates)
