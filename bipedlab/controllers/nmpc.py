@@ -58,7 +58,7 @@ from bipedlab.continuous.plant import (
 from bipedlab.continuous.state import NW, NX, full_state
 from bipedlab.continuous.symbolic import INPUT_MATRIX
 from bipedlab.continuous.touchdown import (
-    FOOT_DOWN_FRACTION, detect_touchdowns, feet_of_samples, foot_event, friction_cone_use)
+    FEET, FOOT_DOWN_FRACTION, detect_touchdowns, feet_of_samples, foot_event, friction_cone_use)
 from bipedlab.controllers.loop_options import ClosedLoopStart, ControllerState, SensorNoise
 from bipedlab.controllers.scheduled_contact import (
     BAUMGARTE_RANGE, BAUMGARTE_RATE, CONTACT_MODES, HELD_CONE_SMOOTHING, scheduled_dynamics)
@@ -151,6 +151,8 @@ the touchdown is late: the swing foot's landing interval is then the second (the
 under the delay) and it is held from the third on."""
 LANDING_HEIGHT = 0.002
 """[m] The swing foot of the scheduled predictor ends its landing interval at most this high."""
+MAX_LANDING_HEIGHT = 0.05
+"""[m] Largest ``landing_height``."""
 SLOW_WALK = dict(max_step_time=0.4, w_t=200.0, torso_lean=0.1, w_v=400.0)
 """The options of the slow walk of issue 17 (0.3 m/s), on top of the defaults (``WalkingNMPC(**SLOW_WALK, v_target=0.3)``): steps of at most 0.4 s (``max_step_time``,
 :func:`step_for_speed`: at 0.3 m/s 0.12 m long, 0.120 rad, instead of 0.199 m in 0.66 s, which makes fewer
@@ -212,6 +214,27 @@ cut moves to the next interval); a held foot that sinks as the floor's dampers l
 flight; one pulled down to z = 0 fell (2.5 s); one that may not rise fell (from its state at 2 s, at 4.7
 s). Leg rates ramped over each interval (``leg_rate_hold="ramp"``) fell (at 1.35 s; from the state at 2 s,
 at 3.6 s). What works on the steady gait is leg drives that cannot jump their rate: the lag."""
+DESCENT_LANDING = dict(landing_height=0.01, landing_speed=0.1, landing_descent=0.03)
+"""The landing levers against sensor noise (scheduled contact; opt-in, not in the defaults): the landing foot
+ends its landing interval at most 10 mm high (``landing_height``, instead of LANDING_HEIGHT = 2 mm), still
+descending, at 0.03-0.1 m/s (``landing_descent``, ``landing_speed``), so that a foot still in the air keeps
+descending until the plant's touchdown (the foot switch, which sees the true state) swaps the labels, rather
+than meeting a height the plan saw a millimetre off at any price. Why: under the stance-kinematics sensor noise
+(:class:`~bipedlab.controllers.loop_options.SensorNoise` ``model="stance kinematics"``) the robot (the
+defaults) fell at 0.4 m/s at 2.3-2.8 s at seeds 1 and 2: the plan, told to put the swing foot at 0-2 mm at the
+end of a given interval, extended both legs at 0.46-0.49 m/s at the landing (0.16-0.18 m/s without the noise),
+the foot bounced off the plant's floor and the next push-off launched the body. Measured
+(``benchmarks/bench_sensor_noise.py --options descent_landing``, stance-kinematics noise, seeds 0-2, unstored
+runs of 2026-12-17, load 1.5-3.2 on 2 cores), 6 s from standing: at 0.4 m/s completed at every seed and without
+noise (8-10 forward steps, flight 2.8-3.1 %, no slip), where the robot fell at seeds 1 and 2; at 0.5 m/s
+completed at seed 1 and without noise, slipped at seeds 0 and 2 (3.31, 2.85 s); at 0.3 m/s it slipped at every
+seed and without noise (1.10-5.09 s). 15 s at 0.4 m/s: no fall (26-27 steps), but a slip at seeds 1 and 2 and
+without noise (6.5-10.7 s). The slips are the landing foot's: it enters the plant's floor (whose one-sided
+damper loads a descending foot from about 7 mm above z = 0) moving forward at up to the 0.2 m/s of
+``landing_slide``, and a slow descent keeps it there, lightly loaded and sliding, for over the slip rule's 50
+ms. So it trades the falls for slips, and is not in the defaults. Tried with it and not kept: landing_slide
+0.1 or 0.05, landing heights of 6, 8 and 15 mm, speed bands of 0.03-0.08, 0.05-0.1 and 0.05-0.15 m/s (each
+fell or slipped at some speed and seed)."""
 IPOPT_WARM_START = dict(mu_strategy="monotone", mu_init=1e-5, warm_start_bound_push=1e-6,
                         warm_start_slack_bound_push=1e-6, warm_start_mult_bound_push=1e-6)
 """IPOPT told that its start, the shifted previous solution, is close: a monotone barrier from mu = 1e-5 instead
@@ -360,7 +383,7 @@ IPOPT_ONLY = dict(tuned_line_search=False, warm_multipliers=False, solve_deadlin
 """The controllers' options of IPOPT only, with the value that turns each off (another ``solver`` takes them
 off: WalkingNMPC's defaults have the first two on)."""
 SCHEDULED_ONLY = dict(clock_ramp=False, late_retraction=False, clock_warm_start=False, landing_speed=None,
-                      landing_slide=None)
+                      landing_slide=None, w_land=0.0, landing_height=None, landing_descent=None)
 """The WalkingNMPC options of the scheduled predictor only, with the value that turns each off (the defaults
 have most of them on: ``contact="soft"`` takes them off, as FIRST_WALKING and REAL_ROBOT do)."""
 
@@ -1084,6 +1107,10 @@ class WalkingNMPC(CollocationNMPC):
     (scheduled contact; default None: off): the swing foot's downward speed at the end of its landing
     interval at most this [m/s]; ``landing_slide`` (default 0.2 m/s; None: off): its horizontal speed |v_x|
     there at most this.
+    Against sensor noise (scheduled contact, all off by default; :data:`DESCENT_LANDING`): ``landing_height``
+    [m] (None: LANDING_HEIGHT) the landing row's bound on the foot's height there, ``landing_descent`` [m/s]
+    (None: off) its least downward speed there (below ``landing_speed``), ``w_land`` (0: off) a cost
+    w_land z^2 on its height there (not kept: with 1e5 it fell without noise).
     Default start (:meth:`default_x0`): standing at rest in double support, legs at +-step_angle.
     The first steps from standing (scheduled contact; both on in the defaults): ``clock_ramp``, the first step's gait
     clock runs at the pace of the ramped speed reference (:func:`ramped_clock_time`), so that the reference's
@@ -1152,14 +1179,16 @@ class WalkingNMPC(CollocationNMPC):
                  clock_warm_start: bool = True, optimised_code: bool = False,
                  max_step_time: float | None = None, clock_ramp: bool = True, late_retraction: bool = True,
                  gait: str = "by speed",
-                 leg_rate_hold: str = "zero"):
+                 leg_rate_hold: str = "zero", w_land: float = 0.0, landing_height: float | None = None,
+                 landing_descent: float | None = None):
         p = continuous_params(params)
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.v_target = float(v_target)
         self.contact = choice(contact, "contact", CONTACT_MODES)
         refuse_options_that_do_not_apply(
             dict(clock_ramp=clock_ramp, late_retraction=late_retraction, clock_warm_start=clock_warm_start,
-                 landing_speed=landing_speed, landing_slide=landing_slide), SCHEDULED_ONLY,
+                 landing_speed=landing_speed, landing_slide=landing_slide, w_land=w_land,
+                 landing_height=landing_height, landing_descent=landing_descent), SCHEDULED_ONLY,
             self.contact == "scheduled", "contact='scheduled'", f"contact={self.contact!r}")
         self.plan_mu = (None if plan_mu is None else
                         real_number(plan_mu, "plan_mu (or None)", above=0.0, high=MAX_PLAN_MU))
@@ -1236,6 +1265,23 @@ class WalkingNMPC(CollocationNMPC):
             landing_slide, "landing_slide (or None)", above=0.0, high=MAX_LANDING_SPEED, unit="m/s"))
         """[m/s] The cap on the swing foot's horizontal speed |v_x| at the end of its landing interval (scheduled
         contact only; None: no cap)."""
+        self.w_land = real_number(w_land, "w_land", low=0.0, high=MAX_WEIGHT)
+        """[1/m^2 per s] The soft landing's weight (scheduled contact; 0: off): w_land h^2 on the landing foot's
+        height h at the end of its landing interval, a cost rather than the hard row alone, so that a seen
+        height a millimetre off moves the plan by a cost, not by a constraint it must meet at any price."""
+        self.landing_height = (LANDING_HEIGHT if landing_height is None else real_number(
+            landing_height, "landing_height (or None)", above=0.0, high=MAX_LANDING_HEIGHT, unit="m"))
+        """[m] The hard row's bound on the landing foot's height at the end of its landing interval (None:
+        LANDING_HEIGHT)."""
+        self.landing_descent = (None if landing_descent is None else real_number(
+            landing_descent, "landing_descent (or None)", above=0.0, high=MAX_LANDING_SPEED, unit="m/s"))
+        """[m/s] The landing foot's least downward speed at the end of its landing interval (scheduled contact
+        only; None: none): a foot that is still in the air keeps descending until the plant's touchdown (the
+        foot switch) swaps the labels, rather than waiting at a height that the plan saw."""
+        if (self.landing_descent is not None and self.landing_speed is not None
+                and self.landing_descent >= self.landing_speed):
+            raise ValueError(f"landing_descent ({self.landing_descent:g} m/s) must be below landing_speed "
+                             f"({self.landing_speed:g} m/s), the cap on the same downward speed")
         self.clock_warm_start = boolean(clock_warm_start, "clock_warm_start")
         """The warm start moves with the contact schedule: the last plan shifted by as many intervals as its
         schedule moved (:meth:`solve`; off: always by one, as the stored runs)."""
@@ -1424,9 +1470,14 @@ class WalkingNMPC(CollocationNMPC):
     def _state_cost(self, x, par):
         w_q, w_l, w_v, w_t = par[5], par[6], par[7], par[8]
         v_hip = self._hip_velocity(x)
-        return (w_q * ((x[2] - par[0]) ** 2 + (x[3] - par[1]) ** 2)
+        cost = (w_q * ((x[2] - par[0]) ** 2 + (x[3] - par[1]) ** 2)
                 + w_l * ((x[10] - par[2]) ** 2 + (x[11] - par[3]) ** 2)
                 + w_v * (v_hip[0] - par[4]) ** 2 + w_t * (x[4] - par[11]) ** 2)
+        if self.contact == "scheduled" and self.w_land > 0.0:  # the soft landing: the landing foot's height^2
+            points = casadi_points(self.predictor)(x)
+            landing = par[self.LANDING_ROWS]
+            cost = cost + self.w_land * sum(landing[i] * points[row, 1] ** 2 for i, row in enumerate(FEET))
+        return cost
 
     def _input_cost(self, w, par):
         return par[9] * (w[0] ** 2 + w[1] ** 2) + par[10] * (w[2] ** 2 + w[3] ** 2)
@@ -1473,9 +1524,11 @@ class WalkingNMPC(CollocationNMPC):
                 for row in friction_cone_rows(f_x, f_z, self.plan_mu, HELD_CONE_SMOOTHING):
                     rows.append((held[i] * row - (1 - held[i]), -math.inf, 0.0))
             rows.append(((1 - held[i]) * (heights[i] - clearance[i]) + held[i], 0.0, math.inf))
-            rows.append((landing[i] * (heights[i] - LANDING_HEIGHT) - (1 - landing[i]), -math.inf, 0.0))
+            rows.append((landing[i] * (heights[i] - self.landing_height) - (1 - landing[i]), -math.inf, 0.0))
             if self.landing_speed is not None:  # the landing foot's downward speed at most landing_speed
                 rows.append((landing[i] * (velocities[i, 1] + self.landing_speed) + (1 - landing[i]), 0.0, math.inf))
+            if self.landing_descent is not None:  # still descending: -v_z >= landing_descent
+                rows.append((landing[i] * (velocities[i, 1] + self.landing_descent) - (1 - landing[i]), -math.inf, 0.0))
             if self.landing_slide is not None:  # |v_x| <= landing_slide: a foot that lands sliding slips
                 rows.append((landing[i] * (velocities[i, 0] - self.landing_slide) - (1 - landing[i]), -math.inf, 0.0))
                 rows.append((landing[i] * (-velocities[i, 0] - self.landing_slide) - (1 - landing[i]), -math.inf, 0.0))
@@ -1653,8 +1706,10 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     (status "wall budget"); a CVODES failure of the plant ends it with status "integrator failed".
 
     ``sensor_noise`` (:class:`~bipedlab.controllers.loop_options.SensorNoise`): every solve sees the plant
-    state plus a seeded Gaussian draw (the plant, the touchdowns the gait clock hears and the result's samples
-    are the true state). ``start`` (:class:`~bipedlab.controllers.loop_options.ClosedLoopStart`, instead of
+    state plus a seeded Gaussian draw, or with ``model="stance kinematics"`` the angles, rates and lengths so
+    drawn and the body's position and velocity derived from them through the loaded foot
+    (:meth:`~bipedlab.controllers.loop_options.SensorNoise.seen_state`; the plant, the touchdowns the gait
+    clock hears and the result's samples are the true state). ``start`` (:class:`~bipedlab.controllers.loop_options.ClosedLoopStart`, instead of
     ``x0``): resume at its time, plant state and controller state (no reset), for ``duration`` more seconds;
     a push at ``start.t`` acts at once. ``snapshot_times`` [s]: take a ClosedLoopStart at the first interval
     boundary at or after each time (before that boundary's push and solve): ``result.snapshots``.
@@ -1725,7 +1780,6 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     applied_converged = []  # per solve whose input reached the plant: did it converge
     rate_limit = controller.leg_rate if controller.variable_legs else 0.0
     noise_rng = None if sensor_noise is None else sensor_noise.rng()
-    noise_std = None if sensor_noise is None else sensor_noise.std()
     snapshots, pending = [], 0
     for i in range(n):
         t0 = (first_interval + i) * controller.dt
@@ -1743,7 +1797,8 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
             w = controller.committed_input
             if converged:
                 applied_converged.append(converged[-1])
-        seen = x if noise_rng is None else x + noise_rng.normal(0.0, noise_std)
+        # the foot switch (the true forces at x, the last sample's) tells a leg odometry its anchor
+        seen = x if noise_rng is None else sensor_noise.seen_state(x, noise_rng, fs[-1], start_rates, p)
         sol = controller.solve(t0, seen)
         solve_times.append(sol.seconds)
         solve_cpu_times.append(sol.cpu_seconds)
