@@ -234,7 +234,10 @@ damper loads a descending foot from about 7 mm above z = 0) moving forward at up
 ``landing_slide``, and a slow descent keeps it there, lightly loaded and sliding, for over the slip rule's 50
 ms. So it trades the falls for slips, and is not in the defaults. Tried with it and not kept: landing_slide
 0.1 or 0.05, landing heights of 6, 8 and 15 mm, speed bands of 0.03-0.08, 0.05-0.1 and 0.05-0.15 m/s (each
-fell or slipped at some speed and seed)."""
+fell or slipped at some speed and seed). Its push distribution (``benchmarks/nmpc_push_study.py --gait
+robot-descent --noise-model "stance kinematics"``, 24 runs per level, unstored, load 1.6-3.7) survived 23, 20,
+15, 6, 3 and 2 of 24 at 0, 2, 4, 6, 8 and 10 N s, against the robot's 19, 21, 19, 13, 11 and 1: better under
+the noise alone, worse under a push."""
 IPOPT_WARM_START = dict(mu_strategy="monotone", mu_init=1e-5, warm_start_bound_push=1e-6,
                         warm_start_slack_bound_push=1e-6, warm_start_mult_bound_push=1e-6)
 """IPOPT told that its start, the shifted previous solution, is close: a monotone barrier from mu = 1e-5 instead
