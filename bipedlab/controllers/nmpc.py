@@ -105,7 +105,7 @@ what the predictor gets wrong (its softer contact law, the plant's state a step 
 FIRST_WALKING = dict(params=None, actuator=None, no_flight=False, delay=False, plan_mu=None, max_iter=15,
                      contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None,
                      tuned_line_search=False, warm_multipliers=False, clock_warm_start=False,
-                     clock_ramp=False, late_retraction=False, gait="fast")
+                     clock_ramp=False, late_retraction=False, gait="fast", held_rate_drop=None)
 """The WalkingNMPC options of the first walking formulation (notebook 07, section 6; WalkingNMPC's defaults
 before issue 17): the report's ground (no Coulomb limit), free massless legs (|L_dot| <= FIRST_LEG_RATE, any
 force), no computation delay, the soft predictor (a softened copy of the plant's contact law), 15 IPOPT
@@ -115,7 +115,7 @@ has no friction limit: notebook 07 tells why."""
 REAL_ROBOT = dict(params=COULOMB_PARAMS, actuator=LEG_ACTUATOR, no_flight=True, delay=True, plan_mu=PLAN_MU,
                   max_iter=60, contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None,
                   tuned_line_search=False, warm_multipliers=False, clock_warm_start=False,
-                  clock_ramp=False, late_retraction=False, gait="fast")
+                  clock_ramp=False, late_retraction=False, gait="fast", held_rate_drop=None)
 """The WalkingNMPC options of a robot that could be built (issue 17) with the first, soft predictor: a floor with Coulomb friction, the leg
 actuator :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, no flight phase in the plan, the computation
 delay modelled, the friction cone as a constraint of the plan (``plan_mu`` = :data:`PLAN_MU`: the predictor
@@ -249,6 +249,8 @@ steps were cut by the fraction to the boundary. The NLPs of the robot at 0.5 m/s
 other levers, replayed (an unstored replay like ``benchmarks/bench_rti.py --replay``, load 3.7): 3 of 240
 solves took 8 iterations or more instead of 28 (those after a touchdown 6 instead of 8); at 0.4 m/s 8
 instead of 7 (the solves of the first step from standing)."""
+MAX_HELD_RATE_DROP = 2.0
+"""[m/s] Largest ``held_rate_drop`` (twice the leg actuator's rate limit: no limit at all)."""
 MAX_LANDING_SPEED = 5.0
 """[m/s] Largest ``landing_speed`` cap of the scheduled predictor's landing row."""
 DEADLINE_MARGIN = 0.004
@@ -360,7 +362,7 @@ IPOPT_ONLY = dict(tuned_line_search=False, warm_multipliers=False, solve_deadlin
 """The controllers' options of IPOPT only, with the value that turns each off (another ``solver`` takes them
 off: WalkingNMPC's defaults have the first two on)."""
 SCHEDULED_ONLY = dict(clock_ramp=False, late_retraction=False, clock_warm_start=False, landing_speed=None,
-                      landing_slide=None)
+                      landing_slide=None, held_rate_drop=None)
 """The WalkingNMPC options of the scheduled predictor only, with the value that turns each off (the defaults
 have most of them on: ``contact="soft"`` takes them off, as FIRST_WALKING and REAL_ROBOT do)."""
 
@@ -478,6 +480,8 @@ class CollocationNMPC:
         self._last_multipliers = None  # the last solve's (lam_x, lam_g), not shifted (warm_multipliers)
         self._last_solution = None  # the last solve's z, not shifted (:attr:`_guess` is it shifted)
         self._ramp_start = np.zeros(NW)
+        self._g_pairs = None
+        """The rows of :meth:`_input_change_rows` in g after the build: (their first row, rows per pair), or None."""
 
     # -- problem (the subclasses' part) -------------------------------------------------------------------
     def _state_cost(self, x, par):  # pragma: no cover - abstract
@@ -497,6 +501,14 @@ class CollocationNMPC:
         With the delay, interval 0's input is the committed one, so the pair (0, 1) is the change from the
         committed input to the first free one."""
         return None
+
+    def _input_change_rows(self, w_previous, w, par) -> list:
+        """Constraints on the change of the input from one interval to the next (``w_previous`` the input of
+        interval k-1, ``w`` that of interval k, ``par`` stage k's parameters), for k = 1..N-1: (CasADi
+        expression, lower, upper) triples (none here). They couple consecutive stages (not fatrop's stage
+        structure); with the delay the pair (0, 1) is the committed input and the first free one. In g they
+        follow every stage's rows, pair by pair (:attr:`_g_pairs`)."""
+        return []
 
     STAGE_PARAMETERS_IN_INTERVAL = False
     """Whether :meth:`_stage_dynamics` or :meth:`_path_constraints` use the stage's parameters (a subclass
@@ -643,6 +655,14 @@ class CollocationNMPC:
             lbg.append([lo for _, lo, _ in xbounds]), ubg.append([hi for _, _, hi in xbounds])
         J = ca.sum2(cost.map(N)(Xk1, Uk, Pk))
         wp = ca.SX.sym("w_previous", nw)
+        pair_rows = self._input_change_rows(wp, wk, pk)
+        self._g_pairs = None
+        if pair_rows and N > 1:  # couples consecutive stages (not fatrop's stage structure)
+            pairs = ca.Function("input_change_rows", [wp, uk, pk], [ca.vertcat(*[e for e, _, _ in pair_rows])])
+            self._g_pairs = (sum(np.size(b) for b in lbg), len(pair_rows))
+            g.append(ca.vec(pairs.map(N - 1)(Uk[0:nw, 0:N - 1], Uk[:, 1:N], Pk[:, 1:N])))
+            lbg.append(np.tile([lo for _, lo, _ in pair_rows], N - 1))
+            ubg.append(np.tile([hi for _, _, hi in pair_rows], N - 1))
         change_rate = self._input_change_cost(wp, wk, pk)
         if change_rate is not None and N > 1:  # couples consecutive stages (not fatrop's stage structure)
             change = ca.Function("input_change", [wp, uk, pk], [h * change_rate])
@@ -799,6 +819,10 @@ class CollocationNMPC:
                 shifted[rows[0] + 2 * nx: rows[1]] = block[nx:]
             else:
                 shifted[rows[k]: rows[k + 1]] = block
+        if self._g_pairs is not None:  # the rows on consecutive inputs: pair k takes pair k + 1's (the last its own)
+            first, size = self._g_pairs
+            pairs = lam_g[first: first + size * (N - 1)].reshape(N - 1, size)
+            shifted[first: first + size * (N - 1)] = np.vstack((pairs[1:], pairs[-1:])).ravel()
         return lam_x, shifted
 
     def plan_before_start(self, t: float, x, rounds: int = 40) -> int:
@@ -1152,14 +1176,15 @@ class WalkingNMPC(CollocationNMPC):
                  clock_warm_start: bool = True, optimised_code: bool = False,
                  max_step_time: float | None = None, clock_ramp: bool = True, late_retraction: bool = True,
                  gait: str = "by speed",
-                 leg_rate_hold: str = "zero"):
+                 leg_rate_hold: str = "zero", held_rate_drop: float | None = None):
         p = continuous_params(params)
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.v_target = float(v_target)
         self.contact = choice(contact, "contact", CONTACT_MODES)
         refuse_options_that_do_not_apply(
             dict(clock_ramp=clock_ramp, late_retraction=late_retraction, clock_warm_start=clock_warm_start,
-                 landing_speed=landing_speed, landing_slide=landing_slide), SCHEDULED_ONLY,
+                 landing_speed=landing_speed, landing_slide=landing_slide, held_rate_drop=held_rate_drop),
+            SCHEDULED_ONLY,
             self.contact == "scheduled", "contact='scheduled'", f"contact={self.contact!r}")
         self.plan_mu = (None if plan_mu is None else
                         real_number(plan_mu, "plan_mu (or None)", above=0.0, high=MAX_PLAN_MU))
@@ -1236,6 +1261,13 @@ class WalkingNMPC(CollocationNMPC):
             landing_slide, "landing_slide (or None)", above=0.0, high=MAX_LANDING_SPEED, unit="m/s"))
         """[m/s] The cap on the swing foot's horizontal speed |v_x| at the end of its landing interval (scheduled
         contact only; None: no cap)."""
+        self.held_rate_drop = (None if held_rate_drop is None else real_number(
+            held_rate_drop, "held_rate_drop (or None)", low=0.0, high=MAX_HELD_RATE_DROP, unit="m/s"))
+        """[m/s] The largest drop of a held leg's rate from one interval to the next (scheduled contact only;
+        None: no limit): :meth:`_input_change_rows`."""
+        if self.held_rate_drop is not None and self.solver == "fatrop":
+            raise ValueError("held_rate_drop couples consecutive stages, which fatrop's stage structure does not "
+                             "take: use solver='ipopt' or 'sqpmethod', or held_rate_drop=None")
         self.clock_warm_start = boolean(clock_warm_start, "clock_warm_start")
         """The warm start moves with the contact schedule: the last plan shifted by as many intervals as its
         schedule moved (:meth:`solve`; off: always by one, as the stored runs)."""
@@ -1391,11 +1423,26 @@ class WalkingNMPC(CollocationNMPC):
             rows.append(self.contact_schedule(t))
         if self.w_a > 0.0:  # off in the first step: from rest, the legs' rates must change fast to start
             rows.append(np.full((1, self.horizon), 0.0 if self._first_step else self.w_a))
+        if self.held_rate_drop is not None:
+            rows.append(np.full((1, self.horizon), self.held_rate_drop))
         return np.vstack(rows)
 
     @property
     def _leg_acceleration_row(self) -> int:
         return 18 if self.contact == "scheduled" else 12
+
+    @property
+    def _rate_drop_row(self) -> int:
+        return self._leg_acceleration_row + (1 if self.w_a > 0.0 else 0)
+
+    def _input_change_rows(self, w_previous, w, par):
+        """With ``held_rate_drop``: for each foot held over interval k, its leg's rate drops by at most
+        held_rate_drop from interval k-1 to k, L_dot_i,k-1 - L_dot_i,k <= held_rate_drop (the bound a parameter
+        of the NLP). A row that does not apply (the foot in the air) is a constant strictly inside its bound."""
+        if self.held_rate_drop is None:
+            return []
+        held, limit = par[self.SCHEDULE_ROWS], par[self._rate_drop_row]
+        return [(held[i] * (w_previous[2 + i] - w[2 + i] - limit) - (1 - held[i]), -math.inf, 0.0) for i in range(2)]
 
     def _input_change_cost(self, w_previous, w, par):
         """w_a sum_i c_i |leg_acceleration_i|^2 (the weight a parameter of the NLP, so every w_a > 0 shares one

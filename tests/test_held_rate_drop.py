@@ -1,0 +1,79 @@
+"""WalkingNMPC's ``held_rate_drop`` (issue 17's flight samples at the touchdowns, an opt-in lever): the rows on
+consecutive inputs that limit how much a held leg's rate drops from one interval to the next, checked by hand
+(the row's value, where it applies and where it does not), in a solve, and in the shift of their multipliers."""
+import math
+
+import numpy as np
+import pytest
+
+from bipedlab.controllers import nmpc
+
+SMALL = dict(compiled=False, horizon=3, v_target=0.4)
+
+
+def test_the_row_is_the_held_legs_drop_minus_the_limit_and_a_constant_on_a_foot_in_the_air():
+    """Leg rates 0.3 and -0.1 m/s, then 0.2 and -0.4 m/s (drops of 0.1 and 0.3 m/s), limit 0.05 m/s: with foot 1
+    held over the interval the row is 0.1 - 0.05 = 0.05 > 0 (violated: its rate dropped by more than the limit);
+    with a rise (0.2 to 0.3 m/s) it is -0.1 - 0.05 < 0; foot 2 in the air gives the constant -1, strictly inside
+    the bound (<= 0) whatever its drop. The torques do not enter."""
+    c = nmpc.WalkingNMPC(**SMALL, held_rate_drop=0.05)
+    par = c._parameters(0.0, c.default_x0())[:, 0].copy()
+    par[c.SCHEDULE_ROWS] = [1.0, 0.0]  # foot 1 held, foot 2 in the air over the interval
+    assert par[c._rate_drop_row] == 0.05
+    before, after = np.array([7.0, -2.0, 0.3, -0.1]), np.array([-5.0, 3.0, 0.2, -0.4])
+    rows = c._input_change_rows(before, after, par)
+    assert [float(e) for e, _, _ in rows] == pytest.approx([0.1 - 0.05, -1.0], abs=1e-12)
+    assert all((lo, hi) == (-math.inf, 0.0) for _, lo, hi in rows)
+    rise = c._input_change_rows(after, before, par)
+    assert float(rise[0][0]) == pytest.approx(-0.1 - 0.05, abs=1e-12)
+    assert nmpc.WalkingNMPC(**SMALL)._input_change_rows(before, after, par) == []  # off: no rows
+
+
+def test_a_solve_keeps_every_held_legs_drop_within_the_limit_from_the_committed_input_on():
+    """One solve from standing with both legs 3 cm short of their full length (the body 3 cm lower, the feet
+    on the ground; both feet held over the horizon, the first step), after a committed input whose leg rates
+    are 0.2 m/s (the delay: the plan's first interval holds it): every pair of consecutive intervals, the
+    committed one and the first free one included, has each held leg's rate dropping by at most 0.01 m/s (to
+    IPOPT's tolerance), although the plan's cost on the leg rates (w_r) pulls them towards zero."""
+    def plan_drops(limit):
+        c = nmpc.WalkingNMPC(**{**SMALL, "horizon": 4}, held_rate_drop=limit)
+        x = c.default_x0()
+        x[1] -= 0.03
+        x[10:12] -= 0.03
+        c._committed = np.array([0.0, 0.0, 0.2, 0.2])
+        assert c.contact_schedule(0.0)[0:2].tolist() == [[1.0] * 4, [1.0] * 4]
+        assert c.solve(0.0, x).converged
+        rates = c._split(c._last_solution)[1][2:4]
+        assert rates[:, 0].tolist() == [0.2, 0.2]  # the committed input
+        return rates[:, :-1] - rates[:, 1:]
+
+    assert plan_drops(None).max() > 0.05  # without the limit the plan cuts the rates at once
+    drops = plan_drops(0.01)
+    assert drops.max() <= 0.01 + 1e-6
+    assert drops.max() >= 0.01 - 1e-4  # the limit binds
+
+
+def test_the_pair_rows_follow_the_stages_in_g_and_their_multipliers_shift_by_one_pair():
+    """A horizon of 3 (uncompiled): after the 132 rows of the stages (as without the option: 52, 40, 40) come
+    2 rows per pair of consecutive intervals, 2 pairs; with each multiplier equal to its index, pair 0 takes
+    pair 1's and pair 1 keeps its own (the last repeated), written out by hand."""
+    c = nmpc.WalkingNMPC(**SMALL, held_rate_drop=0.05).build()
+    assert c._g_stages.tolist() == [0, 52, 92, 132]
+    assert c._g_pairs == (132, 2) and c._lbg.size == 136
+    _, lam_g = c._shift_multipliers(np.arange(96.0), np.arange(136.0))
+    assert lam_g[132:].tolist() == [134.0, 135.0, 134.0, 135.0]
+    assert nmpc.WalkingNMPC(**SMALL).build()._g_pairs is None
+
+
+def test_the_option_rejects_bad_input_and_is_off_in_the_formulations_of_before():
+    with pytest.raises(ValueError, match="held_rate_drop"):
+        nmpc.WalkingNMPC(held_rate_drop=-0.01)
+    with pytest.raises(TypeError, match="held_rate_drop"):
+        nmpc.WalkingNMPC(held_rate_drop="0.05")
+    with pytest.raises(ValueError, match="held_rate_drop=None"):
+        nmpc.WalkingNMPC(**{**nmpc.REAL_ROBOT, "held_rate_drop": 0.05})
+    with pytest.raises(ValueError, match="fatrop"):
+        nmpc.WalkingNMPC(held_rate_drop=0.05, w_a=0.0, solver="fatrop", tuned_line_search=False,
+                         warm_multipliers=False)
+    assert nmpc.FIRST_WALKING["held_rate_drop"] is None and nmpc.REAL_ROBOT["held_rate_drop"] is None
+    assert nmpc.WalkingNMPC().held_rate_drop is None  # not in the defaults (the robot)
