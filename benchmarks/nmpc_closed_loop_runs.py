@@ -73,8 +73,9 @@ def scheduled_lever_options() -> dict:
     shift with the gait clock, and the three; the -O3 library is measured by ``bench_rti.py``), and the one
     not kept, a cap of 0.1 m/s on the landing foot's downward speed; the first-step levers undone (the first
     step's clock at the nominal pace, the swing leg retracting over the whole step, the 0.15 s double support
-    from standing of before with the ramped clock, and the start of before: all three undone); and the leg
-    drives' 2 ms lag (:data:`TOUCHDOWN_LEVERS`)."""
+    from standing of before with the ramped clock, and the start of before: all three undone); and the two
+    opt-in levers of the flight samples at the touchdowns, the leg drives' 2 ms lag and the held legs' rate drop
+    limit (:data:`TOUCHDOWN_LEVERS`)."""
     short_support = {"start_support": 0.15}  # [s] the double support from standing before the first-step levers
     first_start = {"clock_ramp": False, "late_retraction": False, **short_support}
     return {"scheduled_robot": {}, "max_iter_8": {"max_iter": 8}, "max_iter_5": {"max_iter": 5},
@@ -88,9 +89,11 @@ def scheduled_lever_options() -> dict:
             "short_start_support": short_support, "start_of_before": first_start, **TOUCHDOWN_LEVERS}
 
 
-TOUCHDOWN_LEVERS = {"leg_rate_lag_2ms": {"leg_rate_hold": "lag"}}
-"""The lever of issue 17's flight sample at the touchdowns, on the robot (:func:`scheduled_lever_options`): the leg
-drives' velocity loop, a lag of 2 ms (LAGGED_DRIVES; its 1 and 5 ms and the ramp: unstored runs, in its docstring)."""
+TOUCHDOWN_LEVERS = {"leg_rate_lag_2ms": {"leg_rate_hold": "lag"}, "held_rate_drop_0.05": {"held_rate_drop": 0.05}}
+"""The levers of issue 17's flight sample at the touchdowns, on the robot (:func:`scheduled_lever_options`), both
+opt-in, not in the defaults: the leg drives' velocity loop, a lag of 2 ms (LAGGED_DRIVES; its 1 and 5 ms and the
+ramp: unstored runs, in its docstring), and a held leg's rate dropping by at most 0.05 m/s from one interval to
+the next (``held_rate_drop``; its other values: unstored runs, in WalkingNMPC's docstring)."""
 
 
 def lever_options() -> dict:

@@ -1156,6 +1156,52 @@ class WalkingNMPC(CollocationNMPC):
     unloads it at once: with the rate held, at each touchdown the first input computed after it cuts the new
     stance leg's rate as the old stance foot is lifted, and both feet drop below 5 % of the weight for one
     plant sample. The lag makes the rates continuous (:data:`LAGGED_DRIVES`).
+
+    Issue 17's flight samples on the robot, diagnosed (2026-12-17, ``closed_loop(WalkingNMPC(v_target=v), 15.0)``
+    at 0.3, 0.4 and 0.5 m/s: 4, 59 and 31 flight samples, 0.07 %, 0.98 % and 0.52 %; iterations per solve p50 /
+    p90 / p99 / max 4/8/9/11, 4/5/6/12 and 4/5/7/10; unstored runs, load 1-3 on 2 cores). The plant's floor is a
+    damper (its spring, k = 100 N/m, gives 0.3 N at 1 mm depth): a foot carries f_z = d_z max(-z_dot, 0) / (1 +
+    e^{gamma z}), so a loaded foot must sink (300 N: 6 mm/s at z = 0, 0.1 m/s at 3.5 mm above it) and a foot at
+    rest carries nothing. Every flight sample is the first plant sample after an interval boundary at which the
+    rate of the only loaded foot's leg drops, by 0.04-0.4 m/s: the foot's velocity jumps upward by that drop
+    times cos q (the leg is massless, q_dot continuous), the floor lets go of it, and both feet carry less than 5
+    % until the body has fallen back onto it (the g 2.5 ms = 0.025 m/s the body gains before the next sample
+    hides smaller drops: between 0.005 and 0.02 m/s, 108, 132 and 179 such boundaries of a loaded foot after 1.5
+    s at the three speeds left it loaded at the next three samples; between 0.02 and 0.05 m/s, 0 of 72, 12 of 31
+    and 35 of 37 unloaded it). Where: (a) in the steady gait, 35-45 ms after each touchdown, the first input
+    computed after it lifts the old stance foot and at the same boundary cuts the new stance leg's rate (0.11 to
+    0.01 m/s at 0.4 m/s, t = 6.425 s); the new foot sits 3.3-4 mm above z = 0 in the damper's soft tail, carrying
+    25-35 % of the weight while the old one carries the rest. At 0.5 m/s (1.05 s) the cut was 0.28 m/s and lifted
+    foot 2 to 6.5 mm, above FOOT_UP_HEIGHT: its second touchdown at 1.10 s is the bounce. (b) In the first step,
+    in single support before the first touchdown, the stance leg's rate drops by 0.04-0.08 m/s (0.3 m/s: 0.43,
+    0.50 s; 0.4 m/s: 0.40, 0.50 s; 0.5 m/s: 0.40, 0.43, 0.50 s). The plan's choice behind both: a held foot is a
+    two-sided constraint stabilised on its velocity (:mod:`~bipedlab.controllers.scheduled_contact`), so in the
+    plan a drop of its leg's rate makes the foot rise and the Baumgarte term pulls it back with a force the plan
+    still counts as a load (a drop of 0.1 m/s: the foot decelerated at 50 x 0.1 = 5 m/s^2, f_z about half the
+    weight): the cut is the plan's cheapest way to stop the body's rise after the push-off (the old stance leg at
+    its 650 N limit), and the plant's floor cannot pull a rising foot. ``held_rate_drop`` (default None: off)
+    [m/s] is that law as rows of the plan: for each foot held over interval k, L_dot_i,k-1 - L_dot_i,k <=
+    held_rate_drop (:meth:`_input_change_rows`; the committed input and the first free one included; not with
+    fatrop). Not kept: measured 15 s from standing with 0.05 m/s (unstored, load 2-3): 0.3 m/s completed, 38
+    forward steps, period-1 (1.4 %), 5 flight samples (0.08 %; each a drop of 0.04-0.05 m/s, the limit itself),
+    iterations 4/6/9/11; 0.4 m/s fell at 5.10 s (8 steps, 2.5 % flight, 5 % of the solves unconverged at 60
+    iterations); 0.5 m/s completed, 38 steps, every touchdown alternating and ahead (no bounce), 9 flight
+    samples (0.15 %), but not period-1 (6.6 %), iterations 4/8/9/12. 6 s at 0.4 m/s: 0.02 fell at 2.95 s, 0.1 at
+    5.93 s; off in the first step (from the first touchdown on), 0.05 fell at 2.58 s and 0.1 at 2.80 s; at 0.3
+    m/s over 15 s, 0.03 and 0.02 slipped and were not period-1 (20 % and 16 %). The plan needs a fast way to stop
+    the body's rise; with the rate drops limited it loses it (the legs reach their full length l while still
+    extending) and the solves stop converging. Tried and not kept (6 s at 0.4 m/s from standing, unstored; the
+    options are not kept in the code): the gait clock swapping stance only once the new foot carries 20 % of
+    the weight (the same walk: it carries 20 % within two samples; 32 flight samples) or 35 % (fell at 3.02 s);
+    swapping only once it is within 1 mm of z = 0 (fell at 1.20 s; with the landing row at 0 mm instead of 2 mm,
+    at 1.75 s; that landing row alone, at 2.30 s); ``double_support`` 0.025 and 0.05 s (fell at 1.80 and 1.48
+    s); ``w_r`` 10 and 2 (6.5 % and 6.7 % flight, repeated touchdowns) and 200 and 800 (fell at 1.80 and 1.43
+    s); a cost on the hip's vertical speed, 50 (2.3 % flight) and 300 (fell at 2.0 s); a one-sided cost on the
+    held legs' rate drops beyond 0.02 m/s (fell at 2.77-2.90 s; from the first touchdown on, at 2.30 s; with the
+    lag, at 2.50 s); ``leg_rate_hold="ramp"`` (fell at 1.40 s). ``leg_rate_hold="lag"`` on this robot: 6 s at
+    0.4 m/s from standing, 35 flight samples, not period-1 (6.1 %); resumed from the robot's own walk at 2.5 s
+    for 5 s, 12 flight samples, one or two at each lift boundary (on the robot before the first-step levers it
+    had none there, :data:`LAGGED_DRIVES`).
     """
 
     def __init__(self, *, v_target: float = 0.45, step_angle: float = 0.2, step_time: float | None = None,
