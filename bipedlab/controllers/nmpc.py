@@ -105,7 +105,8 @@ what the predictor gets wrong (its softer contact law, the plant's state a step 
 FIRST_WALKING = dict(params=None, actuator=None, no_flight=False, delay=False, plan_mu=None, max_iter=15,
                      contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None,
                      tuned_line_search=False, warm_multipliers=False, clock_warm_start=False,
-                     clock_ramp=False, late_retraction=False, gait="fast", held_rate_drop=None)
+                     clock_ramp=False, late_retraction=False, gait="fast", held_rate_drop=None,
+                     start_rate_drop=math.inf)
 """The WalkingNMPC options of the first walking formulation (notebook 07, section 6; WalkingNMPC's defaults
 before issue 17): the report's ground (no Coulomb limit), free massless legs (|L_dot| <= FIRST_LEG_RATE, any
 force), no computation delay, the soft predictor (a softened copy of the plant's contact law), 15 IPOPT
@@ -115,7 +116,8 @@ has no friction limit: notebook 07 tells why."""
 REAL_ROBOT = dict(params=COULOMB_PARAMS, actuator=LEG_ACTUATOR, no_flight=True, delay=True, plan_mu=PLAN_MU,
                   max_iter=60, contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None,
                   tuned_line_search=False, warm_multipliers=False, clock_warm_start=False,
-                  clock_ramp=False, late_retraction=False, gait="fast", held_rate_drop=None)
+                  clock_ramp=False, late_retraction=False, gait="fast", held_rate_drop=None,
+                  start_rate_drop=math.inf)
 """The WalkingNMPC options of a robot that could be built (issue 17) with the first, soft predictor: a floor with Coulomb friction, the leg
 actuator :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, no flight phase in the plan, the computation
 delay modelled, the friction cone as a constraint of the plan (``plan_mu`` = :data:`PLAN_MU`: the predictor
@@ -151,7 +153,7 @@ the touchdown is late: the swing foot's landing interval is then the second (the
 under the delay) and it is held from the third on."""
 LANDING_HEIGHT = 0.002
 """[m] The swing foot of the scheduled predictor ends its landing interval at most this high."""
-SLOW_WALK = dict(max_step_time=0.4, w_t=200.0, torso_lean=0.1, w_v=400.0)
+SLOW_WALK = dict(max_step_time=0.4, w_t=200.0, torso_lean=0.1, w_v=400.0, start_rate_drop=0.005)
 """The options of the slow walk of issue 17 (0.3 m/s), on top of the defaults (``WalkingNMPC(**SLOW_WALK, v_target=0.3)``): steps of at most 0.4 s (``max_step_time``,
 :func:`step_for_speed`: at 0.3 m/s 0.12 m long, 0.120 rad, instead of 0.199 m in 0.66 s, which makes fewer
 than 30 steps in 15 s), and the torso held harder, leaning further forward (w_t = 200 instead of 50, torso
@@ -167,7 +169,7 @@ third touchdown), |F_leg| at most the 650 N limit; but it walks at 0.23 m/s, not
 the other way, the defaults with w_v = 400 or a torso lean of 0.1 rad alone lost period-1 at 0.4 m/s and
 slipped at 0.5 m/s (6 s). So issue 17's three speeds are met by two weightings, not one: the defaults
 schedule them by speed (``gait="by speed"``, :func:`gait_for_speed`)."""
-FAST_WALK = dict(max_step_time=None, w_t=50.0, torso_lean=0.05, w_v=200.0)
+FAST_WALK = dict(max_step_time=None, w_t=50.0, torso_lean=0.05, w_v=200.0, start_rate_drop=math.inf)
 """The options of the walk at 0.4 m/s and faster (the steps of ``step_angle``, the torso at 0.05 rad held with
 w_t = 50, w_v = 200): the defaults there. The first formulation's w_t and torso lean too."""
 GAITS = {"fast": FAST_WALK, "slow": SLOW_WALK}
@@ -362,7 +364,7 @@ IPOPT_ONLY = dict(tuned_line_search=False, warm_multipliers=False, solve_deadlin
 """The controllers' options of IPOPT only, with the value that turns each off (another ``solver`` takes them
 off: WalkingNMPC's defaults have the first two on)."""
 SCHEDULED_ONLY = dict(clock_ramp=False, late_retraction=False, clock_warm_start=False, landing_speed=None,
-                      landing_slide=None, held_rate_drop=None)
+                      landing_slide=None, held_rate_drop=None, start_rate_drop=math.inf)
 """The WalkingNMPC options of the scheduled predictor only, with the value that turns each off (the defaults
 have most of them on: ``contact="soft"`` takes them off, as FIRST_WALKING and REAL_ROBOT do)."""
 
@@ -1222,14 +1224,21 @@ class WalkingNMPC(CollocationNMPC):
                  clock_warm_start: bool = True, optimised_code: bool = False,
                  max_step_time: float | None = None, clock_ramp: bool = True, late_retraction: bool = True,
                  gait: str = "by speed",
-                 leg_rate_hold: str = "zero", held_rate_drop: float | None = None):
+                 leg_rate_hold: str = "zero", held_rate_drop: float | None = None,
+                 start_rate_drop: float | None = None):
         p = continuous_params(params)
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.v_target = float(v_target)
         self.contact = choice(contact, "contact", CONTACT_MODES)
+        self.gait = choice(gait, "gait", GAIT_CHOICES)
+        """The steps and weights walked (:data:`GAITS`): "fast", "slow", or "by speed" (:func:`gait_for_speed`)."""
+        walk = GAITS[gait_for_speed(self.v_target) if self.gait == "by speed" else self.gait]
+        if start_rate_drop is None:  # the gait's
+            start_rate_drop = walk["start_rate_drop"]
         refuse_options_that_do_not_apply(
             dict(clock_ramp=clock_ramp, late_retraction=late_retraction, clock_warm_start=clock_warm_start,
-                 landing_speed=landing_speed, landing_slide=landing_slide, held_rate_drop=held_rate_drop),
+                 landing_speed=landing_speed, landing_slide=landing_slide, held_rate_drop=held_rate_drop,
+                 start_rate_drop=start_rate_drop),
             SCHEDULED_ONLY,
             self.contact == "scheduled", "contact='scheduled'", f"contact={self.contact!r}")
         self.plan_mu = (None if plan_mu is None else
@@ -1250,9 +1259,6 @@ class WalkingNMPC(CollocationNMPC):
         if self.leg_rate_hold == "lag" and actuator is None:
             raise ValueError("leg_rate_hold='lag' is the leg actuator's velocity loop: give an actuator (its "
                              "time_constant)")
-        self.gait = choice(gait, "gait", GAIT_CHOICES)
-        """The steps and weights walked (:data:`GAITS`): "fast", "slow", or "by speed" (:func:`gait_for_speed`)."""
-        walk = GAITS[gait_for_speed(self.v_target) if self.gait == "by speed" else self.gait]
         given = dict(w_v=w_v, w_t=w_t, torso_lean=torso_lean, max_step_time=max_step_time)
         w_v, w_t, torso_lean, max_step_time = (walk[name] if value is None else value for name, value in given.items())
         self.weights = {name: real_number(value, name, low=0.0, high=MAX_WEIGHT)
@@ -1311,9 +1317,14 @@ class WalkingNMPC(CollocationNMPC):
             held_rate_drop, "held_rate_drop (or None)", low=0.0, high=MAX_HELD_RATE_DROP, unit="m/s"))
         """[m/s] The largest drop of a held leg's rate from one interval to the next (scheduled contact only;
         None: no limit): :meth:`_input_change_rows`."""
-        if self.held_rate_drop is not None and self.solver == "fatrop":
-            raise ValueError("held_rate_drop couples consecutive stages, which fatrop's stage structure does not "
-                             "take: use solver='ipopt' or 'sqpmethod', or held_rate_drop=None")
+        self.start_rate_drop = real_number(start_rate_drop, "start_rate_drop (or None: the gait's; inf: no limit)",
+                                           low=0.0, unit="m/s", finite=False)
+        """[m/s] The largest drop of a held leg's rate from one interval to the next in the first step from standing,
+        before the first touchdown (inf: no limit; given as None, the gait's: :data:`SLOW_WALK`, :data:`FAST_WALK`)."""
+        if self.limits_rate_drops and self.solver == "fatrop":
+            raise ValueError("held_rate_drop and start_rate_drop couple consecutive stages, which fatrop's stage "
+                             "structure does not take: use solver='ipopt' or 'sqpmethod', or held_rate_drop=None and "
+                             "start_rate_drop=math.inf")
         self.clock_warm_start = boolean(clock_warm_start, "clock_warm_start")
         """The warm start moves with the contact schedule: the last plan shifted by as many intervals as its
         schedule moved (:meth:`solve`; off: always by one, as the stored runs)."""
@@ -1469,8 +1480,8 @@ class WalkingNMPC(CollocationNMPC):
             rows.append(self.contact_schedule(t))
         if self.w_a > 0.0:  # off in the first step: from rest, the legs' rates must change fast to start
             rows.append(np.full((1, self.horizon), 0.0 if self._first_step else self.w_a))
-        if self.held_rate_drop is not None:
-            rows.append(np.full((1, self.horizon), self.held_rate_drop))
+        if self.limits_rate_drops:
+            rows.append(np.full((1, self.horizon), self.rate_drop_limit()))
         return np.vstack(rows)
 
     @property
@@ -1481,11 +1492,27 @@ class WalkingNMPC(CollocationNMPC):
     def _rate_drop_row(self) -> int:
         return self._leg_acceleration_row + (1 if self.w_a > 0.0 else 0)
 
+    @property
+    def limits_rate_drops(self) -> bool:
+        """Whether the NLP has the rows of :meth:`_input_change_rows` (``held_rate_drop`` given, or a finite
+        ``start_rate_drop``)."""
+        return self.held_rate_drop is not None or math.isfinite(self.start_rate_drop)
+
+    def rate_drop_limit(self) -> float:
+        """[m/s] The bound of :meth:`_input_change_rows` in the next solve: ``held_rate_drop`` (inf when None),
+        and in the first step from standing the smaller of it and ``start_rate_drop``; MAX_HELD_RATE_DROP for no
+        limit (a row that never binds: the rates are within the actuator's +-1 m/s)."""
+        limit = math.inf if self.held_rate_drop is None else self.held_rate_drop
+        if self._first_step:
+            limit = min(limit, self.start_rate_drop)
+        return min(limit, MAX_HELD_RATE_DROP)
+
     def _input_change_rows(self, w_previous, w, par):
-        """With ``held_rate_drop``: for each foot held over interval k, its leg's rate drops by at most
-        held_rate_drop from interval k-1 to k, L_dot_i,k-1 - L_dot_i,k <= held_rate_drop (the bound a parameter
-        of the NLP). A row that does not apply (the foot in the air) is a constant strictly inside its bound."""
-        if self.held_rate_drop is None:
+        """With ``held_rate_drop`` or ``start_rate_drop`` (:meth:`rate_drop_limit`): for each foot held over
+        interval k, its leg's rate drops by at most the limit from interval k-1 to k, L_dot_i,k-1 - L_dot_i,k <=
+        limit (the bound a parameter of the NLP). A row that does not apply (the foot in the air) is a constant
+        strictly inside its bound."""
+        if not self.limits_rate_drops:
             return []
         held, limit = par[self.SCHEDULE_ROWS], par[self._rate_drop_row]
         return [(held[i] * (w_previous[2 + i] - w[2 + i] - limit) - (1 - held[i]), -math.inf, 0.0) for i in range(2)]
