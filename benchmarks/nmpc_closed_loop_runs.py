@@ -29,13 +29,16 @@ run (the same load) ``real_robot`` at the same speeds, so that their solve times
 (``gait="fast"``) at 0.3 m/s; ``sensor_noise``, the robot with the push study's sensor noise
 (``SensorNoise(seed=s)``, seeds 0-2) at 0.4 and 0.5 m/s; and ``scheduled_levers``:
 the robot at 0.4 m/s for 6 s with fewer IPOPT iterations, a shorter horizon, or one of its levers undone
-(:func:`scheduled_lever_options`). With ``--store`` into ``docs/results/nmpc_scheduled_contact.json``.
+(:func:`scheduled_lever_options`); and ``slow_levers``, the robot at 0.3 m/s (its slow gait) for 6 s with its
+first-step lever undone (:func:`slow_lever_options`). With ``--store`` into
+``docs/results/nmpc_scheduled_contact.json``.
 
 About 2-4 minutes on one free core (the walking loop runs near real time; the report's NMPC at about 1/20).
 """
 from __future__ import annotations
 
 import argparse
+import math
 
 import numpy as np
 
@@ -87,6 +90,17 @@ def scheduled_lever_options() -> dict:
             "no_rti_levers": {"tuned_line_search": False, "warm_multipliers": False, "clock_warm_start": False},
             "nominal_first_clock": {"clock_ramp": False}, "no_late_retraction": {"late_retraction": False},
             "short_start_support": short_support, "start_of_before": first_start, **TOUCHDOWN_LEVERS}
+
+
+SLOW_LEVER_TARGET = 0.3
+"""[m/s] The speed of the slow gait's lever table (``--scheduled``, :func:`slow_lever_options`)."""
+
+
+def slow_lever_options() -> dict:
+    """The robot at SLOW_LEVER_TARGET (its slow gait, SLOW_WALK) with its first-step lever undone: the held
+    legs' rate drops not limited in the first step from standing (``start_rate_drop`` inf; the flight samples of
+    the slow walk were all in its first step and at its first touchdown)."""
+    return {"slow_robot": {}, "no_start_rate_drop": {"start_rate_drop": math.inf}}
 
 
 TOUCHDOWN_LEVERS = {"leg_rate_lag_2ms": {"leg_rate_hold": "lag"}, "held_rate_drop_0.05": {"held_rate_drop": 0.05}}
@@ -142,13 +156,14 @@ def summary(r: nmpc.ClosedLoopResult) -> dict:
     return {name: finite_or_none(value) for name, value in figures.items()}
 
 
-def lever_runs(base: dict, levers: dict, label: str) -> dict:
+def lever_runs(base: dict, levers: dict, label: str, target: float = LEVER_TARGET) -> dict:
     """The lever table of a formulation: ``base`` (options of WalkingNMPC) with each of ``levers`` on top, run
-    at LEVER_TARGET for ROBOT_LEVER_DURATION from standing (the first plan solved before the start)."""
+    at ``target`` [m/s] (default LEVER_TARGET) for ROBOT_LEVER_DURATION from standing (the first plan solved
+    before the start)."""
     table = {}
     for name, options in levers.items():
         s = table[name] = summary(nmpc.closed_loop(
-            nmpc.WalkingNMPC(**{**base, **options}, v_target=LEVER_TARGET), ROBOT_LEVER_DURATION, plan_first=True))
+            nmpc.WalkingNMPC(**{**base, **options}, v_target=target), ROBOT_LEVER_DURATION, plan_first=True))
         print(f"{label} {name}: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, flight "
               f"{s['flight_fraction']:.3f}, |F_leg| {s['peak_leg_force_N']:.1f} N, p50/p99 "
               f"{s['median_solve_ms']:.0f}/{s['p99_solve_ms']:.0f} ms, converged {s['converged_percent']:.0f} %",
@@ -194,6 +209,8 @@ def main() -> None:
                 print(f"sensor noise, seed {seed}, {v} m/s: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} "
                       f"steps, flight {s['flight_fraction']:.3f}, slip {s['slip_time_s']}", flush=True)
         stored["scheduled_levers"] = lever_runs({}, scheduled_lever_options(), "scheduled lever")
+        stored["slow_levers_at_m_s"] = SLOW_LEVER_TARGET
+        stored["slow_levers"] = lever_runs({}, slow_lever_options(), "slow lever", SLOW_LEVER_TARGET)
         if args.store:
             print("stored:", write_result("nmpc_scheduled_contact", stored))
         return

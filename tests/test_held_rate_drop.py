@@ -26,7 +26,8 @@ def test_the_row_is_the_held_legs_drop_minus_the_limit_and_a_constant_on_a_foot_
     assert all((lo, hi) == (-math.inf, 0.0) for _, lo, hi in rows)
     rise = c._input_change_rows(after, before, par)
     assert float(rise[0][0]) == pytest.approx(-0.1 - 0.05, abs=1e-12)
-    assert nmpc.WalkingNMPC(**SMALL)._input_change_rows(before, after, par) == []  # off: no rows
+    par[c._rate_drop_row] = nmpc.MAX_HELD_RATE_DROP  # no limit: the bound no drop reaches (|L_dot| <= 1 m/s)
+    assert float(c._input_change_rows(before, after, par)[0][0]) == pytest.approx(0.1 - 2.0, abs=1e-12)
 
 
 def test_a_solve_keeps_every_held_legs_drop_within_the_limit_from_the_committed_input_on():
@@ -62,7 +63,7 @@ def test_the_pair_rows_follow_the_stages_in_g_and_their_multipliers_shift_by_one
     assert c._g_pairs == (132, 2) and c._lbg.size == 136
     _, lam_g = c._shift_multipliers(np.arange(96.0), np.arange(136.0))
     assert lam_g[132:].tolist() == [134.0, 135.0, 134.0, 135.0]
-    assert nmpc.WalkingNMPC(**SMALL).build()._g_pairs is None
+    assert nmpc.WalkingNMPC(**{**nmpc.REAL_ROBOT, **SMALL}).build()._g_pairs is None  # the soft predictor: none
 
 
 def test_the_option_rejects_bad_input_and_is_off_in_the_formulations_of_before():
@@ -77,3 +78,36 @@ def test_the_option_rejects_bad_input_and_is_off_in_the_formulations_of_before()
                          warm_multipliers=False)
     assert nmpc.FIRST_WALKING["held_rate_drop"] is None and nmpc.REAL_ROBOT["held_rate_drop"] is None
     assert nmpc.WalkingNMPC().held_rate_drop is None  # not in the defaults (the robot)
+
+
+def test_the_limit_of_each_solve_is_the_first_steps_until_the_first_touchdown_then_the_held_one():
+    """rate_drop_limit: in the first step from standing the smaller of held_rate_drop and start_rate_drop,
+    after the first touchdown held_rate_drop; no limit (None, inf) is MAX_HELD_RATE_DROP, a bound the rates
+    (within the actuator's +-1 m/s) never reach; the NLP of the scheduled contact has the rows with or without a
+    limit (one NLP), the soft predictor's and fatrop's none. The slow gait (0.3 m/s) has start_rate_drop 0.005
+    m/s (SLOW_WALK), the fast one none; a value given wins."""
+    cases = [(dict(held_rate_drop=0.05), 0.05, 0.05), (dict(held_rate_drop=0.05, start_rate_drop=0.01), 0.01, 0.05),
+             (dict(held_rate_drop=0.002, start_rate_drop=0.01), 0.002, 0.002),
+             (dict(start_rate_drop=0.01), 0.01, nmpc.MAX_HELD_RATE_DROP)]
+    for options, first, after in cases:
+        c = nmpc.WalkingNMPC(**SMALL, **options)
+        assert c.limits_rate_drops
+        assert c.rate_drop_limit() == first
+        c._first_step = False
+        assert c.rate_drop_limit() == after
+        assert c._parameters(0.0, c.default_x0())[c._rate_drop_row].tolist() == [after] * 3
+    fast = nmpc.WalkingNMPC(**SMALL)
+    assert fast.limits_rate_drops and fast.rate_drop_limit() == nmpc.MAX_HELD_RATE_DROP
+    slow = nmpc.WalkingNMPC(**{**SMALL, "v_target": 0.3})
+    assert slow.limits_rate_drops and slow.rate_drop_limit() == nmpc.SLOW_WALK["start_rate_drop"] == 0.005
+    undone = nmpc.WalkingNMPC(**{**SMALL, "v_target": 0.3}, start_rate_drop=math.inf)
+    assert undone.rate_drop_limit() == nmpc.MAX_HELD_RATE_DROP
+    soft = nmpc.WalkingNMPC(**{**nmpc.REAL_ROBOT, **SMALL})
+    assert not soft.limits_rate_drops and soft._input_change_rows(np.zeros(4), np.zeros(4), np.zeros(12)) == []
+    plain_fatrop = dict(w_a=0.0, solver="fatrop", tuned_line_search=False, warm_multipliers=False)
+    assert not nmpc.WalkingNMPC(**SMALL, **plain_fatrop).limits_rate_drops
+    with pytest.raises(ValueError, match="start_rate_drop=inf"):  # the slow gait's limit needs held feet
+        nmpc.WalkingNMPC(**{**nmpc.REAL_ROBOT, "gait": "by speed", "start_rate_drop": None}, v_target=0.3)
+    with pytest.raises(ValueError, match="start_rate_drop"):
+        nmpc.WalkingNMPC(start_rate_drop=-1.0)
+    assert nmpc.FIRST_WALKING["start_rate_drop"] == nmpc.REAL_ROBOT["start_rate_drop"] == math.inf

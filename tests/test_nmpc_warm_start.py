@@ -10,19 +10,22 @@ LEVERS = dict(tuned_line_search=True, warm_multipliers=True, clock_warm_start=Tr
 
 def test_the_multipliers_shift_stage_by_stage_and_x0_takes_the_old_continuity_rows():
     """A horizon of 3 (uncompiled): rows of g per stage, stage 0 = continuity (12), x_0 = x (12), path (28),
-    stages 1 and 2 = continuity (12), path (28); variables per stage 28 (state, input, collocation state), then
-    x_N (12). With each multiplier equal to its index, the shift written out by hand: stage k takes stage
-    k + 1's (the last its own again), stage 0's x_0 rows the old stage 0's continuity rows; x_N's are kept."""
+    stages 1 and 2 = continuity (12), path (28), then the rows on consecutive inputs (2 per pair, 2 pairs:
+    the held legs' rate drops); variables per stage 28 (state, input, collocation state), then x_N (12). With
+    each multiplier equal to its index, the shift written out by hand: stage k takes stage k + 1's (the last
+    its own again), stage 0's x_0 rows the old stage 0's continuity rows, pair 0 pair 1's (the last its own
+    again); x_N's are kept."""
     c = nmpc.WalkingNMPC(**{"compiled": False, "horizon": 3, **LEVERS}, v_target=0.4).build()
-    assert c._g_stages.tolist() == [0, 52, 92, 132]
-    lam_x, lam_g = c._shift_multipliers(np.arange(96.0), np.arange(132.0))
+    assert c._g_stages.tolist() == [0, 52, 92, 132] and c._g_pairs == (132, 2)
+    lam_x, lam_g = c._shift_multipliers(np.arange(96.0), np.arange(136.0))
     r = np.arange
-    assert lam_g.tolist() == np.r_[r(52, 64), r(0, 12), r(64, 92), r(92, 132), r(92, 132)].tolist()
+    assert lam_g.tolist() == np.r_[r(52, 64), r(0, 12), r(64, 92), r(92, 132), r(92, 132), r(134, 136),
+                                   r(134, 136)].tolist()
     assert lam_x.tolist() == np.r_[r(28, 56), r(56, 84), r(56, 84), r(84, 96)].tolist()
     # a solve leaves the next start's multipliers, shaped as the NLP's, and its thread's CPU time
     result = c.solve(0.0, c.default_x0())
     assert result.converged
-    assert [m.shape for m in c._multipliers] == [(96,), (132,)]
+    assert [m.shape for m in c._multipliers] == [(96,), (136,)]
     assert 0.0 < result.cpu_seconds <= result.seconds + 1e-3  # one thread's CPU time never exceeds the wall time
 
 

@@ -39,7 +39,7 @@ def test_the_robot_walks_15_s_from_standing_as_a_robot_could(v_target):
     assert r.peak_friction_ratio <= COULOMB_PARAMS.friction_coefficient * (1 + 1e-9)
 
 
-BOUNCE = pytest.mark.xfail(strict=True, reason="at 0.5 m/s foot 1's second touchdown bounces and lands again, "
+BOUNCE = pytest.mark.xfail(strict=True, reason="at 0.5 m/s foot 2's first touchdown bounces and it lands again, "
                                                 "3 cm further back (t = 1.02 and 1.10 s)")
 
 
@@ -50,9 +50,14 @@ def test_every_touchdown_is_of_the_other_foot_and_ahead_of_the_last(v_target):
     assert all(b.foot != a.foot and b.x > a.x for a, b in zip(touchdowns, touchdowns[1:]))
 
 
+FLIGHT = pytest.mark.xfail(strict=True, reason="at 0.5 m/s both feet carry under 5 % of the weight for one or two "
+                                                "samples after each touchdown, where the old stance foot lifts and "
+                                                "the new stance leg's rate is cut (flight fraction 0.5 %)")
+
+
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="a foot carries under 5 % of the weight for one or a few samples at "
-                                       "touchdowns (flight fraction 0.07 % at 0.3 m/s, 0.5 % at 0.5 m/s)")
-@pytest.mark.parametrize("v_target", [0.3, 0.5])
+@pytest.mark.parametrize("v_target", [0.3, pytest.param(0.5, marks=FLIGHT)])
 def test_no_flight_sample(v_target):
+    """Some foot carries at least 5 % of the weight at every plant sample (at 0.3 m/s the slow gait's first step
+    limits its held legs' rate drops, start_rate_drop)."""
     assert robot_walk(v_target).flight_fraction == 0.0

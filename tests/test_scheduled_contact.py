@@ -282,7 +282,8 @@ def test_the_defaults_are_the_real_robot_with_the_scheduled_predictor_and_its_le
     written out by hand (the signature is their one source; REAL_ROBOT and FIRST_WALKING switch them off)."""
     assert nmpc.defaults_against(nmpc.REAL_ROBOT) == dict(
         contact="scheduled", w_v=None, tuned_ipopt=True, w_a=0.03, landing_slide=0.2, tuned_line_search=True,
-        warm_multipliers=True, clock_warm_start=True, clock_ramp=True, late_retraction=True, gait="by speed")
+        warm_multipliers=True, clock_warm_start=True, clock_ramp=True, late_retraction=True, gait="by speed",
+        start_rate_drop=None)
     robot = nmpc.WalkingNMPC()
     assert (robot.plant_params, robot.actuator, robot.delay, robot.plan_mu, robot.max_iter) == (
         nmpc.COULOMB_PARAMS, nmpc.LEG_ACTUATOR, True, nmpc.PLAN_MU, 60)
@@ -294,6 +295,7 @@ def test_the_gait_schedule_walks_slow_below_0_35_m_s_and_a_given_value_wins():
     value given wins over the gait's; gait="fast" at 0.3 m/s has no step cap (0.2 rad, a 0.662 s step)."""
     slow, fast = nmpc.WalkingNMPC(v_target=0.3), nmpc.WalkingNMPC(v_target=0.35)
     assert (slow.weights["w_v"], slow.weights["w_t"], slow.torso_lean, slow.max_step_time) == (400.0, 200.0, 0.1, 0.4)
+    assert slow.start_rate_drop == 0.005 and fast.start_rate_drop == math.inf  # the first step's rate drop limit
     assert slow.step_angle == pytest.approx(math.asin(0.12), rel=1e-12) and slow.step_time == pytest.approx(0.4)
     for c in (fast, nmpc.WalkingNMPC(v_target=0.5)):
         assert (c.weights["w_v"], c.weights["w_t"], c.torso_lean, c.max_step_time, c.step_angle) == (

@@ -1321,7 +1321,7 @@ class WalkingNMPC(CollocationNMPC):
                                            low=0.0, unit="m/s", finite=False)
         """[m/s] The largest drop of a held leg's rate from one interval to the next in the first step from standing,
         before the first touchdown (inf: no limit; given as None, the gait's: :data:`SLOW_WALK`, :data:`FAST_WALK`)."""
-        if self.limits_rate_drops and self.solver == "fatrop":
+        if (self.held_rate_drop is not None or math.isfinite(self.start_rate_drop)) and self.solver == "fatrop":
             raise ValueError("held_rate_drop and start_rate_drop couple consecutive stages, which fatrop's stage "
                              "structure does not take: use solver='ipopt' or 'sqpmethod', or held_rate_drop=None and "
                              "start_rate_drop=math.inf")
@@ -1494,9 +1494,12 @@ class WalkingNMPC(CollocationNMPC):
 
     @property
     def limits_rate_drops(self) -> bool:
-        """Whether the NLP has the rows of :meth:`_input_change_rows` (``held_rate_drop`` given, or a finite
-        ``start_rate_drop``)."""
-        return self.held_rate_drop is not None or math.isfinite(self.start_rate_drop)
+        """Whether the NLP has the rows of :meth:`_input_change_rows`: with the scheduled contact and a solver
+        other than fatrop (whose stage structure they do not fit), always, so that every such WalkingNMPC shares
+        one NLP and its compiled library; without a limit their bound is MAX_HELD_RATE_DROP, never reached (the
+        robot's walks at 0.4 and 0.5 m/s over 15 s: the same steps, flight samples, step changes and IPOPT
+        iterations per solve as without the rows)."""
+        return self.contact == "scheduled" and self.solver != "fatrop"
 
     def rate_drop_limit(self) -> float:
         """[m/s] The bound of :meth:`_input_change_rows` in the next solve: ``held_rate_drop`` (inf when None),
