@@ -168,13 +168,15 @@ third touchdown), |F_leg| at most the 650 N limit; but it walks at 0.23 m/s, not
 400, torso lean 0.1 and 0.15 rad) or fell (w_v 200), and with w_t = 100 or 150 it was not period-1 in 6 s;
 the other way, the defaults with w_v = 400 or a torso lean of 0.1 rad alone lost period-1 at 0.4 m/s and
 slipped at 0.5 m/s (6 s). So issue 17's three speeds are met by two weightings, not one: the defaults
-schedule them by speed (``gait="by speed"``, :func:`gait_for_speed`)."""
+schedule them by speed (``gait="by speed"``, :func:`gait_for_speed`). These figures are without
+``start_rate_drop`` (added later): the held legs' rate drops at most 0.005 m/s between intervals in the first
+step from standing, which takes the walk's last four flight samples away (WalkingNMPC's docstring)."""
 FAST_WALK = dict(max_step_time=None, w_t=50.0, torso_lean=0.05, w_v=200.0, start_rate_drop=math.inf)
 """The options of the walk at 0.4 m/s and faster (the steps of ``step_angle``, the torso at 0.05 rad held with
-w_t = 50, w_v = 200): the defaults there. The first formulation's w_t and torso lean too."""
+w_t = 50, w_v = 200, no limit on the held legs' rate drops in the first step): the defaults there. The first formulation's w_t and torso lean too."""
 GAITS = {"fast": FAST_WALK, "slow": SLOW_WALK}
 """WalkingNMPC's ``gait``: the steps and weights of each walk (``max_step_time``, ``w_t``, ``torso_lean``,
-``w_v``); ``gait="by speed"`` (the default) takes the slow one below :data:`SLOW_SPEED`."""
+``w_v``, ``start_rate_drop``); ``gait="by speed"`` (the default) takes the slow one below :data:`SLOW_SPEED`."""
 SLOW_SPEED = 0.35
 """[m/s] Below this ``v_target`` the defaults walk the slow gait (:data:`SLOW_WALK`), from it on the fast one
 (:data:`FAST_WALK`): a gait schedule by speed, as people shorten their steps when they walk slowly. Measured
@@ -1117,8 +1119,8 @@ class WalkingNMPC(CollocationNMPC):
     swing leg's retraction reference runs over the swing only, after the double support (the rear leg stays
     long while it pushes). ``gait`` (default "by speed"): the steps and weights walked, :data:`GAITS`; with
     "by speed" the slow walk below :data:`SLOW_SPEED` (0.35 m/s) and the fast one from it on
-    (:func:`gait_for_speed`). ``w_v``, ``w_t``, ``torso_lean`` and ``max_step_time`` default to None: the
-    gait's; a value given wins (so ``max_step_time`` is off with the fast gait, or with ``gait="fast"``).
+    (:func:`gait_for_speed`). ``w_v``, ``w_t``, ``torso_lean``, ``max_step_time`` and ``start_rate_drop``
+    default to None: the gait's; a value given wins (so ``max_step_time`` is off with the fast gait, or with ``gait="fast"``).
     ``max_step_time`` [s] (None in the fast gait: off): shorter steps at low speed, the step
     length at most v_target max_step_time (:func:`step_for_speed`, the one rule; with it ``step_angle`` is
     the rule's). Measured: the defaults and :data:`SLOW_WALK`.
@@ -1203,7 +1205,29 @@ class WalkingNMPC(CollocationNMPC):
     lag, at 2.50 s); ``leg_rate_hold="ramp"`` (fell at 1.40 s). ``leg_rate_hold="lag"`` on this robot: 6 s at
     0.4 m/s from standing, 35 flight samples, not period-1 (6.1 %); resumed from the robot's own walk at 2.5 s
     for 5 s, 12 flight samples, one or two at each lift boundary (on the robot before the first-step levers it
-    had none there, :data:`LAGGED_DRIVES`).
+    had none there, :data:`LAGGED_DRIVES`); the old stance foot held in the plan (two intervals ahead) until the
+    plant's new stance foot carries 40, 50 or 80 % of the weight: fell at 3.80, 3.80 and 2.88 s.
+
+    ``start_rate_drop`` [m/s] (default None: the gait's; inf: no limit): the same rows in the first step from
+    standing only, before the first touchdown (:meth:`rate_drop_limit`: the smaller of it and
+    ``held_rate_drop`` there). Kept in the slow gait (:data:`SLOW_WALK`, 0.005 m/s), the robot at 0.3 m/s, where
+    the steady gait has no flight sample (the weight has passed to the new foot, 2 mm deep, before the old one
+    lifts, and the body rises at 0.04 m/s there: the cut is 0.04 m/s) and all four of before sat in the first
+    step (two single-support cuts at 0.43 and 0.50 s) and at the first touchdown's lift boundary (1.03 s). 15 s
+    from standing (unstored, load 2-3; with ``plan_first`` the same): completed, 38 forward steps, every
+    touchdown alternating and ahead, no flight sample (4 without it), period-1 (step length and duration changes
+    2.3 % and 0.7 %; 0.2 % and 0 % without), no slip, |F_leg| at most the 650 N limit, |f_x| / f_z 0.80, mean
+    speed 0.220 m/s (0.226), every solve converged, IPOPT iterations per solve p50 / p90 / p99 / max 4/6/9/14
+    (4/8/9/11 without). Other limits in the first step: 0 fell at 1.32 s; 0.0075 and 0.01 m/s left one flight
+    sample (the first touchdown's lift boundary, 1.05 s), 0.015 three, 0.02 four; 0.01 until the second or the
+    third touchdown, four and seven. Not in the fast gait (:data:`FAST_WALK`: inf): its flight samples are those
+    of every touchdown, and in its first step 0.01 m/s fell at 3.80 s at 0.4 m/s (at 0.5 m/s: 32 flight
+    samples), 0.005 at 2.05 and 1.52 s at 0.4 and 0.5 m/s. The slow gait at 0.4 m/s (``gait="slow"``) with it
+    has no flight sample in 15 s (38 steps, alternating and ahead) but limps (step lengths 0.130 and 0.117 m in
+    turn: a change of 12 %, not period-1) and one solve of 600 did not converge; with w_v 300, 450, 500 and 600
+    instead of 400: 0, 1, 18 and 36 flight samples, length changes 19, 8.1, 7.1 and 2.2 %. The rows of both
+    options are in every NLP of the scheduled contact (not with fatrop), with or without a limit, so the gaits
+    share one compiled library.
     """
 
     def __init__(self, *, v_target: float = 0.45, step_angle: float = 0.2, step_time: float | None = None,
