@@ -1225,7 +1225,10 @@ class WalkingNMPC(CollocationNMPC):
     samples), 0.005 at 2.05 and 1.52 s at 0.4 and 0.5 m/s. The slow gait at 0.4 m/s (``gait="slow"``) with it
     has no flight sample in 15 s (38 steps, alternating and ahead) but limps (step lengths 0.130 and 0.117 m in
     turn: a change of 12 %, not period-1) and one solve of 600 did not converge; with w_v 300, 450, 500 and 600
-    instead of 400: 0, 1, 18 and 36 flight samples, length changes 19, 8.1, 7.1 and 2.2 %. The rows of both
+    instead of 400: 0, 1, 18 and 36 flight samples, length changes 19, 8.1, 7.1 and 2.2 %; with w_t 250, 300
+    and 400 instead of 200: 5, 1 and 4 flight samples, length changes 33, 0.3 and 19 % (each with one solve of
+    600 unconverged); with max_step_time 0.35 s, 50 flight samples, and 0.45 s fell at 8.98 s: no weighting
+    there meets both bars, and the nearest (w_t 300) is alone among its neighbours. The rows of both
     options are in every NLP of the scheduled contact (not with fatrop), with or without a limit, so the gaits
     share one compiled library.
     """
