@@ -1498,9 +1498,10 @@ class WalkingNMPC(CollocationNMPC):
 
     def _parameters(self, t, x):
         """The reference (rows 0-4), then the weights and the torso lean (the same in every stage: rows
-        5-11); with the scheduled contact, :meth:`contact_schedule` (rows 12-17); last, with ``w_a`` > 0, w_a
+        5-11); with the scheduled contact, :meth:`contact_schedule` (rows 12-17); with ``w_a`` > 0, w_a
         (row :attr:`_leg_acceleration_row`; 0 until the first touchdown: with the term from the start, w_a >=
-        0.01 made the robot fall in its first step at 0.4 m/s)."""
+        0.01 made the robot fall in its first step at 0.4 m/s); last, with the rows on the held legs' rate drops
+        (:attr:`limits_rate_drops`), their bound :meth:`rate_drop_limit` (row :attr:`_rate_drop_row`)."""
         extra = [self.weights[n] for n in self.WEIGHT_NAMES] + [self.torso_lean]
         rows = [self.reference(t), np.tile(np.array(extra)[:, None], (1, self.horizon))]
         if self.contact == "scheduled":
