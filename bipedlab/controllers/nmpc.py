@@ -255,6 +255,8 @@ solves took 8 iterations or more instead of 28 (those after a touchdown 6 instea
 instead of 7 (the solves of the first step from standing)."""
 MAX_HELD_RATE_DROP = 2.0
 """[m/s] Largest ``held_rate_drop`` (twice the leg actuator's rate limit: no limit at all)."""
+MAX_SWAP_RATE_WINDOW = 8
+"""Largest ``swap_rate_window`` (pairs of intervals after a swap boundary; 8 intervals = 0.2 s, a third of a step)."""
 MAX_LANDING_SPEED = 5.0
 """[m/s] Largest ``landing_speed`` cap of the scheduled predictor's landing row."""
 DEADLINE_MARGIN = 0.004
@@ -366,7 +368,8 @@ IPOPT_ONLY = dict(tuned_line_search=False, warm_multipliers=False, solve_deadlin
 """The controllers' options of IPOPT only, with the value that turns each off (another ``solver`` takes them
 off: WalkingNMPC's defaults have the first two on)."""
 SCHEDULED_ONLY = dict(clock_ramp=False, late_retraction=False, clock_warm_start=False, landing_speed=None,
-                      landing_slide=None, held_rate_drop=None, start_rate_drop=math.inf)
+                      landing_slide=None, held_rate_drop=None, start_rate_drop=math.inf,
+                      swap_rate_drop=None)
 """The WalkingNMPC options of the scheduled predictor only, with the value that turns each off (the defaults
 have most of them on: ``contact="soft"`` takes them off, as FIRST_WALKING and REAL_ROBOT do)."""
 
@@ -1252,7 +1255,8 @@ class WalkingNMPC(CollocationNMPC):
                  max_step_time: float | None = None, clock_ramp: bool = True, late_retraction: bool = True,
                  gait: str = "by speed",
                  leg_rate_hold: str = "zero", held_rate_drop: float | None = None,
-                 start_rate_drop: float | None = None):
+                 start_rate_drop: float | None = None, swap_rate_drop: float | None = None,
+                 swap_rate_window: int = 1):
         p = continuous_params(params)
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.v_target = float(v_target)
@@ -1265,7 +1269,7 @@ class WalkingNMPC(CollocationNMPC):
         refuse_options_that_do_not_apply(
             dict(clock_ramp=clock_ramp, late_retraction=late_retraction, clock_warm_start=clock_warm_start,
                  landing_speed=landing_speed, landing_slide=landing_slide, held_rate_drop=held_rate_drop,
-                 start_rate_drop=start_rate_drop),
+                 start_rate_drop=start_rate_drop, swap_rate_drop=swap_rate_drop),
             SCHEDULED_ONLY,
             self.contact == "scheduled", "contact='scheduled'", f"contact={self.contact!r}")
         self.plan_mu = (None if plan_mu is None else
@@ -1348,7 +1352,15 @@ class WalkingNMPC(CollocationNMPC):
                                            low=0.0, unit="m/s", finite=False)
         """[m/s] The largest drop of a held leg's rate from one interval to the next in the first step from standing,
         before the first touchdown (inf: no limit; given as None, the gait's: :data:`SLOW_WALK`, :data:`FAST_WALK`)."""
-        if (self.held_rate_drop is not None or math.isfinite(self.start_rate_drop)) and self.solver == "fatrop":
+        self.swap_rate_drop = (None if swap_rate_drop is None else real_number(
+            swap_rate_drop, "swap_rate_drop (or None)", low=0.0, high=MAX_HELD_RATE_DROP, unit="m/s"))
+        """[m/s] The largest drop of a held leg's rate at the swap boundaries only: the pairs of intervals at
+        which the other foot is released, and the ``swap_rate_window`` - 1 pairs after (scheduled contact only;
+        None: no limit there beyond ``held_rate_drop``): :meth:`rate_drop_limits`."""
+        self.swap_rate_window = integer(swap_rate_window, "swap_rate_window", low=1, high=MAX_SWAP_RATE_WINDOW)
+        """How many pairs of intervals from each swap boundary on ``swap_rate_drop`` bounds (1: the swap pair only)."""
+        if ((self.held_rate_drop is not None or self.swap_rate_drop is not None or math.isfinite(self.start_rate_drop))
+                and self.solver == "fatrop"):
             raise ValueError("held_rate_drop and start_rate_drop couple consecutive stages, which fatrop's stage "
                              "structure does not take: use solver='ipopt' or 'sqpmethod', or held_rate_drop=None and "
                              "start_rate_drop=math.inf")
@@ -1509,7 +1521,7 @@ class WalkingNMPC(CollocationNMPC):
         if self.w_a > 0.0:  # off in the first step: from rest, the legs' rates must change fast to start
             rows.append(np.full((1, self.horizon), 0.0 if self._first_step else self.w_a))
         if self.limits_rate_drops:
-            rows.append(np.full((1, self.horizon), self.rate_drop_limit()))
+            rows.append(self.rate_drop_limits(rows[2])[None, :])
         return np.vstack(rows)
 
     @property
@@ -1537,6 +1549,23 @@ class WalkingNMPC(CollocationNMPC):
         if self._first_step:
             limit = min(limit, self.start_rate_drop)
         return min(limit, MAX_HELD_RATE_DROP)
+
+    def rate_drop_limits(self, schedule: np.ndarray) -> np.ndarray:
+        """[m/s] Per stage k of the next solve (shape (N,)), the bound of :meth:`_input_change_rows` on the pair
+        (k-1, k): :meth:`rate_drop_limit`, and with ``swap_rate_drop`` the smaller of it and ``swap_rate_drop``
+        at the swap boundaries of ``schedule`` (:meth:`contact_schedule`): a pair where a foot held over
+        interval k-1 is in the air over interval k (the old stance foot released), and the
+        ``swap_rate_window`` - 1 pairs after it. Stage 0's entry bounds no pair."""
+        limits = np.full(self.horizon, self.rate_drop_limit())
+        if self.swap_rate_drop is None:
+            return limits
+        held = schedule[0:2]
+        released = np.zeros(self.horizon, dtype=bool)
+        released[1:] = np.any((held[:, :-1] > 0.5) & (held[:, 1:] < 0.5), axis=0)
+        for k in np.flatnonzero(released):
+            window = slice(k, min(self.horizon, k + self.swap_rate_window))
+            limits[window] = np.minimum(limits[window], self.swap_rate_drop)
+        return limits
 
     def _input_change_rows(self, w_previous, w, par):
         """With ``held_rate_drop`` or ``start_rate_drop`` (:meth:`rate_drop_limit`): for each foot held over
