@@ -111,3 +111,44 @@ def test_the_limit_of_each_solve_is_the_first_steps_until_the_first_touchdown_th
     with pytest.raises(ValueError, match="start_rate_drop"):
         nmpc.WalkingNMPC(start_rate_drop=-1.0)
     assert nmpc.FIRST_WALKING["start_rate_drop"] == nmpc.REAL_ROBOT["start_rate_drop"] == math.inf
+
+
+def test_swap_rate_drop_bounds_only_the_pairs_at_and_after_the_old_stance_foot_is_released():
+    """A schedule written by hand, horizon 6: foot 1 held throughout, foot 2 held over intervals 0-2 and in the
+    air from 3 on (released at the pair (2, 3)). With swap_rate_drop 0.03 and a window of 2 pairs, the bound is
+    0.03 on the pairs (2, 3) and (3, 4) (stages 3 and 4) and no limit (MAX_HELD_RATE_DROP) elsewhere; with a
+    window of 1 on stage 3 only; a release at the last pair is cut at the horizon's end; with held_rate_drop
+    0.05 as well, 0.05 on the other stages (the smaller of the two at the swap). Without swap_rate_drop no
+    stage is bounded, and the option is off in the formulations of before."""
+    c = nmpc.WalkingNMPC(**{**SMALL, "horizon": 6}, swap_rate_drop=0.03, swap_rate_window=2)
+    c._first_step = False
+    schedule = np.zeros((6, 6))
+    schedule[0] = 1.0
+    schedule[1, 0:3] = 1.0
+    none = nmpc.MAX_HELD_RATE_DROP
+    assert c.rate_drop_limits(schedule).tolist() == [none, none, none, 0.03, 0.03, none]
+    c.swap_rate_window = 1
+    assert c.rate_drop_limits(schedule).tolist() == [none, none, none, 0.03, none, none]
+    late = np.zeros((6, 6))
+    late[0], late[1, 0:5] = 1.0, 1.0  # foot 2 released at the last pair (4, 5)
+    c.swap_rate_window = 3
+    assert c.rate_drop_limits(late).tolist() == [none] * 5 + [0.03]
+    both = nmpc.WalkingNMPC(**{**SMALL, "horizon": 6}, swap_rate_drop=0.03, held_rate_drop=0.05)
+    both._first_step = False
+    assert both.rate_drop_limits(schedule).tolist() == [0.05, 0.05, 0.05, 0.03, 0.05, 0.05]
+    plain = nmpc.WalkingNMPC(**{**SMALL, "horizon": 6})
+    plain._first_step = False
+    assert plain.rate_drop_limits(schedule).tolist() == [none] * 6
+    assert nmpc.FIRST_WALKING["swap_rate_drop"] is None and nmpc.REAL_ROBOT["swap_rate_drop"] is None
+    assert nmpc.WalkingNMPC().swap_rate_drop is None  # not in the defaults
+
+
+def test_swap_rate_drop_rejects_bad_input():
+    with pytest.raises(ValueError, match="swap_rate_drop"):
+        nmpc.WalkingNMPC(swap_rate_drop=-0.01)
+    with pytest.raises(TypeError, match="swap_rate_drop"):
+        nmpc.WalkingNMPC(swap_rate_drop="0.03")
+    with pytest.raises(ValueError, match="swap_rate_window"):
+        nmpc.WalkingNMPC(swap_rate_drop=0.03, swap_rate_window=0)
+    with pytest.raises(ValueError, match="swap_rate_drop=None"):
+        nmpc.WalkingNMPC(**{**nmpc.REAL_ROBOT, "swap_rate_drop": 0.03})

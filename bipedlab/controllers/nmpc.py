@@ -106,7 +106,7 @@ FIRST_WALKING = dict(params=None, actuator=None, no_flight=False, delay=False, p
                      contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None,
                      tuned_line_search=False, warm_multipliers=False, clock_warm_start=False,
                      clock_ramp=False, late_retraction=False, gait="fast", held_rate_drop=None,
-                     start_rate_drop=math.inf)
+                     start_rate_drop=math.inf, swap_rate_drop=None)
 """The WalkingNMPC options of the first walking formulation (notebook 07, section 6; WalkingNMPC's defaults
 before issue 17): the report's ground (no Coulomb limit), free massless legs (|L_dot| <= FIRST_LEG_RATE, any
 force), no computation delay, the soft predictor (a softened copy of the plant's contact law), 15 IPOPT
@@ -117,7 +117,7 @@ REAL_ROBOT = dict(params=COULOMB_PARAMS, actuator=LEG_ACTUATOR, no_flight=True, 
                   max_iter=60, contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None,
                   tuned_line_search=False, warm_multipliers=False, clock_warm_start=False,
                   clock_ramp=False, late_retraction=False, gait="fast", held_rate_drop=None,
-                  start_rate_drop=math.inf)
+                  start_rate_drop=math.inf, swap_rate_drop=None)
 """The WalkingNMPC options of a robot that could be built (issue 17) with the first, soft predictor: a floor with Coulomb friction, the leg
 actuator :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, no flight phase in the plan, the computation
 delay modelled, the friction cone as a constraint of the plan (``plan_mu`` = :data:`PLAN_MU`: the predictor
@@ -1361,9 +1361,9 @@ class WalkingNMPC(CollocationNMPC):
         """How many pairs of intervals from each swap boundary on ``swap_rate_drop`` bounds (1: the swap pair only)."""
         if ((self.held_rate_drop is not None or self.swap_rate_drop is not None or math.isfinite(self.start_rate_drop))
                 and self.solver == "fatrop"):
-            raise ValueError("held_rate_drop and start_rate_drop couple consecutive stages, which fatrop's stage "
-                             "structure does not take: use solver='ipopt' or 'sqpmethod', or held_rate_drop=None and "
-                             "start_rate_drop=math.inf")
+            raise ValueError("held_rate_drop, swap_rate_drop and start_rate_drop couple consecutive stages, which "
+                             "fatrop's stage structure does not take: use solver='ipopt' or 'sqpmethod', or "
+                             "held_rate_drop=None, swap_rate_drop=None and start_rate_drop=math.inf")
         self.clock_warm_start = boolean(clock_warm_start, "clock_warm_start")
         """The warm start moves with the contact schedule: the last plan shifted by as many intervals as its
         schedule moved (:meth:`solve`; off: always by one, as the stored runs)."""
