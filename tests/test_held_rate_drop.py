@@ -126,21 +126,39 @@ def test_swap_rate_drop_bounds_only_the_pairs_at_and_after_the_old_stance_foot_i
     schedule[0] = 1.0
     schedule[1, 0:3] = 1.0
     none = nmpc.MAX_HELD_RATE_DROP
-    assert c.rate_drop_limits(schedule).tolist() == [none, none, none, 0.03, 0.03, none]
+    assert c.rate_drop_limits(schedule, 1.0).tolist() == [none, none, none, 0.03, 0.03, none]
     c.swap_rate_window = 1
-    assert c.rate_drop_limits(schedule).tolist() == [none, none, none, 0.03, none, none]
+    assert c.rate_drop_limits(schedule, 1.0).tolist() == [none, none, none, 0.03, none, none]
     late = np.zeros((6, 6))
     late[0], late[1, 0:5] = 1.0, 1.0  # foot 2 released at the last pair (4, 5)
     c.swap_rate_window = 3
-    assert c.rate_drop_limits(late).tolist() == [none] * 5 + [0.03]
+    assert c.rate_drop_limits(late, 1.0).tolist() == [none] * 5 + [0.03]
     both = nmpc.WalkingNMPC(**{**SMALL, "horizon": 6}, swap_rate_drop=0.03, held_rate_drop=0.05)
     both._first_step = False
-    assert both.rate_drop_limits(schedule).tolist() == [0.05, 0.05, 0.05, 0.03, 0.05, 0.05]
+    assert both.rate_drop_limits(schedule, 1.0).tolist() == [0.05, 0.05, 0.05, 0.03, 0.05, 0.05]
     plain = nmpc.WalkingNMPC(**{**SMALL, "horizon": 6})
     plain._first_step = False
-    assert plain.rate_drop_limits(schedule).tolist() == [none] * 6
+    assert plain.rate_drop_limits(schedule, 1.0).tolist() == [none] * 6
     assert nmpc.FIRST_WALKING["swap_rate_drop"] is None and nmpc.REAL_ROBOT["swap_rate_drop"] is None
     assert nmpc.WalkingNMPC().swap_rate_drop is None  # not in the defaults
+
+
+def test_swap_rate_drop_after_an_observed_touchdown_bounds_the_window_from_the_first_free_pair_on():
+    """Foot 1 the stance foot after a touchdown at 0.99 s, foot 2 (the old stance foot) in the air over the
+    whole horizon (double support 0): in the solve at 1.0 s (the touchdown in the interval just ended, dt =
+    0.025 s) the swap pair is behind the solve (the input before and the committed one), so with a window of
+    3 the next two pairs, stages 1 and 2, are bounded; in the solve at 1.025 s (the touchdown an interval
+    earlier) no stage is; nor in the first step (no touchdown yet)."""
+    c = nmpc.WalkingNMPC(**{**SMALL, "horizon": 6}, swap_rate_drop=0.03, swap_rate_window=3)
+    assert c.dt == 0.025
+    c._first_step, c.stance, c._t_touchdown = False, 0, 0.99
+    schedule = np.zeros((6, 6))
+    schedule[0] = 1.0
+    none = nmpc.MAX_HELD_RATE_DROP
+    assert c.rate_drop_limits(schedule, 1.0).tolist() == [none, 0.03, 0.03, none, none, none]
+    assert c.rate_drop_limits(schedule, 1.025).tolist() == [none] * 6
+    c._first_step = True
+    assert c.rate_drop_limits(schedule, 1.0).tolist() == [none] * 6
 
 
 def test_swap_rate_drop_rejects_bad_input():

@@ -1521,7 +1521,7 @@ class WalkingNMPC(CollocationNMPC):
         if self.w_a > 0.0:  # off in the first step: from rest, the legs' rates must change fast to start
             rows.append(np.full((1, self.horizon), 0.0 if self._first_step else self.w_a))
         if self.limits_rate_drops:
-            rows.append(self.rate_drop_limits(rows[2])[None, :])
+            rows.append(self.rate_drop_limits(rows[2], t)[None, :])
         return np.vstack(rows)
 
     @property
@@ -1550,21 +1550,27 @@ class WalkingNMPC(CollocationNMPC):
             limit = min(limit, self.start_rate_drop)
         return min(limit, MAX_HELD_RATE_DROP)
 
-    def rate_drop_limits(self, schedule: np.ndarray) -> np.ndarray:
-        """[m/s] Per stage k of the next solve (shape (N,)), the bound of :meth:`_input_change_rows` on the pair
-        (k-1, k): :meth:`rate_drop_limit`, and with ``swap_rate_drop`` the smaller of it and ``swap_rate_drop``
-        at the swap boundaries of ``schedule`` (:meth:`contact_schedule`): a pair where a foot held over
-        interval k-1 is in the air over interval k (the old stance foot released), and the
-        ``swap_rate_window`` - 1 pairs after it. Stage 0's entry bounds no pair."""
+    def rate_drop_limits(self, schedule: np.ndarray, t: float) -> np.ndarray:
+        """[m/s] Per stage k of the solve at ``t`` (shape (N,)), the bound of :meth:`_input_change_rows` on the
+        pair (k-1, k): :meth:`rate_drop_limit`, and with ``swap_rate_drop`` the smaller of it and
+        ``swap_rate_drop`` at the swap boundaries of ``schedule`` (:meth:`contact_schedule`): a pair where a
+        foot held over interval k-1 is in the air over interval k (the old stance foot released), and the
+        ``swap_rate_window`` - 1 pairs after it. Stage 0's entry bounds no pair. A swap at stage 0: the
+        touchdown observed in the interval that just ended (at or before ``t``, after ``t`` - dt; with
+        ``double_support`` 0 the old stance foot, held over that interval, is in the air from stage 0 on): its
+        swap pair is behind the solve, and the window's next pairs, from (0, 1) on, are bounded."""
         limits = np.full(self.horizon, self.rate_drop_limit())
         if self.swap_rate_drop is None:
             return limits
         held = schedule[0:2]
         released = np.zeros(self.horizon, dtype=bool)
         released[1:] = np.any((held[:, :-1] > 0.5) & (held[:, 1:] < 0.5), axis=0)
+        touched_down = not self._first_step and t - self.dt < self._t_touchdown <= t + 1e-9
+        released[0] = touched_down and held[1 - self.stance, 0] < 0.5
         for k in np.flatnonzero(released):
             window = slice(k, min(self.horizon, k + self.swap_rate_window))
             limits[window] = np.minimum(limits[window], self.swap_rate_drop)
+        limits[0] = self.rate_drop_limit()  # bounds no pair (the first pair's is stage 1's)
         return limits
 
     def _input_change_rows(self, w_previous, w, par):
