@@ -1259,7 +1259,8 @@ class WalkingNMPC(CollocationNMPC):
     20; 0.05 with window 4: 15, 7.0 %. At 0.3 m/s (the slow gait, its start_rate_drop kept): 0.03 m/s,
     window 3, slipped, 25 flight samples, not period-1 (23 %); window 2 (predicted swaps only) slipped, 5
     flight samples, 26 %. What is left at 0.4 and 0.5 m/s with it: the first step's cuts in single support
-    and the first touchdowns' (the fast gait's start_rate_drop limit fell, above).
+    and the first touchdowns'; with ``start_rate_drop`` as well (6 s): 0.01 and 0.005 m/s with 0.03 (window 3)
+    fell at 2.48 and 1.90 s at 0.4 m/s, 0.01 with 0.05 at 3.43 s at 0.5 m/s.
     """
 
     def __init__(self, *, v_target: float = 0.45, step_angle: float = 0.2, step_time: float | None = None,
