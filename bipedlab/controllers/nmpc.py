@@ -1256,7 +1256,8 @@ class WalkingNMPC(CollocationNMPC):
     (0.20 %; 31 without), all before 1.46 s, but not period-1 (step length change 6.9 %; 1.4 % without),
     iterations 4/7/8/12; 0.06: 12 flight samples, period-1 (4.6 %), but a touchdown repeated (not every one
     alternating); 0.07: 29, a touchdown repeated; 0.04: 15, 9.1 %, iterations p99 16; 0.03: 48, 16 %, p99
-    20; 0.05 with window 4: 15, 7.0 %. At 0.3 m/s (the slow gait, its start_rate_drop kept): 0.03 m/s,
+    20; 0.05 with window 4: 15, 7.0 %; 0.05 (window 3) with ``held_rate_drop`` 0.1 or 0.2 m/s on the other held
+    pairs: 11 and 12 flight samples, all before 1.46 s, 6.9 % both. At 0.3 m/s (the slow gait, its start_rate_drop kept): 0.03 m/s,
     window 3, slipped, 25 flight samples, not period-1 (23 %); window 2 (predicted swaps only) slipped, 5
     flight samples, 26 %. What is left at 0.4 and 0.5 m/s with it: the first step's cuts in single support
     and the first touchdowns'; with ``start_rate_drop`` as well (6 s): 0.01 and 0.005 m/s with 0.03 (window 3)
