@@ -1235,37 +1235,36 @@ class WalkingNMPC(CollocationNMPC):
     options are in every NLP of the scheduled contact (not with fatrop), with or without a limit, so the gaits
     share one compiled library.
 
-    ``swap_rate_drop`` [m/s] (default None: off) and ``swap_rate_window`` (default 1): the same bound at the
-    swap boundaries only (:meth:`rate_drop_limits`, a per-stage bound of the same rows: no other NLP), the pair
-    of intervals at which the old stance foot is released (in the plan, where the gait clock predicts the
-    swap; after a touchdown just observed, behind the solve) and the ``swap_rate_window`` - 1 pairs after it;
-    the other held pairs keep ``held_rate_drop``. The aim: stop the body's rise by a cut once the new foot
-    carries the weight, not at the boundary where the old one lets go. Not kept as a default: it holds at 0.4
-    m/s with one value alone, and not at 0.3 or 0.5 m/s. Measured 15 s from standing (2026-12-17, unstored,
-    ``closed_loop(WalkingNMPC(v_target=v, swap_rate_drop=..., swap_rate_window=...), 15.0)``, load 1.6-2.1 on
-    2 cores): 0.03 m/s, window 3 (the lever row ``swap_rate_drop_0.03``), at 0.4 m/s: completed,
-    30 forward steps, every touchdown alternating and ahead, period-1 (step length change 0.0 %), 4 flight
-    samples (0.17 %; 59 without it), all in the first 0.76 s (single support of the first step at 0.40 and
-    0.50 s, the first touchdown's lift boundary at 0.75 s): no flight sample in the steady gait; iterations
-    per solve p50 / p90 / p99 / max 4/6/7/11 (4/5/6/12 without), every solve converged. At 0.4 m/s the value
-    is a knife edge: 0.02 and 0.04 m/s (window 3) fell at 4.65 and 6.13 s, 0.05 at 5.20 s (6 s); window 2
-    (after a touchdown the pair (0, 1) bounded, not (1, 2)): 0.03 fell at 4.18 s (6 s); window 2 without the
-    touchdown just observed (the predicted swaps only, an earlier version): 0.03 m/s 6 flight samples in 15 s,
-    all before 1.71 s, period-1 (0.2 %), 0.02 8, 0.05 34 (one a step), 0.1 27 in 6 s, 0.01 fell at 5.58 s.
-    At 0.5 m/s: 0.05 m/s, window 3: completed, 38 steps alternating and ahead (no bounce), 12 flight samples
-    (0.20 %; 31 without), all before 1.46 s, but not period-1 (step length change 6.9 %; 1.4 % without),
-    iterations 4/7/8/12; 0.06: 12 flight samples, period-1 (4.6 %), but a touchdown repeated (not every one
-    alternating); 0.07: 29, a touchdown repeated; 0.04: 15, 9.1 %, iterations p99 16; 0.03: 48, 16 %, p99
-    20; 0.05 with window 4: 15, 7.0 %; 0.05 (window 3) with ``held_rate_drop`` 0.1 or 0.2 m/s on the other held
-    pairs: 11 and 12 flight samples, all before 1.46 s, 6.9 % both. At 0.3 m/s (the slow gait, its start_rate_drop kept): 0.03 m/s,
-    window 3, slipped, 25 flight samples, not period-1 (23 %); window 2 (predicted swaps only) slipped, 5
-    flight samples, 26 %. What is left at 0.4 and 0.5 m/s with it: the first step's cuts in single support
-    and the first touchdowns'; with ``start_rate_drop`` as well (6 s): 0.01 and 0.005 m/s with 0.03 (window 3)
-    fell at 2.48 and 1.90 s at 0.4 m/s, 0.01 with 0.05 at 3.43 s at 0.5 m/s. Tried and not kept (6 s at 0.4 m/s from standing,
-    unstored, not in the code): a held foot one-sided in the vertical, rows of the plan (J q_dot + e L_dot)_z
-    <= s at the end of each interval on which the foot is held (the floor cannot pull): s = 0, 0.01 and 0.03
-    m/s on every held interval fell at 1.07, 2.45 and 2.55 s (unconverged solves at 60 iterations); s = 0 and
-    0.01 m/s in the three intervals from each swap boundary only (the window above) fell at 2.33 and 2.45 s.
+    ``swap_rate_drop`` [m/s] (default None: off) and ``swap_rate_window`` (default 1): the same bound at the swap
+    boundaries only (:meth:`rate_drop_limits`, a per-stage bound of the same rows: no other NLP), the pair of
+    intervals at which the old stance foot is released (in the plan, where the gait clock predicts the swap; after a
+    touchdown just observed, behind the solve) and the ``swap_rate_window`` - 1 pairs after it; the other held pairs
+    keep ``held_rate_drop``. The aim: stop the body's rise by a cut once the new foot carries the weight, not at the
+    boundary where the old one lets go. Not kept as a default: it holds at 0.4 m/s with one value alone, and not at
+    0.3 or 0.5 m/s. Measured 15 s from standing (2026-12-17, unstored, ``closed_loop(WalkingNMPC(v_target=v,
+    swap_rate_drop=..., swap_rate_window=...), 15.0)``, load 1.6-2.1 on 2 cores): 0.03 m/s, window 3 (the lever row
+    ``swap_rate_drop_0.03``), at 0.4 m/s: completed, 30 forward steps, every touchdown alternating and ahead,
+    period-1 (step length change 0.0 %), 4 flight samples (0.07 %; 59, 0.98 %, without it), all in the first 0.76 s
+    (single support of the first step at 0.40 and 0.50 s, the first touchdown's lift boundary at 0.75 s): no flight
+    sample in the steady gait; iterations per solve p50 / p90 / p99 / max 4/6/7/11 (4/5/6/12 without), every solve
+    converged. At 0.4 m/s the value is a knife edge: 0.02 and 0.04 m/s (window 3) fell at 4.65 and 6.13 s, 0.05 at
+    5.20 s (6 s); window 2 (after a touchdown the pair (0, 1) bounded, not (1, 2)): 0.03 fell at 4.18 s (6 s);
+    window 2 without the touchdown just observed (the predicted swaps only, an earlier version): 0.03 m/s 6 flight
+    samples in 15 s, all before 1.71 s, period-1 (0.2 %), 0.02 8, 0.05 34 (one a step), 0.1 27 in 6 s, 0.01 fell at
+    5.58 s. At 0.5 m/s: 0.05 m/s, window 3: completed, 38 steps alternating and ahead (no bounce), 12 flight samples
+    (0.20 %; 31 without), all before 1.46 s, but not period-1 (step length change 6.9 %; 1.4 % without), iterations
+    4/7/8/12; 0.06: 12 flight samples, period-1 (4.6 %), but a touchdown repeated (not every one alternating); 0.07:
+    29, a touchdown repeated; 0.04: 15, 9.1 %, iterations p99 16; 0.03: 48, 16 %, p99 20; 0.05 with window 4: 15,
+    7.0 %; 0.05 (window 3) with ``held_rate_drop`` 0.1 or 0.2 m/s on the other held pairs: 11 and 12 flight samples,
+    all before 1.46 s, 6.9 % both. At 0.3 m/s (the slow gait, its start_rate_drop kept): 0.03 m/s, window 3,
+    slipped, 25 flight samples, not period-1 (23 %); window 2 (predicted swaps only) slipped, 5 flight samples, 26
+    %. What is left at 0.4 and 0.5 m/s with it: the first step's cuts in single support and the first touchdowns';
+    with ``start_rate_drop`` as well (6 s): 0.01 and 0.005 m/s with 0.03 (window 3) fell at 2.48 and 1.90 s at 0.4
+    m/s, 0.01 with 0.05 at 3.43 s at 0.5 m/s. Tried and not kept (6 s at 0.4 m/s from standing, unstored, not in the
+    code): a held foot one-sided in the vertical, rows of the plan (J q_dot + e L_dot)_z <= s at the end of each
+    interval on which the foot is held (the floor cannot pull): s = 0, 0.01 and 0.03 m/s on every held interval fell
+    at 1.07, 2.45 and 2.55 s (unconverged solves at 60 iterations); s = 0 and 0.01 m/s in the three intervals from
+    each swap boundary only (the window above) fell at 2.33 and 2.45 s.
     """
 
     def __init__(self, *, v_target: float = 0.45, step_angle: float = 0.2, step_time: float | None = None,
