@@ -1260,11 +1260,12 @@ class WalkingNMPC(CollocationNMPC):
     slipped, 25 flight samples, not period-1 (23 %); window 2 (predicted swaps only) slipped, 5 flight samples, 26
     %. What is left at 0.4 and 0.5 m/s with it: the first step's cuts in single support and the first touchdowns';
     with ``start_rate_drop`` as well (6 s): 0.01, 0.005 and 0.03 m/s with 0.03 (window 3) fell at 2.48, 1.90 and
-    4.93 s at 0.4 m/s (0.05: 5 flight samples in 6 s, one more), 0.01 with 0.05 at 3.43 s at 0.5 m/s. Tried and not kept (6 s at 0.4 m/s from standing, unstored, not in the
-    code): a held foot one-sided in the vertical, rows of the plan (J q_dot + e L_dot)_z <= s at the end of each
-    interval on which the foot is held (the floor cannot pull): s = 0, 0.01 and 0.03 m/s on every held interval fell
-    at 1.07, 2.45 and 2.55 s (unconverged solves at 60 iterations); s = 0 and 0.01 m/s in the three intervals from
-    each swap boundary only (the window above) fell at 2.33 and 2.45 s.
+    4.93 s at 0.4 m/s (0.05: 5 flight samples in 6 s, one more), 0.01 with 0.05 at 3.43 s at 0.5 m/s. Tried and not
+    kept (6 s at 0.4 m/s from standing, unstored, not in the code): a held foot one-sided in the vertical, rows of
+    the plan (J q_dot + e L_dot)_z <= s at the end of each interval on which the foot is held (the floor cannot
+    pull): s = 0, 0.01 and 0.03 m/s on every held interval fell at 1.07, 2.45 and 2.55 s (unconverged solves at 60
+    iterations); s = 0 and 0.01 m/s in the three intervals from each swap boundary only (the window above) fell at
+    2.33 and 2.45 s.
     """
 
     def __init__(self, *, v_target: float = 0.45, step_angle: float = 0.2, step_time: float | None = None,
