@@ -29,13 +29,16 @@ run (the same load) ``real_robot`` at the same speeds, so that their solve times
 (``gait="fast"``) at 0.3 m/s; ``sensor_noise``, the robot with the push study's sensor noise
 (``SensorNoise(seed=s)``, seeds 0-2) at 0.4 and 0.5 m/s; and ``scheduled_levers``:
 the robot at 0.4 m/s for 6 s with fewer IPOPT iterations, a shorter horizon, or one of its levers undone
-(:func:`scheduled_lever_options`). With ``--store`` into ``docs/results/nmpc_scheduled_contact.json``.
+(:func:`scheduled_lever_options`); and ``slow_levers``, the robot at 0.3 m/s (its slow gait) for 6 s with its
+first-step lever undone (:func:`slow_lever_options`). With ``--store`` into
+``docs/results/nmpc_scheduled_contact.json``.
 
 About 2-4 minutes on one free core (the walking loop runs near real time; the report's NMPC at about 1/20).
 """
 from __future__ import annotations
 
 import argparse
+import math
 
 import numpy as np
 
@@ -73,8 +76,9 @@ def scheduled_lever_options() -> dict:
     shift with the gait clock, and the three; the -O3 library is measured by ``bench_rti.py``), and the one
     not kept, a cap of 0.1 m/s on the landing foot's downward speed; the first-step levers undone (the first
     step's clock at the nominal pace, the swing leg retracting over the whole step, the 0.15 s double support
-    from standing of before with the ramped clock, and the start of before: all three undone); and the leg
-    drives' 2 ms lag (:data:`TOUCHDOWN_LEVERS`)."""
+    from standing of before with the ramped clock, and the start of before: all three undone); and the two
+    opt-in levers of the flight samples at the touchdowns, the leg drives' 2 ms lag and the held legs' rate drop
+    limit (:data:`TOUCHDOWN_LEVERS`)."""
     short_support = {"start_support": 0.15}  # [s] the double support from standing before the first-step levers
     first_start = {"clock_ramp": False, "late_retraction": False, **short_support}
     return {"scheduled_robot": {}, "max_iter_8": {"max_iter": 8}, "max_iter_5": {"max_iter": 5},
@@ -88,9 +92,25 @@ def scheduled_lever_options() -> dict:
             "short_start_support": short_support, "start_of_before": first_start, **TOUCHDOWN_LEVERS}
 
 
-TOUCHDOWN_LEVERS = {"leg_rate_lag_2ms": {"leg_rate_hold": "lag"}}
-"""The lever of issue 17's flight sample at the touchdowns, on the robot (:func:`scheduled_lever_options`): the leg
-drives' velocity loop, a lag of 2 ms (LAGGED_DRIVES; its 1 and 5 ms and the ramp: unstored runs, in its docstring)."""
+SLOW_LEVER_TARGET = 0.3
+"""[m/s] The speed of the slow gait's lever table (``--scheduled``, :func:`slow_lever_options`)."""
+
+
+def slow_lever_options() -> dict:
+    """The robot at SLOW_LEVER_TARGET (its slow gait, SLOW_WALK) with its first-step lever undone: the held
+    legs' rate drops not limited in the first step from standing (``start_rate_drop`` inf; the flight samples of
+    the slow walk were all in its first step and at its first touchdown)."""
+    return {"slow_robot": {}, "no_start_rate_drop": {"start_rate_drop": math.inf}}
+
+
+TOUCHDOWN_LEVERS = {"leg_rate_lag_2ms": {"leg_rate_hold": "lag"}, "held_rate_drop_0.05": {"held_rate_drop": 0.05},
+                    "swap_rate_drop_0.03": {"swap_rate_drop": 0.03, "swap_rate_window": 3}}
+"""The levers of issue 17's flight sample at the touchdowns, on the robot (:func:`scheduled_lever_options`), all
+opt-in, not in the defaults: the leg drives' velocity loop, a lag of 2 ms (LAGGED_DRIVES; its 1 and 5 ms and the
+ramp: unstored runs, in its docstring), and a held leg's rate dropping by at most 0.05 m/s from one interval to
+the next (``held_rate_drop``; its other values: unstored runs, in WalkingNMPC's docstring); the same limit, 0.03
+m/s, at the swap boundaries only, the pair where the old stance foot is released and the two after it
+(``swap_rate_drop``, ``swap_rate_window`` 3; its other values: unstored runs, in WalkingNMPC's docstring)."""
 
 
 def lever_options() -> dict:
@@ -139,13 +159,14 @@ def summary(r: nmpc.ClosedLoopResult) -> dict:
     return {name: finite_or_none(value) for name, value in figures.items()}
 
 
-def lever_runs(base: dict, levers: dict, label: str) -> dict:
+def lever_runs(base: dict, levers: dict, label: str, target: float = LEVER_TARGET) -> dict:
     """The lever table of a formulation: ``base`` (options of WalkingNMPC) with each of ``levers`` on top, run
-    at LEVER_TARGET for ROBOT_LEVER_DURATION from standing (the first plan solved before the start)."""
+    at ``target`` [m/s] (default LEVER_TARGET) for ROBOT_LEVER_DURATION from standing (the first plan solved
+    before the start)."""
     table = {}
     for name, options in levers.items():
         s = table[name] = summary(nmpc.closed_loop(
-            nmpc.WalkingNMPC(**{**base, **options}, v_target=LEVER_TARGET), ROBOT_LEVER_DURATION, plan_first=True))
+            nmpc.WalkingNMPC(**{**base, **options}, v_target=target), ROBOT_LEVER_DURATION, plan_first=True))
         print(f"{label} {name}: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, flight "
               f"{s['flight_fraction']:.3f}, |F_leg| {s['peak_leg_force_N']:.1f} N, p50/p99 "
               f"{s['median_solve_ms']:.0f}/{s['p99_solve_ms']:.0f} ms, converged {s['converged_percent']:.0f} %",
@@ -191,6 +212,8 @@ def main() -> None:
                 print(f"sensor noise, seed {seed}, {v} m/s: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} "
                       f"steps, flight {s['flight_fraction']:.3f}, slip {s['slip_time_s']}", flush=True)
         stored["scheduled_levers"] = lever_runs({}, scheduled_lever_options(), "scheduled lever")
+        stored["slow_levers_at_m_s"] = SLOW_LEVER_TARGET
+        stored["slow_levers"] = lever_runs({}, slow_lever_options(), "slow lever", SLOW_LEVER_TARGET)
         if args.store:
             print("stored:", write_result("nmpc_scheduled_contact", stored))
         return

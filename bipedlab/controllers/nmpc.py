@@ -105,7 +105,8 @@ what the predictor gets wrong (its softer contact law, the plant's state a step 
 FIRST_WALKING = dict(params=None, actuator=None, no_flight=False, delay=False, plan_mu=None, max_iter=15,
                      contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None,
                      tuned_line_search=False, warm_multipliers=False, clock_warm_start=False,
-                     clock_ramp=False, late_retraction=False, gait="fast")
+                     clock_ramp=False, late_retraction=False, gait="fast", held_rate_drop=None,
+                     start_rate_drop=math.inf, swap_rate_drop=None)
 """The WalkingNMPC options of the first walking formulation (notebook 07, section 6; WalkingNMPC's defaults
 before issue 17): the report's ground (no Coulomb limit), free massless legs (|L_dot| <= FIRST_LEG_RATE, any
 force), no computation delay, the soft predictor (a softened copy of the plant's contact law), 15 IPOPT
@@ -115,7 +116,8 @@ has no friction limit: notebook 07 tells why."""
 REAL_ROBOT = dict(params=COULOMB_PARAMS, actuator=LEG_ACTUATOR, no_flight=True, delay=True, plan_mu=PLAN_MU,
                   max_iter=60, contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None,
                   tuned_line_search=False, warm_multipliers=False, clock_warm_start=False,
-                  clock_ramp=False, late_retraction=False, gait="fast")
+                  clock_ramp=False, late_retraction=False, gait="fast", held_rate_drop=None,
+                  start_rate_drop=math.inf, swap_rate_drop=None)
 """The WalkingNMPC options of a robot that could be built (issue 17) with the first, soft predictor: a floor with Coulomb friction, the leg
 actuator :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, no flight phase in the plan, the computation
 delay modelled, the friction cone as a constraint of the plan (``plan_mu`` = :data:`PLAN_MU`: the predictor
@@ -153,7 +155,7 @@ LANDING_HEIGHT = 0.002
 """[m] The swing foot of the scheduled predictor ends its landing interval at most this high."""
 MAX_LANDING_HEIGHT = 0.05
 """[m] Largest ``landing_height``."""
-SLOW_WALK = dict(max_step_time=0.4, w_t=200.0, torso_lean=0.1, w_v=400.0)
+SLOW_WALK = dict(max_step_time=0.4, w_t=200.0, torso_lean=0.1, w_v=400.0, start_rate_drop=0.005)
 """The options of the slow walk of issue 17 (0.3 m/s), on top of the defaults (``WalkingNMPC(**SLOW_WALK, v_target=0.3)``): steps of at most 0.4 s (``max_step_time``,
 :func:`step_for_speed`: at 0.3 m/s 0.12 m long, 0.120 rad, instead of 0.199 m in 0.66 s, which makes fewer
 than 30 steps in 15 s), and the torso held harder, leaning further forward (w_t = 200 instead of 50, torso
@@ -168,13 +170,15 @@ third touchdown), |F_leg| at most the 650 N limit; but it walks at 0.23 m/s, not
 400, torso lean 0.1 and 0.15 rad) or fell (w_v 200), and with w_t = 100 or 150 it was not period-1 in 6 s;
 the other way, the defaults with w_v = 400 or a torso lean of 0.1 rad alone lost period-1 at 0.4 m/s and
 slipped at 0.5 m/s (6 s). So issue 17's three speeds are met by two weightings, not one: the defaults
-schedule them by speed (``gait="by speed"``, :func:`gait_for_speed`)."""
-FAST_WALK = dict(max_step_time=None, w_t=50.0, torso_lean=0.05, w_v=200.0)
+schedule them by speed (``gait="by speed"``, :func:`gait_for_speed`). These figures are without
+``start_rate_drop`` (added later): the held legs' rate drops at most 0.005 m/s between intervals in the first
+step from standing, which takes the walk's last four flight samples away (WalkingNMPC's docstring)."""
+FAST_WALK = dict(max_step_time=None, w_t=50.0, torso_lean=0.05, w_v=200.0, start_rate_drop=math.inf)
 """The options of the walk at 0.4 m/s and faster (the steps of ``step_angle``, the torso at 0.05 rad held with
-w_t = 50, w_v = 200): the defaults there. The first formulation's w_t and torso lean too."""
+w_t = 50, w_v = 200, no limit on the held legs' rate drops in the first step): the defaults there. The first formulation's w_t and torso lean too."""
 GAITS = {"fast": FAST_WALK, "slow": SLOW_WALK}
 """WalkingNMPC's ``gait``: the steps and weights of each walk (``max_step_time``, ``w_t``, ``torso_lean``,
-``w_v``); ``gait="by speed"`` (the default) takes the slow one below :data:`SLOW_SPEED`."""
+``w_v``, ``start_rate_drop``); ``gait="by speed"`` (the default) takes the slow one below :data:`SLOW_SPEED`."""
 SLOW_SPEED = 0.35
 """[m/s] Below this ``v_target`` the defaults walk the slow gait (:data:`SLOW_WALK`), from it on the fast one
 (:data:`FAST_WALK`): a gait schedule by speed, as people shorten their steps when they walk slowly. Measured
@@ -275,6 +279,10 @@ steps were cut by the fraction to the boundary. The NLPs of the robot at 0.5 m/s
 other levers, replayed (an unstored replay like ``benchmarks/bench_rti.py --replay``, load 3.7): 3 of 240
 solves took 8 iterations or more instead of 28 (those after a touchdown 6 instead of 8); at 0.4 m/s 8
 instead of 7 (the solves of the first step from standing)."""
+MAX_HELD_RATE_DROP = 2.0
+"""[m/s] Largest ``held_rate_drop`` (twice the leg actuator's rate limit: no limit at all)."""
+MAX_SWAP_RATE_WINDOW = 8
+"""Largest ``swap_rate_window`` (pairs of intervals after a swap boundary; 8 intervals = 0.2 s, a third of a step)."""
 MAX_LANDING_SPEED = 5.0
 """[m/s] Largest ``landing_speed`` cap of the scheduled predictor's landing row."""
 DEADLINE_MARGIN = 0.004
@@ -386,7 +394,8 @@ IPOPT_ONLY = dict(tuned_line_search=False, warm_multipliers=False, solve_deadlin
 """The controllers' options of IPOPT only, with the value that turns each off (another ``solver`` takes them
 off: WalkingNMPC's defaults have the first two on)."""
 SCHEDULED_ONLY = dict(clock_ramp=False, late_retraction=False, clock_warm_start=False, landing_speed=None,
-                      landing_slide=None, w_land=0.0, landing_height=None, landing_descent=None)
+                      landing_slide=None, w_land=0.0, landing_height=None, landing_descent=None,
+                      held_rate_drop=None, start_rate_drop=math.inf, swap_rate_drop=None)
 """The WalkingNMPC options of the scheduled predictor only, with the value that turns each off (the defaults
 have most of them on: ``contact="soft"`` takes them off, as FIRST_WALKING and REAL_ROBOT do)."""
 
@@ -504,6 +513,8 @@ class CollocationNMPC:
         self._last_multipliers = None  # the last solve's (lam_x, lam_g), not shifted (warm_multipliers)
         self._last_solution = None  # the last solve's z, not shifted (:attr:`_guess` is it shifted)
         self._ramp_start = np.zeros(NW)
+        self._g_pairs = None
+        """The rows of :meth:`_input_change_rows` in g after the build: (their first row, rows per pair), or None."""
 
     # -- problem (the subclasses' part) -------------------------------------------------------------------
     def _state_cost(self, x, par):  # pragma: no cover - abstract
@@ -523,6 +534,14 @@ class CollocationNMPC:
         With the delay, interval 0's input is the committed one, so the pair (0, 1) is the change from the
         committed input to the first free one."""
         return None
+
+    def _input_change_rows(self, w_previous, w, par) -> list:
+        """Constraints on the change of the input from one interval to the next (``w_previous`` the input of
+        interval k-1, ``w`` that of interval k, ``par`` stage k's parameters), for k = 1..N-1: (CasADi
+        expression, lower, upper) triples (none here). They couple consecutive stages (not fatrop's stage
+        structure); with the delay the pair (0, 1) is the committed input and the first free one. In g they
+        follow every stage's rows, pair by pair (:attr:`_g_pairs`)."""
+        return []
 
     STAGE_PARAMETERS_IN_INTERVAL = False
     """Whether :meth:`_stage_dynamics` or :meth:`_path_constraints` use the stage's parameters (a subclass
@@ -669,6 +688,14 @@ class CollocationNMPC:
             lbg.append([lo for _, lo, _ in xbounds]), ubg.append([hi for _, _, hi in xbounds])
         J = ca.sum2(cost.map(N)(Xk1, Uk, Pk))
         wp = ca.SX.sym("w_previous", nw)
+        pair_rows = self._input_change_rows(wp, wk, pk)
+        self._g_pairs = None
+        if pair_rows and N > 1:  # couples consecutive stages (not fatrop's stage structure)
+            pairs = ca.Function("input_change_rows", [wp, uk, pk], [ca.vertcat(*[e for e, _, _ in pair_rows])])
+            self._g_pairs = (sum(np.size(b) for b in lbg), len(pair_rows))
+            g.append(ca.vec(pairs.map(N - 1)(Uk[0:nw, 0:N - 1], Uk[:, 1:N], Pk[:, 1:N])))
+            lbg.append(np.tile([lo for _, lo, _ in pair_rows], N - 1))
+            ubg.append(np.tile([hi for _, _, hi in pair_rows], N - 1))
         change_rate = self._input_change_cost(wp, wk, pk)
         if change_rate is not None and N > 1:  # couples consecutive stages (not fatrop's stage structure)
             change = ca.Function("input_change", [wp, uk, pk], [h * change_rate])
@@ -825,6 +852,10 @@ class CollocationNMPC:
                 shifted[rows[0] + 2 * nx: rows[1]] = block[nx:]
             else:
                 shifted[rows[k]: rows[k + 1]] = block
+        if self._g_pairs is not None:  # the rows on consecutive inputs: pair k takes pair k + 1's (the last its own)
+            first, size = self._g_pairs
+            pairs = lam_g[first: first + size * (N - 1)].reshape(N - 1, size)
+            shifted[first: first + size * (N - 1)] = np.vstack((pairs[1:], pairs[-1:])).ravel()
         return lam_x, shifted
 
     def plan_before_start(self, t: float, x, rounds: int = 40) -> int:
@@ -1121,8 +1152,8 @@ class WalkingNMPC(CollocationNMPC):
     swing leg's retraction reference runs over the swing only, after the double support (the rear leg stays
     long while it pushes). ``gait`` (default "by speed"): the steps and weights walked, :data:`GAITS`; with
     "by speed" the slow walk below :data:`SLOW_SPEED` (0.35 m/s) and the fast one from it on
-    (:func:`gait_for_speed`). ``w_v``, ``w_t``, ``torso_lean`` and ``max_step_time`` default to None: the
-    gait's; a value given wins (so ``max_step_time`` is off with the fast gait, or with ``gait="fast"``).
+    (:func:`gait_for_speed`). ``w_v``, ``w_t``, ``torso_lean``, ``max_step_time`` and ``start_rate_drop``
+    default to None: the gait's; a value given wins (so ``max_step_time`` is off with the fast gait, or with ``gait="fast"``).
     ``max_step_time`` [s] (None in the fast gait: off): shorter steps at low speed, the step
     length at most v_target max_step_time (:func:`step_for_speed`, the one rule; with it ``step_angle`` is
     the rule's). Measured: the defaults and :data:`SLOW_WALK`.
@@ -1162,6 +1193,109 @@ class WalkingNMPC(CollocationNMPC):
     unloads it at once: with the rate held, at each touchdown the first input computed after it cuts the new
     stance leg's rate as the old stance foot is lifted, and both feet drop below 5 % of the weight for one
     plant sample. The lag makes the rates continuous (:data:`LAGGED_DRIVES`).
+
+    Issue 17's flight samples on the robot, diagnosed (2026-12-17, ``closed_loop(WalkingNMPC(v_target=v), 15.0)``
+    at 0.3, 0.4 and 0.5 m/s: 4, 59 and 31 flight samples, 0.07 %, 0.98 % and 0.52 %; iterations per solve p50 /
+    p90 / p99 / max 4/8/9/11, 4/5/6/12 and 4/5/7/10; unstored runs, load 1-3 on 2 cores). The plant's floor is a
+    damper (its spring, k = 100 N/m, gives 0.3 N at 1 mm depth): a foot carries f_z = d_z max(-z_dot, 0) / (1 +
+    e^{gamma z}), so a loaded foot must sink (300 N: 6 mm/s at z = 0, 0.1 m/s at 3.5 mm above it) and a foot at
+    rest carries nothing. Every flight sample is the first plant sample after an interval boundary at which the
+    rate of the only loaded foot's leg drops, by 0.04-0.4 m/s: the foot's velocity jumps upward by that drop
+    times cos q (the leg is massless, q_dot continuous), the floor lets go of it, and both feet carry less than 5
+    % until the body has fallen back onto it (the g 2.5 ms = 0.025 m/s the body gains before the next sample
+    hides smaller drops: between 0.005 and 0.02 m/s, 108, 132 and 179 such boundaries of a loaded foot after 1.5
+    s at the three speeds left it loaded at the next three samples; between 0.02 and 0.05 m/s, 0 of 72, 12 of 31
+    and 35 of 37 unloaded it). Where: (a) in the steady gait, 35-45 ms after each touchdown, the first input
+    computed after it lifts the old stance foot and at the same boundary cuts the new stance leg's rate (0.11 to
+    0.01 m/s at 0.4 m/s, t = 6.425 s); the new foot sits 3.3-4 mm above z = 0 in the damper's soft tail, carrying
+    25-35 % of the weight while the old one carries the rest. At 0.5 m/s (1.05 s) the cut was 0.28 m/s and lifted
+    foot 2 to 6.5 mm, above FOOT_UP_HEIGHT: its second touchdown at 1.10 s is the bounce. (b) In the first step,
+    in single support before the first touchdown, the stance leg's rate drops by 0.04-0.08 m/s (0.3 m/s: 0.43,
+    0.50 s; 0.4 m/s: 0.40, 0.50 s; 0.5 m/s: 0.40, 0.43, 0.50 s). The plan's choice behind both: a held foot is a
+    two-sided constraint stabilised on its velocity (:mod:`~bipedlab.controllers.scheduled_contact`), so in the
+    plan a drop of its leg's rate makes the foot rise and the Baumgarte term pulls it back with a force the plan
+    still counts as a load (a drop of 0.1 m/s: the foot decelerated at 50 x 0.1 = 5 m/s^2, f_z about half the
+    weight): the cut is the plan's cheapest way to stop the body's rise after the push-off (the old stance leg at
+    its 650 N limit), and the plant's floor cannot pull a rising foot. ``held_rate_drop`` (default None: off)
+    [m/s] is that law as rows of the plan: for each foot held over interval k, L_dot_i,k-1 - L_dot_i,k <=
+    held_rate_drop (:meth:`_input_change_rows`; the committed input and the first free one included; not with
+    fatrop). Not kept: measured 15 s from standing with 0.05 m/s (unstored, load 2-3): 0.3 m/s completed, 38
+    forward steps, period-1 (1.4 %), 5 flight samples (0.08 %; each a drop of 0.04-0.05 m/s, the limit itself),
+    iterations 4/6/9/11; 0.4 m/s fell at 5.10 s (8 steps, 2.5 % flight, 5 % of the solves unconverged at 60
+    iterations); 0.5 m/s completed, 38 steps, every touchdown alternating and ahead (no bounce), 9 flight
+    samples (0.15 %), but not period-1 (6.6 %), iterations 4/8/9/12. 6 s at 0.4 m/s: 0.02 fell at 2.95 s, 0.1 at
+    5.93 s; off in the first step (from the first touchdown on), 0.05 fell at 2.58 s and 0.1 at 2.80 s; at 0.3
+    m/s over 15 s, 0.03 and 0.02 slipped and were not period-1 (20 % and 16 %). The plan needs a fast way to stop
+    the body's rise; with the rate drops limited it loses it (the legs reach their full length l while still
+    extending) and the solves stop converging. Tried and not kept (6 s at 0.4 m/s from standing, unstored; the
+    options are not kept in the code): the gait clock swapping stance only once the new foot carries 20 % of
+    the weight (the same walk: it carries 20 % within two samples; 32 flight samples) or 35 % (fell at 3.02 s);
+    swapping only once it is within 1 mm of z = 0 (fell at 1.20 s; with the landing row at 0 mm instead of 2 mm,
+    at 1.75 s; that landing row alone, at 2.30 s); ``double_support`` 0.025 and 0.05 s (fell at 1.80 and 1.48
+    s); ``w_r`` 10 and 2 (6.5 % and 6.7 % flight, repeated touchdowns) and 200 and 800 (fell at 1.80 and 1.43
+    s); a cost on the hip's vertical speed, 50 (2.3 % flight) and 300 (fell at 2.0 s); a one-sided cost on the
+    held legs' rate drops beyond 0.02 m/s (fell at 2.77-2.90 s; from the first touchdown on, at 2.30 s; with the
+    lag, at 2.50 s); ``leg_rate_hold="ramp"`` (fell at 1.40 s). ``leg_rate_hold="lag"`` on this robot: 6 s at
+    0.4 m/s from standing, 35 flight samples, not period-1 (6.1 %); resumed from the robot's own walk at 2.5 s
+    for 5 s, 12 flight samples, one or two at each lift boundary (on the robot before the first-step levers it
+    had none there, :data:`LAGGED_DRIVES`); the old stance foot held in the plan (two intervals ahead) until the
+    plant's new stance foot carries 40, 50 or 80 % of the weight: fell at 3.80, 3.80 and 2.88 s.
+
+    ``start_rate_drop`` [m/s] (default None: the gait's; inf: no limit): the same rows in the first step from
+    standing only, before the first touchdown (:meth:`rate_drop_limit`: the smaller of it and
+    ``held_rate_drop`` there). Kept in the slow gait (:data:`SLOW_WALK`, 0.005 m/s), the robot at 0.3 m/s, where
+    the steady gait has no flight sample (the weight has passed to the new foot, 2 mm deep, before the old one
+    lifts, and the body rises at 0.04 m/s there: the cut is 0.04 m/s) and all four of before sat in the first
+    step (two single-support cuts at 0.43 and 0.50 s) and at the first touchdown's lift boundary (1.03 s). 15 s
+    from standing (unstored, load 2-3; with ``plan_first`` the same): completed, 38 forward steps, every
+    touchdown alternating and ahead, no flight sample (4 without it), period-1 (step length and duration changes
+    2.3 % and 0.7 %; 0.2 % and 0 % without), no slip, |F_leg| at most the 650 N limit, |f_x| / f_z 0.80, mean
+    speed 0.220 m/s (0.226), every solve converged, IPOPT iterations per solve p50 / p90 / p99 / max 4/6/9/14
+    (4/8/9/11 without). Other limits in the first step: 0 fell at 1.32 s; 0.0075 and 0.01 m/s left one flight
+    sample (the first touchdown's lift boundary, 1.05 s), 0.015 three, 0.02 four; 0.01 until the second or the
+    third touchdown, four and seven. Not in the fast gait (:data:`FAST_WALK`: inf): its flight samples are those
+    of every touchdown, and in its first step 0.01 m/s fell at 3.80 s at 0.4 m/s (at 0.5 m/s: 32 flight
+    samples), 0.005 at 2.05 and 1.52 s at 0.4 and 0.5 m/s. The slow gait at 0.4 m/s (``gait="slow"``) with it
+    has no flight sample in 15 s (38 steps, alternating and ahead) but limps (step lengths 0.130 and 0.117 m in
+    turn: a change of 12 %, not period-1) and one solve of 600 did not converge; with w_v 300, 450, 500 and 600
+    instead of 400: 0, 1, 18 and 36 flight samples, length changes 19, 8.1, 7.1 and 2.2 %; with w_t 250, 300
+    and 400 instead of 200: 5, 1 and 4 flight samples, length changes 33, 0.3 and 19 % (each with one solve of
+    600 unconverged); with max_step_time 0.35 s, 50 flight samples, and 0.45 s fell at 8.98 s: no weighting
+    there meets both bars, and the nearest (w_t 300) is alone among its neighbours. The rows of both
+    options are in every NLP of the scheduled contact (not with fatrop), with or without a limit, so the gaits
+    share one compiled library.
+
+    ``swap_rate_drop`` [m/s] (default None: off) and ``swap_rate_window`` (default 1): the same bound at the swap
+    boundaries only (:meth:`rate_drop_limits`, a per-stage bound of the same rows: no other NLP), the pair of
+    intervals at which the old stance foot is released (in the plan, where the gait clock predicts the swap; after a
+    touchdown just observed, behind the solve) and the ``swap_rate_window`` - 1 pairs after it; the other held pairs
+    keep ``held_rate_drop``. The aim: stop the body's rise by a cut once the new foot carries the weight, not at the
+    boundary where the old one lets go. Not kept as a default: it holds at 0.4 m/s with one value alone, and not at
+    0.3 or 0.5 m/s. Measured 15 s from standing (2026-12-17, unstored, ``closed_loop(WalkingNMPC(v_target=v,
+    swap_rate_drop=..., swap_rate_window=...), 15.0)``, load 1.6-2.1 on 2 cores): 0.03 m/s, window 3 (the lever row
+    ``swap_rate_drop_0.03``), at 0.4 m/s: completed, 30 forward steps, every touchdown alternating and ahead,
+    period-1 (step length change 0.0 %), 4 flight samples (0.07 %; 59, 0.98 %, without it), all in the first 0.76 s
+    (single support of the first step at 0.40 and 0.50 s, the first touchdown's lift boundary at 0.75 s): no flight
+    sample in the steady gait; iterations per solve p50 / p90 / p99 / max 4/6/7/11 (4/5/6/12 without), every solve
+    converged. At 0.4 m/s the value is a knife edge: 0.02 and 0.04 m/s (window 3) fell at 4.65 and 6.13 s, 0.05 at
+    5.20 s (6 s); window 2 (after a touchdown the pair (0, 1) bounded, not (1, 2)): 0.03 fell at 4.18 s (6 s);
+    window 2 without the touchdown just observed (the predicted swaps only, an earlier version): 0.03 m/s 6 flight
+    samples in 15 s, all before 1.71 s, period-1 (0.2 %), 0.02 8, 0.05 34 (one a step), 0.1 27 in 6 s, 0.01 fell at
+    5.58 s. At 0.5 m/s: 0.05 m/s, window 3: completed, 38 steps alternating and ahead (no bounce), 12 flight samples
+    (0.20 %; 31 without), all before 1.46 s, but not period-1 (step length change 6.9 %; 1.4 % without), iterations
+    4/7/8/12; 0.06: 12 flight samples, period-1 (4.6 %), but a touchdown repeated (not every one alternating); 0.07:
+    29, a touchdown repeated; 0.04: 15, 9.1 %, iterations p99 16; 0.03: 48, 16 %, p99 20; 0.05 with window 4: 15,
+    7.0 %; 0.05 (window 3) with ``held_rate_drop`` 0.1 or 0.2 m/s on the other held pairs: 11 and 12 flight samples,
+    all before 1.46 s, 6.9 % both. At 0.3 m/s (the slow gait, its start_rate_drop kept): 0.03 m/s, window 3,
+    slipped, 25 flight samples, not period-1 (23 %); window 2 (predicted swaps only) slipped, 5 flight samples, 26
+    %. What is left at 0.4 and 0.5 m/s with it: the first step's cuts in single support and the first touchdowns';
+    with ``start_rate_drop`` as well (6 s): 0.01, 0.005 and 0.03 m/s with 0.03 (window 3) fell at 2.48, 1.90 and
+    4.93 s at 0.4 m/s (0.05: 5 flight samples in 6 s, one more), 0.01 with 0.05 at 3.43 s at 0.5 m/s. Tried and not
+    kept (6 s at 0.4 m/s from standing, unstored, not in the code): a held foot one-sided in the vertical, rows of
+    the plan (J q_dot + e L_dot)_z <= s at the end of each interval on which the foot is held (the floor cannot
+    pull): s = 0, 0.01 and 0.03 m/s on every held interval fell at 1.07, 2.45 and 2.55 s (unconverged solves at 60
+    iterations); s = 0 and 0.01 m/s in the three intervals from each swap boundary only (the window above) fell at
+    2.33 and 2.45 s.
     """
 
     def __init__(self, *, v_target: float = 0.45, step_angle: float = 0.2, step_time: float | None = None,
@@ -1183,15 +1317,24 @@ class WalkingNMPC(CollocationNMPC):
                  max_step_time: float | None = None, clock_ramp: bool = True, late_retraction: bool = True,
                  gait: str = "by speed",
                  leg_rate_hold: str = "zero", w_land: float = 0.0, landing_height: float | None = None,
-                 landing_descent: float | None = None):
+                 landing_descent: float | None = None, held_rate_drop: float | None = None,
+                 start_rate_drop: float | None = None, swap_rate_drop: float | None = None,
+                 swap_rate_window: int = 1):
         p = continuous_params(params)
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.v_target = float(v_target)
         self.contact = choice(contact, "contact", CONTACT_MODES)
+        self.gait = choice(gait, "gait", GAIT_CHOICES)
+        """The steps and weights walked (:data:`GAITS`): "fast", "slow", or "by speed" (:func:`gait_for_speed`)."""
+        walk = GAITS[gait_for_speed(self.v_target) if self.gait == "by speed" else self.gait]
+        if start_rate_drop is None:  # the gait's
+            start_rate_drop = walk["start_rate_drop"]
         refuse_options_that_do_not_apply(
             dict(clock_ramp=clock_ramp, late_retraction=late_retraction, clock_warm_start=clock_warm_start,
                  landing_speed=landing_speed, landing_slide=landing_slide, w_land=w_land,
-                 landing_height=landing_height, landing_descent=landing_descent), SCHEDULED_ONLY,
+                 landing_height=landing_height, landing_descent=landing_descent, held_rate_drop=held_rate_drop,
+                 start_rate_drop=start_rate_drop, swap_rate_drop=swap_rate_drop),
+            SCHEDULED_ONLY,
             self.contact == "scheduled", "contact='scheduled'", f"contact={self.contact!r}")
         self.plan_mu = (None if plan_mu is None else
                         real_number(plan_mu, "plan_mu (or None)", above=0.0, high=MAX_PLAN_MU))
@@ -1211,9 +1354,6 @@ class WalkingNMPC(CollocationNMPC):
         if self.leg_rate_hold == "lag" and actuator is None:
             raise ValueError("leg_rate_hold='lag' is the leg actuator's velocity loop: give an actuator (its "
                              "time_constant)")
-        self.gait = choice(gait, "gait", GAIT_CHOICES)
-        """The steps and weights walked (:data:`GAITS`): "fast", "slow", or "by speed" (:func:`gait_for_speed`)."""
-        walk = GAITS[gait_for_speed(self.v_target) if self.gait == "by speed" else self.gait]
         given = dict(w_v=w_v, w_t=w_t, torso_lean=torso_lean, max_step_time=max_step_time)
         w_v, w_t, torso_lean, max_step_time = (walk[name] if value is None else value for name, value in given.items())
         self.weights = {name: real_number(value, name, low=0.0, high=MAX_WEIGHT)
@@ -1285,6 +1425,28 @@ class WalkingNMPC(CollocationNMPC):
                 and self.landing_descent >= self.landing_speed):
             raise ValueError(f"landing_descent ({self.landing_descent:g} m/s) must be below landing_speed "
                              f"({self.landing_speed:g} m/s), the cap on the same downward speed")
+        self.held_rate_drop = (None if held_rate_drop is None else real_number(
+            held_rate_drop, "held_rate_drop (or None)", low=0.0, high=MAX_HELD_RATE_DROP, unit="m/s"))
+        """[m/s] The largest drop of a held leg's rate from one interval to the next (scheduled contact only;
+        None: no limit): :meth:`_input_change_rows`."""
+        self.start_rate_drop = real_number(start_rate_drop, "start_rate_drop (or None: the gait's; inf: no limit)",
+                                           low=0.0, unit="m/s", finite=False)
+        """[m/s] The largest drop of a held leg's rate from one interval to the next in the first step from standing,
+        before the first touchdown (inf: no limit; given as None, the gait's: :data:`SLOW_WALK`, :data:`FAST_WALK`)."""
+        self.swap_rate_drop = (None if swap_rate_drop is None else real_number(
+            swap_rate_drop, "swap_rate_drop (or None)", low=0.0, high=MAX_HELD_RATE_DROP, unit="m/s"))
+        """[m/s] The largest drop of a held leg's rate at the swap boundaries only: the pairs of intervals at
+        which the other foot is released, and the ``swap_rate_window`` - 1 pairs after (scheduled contact only;
+        None: no limit there beyond ``held_rate_drop``): :meth:`rate_drop_limits`. Opt-in; measured in the
+        class docstring (0.03 m/s with a window of 3: no steady-gait flight sample at 0.4 m/s; not at 0.3 or
+        0.5 m/s)."""
+        self.swap_rate_window = integer(swap_rate_window, "swap_rate_window", low=1, high=MAX_SWAP_RATE_WINDOW)
+        """How many pairs of intervals from each swap boundary on ``swap_rate_drop`` bounds (1: the swap pair only)."""
+        if ((self.held_rate_drop is not None or self.swap_rate_drop is not None or math.isfinite(self.start_rate_drop))
+                and self.solver == "fatrop"):
+            raise ValueError("held_rate_drop, swap_rate_drop and start_rate_drop couple consecutive stages, which "
+                             "fatrop's stage structure does not take: use solver='ipopt' or 'sqpmethod', or "
+                             "held_rate_drop=None, swap_rate_drop=None and start_rate_drop=math.inf")
         self.clock_warm_start = boolean(clock_warm_start, "clock_warm_start")
         """The warm start moves with the contact schedule: the last plan shifted by as many intervals as its
         schedule moved (:meth:`solve`; off: always by one, as the stored runs)."""
@@ -1431,20 +1593,78 @@ class WalkingNMPC(CollocationNMPC):
 
     def _parameters(self, t, x):
         """The reference (rows 0-4), then the weights and the torso lean (the same in every stage: rows
-        5-11); with the scheduled contact, :meth:`contact_schedule` (rows 12-17); last, with ``w_a`` > 0, w_a
+        5-11); with the scheduled contact, :meth:`contact_schedule` (rows 12-17); with ``w_a`` > 0, w_a
         (row :attr:`_leg_acceleration_row`; 0 until the first touchdown: with the term from the start, w_a >=
-        0.01 made the robot fall in its first step at 0.4 m/s)."""
+        0.01 made the robot fall in its first step at 0.4 m/s); last, with the rows on the held legs' rate drops
+        (:attr:`limits_rate_drops`), their bound :meth:`rate_drop_limit` (row :attr:`_rate_drop_row`)."""
         extra = [self.weights[n] for n in self.WEIGHT_NAMES] + [self.torso_lean]
         rows = [self.reference(t), np.tile(np.array(extra)[:, None], (1, self.horizon))]
         if self.contact == "scheduled":
             rows.append(self.contact_schedule(t))
         if self.w_a > 0.0:  # off in the first step: from rest, the legs' rates must change fast to start
             rows.append(np.full((1, self.horizon), 0.0 if self._first_step else self.w_a))
+        if self.limits_rate_drops:
+            rows.append(self.rate_drop_limits(rows[2], t)[None, :])
         return np.vstack(rows)
 
     @property
     def _leg_acceleration_row(self) -> int:
         return 18 if self.contact == "scheduled" else 12
+
+    @property
+    def _rate_drop_row(self) -> int:
+        return self._leg_acceleration_row + (1 if self.w_a > 0.0 else 0)
+
+    @property
+    def limits_rate_drops(self) -> bool:
+        """Whether the NLP has the rows of :meth:`_input_change_rows`: with the scheduled contact and a solver
+        other than fatrop (whose stage structure they do not fit), always, so that every such WalkingNMPC shares
+        one NLP and its compiled library; without a limit their bound is MAX_HELD_RATE_DROP, never reached (the
+        robot's walks at 0.4 and 0.5 m/s over 15 s: the same steps, flight samples, step changes and IPOPT
+        iterations per solve as without the rows)."""
+        return self.contact == "scheduled" and self.solver != "fatrop"
+
+    def rate_drop_limit(self) -> float:
+        """[m/s] The bound of :meth:`_input_change_rows` in the next solve: ``held_rate_drop`` (inf when None),
+        and in the first step from standing the smaller of it and ``start_rate_drop``; MAX_HELD_RATE_DROP for no
+        limit (a row that never binds: the rates are within the actuator's +-1 m/s)."""
+        limit = math.inf if self.held_rate_drop is None else self.held_rate_drop
+        if self._first_step:
+            limit = min(limit, self.start_rate_drop)
+        return min(limit, MAX_HELD_RATE_DROP)
+
+    def rate_drop_limits(self, schedule: np.ndarray, t: float) -> np.ndarray:
+        """[m/s] Per stage k of the solve at ``t`` (shape (N,)), the bound of :meth:`_input_change_rows` on the
+        pair (k-1, k): :meth:`rate_drop_limit`, and with ``swap_rate_drop`` the smaller of it and
+        ``swap_rate_drop`` at the swap boundaries of ``schedule`` (:meth:`contact_schedule`): a pair where a
+        foot held over interval k-1 is in the air over interval k (the old stance foot released), and the
+        ``swap_rate_window`` - 1 pairs after it. Stage 0's entry bounds no pair. A swap at stage 0: the
+        touchdown observed in the interval that just ended (at or before ``t``, after ``t`` - dt; with
+        ``double_support`` 0 the old stance foot, held over that interval, is in the air from stage 0 on): its
+        swap pair is behind the solve, and the window's next pairs, from (0, 1) on, are bounded."""
+        limits = np.full(self.horizon, self.rate_drop_limit())
+        if self.swap_rate_drop is None:
+            return limits
+        held = schedule[0:2]
+        released = np.zeros(self.horizon, dtype=bool)
+        released[1:] = np.any((held[:, :-1] > 0.5) & (held[:, 1:] < 0.5), axis=0)
+        touched_down = not self._first_step and t - self.dt < self._t_touchdown <= t + 1e-9
+        released[0] = touched_down and held[1 - self.stance, 0] < 0.5
+        for k in np.flatnonzero(released):
+            window = slice(k, min(self.horizon, k + self.swap_rate_window))
+            limits[window] = np.minimum(limits[window], self.swap_rate_drop)
+        limits[0] = self.rate_drop_limit()  # bounds no pair (the first pair's is stage 1's)
+        return limits
+
+    def _input_change_rows(self, w_previous, w, par):
+        """With ``held_rate_drop`` or ``start_rate_drop`` (:meth:`rate_drop_limit`): for each foot held over
+        interval k, its leg's rate drops by at most the limit from interval k-1 to k, L_dot_i,k-1 - L_dot_i,k <=
+        limit (the bound a parameter of the NLP). A row that does not apply (the foot in the air) is a constant
+        strictly inside its bound."""
+        if not self.limits_rate_drops:
+            return []
+        held, limit = par[self.SCHEDULE_ROWS], par[self._rate_drop_row]
+        return [(held[i] * (w_previous[2 + i] - w[2 + i] - limit) - (1 - held[i]), -math.inf, 0.0) for i in range(2)]
 
     def _input_change_cost(self, w_previous, w, par):
         """w_a sum_i c_i |leg_acceleration_i|^2 (the weight a parameter of the NLP, so every w_a > 0 shares one
