@@ -105,7 +105,8 @@ what the predictor gets wrong (its softer contact law, the plant's state a step 
 FIRST_WALKING = dict(params=None, actuator=None, no_flight=False, delay=False, plan_mu=None, max_iter=15,
                      contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None,
                      tuned_line_search=False, warm_multipliers=False, clock_warm_start=False,
-                     clock_ramp=False, late_retraction=False, gait="fast")
+                     clock_ramp=False, late_retraction=False, gait="fast", steady_max_iter=None,
+                     tolerance=1e-4)
 """The WalkingNMPC options of the first walking formulation (notebook 07, section 6; WalkingNMPC's defaults
 before issue 17): the report's ground (no Coulomb limit), free massless legs (|L_dot| <= FIRST_LEG_RATE, any
 force), no computation delay, the soft predictor (a softened copy of the plant's contact law), 15 IPOPT
@@ -115,7 +116,8 @@ has no friction limit: notebook 07 tells why."""
 REAL_ROBOT = dict(params=COULOMB_PARAMS, actuator=LEG_ACTUATOR, no_flight=True, delay=True, plan_mu=PLAN_MU,
                   max_iter=60, contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None,
                   tuned_line_search=False, warm_multipliers=False, clock_warm_start=False,
-                  clock_ramp=False, late_retraction=False, gait="fast")
+                  clock_ramp=False, late_retraction=False, gait="fast", steady_max_iter=None,
+                  tolerance=1e-4)
 """The WalkingNMPC options of a robot that could be built (issue 17) with the first, soft predictor: a floor with Coulomb friction, the leg
 actuator :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, no flight phase in the plan, the computation
 delay modelled, the friction cone as a constraint of the plan (``plan_mu`` = :data:`PLAN_MU`: the predictor
@@ -356,7 +358,8 @@ class SolveResult:
     cpu_seconds: float = float("nan")
 
 
-IPOPT_ONLY = dict(tuned_line_search=False, warm_multipliers=False, solve_deadline=None)
+IPOPT_ONLY = dict(tuned_line_search=False, warm_multipliers=False, solve_deadline=None, steady_max_iter=None,
+                  tolerance=1e-4)
 """The controllers' options of IPOPT only, with the value that turns each off (another ``solver`` takes them
 off: WalkingNMPC's defaults have the first two on)."""
 SCHEDULED_ONLY = dict(clock_ramp=False, late_retraction=False, clock_warm_start=False, landing_speed=None,
@@ -400,7 +403,7 @@ class CollocationNMPC:
                  compiled: bool = False, delay: bool = False, tuned_ipopt: bool = False,
                  solve_deadline: float | None = None, tuned_line_search: bool = False,
                  warm_multipliers: bool = False, optimised_code: bool = False, leg_rate_hold: str = "zero",
-                 rate_time_constant: float = 1.0):
+                 rate_time_constant: float = 1.0, steady_max_iter: int | None = None, tolerance: float = 1e-4):
         dt = real_number(dt, "dt", low=DT_RANGE[0], high=DT_RANGE[1], unit="s")
         leg_rate = real_number(leg_rate, "leg_rate", above=0.0, high=100.0, unit="m/s")
         r_red = real_number(r_red, "r_red", above=0.0, high=1.0)
@@ -430,9 +433,21 @@ class CollocationNMPC:
         """With ``compiled``: the NLP compiled with :data:`~bipedlab.controllers.casadi_compile.OPTIMISED_COMPILE_FLAGS`
         (-O3 -march=native; off: -O1, the stored runs' library). Without ``compiled`` there is no C code to
         optimise: it has no effect (so ``WalkingNMPC(compiled=False, optimised_code=True)`` runs on the virtual machine)."""
+        self.steady_max_iter = (None if steady_max_iter is None else positive_int(
+            steady_max_iter, "steady_max_iter (or None)", high=MAX_SOLVER_ITERATIONS))
+        """IPOPT's iterations per solve once the controller is in its steady phase (:meth:`_steady`; a
+        subclass's: WalkingNMPC's from the first touchdown on), instead of ``max_iter``; None: ``max_iter``
+        throughout. A bound on the solve's work, so on its time: the steady solves take at most this many
+        iterations (a solve stopped by it is not converged; its last iterate is applied)."""
+        self.tolerance = real_number(tolerance, "tolerance", low=1e-10, high=1e-1)
+        """IPOPT's convergence tolerance on the scaled optimality error (``tol``) and on the complementarity
+        (``compl_inf_tol``); 1e-4 (both IPOPT's defaults here before) unless given. The constraints keep
+        IPOPT's own ``constr_viol_tol`` of 1e-4 whatever this is: a looser tolerance stops at a plan as
+        feasible as before, less optimal."""
         refuse_options_that_do_not_apply(
             dict(tuned_line_search=self.tuned_line_search, warm_multipliers=self.warm_multipliers,
-                 solve_deadline=self.solve_deadline), IPOPT_ONLY, solver == "ipopt", "solver='ipopt'",
+                 solve_deadline=self.solve_deadline, steady_max_iter=self.steady_max_iter,
+                 tolerance=self.tolerance), IPOPT_ONLY, solver == "ipopt", "solver='ipopt'",
             f"solver={solver!r}")
         self.leg_rate_hold = choice(leg_rate_hold, "leg_rate_hold", LEG_RATE_HOLDS)
         """How the plant's leg drives follow a rate set-point over an interval, and the predictor models it
@@ -674,6 +689,12 @@ class CollocationNMPC:
             source = nlp if self.compile_info is None else str(self.compile_info.library)
             self._planner = ca.nlpsol("plan", "ipopt", source,
                                       plain if self.compile_info is not None else dict(plain, expand=True))
+        self._steady_solver = None
+        if self.steady_max_iter is not None:  # the same NLP (the same library), fewer iterations
+            steady = dict(opts, ipopt=dict(opts["ipopt"], max_iter=self.steady_max_iter))
+            source = nlp if self.compile_info is None else str(self.compile_info.library)
+            self._steady_solver = ca.nlpsol("steady", "ipopt", source,
+                                            steady if self.compile_info is not None else dict(steady, expand=True))
         if self.solver == "fatrop":  # the first plan, from the cold start (plan_before_start), is IPOPT's
             planner = {"ipopt": dict(self._ipopt_options(warm=False, deadline=False), warm_start_init_point="no")}
             self._planner = ca.nlpsol("plan", "ipopt", nlp, dict(planner, print_time=False, error_on_fail=False,
@@ -695,7 +716,8 @@ class CollocationNMPC:
     def _ipopt_options(self, warm: bool = True, deadline: bool = True) -> dict:
         """IPOPT's options; ``warm`` False: for a plan from the cold start (the adaptive barrier, no pushes);
         ``deadline`` False: without the ``solve_deadline`` clock (the first plan's)."""
-        options = {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "acceptable_tol": 1e-2,
+        options = {"print_level": 0, "max_iter": self.max_iter, "tol": self.tolerance,
+                   "compl_inf_tol": self.tolerance, "constr_viol_tol": 1e-4, "acceptable_tol": 1e-2,
                    "acceptable_iter": 3, "sb": "yes", "mu_strategy": "adaptive", "warm_start_init_point": "yes",
                    "linear_solver": "mumps"}
         if self.tuned_ipopt:
@@ -827,7 +849,8 @@ class CollocationNMPC:
         :attr:`last_return_status`."""
         if not self._built:
             self._build()
-        solver = self._solver if solver is None else solver
+        if solver is None:
+            solver = self._steady_solver if self._steady_solver is not None and self._steady() else self._solver
         z0 = self._guess.copy() if self._guess is not None else self._initial_guess(x)
         z0[: NX] = x
         p = np.r_[x, self._parameters(t, x).ravel(order="F"),
@@ -872,6 +895,10 @@ class CollocationNMPC:
             self._last_multipliers = None
         self._last_solution = z
         return z, converged, iterations, seconds
+
+    def _steady(self) -> bool:
+        """Whether the next solve is in the steady phase, where ``steady_max_iter`` caps it (never, here)."""
+        return False
 
     def solve(self, t: float, x) -> SolveResult:
         """One NMPC solve from the plant state ``x`` (length 12) at time ``t``; returns the input it decides
@@ -1152,7 +1179,7 @@ class WalkingNMPC(CollocationNMPC):
                  clock_warm_start: bool = True, optimised_code: bool = False,
                  max_step_time: float | None = None, clock_ramp: bool = True, late_retraction: bool = True,
                  gait: str = "by speed",
-                 leg_rate_hold: str = "zero"):
+                 leg_rate_hold: str = "zero", steady_max_iter: int | None = None, tolerance: float = 1e-4):
         p = continuous_params(params)
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.v_target = float(v_target)
@@ -1175,7 +1202,8 @@ class WalkingNMPC(CollocationNMPC):
                          plant_params=p, solver=solver, compiled=compiled, delay=delay, tuned_ipopt=tuned_ipopt,
                          solve_deadline=solve_deadline, tuned_line_search=tuned_line_search,
                          warm_multipliers=warm_multipliers, optimised_code=optimised_code, leg_rate_hold=leg_rate_hold,
-                         rate_time_constant=1.0 if actuator is None else actuator.time_constant)
+                         rate_time_constant=1.0 if actuator is None else actuator.time_constant,
+                         steady_max_iter=steady_max_iter, tolerance=tolerance)
         if self.leg_rate_hold == "lag" and actuator is None:
             raise ValueError("leg_rate_hold='lag' is the leg actuator's velocity loop: give an actuator (its "
                              "time_constant)")
@@ -1252,6 +1280,11 @@ class WalkingNMPC(CollocationNMPC):
         self._first_step = True  # no touchdown yet: the robot starts from standing in double support
         self._lifted = [False, False]
         self._last_plan = None  # clock_warm_start: (contact flags, solution, multipliers) of the last solve
+
+    def _steady(self) -> bool:
+        """The steady phase of ``steady_max_iter``: from the first touchdown on (the first step from standing
+        keeps ``max_iter``)."""
+        return not self._first_step
 
     STATE_ATTRIBUTES = CollocationNMPC.STATE_ATTRIBUTES + ("stance", "_t_touchdown", "_lifted", "_first_step",
                                                            "_last_plan")  # the gait clock
