@@ -110,3 +110,58 @@ def test_a_held_clock_starts_the_next_solve_from_the_last_plan_unshifted():
         c.solve(t + c.dt, x)
         assert np.array_equal(starts[-1], first if expected == "unshifted" else c._shift(first)), t
         assert not np.array_equal(first, c._shift(first))  # the two starts differ
+
+
+def test_the_steady_cap_bounds_the_iterations_from_the_first_touchdown_on():
+    """steady_max_iter caps IPOPT once the first step is over, and only then. A horizon of 3 (uncompiled), the
+    same cold start each time: in the first step (from standing) the capped controller takes the iterations of
+    the uncapped one (max_iter, more than 2); after a touchdown it stops at 2, not converged, where the uncapped
+    one converges in more."""
+    capped = nmpc.WalkingNMPC(compiled=False, horizon=3, v_target=0.4, steady_max_iter=2)
+    free = nmpc.WalkingNMPC(compiled=False, horizon=3, v_target=0.4, steady_max_iter=None)
+
+    def cold_solve(c, first_step):
+        c.reset()
+        c._first_step = first_step  # False: as after a touchdown (the clock from t = 0)
+        return c.solve(0.0, c.default_x0())
+
+    first_capped, first_free = cold_solve(capped, True), cold_solve(free, True)
+    assert first_free.converged and first_free.iterations > 2
+    assert (first_capped.iterations, first_capped.converged) == (first_free.iterations, True)
+    steady_free, steady_capped = cold_solve(free, False), cold_solve(capped, False)
+    assert steady_free.converged and steady_free.iterations > 2
+    assert (steady_capped.iterations, steady_capped.converged) == (2, False)
+    assert capped.solver_options()["ipopt"]["max_iter"] == 60  # the first step's solver keeps max_iter
+
+
+def test_the_tolerance_reaches_ipopt_and_the_constraints_keep_theirs():
+    """tolerance is IPOPT's tol and compl_inf_tol (1e-3 in the defaults, 1e-4 in FIRST_WALKING, REAL_ROBOT and
+    the report's NMPC, as before), constr_viol_tol stays 1e-4; a loose one stops a cold solve sooner."""
+    def tolerances(c):
+        options = c.solver_options()["ipopt"]
+        return options["tol"], options["compl_inf_tol"], options["constr_viol_tol"]
+
+    assert tolerances(nmpc.WalkingNMPC()) == (1e-3, 1e-3, 1e-4)
+    for options in (nmpc.FIRST_WALKING, nmpc.REAL_ROBOT):
+        assert tolerances(nmpc.WalkingNMPC(**options)) == (1e-4, 1e-4, 1e-4)
+    assert tolerances(nmpc.ReportNMPC()) == (1e-4, 1e-4, 1e-4)
+    iterations = {}
+    for tolerance in (1e-1, 1e-4):
+        c = nmpc.WalkingNMPC(compiled=False, horizon=3, v_target=0.4, tolerance=tolerance)
+        result = c.solve(0.0, c.default_x0())
+        assert result.converged
+        iterations[tolerance] = result.iterations
+    assert iterations[1e-1] < iterations[1e-4]
+
+
+def test_the_steady_cap_and_the_tolerance_reject_bad_input():
+    with pytest.raises(ValueError, match="steady_max_iter"):
+        nmpc.WalkingNMPC(steady_max_iter=0)
+    with pytest.raises(TypeError, match="steady_max_iter"):
+        nmpc.WalkingNMPC(steady_max_iter=7.5)
+    with pytest.raises(ValueError, match="tolerance"):
+        nmpc.WalkingNMPC(tolerance=0.0)
+    with pytest.raises(TypeError, match="tolerance"):
+        nmpc.WalkingNMPC(tolerance="1e-3")
+    with pytest.raises(ValueError, match=r"steady_max_iter, tolerance .*give .*steady_max_iter=None, tolerance=0.0001"):
+        nmpc.WalkingNMPC(solver="sqpmethod", tuned_line_search=False, warm_multipliers=False)

@@ -270,8 +270,9 @@ def test_the_robot_options_that_do_not_apply_are_named_together_with_their_off_v
     assert ("clock_ramp, late_retraction, clock_warm_start, landing_slide are options of contact='scheduled' only: "
             "with contact='soft' give clock_ramp=False, late_retraction=False, clock_warm_start=False, "
             "landing_slide=None") in str(soft.value)
-    with pytest.raises(ValueError, match=r"tuned_line_search, warm_multipliers are options of solver='ipopt' only: "
-                                         r"with solver='sqpmethod' give tuned_line_search=False, warm_multipliers=False"):
+    with pytest.raises(ValueError, match=r"tuned_line_search, warm_multipliers, steady_max_iter, tolerance are options "
+                                         r"of solver='ipopt' only: with solver='sqpmethod' give tuned_line_search=False, "
+                                         r"warm_multipliers=False, steady_max_iter=None, tolerance=0.0001"):
         nmpc.WalkingNMPC(solver="sqpmethod")
     assert nmpc.WalkingNMPC(**nmpc.FIRST_WALKING).contact == "soft"
     assert nmpc.WalkingNMPC(**{**nmpc.REAL_ROBOT, "solver": "fatrop"}).solver == "fatrop"
@@ -282,7 +283,8 @@ def test_the_defaults_are_the_real_robot_with_the_scheduled_predictor_and_its_le
     written out by hand (the signature is their one source; REAL_ROBOT and FIRST_WALKING switch them off)."""
     assert nmpc.defaults_against(nmpc.REAL_ROBOT) == dict(
         contact="scheduled", w_v=None, tuned_ipopt=True, w_a=0.03, landing_slide=0.2, tuned_line_search=True,
-        warm_multipliers=True, clock_warm_start=True, clock_ramp=True, late_retraction=True, gait="by speed")
+        warm_multipliers=True, clock_warm_start=True, clock_ramp=True, late_retraction=True, gait="by speed",
+        steady_max_iter=7, tolerance=1e-3)
     robot = nmpc.WalkingNMPC()
     assert (robot.plant_params, robot.actuator, robot.delay, robot.plan_mu, robot.max_iter) == (
         nmpc.COULOMB_PARAMS, nmpc.LEG_ACTUATOR, True, nmpc.PLAN_MU, 60)

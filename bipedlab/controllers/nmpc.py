@@ -251,6 +251,37 @@ steps were cut by the fraction to the boundary. The NLPs of the robot at 0.5 m/s
 other levers, replayed (an unstored replay like ``benchmarks/bench_rti.py --replay``, load 3.7): 3 of 240
 solves took 8 iterations or more instead of 28 (those after a touchdown 6 instead of 8); at 0.4 m/s 8
 instead of 7 (the solves of the first step from standing)."""
+STEADY_TOLERANCE = 1e-3
+"""WalkingNMPC's default ``tolerance``: IPOPT's ``tol`` and ``compl_inf_tol`` 1e-3 instead of 1e-4, its
+``constr_viol_tol`` (the dynamics, the contact rows) kept at 1e-4. Why: at 0.3 m/s (the slow gait) two solves
+of every step took 8 and 9 iterations, the p99 of the walk: the solve in the landing interval (the touchdowns
+come every 0.375 s, inside the landing interval of the 0.4 s nominal step, where the clock already waits
+LATE_LANDING_INTERVALS before the step's end) and the first solve after the touchdown. IPOPT's log of the
+pair: their last two or three iterations are full Newton steps that take the complementarity and the scaled
+optimality error from about 1e-3 to 1e-4 with the constraint violation already below 1e-5. 15 s from
+standing, the robot without and with it (interleaved in one session, load 1.8-2.8 on 2 cores shared with
+other processes, unstored): IPOPT iterations per solve p99 7 instead of 9 at 0.3 m/s, 5 instead of 6 at 0.4,
+6 instead of 7 at 0.5 (max 10, 12, 10, all in the first step); every solve converged; the same walks (38, 30, 38
+forward steps, alternating, period-1, no slip, the leg force at its limit; flight fraction 0.083 % instead of
+0.067 % at 0.3 m/s (5 samples instead of 4), 0.93 % instead of 0.98 % at 0.4, 0.52 % at 0.5; the largest step
+length change 0.3 %, 3.1 % and 1.3 %). Not the optimum to 1e-4, then: the same plan to within what the walk
+shows. Off (1e-4) in FIRST_WALKING and REAL_ROBOT and in :class:`ReportNMPC`, as their stored runs were made."""
+STEADY_MAX_ITER = 7
+"""WalkingNMPC's default ``steady_max_iter``: at most 7 IPOPT iterations per solve from the first touchdown on
+(the first step from standing keeps ``max_iter`` = 60: its solves took up to 12, and a cap of 7 from the start
+fell in the first step). A bound on the solve's work: an iteration of the robot's NLP cost 2.2-2.6 ms of the
+solving thread's CPU and a solve 3.4-4.2 ms more (least squares over the 600 solves of each 15 s run, load
+1.8-2.8 on 2 cores), so a solve of 7 iterations about 7 x 2.4 + 3.7 = 20.5 ms, under dt = 25 ms with a margin
+for the wall clock. With :data:`STEADY_TOLERANCE` it rarely binds: 15 s from standing it stopped 1 solve of
+600 at 0.3 m/s and none at 0.4 and 0.5 (each stopped solve applied, counted as unconverged); the walks as with
+the tolerance alone. Alone (tolerance 1e-4) it stops 73 solves of 600 at 0.3 m/s (the two of every step) with
+the walk unchanged; a cap of 8 alone stopped 36 there; a cap of 6 with the tolerance 69 (unstored runs of
+2026-12-17, the same session). Tried for the tail at 0.3 m/s and not kept: ``max_step_time`` 0.375 s (the
+touchdowns came every 0.35 s, the same two solves at 7-8 iterations); the clock held 1.5 intervals before the
+step's end instead of 2.5 (the solve before the touchdown in 3 iterations, the one after still 8, and in 6 s a
+walk with 0.7 % flight at 0.19 m/s); after a touchdown the plan before last shifted by two intervals (9
+iterations to 8). Horizons of 14 and 12 fell (the stored lever rows, ``nmpc_scheduled_contact.json``); the
+collocation degree is 1 already."""
 MAX_LANDING_SPEED = 5.0
 """[m/s] Largest ``landing_speed`` cap of the scheduled predictor's landing row."""
 DEADLINE_MARGIN = 0.004
@@ -1179,7 +1210,8 @@ class WalkingNMPC(CollocationNMPC):
                  clock_warm_start: bool = True, optimised_code: bool = False,
                  max_step_time: float | None = None, clock_ramp: bool = True, late_retraction: bool = True,
                  gait: str = "by speed",
-                 leg_rate_hold: str = "zero", steady_max_iter: int | None = None, tolerance: float = 1e-4):
+                 leg_rate_hold: str = "zero", steady_max_iter: int | None = STEADY_MAX_ITER,
+                 tolerance: float = STEADY_TOLERANCE):
         p = continuous_params(params)
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.v_target = float(v_target)
