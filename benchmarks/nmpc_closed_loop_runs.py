@@ -29,7 +29,8 @@ run (the same load) ``real_robot`` at the same speeds, so that their solve times
 (``gait="fast"``) at 0.3 m/s; ``sensor_noise``, the robot with the push study's sensor noise
 (``SensorNoise(seed=s)``, seeds 0-2) at 0.4 and 0.5 m/s; and ``scheduled_levers``:
 the robot at 0.4 m/s for 6 s with fewer IPOPT iterations, a shorter horizon, or one of its levers undone
-(:func:`scheduled_lever_options`). With ``--store`` into ``docs/results/nmpc_scheduled_contact.json``.
+(:func:`scheduled_lever_options`); ``tail_levers_undone``, the robot without the tail levers (:data:`TAIL_LEVERS`)
+at every speed for 15 s. With ``--store`` into ``docs/results/nmpc_scheduled_contact.json``.
 
 About 2-4 minutes on one free core (the walking loop runs near real time; the report's NMPC at about 1/20).
 """
@@ -85,7 +86,16 @@ def scheduled_lever_options() -> dict:
             "no_clock_warm_start": {"clock_warm_start": False},
             "no_rti_levers": {"tuned_line_search": False, "warm_multipliers": False, "clock_warm_start": False},
             "nominal_first_clock": {"clock_ramp": False}, "no_late_retraction": {"late_retraction": False},
-            "short_start_support": short_support, "start_of_before": first_start, **TOUCHDOWN_LEVERS}
+            "short_start_support": short_support, "start_of_before": first_start, **TOUCHDOWN_LEVERS,
+            **TAIL_LEVERS}
+
+
+TAIL_LEVERS = {"tolerance_1e-4": {"tolerance": 1e-4}, "no_steady_cap": {"steady_max_iter": None},
+               "no_tail_bound": {"tolerance": 1e-4, "steady_max_iter": None}, "steady_max_iter_6": {"steady_max_iter": 6}}
+"""The levers of the iteration tail (WalkingNMPC's ``tolerance`` 1e-3 and ``steady_max_iter`` 7, STEADY_TOLERANCE and
+STEADY_MAX_ITER) undone one at a time and together, and a cap of 6: rows of :func:`scheduled_lever_options`
+(0.4 m/s, 6 s), and with ``--scheduled`` also at every speed for 15 s (``tail_levers_undone``: they act most at
+0.3 m/s, where the slow gait's two solves per step took 8-9 iterations)."""
 
 
 TOUCHDOWN_LEVERS = {"leg_rate_lag_2ms": {"leg_rate_hold": "lag"}}
@@ -122,6 +132,7 @@ def summary(r: nmpc.ClosedLoopResult) -> dict:
         "flight_fraction": r.flight_fraction, "saturated_percent": 100 * r.saturation,
         "solves": len(r.solve_times), "converged_percent": 100 * r.convergence_rate,
         "median_iterations": float(np.median(r.iterations)),
+        "p99_iterations": float(np.percentile(r.iterations, 99)), "max_iterations": int(np.max(r.iterations)),
         "median_solve_ms": 1000 * float(np.median(r.solve_times)),
         "p90_solve_ms": 1000 * float(np.percentile(r.solve_times, 90)),
         "loop_factor": r.loop_factor, "wall_clock_factor": r.wall_clock_factor,
@@ -190,6 +201,15 @@ def main() -> None:
                     sensor_noise=SensorNoise(seed=seed)))
                 print(f"sensor noise, seed {seed}, {v} m/s: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} "
                       f"steps, flight {s['flight_fraction']:.3f}, slip {s['slip_time_s']}", flush=True)
+        stored["tail_levers_undone"] = {}  # the robot without its tail levers, at each speed for the whole 15 s
+        for v in REAL_ROBOT_TARGETS:
+            for name in ("no_tail_bound", "tolerance_1e-4", "no_steady_cap"):
+                s = stored["tail_levers_undone"].setdefault(str(v), {})[name] = summary(nmpc.closed_loop(
+                    nmpc.WalkingNMPC(**TAIL_LEVERS[name], v_target=v), REAL_ROBOT_DURATION, plan_first=True))
+                print(f"{name} {v} m/s: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, flight "
+                      f"{s['flight_fraction']:.4f}, period-1 {s['period_one']}, iterations median/p99/max "
+                      f"{s['median_iterations']:.0f}/{s['p99_iterations']:.0f}/{s['max_iterations']}, unconverged "
+                      f"applied {s['unconverged_applied']}", flush=True)
         stored["scheduled_levers"] = lever_runs({}, scheduled_lever_options(), "scheduled lever")
         if args.store:
             print("stored:", write_result("nmpc_scheduled_contact", stored))
