@@ -1071,6 +1071,15 @@ class WalkingNMPC(CollocationNMPC):
       Below dt by CPU time at a moderate load, then; the wall-clock p99 on a quiet machine is to be measured.
       ``optimised_code`` (-O3 -march=native, 0.89 of the solves' CPU time) is not in the defaults: its first
       compile takes about 170 s on 2 busy cores, against about 34 s, and a student waits for that.
+    - The iteration tail's bound (issue 17's p99 <= dt at every speed; deterministic, so the runs stay
+      reproducible, unlike ``solve_deadline``): IPOPT's optimality and complementarity tolerance 1e-3 with the
+      constraints' kept at 1e-4 (``tolerance`` = :data:`STEADY_TOLERANCE`), and at most 7 iterations per solve
+      from the first touchdown on (``steady_max_iter`` = :data:`STEADY_MAX_ITER`; the first step keeps 60). At
+      0.3 m/s two solves of every step took 8 and 9 iterations (the landing interval's and the touchdown's),
+      the p99 of that walk; with the two levers, 15 s from standing at 0.3, 0.4 and 0.5 m/s, IPOPT iterations
+      per solve p99 7, 5 and 6 (before: 9, 6, 7), the same walks, 1 solve of 600 stopped by the cap (at 0.3
+      m/s). An iteration costs about 2.2-2.6 ms of CPU and a solve about 3.5-4 ms more (load about 2 on 2 cores),
+      so 7 iterations are about 20 ms: the figures in those two constants' docstrings.
     - The first steps from standing (issue 17's first-step hop, and the fall at 0.3 m/s in the first step): the
       first step's clock runs at the pace of the ramped speed reference (``clock_ramp``,
       :func:`ramped_clock_time`), the double support from standing lasts ``start_support`` = 0.4 s
@@ -1181,6 +1190,13 @@ class WalkingNMPC(CollocationNMPC):
     time 0.94, 0.88, 0.85 and 0.76 of that without at 0.4 m/s, 0.98, 0.88, 0.82 and 0.74 at 0.5 m/s; the CPU
     p99 27 ms instead of 69 at 0.4 m/s and 32 instead of 49 at 0.5 m/s, the largest solves those of the first
     step from standing and after a touchdown (up to 10 iterations). The walks: the defaults (the list above).
+
+    ``tolerance`` (IPOPT only; default :data:`STEADY_TOLERANCE`, 1e-3; FIRST_WALKING and REAL_ROBOT 1e-4):
+    IPOPT's ``tol`` and ``compl_inf_tol``, its ``constr_viol_tol`` staying 1e-4 (:attr:`CollocationNMPC.tolerance`).
+    ``steady_max_iter`` (IPOPT only; default :data:`STEADY_MAX_ITER`, 7; None: ``max_iter`` throughout, as
+    FIRST_WALKING and REAL_ROBOT): IPOPT's iterations per solve from the first touchdown on (:meth:`_steady`);
+    a solve it stops is not converged and its last iterate is applied (``ClosedLoopResult.deadline``'s
+    ``unconverged_applied`` counts it).
 
     ``leg_rate_hold`` (:data:`~bipedlab.continuous.actuator.LEG_RATE_HOLDS`; default "zero", the rate held
     over each interval and jumping at its boundary): how the plant's leg drives follow the rate set-points,
