@@ -274,8 +274,9 @@ fell in the first step). A bound on the solve's work: the solving thread's CPU t
 10.3, 12.6, 14.9, 17.2 and 19.4 ms, that is about 3.4 ms + 2.3 ms per iteration (least squares over the 600
 solves of each 15 s run at the three speeds: 2.2-2.8 ms per iteration, 2.5-4.4 ms per solve, load 1.8-3.2);
 the largest of its 69 solves of 7 iterations 22.9 ms. So a steady solve takes about 7 x 2.3 + 3.4 = 19.5 ms of
-CPU, under dt = 25 ms with a margin for the wall clock (the first step's solves, up to 12 iterations, are
-fewer than 1 % of a 15 s run's, above the p99). With :data:`STEADY_TOLERANCE` it rarely binds: 15 s from standing it stopped 1 solve of
+CPU, under dt = 25 ms with a margin for the wall clock (the first step's 25-29 solves keep max_iter:
+1 or 2 of them took more than 7 iterations, the first from standing 10-12 without ``plan_first``, fewer than
+1 % of a 15 s run's 600 solves, so above its p99). With :data:`STEADY_TOLERANCE` it rarely binds: 15 s from standing it stopped 1 solve of
 600 at 0.3 m/s and none at 0.4 and 0.5 (each stopped solve applied, counted as unconverged); the walks as with
 the tolerance alone. Alone (tolerance 1e-4) it stops 73 solves of 600 at 0.3 m/s (the two of every step) with
 the walk unchanged; a cap of 8 alone stopped 36 there; a cap of 6 with the tolerance 69 (unstored runs of
