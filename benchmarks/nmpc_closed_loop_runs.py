@@ -91,7 +91,8 @@ def scheduled_lever_options() -> dict:
 
 
 TAIL_LEVERS = {"tolerance_1e-4": {"tolerance": 1e-4}, "no_steady_cap": {"steady_max_iter": None},
-               "no_tail_bound": {"tolerance": 1e-4, "steady_max_iter": None}, "steady_max_iter_6": {"steady_max_iter": 6}}
+               "no_tail_bound": {"tolerance": 1e-4, "steady_max_iter": None},
+               "steady_max_iter_6": {"steady_max_iter": 6}}
 """The levers of the iteration tail (WalkingNMPC's ``tolerance`` 1e-3 and ``steady_max_iter`` 7, STEADY_TOLERANCE and
 STEADY_MAX_ITER) undone one at a time and together, and a cap of 6: rows of :func:`scheduled_lever_options`
 (0.4 m/s, 6 s), and with ``--scheduled`` also at every speed for 15 s (``tail_levers_undone``: they act most at

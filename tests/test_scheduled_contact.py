@@ -270,9 +270,10 @@ def test_the_robot_options_that_do_not_apply_are_named_together_with_their_off_v
     assert ("clock_ramp, late_retraction, clock_warm_start, landing_slide are options of contact='scheduled' only: "
             "with contact='soft' give clock_ramp=False, late_retraction=False, clock_warm_start=False, "
             "landing_slide=None") in str(soft.value)
-    with pytest.raises(ValueError, match=r"tuned_line_search, warm_multipliers, steady_max_iter, tolerance are options "
-                                         r"of solver='ipopt' only: with solver='sqpmethod' give tuned_line_search=False, "
-                                         r"warm_multipliers=False, steady_max_iter=None, tolerance=0.0001"):
+    with pytest.raises(ValueError, match=r"tuned_line_search, warm_multipliers, steady_max_iter, tolerance are "
+                                         r"options of solver='ipopt' only: with solver='sqpmethod' give "
+                                         r"tuned_line_search=False, warm_multipliers=False, steady_max_iter=None, "
+                                         r"tolerance=0.0001"):
         nmpc.WalkingNMPC(solver="sqpmethod")
     assert nmpc.WalkingNMPC(**nmpc.FIRST_WALKING).contact == "soft"
     assert nmpc.WalkingNMPC(**{**nmpc.REAL_ROBOT, "solver": "fatrop"}).solver == "fatrop"

@@ -269,23 +269,23 @@ shows. Off (1e-4) in FIRST_WALKING and REAL_ROBOT and in :class:`ReportNMPC`, as
 STEADY_MAX_ITER = 7
 """WalkingNMPC's default ``steady_max_iter``: at most 7 IPOPT iterations per solve from the first touchdown on
 (the first step from standing keeps ``max_iter`` = 60: its solves took up to 12, and a cap of 7 from the start
-fell in the first step). A bound on the solve's work: the solving thread's CPU time of the steady solves at
-0.3 m/s (15 s, load 2.5 on 2 cores shared with other processes), median by their iterations 2 to 7: 8.0,
-10.3, 12.6, 14.9, 17.2 and 19.4 ms, that is about 3.4 ms + 2.3 ms per iteration (least squares over the 600
-solves of each 15 s run at the three speeds: 2.2-2.8 ms per iteration, 2.5-4.4 ms per solve, load 1.8-3.2);
-the largest of its 69 solves of 7 iterations 22.9 ms. So a steady solve takes about 7 x 2.3 + 3.4 = 19.5 ms of
-CPU, under dt = 25 ms with a margin for the wall clock (the first step's 25-29 solves keep max_iter:
-1 or 2 of them took more than 7 iterations, the first from standing 10-12 without ``plan_first``, fewer than
-1 % of a 15 s run's 600 solves, so above its p99). With :data:`STEADY_TOLERANCE` it rarely binds: 15 s from standing it stopped 1 solve of
-600 at 0.3 m/s and none at 0.4 and 0.5 (each stopped solve applied, counted as unconverged); the walks as with
-the tolerance alone. Alone (tolerance 1e-4) it stops 73 solves of 600 at 0.3 m/s (the two of every step) with
-the walk unchanged; a cap of 8 alone stopped 36 there; a cap of 6 with the tolerance 69 (unstored runs of
-2026-12-17, the same session). Tried for the tail at 0.3 m/s and not kept: ``max_step_time`` 0.375 s (the
-touchdowns came every 0.35 s, the same two solves at 7-8 iterations); the clock held 1.5 intervals before the
-step's end instead of 2.5 (the solve before the touchdown in 3 iterations, the one after still 8, and in 6 s a
-walk with 0.7 % flight at 0.19 m/s); after a touchdown the plan before last shifted by two intervals (9
-iterations to 8). Horizons of 14 and 12 fell (the stored lever rows, ``nmpc_scheduled_contact.json``); the
-collocation degree is 1 already."""
+fell in the first step, an earlier session's run). A bound on the solve's work: the solving thread's CPU time
+of the steady solves at 0.3 m/s (15 s, load 2.5 on 2 cores shared with other processes), median by their
+iterations 2 to 7: 8.0, 10.3, 12.6, 14.9, 17.2 and 19.4 ms, that is about 3.4 ms + 2.3 ms per iteration (least
+squares over the 600 solves of each 15 s run at the three speeds: 2.2-2.8 ms per iteration, 2.5-4.4 ms per
+solve, load 1.8-3.2); the largest of its 69 solves of 7 iterations 22.9 ms. So a steady solve takes about 7 x
+2.3 + 3.4 = 19.5 ms of CPU, under dt = 25 ms with a margin for the wall clock (the first step's 25-29 solves
+keep max_iter: 1 or 2 of them took more than 7 iterations, the first from standing 10-12 without
+``plan_first``, fewer than 1 % of a 15 s run's 600 solves, so above its p99). With :data:`STEADY_TOLERANCE` it
+rarely binds: 15 s from standing it stopped 1 solve of 600 at 0.3 m/s and none at 0.4 and 0.5 (each stopped
+solve applied, counted as unconverged); the walks as with the tolerance alone. Alone (tolerance 1e-4) it stops
+73 solves of 600 at 0.3 m/s (the two of every step) with the walk unchanged; a cap of 8 alone stopped 36 there;
+a cap of 6 with the tolerance 69 (unstored runs of 2026-12-17, the same session). Tried for the tail at 0.3 m/s
+and not kept: ``max_step_time`` 0.375 s (the touchdowns came every 0.35 s, the same two solves at 7-8
+iterations); the clock held 1.5 intervals before the step's end instead of 2.5 (the solve before the touchdown
+in 3 iterations, the one after still 8, and in 6 s a walk with 0.7 % flight at 0.19 m/s); after a touchdown the
+plan before last shifted by two intervals (9 iterations to 8). Horizons of 14 and 12 fell (the stored lever
+rows, ``nmpc_scheduled_contact.json``); the collocation degree is 1 already."""
 MAX_LANDING_SPEED = 5.0
 """[m/s] Largest ``landing_speed`` cap of the scheduled predictor's landing row."""
 DEADLINE_MARGIN = 0.004
