@@ -281,11 +281,13 @@ rarely binds: 15 s from standing it stopped 1 solve of 600 at 0.3 m/s and none a
 solve applied, counted as unconverged); the walks as with the tolerance alone. Alone (tolerance 1e-4) it stops
 73 solves of 600 at 0.3 m/s (the two of every step) with the walk unchanged; a cap of 8 alone stopped 36 there;
 a cap of 6 with the tolerance 69 (unstored runs of 2026-12-17, the same session). Tried for the tail at 0.3 m/s
-and not kept: ``max_step_time`` 0.375 s (the touchdowns came every 0.35 s, the same two solves at 7-8
-iterations); the clock held 1.5 intervals before the step's end instead of 2.5 (the solve before the touchdown
-in 3 iterations, the one after still 8, and in 6 s a walk with 0.7 % flight at 0.19 m/s); after a touchdown the
-plan before last shifted by two intervals (9 iterations to 8). Horizons of 14 and 12 fell (the stored lever
-rows, ``nmpc_scheduled_contact.json``); the collocation degree is 1 already."""
+and not kept: ``max_step_time`` 0.375 s (the touchdowns came every 0.35 s, the same two solves per step at 7-8
+iterations: 15 s from standing, iterations p99 8, with the two levers 7 and 7 solves stopped by the cap; 41
+forward steps, period-1, flight 0.10 %, but 0.21 m/s instead of 0.23); the clock held 1.5 intervals before the
+step's end instead of 2.5 (the solve before the touchdown in 3 iterations, the one after still 8, and in 6 s a
+walk with 0.7 % flight at 0.19 m/s); after a touchdown the plan before last shifted by two intervals (9
+iterations to 8). Horizons of 14 and 12 fell (the stored lever rows, ``nmpc_scheduled_contact.json``); the
+collocation degree is 1 already."""
 MAX_LANDING_SPEED = 5.0
 """[m/s] Largest ``landing_speed`` cap of the scheduled predictor's landing row."""
 DEADLINE_MARGIN = 0.004
