@@ -260,14 +260,14 @@ LATE_LANDING_INTERVALS before the step's end) and the first solve after the touc
 (at 2.475 and 2.5 s): their last two or three iterations are full Newton steps (step 1, no cut) with the
 constraint violation already below 1e-4 (4e-6 and 2e-5) and the dual infeasibility below 2e-4, polishing the
 optimality and the complementarity to IPOPT's 1e-4. 15 s from standing, the robot without and with it
-(interleaved in one session, twice, load 1.8-3.2 on 2 cores shared with other processes, unstored; both repeats
-gave the same iterations, 2145, 2252 and 2430 instead of 2416, 2371 and 2559): IPOPT iterations per solve p99 7
-instead of 9 at 0.3 m/s, 5 instead of 6 at 0.4, 6 instead of 7 at 0.5 (max 10, 12, 10, all in the first step);
-every solve converged; the same walks (38, 30, 38 forward steps, alternating, period-1, no slip, the leg force
-at its limit; flight fraction 0.083 % instead of 0.067 % at 0.3 m/s (5 samples instead of 4), 0.93 % instead of
-0.98 % at 0.4, 0.52 % at 0.5; the largest step length change 0.3 %, 3.1 % and 1.3 %). Not the optimum to 1e-4,
-then: the same plan to within what the walk shows. Off (1e-4) in FIRST_WALKING and REAL_ROBOT and in
-:class:`ReportNMPC`, as their stored runs were made."""
+(interleaved in one session, load 1.8-3.0 on 2 cores shared with other processes, unstored; the iterations of a
+run are the same in every repeat: 2147, 2252 and 2430 in all instead of 2416, 2371 and 2559): IPOPT iterations
+per solve p99 7 instead of 9 at 0.3 m/s, 5 instead of 6 at 0.4, 6 instead of 7 at 0.5 (max 10, 12, 10, all in
+the first step); every solve converged; the same walks (38, 30, 38 forward steps, alternating, period-1, no
+slip, the leg force at its limit; flight fraction 0.083 % instead of 0.067 % at 0.3 m/s (5 samples instead of
+4), 0.93 % instead of 0.98 % at 0.4, 0.52 % at 0.5; the largest step length change 0.3 %, 3.1 % and 1.3 %). Not
+the optimum to 1e-4, then: the same plan to within what the walk shows. Off (1e-4) in FIRST_WALKING and
+REAL_ROBOT and in :class:`ReportNMPC`, as their stored runs were made."""
 STEADY_MAX_ITER = 7
 """WalkingNMPC's default ``steady_max_iter``: at most 7 IPOPT iterations per solve from the first touchdown on
 (the first step from standing keeps ``max_iter`` = 60: its solves took up to 12, and a cap of 7 from the start
