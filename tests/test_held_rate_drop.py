@@ -104,7 +104,8 @@ def test_the_limit_of_each_solve_is_the_first_steps_until_the_first_touchdown_th
     assert undone.rate_drop_limit() == nmpc.MAX_HELD_RATE_DROP
     soft = nmpc.WalkingNMPC(**{**nmpc.REAL_ROBOT, **SMALL})
     assert not soft.limits_rate_drops and soft._input_change_rows(np.zeros(4), np.zeros(4), np.zeros(12)) == []
-    plain_fatrop = dict(w_a=0.0, solver="fatrop", tuned_line_search=False, warm_multipliers=False)
+    plain_fatrop = dict(w_a=0.0, solver="fatrop", tuned_line_search=False, warm_multipliers=False,
+                        steady_max_iter=None, tolerance=1e-4)
     assert not nmpc.WalkingNMPC(**SMALL, **plain_fatrop).limits_rate_drops
     with pytest.raises(ValueError, match="start_rate_drop=inf"):  # the slow gait's limit needs held feet
         nmpc.WalkingNMPC(**{**nmpc.REAL_ROBOT, "gait": "by speed", "start_rate_drop": None}, v_target=0.3)

@@ -106,7 +106,7 @@ FIRST_WALKING = dict(params=None, actuator=None, no_flight=False, delay=False, p
                      contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None,
                      tuned_line_search=False, warm_multipliers=False, clock_warm_start=False,
                      clock_ramp=False, late_retraction=False, gait="fast", held_rate_drop=None,
-                     start_rate_drop=math.inf, swap_rate_drop=None)
+                     start_rate_drop=math.inf, swap_rate_drop=None, steady_max_iter=None, tolerance=1e-4)
 """The WalkingNMPC options of the first walking formulation (notebook 07, section 6; WalkingNMPC's defaults
 before issue 17): the report's ground (no Coulomb limit), free massless legs (|L_dot| <= FIRST_LEG_RATE, any
 force), no computation delay, the soft predictor (a softened copy of the plant's contact law), 15 IPOPT
@@ -117,7 +117,7 @@ REAL_ROBOT = dict(params=COULOMB_PARAMS, actuator=LEG_ACTUATOR, no_flight=True, 
                   max_iter=60, contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None,
                   tuned_line_search=False, warm_multipliers=False, clock_warm_start=False,
                   clock_ramp=False, late_retraction=False, gait="fast", held_rate_drop=None,
-                  start_rate_drop=math.inf, swap_rate_drop=None)
+                  start_rate_drop=math.inf, swap_rate_drop=None, steady_max_iter=None, tolerance=1e-4)
 """The WalkingNMPC options of a robot that could be built (issue 17) with the first, soft predictor: a floor with Coulomb friction, the leg
 actuator :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, no flight phase in the plan, the computation
 delay modelled, the friction cone as a constraint of the plan (``plan_mu`` = :data:`PLAN_MU`: the predictor
@@ -283,6 +283,45 @@ MAX_HELD_RATE_DROP = 2.0
 """[m/s] Largest ``held_rate_drop`` (twice the leg actuator's rate limit: no limit at all)."""
 MAX_SWAP_RATE_WINDOW = 8
 """Largest ``swap_rate_window`` (pairs of intervals after a swap boundary; 8 intervals = 0.2 s, a third of a step)."""
+STEADY_TOLERANCE = 1e-3
+"""WalkingNMPC's default ``tolerance``: IPOPT's ``tol`` and ``compl_inf_tol`` 1e-3 instead of 1e-4, its
+``constr_viol_tol`` (the dynamics, the contact rows) kept at 1e-4. Why: at 0.3 m/s (the slow gait) two solves
+of every step took 8 and 9 iterations, the p99 of the walk: the solve in the landing interval (the touchdowns
+come every 0.375 s, inside the landing interval of the 0.4 s nominal step, where the clock already waits
+LATE_LANDING_INTERVALS before the step's end) and the first solve after the touchdown. IPOPT's log of the pair
+(at 2.475 and 2.5 s): their last two or three iterations are full Newton steps (step 1, no cut) with the
+constraint violation already below 1e-4 (4e-6 and 2e-5) and the dual infeasibility below 2e-4, polishing the
+optimality and the complementarity to IPOPT's 1e-4. 15 s from standing, the robot without and with it
+(interleaved in one session, load 1.8-3.0 on 2 cores shared with other processes, unstored; the iterations of a
+run are the same in every repeat: 2147, 2252 and 2430 in all instead of 2416, 2371 and 2559): IPOPT iterations
+per solve p99 7 instead of 9 at 0.3 m/s, 5 instead of 6 at 0.4, 6 instead of 7 at 0.5 (max 10, 12, 10, all in
+the first step); every solve converged; the same walks (38, 30, 38 forward steps, alternating, period-1, no
+slip, the leg force at its limit; flight fraction 0.083 % instead of 0.067 % at 0.3 m/s (5 samples instead of
+4), 0.93 % instead of 0.98 % at 0.4, 0.52 % at 0.5; the largest step length change 0.3 %, 3.1 % and 1.3 %). Not
+the optimum to 1e-4, then: the same plan to within what the walk shows. Off (1e-4) in FIRST_WALKING and
+REAL_ROBOT and in :class:`ReportNMPC`, as their stored runs were made."""
+STEADY_MAX_ITER = 7
+"""WalkingNMPC's default ``steady_max_iter``: at most 7 IPOPT iterations per solve from the first touchdown on
+(the first step from standing keeps ``max_iter`` = 60: its solves took up to 12, and a cap of 7 from the start
+fell in the first step, an earlier session's run). A bound on the solve's work: the solving thread's CPU time
+of the steady solves at 0.3 m/s (15 s, load 2.5 on 2 cores shared with other processes), median by their
+iterations 2 to 7: 8.0, 10.3, 12.6, 14.9, 17.2 and 19.4 ms, that is about 3.4 ms + 2.3 ms per iteration (least
+squares over the 600 solves of each 15 s run at the three speeds: 2.2-2.8 ms per iteration, 2.5-4.4 ms per
+solve, load 1.8-3.2); the largest of its 69 solves of 7 iterations 22.9 ms. So a steady solve takes about 7 x
+2.3 + 3.4 = 19.5 ms of CPU, under dt = 25 ms with a margin for the wall clock (the first step's 25-29 solves
+keep max_iter: 1 or 2 of them took more than 7 iterations, the first from standing 10-12 without
+``plan_first``, fewer than 1 % of a 15 s run's 600 solves, so above its p99). With :data:`STEADY_TOLERANCE` it
+rarely binds: 15 s from standing it stopped 1 solve of 600 at 0.3 m/s and none at 0.4 and 0.5 (each stopped
+solve applied, counted as unconverged); the walks as with the tolerance alone. Alone (tolerance 1e-4) it stops
+73 solves of 600 at 0.3 m/s (the two of every step) with the walk unchanged; a cap of 8 alone stopped 36 there;
+a cap of 6 with the tolerance 69 (unstored runs of 2026-12-17, the same session). Tried for the tail at 0.3 m/s
+and not kept: ``max_step_time`` 0.375 s (the touchdowns came every 0.35 s, the same two solves per step at 7-8
+iterations: 15 s from standing, iterations p99 8, with the two levers 7 and 7 solves stopped by the cap; 41
+forward steps, period-1, flight 0.10 %, but 0.21 m/s instead of 0.23); the clock held 1.5 intervals before the
+step's end instead of 2.5 (the solve before the touchdown in 3 iterations, the one after still 8, and in 6 s a
+walk with 0.7 % flight at 0.19 m/s); after a touchdown the plan before last shifted by two intervals (9
+iterations to 8). Horizons of 14 and 12 fell (the stored lever rows, ``nmpc_scheduled_contact.json``); the
+collocation degree is 1 already."""
 MAX_LANDING_SPEED = 5.0
 """[m/s] Largest ``landing_speed`` cap of the scheduled predictor's landing row."""
 DEADLINE_MARGIN = 0.004
@@ -390,7 +429,8 @@ class SolveResult:
     cpu_seconds: float = float("nan")
 
 
-IPOPT_ONLY = dict(tuned_line_search=False, warm_multipliers=False, solve_deadline=None)
+IPOPT_ONLY = dict(tuned_line_search=False, warm_multipliers=False, solve_deadline=None, steady_max_iter=None,
+                  tolerance=1e-4)
 """The controllers' options of IPOPT only, with the value that turns each off (another ``solver`` takes them
 off: WalkingNMPC's defaults have the first two on)."""
 SCHEDULED_ONLY = dict(clock_ramp=False, late_retraction=False, clock_warm_start=False, landing_speed=None,
@@ -435,7 +475,7 @@ class CollocationNMPC:
                  compiled: bool = False, delay: bool = False, tuned_ipopt: bool = False,
                  solve_deadline: float | None = None, tuned_line_search: bool = False,
                  warm_multipliers: bool = False, optimised_code: bool = False, leg_rate_hold: str = "zero",
-                 rate_time_constant: float = 1.0):
+                 rate_time_constant: float = 1.0, steady_max_iter: int | None = None, tolerance: float = 1e-4):
         dt = real_number(dt, "dt", low=DT_RANGE[0], high=DT_RANGE[1], unit="s")
         leg_rate = real_number(leg_rate, "leg_rate", above=0.0, high=100.0, unit="m/s")
         r_red = real_number(r_red, "r_red", above=0.0, high=1.0)
@@ -465,9 +505,21 @@ class CollocationNMPC:
         """With ``compiled``: the NLP compiled with :data:`~bipedlab.controllers.casadi_compile.OPTIMISED_COMPILE_FLAGS`
         (-O3 -march=native; off: -O1, the stored runs' library). Without ``compiled`` there is no C code to
         optimise: it has no effect (so ``WalkingNMPC(compiled=False, optimised_code=True)`` runs on the virtual machine)."""
+        self.steady_max_iter = (None if steady_max_iter is None else positive_int(
+            steady_max_iter, "steady_max_iter (or None)", high=MAX_SOLVER_ITERATIONS))
+        """IPOPT's iterations per solve once the controller is in its steady phase (:meth:`_steady`; a
+        subclass's: WalkingNMPC's from the first touchdown on), instead of ``max_iter``; None: ``max_iter``
+        throughout. A bound on the solve's work, so on its time: the steady solves take at most this many
+        iterations (a solve stopped by it is not converged; its last iterate is applied)."""
+        self.tolerance = real_number(tolerance, "tolerance", low=1e-10, high=1e-1)
+        """IPOPT's convergence tolerance on the scaled optimality error (``tol``) and on the complementarity
+        (``compl_inf_tol``); 1e-4 (both IPOPT's defaults here before) unless given. The constraints keep
+        IPOPT's own ``constr_viol_tol`` of 1e-4 whatever this is: a looser tolerance stops at a plan as
+        feasible as before, less optimal."""
         refuse_options_that_do_not_apply(
             dict(tuned_line_search=self.tuned_line_search, warm_multipliers=self.warm_multipliers,
-                 solve_deadline=self.solve_deadline), IPOPT_ONLY, solver == "ipopt", "solver='ipopt'",
+                 solve_deadline=self.solve_deadline, steady_max_iter=self.steady_max_iter,
+                 tolerance=self.tolerance), IPOPT_ONLY, solver == "ipopt", "solver='ipopt'",
             f"solver={solver!r}")
         self.leg_rate_hold = choice(leg_rate_hold, "leg_rate_hold", LEG_RATE_HOLDS)
         """How the plant's leg drives follow a rate set-point over an interval, and the predictor models it
@@ -727,6 +779,12 @@ class CollocationNMPC:
             source = nlp if self.compile_info is None else str(self.compile_info.library)
             self._planner = ca.nlpsol("plan", "ipopt", source,
                                       plain if self.compile_info is not None else dict(plain, expand=True))
+        self._steady_solver = None
+        if self.steady_max_iter is not None:  # the same NLP (the same library), fewer iterations
+            steady = dict(opts, ipopt=dict(opts["ipopt"], max_iter=self.steady_max_iter))
+            source = nlp if self.compile_info is None else str(self.compile_info.library)
+            self._steady_solver = ca.nlpsol("steady", "ipopt", source,
+                                            steady if self.compile_info is not None else dict(steady, expand=True))
         if self.solver == "fatrop":  # the first plan, from the cold start (plan_before_start), is IPOPT's
             planner = {"ipopt": dict(self._ipopt_options(warm=False, deadline=False), warm_start_init_point="no")}
             self._planner = ca.nlpsol("plan", "ipopt", nlp, dict(planner, print_time=False, error_on_fail=False,
@@ -748,7 +806,8 @@ class CollocationNMPC:
     def _ipopt_options(self, warm: bool = True, deadline: bool = True) -> dict:
         """IPOPT's options; ``warm`` False: for a plan from the cold start (the adaptive barrier, no pushes);
         ``deadline`` False: without the ``solve_deadline`` clock (the first plan's)."""
-        options = {"print_level": 0, "max_iter": self.max_iter, "tol": 1e-4, "acceptable_tol": 1e-2,
+        options = {"print_level": 0, "max_iter": self.max_iter, "tol": self.tolerance,
+                   "compl_inf_tol": self.tolerance, "constr_viol_tol": 1e-4, "acceptable_tol": 1e-2,
                    "acceptable_iter": 3, "sb": "yes", "mu_strategy": "adaptive", "warm_start_init_point": "yes",
                    "linear_solver": "mumps"}
         if self.tuned_ipopt:
@@ -884,7 +943,8 @@ class CollocationNMPC:
         :attr:`last_return_status`."""
         if not self._built:
             self._build()
-        solver = self._solver if solver is None else solver
+        if solver is None:
+            solver = self._steady_solver if self._steady_solver is not None and self._steady() else self._solver
         z0 = self._guess.copy() if self._guess is not None else self._initial_guess(x)
         z0[: NX] = x
         p = np.r_[x, self._parameters(t, x).ravel(order="F"),
@@ -929,6 +989,10 @@ class CollocationNMPC:
             self._last_multipliers = None
         self._last_solution = z
         return z, converged, iterations, seconds
+
+    def _steady(self) -> bool:
+        """Whether the next solve is in the steady phase, where ``steady_max_iter`` caps it (never, here)."""
+        return False
 
     def solve(self, t: float, x) -> SolveResult:
         """One NMPC solve from the plant state ``x`` (length 12) at time ``t``; returns the input it decides
@@ -1070,6 +1134,15 @@ class WalkingNMPC(CollocationNMPC):
       Below dt by CPU time at a moderate load, then; the wall-clock p99 on a quiet machine is to be measured.
       ``optimised_code`` (-O3 -march=native, 0.89 of the solves' CPU time) is not in the defaults: its first
       compile takes about 170 s on 2 busy cores, against about 34 s, and a student waits for that.
+    - The iteration tail's bound (issue 17's p99 <= dt at every speed; deterministic, so the runs stay
+      reproducible, unlike ``solve_deadline``): IPOPT's optimality and complementarity tolerance 1e-3 with the
+      constraints' kept at 1e-4 (``tolerance`` = :data:`STEADY_TOLERANCE`), and at most 7 iterations per solve
+      from the first touchdown on (``steady_max_iter`` = :data:`STEADY_MAX_ITER`; the first step keeps 60). At
+      0.3 m/s two solves of every step took 8 and 9 iterations (the landing interval's and the touchdown's),
+      the p99 of that walk; with the two levers, 15 s from standing at 0.3, 0.4 and 0.5 m/s, IPOPT iterations
+      per solve p99 7, 5 and 6 (before: 9, 6, 7), the same walks, 1 solve of 600 stopped by the cap (at 0.3
+      m/s). An iteration costs about 2.2-2.6 ms of CPU and a solve about 3.5-4 ms more (load about 2 on 2 cores),
+      so 7 iterations are about 20 ms: the figures in those two constants' docstrings.
     - The first steps from standing (issue 17's first-step hop, and the fall at 0.3 m/s in the first step): the
       first step's clock runs at the pace of the ramped speed reference (``clock_ramp``,
       :func:`ramped_clock_time`), the double support from standing lasts ``start_support`` = 0.4 s
@@ -1184,6 +1257,13 @@ class WalkingNMPC(CollocationNMPC):
     time 0.94, 0.88, 0.85 and 0.76 of that without at 0.4 m/s, 0.98, 0.88, 0.82 and 0.74 at 0.5 m/s; the CPU
     p99 27 ms instead of 69 at 0.4 m/s and 32 instead of 49 at 0.5 m/s, the largest solves those of the first
     step from standing and after a touchdown (up to 10 iterations). The walks: the defaults (the list above).
+
+    ``tolerance`` (IPOPT only; default :data:`STEADY_TOLERANCE`, 1e-3; FIRST_WALKING and REAL_ROBOT 1e-4):
+    IPOPT's ``tol`` and ``compl_inf_tol``, its ``constr_viol_tol`` staying 1e-4 (:attr:`CollocationNMPC.tolerance`).
+    ``steady_max_iter`` (IPOPT only; default :data:`STEADY_MAX_ITER`, 7; None: ``max_iter`` throughout, as
+    FIRST_WALKING and REAL_ROBOT): IPOPT's iterations per solve from the first touchdown on (:meth:`_steady`);
+    a solve it stops is not converged and its last iterate is applied (``ClosedLoopResult.deadline``'s
+    ``unconverged_applied`` counts it).
 
     ``leg_rate_hold`` (:data:`~bipedlab.continuous.actuator.LEG_RATE_HOLDS`; default "zero", the rate held
     over each interval and jumping at its boundary): how the plant's leg drives follow the rate set-points,
@@ -1319,7 +1399,8 @@ class WalkingNMPC(CollocationNMPC):
                  leg_rate_hold: str = "zero", w_land: float = 0.0, landing_height: float | None = None,
                  landing_descent: float | None = None, held_rate_drop: float | None = None,
                  start_rate_drop: float | None = None, swap_rate_drop: float | None = None,
-                 swap_rate_window: int = 1):
+                 swap_rate_window: int = 1, steady_max_iter: int | None = STEADY_MAX_ITER,
+                 tolerance: float = STEADY_TOLERANCE):
         p = continuous_params(params)
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.v_target = float(v_target)
@@ -1350,7 +1431,8 @@ class WalkingNMPC(CollocationNMPC):
                          plant_params=p, solver=solver, compiled=compiled, delay=delay, tuned_ipopt=tuned_ipopt,
                          solve_deadline=solve_deadline, tuned_line_search=tuned_line_search,
                          warm_multipliers=warm_multipliers, optimised_code=optimised_code, leg_rate_hold=leg_rate_hold,
-                         rate_time_constant=1.0 if actuator is None else actuator.time_constant)
+                         rate_time_constant=1.0 if actuator is None else actuator.time_constant,
+                         steady_max_iter=steady_max_iter, tolerance=tolerance)
         if self.leg_rate_hold == "lag" and actuator is None:
             raise ValueError("leg_rate_hold='lag' is the leg actuator's velocity loop: give an actuator (its "
                              "time_constant)")
@@ -1463,6 +1545,11 @@ class WalkingNMPC(CollocationNMPC):
         self._first_step = True  # no touchdown yet: the robot starts from standing in double support
         self._lifted = [False, False]
         self._last_plan = None  # clock_warm_start: (contact flags, solution, multipliers) of the last solve
+
+    def _steady(self) -> bool:
+        """The steady phase of ``steady_max_iter``: from the first touchdown on (the first step from standing
+        keeps ``max_iter``)."""
+        return not self._first_step
 
     STATE_ATTRIBUTES = CollocationNMPC.STATE_ATTRIBUTES + ("stance", "_t_touchdown", "_lifted", "_first_step",
                                                            "_last_plan")  # the gait clock
