@@ -27,7 +27,10 @@ run (the same load) ``real_robot`` at the same speeds, so that their solve times
 ``WalkingNMPC(**SLOW_WALK, v_target=v)`` at the same speeds (the slow walk's weighting, made for
 0.3 m/s: the defaults' gait there); ``fast_gait_at_0.3``, the defaults without the gait schedule
 (``gait="fast"``) at 0.3 m/s; ``sensor_noise``, the robot with the push study's sensor noise
-(``SensorNoise(seed=s)``, seeds 0-2) at 0.4 and 0.5 m/s; and ``scheduled_levers``:
+(``SensorNoise(seed=s)``, seeds 0-2) at 0.4 and 0.5 m/s, and ``sensor_noise_stance`` with the noise derived
+through the loaded foot (``model="stance kinematics"``); ``gait_scan``, each gait (``gait="slow"``,
+``"fast"``) at :data:`GAIT_SCAN_TARGETS`, around the switch :data:`~bipedlab.controllers.nmpc.SLOW_SPEED`;
+and ``scheduled_levers``:
 the robot at 0.4 m/s for 6 s with fewer IPOPT iterations, a shorter horizon, or one of its levers undone
 (:func:`scheduled_lever_options`); ``slow_levers``, the robot at 0.3 m/s (its slow gait) for 6 s with its
 first-step lever undone (:func:`slow_lever_options`); ``tail_levers_undone``, the robot without the tail
@@ -55,6 +58,8 @@ SETTLED_AFTER = 1.0   # [s] the start-up hop is over by then
 REAL_ROBOT_DURATION, REAL_ROBOT_TARGETS = 15.0, (0.3, 0.4, 0.5)
 LEVER_TARGET = 0.4
 NOISE_TARGETS, NOISE_SEEDS = (0.4, 0.5), (0, 1, 2)
+GAIT_SCAN_TARGETS = (0.35, 0.37, 0.38, 0.39, 0.45)
+"""[m/s] Where the gait schedule switches (``--scheduled``'s ``gait_scan``: each gait at these speeds, 15 s)."""
 """The robot under the push study's sensor noise (``--scheduled``): these speeds [m/s] and seeds, 15 s each."""
 ROBOT_LEVER_DURATION = 6.0
 
@@ -223,6 +228,19 @@ def main() -> None:
                     sensor_noise=SensorNoise(seed=seed)))
                 print(f"sensor noise, seed {seed}, {v} m/s: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} "
                       f"steps, flight {s['flight_fraction']:.3f}, slip {s['slip_time_s']}", flush=True)
+        for v in NOISE_TARGETS:  # the noise of a robot that derives its base from the loaded foot
+            for seed in NOISE_SEEDS:
+                s = stored.setdefault("sensor_noise_stance", {}).setdefault(str(v), {})[str(seed)] = summary(
+                    nmpc.closed_loop(nmpc.WalkingNMPC(v_target=v), REAL_ROBOT_DURATION, plan_first=True,
+                                     sensor_noise=SensorNoise(model="stance kinematics", seed=seed)))
+                print(f"stance-kinematics noise, seed {seed}, {v} m/s: {s['status']} at {s['duration_s']:.2f} s, "
+                      f"{s['steps']} steps, flight {s['flight_fraction']:.3f}, slip {s['slip_time_s']}", flush=True)
+        for v in GAIT_SCAN_TARGETS:  # each gait around the gait schedule's switch, SLOW_SPEED
+            for gait in ("slow", "fast"):
+                s = stored.setdefault("gait_scan", {}).setdefault(str(v), {})[gait] = summary(nmpc.closed_loop(
+                    nmpc.WalkingNMPC(gait=gait, v_target=v), REAL_ROBOT_DURATION, plan_first=True))
+                print(f"{gait} gait at {v} m/s: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, "
+                      f"period-1 {s['period_one']}, flight {s['flight_fraction']:.4f}", flush=True)
         stored["tail_levers_undone"] = {}  # the robot without its tail levers, at each speed for the whole 15 s
         for v in REAL_ROBOT_TARGETS:
             for name in ("no_tail_bound", "tolerance_1e-4", "no_steady_cap"):

@@ -57,6 +57,7 @@ def stored(result: study.PushDistribution, vmc: study.VMCPushReference | None, a
     return {
         "complete": complete, "gait": args.gait, "v_target": args.v_target,
         "controller_options": {k: repr(v) for k, v in ref.controller_options.items()},
+        "walking_defaults": {k: repr(v) for k, v in nmpc.walking_defaults().items()},  # what {} meant that day
         "levels_N_s": result.levels.tolist(), "runs": result.runs.tolist(), "survived": result.survived.tolist(),
         "probability": result.probability.tolist(), "equivalent_force_N": result.equivalent_forces.tolist(),
         "equivalent_force_duration_s": study.PUSH_DURATION,

@@ -291,11 +291,13 @@ def test_the_defaults_are_the_real_robot_with_the_scheduled_predictor_and_its_le
         nmpc.COULOMB_PARAMS, nmpc.LEG_ACTUATOR, True, nmpc.PLAN_MU, 60)
 
 
-def test_the_gait_schedule_walks_slow_below_0_35_m_s_and_a_given_value_wins():
+def test_the_gait_schedule_walks_slow_below_0_39_m_s_and_a_given_value_wins():
     """gait="by speed": at 0.3 m/s steps of at most 0.4 s (0.12 m: asin(0.12 / 1.0) = 0.1203 rad, l = 0.5 m),
-    w_v 400, w_t 200, torso lean 0.1 rad; at 0.35 and 0.5 m/s the 0.2 rad steps, w_v 200, w_t 50, lean 0.05; a
-    value given wins over the gait's; gait="fast" at 0.3 m/s has no step cap (0.2 rad, a 0.662 s step)."""
-    slow, fast = nmpc.WalkingNMPC(v_target=0.3), nmpc.WalkingNMPC(v_target=0.35)
+    w_v 400, w_t 200, torso lean 0.1 rad, and so at 0.385 m/s; at 0.39 and 0.5 m/s the 0.2 rad steps, w_v 200,
+    w_t 50, lean 0.05; a value given wins over the gait's; gait="fast" at 0.3 m/s has no step cap (0.2 rad, a
+    0.662 s step)."""
+    slow, fast = nmpc.WalkingNMPC(v_target=0.3), nmpc.WalkingNMPC(v_target=0.39)
+    assert nmpc.WalkingNMPC(v_target=0.385).weights == slow.weights
     assert (slow.weights["w_v"], slow.weights["w_t"], slow.torso_lean, slow.max_step_time) == (400.0, 200.0, 0.1, 0.4)
     assert slow.start_rate_drop == 0.005 and fast.start_rate_drop == math.inf  # the first step's rate drop limit
     assert slow.step_angle == pytest.approx(math.asin(0.12), rel=1e-12) and slow.step_time == pytest.approx(0.4)

@@ -179,11 +179,13 @@ w_t = 50, w_v = 200, no limit on the held legs' rate drops in the first step): t
 GAITS = {"fast": FAST_WALK, "slow": SLOW_WALK}
 """WalkingNMPC's ``gait``: the steps and weights of each walk (``max_step_time``, ``w_t``, ``torso_lean``,
 ``w_v``, ``start_rate_drop``); ``gait="by speed"`` (the default) takes the slow one below :data:`SLOW_SPEED`."""
-SLOW_SPEED = 0.35
+SLOW_SPEED = 0.39
 """[m/s] Below this ``v_target`` the defaults walk the slow gait (:data:`SLOW_WALK`), from it on the fast one
-(:data:`FAST_WALK`): a gait schedule by speed, as people shorten their steps when they walk slowly. Measured
-at 0.3 m/s (slow) and at 0.4 and 0.5 m/s (fast), neither weighting holding period-1 at the other's speeds;
-the switch lies between and is not tuned there (0.35 m/s was not measured)."""
+(:data:`FAST_WALK`): a gait schedule by speed, as people shorten their steps when they walk slowly. Where:
+the stored scan of both gaits (``gait_scan`` in ``docs/results/nmpc_scheduled_contact.json``, 15 s from
+standing; ``benchmarks/nmpc_closed_loop_runs.py --scheduled``): the fast gait falls within 4 s at 0.35, 0.37
+and 0.38 m/s and walks from 0.39 m/s on; the slow gait walks up to 0.38 m/s and loses period-1 at 0.39. The
+switch was 0.35 m/s before that scan, where the defaults fell."""
 GAIT_CHOICES = ("by speed", "fast", "slow")
 
 
@@ -1104,7 +1106,7 @@ class WalkingNMPC(CollocationNMPC):
     - ``contact="scheduled"`` (:mod:`bipedlab.controllers.scheduled_contact`) and a four times heavier
       velocity term (``w_v`` = 200 in the fast gait: with 50 its steps shortened from one to the next and it
       fell at 3.35 s at 0.4 m/s);
-    - a gait schedule by speed (``gait="by speed"``): below 0.35 m/s the slow walk of :data:`SLOW_WALK`
+    - a gait schedule by speed (``gait="by speed"``): below 0.39 m/s the slow walk of :data:`SLOW_WALK`
       (steps of at most 0.4 s, the torso held harder and leaning further), from it on :data:`FAST_WALK`;
     - three levers, each measured alone at 0.4 m/s over 6 s from standing
       (``benchmarks/nmpc_closed_loop_runs.py --scheduled``, the lever rows of
@@ -1224,7 +1226,7 @@ class WalkingNMPC(CollocationNMPC):
     legs follow the hip the ramp moves and ``start_support`` is counted on that clock; ``late_retraction``, the
     swing leg's retraction reference runs over the swing only, after the double support (the rear leg stays
     long while it pushes). ``gait`` (default "by speed"): the steps and weights walked, :data:`GAITS`; with
-    "by speed" the slow walk below :data:`SLOW_SPEED` (0.35 m/s) and the fast one from it on
+    "by speed" the slow walk below :data:`SLOW_SPEED` (0.39 m/s) and the fast one from it on
     (:func:`gait_for_speed`). ``w_v``, ``w_t``, ``torso_lean``, ``max_step_time`` and ``start_rate_drop``
     default to None: the gait's; a value given wins (so ``max_step_time`` is off with the fast gait, or with ``gait="fast"``).
     ``max_step_time`` [s] (None in the fast gait: off): shorter steps at low speed, the step
