@@ -39,7 +39,7 @@ after every state, so a solver that never returns leaves the states before it st
 ``last_state_s`` the last state both solved).
 
     python benchmarks/bench_nmpc.py --solvers [--duration 6] [--target 0.4] [--store]
-    python benchmarks/bench_nmpc.py [--duration 12] [--targets 0.3,0.4,0.5] [--old DIR] [--optimised] [--tuned]
+    python benchmarks/bench_nmpc.py [--duration 12] [--targets 0.3,0.4,0.5] [--old DIR] [--plain-code] [--tuned]
                                     [--repeats 1] [--store]
     python benchmarks/bench_nmpc.py --levers [--duration 3] [--only ...] [--report] [--store]
 
@@ -132,8 +132,8 @@ def real_time(args) -> dict:
     implementations = {"robot": (ROOT, {})}
     if args.old:  # the first formulation in this code and in the old checkout (whose defaults it was): like with like
         implementations["first"] = (ROOT, dict(FIRST_WALKING))
-    if args.optimised:  # the robot's NLP compiled with -O3 -march=native (its first compile: minutes)
-        implementations["robot -O3"] = (ROOT, {"optimised_code": True})
+    if args.plain_code:  # the robot's NLP compiled with -O1, as the other formulations' (the defaults: -O3)
+        implementations["robot -O1"] = (ROOT, {"optimised_code": False})
     if args.tuned:  # the first formulation with IPOPT's options for the warm start
         implementations["tune"] = (ROOT, dict(FIRST_WALKING, tuned_ipopt=True))
     if args.old:
@@ -382,8 +382,8 @@ def main() -> None:
     parser.add_argument("--report", action="store_true", help="levers: also the (slow) report formulations")
     parser.add_argument("--only", default="", help="levers: comma-separated substrings of the runs to run")
     parser.add_argument("--tuned", action="store_true", help="also the first formulation with tuned_ipopt=True")
-    parser.add_argument("--optimised", action="store_true",
-                        help="also the robot with optimised_code=True (-O3 -march=native)")
+    parser.add_argument("--plain-code", action="store_true",
+                        help="also the robot with optimised_code=False (-O1; the defaults: -O3 -march=native)")
     parser.add_argument("--store", action="store_true", help="write docs/results/nmpc_benchmark.json "
                                                              "(levers: nmpc_speed.json)")
     args = parser.parse_args()

@@ -106,7 +106,8 @@ FIRST_WALKING = dict(params=None, actuator=None, no_flight=False, delay=False, p
                      contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None,
                      tuned_line_search=False, warm_multipliers=False, clock_warm_start=False,
                      clock_ramp=False, late_retraction=False, gait="fast", held_rate_drop=None,
-                     start_rate_drop=math.inf, swap_rate_drop=None, steady_max_iter=None, tolerance=1e-4)
+                     start_rate_drop=math.inf, swap_rate_drop=None, steady_max_iter=None, tolerance=1e-4,
+                     optimised_code=False)
 """The WalkingNMPC options of the first walking formulation (notebook 07, section 6; WalkingNMPC's defaults
 before issue 17): the report's ground (no Coulomb limit), free massless legs (|L_dot| <= FIRST_LEG_RATE, any
 force), no computation delay, the soft predictor (a softened copy of the plant's contact law), 15 IPOPT
@@ -117,7 +118,8 @@ REAL_ROBOT = dict(params=COULOMB_PARAMS, actuator=LEG_ACTUATOR, no_flight=True, 
                   max_iter=60, contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None,
                   tuned_line_search=False, warm_multipliers=False, clock_warm_start=False,
                   clock_ramp=False, late_retraction=False, gait="fast", held_rate_drop=None,
-                  start_rate_drop=math.inf, swap_rate_drop=None, steady_max_iter=None, tolerance=1e-4)
+                  start_rate_drop=math.inf, swap_rate_drop=None, steady_max_iter=None, tolerance=1e-4,
+                  optimised_code=False)
 """The WalkingNMPC options of a robot that could be built (issue 17) with the first, soft predictor: a floor with Coulomb friction, the leg
 actuator :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, no flight phase in the plan, the computation
 delay modelled, the friction cone as a constraint of the plan (``plan_mu`` = :data:`PLAN_MU`: the predictor
@@ -1134,8 +1136,11 @@ class WalkingNMPC(CollocationNMPC):
       walks; CPU p99 22.5 and 23.9 ms instead of 49.0 and 47.8 (0.46 and 0.50), 2 and 5 solves of 600 over dt by
       CPU time instead of 65 and 114; the wall-clock p99 at that load 42.5 and 47.8 ms instead of 64 and 80.
       Below dt by CPU time at a moderate load, then; the wall-clock p99 on a quiet machine is to be measured.
-      ``optimised_code`` (-O3 -march=native, 0.89 of the solves' CPU time) is not in the defaults: its first
-      compile takes about 170 s on 2 busy cores, against about 34 s, and a student waits for that.
+      ``optimised_code`` (-O3 -march=native, 0.89 of the solves' CPU time) is in the defaults since the
+      iteration bound below: with it every fresh-process run of ``benchmarks/bench_nmpc.py`` kept the p99
+      within dt at the three speeds, without it one of six did not (``docs/results/nmpc_benchmark.json``
+      before and after the flip). Its price is the first compile, once per machine and CPU: 61 s on this idle
+      machine instead of about 35 s (about 170 s on 2 busy cores).
     - The iteration tail's bound (issue 17's p99 <= dt at every speed; deterministic, so the runs stay
       reproducible, unlike ``solve_deadline``): IPOPT's optimality and complementarity tolerance 1e-3 with the
       constraints' kept at 1e-4 (``tolerance`` = :data:`STEADY_TOLERANCE`), and at most 7 iterations per solve
@@ -1247,7 +1252,8 @@ class WalkingNMPC(CollocationNMPC):
     slipped at 0.5 m/s); without one it does not (the delay is modelled in simulated time).
 
     The real-time levers of issue 17 (``benchmarks/bench_rti.py``; the first three on in the defaults, off in
-    FIRST_WALKING and REAL_ROBOT, as their stored runs were made; ``optimised_code`` off): ``tuned_line_search`` (IPOPT with
+    FIRST_WALKING and REAL_ROBOT, as their stored runs were made; ``optimised_code`` on too, since the
+    iteration bound): ``tuned_line_search`` (IPOPT with
     :data:`IPOPT_LINE_SEARCH`: the solve after a touchdown at 0.4 m/s in 6 iterations instead of 13),
     ``warm_multipliers`` (IPOPT starts from the last solve's multipliers shifted as the plan is,
     :meth:`~CollocationNMPC._shift_multipliers`, instead of zero, with :data:`IPOPT_WARM_MULTIPLIERS`),
@@ -1395,7 +1401,7 @@ class WalkingNMPC(CollocationNMPC):
                  baumgarte_rate: float = BAUMGARTE_RATE, w_a: float = 0.03, landing_speed: float | None = None,
                  landing_slide: float | None = 0.2, solve_deadline: float | None = None,
                  tuned_line_search: bool = True, warm_multipliers: bool = True,
-                 clock_warm_start: bool = True, optimised_code: bool = False,
+                 clock_warm_start: bool = True, optimised_code: bool = True,
                  max_step_time: float | None = None, clock_ramp: bool = True, late_retraction: bool = True,
                  gait: str = "by speed",
                  leg_rate_hold: str = "zero", w_land: float = 0.0, landing_height: float | None = None,
