@@ -48,7 +48,7 @@ from bipedlab.controllers import nmpc  # noqa: E402
 from bipedlab.course.results import write_result  # noqa: E402
 
 RTI_OPTIONS = ("tuned_line_search", "warm_multipliers", "clock_warm_start", "optimised_code")
-"""The options of this script's levers (the first three on in WalkingNMPC's defaults, the robot)."""
+"""The options of this script's levers (all four on in WalkingNMPC's defaults, the robot)."""
 WITHOUT_TAIL_LEVERS = {name: False for name in RTI_OPTIONS}
 """The robot (WalkingNMPC's defaults) without the levers, as it was before them."""
 WALK_LEVERS = {"as_stored": {}, "line_search": {"tuned_line_search": True},
