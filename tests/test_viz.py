@@ -291,6 +291,11 @@ def test_a_short_run_widens_its_frames_instead_of_shrinking_the_axes():
     assert (x_hi - x_lo) / (z_hi - z_lo) == pytest.approx(box.width / box.height, rel=1e-3)
     assert x_hi - x_lo > 2.0 and z_lo == pytest.approx(-0.05) and z_hi == pytest.approx(1.0)
     plt.close(fig)
+    fig, ax = plt.subplots(figsize=(4, 4))   # a narrow axes keeps the floor and the heights, the x range widened
+    cm.draw_frames(ax, np.linspace(0.0, 0.25, 5), x, p, every=0.05)
+    fig.canvas.draw()
+    assert ax.get_ylim() == pytest.approx((-0.05, 1.0)) and ax.get_xlim()[1] - ax.get_xlim()[0] >= 1.2
+    plt.close(fig)
 
 
 def test_the_animation_player_describes_its_picture():

@@ -69,6 +69,10 @@ def draw(ax, x, params: ContinuousParams | None = None, color: str = "tab:blue",
     ax.plot(masses[:, 0], masses[:, 1], "o", color=color, alpha=alpha, ms=5)
 
 
+FRAMES_Z_RANGE = (-0.05, 1.0)
+"""[m] The heights :func:`draw_frames` shows: the floor and the standing robot."""
+
+
 def draw_frames(ax, t, x, params: ContinuousParams | None = None, every: float = 0.1, cmap: str = "viridis"):
     """Snapshots of a run every ``every`` seconds, coloured by time, with the ground line, a colour bar of
     time and a key of the legs' line styles."""
@@ -87,14 +91,18 @@ def draw_frames(ax, t, x, params: ContinuousParams | None = None, every: float =
     pts = [forward_kinematics(full_state(x[i], p)[:5], p) for i in (idx[0], idx[-1])]
     lo = min(pt.hip[0] for pt in pts) - 0.6
     hi = max(pt.hip[0] for pt in pts) + 0.6
-    # limits that the aspect may widen ("datalim", auto=True): a short run widens its x range to fill the
-    # axes, instead of shrinking them into a corner
-    ax.set_xlim(lo, hi, auto=True)
-    ax.set_ylim(-0.05, 1.0, auto=True)
-    ax.set_aspect("equal", adjustable="datalim")
+    time_colorbar(ax, t[idx[0]], t[idx[-1]], cmap)
+    # a short run widens its x range to the axes' own proportions, so that the equal aspect does not shrink
+    # the axes into a corner (the floor and the z range stay as they are)
+    box = ax.get_position()
+    box_proportion = box.width * ax.figure.get_figwidth() / (box.height * ax.figure.get_figheight())
+    width = max(hi - lo, (FRAMES_Z_RANGE[1] - FRAMES_Z_RANGE[0]) * box_proportion)
+    centre = 0.5 * (lo + hi)
+    ax.set_xlim(centre - 0.5 * width, centre + 0.5 * width)
+    ax.set_ylim(*FRAMES_Z_RANGE)
+    ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("z [m]")
-    time_colorbar(ax, t[idx[0]], t[idx[-1]], cmap)
     key = [Line2D([], [], color="0.35", ls=style, lw=2, label=f"leg {i + 1}") for i, style in enumerate(LEG_LINESTYLES)]
     ax.legend(handles=key + [Line2D([], [], color="0.35", lw=3, label="torso")], loc="upper right", fontsize=8,
               ncol=3, framealpha=0.9)
