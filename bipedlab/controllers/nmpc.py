@@ -442,6 +442,10 @@ SCHEDULED_ONLY = dict(clock_ramp=False, late_retraction=False, clock_warm_start=
                       held_rate_drop=None, start_rate_drop=math.inf, swap_rate_drop=None)
 """The WalkingNMPC options of the scheduled predictor only, with the value that turns each off (the defaults
 have most of them on: ``contact="soft"`` takes them off, as FIRST_WALKING and REAL_ROBOT do)."""
+STAGE_COUPLING = dict(w_a=0.0, held_rate_drop=None, swap_rate_drop=None, start_rate_drop=math.inf)
+"""The WalkingNMPC options that couple consecutive stages (a cost or rows on consecutive inputs), which fatrop's
+stage structure does not take, with the value that turns each off."""
+
 
 
 def refuse_options_that_do_not_apply(given: dict, only: dict, applies: bool, where: str, what: str) -> None:
@@ -779,22 +783,26 @@ class CollocationNMPC:
             self._solver = ca.nlpsol("nmpc", self.solver, nlp, dict(opts, expand=True))
         self._planner = None
         if self.solve_deadline is not None:  # the first plan has no deadline: the same solver without the clock
-            plain = dict(opts, ipopt=self._ipopt_options(deadline=False))
-            source = nlp if self.compile_info is None else str(self.compile_info.library)
-            self._planner = ca.nlpsol("plan", "ipopt", source,
-                                      plain if self.compile_info is not None else dict(plain, expand=True))
+            self._planner = self._same_nlp_solver("plan", nlp, dict(opts, ipopt=self._ipopt_options(deadline=False)))
         self._steady_solver = None
         if self.steady_max_iter is not None:  # the same NLP (the same library), fewer iterations
-            steady = dict(opts, ipopt=dict(opts["ipopt"], max_iter=self.steady_max_iter))
-            source = nlp if self.compile_info is None else str(self.compile_info.library)
-            self._steady_solver = ca.nlpsol("steady", "ipopt", source,
-                                            steady if self.compile_info is not None else dict(steady, expand=True))
+            self._steady_solver = self._same_nlp_solver(
+                "steady", nlp, dict(opts, ipopt=dict(opts["ipopt"], max_iter=self.steady_max_iter)))
         if self.solver == "fatrop":  # the first plan, from the cold start (plan_before_start), is IPOPT's
             planner = {"ipopt": dict(self._ipopt_options(warm=False, deadline=False), warm_start_init_point="no")}
             self._planner = ca.nlpsol("plan", "ipopt", nlp, dict(planner, print_time=False, error_on_fail=False,
                                                                   expand=True))
         self._nz, self._nu = z.shape[0], nu
         self._built = True
+
+    def _same_nlp_solver(self, name: str, nlp: dict, opts: dict):
+        """IPOPT on the NLP already built, with other options: the compiled library when there is one (no second
+        compile), else the expression graph."""
+        import casadi as ca
+
+        if self.compile_info is not None:
+            return ca.nlpsol(name, "ipopt", str(self.compile_info.library), opts)
+        return ca.nlpsol(name, "ipopt", nlp, dict(opts, expand=True))
 
     def solver_options(self) -> dict:
         """The options of IPOPT, fatrop or sqpmethod (not part of the compiled code: a subclass may change
@@ -1487,9 +1495,6 @@ class WalkingNMPC(CollocationNMPC):
                                           high=BAUMGARTE_RANGE[1], unit="1/s")
         self.w_a = real_number(w_a, "w_a", low=0.0, high=MAX_WEIGHT)
         """The weight of the leg-acceleration term (:func:`leg_acceleration`); 0: no term (the NLP of before)."""
-        if self.w_a > 0.0 and self.solver == "fatrop":
-            raise ValueError("w_a > 0 couples consecutive stages in the cost, which fatrop's stage structure does "
-                             "not take: use solver='ipopt' or 'sqpmethod', or w_a = 0")
         self.landing_speed = (None if landing_speed is None else real_number(
             landing_speed, "landing_speed (or None)", above=0.0, high=MAX_LANDING_SPEED, unit="m/s"))
         """[m/s] The cap on the swing foot's downward speed at the end of its landing interval (scheduled
@@ -1532,11 +1537,11 @@ class WalkingNMPC(CollocationNMPC):
         0.5 m/s)."""
         self.swap_rate_window = integer(swap_rate_window, "swap_rate_window", low=1, high=MAX_SWAP_RATE_WINDOW)
         """How many pairs of intervals from each swap boundary on ``swap_rate_drop`` bounds (1: the swap pair only)."""
-        if ((self.held_rate_drop is not None or self.swap_rate_drop is not None or math.isfinite(self.start_rate_drop))
-                and self.solver == "fatrop"):
-            raise ValueError("held_rate_drop, swap_rate_drop and start_rate_drop couple consecutive stages, which "
-                             "fatrop's stage structure does not take: use solver='ipopt' or 'sqpmethod', or "
-                             "held_rate_drop=None, swap_rate_drop=None and start_rate_drop=math.inf")
+        refuse_options_that_do_not_apply(
+            dict(w_a=self.w_a, held_rate_drop=self.held_rate_drop, swap_rate_drop=self.swap_rate_drop,
+                 start_rate_drop=self.start_rate_drop), STAGE_COUPLING, self.solver != "fatrop",
+            "solver='ipopt' or 'sqpmethod' (coupling consecutive stages, which fatrop's structure does not take)",
+            "solver='fatrop'")
         self.clock_warm_start = boolean(clock_warm_start, "clock_warm_start")
         """The warm start moves with the contact schedule: the last plan shifted by as many intervals as its
         schedule moved (:meth:`solve`; off: always by one, as the stored runs)."""
