@@ -9,7 +9,7 @@ import pytest
 
 from bipedlab.continuous.actuator import LEG_ACTUATOR, YIELD_TOLERANCE
 from bipedlab.continuous.params import COULOMB_PARAMS
-from bipedlab.continuous.touchdown import gait_regularity
+from bipedlab.continuous.touchdown import flight_episodes, gait_regularity
 from bipedlab.controllers import nmpc
 
 DURATION = 15.0
@@ -61,3 +61,18 @@ def test_no_flight_sample(v_target):
     """Some foot carries at least 5 % of the weight at every plant sample (at 0.3 m/s the slow gait's first step
     limits its held legs' rate drops, start_rate_drop)."""
     assert robot_walk(v_target).flight_fraction == 0.0
+
+
+@pytest.mark.slow
+def test_the_flight_samples_left_at_0_5_m_s_are_a_foot_letting_go_for_a_sample_not_a_flight_phase():
+    """What the flight fraction of the fast gait is made of (:func:`bipedlab.continuous.touchdown.flight_episodes`):
+    after the third touchdown every episode ends within two plant samples (5 ms) and the foot that catches the
+    body has risen less than half a millimetre: a foot letting go of a floor that cannot pull, not a skip (a
+    running flight lasts tens of milliseconds with the feet centimetres up)."""
+    r = robot_walk(0.5)
+    settled = r.touchdowns[2].time
+    episodes = [e for e in flight_episodes(r.t, r.x, r.forces, r.params) if e.start > settled]
+    assert episodes, "no flight sample left after the third touchdown: the xfail of test_no_flight_sample says so"
+    sample = r.t[1] - r.t[0]
+    assert max(e.duration for e in episodes) <= 2 * sample + 1e-9
+    assert max(e.rise for e in episodes) < 5e-4

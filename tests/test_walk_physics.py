@@ -142,6 +142,31 @@ def test_flight_is_a_sample_where_no_foot_carries_five_percent_of_the_weight():
     assert touchdown.flight_samples(forces, p).tolist() == [True, False, False]
 
 
+def test_flight_episodes_group_the_flight_samples_and_measure_how_far_the_robot_left_the_floor():
+    p = COULOMB_PARAMS
+    w = p.weight
+    t = np.arange(8) * 0.0025
+    x = np.tile(cm.standing_state(p), (8, 1))
+    forces = np.zeros((8, 2, 2))
+    forces[:, :, 1] = (w / 2, w / 2)
+    # samples 3 and 4: nobody loaded, the whole robot 0.1 mm then 0.3 mm above where it stood (the feet with it)
+    forces[3:5, :, 1] = 0.0
+    x[3, 1] += 1e-4
+    x[4, 1] += 3e-4
+    forces[5, :, 1] = (0.1 * w, 0.9 * w)  # foot 2 catches the body
+    forces[7, :, 1] = 0.0  # and a flight still running at the last sample
+    x[7, 1] += 2e-3
+    episodes = touchdown.flight_episodes(t, x, forces, p)
+    assert len(episodes) == 2  # samples 3-4, then 7
+    first, last = episodes
+    assert first.start == pytest.approx(t[3]) and first.duration == pytest.approx(t[5] - t[3])
+    assert first.foot == 1 and first.rise == pytest.approx(3e-4, abs=1e-12)
+    assert last.start == pytest.approx(t[7]) and last.duration == 0.0 and last.rise == pytest.approx(2e-3, abs=1e-12)
+    assert touchdown.flight_episodes(t[:3], x[:3], forces[:3], p) == ()
+    with pytest.raises(ValueError, match="forces"):
+        touchdown.flight_episodes(t, x, forces[:, 0], p)
+
+
 def test_gait_regularity_measures_the_change_from_step_to_step():
     Td = touchdown.Touchdown
     steady = [Td(0.4 * k, k % 2, 0.2 * k) for k in range(8)]

@@ -6,7 +6,8 @@ The ground is a force field (eq. 49), so contact is a threshold on it: a foot is
 force exceeds FOOT_DOWN_FRACTION of the weight; it is *lifted* once it has been higher than FOOT_UP_HEIGHT;
 a lifted foot that becomes loaded, at or below that height, *touches down* (and is no longer lifted).
 A sample is *flight* when no foot is loaded (walking has none: some foot carries at least 5 % of the weight
-at every sample). :func:`gait_regularity` measures how alike the steps of a run are (period-1 or not).
+at every sample); :func:`flight_episodes` says how long each flight lasts and how far the robot leaves the
+floor in it. :func:`gait_regularity` measures how alike the steps of a run are (period-1 or not).
 :func:`friction_cone_use` says where each loaded foot's force lies against the floor's friction cone.
 """
 from __future__ import annotations
@@ -35,6 +36,47 @@ def loaded_feet(forces: np.ndarray, params: ContinuousParams) -> np.ndarray:
 def flight_samples(forces: np.ndarray, params: ContinuousParams) -> np.ndarray:
     """(...,) bool from ground forces (..., 2, 2): no foot is loaded (:func:`loaded_feet`), a flight phase."""
     return ~np.any(loaded_feet(forces, params), axis=-1)
+
+
+class FlightEpisode(NamedTuple):
+    """One run of consecutive flight samples (:func:`flight_episodes`): its ``start`` [s] (the first flight
+    sample), its ``duration`` [s] (from there to the first sample at which a foot is loaded again: the
+    episode to the sampling resolution), the ``foot`` that catches the body (0: foot 1, 1: foot 2; the one
+    with the larger normal force at that sample) and its ``rise`` [m], how far that foot rose during the
+    episode above its height at the sample before it: how far the robot left the floor."""
+
+    start: float
+    duration: float
+    foot: int
+    rise: float
+
+
+def flight_episodes(t, x, forces, params: ContinuousParams | None = None) -> tuple[FlightEpisode, ...]:
+    """The flight episodes of plant samples ``t`` (n,), ``x`` (n, 12), ``forces`` (n, 2, 2) (:func:`flight_samples`
+    grouped into consecutive runs), in time order: what a flight fraction is made of. A skip or a run has
+    episodes of tens of milliseconds with the feet centimetres up; a foot that lets go of the floor for a
+    sample at a touchdown has one of a sample, with its foot a fraction of a millimetre up. An episode still
+    running at the last sample ends there (its catching foot: the lower one)."""
+    p = continuous_params(params)
+    t = np.asarray(t, dtype=float)
+    forces = np.asarray(forces, dtype=float)
+    if t.ndim != 1 or forces.shape != (len(t), 2, 2) or np.shape(x) != (len(t), 12):
+        raise ValueError(f"flight_episodes needs t (n,), x (n, 12) and forces (n, 2, 2) of one run, got shapes "
+                         f"{t.shape}, {np.shape(x)}, {forces.shape}")
+    flight = np.flatnonzero(flight_samples(forces, p))
+    if len(flight) == 0:
+        return ()
+    heights = feet_of_samples(x, p)[:, :, 1]
+    episodes = []
+    for run in np.split(flight, np.flatnonzero(np.diff(flight) > 1) + 1):
+        first, last = int(run[0]), int(run[-1])
+        caught = last + 1 < len(t)
+        end = last + 1 if caught else last
+        foot = int(np.argmax(forces[end, :, 1])) if caught else int(np.argmin(heights[end]))
+        before = heights[max(first - 1, 0), foot]
+        episodes.append(FlightEpisode(float(t[first]), float(t[end] - t[first]), foot,
+                                      float(heights[first:last + 1, foot].max() - before)))
+    return tuple(episodes)
 
 
 CONE_EDGE_FRACTION = 0.01
