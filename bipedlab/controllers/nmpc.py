@@ -18,9 +18,9 @@ continuous model with the report's contact law (eq. 49) integrated by CVODES wit
   :func:`bipedlab.continuous.touchdown.foot_event`, the one that also counts the steps of a run). The
   predictor uses a softened, C-infinity version of the contact law (or, with ``contact="scheduled"``, held
   feet on a contact schedule, :mod:`bipedlab.controllers.scheduled_contact`); the plant keeps the report's law. Its
-  first formulation (:data:`FIRST_WALKING`) made 26 forward steps in 12 s from standing at rest without a fall
-  in our runs, skipping; its defaults are the robot of issue 17 (a Coulomb floor, a leg actuator, the
-  computation delay, held feet in the plan): notebook 07.
+  first formulation is :data:`FIRST_WALKING`; its defaults are the robot of issue 17 (a Coulomb floor, a leg
+  actuator, the computation delay, held feet in the plan): notebook 07, and why each default is what it is in
+  ``docs/walking_nmpc.md``.
 
 The NLP is built stage by stage (:class:`CollocationNMPC`): one collocation interval as a CasADi function,
 mapped over the horizon, so its generated C code is compact. ``compiled=True`` (WalkingNMPC's default)
@@ -74,11 +74,8 @@ instead of 0.5 N (the optimiser needs smooth derivatives; the smooth clip stays 
 SOLVERS = ("ipopt", "fatrop", "sqpmethod")
 """The NLP solvers the controllers accept (all ship with CasADi); "sqpmethod" solves a QP (qrqp) per SQP
 iteration, and with ``max_iter=1`` is a real-time iteration (one QP per control interval). fatrop (1.1.8 in
-CasADi 3.8) takes the stage-wise NLP but is not safe in a closed loop here: on REAL_ROBOT's NLP it entered
-its restoration phase and did not return (``benchmarks/bench_nmpc.py --solvers``, ``nmpc_solvers.json``).
-The real-time iteration is not kept either: ``WalkingNMPC(solver="sqpmethod", max_iter=1)`` (the robot)
-(without the IPOPT-only levers) fell at 2.0 s at 0.4 m/s after one step, and its QPs took median 30 ms and
-p90 2.2 s of CPU (qrqp's active set on the plan's inequality rows; load 3.6 on 2 cores, unstored)."""
+CasADi 3.8) takes the stage-wise NLP but is not safe in a closed loop here, and the real-time iteration fell
+(``docs/results/nmpc_solvers.json``): ``docs/walking_nmpc.md``."""
 MAX_HORIZON = 100
 """Most intervals of the NMPC horizon (the NLP grows linearly with it; 16 walks)."""
 MAX_DEGREE = 4
@@ -111,32 +108,17 @@ FIRST_WALKING = dict(params=None, actuator=None, no_flight=False, delay=False, p
 """The WalkingNMPC options of the first walking formulation (notebook 07, section 6; WalkingNMPC's defaults
 before issue 17): the report's ground (no Coulomb limit), free massless legs (|L_dot| <= FIRST_LEG_RATE, any
 force), no computation delay, the soft predictor (a softened copy of the plant's contact law), 15 IPOPT
-iterations per solve and w_v = 50. ``closed_loop(WalkingNMPC(**FIRST_WALKING, v_target=0.4), 12.0)`` walks,
-but it skips (both feet off the ground for several % of the samples), its legs are free energy and its floor
-has no friction limit: notebook 07 tells why."""
+iterations per solve and w_v = 50. It walks, but skips: notebook 07, ``docs/walking_nmpc.md``."""
 REAL_ROBOT = dict(params=COULOMB_PARAMS, actuator=LEG_ACTUATOR, no_flight=True, delay=True, plan_mu=PLAN_MU,
                   max_iter=60, contact="soft", w_v=50.0, tuned_ipopt=False, w_a=0.0, landing_slide=None,
                   tuned_line_search=False, warm_multipliers=False, clock_warm_start=False,
                   clock_ramp=False, late_retraction=False, gait="fast", held_rate_drop=None,
                   start_rate_drop=math.inf, swap_rate_drop=None, steady_max_iter=None, tolerance=1e-4,
                   optimised_code=False)
-"""The WalkingNMPC options of a robot that could be built (issue 17) with the first, soft predictor: a floor with Coulomb friction, the leg
-actuator :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, no flight phase in the plan, the computation
-delay modelled, the friction cone as a constraint of the plan (``plan_mu`` = :data:`PLAN_MU`: the predictor
-keeps the smooth damper law, and the predicted forces of each foot satisfy |f_x| <= plan_mu N at the end of
-every interval; with the delay, no path constraint on the first interval, whose input is committed), and 60
-IPOPT iterations per solve instead of 15 (nearly every solve converges). Shorter steps (step_angle 0.15 rad)
-and a shorter horizon (12) were tried and not kept: they fell sooner in the stored lever table
-(``benchmarks/nmpc_closed_loop_runs.py --real-robot``, ``docs/results/nmpc_real_robot.json``, notebook 07).
-``closed_loop(WalkingNMPC(**REAL_ROBOT, v_target=0.4), 15.0, plan_first=True)``.
-It does not walk as issue 17 asks yet: in the stored runs it stays up for the 15 s at 0.4 m/s only, and
-there it slips, skips (flight samples) and makes fewer than 30 forward steps, not period-1; it falls within
-5 s at 0.3 and 0.5 m/s; and its solves take several times the 25 ms deadline. The leg force stays at its
-limit and the friction ratio inside the cone. fatrop (``solver="fatrop"``) takes this NLP since its path rows
-are written stage-wise, but it is not kept: on the same states its iterations cost about half of IPOPT's and
-it needs about twice as many, so its solves were not faster, and it entered its restoration phase and never
-returned within the first second of the walk (driving the loop alone, within its first 0.35 s) (``benchmarks/bench_nmpc.py --solvers``, stored in
-``docs/results/nmpc_solvers.json``)."""
+"""The WalkingNMPC options of a robot that could be built (issue 17) with the first, soft predictor: a Coulomb
+floor, the leg actuator :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, no flight phase in the plan, the
+computation delay, the friction cone as rows of the plan (``plan_mu`` = :data:`PLAN_MU`) and 60 IPOPT iterations
+per solve. It does not walk as issue 17 asks (``docs/results/nmpc_real_robot.json``): ``docs/walking_nmpc.md``."""
 DOUBLE_SUPPORT = 0.0
 """[s] The scheduled predictor's double support after a touchdown: both feet are held over the intervals
 that end within this time after a touchdown (or a predicted swap)."""
@@ -158,23 +140,10 @@ LANDING_HEIGHT = 0.002
 MAX_LANDING_HEIGHT = 0.05
 """[m] Largest ``landing_height``."""
 SLOW_WALK = dict(max_step_time=0.4, w_t=200.0, torso_lean=0.1, w_v=400.0, start_rate_drop=0.005)
-"""The options of the slow walk of issue 17 (0.3 m/s), on top of the defaults (``WalkingNMPC(**SLOW_WALK, v_target=0.3)``): steps of at most 0.4 s (``max_step_time``,
-:func:`step_for_speed`: at 0.3 m/s 0.12 m long, 0.120 rad, instead of 0.199 m in 0.66 s, which makes fewer
-than 30 steps in 15 s), and the torso held harder, leaning further forward (w_t = 200 instead of 50, torso
-lean 0.1 rad instead of 0.05) with a heavier velocity term (w_v = 400): with the defaults' weights the
-torso pitched back by 0.2-0.3 rad over the first 2 s at 0.3 m/s, the hip's speed fell to zero after a
-touchdown and the robot fell back (at 2.2-2.4 s with 0.35-0.45 s steps). Measured, 15 s from standing at 0.3
-m/s: completed, 38 forward steps, period-1 (0.1 %, 0 %), no slip, 4 flight samples (0.07 %, all before the
-third touchdown), |F_leg| at most the 650 N limit; but it walks at 0.23 m/s, not 0.3 (steps of 0.086 m in
-0.375 s: the swing foot lands early and short). Not the robot of every speed: at 0.4 and 0.5 m/s it completes
-15 s (38 and 36 steps, no slip) but is not period-1 (step length changes of 22 % and 29 %), and at 0.5 m/s
-1.9 % of the samples are flight; with the defaults' w_t = 50, the 0.3 m/s walk was not period-1 (6 s, w_v
-400, torso lean 0.1 and 0.15 rad) or fell (w_v 200), and with w_t = 100 or 150 it was not period-1 in 6 s;
-the other way, the defaults with w_v = 400 or a torso lean of 0.1 rad alone lost period-1 at 0.4 m/s and
-slipped at 0.5 m/s (6 s). So issue 17's three speeds are met by two weightings, not one: the defaults
-schedule them by speed (``gait="by speed"``, :func:`gait_for_speed`). These figures are without
-``start_rate_drop`` (added later): the held legs' rate drops at most 0.005 m/s between intervals in the first
-step from standing, which takes the walk's last four flight samples away (WalkingNMPC's docstring)."""
+"""The options of the slow walk (issue 17's 0.3 m/s), on top of the defaults: steps of at most 0.4 s
+(``max_step_time``, :func:`step_for_speed`), the torso held harder and leaning further forward (w_t = 200, torso
+lean 0.1 rad), a heavier velocity term (w_v = 400), and the held legs' rate drops at most 0.005 m/s between
+intervals in the first step (``start_rate_drop``). ``gait="by speed"`` walks it below :data:`SLOW_SPEED`: ``docs/walking_nmpc.md``."""
 FAST_WALK = dict(max_step_time=None, w_t=50.0, torso_lean=0.05, w_v=200.0, start_rate_drop=math.inf)
 """The options of the walk at 0.4 m/s and faster (the steps of ``step_angle``, the torso at 0.05 rad held with
 w_t = 50, w_v = 200, no limit on the held legs' rate drops in the first step): the defaults there. The first formulation's w_t and torso lean too."""
@@ -183,11 +152,8 @@ GAITS = {"fast": FAST_WALK, "slow": SLOW_WALK}
 ``w_v``, ``start_rate_drop``); ``gait="by speed"`` (the default) takes the slow one below :data:`SLOW_SPEED`."""
 SLOW_SPEED = 0.39
 """[m/s] Below this ``v_target`` the defaults walk the slow gait (:data:`SLOW_WALK`), from it on the fast one
-(:data:`FAST_WALK`): a gait schedule by speed, as people shorten their steps when they walk slowly. Where:
-the stored scan of both gaits (``gait_scan`` in ``docs/results/nmpc_scheduled_contact.json``, 15 s from
-standing; ``benchmarks/nmpc_closed_loop_runs.py --scheduled``): the fast gait falls within 4 s at 0.35, 0.37
-and 0.38 m/s and walks from 0.39 m/s on; the slow gait walks up to 0.38 m/s and loses period-1 at 0.39. The
-switch was 0.35 m/s before that scan, where the defaults fell."""
+(:data:`FAST_WALK`): a gait schedule by speed, as people shorten their steps when they walk slowly. Where the
+gaits walk: the stored ``gait_scan`` of ``docs/results/nmpc_scheduled_contact.json``, ``docs/walking_nmpc.md``."""
 GAIT_CHOICES = ("by speed", "fast", "slow")
 
 
@@ -197,144 +163,55 @@ def gait_for_speed(v_target: float) -> str:
 LAGGED_DRIVES = dict(leg_rate_hold="lag")
 """The option of leg drives that cannot jump their rate (``leg_rate_hold="lag"``: the actuator's velocity
 loop, a first-order lag of :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`'s 2 ms, in the plant and in the
-predictor). It removes the flight sample the robot has at every touchdown (a jump of the new stance
-leg's rate, with the old stance foot lifted at the same boundary, unloads both feet for one 2.5 ms sample):
-resumed from the robot's own walk at 2.0 s (its state and its controller's, after 6 touchdowns from
-standing), to 15 s, it makes 26 forward steps at 0.4 m/s and 34 at 0.5 m/s, no flight sample, no slip,
-period-1, the leg force at its limit (the plant's legs yield), all solves converged (median 4 and 5 IPOPT
-iterations, max 13) (``benchmarks/nmpc_closed_loop_runs.py --scheduled``, ``steady_levers``; unstored runs
-of 2026-12-17, the robot before the first-step levers, load 2.2-3.5 on 2 cores). Not in the defaults: from standing it falls in its second step
-(at 1.8 s at 0.4 m/s: the second push-off launches the robot), so it is a lever on the steady gait that
-waits for a first step which survives it (at 0.5 m/s from standing it walks the 15 s, 40 steps, no slip,
-with 136 flight samples, none after 3.40 s). A lag of 5 ms left 31 flight samples in 4 s of the steady gait
-at 0.4 m/s; one of 1 ms walked from standing (31 steps in 15 s at 0.4 m/s, no slip) but kept a flight
-sample at nearly every touchdown (1.3 %), as the held rate does.
-
-Why the flight sample at each touchdown (the robot before the first-step levers):the steady gait has one flight
-sample (2.5 ms) per step, at the first plant sample of the first input computed after each touchdown: that
-input cuts the new stance leg's rate (the plan holds the landing foot at rest, and a cut is its cheapest
-way to stop it; in the plant the foot is still sinking into the floor's damper, which alone carries it) as
-the old stance foot is lifted, and both feet unload at once. Levers measured on it at 0.4 m/s (unstored
-runs of 2026-12-17; 6 s from standing unless said): w_a = 0.1, 0.3, 1, 3 on the held legs fell (at 3.0,
-2.3, 2.1, 2.1 s; rows ``w_a_0.1``, ``w_a_1`` of the lever table); the options below are not kept in the
-code: a separate weight on the new stance leg's rate change at its touchdown fell (0.1-3, at 2.4-3.0 s: the
-cut moves to the next interval); a held foot that sinks as the floor's dampers let it walked with 5.5 %
-flight; one pulled down to z = 0 fell (2.5 s); one that may not rise fell (from its state at 2 s, at 4.7
-s). Leg rates ramped over each interval (``leg_rate_hold="ramp"``) fell (at 1.35 s; from the state at 2 s,
-at 3.6 s). What works on the steady gait is leg drives that cannot jump their rate: the lag."""
+predictor). Opt-in, not in the defaults: it removed the steady gait's flight sample at each touchdown (on the
+robot before the first-step levers) but falls from standing. The figures: ``docs/walking_nmpc.md``."""
 DESCENT_LANDING = dict(landing_height=0.01, landing_speed=0.1, landing_descent=0.03)
 """The landing levers against sensor noise (scheduled contact; opt-in, not in the defaults): the landing foot
 ends its landing interval at most 10 mm high (``landing_height``, instead of LANDING_HEIGHT = 2 mm), still
 descending, at 0.03-0.1 m/s (``landing_descent``, ``landing_speed``), so that a foot still in the air keeps
-descending until the plant's touchdown (the foot switch, which sees the true state) swaps the labels, rather
-than meeting a height the plan saw a millimetre off at any price. Why: under the stance-kinematics sensor noise
-(:class:`~bipedlab.controllers.loop_options.SensorNoise` ``model="stance kinematics"``) the robot (the
-defaults) fell at 0.4 m/s at 2.3-2.8 s at seeds 1 and 2: the plan, told to put the swing foot at 0-2 mm at the
-end of a given interval, extended both legs at 0.46-0.49 m/s at the landing (0.16-0.18 m/s without the noise),
-the foot bounced off the plant's floor and the next push-off launched the body. Measured
-(``benchmarks/bench_sensor_noise.py --options descent_landing``, stance-kinematics noise, seeds 0-2, unstored
-runs of 2026-12-17, load 1.5-3.2 on 2 cores), 6 s from standing: at 0.4 m/s completed at every seed and without
-noise (8-10 forward steps, flight 2.8-3.1 %, no slip), where the robot fell at seeds 1 and 2; at 0.5 m/s
-completed at seed 1 and without noise, slipped at seeds 0 and 2 (3.31, 2.85 s); at 0.3 m/s it slipped at every
-seed and without noise (1.10-5.09 s). 15 s at 0.4 m/s: no fall (26-27 steps), but a slip at seeds 1 and 2 and
-without noise (6.5-10.7 s). The slips are the landing foot's: it enters the plant's floor (whose one-sided
-damper loads a descending foot from about 7 mm above z = 0) moving forward at up to the 0.2 m/s of
-``landing_slide``, and a slow descent keeps it there, lightly loaded and sliding, for over the slip rule's 50
-ms. So it trades the falls for slips, and is not in the defaults. Tried with it and not kept: landing_slide
-0.1 or 0.05, landing heights of 6, 8 and 15 mm, speed bands of 0.03-0.08, 0.05-0.1 and 0.05-0.15 m/s (each
-fell or slipped at some speed and seed). Its push distribution (``benchmarks/nmpc_push_study.py --gait
-robot-descent --noise-model "stance kinematics"``, 24 runs per level, unstored, load 1.6-3.7) survived 23, 20,
-15, 6, 3 and 2 of 24 at 0, 2, 4, 6, 8 and 10 N s, against the robot's 19, 21, 19, 13, 11 and 1: better under
-the noise alone, worse under a push."""
+descending until the plant's touchdown swaps the labels. It traded falls under noise for slips: ``docs/walking_nmpc.md``."""
 IPOPT_WARM_START = dict(mu_strategy="monotone", mu_init=1e-5, warm_start_bound_push=1e-6,
                         warm_start_slack_bound_push=1e-6, warm_start_mult_bound_push=1e-6)
 """IPOPT told that its start, the shifted previous solution, is close: a monotone barrier from mu = 1e-5 instead
 of the adaptive one (whose quality-function search solves the linear system several more times per
 iteration) and the variables pushed 1e-6 instead of 1e-2 from their bounds. With :data:`IPOPT_LINEAR_ALGEBRA`,
-``closed_loop(WalkingNMPC(**FIRST_WALKING, v_target=v, tuned_ipopt=True), 12.0)`` from standing takes 2309, 2946 and 2796 IPOPT iterations at
-v = 0.3, 0.4 and 0.5 m/s instead of 3690, 3546 and 3801, each iteration cheaper (the recorded NLPs of a walk,
-replayed: 0.64-0.71 of the time), and about 0.56 of the call's CPU time (``benchmarks/bench_nmpc.py``). The
-walks change, as any change of the numbers changes them: no fall, 19, 24 and 29 forward steps instead of 17,
-24 and 31 (round-off alone, another MUMPS ordering, gave 18, 24 and 30); 21, 27, 32 instead of 21, 26, 30 at
-0.35, 0.45 and 0.55 m/s. On in WalkingNMPC's defaults (the robot); off in FIRST_WALKING and REAL_ROBOT, whose
-stored runs (notebook 07, the push study) were made without them."""
+``tuned_ipopt``: on in WalkingNMPC's defaults, off in FIRST_WALKING and REAL_ROBOT. The figures: ``docs/walking_nmpc.md``."""
 IPOPT_LINEAR_ALGEBRA = dict(mumps_permuting_scaling=0, mumps_scaling=0, fast_step_computation="yes",
                             min_refinement_steps=0)
 """The KKT system's solves, cheaper: MUMPS without its permutation and scaling passes (alone, the solutions
 differ at round-off: 1e-8 in the inputs), the search direction taken without computing its residual
 (``fast_step_computation``) and no compulsory iterative refinement step."""
 IPOPT_LINE_SEARCH = dict(watchdog_shortened_iter_trigger=1, max_soc=0)
-"""IPOPT's line search for a warm-started replan whose first step the filter keeps cutting: the watchdog after
-one shortened step (default 10) and no second-order correction (default up to 4 trial points). At a touchdown
-the plan's contact schedule changes (the new stance foot held from the first free interval) and the shifted
-plan starts with a collocation residual of about 1; IPOPT took 13 iterations of steps cut to 1-9 % with 4-8
-trial points each (81 function evaluations) before its watchdog accepted the full step: the solve after each
-touchdown was the tail of the robot's solve times. The NLPs of the robot without the real-time
-levers, 6 s from standing, replayed with and without (``benchmarks/bench_rti.py --replay``, every variant on
-each NLP in turn, load 3.9-4.0 on 2 cores): at 0.4 m/s the 12 solves after a touchdown took median 13
-iterations, 6 with these options, and all 240 solves 0.94 of the CPU time; at 0.5 m/s 11 and 9 (the
-multipliers do the rest there, :data:`IPOPT_WARM_MULTIPLIERS`), 0.98 of the CPU time; the applied input
-changed by at most 0.12 (N m or m/s)."""
+"""IPOPT's line search for a warm-started replan whose first step the filter keeps cutting (``tuned_line_search``):
+the watchdog after one shortened step (default 10) and no second-order correction (default up to 4 trial
+points). After a touchdown the shifted plan starts with a collocation residual of about 1, and IPOPT cut its
+steps for 13 iterations at 0.4 m/s; with these options 6. The figures: ``docs/walking_nmpc.md``."""
 IPOPT_WARM_MULTIPLIERS = dict(warm_start_mult_bound_push=1e-3)
 """IPOPT's option with ``warm_multipliers``: the bounds' multipliers it is given pushed at least 1e-3 from zero
-(IPOPT's default; :data:`IPOPT_WARM_START` has 1e-6, for the zero multipliers of a start without them). After
-a touchdown the bounds that become active had multipliers near zero in the shifted plan; pushed to 1e-6 their
-steps were cut by the fraction to the boundary. The NLPs of the robot at 0.5 m/s over 6 s with the
-other levers, replayed (an unstored replay like ``benchmarks/bench_rti.py --replay``, load 3.7): 3 of 240
-solves took 8 iterations or more instead of 28 (those after a touchdown 6 instead of 8); at 0.4 m/s 8
-instead of 7 (the solves of the first step from standing)."""
+(IPOPT's default; :data:`IPOPT_WARM_START` has 1e-6, for the zero multipliers of a start without them), so that
+the steps of the bounds that become active after a touchdown are not cut by the fraction to the boundary. The
+figures: ``docs/walking_nmpc.md``."""
 MAX_HELD_RATE_DROP = 2.0
 """[m/s] Largest ``held_rate_drop`` (twice the leg actuator's rate limit: no limit at all)."""
 MAX_SWAP_RATE_WINDOW = 8
 """Largest ``swap_rate_window`` (pairs of intervals after a swap boundary; 8 intervals = 0.2 s, a third of a step)."""
 STEADY_TOLERANCE = 1e-3
 """WalkingNMPC's default ``tolerance``: IPOPT's ``tol`` and ``compl_inf_tol`` 1e-3 instead of 1e-4, its
-``constr_viol_tol`` (the dynamics, the contact rows) kept at 1e-4. Why: at 0.3 m/s (the slow gait) two solves
-of every step took 8 and 9 iterations, the p99 of the walk: the solve in the landing interval (the touchdowns
-come every 0.375 s, inside the landing interval of the 0.4 s nominal step, where the clock already waits
-LATE_LANDING_INTERVALS before the step's end) and the first solve after the touchdown. IPOPT's log of the pair
-(at 2.475 and 2.5 s): their last two or three iterations are full Newton steps (step 1, no cut) with the
-constraint violation already below 1e-4 (4e-6 and 2e-5) and the dual infeasibility below 2e-4, polishing the
-optimality and the complementarity to IPOPT's 1e-4. 15 s from standing, the robot without and with it
-(interleaved in one session, load 1.8-3.0 on 2 cores shared with other processes, unstored; the iterations of a
-run are the same in every repeat: 2147, 2252 and 2430 in all instead of 2416, 2371 and 2559): IPOPT iterations
-per solve p99 7 instead of 9 at 0.3 m/s, 5 instead of 6 at 0.4, 6 instead of 7 at 0.5 (max 10, 12, 10, all in
-the first step); every solve converged; the same walks (38, 30, 38 forward steps, alternating, period-1, no
-slip, the leg force at its limit; flight fraction 0.083 % instead of 0.067 % at 0.3 m/s (5 samples instead of
-4), 0.93 % instead of 0.98 % at 0.4, 0.52 % at 0.5; the largest step length change 0.3 %, 3.1 % and 1.3 %). Not
-the optimum to 1e-4, then: the same plan to within what the walk shows. Off (1e-4) in FIRST_WALKING and
-REAL_ROBOT and in :class:`ReportNMPC`, as their stored runs were made."""
+``constr_viol_tol`` (the dynamics, the contact rows) kept at 1e-4: the same plan to within what the walk shows,
+without the last iterations that only polish optimality. Off (1e-4) in FIRST_WALKING, REAL_ROBOT and
+:class:`ReportNMPC`, as their stored runs were made. The figures: ``docs/walking_nmpc.md``."""
 STEADY_MAX_ITER = 7
 """WalkingNMPC's default ``steady_max_iter``: at most 7 IPOPT iterations per solve from the first touchdown on
-(the first step from standing keeps ``max_iter`` = 60: its solves took up to 12, and a cap of 7 from the start
-fell in the first step, an earlier session's run). A bound on the solve's work: the solving thread's CPU time
-of the steady solves at 0.3 m/s (15 s, load 2.5 on 2 cores shared with other processes), median by their
-iterations 2 to 7: 8.0, 10.3, 12.6, 14.9, 17.2 and 19.4 ms, that is about 3.4 ms + 2.3 ms per iteration (least
-squares over the 600 solves of each 15 s run at the three speeds: 2.2-2.8 ms per iteration, 2.5-4.4 ms per
-solve, load 1.8-3.2); the largest of its 69 solves of 7 iterations 22.9 ms. So a steady solve takes about 7 x
-2.3 + 3.4 = 19.5 ms of CPU, under dt = 25 ms with a margin for the wall clock (the first step's 25-29 solves
-keep max_iter: 1 or 2 of them took more than 7 iterations, the first from standing 10-12 without
-``plan_first``, fewer than 1 % of a 15 s run's 600 solves, so above its p99). With :data:`STEADY_TOLERANCE` it
-rarely binds: 15 s from standing it stopped 1 solve of 600 at 0.3 m/s and none at 0.4 and 0.5 (each stopped
-solve applied, counted as unconverged); the walks as with the tolerance alone. Alone (tolerance 1e-4) it stops
-73 solves of 600 at 0.3 m/s (the two of every step) with the walk unchanged; a cap of 8 alone stopped 36 there;
-a cap of 6 with the tolerance 69 (unstored runs of 2026-12-17, the same session). Tried for the tail at 0.3 m/s
-and not kept: ``max_step_time`` 0.375 s (the touchdowns came every 0.35 s, the same two solves per step at 7-8
-iterations: 15 s from standing, iterations p99 8, with the two levers 7 and 7 solves stopped by the cap; 41
-forward steps, period-1, flight 0.10 %, but 0.21 m/s instead of 0.23); the clock held 1.5 intervals before the
-step's end instead of 2.5 (the solve before the touchdown in 3 iterations, the one after still 8, and in 6 s a
-walk with 0.7 % flight at 0.19 m/s); after a touchdown the plan before last shifted by two intervals (9
-iterations to 8). Horizons of 14 and 12 fell (the stored lever rows, ``nmpc_scheduled_contact.json``); the
-collocation degree is 1 already."""
+(the first step from standing keeps ``max_iter`` = 60). A bound on the solve's work, so on its time: 7
+iterations are about 20 ms of CPU, under dt = 25 ms; with :data:`STEADY_TOLERANCE` it rarely binds. The
+figures: ``docs/walking_nmpc.md``."""
 MAX_LANDING_SPEED = 5.0
 """[m/s] Largest ``landing_speed`` cap of the scheduled predictor's landing row."""
 DEADLINE_MARGIN = 0.004
 """[s] How much earlier than ``solve_deadline`` IPOPT is told to stop (its ``max_wall_time`` is the deadline
 minus this): IPOPT checks its clock once per iteration, after the iteration, and CasADi spends time outside
-IPOPT's clock around the call, so a stopped solve overruns ``max_wall_time`` by up to about one iteration.
-Measured (``benchmarks/bench_solve_deadline.py``, the robot (WalkingNMPC's defaults) at 0.4 m/s for 2 s, load 3.7 on 2 cores): an
-overrun of median 3.1-3.7 ms, p99 8-12 ms, max 8.5-13 ms. The margin covers the median, not the tail: with a
-deadline the solve's p99 is near dt, not below it by construction (and on a loaded machine above it)."""
+IPOPT's clock around the call, so a stopped solve overruns ``max_wall_time`` by up to about one iteration. The
+margin covers the median overrun, not the tail: ``docs/walking_nmpc.md``."""
 MAX_SOLVE_DEADLINE = 10.0
 """[s] Largest ``solve_deadline``."""
 DEADLINE_STATUSES = ("Maximum_WallTime_Exceeded", "Maximum_CpuTime_Exceeded")
@@ -1100,298 +977,80 @@ class WalkingNMPC(CollocationNMPC):
         hip speed v_target (ramped up over ``ramp_time`` from the start), torso at ``torso_lean``.
 
     Stage cost: w_q |q_legs - ref|^2 + w_l |L - L_ref|^2 + w_v (x_hip_dot - v_ref)^2 (the report's
-    unimplemented velocity term) + w_t (q3 - torso_lean)^2 + w_u |u|^2 + w_r |L_dot|^2.
-    Leg lengths in [r_red l, l], |u| <= 30 N m. The predictor uses the plant's contact law (the Coulomb cone
-    too, when the plant has one, unless ``plan_mu`` is given) with softer constants (``predictor``) and |.|
-    smoothed by ``smooth_eps``.
+    unimplemented velocity term) + w_t (q3 - torso_lean)^2 + w_u |u|^2 + w_r |L_dot|^2 (+ the ``w_a`` and
+    ``w_land`` terms below). Leg lengths in [r_red l, l], |u| <= 30 N m. The predictor: with
+    ``contact="scheduled"`` (the default) a contact schedule from the gait clock
+    (:mod:`bipedlab.controllers.scheduled_contact`, :meth:`contact_schedule`: a held foot is a constraint of
+    the dynamics, eq. 42 with the contact forces of eq. 44 as unknowns, and carries at least
+    FOOT_DOWN_FRACTION of the weight inside the cone of ``plan_mu``; a swing foot keeps the clearance profile,
+    carries no force and lands on its interval: :meth:`_scheduled_rows`); with ``contact="soft"`` the
+    plant's contact law (the Coulomb cone too, unless ``plan_mu`` is given) with softer constants
+    (``predictor``) and |.| smoothed by ``smooth_eps``. The defaults are the robot of issue 17 (a Coulomb
+    floor, a leg actuator, the computation delay, held feet in the plan); :data:`FIRST_WALKING` and
+    :data:`REAL_ROBOT` are the formulations before it. Default start (:meth:`default_x0`): standing at rest
+    in double support, legs at +-step_angle.
 
-    **The defaults are the robot of issue 17**, a robot that could be built, with the contact-scheduled
-    predictor. The options that make it, against the first walking formulation (:data:`FIRST_WALKING`, notebook
-    07 section 6: the report's ground, free massless legs, no delay, the soft predictor) and the real robot with
-    that soft predictor (:data:`REAL_ROBOT`):
+    Options (keyword-only; [unit], default):
 
-    - the plant ``params`` with a Coulomb limit (:data:`~bipedlab.continuous.params.COULOMB_PARAMS`, mu = 0.8),
-      the leg ``actuator`` :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, ``no_flight``, ``delay``,
-      ``plan_mu`` = :data:`PLAN_MU` and 60 IPOPT iterations per solve (``max_iter``), as in REAL_ROBOT;
-    - ``contact="scheduled"`` (:mod:`bipedlab.controllers.scheduled_contact`) and a four times heavier
-      velocity term (``w_v`` = 200 in the fast gait: with 50 its steps shortened from one to the next and it
-      fell at 3.35 s at 0.4 m/s);
-    - a gait schedule by speed (``gait="by speed"``): below 0.39 m/s the slow walk of :data:`SLOW_WALK`
-      (steps of at most 0.4 s, the torso held harder and leaning further), from it on :data:`FAST_WALK`;
-    - three levers, each measured alone at 0.4 m/s over 6 s from standing
-      (``benchmarks/nmpc_closed_loop_runs.py --scheduled``, the lever rows of
-      ``docs/results/nmpc_scheduled_contact.json``): IPOPT told its start is close (``tuned_ipopt``: the same
-      walk, a median solve of 0.7 times as long, 15 ms instead of 21); the landing foot's horizontal speed at
-      most 0.2 m/s at the end of its landing interval (``landing_slide``: the foot had landed moving forward
-      at 0.5-0.6 m/s and slid under the floor's cone; without the cap it slips at 1.9 s); and a cost on the
-      held legs' rate change between intervals from the first touchdown on (``w_a`` = 0.03,
-      :func:`leg_acceleration`: the flight samples sat at the interval boundaries after each touchdown, where a
-      jump of a loaded leg's rate unloads its foot through the plant's one-sided damper; without it the flight
-      fraction is 4.3 % instead of 2.1 % and the gait not period-1, but its p99 solve is 25 ms instead of 54).
-      A cap of 0.1 m/s on the landing foot's downward speed (``landing_speed``) was tried and not kept (it fell
-      at 1.18 s), nor the leg-rate cost from the start or on both legs (it fell in the first step).
-    - The real-time levers of ``benchmarks/bench_rti.py`` (:class:`WalkingNMPC`'s ``tuned_line_search``,
-      ``warm_multipliers``, ``clock_warm_start``, ``optimised_code``): the solve-time tail was the solve after
-      each touchdown (11-13 IPOPT iterations, the filter cutting its steps) and the solve while the gait clock
-      is held (8-11 iterations, the plan shifted past its own contact schedule). 15 s from standing, the robot
-      without and with the four, one after the other in one process (``bench_rti.py --walk --only as_stored
-      scheduled_robot``, load 3.6-4.0 on 2 cores, other processes running): the same walks (31 and 40 forward
-      steps at 0.4 and 0.5 m/s, no fall or slip, period-1, flight fraction 0.0115 and 0.0068); IPOPT iterations
-      per solve p99 6 instead of 13 and 11 (max 9 and 10 instead of 15 and 12); the solving thread's CPU time
-      p99 29 and 28 ms instead of 80 and 64 (0.37 and 0.43 of it), median 15 instead of 18 and 20 ms, 14 and 20
-      solves of 600 over dt by CPU time instead of 133 and 152. At that load an IPOPT iteration cost 3.7-4.0 ms
-      of CPU and the CPU p99 stayed above dt = 25 ms. The same pair of runs again at load 2.6-2.8: the same
-      walks; CPU p99 22.5 and 23.9 ms instead of 49.0 and 47.8 (0.46 and 0.50), 2 and 5 solves of 600 over dt by
-      CPU time instead of 65 and 114; the wall-clock p99 at that load 42.5 and 47.8 ms instead of 64 and 80.
-      Below dt by CPU time at a moderate load, then; the wall-clock p99 on a quiet machine is to be measured.
-      ``optimised_code`` (-O3 -march=native, 0.89 of the solves' CPU time) is in the defaults since the
-      iteration bound below: with it every fresh-process run of ``benchmarks/bench_nmpc.py`` kept the p99
-      within dt at the three speeds, without it one of six did not (``docs/results/nmpc_benchmark.json``
-      before and after the flip). Its price is the first compile, once per machine and CPU: 61 s on this idle
-      machine instead of about 35 s (about 170 s on 2 busy cores).
-    - The iteration tail's bound (issue 17's p99 <= dt at every speed; deterministic, so the runs stay
-      reproducible, unlike ``solve_deadline``): IPOPT's optimality and complementarity tolerance 1e-3 with the
-      constraints' kept at 1e-4 (``tolerance`` = :data:`STEADY_TOLERANCE`), and at most 7 iterations per solve
-      from the first touchdown on (``steady_max_iter`` = :data:`STEADY_MAX_ITER`; the first step keeps 60). At
-      0.3 m/s two solves of every step took 8 and 9 iterations (the landing interval's and the touchdown's),
-      the p99 of that walk; with the two levers, 15 s from standing at 0.3, 0.4 and 0.5 m/s, IPOPT iterations
-      per solve p99 7, 5 and 6 (before: 9, 6, 7), the same walks, 1 solve of 600 stopped by the cap (at 0.3
-      m/s). An iteration costs about 2.2-2.6 ms of CPU and a solve about 3.5-4 ms more (load about 2 on 2 cores),
-      so 7 iterations are about 20 ms: the figures in those two constants' docstrings.
-    - The first steps from standing (issue 17's first-step hop, and the fall at 0.3 m/s in the first step): the
-      first step's clock runs at the pace of the ramped speed reference (``clock_ramp``,
-      :func:`ramped_clock_time`), the double support from standing lasts ``start_support`` = 0.4 s
-      (START_SUPPORT; 0.16 s by the ramped clock of the 0.5 s ramp), and the swing leg retracts over the swing
-      only (``late_retraction``). Why: with the clock at the full walking pace from rest and 0.15 s of double
-      support, the rear foot lifted while the hip was about 0.1 m behind the front foot and moving at about 0.1
-      m/s, too slow to vault over it; the plan pushed with both legs at once (leg rates of +0.3 m/s on both),
-      which launched the plant's body (a 55 ms hop at 0.4 m/s, both feet at the actuators' 650 N), or the robot
-      stalled on its front foot and fell back (0.3 m/s, 1.15 s). With the ramped clock the double support
-      carries the hip forward to about 0.35 m/s before the rear foot lifts (at 0.38 s at 0.4 m/s, the hip 0.07 m
-      behind the front foot): the reference's legs follow the hip that the ramped speed moves. Measured, 15 s
-      from standing (``closed_loop(..., plan_first=True)``, 2-core machine at load 3.5-4, unstored runs): at 0.4
-      m/s completed, 30 forward steps (31 before), period-1 (step length and duration changes 2.6 % and 0.5 %),
-      no slip, flight samples 1.0 % (12 before the third touchdown instead of 31; the rest one-sample dips at
-      touchdowns of the steady gait); at 0.5 m/s completed, 38 steps (40 before), period-1 (1.6 %, 0 %), no
-      slip, flight 0.5 % (27 before the third touchdown instead of 34, 4 after); median 4 and 5 IPOPT iterations
-      per solve, p99 13 and 11, all converged. At 0.3 m/s it still falls, at 2.05 s after one forward step
-      (before: at 1.15 s), its 0.66 s steps too long for 30 in 15 s anyway: see :data:`SLOW_WALK`. Each lever
-      alone, 6 s at 0.4 m/s: the clock at the nominal pace with the 0.4 s support fell at 1.75 s (111 flight
-      samples); the old 0.15 s support with the ramped clock fell at 0.95 s; without ``late_retraction`` it
-      walked (8 flight samples before the third touchdown, period-1) as with it, but at 0.3 m/s (SLOW_WALK) it
-      was not period-1 in 6 s (5.9 %). Tried and not kept (6 s at 0.4 m/s unless said; options not kept in the
-      code): a start with the feet closer together, the first step begun part-way through its phase (0.1-0.4, at
-      0.3 and 0.4 m/s, 0.05-0.15 s of support): each fell within 1.6 s; a cap on the rear foot's load at the end
-      of the double support (0.1, 0.25, 0.5 of the weight): with 0.1 the hop remained (48 flight samples before
-      the third touchdown), with 0.25 6.5 % flight and not period-1, with 0.5 it fell, and with the ramped clock
-      (0.25) it fell; the leg-rate cost w_a in the first step (0.001-0.03): each fell; on the start of before,
-      ramp times of 0 (the integrator failed), 0.25 and 1 s, start supports of 0.05, 0.2 and 0.25 s, w_v 100 and
-      a torso lean of 0 or 0.1 rad fell, and a start support of 0.1 s or w_v 400 slipped.
+    - ``v_target`` [m/s], 0.45: the hip speed reference, ramped over ``ramp_time`` [s], 0.5.
+    - ``step_angle`` [rad], 0.2: the legs' amplitude; ``step_time`` [s], None: the nominal step period (None:
+      the step 2 l sin(step_angle) at v_target); ``retraction`` [m], 0.08: the swing leg's shortening.
+    - ``gait``, "by speed": the steps and weights walked, :data:`GAITS` ("fast", "slow"; "by speed": the slow
+      one below :data:`SLOW_SPEED`, :func:`gait_for_speed`). ``torso_lean`` [rad], ``w_v``, ``w_t``,
+      ``max_step_time`` and ``start_rate_drop``, None: the gait's; a value given wins.
+    - ``max_step_time`` [s] (slow gait 0.4, fast gait None: off): the step length at most v_target
+      max_step_time (:func:`step_for_speed`, the one rule; ``step_angle`` is then the rule's).
+    - ``w_q`` 500, ``w_l`` 2000, ``w_u`` 1e-3, ``w_r`` 50 (and ``w_v``, ``w_t``): the stage cost's weights.
+    - ``dt`` [s], 0.025; ``horizon``, 16 intervals; ``degree``, 1 (Radau); ``r_red``, 0.8.
+    - ``max_iter``, 60: IPOPT's iterations per solve (the first step; ``steady_max_iter`` after it).
+    - ``params``, :data:`~bipedlab.continuous.params.COULOMB_PARAMS`: the plant (None: the report's floor).
+    - ``predictor``, None: the soft predictor's constants (None: the plant's with :data:`PREDICTOR_CONTACT`);
+      ``smooth_eps``, 1e-2: its smoothing of |.|.
+    - ``solver``, "ipopt" (:data:`SOLVERS`; fatrop takes none of :data:`STAGE_COUPLING`).
+    - ``compiled``, True: the NLP as compiled C, cached on disk (no C compiler: a warning, CasADi's VM);
+      ``optimised_code``, True: with :data:`~bipedlab.controllers.casadi_compile.OPTIMISED_COMPILE_FLAGS`.
+    - ``actuator``, :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR` (None: free legs, |L_dot| <=
+      FIRST_LEG_RATE): |L_dot| and the predicted |F_leg| within its limits; the plant's legs yield at its force.
+    - ``no_flight``, True: the predicted normal forces sum to at least FOOT_DOWN_FRACTION (5 %) of the weight
+      at the end of every interval.
+    - ``delay``, True: the input decided at t_k is applied over [t_{k+1}, t_{k+2}): the NLP's first interval
+      holds the committed input (no path row there), the solve returns its second.
+    - ``plan_mu``, :data:`PLAN_MU` (None: off): |f_x| <= plan_mu N for each foot at the end of every interval
+      (:func:`~bipedlab.continuous.contact.friction_cone_rows`); the soft predictor then keeps the smooth damper.
+    - ``contact``, "scheduled" (above; "soft": FIRST_WALKING's and REAL_ROBOT's).
+    - ``double_support`` [s], :data:`DOUBLE_SUPPORT`: both feet held after a touchdown; ``start_support`` [s],
+      :data:`START_SUPPORT`: from standing.
+    - ``swing_clearance`` [m], :data:`SWING_CLEARANCE`: the swing foot's least mid-swing height.
+    - ``baumgarte_rate`` [1/s], :data:`~bipedlab.controllers.scheduled_contact.BAUMGARTE_RATE`.
+    - ``clock_ramp``, True: the first step's clock at the ramped speed's pace (:func:`ramped_clock_time`);
+      ``late_retraction``, True: the swing leg retracts over the swing only, after the double support.
+    - ``w_a``, 0.03 (0: off): from the first touchdown on, dt w_a sum_i |(L_dot_i,k - L_dot_i,k-1) / dt|^2 on
+      the held legs (:func:`leg_acceleration`).
+    - ``landing_slide`` [m/s], 0.2, ``landing_speed`` [m/s], None: caps on the landing foot's |v_x| and
+      downward speed at the end of its landing interval (None: off).
+    - ``landing_height`` [m], None (:data:`LANDING_HEIGHT`), ``landing_descent`` [m/s], None (off), ``w_land``,
+      0 (off): that interval's bound on the foot's height, its least downward speed, a cost w_land z^2 on its
+      height (:data:`DESCENT_LANDING`).
+    - ``held_rate_drop`` [m/s], None (off): L_dot_i,k-1 - L_dot_i,k <= this for each foot held over interval k
+      (:meth:`_input_change_rows`).
+    - ``start_rate_drop`` [m/s] (None: the gait's; inf: no limit): the same before the first touchdown.
+    - ``swap_rate_drop`` [m/s], None (off): the same at the swap boundaries only (:meth:`rate_drop_limits`);
+      ``swap_rate_window``, 1: how many pairs of intervals from each swap boundary it bounds.
+    - ``leg_rate_hold``, "zero" (:data:`~bipedlab.continuous.actuator.LEG_RATE_HOLDS`): how the leg drives
+      follow the rate set-points (plant and predictor): held, "ramp", or "lag" (:data:`LAGGED_DRIVES`).
+    - ``tuned_ipopt``, True: IPOPT with :data:`IPOPT_WARM_START`, :data:`IPOPT_LINEAR_ALGEBRA`;
+      ``tuned_line_search``, True: with :data:`IPOPT_LINE_SEARCH`.
+    - ``warm_multipliers``, True: from the last solve's multipliers, shifted (:data:`IPOPT_WARM_MULTIPLIERS`).
+    - ``clock_warm_start``, True: the plan shifted as far as its contact schedule moved (:meth:`solve`).
+    - ``tolerance``, :data:`STEADY_TOLERANCE`: IPOPT's ``tol`` and ``compl_inf_tol`` (``constr_viol_tol`` 1e-4).
+    - ``steady_max_iter``, :data:`STEADY_MAX_ITER` (None: ``max_iter`` throughout): IPOPT's iterations per solve
+      from the first touchdown on (:meth:`_steady`); a solve it stops is applied, counted as not converged.
+    - ``solve_deadline`` [s], None (off): IPOPT stopped at ``max_wall_time`` = this - :data:`DEADLINE_MARGIN`,
+      its last iterate applied, counted as not converged.
 
-    The options in detail. ``params``: the plant (None: the report's floor, no Coulomb limit); a leg ``actuator``
-    (:class:`bipedlab.continuous.actuator.LegActuator`): |L_dot| <= its rate limit, and at the end of every
-    interval |F_leg| <= its force limit in the predictor (the ground force along each massless leg,
-    :func:`bipedlab.continuous.actuator.casadi_support_forces`), while the plant's legs give way at that
-    force (:class:`~bipedlab.continuous.plant.Plant`); ``no_flight``: the predicted normal forces sum to at
-    least FOOT_DOWN_FRACTION (5 %) of the weight at the end of every interval (walking has no flight phase);
-    ``delay``; and ``plan_mu``.
+    Options that do not apply are refused (:data:`IPOPT_ONLY`, :data:`SCHEDULED_ONLY`, :data:`STAGE_COUPLING`).
 
-    ``plan_mu`` (None: off; the soft predictor): the friction cone as a constraint of the plan rather than as a law of the
-    predictor. The default predictor then keeps the report's smooth damper (friction="report"), and the
-    predicted forces of each foot at the end of every interval satisfy f_x - plan_mu N <= 0 and
-    -f_x - plan_mu N <= 0 (:func:`bipedlab.continuous.contact.friction_cone_rows`, N the smooth positive
-    part of f_z, so the rows never bind on a foot in the air): the controller's predictor respects the cone.
-    With ``delay`` none of the path constraints (cone, leg force, no flight) is put on the first interval,
-    whose input is already committed (its end state is decided; a row there could only be infeasible).
-
-    ``delay``: the computation delay is modelled. The input decided from the plant state at
-    t_k is applied over [t_{k+1}, t_{k+2}): the NLP's first interval holds the input committed at t_{k-1}
-    (so the controller predicts the state at t_{k+1} with its own model and optimises from there), and the
-    input it returns is its second. A solve therefore has a whole interval dt before its input is due.
-    ``contact`` "soft" (the predictor above, FIRST_WALKING's and REAL_ROBOT's) or "scheduled" (the default), which replaces the predictor's contact law by a
-    contact schedule (:mod:`bipedlab.controllers.scheduled_contact`, the standard walking-MPC formulation):
-    each stage's contact flags come from the gait clock (:meth:`contact_schedule`, per-stage parameters of
-    the one compiled NLP), a held foot is a constraint of the dynamics (eq. 42 with the contact forces of
-    eq. 44 as unknowns, its velocity brought to zero at ``baumgarte_rate``), a foot in the air carries no
-    force. Its rows (:meth:`_scheduled_rows`) replace the soft predictor's: a held foot carries at least
-    FOOT_DOWN_FRACTION of the weight (the no-flight rule, by construction) inside the cone of ``plan_mu``;
-    a swing foot keeps the clearance profile and lands on its interval; every leg force within the
-    actuator's limit. The swap is a single support to single support: the new stance foot is brought to rest
-    by the Baumgarte term (``double_support`` = 0 s). A double support of 0.15 s after each touchdown was
-    tried: the plan holds the old stance foot while the plant's has already unloaded, and in 2 s at 0.4 m/s
-    30 % of the samples were flight and 15 of 80 solves did not converge (5 % and none without it); the robot starts from standing
-    in a double support of ``start_support`` seconds (the rear foot pushes the body over the stance foot). A
-    late touchdown holds the scheduled clock LATE_LANDING_INTERVALS before the step's end (the swing foot is
-    never held in the air). ``swing_clearance``: the swing foot's least mid-swing height. ``w_a`` (default 0.03;
-    0: off): from the first touchdown on, a cost on the held legs' acceleration between consecutive intervals, dt w_a sum_i c_i
-    |(L_dot_i,k - L_dot_i,k-1) / dt|^2 (:func:`leg_acceleration`; with the delay the first pair is the
-    committed input and the first free one; not with fatrop, whose stages it couples). ``landing_speed``
-    (scheduled contact; default None: off): the swing foot's downward speed at the end of its landing
-    interval at most this [m/s]; ``landing_slide`` (default 0.2 m/s; None: off): its horizontal speed |v_x|
-    there at most this.
-    Against sensor noise (scheduled contact, all off by default; :data:`DESCENT_LANDING`): ``landing_height``
-    [m] (None: LANDING_HEIGHT) the landing row's bound on the foot's height there, ``landing_descent`` [m/s]
-    (None: off) its least downward speed there (below ``landing_speed``), ``w_land`` (0: off) a cost
-    w_land z^2 on its height there (not kept: with 1e5 it fell without noise).
-    Default start (:meth:`default_x0`): standing at rest in double support, legs at +-step_angle.
-    The first steps from standing (scheduled contact; both on in the defaults): ``clock_ramp``, the first step's gait
-    clock runs at the pace of the ramped speed reference (:func:`ramped_clock_time`), so that the reference's
-    legs follow the hip the ramp moves and ``start_support`` is counted on that clock; ``late_retraction``, the
-    swing leg's retraction reference runs over the swing only, after the double support (the rear leg stays
-    long while it pushes). ``gait`` (default "by speed"): the steps and weights walked, :data:`GAITS`; with
-    "by speed" the slow walk below :data:`SLOW_SPEED` (0.39 m/s) and the fast one from it on
-    (:func:`gait_for_speed`). ``w_v``, ``w_t``, ``torso_lean``, ``max_step_time`` and ``start_rate_drop``
-    default to None: the gait's; a value given wins (so ``max_step_time`` is off with the fast gait, or with ``gait="fast"``).
-    ``max_step_time`` [s] (None in the fast gait: off): shorter steps at low speed, the step
-    length at most v_target max_step_time (:func:`step_for_speed`, the one rule; with it ``step_angle`` is
-    the rule's). Measured: the defaults and :data:`SLOW_WALK`.
-    ``solver``: "ipopt" (default) or "fatrop"; ``compiled``: run the NLP as compiled C (cached on disk; a
-    warning and the virtual machine when there is no C compiler); ``tuned_ipopt``: IPOPT with
-    :data:`IPOPT_WARM_START` and :data:`IPOPT_LINEAR_ALGEBRA` (fewer, cheaper iterations from the shifted
-    plan; the walk's numbers change a little). ``solve_deadline`` (IPOPT only; default None: off) [s]: a
-    real-time controller does not wait for its solver: IPOPT is stopped at ``max_wall_time`` = solve_deadline
-    - :data:`DEADLINE_MARGIN` and its last iterate applied, counted as not converged (with the delay
-    modelled a solve has one dt). Not in the defaults. With ``solve_deadline`` = dt = 25 ms, 15 s from
-    standing, the robot of the defaults keeps its walk at 0.4 and 0.5 m/s (the same steps, period-1; 18 and
-    12 of 600 solves stopped), its p99 solve 27.9 and 26.7 ms, still above dt (load about 1,
-    ``benchmarks/bench_solve_deadline.py --walk``, ``docs/results/nmpc_solve_deadline.json``); the robot
-    before the first-step and tail levers fell with it at 0.4 m/s (at 1.98 s, load 3.9). With a
-    deadline the walk depends on the machine's load (unstored runs at other loads fell later at 0.4 m/s, or
-    slipped at 0.5 m/s); without one it does not (the delay is modelled in simulated time).
-
-    The real-time levers of issue 17 (``benchmarks/bench_rti.py``; the first three on in the defaults, off in
-    FIRST_WALKING and REAL_ROBOT, as their stored runs were made; ``optimised_code`` on too, since the
-    iteration bound): ``tuned_line_search`` (IPOPT with
-    :data:`IPOPT_LINE_SEARCH`: the solve after a touchdown at 0.4 m/s in 6 iterations instead of 13),
-    ``warm_multipliers`` (IPOPT starts from the last solve's multipliers shifted as the plan is,
-    :meth:`~CollocationNMPC._shift_multipliers`, instead of zero, with :data:`IPOPT_WARM_MULTIPLIERS`),
-    ``clock_warm_start`` (scheduled contact: the plan shifted by as many intervals as its contact schedule
-    moved, :meth:`solve`: the solve while the clock is held, once per step, in 4-5 iterations instead of 8-9)
-    and ``optimised_code`` (the NLP compiled with
-    :data:`~bipedlab.controllers.casadi_compile.OPTIMISED_COMPILE_FLAGS`: the same iterations, cheaper). The NLPs
-    of 6 s from standing without them, replayed with each added in turn (load 3.9-4.0 on 2 cores): the CPU
-    time 0.94, 0.88, 0.85 and 0.76 of that without at 0.4 m/s, 0.98, 0.88, 0.82 and 0.74 at 0.5 m/s; the CPU
-    p99 27 ms instead of 69 at 0.4 m/s and 32 instead of 49 at 0.5 m/s, the largest solves those of the first
-    step from standing and after a touchdown (up to 10 iterations). The walks: the defaults (the list above).
-
-    ``tolerance`` (IPOPT only; default :data:`STEADY_TOLERANCE`, 1e-3; FIRST_WALKING and REAL_ROBOT 1e-4):
-    IPOPT's ``tol`` and ``compl_inf_tol``, its ``constr_viol_tol`` staying 1e-4 (:attr:`CollocationNMPC.tolerance`).
-    ``steady_max_iter`` (IPOPT only; default :data:`STEADY_MAX_ITER`, 7; None: ``max_iter`` throughout, as
-    FIRST_WALKING and REAL_ROBOT): IPOPT's iterations per solve from the first touchdown on (:meth:`_steady`);
-    a solve it stops is not converged and its last iterate is applied (``ClosedLoopResult.deadline``'s
-    ``unconverged_applied`` counts it).
-
-    ``leg_rate_hold`` (:data:`~bipedlab.continuous.actuator.LEG_RATE_HOLDS`; default "zero", the rate held
-    over each interval and jumping at its boundary): how the plant's leg drives follow the rate set-points,
-    and the predictor with them (:attr:`CollocationNMPC.leg_rate_hold`): "lag", the actuator's velocity loop
-    (a first-order lag of its ``time_constant``), or "ramp". A loaded foot in the plant is carried by the
-    floor's damper alone (1e5 N s/m; its spring gives 0.3 N at 1 mm depth), so a jump of its leg's rate
-    unloads it at once: with the rate held, at each touchdown the first input computed after it cuts the new
-    stance leg's rate as the old stance foot is lifted, and both feet drop below 5 % of the weight for one
-    plant sample. The lag makes the rates continuous (:data:`LAGGED_DRIVES`).
-
-    Issue 17's flight samples on the robot, diagnosed (2026-12-17, ``closed_loop(WalkingNMPC(v_target=v), 15.0)``
-    at 0.3, 0.4 and 0.5 m/s: 4, 59 and 31 flight samples, 0.07 %, 0.98 % and 0.52 %; iterations per solve p50 /
-    p90 / p99 / max 4/8/9/11, 4/5/6/12 and 4/5/7/10; unstored runs, load 1-3 on 2 cores). The plant's floor is a
-    damper (its spring, k = 100 N/m, gives 0.3 N at 1 mm depth): a foot carries f_z = d_z max(-z_dot, 0) / (1 +
-    e^{gamma z}), so a loaded foot must sink (300 N: 6 mm/s at z = 0, 0.1 m/s at 3.5 mm above it) and a foot at
-    rest carries nothing. Every flight sample is the first plant sample after an interval boundary at which the
-    rate of the only loaded foot's leg drops, by 0.04-0.4 m/s: the foot's velocity jumps upward by that drop
-    times cos q (the leg is massless, q_dot continuous), the floor lets go of it, and both feet carry less than 5
-    % until the body has fallen back onto it (the g 2.5 ms = 0.025 m/s the body gains before the next sample
-    hides smaller drops: between 0.005 and 0.02 m/s, 108, 132 and 179 such boundaries of a loaded foot after 1.5
-    s at the three speeds left it loaded at the next three samples; between 0.02 and 0.05 m/s, 0 of 72, 12 of 31
-    and 35 of 37 unloaded it). Where: (a) in the steady gait, 35-45 ms after each touchdown, the first input
-    computed after it lifts the old stance foot and at the same boundary cuts the new stance leg's rate (0.11 to
-    0.01 m/s at 0.4 m/s, t = 6.425 s); the new foot sits 3.3-4 mm above z = 0 in the damper's soft tail, carrying
-    25-35 % of the weight while the old one carries the rest. At 0.5 m/s (1.05 s) the cut was 0.28 m/s and lifted
-    foot 2 to 6.5 mm, above FOOT_UP_HEIGHT: its second touchdown at 1.10 s is the bounce. (b) In the first step,
-    in single support before the first touchdown, the stance leg's rate drops by 0.04-0.08 m/s (0.3 m/s: 0.43,
-    0.50 s; 0.4 m/s: 0.40, 0.50 s; 0.5 m/s: 0.40, 0.43, 0.50 s). The plan's choice behind both: a held foot is a
-    two-sided constraint stabilised on its velocity (:mod:`~bipedlab.controllers.scheduled_contact`), so in the
-    plan a drop of its leg's rate makes the foot rise and the Baumgarte term pulls it back with a force the plan
-    still counts as a load (a drop of 0.1 m/s: the foot decelerated at 50 x 0.1 = 5 m/s^2, f_z about half the
-    weight): the cut is the plan's cheapest way to stop the body's rise after the push-off (the old stance leg at
-    its 650 N limit), and the plant's floor cannot pull a rising foot. ``held_rate_drop`` (default None: off)
-    [m/s] is that law as rows of the plan: for each foot held over interval k, L_dot_i,k-1 - L_dot_i,k <=
-    held_rate_drop (:meth:`_input_change_rows`; the committed input and the first free one included; not with
-    fatrop). Not kept: measured 15 s from standing with 0.05 m/s (unstored, load 2-3): 0.3 m/s completed, 38
-    forward steps, period-1 (1.4 %), 5 flight samples (0.08 %; each a drop of 0.04-0.05 m/s, the limit itself),
-    iterations 4/6/9/11; 0.4 m/s fell at 5.10 s (8 steps, 2.5 % flight, 5 % of the solves unconverged at 60
-    iterations); 0.5 m/s completed, 38 steps, every touchdown alternating and ahead (no bounce), 9 flight
-    samples (0.15 %), but not period-1 (6.6 %), iterations 4/8/9/12. 6 s at 0.4 m/s: 0.02 fell at 2.95 s, 0.1 at
-    5.93 s; off in the first step (from the first touchdown on), 0.05 fell at 2.58 s and 0.1 at 2.80 s; at 0.3
-    m/s over 15 s, 0.03 and 0.02 slipped and were not period-1 (20 % and 16 %). The plan needs a fast way to stop
-    the body's rise; with the rate drops limited it loses it (the legs reach their full length l while still
-    extending) and the solves stop converging. Tried and not kept (6 s at 0.4 m/s from standing, unstored; the
-    options are not kept in the code): the gait clock swapping stance only once the new foot carries 20 % of
-    the weight (the same walk: it carries 20 % within two samples; 32 flight samples) or 35 % (fell at 3.02 s);
-    swapping only once it is within 1 mm of z = 0 (fell at 1.20 s; with the landing row at 0 mm instead of 2 mm,
-    at 1.75 s; that landing row alone, at 2.30 s); ``double_support`` 0.025 and 0.05 s (fell at 1.80 and 1.48
-    s); ``w_r`` 10 and 2 (6.5 % and 6.7 % flight, repeated touchdowns) and 200 and 800 (fell at 1.80 and 1.43
-    s); a cost on the hip's vertical speed, 50 (2.3 % flight) and 300 (fell at 2.0 s); a one-sided cost on the
-    held legs' rate drops beyond 0.02 m/s (fell at 2.77-2.90 s; from the first touchdown on, at 2.30 s; with the
-    lag, at 2.50 s); ``leg_rate_hold="ramp"`` (fell at 1.40 s). ``leg_rate_hold="lag"`` on this robot: 6 s at
-    0.4 m/s from standing, 35 flight samples, not period-1 (6.1 %); resumed from the robot's own walk at 2.5 s
-    for 5 s, 12 flight samples, one or two at each lift boundary (on the robot before the first-step levers it
-    had none there, :data:`LAGGED_DRIVES`); the old stance foot held in the plan (two intervals ahead) until the
-    plant's new stance foot carries 40, 50 or 80 % of the weight: fell at 3.80, 3.80 and 2.88 s.
-
-    ``start_rate_drop`` [m/s] (default None: the gait's; inf: no limit): the same rows in the first step from
-    standing only, before the first touchdown (:meth:`rate_drop_limit`: the smaller of it and
-    ``held_rate_drop`` there). Kept in the slow gait (:data:`SLOW_WALK`, 0.005 m/s), the robot at 0.3 m/s, where
-    the steady gait has no flight sample (the weight has passed to the new foot, 2 mm deep, before the old one
-    lifts, and the body rises at 0.04 m/s there: the cut is 0.04 m/s) and all four of before sat in the first
-    step (two single-support cuts at 0.43 and 0.50 s) and at the first touchdown's lift boundary (1.03 s). 15 s
-    from standing (unstored, load 2-3; with ``plan_first`` the same): completed, 38 forward steps, every
-    touchdown alternating and ahead, no flight sample (4 without it), period-1 (step length and duration changes
-    2.3 % and 0.7 %; 0.2 % and 0 % without), no slip, |F_leg| at most the 650 N limit, |f_x| / f_z 0.80, mean
-    speed 0.220 m/s (0.226), every solve converged, IPOPT iterations per solve p50 / p90 / p99 / max 4/6/9/14
-    (4/8/9/11 without). Other limits in the first step: 0 fell at 1.32 s; 0.0075 and 0.01 m/s left one flight
-    sample (the first touchdown's lift boundary, 1.05 s), 0.015 three, 0.02 four; 0.01 until the second or the
-    third touchdown, four and seven. Not in the fast gait (:data:`FAST_WALK`: inf): its flight samples are those
-    of every touchdown, and in its first step 0.01 m/s fell at 3.80 s at 0.4 m/s (at 0.5 m/s: 32 flight
-    samples), 0.005 at 2.05 and 1.52 s at 0.4 and 0.5 m/s. The slow gait at 0.4 m/s (``gait="slow"``) with it
-    has no flight sample in 15 s (38 steps, alternating and ahead) but limps (step lengths 0.130 and 0.117 m in
-    turn: a change of 12 %, not period-1) and one solve of 600 did not converge; with w_v 300, 450, 500 and 600
-    instead of 400: 0, 1, 18 and 36 flight samples, length changes 19, 8.1, 7.1 and 2.2 %; with w_t 250, 300
-    and 400 instead of 200: 5, 1 and 4 flight samples, length changes 33, 0.3 and 19 % (each with one solve of
-    600 unconverged); with max_step_time 0.35 s, 50 flight samples, and 0.45 s fell at 8.98 s: no weighting
-    there meets both bars, and the nearest (w_t 300) is alone among its neighbours. The rows of both
-    options are in every NLP of the scheduled contact (not with fatrop), with or without a limit, so the gaits
-    share one compiled library.
-
-    ``swap_rate_drop`` [m/s] (default None: off) and ``swap_rate_window`` (default 1): the same bound at the swap
-    boundaries only (:meth:`rate_drop_limits`, a per-stage bound of the same rows: no other NLP), the pair of
-    intervals at which the old stance foot is released (in the plan, where the gait clock predicts the swap; after a
-    touchdown just observed, behind the solve) and the ``swap_rate_window`` - 1 pairs after it; the other held pairs
-    keep ``held_rate_drop``. The aim: stop the body's rise by a cut once the new foot carries the weight, not at the
-    boundary where the old one lets go. Not kept as a default: it holds at 0.4 m/s with one value alone, and not at
-    0.3 or 0.5 m/s. Measured 15 s from standing (2026-12-17, unstored, ``closed_loop(WalkingNMPC(v_target=v,
-    swap_rate_drop=..., swap_rate_window=...), 15.0)``, load 1.6-2.1 on 2 cores): 0.03 m/s, window 3 (the lever row
-    ``swap_rate_drop_0.03``), at 0.4 m/s: completed, 30 forward steps, every touchdown alternating and ahead,
-    period-1 (step length change 0.0 %), 4 flight samples (0.07 %; 59, 0.98 %, without it), all in the first 0.76 s
-    (single support of the first step at 0.40 and 0.50 s, the first touchdown's lift boundary at 0.75 s): no flight
-    sample in the steady gait; iterations per solve p50 / p90 / p99 / max 4/6/7/11 (4/5/6/12 without), every solve
-    converged. At 0.4 m/s the value is a knife edge: 0.02 and 0.04 m/s (window 3) fell at 4.65 and 6.13 s, 0.05 at
-    5.20 s (6 s); window 2 (after a touchdown the pair (0, 1) bounded, not (1, 2)): 0.03 fell at 4.18 s (6 s);
-    window 2 without the touchdown just observed (the predicted swaps only, an earlier version): 0.03 m/s 6 flight
-    samples in 15 s, all before 1.71 s, period-1 (0.2 %), 0.02 8, 0.05 34 (one a step), 0.1 27 in 6 s, 0.01 fell at
-    5.58 s. At 0.5 m/s: 0.05 m/s, window 3: completed, 38 steps alternating and ahead (no bounce), 12 flight samples
-    (0.20 %; 31 without), all before 1.46 s, but not period-1 (step length change 6.9 %; 1.4 % without), iterations
-    4/7/8/12; 0.06: 12 flight samples, period-1 (4.6 %), but a touchdown repeated (not every one alternating); 0.07:
-    29, a touchdown repeated; 0.04: 15, 9.1 %, iterations p99 16; 0.03: 48, 16 %, p99 20; 0.05 with window 4: 15,
-    7.0 %; 0.05 (window 3) with ``held_rate_drop`` 0.1 or 0.2 m/s on the other held pairs: 11 and 12 flight samples,
-    all before 1.46 s, 6.9 % both. At 0.3 m/s (the slow gait, its start_rate_drop kept): 0.03 m/s, window 3,
-    slipped, 25 flight samples, not period-1 (23 %); window 2 (predicted swaps only) slipped, 5 flight samples, 26
-    %. What is left at 0.4 and 0.5 m/s with it: the first step's cuts in single support and the first touchdowns';
-    with ``start_rate_drop`` as well (6 s): 0.01, 0.005 and 0.03 m/s with 0.03 (window 3) fell at 2.48, 1.90 and
-    4.93 s at 0.4 m/s (0.05: 5 flight samples in 6 s, one more), 0.01 with 0.05 at 3.43 s at 0.5 m/s. Tried and not
-    kept (6 s at 0.4 m/s from standing, unstored, not in the code): a held foot one-sided in the vertical, rows of
-    the plan (J q_dot + e L_dot)_z <= s at the end of each interval on which the foot is held (the floor cannot
-    pull): s = 0, 0.01 and 0.03 m/s on every held interval fell at 1.07, 2.45 and 2.55 s (unconverged solves at 60
-    iterations); s = 0 and 0.01 m/s in the three intervals from each swap boundary only (the window above) fell at
-    2.33 and 2.45 s.
+    Why each default is what it is, and the levers measured and not kept: ``docs/walking_nmpc.md``.
     """
 
     def __init__(self, *, v_target: float = 0.45, step_angle: float = 0.2, step_time: float | None = None,
@@ -1532,9 +1191,9 @@ class WalkingNMPC(CollocationNMPC):
             swap_rate_drop, "swap_rate_drop (or None)", low=0.0, high=MAX_HELD_RATE_DROP, unit="m/s"))
         """[m/s] The largest drop of a held leg's rate at the swap boundaries only: the pairs of intervals at
         which the other foot is released, and the ``swap_rate_window`` - 1 pairs after (scheduled contact only;
-        None: no limit there beyond ``held_rate_drop``): :meth:`rate_drop_limits`. Opt-in; measured in the
-        class docstring (0.03 m/s with a window of 3: no steady-gait flight sample at 0.4 m/s; not at 0.3 or
-        0.5 m/s)."""
+        None: no limit there beyond ``held_rate_drop``): :meth:`rate_drop_limits`. Opt-in; measured in
+        ``docs/walking_nmpc.md`` (0.03 m/s with a window of 3: no steady-gait flight sample at 0.4 m/s; not at
+        0.3 or 0.5 m/s)."""
         self.swap_rate_window = integer(swap_rate_window, "swap_rate_window", low=1, high=MAX_SWAP_RATE_WINDOW)
         """How many pairs of intervals from each swap boundary on ``swap_rate_drop`` bounds (1: the swap pair only)."""
         refuse_options_that_do_not_apply(
