@@ -5,7 +5,8 @@ copies in ``build/notebooks/``). This test builds the book from those copies wit
 off`` -- it runs no notebook again -- into a temporary output folder (so it starts without a cache and
 leaves the repository's ``docs/book/_build`` alone), and checks what a reader gets: the landing page, a
 page for every notebook in ``notebooks/`` with the outputs of its executed cells (text and figures), the
-report-to-notebook map and the model conventions page showing ``docs/model.md``. The README's own command,
+report-to-notebook map, the model conventions page showing ``docs/model.md`` and the walking NMPC's design
+record showing ``docs/walking_nmpc.md``. The README's own command,
 ``BIPEDLAB_FAST=1 jupyter-book build docs/book``, executes the notebooks itself (``_config.yml``).
 Without jupyter-book installed it skips, except in CI (``CI=true``), where it fails. The build is the
 session fixture ``book`` of ``tests/conftest.py``: the offline-site browser test (``tests/browser``) reads
@@ -88,6 +89,20 @@ def test_report_map_and_model_conventions_pages(book):
     assert headings, "docs/model.md has no heading"
     plain = [re.sub(r"[`*_$\\]", "", h) for h in headings[:3]]
     assert all(h.split()[0] in model for h in plain), f"model.html does not show docs/model.md ({plain})"
+
+
+def test_walking_nmpc_design_record_page(book):
+    """The Reference part shows docs/walking_nmpc.md (the NMPC's design record), every heading of it."""
+    html_dir, _ = book
+    source = REPO / "docs" / "walking_nmpc.md"
+    assert source.is_file(), "docs/walking_nmpc.md is missing; the book's walking_nmpc page shows it"
+    # Sphinx's smart quotes print an apostrophe as U+2019
+    page = re.sub(r"\s+", "", _text(_page(html_dir, "walking_nmpc.html"))).replace("\u2019", "'")
+    headings = re.findall(r"^#+\s+(.+?)\s*$", source.read_text(encoding="utf-8"), flags=re.M)
+    assert len(headings) >= 8, "docs/walking_nmpc.md has lost its topics"
+    missing = [h for h in headings if re.sub(r"[`*\s]", "", h) not in page]
+    assert missing == [], f"walking_nmpc.html does not show these headings of docs/walking_nmpc.md: {missing}"
+    assert 'href="walking_nmpc.html"' in _page(html_dir, "intro.html"), "the site's navigation misses the record"
 
 
 def test_every_notebook_page_has_binder_and_colab_buttons(book):

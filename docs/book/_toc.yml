@@ -10,3 +10,4 @@ parts:
     chapters:
       - file: map
       - file: model
+      - file: walking_nmpc
