@@ -123,10 +123,10 @@ TOUCHDOWN_LEVERS = {"leg_rate_lag_2ms": {"leg_rate_hold": "lag"}, "held_rate_dro
                     "swap_rate_drop_0.03": {"swap_rate_drop": 0.03, "swap_rate_window": 3}}
 """The levers of issue 17's flight sample at the touchdowns, on the robot (:func:`scheduled_lever_options`), all
 opt-in, not in the defaults: the leg drives' velocity loop, a lag of 2 ms (LAGGED_DRIVES; its 1 and 5 ms and the
-ramp: unstored runs, in its docstring), and a held leg's rate dropping by at most 0.05 m/s from one interval to
-the next (``held_rate_drop``; its other values: unstored runs, in WalkingNMPC's docstring); the same limit, 0.03
+ramp: unstored runs, in docs/walking_nmpc.md), and a held leg's rate dropping by at most 0.05 m/s from one interval to
+the next (``held_rate_drop``; its other values: unstored runs, in docs/walking_nmpc.md); the same limit, 0.03
 m/s, at the swap boundaries only, the pair where the old stance foot is released and the two after it
-(``swap_rate_drop``, ``swap_rate_window`` 3; its other values: unstored runs, in WalkingNMPC's docstring)."""
+(``swap_rate_drop``, ``swap_rate_window`` 3; its other values: unstored runs, in docs/walking_nmpc.md)."""
 
 
 def lever_options() -> dict:
