@@ -74,8 +74,8 @@ instead of 0.5 N (the optimiser needs smooth derivatives; the smooth clip stays 
 SOLVERS = ("ipopt", "fatrop", "sqpmethod")
 """The NLP solvers the controllers accept (all ship with CasADi); "sqpmethod" solves a QP (qrqp) per SQP
 iteration, and with ``max_iter=1`` is a real-time iteration (one QP per control interval). fatrop (1.1.8 in
-CasADi 3.8) takes the stage-wise NLP but is not safe in a closed loop here, and the real-time iteration fell
-(``docs/results/nmpc_solvers.json``): ``docs/walking_nmpc.md``."""
+CasADi 3.8) takes the stage-wise NLP but is not safe in a closed loop here (``docs/results/nmpc_solvers.json``),
+and the real-time iteration fell: ``docs/walking_nmpc.md``."""
 MAX_HORIZON = 100
 """Most intervals of the NMPC horizon (the NLP grows linearly with it; 16 walks)."""
 MAX_DEGREE = 4
