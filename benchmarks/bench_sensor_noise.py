@@ -2,6 +2,7 @@
 
     nice -n 19 python benchmarks/bench_sensor_noise.py [--model "stance kinematics"] [--options robot ...]
         [--seeds 0 1 2] [--duration 6] [--targets 0.4] [--scale 1.0] [--groups angles rates ...]
+        [--estimator 0.35 | --estimator angles=0.2 rates=0.5 ...]
 
 ``closed_loop(WalkingNMPC(**option, v_target=v), duration, sensor_noise=SensorNoise(seed=s, model=m))`` for
 each option row of :func:`noise_options`, target and seed, one after the other in this process, printing
@@ -10,6 +11,10 @@ after each run (solve times are meaningless on a shared machine and are not prin
 model (:data:`~bipedlab.controllers.loop_options.NOISE_MODELS`); ``--scale`` multiplies every drawn standard
 deviation; ``--groups`` keeps only those groups of the drawn noise (the others zero): which noise makes the
 robot fall. ``--seeds`` with ``-1``: the noise-free run. (From helper noise's unmerged diagnosis script.)
+``--estimator``: a :class:`~bipedlab.controllers.estimation.StateEstimator` between the noise and the
+controller, one gain for every group or ``group=gain`` pairs (the groups not named at 1, the reading); each run
+then prints the RMS error per group of the estimate and of the raw reading against the true state
+(docs/state_estimation.md).
 """
 from __future__ import annotations
 
@@ -17,6 +22,7 @@ import argparse
 import os
 
 from bipedlab.controllers import nmpc
+from bipedlab.controllers.estimation import StateEstimator
 from bipedlab.controllers.loop_options import DERIVED_GROUPS, GROUP_INDICES, NOISE_MODELS, SensorNoise
 
 
@@ -57,21 +63,59 @@ def noise_of(seed: int, scale: float, groups, model: str) -> SensorNoise | None:
     return SensorNoise(**{g: getattr(base, g) * scale if g in kept else 0.0 for g in drawn}, seed=seed, model=model)
 
 
+def estimator_of(words) -> StateEstimator | None:
+    """``--estimator``'s words: None (none given), one gain for every group, or ``group=gain`` pairs (the others 1)."""
+    if not words:
+        return None
+    if len(words) == 1 and "=" not in words[0]:
+        return StateEstimator.uniform(float(words[0]))
+    gains = {name: 1.0 for name in GROUP_INDICES}
+    for word in words:
+        name, _, value = word.partition("=")
+        if name not in GROUP_INDICES:
+            raise SystemExit(f"--estimator: {name!r} is no group of {list(GROUP_INDICES)}")
+        gains[name] = float(value)
+    return StateEstimator(**gains)
+
+
+def estimator_text(estimator: StateEstimator | None) -> str:
+    if estimator is None:
+        return "none"
+    gains = {getattr(estimator, name) for name in GROUP_INDICES}
+    if len(gains) == 1:
+        return f"K={gains.pop():g}"
+    return ",".join(f"{name[:3]}={getattr(estimator, name):g}" for name in GROUP_INDICES if getattr(estimator, name) != 1)
+
+
+def rms_text(r) -> str:
+    """The RMS error per group of what the controller was given / of the raw reading (after the first 0.5 s)."""
+    if r.estimation is None:
+        return ""
+    solves = len(r.estimation.true)
+    skip = int(round(0.5 * solves / (r.t[-1] - r.t[0])))  # (the solves are dt apart)
+    given, raw = r.estimation.rms("given", skip), r.estimation.rms("reading", skip)
+    scale = {"position": 1e3, "angles": 1e3, "velocity": 1e3, "rates": 1e3, "lengths": 1e3}
+    return "  rms est/raw [mm, mrad, mm/s, mrad/s, mm]: " + " ".join(
+        f"{name[:3]} {scale[name] * given[name]:.2f}/{scale[name] * raw[name]:.2f}" for name in GROUP_INDICES)
+
+
 def summary(r) -> str:
     slip = "-" if r.slip_time is None else f"{r.slip_time:.2f} s"
     return (f"{r.status:17s} t {r.t[-1]:5.2f} s, {r.steps:2d} steps, flight {100 * r.flight_fraction:5.2f} %, "
             f"slip {slip}, converged {100 * r.convergence_rate:5.1f} %")
 
 
-def run_rows(names, targets, seeds, duration, scale, groups, model):
+def run_rows(names, targets, seeds, duration, scale, groups, model, estimator=None):
     options = noise_options()
     for name in names:
         for v in targets:
             for seed in seeds:
                 controller = nmpc.WalkingNMPC(**options[name], v_target=v)
-                r = nmpc.closed_loop(controller, duration, sensor_noise=noise_of(seed, scale, groups, model))
-                print(f"{name:22s} {model:17s} v {v:.2f} seed {seed:2d}: {summary(r)}  "
-                      f"(load {os.getloadavg()[0]:.2f})", flush=True)
+                noise = noise_of(seed, scale, groups, model)
+                r = nmpc.closed_loop(controller, duration, sensor_noise=noise,
+                                     estimator=None if noise is None else estimator)
+                print(f"{name:22s} {model:17s} est {estimator_text(estimator):14s} v {v:.2f} seed {seed:2d}: "
+                      f"{summary(r)}  (load {os.getloadavg()[0]:.2f}){rms_text(r)}", flush=True)
 
 
 def main():
@@ -83,8 +127,11 @@ def main():
     parser.add_argument("--duration", type=float, default=6.0)
     parser.add_argument("--scale", type=float, default=1.0)
     parser.add_argument("--groups", nargs="+", choices=list(GROUP_INDICES), default=None)
+    parser.add_argument("--estimator", nargs="+", default=None,
+                        help="a StateEstimator: one gain for all groups, or group=gain pairs (the others 1)")
     args = parser.parse_args()
-    run_rows(args.options, args.targets, args.seeds, args.duration, args.scale, args.groups, args.model)
+    run_rows(args.options, args.targets, args.seeds, args.duration, args.scale, args.groups, args.model,
+             estimator_of(args.estimator))
 
 
 if __name__ == "__main__":

@@ -59,6 +59,7 @@ from bipedlab.continuous.state import NW, NX, full_state
 from bipedlab.continuous.symbolic import INPUT_MATRIX
 from bipedlab.continuous.touchdown import (
     FEET, FOOT_DOWN_FRACTION, detect_touchdowns, feet_of_samples, foot_event, friction_cone_use)
+from bipedlab.controllers.estimation import UNPREDICTED_AFTER_TOUCHDOWN, EstimationRecord, StateEstimator
 from bipedlab.controllers.loop_options import ClosedLoopStart, ControllerState, SensorNoise
 from bipedlab.controllers.scheduled_contact import (
     BAUMGARTE_RANGE, BAUMGARTE_RATE, CONTACT_MODES, HELD_CONE_SMOOTHING, scheduled_dynamics)
@@ -572,6 +573,7 @@ class CollocationNMPC:
         """With :attr:`warm_multipliers`: (lam_x, lam_g) of the next solve's start, else None."""
         self._last_multipliers = None  # the last solve's (lam_x, lam_g), not shifted (warm_multipliers)
         self._last_solution = None  # the last solve's z, not shifted (:attr:`_guess` is it shifted)
+        self._prediction = None  # the state at the next boundary (:meth:`predicted_state`)
         self._ramp_start = np.zeros(NW)
         self._g_pairs = None
         """The rows of :meth:`_input_change_rows` in g after the build: (their first row, rows per pair), or None."""
@@ -844,6 +846,7 @@ class CollocationNMPC:
         self._committed = np.zeros(NW)
         self._multipliers = None
         self._ramp_start = np.zeros(NW)
+        self._prediction = None
 
     @property
     def ramp_start(self) -> np.ndarray:
@@ -852,7 +855,7 @@ class CollocationNMPC:
         rest); entries 0-1 the torques of the input applied before (unused)."""
         return self._ramp_start.copy()
 
-    STATE_ATTRIBUTES = ("_guess", "_committed", "_multipliers", "_ramp_start")
+    STATE_ATTRIBUTES = ("_guess", "_committed", "_multipliers", "_ramp_start", "_prediction")
     """What the controller carries from one interval to the next (:meth:`state`); a subclass adds its own."""
 
     def state(self) -> ControllerState:
@@ -874,6 +877,14 @@ class CollocationNMPC:
         for name, value in state.values.items():
             setattr(self, name, copy.deepcopy(value))
         return self
+
+    def predicted_state(self) -> np.ndarray | None:
+        """(12,) The last plan's state at the next interval boundary (its stage-1 state: the model integrated
+        from the state that solve was given through the input the plant applies until then, the committed one
+        with :attr:`delay`, else the one that solve decided), for a
+        :class:`~bipedlab.controllers.estimation.StateEstimator`; None before the first solve and after a
+        solve that did not converge (its iterate need not satisfy the model)."""
+        return None if self._prediction is None else self._prediction.copy()
 
     @property
     def committed_input(self) -> np.ndarray:
@@ -1014,7 +1025,8 @@ class CollocationNMPC:
         self._guess = self._shift(z)
         self._multipliers = (None if self._last_multipliers is None
                              else self._shift_multipliers(*self._last_multipliers))
-        W = self._split(z)[1]
+        X, W = self._split(z)
+        self._prediction = X[:, 1].copy() if converged else None
         w = W[:, 1 if self.delay and self.horizon > 1 else 0].copy()
         w[:2] = np.clip(w[:2], -self.plant_params.biped.torque_limit, self.plant_params.biped.torque_limit)
         rate = self.leg_rate if self.variable_legs else 0.0
@@ -1558,6 +1570,7 @@ class WalkingNMPC(CollocationNMPC):
         self._first_step = True  # no touchdown yet: the robot starts from standing in double support
         self._lifted = [False, False]
         self._last_plan = None  # clock_warm_start: (contact flags, solution, multipliers) of the last solve
+        self._unpredicted = 0  # solves left whose prediction is dropped after a touchdown (predicted_state)
 
     def _steady(self) -> bool:
         """The steady phase of ``steady_max_iter``: from the first touchdown on (the first step from standing
@@ -1565,7 +1578,7 @@ class WalkingNMPC(CollocationNMPC):
         return not self._first_step
 
     STATE_ATTRIBUTES = CollocationNMPC.STATE_ATTRIBUTES + ("stance", "_t_touchdown", "_lifted", "_first_step",
-                                                           "_last_plan")  # the gait clock
+                                                           "_last_plan", "_unpredicted")  # the gait clock
 
     def _clock_elapsed(self, t: float) -> float:
         """[s] The gait clock's time into the step under way at ``t``: the time since the last touchdown (by
@@ -1611,6 +1624,8 @@ class WalkingNMPC(CollocationNMPC):
         result = super().solve(t, x)
         if self.clock_warm_start:
             self._last_plan = (schedule, self._last_solution.copy(), self._last_multipliers)
+        if self._unpredicted > 0:  # a touchdown's transient: this plan's next state is not the plant's
+            self._prediction, self._unpredicted = None, self._unpredicted - 1
         return result
 
     def gait_clock(self, t: float, stages: int | None = None) -> list:
@@ -1876,6 +1891,8 @@ class WalkingNMPC(CollocationNMPC):
                 self._lifted = [False, False]
                 self._t_touchdown = t - self.dt + self.dt * (j + 1) / n
                 self._first_step = False
+                # the plan's clock and impact were not this touchdown's: no prediction for a while
+                self._prediction, self._unpredicted = None, UNPREDICTED_AFTER_TOUCHDOWN - 1
 
     def default_x0(self) -> np.ndarray:
         return standing_state(self.plant_params, q_legs=self.step_angle)
@@ -1957,6 +1974,10 @@ class ClosedLoopResult:
     (None: the true state). A run resumed from a start has ``t[0]`` = its start time; its speed and real-time
     factors are over its own duration ``t[-1] - t[0]``. ``solve_cpu_times`` [s]: per solve, the CPU time of
     the solving thread (:attr:`SolveResult.cpu_seconds`), beside the wall times ``solve_times``.
+    ``estimator``: the :class:`~bipedlab.controllers.estimation.StateEstimator` between the noise and the
+    controller (None: the reading went to the controller); ``estimation``
+    (:class:`~bipedlab.controllers.estimation.EstimationRecord`, with sensor noise): per solve the true
+    state, the reading and what the controller was given.
     """
 
     t: np.ndarray
@@ -1990,6 +2011,8 @@ class ClosedLoopResult:
     snapshots: tuple = field(default=(), repr=False)
     sensor_noise: SensorNoise | None = None
     solve_cpu_times: np.ndarray | None = field(default=None, repr=False)
+    estimator: StateEstimator | None = None
+    estimation: EstimationRecord | None = field(default=None, repr=False)
 
     @property
     def convergence_rate(self) -> float:
@@ -2013,7 +2036,7 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
                 progress: bool = False, push: tuple[float, float] | None = None,
                 wall_budget: float = DEFAULT_WALL_BUDGET, plan_first: bool = False,
                 sensor_noise: SensorNoise | None = None, start: ClosedLoopStart | None = None,
-                snapshot_times=None) -> ClosedLoopResult:
+                snapshot_times=None, estimator: StateEstimator | None = None) -> ClosedLoopResult:
     """Run ``controller`` (a :class:`ReportNMPC` or :class:`WalkingNMPC`) on the plant for ``duration`` [s].
 
     The plant is the continuous model with the report's contact law (``controller.plant_params``), integrated
@@ -2036,6 +2059,8 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     ``x0``): resume at its time, plant state and controller state (no reset), for ``duration`` more seconds;
     a push at ``start.t`` acts at once. ``snapshot_times`` [s]: take a ClosedLoopStart at the first interval
     boundary at or after each time (before that boundary's push and solve): ``result.snapshots``.
+    ``estimator`` (:class:`~bipedlab.controllers.estimation.StateEstimator`, only with ``sensor_noise``, else
+    a ValueError): each solve is given its estimate from the reading and :meth:`CollocationNMPC.predicted_state`.
     """
     entered = time.perf_counter()  # the wall-clock factor counts everything from here to the return
     instance(controller, "controller", (ReportNMPC, WalkingNMPC))
@@ -2051,6 +2076,10 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
                 real_number(push[1], "push[1] (impulse)", low=-MAX_IMPULSE, high=MAX_IMPULSE, unit="N s"))
     if sensor_noise is not None:
         instance(sensor_noise, "sensor_noise (a SensorNoise, or None)", SensorNoise)
+    if estimator is not None:
+        instance(estimator, "estimator (a StateEstimator, or None)", StateEstimator)
+        if sensor_noise is None:  # (not a no-op: it would blend the true state with the plan's prediction)
+            raise ValueError("estimator filters the readings of sensor_noise: give sensor_noise too, or no estimator")
     first_interval = 0
     if start is not None:
         instance(start, "start (a ClosedLoopStart, or None)", ClosedLoopStart)
@@ -2104,6 +2133,7 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     rate_limit = controller.leg_rate if controller.variable_legs else 0.0
     noise_rng = None if sensor_noise is None else sensor_noise.rng()
     snapshots, pending = [], 0
+    truths, readings, givens = [], [], []  # per solve, with sensor noise (the EstimationRecord)
     for i in range(n):
         t0 = (first_interval + i) * controller.dt
         while pending < len(snapshot_times) and t0 >= snapshot_times[pending] - 1e-12:
@@ -2122,6 +2152,11 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
                 applied_converged.append(converged[-1])
         # the foot switch (the true forces at x, the last sample's) tells a leg odometry its anchor
         seen = x if noise_rng is None else sensor_noise.seen_state(x, noise_rng, fs[-1], start_rates, p)
+        if noise_rng is not None:
+            truths.append(x.copy())
+            readings.append(seen)
+            seen = seen if estimator is None else estimator.estimate(seen, controller.predicted_state())
+            givens.append(seen)
         sol = controller.solve(t0, seen)
         solve_times.append(sol.seconds)
         solve_cpu_times.append(sol.cpu_seconds)
@@ -2206,7 +2241,9 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
         peak_friction_ratio=float(np.nanmax(cone.ratio)) if cone.loaded.any() else float("nan"),
         deadline=DeadlineStats.of(solve_times, applied_converged, controller.dt, stopped),
         cost_of_transport=cot, delay=controller.delay, snapshots=tuple(snapshots), sensor_noise=sensor_noise,
-        solve_cpu_times=np.array(solve_cpu_times))
+        solve_cpu_times=np.array(solve_cpu_times), estimator=estimator,
+        estimation=None if sensor_noise is None else EstimationRecord(
+            np.array(truths).reshape(-1, NX), np.array(readings).reshape(-1, NX), np.array(givens).reshape(-1, NX)))
 
 
 def walking_defaults() -> dict:
