@@ -2,7 +2,7 @@
 
     nice -n 19 python benchmarks/bench_sensor_noise.py [--model "stance kinematics"] [--options robot ...]
         [--seeds 0 1 2] [--duration 6] [--targets 0.4] [--scale 1.0] [--groups angles rates ...]
-        [--estimator 0.35 | --estimator angles=0.2 rates=0.5 ...]
+        [--estimator 0.35 | --estimator angles=0.2 rates=0.5 ...] [--prediction-error]
 
 ``closed_loop(WalkingNMPC(**option, v_target=v), duration, sensor_noise=SensorNoise(seed=s, model=m))`` for
 each option row of :func:`noise_options`, target and seed, one after the other in this process, printing
@@ -12,16 +12,23 @@ model (:data:`~bipedlab.controllers.loop_options.NOISE_MODELS`); ``--scale`` mul
 deviation; ``--groups`` keeps only those groups of the drawn noise (the others zero): which noise makes the
 robot fall. ``--seeds`` with ``-1``: the noise-free run. (From helper noise's unmerged diagnosis script.)
 ``--estimator``: a :class:`~bipedlab.controllers.estimation.StateEstimator` between the noise and the
-controller, one gain for every group or ``group=gain`` pairs (the groups not named at 1, the reading); each run
-then prints the RMS error per group of the estimate and of the raw reading against the true state
-(docs/state_estimation.md).
+controller: ``default`` (its defaults), one gain for every group or ``group=gain`` pairs (the groups not
+named at 1, the reading); each run then prints the RMS error per group of the estimate and of the raw reading
+against the true state (docs/state_estimation.md). ``--prediction-error``: instead, the noise-free run (zero deviations) of each
+target, and the RMS and median error of the controller's prediction of the next boundary
+(``predicted_state()``) against the true state there per group, by the interval since the last touchdown,
+the prediction kept for every boundary (the UNPREDICTED_AFTER_TOUCHDOWN window undone): what the estimator's
+gains weigh the noise against.
 """
 from __future__ import annotations
 
 import argparse
 import os
 
+import numpy as np
+
 from bipedlab.controllers import nmpc
+from bipedlab.controllers import estimation
 from bipedlab.controllers.estimation import StateEstimator
 from bipedlab.controllers.loop_options import DERIVED_GROUPS, GROUP_INDICES, NOISE_MODELS, SensorNoise
 
@@ -64,9 +71,12 @@ def noise_of(seed: int, scale: float, groups, model: str) -> SensorNoise | None:
 
 
 def estimator_of(words) -> StateEstimator | None:
-    """``--estimator``'s words: None (none given), one gain for every group, or ``group=gain`` pairs (the others 1)."""
+    """``--estimator``'s words: None (none given), ``default`` (StateEstimator()), one gain for every group, or
+    ``group=gain`` pairs (the others 1)."""
     if not words:
         return None
+    if words == ["default"]:
+        return StateEstimator()
     if len(words) == 1 and "=" not in words[0]:
         return StateEstimator.uniform(float(words[0]))
     gains = {name: 1.0 for name in GROUP_INDICES}
@@ -118,6 +128,43 @@ def run_rows(names, targets, seeds, duration, scale, groups, model, estimator=No
                       f"{summary(r)}  (load {os.getloadavg()[0]:.2f}){rms_text(r)}", flush=True)
 
 
+def prediction_errors(v: float, duration: float, groups_after: int = 6):
+    """Print the noise-free run's one-interval prediction error per group (RMS / median of |error|), by the
+    control intervals since the last touchdown (0: the boundary right after it), then over the rest."""
+    controller = nmpc.WalkingNMPC(v_target=v)
+    records, solve = [], controller.solve
+
+    def recording_solve(t, x):
+        records.append((t, controller.predicted_state(), np.array(x)))
+        return solve(t, x)
+
+    controller.solve = recording_solve
+    # the window undone for this run (nmpc reads the name at each touchdown): 1 keeps only the touchdown's own
+    # boundary without a prediction, so the boundaries 1, 2, ... after it show what the window hides
+    nmpc.UNPREDICTED_AFTER_TOUCHDOWN = 1
+    try:
+        r = nmpc.closed_loop(controller, duration, sensor_noise=SensorNoise(0.0, 0.0, 0.0, 0.0, 0.0))
+    finally:
+        nmpc.UNPREDICTED_AFTER_TOUCHDOWN = estimation.UNPREDICTED_AFTER_TOUCHDOWN
+    touchdowns = np.array([td.time for td in r.touchdowns])
+    kept = [(t, p - x) for t, p, x in records if p is not None]
+    since = np.array([int(np.floor((t - touchdowns[touchdowns <= t + 1e-9].max()) / controller.dt + 1e-9))
+                      if np.any(touchdowns <= t + 1e-9) else 10**6 for t, _ in kept])
+    error = np.array([e for _, e in kept])
+    print(f"v {v:.2f}: {r.status}, {r.steps} steps, {len(records)} solves, {len(kept)} with a prediction "
+          f"(load {os.getloadavg()[0]:.2f}); RMS / median |error| [mm, mrad, mm/s, mrad/s, mm]")
+
+    def row(mask):
+        return " ".join(f"{g[:3]} {1e3 * np.sqrt(np.mean(error[mask][:, list(i)] ** 2)):.3g}/"
+                        f"{1e3 * np.median(np.abs(error[mask][:, list(i)])):.3g}" for g, i in GROUP_INDICES.items())
+
+    for k in range(1, groups_after):
+        if np.any(since == k):
+            print(f"  boundary {k} after a touchdown (n {np.sum(since == k):3d}): {row(since == k)}")
+    rest = since >= groups_after
+    print(f"  later boundaries           (n {np.sum(rest):3d}): {row(rest)}")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--options", nargs="+", default=["robot"], choices=list(noise_options()))
@@ -129,7 +176,13 @@ def main():
     parser.add_argument("--groups", nargs="+", choices=list(GROUP_INDICES), default=None)
     parser.add_argument("--estimator", nargs="+", default=None,
                         help="a StateEstimator: one gain for all groups, or group=gain pairs (the others 1)")
+    parser.add_argument("--prediction-error", action="store_true",
+                        help="the noise-free prediction error per group instead (what the gains weigh)")
     args = parser.parse_args()
+    if args.prediction_error:
+        for v in args.targets:
+            prediction_errors(v, args.duration)
+        return
     run_rows(args.options, args.targets, args.seeds, args.duration, args.scale, args.groups, args.model,
              estimator_of(args.estimator))
 

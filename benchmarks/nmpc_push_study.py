@@ -31,6 +31,7 @@ from bipedlab.analysis import push_distribution as study
 from bipedlab.controllers import nmpc
 from bipedlab.controllers.loop_options import NOISE_MODELS, SensorNoise
 from bipedlab.course.results import write_result
+from bench_sensor_noise import estimator_of  # (this folder is the script's path; --estimator's words, one parser)
 
 GAITS = {"first": nmpc.FIRST_WALKING, "real-robot": nmpc.REAL_ROBOT, "robot": {},
          "robot-descent": nmpc.DESCENT_LANDING}
@@ -50,7 +51,7 @@ def table(result: study.PushDistribution) -> str:
 
 
 def stored(result: study.PushDistribution, vmc: study.VMCPushReference | None, args, complete: bool,
-           wall: float) -> dict:
+           wall: float, estimator=None) -> dict:
     ref = result.reference
     th = result.threshold
     noise = result.sensor_noise
@@ -79,6 +80,8 @@ def stored(result: study.PushDistribution, vmc: study.VMCPushReference | None, a
             "cycle_impacts": vmc.cycle_impacts, "body_momentum_N_s": vmc.body_momentum,
             "per_momentum": vmc.per_momentum, "phase_min_per_momentum": vmc.phase_min_per_momentum},
         "wall_s": wall, "workers": args.workers,
+        "estimator": None if estimator is None else {k: getattr(estimator, k) for k in
+                                                     ("position", "angles", "velocity", "rates", "lengths")},
     }
 
 
@@ -99,6 +102,9 @@ def main() -> None:
                              "'stance kinematics': position and velocity derived through the loaded foot)")
     parser.add_argument("--output", default="nmpc_push",
                         help="the stored result's name in docs/results (default nmpc_push: the first formulation's)")
+    parser.add_argument("--estimator", nargs="+", default=None,
+                        help="a StateEstimator in every push run: 'default' (its defaults), one gain for all "
+                             "groups, or group=gain pairs (the others 1); docs/state_estimation.md")
     args = parser.parse_args()
     if args.coarse:
         args.seeds, args.store = 1, False
@@ -119,12 +125,14 @@ def main() -> None:
           f"phases {[round(float(p), 3) for p in ref.phases]}, v {ref.mean_speed:.3f} m/s, m v {ref.body_momentum:.1f} N s "
           f"({time.perf_counter() - began:.0f} s)", flush=True)
     noise = SensorNoise(model=args.noise_model)
+    estimator = estimator_of(args.estimator)
     outcomes = []
     result = None
     for k, level in enumerate(levels):
         t0 = time.perf_counter()
         part = study.push_distribution([level], reference=ref, seeds=args.seeds, seed=args.seed,
-                                       horizon=args.horizon, sensor_noise=noise, workers=args.workers)
+                                       horizon=args.horizon, sensor_noise=noise, workers=args.workers,
+                                       estimator=estimator)
         outcomes.extend(part.outcomes)
         result = study.PushDistribution.from_outcomes(outcomes, ref, args.horizon, study.STEPS_AFTER_PUSH, noise)
         print(f"level {level:g} N s: {part.survived[0]}/{part.runs[0]} survived, falls at phases "
@@ -132,7 +140,7 @@ def main() -> None:
               f"({time.perf_counter() - t0:.0f} s, load {os.getloadavg()[0]:.2f})", flush=True)
         if args.store:
             path = write_result(args.output, stored(result, vmc, args, k == len(levels) - 1,
-                                                    time.perf_counter() - began))
+                                                    time.perf_counter() - began, estimator))
     print(table(result))
     if vmc is not None:
         print(f"per unit momentum: NMPC {result.threshold_per_momentum}, VMC {vmc.per_momentum:.3f} "

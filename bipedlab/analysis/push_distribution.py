@@ -43,6 +43,7 @@ import numpy as np
 from bipedlab.analysis.robustness import PUSH_DURATION, gait_cycle, push_phase_sweep, push_threshold, step_midpoint
 from bipedlab.continuous.numeric import forward_kinematics
 from bipedlab.continuous.touchdown import alternating_touchdowns, detect_touchdowns, forward_steps
+from bipedlab.controllers.estimation import StateEstimator
 from bipedlab.controllers.loop_options import ClosedLoopStart, SensorNoise
 from bipedlab.controllers.nmpc import MAX_IMPULSE, WalkingNMPC, closed_loop
 from bipedlab.validation import boolean, instance, integer, positive_int, real_number, real_sequence
@@ -220,19 +221,22 @@ class PushRunner:
     pool or Dask; each process builds its controller once)."""
 
     def __init__(self, reference: PushReference, horizon: float = PUSH_HORIZON, steps_after: int = STEPS_AFTER_PUSH,
-                 sensor_noise: SensorNoise | None = None):
+                 sensor_noise: SensorNoise | None = None, estimator: StateEstimator | None = None):
         self.reference = instance(reference, "reference (a PushReference)", PushReference)
         self.horizon = real_number(horizon, "horizon", above=0.0, high=600.0, unit="s")
         self.steps_after = integer(steps_after, "steps_after", low=0, high=1000)
         if sensor_noise is not None:
             instance(sensor_noise, "sensor_noise (a SensorNoise, or None)", SensorNoise)
         self.sensor_noise = sensor_noise
+        if estimator is not None:  # (closed_loop refuses it without sensor_noise)
+            instance(estimator, "estimator (a StateEstimator, or None)", StateEstimator)
+        self.estimator = estimator
 
     def __call__(self, case: PushCase) -> PushOutcome:
         snap = self.reference.snapshots[case.phase_index]
         noise = None if self.sensor_noise is None else self.sensor_noise.with_seed(case.seed)
         run = closed_loop(_controller(self.reference.controller_options), self.horizon, start=snap.start,
-                          push=(snap.t, case.impulse), sensor_noise=noise)
+                          push=(snap.t, case.impulse), sensor_noise=noise, estimator=self.estimator)
         # the step count over the pre-roll and the run, so the touchdown rule knows which foot was lifted; the
         # sample at the push time is the reference's (the run's first sample has its forces with w = 0)
         footfalls = detect_touchdowns(np.r_[snap.preroll_t, run.t[1:]], np.vstack((snap.preroll_x, run.x[1:])),
@@ -347,12 +351,14 @@ def push_cases(levels, phases: int, seeds: int, seed: int = 0) -> list[PushCase]
 def push_distribution(levels, *, reference: PushReference | None = None, controller_options: dict | None = None,
                       seeds: int = SEEDS, seed: int = 0, horizon: float = PUSH_HORIZON,
                       steps_after: int = STEPS_AFTER_PUSH, sensor_noise: SensorNoise | None = SensorNoise(),
-                      required: float = SURVIVAL_REQUIRED, workers=1, runner=None) -> PushDistribution:
+                      required: float = SURVIVAL_REQUIRED, workers=1, runner=None,
+                      estimator: StateEstimator | None = None) -> PushDistribution:
     """Push the gait at every phase of ``reference`` (default :func:`push_reference` of ``controller_options``)
     with each impulse of ``levels`` [N s] (increasing, >= 0: forward pushes) and ``seeds`` seeds of
     ``sensor_noise`` (None: the true state, one run per phase is then enough), runs of ``horizon`` [s] after
     the push; returns the :class:`PushDistribution`. ``workers``: 1, an int n (a process pool), or a map such
-    as :func:`bipedlab.workers.dask_map`. ``runner`` replaces :class:`PushRunner` (a test's fake run)."""
+    as :func:`bipedlab.workers.dask_map`. ``runner`` replaces :class:`PushRunner` (a test's fake run).
+    ``estimator``: a :class:`~bipedlab.controllers.estimation.StateEstimator` in every run (with ``sensor_noise``)."""
     levels = real_sequence(levels, "levels", max_size=MAX_LEVELS, low=0.0, high=MAX_IMPULSE, unit="N s")
     if np.any(np.diff(levels) <= 0):
         raise ValueError(f"levels must be strictly increasing, got {levels}")
@@ -364,7 +370,7 @@ def push_distribution(levels, *, reference: PushReference | None = None, control
         raise ValueError("give reference or controller_options, not both (a reference has its options)")
     instance(reference, "reference (a PushReference)", PushReference)
     if runner is None:
-        runner = PushRunner(reference, horizon, steps_after, sensor_noise)
+        runner = PushRunner(reference, horizon, steps_after, sensor_noise, estimator)
     elif not callable(runner):
         raise TypeError(f"runner must be callable as runner(PushCase) -> PushOutcome, got {type(runner).__name__}")
     cases = push_cases(levels, len(reference.snapshots), seeds, seed)

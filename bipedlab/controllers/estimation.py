@@ -19,8 +19,11 @@ from bipedlab.continuous.state import NX
 from bipedlab.controllers.loop_options import GROUP_INDICES, UNITS
 from bipedlab.validation import as_vector, real_number
 
-ESTIMATOR_GAIN = 0.35
-"""The gain of every group of the default :class:`StateEstimator` (docs/state_estimation.md: the scan)."""
+ESTIMATOR_GAINS = {"position": 0.15, "angles": 0.6, "velocity": 0.6, "rates": 0.8, "lengths": 0.15}
+"""The default :class:`StateEstimator`'s gain per group: the best of the scan of docs/state_estimation.md (the
+robot at 0.4 m/s, 6 s, seeds 0-5, both noise models: 11 of 12 runs without a fall, 2 of 12 without an
+estimator; 15 s at 0.3-0.5 m/s it trades falls for slips, docs/state_estimation.md), near a scalar steady-state Kalman gain of each group's noise-free one-interval prediction error
+against its noise (0.13, 0.58, 0.44-0.6, 0.77, 0.11)."""
 UNPREDICTED_AFTER_TOUCHDOWN = 4
 """[control intervals] The interval boundaries after a touchdown (the first after it included) at which
 :class:`~bipedlab.controllers.nmpc.WalkingNMPC` has no prediction (its ``predicted_state()`` is None, the
@@ -47,13 +50,13 @@ class StateEstimator:
     plant's soft floor) in. Where there is no prediction (before the first solve, after a solve that did not
     converge, at the first boundary after a touchdown) the estimate is the reading.
 
-    Defaults :data:`ESTIMATOR_GAIN` in every group (docs/state_estimation.md has the scan that chose it)."""
+    Defaults :data:`ESTIMATOR_GAINS` (docs/state_estimation.md has the scan that chose them)."""
 
-    position: float = ESTIMATOR_GAIN
-    angles: float = ESTIMATOR_GAIN
-    velocity: float = ESTIMATOR_GAIN
-    rates: float = ESTIMATOR_GAIN
-    lengths: float = ESTIMATOR_GAIN
+    position: float = ESTIMATOR_GAINS["position"]
+    angles: float = ESTIMATOR_GAINS["angles"]
+    velocity: float = ESTIMATOR_GAINS["velocity"]
+    rates: float = ESTIMATOR_GAINS["rates"]
+    lengths: float = ESTIMATOR_GAINS["lengths"]
 
     def __post_init__(self):
         for name in GROUP_INDICES:
@@ -106,4 +109,4 @@ class EstimationRecord:
         return dict(UNITS)
 
 
-__all__ = ["ESTIMATOR_GAIN", "UNPREDICTED_AFTER_TOUCHDOWN", "EstimationRecord", "StateEstimator"]
+__all__ = ["ESTIMATOR_GAINS", "UNPREDICTED_AFTER_TOUCHDOWN", "EstimationRecord", "StateEstimator"]
