@@ -20,16 +20,15 @@ from bipedlab.controllers.loop_options import GROUP_INDICES, UNITS
 from bipedlab.validation import as_vector, real_number
 
 ESTIMATOR_GAINS = {"position": 0.15, "angles": 0.6, "velocity": 0.6, "rates": 0.8, "lengths": 0.15}
-"""The default :class:`StateEstimator`'s gain per group: the best of the scan of docs/state_estimation.md (the
-robot at 0.4 m/s, 6 s, seeds 0-5, both noise models: 11 of 12 runs without a fall, 2 of 12 without an
-estimator; 15 s at 0.3-0.5 m/s it trades falls for slips, docs/state_estimation.md), near a scalar steady-state Kalman gain of each group's noise-free one-interval prediction error
-against its noise (0.13, 0.58, 0.44-0.6, 0.77, 0.11)."""
+"""The default :class:`StateEstimator`'s gain per group [dimensionless], near a scalar steady-state Kalman gain
+of each group's noise-free prediction error against its noise. Measured (docs/state_estimation.md): at 0.4 m/s,
+6 s, seeds 0-5, 1 fall in 12 runs (10 without an estimator); 15 s at 0.3-0.5 m/s it trades falls for slips."""
 UNPREDICTED_AFTER_TOUCHDOWN = 4
 """[control intervals] The interval boundaries after a touchdown (the first after it included) at which
 :class:`~bipedlab.controllers.nmpc.WalkingNMPC` has no prediction (its ``predicted_state()`` is None, the
 estimate is the reading): the plant's foot settles into its soft floor over them while the plan's foot is held
-at once. Noise-free at 0.4 m/s the rates' one-interval prediction error is 0.48, 0.30, 0.08 rad/s RMS at the
-second to fourth boundary after a touchdown and 0.04 after (docs/state_estimation.md)."""
+at once (noise-free at 0.4 m/s the rates' prediction error there is 3-16 times the noise,
+docs/state_estimation.md)."""
 
 
 @dataclass(frozen=True)
@@ -48,7 +47,8 @@ class StateEstimator:
     averages the white noise over about (2 - K) / K solves (the variance of a first-order filter with a
     perfect model: K / (2 - K) of the reading's) but lets the model's error (the plan's held feet against the
     plant's soft floor) in. Where there is no prediction (before the first solve, after a solve that did not
-    converge, at the first boundary after a touchdown) the estimate is the reading.
+    converge, at the :data:`UNPREDICTED_AFTER_TOUCHDOWN` boundaries from a touchdown on) the estimate is the
+    reading.
 
     Defaults :data:`ESTIMATOR_GAINS` (docs/state_estimation.md has the scan that chose them)."""
 
