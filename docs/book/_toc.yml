@@ -11,3 +11,4 @@ parts:
       - file: map
       - file: model
       - file: walking_nmpc
+      - file: state_estimation
