@@ -171,3 +171,33 @@ def test_swap_rate_drop_rejects_bad_input():
         nmpc.WalkingNMPC(swap_rate_drop=0.03, swap_rate_window=0)
     with pytest.raises(ValueError, match="swap_rate_drop=None"):
         nmpc.WalkingNMPC(**{**nmpc.REAL_ROBOT, "swap_rate_drop": 0.03})
+
+
+def test_swap_window_behind_bounds_a_windows_later_pairs_in_the_solves_after_the_swap():
+    """dt = 0.025 s, horizon 6, window 3 pairs, swap_rate_drop 0.03. A predicted swap: in the solve at 1.0 s foot 2
+    is held over interval 0 and in the air from 1 on (released at stage 1, the boundary 1.025 s its returned
+    input begins); stages 1-3 are bounded. In the solves at 1.025 and 1.05 s (foot 2 in the air over the whole
+    horizon) the window's later pairs, at the boundaries 1.05 and 1.075 s, are stages 1 and 2, then stage 1;
+    at 1.075 s the window is over. A touchdown observed at 0.99 s: in the solve at 1.0 s stages 1 and 2 (the
+    existing rule), and in the one at 1.025 s stage 1 (the boundary 1.05 s). Without the option neither later
+    solve bounds a stage (test_swap_rate_drop_after_an_observed_touchdown_...)."""
+    none = nmpc.MAX_HELD_RATE_DROP
+    c = nmpc.WalkingNMPC(**{**SMALL, "horizon": 6}, swap_rate_drop=0.03, swap_rate_window=3, swap_window_behind=True)
+    c._first_step, c.stance, c._t_touchdown = False, 0, 0.5
+    released = np.zeros((6, 6))
+    released[0], released[1, 0] = 1.0, 1.0
+    in_air = np.zeros((6, 6))
+    in_air[0] = 1.0
+    assert c.rate_drop_limits(released, 1.0).tolist() == [none, 0.03, 0.03, 0.03, none, none]
+    assert c.rate_drop_limits(in_air, 1.025).tolist() == [none, 0.03, 0.03, none, none, none]
+    assert c.rate_drop_limits(in_air, 1.05).tolist() == [none, 0.03, none, none, none, none]
+    assert c.rate_drop_limits(in_air, 1.075).tolist() == [none] * 6
+    c.reset()
+    assert c._swap_boundaries == ()
+    c._first_step, c.stance, c._t_touchdown = False, 0, 0.99
+    assert c.rate_drop_limits(in_air, 1.0).tolist() == [none, 0.03, 0.03, none, none, none]
+    assert c.rate_drop_limits(in_air, 1.025).tolist() == [none, 0.03, none, none, none, none]
+    assert c.rate_drop_limits(in_air, 1.05).tolist() == [none] * 6
+    assert nmpc.WalkingNMPC().swap_window_behind is False  # not in the defaults
+    with pytest.raises(TypeError, match="swap_window_behind"):
+        nmpc.WalkingNMPC(swap_window_behind="yes")

@@ -1031,6 +1031,8 @@ class WalkingNMPC(CollocationNMPC):
     - ``landing_height`` [m], None (:data:`LANDING_HEIGHT`), ``landing_descent`` [m/s], None (off), ``w_land``,
       0 (off): that interval's bound on the foot's height, its least downward speed, a cost w_land z^2 on its
       height (:data:`DESCENT_LANDING`).
+    - ``swap_window_behind``, False: with ``swap_rate_drop``, a swap's window bounds its pairs in the later
+      solves too (:meth:`rate_drop_limits`), not in the solve that saw the swap only.
     - ``held_rate_drop`` [m/s], None (off): L_dot_i,k-1 - L_dot_i,k <= this for each foot held over interval k
       (:meth:`_input_change_rows`).
     - ``start_rate_drop`` [m/s] (None: the gait's; inf: no limit): the same before the first touchdown.
@@ -1075,7 +1077,7 @@ class WalkingNMPC(CollocationNMPC):
                  landing_descent: float | None = None, held_rate_drop: float | None = None,
                  start_rate_drop: float | None = None, swap_rate_drop: float | None = None,
                  swap_rate_window: int = 1, steady_max_iter: int | None = STEADY_MAX_ITER,
-                 tolerance: float = STEADY_TOLERANCE):
+                 tolerance: float = STEADY_TOLERANCE, swap_window_behind: bool = False):
         p = continuous_params(params)
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.v_target = float(v_target)
@@ -1196,6 +1198,12 @@ class WalkingNMPC(CollocationNMPC):
         0.3 or 0.5 m/s)."""
         self.swap_rate_window = integer(swap_rate_window, "swap_rate_window", low=1, high=MAX_SWAP_RATE_WINDOW)
         """How many pairs of intervals from each swap boundary on ``swap_rate_drop`` bounds (1: the swap pair only)."""
+        self.swap_window_behind = boolean(swap_window_behind, "swap_window_behind")
+        """The ``swap_rate_window`` of a swap also bounds its pairs in the solves after the one that saw it (the
+        boundary remembered: a predicted swap's from the solve whose returned input begins it, a touchdown's
+        from the solve that observed it), so that every applied input of the window is bounded; False: each
+        solve bounds only the windows of the swaps ahead of it and of a touchdown just observed, and of a
+        window only the pair its own returned input makes is applied."""
         refuse_options_that_do_not_apply(
             dict(w_a=self.w_a, held_rate_drop=self.held_rate_drop, swap_rate_drop=self.swap_rate_drop,
                  start_rate_drop=self.start_rate_drop), STAGE_COUPLING, self.solver != "fatrop",
@@ -1217,6 +1225,7 @@ class WalkingNMPC(CollocationNMPC):
         self._first_step = True  # no touchdown yet: the robot starts from standing in double support
         self._lifted = [False, False]
         self._last_plan = None  # clock_warm_start: (contact flags, solution, multipliers) of the last solve
+        self._swap_boundaries = ()  # swap_window_behind: [s] the swap boundaries of the windows under way
 
     def _steady(self) -> bool:
         """The steady phase of ``steady_max_iter``: from the first touchdown on (the first step from standing
@@ -1224,7 +1233,7 @@ class WalkingNMPC(CollocationNMPC):
         return not self._first_step
 
     STATE_ATTRIBUTES = CollocationNMPC.STATE_ATTRIBUTES + ("stance", "_t_touchdown", "_lifted", "_first_step",
-                                                           "_last_plan")  # the gait clock
+                                                           "_last_plan", "_swap_boundaries")  # the gait clock
 
     def _clock_elapsed(self, t: float) -> float:
         """[s] The gait clock's time into the step under way at ``t``: the time since the last touchdown (by
@@ -1412,6 +1421,17 @@ class WalkingNMPC(CollocationNMPC):
         for k in np.flatnonzero(released):
             window = slice(k, min(self.horizon, k + self.swap_rate_window))
             limits[window] = np.minimum(limits[window], self.swap_rate_drop)
+        if self.swap_window_behind:  # the windows of the swaps this solve has passed (remembered: state)
+            behind = [b for b in self._swap_boundaries if t - self.swap_rate_window * self.dt - 1e-9 < b <= t + 1e-9]
+            for b in behind:
+                for k in range(1, self.horizon):
+                    if t + k * self.dt - b <= (self.swap_rate_window - 1) * self.dt + 1e-9:
+                        limits[k] = min(limits[k], self.swap_rate_drop)
+            if released[0]:  # a touchdown just observed: its swap pair is behind the solve, at t
+                behind.append(t)
+            if released[1]:  # the plan's returned input begins this swap: remember its boundary
+                behind.append(t + self.dt)
+            self._swap_boundaries = tuple(behind)
         limits[0] = self.rate_drop_limit()  # bounds no pair (the first pair's is stage 1's)
         return limits
 
