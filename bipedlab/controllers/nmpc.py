@@ -1197,7 +1197,8 @@ class WalkingNMPC(CollocationNMPC):
         ``docs/walking_nmpc.md`` (0.03 m/s with a window of 3: no steady-gait flight sample at 0.4 m/s; not at
         0.3 or 0.5 m/s)."""
         self.swap_rate_window = integer(swap_rate_window, "swap_rate_window", low=1, high=MAX_SWAP_RATE_WINDOW)
-        """How many pairs of intervals from each swap boundary on ``swap_rate_drop`` bounds (1: the swap pair only)."""
+        """How many pairs of intervals from each swap boundary on ``swap_rate_drop`` bounds (1: the swap pair only), in
+        the plan of the solve that sees the swap; in the later solves too with ``swap_window_behind``."""
         self.swap_window_behind = boolean(swap_window_behind, "swap_window_behind")
         """The ``swap_rate_window`` of a swap also bounds its pairs in the solves after the one that saw it (the
         boundary remembered: a predicted swap's from the solve whose returned input begins it, a touchdown's
