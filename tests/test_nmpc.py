@@ -76,6 +76,14 @@ def test_closed_loop_rejects_bad_input():
         nmpc.ReportNMPC(r_red=1.5)
 
 
+def test_retraction_may_reach_the_shortest_leg_exactly():
+    """The swing leg's reference l - retraction may reach r_red l (0.1 m with the defaults) but not pass it:
+    the edge, computed as (1 - 0.8) 0.5 = 0.09999999999999998, must not refuse a student's 0.1."""
+    assert nmpc.WalkingNMPC(retraction=0.1).retraction == 0.1
+    with pytest.raises(ValueError, match="retraction"):
+        nmpc.WalkingNMPC(retraction=0.1001)
+
+
 def test_hip_push_changes_linear_momentum_by_the_impulse():
     p = cm.DEFAULT_CONTINUOUS_PARAMS
     x = cm.standing_state(p, q_legs=0.2)

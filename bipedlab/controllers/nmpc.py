@@ -1043,6 +1043,8 @@ class WalkingNMPC(CollocationNMPC):
     - ``landing_height`` [m], None (:data:`LANDING_HEIGHT`), ``landing_descent`` [m/s], None (off), ``w_land``,
       0 (off): that interval's bound on the foot's height, its least downward speed, a cost w_land z^2 on its
       height (:data:`DESCENT_LANDING`).
+    - ``swap_window_behind``, False: with ``swap_rate_drop``, a swap's window bounds its pairs in the later
+      solves too (:meth:`rate_drop_limits`), not in the solve that saw the swap only.
     - ``held_rate_drop`` [m/s], None (off): L_dot_i,k-1 - L_dot_i,k <= this for each foot held over interval k
       (:meth:`_input_change_rows`).
     - ``start_rate_drop`` [m/s] (None: the gait's; inf: no limit): the same before the first touchdown.
@@ -1087,7 +1089,7 @@ class WalkingNMPC(CollocationNMPC):
                  landing_descent: float | None = None, held_rate_drop: float | None = None,
                  start_rate_drop: float | None = None, swap_rate_drop: float | None = None,
                  swap_rate_window: int = 1, steady_max_iter: int | None = STEADY_MAX_ITER,
-                 tolerance: float = STEADY_TOLERANCE):
+                 tolerance: float = STEADY_TOLERANCE, swap_window_behind: bool = False):
         p = continuous_params(params)
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.v_target = float(v_target)
@@ -1140,8 +1142,10 @@ class WalkingNMPC(CollocationNMPC):
         step_length = 2 * p.biped.l1 * math.sin(self.step_angle)
         self.step_time = (real_number(step_time, "step_time (or None)", above=0.0, high=10.0, unit="s")
                           if step_time is not None else step_length / self.v_target)
-        self.retraction = real_number(retraction, "retraction", low=0.0, high=(1.0 - self.r_red) * p.biped.l1,
-                                      unit="m")
+        # (1 - r_red) l with a round-off margin: the edge itself (0.1 m for r_red 0.8, l 0.5 m) computes as
+        # 0.09999999999999998, and a student's 0.1 is the edge, not past it
+        self.retraction = real_number(retraction, "retraction", low=0.0,
+                                      high=(1.0 - self.r_red) * p.biped.l1 * (1 + 1e-12), unit="m")
         self.torso_lean = real_number(torso_lean, "torso_lean", low=-1.2, high=1.2, unit="rad")
         self.ramp_time = real_number(ramp_time, "ramp_time", low=0.0, high=100.0, unit="s")
         self.double_support = real_number(double_support, "double_support", low=0.0, high=10.0, unit="s")
@@ -1207,7 +1211,14 @@ class WalkingNMPC(CollocationNMPC):
         ``docs/walking_nmpc.md`` (0.03 m/s with a window of 3: no steady-gait flight sample at 0.4 m/s; not at
         0.3 or 0.5 m/s)."""
         self.swap_rate_window = integer(swap_rate_window, "swap_rate_window", low=1, high=MAX_SWAP_RATE_WINDOW)
-        """How many pairs of intervals from each swap boundary on ``swap_rate_drop`` bounds (1: the swap pair only)."""
+        """How many pairs of intervals from each swap boundary on ``swap_rate_drop`` bounds (1: the swap pair only), in
+        the plan of the solve that sees the swap; in the later solves too with ``swap_window_behind``."""
+        self.swap_window_behind = boolean(swap_window_behind, "swap_window_behind")
+        """The ``swap_rate_window`` of a swap also bounds its pairs in the solves after the one that saw it (the
+        boundary remembered: a predicted swap's from the solve whose returned input begins it, a touchdown's
+        from the solve that observed it), so that every applied input of the window is bounded; False: each
+        solve bounds only the windows of the swaps ahead of it and of a touchdown just observed, and of a
+        window only the pair its own returned input makes is applied."""
         refuse_options_that_do_not_apply(
             dict(w_a=self.w_a, held_rate_drop=self.held_rate_drop, swap_rate_drop=self.swap_rate_drop,
                  start_rate_drop=self.start_rate_drop), STAGE_COUPLING, self.solver != "fatrop",
@@ -1230,6 +1241,7 @@ class WalkingNMPC(CollocationNMPC):
         self._lifted = [False, False]
         self._last_plan = None  # clock_warm_start: (contact flags, solution, multipliers) of the last solve
         self._unpredicted = 0  # solves left whose prediction is dropped after a touchdown (predicted_state)
+        self._swap_boundaries = ()  # swap_window_behind: [s] the swap boundaries of the windows under way
 
     def _steady(self) -> bool:
         """The steady phase of ``steady_max_iter``: from the first touchdown on (the first step from standing
@@ -1237,7 +1249,7 @@ class WalkingNMPC(CollocationNMPC):
         return not self._first_step
 
     STATE_ATTRIBUTES = CollocationNMPC.STATE_ATTRIBUTES + ("stance", "_t_touchdown", "_lifted", "_first_step",
-                                                           "_last_plan", "_unpredicted")  # the gait clock
+                                                           "_last_plan", "_unpredicted", "_swap_boundaries")  # the gait clock
 
     def _clock_elapsed(self, t: float) -> float:
         """[s] The gait clock's time into the step under way at ``t``: the time since the last touchdown (by
@@ -1427,6 +1439,17 @@ class WalkingNMPC(CollocationNMPC):
         for k in np.flatnonzero(released):
             window = slice(k, min(self.horizon, k + self.swap_rate_window))
             limits[window] = np.minimum(limits[window], self.swap_rate_drop)
+        if self.swap_window_behind:  # the windows of the swaps this solve has passed (remembered: state)
+            behind = [b for b in self._swap_boundaries if t - self.swap_rate_window * self.dt - 1e-9 < b <= t + 1e-9]
+            for b in behind:
+                for k in range(1, self.horizon):
+                    if t + k * self.dt - b <= (self.swap_rate_window - 1) * self.dt + 1e-9:
+                        limits[k] = min(limits[k], self.swap_rate_drop)
+            if released[0]:  # a touchdown just observed: its swap pair is behind the solve, at t
+                behind.append(t)
+            if released[1]:  # the plan's returned input begins this swap: remember its boundary
+                behind.append(t + self.dt)
+            self._swap_boundaries = tuple(behind)
         limits[0] = self.rate_drop_limit()  # bounds no pair (the first pair's is stage 1's)
         return limits
 
