@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bipedlab.continuous.state import NX
-from bipedlab.controllers.loop_options import GROUP_INDICES, UNITS
+from bipedlab.controllers.loop_options import GROUP_INDICES
 from bipedlab.validation import as_vector, real_number
 
 ESTIMATOR_GAINS = {"position": 0.15, "angles": 0.6, "velocity": 0.6, "rates": 0.8, "lengths": 0.15}
@@ -103,10 +103,6 @@ class EstimationRecord:
             raise ValueError(f"which must be 'given' or 'reading', got {which!r}")
         error = (getattr(self, which) - self.true)[skip:]
         return {name: float(np.sqrt(np.mean(error[:, list(indices)] ** 2))) for name, indices in GROUP_INDICES.items()}
-
-    @staticmethod
-    def units() -> dict[str, str]:
-        return dict(UNITS)
 
 
 __all__ = ["ESTIMATOR_GAINS", "UNPREDICTED_AFTER_TOUCHDOWN", "EstimationRecord", "StateEstimator"]

@@ -1427,7 +1427,10 @@ class WalkingNMPC(CollocationNMPC):
         ``swap_rate_window`` - 1 pairs after it. Stage 0's entry bounds no pair. A swap at stage 0: the
         touchdown observed in the interval that just ended (at or before ``t``, after ``t`` - dt; with
         ``double_support`` 0 the old stance foot, held over that interval, is in the air from stage 0 on): its
-        swap pair is behind the solve, and the window's next pairs, from (0, 1) on, are bounded."""
+        swap pair is behind the solve, and the window's next pairs, from (0, 1) on, are bounded. With
+        ``swap_window_behind`` this call also remembers the swap boundaries it finds (``_swap_boundaries``, part
+        of the controller's state), for the later solves' bounds: it is meant to be called by :meth:`_parameters` once per solve (and
+        once at the build, at t = 0 in the standing start, where no swap is near)."""
         limits = np.full(self.horizon, self.rate_drop_limit())
         if self.swap_rate_drop is None:
             return limits
