@@ -6,7 +6,7 @@ sweep 0.35-0.55 m/s over 12 s each; the push study is ``benchmarks/nmpc_push_stu
 writes their figures with the date, the machine and the command to ``docs/results/nmpc_runs.json``
 (:mod:`bipedlab.course.results`), which the notebook loads and shows.
 
-    python benchmarks/nmpc_closed_loop_runs.py [--store] [--real-robot] [--scheduled]
+    python benchmarks/nmpc_closed_loop_runs.py [--store] [--real-robot] [--scheduled] [--speed-range]
 
 ``--real-robot`` runs only issue 17's robot and, with ``--store``, writes it to its own file,
 ``docs/results/nmpc_real_robot.json`` (so the runs above keep their own provenance): ``real_robot``,
@@ -37,6 +37,11 @@ first-step lever undone (:func:`slow_lever_options`); ``tail_levers_undone``, th
 levers (:data:`TAIL_LEVERS`) at every speed for 15 s. With ``--store`` into
 ``docs/results/nmpc_scheduled_contact.json``.
 
+``--speed-range`` runs the robot as a student would, ``closed_loop(WalkingNMPC(v_target=v), 15.0)`` (the
+defaults, from standing, no plan before the start), at every target of :data:`SPEED_RANGE_TARGETS`, 0.2-0.6
+m/s, with the figures above and the gait the defaults chose (``gait_for_speed``); with ``--store`` into
+``docs/results/nmpc_speed_range.json`` (about 2 minutes).
+
 About 2-4 minutes on one free core (the walking loop runs near real time; the report's NMPC at about 1/20).
 """
 from __future__ import annotations
@@ -46,7 +51,7 @@ import math
 
 import numpy as np
 
-from bipedlab.continuous.touchdown import gait_regularity
+from bipedlab.continuous.touchdown import alternates_ahead, flight_episodes, gait_regularity
 from bipedlab.controllers import nmpc
 from bipedlab.controllers.loop_options import SensorNoise
 from bipedlab.course.results import write_result
@@ -62,6 +67,8 @@ GAIT_SCAN_TARGETS = (0.35, 0.37, 0.38, 0.39, 0.45)
 """[m/s] Where the gait schedule switches (``--scheduled``'s ``gait_scan``: each gait at these speeds, 15 s)."""
 """The robot under the push study's sensor noise (``--scheduled``): these speeds [m/s] and seeds, 15 s each."""
 ROBOT_LEVER_DURATION = 6.0
+SPEED_RANGE_TARGETS = (0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.55, 0.6)
+"""[m/s] ``--speed-range``: the robot (the defaults) at these targets, 15 s each from standing."""
 
 
 def robot_lever_options() -> dict:
@@ -152,6 +159,7 @@ def summary(r: nmpc.ClosedLoopResult) -> dict:
     regularity = gait_regularity(r.touchdowns, skip=3)
     settled = r.t > SETTLED_AFTER
     feet = [points["foot1"][:, 1], points["foot2"][:, 1]]
+    episodes = flight_episodes(r.t, r.x, r.forces, r.params)
     figures = {
         "duration_s": float(r.t[-1]), "steps": int(r.steps), "fell": bool(r.fell), "fall_time_s": r.fall_time,
         "mean_speed_m_s": r.mean_speed, "hip_advance_m": r.mean_speed * float(r.t[-1]),
@@ -171,7 +179,10 @@ def summary(r: nmpc.ClosedLoopResult) -> dict:
         "p99_solve_ms": 1000 * r.deadline.p99, "deadline_misses": r.deadline.misses,
         "unconverged_applied": r.deadline.unconverged_applied,
         "step_length_change": regularity.length_change, "step_duration_change": regularity.duration_change,
-        "period_one": regularity.period_one,
+        "period_one": regularity.period_one, "alternates_ahead": alternates_ahead(r.touchdowns),
+        "flight_episodes": len(episodes),
+        "longest_flight_ms": 1000 * max((e.duration for e in episodes), default=0.0),
+        "highest_flight_rise_mm": 1000 * max((e.rise for e in episodes), default=0.0),
     }
     return {name: finite_or_none(value) for name, value in figures.items()}
 
@@ -197,9 +208,24 @@ def main() -> None:
     parser.add_argument("--real-robot", action="store_true",
                         help="run only issue 17's robot (REAL_ROBOT) and its lever table (stored in nmpc_real_robot.json)")
     parser.add_argument("--levers", action="store_true", help="also run each of REAL_ROBOT's constraints alone")
+    parser.add_argument("--speed-range", action="store_true",
+                        help="run the robot at every target of SPEED_RANGE_TARGETS (nmpc_speed_range.json)")
     parser.add_argument("--scheduled", action="store_true",
                         help="run the contact-scheduled predictor against REAL_ROBOT (nmpc_scheduled_contact.json)")
     args = parser.parse_args()
+    if args.speed_range:  # what a student types, closed_loop(WalkingNMPC(v_target=v), 15.0), at each target
+        ranged = {"duration_s": REAL_ROBOT_DURATION, "slow_speed_m_s": nmpc.SLOW_SPEED, "runs": {}}
+        for v in SPEED_RANGE_TARGETS:
+            s = ranged["runs"][str(v)] = summary(nmpc.closed_loop(nmpc.WalkingNMPC(v_target=v), REAL_ROBOT_DURATION))
+            s["gait"] = nmpc.gait_for_speed(v)
+            print(f"robot {v} m/s ({s['gait']} gait): {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, "
+                  f"{s['mean_speed_m_s']:.3f} m/s walked, flight {s['flight_fraction']:.4f} in {s['flight_episodes']} "
+                  f"episodes (longest {s['longest_flight_ms']:.1f} ms), alternating and ahead {s['alternates_ahead']}, "
+                  f"period-1 {s['period_one']}, p99 {s['p99_solve_ms']:.0f} ms, unconverged applied "
+                  f"{s['unconverged_applied']}", flush=True)
+        if args.store:
+            print("stored:", write_result("nmpc_speed_range", ranged))
+        return
     if args.scheduled:
         stored = {"scheduled_robot": {}, "real_robot": {}, "slow_gait": {}, "solve_time_ratios": {},
                   "levers_at_m_s": LEVER_TARGET, "scheduled_levers": {}}

@@ -38,6 +38,17 @@ def test_detect_touchdowns_counts_alternating_forward_steps():
     assert flight == 0.0
 
 
+def test_alternates_ahead_breaks_on_a_repeated_foot_or_a_step_back():
+    td = touchdown.Touchdown
+    walk = [td(0.5, 1, 0.2), td(1.0, 0, 0.4), td(1.5, 1, 0.6)]
+    assert touchdown.alternates_ahead(walk) and touchdown.alternates_ahead(walk[:1]) and touchdown.alternates_ahead([])
+    assert not touchdown.alternates_ahead(walk + [td(1.6, 1, 0.65)])   # a bounce: the same foot again
+    assert not touchdown.alternates_ahead(walk + [td(2.0, 0, 0.55)])   # the other foot, put down behind
+    assert not touchdown.alternates_ahead(walk + [td(2.0, 0, 0.6)])    # level with the last is not ahead
+    # the same chain forward_steps counts along: three steps ahead, and the bounce is dropped there
+    assert touchdown.forward_steps(walk + [td(1.6, 1, 0.65), td(2.0, 0, 0.8)]) == 3
+
+
 @pytest.mark.slow
 def test_report_nmpc_fixed_legs_runs_and_takes_no_step():
     """Three solves of the report's formulation from standing: no fall, no forward step, IPOPT iterates."""

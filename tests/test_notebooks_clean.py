@@ -81,6 +81,19 @@ def test_problems_and_strip():
     assert stripped["metadata"]["language_info"] == {"name": "python"}
 
 
+def test_a_cell_without_an_id_or_with_a_repeated_one_is_caught_and_stripping_gives_it_one():
+    clean = sn.strip(json.loads(NOTEBOOKS[0].read_text()))
+    broken = json.loads(json.dumps(clean))
+    del broken["cells"][0]["id"]
+    broken["cells"][2]["id"] = broken["cells"][1]["id"]
+    found = sn.problems(broken)
+    assert "no cell id in cells [0]" in found and any("used twice" in f for f in found)
+    stripped = sn.strip(json.loads(json.dumps(broken)))
+    assert sn.problems(stripped) == []
+    assert stripped["cells"][1]["id"] == clean["cells"][1]["id"]   # the first of a repeated id keeps it
+    assert stripped == sn.strip(json.loads(json.dumps(broken)))    # the same file strips the same way
+
+
 @needs_git
 def test_autosaved_outputs_in_the_working_copy_do_not_fail(repo):
     root, path, clean = repo

@@ -9,7 +9,7 @@ import pytest
 
 from bipedlab.continuous.actuator import LEG_ACTUATOR, YIELD_TOLERANCE
 from bipedlab.continuous.params import COULOMB_PARAMS
-from bipedlab.continuous.touchdown import flight_episodes, gait_regularity
+from bipedlab.continuous.touchdown import alternates_ahead, flight_episodes, gait_regularity
 from bipedlab.controllers import nmpc
 
 DURATION = 15.0
@@ -46,8 +46,7 @@ BOUNCE = pytest.mark.xfail(strict=True, reason="at 0.5 m/s foot 2's first touchd
 @pytest.mark.slow
 @pytest.mark.parametrize("v_target", [0.3, pytest.param(0.5, marks=BOUNCE)])
 def test_every_touchdown_is_of_the_other_foot_and_ahead_of_the_last(v_target):
-    touchdowns = robot_walk(v_target).touchdowns
-    assert all(b.foot != a.foot and b.x > a.x for a, b in zip(touchdowns, touchdowns[1:]))
+    assert alternates_ahead(robot_walk(v_target).touchdowns)
 
 
 FLIGHT = pytest.mark.xfail(strict=True, reason="at 0.5 m/s both feet carry under 5 % of the weight for one or two "

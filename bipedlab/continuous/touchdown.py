@@ -211,6 +211,13 @@ def alternating_touchdowns(touchdowns) -> list:
     return chain
 
 
+def alternates_ahead(touchdowns) -> bool:
+    """Whether every touchdown (in time order) is of the other foot than the one before it and ahead of it:
+    issue 17's "alternating touchdowns, each ahead of the last" (a repeated touchdown of one foot, a bounce,
+    or a foot put down behind the last breaks it; fewer than two touchdowns: True)."""
+    return all(b.foot != a.foot and b.x > a.x for a, b in zip(touchdowns, touchdowns[1:]))
+
+
 def forward_steps(touchdowns) -> int:
     """The forward steps among ``touchdowns`` (in time order): a touchdown of the other foot than the previous
     one of :func:`alternating_touchdowns`, ahead of it. Prepend the last touchdown before a stretch of a run

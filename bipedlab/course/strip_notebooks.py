@@ -1,7 +1,9 @@
 """Strip the notebooks' outputs before committing them, and check what is committed.
 
 The notebooks are committed without outputs, execution counts or saved widget state: diffs stay
-readable, and CI executes every notebook from scratch anyway. JupyterLab autosaves outputs into the file
+readable, and CI executes every notebook from scratch anyway. Every cell carries a unique ``id`` (nbformat
+4.5; nbformat warns of a cell without one, and a future version refuses it): stripping gives a cell that
+lacks one an id derived from its position and source, so the same file strips to the same bytes. JupyterLab autosaves outputs into the file
 you are working on; that is fine — only what goes into git must be clean.
 
 Command line::
@@ -18,6 +20,7 @@ Command line::
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import subprocess
 import sys
@@ -44,12 +47,36 @@ def problems(nb: dict) -> list[str]:
         found.append(f"execution counts in cells {counts}")
     if "widgets" in nb.get("metadata", {}):
         found.append("saved widget state")
+    ids = [c.get("id") for c in nb.get("cells", [])]
+    missing = [i for i, cell_id in enumerate(ids) if not cell_id]
+    repeated = sorted({cell_id for cell_id in ids if cell_id and ids.count(cell_id) > 1})
+    if missing:
+        found.append(f"no cell id in cells {missing}")
+    if repeated:
+        found.append(f"cell ids used twice: {repeated}")
     return found
 
 
+def _new_cell_id(index: int, cell: dict, taken: set) -> str:
+    """An id for a cell that has none: from its position and source (the same file strips the same way)."""
+    seed = f"{index}:{''.join(cell.get('source', ''))}"
+    while True:
+        cell_id = hashlib.sha1(seed.encode()).hexdigest()[:8]
+        if cell_id not in taken:
+            return cell_id
+        seed += "+"
+
+
 def strip(nb: dict) -> dict:
-    """``nb`` without outputs, execution counts, widget state and run metadata (modified in place)."""
-    for cell in nb.get("cells", []):
+    """``nb`` without outputs, execution counts, widget state and run metadata, and with an id on every
+    cell (modified in place)."""
+    taken = {c.get("id") for c in nb.get("cells", []) if c.get("id")}
+    seen = set()
+    for index, cell in enumerate(nb.get("cells", [])):
+        if not cell.get("id") or cell["id"] in seen:  # (a repeated id: the first cell keeps it)
+            cell["id"] = _new_cell_id(index, cell, taken)
+            taken.add(cell["id"])
+        seen.add(cell["id"])
         if cell.get("cell_type") == "code":
             cell["outputs"] = []
             cell["execution_count"] = None
