@@ -759,6 +759,45 @@ def test_pose_panel_of_01_follows_the_stance_angle_slider(lab, browser, artifact
     assert hip_before != hip_after
 
 
+def test_robot_gallery_of_07_shows_the_run_the_target_slider_picks(lab, browser, artifacts):
+    """Notebook 07's gallery of the robot's precomputed runs (the section on the robot across speeds): run as a
+    student jumps to it (the imports, then its cell), the target slider moved one step down shows another run,
+    its picture and read-out."""
+    page = browser.new_page()
+    try:
+        with evidence(page, artifacts, "07_robot_gallery", lab):
+            open_notebook(page, lab, "07_continuous_nmpc.ipynb")
+            state = run_panel_cells(page, "gallery_panel(robot_sweep)")
+            assert state["errors"] == []
+            handle_row = slider(page, "v_target")
+            cell = page.locator(".jp-Cell").filter(has=handle_row)
+            assert cell.count() == 1
+            handle_row.scroll_into_view_if_needed()
+            value_before = handle_row.locator(".widget-readout").inner_text()
+            _wait(page, lambda: readout_text(cell) and figure_bytes(cell), 60.0, "the gallery's read-out and figure")
+            text_before, figure_before = readout_text(cell), figure_bytes(cell)
+            assert figure_before and all(len(f) > 1000 for f in figure_before), "the gallery shows no figure"
+            check_layout(cell)
+            handle = handle_row.locator(".noUi-handle").first
+            handle.focus()
+            page.keyboard.press("ArrowDown")
+            _wait(page, lambda: handle_row.locator(".widget-readout").inner_text() != value_before, 30.0,
+                  "the target slider's value to move")
+            value_after = handle_row.locator(".widget-readout").inner_text()
+
+            def shown():
+                figure = figure_bytes(cell)
+                return figure if readout_text(cell) != text_before and figure and figure != figure_before else None
+
+            _wait(page, shown, UPDATE_TIMEOUT, f"the gallery to show the run of {value_after} (was {value_before})")
+            cell.screenshot(path=str(artifacts / "07_robot_gallery-after.png"))
+            check_layout(cell)
+            lab.shutdown_kernels()
+    finally:
+        page.close()
+    assert _number(value_after) < _number(value_before)   # one step down: a slower target
+
+
 # --- what needs no browser ----------------------------------------------------------------------------------
 
 def test_the_lab_renders_a_notebook_as_jupyterlabs_default_does():
