@@ -306,3 +306,57 @@ def casadi_yielding_rates(params: ContinuousParams | None = None, actuator: LegA
         force, dforce = newton(x, w, rates)
         rates = rates - engaged * (force - target) / dforce
     return ca.Function("yielding_leg_rates", [x, w], [rates], ["x", "w"], ["leg_rates"])
+
+
+ADMITTANCE_RANGE = (1e-5, 5e-3)
+"""[m/s per N] Accepted stance admittance gains (:func:`casadi_admitted_rates`): above about 5e-3 the admitted
+leg stiffens the plant's equations past what CVODES integrates in the floor's damper (1e-2 failed in the first
+interval from standing)."""
+ADMITTANCE_NEWTON_STEPS = 5
+"""Newton steps on the admittance law (its residual is piecewise linear in L_dot, the floor's damper, with a
+slope of at least 1 / admittance: no step divides by zero; a foot in the air, whose force is none at any rate,
+gets L_dot_cmd + admittance x force, held to the rate limit)."""
+
+
+@cache
+def casadi_admitted_rates(params: ContinuousParams | None = None, actuator: LegActuator = LEG_ACTUATOR,
+                          admittance: float = 2e-3):
+    """CasADi Function ``(x[12], w[4], force[2], admitted[2]) -> L_dot[2]``: the leg rates of legs whose drives
+    are force-controlled in stance, by an admittance law on a load cell in the leg. A leg with ``admitted``
+    1 runs at the rate L_dot where
+
+        L_dot = L_dot_cmd + admittance (force - F_leg(x, L_dot)),
+
+    ``force`` [N] its commanded force and F_leg the force it carries (:func:`leg_force_of`, the floor's law):
+    it extends faster than commanded while it carries less than asked, and slower while it carries more. The
+    equation is implicit, since a massless leg's force depends on its own rate through the floor's damper,
+    and is solved by :data:`ADMITTANCE_NEWTON_STEPS` Newton steps from the commanded rate. The result is then
+    held to the actuator's rate limit and its force limit (:func:`casadi_yielding_rates`: it gives way above
+    the limit). A leg with ``admitted`` 0 is the rate servo of :func:`casadi_yielding_rates` (its force is
+    unused). ``admittance`` [m/s per N] (:data:`ADMITTANCE_RANGE`): 0 would be the rate servo, an infinite
+    one pure force control, which the floor cannot take (below the spring's load a foot carries the same
+    force at every rising rate, so a force under it has no rate: the leg would leave the floor at its rate
+    limit). A foot in the air carries nothing, so its admitted leg extends at L_dot_cmd + admittance x force
+    (up to the rate limit): admit only legs that stand. The load cell and the drive's velocity loop are
+    instantaneous here, as the rate servo is."""
+    import casadi as ca
+
+    p = continuous_params(params)
+    gain = real_number(admittance, "admittance", low=ADMITTANCE_RANGE[0], high=ADMITTANCE_RANGE[1], unit="m/s per N")
+    support = casadi_support_forces(p.replace(force_limit=UNSATURATED_FORCE), None)
+    x, w = ca.SX.sym("x", NX), ca.SX.sym("w", NW)
+    force, admitted, r = ca.SX.sym("force", 2), ca.SX.sym("admitted", 2), ca.SX.sym("r", 2)
+    leg = support(x, ca.vertcat(w[0:2], r))[1]
+    slope = ca.vertcat(*[ca.fmax(ca.jacobian(leg[i], r[i]), 0.0) for i in range(2)])
+    newton = ca.Function("admittance_newton_step", [x, w, r], [leg, slope])
+    commanded = w[2:4]
+    rates = commanded
+    for _ in range(ADMITTANCE_NEWTON_STEPS):
+        carried, dcarried = newton(x, w, rates)
+        rates = rates - ((rates - commanded) / gain + carried - force) / (1.0 / gain + dcarried)
+    limit = actuator.rate_limit
+    rates = ca.fmin(ca.fmax(rates, -limit), limit)
+    yielding = casadi_yielding_rates(p, actuator)
+    applied = admitted * yielding(x, ca.vertcat(w[0:2], rates)) + (1 - admitted) * yielding(x, w)
+    return ca.Function("admitted_leg_rates", [x, w, force, admitted], [applied],
+                       ["x", "w", "force", "admitted"], ["leg_rates"])

@@ -10,7 +10,8 @@ from typing import Callable
 
 import numpy as np
 
-from bipedlab.continuous.actuator import LEG_RATE_HOLDS, LegActuator, casadi_yielding_rates, leg_rate_response
+from bipedlab.continuous.actuator import (ADMITTANCE_RANGE, LEG_RATE_HOLDS, LegActuator, casadi_admitted_rates,
+                                         casadi_yielding_rates, leg_rate_response)
 from bipedlab.continuous.casadi_model import casadi_dynamics
 from bipedlab.continuous.contact import ground_forces, static_depth
 from bipedlab.continuous.numeric import forward_kinematics, numpy_model, total_energy
@@ -98,11 +99,16 @@ class Plant:
     rates of the input are held over the interval; "ramp" or "lag" (with an ``actuator``: its
     ``time_constant``), the drives go from their rates at the interval's start (``start_rates`` of
     :meth:`step`; :meth:`end_rates` gives the next interval's) towards the input's
-    (:func:`~bipedlab.continuous.actuator.leg_rate_response`), so the rates are continuous in time."""
+    (:func:`~bipedlab.continuous.actuator.leg_rate_response`), so the rates are continuous in time.
+
+    ``stance_admittance`` [m/s per N] (None: off; with an ``actuator`` and the held rate only): legs can be
+    force-controlled over an interval (:func:`~bipedlab.continuous.actuator.casadi_admitted_rates`): the
+    ``leg_force`` of :meth:`step`, a :class:`LegForceCommand`, gives their commanded forces and which legs
+    take them."""
 
     def __init__(self, params: ContinuousParams | None = None, interval: float = 0.02, samples: int = 20,
                  rtol: float = 1e-6, atol: float = 1e-8, actuator: LegActuator | None = None,
-                 leg_rate_hold: str = "zero"):
+                 leg_rate_hold: str = "zero", stance_admittance: float | None = None):
         import casadi as ca
 
         interval = real_number(interval, "interval", above=0.0, unit="s")
@@ -120,6 +126,13 @@ class Plant:
             raise ValueError("leg_rate_hold='lag' is the actuator's velocity loop: give an actuator (its "
                              "time_constant)")
         self._time_constant = 1.0 if actuator is None else actuator.time_constant
+        self.stance_admittance = None
+        if stance_admittance is not None:
+            if actuator is None or self.leg_rate_hold != "zero":
+                raise ValueError("stance_admittance force-controls a leg actuator's held rate: give an actuator and "
+                                 f"leg_rate_hold='zero', got actuator {actuator!r}, leg_rate_hold {leg_rate_hold!r}")
+            self.stance_admittance = real_number(stance_admittance, "stance_admittance", low=ADMITTANCE_RANGE[0],
+                                                 high=ADMITTANCE_RANGE[1], unit="m/s per N")
         f = casadi_dynamics(self.params)
         x = ca.SX.sym("x", NX)
         w = ca.SX.sym("w", NW)
@@ -128,7 +141,13 @@ class Plant:
         commanded = w
         if self.leg_rate_hold != "zero":  # the drive's rate from its start towards the set-point
             commanded = ca.vertcat(w[0:2], self._response(previous, w[2:4], time_in / self.interval))
-        if actuator is not None:  # the legs give way where their actuators cannot hold the force
+        force, admitted = ca.SX.sym("force", 2), ca.SX.sym("admitted", 2)
+        parameters = ca.vertcat(w, previous)
+        if self.stance_admittance is not None:  # legs force-controlled where admitted, else as below
+            self.leg_rates = casadi_admitted_rates(self.params, actuator, self.stance_admittance)
+            applied = ca.vertcat(w[0:2], self.leg_rates(x, commanded, force, admitted))
+            parameters = ca.vertcat(parameters, force, admitted)
+        elif actuator is not None:  # the legs give way where their actuators cannot hold the force
             self.leg_rates = casadi_yielding_rates(self.params, actuator)
             applied = ca.vertcat(w[0:2], self.leg_rates(x, commanded))
         else:
@@ -136,7 +155,7 @@ class Plant:
             applied = commanded
         grid = np.linspace(0.0, self.interval, samples + 1)[1:]
         self._fractions = grid / self.interval
-        dae = {"x": x, "p": ca.vertcat(w, previous), "ode": f(x, applied)}
+        dae = {"x": x, "p": parameters, "ode": f(x, applied)}
         if self.leg_rate_hold != "zero":
             dae["t"] = time_in
         self._integrator = ca.integrator("plant", "cvodes", dae, 0.0, grid,
@@ -164,16 +183,27 @@ class Plant:
             return np.tile(w[2:4], (self.samples, 1))
         return self._response(self._previous(w, start_rates)[None, :], w[None, 2:4], self._fractions[:, None])
 
-    def step(self, x, w, start_rates=None) -> np.ndarray:
+    def _force_parameters(self, leg_force) -> np.ndarray:
+        """The integrator's entries of a :class:`LegForceCommand` (none without ``stance_admittance``)."""
+        if self.stance_admittance is None:
+            if leg_force is not None:
+                raise ValueError("leg_force needs a plant with stance_admittance (its legs are rate servos)")
+            return np.zeros(0)
+        command = NO_LEG_FORCE if leg_force is None else leg_force
+        instance(command, "leg_force (a LegForceCommand, or None)", LegForceCommand)
+        return np.r_[command.force, command.admitted]
+
+    def step(self, x, w, start_rates=None, leg_force: "LegForceCommand | None" = None) -> np.ndarray:
         """States at the ``samples`` grid points of the next interval, shape (samples, 12); ``start_rates``
-        (with the ramp or the lag): the drives' rates at the interval's start (None: the input's).
+        (with the ramp or the lag): the drives' rates at the interval's start (None: the input's);
+        ``leg_force`` (with ``stance_admittance``): the legs force-controlled over the interval (None: none).
 
         :class:`IntegratorFailed` when CVODES gives up (with its reason and the interval's start state), or
         when it returns a state that is not finite."""
         x = full_state(x, self.params)
         w = full_input(w)
         try:
-            out = self._integrator(x0=x, p=np.r_[w, self._previous(w, start_rates)])
+            out = self._integrator(x0=x, p=np.r_[w, self._previous(w, start_rates), self._force_parameters(leg_force)])
         except RuntimeError as exc:
             raise IntegratorFailed(cvodes_reason(str(exc)), x) from None
         states = np.asarray(out["xf"], dtype=float).T
@@ -181,12 +211,17 @@ class Plant:
             raise IntegratorFailed("the state became non-finite", x)
         return states
 
-    def applied_leg_rates(self, states, w, start_rates=None) -> np.ndarray:
+    def applied_leg_rates(self, states, w, start_rates=None, leg_force: "LegForceCommand | None" = None) -> np.ndarray:
         """(n, 2) the leg rates [m/s] the plant integrated at ``states`` (n, 12) under the input ``w``: the
-        commanded rates (:meth:`commanded_leg_rates`), or where a leg gave way, the yielding rates. With the
-        ramp or the lag, ``states`` are the interval's samples as :meth:`step` returned them, and
-        ``start_rates`` the drives' rates at the interval's start."""
+        commanded rates (:meth:`commanded_leg_rates`), or where a leg gave way, the yielding rates, or where
+        ``leg_force`` admitted a leg, its admitted rate. With the ramp or the lag, ``states`` are the
+        interval's samples as :meth:`step` returned them, and ``start_rates`` the drives' rates at the
+        interval's start."""
         w = full_input(w)
+        if self.stance_admittance is not None:
+            extra = self._force_parameters(leg_force)
+            return np.array([np.asarray(self.leg_rates(xk, w, extra[:2], extra[2:]), dtype=float).ravel()
+                             for xk in np.atleast_2d(states)])
         if self.leg_rate_hold == "zero":
             commanded = np.tile(w[2:4], (len(states), 1))
         else:
@@ -198,6 +233,28 @@ class Plant:
             return commanded
         return np.array([np.asarray(self.leg_rates(xk, np.r_[w[:2], ck]), dtype=float).ravel()
                          for xk, ck in zip(states, commanded)])
+
+
+@dataclass(frozen=True, eq=False)
+class LegForceCommand:
+    """Forces [N] commanded to the legs over one interval, ``force`` (2), and which legs take them,
+    ``admitted`` (2, 1 or 0): the input of a plant with ``stance_admittance`` (:class:`Plant`,
+    :func:`~bipedlab.continuous.actuator.casadi_admitted_rates`). A leg not admitted is its rate servo."""
+
+    force: np.ndarray
+    admitted: np.ndarray
+
+    def __post_init__(self):
+        force = as_vector(self.force, 2, "LegForceCommand force")
+        admitted = as_vector(self.admitted, 2, "LegForceCommand admitted")
+        if not np.all((admitted == 0.0) | (admitted == 1.0)):
+            raise ValueError(f"LegForceCommand admitted must be two flags in {{0, 1}}, got {admitted}")
+        object.__setattr__(self, "force", force)
+        object.__setattr__(self, "admitted", admitted)
+
+
+NO_LEG_FORCE = LegForceCommand(np.zeros(2), np.zeros(2))
+"""No leg force-controlled: both legs rate servos."""
 
 
 @dataclass(frozen=True)

@@ -46,15 +46,15 @@ from typing import NamedTuple
 import numpy as np
 
 from bipedlab.continuous.actuator import (
-    LEG_ACTUATOR, LEG_RATE_HOLDS, LegActuator, casadi_support_forces, leg_forces_of_samples, leg_power,
+    ADMITTANCE_RANGE, LEG_ACTUATOR, LEG_RATE_HOLDS, LegActuator, casadi_support_forces, leg_forces_of_samples, leg_power,
     leg_rate_change, leg_rate_response, mean_leg_rate)
 from bipedlab.continuous.casadi_model import casadi_dynamics, casadi_ground_forces, casadi_points
 from bipedlab.continuous.contact import friction_cone_rows, ground_forces
 from bipedlab.continuous.numeric import forward_kinematics, mass_matrix, point_jacobian
 from bipedlab.continuous.params import COULOMB_PARAMS, ContinuousParams, continuous_params
 from bipedlab.continuous.plant import (
-    DEFAULT_WALL_BUDGET, SAMPLE_BYTES, ContinuousSolution, IntegratorFailed, Plant, check_start, has_fallen,
-    slip_time, standing_state)
+    DEFAULT_WALL_BUDGET, NO_LEG_FORCE, SAMPLE_BYTES, ContinuousSolution, IntegratorFailed, LegForceCommand, Plant,
+    check_start, has_fallen, slip_time, standing_state)
 from bipedlab.continuous.state import NW, NX, full_state
 from bipedlab.continuous.symbolic import INPUT_MATRIX
 from bipedlab.continuous.touchdown import (
@@ -161,6 +161,13 @@ GAIT_CHOICES = ("by speed", "fast", "slow")
 def gait_for_speed(v_target: float) -> str:
     """The gait of ``gait="by speed"`` at ``v_target`` [m/s]: "slow" below :data:`SLOW_SPEED`, else "fast"."""
     return "slow" if v_target < SLOW_SPEED else "fast"
+FORCE_STANCE = dict(stance_admittance=3e-3, w_l=3000.0)
+"""The held legs force-controlled (not in the defaults): each leg whose foot the plan holds takes the plan's
+leg force through an admittance law on its load cell (``stance_admittance`` 3e-3 m/s per N,
+:func:`bipedlab.continuous.actuator.casadi_admitted_rates`, :meth:`WalkingNMPC.held_leg_forces`), and the
+leg-length weight ``w_l`` 3000 instead of 2000. For the fast gait (from :data:`SLOW_SPEED` on): at 0.4 and
+0.5 m/s over 15 s from standing, no flight sample, alternating and ahead, period-1; at 0.3 m/s (the slow
+gait) it is not period-1. Measured in ``docs/walking_nmpc.md`` and ``docs/results/nmpc_force_stance.json``."""
 LAGGED_DRIVES = dict(leg_rate_hold="lag")
 """The option of leg drives that cannot jump their rate (``leg_rate_hold="lag"``: the actuator's velocity
 loop, a first-order lag of :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`'s 2 ms, in the plant and in the
@@ -1052,6 +1059,10 @@ class WalkingNMPC(CollocationNMPC):
       ``swap_rate_window``, 1: how many pairs of intervals from each swap boundary it bounds.
     - ``leg_rate_hold``, "zero" (:data:`~bipedlab.continuous.actuator.LEG_RATE_HOLDS`): how the leg drives
       follow the rate set-points (plant and predictor): held, "ramp", or "lag" (:data:`LAGGED_DRIVES`).
+    - ``stance_admittance`` [m/s per N], None (off): the legs whose feet the plan holds and the plant loads are
+      force-controlled in the plant, at the plan's leg force, by an admittance law
+      (:func:`~bipedlab.continuous.actuator.casadi_admitted_rates`, :meth:`held_leg_forces`,
+      :attr:`leg_force_command`); the plan is unchanged (:data:`FORCE_STANCE`).
     - ``tuned_ipopt``, True: IPOPT with :data:`IPOPT_WARM_START`, :data:`IPOPT_LINEAR_ALGEBRA`;
       ``tuned_line_search``, True: with :data:`IPOPT_LINE_SEARCH`.
     - ``warm_multipliers``, True: from the last solve's multipliers, shifted (:data:`IPOPT_WARM_MULTIPLIERS`).
@@ -1089,7 +1100,8 @@ class WalkingNMPC(CollocationNMPC):
                  landing_descent: float | None = None, held_rate_drop: float | None = None,
                  start_rate_drop: float | None = None, swap_rate_drop: float | None = None,
                  swap_rate_window: int = 1, steady_max_iter: int | None = STEADY_MAX_ITER,
-                 tolerance: float = STEADY_TOLERANCE, swap_window_behind: bool = False):
+                 tolerance: float = STEADY_TOLERANCE, swap_window_behind: bool = False,
+                 stance_admittance: float | None = None):
         p = continuous_params(params)
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.v_target = float(v_target)
@@ -1227,6 +1239,15 @@ class WalkingNMPC(CollocationNMPC):
         self.clock_warm_start = boolean(clock_warm_start, "clock_warm_start")
         """The warm start moves with the contact schedule: the last plan shifted by as many intervals as its
         schedule moved (:meth:`solve`; off: always by one, as the stored runs)."""
+        self.stance_admittance = None
+        """[m/s per N] The held legs force-controlled in the plant (None: rate servos): :meth:`leg_force_command`."""
+        if stance_admittance is not None:
+            if self.contact != "scheduled" or actuator is None or self.leg_rate_hold != "zero":
+                raise ValueError("stance_admittance force-controls the legs the contact schedule holds: it needs "
+                                 "contact='scheduled', a leg actuator and leg_rate_hold='zero', got "
+                                 f"contact={self.contact!r}, actuator={actuator!r}, leg_rate_hold={self.leg_rate_hold!r}")
+            self.stance_admittance = real_number(stance_admittance, "stance_admittance (or None)",
+                                                 low=ADMITTANCE_RANGE[0], high=ADMITTANCE_RANGE[1], unit="m/s per N")
         self.reset()
 
     @property
@@ -1242,6 +1263,8 @@ class WalkingNMPC(CollocationNMPC):
         self._last_plan = None  # clock_warm_start: (contact flags, solution, multipliers) of the last solve
         self._unpredicted = 0  # solves left whose prediction is dropped after a touchdown (predicted_state)
         self._swap_boundaries = ()  # swap_window_behind: [s] the swap boundaries of the windows under way
+        self._leg_force = None  # stance_admittance: the LegForceCommand of the input applied next (leg_force_command)
+        self._loaded = np.ones(2, dtype=bool)  # stance_admittance: the feet loaded at the last sample (from standing)
 
     def _steady(self) -> bool:
         """The steady phase of ``steady_max_iter``: from the first touchdown on (the first step from standing
@@ -1249,7 +1272,8 @@ class WalkingNMPC(CollocationNMPC):
         return not self._first_step
 
     STATE_ATTRIBUTES = CollocationNMPC.STATE_ATTRIBUTES + ("stance", "_t_touchdown", "_lifted", "_first_step",
-                                                           "_last_plan", "_unpredicted", "_swap_boundaries")  # the gait clock
+                                                           "_last_plan", "_unpredicted", "_swap_boundaries",
+                                                           "_leg_force", "_loaded")  # the gait clock
 
     def _clock_elapsed(self, t: float) -> float:
         """[s] The gait clock's time into the step under way at ``t``: the time since the last touchdown (by
@@ -1283,7 +1307,7 @@ class WalkingNMPC(CollocationNMPC):
         as its contact schedule moved (:meth:`_plan_shift`): none while the gait clock is held (the schedule did
         not move; shifted by one it puts the swap an interval early, its held feet where the new schedule has
         them in the air: 11 IPOPT iterations per step at 0.4 m/s), else one (``benchmarks/bench_rti.py``)."""
-        schedule = self.contact_schedule(t)[0:4] if self.clock_warm_start else None
+        schedule = self.contact_schedule(t)[0:4] if self.clock_warm_start or self.stance_admittance else None
         if self.clock_warm_start and self._last_plan is not None:
             shift = self._plan_shift(schedule)
             _, plan, multipliers = self._last_plan
@@ -1293,11 +1317,45 @@ class WalkingNMPC(CollocationNMPC):
                 multipliers = None if multipliers is None else self._shift_multipliers(*multipliers)
             self._guess, self._multipliers = guess, multipliers
         result = super().solve(t, x)
+        if self.stance_admittance is not None:  # the held legs' forces of the interval the returned input is for
+            self._leg_force = self.held_leg_forces(1 if self.delay and self.horizon > 1 else 0, schedule[0:2])
         if self.clock_warm_start:
             self._last_plan = (schedule, self._last_solution.copy(), self._last_multipliers)
         if self._unpredicted > 0:  # a touchdown's transient: this plan's next state is not the plant's
             self._prediction, self._unpredicted = None, self._unpredicted - 1
         return result
+
+    def held_leg_forces(self, stage: int, held) -> LegForceCommand:
+        """The :class:`~bipedlab.continuous.plant.LegForceCommand` of the last plan's interval ``stage``: each
+        leg whose foot the plan holds there (``held``, the contact schedule's flags of that interval, (2, N))
+        is admitted, at the mean of the plan's leg force (the scheduled predictor's, the one its rows bound)
+        at the interval's start and end, within the actuator's limit; a leg in the air is not."""
+        flags = np.asarray(held, dtype=float)[:, stage]
+        if not flags.any():
+            return NO_LEG_FORCE
+        N, s = self.horizon, self.stage_size
+        stages = self._last_solution[: N * s].reshape(N, s)
+        start, w = stages[stage, :NX], stages[stage, NX: NX + NW]
+        end = self._last_solution[N * s:] if stage == N - 1 else stages[stage + 1, :NX]
+        model = scheduled_dynamics(self.predictor, self.baumgarte_rate)
+        legs = [np.asarray(model(xk, w, flags, np.zeros(2))[2], dtype=float).ravel() for xk in (start, end)]
+        limit = self.actuator.force_limit
+        return LegForceCommand(np.clip((legs[0] + legs[1]) / 2, -limit, limit) * flags, flags)
+
+    @property
+    def leg_force_command(self) -> LegForceCommand | None:
+        """With ``stance_admittance``: the held legs' forces that go with the input the plant applies over the
+        interval starting now (with :attr:`delay` the committed one, decided with it by the previous solve;
+        without, the last solve's); None without (the legs are rate servos)."""
+        if self.stance_admittance is None:
+            return None
+        if self._leg_force is None:
+            return NO_LEG_FORCE
+        # a leg is force-controlled only on a foot that stands (its load cell): a force asked of a leg in the air
+        # drives it out at admittance x force (up to 1 m/s) into the floor (without this rule CVODES gave up at
+        # 0.6 m/s, 1.7 s)
+        loaded = self._loaded.astype(float)
+        return LegForceCommand(self._leg_force.force * loaded, self._leg_force.admitted * loaded)
 
     def gait_clock(self, t: float, stages: int | None = None) -> list:
         """The gait clock at the end of each stage of the horizon starting at ``t`` (``stages``, default the
@@ -1560,8 +1618,12 @@ class WalkingNMPC(CollocationNMPC):
         return rows
 
     def observe(self, t, x_samples, forces):
-        """Reset the clock and swap the labels when the swing foot touches down ahead of the stance foot."""
+        """Reset the clock and swap the labels when the swing foot touches down ahead of the stance foot; with
+        ``stance_admittance``, note which feet the last sample loads (the legs' load cells:
+        :attr:`leg_force_command` admits only those)."""
         weight = self.plant_params.weight
+        if self.stance_admittance is not None:
+            self._loaded = np.asarray(forces, dtype=float)[-1, :, 1] >= FOOT_DOWN_FRACTION * weight
         n = len(x_samples)
         # the feet of all the interval's samples in one call (a call per sample was most of observe's time)
         feet_now = feet_of_samples(x_samples, self.plant_params).tolist()
@@ -1794,8 +1856,9 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     controller.build()  # one-time set-up, not counted in the loop factor: the solver, the plant
     if plan_first:  # the robot stands at rest until its first plan has converged (no deadline before t = 0)
         controller.plan_before_start(0.0, x)
+    admittance = getattr(controller, "stance_admittance", None)
     plant = Plant(p, interval=controller.dt, samples=samples, actuator=getattr(controller, "actuator", None),
-                  leg_rate_hold=controller.leg_rate_hold)
+                  leg_rate_hold=controller.leg_rate_hold, stance_admittance=admittance)
     responds = plant.leg_rate_hold != "zero"
     # the leg drives' rates at the start of the next interval: at rest, or the resumed run's
     start_rates = controller.ramp_start[2:4] if start is not None else np.zeros(2)
@@ -1833,6 +1896,7 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
             pushed = True
         if controller.delay:  # the input decided at t_{i-1} is due now; the solve decides the next one
             w = controller.committed_input
+            leg_force = controller.leg_force_command if admittance is not None else None
             if converged:
                 applied_converged.append(converged[-1])
         # the foot switch (the true forces at x, the last sample's) tells a leg odometry its anchor
@@ -1851,6 +1915,7 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
         saturated += bool(np.any(np.abs(sol.w[:2]) >= p.biped.torque_limit - 1e-6))
         if not controller.delay:
             w = sol.w.copy()
+            leg_force = controller.leg_force_command if admittance is not None else None
             applied_converged.append(sol.converged)
         w = w.copy()
         w[:2] = np.clip(w[:2], -p.biped.torque_limit, p.biped.torque_limit)
@@ -1863,11 +1928,12 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
             if responds:  # (the set-point's bound; the drive's response reaches it within the interval)
                 w[2:] = np.clip(w[2:], -rate_limit, rate_limit)
         try:
-            seg = plant.step(x, w, start_rates)
+            seg = plant.step(x, w, start_rates, leg_force=leg_force)
         except IntegratorFailed as exc:
             status, message = "integrator failed", f"at t = {t0:.4g} s, {exc}"
             break
-        seg_rates = plant.applied_leg_rates(seg, w, start_rates)  # the drives' rates, or a yielding leg's
+        # the drives' rates, or a yielding leg's, or an admitted one's
+        seg_rates = plant.applied_leg_rates(seg, w, start_rates, leg_force=leg_force)
         start_rates = plant.end_rates(w, start_rates) if responds else w[2:4].copy()
         seg_inputs = np.vstack((np.tile(w[:2, None], (1, samples)), np.asarray(seg_rates, dtype=float).T))
         seg_f = np.asarray(interval_forces(seg.T, seg_inputs)).reshape(2, samples, 2)

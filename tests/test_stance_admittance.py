@@ -1,0 +1,157 @@
+"""Force-controlled stance legs: the admittance law of the leg drives (``casadi_admitted_rates``), the plant
+that takes a :class:`LegForceCommand`, and ``WalkingNMPC(stance_admittance=...)`` (:data:`FORCE_STANCE`)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bipedlab.continuous.actuator import (
+    ADMITTANCE_RANGE, LEG_ACTUATOR, YIELD_TOLERANCE, casadi_admitted_rates, casadi_yielding_rates, leg_forces)
+from bipedlab.continuous.params import COULOMB_PARAMS
+from bipedlab.continuous.plant import NO_LEG_FORCE, LegForceCommand, Plant, standing_state
+from bipedlab.continuous.touchdown import alternates_ahead, flight_samples, gait_regularity
+from bipedlab.controllers import nmpc
+from bipedlab.controllers.scheduled_contact import held_foot_forces
+
+P = COULOMB_PARAMS
+GAIN = nmpc.FORCE_STANCE["stance_admittance"]
+STAND = standing_state(P)   # both feet on the floor at rest, each carrying half the weight on the spring
+AT_REST = np.zeros(4)
+
+
+def admitted_rates(x, w, force, admitted=(1.0, 1.0), gain=GAIN):
+    return np.asarray(casadi_admitted_rates(P, LEG_ACTUATOR, gain)(x, w, force, admitted), dtype=float).ravel()
+
+
+@pytest.mark.parametrize("force", [200.0, 300.0, 450.0])
+def test_an_admitted_leg_solves_its_law_and_carries_more_than_the_spring_when_asked(force):
+    """L_dot = L_dot_cmd + K (F - F_leg(L_dot)) holds at the returned rate (the Newton steps converged), and
+    asked more than it carries, the leg extends and its force rises towards the command."""
+    rates = admitted_rates(STAND, AT_REST, [force, force])
+    carried = leg_forces(STAND, P, rates)
+    residual = rates - (AT_REST[2:] + GAIN * (force - carried))
+    assert np.max(np.abs(residual)) / GAIN < 1e-3   # [N]: the law's residual as a force
+    resting = leg_forces(STAND, P, AT_REST[2:])
+    assert np.all(rates > 0) and np.all(carried > resting)
+    assert np.all(np.abs(carried - force) < 0.02 * force)   # the floor's damper makes the law nearly force control
+
+
+def test_asked_less_than_the_spring_carries_a_leg_lifts_its_foot_at_the_admittance_rate():
+    """Below the spring's load the floor gives the same force at any rising rate: the leg retracts at
+    K (F - F_spring) and its force stays the spring's (why pure force control is not possible on this floor)."""
+    resting = leg_forces(STAND, P, AT_REST[2:])
+    rates = admitted_rates(STAND, AT_REST, resting - 50.0)
+    assert rates == pytest.approx(-GAIN * 50.0, rel=1e-5)
+    assert leg_forces(STAND, P, rates) == pytest.approx(resting, rel=1e-5)
+
+
+def test_a_leg_not_admitted_is_the_rate_servo_and_the_limits_hold():
+    w = np.array([0.0, 0.0, 0.01, -0.02])
+    servo = np.asarray(casadi_yielding_rates(P, LEG_ACTUATOR)(STAND, w), dtype=float).ravel()
+    assert np.array_equal(admitted_rates(STAND, w, [400.0, 400.0], [0.0, 0.0]), servo)
+    mixed = admitted_rates(STAND, w, [400.0, 400.0], [1.0, 0.0])
+    assert mixed[1] == servo[1] and mixed[0] != servo[0]
+    # far above the actuator's force: the leg gives way at its limit
+    pushing = admitted_rates(STAND, AT_REST, [3000.0, 3000.0])
+    assert np.all(leg_forces(STAND, P, pushing) <= LEG_ACTUATOR.force_limit + YIELD_TOLERANCE)
+    # a foot in the air carries nothing at any rate: its leg runs out at K F, at most the drive's rate limit
+    lifted = STAND.copy()
+    lifted[1] += 0.05
+    assert admitted_rates(lifted, AT_REST, [300.0, 300.0]) == pytest.approx([GAIN * 300.0] * 2)
+    assert admitted_rates(lifted, AT_REST, [500.0, 500.0]) == pytest.approx([LEG_ACTUATOR.rate_limit] * 2)
+
+
+@pytest.mark.parametrize("gain", [0.0, ADMITTANCE_RANGE[1] * 2, float("nan")])
+def test_an_admittance_outside_its_range_is_refused(gain):
+    with pytest.raises(ValueError, match="admittance"):
+        casadi_admitted_rates(P, LEG_ACTUATOR, gain)
+    with pytest.raises(ValueError, match="stance_admittance"):
+        Plant(P, interval=0.025, samples=5, actuator=LEG_ACTUATOR, stance_admittance=gain)
+
+
+def test_the_plant_takes_a_leg_force_command_and_without_one_is_the_rate_plant():
+    with pytest.raises(ValueError, match="actuator"):
+        Plant(P, stance_admittance=GAIN)
+    with pytest.raises(ValueError, match="leg_rate_hold"):
+        Plant(P, actuator=LEG_ACTUATOR, leg_rate_hold="lag", stance_admittance=GAIN)
+    rate_plant = Plant(P, interval=0.025, samples=5, actuator=LEG_ACTUATOR)
+    force_plant = Plant(P, interval=0.025, samples=5, actuator=LEG_ACTUATOR, stance_admittance=GAIN)
+    w = np.array([1.0, -1.0, 0.01, 0.0])
+    np.testing.assert_allclose(force_plant.step(STAND, w, leg_force=NO_LEG_FORCE), rate_plant.step(STAND, w),
+                               rtol=1e-9, atol=1e-12)
+    with pytest.raises(ValueError, match="stance_admittance"):
+        rate_plant.step(STAND, w, leg_force=NO_LEG_FORCE)
+    # both legs asked for 300 N, twice the half weight each carries standing: at every sample the leg force of
+    # the rate the plant reports obeys the law, F_leg = 300 N - L_dot / K, and the legs push the body up
+    command = LegForceCommand([300.0, 300.0], [1.0, 1.0])
+    states = force_plant.step(STAND, AT_REST, leg_force=command)
+    rates = force_plant.applied_leg_rates(states, AT_REST, leg_force=command)
+    carried = np.array([leg_forces(xk, P, rk) for xk, rk in zip(states, rates)])
+    np.testing.assert_allclose(carried, 300.0 - rates / GAIN, atol=1e-3)
+    assert np.all(rates > 0) and np.all(np.diff(states[:, 1]) > 0)
+
+
+@pytest.mark.parametrize("force, admitted, match", [([1.0], [1.0, 1.0], "force"), ([1.0, 2.0], [0.5, 1.0], "flags"),
+                                                    ([np.nan, 1.0], [1.0, 1.0], "force")])
+def test_a_leg_force_command_is_checked(force, admitted, match):
+    with pytest.raises(ValueError, match=match):
+        LegForceCommand(force, admitted)
+
+
+def test_walking_nmpc_refuses_stance_admittance_where_it_has_no_meaning():
+    with pytest.raises(ValueError, match="contact='scheduled'"):
+        nmpc.WalkingNMPC(**nmpc.FIRST_WALKING, stance_admittance=GAIN)
+    with pytest.raises(ValueError, match="stance_admittance"):
+        nmpc.WalkingNMPC(stance_admittance=1.0)
+    assert nmpc.WalkingNMPC().leg_force_command is None   # the defaults: rate servos
+
+
+def test_the_command_is_the_plans_held_leg_force_for_the_interval_its_input_is_applied_over():
+    """After one solve from standing: the legs the schedule holds over the returned input's interval (the
+    second, with the delay) are admitted, at the mean of the plan's leg force at that interval's ends (the
+    scheduled predictor's, recomputed here through its public function), within the actuator's limit."""
+    c = nmpc.WalkingNMPC(v_target=0.4, **nmpc.FORCE_STANCE)
+    x0 = c.default_x0()
+    c.solve(0.0, x0)
+    command = c.leg_force_command
+    held = c.contact_schedule(0.0)[0:2, 1]
+    assert np.array_equal(command.admitted, held)
+    N, s = c.horizon, c.stage_size
+    stages = c._last_solution[: N * s].reshape(N, s)
+    ends = [stages[1, :12], stages[2, :12]]
+    w = stages[1, 12:16]
+    expected = np.mean([held_foot_forces(xk, w, held, c.predictor, c.baumgarte_rate).leg_forces for xk in ends],
+                       axis=0) * held
+    np.testing.assert_allclose(command.force, np.clip(expected, -650.0, 650.0), rtol=1e-9, atol=1e-9)
+    # a foot the last plant sample did not load is not admitted (its load cell reads nothing)
+    forces = np.zeros((1, 2, 2))
+    forces[0, 0, 1] = c.plant_params.weight
+    c.observe(0.025, np.tile(x0, (1, 1)), forces)
+    assert np.array_equal(c.leg_force_command.admitted, held * [1.0, 0.0])
+
+
+def test_force_stance_takes_away_the_first_steps_flight_samples():
+    """0.4 m/s for 1 s from standing: the defaults let both feet go for some samples in the first step (the
+    cuts of the stance leg's rate, docs/walking_nmpc.md), with the held legs force-controlled no sample is
+    flight, and the plant's legs ran at rates other than the commanded ones (they were force-controlled)."""
+    duration = 1.0
+    rates_only = nmpc.closed_loop(nmpc.WalkingNMPC(v_target=0.4), duration)
+    admitted = nmpc.closed_loop(nmpc.WalkingNMPC(v_target=0.4, **nmpc.FORCE_STANCE), duration)
+    assert rates_only.status == admitted.status == "completed"
+    assert flight_samples(rates_only.forces, rates_only.params).sum() > 0
+    assert flight_samples(admitted.forces, admitted.params).sum() == 0
+    assert admitted.peak_leg_force <= LEG_ACTUATOR.force_limit + YIELD_TOLERANCE
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("v_target", [0.4, 0.5])
+def test_force_stance_meets_the_walking_bar_over_15_s_in_the_fast_gait(v_target):
+    """Issue 17's walking bar with FORCE_STANCE in the fast gait: completed without a fall or a slip, no flight
+    sample, every touchdown of the other foot and ahead of the last, at least 30 forward steps, period-1,
+    the leg force within the actuator's limit."""
+    r = nmpc.closed_loop(nmpc.WalkingNMPC(v_target=v_target, **nmpc.FORCE_STANCE), 15.0)
+    assert r.status == "completed" and not r.fell and not r.slipped
+    assert r.flight_fraction == 0.0
+    assert alternates_ahead(r.touchdowns) and r.steps >= 30
+    assert gait_regularity(r.touchdowns, skip=3).period_one
+    assert r.peak_leg_force <= LEG_ACTUATOR.force_limit + YIELD_TOLERANCE
