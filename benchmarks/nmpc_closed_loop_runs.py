@@ -6,7 +6,7 @@ sweep 0.35-0.55 m/s over 12 s each; the push study is ``benchmarks/nmpc_push_stu
 writes their figures with the date, the machine and the command to ``docs/results/nmpc_runs.json``
 (:mod:`bipedlab.course.results`), which the notebook loads and shows.
 
-    python benchmarks/nmpc_closed_loop_runs.py [--store] [--real-robot] [--scheduled] [--speed-range]
+    python benchmarks/nmpc_closed_loop_runs.py [--store] [--real-robot] [--scheduled] [--speed-range] [--force-stance]
 
 ``--real-robot`` runs only issue 17's robot and, with ``--store``, writes it to its own file,
 ``docs/results/nmpc_real_robot.json`` (so the runs above keep their own provenance): ``real_robot``,
@@ -40,7 +40,8 @@ levers (:data:`TAIL_LEVERS`) at every speed for 15 s. With ``--store`` into
 ``--speed-range`` runs the robot as a student would, ``closed_loop(WalkingNMPC(v_target=v), 15.0)`` (the
 defaults, from standing, no plan before the start), at every target of :data:`SPEED_RANGE_TARGETS`, 0.2-0.6
 m/s, with the figures above and the gait the defaults chose (``gait_for_speed``); with ``--store`` into
-``docs/results/nmpc_speed_range.json`` (about 2 minutes).
+``docs/results/nmpc_speed_range.json`` (about 2 minutes). ``--force-stance``: the same runs with
+``FORCE_STANCE`` (the held legs force-controlled), into ``docs/results/nmpc_force_stance.json``.
 
 About 2-4 minutes on one free core (the walking loop runs near real time; the report's NMPC at about 1/20).
 """
@@ -202,6 +203,23 @@ def lever_runs(base: dict, levers: dict, label: str, target: float = LEVER_TARGE
     return table
 
 
+def speed_range(options: dict) -> dict:
+    """``closed_loop(WalkingNMPC(v_target=v, **options), 15.0)`` from standing (no plan before the start) at every
+    target of :data:`SPEED_RANGE_TARGETS`: the :func:`summary` of each with the gait the defaults chose."""
+    ranged = {"duration_s": REAL_ROBOT_DURATION, "slow_speed_m_s": nmpc.SLOW_SPEED, "options": dict(options),
+              "runs": {}}
+    for v in SPEED_RANGE_TARGETS:
+        s = ranged["runs"][str(v)] = summary(nmpc.closed_loop(nmpc.WalkingNMPC(v_target=v, **options),
+                                                              REAL_ROBOT_DURATION))
+        s["gait"] = nmpc.gait_for_speed(v)
+        print(f"robot {options} {v} m/s ({s['gait']} gait): {s['status']} at {s['duration_s']:.2f} s, {s['steps']} "
+              f"steps, {s['mean_speed_m_s']:.3f} m/s walked, flight {s['flight_fraction']:.4f} in "
+              f"{s['flight_episodes']} episodes (longest {s['longest_flight_ms']:.1f} ms), alternating and ahead "
+              f"{s['alternates_ahead']}, period-1 {s['period_one']}, p99 {s['p99_solve_ms']:.0f} ms, unconverged "
+              f"applied {s['unconverged_applied']}", flush=True)
+    return ranged
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--store", action="store_true", help="write docs/results/nmpc_runs.json")
@@ -210,21 +228,20 @@ def main() -> None:
     parser.add_argument("--levers", action="store_true", help="also run each of REAL_ROBOT's constraints alone")
     parser.add_argument("--speed-range", action="store_true",
                         help="run the robot at every target of SPEED_RANGE_TARGETS (nmpc_speed_range.json)")
+    parser.add_argument("--force-stance", action="store_true",
+                        help="the same with FORCE_STANCE, the held legs force-controlled (nmpc_force_stance.json)")
     parser.add_argument("--scheduled", action="store_true",
                         help="run the contact-scheduled predictor against REAL_ROBOT (nmpc_scheduled_contact.json)")
     args = parser.parse_args()
     if args.speed_range:  # what a student types, closed_loop(WalkingNMPC(v_target=v), 15.0), at each target
-        ranged = {"duration_s": REAL_ROBOT_DURATION, "slow_speed_m_s": nmpc.SLOW_SPEED, "runs": {}}
-        for v in SPEED_RANGE_TARGETS:
-            s = ranged["runs"][str(v)] = summary(nmpc.closed_loop(nmpc.WalkingNMPC(v_target=v), REAL_ROBOT_DURATION))
-            s["gait"] = nmpc.gait_for_speed(v)
-            print(f"robot {v} m/s ({s['gait']} gait): {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, "
-                  f"{s['mean_speed_m_s']:.3f} m/s walked, flight {s['flight_fraction']:.4f} in {s['flight_episodes']} "
-                  f"episodes (longest {s['longest_flight_ms']:.1f} ms), alternating and ahead {s['alternates_ahead']}, "
-                  f"period-1 {s['period_one']}, p99 {s['p99_solve_ms']:.0f} ms, unconverged applied "
-                  f"{s['unconverged_applied']}", flush=True)
+        ranged = speed_range({})
         if args.store:
             print("stored:", write_result("nmpc_speed_range", ranged))
+        return
+    if args.force_stance:  # the same with the held legs force-controlled
+        ranged = speed_range(nmpc.FORCE_STANCE)
+        if args.store:
+            print("stored:", write_result("nmpc_force_stance", ranged))
         return
     if args.scheduled:
         stored = {"scheduled_robot": {}, "real_robot": {}, "slow_gait": {}, "solve_time_ratios": {},
