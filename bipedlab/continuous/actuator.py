@@ -319,8 +319,7 @@ gets L_dot_cmd + admittance x force, held to the rate limit)."""
 
 
 @cache
-def casadi_admitted_rates(params: ContinuousParams | None = None, actuator: LegActuator = LEG_ACTUATOR,
-                          admittance: float = 2e-3):
+def casadi_admitted_rates(params: ContinuousParams | None, actuator: LegActuator, admittance: float):
     """CasADi Function ``(x[12], w[4], force[2], admitted[2]) -> L_dot[2]``: the leg rates of legs whose drives
     are force-controlled in stance, by an admittance law on a load cell in the leg. A leg with ``admitted``
     1 runs at the rate L_dot where

@@ -46,8 +46,8 @@ from typing import NamedTuple
 import numpy as np
 
 from bipedlab.continuous.actuator import (
-    ADMITTANCE_RANGE, LEG_ACTUATOR, LEG_RATE_HOLDS, LegActuator, casadi_support_forces, leg_forces_of_samples, leg_power,
-    leg_rate_change, leg_rate_response, mean_leg_rate)
+    ADMITTANCE_RANGE, LEG_ACTUATOR, LEG_RATE_HOLDS, LegActuator, casadi_support_forces, leg_forces_of_samples,
+    leg_power, leg_rate_change, leg_rate_response, mean_leg_rate)
 from bipedlab.continuous.casadi_model import casadi_dynamics, casadi_ground_forces, casadi_points
 from bipedlab.continuous.contact import friction_cone_rows, ground_forces
 from bipedlab.continuous.numeric import forward_kinematics, mass_matrix, point_jacobian
@@ -58,7 +58,7 @@ from bipedlab.continuous.plant import (
 from bipedlab.continuous.state import NW, NX, full_state
 from bipedlab.continuous.symbolic import INPUT_MATRIX
 from bipedlab.continuous.touchdown import (
-    FEET, FOOT_DOWN_FRACTION, detect_touchdowns, feet_of_samples, foot_event, friction_cone_use)
+    FEET, FOOT_DOWN_FRACTION, detect_touchdowns, feet_of_samples, foot_event, friction_cone_use, loaded_feet)
 from bipedlab.controllers.estimation import UNPREDICTED_AFTER_TOUCHDOWN, EstimationRecord, StateEstimator
 from bipedlab.controllers.loop_options import ClosedLoopStart, ControllerState, SensorNoise
 from bipedlab.controllers.scheduled_contact import (
@@ -161,6 +161,8 @@ GAIT_CHOICES = ("by speed", "fast", "slow")
 def gait_for_speed(v_target: float) -> str:
     """The gait of ``gait="by speed"`` at ``v_target`` [m/s]: "slow" below :data:`SLOW_SPEED`, else "fast"."""
     return "slow" if v_target < SLOW_SPEED else "fast"
+
+
 FORCE_STANCE = dict(stance_admittance=3e-3, w_l=3000.0)
 """The held legs force-controlled (not in the defaults): each leg whose foot the plan holds takes the plan's
 leg force through an admittance law on its load cell (``stance_admittance`` 3e-3 m/s per N,
@@ -1245,7 +1247,8 @@ class WalkingNMPC(CollocationNMPC):
             if self.contact != "scheduled" or actuator is None or self.leg_rate_hold != "zero":
                 raise ValueError("stance_admittance force-controls the legs the contact schedule holds: it needs "
                                  "contact='scheduled', a leg actuator and leg_rate_hold='zero', got "
-                                 f"contact={self.contact!r}, actuator={actuator!r}, leg_rate_hold={self.leg_rate_hold!r}")
+                                 f"contact={self.contact!r}, actuator={actuator!r}, "
+                                 f"leg_rate_hold={self.leg_rate_hold!r}")
             self.stance_admittance = real_number(stance_admittance, "stance_admittance (or None)",
                                                  low=ADMITTANCE_RANGE[0], high=ADMITTANCE_RANGE[1], unit="m/s per N")
         self.reset()
@@ -1623,7 +1626,7 @@ class WalkingNMPC(CollocationNMPC):
         :attr:`leg_force_command` admits only those)."""
         weight = self.plant_params.weight
         if self.stance_admittance is not None:
-            self._loaded = np.asarray(forces, dtype=float)[-1, :, 1] >= FOOT_DOWN_FRACTION * weight
+            self._loaded = loaded_feet(np.asarray(forces, dtype=float)[-1], self.plant_params)
         n = len(x_samples)
         # the feet of all the interval's samples in one call (a call per sample was most of observe's time)
         feet_now = feet_of_samples(x_samples, self.plant_params).tolist()
@@ -1808,6 +1811,8 @@ def closed_loop(controller: CollocationNMPC, duration: float, x0=None, samples: 
     boundary at or after each time (before that boundary's push and solve): ``result.snapshots``.
     ``estimator`` (:class:`~bipedlab.controllers.estimation.StateEstimator`, only with ``sensor_noise``, else
     a ValueError): each solve is given its estimate from the reading and :meth:`CollocationNMPC.predicted_state`.
+    A controller with ``stance_admittance`` (:class:`WalkingNMPC`) gets a plant whose standing legs take its
+    :attr:`WalkingNMPC.leg_force_command` with each input (the result's leg rates are the ones they ran at).
     """
     entered = time.perf_counter()  # the wall-clock factor counts everything from here to the return
     instance(controller, "controller", (ReportNMPC, WalkingNMPC))
