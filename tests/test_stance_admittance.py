@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from bipedlab.continuous.actuator import (
-    ADMITTANCE_RANGE, LEG_ACTUATOR, YIELD_TOLERANCE, casadi_admitted_rates, casadi_yielding_rates, leg_forces)
+    ADMITTANCE_RANGE, END_STOP_TIME, LEG_ACTUATOR, YIELD_TOLERANCE, casadi_admitted_rates, casadi_yielding_rates,
+    leg_forces)
 from bipedlab.continuous.params import COULOMB_PARAMS
 from bipedlab.continuous.plant import NO_LEG_FORCE, LegForceCommand, Plant, standing_state
 from bipedlab.continuous.touchdown import alternates_ahead, flight_samples, gait_regularity
@@ -16,6 +17,8 @@ from bipedlab.controllers.scheduled_contact import held_foot_forces
 P = COULOMB_PARAMS
 GAIN = nmpc.FORCE_STANCE["stance_admittance"]
 STAND = standing_state(P)   # both feet on the floor at rest, each carrying half the weight on the spring
+STAND[1] -= 0.01            # ... with both legs 1 cm short of full length (the body 1 cm lower, the feet where
+STAND[10:12] -= 0.01        # they were): room to extend before the end stop
 AT_REST = np.zeros(4)
 
 
@@ -59,6 +62,19 @@ def test_a_leg_not_admitted_is_the_rate_servo_and_the_limits_hold():
     lifted[1] += 0.05
     assert admitted_rates(lifted, AT_REST, [300.0, 300.0]) == pytest.approx([GAIN * 300.0] * 2)
     assert admitted_rates(lifted, AT_REST, [500.0, 500.0]) == pytest.approx([LEG_ACTUATOR.rate_limit] * 2)
+
+
+def test_an_admitted_leg_stops_at_its_full_length():
+    """The admittance's correction would run a leg that carries less than asked past its full length; the end
+    stop slows it to (l - L) / END_STOP_TIME, 0 at the stop (the standing start has both legs at full length)."""
+    at_stop = standing_state(P)
+    assert np.allclose(at_stop[10:12], [P.biped.l1, P.biped.l2])
+    assert np.all(admitted_rates(at_stop, AT_REST, [600.0, 600.0]) <= 1e-12)
+    near = at_stop.copy()
+    near[1] -= 1e-4
+    near[10:12] -= 1e-4   # 0.1 mm short
+    rates = admitted_rates(near, AT_REST, [600.0, 600.0])
+    assert np.all(rates > 0) and np.all(rates <= 1e-4 / END_STOP_TIME * (1 + 1e-9))
 
 
 @pytest.mark.parametrize("gain", [0.0, ADMITTANCE_RANGE[1] * 2, float("nan")])

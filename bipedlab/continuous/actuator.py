@@ -312,6 +312,10 @@ ADMITTANCE_RANGE = (1e-5, 5e-3)
 """[m/s per N] Accepted stance admittance gains (:func:`casadi_admitted_rates`): above about 5e-3 the admitted
 leg stiffens the plant's equations past what CVODES integrates in the floor's damper (1e-2 failed in the first
 interval from standing)."""
+END_STOP_TIME = 5e-4
+"""[s] An admitted leg approaches its full length (the cylinder's end stop, the leg's rest length l) no faster
+than (l - L) / END_STOP_TIME: it stops there instead of running past it (the commanded rate is held inside
+the lengths by closed_loop; the admittance's correction is not)."""
 ADMITTANCE_NEWTON_STEPS = 5
 """Newton steps on the admittance law (its residual is piecewise linear in L_dot, the floor's damper, with a
 slope of at least 1 / admittance: no step divides by zero; a foot in the air, whose force is none at any rate,
@@ -336,7 +340,8 @@ def casadi_admitted_rates(params: ContinuousParams | None, actuator: LegActuator
     one pure force control, which the floor cannot take (below the spring's load a foot carries the same
     force at every rising rate, so a force under it has no rate: the leg would leave the floor at its rate
     limit). A foot in the air carries nothing, so its admitted leg extends at L_dot_cmd + admittance x force
-    (up to the rate limit): admit only legs that stand. The load cell and the drive's velocity loop are
+    (up to the rate limit): admit only legs that stand. Near its full length an admitted leg slows to its end
+    stop (:data:`END_STOP_TIME`). The load cell and the drive's velocity loop are
     instantaneous here, as the rate servo is."""
     import casadi as ca
 
@@ -354,7 +359,8 @@ def casadi_admitted_rates(params: ContinuousParams | None, actuator: LegActuator
         carried, dcarried = newton(x, w, rates)
         rates = rates - ((rates - commanded) / gain + carried - force) / (1.0 / gain + dcarried)
     limit = actuator.rate_limit
-    rates = ca.fmin(ca.fmax(rates, -limit), limit)
+    full = ca.DM([p.biped.l1, p.biped.l2])
+    rates = ca.fmin(ca.fmax(rates, -limit), ca.fmin(limit, (full - x[10:12]) / END_STOP_TIME))
     yielding = casadi_yielding_rates(p, actuator)
     applied = admitted * yielding(x, ca.vertcat(w[0:2], rates)) + (1 - admitted) * yielding(x, w)
     return ca.Function("admitted_leg_rates", [x, w, force, admitted], [applied],
