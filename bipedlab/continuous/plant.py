@@ -141,9 +141,9 @@ class Plant:
         commanded = w
         if self.leg_rate_hold != "zero":  # the drive's rate from its start towards the set-point
             commanded = ca.vertcat(w[0:2], self._response(previous, w[2:4], time_in / self.interval))
-        force, admitted = ca.SX.sym("force", 2), ca.SX.sym("admitted", 2)
         parameters = ca.vertcat(w, previous)
         if self.stance_admittance is not None:  # legs force-controlled where admitted, else as below
+            force, admitted = ca.SX.sym("force", 2), ca.SX.sym("admitted", 2)
             self.leg_rates = casadi_admitted_rates(self.params, actuator, self.stance_admittance)
             applied = ca.vertcat(w[0:2], self.leg_rates(x, commanded, force, admitted))
             parameters = ca.vertcat(parameters, force, admitted)

@@ -1310,7 +1310,8 @@ class WalkingNMPC(CollocationNMPC):
         as its contact schedule moved (:meth:`_plan_shift`): none while the gait clock is held (the schedule did
         not move; shifted by one it puts the swap an interval early, its held feet where the new schedule has
         them in the air: 11 IPOPT iterations per step at 0.4 m/s), else one (``benchmarks/bench_rti.py``)."""
-        schedule = self.contact_schedule(t)[0:4] if self.clock_warm_start or self.stance_admittance else None
+        needs_schedule = self.clock_warm_start or self.stance_admittance is not None
+        schedule = self.contact_schedule(t)[0:4] if needs_schedule else None
         if self.clock_warm_start and self._last_plan is not None:
             shift = self._plan_shift(schedule)
             _, plan, multipliers = self._last_plan

@@ -3,8 +3,9 @@
 The notebooks are committed without outputs, execution counts or saved widget state: diffs stay
 readable, and CI executes every notebook from scratch anyway. Every cell carries a unique ``id`` (nbformat
 4.5; nbformat warns of a cell without one, and a future version refuses it): stripping gives a cell that
-lacks one an id derived from its position and source, so the same file strips to the same bytes. JupyterLab autosaves outputs into the file
-you are working on; that is fine — only what goes into git must be clean.
+lacks one an id derived from its position and source, so the same file strips to the same bytes.
+JupyterLab autosaves outputs into the file you are working on; that is fine — only what goes into git must
+be clean.
 
 Command line::
 
