@@ -7,6 +7,7 @@ writes their figures with the date, the machine and the command to ``docs/result
 (:mod:`bipedlab.course.results`), which the notebook loads and shows.
 
     python benchmarks/nmpc_closed_loop_runs.py [--store] [--real-robot] [--scheduled] [--speed-range] [--force-stance]
+        [--rate-servos]
 
 ``--real-robot`` runs only issue 17's robot and, with ``--store``, writes it to its own file,
 ``docs/results/nmpc_real_robot.json`` (so the runs above keep their own provenance): ``real_robot``,
@@ -20,8 +21,10 @@ table: REAL_ROBOT at 0.4 m/s for 6 s with one of the levers tried on it undone o
 0.4 m/s for 15 s with each of the robot's constraints alone, and actuator + delay together (which of them
 stops the walk), with the same figures (stored in ``nmpc_runs.json``).
 
-``--scheduled`` runs the contact-scheduled predictor (issue 17's next lever): ``scheduled_robot``,
-``WalkingNMPC(v_target=v)`` (the defaults: the robot) for 15 s from standing at 0.3, 0.4 and 0.5 m/s, and in the same
+``--scheduled`` runs the contact-scheduled predictor (issue 17's next lever), every run with every leg a rate
+servo (:func:`rate_servos`, :data:`~bipedlab.controllers.nmpc.RATE_SERVOS`: the defaults before the fast gait's
+legs were force-controlled, as these runs were stored): ``scheduled_robot``,
+``WalkingNMPC(**RATE_SERVOS, v_target=v)`` for 15 s from standing at 0.3, 0.4 and 0.5 m/s, and in the same
 run (the same load) ``real_robot`` at the same speeds, so that their solve times compare as ratios
 (``solve_time_ratios``: REAL_ROBOT's p50 / p99 over the scheduled one's); ``slow_gait``,
 ``WalkingNMPC(**SLOW_WALK, v_target=v)`` at the same speeds (the slow walk's weighting, made for
@@ -41,7 +44,9 @@ levers (:data:`TAIL_LEVERS`) at every speed for 15 s. With ``--store`` into
 defaults, from standing, no plan before the start), at every target of :data:`SPEED_RANGE_TARGETS`, 0.2-0.6
 m/s, with the figures above and the gait the defaults chose (``gait_for_speed``); with ``--store`` into
 ``docs/results/nmpc_speed_range.json`` (about 2 minutes). ``--force-stance``: the same runs with
-``FORCE_STANCE`` (the held legs force-controlled), into ``docs/results/nmpc_force_stance.json``.
+``FORCE_STANCE`` at every target (the held legs force-controlled, the slow gait's too), into
+``docs/results/nmpc_force_stance.json``; ``--rate-servos``: with ``RATE_SERVOS`` at every target (every leg a
+rate servo, the fast gait's too), into ``docs/results/nmpc_rate_servos.json``.
 
 About 2-4 minutes on one free core (the walking loop runs near real time; the report's NMPC at about 1/20).
 """
@@ -83,7 +88,7 @@ def robot_lever_options() -> dict:
 
 
 def scheduled_lever_options() -> dict:
-    """The robot (WalkingNMPC's defaults) with the cheaper-solve levers of issue 17: 8 and 5 IPOPT iterations instead of 60,
+    """The robot (WalkingNMPC's defaults, rate servos: ``--scheduled``) with the cheaper-solve levers of issue 17: 8 and 5 IPOPT iterations instead of 60,
     horizons of 14 and 12 intervals instead of 16 (collocation degree 1 already); and each of the levers it
     keeps undone (IPOPT untuned, no cap on the landing foot's horizontal speed, no leg-rate change cost; the
     real-time levers of ``benchmarks/bench_rti.py``: IPOPT's line search, the shifted multipliers, the plan's
@@ -203,6 +208,12 @@ def lever_runs(base: dict, levers: dict, label: str, target: float = LEVER_TARGE
     return table
 
 
+def rate_servos(options: dict) -> dict:
+    """``options`` on :data:`~bipedlab.controllers.nmpc.RATE_SERVOS`: the runs of ``--scheduled`` were stored with
+    every leg a rate servo (the fast gait's legs before FORCE_STANCE), and are kept so."""
+    return {**nmpc.RATE_SERVOS, **options}
+
+
 def speed_range(options: dict) -> dict:
     """``closed_loop(WalkingNMPC(v_target=v, **options), 15.0)`` from standing (no plan before the start) at every
     target of :data:`SPEED_RANGE_TARGETS`: the :func:`summary` of each with the gait the defaults chose."""
@@ -230,6 +241,8 @@ def main() -> None:
                         help="run the robot at every target of SPEED_RANGE_TARGETS (nmpc_speed_range.json)")
     parser.add_argument("--force-stance", action="store_true",
                         help="the same with FORCE_STANCE, the held legs force-controlled (nmpc_force_stance.json)")
+    parser.add_argument("--rate-servos", action="store_true",
+                        help="the same with RATE_SERVOS, every leg a rate servo (nmpc_rate_servos.json)")
     parser.add_argument("--scheduled", action="store_true",
                         help="run the contact-scheduled predictor against REAL_ROBOT (nmpc_scheduled_contact.json)")
     args = parser.parse_args()
@@ -243,14 +256,19 @@ def main() -> None:
         if args.store:
             print("stored:", write_result("nmpc_force_stance", ranged))
         return
+    if args.rate_servos:  # the same with every leg a rate servo (the fast gait's legs before FORCE_STANCE)
+        ranged = speed_range(nmpc.RATE_SERVOS)
+        if args.store:
+            print("stored:", write_result("nmpc_rate_servos", ranged))
+        return
     if args.scheduled:
         stored = {"scheduled_robot": {}, "real_robot": {}, "slow_gait": {}, "solve_time_ratios": {},
                   "levers_at_m_s": LEVER_TARGET, "scheduled_levers": {}}
         for v in REAL_ROBOT_TARGETS:
-            for name, options in (("scheduled_robot", {}), ("real_robot", nmpc.REAL_ROBOT),  # {}: the defaults
+            for name, options in (("scheduled_robot", {}), ("real_robot", nmpc.REAL_ROBOT),  # {}: rate servos
                                   ("slow_gait", nmpc.SLOW_WALK)):
                 s = stored[name][str(v)] = summary(nmpc.closed_loop(
-                    nmpc.WalkingNMPC(**options, v_target=v), REAL_ROBOT_DURATION, plan_first=True))
+                    nmpc.WalkingNMPC(**rate_servos(options), v_target=v), REAL_ROBOT_DURATION, plan_first=True))
                 print(f"{name} {v} m/s: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, flight "
                       f"{s['flight_fraction']:.3f}, slip {s['slip_time_s']}, |F_leg| {s['peak_leg_force_N']:.1f} N, "
                       f"p50/p90/p99 {s['median_solve_ms']:.0f}/{s['p90_solve_ms']:.0f}/{s['p99_solve_ms']:.0f} ms, "
@@ -261,41 +279,41 @@ def main() -> None:
                 "p50": slow["median_solve_ms"] / fast["median_solve_ms"], "p99": slow["p99_solve_ms"] / fast["p99_solve_ms"]}
             print(f"REAL_ROBOT / scheduled at {v} m/s: {stored['solve_time_ratios'][str(v)]}", flush=True)
         s = stored["fast_gait_at_0.3"] = summary(nmpc.closed_loop(  # the defaults without the gait schedule
-            nmpc.WalkingNMPC(gait="fast", v_target=0.3), REAL_ROBOT_DURATION, plan_first=True))
+            nmpc.WalkingNMPC(**rate_servos({"gait": "fast"}), v_target=0.3), REAL_ROBOT_DURATION, plan_first=True))
         print(f"fast gait at 0.3 m/s: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps", flush=True)
         stored["sensor_noise"] = {}  # the robot with the push study's sensor noise (SensorNoise), 3 seeds
         for v in NOISE_TARGETS:
             for seed in NOISE_SEEDS:
                 s = stored["sensor_noise"].setdefault(str(v), {})[str(seed)] = summary(nmpc.closed_loop(
-                    nmpc.WalkingNMPC(v_target=v), REAL_ROBOT_DURATION, plan_first=True,
+                    nmpc.WalkingNMPC(**rate_servos({}), v_target=v), REAL_ROBOT_DURATION, plan_first=True,
                     sensor_noise=SensorNoise(seed=seed)))
                 print(f"sensor noise, seed {seed}, {v} m/s: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} "
                       f"steps, flight {s['flight_fraction']:.3f}, slip {s['slip_time_s']}", flush=True)
         for v in NOISE_TARGETS:  # the noise of a robot that derives its base from the loaded foot
             for seed in NOISE_SEEDS:
                 s = stored.setdefault("sensor_noise_stance", {}).setdefault(str(v), {})[str(seed)] = summary(
-                    nmpc.closed_loop(nmpc.WalkingNMPC(v_target=v), REAL_ROBOT_DURATION, plan_first=True,
-                                     sensor_noise=SensorNoise(model="stance kinematics", seed=seed)))
+                    nmpc.closed_loop(nmpc.WalkingNMPC(**rate_servos({}), v_target=v), REAL_ROBOT_DURATION,
+                                     plan_first=True, sensor_noise=SensorNoise(model="stance kinematics", seed=seed)))
                 print(f"stance-kinematics noise, seed {seed}, {v} m/s: {s['status']} at {s['duration_s']:.2f} s, "
                       f"{s['steps']} steps, flight {s['flight_fraction']:.3f}, slip {s['slip_time_s']}", flush=True)
         for v in GAIT_SCAN_TARGETS:  # each gait around the gait schedule's switch, SLOW_SPEED
             for gait in ("slow", "fast"):
                 s = stored.setdefault("gait_scan", {}).setdefault(str(v), {})[gait] = summary(nmpc.closed_loop(
-                    nmpc.WalkingNMPC(gait=gait, v_target=v), REAL_ROBOT_DURATION, plan_first=True))
+                    nmpc.WalkingNMPC(**rate_servos({"gait": gait}), v_target=v), REAL_ROBOT_DURATION, plan_first=True))
                 print(f"{gait} gait at {v} m/s: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, "
                       f"period-1 {s['period_one']}, flight {s['flight_fraction']:.4f}", flush=True)
         stored["tail_levers_undone"] = {}  # the robot without its tail levers, at each speed for the whole 15 s
         for v in REAL_ROBOT_TARGETS:
             for name in ("no_tail_bound", "tolerance_1e-4", "no_steady_cap"):
                 s = stored["tail_levers_undone"].setdefault(str(v), {})[name] = summary(nmpc.closed_loop(
-                    nmpc.WalkingNMPC(**TAIL_LEVERS[name], v_target=v), REAL_ROBOT_DURATION, plan_first=True))
+                    nmpc.WalkingNMPC(**rate_servos(TAIL_LEVERS[name]), v_target=v), REAL_ROBOT_DURATION, plan_first=True))
                 print(f"{name} {v} m/s: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, flight "
                       f"{s['flight_fraction']:.4f}, period-1 {s['period_one']}, iterations median/p99/max "
                       f"{s['median_iterations']:.0f}/{s['p99_iterations']:.0f}/{s['max_iterations']}, unconverged "
                       f"applied {s['unconverged_applied']}", flush=True)
-        stored["scheduled_levers"] = lever_runs({}, scheduled_lever_options(), "scheduled lever")
+        stored["scheduled_levers"] = lever_runs(nmpc.RATE_SERVOS, scheduled_lever_options(), "scheduled lever")
         stored["slow_levers_at_m_s"] = SLOW_LEVER_TARGET
-        stored["slow_levers"] = lever_runs({}, slow_lever_options(), "slow lever", SLOW_LEVER_TARGET)
+        stored["slow_levers"] = lever_runs(nmpc.RATE_SERVOS, slow_lever_options(), "slow lever", SLOW_LEVER_TARGET)
         if args.store:
             print("stored:", write_result("nmpc_scheduled_contact", stored))
         return

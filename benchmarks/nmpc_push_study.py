@@ -15,8 +15,8 @@ so a run stopped early leaves the levels it finished (``"complete": false`` unti
 ``--gait`` names the configuration (``first``: ``WalkingNMPC(**FIRST_WALKING)``, the first walking formulation;
 ``real-robot``: ``WalkingNMPC(**REAL_ROBOT)``, whose reference also plans before it starts; ``robot``: the
 defaults, ``WalkingNMPC()``, the robot with the scheduled contact; ``robot-descent``: the robot with the
-landing levers against sensor noise, ``WalkingNMPC(**DESCENT_LANDING)``; ``robot-force-stance``: the robot with its
-held legs force-controlled, ``WalkingNMPC(**FORCE_STANCE)``), ``--v-target``
+landing levers against sensor noise, ``WalkingNMPC(**DESCENT_LANDING)``; ``robot-rate-servos``: the robot with every
+leg a rate servo, ``WalkingNMPC(**RATE_SERVOS)``, the fast gait's legs before FORCE_STANCE), ``--v-target``
 sets its velocity target, ``--noise-model`` the :class:`~bipedlab.controllers.loop_options.SensorNoise` model
 (default "independent", as the stored first formulation's study; "stance kinematics" derives the body's
 position and velocity from the noisy joints through the loaded foot; stored with the noise), ``--output`` the stored file's name (``nmpc_push_robot`` for the robot's study). A push run costs about its simulated time / the loop's real-time factor (3 s of
@@ -35,7 +35,7 @@ from bipedlab.course.results import write_result
 from bench_sensor_noise import estimator_of  # (this folder is the script's path; --estimator's words, one parser)
 
 GAITS = {"first": nmpc.FIRST_WALKING, "real-robot": nmpc.REAL_ROBOT, "robot": {},
-         "robot-descent": nmpc.DESCENT_LANDING, "robot-force-stance": nmpc.FORCE_STANCE}
+         "robot-descent": nmpc.DESCENT_LANDING, "robot-rate-servos": nmpc.RATE_SERVOS}
 """The configurations this script can push: name -> WalkingNMPC keyword arguments."""
 COARSE_LEVELS = (0.0, 10.0, 20.0, 30.0, 40.0, 60.0)
 """[N s] The coarse scan's levels (one seed per phase)."""

@@ -10,7 +10,7 @@ from bipedlab.continuous.actuator import (
     leg_forces)
 from bipedlab.continuous.params import COULOMB_PARAMS
 from bipedlab.continuous.plant import NO_LEG_FORCE, LegForceCommand, Plant, standing_state
-from bipedlab.continuous.touchdown import alternates_ahead, flight_samples, gait_regularity
+from bipedlab.continuous.touchdown import flight_samples
 from bipedlab.controllers import nmpc
 from bipedlab.controllers.scheduled_contact import held_foot_forces
 
@@ -117,9 +117,31 @@ def test_a_leg_force_command_is_checked(force, admitted, match):
 def test_walking_nmpc_refuses_stance_admittance_where_it_has_no_meaning():
     with pytest.raises(ValueError, match="contact='scheduled'"):
         nmpc.WalkingNMPC(**nmpc.FIRST_WALKING, stance_admittance=GAIN)
-    with pytest.raises(ValueError, match="stance_admittance"):
-        nmpc.WalkingNMPC(stance_admittance=1.0)
-    assert nmpc.WalkingNMPC().leg_force_command is None   # the defaults: rate servos
+    with pytest.raises(ValueError, match="leg_rate_hold='zero'"):
+        nmpc.WalkingNMPC(v_target=0.4, leg_rate_hold="lag", stance_admittance=GAIN)
+    for bad in (1.0, -1e-3, 1e-7, float("nan")):   # above the range, negative, below it (0 is off), not a number
+        with pytest.raises(ValueError, match="stance_admittance"):
+            nmpc.WalkingNMPC(stance_admittance=bad)
+    assert nmpc.WalkingNMPC(v_target=0.3).leg_force_command is None   # the slow gait: rate servos
+
+
+def test_the_fast_gait_force_controls_its_held_legs_where_it_can_and_the_slow_gait_does_not():
+    """The gait's stance_admittance and w_l (None): FORCE_STANCE in the fast gait, RATE_SERVOS in the slow one;
+    where the legs cannot take force control (the soft predictor, lagged drives) the gait's value is off and
+    w_l stays the gait's; a value given wins, 0 is rate servos anywhere."""
+    def legs(**options):
+        c = nmpc.WalkingNMPC(**options)
+        return c.stance_admittance, c.weights["w_l"]
+
+    assert legs(v_target=0.4) == legs(v_target=0.5) == (GAIN, nmpc.FORCE_STANCE["w_l"]) == (3e-3, 3000.0)
+    assert legs(v_target=0.3) == legs(v_target=0.5, gait="slow") == (None, nmpc.RATE_SERVOS["w_l"]) == (None, 2000.0)
+    assert legs(v_target=0.5, **nmpc.RATE_SERVOS) == legs(v_target=0.5, stance_admittance=0.0, w_l=2000.0)
+    assert legs(v_target=0.3, **nmpc.FORCE_STANCE) == (GAIN, 3000.0)
+    assert legs(v_target=0.5, **nmpc.LAGGED_DRIVES) == (None, 3000.0)
+    assert legs(v_target=0.5, contact="soft", clock_ramp=False, late_retraction=False, clock_warm_start=False,
+                landing_slide=None) == (None, 3000.0)
+    assert legs(**nmpc.FIRST_WALKING) == legs(**nmpc.REAL_ROBOT) == (None, 2000.0)   # as they were stored
+    assert legs(**nmpc.FIRST_WALKING, stance_admittance=0.0) == (None, 2000.0)
 
 
 def test_the_command_is_the_plans_held_leg_force_for_the_interval_its_input_is_applied_over():
@@ -147,27 +169,15 @@ def test_the_command_is_the_plans_held_leg_force_for_the_interval_its_input_is_a
 
 
 def test_force_stance_takes_away_the_first_steps_flight_samples():
-    """0.4 m/s for 1 s from standing: the defaults let both feet go for some samples in the first step (the
-    cuts of the stance leg's rate, docs/walking_nmpc.md), with the held legs force-controlled no sample is
-    flight, and the plant's legs ran at rates other than the commanded ones (they were force-controlled)."""
+    """0.4 m/s for 1 s from standing: rate servos (RATE_SERVOS) let both feet go for some samples in the first
+    step (the cuts of the stance leg's rate, docs/walking_nmpc.md); the defaults, whose fast gait force-controls
+    the held legs, have no flight sample."""
     duration = 1.0
-    rates_only = nmpc.closed_loop(nmpc.WalkingNMPC(v_target=0.4), duration)
-    admitted = nmpc.closed_loop(nmpc.WalkingNMPC(v_target=0.4, **nmpc.FORCE_STANCE), duration)
+    rates_only = nmpc.closed_loop(nmpc.WalkingNMPC(v_target=0.4, **nmpc.RATE_SERVOS), duration)
+    robot = nmpc.WalkingNMPC(v_target=0.4)
+    assert robot.stance_admittance == GAIN
+    admitted = nmpc.closed_loop(robot, duration)
     assert rates_only.status == admitted.status == "completed"
     assert flight_samples(rates_only.forces, rates_only.params).sum() > 0
     assert flight_samples(admitted.forces, admitted.params).sum() == 0
     assert admitted.peak_leg_force <= LEG_ACTUATOR.force_limit + YIELD_TOLERANCE
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("v_target", [0.4, 0.5])
-def test_force_stance_meets_the_walking_bar_over_15_s_in_the_fast_gait(v_target):
-    """Issue 17's walking bar with FORCE_STANCE in the fast gait: completed without a fall or a slip, no flight
-    sample, every touchdown of the other foot and ahead of the last, at least 30 forward steps, period-1,
-    the leg force within the actuator's limit."""
-    r = nmpc.closed_loop(nmpc.WalkingNMPC(v_target=v_target, **nmpc.FORCE_STANCE), 15.0)
-    assert r.status == "completed" and not r.fell and not r.slipped
-    assert r.flight_fraction == 0.0
-    assert alternates_ahead(r.touchdowns) and r.steps >= 30
-    assert gait_regularity(r.touchdowns, skip=3).period_one
-    assert r.peak_leg_force <= LEG_ACTUATOR.force_limit + YIELD_TOLERANCE

@@ -19,8 +19,8 @@ continuous model with the report's contact law (eq. 49) integrated by CVODES wit
   predictor uses a softened, C-infinity version of the contact law (or, with ``contact="scheduled"``, held
   feet on a contact schedule, :mod:`bipedlab.controllers.scheduled_contact`); the plant keeps the report's law. Its
   first formulation is :data:`FIRST_WALKING`; its defaults are the robot of issue 17 (a Coulomb floor, a leg
-  actuator, the computation delay, held feet in the plan): notebook 07, and why each default is what it is in
-  ``docs/walking_nmpc.md``.
+  actuator, the computation delay, held feet in the plan, a gait by speed whose fast gait stands on
+  force-controlled legs): notebook 07, and why each default is what it is in ``docs/walking_nmpc.md``.
 
 The NLP is built stage by stage (:class:`CollocationNMPC`): one collocation interval as a CasADi function,
 mapped over the horizon, so its generated C code is compact. ``compiled=True`` (WalkingNMPC's default)
@@ -105,7 +105,7 @@ FIRST_WALKING = dict(params=None, actuator=None, no_flight=False, delay=False, p
                      tuned_line_search=False, warm_multipliers=False, clock_warm_start=False,
                      clock_ramp=False, late_retraction=False, gait="fast", held_rate_drop=None,
                      start_rate_drop=math.inf, swap_rate_drop=None, steady_max_iter=None, tolerance=1e-4,
-                     optimised_code=False)
+                     optimised_code=False, w_l=2000.0)
 """The WalkingNMPC options of the first walking formulation (notebook 07, section 6; WalkingNMPC's defaults
 before issue 17): the report's ground (no Coulomb limit), free massless legs (|L_dot| <= FIRST_LEG_RATE, any
 force), no computation delay, the soft predictor (a softened copy of the plant's contact law), 15 IPOPT
@@ -115,7 +115,7 @@ REAL_ROBOT = dict(params=COULOMB_PARAMS, actuator=LEG_ACTUATOR, no_flight=True, 
                   tuned_line_search=False, warm_multipliers=False, clock_warm_start=False,
                   clock_ramp=False, late_retraction=False, gait="fast", held_rate_drop=None,
                   start_rate_drop=math.inf, swap_rate_drop=None, steady_max_iter=None, tolerance=1e-4,
-                  optimised_code=False)
+                  optimised_code=False, w_l=2000.0)
 """The WalkingNMPC options of a robot that could be built (issue 17) with the first, soft predictor: a Coulomb
 floor, the leg actuator :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, no flight phase in the plan, the
 computation delay, the friction cone as rows of the plan (``plan_mu`` = :data:`PLAN_MU`) and 60 IPOPT iterations
@@ -140,17 +140,33 @@ LANDING_HEIGHT = 0.002
 """[m] The swing foot of the scheduled predictor ends its landing interval at most this high."""
 MAX_LANDING_HEIGHT = 0.05
 """[m] Largest ``landing_height``."""
-SLOW_WALK = dict(max_step_time=0.4, w_t=200.0, torso_lean=0.1, w_v=400.0, start_rate_drop=0.005)
+FORCE_STANCE = dict(stance_admittance=3e-3, w_l=3000.0)
+"""The held legs force-controlled (the fast gait's, :data:`FAST_WALK`): each leg whose foot the plan holds and
+whose load cell reads a load takes the plan's leg force through an admittance law (``stance_admittance``
+3e-3 m/s per N, :func:`bipedlab.continuous.actuator.casadi_admitted_rates`, :meth:`WalkingNMPC.held_leg_forces`),
+with the leg-length weight ``w_l`` 3000. At 0.4 and 0.5 m/s over 15 s from standing: no flight sample,
+alternating and ahead, period-1; given to the slow gait (0.3 m/s) it is not period-1. Measured in
+``docs/walking_nmpc.md``, ``docs/results/nmpc_force_stance.json`` (every target with it) and
+``docs/results/nmpc_rate_servos.json`` (every target without it)."""
+RATE_SERVOS = dict(stance_admittance=0.0, w_l=2000.0)
+"""Every leg a rate servo (the slow gait's, :data:`SLOW_WALK`, and the fast gait's before :data:`FORCE_STANCE`):
+the plant's legs follow the plan's rates, whatever force that takes up to the yield, with ``w_l`` 2000. Given to
+the fast gait it lifts off (flight samples at 0.4 and 0.5 m/s): ``docs/results/nmpc_rate_servos.json``; the
+stored runs of the scheduled predictor (``nmpc_scheduled_contact.json``) were made with it."""
+SLOW_WALK = dict(max_step_time=0.4, w_t=200.0, torso_lean=0.1, w_v=400.0, start_rate_drop=0.005, **RATE_SERVOS)
 """The options of the slow walk (issue 17's 0.3 m/s), on top of the defaults: steps of at most 0.4 s
 (``max_step_time``, :func:`step_for_speed`), the torso held harder and leaning further forward (w_t = 200, torso
-lean 0.1 rad), a heavier velocity term (w_v = 400), and the held legs' rate drops at most 0.005 m/s between
-intervals in the first step (``start_rate_drop``). ``gait="by speed"`` walks it below :data:`SLOW_SPEED`: ``docs/walking_nmpc.md``."""
-FAST_WALK = dict(max_step_time=None, w_t=50.0, torso_lean=0.05, w_v=200.0, start_rate_drop=math.inf)
+lean 0.1 rad), a heavier velocity term (w_v = 400), the held legs' rate drops at most 0.005 m/s between
+intervals in the first step (``start_rate_drop``), and rate-servo legs (:data:`RATE_SERVOS`: force control
+made it skip). ``gait="by speed"`` walks it below :data:`SLOW_SPEED`: ``docs/walking_nmpc.md``."""
+FAST_WALK = dict(max_step_time=None, w_t=50.0, torso_lean=0.05, w_v=200.0, start_rate_drop=math.inf, **FORCE_STANCE)
 """The options of the walk at 0.4 m/s and faster (the steps of ``step_angle``, the torso at 0.05 rad held with
-w_t = 50, w_v = 200, no limit on the held legs' rate drops in the first step): the defaults there. The first formulation's w_t and torso lean too."""
+w_t = 50, w_v = 200, no limit on the held legs' rate drops in the first step, the held legs force-controlled:
+:data:`FORCE_STANCE`): the defaults there. The first formulation's w_t and torso lean too."""
 GAITS = {"fast": FAST_WALK, "slow": SLOW_WALK}
 """WalkingNMPC's ``gait``: the steps and weights of each walk (``max_step_time``, ``w_t``, ``torso_lean``,
-``w_v``, ``start_rate_drop``); ``gait="by speed"`` (the default) takes the slow one below :data:`SLOW_SPEED`."""
+``w_v``, ``start_rate_drop``, ``stance_admittance``, ``w_l``); ``gait="by speed"`` (the default) takes the slow
+one below :data:`SLOW_SPEED`."""
 SLOW_SPEED = 0.39
 """[m/s] Below this ``v_target`` the defaults walk the slow gait (:data:`SLOW_WALK`), from it on the fast one
 (:data:`FAST_WALK`): a gait schedule by speed, as people shorten their steps when they walk slowly. Where the
@@ -163,13 +179,6 @@ def gait_for_speed(v_target: float) -> str:
     return "slow" if v_target < SLOW_SPEED else "fast"
 
 
-FORCE_STANCE = dict(stance_admittance=3e-3, w_l=3000.0)
-"""The held legs force-controlled (not in the defaults): each leg whose foot the plan holds takes the plan's
-leg force through an admittance law on its load cell (``stance_admittance`` 3e-3 m/s per N,
-:func:`bipedlab.continuous.actuator.casadi_admitted_rates`, :meth:`WalkingNMPC.held_leg_forces`), and the
-leg-length weight ``w_l`` 3000 instead of 2000. For the fast gait (from :data:`SLOW_SPEED` on): at 0.4 and
-0.5 m/s over 15 s from standing, no flight sample, alternating and ahead, period-1; at 0.3 m/s (the slow
-gait) it is not period-1. Measured in ``docs/walking_nmpc.md`` and ``docs/results/nmpc_force_stance.json``."""
 LAGGED_DRIVES = dict(leg_rate_hold="lag")
 """The option of leg drives that cannot jump their rate (``leg_rate_hold="lag"``: the actuator's velocity
 loop, a first-order lag of :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`'s 2 ms, in the plant and in the
@@ -1017,11 +1026,12 @@ class WalkingNMPC(CollocationNMPC):
     - ``step_angle`` [rad], 0.2: the legs' amplitude; ``step_time`` [s], None: the nominal step period (None:
       the step 2 l sin(step_angle) at v_target); ``retraction`` [m], 0.08: the swing leg's shortening.
     - ``gait``, "by speed": the steps and weights walked, :data:`GAITS` ("fast", "slow"; "by speed": the slow
-      one below :data:`SLOW_SPEED`, :func:`gait_for_speed`). ``torso_lean`` [rad], ``w_v``, ``w_t``,
-      ``max_step_time`` and ``start_rate_drop``, None: the gait's; a value given wins.
+      one below :data:`SLOW_SPEED`, :func:`gait_for_speed`). ``torso_lean`` [rad], ``w_v``, ``w_t``, ``w_l``,
+      ``max_step_time``, ``start_rate_drop`` and ``stance_admittance``, None: the gait's; a value given wins.
     - ``max_step_time`` [s] (slow gait 0.4, fast gait None: off): the step length at most v_target
       max_step_time (:func:`step_for_speed`, the one rule; ``step_angle`` is then the rule's).
-    - ``w_q`` 500, ``w_l`` 2000, ``w_u`` 1e-3, ``w_r`` 50 (and ``w_v``, ``w_t``): the stage cost's weights.
+    - ``w_q`` 500, ``w_l`` (fast gait 3000, slow gait 2000), ``w_u`` 1e-3, ``w_r`` 50 (and ``w_v``, ``w_t``): the
+      stage cost's weights.
     - ``dt`` [s], 0.025; ``horizon``, 16 intervals; ``degree``, 1 (Radau); ``r_red``, 0.8.
     - ``max_iter``, 60: IPOPT's iterations per solve (the first step; ``steady_max_iter`` after it).
     - ``params``, :data:`~bipedlab.continuous.params.COULOMB_PARAMS`: the plant (None: the report's floor).
@@ -1061,10 +1071,12 @@ class WalkingNMPC(CollocationNMPC):
       ``swap_rate_window``, 1: how many pairs of intervals from each swap boundary it bounds.
     - ``leg_rate_hold``, "zero" (:data:`~bipedlab.continuous.actuator.LEG_RATE_HOLDS`): how the leg drives
       follow the rate set-points (plant and predictor): held, "ramp", or "lag" (:data:`LAGGED_DRIVES`).
-    - ``stance_admittance`` [m/s per N], None (off): the legs whose feet the plan holds and the plant loads are
-      force-controlled in the plant, at the plan's leg force, by an admittance law
+    - ``stance_admittance`` [m/s per N] (fast gait 3e-3: :data:`FORCE_STANCE`; slow gait 0: rate servos,
+      :data:`RATE_SERVOS`): the legs whose feet the plan holds and the plant loads are force-controlled in the
+      plant, at the plan's leg force, by an admittance law
       (:func:`~bipedlab.continuous.actuator.casadi_admitted_rates`, :meth:`held_leg_forces`,
-      :attr:`leg_force_command`); the plan is unchanged (:data:`FORCE_STANCE`).
+      :attr:`leg_force_command`); the plan is unchanged. The gait's value applies only with scheduled contact,
+      an actuator and ``leg_rate_hold="zero"`` (else rate servos); a value above 0 given elsewhere is refused.
     - ``tuned_ipopt``, True: IPOPT with :data:`IPOPT_WARM_START`, :data:`IPOPT_LINEAR_ALGEBRA`;
       ``tuned_line_search``, True: with :data:`IPOPT_LINE_SEARCH`.
     - ``warm_multipliers``, True: from the last solve's multipliers, shifted (:data:`IPOPT_WARM_MULTIPLIERS`).
@@ -1082,7 +1094,7 @@ class WalkingNMPC(CollocationNMPC):
 
     def __init__(self, *, v_target: float = 0.45, step_angle: float = 0.2, step_time: float | None = None,
                  retraction: float = 0.08, torso_lean: float | None = None, ramp_time: float = 0.5,
-                 w_q: float = 500.0, w_l: float = 2000.0, w_v: float | None = None, w_t: float | None = None,
+                 w_q: float = 500.0, w_l: float | None = None, w_v: float | None = None, w_t: float | None = None,
                  w_u: float = 1e-3, w_r: float = 50.0,
                  dt: float = 0.025, horizon: int = 16, degree: int = 1, r_red: float = 0.8,
                  max_iter: int = 60, params: ContinuousParams | None = COULOMB_PARAMS,
@@ -1139,8 +1151,9 @@ class WalkingNMPC(CollocationNMPC):
         if self.leg_rate_hold == "lag" and actuator is None:
             raise ValueError("leg_rate_hold='lag' is the leg actuator's velocity loop: give an actuator (its "
                              "time_constant)")
-        given = dict(w_v=w_v, w_t=w_t, torso_lean=torso_lean, max_step_time=max_step_time)
-        w_v, w_t, torso_lean, max_step_time = (walk[name] if value is None else value for name, value in given.items())
+        given = dict(w_v=w_v, w_t=w_t, torso_lean=torso_lean, max_step_time=max_step_time, w_l=w_l)
+        w_v, w_t, torso_lean, max_step_time, w_l = (walk[name] if value is None else value
+                                                    for name, value in given.items())
         self.weights = {name: real_number(value, name, low=0.0, high=MAX_WEIGHT)
                         for name, value in dict(w_q=w_q, w_l=w_l, w_v=w_v, w_t=w_t, w_u=w_u, w_r=w_r).items()}
         # the reference stays inside the predictor's state bounds |q| <= 1.2 rad
@@ -1243,13 +1256,18 @@ class WalkingNMPC(CollocationNMPC):
         schedule moved (:meth:`solve`; off: always by one, as the stored runs)."""
         self.stance_admittance = None
         """[m/s per N] The held legs force-controlled in the plant (None: rate servos): :meth:`leg_force_command`."""
-        if stance_admittance is not None:
-            if self.contact != "scheduled" or actuator is None or self.leg_rate_hold != "zero":
+        can_admit = self.contact == "scheduled" and actuator is not None and self.leg_rate_hold == "zero"
+        if stance_admittance is None:  # the gait's, where the legs can take it (else rate servos)
+            stance_admittance = walk["stance_admittance"] if can_admit else 0.0
+        stance_admittance = real_number(stance_admittance, "stance_admittance (0: rate servos, or None: the gait's)",
+                                        low=0.0, high=ADMITTANCE_RANGE[1], unit="m/s per N")
+        if stance_admittance > 0.0:
+            if not can_admit:
                 raise ValueError("stance_admittance force-controls the legs the contact schedule holds: it needs "
                                  "contact='scheduled', a leg actuator and leg_rate_hold='zero', got "
                                  f"contact={self.contact!r}, actuator={actuator!r}, "
                                  f"leg_rate_hold={self.leg_rate_hold!r}")
-            self.stance_admittance = real_number(stance_admittance, "stance_admittance (or None)",
+            self.stance_admittance = real_number(stance_admittance, "stance_admittance (0: rate servos)",
                                                  low=ADMITTANCE_RANGE[0], high=ADMITTANCE_RANGE[1], unit="m/s per N")
         self.reset()
 
