@@ -11,6 +11,7 @@ from bipedlab.continuous.actuator import LEG_ACTUATOR, YIELD_TOLERANCE
 from bipedlab.continuous.params import COULOMB_PARAMS
 from bipedlab.continuous.touchdown import alternates_ahead, gait_regularity
 from bipedlab.controllers import nmpc
+from bipedlab.controllers.loop_options import SensorNoise
 
 DURATION = 15.0
 SPEEDS = (0.3, 0.4, 0.5)
@@ -53,3 +54,17 @@ def test_no_flight_sample(v_target):
     limits its held legs' rate drops, start_rate_drop; at 0.4 and 0.5 m/s the held legs stand under force
     control, FORCE_STANCE)."""
     assert robot_walk(v_target).flight_fraction == 0.0
+
+
+STALL = pytest.mark.xfail(strict=True, reason="under the independent sensor noise (the body seen apart from the feet) "
+                                               "the fast gait's force-controlled standing leg is driven to the kink "
+                                               "of the floor's one-sided damper, and CVODES gives up in the second "
+                                               "interval (t = 0.025 s) at seeds 2 and 5 of 0-5: docs/walking_nmpc.md")
+
+
+@pytest.mark.parametrize("seed", [pytest.param(2, marks=STALL), 3])
+def test_the_robot_takes_its_first_step_under_independent_sensor_noise(seed):
+    """0.4 m/s, SensorNoise(seed=s) (model "independent"), 0.2 s from standing: the plant integrates (the run
+    completes; a fall or a slip would be a result, an integrator failure is not)."""
+    r = nmpc.closed_loop(nmpc.WalkingNMPC(v_target=0.4), 0.2, sensor_noise=SensorNoise(seed=seed))
+    assert r.status == "completed", r.message

@@ -1,7 +1,9 @@
 """The state estimator between the sensor noise and the NMPC (bipedlab/controllers/estimation.py): its inputs'
 checks, its law written out here by hand, the K = 1 loop that is the loop without it sample for sample, the
 controller's prediction (the plan's state at the next boundary), and the estimate's error against the raw
-noise's on a short noisy run (docs/state_estimation.md has the walks and the scan)."""
+noise's on a short noisy run (docs/state_estimation.md has the walks and the scan). The runs are of the robot with
+rate-servo legs (RATE_SERVOS), on which the estimator was measured; under the independent noise of these runs
+the defaults' force-controlled legs stall the plant's integration (tests/test_robot_walk.py)."""
 from __future__ import annotations
 
 import numpy as np
@@ -11,6 +13,8 @@ from bipedlab.controllers import nmpc
 from bipedlab.controllers.estimation import UNPREDICTED_AFTER_TOUCHDOWN, StateEstimator
 from bipedlab.controllers.loop_options import GROUP_INDICES, SensorNoise
 
+ROBOT = dict(v_target=0.4, **nmpc.RATE_SERVOS)
+"""The robot of the estimator's measurements: 0.4 m/s, every leg a rate servo."""
 SHORT = 1.5
 """[s] The short runs: the first step from standing and two touchdowns (0.72 and 1.19 s at 0.4 m/s)."""
 CHOSEN = StateEstimator()
@@ -57,7 +61,7 @@ _RUNS = {}
 def noisy_run(estimator, model="independent") -> nmpc.ClosedLoopResult:
     key = (estimator, model)
     if key not in _RUNS:
-        _RUNS[key] = nmpc.closed_loop(nmpc.WalkingNMPC(v_target=0.4), SHORT, estimator=estimator,
+        _RUNS[key] = nmpc.closed_loop(nmpc.WalkingNMPC(**ROBOT), SHORT, estimator=estimator,
                                       sensor_noise=SensorNoise(seed=2, model=model))
     return _RUNS[key]
 
@@ -80,7 +84,7 @@ def test_the_prediction_is_the_next_boundary_state_and_none_after_a_touchdown():
     the state it was made from; and there is none before the first solve nor at the UNPREDICTED_AFTER_TOUCHDOWN
     boundaries from each touchdown on (the gait clock's touchdowns, the plant's foot switch), nor after a
     solve that did not converge."""
-    controller = nmpc.WalkingNMPC(v_target=0.4)
+    controller = nmpc.WalkingNMPC(**ROBOT)
     assert controller.predicted_state() is None
     seen = []
     solve = controller.solve
