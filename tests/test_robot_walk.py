@@ -56,15 +56,11 @@ def test_no_flight_sample(v_target):
     assert robot_walk(v_target).flight_fraction == 0.0
 
 
-STALL = pytest.mark.xfail(strict=True, reason="under the independent sensor noise (the body seen apart from the feet) "
-                                               "the fast gait's force-controlled standing leg is driven to the kink "
-                                               "of the floor's one-sided damper, and CVODES gives up in the second "
-                                               "interval (t = 0.025 s) at seeds 2 and 5 of 0-5: docs/walking_nmpc.md")
-
-
-@pytest.mark.parametrize("seed", [pytest.param(2, marks=STALL), 3])
+@pytest.mark.parametrize("seed", [2, 5])
 def test_the_robot_takes_its_first_step_under_independent_sensor_noise(seed):
-    """0.4 m/s, SensorNoise(seed=s) (model "independent"), 0.2 s from standing: the plant integrates (the run
-    completes; a fall or a slip would be a result, an integrator failure is not)."""
+    """0.4 m/s, SensorNoise(seed=s) (model "independent", which sees the body apart from the feet), 0.2 s from
+    standing: the plant integrates (the run completes; a fall or a slip would be a result, an integrator failure
+    is not). At these seeds CVODES gave up in the second interval while the admittance law's Newton steps
+    cycled across a kink of the floor's force (ADMITTANCE_NEWTON_STEPS, docs/walking_nmpc.md)."""
     r = nmpc.closed_loop(nmpc.WalkingNMPC(v_target=0.4), 0.2, sensor_noise=SensorNoise(seed=seed))
     assert r.status == "completed", r.message

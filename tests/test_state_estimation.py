@@ -2,8 +2,8 @@
 checks, its law written out here by hand, the K = 1 loop that is the loop without it sample for sample, the
 controller's prediction (the plan's state at the next boundary), and the estimate's error against the raw
 noise's on a short noisy run (docs/state_estimation.md has the walks and the scan). The runs are of the robot with
-rate-servo legs (RATE_SERVOS), on which the estimator was measured; under the independent noise of these runs
-the defaults' force-controlled legs stall the plant's integration (tests/test_robot_walk.py)."""
+rate-servo legs (RATE_SERVOS, the defaults until the fast gait's legs were force-controlled), on which the
+estimator and its figures were measured."""
 from __future__ import annotations
 
 import numpy as np

@@ -316,10 +316,16 @@ END_STOP_TIME = 5e-4
 """[s] An admitted leg approaches its full length (the cylinder's end stop, the leg's rest length l) no faster
 than (l - L) / END_STOP_TIME: it stops there instead of running past it (the commanded rate is held inside
 the lengths by closed_loop; the admittance's correction is not)."""
-ADMITTANCE_NEWTON_STEPS = 5
-"""Newton steps on the admittance law (its residual is piecewise linear in L_dot, the floor's damper, with a
-slope of at least 1 / admittance: no step divides by zero; a foot in the air, whose force is none at any rate,
-gets L_dot_cmd + admittance x force, held to the rate limit)."""
+ADMITTANCE_NEWTON_STEPS = 6
+"""Newton steps on the admittance law, each kept inside a bracket of the root (its residual is piecewise linear
+in L_dot, the floor's damper, with a slope of at least 1 / admittance: no step divides by zero, and the
+residual rises with the rate, so each step's sign halves the bracket from the other side; a foot in the air,
+whose force is none at any rate, gets L_dot_cmd + admittance x force, held to the rate limit). A step that
+would leave the bracket takes its middle: plain Newton can cycle between two pieces near a kink (where the
+foot starts to sink into the floor's damper, or its friction saturates), the admitted rate then jumps with the
+state, and CVODES gave up (under independent sensor noise, from standing: ``docs/walking_nmpc.md``)."""
+ADMITTANCE_TOLERANCE = 1e-9
+"""[N] The admittance law's residual below which its rate is kept as the Newton steps left it."""
 
 
 @cache
@@ -333,7 +339,8 @@ def casadi_admitted_rates(params: ContinuousParams | None, actuator: LegActuator
     ``force`` [N] its commanded force and F_leg the force it carries (:func:`leg_force_of`, the floor's law):
     it extends faster than commanded while it carries less than asked, and slower while it carries more. The
     equation is implicit, since a massless leg's force depends on its own rate through the floor's damper,
-    and is solved by :data:`ADMITTANCE_NEWTON_STEPS` Newton steps from the commanded rate. The result is then
+    and is solved by :data:`ADMITTANCE_NEWTON_STEPS` Newton steps from the commanded rate, kept inside a bracket
+    of the root, a rate kept once its residual is below :data:`ADMITTANCE_TOLERANCE`. The result is then
     held to the actuator's rate limit and its force limit (:func:`casadi_yielding_rates`: it gives way above
     the limit). A leg with ``admitted`` 0 is the rate servo of :func:`casadi_yielding_rates` (its force is
     unused). ``admittance`` [m/s per N] (:data:`ADMITTANCE_RANGE`): 0 would be the rate servo, an infinite
@@ -354,11 +361,16 @@ def casadi_admitted_rates(params: ContinuousParams | None, actuator: LegActuator
     slope = ca.vertcat(*[ca.fmax(ca.jacobian(leg[i], r[i]), 0.0) for i in range(2)])
     newton = ca.Function("admittance_newton_step", [x, w, r], [leg, slope])
     commanded = w[2:4]
+    limit = actuator.rate_limit
+    low, high = -2.0 * limit * ca.DM.ones(2), 2.0 * limit * ca.DM.ones(2)  # the rates a bracket starts from
     rates = commanded
     for _ in range(ADMITTANCE_NEWTON_STEPS):
         carried, dcarried = newton(x, w, rates)
-        rates = rates - ((rates - commanded) / gain + carried - force) / (1.0 / gain + dcarried)
-    limit = actuator.rate_limit
+        residual = (rates - commanded) / gain + carried - force
+        low, high = ca.if_else(residual < 0, rates, low), ca.if_else(residual < 0, high, rates)
+        stepped = rates - residual / (1.0 / gain + dcarried)
+        inside = ca.if_else(ca.logic_and(stepped > low, stepped < high), stepped, (low + high) / 2)
+        rates = ca.if_else(ca.fabs(residual) < ADMITTANCE_TOLERANCE, rates, inside)
     full = ca.DM([p.biped.l1, p.biped.l2])
     rates = ca.fmin(ca.fmax(rates, -limit), ca.fmin(limit, (full - x[10:12]) / END_STOP_TIME))
     yielding = casadi_yielding_rates(p, actuator)
