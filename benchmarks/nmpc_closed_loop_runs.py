@@ -246,21 +246,16 @@ def main() -> None:
     parser.add_argument("--scheduled", action="store_true",
                         help="run the contact-scheduled predictor against REAL_ROBOT (nmpc_scheduled_contact.json)")
     args = parser.parse_args()
-    if args.speed_range:  # what a student types, closed_loop(WalkingNMPC(v_target=v), 15.0), at each target
-        ranged = speed_range({})
-        if args.store:
-            print("stored:", write_result("nmpc_speed_range", ranged))
-        return
-    if args.force_stance:  # the same with the held legs force-controlled
-        ranged = speed_range(nmpc.FORCE_STANCE)
-        if args.store:
-            print("stored:", write_result("nmpc_force_stance", ranged))
-        return
-    if args.rate_servos:  # the same with every leg a rate servo (the fast gait's legs before FORCE_STANCE)
-        ranged = speed_range(nmpc.RATE_SERVOS)
-        if args.store:
-            print("stored:", write_result("nmpc_rate_servos", ranged))
-        return
+    ranges = (  # flag, options on the defaults, stored file: closed_loop(WalkingNMPC(v_target=v, **options), 15.0)
+        (args.speed_range, {}, "nmpc_speed_range"),                    # what a student types
+        (args.force_stance, nmpc.FORCE_STANCE, "nmpc_force_stance"),   # every held leg force-controlled
+        (args.rate_servos, nmpc.RATE_SERVOS, "nmpc_rate_servos"))      # every leg a rate servo
+    for chosen, options, name in ranges:
+        if chosen:
+            ranged = speed_range(options)
+            if args.store:
+                print("stored:", write_result(name, ranged))
+            return
     if args.scheduled:
         stored = {"scheduled_robot": {}, "real_robot": {}, "slow_gait": {}, "solve_time_ratios": {},
                   "levers_at_m_s": LEVER_TARGET, "scheduled_levers": {}}
