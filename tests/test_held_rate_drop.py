@@ -55,14 +55,15 @@ def test_a_solve_keeps_every_held_legs_drop_within_the_limit_from_the_committed_
 
 
 def test_the_pair_rows_follow_the_stages_in_g_and_their_multipliers_shift_by_one_pair():
-    """A horizon of 3 (uncompiled): after the 132 rows of the stages (as without the option: 52, 40, 40) come
+    """A horizon of 3 (uncompiled): after the 96 rows of the stages (as without the option: 40, 28, 28) come
     2 rows per pair of consecutive intervals, 2 pairs; with each multiplier equal to its index, pair 0 takes
     pair 1's and pair 1 keeps its own (the last repeated), written out by hand."""
     c = nmpc.WalkingNMPC(**SMALL, held_rate_drop=0.05).build()
-    assert c._g_stages.tolist() == [0, 52, 92, 132]
-    assert c._g_pairs == (132, 2) and c._lbg.size == 136
-    _, lam_g = c._shift_multipliers(np.arange(96.0), np.arange(136.0))
-    assert lam_g[132:].tolist() == [134.0, 135.0, 134.0, 135.0]
+    assert c._g_stages.tolist() == [0, 40, 68, 96]
+    assert c._g_pairs == (96, 2) and c._lbg.size == 100
+    c.solve(0.0, c.default_x0())  # (the shift computes stage 0's costate from the last solution)
+    _, lam_g = c._shift_multipliers(np.arange(60.0), np.arange(100.0))
+    assert lam_g[96:].tolist() == [98.0, 99.0, 98.0, 99.0]
     assert nmpc.WalkingNMPC(**{**nmpc.REAL_ROBOT, **SMALL}).build()._g_pairs is None  # the soft predictor: none
 
 

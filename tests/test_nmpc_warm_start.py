@@ -8,25 +8,59 @@ from bipedlab.controllers import nmpc
 LEVERS = dict(tuned_line_search=True, warm_multipliers=True, clock_warm_start=True)
 
 
-def test_the_multipliers_shift_stage_by_stage_and_x0_takes_the_old_continuity_rows():
-    """A horizon of 3 (uncompiled): rows of g per stage, stage 0 = continuity (12), x_0 = x (12), path (28),
-    stages 1 and 2 = continuity (12), path (28), then the rows on consecutive inputs (2 per pair, 2 pairs:
-    the held legs' rate drops); variables per stage 28 (state, input, collocation state), then x_N (12). With
-    each multiplier equal to its index, the shift written out by hand: stage k takes stage k + 1's (the last
-    its own again), stage 0's x_0 rows the old stage 0's continuity rows, pair 0 pair 1's (the last its own
-    again); x_N's are kept."""
+def test_the_multipliers_shift_stage_by_stage_and_x0_takes_the_old_stage_0_costate():
+    """A horizon of 3 (uncompiled): rows of g per stage, stage 0 = x_0 = x (12), path (28), stages 1 and 2 =
+    path (28), then the rows on consecutive inputs (2 per pair, 2 pairs: the held legs' rate drops); variables
+    per stage 16 (state, input: at degree 1 the collocation state is x_{k+1}), then x_N (12). With each
+    multiplier equal to its index, the shift written out by hand: stage k takes stage k + 1's (the last its own
+    again), stage 0's x_0 rows the old stage 0's costate (J^T lam of its path rows, checked against the other
+    layout's continuity multipliers below), pair 0 pair 1's (the last its own again); x_N's are kept."""
     c = nmpc.WalkingNMPC(**{"compiled": False, "horizon": 3, **LEVERS}, v_target=0.4).build()
-    assert c._g_stages.tolist() == [0, 52, 92, 132] and c._g_pairs == (132, 2)
-    lam_x, lam_g = c._shift_multipliers(np.arange(96.0), np.arange(136.0))
-    r = np.arange
-    assert lam_g.tolist() == np.r_[r(52, 64), r(0, 12), r(64, 92), r(92, 132), r(92, 132), r(134, 136),
-                                   r(134, 136)].tolist()
-    assert lam_x.tolist() == np.r_[r(28, 56), r(56, 84), r(56, 84), r(84, 96)].tolist()
+    assert c._g_stages.tolist() == [0, 40, 68, 96] and c._g_pairs == (96, 2) and c.stage_size == 16
     # a solve leaves the next start's multipliers, shaped as the NLP's, and its thread's CPU time
     result = c.solve(0.0, c.default_x0())
     assert result.converged
-    assert [m.shape for m in c._multipliers] == [(96,), (136,)]
+    assert [m.shape for m in c._multipliers] == [(60,), (100,)]
     assert 0.0 < result.cpu_seconds <= result.seconds + 1e-3  # one thread's CPU time never exceeds the wall time
+    lam_x, lam_g = c._shift_multipliers(np.arange(60.0), np.arange(100.0))
+    r = np.arange
+    assert lam_g[12:].tolist() == np.r_[r(40, 68), r(68, 96), r(68, 96), r(98, 100), r(98, 100)].tolist()
+    np.testing.assert_array_equal(lam_g[:12], c._stage0_costate(r(12.0, 40.0)))
+    assert lam_x.tolist() == np.r_[r(16, 32), r(32, 48), r(32, 48), r(48, 60)].tolist()
+
+
+def test_both_layouts_are_one_nlp_the_same_iterations_plans_and_multipliers():
+    """The robot (uncompiled, a horizon of 4, the warm-start levers) from standing, then from the state its
+    plan predicts: IPOPT on the layout without the continuity rows (x_{k+1} as the last collocation state)
+    and on fatrop's (the end point a variable of the stage, 48 variables and 48 equality rows more) takes the
+    same iterations to the same plans; the continuity rows' multipliers at stage 0 equal the costate the
+    shift computes without them, so the second solves start from the same multipliers too."""
+    options = {"compiled": False, "horizon": 4, **LEVERS}
+    reduced = nmpc.WalkingNMPC(**options, v_target=0.4).build()
+    full = nmpc.WalkingNMPC(**options, v_target=0.4, continuity_rows=True).build()
+    assert full._nz - reduced._nz == 48 and full._lbg.size - reduced._lbg.size == 48
+    x = reduced.default_x0()
+    for _ in range(2):
+        a, b = reduced.solve(0.0, x), full.solve(0.0, x)
+        assert a.iterations == b.iterations > 0
+        np.testing.assert_allclose(a.w, b.w, atol=1e-8)
+        for one, other in zip(reduced._split(reduced._last_solution), full._split(full._last_solution)):
+            np.testing.assert_allclose(one, other, atol=1e-8)
+        costate = reduced._stage0_costate(reduced._last_multipliers[1][12: reduced._g_stages[1]])
+        np.testing.assert_allclose(costate, full._last_multipliers[1][:12], rtol=1e-6, atol=1e-8)
+        x = reduced.predicted_state()
+
+
+def test_the_layout_is_fatrops_only_where_it_must_be_or_is_pinned():
+    """continuity_rows: None means fatrop's layout for fatrop only; the formulations stored before the layout
+    without them pin it; fatrop without it, or a non-boolean, is refused."""
+    assert not nmpc.WalkingNMPC().continuity_rows and nmpc.WalkingNMPC(solver="fatrop", **nmpc.REAL_ROBOT).continuity_rows
+    assert nmpc.WalkingNMPC(**nmpc.FIRST_WALKING).continuity_rows and nmpc.WalkingNMPC(**nmpc.REAL_ROBOT).continuity_rows
+    assert nmpc.WalkingNMPC(continuity_rows=True).stage_size == nmpc.WalkingNMPC().stage_size + 12
+    with pytest.raises(ValueError, match="fatrop's stage structure needs continuity_rows"):
+        nmpc.WalkingNMPC(**{**nmpc.REAL_ROBOT, "continuity_rows": False}, solver="fatrop")
+    with pytest.raises(TypeError, match="continuity_rows"):
+        nmpc.WalkingNMPC(continuity_rows="yes")
 
 
 def test_the_plan_shifts_by_none_while_the_gait_clock_is_held_and_by_one_while_it_runs():

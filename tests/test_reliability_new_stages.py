@@ -322,15 +322,18 @@ def test_closed_loop_and_sweep_arguments():
 
 
 @pytest.mark.slow
-def test_plant_failures_and_budgets_are_labelled():
+def test_plant_failures_and_budgets_are_labelled(capfd):
     # builds the continuous model (sympy, CasADi): paid once per session, shared with test_continuous
     from bipedlab import continuous as cm
 
     rest = cm.standing_state()
     in_the_air = rest.copy()
     in_the_air[1] += 1.0  # dropped from 1 m: the landing is more than CVODES can integrate
+    capfd.readouterr()
     run = cm.simulate_continuous(in_the_air, None, 1.0)
     assert run.status == "integrator failed" and "CV_" in run.message and "x = [" in run.message
+    printed = capfd.readouterr().err  # the label says it once: neither SUNDIALS nor CasADi prints it beside
+    assert "right-hand side" not in printed and "NaN detected" not in printed, printed[-300:]
     assert np.all(np.isfinite(run.x)) and len(run.t) == len(run.x) < 1001
     stopped = cm.simulate_continuous(rest, lambda t, x: [0.0, 0.0], 100.0, wall_budget=1e-9)
     assert stopped.status == "wall budget" and "wall budget of 1e-09 s ran out" in stopped.message

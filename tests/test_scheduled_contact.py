@@ -280,12 +280,13 @@ def test_the_robot_options_that_do_not_apply_are_named_together_with_their_off_v
 
 
 def test_the_defaults_are_the_real_robot_with_the_scheduled_predictor_and_its_levers():
-    """WalkingNMPC's defaults against REAL_ROBOT: the scheduled contact, the gait's w_v and w_l and the levers of issue 17,
+    """WalkingNMPC's defaults against REAL_ROBOT: the scheduled contact, the gait's w_v and w_l, the levers of issue 17
+    and the NLP without continuity rows,
     written out by hand (the signature is their one source; REAL_ROBOT and FIRST_WALKING switch them off)."""
     assert nmpc.defaults_against(nmpc.REAL_ROBOT) == dict(
         contact="scheduled", w_v=None, tuned_ipopt=True, w_a=0.03, landing_slide=0.2, tuned_line_search=True,
         warm_multipliers=True, clock_warm_start=True, clock_ramp=True, late_retraction=True, gait="by speed",
-        start_rate_drop=None, steady_max_iter=7, tolerance=1e-3, optimised_code=True, w_l=None)
+        start_rate_drop=None, steady_max_iter=7, tolerance=1e-3, optimised_code=True, w_l=None, continuity_rows=None)
     robot = nmpc.WalkingNMPC()
     assert (robot.plant_params, robot.actuator, robot.delay, robot.plan_mu, robot.max_iter) == (
         nmpc.COULOMB_PARAMS, nmpc.LEG_ACTUATOR, True, nmpc.PLAN_MU, 60)

@@ -309,7 +309,8 @@ class _Tight(nmpc.WalkingNMPC):
 
 
 class _RowsOnNextState(_Tight):
-    """The formulation before fatrop could take it: each stage's path rows written on x_{k+1}."""
+    """The formulation before fatrop could take it: each stage holds its end point (tied to x_{k+1} by the
+    continuity rows), and its path rows are written on x_{k+1}."""
 
     def _path_state(self, end, x_next):
         return x_next
@@ -318,15 +319,17 @@ class _RowsOnNextState(_Tight):
 @pytest.mark.slow
 def test_path_rows_on_the_stage_own_variables_give_the_same_solution_and_fatrop_takes_them():
     """REAL_ROBOT's rows (cone, leg force, no flight, delay) on a 4-interval horizon, with a 150 N leg limit
-    and plan_mu 0.2 so that rows bind: one solve from standing by IPOPT with the rows on x_{k+1} (before),
-    by IPOPT with the rows on the end point of the stage's own interval (now), and by fatrop (which refuses
-    the first, asserted): the same solution. The virtual machine, a few tens of milliseconds per solve."""
+    and plan_mu 0.2 so that rows bind: one solve from standing by IPOPT on the stage layout with the rows on
+    x_{k+1} (before), by IPOPT without the continuity rows (x_{k+1} as the last collocation state: now), and
+    by fatrop on the stage layout with the rows on the end point of the stage's own interval (it refuses the
+    first, asserted): the same solution. The virtual machine, a few tens of milliseconds per solve."""
     options = {**nmpc.REAL_ROBOT, "max_iter": 300, "plan_mu": 0.2, "actuator": actuator.LegActuator(force_limit=150.0),
                "v_target": 0.4, "compiled": False, "horizon": 4}
+    assert options["continuity_rows"]  # REAL_ROBOT's own NLP has them
     solutions = {}
-    for name, cls, solver in (("before", _RowsOnNextState, "ipopt"), ("ipopt", _Tight, "ipopt"),
-                              ("fatrop", _Tight, "fatrop")):
-        c = cls(**options, solver=solver)
+    for name, cls, solver, rows in (("before", _RowsOnNextState, "ipopt", True), ("ipopt", _Tight, "ipopt", False),
+                                    ("fatrop", _Tight, "fatrop", True)):
+        c = cls(**{**options, "continuity_rows": rows}, solver=solver)
         z, converged, _, _ = c._solve_nlp(0.0, c.default_x0())
         assert converged, name
         solutions[name] = c._split(z)

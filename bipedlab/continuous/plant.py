@@ -158,8 +158,12 @@ class Plant:
         dae = {"x": x, "p": parameters, "ode": f(x, applied)}
         if self.leg_rate_hold != "zero":
             dae["t"] = time_in
+        # a failure is said once, in the run's label: SUNDIALS' messages ("mxstep steps taken ...") go into
+        # the error CasADi raises, and CasADi's warnings on each non-finite evaluation are not printed (both
+        # went to stderr, where a notebook showed them beside the label)
         self._integrator = ca.integrator("plant", "cvodes", dae, 0.0, grid,
-                                         {"abstol": atol, "reltol": rtol, "max_num_steps": MAX_CVODES_STEPS})
+                                         {"abstol": atol, "reltol": rtol, "max_num_steps": MAX_CVODES_STEPS,
+                                          "disable_internal_warnings": True, "show_eval_warnings": False})
 
     def _response(self, start, commanded, fraction):
         return leg_rate_response(self.leg_rate_hold, start, commanded, fraction, self.interval, self._time_constant)

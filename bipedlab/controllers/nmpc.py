@@ -105,7 +105,7 @@ FIRST_WALKING = dict(params=None, actuator=None, no_flight=False, delay=False, p
                      tuned_line_search=False, warm_multipliers=False, clock_warm_start=False,
                      clock_ramp=False, late_retraction=False, gait="fast", held_rate_drop=None,
                      start_rate_drop=math.inf, swap_rate_drop=None, steady_max_iter=None, tolerance=1e-4,
-                     optimised_code=False, w_l=2000.0)
+                     optimised_code=False, w_l=2000.0, continuity_rows=True)
 """The WalkingNMPC options of the first walking formulation (notebook 07, section 6; WalkingNMPC's defaults
 before issue 17): the report's ground (no Coulomb limit), free massless legs (|L_dot| <= FIRST_LEG_RATE, any
 force), no computation delay, the soft predictor (a softened copy of the plant's contact law), 15 IPOPT
@@ -115,7 +115,7 @@ REAL_ROBOT = dict(params=COULOMB_PARAMS, actuator=LEG_ACTUATOR, no_flight=True, 
                   tuned_line_search=False, warm_multipliers=False, clock_warm_start=False,
                   clock_ramp=False, late_retraction=False, gait="fast", held_rate_drop=None,
                   start_rate_drop=math.inf, swap_rate_drop=None, steady_max_iter=None, tolerance=1e-4,
-                  optimised_code=False, w_l=2000.0)
+                  optimised_code=False, w_l=2000.0, continuity_rows=True)
 """The WalkingNMPC options of a robot that could be built (issue 17) with the first, soft predictor: a Coulomb
 floor, the leg actuator :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR`, no flight phase in the plan, the
 computation delay, the friction cone as rows of the plan (``plan_mu`` = :data:`PLAN_MU`) and 60 IPOPT iterations
@@ -196,10 +196,12 @@ of the adaptive one (whose quality-function search solves the linear system seve
 iteration) and the variables pushed 1e-6 instead of 1e-2 from their bounds. With :data:`IPOPT_LINEAR_ALGEBRA`,
 ``tuned_ipopt``: on in WalkingNMPC's defaults, off in FIRST_WALKING and REAL_ROBOT. The figures: ``docs/walking_nmpc.md``."""
 IPOPT_LINEAR_ALGEBRA = dict(mumps_permuting_scaling=0, mumps_scaling=0, fast_step_computation="yes",
-                            min_refinement_steps=0)
+                            min_refinement_steps=0, mumps_pivot_order=0)
 """The KKT system's solves, cheaper: MUMPS without its permutation and scaling passes (alone, the solutions
 differ at round-off: 1e-8 in the inputs), the search direction taken without computing its residual
-(``fast_step_computation``) and no compulsory iterative refinement step."""
+(``fast_step_computation``), no compulsory iterative refinement step, and MUMPS's fill-reducing ordering
+fixed to AMD (0) instead of its automatic choice (7): the same iterations, 3 % less CPU per iteration on the
+robot's NLPs (AMF, PORD: 0-1 %; METIS 30 % more; ``docs/walking_nmpc.md``)."""
 IPOPT_LINE_SEARCH = dict(watchdog_shortened_iter_trigger=1, max_soc=0)
 """IPOPT's line search for a warm-started replan whose first step the filter keeps cutting (``tuned_line_search``):
 the watchdog after one shortened step (default 10) and no second-order correction (default up to 4 trial
@@ -362,13 +364,17 @@ class CollocationNMPC:
 
     Decision variables, stage by stage (the order a structure-exploiting solver such as fatrop needs):
     z = [x_0, u_0, x_1, u_1, ..., x_{N-1}, u_{N-1}, x_N] with u_k = [w_k (4), the collocation states of
-    interval k (12 degree)]. Constraints, stage by stage: the continuity x_{k+1} = end point of interval k,
-    then the path constraints of stage k (x_0 = the plant state for k = 0, else the state bounds on x_k;
-    the collocation equations of interval k; the input bounds on w_k; the subclass's rows on the state at
-    the end of interval k, :meth:`_path_constraints`); last, the state bounds on x_N. Those rows are written
-    on the end point of interval k from stage k's own variables (for Radau, its last collocation state),
-    which the continuity row makes equal to x_{k+1}: the same rows, but every row of stage k depends on
-    x_k and u_k only, the stage structure fatrop takes (it refuses a row on x_{k+1}).
+    interval k]. Radau's last collocation point is the interval's end, so for IPOPT and sqpmethod that
+    collocation state *is* x_{k+1}: u_k holds the other ``degree - 1`` (none at degree 1: the implicit Euler
+    step), and stage k's rows are written on x_{k+1}. Constraints, stage by stage: x_0 = the plant state for
+    k = 0, then the path rows of stage k (the collocation equations of interval k; the subclass's rows on the
+    state at the end of interval k, :meth:`_path_constraints`); the bounds on x_k and w_k are bounds on z.
+    fatrop's stage structure refuses a row on x_{k+1}: for it u_k holds all ``degree`` collocation states and
+    stage k starts with the continuity rows x_{k+1} = its last collocation state (the end point of interval
+    k from stage k's own variables, on which its rows are written), followed by x_0 = the plant state for
+    k = 0, else the state bounds on x_k; the input bounds on w_k; last, the state bounds on x_N. Both layouts
+    are the same NLP on the feasible set (:attr:`continuity_rows`); IPOPT's has 12 N variables and 12 N
+    equality rows fewer, and its KKT system is solved about a fifth faster (``docs/walking_nmpc.md``).
     The cost is separable: sum_k dt [L_x(x_{k+1}, p_k) + L_u(w_k, p_k)] with per-stage parameters p_k
     (references and weights are parameters, so one compiled NLP serves every choice of them).
     """
@@ -379,7 +385,8 @@ class CollocationNMPC:
                  compiled: bool = False, delay: bool = False, tuned_ipopt: bool = False,
                  solve_deadline: float | None = None, tuned_line_search: bool = False,
                  warm_multipliers: bool = False, optimised_code: bool = False, leg_rate_hold: str = "zero",
-                 rate_time_constant: float = 1.0, steady_max_iter: int | None = None, tolerance: float = 1e-4):
+                 rate_time_constant: float = 1.0, steady_max_iter: int | None = None, tolerance: float = 1e-4,
+                 continuity_rows: bool | None = None):
         dt = real_number(dt, "dt", low=DT_RANGE[0], high=DT_RANGE[1], unit="s")
         leg_rate = real_number(leg_rate, "leg_rate", above=0.0, high=100.0, unit="m/s")
         r_red = real_number(r_red, "r_red", above=0.0, high=1.0)
@@ -453,6 +460,16 @@ class CollocationNMPC:
         self.r_red = float(r_red)
         self.max_iter = max_iter
         self.solver = solver
+        if continuity_rows is None:
+            continuity_rows = solver == "fatrop"
+        self.continuity_rows = boolean(continuity_rows, "continuity_rows (or None)")
+        """Whether each stage holds its interval's end point as its own last collocation state, made equal to
+        x_{k+1} by continuity rows (fatrop's layout, and the NLP of the formulations before 2026-12-18: the
+        first walking one's, the real robot's), instead of taking x_{k+1} as that collocation state (the class
+        docstring). None: only for fatrop, whose stage structure refuses a row on x_{k+1}."""
+        if solver == "fatrop" and not self.continuity_rows:
+            raise ValueError("fatrop's stage structure needs continuity_rows (each row of a stage on its own "
+                             "variables): give continuity_rows=None or True with solver='fatrop'")
         self.compiled = bool(compiled)
         self.compile_info = None
         """How the compiled NLP was obtained (:class:`bipedlab.controllers.casadi_compile.CompileInfo`), after the
@@ -468,6 +485,7 @@ class CollocationNMPC:
         """With :attr:`warm_multipliers`: (lam_x, lam_g) of the next solve's start, else None."""
         self._last_multipliers = None  # the last solve's (lam_x, lam_g), not shifted (warm_multipliers)
         self._last_solution = None  # the last solve's z, not shifted (:attr:`_guess` is it shifted)
+        self._last_parameters = None  # the last solve's NLP parameters p
         self._prediction = None  # the state at the next boundary (:meth:`predicted_state`)
         self._ramp_start = np.zeros(NW)
         self._g_pairs = None
@@ -533,21 +551,27 @@ class CollocationNMPC:
     # -- the NLP -------------------------------------------------------------------------------------------
     @property
     def stage_size(self) -> int:
-        """Variables per stage: state, input and collocation states."""
-        return NX + NW + NX * self.degree
+        """Variables per stage: state, input and collocation states (:attr:`collocation_states`)."""
+        return NX + NW + NX * self.collocation_states
+
+    @property
+    def collocation_states(self) -> int:
+        """The collocation states each stage holds: ``degree``, or with x_{k+1} as the last one ``degree - 1``."""
+        return self.degree if self.continuity_rows else self.degree - 1
 
     def _build(self):
         ca = _ca()
         b = self.predictor.biped
         N, d, h, nx, nw = self.horizon, self.degree, self.dt, NX, NW
-        nu = nw + nx * d
+        held = self.collocation_states
+        nu = nw + nx * held
         C, D = radau_collocation(d)
         npar = self._parameters(0.0, np.zeros(nx)).shape[0]
         # one interval: collocation equations, input bounds, continuity (SX, mapped over the horizon)
         xk, uk, xk1 = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("x_next", nx)
         pk = ca.SX.sym("p", npar)
         wk = uk[0:nw]
-        pts = [xk] + [uk[nw + nx * j: nw + nx * (j + 1)] for j in range(d)]
+        pts = [xk] + [uk[nw + nx * j: nw + nx * (j + 1)] for j in range(held)] + ([] if self.continuity_rows else [xk1])
         hold, constant = self.leg_rate_hold, self.rate_time_constant
         responds = hold != "zero"
         # with the ramp or the lag: the drives' rates at the interval's start, where their response starts
@@ -566,8 +590,8 @@ class CollocationNMPC:
             return ca.vertcat(x_dot[0:10], mean_leg_rate(hold, start, wk[2:4], h, constant)) if responds else x_dot
 
         coll = ca.vertcat(*[h * derivative(j) - sum(C[r, j] * pts[r] for r in range(d + 1)) for j in range(1, d + 1)])
-        # the state at the end of interval k as stage k's own variables give it (for Radau, the last
-        # collocation state); the continuity row makes x_{k+1} equal to it
+        # the state at the end of interval k (for Radau, the last collocation state): with the end point in
+        # the stage, its own variable, which the continuity row makes equal to x_{k+1}; else x_{k+1} itself
         end = sum(D[r] * pts[r] for r in range(d + 1))
         gap = xk1 - end
         lim = b.torque_limit
@@ -599,6 +623,11 @@ class CollocationNMPC:
         if staged:  # the path rows evaluate the predictor again at the end point (Radau: a collocation point)
             rows = ca.cse(rows)
         interval = ca.Function("interval", [xk, uk, xk1, *staged], [rows, gap])
+        self._end_costate = None
+        if not self.continuity_rows:  # the continuity rows' multipliers the other layout would have (the shift's)
+            lam = ca.SX.sym("lam", rows.shape[0])
+            self._end_costate = ca.Function("end_costate", [xk, uk, xk1, *staged, lam],
+                                            [ca.jtimes(rows, xk1, lam, True)])
         xs = ca.SX.sym("x", nx)
         state_bounds = ca.Function("state_bounds", [xs], [ca.vertcat(*[xs[i] for i, _, _ in xbounds])])
         cost = ca.Function("cost", [xk1, uk, pk], [h * (self._state_cost(xk1, pk) + self._input_cost(wk, pk))])
@@ -623,8 +652,9 @@ class CollocationNMPC:
         stage_rows = []  # per stage, the number of its rows of g (for the shift of their multipliers)
         for k in range(N):
             rows_before = len(g)
-            g.append(gaps[:, k])
-            lbg.append(zero), ubg.append(zero)
+            if self.continuity_rows:
+                g.append(gaps[:, k])
+                lbg.append(zero), ubg.append(zero)
             if k == 0:
                 g.append(X[0] - P[0:nx])
                 lbg.append(zero), ubg.append(zero)
@@ -690,6 +720,7 @@ class CollocationNMPC:
             self._planner = ca.nlpsol("plan", "ipopt", nlp, dict(planner, print_time=False, error_on_fail=False,
                                                                   expand=True))
         self._nz, self._nu = z.shape[0], nu
+        self._staged_inputs = (self.STAGE_PARAMETERS_IN_INTERVAL, responds, npar)
         self._built = True
 
     def _same_nlp_solver(self, name: str, nlp: dict, opts: dict):
@@ -788,8 +819,8 @@ class CollocationNMPC:
         return self._committed.copy()
 
     def _initial_guess(self, x):
-        N, d = self.horizon, self.degree
-        stage = np.r_[x, np.zeros(NW), np.tile(x, d)]
+        N = self.horizon
+        stage = np.r_[x, np.zeros(NW), np.tile(x, self.collocation_states)]
         return np.r_[np.tile(stage, N), x]
 
     def _split(self, z):
@@ -813,7 +844,11 @@ class CollocationNMPC:
         stage's continuity and path rows from the next stage's (the last repeated), and stage 0's rows x_0 =
         the plant state from the old stage 0's continuity rows (both multipliers are the costate of the state
         that becomes x_0: the row x_{k+1} - end_k = 0 and the row x_0 - x = 0 enter the stationarity of
-        x_{k+1} and x_0 alike). Rows after the last stage (fatrop's bounds on x_N) are kept."""
+        x_{k+1} and x_0 alike). Without continuity rows (x_{k+1} as the last collocation state) their
+        multipliers are computed: at a solution the old stage 0's continuity rows would have J^T lam, its
+        rows' Jacobian in x_1 transposed times their multipliers (the stationarity of its last collocation
+        state), so both layouts start the next solve from the same multipliers. Rows after the last stage
+        (fatrop's bounds on x_N) are kept."""
         N, s, nx = self.horizon, self.stage_size, NX
         bounds = lam_x[: N * s].reshape(N, s)
         lam_x = np.r_[np.vstack((bounds[1:], bounds[-1:])).ravel(), lam_x[N * s:]]
@@ -823,10 +858,13 @@ class CollocationNMPC:
         for k in range(N):
             source = min(k + 1, N - 1)
             block = lam_g[rows[source]: rows[source + 1]]
-            if k == 0:  # stage 0 has the rows x_0 = x after its continuity rows
+            if k == 0 and self.continuity_rows:  # stage 0 has the rows x_0 = x after its continuity rows
                 shifted[rows[0]: rows[0] + nx] = block[:nx]
                 shifted[rows[0] + nx: rows[0] + 2 * nx] = lam_g[rows[0]: rows[0] + nx]
                 shifted[rows[0] + 2 * nx: rows[1]] = block[nx:]
+            elif k == 0:  # stage 0's rows x_0 = x, then its path rows
+                shifted[rows[0]: rows[0] + nx] = self._stage0_costate(lam_g[rows[0] + nx: rows[1]])
+                shifted[rows[0] + nx: rows[1]] = block
             else:
                 shifted[rows[k]: rows[k + 1]] = block
         if self._g_pairs is not None:  # the rows on consecutive inputs: pair k takes pair k + 1's (the last its own)
@@ -834,6 +872,15 @@ class CollocationNMPC:
             pairs = lam_g[first: first + size * (N - 1)].reshape(N - 1, size)
             shifted[first: first + size * (N - 1)] = np.vstack((pairs[1:], pairs[-1:])).ravel()
         return lam_x, shifted
+
+    def _stage0_costate(self, lam_rows) -> np.ndarray:
+        """(12,) The multipliers stage 0's continuity rows would have at the last solution (without those rows:
+        :meth:`_shift_multipliers`), from the multipliers ``lam_rows`` of its path rows."""
+        N, s = self.horizon, self.stage_size
+        z, p = self._last_solution, self._last_parameters
+        in_interval, responds, npar = self._staged_inputs
+        staged = ([p[NX: NX + npar]] if in_interval else []) + ([p[NX + npar * N:]] if responds else [])
+        return np.asarray(self._end_costate(z[:NX], z[NX: s], z[s: s + NX], *staged, lam_rows), dtype=float).ravel()
 
     def plan_before_start(self, t: float, x, rounds: int = 40) -> int:
         """Solve the first plan to convergence before the run starts, while the robot stands at ``x``: up to
@@ -905,7 +952,7 @@ class CollocationNMPC:
             self._last_multipliers = None
         if self._last_multipliers is not None and not all(np.all(np.isfinite(m)) for m in self._last_multipliers):
             self._last_multipliers = None
-        self._last_solution = z
+        self._last_solution, self._last_parameters = z, p
         return z, converged, iterations, seconds
 
     def _steady(self) -> bool:
@@ -1038,6 +1085,9 @@ class WalkingNMPC(CollocationNMPC):
     - ``predictor``, None: the soft predictor's constants (None: the plant's with :data:`PREDICTOR_CONTACT`);
       ``smooth_eps``, 1e-2: its smoothing of |.|.
     - ``solver``, "ipopt" (:data:`SOLVERS`; fatrop takes none of :data:`STAGE_COUPLING`).
+    - ``continuity_rows``, None: x_{k+1} is each interval's last collocation state (None: except with fatrop,
+      whose stages hold their end points, tied to x_{k+1} by continuity rows; FIRST_WALKING and REAL_ROBOT
+      pin True, the NLP they were stored with; the class docstring of :class:`CollocationNMPC`).
     - ``compiled``, True: the NLP as compiled C, cached on disk (no C compiler: a warning, CasADi's VM);
       ``optimised_code``, True: with :data:`~bipedlab.controllers.casadi_compile.OPTIMISED_COMPILE_FLAGS`.
     - ``actuator``, :data:`~bipedlab.continuous.actuator.LEG_ACTUATOR` (None: free legs, |L_dot| <=
@@ -1115,7 +1165,7 @@ class WalkingNMPC(CollocationNMPC):
                  start_rate_drop: float | None = None, swap_rate_drop: float | None = None,
                  swap_rate_window: int = 1, steady_max_iter: int | None = STEADY_MAX_ITER,
                  tolerance: float = STEADY_TOLERANCE, swap_window_behind: bool = False,
-                 stance_admittance: float | None = None):
+                 stance_admittance: float | None = None, continuity_rows: bool | None = None):
         p = continuous_params(params)
         v_target = real_number(v_target, "v_target", above=0.0, high=MAX_V_TARGET, unit="m/s")
         self.v_target = float(v_target)
@@ -1147,7 +1197,7 @@ class WalkingNMPC(CollocationNMPC):
                          solve_deadline=solve_deadline, tuned_line_search=tuned_line_search,
                          warm_multipliers=warm_multipliers, optimised_code=optimised_code, leg_rate_hold=leg_rate_hold,
                          rate_time_constant=1.0 if actuator is None else actuator.time_constant,
-                         steady_max_iter=steady_max_iter, tolerance=tolerance)
+                         steady_max_iter=steady_max_iter, tolerance=tolerance, continuity_rows=continuity_rows)
         if self.leg_rate_hold == "lag" and actuator is None:
             raise ValueError("leg_rate_hold='lag' is the leg actuator's velocity loop: give an actuator (its "
                              "time_constant)")
