@@ -77,6 +77,28 @@ def test_an_admitted_leg_stops_at_its_full_length():
     assert np.all(rates > 0) and np.all(rates <= 1e-4 / END_STOP_TIME * (1 + 1e-9))
 
 
+
+def test_the_interval_where_cvodes_crawled_at_a_hovering_foot_integrates():
+    """An interval of the robot's first step (the -O1 library at 0.4 m/s, captured 2026-12-18): both legs
+    force-controlled, the feet hovering at the floor damper's onset. On the machine that captured it CVODES
+    took 14,231 steps for its 25 ms, more than 10,000 in one 2.5 ms sample, and failed under the old budget
+    of 5,000 steps per sample (CV_TOO_MUCH_WORK, the run labelled "integrator failed" at 0.2 s); the budget
+    (MAX_CVODES_STEPS) covers it, and the interval ends on the ground, both legs within their limits."""
+    from bipedlab.continuous.actuator import LEG_ACTUATOR, leg_forces
+
+    x = np.array([0.004795369232566607, 0.4688636452703012, 0.2059045045941314, -0.19690393590690025,
+                  0.03174030891507427, 0.04029282829931862, -0.01594804879050186, 0.1974976107074733,
+                  0.17551548535021558, -0.35384351794929336, 0.4994755252293977, 0.4983726078689195])
+    w = np.array([-1.5440918416639253, -1.5390859667534817, -0.0011544116193999137, -0.04258267330374766])
+    command = LegForceCommand(np.array([222.68487090811078, 72.39196241277739]), np.array([1.0, 1.0]))
+    plant = Plant(COULOMB_PARAMS, interval=0.025, samples=10, actuator=LEG_ACTUATOR, stance_admittance=3e-3)
+    states = plant.step(x, w, leg_force=command)
+    assert states.shape == (10, 12) and np.all(np.isfinite(states))
+    rates = plant.applied_leg_rates(states, w, leg_force=command)
+    legs = np.array([leg_forces(xk, COULOMB_PARAMS, rk) for xk, rk in zip(states, rates)])
+    assert np.all(legs <= LEG_ACTUATOR.force_limit + 1.0) and np.all(np.abs(rates) <= LEG_ACTUATOR.rate_limit + 1e-9)
+    assert np.all(states[:, 10:12] <= 0.5 + 1e-6)
+
 @pytest.mark.parametrize("gain", [0.0, ADMITTANCE_RANGE[1] * 2, float("nan")])
 def test_an_admittance_outside_its_range_is_refused(gain):
     with pytest.raises(ValueError, match="admittance"):

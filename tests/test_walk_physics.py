@@ -5,7 +5,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from bipedlab import continuous as cm
@@ -30,10 +30,17 @@ def report_law(z, xd, zd, p):
 @settings(max_examples=300, deadline=None)
 @given(z=st.floats(-0.02, 0.02), xd=st.floats(-5.0, 5.0), zd=st.floats(-2.0, 2.0),
        mu=st.floats(0.05, 2.0))
+@example(z=-0.0008772258648015244, xd=4.875, zd=0.0, mu=0.0546875)  # the light sliding foot hypothesis found
 def test_coulomb_force_never_leaves_the_cone(z, xd, zd, mu):
+    """|f_x| <= mu f_z, to the round-off of the clip: f_x is half the difference of two square roots of the
+    size of the damper's force f_v (up to 5e4 N here), so a light, sliding foot (f_z of 0.2 N, f_v 5e4 N)
+    carries an absolute error of a few eps f_v, 1e-11 N: measured 3e-12 N over mu f_z = 0.0115 N."""
     p = COULOMB_PARAMS.replace(friction_coefficient=mu)
     fx, fz = point_force(z, xd, zd, p)
-    assert abs(fx) <= mu * max(fz, 0.0) * (1 + 1e-12) + 1e-12
+    damper = p.d_x / (1 + math.exp(min(p.alpha * z, 700))) * abs(xd)   # |f_v|, the force the cone clips
+    cone = mu * max(fz, 0.0)
+    roundoff = 8 * np.finfo(float).eps * (damper + cone + p.friction_smoothing)
+    assert abs(fx) <= cone * (1 + 1e-12) + roundoff
 
 
 @settings(max_examples=200, deadline=None)

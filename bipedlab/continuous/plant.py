@@ -34,9 +34,14 @@ SAMPLE_BYTES = (NX + NW) * 8 * 2
 MAX_START_DEPTH = 0.05
 """[m] Deepest a foot may start under the ground (a foot at rest under the whole weight sinks about 6 mm);
 deeper, the contact force is saturated in a way CVODES cannot integrate."""
-MAX_CVODES_STEPS = 5_000
+MAX_CVODES_STEPS = 50_000
 """Most internal CVODES steps per output sample (a run at rest takes a few; past this it labels the run
-"integrator failed" with CV_TOO_MUCH_WORK instead of grinding on)."""
+"integrator failed" with CV_TOO_MUCH_WORK instead of grinding on). 5,000 until 2026-12-18: a force-controlled
+leg (:func:`~bipedlab.continuous.actuator.casadi_admitted_rates`) whose foot hovers at the floor damper's
+onset makes CVODES crawl, and one 25 ms interval of the robot (the -O1 library at 0.4 m/s, the first step)
+took 14,231 steps, more than 10,000 of them in one 2.5 ms sample: a knife edge (from a state 1e-14 away the
+same interval integrates in ordinary steps), which the budget now covers with a margin. An interval that
+stays under the old budget is integrated exactly as before (``docs/walking_nmpc.md``)."""
 DEFAULT_WALL_BUDGET = 600.0
 """[s] Wall time after which :func:`simulate_continuous` stops and labels its result."""
 STATUSES = ("completed", "integrator failed", "wall budget")
