@@ -147,8 +147,10 @@ def replay(v: float, duration: float) -> None:
                 z[NX: NX + NW] = arguments["lbx"][NX: NX + NW]
                 arguments["x0"] = z
             if variant.get("multipliers"):
-                lam = ((previous["out"]["lam_x"], previous["out"]["lam_g"]) if unshifted else
-                       controller._shift_multipliers(previous["out"]["lam_x"], previous["out"]["lam_g"]))
+                before = previous["out"]
+                costate = controller._stage0_costate(before["x"], previous["arguments"]["p"], before["lam_g"])
+                lam = ((before["lam_x"], before["lam_g"]) if unshifted else
+                       controller._shift_multipliers(before["lam_x"], before["lam_g"], costate))
                 arguments["lam_x0"], arguments["lam_g0"] = lam
             solver = solvers[name]
             start = time.thread_time()

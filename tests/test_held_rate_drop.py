@@ -61,8 +61,7 @@ def test_the_pair_rows_follow_the_stages_in_g_and_their_multipliers_shift_by_one
     c = nmpc.WalkingNMPC(**SMALL, held_rate_drop=0.05).build()
     assert c._g_stages.tolist() == [0, 40, 68, 96]
     assert c._g_pairs == (96, 2) and c._lbg.size == 100
-    c.solve(0.0, c.default_x0())  # (the shift computes stage 0's costate from the last solution)
-    _, lam_g = c._shift_multipliers(np.arange(60.0), np.arange(100.0))
+    _, lam_g = c._shift_multipliers(np.arange(60.0), np.arange(100.0), costate=np.zeros(12))
     assert lam_g[96:].tolist() == [98.0, 99.0, 98.0, 99.0]
     assert nmpc.WalkingNMPC(**{**nmpc.REAL_ROBOT, **SMALL}).build()._g_pairs is None  # the soft predictor: none
 

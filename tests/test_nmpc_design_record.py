@@ -5,13 +5,13 @@ import inspect
 import re
 from pathlib import Path
 
-from bipedlab.continuous import actuator, params, touchdown
+from bipedlab.continuous import actuator, params, plant, touchdown
 from bipedlab.controllers import casadi_compile, nmpc, scheduled_contact
 
 REPO = Path(__file__).resolve().parents[1]
 RECORD = REPO / "docs" / "walking_nmpc.md"
 # where the record's bare constant names live (nmpc imports most of them, but not all under the same name)
-CONSTANT_HOMES = (nmpc, touchdown, actuator, params, scheduled_contact, casadi_compile)
+CONSTANT_HOMES = (nmpc, touchdown, actuator, params, plant, scheduled_contact, casadi_compile)
 
 
 def walking_options() -> list[str]:

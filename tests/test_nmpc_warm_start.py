@@ -13,8 +13,9 @@ def test_the_multipliers_shift_stage_by_stage_and_x0_takes_the_old_stage_0_costa
     path (28), then the rows on consecutive inputs (2 per pair, 2 pairs: the held legs' rate drops); variables
     per stage 16 (state, input: at degree 1 the collocation state is x_{k+1}), then x_N (12). With each
     multiplier equal to its index, the shift written out by hand: stage k takes stage k + 1's (the last its own
-    again), stage 0's x_0 rows the old stage 0's costate (J^T lam of its path rows, checked against the other
-    layout's continuity multipliers below), pair 0 pair 1's (the last its own again); x_N's are kept."""
+    again), stage 0's x_0 rows the old stage 0's costate given with them (J^T lam of its path rows, kept by the
+    solve with its multipliers and checked against the other layout's continuity multipliers below), pair 0
+    pair 1's (the last its own again); x_N's are kept."""
     c = nmpc.WalkingNMPC(**{"compiled": False, "horizon": 3, **LEVERS}, v_target=0.4).build()
     assert c._g_stages.tolist() == [0, 40, 68, 96] and c._g_pairs == (96, 2) and c.stage_size == 16
     # a solve leaves the next start's multipliers, shaped as the NLP's, and its thread's CPU time
@@ -22,11 +23,13 @@ def test_the_multipliers_shift_stage_by_stage_and_x0_takes_the_old_stage_0_costa
     assert result.converged
     assert [m.shape for m in c._multipliers] == [(60,), (100,)]
     assert 0.0 < result.cpu_seconds <= result.seconds + 1e-3  # one thread's CPU time never exceeds the wall time
-    lam_x, lam_g = c._shift_multipliers(np.arange(60.0), np.arange(100.0))
     r = np.arange
-    assert lam_g[12:].tolist() == np.r_[r(40, 68), r(68, 96), r(68, 96), r(98, 100), r(98, 100)].tolist()
-    np.testing.assert_array_equal(lam_g[:12], c._stage0_costate(r(12.0, 40.0)))
+    lam_x, lam_g = c._shift_multipliers(r(60.0), r(100.0), costate=r(1000.0, 1012.0))
+    assert lam_g.tolist() == np.r_[r(1000, 1012), r(40, 68), r(68, 96), r(68, 96), r(98, 100), r(98, 100)].tolist()
     assert lam_x.tolist() == np.r_[r(16, 32), r(32, 48), r(32, 48), r(48, 60)].tolist()
+    with pytest.raises(ValueError, match="stage-0 costate"):  # without it this layout has nothing to shift from
+        c._shift_multipliers(r(60.0), r(100.0))
+    assert len(c._last_multipliers) == 3 and c._last_multipliers[2].shape == (12,)  # the solve kept it
 
 
 def test_both_layouts_are_one_nlp_the_same_iterations_plans_and_multipliers():
@@ -46,8 +49,8 @@ def test_both_layouts_are_one_nlp_the_same_iterations_plans_and_multipliers():
         np.testing.assert_allclose(a.w, b.w, atol=1e-8)
         for one, other in zip(reduced._split(reduced._last_solution), full._split(full._last_solution)):
             np.testing.assert_allclose(one, other, atol=1e-8)
-        costate = reduced._stage0_costate(reduced._last_multipliers[1][12: reduced._g_stages[1]])
-        np.testing.assert_allclose(costate, full._last_multipliers[1][:12], rtol=1e-6, atol=1e-8)
+        assert full._last_multipliers[2] is None  # its own continuity rows' multipliers are in lam_g
+        np.testing.assert_allclose(reduced._last_multipliers[2], full._last_multipliers[1][:12], rtol=1e-6, atol=1e-8)
         x = reduced.predicted_state()
 
 

@@ -483,9 +483,9 @@ class CollocationNMPC:
         self._committed = np.zeros(NW)
         self._multipliers = None
         """With :attr:`warm_multipliers`: (lam_x, lam_g) of the next solve's start, else None."""
-        self._last_multipliers = None  # the last solve's (lam_x, lam_g), not shifted (warm_multipliers)
+        # the last solve's (lam_x, lam_g, stage-0 costate or None), not shifted (warm_multipliers)
+        self._last_multipliers = None
         self._last_solution = None  # the last solve's z, not shifted (:attr:`_guess` is it shifted)
-        self._last_parameters = None  # the last solve's NLP parameters p
         self._prediction = None  # the state at the next boundary (:meth:`predicted_state`)
         self._ramp_start = np.zeros(NW)
         self._g_pairs = None
@@ -838,17 +838,16 @@ class CollocationNMPC:
         shifted[-1, : NX] = z[N * s:]
         return np.r_[shifted.ravel(), z[N * s:]]
 
-    def _shift_multipliers(self, lam_x, lam_g):
+    def _shift_multipliers(self, lam_x, lam_g, costate=None):
         """The multipliers of a solution shifted by one interval, as :meth:`_shift` shifts its variables: the
         bounds' (lam_x) stage by stage, the last stage repeated; the constraints' (lam_g) stage by stage, each
         stage's continuity and path rows from the next stage's (the last repeated), and stage 0's rows x_0 =
         the plant state from the old stage 0's continuity rows (both multipliers are the costate of the state
         that becomes x_0: the row x_{k+1} - end_k = 0 and the row x_0 - x = 0 enter the stationarity of
         x_{k+1} and x_0 alike). Without continuity rows (x_{k+1} as the last collocation state) their
-        multipliers are computed: at a solution the old stage 0's continuity rows would have J^T lam, its
-        rows' Jacobian in x_1 transposed times their multipliers (the stationarity of its last collocation
-        state), so both layouts start the next solve from the same multipliers. Rows after the last stage
-        (fatrop's bounds on x_N) are kept."""
+        multipliers are given, ``costate`` (:meth:`_stage0_costate`, kept with the solve's multipliers), so
+        both layouts start the next solve from the same multipliers. Rows after the last stage (fatrop's bounds
+        on x_N) are kept."""
         N, s, nx = self.horizon, self.stage_size, NX
         bounds = lam_x[: N * s].reshape(N, s)
         lam_x = np.r_[np.vstack((bounds[1:], bounds[-1:])).ravel(), lam_x[N * s:]]
@@ -863,7 +862,10 @@ class CollocationNMPC:
                 shifted[rows[0] + nx: rows[0] + 2 * nx] = lam_g[rows[0]: rows[0] + nx]
                 shifted[rows[0] + 2 * nx: rows[1]] = block[nx:]
             elif k == 0:  # stage 0's rows x_0 = x, then its path rows
-                shifted[rows[0]: rows[0] + nx] = self._stage0_costate(lam_g[rows[0] + nx: rows[1]])
+                if costate is None:
+                    raise ValueError("without continuity rows the shift needs the stage-0 costate "
+                                     "(_stage0_costate of the solution the multipliers are of)")
+                shifted[rows[0]: rows[0] + nx] = costate
                 shifted[rows[0] + nx: rows[1]] = block
             else:
                 shifted[rows[k]: rows[k + 1]] = block
@@ -873,13 +875,18 @@ class CollocationNMPC:
             shifted[first: first + size * (N - 1)] = np.vstack((pairs[1:], pairs[-1:])).ravel()
         return lam_x, shifted
 
-    def _stage0_costate(self, lam_rows) -> np.ndarray:
-        """(12,) The multipliers stage 0's continuity rows would have at the last solution (without those rows:
-        :meth:`_shift_multipliers`), from the multipliers ``lam_rows`` of its path rows."""
-        N, s = self.horizon, self.stage_size
-        z, p = self._last_solution, self._last_parameters
+    def _stage0_costate(self, z, p, lam_g) -> np.ndarray | None:
+        """(12,) The multipliers stage 0's continuity rows would have at the solution ``z`` of the NLP with
+        parameters ``p`` and constraint multipliers ``lam_g``, where it has none (:meth:`_shift_multipliers`):
+        J^T lam, stage 0's rows' Jacobian in x_1 transposed times their multipliers (at a solution, the
+        stationarity of the other layout's last collocation state). None with continuity rows (their
+        multipliers are in ``lam_g``)."""
+        if self.continuity_rows:
+            return None
+        N, s, rows = self.horizon, self.stage_size, self._g_stages
         in_interval, responds, npar = self._staged_inputs
         staged = ([p[NX: NX + npar]] if in_interval else []) + ([p[NX + npar * N:]] if responds else [])
+        lam_rows = lam_g[rows[0] + NX: rows[1]]
         return np.asarray(self._end_costate(z[:NX], z[NX: s], z[s: s + NX], *staged, lam_rows), dtype=float).ravel()
 
     def plan_before_start(self, t: float, x, rounds: int = 40) -> int:
@@ -896,7 +903,7 @@ class CollocationNMPC:
         for _ in range(rounds):
             z, converged, iterations, _ = self._solve_nlp(t, x, self._planner)
             self._guess = z
-            self._multipliers = self._last_multipliers  # the same horizon: not shifted
+            self._multipliers = None if self._last_multipliers is None else self._last_multipliers[:2]  # not shifted
             total += max(iterations, 0)
             if converged:
                 return total
@@ -952,7 +959,9 @@ class CollocationNMPC:
             self._last_multipliers = None
         if self._last_multipliers is not None and not all(np.all(np.isfinite(m)) for m in self._last_multipliers):
             self._last_multipliers = None
-        self._last_solution, self._last_parameters = z, p
+        if self._last_multipliers is not None:  # and what the shift needs without continuity rows
+            self._last_multipliers += (self._stage0_costate(z, p, self._last_multipliers[1]),)
+        self._last_solution = z
         return z, converged, iterations, seconds
 
     def _steady(self) -> bool:
@@ -1331,7 +1340,7 @@ class WalkingNMPC(CollocationNMPC):
         self._t_touchdown = 0.0
         self._first_step = True  # no touchdown yet: the robot starts from standing in double support
         self._lifted = [False, False]
-        self._last_plan = None  # clock_warm_start: (contact flags, solution, multipliers) of the last solve
+        self._last_plan = None  # clock_warm_start: (contact flags, solution, multipliers + costate) of the last solve
         self._unpredicted = 0  # solves left whose prediction is dropped after a touchdown (predicted_state)
         self._swap_boundaries = ()  # swap_window_behind: [s] the swap boundaries of the windows under way
         self._leg_force = None  # stance_admittance: the LegForceCommand of the input applied next (leg_force_command)
