@@ -316,8 +316,8 @@ class _Tight(nmpc.WalkingNMPC):
 
 
 class _RowsOnNextState(_Tight):
-    """The formulation before fatrop could take it: each stage holds its end point (tied to x_{k+1} by the
-    continuity rows), and its path rows are written on x_{k+1}."""
+    """The formulation before fatrop could take it, built with continuity_rows=True (each stage holding its end
+    point, tied to x_{k+1} by the continuity rows): each stage's path rows written on x_{k+1}."""
 
     def _path_state(self, end, x_next):
         return x_next

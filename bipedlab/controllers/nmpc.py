@@ -374,7 +374,7 @@ class CollocationNMPC:
     k from stage k's own variables, on which its rows are written), followed by x_0 = the plant state for
     k = 0, else the state bounds on x_k; the input bounds on w_k; last, the state bounds on x_N. Both layouts
     are the same NLP on the feasible set (:attr:`continuity_rows`); IPOPT's has 12 N variables and 12 N
-    equality rows fewer, and its KKT system is solved about a fifth faster (``docs/walking_nmpc.md``).
+    equality rows fewer, and an IPOPT iteration on it takes about a sixth less CPU (``docs/walking_nmpc.md``).
     The cost is separable: sum_k dt [L_x(x_{k+1}, p_k) + L_u(w_k, p_k)] with per-stage parameters p_k
     (references and weights are parameters, so one compiled NLP serves every choice of them).
     """
