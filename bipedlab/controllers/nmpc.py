@@ -623,11 +623,6 @@ class CollocationNMPC:
         if staged:  # the path rows evaluate the predictor again at the end point (Radau: a collocation point)
             rows = ca.cse(rows)
         interval = ca.Function("interval", [xk, uk, xk1, *staged], [rows, gap])
-        self._end_costate = None
-        if not self.continuity_rows:  # the continuity rows' multipliers the other layout would have (the shift's)
-            lam = ca.SX.sym("lam", rows.shape[0])
-            self._end_costate = ca.Function("end_costate", [xk, uk, xk1, *staged, lam],
-                                            [ca.jtimes(rows, xk1, lam, True)])
         xs = ca.SX.sym("x", nx)
         state_bounds = ca.Function("state_bounds", [xs], [ca.vertcat(*[xs[i] for i, _, _ in xbounds])])
         cost = ca.Function("cost", [xk1, uk, pk], [h * (self._state_cost(xk1, pk) + self._input_cost(wk, pk))])
@@ -645,7 +640,15 @@ class CollocationNMPC:
             for k in range(N - 1):
                 starts.append(leg_rate_response(hold, starts[-1], U[k][2:4], 1.0, h, constant))
             starts = [ca.horzcat(*starts)]
-        path, gaps = interval.map(N)(Xk, Uk, Xk1, *([Pk] if self.STAGE_PARAMETERS_IN_INTERVAL else []), *starts)
+        inputs = [Xk, Uk, Xk1, *([Pk] if self.STAGE_PARAMETERS_IN_INTERVAL else []), *starts]  # stage k: column k
+        path, gaps = interval.map(N)(*inputs)
+        self._end_costate = None
+        if not self.continuity_rows:  # the continuity rows' multipliers the other layout would have at stage 0
+            lam = ca.SX.sym("lam", rows.shape[0])
+            end_costate = ca.Function("end_costate", [xk, uk, xk1, *staged, lam], [ca.jtimes(rows, xk1, lam, True)])
+            lam0 = ca.MX.sym("lam", rows.shape[0])
+            self._end_costate = ca.Function("stage0_costate", [z, P, lam0],
+                                            [end_costate(*[m[:, 0] for m in inputs], lam0)])
         XB = state_bounds.map(N)(Xk1) if xbounds else None
         g, lbg, ubg = [], [], []
         zero = np.zeros(nx)
@@ -720,7 +723,6 @@ class CollocationNMPC:
             self._planner = ca.nlpsol("plan", "ipopt", nlp, dict(planner, print_time=False, error_on_fail=False,
                                                                   expand=True))
         self._nz, self._nu = z.shape[0], nu
-        self._staged_inputs = (self.STAGE_PARAMETERS_IN_INTERVAL, responds, npar)
         self._built = True
 
     def _same_nlp_solver(self, name: str, nlp: dict, opts: dict):
@@ -883,11 +885,8 @@ class CollocationNMPC:
         multipliers are in ``lam_g``)."""
         if self.continuity_rows:
             return None
-        N, s, rows = self.horizon, self.stage_size, self._g_stages
-        in_interval, responds, npar = self._staged_inputs
-        staged = ([p[NX: NX + npar]] if in_interval else []) + ([p[NX + npar * N:]] if responds else [])
-        lam_rows = lam_g[rows[0] + NX: rows[1]]
-        return np.asarray(self._end_costate(z[:NX], z[NX: s], z[s: s + NX], *staged, lam_rows), dtype=float).ravel()
+        rows = self._g_stages
+        return np.asarray(self._end_costate(z, p, lam_g[rows[0] + NX: rows[1]]), dtype=float).ravel()
 
     def plan_before_start(self, t: float, x, rounds: int = 40) -> int:
         """Solve the first plan to convergence before the run starts, while the robot stands at ``x``: up to
