@@ -23,11 +23,9 @@ from __future__ import annotations
 
 import os
 import queue
-import re
 import tempfile
 import threading
 import time
-import traceback
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -54,47 +52,11 @@ ROOT = Path(__file__).resolve().parent
 NOTEBOOK_DIR = ROOT / "notebooks"
 EXECUTED_DIR = ROOT / "build" / "notebooks"
 CELL_TIMEOUT = 600  # [s] per cell; the slowest fast-path cell takes about a minute on a busy 2-core machine
-ANSI_ESCAPE = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")  # the kernel colours its tracebacks; CI logs are plain
 
 
 def course_notebooks() -> list[Path]:
     """The notebooks of the course, in chapter order (the file names start with the chapter number)."""
     return sorted(NOTEBOOK_DIR.glob("*.ipynb"))
-
-
-@dataclass(frozen=True)
-class NotebookRun:
-    """One execution of a notebook: where its executed copy is, how long it took, what went wrong."""
-
-    source: Path
-    executed: Path  # written even when a cell failed (the outputs up to that cell), unless unreadable
-    seconds: float  # wall-clock time of the execution, kernel start included
-    error: str | None  # the failing cell and its traceback; None when every cell ran
-
-
-def execute_notebook(source: Path, out_dir: Path, cell_timeout: float) -> NotebookRun:
-    """Execute ``source`` top to bottom in a fresh kernel whose working directory is the notebook's folder."""
-    import nbformat
-    from nbclient import NotebookClient
-    from nbclient.exceptions import CellExecutionError, CellTimeoutError, DeadKernelError
-
-    executed = out_dir / source.name
-    error = None
-    start = time.perf_counter()
-    try:
-        notebook = nbformat.read(source, as_version=4)
-        client = NotebookClient(notebook, timeout=cell_timeout, resources={"metadata": {"path": str(source.parent)}})
-        try:
-            client.execute()
-        finally:  # the outputs up to a failing cell help to read its traceback
-            out_dir.mkdir(parents=True, exist_ok=True)
-            nbformat.write(notebook, executed)
-    except (CellExecutionError, CellTimeoutError, DeadKernelError) as failure:
-        error = ANSI_ESCAPE.sub("", str(failure))
-    except Exception:  # the kernel did not start, an unreadable notebook, ...: report it, never hang the session
-        error = traceback.format_exc()
-    seconds = time.perf_counter() - start
-    return NotebookRun(source=source, executed=executed, seconds=seconds, error=error)
 
 
 @dataclass(frozen=True)
@@ -114,7 +76,7 @@ class NotebookRunner:
     def __init__(self, out_dir: Path, cell_timeout: float):
         self.out_dir = out_dir
         self.cell_timeout = cell_timeout
-        self.runs: dict[Path, NotebookRun] = {}
+        self.runs: dict[Path, background.NotebookRun] = {}
         self.jobs: dict[str, JobRun] = {}
         self._finished: dict[Path | str, threading.Event] = {}
         self._todo: queue.Queue[Path | str] = queue.Queue()
@@ -141,7 +103,7 @@ class NotebookRunner:
                 self._finished[task] = threading.Event()
                 self._todo.put(task)
 
-    def result(self, source: Path) -> NotebookRun:
+    def result(self, source: Path) -> background.NotebookRun:
         """The run of ``source``, waiting for it (and queueing it if nobody asked before)."""
         self._wait(source)
         return self.runs[source]
@@ -163,7 +125,7 @@ class NotebookRunner:
 
     def _run(self, task) -> None:
         if isinstance(task, Path):
-            self.runs[task] = execute_notebook(task, self.out_dir, self.cell_timeout)
+            self.runs[task] = background.execute_notebook(task, self.out_dir, self.cell_timeout)
         else:
             start = time.perf_counter()
             value, failure = None, None
@@ -216,6 +178,7 @@ class NotebookFile(pytest.File):
 
 
 def pytest_configure(config):
+    background.freeze_session_environment()  # before any test can change os.environ
     config.stash[RUNNER] = NotebookRunner(EXECUTED_DIR, CELL_TIMEOUT)
 
 

@@ -1,7 +1,6 @@
 """Fixtures shared by the tests of several folders: the course site built once per session (``book``)."""
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -10,7 +9,7 @@ from typing import NamedTuple
 import pytest
 import yaml  # jupyterlab's (jupyter-events) dependency, so installed with the course
 
-from tests.background import background_fixture
+from tests.background import background_fixture, session_environment, with_the_repository_on_the_path
 from tests.browser.support import in_ci
 
 REPO = Path(__file__).resolve().parents[1]
@@ -69,7 +68,7 @@ def book(notebook_runner, work: Path) -> BuiltBook:
         pytest.fail(f"no book without the notebooks: {', '.join(failed)} failed (see their own tests)")
     source = _book_source({run.source.name: run.executed for run in runs}, work / "source")
     out = work / "out"
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(REPO), os.environ.get("PYTHONPATH")])))
+    env = with_the_repository_on_the_path(session_environment())
     # the console script `jupyter-book`, run with this interpreter
     cmd = [sys.executable, "-c", "from jupyter_book.cli.main import main; main()",
            "build", str(source), "--path-output", str(out)]

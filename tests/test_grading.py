@@ -23,7 +23,7 @@ from bipedlab.course.answer_record import AnswerRecord
 from bipedlab.course.exercises import CORRECT, NOT_ATTEMPTED, WRONG, exercises
 from bipedlab.course.grading import NOT_CHECKED, expected_exercises, write_gradescope
 from bipedlab.course.judge import TIMED_OUT, UNREADABLE, judge
-from tests.background import background_fixture
+from tests.background import background_fixture, session_environment
 from tests.exercise_solutions.solutions import REFERENCE, WRONG as WRONG_ANSWERS
 
 KEYS = ("04.semi_implicit_euler", "01.double_support_ik")  # a function answer and an array answer; both judge fast
@@ -64,7 +64,7 @@ def read_csv(path) -> dict[str, dict[str, str]]:
 def grade_command(*args: str) -> None:
     """``python -m bipedlab grade ARGS`` in a process of its own, as a lecturer runs it; it must exit 0."""
     done = subprocess.run([sys.executable, "-m", "bipedlab", "grade", *args], capture_output=True, text=True,
-                          stdin=subprocess.DEVNULL, timeout=600)
+                          stdin=subprocess.DEVNULL, timeout=600, env=session_environment())
     assert done.returncode == 0, f"grade {' '.join(args)} exited {done.returncode}:\n{done.stdout}{done.stderr}"
 
 
@@ -171,7 +171,7 @@ def hang_verdicts(runner, folder):
     records = [_record("04.semi_implicit_euler", hangs), _record("01.double_support_ik", REFERENCE["01.double_support_ik"])]
     (folder / "records.json").write_text(json.dumps([r.to_json() for r in records]))
     subprocess.run([sys.executable, "-m", "bipedlab.course.judge", "records.json", "verdicts.jsonl",
-                    "--answer-seconds", "5"], cwd=folder, check=True, timeout=60)
+                    "--answer-seconds", "5"], cwd=folder, check=True, timeout=60, env=session_environment())
     return [json.loads(line) for line in (folder / "verdicts.jsonl").read_text().splitlines()]
 
 
