@@ -114,9 +114,9 @@ def scheduled_lever_options() -> dict:
 
 TAIL_LEVERS = {"tolerance_1e-4": {"tolerance": 1e-4}, "no_steady_cap": {"steady_max_iter": None},
                "no_tail_bound": {"tolerance": 1e-4, "steady_max_iter": None},
-               "steady_max_iter_6": {"steady_max_iter": 6}}
-"""The levers of the iteration tail (WalkingNMPC's ``tolerance`` 1e-3 and ``steady_max_iter`` 7, STEADY_TOLERANCE and
-STEADY_MAX_ITER) undone one at a time and together, and a cap of 6: rows of :func:`scheduled_lever_options`
+               "steady_max_iter_7": {"steady_max_iter": 7}, "steady_max_iter_6": {"steady_max_iter": 6}}
+"""The levers of the iteration tail (WalkingNMPC's ``tolerance`` 1e-3 and ``steady_max_iter`` 8, STEADY_TOLERANCE and
+STEADY_MAX_ITER) undone one at a time and together, and caps of 7 (the default before) and 6: rows of :func:`scheduled_lever_options`
 (0.4 m/s, 6 s), and with ``--scheduled`` also at every speed for 15 s (``tail_levers_undone``: they act most at
 0.3 m/s, where the slow gait's two solves per step took 8-9 iterations)."""
 
@@ -299,7 +299,7 @@ def main() -> None:
                       f"period-1 {s['period_one']}, flight {s['flight_fraction']:.4f}", flush=True)
         stored["tail_levers_undone"] = {}  # the robot without its tail levers, at each speed for the whole 15 s
         for v in REAL_ROBOT_TARGETS:
-            for name in ("no_tail_bound", "tolerance_1e-4", "no_steady_cap"):
+            for name in ("no_tail_bound", "tolerance_1e-4", "no_steady_cap", "steady_max_iter_7"):
                 s = stored["tail_levers_undone"].setdefault(str(v), {})[name] = summary(nmpc.closed_loop(
                     nmpc.WalkingNMPC(**rate_servos(TAIL_LEVERS[name]), v_target=v), REAL_ROBOT_DURATION, plan_first=True))
                 print(f"{name} {v} m/s: {s['status']} at {s['duration_s']:.2f} s, {s['steps']} steps, flight "

@@ -6,6 +6,7 @@ import concurrent.futures
 
 import numpy as np
 import pytest
+from scipy.stats import binomtest
 
 from bipedlab.analysis import push_distribution as study
 from bipedlab.continuous.touchdown import Touchdown, forward_steps
@@ -144,6 +145,31 @@ def test_threshold_is_the_largest_level_with_every_level_below_at_90_percent(sur
     th = study.survival_threshold([0.0, 10.0, 20.0, 30.0, 40.0], survived, [24] * 5)
     assert (th.threshold, th.largest_passing, th.monotone, th.capped) == (threshold, largest, monotone, capped)
     assert th.below_smallest == (threshold is None)
+
+
+def test_the_survival_interval_is_wilsons():
+    # Wilson's score interval, the textbook example: 81 of 263 at 95 % is 0.2553 to 0.3662 (Newcombe 1998,
+    # Statistics in Medicine 17, 857, table I gives 0.2553-0.3662); scipy's binomtest computes it independently
+    lower, upper = study.survival_interval([81, 21, 0, 24], [263, 24, 24, 24])
+    assert abs(lower[0] - 0.2553) < 5e-5 and abs(upper[0] - 0.3662) < 5e-5
+    for k, n, lo, hi in zip([81, 21, 0, 24], [263, 24, 24, 24], lower, upper):
+        ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+        assert abs(lo - ci.low) < 1e-12 and abs(hi - ci.high) < 1e-12
+    assert lower[2] == 0.0 < upper[2] and lower[3] < upper[3] == 1.0  # never empty at 0 or n of n
+    assert lower[1] < 0.8 and upper[1] > 0.9   # 21 of 24: not told apart from 80 % or from 90 %
+    lower, upper = study.survival_interval([21, 210], [24, 240], confidence=0.9)   # ten times the runs: narrower
+    assert lower[1] > lower[0] and upper[1] < upper[0]
+
+
+def test_the_survival_interval_checks_its_table():
+    with pytest.raises(ValueError, match="exceed"):
+        study.survival_interval([3], [2])
+    with pytest.raises(ValueError, match="one entry per level"):
+        study.survival_interval([1, 2], [3])
+    with pytest.raises(ValueError, match="confidence"):
+        study.survival_interval([1], [2], confidence=1.0)
+    with pytest.raises(ValueError, match="runs"):
+        study.survival_interval([0], [0])
 
 
 def test_threshold_rule_checks_its_table():

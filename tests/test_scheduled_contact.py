@@ -286,7 +286,7 @@ def test_the_defaults_are_the_real_robot_with_the_scheduled_predictor_and_its_le
     assert nmpc.defaults_against(nmpc.REAL_ROBOT) == dict(
         contact="scheduled", w_v=None, tuned_ipopt=True, w_a=0.03, landing_slide=0.2, tuned_line_search=True,
         warm_multipliers=True, clock_warm_start=True, clock_ramp=True, late_retraction=True, gait="by speed",
-        start_rate_drop=None, steady_max_iter=7, tolerance=1e-3, optimised_code=True, w_l=None, continuity_rows=None)
+        start_rate_drop=None, steady_max_iter=8, tolerance=1e-3, optimised_code=True, w_l=None, continuity_rows=None)
     robot = nmpc.WalkingNMPC()
     assert (robot.plant_params, robot.actuator, robot.delay, robot.plan_mu, robot.max_iter) == (
         nmpc.COULOMB_PARAMS, nmpc.LEG_ACTUATOR, True, nmpc.PLAN_MU, 60)

@@ -24,7 +24,7 @@ exact), 24 runs per impulse level, and reports the survival probability per leve
   does not raise it, however many of its runs survive (the curve need not be monotone, and it is reported as
   measured: ``largest_passing`` is the largest level at 90 % anywhere, and ``monotone`` says whether the two
   agree). Per unit of body momentum: threshold / (m v_mean), v_mean the reference's mean hip speed over whole
-  steps after ``settle``.
+  steps after ``settle``. How sure a level's survival is: :func:`survival_interval` (Wilson's 95 % interval).
 * **The VMC** (:func:`vmc_push_reference`): notebook 06's threshold, the largest force held 0.2 s on the hip
   (:func:`bipedlab.analysis.robustness.push_threshold` at the midpoint of step 5, and the smallest over 8
   onsets of its gait cycle, :func:`~bipedlab.analysis.robustness.push_phase_sweep`), as the impulse F x 0.2 s,
@@ -293,6 +293,35 @@ def survival_threshold(levels, survived, runs, required: float = SURVIVAL_REQUIR
     return SurvivalThreshold(threshold, largest, monotone, False, first_fail == 0, required)
 
 
+CONFIDENCE = 0.95
+"""The confidence of :func:`survival_interval`."""
+
+
+def survival_interval(survived, runs, confidence: float = CONFIDENCE) -> tuple[np.ndarray, np.ndarray]:
+    """The Wilson score interval (lower, upper) of each level's survival probability, ``survived`` of ``runs``.
+
+    What a table of 24 runs per level can tell: 21 of 24 (87.5 %) has a 95 % interval of about 0.69 to 0.96,
+    so it does not tell a walker that survives 90 % of such pushes from one that survives 80 %, and one run
+    more or less moves a level across the threshold rule's 90 % line. (Wilson's interval rather than the
+    normal approximation: it stays inside [0, 1] and is not empty at 0 or n of n.)"""
+    survived = np.array([integer(s, f"survived[{i}]", low=0) for i, s in enumerate(np.ravel(survived))], dtype=float)
+    runs = np.array([integer(r, f"runs[{i}]", low=1) for i, r in enumerate(np.ravel(runs))], dtype=float)
+    if len(survived) != len(runs):
+        raise ValueError(f"survived and runs need one entry per level, got {len(survived)} and {len(runs)}")
+    if np.any(survived > runs):
+        raise ValueError(f"survived cannot exceed runs, got {survived.tolist()} of {runs.tolist()}")
+    confidence = real_number(confidence, "confidence", above=0.0, below=1.0)
+    from scipy.stats import norm
+
+    z = float(norm.ppf(0.5 + confidence / 2))
+    p = survived / runs
+    centre = (p + z**2 / (2 * runs)) / (1 + z**2 / runs)
+    half = z / (1 + z**2 / runs) * np.sqrt(p * (1 - p) / runs + z**2 / (4 * runs**2))
+    lower = np.where(survived == 0, 0.0, np.clip(centre - half, 0.0, 1.0))  # exactly 0 and 1 there (round-off)
+    upper = np.where(survived == runs, 1.0, np.clip(centre + half, 0.0, 1.0))
+    return lower, upper
+
+
 @dataclass(frozen=True)
 class PushDistribution:
     """The survival of pushes per impulse level: ``levels`` [N s], ``runs`` and ``survived`` per level,
@@ -325,6 +354,11 @@ class PushDistribution:
     def probability(self) -> np.ndarray:
         """Survived fraction per level."""
         return self.survived / self.runs
+
+    @property
+    def interval(self) -> tuple[np.ndarray, np.ndarray]:
+        """The 95 % interval (lower, upper) of each level's survival probability (:func:`survival_interval`)."""
+        return survival_interval(self.survived, self.runs)
 
     @property
     def equivalent_forces(self) -> np.ndarray:

@@ -221,11 +221,12 @@ STEADY_TOLERANCE = 1e-3
 ``constr_viol_tol`` (the dynamics, the contact rows) kept at 1e-4: the same plan to within what the walk shows,
 without the last iterations that only polish optimality. Off (1e-4) in FIRST_WALKING, REAL_ROBOT and
 :class:`ReportNMPC`, as their stored runs were made. The figures: ``docs/walking_nmpc.md``."""
-STEADY_MAX_ITER = 7
-"""WalkingNMPC's default ``steady_max_iter``: at most 7 IPOPT iterations per solve from the first touchdown on
-(the first step from standing keeps ``max_iter`` = 60). A bound on the solve's work, so on its time: 7
-iterations are about 20 ms of CPU, under dt = 25 ms; with :data:`STEADY_TOLERANCE` it rarely binds. The
-figures: ``docs/walking_nmpc.md``."""
+STEADY_MAX_ITER = 8
+"""WalkingNMPC's default ``steady_max_iter``: at most 8 IPOPT iterations per solve from the first touchdown on
+(the first step from standing keeps ``max_iter`` = 60). A bound on the solve's work, so on its time: 8
+iterations are about 18 ms of CPU (the NLP without continuity rows), under dt = 25 ms; with
+:data:`STEADY_TOLERANCE` it rarely binds (7, the cap before, stopped about one solve per step at 0.5 m/s).
+The figures: ``docs/walking_nmpc.md``."""
 MAX_LANDING_SPEED = 5.0
 """[m/s] Largest ``landing_speed`` cap of the scheduled predictor's landing row."""
 DEADLINE_MARGIN = 0.004
