@@ -270,18 +270,26 @@ class SurvivalThreshold:
     required: float
 
 
+def _survival_table(survived, runs) -> tuple[np.ndarray, np.ndarray]:
+    """``survived`` and ``runs`` per level as integer arrays, checked (runs >= 1, 0 <= survived <= runs where
+    both are given)."""
+    survived = np.array([integer(s, f"survived[{i}]", low=0) for i, s in enumerate(np.ravel(survived))], dtype=int)
+    runs = np.array([integer(r, f"runs[{i}]", low=1) for i, r in enumerate(np.ravel(runs))], dtype=int)
+    common = min(len(survived), len(runs))
+    if np.any(survived[:common] > runs[:common]):
+        raise ValueError(f"survived cannot exceed runs, got {survived.tolist()} of {runs.tolist()}")
+    return survived, runs
+
+
 def survival_threshold(levels, survived, runs, required: float = SURVIVAL_REQUIRED) -> SurvivalThreshold:
     """:class:`SurvivalThreshold` of ``levels`` (increasing) with ``survived`` of ``runs`` runs each."""
     levels = np.array(real_sequence(levels, "levels", max_size=10_000, finite=True))
     if np.any(np.diff(levels) <= 0):
         raise ValueError(f"levels must be strictly increasing, got {levels.tolist()}")
-    survived = np.array([integer(s, f"survived[{i}]", low=0) for i, s in enumerate(np.ravel(survived))])
-    runs = np.array([integer(r, f"runs[{i}]", low=1) for i, r in enumerate(np.ravel(runs))])
+    survived, runs = _survival_table(survived, runs)
     if not len(survived) == len(runs) == len(levels):
         raise ValueError(f"levels, survived and runs need one entry per level, got {len(levels)}, {len(survived)} "
                          f"and {len(runs)}")
-    if np.any(survived > runs):
-        raise ValueError(f"survived cannot exceed runs, got {survived.tolist()} of {runs.tolist()}")
     required = real_number(required, "required (a fraction of the runs)", above=0.0, high=1.0)
     passing = survived >= required * runs - 1e-9  # 90 % of 24 runs: 22 (21.6 rounded up)
     largest = float(levels[passing].max()) if passing.any() else None
@@ -304,12 +312,10 @@ def survival_interval(survived, runs, confidence: float = CONFIDENCE) -> tuple[n
     so it does not tell a walker that survives 90 % of such pushes from one that survives 80 %, and one run
     more or less moves a level across the threshold rule's 90 % line. (Wilson's interval rather than the
     normal approximation: it stays inside [0, 1] and is not empty at 0 or n of n.)"""
-    survived = np.array([integer(s, f"survived[{i}]", low=0) for i, s in enumerate(np.ravel(survived))], dtype=float)
-    runs = np.array([integer(r, f"runs[{i}]", low=1) for i, r in enumerate(np.ravel(runs))], dtype=float)
+    survived, runs = _survival_table(survived, runs)
     if len(survived) != len(runs):
         raise ValueError(f"survived and runs need one entry per level, got {len(survived)} and {len(runs)}")
-    if np.any(survived > runs):
-        raise ValueError(f"survived cannot exceed runs, got {survived.tolist()} of {runs.tolist()}")
+    survived, runs = survived.astype(float), runs.astype(float)
     confidence = real_number(confidence, "confidence", above=0.0, below=1.0)
     from scipy.stats import norm
 
