@@ -56,14 +56,14 @@ def freeze_session_environment() -> None:
     _SESSION_ENVIRONMENT.update(os.environ)
 
 
-def session_environment(**changes: str) -> dict[str, str]:
+def session_environment() -> dict[str, str]:
     """The environment of every process the background thread starts (kernels, the book build, computations):
-    ``os.environ`` as it was when the session began, with ``changes``. Not the live ``os.environ``: the unit
+    a copy of ``os.environ`` as it was when the session began. Not the live ``os.environ``: the unit
     tests run beside that thread, and some of them change it for a while (``monkeypatch.setenv`` of the panel
     view, of the cache directories). A kernel started in that while inherited the change: once the course
     site's notebook 05 was executed with the canvas view a test had asked for, and the site then fetched
     anywidget from the internet."""
-    return dict(_SESSION_ENVIRONMENT or os.environ, **changes)
+    return dict(_SESSION_ENVIRONMENT or os.environ)
 
 
 def with_the_repository_on_the_path(environment: dict[str, str]) -> dict[str, str]:

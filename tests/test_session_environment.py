@@ -31,9 +31,9 @@ def test_a_kernel_started_while_a_test_changes_the_environment_gets_the_sessions
     assert seen[0] != repr("canvas")
 
 
-def test_the_session_environment_is_a_copy_with_the_changes_asked_for(monkeypatch):
+def test_the_session_environment_is_a_copy(monkeypatch):
     monkeypatch.setenv(PANEL_VIEW_ENV_VAR, "canvas")
-    environment = session_environment(BIPEDLAB_EXAMPLE="1")
-    assert environment.get(PANEL_VIEW_ENV_VAR) != "canvas" and environment["BIPEDLAB_EXAMPLE"] == "1"
+    environment = session_environment()
+    assert environment.get(PANEL_VIEW_ENV_VAR) != "canvas"
     environment["MPLBACKEND"] = "svg"
     assert session_environment().get("MPLBACKEND") != "svg"

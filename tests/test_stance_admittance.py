@@ -77,7 +77,6 @@ def test_an_admitted_leg_stops_at_its_full_length():
     assert np.all(rates > 0) and np.all(rates <= 1e-4 / END_STOP_TIME * (1 + 1e-9))
 
 
-
 def test_the_interval_where_cvodes_crawled_at_a_hovering_foot_integrates():
     """An interval of the robot's first step (the -O1 library at 0.4 m/s, captured 2026-12-18): both legs
     force-controlled, the feet hovering at the floor damper's onset. On the machine that captured it CVODES

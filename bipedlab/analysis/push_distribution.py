@@ -271,12 +271,13 @@ class SurvivalThreshold:
 
 
 def _survival_table(survived, runs) -> tuple[np.ndarray, np.ndarray]:
-    """``survived`` and ``runs`` per level as integer arrays, checked (runs >= 1, 0 <= survived <= runs where
-    both are given)."""
+    """``survived`` and ``runs`` per level as integer arrays, checked: one entry each per level, runs >= 1,
+    0 <= survived <= runs."""
     survived = np.array([integer(s, f"survived[{i}]", low=0) for i, s in enumerate(np.ravel(survived))], dtype=int)
     runs = np.array([integer(r, f"runs[{i}]", low=1) for i, r in enumerate(np.ravel(runs))], dtype=int)
-    common = min(len(survived), len(runs))
-    if np.any(survived[:common] > runs[:common]):
+    if len(survived) != len(runs):
+        raise ValueError(f"survived and runs need one entry per level, got {len(survived)} and {len(runs)}")
+    if np.any(survived > runs):
         raise ValueError(f"survived cannot exceed runs, got {survived.tolist()} of {runs.tolist()}")
     return survived, runs
 
@@ -287,9 +288,9 @@ def survival_threshold(levels, survived, runs, required: float = SURVIVAL_REQUIR
     if np.any(np.diff(levels) <= 0):
         raise ValueError(f"levels must be strictly increasing, got {levels.tolist()}")
     survived, runs = _survival_table(survived, runs)
-    if not len(survived) == len(runs) == len(levels):
-        raise ValueError(f"levels, survived and runs need one entry per level, got {len(levels)}, {len(survived)} "
-                         f"and {len(runs)}")
+    if len(survived) != len(levels):
+        raise ValueError(f"levels, survived and runs need one entry per level, got {len(levels)} levels and "
+                         f"{len(survived)} entries")
     required = real_number(required, "required (a fraction of the runs)", above=0.0, high=1.0)
     passing = survived >= required * runs - 1e-9  # 90 % of 24 runs: 22 (21.6 rounded up)
     largest = float(levels[passing].max()) if passing.any() else None
@@ -312,10 +313,7 @@ def survival_interval(survived, runs, confidence: float = CONFIDENCE) -> tuple[n
     so it does not tell a walker that survives 90 % of such pushes from one that survives 80 %, and one run
     more or less moves a level across the threshold rule's 90 % line. (Wilson's interval rather than the
     normal approximation: it stays inside [0, 1] and is not empty at 0 or n of n.)"""
-    survived, runs = _survival_table(survived, runs)
-    if len(survived) != len(runs):
-        raise ValueError(f"survived and runs need one entry per level, got {len(survived)} and {len(runs)}")
-    survived, runs = survived.astype(float), runs.astype(float)
+    survived, runs = (a.astype(float) for a in _survival_table(survived, runs))
     confidence = real_number(confidence, "confidence", above=0.0, below=1.0)
     from scipy.stats import norm
 
